@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.25)
+project(shakedown VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "DEM and nested-surface plasticity for shakedown of granular layers")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SHAKEDOWN_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SHAKEDOWN_BUILD_BENCHMARKS "Build the Google Benchmark drivers in bench/" OFF)
+option(SHAKEDOWN_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
+
+find_package(HDF5 REQUIRED COMPONENTS C CXX)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(SHAKEDOWN_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+add_subdirectory(common)
+add_subdirectory(dem)
+add_subdirectory(cli)
+
+if(SHAKEDOWN_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest 1.12 REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+  add_subdirectory(examples)
+endif()
+if(SHAKEDOWN_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

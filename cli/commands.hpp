@@ -1,0 +1,17 @@
+#pragma once
+/// @file
+/// Subcommand registration. Each add_* function adds one subcommand family whose
+/// callbacks run inside CLI11's parse() and may throw shakedown::Error.
+
+#include <CLI/CLI.hpp>
+
+namespace shakedown::cli {
+
+/// `shakedown dem run|prepare|sweep|check`.
+void add_dem_commands(CLI::App& app);
+
+/// Exit status set by the last command (0 ok, 1 run stopped early, 130 interrupted).
+int exit_status();
+void set_exit_status(int status);
+
+}  // namespace shakedown::cli

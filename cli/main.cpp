@@ -1,0 +1,34 @@
+// The `shakedown` program: a thin command-line layer over the libraries. Every error a
+// user can cause arrives here as shakedown::Error and is printed on one line.
+#include <cstdio>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+
+#include "cli/commands.hpp"
+#include "cli/progress.hpp"
+#include "common/error.hpp"
+#include "common/version.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"shakedown: DEM and nested-surface plasticity for the shakedown of granular layers"};
+  app.set_version_flag("--version", std::string("shakedown ") + shakedown::kVersion);
+  app.require_subcommand(1);
+  shakedown::cli::add_dem_commands(app);
+  shakedown::cli::install_interrupt_handler();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const shakedown::NumericalFailure& e) {
+    std::fprintf(stderr, "shakedown: %s\n", e.what());
+    return 3;
+  } catch (const shakedown::Error& e) {
+    std::fprintf(stderr, "shakedown: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "shakedown: internal error: %s\n", e.what());
+    return 70;
+  }
+  return shakedown::cli::exit_status();
+}

@@ -1,0 +1,62 @@
+#include "cli/progress.hpp"
+
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+
+#include <fmt/format.h>
+
+namespace shakedown::cli {
+
+std::atomic<bool> g_interrupted{false};
+
+namespace {
+extern "C" void on_signal(int) {
+  g_interrupted.store(true);
+}
+}  // namespace
+
+void install_interrupt_handler() {
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+}
+
+ProgressPrinter::ProgressPrinter(double log_interval_seconds, bool quiet)
+    : terminal_(isatty(STDERR_FILENO) != 0),
+      quiet_(quiet),
+      interval_(log_interval_seconds),
+      last_(std::chrono::steady_clock::now()) {}
+
+void ProgressPrinter::update(const std::string& line, bool force) {
+  if (quiet_) return;
+  std::lock_guard lock(mutex_);
+  const auto now = std::chrono::steady_clock::now();
+  const double since = std::chrono::duration<double>(now - last_).count();
+  if (terminal_) {
+    if (!force && since < 0.2) return;
+    std::fprintf(stderr, "\r\033[K%s", line.c_str());
+  } else {
+    if (!force && since < interval_) return;
+    std::fprintf(stderr, "%s\n", line.c_str());
+  }
+  std::fflush(stderr);
+  last_ = now;
+  printed_ = true;
+}
+
+void ProgressPrinter::finish() {
+  std::lock_guard lock(mutex_);
+  if (terminal_ && printed_ && !quiet_) std::fprintf(stderr, "\n");
+  printed_ = false;
+}
+
+std::string format_duration(double seconds) {
+  if (!(seconds >= 0.0)) return "?";
+  if (seconds < 60.0) return fmt::format("{:.1f} s", seconds);
+  const auto s = static_cast<long>(seconds);
+  if (s < 3600) return fmt::format("{} min {:02d} s", s / 60, s % 60);
+  return fmt::format("{} h {:02d} min", s / 3600, (s % 3600) / 60);
+}
+
+}  // namespace shakedown::cli

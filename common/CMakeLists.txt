@@ -1,0 +1,9 @@
+add_library(shakedown_common
+  error.cpp
+  table.cpp
+  hdf5_io.cpp
+)
+add_library(shakedown::common ALIAS shakedown_common)
+target_include_directories(shakedown_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(shakedown_common PUBLIC HDF5::HDF5 PRIVATE fmt::fmt)
+target_compile_definitions(shakedown_common PUBLIC SHAKEDOWN_VERSION_STRING="${PROJECT_VERSION}")

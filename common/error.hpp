@@ -1,0 +1,47 @@
+#pragma once
+/// @file
+/// The project's one error type. Every error a user can cause (bad scene, bad file,
+/// numerical failure) is thrown as shakedown::Error with a sentence the user can act
+/// on: what was wrong (file, key, value, time, particle) and what is allowed or what to
+/// try. The command-line program prints `what()` on one line and exits non-zero.
+
+#include <source_location>
+#include <stdexcept>
+#include <string>
+
+namespace shakedown {
+
+/// An error a user can act on. `what()` is the user-facing sentence; `where()` is the
+/// source location that raised it (for bug reports, not shown by default).
+class Error : public std::runtime_error {
+ public:
+  explicit Error(const std::string& message,
+                 std::source_location origin = std::source_location::current());
+
+  /// "file.cpp:123" of the code that raised the error.
+  [[nodiscard]] const std::string& where() const noexcept { return where_; }
+
+ private:
+  std::string where_;
+};
+
+/// A numerical failure (NaN, blow-up, solver giving up) detected during a run.
+/// Carries the simulation time at which it happened so partial results can be marked.
+class NumericalFailure : public Error {
+ public:
+  NumericalFailure(const std::string& message, double time,
+                   std::source_location origin = std::source_location::current());
+  /// Simulation time at which the failure was detected (scene time units).
+  [[nodiscard]] double time() const noexcept { return time_; }
+
+ private:
+  double time_;
+};
+
+/// Throws Error(message) unless `condition` holds.
+inline void require(bool condition, const std::string& message,
+                    std::source_location origin = std::source_location::current()) {
+  if (!condition) throw Error(message, origin);
+}
+
+}  // namespace shakedown

@@ -1,0 +1,13 @@
+add_library(shakedown_dem
+  scene.cpp
+  contact_law.cpp
+  system.cpp
+  sample.cpp
+  biaxial.cpp
+  sweep.cpp
+)
+add_library(shakedown::dem ALIAS shakedown_dem)
+target_include_directories(shakedown_dem PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(shakedown_dem
+  PUBLIC shakedown::common tomlplusplus::tomlplusplus fmt::fmt
+  PRIVATE OpenMP::OpenMP_CXX)

@@ -1,0 +1,344 @@
+#include "dem/biaxial.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "common/error.hpp"
+#include "common/hdf5_io.hpp"
+#include "common/version.hpp"
+
+namespace shakedown::dem {
+
+namespace {
+
+Table make_history_table(const Scene& s) {
+  const std::string S = s.stress_unit(), L = s.length_unit(), T = s.time_unit(),
+                    E = s.energy_unit();
+  Table h("history", "time history of the cyclic biaxial test, sampled " +
+                         std::to_string(s.output.samples_per_cycle) + " times per cycle");
+  h.add_column("t", T, "time since the start of cyclic loading");
+  h.add_column("sigma1", S, "applied stress on the walls normal to x (compression positive)");
+  h.add_column("sigma2", S, "applied stress on the walls normal to y (compression positive)");
+  h.add_column("sigma1_internal", S,
+               "Love-Weber stress xx from all contacts (compression positive)");
+  h.add_column("sigma2_internal", S,
+               "Love-Weber stress yy from all contacts (compression positive)");
+  h.add_column("sigma12_internal", S, "Love-Weber shear stress xy (symmetric part)");
+  h.add_column("Lx", L, "wall box width");
+  h.add_column("Ly", L, "wall box height");
+  h.add_column("eps1", "1", "strain (Lx0 - Lx)/Lx0, compression positive");
+  h.add_column("eps2", "1", "strain (Ly0 - Ly)/Ly0, compression positive");
+  h.add_column("eps_v", "1", "volumetric strain eps1 + eps2, compaction positive");
+  h.add_column("gamma", "1", "deviatoric strain eps2 - eps1");
+  h.add_column("p", S, "mean applied stress (sigma1 + sigma2)/2");
+  h.add_column("q", S, "applied deviatoric stress (sigma2 - sigma1)/2");
+  h.add_column("kinetic_energy", E, "kinetic energy of disks and walls");
+  h.add_column("contacts", "1", "disk-disk contacts");
+  h.add_column("sliding_contacts", "1", "disk-disk contacts at the Coulomb limit");
+  if (s.output.energy_ledger) {
+    h.add_column("elastic_energy", E,
+                 "energy stored in contact springs (normal, tangential, walls)");
+    h.add_column("wall_work", E, "cumulative work of the applied stresses on the walls");
+    h.add_column("frictional_dissipation", E, "cumulative Coulomb sliding dissipation");
+    h.add_column("viscous_dissipation", E, "cumulative viscous (damping) dissipation");
+  }
+  return h;
+}
+
+Table make_cycle_table(const Scene& s) {
+  const std::string S = s.stress_unit(), E = s.energy_unit();
+  Table c("cycles", "per-cycle measures of the cyclic biaxial test (cycle N: (N-1) t0 .. N t0)");
+  c.add_column("cycle", "1", "cycle number N");
+  c.add_column("t_end", s.time_unit(), "time at the end of the cycle");
+  c.add_column("gamma", "1", "permanent deviatoric strain gamma_N at the end of the cycle");
+  c.add_column("dgamma_dN", "1", "ratcheting rate gamma_N - gamma_{N-1}");
+  c.add_column("eps_v", "1", "permanent volumetric strain at the end of the cycle");
+  c.add_column("deps_v_dN", "1", "eps_v,N - eps_v,N-1");
+  c.add_column("resilient_strain", "1", "max gamma within the cycle minus gamma_N");
+  c.add_column("resilient_modulus", S, "(q_max - q_min) / resilient_strain");
+  c.add_column("loop_dissipation", S, "loop area: closed integral of q dgamma over the cycle");
+  c.add_column("loop_dissipation_total", S, "closed integral of (p deps_v + q dgamma)");
+  c.add_column("loading_work", S, "integral of q dgamma over the rising half of the cycle");
+  c.add_column("Lambda", "1", "scaled dissipation loop_dissipation / loading_work");
+  c.add_column("sliding_fraction_max", "1", "n_s: max over the cycle of sliding/contacts");
+  c.add_column("contacts", "1", "disk-disk contacts at the end of the cycle");
+  c.add_column("contacts_made", "1", "contacts created during the cycle");
+  c.add_column("contacts_broken", "1", "contacts opened during the cycle");
+  c.add_column("packing_fraction", "1", "disk area / wall box area at the end");
+  c.add_column("coordination_number", "1", "(2 disk-disk + disk-wall contacts) / disks");
+  if (s.output.energy_ledger) {
+    c.add_column("wall_work", E, "work of the applied stresses during the cycle");
+    c.add_column("kinetic_energy_change", E, "change of kinetic energy over the cycle");
+    c.add_column("elastic_energy_change", E, "change of stored elastic energy over the cycle");
+    c.add_column("frictional_dissipation", E, "Coulomb sliding dissipation during the cycle");
+    c.add_column("viscous_dissipation", E, "viscous dissipation during the cycle");
+    c.add_column("ledger_residual", E,
+                 "wall_work - kinetic_change - elastic_change - frictional - viscous");
+    c.add_column("micro_dissipation", S, "(frictional + viscous) / (Lx0 Ly0)");
+  }
+  return c;
+}
+
+Snapshot take_snapshot(const System& sys, int cycle, double time) {
+  Snapshot snap;
+  snap.cycle = cycle;
+  snap.time = time;
+  const Particles& p = sys.particles();
+  snap.x = p.x;
+  snap.y = p.y;
+  snap.vx = p.vx;
+  snap.vy = p.vy;
+  snap.w = p.w;
+  snap.radius = p.radius;
+  const PairList& q = sys.pairs();
+  for (std::size_t k = 0; k < q.size(); ++k) {
+    if (!q.touching[k]) continue;
+    snap.contact_i.push_back(p.id[q.first[k]]);
+    snap.contact_j.push_back(p.id[q.second[k]]);
+    snap.contact_fx.push_back(q.fx[k]);
+    snap.contact_fy.push_back(q.fy[k]);
+  }
+  return snap;
+}
+
+}  // namespace
+
+RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  RunResult result;
+  result.history = make_history_table(scene);
+  result.cycles = make_cycle_table(scene);
+  const auto& load = scene.loading;
+  const double p0 = load.p0, amp = load.amplitude, t0 = load.period;
+  const double dt = system.dt();
+  result.time_step.dt = dt;
+  result.time_step.shortest_period = shortest_contact_period(
+      scene, *std::min_element(system.particles().radius.begin(), system.particles().radius.end()),
+      system.right_wall().mass);
+  result.time_step.factor = dt / result.time_step.shortest_period;
+  const auto steps_per_cycle = static_cast<std::int64_t>(std::llround(t0 / dt));
+  result.steps_per_cycle = steps_per_cycle;
+  const std::int64_t steps_per_sample = steps_per_cycle / scene.output.samples_per_cycle;
+  const bool ledger = scene.output.energy_ledger;
+
+  // The deviatoric part of the load is computed on its own so that Δσ = 1e-8 is not lost
+  // against P0: q(τ) = P0 Δσ/4 (1 − cos 2πτ/t0), σ_2 = P0 + 2 q.
+  const double t_start = system.time();
+  auto q_of = [=](double t) {
+    return 0.25 * p0 * amp * (1.0 - std::cos(2.0 * M_PI * (t - t_start) / t0));
+  };
+  system.sigma1_of_t = [p0](double) { return p0; };
+  system.sigma2_of_t = [=](double t) { return p0 + 2.0 * q_of(t); };
+  system.field_of_t = nullptr;
+
+  const double area0 = system.width0() * system.height0();
+  double gamma_prev_cycle = 0.0, epsv_prev_cycle = 0.0;
+  double kinetic_start = system.kinetic_energy();
+  double elastic_start = ledger ? system.elastic_energy() : 0.0;
+  EnergyLedger ledger_start = system.ledger();
+
+  auto sample = [&](double t_rel) {
+    const double e1 = system.strain1(), e2 = system.strain2();
+    const double q = q_of(system.time());
+    const auto s = system.internal_stress();
+    std::vector<double> row = {t_rel,
+                               p0,
+                               p0 + 2.0 * q,
+                               s[0],
+                               s[1],
+                               s[2],
+                               system.width(),
+                               system.height(),
+                               e1,
+                               e2,
+                               e1 + e2,
+                               e2 - e1,
+                               p0 + q,
+                               q,
+                               system.kinetic_energy(),
+                               static_cast<double>(system.counters().contacts),
+                               static_cast<double>(system.counters().sliding)};
+    if (ledger) {
+      row.push_back(system.elastic_energy());
+      row.push_back(system.ledger().wall_work);
+      row.push_back(system.ledger().frictional_dissipation);
+      row.push_back(system.ledger().viscous_dissipation);
+    }
+    result.history.append_row(row);
+  };
+
+  sample(0.0);
+  result.status = "complete";
+  try {
+    for (int cycle = 1; cycle <= load.cycles; ++cycle) {
+      system.reset_counters();
+      double w_dev = 0.0, w_total = 0.0, w_load = 0.0;
+      double gamma_old = system.strain2() - system.strain1();
+      double epsv_old = system.strain1() + system.strain2();
+      double q_old = q_of(system.time());
+      double gamma_max = gamma_old;
+      std::int64_t step = 0;
+      bool interrupted = false;
+      system.advance(steps_per_cycle, [&]() {
+        ++step;
+        const double gamma = system.strain2() - system.strain1();
+        const double epsv = system.strain1() + system.strain2();
+        const double q = q_of(system.time());
+        const double dw = 0.5 * (q + q_old) * (gamma - gamma_old);
+        w_dev += dw;
+        w_total += dw + (p0 + 0.5 * (q + q_old)) * (epsv - epsv_old);
+        if (2 * step <= steps_per_cycle) w_load += dw;
+        gamma_max = std::max(gamma_max, gamma);
+        gamma_old = gamma;
+        epsv_old = epsv;
+        q_old = q;
+        if (step % steps_per_sample != 0) return true;
+        sample(static_cast<double>(cycle - 1) * t0 + static_cast<double>(step) * dt);
+        interrupted = options.interrupt && options.interrupt->load(std::memory_order_relaxed);
+        return !interrupted;
+      });
+      if (interrupted) {
+        result.status = "interrupted at cycle " + std::to_string(cycle);
+        result.complete = false;
+        result.wall_seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+        return result;
+      }
+      const double gamma = gamma_old, epsv = epsv_old;
+      const double resilient = gamma_max - gamma;
+      const double q_range = 0.5 * p0 * amp;
+      std::vector<double> row = {static_cast<double>(cycle),
+                                 system.time() - t_start,
+                                 gamma,
+                                 gamma - gamma_prev_cycle,
+                                 epsv,
+                                 epsv - epsv_prev_cycle,
+                                 resilient,
+                                 resilient > 0.0 ? q_range / resilient : NAN,
+                                 w_dev,
+                                 w_total,
+                                 w_load,
+                                 w_load != 0.0 ? w_dev / w_load : NAN,
+                                 system.counters().max_sliding_fraction,
+                                 static_cast<double>(system.counters().contacts),
+                                 static_cast<double>(system.counters().made),
+                                 static_cast<double>(system.counters().broken),
+                                 system.packing_fraction(),
+                                 system.coordination_number()};
+      if (ledger) {
+        const double kinetic = system.kinetic_energy(), elastic = system.elastic_energy();
+        const EnergyLedger& now = system.ledger();
+        const double work = now.wall_work - ledger_start.wall_work;
+        const double fric = now.frictional_dissipation - ledger_start.frictional_dissipation;
+        const double visc = now.viscous_dissipation - ledger_start.viscous_dissipation;
+        const double dk = kinetic - kinetic_start, de = elastic - elastic_start;
+        row.insert(row.end(),
+                   {work, dk, de, fric, visc, work - dk - de - fric - visc, (fric + visc) / area0});
+        kinetic_start = kinetic;
+        elastic_start = elastic;
+        ledger_start = now;
+      }
+      result.cycles.append_row(row);
+      result.cycles_done = cycle;
+      gamma_prev_cycle = gamma;
+      epsv_prev_cycle = epsv;
+      if (scene.output.snapshot_every_cycles > 0 && cycle % scene.output.snapshot_every_cycles == 0)
+        result.snapshots.push_back(take_snapshot(system, cycle, system.time() - t_start));
+      if (options.progress) {
+        CycleProgress pr;
+        pr.cycle = cycle;
+        pr.cycles = load.cycles;
+        pr.gamma = gamma;
+        pr.lambda = row[11];
+        pr.elapsed_seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+        options.progress(pr);
+      }
+      if (std::abs(gamma) > load.collapse_strain || std::abs(epsv) > load.collapse_strain) {
+        result.collapsed = true;
+        result.status = "incremental collapse at cycle " + std::to_string(cycle) +
+                        ": |gamma| = " + std::to_string(std::abs(gamma)) +
+                        ", |eps_v| = " + std::to_string(std::abs(epsv)) +
+                        " beyond loading.collapse_strain = " + std::to_string(load.collapse_strain);
+        break;
+      }
+    }
+    result.complete = !result.collapsed;
+  } catch (const NumericalFailure& failure) {
+    result.complete = false;
+    result.status = std::string("numerical failure: ") + failure.what();
+  }
+  result.wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  return result;
+}
+
+void write_run(const std::string& path, const Scene& scene, const RunResult& result) {
+  io::H5Writer out(path);
+  out.write_attributes(
+      "/meta",
+      {{"program", std::string("shakedown ") + kVersion},
+       {"kind", std::string("dem cyclic biaxial test")},
+       {"units", scene.units == UnitSystem::si ? std::string("SI") : std::string("reduced")},
+       {"units_description",
+        scene.units == UnitSystem::si
+            ? std::string("SI: m, kg, s, Pa; 2D forces per unit thickness (N/m), energies J/m")
+            : std::string("reduced: mean radius lambda = density rho = k_n = 1; time unit "
+                          "t_s = lambda sqrt(rho/k_n); energies per unit thickness")},
+       {"stress_unit", scene.stress_unit()},
+       {"length_unit", scene.length_unit()},
+       {"time_unit", scene.time_unit()},
+       {"energy_unit", scene.energy_unit()},
+       {"sign_convention",
+        std::string("compression positive: eps1 = (Lx0-Lx)/Lx0, eps2 = (Ly0-Ly)/Ly0, "
+                    "gamma = eps2 - eps1, eps_v = eps1 + eps2, q = (sigma2 - sigma1)/2")},
+       {"complete", static_cast<std::int64_t>(result.complete)},
+       {"collapsed", static_cast<std::int64_t>(result.collapsed)},
+       {"status", result.status},
+       {"cycles_done", static_cast<std::int64_t>(result.cycles_done)},
+       {"time_step", result.time_step.dt},
+       {"time_step_factor", result.time_step.factor},
+       {"shortest_contact_period", result.time_step.shortest_period},
+       {"steps_per_cycle", result.steps_per_cycle},
+       {"wall_seconds", result.wall_seconds},
+       {"preparation_source", result.preparation.source},
+       {"initial_packing_fraction", result.preparation.packing_fraction},
+       {"initial_coordination_number", result.preparation.coordination_number}});
+  out.write_text("/meta", "scene", to_toml(scene), "resolved scene (all defaults filled in)");
+  out.write_table("/history", result.history);
+  out.write_table("/cycles", result.cycles);
+  if (!result.snapshots.empty()) {
+    const std::string L = scene.length_unit(), T = scene.time_unit();
+    out.write_attributes("/snapshots", {{"description", std::string("state at the end of "
+                                                                    "selected cycles")}});
+    for (const Snapshot& s : result.snapshots) {
+      char name[64];
+      std::snprintf(name, sizeof name, "/snapshots/cycle_%06d", s.cycle);
+      const std::size_t n = s.x.size(), c = s.contact_i.size();
+      out.write_attributes(name, {{"cycle", static_cast<std::int64_t>(s.cycle)}, {"t", s.time}});
+      out.write_array(name, "x", s.x, n, 1, L, "disk centre x");
+      out.write_array(name, "y", s.y, n, 1, L, "disk centre y");
+      out.write_array(name, "radius", s.radius, n, 1, L, "disk radius");
+      out.write_array(name, "vx", s.vx, n, 1, L + "/" + T, "velocity x");
+      out.write_array(name, "vy", s.vy, n, 1, L + "/" + T, "velocity y");
+      out.write_array(name, "w", s.w, n, 1, "1/" + T, "angular velocity about +z");
+      out.write_indices(name, "contact_i", s.contact_i, "disk id of the first disk");
+      out.write_indices(name, "contact_j", s.contact_j, "disk id of the second disk");
+      out.write_array(name, "contact_fx", s.contact_fx, c, 1, scene.stress_unit() + "*" + L,
+                      "force on contact_i from contact_j, x (per unit thickness)");
+      out.write_array(name, "contact_fy", s.contact_fy, c, 1, scene.stress_unit() + "*" + L,
+                      "force on contact_i from contact_j, y (per unit thickness)");
+    }
+  }
+  out.commit();
+}
+
+void write_run_csv(const std::string& h5_path, const RunResult& result) {
+  std::filesystem::path stem(h5_path);
+  stem.replace_extension();
+  io::write_csv(stem.string() + "_history.csv", result.history);
+  io::write_csv(stem.string() + "_cycles.csv", result.cycles);
+}
+
+}  // namespace shakedown::dem

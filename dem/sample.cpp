@@ -1,0 +1,305 @@
+#include "dem/sample.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+
+#include "common/error.hpp"
+#include "common/hdf5_io.hpp"
+#include "common/version.hpp"
+
+namespace shakedown::dem {
+
+namespace {
+
+/// Uniform in [0, 1) from the 53 high bits: the same on every platform for a seed.
+double uniform(std::mt19937_64& rng) {
+  return static_cast<double>(rng() >> 11) * 0x1.0p-53;
+}
+
+/// Standard normal by Box–Muller (std::normal_distribution is not portable bit-for-bit).
+double standard_normal(std::mt19937_64& rng) {
+  const double u1 = 1.0 - uniform(rng), u2 = uniform(rng);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+}
+
+double kinetic_energy_per_disk(const System& s) {
+  return s.kinetic_energy() / static_cast<double>(s.particles().size());
+}
+
+}  // namespace
+
+Particles generate_disks(const Scene& scene, double* box_side) {
+  const auto& g = scene.grains;
+  const double lo_sigma = 1.0 - g.truncation_sigmas * g.radius_std_fraction;
+  require(lo_sigma > 0.05, scene.source +
+                               ": grains.radius_std_fraction × grains.truncation_sigmas = " +
+                               std::to_string(g.truncation_sigmas * g.radius_std_fraction) +
+                               " allows radii ≤ 5 % of the mean; allowed: product below 0.95");
+  std::mt19937_64 rng(g.seed);
+  const std::size_t n = static_cast<std::size_t>(g.count);
+  std::vector<double> radii(n);
+  for (auto& r : radii) {
+    double z;
+    do z = standard_normal(rng);
+    while (std::abs(z) > g.truncation_sigmas);
+    r = g.mean_radius * (1.0 + g.radius_std_fraction * z);
+  }
+  double disk_area = 0.0, r_max = 0.0;
+  for (double r : radii) {
+    disk_area += M_PI * r * r;
+    r_max = std::max(r_max, r);
+  }
+  const double side = std::sqrt(disk_area / scene.preparation.initial_packing_fraction);
+  *box_side = side;
+
+  // Random sequential placement, largest first, on a grid of cells of size 2 r_max.
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return radii[a] > radii[b]; });
+  const double h = 2.0 * r_max;
+  const auto cells = std::max<std::int64_t>(1, static_cast<std::int64_t>(side / h));
+  const double hc = side / cells;
+  std::vector<std::vector<std::size_t>> grid(cells * cells);
+  std::vector<double> x(n), y(n);
+  auto cell = [&](double v) {
+    return std::clamp<std::int64_t>(std::int64_t(v / hc), 0, cells - 1);
+  };
+  for (std::size_t idx : order) {
+    const double r = radii[idx];
+    bool placed = false;
+    for (int attempt = 0; attempt < 100000 && !placed; ++attempt) {
+      const double px = r + (side - 2 * r) * uniform(rng), py = r + (side - 2 * r) * uniform(rng);
+      const std::int64_t cx = cell(px), cy = cell(py);
+      bool free = true;
+      for (std::int64_t oy = std::max<std::int64_t>(0, cy - 1);
+           free && oy <= std::min(cells - 1, cy + 1); ++oy)
+        for (std::int64_t ox = std::max<std::int64_t>(0, cx - 1);
+             free && ox <= std::min(cells - 1, cx + 1); ++ox)
+          for (std::size_t o : grid[oy * cells + ox]) {
+            const double dx = px - x[o], dy = py - y[o], reach = r + radii[o];
+            if (dx * dx + dy * dy < reach * reach) {
+              free = false;
+              break;
+            }
+          }
+      if (free) {
+        x[idx] = px;
+        y[idx] = py;
+        grid[cy * cells + cx].push_back(idx);
+        placed = true;
+      }
+    }
+    require(placed, scene.source + ": could not place disk " + std::to_string(idx) +
+                        " without overlap at preparation.initial_packing_fraction = " +
+                        std::to_string(scene.preparation.initial_packing_fraction) +
+                        "; use a smaller value (allowed 0.05 … 0.6)");
+  }
+
+  // Number the disks in cell order (rows of cells of size ~2λ) for memory locality.
+  const double hs = 2.0 * g.mean_radius;
+  const auto row_cells = std::max<std::int64_t>(1, static_cast<std::int64_t>(side / hs));
+  std::vector<std::int64_t> key(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto cy = std::min<std::int64_t>(row_cells - 1, std::int64_t(y[i] / hs));
+    auto cx = std::min<std::int64_t>(row_cells - 1, std::int64_t(x[i] / hs));
+    if (cy % 2) cx = row_cells - 1 - cx;  // serpentine rows keep neighbours close
+    key[i] = cy * row_cells + cx;
+  }
+  std::vector<std::size_t> spatial(n);
+  std::iota(spatial.begin(), spatial.end(), 0);
+  std::stable_sort(spatial.begin(), spatial.end(),
+                   [&](std::size_t a, std::size_t b) { return key[a] < key[b]; });
+  Particles p;
+  for (std::size_t k : spatial) {
+    p.x.push_back(x[k]);
+    p.y.push_back(y[k]);
+    p.radius.push_back(radii[k]);
+    p.id.push_back(static_cast<std::int64_t>(k));
+  }
+  return p;
+}
+
+double wall_mass(const Scene& scene, const Particles& particles) {
+  if (scene.walls.mass > 0.0) return scene.walls.mass;
+  double m = 0.0;
+  for (double r : particles.radius) m += scene.grains.density * M_PI * r * r;
+  const auto n = static_cast<double>(particles.radius.size());
+  return std::sqrt(n) * m / n;
+}
+
+TimeStepInfo derive_time_step(const Scene& scene, const Particles& particles) {
+  const double r_min = *std::min_element(particles.radius.begin(), particles.radius.end());
+  TimeStepInfo info;
+  info.shortest_period = shortest_contact_period(scene, r_min, wall_mass(scene, particles));
+  const double dt_max = scene.integration.time_step_factor * info.shortest_period;
+  const auto samples = static_cast<double>(scene.output.samples_per_cycle);
+  const double steps_per_cycle = samples * std::ceil(scene.loading.period / (samples * dt_max));
+  info.dt = scene.loading.period / steps_per_cycle;
+  info.factor = info.dt / info.shortest_period;
+  return info;
+}
+
+Packing prepare_sample(const Scene& scene, const PreparationProgress& progress) {
+  double side = 0.0;
+  Particles disks = generate_disks(scene, &side);
+  const TimeStepInfo step = derive_time_step(scene, disks);
+  System system(scene, std::move(disks), side, side, step.dt);
+  const auto& prep = scene.preparation;
+  const double p0 = scene.loading.p0, t0 = prep.field_period;
+  const double g0 = prep.g0, gf = prep.gf_over_g0 * prep.g0;
+  system.sigma1_of_t = [p0](double) { return p0; };
+  system.sigma2_of_t = system.sigma1_of_t;
+  system.field_of_t = [=](double t) {
+    if (t < t0 || t >= 2.0 * t0) return g0;
+    return g0 + 0.5 * (gf - g0) * (1.0 + std::cos(100.0 * M_PI * t / t0));
+  };
+  const double lambda = scene.grains.mean_radius;
+  const double rest = prep.rest_kinetic_energy * p0 * lambda * lambda;
+  const auto check_every = std::max<std::int64_t>(1, std::int64_t(0.01 * t0 / step.dt));
+  auto fail_timeout = [&](const std::string& phase) {
+    throw Error(scene.source + ": preparation did not reach " + phase +
+                " within preparation.max_time = " + std::to_string(prep.max_time) +
+                " (kinetic energy per disk " + std::to_string(kinetic_energy_per_disk(system)) +
+                ", wanted below " + std::to_string(rest) +
+                "); raise preparation.max_time or damping");
+  };
+  // Phase 1–3: central field, modulated between t0 and 2 t0, then g0 until at rest.
+  while (true) {
+    system.advance(check_every);
+    const double ke = kinetic_energy_per_disk(system);
+    if (progress) progress("central field", system.time(), ke);
+    if (system.time() >= 2.0 * t0 && ke < rest) break;
+    if (system.time() > prep.max_time) fail_timeout("rest under the central field");
+  }
+  // Phase 4: field off, relax at P0 to equilibrium.
+  system.field_of_t = nullptr;
+  while (true) {
+    system.advance(check_every);
+    const double ke = kinetic_energy_per_disk(system);
+    const auto s = system.internal_stress();
+    if (progress) progress("relaxation at P0", system.time(), ke);
+    if (ke < rest && std::abs(s[0] - p0) < prep.stress_tolerance * p0 &&
+        std::abs(s[1] - p0) < prep.stress_tolerance * p0)
+      break;
+    if (system.time() > prep.max_time) fail_timeout("equilibrium at P0");
+  }
+  PreparationReport report;
+  const auto s = system.internal_stress();
+  report.time = system.time();
+  report.steps = static_cast<std::int64_t>(std::llround(system.time() / step.dt));
+  report.packing_fraction = system.packing_fraction();
+  report.coordination_number = system.coordination_number();
+  report.stress_xx = s[0];
+  report.stress_yy = s[1];
+  report.kinetic_energy = system.kinetic_energy();
+  report.source = "prepared";
+  return capture_packing(system, report);
+}
+
+Packing make_sample(const Scene& scene, const PreparationProgress& progress) {
+  if (!scene.preparation.from_file.empty()) return load_packing(scene.preparation.from_file, scene);
+  return prepare_sample(scene, progress);
+}
+
+Packing capture_packing(const System& system, const PreparationReport& report) {
+  Packing k;
+  const Particles& p = system.particles();
+  k.particles.x = p.x;
+  k.particles.y = p.y;
+  k.particles.vx = p.vx;
+  k.particles.vy = p.vy;
+  k.particles.w = p.w;
+  k.particles.radius = p.radius;
+  k.particles.id = p.id;
+  k.width = system.width();
+  k.height = system.height();
+  const PairList& q = system.pairs();
+  k.spring_first.assign(q.first.begin(), q.first.end());
+  k.spring_second.assign(q.second.begin(), q.second.end());
+  k.spring_touching.assign(q.touching.begin(), q.touching.end());
+  k.spring_xi = q.xi;
+  k.report = report;
+  return k;
+}
+
+System system_from_packing(const Scene& scene, const Packing& packing) {
+  const TimeStepInfo step = derive_time_step(scene, packing.particles);
+  System system(scene, packing.particles, packing.width, packing.height, step.dt);
+  system.restore_springs(packing.spring_first, packing.spring_second, packing.spring_touching,
+                         packing.spring_xi);
+  return system;
+}
+
+void save_packing(const std::string& path, const Packing& packing, const Scene& scene) {
+  const Particles& p = packing.particles;
+  const PreparationReport& report = packing.report;
+  const std::size_t n = p.size();
+  io::H5Writer out(path);
+  const std::string L = scene.length_unit();
+  out.write_attributes("/meta", {{"program", std::string("shakedown ") + kVersion},
+                                 {"kind", std::string("prepared packing")},
+                                 {"units", scene.units == UnitSystem::si ? std::string("SI")
+                                                                         : std::string("reduced")},
+                                 {"sign_convention", std::string("compression positive")}});
+  out.write_text("/meta", "scene", to_toml(scene), "resolved scene that prepared the packing");
+  out.write_array("/packing", "x", p.x, n, 1, L, "disk centre x (left wall at x = 0)");
+  out.write_array("/packing", "y", p.y, n, 1, L, "disk centre y (bottom wall at y = 0)");
+  out.write_array("/packing", "radius", p.radius, n, 1, L, "disk radius");
+  out.write_array("/packing", "vx", p.vx, n, 1, L + "/" + scene.time_unit(), "velocity x");
+  out.write_array("/packing", "vy", p.vy, n, 1, L + "/" + scene.time_unit(), "velocity y");
+  out.write_array("/packing", "w", p.w, n, 1, "1/" + scene.time_unit(),
+                  "angular velocity (about +z)");
+  out.write_indices("/packing", "id", p.id, "index of the disk in generation order");
+  out.write_indices("/packing/springs", "first", packing.spring_first,
+                    "disk row of the pair (file order)");
+  out.write_indices("/packing/springs", "second", packing.spring_second,
+                    "disk row of the pair (file order)");
+  out.write_indices("/packing/springs", "touching", packing.spring_touching, "1 if in contact");
+  out.write_array("/packing/springs", "xi", packing.spring_xi, packing.spring_xi.size(), 1, L,
+                  "tangential spring elongation");
+  out.write_attributes("/packing", {{"width", packing.width},
+                                    {"height", packing.height},
+                                    {"count", static_cast<std::int64_t>(n)},
+                                    {"p0", scene.loading.p0},
+                                    {"packing_fraction", report.packing_fraction},
+                                    {"coordination_number", report.coordination_number},
+                                    {"preparation_time", report.time},
+                                    {"length_unit", L}});
+  out.commit();
+}
+
+Packing load_packing(const std::string& path, const Scene& scene) {
+  io::H5Reader in(path);
+  Packing k;
+  Particles& p = k.particles;
+  p.x = in.read_array("/packing", "x");
+  p.y = in.read_array("/packing", "y");
+  p.radius = in.read_array("/packing", "radius");
+  p.vx = in.read_array("/packing", "vx");
+  p.vy = in.read_array("/packing", "vy");
+  p.w = in.read_array("/packing", "w");
+  p.id = in.read_indices("/packing", "id");
+  const auto count = static_cast<std::int64_t>(p.x.size());
+  require(count == scene.grains.count,
+          path + ": the packing has " + std::to_string(count) + " disks but " + scene.source +
+              " asks for grains.count = " + std::to_string(scene.grains.count));
+  const std::string unit = in.read_string_attribute("/packing", "length_unit");
+  require(unit == scene.length_unit(), path + ": packing lengths are in '" + unit + "' but " +
+                                           scene.source + " uses '" + scene.length_unit() + "'");
+  k.width = in.read_double_attribute("/packing", "width");
+  k.height = in.read_double_attribute("/packing", "height");
+  k.spring_first = in.read_indices("/packing/springs", "first");
+  k.spring_second = in.read_indices("/packing/springs", "second");
+  k.spring_touching = in.read_indices("/packing/springs", "touching");
+  k.spring_xi = in.read_array("/packing/springs", "xi");
+  k.report.packing_fraction = in.read_double_attribute("/packing", "packing_fraction");
+  k.report.coordination_number = in.read_double_attribute("/packing", "coordination_number");
+  k.report.time = in.read_double_attribute("/packing", "preparation_time");
+  k.report.source = path;
+  return k;
+}
+
+}  // namespace shakedown::dem

@@ -1,0 +1,857 @@
+#include "dem/scene.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <numbers>
+#include <optional>
+#include <span>
+#include <sstream>
+#include <string_view>
+#include <type_traits>
+#include <utility>
+
+#include "common/error.hpp"
+
+namespace shakedown::dem {
+
+namespace {
+
+// Stability limits, as the fraction dt / T of the shortest contact period T = 2π/ω, of an
+// undamped harmonic contact x'' = −ω² x. The constants returned are 0.9 × the true limit,
+// rounded down to 3 significant digits.
+//
+// Velocity Verlet: |trace| of the amplification matrix ≤ 2 gives ω dt ≤ 2 exactly, so the
+// true limit is 1/π = 0.31831; 0.9 × = 0.28648.
+constexpr double kVerletStableFactor = 0.286;
+// Gear's fifth-order predictor–corrector (6-value Nordsieck vector, Pascal predictor,
+// corrector {3/20, 251/360, 1, 11/18, 1/6, 1/60}): found numerically from the eigenvalues of
+// the 6×6 amplification matrix (Eigen, long double, scan in ω dt with step 1e-3 and bisection).
+// A parasitic root leaves the unit circle at ω dt = 0.840168, a true limit of 0.133717;
+// 0.9 × = 0.120345. Caveats found on the way (see tests/test_scene.cpp):
+//  * the principal root is weakly anti-damped at every step, |λ| − 1 ≈ 0.073 (ω dt)^8, so an
+//    undamped contact gains amplitude slowly at any dt (×1.9 in 10^5 steps at factor 0.05);
+//    the contact damping ν has to outweigh it, which it does for the paper's parameters;
+//  * with a velocity-proportional damping force the boundary moves in: damping ratio
+//    ζ = 0.05 → factor 0.104, ζ = 0.3 → 0.040, and ν dt ≳ 0.16 is unstable at any ω.
+//    This depends on ω and ν together, so only the run setup (which knows ω) can check it.
+constexpr double kGear5StableFactor = 0.120;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// How a key's reduced-unit default becomes its default in SI (units = "SI"): multiplied by
+/// the named combination of the scales λ, ρ, k_n. The three `*_scale` keys are the scales.
+enum class Dim {
+  none,
+  length_scale,
+  density_scale,
+  stress_scale,
+  stress,  // k_n
+  time,    // t_s = λ √(ρ/k_n)
+  rate,    // 1/t_s
+  rate2,   // 1/t_s²
+  mass,    // ρ λ² (2D: per unit thickness)
+};
+
+bool is_scale(Dim dim) {
+  return dim == Dim::length_scale || dim == Dim::density_scale || dim == Dim::stress_scale;
+}
+
+/// A key of the scene: its table ("" for the top level) and its name in that table.
+struct Key {
+  std::string_view table;
+  std::string_view name;
+};
+
+std::string full_name(Key key) {
+  return key.table.empty() ? std::string(key.name) : fmt::format("{}.{}", key.table, key.name);
+}
+
+/// Allowed interval of a numeric key and its dimension.
+struct Bounds {
+  double lo = -kInf;
+  double hi = kInf;
+  bool lo_open = false;
+  Dim dim = Dim::none;
+  std::string note;  // why the bound is what it is, when it depends on other keys
+
+  [[nodiscard]] bool contains(double v) const { return (lo_open ? v > lo : v >= lo) && v <= hi; }
+};
+
+Bounds closed(double lo, double hi, Dim dim = Dim::none) {
+  return {lo, hi, false, dim, {}};
+}
+Bounds at_least(double lo, Dim dim = Dim::none) {
+  return {lo, kInf, false, dim, {}};
+}
+Bounds above(double lo, Dim dim = Dim::none) {
+  return {lo, kInf, true, dim, {}};
+}
+Bounds above_up_to(double lo, double hi, Dim dim = Dim::none) {
+  return {lo, hi, true, dim, {}};
+}
+
+/// Shortest decimal text that reads back to the same double, always a TOML float ("1.0").
+std::string toml_double(double v) {
+  std::string text = fmt::format("{}", v);
+  if (text.find_first_of(".eEn") == std::string::npos) text += ".0";  // 'n': inf, nan
+  return text;
+}
+
+std::string number_text(double v) {
+  return fmt::format("{}", v);
+}
+
+std::string range_text(const Bounds& b) {
+  std::string text;
+  std::vector<std::string> remarks;
+  if (std::isfinite(b.lo) && std::isfinite(b.hi)) {
+    text = fmt::format("{} … {}", number_text(b.lo), number_text(b.hi));
+    if (b.lo_open) remarks.push_back(fmt::format("{} excluded", number_text(b.lo)));
+  } else if (std::isfinite(b.lo)) {
+    text = fmt::format("{} {}", b.lo_open ? ">" : "≥", number_text(b.lo));
+  } else if (std::isfinite(b.hi)) {
+    text = fmt::format("≤ {}", number_text(b.hi));
+  } else {
+    text = "any finite number";
+  }
+  if (!b.note.empty()) remarks.push_back(b.note);
+  if (!remarks.empty()) text += fmt::format(" ({})", fmt::join(remarks, "; "));
+  return text;
+}
+
+[[noreturn]] void throw_out_of_range(std::string_view source, Key key, std::string_view value,
+                                     const Bounds& b) {
+  throw Error(fmt::format("{}: {} = {} is out of range: allowed {}", source, full_name(key), value,
+                          range_text(b)));
+}
+
+// ---- enumerations ---------------------------------------------------------------------------
+
+template <class E>
+struct EnumName {
+  E value;
+  std::string_view name;
+};
+
+constexpr std::array<EnumName<UnitSystem>, 2> kUnitNames{
+    {{UnitSystem::reduced, "reduced"}, {UnitSystem::si, "SI"}}};
+constexpr std::array<EnumName<NormalLaw>, 2> kNormalLawNames{
+    {{NormalLaw::overlap_area, "overlap_area"}, {NormalLaw::linear, "linear"}}};
+constexpr std::array<EnumName<IntegratorKind>, 2> kIntegratorNames{
+    {{IntegratorKind::gear5, "gear5"}, {IntegratorKind::velocity_verlet, "velocity_verlet"}}};
+
+std::span<const EnumName<UnitSystem>> enum_names(UnitSystem) {
+  return kUnitNames;
+}
+std::span<const EnumName<NormalLaw>> enum_names(NormalLaw) {
+  return kNormalLawNames;
+}
+std::span<const EnumName<IntegratorKind>> enum_names(IntegratorKind) {
+  return kIntegratorNames;
+}
+
+template <class E>
+std::optional<std::string_view> name_of(E value) {
+  for (const auto& entry : enum_names(E{}))
+    if (entry.value == value) return entry.name;
+  return std::nullopt;
+}
+
+template <class E>
+std::string allowed_names(E) {
+  std::string text;
+  for (const auto& entry : enum_names(E{}))
+    text += fmt::format("{}\"{}\"", text.empty() ? "" : ", ", entry.name);
+  return text;
+}
+
+double stable_factor_or_nan(IntegratorKind integrator) {
+  if (!name_of(integrator)) return std::numeric_limits<double>::quiet_NaN();
+  return stable_time_step_factor(integrator);
+}
+
+// ---- the list of keys: one place for reading, scaling, validating and writing ---------------
+
+/// Calls `visit(key, field, bounds)` for every key of the scene, in the order they are
+/// written. `S` is Scene or const Scene. Bounds that depend on other keys (k_t, time step)
+/// are computed from the scene's current values, so the visit order matters: k_n before
+/// k_t, integrator before time_step_factor.
+template <class S, class Visitor>
+void for_each_key(S& s, Visitor&& visit) {
+  visit(Key{"", "units"}, s.units, Bounds{});
+
+  auto& g = s.grains;
+  visit(Key{"grains", "count"}, g.count, closed(2, 10'000'000));
+  visit(Key{"grains", "mean_radius"}, g.mean_radius, above(0, Dim::length_scale));
+  visit(Key{"grains", "radius_std_fraction"}, g.radius_std_fraction, closed(0, 0.5));
+  visit(Key{"grains", "truncation_sigmas"}, g.truncation_sigmas, closed(0.5, 5));
+  visit(Key{"grains", "density"}, g.density, above(0, Dim::density_scale));
+  visit(Key{"grains", "seed"}, g.seed, Bounds{});
+
+  auto& c = s.contact;
+  visit(Key{"contact", "normal_law"}, c.normal_law, Bounds{});
+  visit(Key{"contact", "k_n"}, c.k_n, above(0, Dim::stress_scale));
+  Bounds k_t = closed(0, 10 * c.k_n, Dim::stress);
+  k_t.note = fmt::format("upper bound k_n·10 with k_n = {}", number_text(c.k_n));
+  visit(Key{"contact", "k_t"}, c.k_t, k_t);
+  visit(Key{"contact", "friction"}, c.friction, closed(0, 10));
+  visit(Key{"contact", "damping_rate"}, c.damping_rate, at_least(0, Dim::rate));
+  visit(Key{"contact", "allow_attraction"}, c.allow_attraction, Bounds{});
+
+  auto& w = s.walls;
+  visit(Key{"walls", "mass"}, w.mass, at_least(0, Dim::mass));
+  visit(Key{"walls", "damping_rate"}, w.damping_rate, at_least(0, Dim::rate));
+
+  auto& p = s.preparation;
+  visit(Key{"preparation", "from_file"}, p.from_file, Bounds{});
+  visit(Key{"preparation", "initial_packing_fraction"}, p.initial_packing_fraction,
+        closed(0.05, 0.6));
+  visit(Key{"preparation", "g0"}, p.g0, at_least(0, Dim::rate2));
+  visit(Key{"preparation", "gf_over_g0"}, p.gf_over_g0, at_least(1));
+  visit(Key{"preparation", "field_period"}, p.field_period, above(0, Dim::time));
+  visit(Key{"preparation", "rest_kinetic_energy"}, p.rest_kinetic_energy, above(0));
+  visit(Key{"preparation", "stress_tolerance"}, p.stress_tolerance, above_up_to(0, 1));
+  visit(Key{"preparation", "max_time"}, p.max_time, above(0, Dim::time));
+
+  auto& l = s.loading;
+  visit(Key{"loading", "p0"}, l.p0, above(0, Dim::stress));
+  visit(Key{"loading", "amplitude"}, l.amplitude, closed(0, 100));
+  visit(Key{"loading", "period"}, l.period, above(0, Dim::time));
+  visit(Key{"loading", "cycles"}, l.cycles, closed(0, 10'000'000));
+  visit(Key{"loading", "collapse_strain"}, l.collapse_strain, above_up_to(0, 1));
+
+  auto& i = s.integration;
+  visit(Key{"integration", "integrator"}, i.integrator, Bounds{});
+  Bounds dt = above_up_to(0, stable_factor_or_nan(i.integrator));
+  dt.note = fmt::format("upper bound: stability limit of integrator {}",
+                        name_of(i.integrator).value_or("?"));
+  visit(Key{"integration", "time_step_factor"}, i.time_step_factor, dt);
+  visit(Key{"integration", "skin"}, i.skin, closed(0.01, 2));
+  visit(Key{"integration", "threads"}, i.threads, closed(1, 256));
+
+  auto& o = s.output;
+  visit(Key{"output", "samples_per_cycle"}, o.samples_per_cycle, closed(4, 100'000));
+  visit(Key{"output", "snapshot_every_cycles"}, o.snapshot_every_cycles, closed(0, 10'000'000));
+  visit(Key{"output", "energy_ledger"}, o.energy_ledger, Bounds{});
+  visit(Key{"output", "progress_seconds"}, o.progress_seconds, above(0));
+}
+
+/// The allowed tables and keys, collected once from for_each_key.
+struct Schema {
+  struct Entry {
+    std::string name;
+    bool is_string = false;  // string or enum: an override may give it unquoted
+  };
+  std::vector<std::string> tables;                              // in file order
+  std::map<std::string, std::vector<Entry>, std::less<>> keys;  // "" = top level
+
+  static const Schema& get() {
+    static const Schema schema = [] {
+      Schema s;
+      Scene dummy;
+      for_each_key(dummy, [&s](Key key, const auto& field, const Bounds&) {
+        using T = std::remove_cvref_t<decltype(field)>;
+        const std::string table(key.table);
+        if (!table.empty() && std::find(s.tables.begin(), s.tables.end(), table) == s.tables.end())
+          s.tables.push_back(table);
+        s.keys[table].push_back(
+            {std::string(key.name), std::is_same_v<T, std::string> || std::is_enum_v<T>});
+      });
+      return s;
+    }();
+    return schema;
+  }
+
+  [[nodiscard]] bool has_table(std::string_view table) const {
+    return std::find(tables.begin(), tables.end(), table) != tables.end();
+  }
+  [[nodiscard]] const Entry* find(std::string_view table, std::string_view name) const {
+    const auto it = keys.find(table);
+    if (it == keys.end()) return nullptr;
+    for (const Entry& e : it->second)
+      if (e.name == name) return &e;
+    return nullptr;
+  }
+  [[nodiscard]] std::string key_list(std::string_view table) const {
+    std::string text;
+    for (const Entry& e : keys.find(table)->second)
+      text += fmt::format("{}{}", text.empty() ? "" : ", ", e.name);
+    return text;
+  }
+  [[nodiscard]] std::string table_list() const {
+    std::string text;
+    for (const std::string& t : tables) text += fmt::format("{}[{}]", text.empty() ? "" : ", ", t);
+    return text;
+  }
+};
+
+// Levenshtein distance, for "did you mean" hints on misspelt keys.
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t above_cell = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above_cell;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string suggestion(std::string_view word, const std::vector<std::string>& candidates) {
+  std::string best;
+  std::size_t best_distance = std::max<std::size_t>(2, word.size() / 3) + 1;
+  for (const std::string& c : candidates) {
+    const std::size_t d = edit_distance(word, c);
+    if (d < best_distance) {
+      best_distance = d;
+      best = c;
+    }
+  }
+  return best.empty() ? "" : fmt::format(" (did you mean {}?)", best);
+}
+
+std::vector<std::string> names_in(const std::vector<Schema::Entry>& entries) {
+  std::vector<std::string> names;
+  for (const auto& e : entries) names.push_back(e.name);
+  return names;
+}
+
+// ---- reading --------------------------------------------------------------------------------
+
+std::string position(std::string_view source, const toml::source_region& region) {
+  if (region.begin.line == 0) return std::string(source);
+  return fmt::format("{}:{}:{}", source, region.begin.line, region.begin.column);
+}
+
+std::string_view type_phrase(toml::node_type type) {
+  switch (type) {
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a floating-point number";
+    case toml::node_type::boolean:
+      return "a boolean";
+    case toml::node_type::date:
+      return "a date";
+    case toml::node_type::time:
+      return "a time";
+    case toml::node_type::date_time:
+      return "a date-time";
+    default:
+      return "nothing";
+  }
+}
+
+std::string found_phrase(const toml::node& node) {
+  std::string text(type_phrase(node.type()));
+  if (const auto* v = node.as_integer()) text += fmt::format(" ({})", v->get());
+  if (const auto* v = node.as_floating_point()) text += fmt::format(" ({})", toml_double(v->get()));
+  if (const auto* v = node.as_boolean()) text += v->get() ? " (true)" : " (false)";
+  if (const auto* v = node.as_string()) text += fmt::format(" (\"{}\")", v->get());
+  return text;
+}
+
+/// Rejects unknown tables and keys and sections that are not tables.
+void check_structure(const toml::table& root, std::string_view source) {
+  const Schema& schema = Schema::get();
+  for (const auto& [key, node] : root) {
+    const std::string_view name = key.str();
+    if (schema.find("", name)) continue;  // top-level keys (units) are type-checked on reading
+    if (!schema.has_table(name)) {
+      std::vector<std::string> candidates = schema.tables;
+      for (const auto& e : schema.keys.find("")->second) candidates.push_back(e.name);
+      throw Error(
+          fmt::format("{}: unknown {} {}; allowed: the top-level key {} and the tables {}{}",
+                      position(source, key.source()), node.is_table() ? "table" : "top-level key",
+                      node.is_table() ? fmt::format("[{}]", name) : std::string(name),
+                      schema.key_list(""), schema.table_list(), suggestion(name, candidates)));
+    }
+    const toml::table* table = node.as_table();
+    if (table == nullptr) {
+      throw Error(fmt::format("{}: {} must be a table ([{}]), found {}",
+                              position(source, key.source()), name, name, found_phrase(node)));
+    }
+    for (const auto& [sub_key, sub_node] : *table) {
+      if (schema.find(name, sub_key.str())) continue;
+      const auto& entries = schema.keys.find(name)->second;
+      throw Error(fmt::format("{}: unknown key {}.{}; allowed keys of [{}]: {}{}",
+                              position(source, sub_key.source()), name, sub_key.str(), name,
+                              schema.key_list(name), suggestion(sub_key.str(), names_in(entries))));
+    }
+  }
+}
+
+/// Reads the keys present in a parsed table into a Scene, checking their TOML types.
+class Reader {
+ public:
+  Reader(const toml::table& root, std::string_view source,
+         const std::map<std::string, std::string>& overrides, bool only_units_and_scales)
+      : root_(root),
+        source_(source),
+        overrides_(overrides),
+        only_units_and_scales_(only_units_and_scales) {}
+
+  template <class T>
+  void operator()(Key key, T& field, const Bounds& bounds) {
+    if (only_units_and_scales_ && !key.table.empty() && !is_scale(bounds.dim)) return;
+    const toml::table* table = key.table.empty() ? &root_ : root_.get_as<toml::table>(key.table);
+    if (table == nullptr) return;
+    const toml::node* node = table->get(key.name);
+    if (node == nullptr) return;
+    read(key, *node, field, bounds);
+  }
+
+ private:
+  [[noreturn]] void wrong_type(Key key, const toml::node& node, std::string_view expected) const {
+    throw Error(fmt::format("{}: {} must be {}, found {}", where(key, node), full_name(key),
+                            expected, found_phrase(node)));
+  }
+
+  // "file:line:column", or "file, override "k=v"" for a value that came from an override.
+  [[nodiscard]] std::string where(Key key, const toml::node& node) const {
+    const auto it = overrides_.find(full_name(key));
+    if (it != overrides_.end()) return fmt::format("{}, override \"{}\"", source_, it->second);
+    return position(source_, node.source());
+  }
+
+  void read(Key key, const toml::node& node, int& field, const Bounds& bounds) const {
+    const auto* value = node.as_integer();
+    if (value == nullptr) wrong_type(key, node, "an integer");
+    // Checked here, before narrowing to int; validate() checks the same bounds again.
+    const std::int64_t v = value->get();
+    if (!bounds.contains(static_cast<double>(v)))
+      throw_out_of_range(source_, key, std::to_string(v), bounds);
+    field = static_cast<int>(v);
+  }
+
+  void read(Key key, const toml::node& node, std::uint64_t& field, const Bounds&) const {
+    const auto* value = node.as_integer();
+    if (value == nullptr) wrong_type(key, node, "a non-negative integer");
+    if (value->get() < 0) {
+      throw_out_of_range(source_, key, std::to_string(value->get()),
+                         closed(0, static_cast<double>(std::numeric_limits<std::int64_t>::max())));
+    }
+    field = static_cast<std::uint64_t>(value->get());
+  }
+
+  void read(Key key, const toml::node& node, double& field, const Bounds&) const {
+    if (const auto* v = node.as_floating_point())
+      field = v->get();
+    else if (const auto* i = node.as_integer())
+      field = static_cast<double>(i->get());
+    else
+      wrong_type(key, node, "a number (integer or floating-point)");
+  }
+
+  void read(Key key, const toml::node& node, bool& field, const Bounds&) const {
+    const auto* value = node.as_boolean();
+    if (value == nullptr) wrong_type(key, node, "a boolean (true or false)");
+    field = value->get();
+  }
+
+  void read(Key key, const toml::node& node, std::string& field, const Bounds&) const {
+    const auto* value = node.as_string();
+    if (value == nullptr) wrong_type(key, node, "a string");
+    field = value->get();
+  }
+
+  template <class E>
+  requires std::is_enum_v<E>
+  void read(Key key, const toml::node& node, E& field, const Bounds&) const {
+    const auto* value = node.as_string();
+    if (value == nullptr)
+      wrong_type(key, node, fmt::format("a string, one of {}", allowed_names(E{})));
+    for (const auto& entry : enum_names(E{})) {
+      if (entry.name == value->get()) {
+        field = entry.value;
+        return;
+      }
+    }
+    throw Error(fmt::format("{}: {} = \"{}\" is not allowed: allowed values are {}",
+                            where(key, node), full_name(key), value->get(), allowed_names(E{})));
+  }
+
+  const toml::table& root_;
+  std::string_view source_;
+  const std::map<std::string, std::string>& overrides_;
+  bool only_units_and_scales_;
+};
+
+/// Multiplies every dimensional key by its scale: reduced-unit defaults → SI defaults.
+void scale_defaults_to_si(Scene& s) {
+  const double length = s.grains.mean_radius;
+  const double stress = s.contact.k_n;
+  const double time = s.time_scale();
+  const double mass = s.grains.density * length * length;
+  if (!(std::isfinite(time) && time > 0 && std::isfinite(mass) && mass > 0)) return;  // validate
+  for_each_key(s, [&](Key, auto& field, const Bounds& bounds) {
+    if constexpr (std::is_same_v<std::remove_cvref_t<decltype(field)>, double>) {
+      switch (bounds.dim) {
+        case Dim::stress:
+          field *= stress;
+          break;
+        case Dim::time:
+          field *= time;
+          break;
+        case Dim::rate:
+          field /= time;
+          break;
+        case Dim::rate2:
+          field /= time * time;
+          break;
+        case Dim::mass:
+          field *= mass;
+          break;
+        default:
+          break;
+      }
+    }
+  });
+}
+
+std::string_view trim(std::string_view text) {
+  const auto first = text.find_first_not_of(" \t\r\n");
+  if (first == std::string_view::npos) return {};
+  const auto last = text.find_last_not_of(" \t\r\n");
+  return text.substr(first, last - first + 1);
+}
+
+/// Applies one "section.key=value" override to the parsed file; returns the full key name.
+std::string apply_override(toml::table& root, const std::string& text, std::string_view source) {
+  const Schema& schema = Schema::get();
+  const auto malformed = [&](std::string_view why) {
+    return Error(
+        fmt::format("{}: override \"{}\" is malformed: {}; write section.key=value, "
+                    "e.g. loading.cycles=5 or contact.normal_law=linear",
+                    source, text, why));
+  };
+  const auto equals = text.find('=');
+  if (equals == std::string::npos) throw malformed("no '='");
+  const std::string_view path = trim(std::string_view(text).substr(0, equals));
+  const std::string_view value_text = trim(std::string_view(text).substr(equals + 1));
+  if (path.empty()) throw malformed("no key before '='");
+  if (value_text.empty()) throw malformed("no value after '='");
+
+  std::string_view table_name;
+  std::string_view key_name = path;
+  if (const auto dot = path.find('.'); dot != std::string_view::npos) {
+    table_name = path.substr(0, dot);
+    key_name = path.substr(dot + 1);
+    if (key_name.find('.') != std::string_view::npos || table_name.empty() || key_name.empty())
+      throw malformed(fmt::format("key \"{}\" is not of the form section.key", path));
+  }
+  if (!table_name.empty() && !schema.has_table(table_name)) {
+    throw Error(fmt::format("{}: override \"{}\": unknown table [{}]; allowed tables: {}{}", source,
+                            text, table_name, schema.table_list(),
+                            suggestion(table_name, schema.tables)));
+  }
+  const Schema::Entry* entry = schema.find(table_name, key_name);
+  if (entry == nullptr) {
+    const auto& entries = schema.keys.find(table_name)->second;
+    throw Error(fmt::format(
+        "{}: override \"{}\": unknown key {}; allowed keys{}: {}{}", source, text, path,
+        table_name.empty() ? std::string(" at the top level") : fmt::format(" of [{}]", table_name),
+        schema.key_list(table_name), suggestion(key_name, names_in(entries))));
+  }
+
+  toml::table* table = &root;
+  if (!table_name.empty()) {
+    if (toml::node* section = root.get(table_name)) {
+      table = section->as_table();
+      if (table == nullptr) {
+        throw Error(fmt::format("{}: override \"{}\": {} is not a table in the scene file", source,
+                                text, table_name));
+      }
+    } else {
+      root.insert(table_name, toml::table{});
+      table = root.get_as<toml::table>(table_name);
+    }
+  }
+
+  // String keys (enums, paths) may be given unquoted, as on a command line.
+  const bool quoted = value_text.front() == '"' || value_text.front() == '\'';
+  if (entry->is_string && !quoted) {
+    table->insert_or_assign(key_name, std::string(value_text));
+  } else {
+    toml::table parsed;
+    try {
+      const std::string document = fmt::format("value = {}", value_text);
+      parsed = toml::parse(std::string_view(document), std::string_view("override"));
+    } catch (const toml::parse_error& e) {
+      throw Error(
+          fmt::format("{}: override \"{}\": {} is not a TOML value ({}); quote strings "
+                      "as in the file, e.g. key=\"text\"",
+                      source, text, value_text, e.description()));
+    }
+    if (parsed.size() != 1 || !parsed.contains("value"))
+      throw malformed(fmt::format("\"{}\" is more than one value", value_text));
+    table->insert_or_assign(key_name, *parsed.get("value"));
+  }
+  return std::string(path);
+}
+
+Scene convert(const toml::table& root, const std::string& source_name, std::string_view source,
+              const std::map<std::string, std::string>& overrides) {
+  check_structure(root, source);
+  Scene scene;
+  scene.source = source_name;
+
+  // First the unit system and the three scales, which set the defaults of everything else.
+  for_each_key(scene, Reader(root, source, overrides, true));
+  if (scene.units == UnitSystem::si) {
+    scene.grains.mean_radius = 1e-3;                             // 1 mm
+    scene.grains.density = 2650;                                 // quartz, kg/m³
+    scene.contact.k_n = 2e6;                                     // the paper's 2 MPa
+    for_each_key(scene, Reader(root, source, overrides, true));  // the file's scales win
+    scale_defaults_to_si(scene);
+  }
+  // Then every key the file gives (the scales again, harmlessly).
+  for_each_key(scene, Reader(root, source, overrides, false));
+  validate(scene);
+  return scene;
+}
+
+// ---- validating -----------------------------------------------------------------------------
+
+class Validator {
+ public:
+  explicit Validator(const Scene& scene)
+      : scene_(scene), source_(scene.source.empty() ? "scene" : scene.source) {}
+
+  void operator()(Key key, const double& value, const Bounds& bounds) const {
+    if (is_scale(bounds.dim) && scene_.units == UnitSystem::reduced && value != 1.0) {
+      throw Error(fmt::format(
+          "{}: {} = {} is not allowed: units = \"reduced\" fixes {} = 1 (the unit of {}); use "
+          "units = \"SI\" to give the scales grains.mean_radius [m], grains.density [kg/m³] and "
+          "contact.k_n [Pa]",
+          source_, full_name(key), number_text(value), full_name(key),
+          bounds.dim == Dim::length_scale    ? "length"
+          : bounds.dim == Dim::density_scale ? "density"
+                                             : "stress"));
+    }
+    if (!std::isfinite(value)) {
+      throw Error(fmt::format("{}: {} = {} is not a finite number: allowed {}", source_,
+                              full_name(key), number_text(value), range_text(bounds)));
+    }
+    if (!bounds.contains(value)) throw_out_of_range(source_, key, number_text(value), bounds);
+  }
+
+  void operator()(Key key, const int& value, const Bounds& bounds) const {
+    if (!bounds.contains(value)) throw_out_of_range(source_, key, std::to_string(value), bounds);
+  }
+
+  void operator()(Key key, const std::uint64_t& value, const Bounds&) const {
+    // TOML integers are signed 64-bit: a larger seed could not be written to a scene file.
+    constexpr auto max = static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max());
+    if (value > max) {
+      throw Error(
+          fmt::format("{}: {} = {} is out of range: allowed 0 … {} (TOML integers are "
+                      "signed 64-bit)",
+                      source_, full_name(key), value, max));
+    }
+  }
+
+  void operator()(Key, const bool&, const Bounds&) const {}
+  void operator()(Key, const std::string&, const Bounds&) const {}
+
+  template <class E>
+  requires std::is_enum_v<E>
+  void operator()(Key key, const E& value, const Bounds&) const {
+    if (!name_of(value)) {
+      throw Error(fmt::format("{}: {} has an invalid value ({}): allowed values are {}", source_,
+                              full_name(key), static_cast<long long>(value), allowed_names(E{})));
+    }
+  }
+
+ private:
+  const Scene& scene_;
+  std::string source_;
+};
+
+// ---- writing --------------------------------------------------------------------------------
+
+std::string toml_string(std::string_view text) {
+  std::string out = "\"";
+  for (const char ch : text) {
+    const auto byte = static_cast<unsigned char>(ch);
+    if (ch == '"') {
+      out += "\\\"";
+    } else if (ch == '\\') {
+      out += "\\\\";
+    } else if (byte < 0x20 || byte == 0x7f) {
+      out += fmt::format("\\u{:04X}", byte);
+    } else {
+      out += ch;
+    }
+  }
+  return out + "\"";
+}
+
+class Writer {
+ public:
+  explicit Writer(const Scene& scene) : scene_(scene) {
+    std::string source = scene.source.empty() ? "(built in code)" : scene.source;
+    std::replace_if(
+        source.begin(), source.end(), [](char c) { return c == '\n' || c == '\r'; }, ' ');
+    text_ = fmt::format(
+        "# shakedown scene, resolved: every key, defaults filled in\n# source: {}\n", source);
+  }
+
+  void operator()(Key key, const double& value, const Bounds& bounds) {
+    line(key, toml_double(value), unit_label(bounds.dim));
+  }
+  void operator()(Key key, const int& value, const Bounds&) {
+    line(key, std::to_string(value), "");
+  }
+  void operator()(Key key, const std::uint64_t& value, const Bounds&) {
+    line(key, std::to_string(value), "");
+  }
+  void operator()(Key key, const bool& value, const Bounds&) {
+    line(key, value ? "true" : "false", "");
+  }
+  void operator()(Key key, const std::string& value, const Bounds&) {
+    line(key, toml_string(value), "");
+  }
+  template <class E>
+  requires std::is_enum_v<E>
+  void operator()(Key key, const E& value, const Bounds&) {
+    // An invalid enum value is written as its number, so that reading it back fails loudly.
+    const auto name = name_of(value);
+    line(key, name ? toml_string(*name) : std::to_string(static_cast<long long>(value)), "");
+  }
+
+  [[nodiscard]] std::string text() const { return text_; }
+
+ private:
+  void line(Key key, const std::string& value, const std::string& unit) {
+    if (key.table != table_) {
+      text_ += fmt::format("\n[{}]\n", key.table);
+      table_ = key.table;
+    }
+    text_ += fmt::format("{} = {}", key.name, value);
+    if (!unit.empty()) text_ += fmt::format("  # [{}]", unit);
+    text_ += '\n';
+  }
+
+  [[nodiscard]] std::string unit_label(Dim dim) const {
+    const bool si = scene_.units == UnitSystem::si;
+    switch (dim) {
+      case Dim::length_scale:
+        return scene_.length_unit();
+      case Dim::density_scale:
+        return si ? "kg/m^3" : "rho";
+      case Dim::stress_scale:
+      case Dim::stress:
+        return scene_.stress_unit();
+      case Dim::time:
+        return scene_.time_unit();
+      case Dim::rate:
+        return "1/" + scene_.time_unit();
+      case Dim::rate2:
+        return "1/" + scene_.time_unit() + "^2";
+      case Dim::mass:
+        return si ? "kg/m" : "rho*lambda^2";
+      default:
+        return "";
+    }
+  }
+
+  const Scene& scene_;
+  std::string text_;
+  std::string_view table_;
+};
+
+}  // namespace
+
+// ---- public functions -----------------------------------------------------------------------
+
+double Scene::time_scale() const {
+  return grains.mean_radius * std::sqrt(grains.density / contact.k_n);
+}
+
+std::string Scene::stress_unit() const {
+  return units == UnitSystem::si ? "Pa" : "k_n";
+}
+std::string Scene::length_unit() const {
+  return units == UnitSystem::si ? "m" : "lambda";
+}
+std::string Scene::time_unit() const {
+  return units == UnitSystem::si ? "s" : "t_s";
+}
+std::string Scene::energy_unit() const {
+  return units == UnitSystem::si ? "J/m" : "k_n*lambda^2";
+}
+
+double stable_time_step_factor(IntegratorKind integrator) {
+  switch (integrator) {
+    case IntegratorKind::gear5:
+      return kGear5StableFactor;
+    case IntegratorKind::velocity_verlet:
+      return kVerletStableFactor;
+  }
+  throw Error(fmt::format("stable_time_step_factor: unknown integrator ({})",
+                          static_cast<int>(integrator)));
+}
+
+Scene read_scene(const std::string& path, const std::vector<std::string>& overrides) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw Error(fmt::format("cannot read scene file {}: it is a directory", path));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    throw Error(
+        fmt::format("cannot read scene file {}: {}", path,
+                    std::filesystem::exists(path, ec) ? "permission denied" : "no such file"));
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw Error(fmt::format("cannot read scene file {}: read error", path));
+  return parse_scene(text.str(), path, overrides);
+}
+
+Scene parse_scene(const std::string& toml_text, const std::string& source_name,
+                  const std::vector<std::string>& overrides) {
+  const std::string source = source_name.empty() ? "scene" : source_name;
+  toml::table root;
+  try {
+    root = toml::parse(std::string_view(toml_text), std::string_view(source));
+  } catch (const toml::parse_error& e) {
+    throw Error(fmt::format("{}:{}:{}: TOML syntax error: {}", source, e.source().begin.line,
+                            e.source().begin.column, e.description()));
+  }
+  std::map<std::string, std::string> applied;  // full key → the override that set it
+  for (const std::string& text : overrides) applied[apply_override(root, text, source)] = text;
+  return convert(root, source_name, source, applied);
+}
+
+void validate(const Scene& scene) {
+  for_each_key(scene, Validator(scene));
+}
+
+std::string to_toml(const Scene& scene) {
+  Writer writer(scene);
+  for_each_key(scene, writer);
+  return writer.text();
+}
+
+}  // namespace shakedown::dem

@@ -1,0 +1,90 @@
+#include "dem/sweep.hpp"
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "common/error.hpp"
+
+namespace shakedown::dem {
+
+std::vector<SweepRun> run_sweep(
+    const Scene& scene, const Packing& packing, const std::vector<double>& amplitudes,
+    const std::string& folder, int jobs, bool csv,
+    const std::function<void(std::size_t, const CycleProgress&)>& progress,
+    const std::atomic<bool>* interrupt) {
+  require(!amplitudes.empty(), "dem sweep: no amplitudes given");
+  std::filesystem::create_directories(folder);
+  std::vector<SweepRun> runs(amplitudes.size());
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr first_error;
+  std::mutex error_mutex;
+  auto worker = [&]() {
+    for (std::size_t k = next++; k < runs.size(); k = next++) {
+      try {
+        Scene s = scene;
+        s.loading.amplitude = amplitudes[k];
+        s.integration.threads = 1;
+        validate(s);
+        System system = system_from_packing(s, packing);
+        RunOptions options;
+        options.interrupt = interrupt;
+        if (progress) options.progress = [&, k](const CycleProgress& p) { progress(k, p); };
+        runs[k].amplitude = amplitudes[k];
+        runs[k].result = run_cyclic_test(system, s, options);
+        runs[k].result.preparation = packing.report;
+        runs[k].output =
+            (std::filesystem::path(folder) / fmt::format("dem_amp_{:.6g}.h5", amplitudes[k]))
+                .string();
+        write_run(runs[k].output, s, runs[k].result);
+        if (csv) write_run_csv(runs[k].output, runs[k].result);
+      } catch (...) {
+        std::lock_guard lock(error_mutex);
+        if (!first_error) first_error = std::current_exception();
+      }
+    }
+  };
+  const int n_threads = std::max(1, std::min<int>(jobs, static_cast<int>(runs.size())));
+  std::vector<std::thread> pool;
+  for (int t = 0; t < n_threads; ++t) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  if (first_error) std::rethrow_exception(first_error);
+  return runs;
+}
+
+Table sweep_summary(const std::vector<SweepRun>& runs) {
+  Table t("sweep", "one row per load amplitude of a DEM sweep");
+  t.add_column("amplitude", "1", "relative load amplitude Delta sigma");
+  t.add_column("cycles_done", "1", "cycles completed");
+  t.add_column("gamma_final", "1", "permanent deviatoric strain after the last cycle");
+  t.add_column("rate_late", "1", "mean dgamma/dN over the last quarter of the cycles");
+  t.add_column("eps_v_final", "1", "permanent volumetric strain after the last cycle");
+  t.add_column("Lambda_final", "1", "scaled dissipation of the last cycle");
+  t.add_column("sliding_fraction_max", "1", "max n_s over all cycles");
+  t.add_column("complete", "1", "1 if all cycles ran");
+  t.add_column("collapsed", "1", "1 if stopped as incremental collapse");
+  for (const SweepRun& r : runs) {
+    const Table& c = r.result.cycles;
+    const std::size_t n = c.rows();
+    double gamma = NAN, rate = NAN, epsv = NAN, lambda = NAN, ns = 0.0;
+    if (n > 0) {
+      gamma = c.values("gamma").back();
+      epsv = c.values("eps_v").back();
+      lambda = c.values("Lambda").back();
+      const std::size_t from = n - std::max<std::size_t>(1, n / 4);
+      rate = 0.0;
+      for (std::size_t k = from; k < n; ++k) rate += c.values("dgamma_dN")[k];
+      rate /= static_cast<double>(n - from);
+      for (double v : c.values("sliding_fraction_max")) ns = std::max(ns, v);
+    }
+    t.append_row({r.amplitude, static_cast<double>(r.result.cycles_done), gamma, rate, epsv, lambda,
+                  ns, r.result.complete ? 1.0 : 0.0, r.result.collapsed ? 1.0 : 0.0});
+  }
+  return t;
+}
+
+}  // namespace shakedown::dem

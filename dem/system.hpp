@@ -1,0 +1,182 @@
+#pragma once
+/// @file
+/// The DEM state and its time step: polydisperse disks in a box of four frictionless
+/// walls (left and bottom fixed at x = 0 and y = 0, right and top moving under the applied
+/// stresses), contact forces of MODEL.md §2.1, and the two integrators.
+///
+/// Data layout: structure of arrays (one std::vector<double> per quantity), particles in
+/// spatial (cell) order. The contacts live on a Verlet neighbour list (half list, i < j,
+/// rows sorted by j) built with a cell grid in O(N) and rebuilt only when some disk has
+/// moved more than half the skin. Each step computes one force per pair into per-pair
+/// arrays and then gathers them per particle, so the trajectory does not depend on the
+/// number of threads. The physics (normal law, friction, integrator, field, ledger) is
+/// chosen once, at construction, as a template instantiation of the step.
+///
+/// Units are those of the scene; compression positive; the tangent is t = z × n with
+/// n pointing from j to i; torques and angular velocities are about +z.
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "dem/scene.hpp"
+
+namespace shakedown::dem {
+
+/// Disks, structure of arrays. Rotation angle is not tracked (no physics depends on it).
+struct Particles {
+  std::vector<double> x, y;        ///< centre [length]
+  std::vector<double> vx, vy, w;   ///< velocity [length/time], angular velocity [1/time]
+  std::vector<double> ax, ay, aw;  ///< accelerations of the last step
+  /// Gear higher derivatives: 3rd, 4th, 5th time derivative of x, y and (2nd..4th of) w.
+  std::vector<double> bx, by, bw, cx, cy, cw, ex, ey, ew;
+  std::vector<double> radius, inv_radius, mass, inv_mass, inv_inertia;
+  std::vector<std::int64_t> id;  ///< index in the order the disks were generated
+  [[nodiscard]] std::size_t size() const noexcept { return x.size(); }
+};
+
+/// One moving wall (right: normal x; top: normal y). Position = origin + displacement,
+/// kept apart so that strains of 1e-10 are resolved without cancellation.
+struct MovingWall {
+  double origin = 0.0;        ///< position at the strain reference [length]
+  double displacement = 0.0;  ///< position − origin [length]
+  double v = 0.0, a = 0.0, b = 0.0, c = 0.0, e = 0.0;  ///< velocity and Gear derivatives
+  double mass = 1.0;
+  double contact_force = 0.0;  ///< force from the disks on the wall, along +normal, last step
+  [[nodiscard]] double position() const noexcept { return origin + displacement; }
+};
+
+/// Per-pair contact state on the neighbour list.
+struct PairList {
+  std::vector<std::int32_t> first, second;  ///< i < j, rows of equal i contiguous
+  std::vector<std::int64_t> row_start;  ///< size N+1: pairs of i are row_start[i]…row_start[i+1]
+  std::vector<std::int64_t> as_second_start;  ///< size N+1, CSR of pairs where j is `second`
+  std::vector<std::int64_t> as_second;        ///< pair indices
+  std::vector<double> xi;                     ///< tangential spring elongation ξ [length]
+  std::vector<double> damping;                ///< ν m_i m_j / (m_i + m_j) of the pair [mass/time]
+  std::vector<std::uint8_t> touching;         ///< 1 if the disks overlapped at the last step
+  std::vector<double> fx, fy;                 ///< force on `first` from `second`, last step
+  std::vector<double> ft;                     ///< total tangential force component along t
+  [[nodiscard]] std::size_t size() const noexcept { return first.size(); }
+};
+
+/// Running sums of energy flows [energy/thickness] since the system was created.
+struct EnergyLedger {
+  double wall_work = 0.0;               ///< work of the applied stresses on the moving walls
+  double frictional_dissipation = 0.0;  ///< Coulomb sliding + spring energy lost at opening
+  double viscous_dissipation = 0.0;     ///< contact and wall damping
+};
+
+/// Counters of the last step, and since the last reset_counters().
+struct StepCounters {
+  std::int64_t contacts = 0;          ///< disk–disk contacts in the last step
+  std::int64_t sliding = 0;           ///< of which at the Coulomb limit
+  std::int64_t made = 0, broken = 0;  ///< contacts created / opened since reset
+  double max_sliding_fraction = 0.0;  ///< max over steps since reset of sliding / contacts
+  std::int64_t list_builds = 0;       ///< neighbour-list rebuilds since creation
+};
+
+/// Derived constants of a scene, printed at start-up.
+struct TimeStepInfo {
+  double shortest_period = 0.0;  ///< 2π / ω_max over all contacts and walls [time]
+  double dt = 0.0;               ///< time step actually used [time]
+  double factor = 0.0;           ///< dt / shortest_period
+};
+
+/// Shortest contact period of a population of radii with the scene's laws (see .cpp).
+double shortest_contact_period(const Scene& scene, double r_min, double wall_mass);
+
+/// The DEM system: state, contact list, applied loads and one time step.
+class System {
+ public:
+  /// Takes the particles (positions, radii; velocities may be zero) and the wall box
+  /// [0, width] × [0, height]. `dt` must be ≤ the scene's derived step.
+  System(const Scene& scene, Particles particles, double width, double height, double dt);
+
+  /// Applied wall stresses σ_1 (on the right wall) and σ_2 (on the top wall) as functions
+  /// of time [stress].
+  std::function<double(double)> sigma1_of_t, sigma2_of_t;
+  /// Central-field strength g(t) [1/time²]; empty = no field (the step then pays nothing).
+  std::function<double(double)> field_of_t;
+
+  /// Advances `steps` steps; after each, `after_step` (if given) is called and may stop
+  /// the advance early by returning false. Returns the number of steps taken. Throws
+  /// NumericalFailure (with time, particle or pair, and a remedy) on NaN, a disk centre
+  /// inside another disk, a disk outside the walls, or a wall box that collapsed or blew up.
+  /// Subnormal numbers are flushed to zero while it runs (see system.cpp).
+  std::int64_t advance(std::int64_t steps, const std::function<bool()>& after_step = {});
+
+  /// Restores tangential springs saved with a packing: for each saved pair (rows of the
+  /// particle arrays) that is on the current neighbour list, ξ and the contact flag.
+  void restore_springs(const std::vector<std::int64_t>& first,
+                       const std::vector<std::int64_t>& second,
+                       const std::vector<std::int64_t>& touching, const std::vector<double>& xi);
+
+  /// Sets the strain reference to the current wall positions (L_x0, L_y0).
+  void set_reference();
+
+  [[nodiscard]] double time() const noexcept { return time_; }
+  [[nodiscard]] double dt() const noexcept { return dt_; }
+  [[nodiscard]] double width() const noexcept { return right_.position(); }
+  [[nodiscard]] double height() const noexcept { return top_.position(); }
+  [[nodiscard]] double width0() const noexcept { return right_.origin; }
+  [[nodiscard]] double height0() const noexcept { return top_.origin; }
+  /// ε_1 = (L_x0 − L_x)/L_x0 and ε_2, from the displacements (no cancellation).
+  [[nodiscard]] double strain1() const noexcept { return -right_.displacement / right_.origin; }
+  [[nodiscard]] double strain2() const noexcept { return -top_.displacement / top_.origin; }
+  [[nodiscard]] const MovingWall& right_wall() const noexcept { return right_; }
+  [[nodiscard]] const MovingWall& top_wall() const noexcept { return top_; }
+
+  [[nodiscard]] const Particles& particles() const noexcept { return p_; }
+  [[nodiscard]] Particles& particles() noexcept { return p_; }
+  [[nodiscard]] const PairList& pairs() const noexcept { return pairs_; }
+  [[nodiscard]] const EnergyLedger& ledger() const noexcept { return ledger_; }
+  [[nodiscard]] const StepCounters& counters() const noexcept { return counters_; }
+  void reset_counters();
+
+  // Diagnostics, computed on request only (not in the step).
+  /// Kinetic energy of disks (translation + rotation) and moving walls [energy/thickness].
+  [[nodiscard]] double kinetic_energy() const;
+  /// Elastic energy in disk–disk normal and tangential springs and disk–wall contacts.
+  [[nodiscard]] double elastic_energy() const;
+  /// Love–Weber stress from all contacts (disk–disk and disk–wall), compression positive,
+  /// over the wall box area: {σ_xx, σ_yy, σ_xy (symmetric part)} [stress].
+  [[nodiscard]] std::array<double, 3> internal_stress() const;
+  /// Disk area / wall-box area.
+  [[nodiscard]] double packing_fraction() const;
+  /// Mean contacts per disk, 2 C / N over disk–disk contacts plus disk–wall contacts/N.
+  [[nodiscard]] double coordination_number() const;
+  /// Number of disks touching a wall.
+  [[nodiscard]] std::int64_t wall_contacts() const;
+
+  [[nodiscard]] const Scene& scene() const noexcept { return scene_; }
+
+ private:
+  template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
+  void step_impl();
+  void build_neighbour_list();
+  void check_failure();
+
+  Scene scene_;
+  Particles p_;
+  PairList pairs_;
+  MovingWall right_, top_;
+  EnergyLedger ledger_;
+  StepCounters counters_;
+  double time_ = 0.0;
+  double dt_ = 0.0;
+  double skin_ = 0.0;
+  double cutoff_extra_ = 0.0;
+  double sigma1_ = 0.0, sigma2_ = 0.0;  ///< applied stresses used in the last step
+  std::vector<double> x_at_build_, y_at_build_;
+  double max_radius_ = 0.0;
+  void (System::*step_)() = nullptr;
+
+  // Failure flags set inside the parallel loops, examined after each step.
+  std::int64_t failed_pair_ = -1, failed_particle_ = -1;
+  int failure_kind_ = 0;
+};
+
+}  // namespace shakedown::dem

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package that shakedown's build, tests and benchmarks need.
+# Safe to run again: apt-get skips what is already installed.
+#   scripts/install-deps.sh          build + tests
+#   scripts/install-deps.sh --peers  also the DEM codes used by bench/peer (LAMMPS)
+set -euo pipefail
+
+packages=(
+  build-essential cmake ninja-build pkg-config clang-format
+  libeigen3-dev
+  libnlopt-dev libnlopt-cxx-dev
+  libsundials-dev
+  libhdf5-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libcli11-dev libtomlplusplus-dev libfmt-dev nlohmann-json3-dev
+  gnuplot-nox
+  python3 python3-h5py python3-numpy
+)
+if [[ "${1:-}" == "--peers" ]]; then
+  packages+=(lammps)
+fi
+
+sudo_cmd=()
+if [[ $(id -u) -ne 0 ]]; then sudo_cmd=(sudo); fi
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+"${sudo_cmd[@]}" apt-get update -qq
+"${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"

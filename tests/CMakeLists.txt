@@ -1,0 +1,13 @@
+# One GoogleTest executable per area; every test is discovered into ctest.
+function(shakedown_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    SHAKEDOWN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SHAKEDOWN_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+shakedown_add_test(test_common SOURCES test_table.cpp test_hdf5_io.cpp LIBS shakedown::common)
+shakedown_add_test(test_scene SOURCES test_scene.cpp LIBS shakedown::dem)

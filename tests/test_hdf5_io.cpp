@@ -1,0 +1,397 @@
+#include "common/hdf5_io.hpp"
+
+#include <H5Cpp.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "common/error.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using shakedown::Error;
+using shakedown::Table;
+using shakedown::io::H5Reader;
+using shakedown::io::H5Writer;
+
+/// The message of the shakedown::Error that `action` throws (a test failure if none).
+template <class Action>
+std::string error_message(Action&& action) {
+  try {
+    action();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected shakedown::Error, nothing was thrown";
+  return {};
+}
+
+std::uint64_t bits(double value) {
+  return std::bit_cast<std::uint64_t>(value);
+}
+
+/// Compares doubles by bit pattern, so -0.0 ≠ 0.0 and NaN payloads count.
+void expect_bitwise_equal(const std::vector<double>& actual, const std::vector<double>& expected) {
+  ASSERT_EQ(actual.size(), expected.size());
+  for (std::size_t i = 0; i < expected.size(); ++i)
+    EXPECT_EQ(bits(actual[i]), bits(expected[i]))
+        << "element " << i << ": " << actual[i] << " vs " << expected[i];
+}
+
+/// Values that a lossy path (text, float32, a fast-math conversion) would not keep.
+std::vector<double> awkward_values() {
+  return {1.0 / 3.0,
+          -0.0,
+          std::numeric_limits<double>::denorm_min(),
+          std::numeric_limits<double>::quiet_NaN(),
+          std::numeric_limits<double>::max(),
+          std::numeric_limits<double>::lowest(),
+          std::numeric_limits<double>::infinity(),
+          0.1};
+}
+
+Table history_table() {
+  Table table("history", "cyclic shear history, one row per output step");
+  // Deliberately not in alphabetical order, so a reader sorting names would be caught.
+  table.add_column("time", "s", "simulation time");
+  table.add_column("gamma", "1", "engineering shear strain \u03b3, positive = top moves +x");
+  table.add_column("alpha", "rad", "wall rotation");
+  const auto awkward = awkward_values();
+  for (std::size_t i = 0; i < awkward.size(); ++i)
+    table.append_row({0.5 * static_cast<double>(i), awkward[i], -awkward[i]});
+  return table;
+}
+
+/// A fresh folder under the system temp folder, removed after each test.
+class Hdf5IoTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string pattern = (fs::temp_directory_path() / "shakedown_test_hdf5_io_XXXXXX").string();
+    ASSERT_NE(::mkdtemp(pattern.data()), nullptr) << "cannot create a temp folder";
+    folder_ = pattern;
+  }
+  void TearDown() override {
+    std::error_code ignored;
+    fs::remove_all(folder_, ignored);
+  }
+  [[nodiscard]] std::string file(const std::string& name) const {
+    return (folder_ / name).string();
+  }
+
+  fs::path folder_;
+};
+
+TEST_F(Hdf5IoTest, RoundTripIsBitwiseExact) {
+  const std::string path = file("run.h5");
+  const Table history = history_table();
+  const std::vector<double> positions = {0.0, -0.0, 1.5e-300, 2.0, 3.0, -4.25};  // 3 × 2
+  const std::vector<double> radii = {1e-3, std::numeric_limits<double>::denorm_min()};
+  const std::vector<std::int64_t> ids = {0, -1, std::numeric_limits<std::int64_t>::max(),
+                                         std::numeric_limits<std::int64_t>::min()};
+  const std::string scene = "[dem]\nseed = 42\nname = \"shear \u03b3\"\n";
+  {
+    H5Writer writer(path);
+    writer.write_table("/history", history);
+    writer.write_attributes("/", {{"title", std::string("shakedown test \u00b5m")},
+                                  {"dt", 1.0 / 3.0},
+                                  {"seed", std::int64_t{-9'007'199'254'740'993}}});
+    writer.write_attributes("/meta/run", {{"complete", std::int64_t{1}}, {"status", "ok"}});
+    writer.write_text("/meta", "scene", scene, "resolved scene (TOML)");
+    writer.write_array("/packing", "position", positions, 3, 2, "d", "particle centres (x, y)");
+    writer.write_array("/packing", "radius", radii, 2, 1, "d", "particle radii");
+    writer.write_indices("/packing", "id", ids, "particle ids");
+    writer.commit();
+    EXPECT_EQ(writer.path(), path);
+  }
+  EXPECT_TRUE(fs::exists(path));
+  EXPECT_FALSE(fs::exists(path + ".partial"));
+
+  const H5Reader reader(path);
+  EXPECT_TRUE(reader.has("/history/gamma"));
+  EXPECT_TRUE(reader.has("/meta/run"));
+  EXPECT_FALSE(reader.has("/history/tau"));
+  EXPECT_FALSE(reader.has("/history/gamma/deeper"));
+  EXPECT_FALSE(reader.has("/nowhere/gamma"));
+
+  const Table table = reader.read_table("/history");
+  EXPECT_EQ(table.name(), "history");
+  EXPECT_EQ(table.description(), history.description());
+  ASSERT_EQ(table.columns().size(), history.columns().size());
+  for (std::size_t c = 0; c < history.columns().size(); ++c) {
+    const auto& expected = history.columns()[c];
+    const auto& actual = table.columns()[c];
+    EXPECT_EQ(actual.name, expected.name) << "column order must survive the round trip";
+    EXPECT_EQ(actual.unit, expected.unit);
+    EXPECT_EQ(actual.description, expected.description);
+    expect_bitwise_equal(actual.values, expected.values);
+  }
+  EXPECT_EQ(reader.read_int_attribute("/history", "rows"), 8);
+  EXPECT_EQ(reader.read_string_attribute("/history/gamma", "unit"), "1");
+
+  EXPECT_EQ(reader.read_string_attribute("/", "title"), "shakedown test \u00b5m");
+  EXPECT_EQ(bits(reader.read_double_attribute("/", "dt")), bits(1.0 / 3.0));
+  EXPECT_EQ(reader.read_int_attribute("/", "seed"), -9'007'199'254'740'993);
+  EXPECT_EQ(reader.read_int_attribute("/meta/run", "complete"), 1);
+  EXPECT_EQ(reader.read_string_attribute("/meta/run", "status"), "ok");
+
+  EXPECT_EQ(reader.read_text("/meta", "scene"), scene);
+  EXPECT_EQ(reader.read_string_attribute("/meta/scene", "description"), "resolved scene (TOML)");
+
+  std::size_t rows = 0;
+  std::size_t cols = 0;
+  expect_bitwise_equal(reader.read_array("/packing", "position", &rows, &cols), positions);
+  EXPECT_EQ(rows, 3u);
+  EXPECT_EQ(cols, 2u);
+  expect_bitwise_equal(reader.read_array("/packing", "radius", &rows, &cols), radii);
+  EXPECT_EQ(rows, 2u);
+  EXPECT_EQ(cols, 1u);
+  EXPECT_EQ(reader.read_string_attribute("/packing/position", "unit"), "d");
+  EXPECT_EQ(reader.read_indices("/packing", "id"), ids);
+}
+
+TEST_F(Hdf5IoTest, EmptyTableRoundTrips) {
+  const std::string path = file("empty.h5");
+  Table empty("cycles", "no cycle completed");
+  empty.add_column("cycle", "1", "cycle number");
+  empty.add_column("dissipation", "J", "loop dissipation");
+  {
+    H5Writer writer(path);
+    writer.write_table("/cycles", empty);
+    writer.commit();
+  }
+  const Table table = H5Reader(path).read_table("/cycles");
+  ASSERT_EQ(table.columns().size(), 2u);
+  EXPECT_EQ(table.columns()[1].name, "dissipation");
+  EXPECT_EQ(table.rows(), 0u);
+}
+
+TEST_F(Hdf5IoTest, ReadTableWithoutColumnsAttributeUsesDatasets) {
+  // A file with our layout but written by another tool, which knows nothing of `columns`.
+  const std::string path = file("foreign.h5");
+  {
+    H5::H5File file(path, H5F_ACC_TRUNC);
+    H5::Group group = file.createGroup("/history");
+    const std::vector<double> tau = {1.0, 2.0};
+    const std::vector<double> gamma = {0.5, -0.5};
+    const hsize_t size = 2;
+    const H5::DataSpace space(1, &size);
+    file.createDataSet("/history/tau", H5::PredType::IEEE_F64LE, space)
+        .write(tau.data(), H5::PredType::NATIVE_DOUBLE);
+    file.createDataSet("/history/gamma", H5::PredType::IEEE_F64LE, space)
+        .write(gamma.data(), H5::PredType::NATIVE_DOUBLE);
+    group.createGroup("not_a_column");
+  }
+  const Table table = H5Reader(path).read_table("/history");
+  ASSERT_EQ(table.columns().size(), 2u);
+  EXPECT_EQ(table.values("tau"), (std::vector<double>{1.0, 2.0}));
+  EXPECT_EQ(table.values("gamma"), (std::vector<double>{0.5, -0.5}));
+  EXPECT_EQ(table.column("tau").unit, "");
+}
+
+TEST_F(Hdf5IoTest, UncommittedWriterLeavesOnlyPartialFile) {
+  const std::string path = file("crashed.h5");
+  {
+    H5Writer writer(path);
+    writer.write_table("/history", history_table());
+  }
+  EXPECT_FALSE(fs::exists(path));
+  ASSERT_TRUE(fs::exists(path + ".partial"));
+  // What was written before the writer went away is still readable for a post-mortem.
+  const Table table = H5Reader(path + ".partial").read_table("/history");
+  EXPECT_EQ(table.rows(), history_table().rows());
+}
+
+TEST_F(Hdf5IoTest, CommitReplacesAnOlderFile) {
+  const std::string path = file("run.h5");
+  for (const std::int64_t attempt : {1, 2}) {
+    H5Writer writer(path);
+    writer.write_attributes("/", {{"attempt", attempt}});
+    writer.commit();
+  }
+  EXPECT_EQ(H5Reader(path).read_int_attribute("/", "attempt"), 2);
+}
+
+TEST_F(Hdf5IoTest, WriteAfterCommitThrows) {
+  H5Writer writer(file("run.h5"));
+  writer.commit();
+  EXPECT_THROW(writer.write_attributes("/", {{"late", 1.0}}), Error);
+  EXPECT_THROW(writer.commit(), Error);
+}
+
+TEST_F(Hdf5IoTest, WritingAnObjectTwiceThrowsNamingIt) {
+  H5Writer writer(file("twice.h5"));
+  writer.write_indices("/packing", "id", {1, 2}, "ids");
+  const std::string message =
+      error_message([&] { writer.write_indices("/packing", "id", {3}, "ids"); });
+  EXPECT_NE(message.find("twice.h5.partial"), std::string::npos) << message;
+  EXPECT_NE(message.find("/packing/id"), std::string::npos) << message;
+}
+
+TEST_F(Hdf5IoTest, ArrayOfWrongSizeThrows) {
+  H5Writer writer(file("array.h5"));
+  const std::string message = error_message([&] {
+    writer.write_array("/packing", "position", {1.0, 2.0, 3.0}, 2, 2, "d", "");
+  });
+  EXPECT_NE(message.find("/packing/position"), std::string::npos) << message;
+}
+
+TEST_F(Hdf5IoTest, WriterInMissingFolderThrowsNamingFile) {
+  const std::string path = file("no/such/folder/run.h5");
+  const std::string message = error_message([&] { H5Writer writer(path); });
+  EXPECT_NE(message.find(path), std::string::npos) << message;
+}
+
+TEST_F(Hdf5IoTest, MissingFileThrowsNamingIt) {
+  const std::string path = file("packing.h5");
+  const std::string message = error_message([&] { H5Reader reader(path); });
+  EXPECT_NE(message.find(path), std::string::npos) << message;
+}
+
+TEST_F(Hdf5IoTest, NonHdf5FileThrowsNamingIt) {
+  const std::string path = file("packing.h5");
+  std::ofstream(path) << "not hdf5\n";
+  const std::string message = error_message([&] { H5Reader reader(path); });
+  EXPECT_NE(message.find(path), std::string::npos) << message;
+}
+
+TEST_F(Hdf5IoTest, MissingObjectsThrowNamingFileAndObject) {
+  const std::string path = file("packing.h5");
+  {
+    H5Writer writer(path);
+    writer.write_table("/history", history_table());
+    writer.commit();
+  }
+  const H5Reader reader(path);
+  const auto expect_names = [&](const std::string& message, const std::string& object) {
+    EXPECT_NE(message.find("packing.h5"), std::string::npos) << message;
+    EXPECT_NE(message.find(object), std::string::npos) << message;
+  };
+  expect_names(error_message([&] { (void)reader.read_array("/history", "tau"); }), "/history/tau");
+  expect_names(error_message([&] { (void)reader.read_array("/packing", "position"); }),
+               "/packing/position");
+  expect_names(error_message([&] { (void)reader.read_table("/cycles"); }), "/cycles");
+  expect_names(error_message([&] { (void)reader.read_text("/meta", "scene"); }), "/meta/scene");
+  expect_names(error_message([&] { (void)reader.read_int_attribute("/history", "seed"); }), "seed");
+  expect_names(error_message([&] { (void)reader.read_string_attribute("/nowhere", "unit"); }),
+               "/nowhere");
+  // Present, but of the wrong kind.
+  expect_names(error_message([&] { (void)reader.read_int_attribute("/history", "description"); }),
+               "description");
+  expect_names(error_message([&] { (void)reader.read_text("/history", "gamma"); }),
+               "/history/gamma");
+  expect_names(error_message([&] { (void)reader.read_table("/history/gamma"); }), "/history/gamma");
+}
+
+/// A Python interpreter that can import h5py, or "" if there is none. The first python3 on
+/// PATH may be a virtualenv without Debian's python3-h5py, so /usr/bin/python3 is tried too.
+std::string python_with_h5py() {
+  for (const std::string python : {"python3", "/usr/bin/python3"})
+    if (std::system((python + " -c 'import h5py' >/dev/null 2>&1").c_str()) == 0) return python;
+  return {};
+}
+
+TEST_F(Hdf5IoTest, H5pyReadsTheFileWithoutOurCode) {
+  const std::string python = python_with_h5py();
+  if (python.empty()) GTEST_SKIP() << "no python3 with h5py";
+
+  const std::string path = file("run.h5");
+  {
+    Table history("history", "cyclic shear history");
+    history.add_column("time", "s", "simulation time");
+    history.add_column("gamma", "1", "engineering shear strain \u03b3");
+    history.append_row({0.0, 0.0});
+    history.append_row({0.5, 1.0 / 3.0});
+    history.append_row({1.0, -0.0});
+    H5Writer writer(path);
+    writer.write_table("/history", history);
+    writer.write_attributes(
+        "/",
+        {{"title", std::string("shear test \u00b5m")}, {"dt", 0.25}, {"seed", std::int64_t{42}}});
+    writer.write_text("/meta", "scene", "[dem]\nseed = 42\n", "resolved scene");
+    writer.commit();
+  }
+
+  const std::string script_path = file("check.py");
+  std::ofstream(script_path) << R"(import math, sys
+import h5py, numpy as np
+
+with h5py.File(sys.argv[1], "r") as f:
+    gamma = f["history/gamma"]
+    assert gamma.dtype == np.float64 and gamma.shape == (3,), (gamma.dtype, gamma.shape)
+    assert list(gamma[...]) == [0.0, 1.0 / 3.0, 0.0], list(gamma[...])
+    assert math.copysign(1.0, gamma[2]) == -1.0, "-0.0 lost its sign"
+    unit = gamma.attrs["unit"]
+    assert isinstance(unit, str) and unit == "1", repr(unit)
+    description = gamma.attrs["description"]
+    assert isinstance(description, str), repr(description)
+    assert description == "engineering shear strain \u03b3", repr(description)
+    assert list(f["history"].keys()) == ["gamma", "time"], list(f["history"].keys())
+    assert f["history"].attrs["columns"] == "time,gamma"
+    assert f["history"].attrs["rows"] == 3 and f["history"].attrs["rows"].dtype == np.int64
+    title = f.attrs["title"]
+    assert isinstance(title, str) and title == "shear test \u00b5m", repr(title)
+    assert f.attrs["dt"] == 0.25 and f.attrs["seed"] == 42
+    assert f["meta/scene"].asstr()[()] == "[dem]\nseed = 42\n"
+sys.exit(0)
+)";
+  const std::string command = python + " '" + script_path + "' '" + path + "'";
+  EXPECT_EQ(std::system(command.c_str()), 0) << command << " failed (its stderr is above)";
+}
+
+TEST_F(Hdf5IoTest, CsvHasUnitHeaderAndExactValues) {
+  const std::string path = file("history.csv");
+  const Table history = history_table();
+  shakedown::io::write_csv(path, history);
+  EXPECT_FALSE(fs::exists(path + ".partial"));
+
+  std::ifstream in(path);
+  std::string header;
+  std::getline(in, header);
+  EXPECT_EQ(header, "time [s],gamma [1],alpha [rad]");
+
+  std::vector<double> time;
+  std::vector<double> gamma;
+  std::vector<std::string> gamma_text;
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream fields(line);
+    std::string field;
+    std::getline(fields, field, ',');
+    time.push_back(std::strtod(field.c_str(), nullptr));
+    std::getline(fields, field, ',');
+    gamma_text.push_back(field);
+    gamma.push_back(std::strtod(field.c_str(), nullptr));
+  }
+  ASSERT_EQ(gamma.size(), history.rows());
+  expect_bitwise_equal(time, history.values("time"));
+  const auto& expected = history.values("gamma");
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    if (std::isnan(expected[i])) {
+      EXPECT_EQ(gamma_text[i], "nan");
+      EXPECT_TRUE(std::isnan(gamma[i]));
+    } else {
+      // 17 significant digits identify every double, so strtod gives back the same bits.
+      EXPECT_EQ(bits(gamma[i]), bits(expected[i])) << gamma_text[i];
+    }
+  }
+  EXPECT_EQ(gamma_text[1], "-0");
+}
+
+TEST_F(Hdf5IoTest, CsvInMissingFolderThrowsNamingFile) {
+  const std::string path = file("no/such/folder/history.csv");
+  const std::string message =
+      error_message([&] { shakedown::io::write_csv(path, history_table()); });
+  EXPECT_NE(message.find(path), std::string::npos) << message;
+}
+
+}  // namespace
