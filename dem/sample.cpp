@@ -139,6 +139,17 @@ TimeStepInfo derive_time_step(const Scene& scene, const Particles& particles) {
   const double steps_per_cycle = samples * std::ceil(scene.loading.period / (samples * dt_max));
   info.dt = scene.loading.period / steps_per_cycle;
   info.factor = info.dt / info.shortest_period;
+  // Damping also limits explicit steps: strongly damped modes need ν dt small
+  // (Gear5 with these coefficients goes unstable near ν dt ≈ 0.16, Verlet near 2).
+  const bool gear = scene.integration.integrator == IntegratorKind::gear5;
+  const double limit = gear ? 0.1 : 1.0;
+  const double nu = std::max(scene.contact.damping_rate, scene.walls.damping_rate);
+  require(nu * info.dt <= limit,
+          scene.source + ": contact.damping_rate (or walls.damping_rate) = " + std::to_string(nu) +
+              " times the time step " + std::to_string(info.dt) + " is " +
+              std::to_string(nu * info.dt) + ", above the stable " + std::to_string(limit) +
+              " of " + (gear ? "gear5" : "velocity_verlet") +
+              "; lower integration.time_step_factor or the damping rate");
   return info;
 }
 

@@ -1,0 +1,358 @@
+// Run-level behaviour of the DEM: outputs, small and large loads, failure handling, and
+// the command-line program's errors. One small sample (60 disks, the paper's physics) is
+// prepared once and shared.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "common/error.hpp"
+#include "common/hdf5_io.hpp"
+#include "dem/biaxial.hpp"
+#include "dem/sample.hpp"
+#include "dem/scene.hpp"
+#include "dem/sweep.hpp"
+
+namespace fs = std::filesystem;
+using namespace shakedown;
+using namespace shakedown::dem;
+
+namespace {
+
+fs::path scratch() {
+  static const fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("shakedown_dem_run_" + std::to_string(::getpid()));
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+Scene small_scene() {
+  Scene s;
+  s.source = "small.toml";
+  s.grains.count = 60;
+  s.grains.seed = 3;
+  s.loading.cycles = 2;
+  s.output.samples_per_cycle = 20;
+  validate(s);
+  return s;
+}
+
+const Packing& small_packing() {
+  static const Packing packing = prepare_sample(small_scene());
+  return packing;
+}
+
+RunResult run_from_packing(const Scene& s) {
+  System system = system_from_packing(s, small_packing());
+  return run_cyclic_test(system, s);
+}
+
+std::string shakedown_binary() {
+  return std::string(SHAKEDOWN_BINARY_DIR) + "/shakedown";
+}
+
+/// Runs a shell command, returns its exit status and (if `output`) stdout+stderr.
+int run_command(const std::string& command, std::string* output = nullptr) {
+  const fs::path log = scratch() / "command.log";
+  const int status = std::system((command + " > " + log.string() + " 2>&1").c_str());
+  if (output) {
+    std::ifstream in(log);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    *output = ss.str();
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+void write_file(const fs::path& path, const std::string& text) {
+  std::ofstream(path) << text;
+}
+
+}  // namespace
+
+TEST(DemRun, OutputFileHasMetaTablesAndTheResolvedScene) {
+  Scene s = small_scene();
+  const RunResult r = run_from_packing(s);
+  ASSERT_TRUE(r.complete) << r.status;
+  const std::string path = (scratch() / "run.h5").string();
+  write_run(path, s, r);
+  EXPECT_TRUE(fs::exists(path));
+  EXPECT_FALSE(fs::exists(path + ".partial"));
+  io::H5Reader in(path);
+  EXPECT_EQ(in.read_string_attribute("/meta", "units"), "reduced");
+  EXPECT_EQ(in.read_int_attribute("/meta", "complete"), 1);
+  EXPECT_NE(in.read_string_attribute("/meta", "sign_convention").find("compression positive"),
+            std::string::npos);
+  // The stored scene reads back to the same scene.
+  const Scene back = parse_scene(in.read_text("/meta", "scene"), "stored");
+  EXPECT_EQ(to_toml(back).substr(to_toml(back).find('\n', 60)),
+            to_toml(s).substr(to_toml(s).find('\n', 60)));
+  const Table cycles = in.read_table("/cycles");
+  EXPECT_EQ(cycles.rows(), 2u);
+  const Table history = in.read_table("/history");
+  EXPECT_EQ(history.rows(), 1u + 2u * 20u);  // initial sample + 20 per cycle
+  EXPECT_EQ(history.column("gamma").unit, "1");
+  EXPECT_EQ(history.column("sigma2").unit, "k_n");
+  // The applied σ2 peaks at P0 (1 + Δσ) at mid-cycle (sample 10 of 20).
+  EXPECT_NEAR(history.values("sigma2")[10], s.loading.p0 * (1.0 + s.loading.amplitude), 1e-15);
+}
+
+TEST(DemRun, H5pyReadsTheRunWithoutOurCode) {
+  if (std::system("/usr/bin/python3 -c 'import h5py' > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "python3-h5py not installed";
+  Scene s = small_scene();
+  s.loading.cycles = 1;
+  s.output.snapshot_every_cycles = 1;
+  const RunResult r = run_from_packing(s);
+  const std::string path = (scratch() / "h5py.h5").string();
+  write_run(path, s, r);
+  const fs::path script = scratch() / "read.py";
+  write_file(script,
+             "import h5py, sys\n"
+             "f = h5py.File(sys.argv[1], 'r')\n"
+             "m = f['/meta']\n"
+             "assert m.attrs['units'] == 'reduced', m.attrs['units']\n"
+             "assert isinstance(m.attrs['status'], str)\n"
+             "assert 'grains' in f['/meta/scene'].asstr()[()]\n"
+             "g = f['/cycles/gamma']\n"
+             "assert g.attrs['unit'] == '1' and g.shape == (1,)\n"
+             "assert f['/history/t'][0] == 0.0\n"
+             "s = f['/snapshots/cycle_000001']\n"
+             "assert s['x'].shape == (60,) and s['contact_i'].shape == s['contact_fx'].shape\n"
+             "print('ok')\n");
+  std::string out;
+  EXPECT_EQ(run_command("/usr/bin/python3 " + script.string() + " " + path, &out), 0) << out;
+}
+
+TEST(DemRun, TinyAmplitudeResponseIsLinearAboveRoundOff) {
+  // The response to Δσ is the difference from an unloaded run from the same state (the
+  // background creep of the sample is then subtracted exactly). For a linear response the
+  // peak difference doubles with Δσ; a 1e-8 load moves the walls by ~1e-10 λ, so if
+  // round-off (1e-16 relative on positions ~10 λ, i.e. ~1e-15 λ) swamped the signal the
+  // ratio would be off by far more than the 1e-3 allowed here.
+  Scene s = small_scene();
+  s.loading.cycles = 1;
+  auto peak_response = [&](double amplitude) {
+    Scene a = s;
+    a.loading.amplitude = amplitude;
+    Scene zero = s;
+    zero.loading.amplitude = 0.0;
+    const auto loaded = run_from_packing(a).history.values("gamma");
+    const auto unloaded = run_from_packing(zero).history.values("gamma");
+    return loaded[10] - unloaded[10];  // mid-cycle, σ2 at its peak
+  };
+  const double r1 = peak_response(1e-8), r2 = peak_response(2e-8), r100 = peak_response(1e-6);
+  ASSERT_GT(r1, 0.0);
+  EXPECT_NEAR(r2 / r1, 2.0, 2e-3);
+  EXPECT_NEAR(r100 / r1, 100.0, 0.5);  // still linear at 1e-6 (no new sliding)
+}
+
+TEST(DemRun, LargeLoadIsReportedAsIncrementalCollapse) {
+  // σ2 = 11 P0 far exceeds what μ = 0.1 disks can carry at σ1 = P0: the sample flows.
+  Scene s = small_scene();
+  s.loading.amplitude = 10.0;
+  s.loading.cycles = 20;
+  s.loading.collapse_strain = 0.05;
+  const RunResult r = run_from_packing(s);
+  EXPECT_TRUE(r.collapsed) << r.status;
+  EXPECT_FALSE(r.complete);
+  EXPECT_NE(r.status.find("incremental collapse"), std::string::npos) << r.status;
+  ASSERT_GE(r.cycles.rows(), 1u);
+  EXPECT_GT(std::abs(r.cycles.values("gamma").back()), 0.05);
+}
+
+TEST(DemRun, NumericalFailureStopsTheRunAndKeepsWhatWasMeasured) {
+  Scene s = small_scene();
+  System system = system_from_packing(s, small_packing());
+  system.particles().vx[7] = std::nan("");
+  const RunResult r = run_cyclic_test(system, s);
+  EXPECT_FALSE(r.complete);
+  EXPECT_NE(r.status.find("numerical failure"), std::string::npos);
+  EXPECT_NE(r.status.find("not finite"), std::string::npos) << r.status;
+  EXPECT_NE(r.status.find("smaller"), std::string::npos) << "a remedy is suggested";
+  EXPECT_EQ(r.history.rows(), 1u);  // the initial sample survives
+  const std::string path = (scratch() / "failed.h5").string();
+  write_run(path, s, r);
+  io::H5Reader in(path);
+  EXPECT_EQ(in.read_int_attribute("/meta", "complete"), 0);
+}
+
+TEST(DemRun, CentreInsideAnotherDiskIsDetected) {
+  Scene s = small_scene();
+  System system = system_from_packing(s, small_packing());
+  Particles& p = system.particles();
+  // Put disk 1 almost onto disk 0 (they are neighbours in cell order).
+  p.x[1] = p.x[0] + 0.1 * p.radius[0];
+  p.y[1] = p.y[0];
+  try {
+    system.advance(1);
+    FAIL() << "no failure detected";
+  } catch (const NumericalFailure& e) {
+    EXPECT_NE(std::string(e.what()).find("entered disk"), std::string::npos) << e.what();
+    EXPECT_GT(e.time(), 0.0);
+  }
+}
+
+TEST(DemRun, InterruptWritesAnIncompleteResult) {
+  Scene s = small_scene();
+  System system = system_from_packing(s, small_packing());
+  std::atomic<bool> stop{true};
+  RunOptions options;
+  options.interrupt = &stop;
+  const RunResult r = run_cyclic_test(system, s, options);
+  EXPECT_FALSE(r.complete);
+  EXPECT_NE(r.status.find("interrupted"), std::string::npos);
+  EXPECT_EQ(r.history.rows(), 2u);  // initial + the sample at which it stopped
+}
+
+TEST(DemRun, StifferContactsRunStablyWithTheDerivedStep) {
+  // k_n × 1000 at the same P0, period and damping (SI units, since reduced units fix
+  // k_n = 1; k_t/k_n stays 0.33): overlaps ~100× smaller, contact periods √1000× shorter.
+  // The derived step follows, preparation and a load cycle run without a blow-up, and the
+  // sample is stiffer in proportion.
+  Scene soft = small_scene();
+  soft.grains.count = 40;
+  soft.loading.cycles = 1;
+  soft.loading.amplitude = 0.05;
+  Scene stiff = soft;
+  stiff.source = "stiff.toml";
+  stiff.units = UnitSystem::si;
+  stiff.contact.k_n = 1000.0;
+  stiff.contact.k_t = 330.0;
+  validate(stiff);
+  double side = 0.0;
+  const Particles disks = generate_disks(soft, &side);
+  const TimeStepInfo dt_soft = derive_time_step(soft, disks),
+                     dt_stiff = derive_time_step(stiff, disks);
+  EXPECT_NEAR(dt_soft.shortest_period / dt_stiff.shortest_period, std::sqrt(1000.0), 1e-9);
+  const Packing packing = prepare_sample(stiff);
+  EXPECT_NEAR(packing.report.stress_xx / stiff.loading.p0, 1.0, stiff.preparation.stress_tolerance);
+  System system = system_from_packing(stiff, packing);
+  const RunResult r = run_cyclic_test(system, stiff);
+  ASSERT_TRUE(r.complete) << r.status;
+  // Overlap-area law: for a fixed stress the strain scales like (σ/k_n)^{2/3}, so 1000×
+  // stiffer contacts give ~100× smaller resilient strains; allow a factor 3 for the
+  // different packings.
+  Scene soft_run = soft;
+  System soft_system = system_from_packing(soft_run, prepare_sample(soft_run));
+  const RunResult rs = run_cyclic_test(soft_system, soft_run);
+  const double ratio =
+      rs.cycles.values("resilient_strain")[0] / r.cycles.values("resilient_strain")[0];
+  EXPECT_GT(ratio, 100.0 / 3.0);
+  EXPECT_LT(ratio, 300.0);
+}
+
+TEST(DemRun, SameSceneAndSeedGiveBitIdenticalTables) {
+  Scene s = small_scene();
+  const RunResult a = run_from_packing(s), b = run_from_packing(s);
+  for (const Table* t : {&a.history, &a.cycles}) {
+    const Table& u = (t == &a.history) ? b.history : b.cycles;
+    ASSERT_EQ(t->columns().size(), u.columns().size());
+    for (std::size_t c = 0; c < t->columns().size(); ++c) {
+      const auto& x = t->columns()[c].values;
+      const auto& y = u.columns()[c].values;
+      ASSERT_EQ(x.size(), y.size());
+      EXPECT_EQ(std::memcmp(x.data(), y.data(), x.size() * sizeof(double)), 0)
+          << t->columns()[c].name;
+    }
+  }
+  // And preparing the sample twice gives the same packing bit for bit.
+  const Packing again = prepare_sample(small_scene());
+  EXPECT_EQ(again.particles.x, small_packing().particles.x);
+  EXPECT_EQ(again.spring_xi, small_packing().spring_xi);
+}
+
+TEST(DemRun, SweepRunsEveryAmplitudeFromOneSample) {
+  Scene s = small_scene();
+  s.loading.cycles = 1;
+  const auto runs =
+      run_sweep(s, small_packing(), {0.01, 0.1}, (scratch() / "sweep").string(), 2, true);
+  ASSERT_EQ(runs.size(), 2u);
+  for (const auto& r : runs) {
+    EXPECT_TRUE(r.result.complete);
+    EXPECT_TRUE(fs::exists(r.output));
+  }
+  // Each run equals a single run from the same packing.
+  Scene single = s;
+  single.loading.amplitude = 0.1;
+  EXPECT_EQ(runs[1].result.cycles.values("gamma"), run_from_packing(single).cycles.values("gamma"));
+  const Table summary = sweep_summary(runs);
+  EXPECT_EQ(summary.rows(), 2u);
+  EXPECT_GT(summary.values("gamma_final")[1], summary.values("gamma_final")[0]);
+}
+
+TEST(DemRun, PackingFileRoundTripGivesTheSameRun) {
+  Scene s = small_scene();
+  s.loading.cycles = 1;
+  const std::string path = (scratch() / "packing.h5").string();
+  save_packing(path, small_packing(), s);
+  Scene from_file = s;
+  from_file.preparation.from_file = path;
+  const Packing loaded = make_sample(from_file);
+  System a = system_from_packing(s, small_packing()), b = system_from_packing(from_file, loaded);
+  EXPECT_EQ(run_cyclic_test(a, s).cycles.values("gamma"),
+            run_cyclic_test(b, from_file).cycles.values("gamma"));
+  Scene wrong = from_file;
+  wrong.grains.count = 61;
+  EXPECT_THROW(
+      {
+        try {
+          load_packing(path, wrong);
+        } catch (const Error& e) {
+          EXPECT_NE(std::string(e.what()).find("grains.count"), std::string::npos);
+          throw;
+        }
+      },
+      Error);
+}
+
+TEST(DemCli, BadSceneGivesOneLineNamingTheKeyAndExitsNonZero) {
+  const fs::path scene = scratch() / "bad.toml";
+  write_file(scene, "[contact]\nfriction = -0.5\n");
+  std::string out;
+  EXPECT_EQ(run_command(shakedown_binary() + " dem run " + scene.string(), &out), 2);
+  EXPECT_NE(out.find("contact.friction"), std::string::npos) << out;
+  EXPECT_NE(out.find("allowed"), std::string::npos) << out;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+
+  write_file(scene, "[contact]\nfricton = 0.5\n");
+  EXPECT_EQ(run_command(shakedown_binary() + " dem check " + scene.string(), &out), 2);
+  EXPECT_NE(out.find("fricton"), std::string::npos) << out;
+
+  write_file(scene, "units = \"reduced\"\n");
+  EXPECT_EQ(run_command(shakedown_binary() + " dem check " + scene.string() +
+                            " --set integration.time_step_factor=0.5",
+                        &out),
+            2);
+  EXPECT_NE(out.find("integration.time_step_factor"), std::string::npos) << out;
+}
+
+TEST(DemCli, RunWritesOutputAndCsvAndNoPartialFile) {
+  const fs::path scene = scratch() / "cli.toml";
+  write_file(scene,
+             "[grains]\ncount = 30\n[loading]\ncycles = 1\n[output]\nsamples_per_cycle = 10\n");
+  const fs::path out = scratch() / "cli_run.h5";
+  std::string log;
+  ASSERT_EQ(run_command(shakedown_binary() + " dem run " + scene.string() + " -o " + out.string() +
+                            " --csv",
+                        &log),
+            0)
+      << log;
+  EXPECT_TRUE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  EXPECT_TRUE(fs::exists(scratch() / "cli_run_cycles.csv"));
+  EXPECT_NE(log.find("dt = "), std::string::npos) << "the time step is printed";
+  std::ifstream csv(scratch() / "cli_run_history.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header.substr(0, 15), "t [t_s],sigma1 ");
+}
