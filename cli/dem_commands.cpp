@@ -71,6 +71,8 @@ dem::Packing prepare_with_progress(const dem::Scene& scene, ProgressPrinter& pri
                  scene.grains.count, scene.loading.p0, scene.stress_unit().c_str());
   dem::Packing packing =
       dem::make_sample(scene, [&](const std::string& phase, double t, double ke) {
+        if (g_interrupted)
+          throw Error("interrupted while preparing the sample; nothing was written");
         printer.update(fmt::format("prepare: {} t = {:.4g} {}  kinetic energy/disk = {:.3g}", phase,
                                    t, scene.time_unit(), ke));
       });

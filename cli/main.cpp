@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
     return 3;
   } catch (const shakedown::Error& e) {
     std::fprintf(stderr, "shakedown: error: %s\n", e.what());
-    return 2;
+    return shakedown::cli::g_interrupted ? 130 : 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "shakedown: internal error: %s\n", e.what());
     return 70;
