@@ -246,6 +246,7 @@ void System::build_neighbour_list() {
   }
   const std::size_t m = next.first.size();
   next.xi.assign(m, 0.0);
+  next.vt_last.assign(m, 0.0);
   next.damping.resize(m);
   for (std::size_t k = 0; k < m; ++k) {
     const double mi = p_.mass[next.first[k]], mj = p_.mass[next.second[k]];
@@ -254,7 +255,7 @@ void System::build_neighbour_list() {
   next.touching.assign(m, 0);
   next.fx.assign(m, 0.0);
   next.fy.assign(m, 0.0);
-  next.ft.assign(m, 0.0);
+  next.ft_lever.assign(m, 0.0);
   // Carry tangential history over: both lists have rows sorted by `second`.
   if (!pairs_.row_start.empty()) {
     for (std::size_t i = 0; i < n; ++i) {
@@ -264,10 +265,11 @@ void System::build_neighbour_list() {
         while (a < a_end && pairs_.second[a] < next.second[b]) ++a;
         if (a < a_end && pairs_.second[a] == next.second[b]) {
           next.xi[b] = pairs_.xi[a];
+          next.vt_last[b] = pairs_.vt_last[a];
           next.touching[b] = pairs_.touching[a];
           next.fx[b] = pairs_.fx[a];
           next.fy[b] = pairs_.fy[a];
-          next.ft[b] = pairs_.ft[a];
+          next.ft_lever[b] = pairs_.ft_lever[a];
         }
       }
     }
@@ -365,10 +367,11 @@ void System::step_impl() {
         q.touching[k] = 0;
         q.xi[k] = 0.0;
       }
-      q.fx[k] = q.fy[k] = q.ft[k] = 0.0;
+      q.fx[k] = q.fy[k] = q.ft_lever[k] = 0.0;
       continue;
     }
-    if (!q.touching[k]) {
+    const bool new_contact = !q.touching[k];
+    if (new_contact) {
       ++made;
       q.touching[k] = 1;
     }
@@ -378,7 +381,12 @@ void System::step_impl() {
     const double nx = rx * inv_s, ny = ry * inv_s;  // from j to i
     const double tx = -ny, ty = nx;                 // z × n
     const double damping = q.damping[k];            // ν m_ij
-    const double spin = ri * p.w[i] + rj * p.w[j];
+    // Lever arms r_i s/(r_i + r_j) and r_j s/(r_i + r_j): the contact point divides the
+    // branch vector in the ratio of the radii, so the pair's forces act at one point
+    // (angular momentum is conserved exactly) and gears with r_i ω_i = −r_j ω_j roll
+    // without slip (MODEL.md §2.1); for touching disks the levers are the radii.
+    const double lever = s / reach;
+    const double spin = (ri * p.w[i] + rj * p.w[j]) * lever;
     const double vcx = p.vx[i] - p.vx[j] - spin * tx, vcy = p.vy[i] - p.vy[j] - spin * ty;
     const double vn = vcx * nx + vcy * ny, vt = vcx * tx + vcy * ty;
     double f_elastic;
@@ -392,8 +400,21 @@ void System::step_impl() {
     const double f_normal = std::max(f_elastic - damping * vn, f_floor);
     double f_tangent = 0.0;
     if constexpr (Friction) {
+      // ξ is integrated to second order: with Gear by the trapezoidal rule between the
+      // last and the predicted tangential velocity, with Verlet by the half-step velocity
+      // v_t − ½ dt a_t (old accelerations). The end-of-step velocity alone (rectangle
+      // rule) made both integrators first order (bench/accuracy).
+      double vt_step;
+      if constexpr (I == IntegratorKind::gear5) {
+        vt_step = new_contact ? vt : 0.5 * (q.vt_last[k] + vt);
+        q.vt_last[k] = vt;
+      } else {
+        const double at = (p.ax[i] - p.ax[j]) * tx + (p.ay[i] - p.ay[j]) * ty -
+                          (ri * p.aw[i] + rj * p.aw[j]) * lever;
+        vt_step = vt - 0.5 * dt * at;
+      }
       const double xi_old = q.xi[k];
-      const double trial = xi_old + vt * dt;
+      const double trial = xi_old + vt_step * dt;
       const double cap = mu * f_elastic;
       double xi = trial;
       if (k_t * std::abs(trial) > cap) {
@@ -416,34 +437,39 @@ void System::step_impl() {
     }
     q.fx[k] = f_normal * nx + f_tangent * tx;
     q.fy[k] = f_normal * ny + f_tangent * ty;
-    q.ft[k] = f_tangent;
+    q.ft_lever[k] = f_tangent * lever;  // torque on disk i is −r_i × this (see lever above)
   }
 
   // 4. Gather per disk, add wall contacts and the field, correct.
   const double x_right = width(), y_top = height();
   const double v_right = right_.v, v_top = top_.v;
-  double force_on_right = 0.0, force_on_top = 0.0, wall_visc = 0.0;
+  double wall_visc = 0.0;
+  // Per-disk wall reactions, summed serially below: an OpenMP reduction's order depends
+  // on the thread count, and the walls' motion must not.
+  wall_force_right_.resize(n);
+  wall_force_top_.resize(n);
   std::int64_t failed_particle = std::numeric_limits<std::int64_t>::max();
   int particle_kind = kNone;
   const GearCorrector gear(dt);
 #pragma omp parallel for if (threads > 1) num_threads(threads) schedule(static) \
-    reduction(+ : force_on_right, force_on_top, wall_visc) reduction(min : failed_particle) \
+    reduction(+ : wall_visc) reduction(min : failed_particle) \
     reduction(max : particle_kind)
   for (std::int64_t i = 0; i < n; ++i) {
     double fx = 0.0, fy = 0.0, ft_sum = 0.0;
     for (std::int64_t k = q.row_start[i]; k < q.row_start[i + 1]; ++k) {
       fx += q.fx[k];
       fy += q.fy[k];
-      ft_sum += q.ft[k];
+      ft_sum += q.ft_lever[k];
     }
     for (std::int64_t s = q.as_second_start[i]; s < q.as_second_start[i + 1]; ++s) {
       const std::int64_t k = q.as_second[s];
       fx -= q.fx[k];
       fy -= q.fy[k];
-      ft_sum += q.ft[k];
+      ft_sum += q.ft_lever[k];
     }
     const double r = p.radius[i], mi = p.mass[i];
     const double xi = p.x[i], yi = p.y[i];
+    double on_right = 0.0, on_top = 0.0;
     // Walls: left x = 0, right x = x_right, bottom y = 0, top y = y_top; the damping acts
     // on the approach velocity, the total force is clipped like a disk contact's.
     if (xi < r) {
@@ -455,7 +481,7 @@ void System::step_impl() {
       const double approach = p.vx[i] - v_right;
       const double f = std::max(k_n * (r - (x_right - xi)) + nu * mi * approach, f_floor);
       fx -= f;
-      force_on_right += f;
+      on_right = f;
       if constexpr (Ledger) wall_visc += (f - k_n * (r - (x_right - xi))) * approach * dt;
     }
     if (yi < r) {
@@ -467,9 +493,11 @@ void System::step_impl() {
       const double approach = p.vy[i] - v_top;
       const double f = std::max(k_n * (r - (y_top - yi)) + nu * mi * approach, f_floor);
       fy -= f;
-      force_on_top += f;
+      on_top = f;
       if constexpr (Ledger) wall_visc += (f - k_n * (r - (y_top - yi))) * approach * dt;
     }
+    wall_force_right_[i] = on_right;
+    wall_force_top_[i] = on_top;
     if constexpr (Field) {
       fx += mi * field * (x_cm - xi);
       fy += mi * field * (y_cm - yi);
@@ -499,6 +527,11 @@ void System::step_impl() {
 
   // 5. Walls: applied load, disk reactions, optional wall damping.
   const double nu_wall = scene_.walls.damping_rate;
+  double force_on_right = 0.0, force_on_top = 0.0;
+  for (std::int64_t i = 0; i < n; ++i) {
+    force_on_right += wall_force_right_[i];
+    force_on_top += wall_force_top_[i];
+  }
   right_.contact_force = force_on_right;
   top_.contact_force = force_on_top;
   const double load_right = -sigma1_ * height(), load_top = -sigma2_ * width();
@@ -667,17 +700,24 @@ double System::elastic_energy() const {
 }
 
 std::array<double, 3> System::internal_stress() const {
-  // Elastic + viscous contact forces of the last step (what moved the disks).
+  // Elastic contact forces from the current geometry and springs (no damping), so the
+  // stress is defined for a system that has not stepped yet as well.
+  const double k_n = scene_.contact.k_n, k_t = scene_.contact.k_t;
+  const bool area_law = scene_.contact.normal_law == NormalLaw::overlap_area;
   double sxx = 0.0, syy = 0.0, sxy = 0.0;
   for (std::size_t k = 0; k < pairs_.size(); ++k) {
-    if (!pairs_.touching[k]) continue;
     const auto i = pairs_.first[k], j = pairs_.second[k];
     const double lx = p_.x[i] - p_.x[j], ly = p_.y[i] - p_.y[j];
-    sxx += pairs_.fx[k] * lx;
-    syy += pairs_.fy[k] * ly;
-    sxy += 0.5 * (pairs_.fx[k] * ly + pairs_.fy[k] * lx);
+    const double ri = p_.radius[i], rj = p_.radius[j], s = std::hypot(lx, ly);
+    if (s >= ri + rj) continue;
+    const double fn = area_law ? overlap_area_force(k_n, ri, rj, s) : linear_force(k_n, ri, rj, s);
+    const double ft = -k_t * pairs_.xi[k];
+    const double nx = lx / s, ny = ly / s, tx = -ny, ty = nx;
+    const double fx = fn * nx + ft * tx, fy = fn * ny + ft * ty;
+    sxx += fx * lx;
+    syy += fy * ly;
+    sxy += 0.5 * (fx * ly + fy * lx);
   }
-  const double k_n = scene_.contact.k_n;
   const double xr = width(), yt = height();
   for (std::size_t i = 0; i < p_.size(); ++i) {
     const double r = p_.radius[i], x = p_.x[i], y = p_.y[i];

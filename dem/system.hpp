@@ -55,10 +55,12 @@ struct PairList {
   std::vector<std::int64_t> as_second_start;  ///< size N+1, CSR of pairs where j is `second`
   std::vector<std::int64_t> as_second;        ///< pair indices
   std::vector<double> xi;                     ///< tangential spring elongation ξ [length]
-  std::vector<double> damping;                ///< ν m_i m_j / (m_i + m_j) of the pair [mass/time]
-  std::vector<std::uint8_t> touching;         ///< 1 if the disks overlapped at the last step
-  std::vector<double> fx, fy;                 ///< force on `first` from `second`, last step
-  std::vector<double> ft;                     ///< total tangential force component along t
+  std::vector<double> vt_last;         ///< tangential contact velocity of the last step (Gear)
+  std::vector<double> damping;         ///< ν m_i m_j / (m_i + m_j) of the pair [mass/time]
+  std::vector<std::uint8_t> touching;  ///< 1 if the disks overlapped at the last step
+  std::vector<double> fx, fy;          ///< force on `first` from `second`, last step
+  std::vector<double>
+      ft_lever;  ///< tangential force f_t × s/(r_i + r_j); torque on i: −r_i ft_lever
   [[nodiscard]] std::size_t size() const noexcept { return first.size(); }
 };
 
@@ -141,8 +143,9 @@ class System {
   [[nodiscard]] double kinetic_energy() const;
   /// Elastic energy in disk–disk normal and tangential springs and disk–wall contacts.
   [[nodiscard]] double elastic_energy() const;
-  /// Love–Weber stress from all contacts (disk–disk and disk–wall), compression positive,
-  /// over the wall box area: {σ_xx, σ_yy, σ_xy (symmetric part)} [stress].
+  /// Love–Weber stress of the elastic contact forces (disk–disk normal and tangential
+  /// springs, disk–wall), from the current geometry, compression positive, over the wall
+  /// box area: {σ_xx, σ_yy, σ_xy (symmetric part)} [stress].
   [[nodiscard]] std::array<double, 3> internal_stress() const;
   /// Disk area / wall-box area.
   [[nodiscard]] double packing_fraction() const;
@@ -171,6 +174,7 @@ class System {
   double cutoff_extra_ = 0.0;
   double sigma1_ = 0.0, sigma2_ = 0.0;  ///< applied stresses used in the last step
   std::vector<double> x_at_build_, y_at_build_;
+  std::vector<double> wall_force_right_, wall_force_top_;  ///< per-disk reactions, last step
   double max_radius_ = 0.0;
   void (System::*step_)() = nullptr;
 

@@ -11,6 +11,8 @@ endfunction()
 
 shakedown_add_test(test_common SOURCES test_table.cpp test_hdf5_io.cpp LIBS shakedown::common)
 shakedown_add_test(test_scene SOURCES test_scene.cpp LIBS shakedown::dem)
+shakedown_add_test(test_contact_law SOURCES test_contact_law.cpp LIBS shakedown::dem)
+shakedown_add_test(test_dem_physics SOURCES test_dem_physics.cpp LIBS shakedown::dem)
 shakedown_add_test(test_dem_run SOURCES test_dem_run.cpp LIBS shakedown::dem)
 # test_dem_run runs the shakedown program.
 add_dependencies(test_dem_run shakedown)
