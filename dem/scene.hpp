@@ -75,9 +75,10 @@ struct LoadingSpec {
 
 /// Time integration.
 struct IntegrationSpec {
-  IntegratorKind integrator = IntegratorKind::gear5;
-  double time_step_factor =
-      0.05;           ///< dt = factor × shortest contact period; 0 < factor ≤ stable limit
+  IntegratorKind integrator = IntegratorKind::velocity_verlet;
+  /// dt = factor × shortest contact period; 0 < factor ≤ stable limit. The default is from
+  /// the error-against-run-time study (bench/accuracy, README "Time step").
+  double time_step_factor = 0.1;
   double skin = 0.3;  ///< Verlet-list skin / λ, 0.01 … 2
   int threads = 1;    ///< OpenMP threads for one run, 1 … 256
 };

@@ -157,7 +157,7 @@ TEST(Scene, SiSceneWithOnlyTheScalesGetsThePapersGroups) {
   // Dimensionless keys are not scaled.
   EXPECT_EQ(s.contact.friction, 0.1);
   EXPECT_EQ(s.loading.amplitude, 0.01);
-  EXPECT_EQ(s.integration.time_step_factor, 0.05);
+  EXPECT_EQ(s.integration.time_step_factor, Scene{}.integration.time_step_factor);
   EXPECT_EQ(s.integration.skin, 0.3);
   EXPECT_EQ(s.preparation.rest_kinetic_energy, Scene{}.preparation.rest_kinetic_energy);
   EXPECT_EQ(s.output.progress_seconds, 10.0);  // wall-clock seconds in both systems
@@ -289,7 +289,7 @@ TEST(SceneErrors, NonFiniteNumbers) {
 TEST(SceneErrors, TimeStepAboveTheIntegratorsLimit) {
   const double gear = stable_time_step_factor(IntegratorKind::gear5);
   const double verlet = stable_time_step_factor(IntegratorKind::velocity_verlet);
-  expect_scene_error("[integration]\ntime_step_factor = 0.13\n",
+  expect_scene_error("[integration]\nintegrator = \"gear5\"\ntime_step_factor = 0.13\n",
                      {"integration.time_step_factor = 0.13", "allowed 0 … 0.12", "gear5"});
   expect_scene_error(
       "[integration]\nintegrator = \"velocity_verlet\"\ntime_step_factor = 0.3\n",
@@ -298,6 +298,7 @@ TEST(SceneErrors, TimeStepAboveTheIntegratorsLimit) {
                      {"integration.time_step_factor = 0", "(0 excluded"});
   // The limits themselves are allowed.
   Scene s;
+  s.integration.integrator = IntegratorKind::gear5;
   s.integration.time_step_factor = gear;
   EXPECT_NO_THROW(validate(s));
   s.integration.integrator = IntegratorKind::velocity_verlet;
