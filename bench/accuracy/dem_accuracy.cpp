@@ -56,28 +56,18 @@
 // and the N_c errors are ≤ max(tolerance, 3 × floor); the suggestion is the largest factor that
 // passes together with every smaller one.
 //
-// Findings of the full study (400 disks, N_c = 12), after the tangential spring was made
-// second order (bench/accuracy/results/, README "Time step"):
-// - no packing hums any more below the stability limits (mean kinetic energy equal to the
-//   reference's for gear5 up to 0.12 and Verlet up to 0.2); Verlet at 0.25 does (Δσ = 1e-3:
-//   γ_N off by 12 %, Λ_N by 140 %);
-// - at Δσ = 1e-3 (noise floor 2e-9) the cycle 1..3 error of γ is still first order in dt —
-//   the Coulomb cap and contact onsets are events the fixed step does not locate — with a
-//   smaller constant for gear5: 4.6e-4 at factor 0.1 against 8.7e-4 for Verlet at 0.1 and
-//   4.3e-4 at 0.05;
-// - at Δσ = 0.1 the chaotic noise floor is 5e-10 over cycles 1..3 and 0.4 % of γ_N at N = 12;
-//   every factor's time-step error, ~1e-3 after one cycle, is amplified by the same chaos to
-//   1-2 % of γ_N and Λ_N at N = 12, so no factor meets "3 × floor" there: the differences
-//   are one chaotic sample against another, not a bias;
-// - for a given (deterministic) accuracy gear5 is the cheaper one: at 0.1 it has the error
-//   of Verlet at 0.05 with half the steps, each ~1.15× dearer, i.e. ~1.7× cheaper;
-// - the default is nevertheless velocity_verlet at 0.1: every error at or below 1 % at both
-//   amplitudes, a 2× margin to the first factor that hums (0.25) and ~3× to its stability
-//   limit, and the paper scene in 81 s. gear5 at 0.1 sits within 1.2–1.3× of its stability
-//   limit for the stiffest (linear-law) contacts, where the undamped oscillator gains
-//   0.073 (ω dt)^8 per step — a scene with little damping can go unstable. Choose
-//   integrator = "gear5" with time_step_factor = 0.1 for the paper's integrator at ~2×
-//   smaller error.
+// Findings of the full study (400 disks, N_c = 12; the committed run is in
+// bench/accuracy/results/, discussed in README "Time step"):
+// - no factor makes the packing hum (mean kinetic energy equal to the reference's);
+// - at Δσ = 0.1 the noise floor is 8e-8 over cycles 1..3 and 0.5 % of γ_N at N = 12; every
+//   factor's first-cycle error (~1e-3) is amplified by the same chaos to 1-2 % of γ_N and Λ_N,
+//   so no factor meets "3 × floor": the differences are one chaotic sample against another;
+// - at Δσ = 1e-3 the floor stays at 1e-7 but γ_N (1.8e-6) wanders near zero and hinges on
+//   discrete events (contacts reaching the Coulomb limit) that any change of dt flips — even
+//   Verlet at the reference step differs by 3 %; over cycles 1..3 the error of both
+//   integrators is roughly proportional to dt (events a fixed step does not locate);
+// - default: velocity_verlet at 0.1 (as accurate as smaller factors within that scatter, 2.5×
+//   below the factor where its errors grow, ~3× below its stability limit; paper scene 81 s).
 //
 // Time steps: a factor is validated against the integrator's stability limit, and the step used
 // is the largest dt ≤ factor × shortest contact period that divides the load period into whole
