@@ -91,6 +91,7 @@ Snapshot take_snapshot(const System& sys, int cycle, double time) {
   snap.vy = p.vy;
   snap.w = p.w;
   snap.radius = p.radius;
+  snap.id = p.id;
   const PairList& q = sys.pairs();
   for (std::size_t k = 0; k < q.size(); ++k) {
     if (!q.touching[k]) continue;
@@ -119,7 +120,8 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
   result.time_step.factor = dt / result.time_step.shortest_period;
   const auto steps_per_cycle = static_cast<std::int64_t>(std::llround(t0 / dt));
   result.steps_per_cycle = steps_per_cycle;
-  const std::int64_t steps_per_sample = steps_per_cycle / scene.output.samples_per_cycle;
+  const std::int64_t steps_per_sample =
+      std::max<std::int64_t>(1, steps_per_cycle / scene.output.samples_per_cycle);
   const bool ledger = scene.output.energy_ledger;
 
   // The deviatoric part of the load is computed on its own so that Δσ = 1e-8 is not lost
@@ -320,6 +322,8 @@ void write_run(const std::string& path, const Scene& scene, const RunResult& res
       out.write_array(name, "x", s.x, n, 1, L, "disk centre x");
       out.write_array(name, "y", s.y, n, 1, L, "disk centre y");
       out.write_array(name, "radius", s.radius, n, 1, L, "disk radius");
+      out.write_indices(name, "id", s.id,
+                        "disk id (generation order) of each row; contact_i/contact_j are ids");
       out.write_array(name, "vx", s.vx, n, 1, L + "/" + T, "velocity x");
       out.write_array(name, "vy", s.vy, n, 1, L + "/" + T, "velocity y");
       out.write_array(name, "w", s.w, n, 1, "1/" + T, "angular velocity about +z");

@@ -37,6 +37,7 @@ struct Snapshot {
   int cycle = 0;
   double time = 0.0;
   std::vector<double> x, y, vx, vy, w, radius;
+  std::vector<std::int64_t> id;                    ///< disk id of each row
   std::vector<std::int64_t> contact_i, contact_j;  ///< disk ids of touching pairs
   std::vector<double> contact_fx, contact_fy;      ///< force on disk contact_i [force/thickness]
 };

@@ -297,6 +297,17 @@ Packing load_packing(const std::string& path, const Scene& scene) {
   require(count == scene.grains.count,
           path + ": the packing has " + std::to_string(count) + " disks but " + scene.source +
               " asks for grains.count = " + std::to_string(scene.grains.count));
+  for (const auto* v : {&p.y, &p.radius, &p.vx, &p.vy, &p.w})
+    require(v->size() == p.x.size(), path + ": the datasets of /packing have different lengths (" +
+                                         std::to_string(v->size()) + " and " +
+                                         std::to_string(p.x.size()) + ")");
+  require(p.id.size() == p.x.size(), path + ": /packing/id has " + std::to_string(p.id.size()) +
+                                         " entries for " + std::to_string(p.x.size()) + " disks");
+  const double p0 = in.read_double_attribute("/packing", "p0");
+  require(std::abs(p0 - scene.loading.p0) <= 1e-12 * std::abs(p0),
+          path + ": the packing was prepared at P0 = " + std::to_string(p0) + " but " +
+              scene.source + " has loading.p0 = " + std::to_string(scene.loading.p0) +
+              "; a packing is in equilibrium only at its own P0");
   const std::string unit = in.read_string_attribute("/packing", "length_unit");
   require(unit == scene.length_unit(), path + ": packing lengths are in '" + unit + "' but " +
                                            scene.source + " uses '" + scene.length_unit() + "'");

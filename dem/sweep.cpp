@@ -18,13 +18,22 @@ std::vector<SweepRun> run_sweep(
     const std::function<void(std::size_t, const CycleProgress&)>& progress,
     const std::atomic<bool>* interrupt) {
   require(!amplitudes.empty(), "dem sweep: no amplitudes given");
+  for (std::size_t a = 0; a < amplitudes.size(); ++a)
+    for (std::size_t b = a + 1; b < amplitudes.size(); ++b)
+      require(fmt::format("{:.6g}", amplitudes[a]) != fmt::format("{:.6g}", amplitudes[b]),
+              fmt::format("dem sweep: amplitudes {} and {} are the same to 6 digits (they "
+                          "would write the same file); give distinct values",
+                          amplitudes[a], amplitudes[b]));
   std::filesystem::create_directories(folder);
   std::vector<SweepRun> runs(amplitudes.size());
   std::atomic<std::size_t> next{0};
   std::exception_ptr first_error;
   std::mutex error_mutex;
+  // The HDF5 C++ wrappers are not thread-safe: one file is written at a time.
+  std::mutex write_mutex;
   auto worker = [&]() {
     for (std::size_t k = next++; k < runs.size(); k = next++) {
+      if (interrupt && interrupt->load()) break;  // do not start new runs after Ctrl-C
       try {
         Scene s = scene;
         s.loading.amplitude = amplitudes[k];
@@ -40,6 +49,7 @@ std::vector<SweepRun> run_sweep(
         runs[k].output =
             (std::filesystem::path(folder) / fmt::format("dem_amp_{:.6g}.h5", amplitudes[k]))
                 .string();
+        std::lock_guard lock(write_mutex);
         write_run(runs[k].output, s, runs[k].result);
         if (csv) write_run_csv(runs[k].output, runs[k].result);
       } catch (...) {

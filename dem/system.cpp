@@ -295,14 +295,16 @@ void System::step_impl() {
   const double dt = dt_;
   const auto n = static_cast<std::int64_t>(p_.size());
   const int threads = scene_.integration.threads;
-  const double t_new = time_ + dt;
+  // Time from a step count, not by repeated addition (no drift of the load phase).
+  const double t_new = time_origin_ + static_cast<double>(steps_ + 1) * dt;
   Particles& p = p_;
 
   // 1. Predict disks and walls to t + dt.
-  double max_disp2 = 0.0, mx_sum = 0.0, my_sum = 0.0, m_sum = 0.0;
+  double max_disp2 = 0.0;
   const GearPredictor predict(dt);
 #pragma omp parallel for if (threads > 1) num_threads(threads) schedule(static) \
-    reduction(max : max_disp2) reduction(+ : mx_sum, my_sum, m_sum)
+    reduction(max                                                               \
+              : max_disp2)
   for (std::int64_t i = 0; i < n; ++i) {
     if constexpr (I == IntegratorKind::gear5) {
       predict.apply(p.x[i], p.vx[i], p.ax[i], p.bx[i], p.cx[i], p.ex[i]);
@@ -317,13 +319,19 @@ void System::step_impl() {
     }
     const double ux = p.x[i] - x_at_build_[i], uy = p.y[i] - y_at_build_[i];
     max_disp2 = std::max(max_disp2, ux * ux + uy * uy);
-    if constexpr (Field) {
+  }
+  // The centre of mass of the field is summed serially: a reduction's order (and so its
+  // last bits, which the chaotic packing amplifies) would depend on the thread count.
+  double mx_sum = 0.0, my_sum = 0.0, m_sum = 0.0;
+  if constexpr (Field) {
+    for (std::int64_t i = 0; i < n; ++i) {
       mx_sum += p.mass[i] * p.x[i];
       my_sum += p.mass[i] * p.y[i];
       m_sum += p.mass[i];
     }
   }
   const double right_before = right_.displacement, top_before = top_.displacement;
+  const double width_before = width(), height_before = height();
   for (MovingWall* wall : {&right_, &top_}) {
     if constexpr (I == IntegratorKind::gear5) {
       predict.apply(wall->displacement, wall->v, wall->a, wall->b, wall->c, wall->e);
@@ -333,7 +341,6 @@ void System::step_impl() {
     }
   }
   const double sigma1_before = sigma1_, sigma2_before = sigma2_;
-  const double width_before = width(), height_before = height();
   sigma1_ = sigma1_of_t(t_new);
   sigma2_ = sigma2_of_t(t_new);
   const double field = Field ? field_of_t(t_new) : 0.0;
@@ -507,7 +514,7 @@ void System::step_impl() {
     if (!std::isfinite(ax + ay + aw)) {
       failed_particle = std::min<std::int64_t>(failed_particle, i);
       particle_kind = std::max<int>(particle_kind, kNotFinite);
-    } else if (xi < 0.0 || xi > x_right || yi < 0.0 || yi > y_top) {
+    } else if (!(xi >= 0.0 && xi <= x_right && yi >= 0.0 && yi <= y_top)) {
       failed_particle = std::min<std::int64_t>(failed_particle, i);
       particle_kind = std::max<int>(particle_kind, kOutsideWalls);
     }
@@ -562,6 +569,7 @@ void System::step_impl() {
   if (contacts > 0)
     counters_.max_sliding_fraction =
         std::max(counters_.max_sliding_fraction, static_cast<double>(sliding) / contacts);
+  ++steps_;
   time_ = t_new;
 
   failure_kind_ = kNone;
@@ -648,6 +656,10 @@ std::int64_t System::advance(std::int64_t steps, const std::function<bool()>& af
 #pragma omp parallel num_threads(threads)
     set_mode(saved_mode | kFlushDenormals);
   }
+  // The step's trapezoidal wall work needs the applied stresses at the current time
+  // (the load functions may have been replaced since the last call).
+  sigma1_ = sigma1_of_t(time_);
+  sigma2_ = sigma2_of_t(time_);
   std::int64_t done = 0;
   try {
     while (done < steps) {

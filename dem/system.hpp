@@ -169,6 +169,8 @@ class System {
   EnergyLedger ledger_;
   StepCounters counters_;
   double time_ = 0.0;
+  double time_origin_ = 0.0;  ///< time = time_origin_ + steps_ dt
+  std::int64_t steps_ = 0;
   double dt_ = 0.0;
   double skin_ = 0.0;
   double cutoff_extra_ = 0.0;
