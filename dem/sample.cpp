@@ -122,14 +122,6 @@ Particles generate_disks(const Scene& scene, double* box_side) {
   return p;
 }
 
-double wall_mass(const Scene& scene, const Particles& particles) {
-  if (scene.walls.mass > 0.0) return scene.walls.mass;
-  double m = 0.0;
-  for (double r : particles.radius) m += scene.grains.density * M_PI * r * r;
-  const auto n = static_cast<double>(particles.radius.size());
-  return std::sqrt(n) * m / n;
-}
-
 TimeStepInfo derive_time_step(const Scene& scene, const Particles& particles) {
   const double r_min = *std::min_element(particles.radius.begin(), particles.radius.end());
   TimeStepInfo info;

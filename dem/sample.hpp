@@ -23,9 +23,6 @@ namespace shakedown::dem {
 /// Radii and non-overlapping random positions in a square box of side `box_side`.
 Particles generate_disks(const Scene& scene, double* box_side);
 
-/// Wall mass used for a population (scene value or the automatic √N × mean grain mass).
-double wall_mass(const Scene& scene, const Particles& particles);
-
 /// Time step: the largest dt ≤ factor × shortest contact period that divides the loading
 /// period into a whole number of steps, itself a multiple of samples_per_cycle, so that
 /// cycle ends and history samples fall exactly on steps.

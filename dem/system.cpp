@@ -92,6 +92,14 @@ struct GearCorrector {
 
 }  // namespace
 
+double wall_mass(const Scene& scene, const Particles& particles) {
+  if (scene.walls.mass > 0.0) return scene.walls.mass;
+  double m = 0.0;
+  for (double r : particles.radius) m += scene.grains.density * M_PI * r * r;
+  const auto n = static_cast<double>(particles.radius.size());
+  return std::sqrt(n) * m / n;
+}
+
 double shortest_contact_period(const Scene& scene, double r_min, double wall_mass) {
   const double k_n = scene.contact.k_n;
   const double m = scene.grains.density * M_PI * r_min * r_min;
@@ -124,22 +132,17 @@ System::System(const Scene& scene, Particles particles, double width, double hei
     p_.id.resize(n);
     std::iota(p_.id.begin(), p_.id.end(), 0);
   }
-  double mass_sum = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const double r = p_.radius[i];
     p_.mass[i] = scene_.grains.density * M_PI * r * r;
     p_.inv_radius[i] = 1.0 / r;
     p_.inv_mass[i] = 1.0 / p_.mass[i];
     p_.inv_inertia[i] = 2.0 / (p_.mass[i] * r * r);
-    mass_sum += p_.mass[i];
     max_radius_ = std::max(max_radius_, r);
   }
-  const double wall_mass = scene_.walls.mass > 0.0
-                               ? scene_.walls.mass
-                               : std::sqrt(static_cast<double>(n)) * mass_sum / n;
   right_.origin = width;
   top_.origin = height;
-  right_.mass = top_.mass = wall_mass;
+  right_.mass = top_.mass = wall_mass(scene_, p_);
   skin_ = scene_.integration.skin * scene_.grains.mean_radius;
   sigma1_of_t = [p0 = scene_.loading.p0](double) { return p0; };
   sigma2_of_t = sigma1_of_t;

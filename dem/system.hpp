@@ -87,6 +87,10 @@ struct TimeStepInfo {
   double factor = 0.0;           ///< dt / shortest_period
 };
 
+/// Mass of each moving wall: the scene's walls.mass, or if that is 0 the automatic
+/// √N × mean disk mass (about one row of disks) [mass].
+double wall_mass(const Scene& scene, const Particles& particles);
+
 /// Shortest contact period of a population of radii with the scene's laws (see .cpp).
 double shortest_contact_period(const Scene& scene, double r_min, double wall_mass);
 
