@@ -30,6 +30,25 @@ double kinetic_energy_per_disk(const System& s) {
 
 }  // namespace
 
+std::vector<std::size_t> spatial_order(const std::vector<double>& x, const std::vector<double>& y,
+                                       double width, double height, double cell) {
+  const std::size_t n = x.size();
+  const auto cols = std::max<std::int64_t>(1, static_cast<std::int64_t>(width / cell));
+  const auto rows = std::max<std::int64_t>(1, static_cast<std::int64_t>(height / cell));
+  std::vector<std::int64_t> key(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto cy = std::clamp<std::int64_t>(static_cast<std::int64_t>(y[i] / cell), 0, rows - 1);
+    auto cx = std::clamp<std::int64_t>(static_cast<std::int64_t>(x[i] / cell), 0, cols - 1);
+    if (cy % 2) cx = cols - 1 - cx;  // serpentine rows keep neighbours close
+    key[i] = cy * cols + cx;
+  }
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return key[a] < key[b]; });
+  return order;
+}
+
 Particles generate_disks(const Scene& scene, double* box_side) {
   const auto& g = scene.grains;
   const double lo_sigma = 1.0 - g.truncation_sigmas * g.radius_std_fraction;
@@ -98,20 +117,8 @@ Particles generate_disks(const Scene& scene, double* box_side) {
                         "; use a smaller value (allowed 0.05 … 0.6)");
   }
 
-  // Number the disks in cell order (rows of cells of size ~2λ) for memory locality.
-  const double hs = 2.0 * g.mean_radius;
-  const auto row_cells = std::max<std::int64_t>(1, static_cast<std::int64_t>(side / hs));
-  std::vector<std::int64_t> key(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto cy = std::min<std::int64_t>(row_cells - 1, std::int64_t(y[i] / hs));
-    auto cx = std::min<std::int64_t>(row_cells - 1, std::int64_t(x[i] / hs));
-    if (cy % 2) cx = row_cells - 1 - cx;  // serpentine rows keep neighbours close
-    key[i] = cy * row_cells + cx;
-  }
-  std::vector<std::size_t> spatial(n);
-  std::iota(spatial.begin(), spatial.end(), 0);
-  std::stable_sort(spatial.begin(), spatial.end(),
-                   [&](std::size_t a, std::size_t b) { return key[a] < key[b]; });
+  // Number the disks in cell order for memory locality.
+  const std::vector<std::size_t> spatial = spatial_order(x, y, side, side, 2.0 * g.mean_radius);
   Particles p;
   for (std::size_t k : spatial) {
     p.x.push_back(x[k]);

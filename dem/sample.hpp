@@ -20,6 +20,12 @@
 
 namespace shakedown::dem {
 
+/// Indices of the disks at (x, y) in a box [0, width] × [0, height], sorted along
+/// serpentine rows of square cells of side `cell`: the order that keeps contact neighbours
+/// close in memory (stable, so equal cells keep their input order).
+std::vector<std::size_t> spatial_order(const std::vector<double>& x, const std::vector<double>& y,
+                                       double width, double height, double cell);
+
 /// Radii and non-overlapping random positions in a square box of side `box_side`.
 Particles generate_disks(const Scene& scene, double* box_side);
 

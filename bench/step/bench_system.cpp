@@ -148,21 +148,8 @@ BenchPacking make_bench_packing(const BenchSystemSpec& spec, const std::string& 
   const double width = nx * w, height = ny * h;
 
   // Serpentine rows of cells of 2λ (dem::generate_disks' order).
-  const double lambda = dem::Scene{}.grains.mean_radius;
-  const double hs = 2.0 * lambda;
-  const auto cols = std::max<std::int64_t>(1, static_cast<std::int64_t>(width / hs));
-  const auto rows = std::max<std::int64_t>(1, static_cast<std::int64_t>(height / hs));
-  std::vector<std::int64_t> key(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto cy = std::clamp<std::int64_t>(std::int64_t(y[i] / hs), 0, rows - 1);
-    auto cx = std::clamp<std::int64_t>(std::int64_t(x[i] / hs), 0, cols - 1);
-    if (cy % 2) cx = cols - 1 - cx;
-    key[i] = cy * cols + cx;
-  }
-  std::vector<std::size_t> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t p, std::size_t q) { return key[p] < key[q]; });
+  const std::vector<std::size_t> order =
+      dem::spatial_order(x, y, width, height, 2.0 * dem::Scene{}.grains.mean_radius);
 
   BenchPacking out;
   out.scene = bench_scene(spec);
