@@ -1,6 +1,8 @@
 add_library(shakedown_common
   error.cpp
   table.cpp
+  cycle_measures.cpp
+  plot.cpp
   hdf5_io.cpp
 )
 add_library(shakedown::common ALIAS shakedown_common)

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "common/cycle_measures.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "common/version.hpp"
@@ -49,18 +50,7 @@ Table make_history_table(const Scene& s) {
 Table make_cycle_table(const Scene& s) {
   const std::string S = s.stress_unit(), E = s.energy_unit();
   Table c("cycles", "per-cycle measures of the cyclic biaxial test (cycle N: (N-1) t0 .. N t0)");
-  c.add_column("cycle", "1", "cycle number N");
-  c.add_column("t_end", s.time_unit(), "time at the end of the cycle");
-  c.add_column("gamma", "1", "permanent deviatoric strain gamma_N at the end of the cycle");
-  c.add_column("dgamma_dN", "1", "ratcheting rate gamma_N - gamma_{N-1}");
-  c.add_column("eps_v", "1", "permanent volumetric strain at the end of the cycle");
-  c.add_column("deps_v_dN", "1", "eps_v,N - eps_v,N-1");
-  c.add_column("resilient_strain", "1", "max gamma within the cycle minus gamma_N");
-  c.add_column("resilient_modulus", S, "(q_max - q_min) / resilient_strain");
-  c.add_column("loop_dissipation", S, "loop area: closed integral of q dgamma over the cycle");
-  c.add_column("loop_dissipation_total", S, "closed integral of (p deps_v + q dgamma)");
-  c.add_column("loading_work", S, "integral of q dgamma over the rising half of the cycle");
-  c.add_column("Lambda", "1", "scaled dissipation loop_dissipation / loading_work");
+  add_cycle_columns(c, S, s.time_unit());
   c.add_column("sliding_fraction_max", "1", "n_s: max over the cycle of sliding/contacts");
   c.add_column("contacts", "1", "disk-disk contacts at the end of the cycle");
   c.add_column("contacts_made", "1", "contacts created during the cycle");
@@ -208,26 +198,22 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
         return result;
       }
       const double gamma = gamma_old, epsv = epsv_old;
-      const double resilient = gamma_max - gamma;
-      const double q_range = 0.5 * p0 * amp;
-      std::vector<double> row = {static_cast<double>(cycle),
-                                 system.time() - t_start,
-                                 gamma,
-                                 gamma - gamma_prev_cycle,
-                                 epsv,
-                                 epsv - epsv_prev_cycle,
-                                 resilient,
-                                 resilient > 0.0 ? q_range / resilient : NAN,
-                                 w_dev,
-                                 w_total,
-                                 w_load,
-                                 w_load != 0.0 ? w_dev / w_load : NAN,
-                                 system.counters().max_sliding_fraction,
-                                 static_cast<double>(system.counters().contacts),
-                                 static_cast<double>(system.counters().made),
-                                 static_cast<double>(system.counters().broken),
-                                 system.packing_fraction(),
-                                 system.coordination_number()};
+      CycleMeasures measures;
+      measures.cycle = cycle;
+      measures.t_end = system.time() - t_start;
+      measures.gamma = gamma;
+      measures.eps_v = epsv;
+      measures.gamma_max = gamma_max;
+      measures.q_range = 0.5 * p0 * amp;
+      measures.loop_dissipation = w_dev;
+      measures.loop_dissipation_total = w_total;
+      measures.loading_work = w_load;
+      std::vector<double> row = cycle_row(measures, gamma_prev_cycle, epsv_prev_cycle);
+      row.insert(row.end(), {system.counters().max_sliding_fraction,
+                             static_cast<double>(system.counters().contacts),
+                             static_cast<double>(system.counters().made),
+                             static_cast<double>(system.counters().broken),
+                             system.packing_fraction(), system.coordination_number()});
       if (ledger) {
         const double kinetic = system.kinetic_energy(), elastic = system.elastic_energy();
         const EnergyLedger& now = system.ledger();

@@ -9,7 +9,7 @@ function(shakedown_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-shakedown_add_test(test_common SOURCES test_table.cpp test_hdf5_io.cpp LIBS shakedown::common)
+shakedown_add_test(test_common SOURCES test_table.cpp test_hdf5_io.cpp test_plot.cpp LIBS shakedown::common)
 shakedown_add_test(test_scene SOURCES test_scene.cpp LIBS shakedown::dem)
 shakedown_add_test(test_contact_law SOURCES test_contact_law.cpp LIBS shakedown::dem)
 shakedown_add_test(test_dem_physics SOURCES test_dem_physics.cpp LIBS shakedown::dem)

@@ -1,0 +1,38 @@
+#include "common/cycle_measures.hpp"
+
+#include <cmath>
+
+namespace shakedown {
+
+void add_cycle_columns(Table& c, const std::string& S, const std::string& T) {
+  c.add_column("cycle", "1", "cycle number N");
+  c.add_column("t_end", T, "time at the end of the cycle");
+  c.add_column("gamma", "1", "permanent deviatoric strain gamma_N at the end of the cycle");
+  c.add_column("dgamma_dN", "1", "ratcheting rate gamma_N - gamma_{N-1}");
+  c.add_column("eps_v", "1", "permanent volumetric strain at the end of the cycle");
+  c.add_column("deps_v_dN", "1", "eps_v,N - eps_v,N-1");
+  c.add_column("resilient_strain", "1", "max gamma within the cycle minus gamma_N");
+  c.add_column("resilient_modulus", S, "(q_max - q_min) / resilient_strain");
+  c.add_column("loop_dissipation", S, "loop area: closed integral of q dgamma over the cycle");
+  c.add_column("loop_dissipation_total", S, "closed integral of (p deps_v + q dgamma)");
+  c.add_column("loading_work", S, "integral of q dgamma over the rising half of the cycle");
+  c.add_column("Lambda", "1", "scaled dissipation loop_dissipation / loading_work");
+}
+
+std::vector<double> cycle_row(const CycleMeasures& m, double gamma_prev, double eps_v_prev) {
+  const double resilient = m.gamma_max - m.gamma;
+  return {static_cast<double>(m.cycle),
+          m.t_end,
+          m.gamma,
+          m.gamma - gamma_prev,
+          m.eps_v,
+          m.eps_v - eps_v_prev,
+          resilient,
+          resilient > 0.0 ? m.q_range / resilient : NAN,
+          m.loop_dissipation,
+          m.loop_dissipation_total,
+          m.loading_work,
+          m.loading_work != 0.0 ? m.loop_dissipation / m.loading_work : NAN};
+}
+
+}  // namespace shakedown

@@ -1,0 +1,46 @@
+#pragma once
+/// @file
+/// The per-cycle measures that the DEM test (dem/) and the continuum model (plasticity/)
+/// both report, defined once so that calibration/ and users compare like with like
+/// (MODEL.md §2.5). Cycle N spans τ ∈ [(N−1) t0, N t0]; compression is positive,
+/// γ = ε_2 − ε_1, ε_v = ε_1 + ε_2, q = (σ_2 − σ_1)/2, p = (σ_1 + σ_2)/2.
+///
+/// Columns written by add_cycle_columns(), in this order:
+///   cycle, t_end, gamma, dgamma_dN, eps_v, deps_v_dN, resilient_strain,
+///   resilient_modulus, loop_dissipation, loop_dissipation_total, loading_work, Lambda
+
+#include <string>
+#include <vector>
+
+#include "common/table.hpp"
+
+namespace shakedown {
+
+/// What one cycle measured. The integrals are over the cycle; the producer chooses how
+/// to evaluate them (DEM: trapezoid per time step; model: exact or as ODE quadratures).
+struct CycleMeasures {
+  int cycle = 0;
+  double t_end = 0.0;                   ///< time at the end of the cycle [time]
+  double gamma = 0.0;                   ///< γ_N at the end of the cycle [1]
+  double eps_v = 0.0;                   ///< ε_v at the end of the cycle [1]
+  double gamma_max = 0.0;               ///< largest γ within the cycle [1]
+  double q_range = 0.0;                 ///< q_max − q_min of the applied cycle [stress]
+  double loop_dissipation = 0.0;        ///< ∮ q dγ [stress]
+  double loop_dissipation_total = 0.0;  ///< ∮ (p dε_v + q dγ) [stress]
+  double loading_work = 0.0;            ///< ∫ q dγ over the first (rising) half [stress]
+};
+
+/// Number of columns add_cycle_columns() adds.
+inline constexpr int kCycleColumns = 12;
+
+/// Adds the shared per-cycle columns (see the file comment) to an empty table.
+void add_cycle_columns(Table& table, const std::string& stress_unit, const std::string& time_unit);
+
+/// The shared columns' values for one cycle; `gamma_prev`, `eps_v_prev` are the values at
+/// the end of the previous cycle (0 before cycle 1). The resilient strain is
+/// gamma_max − gamma, the resilient modulus q_range / resilient strain (NaN if the
+/// resilient strain is not positive), Λ_N = loop_dissipation / loading_work (NaN if the
+/// loading work is 0).
+std::vector<double> cycle_row(const CycleMeasures& m, double gamma_prev, double eps_v_prev);
+
+}  // namespace shakedown

@@ -1,0 +1,104 @@
+#include "common/plot.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+namespace shakedown::plot {
+
+namespace {
+
+std::string quoted(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+bool render(const Figure& f, const std::string& image_path, std::string* why) {
+  namespace fs = std::filesystem;
+  const std::string ext = fs::path(image_path).extension().string();
+  const bool svg = ext == ".svg";
+  if (!svg && ext != ".png") {
+    if (why) *why = "plot file " + image_path + " must end in .svg or .png";
+    return false;
+  }
+  const std::string partial = image_path + ".partial";
+  std::string script;
+  script += svg ? fmt::format(
+                      "set terminal svg size {},{} dynamic enhanced font 'Helvetica,14' "
+                      "background rgb 'white'\n",
+                      f.width, f.height)
+                : fmt::format("set terminal pngcairo size {},{} enhanced font 'Helvetica,12'\n",
+                              f.width, f.height);
+  script += fmt::format("set output {}\n", quoted(partial));
+  script += "set encoding utf8\nset key outside right top box opaque\nset grid\n";
+  script += fmt::format("set title {} noenhanced\n", quoted(f.title));
+  script += fmt::format("set xlabel {} noenhanced\nset ylabel {} noenhanced\n", quoted(f.x_label),
+                        quoted(f.y_label));
+  if (f.log_x) script += "set logscale x\nset format x '10^{%L}'\n";
+  if (f.log_y) script += "set logscale y\nset format y '10^{%L}'\n";
+  int block = 0;
+  std::string plots;
+  for (const Series& s : f.series) {
+    std::string data = fmt::format("$d{} << EOD\n", block);
+    std::size_t points = 0;
+    for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+      const double x = s.x[i], y = s.y[i];
+      if (!std::isfinite(x) || !std::isfinite(y) || (f.log_x && x <= 0) || (f.log_y && y <= 0))
+        continue;
+      data += fmt::format("{:.10g} {:.10g}\n", x, y);
+      ++points;
+    }
+    data += "EOD\n";
+    if (points == 0) continue;
+    script += data;
+    plots += fmt::format("{}$d{} using 1:2 with {} lw 2{} title {} noenhanced",
+                         plots.empty() ? "plot " : ", \\\n     ", block, s.style,
+                         s.dashed ? " dt 2" : "", quoted(s.label));
+    ++block;
+  }
+  if (plots.empty()) {
+    if (why) *why = "no finite points to plot in " + image_path;
+    return false;
+  }
+  script += plots + "\nunset output\n";
+  {
+    std::ofstream gp(image_path + ".gp");
+    gp << "# " << f.title << " -- run with: gnuplot " << fs::path(image_path).filename().string()
+       << ".gp (writes " << fs::path(partial).filename().string() << ")\n"
+       << script;
+  }
+  FILE* pipe = ::popen("gnuplot 2>&1", "w");
+  if (!pipe) {
+    if (why) *why = "cannot start gnuplot (install gnuplot-nox: scripts/install-deps.sh)";
+    return false;
+  }
+  std::fwrite(script.data(), 1, script.size(), pipe);
+  const int status = ::pclose(pipe);
+  std::error_code ec;
+  if (status != 0 || !fs::exists(partial, ec) || fs::file_size(partial, ec) == 0) {
+    fs::remove(partial, ec);
+    if (why)
+      *why = status == 127 * 256
+                 ? "gnuplot is not installed (scripts/install-deps.sh installs "
+                   "gnuplot-nox)"
+                 : fmt::format("gnuplot failed (status {}) on {}.gp", status, image_path);
+    return false;
+  }
+  fs::rename(partial, image_path, ec);
+  if (ec) {
+    if (why) *why = "cannot rename " + partial + ": " + ec.message();
+    return false;
+  }
+  return true;
+}
+
+}  // namespace shakedown::plot
