@@ -19,6 +19,8 @@ find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6.4 REQUIRED COMPONENTS cvode nvecserial sunmatrixdense sunlinsoldense)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 add_compile_options(-Wall -Wextra -Wpedantic)
@@ -28,6 +30,7 @@ endif()
 
 add_subdirectory(common)
 add_subdirectory(dem)
+add_subdirectory(plasticity)
 add_subdirectory(cli)
 
 if(SHAKEDOWN_BUILD_TESTS)

@@ -16,3 +16,7 @@ shakedown_add_test(test_dem_physics SOURCES test_dem_physics.cpp LIBS shakedown:
 shakedown_add_test(test_dem_run SOURCES test_dem_run.cpp LIBS shakedown::dem)
 # test_dem_run runs the shakedown program.
 add_dependencies(test_dem_run shakedown)
+shakedown_add_test(test_plasticity_model SOURCES test_plasticity_model.cpp LIBS shakedown::plasticity)
+shakedown_add_test(test_plasticity_exact SOURCES test_plasticity_exact.cpp LIBS shakedown::plasticity)
+shakedown_add_test(test_plasticity_cvode SOURCES test_plasticity_cvode.cpp LIBS shakedown::plasticity)
+shakedown_add_test(test_shakedown SOURCES test_shakedown.cpp LIBS shakedown::plasticity)

@@ -1,0 +1,16 @@
+add_library(shakedown_plasticity
+  model.cpp
+  path.cpp
+  response.cpp
+  integrate.cpp
+  accuracy.cpp
+  exact.cpp
+  cvode.cpp
+  shakedown.cpp
+)
+add_library(shakedown::plasticity ALIAS shakedown_plasticity)
+target_include_directories(shakedown_plasticity PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(shakedown_plasticity
+  PUBLIC shakedown::common Eigen3::Eigen
+  PRIVATE tomlplusplus::tomlplusplus fmt::fmt
+          SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)

@@ -1,0 +1,339 @@
+#include "plasticity/model.hpp"
+
+#include <fmt/format.h>
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <numeric>
+#include <set>
+#include <sstream>
+
+#include "common/error.hpp"
+
+namespace shakedown::plasticity {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string at(const toml::node& node, const std::string& source) {
+  const auto& r = node.source();
+  if (!r.begin) return source;
+  return fmt::format("{}:{}:{}", source, r.begin.line, r.begin.column);
+}
+
+/// Strict reader of one table: every key must be consumed, types are checked.
+class TableReader {
+ public:
+  TableReader(const toml::table* table, std::string name, std::string source)
+      : table_(table), name_(std::move(name)), source_(std::move(source)) {}
+
+  [[nodiscard]] bool present() const { return table_ != nullptr; }
+
+  double number(const std::string& key, double fallback) {
+    const toml::node* node = get(key);
+    if (!node) return fallback;
+    if (auto v = node->value<double>()) return *v;
+    throw Error(fmt::format("{}: {}.{} must be a number", at(*node, source_), name_, key));
+  }
+
+  std::string text(const std::string& key, const std::string& fallback) {
+    const toml::node* node = get(key);
+    if (!node) return fallback;
+    if (auto v = node->value<std::string>()) return *v;
+    throw Error(fmt::format("{}: {}.{} must be a string", at(*node, source_), name_, key));
+  }
+
+  /// A number or an array of numbers; a scalar is broadcast to `n` entries (n > 0).
+  std::vector<double> numbers(const std::string& key, std::size_t n, bool* found) {
+    const toml::node* node = get(key);
+    *found = node != nullptr;
+    if (!node) return {};
+    if (auto v = node->value<double>()) return std::vector<double>(std::max<std::size_t>(n, 1), *v);
+    const toml::array* array = node->as_array();
+    if (!array)
+      throw Error(fmt::format("{}: {}.{} must be a number or an array of numbers",
+                              at(*node, source_), name_, key));
+    std::vector<double> out;
+    for (const toml::node& item : *array) {
+      auto v = item.value<double>();
+      if (!v)
+        throw Error(
+            fmt::format("{}: {}.{} must contain only numbers", at(item, source_), name_, key));
+      out.push_back(*v);
+    }
+    return out;
+  }
+
+  /// Throws on keys nobody asked for.
+  void finish() const {
+    if (!table_) return;
+    for (const auto& [key, node] : *table_) {
+      if (!used_.count(std::string(key.str())))
+        throw Error(fmt::format("{}: unknown key {}.{} (allowed: {})", at(node, source_), name_,
+                                key.str(), allowed_));
+    }
+  }
+  void allow(const std::string& keys) { allowed_ = keys; }
+
+ private:
+  const toml::node* get(const std::string& key) {
+    used_.insert(key);
+    return table_ ? table_->get(key) : nullptr;
+  }
+  const toml::table* table_;
+  std::string name_, source_, allowed_;
+  std::set<std::string> used_;
+};
+
+std::string form_name(SurfaceForm form) {
+  return form == SurfaceForm::stress ? "stress" : "stress_ratio";
+}
+
+}  // namespace
+
+bool ModelParameters::has_recall() const noexcept {
+  return std::any_of(surfaces.begin(), surfaces.end(),
+                     [](const Surface& s) { return s.recall != 0.0; });
+}
+
+void validate(const ModelParameters& m, const std::string& where) {
+  auto fail = [&](const std::string& what) { throw Error(fmt::format("{}: {}", where, what)); };
+  const int n = m.size();
+  if (n < 1 || n > 1000)
+    fail(fmt::format("the model needs 1 to 1000 surfaces (surfaces.radius has {})", n));
+  const auto& e = m.elasticity;
+  if (!(std::isfinite(e.shear_modulus) && e.shear_modulus > 0.0))
+    fail(fmt::format("elasticity.shear_modulus = {} must be finite and > 0", e.shear_modulus));
+  if (!(std::isfinite(e.bulk_modulus) && e.bulk_modulus > 0.0))
+    fail(fmt::format("elasticity.bulk_modulus = {} must be finite and > 0", e.bulk_modulus));
+  if (!(std::isfinite(e.reference_pressure) && e.reference_pressure > 0.0))
+    fail(fmt::format("elasticity.reference_pressure = {} must be finite and > 0",
+                     e.reference_pressure));
+  if (!(e.exponent >= 0.0 && e.exponent <= 1.0))
+    fail(fmt::format("elasticity.exponent = {} must be in [0, 1]", e.exponent));
+  for (int k = 0; k < n; ++k) {
+    const Surface& s = m.surfaces[k];
+    if (!(std::isfinite(s.radius) && s.radius > 0.0))
+      fail(fmt::format("surfaces.radius[{}] = {} must be finite and > 0", k, s.radius));
+    if (k > 0 && !(s.radius > m.surfaces[k - 1].radius))
+      fail(
+          fmt::format("surfaces.radius must increase strictly (nested surfaces): radius[{}] = "
+                      "{} is not above radius[{}] = {}",
+                      k, s.radius, k - 1, m.surfaces[k - 1].radius));
+    if (!(std::isfinite(s.modulus) && s.modulus >= 0.0))
+      fail(fmt::format("surfaces.modulus[{}] = {} must be finite and >= 0", k, s.modulus));
+    if (k > 0 && !(s.modulus < m.surfaces[k - 1].modulus))
+      fail(
+          fmt::format("surfaces.modulus must decrease strictly outward: modulus[{}] = {} is not "
+                      "below modulus[{}] = {}",
+                      k, s.modulus, k - 1, m.surfaces[k - 1].modulus));
+    if (!(std::isfinite(s.recall) && s.recall >= 0.0))
+      fail(fmt::format("surfaces.recall[{}] = {} must be finite and >= 0", k, s.recall));
+    if (s.modulus == 0.0 && s.recall != 0.0)
+      fail(fmt::format("surfaces.recall[{}] = {} must be 0 on a failure surface (modulus 0)", k,
+                       s.recall));
+    if (s.modulus == 0.0 && k != n - 1)
+      fail(
+          fmt::format("surfaces.modulus[{}] = 0 (failure surface) is allowed only on the "
+                      "outermost surface",
+                      k));
+  }
+  if (m.form == SurfaceForm::stress_ratio && !(m.surfaces.back().radius < 1.0))
+    fail(
+        fmt::format("surfaces.radius[{}] = {} must be < 1 in the stress_ratio form (|q/p| < 1 "
+                    "keeps sigma1 and sigma2 compressive)",
+                    n - 1, m.surfaces.back().radius));
+  if (!(std::isfinite(m.dilatancy.rate) && m.dilatancy.rate >= 0.0))
+    fail(fmt::format("dilatancy.rate = {} must be finite and >= 0", m.dilatancy.rate));
+  if (!(std::isfinite(m.dilatancy.stress_ratio) && m.dilatancy.stress_ratio > 0.0))
+    fail(fmt::format("dilatancy.stress_ratio = {} must be finite and > 0",
+                     m.dilatancy.stress_ratio));
+  if (!(std::isfinite(m.viscosity) && m.viscosity >= 0.0))
+    fail(fmt::format("model.viscosity = {} must be finite and >= 0 (0 = rate independent)",
+                     m.viscosity));
+}
+
+ModelParameters parse_model(const std::string& text, const std::string& source) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    const auto& r = e.source();
+    throw Error(fmt::format("{}:{}:{}: {}", source, r.begin.line, r.begin.column, e.description()));
+  }
+  for (const auto& [key, node] : root) {
+    const std::string k(key.str());
+    if (k != "model" && k != "elasticity" && k != "surfaces" && k != "dilatancy")
+      throw Error(
+          fmt::format("{}: unknown table [{}] (allowed: model, elasticity, surfaces, "
+                      "dilatancy)",
+                      at(node, source), k));
+    if (!node.is_table()) throw Error(fmt::format("{}: {} must be a table", at(node, source), k));
+  }
+  ModelParameters m;
+  TableReader model(root["model"].as_table(), "model", source);
+  model.allow("name, form, viscosity, stress_unit, time_unit");
+  m.name = model.text("name", m.name);
+  const std::string form = model.text("form", "stress");
+  if (form == "stress")
+    m.form = SurfaceForm::stress;
+  else if (form == "stress_ratio")
+    m.form = SurfaceForm::stress_ratio;
+  else
+    throw Error(fmt::format("{}: model.form = \"{}\" is not one of \"stress\", \"stress_ratio\"",
+                            source, form));
+  m.viscosity = model.number("viscosity", 0.0);
+  m.stress_unit = model.text("stress_unit", m.stress_unit);
+  m.time_unit = model.text("time_unit", m.time_unit);
+  model.finish();
+
+  TableReader el(root["elasticity"].as_table(), "elasticity", source);
+  el.allow("shear_modulus, bulk_modulus, reference_pressure, exponent");
+  if (!el.present()) throw Error(fmt::format("{}: the [elasticity] table is missing", source));
+  m.elasticity.shear_modulus = el.number("shear_modulus", NAN);
+  m.elasticity.bulk_modulus = el.number("bulk_modulus", m.elasticity.shear_modulus);
+  m.elasticity.reference_pressure = el.number("reference_pressure", 1.0);
+  m.elasticity.exponent = el.number("exponent", 0.0);
+  el.finish();
+  if (std::isnan(m.elasticity.shear_modulus))
+    throw Error(fmt::format("{}: elasticity.shear_modulus is missing", source));
+
+  TableReader sf(root["surfaces"].as_table(), "surfaces", source);
+  sf.allow("radius, modulus, recall");
+  if (!sf.present()) throw Error(fmt::format("{}: the [surfaces] table is missing", source));
+  bool found = false;
+  const std::vector<double> radius = sf.numbers("radius", 0, &found);
+  if (!found) throw Error(fmt::format("{}: surfaces.radius is missing", source));
+  const std::vector<double> modulus = sf.numbers("modulus", radius.size(), &found);
+  if (!found) throw Error(fmt::format("{}: surfaces.modulus is missing", source));
+  std::vector<double> recall = sf.numbers("recall", radius.size(), &found);
+  if (!found) recall.assign(radius.size(), 0.0);
+  sf.finish();
+  if (modulus.size() != radius.size() || recall.size() != radius.size())
+    throw Error(
+        fmt::format("{}: surfaces.radius ({}), surfaces.modulus ({}) and surfaces.recall "
+                    "({}) must have the same length",
+                    source, radius.size(), modulus.size(), recall.size()));
+  for (std::size_t k = 0; k < radius.size(); ++k)
+    m.surfaces.push_back({radius[k], modulus[k], recall[k]});
+
+  TableReader di(root["dilatancy"].as_table(), "dilatancy", source);
+  di.allow("rate, stress_ratio");
+  m.dilatancy.rate = di.number("rate", 0.0);
+  m.dilatancy.stress_ratio = di.number("stress_ratio", 1.0);
+  di.finish();
+  validate(m, source);
+  return m;
+}
+
+ModelParameters load_model(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(fmt::format("cannot read model file {}", path));
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return parse_model(buffer.str(), path);
+}
+
+std::string to_toml(const ModelParameters& m) {
+  auto list = [&](auto field) {
+    std::string s = "[";
+    for (std::size_t k = 0; k < m.surfaces.size(); ++k)
+      s += fmt::format("{}{:.17g}", k ? ", " : "", field(m.surfaces[k]));
+    return s + "]";
+  };
+  std::string out;
+  out += fmt::format("[model]\nname = \"{}\"\nform = \"{}\"\nviscosity = {:.17g}\n", m.name,
+                     form_name(m.form), m.viscosity);
+  out += fmt::format("stress_unit = \"{}\"\ntime_unit = \"{}\"\n\n", m.stress_unit, m.time_unit);
+  out += fmt::format(
+      "[elasticity]\nshear_modulus = {:.17g}\nbulk_modulus = {:.17g}\nreference_pressure = "
+      "{:.17g}\nexponent = {:.17g}\n\n",
+      m.elasticity.shear_modulus, m.elasticity.bulk_modulus, m.elasticity.reference_pressure,
+      m.elasticity.exponent);
+  out += "[surfaces]\n";
+  out += "radius = " + list([](const Surface& s) { return s.radius; }) + "\n";
+  out += "modulus = " + list([](const Surface& s) { return s.modulus; }) + "\n";
+  out += "recall = " + list([](const Surface& s) { return s.recall; }) + "\n\n";
+  out += fmt::format("[dilatancy]\nrate = {:.17g}\nstress_ratio = {:.17g}\n", m.dilatancy.rate,
+                     m.dilatancy.stress_ratio);
+  return out;
+}
+
+std::vector<double> element_compliances(const ModelParameters& m) {
+  std::vector<double> c(m.surfaces.size());
+  double previous = 0.0;  // 1/H_0
+  for (std::size_t j = 0; j < c.size(); ++j) {
+    const double h = m.surfaces[j].modulus;
+    if (h == 0.0) {
+      c[j] = kInf;
+      continue;
+    }
+    const double inverse = 1.0 / h;
+    // Moduli decrease strictly (validate), so c_j > 0. The difference is taken of the
+    // inverses so that moduli spanning many decades keep their accuracy.
+    c[j] = inverse - previous;
+    previous = inverse;
+  }
+  return c;
+}
+
+ModelParameters mroz_from_iwan(const std::vector<double>& stiffness,
+                               const std::vector<double>& yield_strain) {
+  require(!stiffness.empty() && stiffness.size() == yield_strain.size(),
+          "mroz_from_iwan: stiffness and yield_strain need the same, non-zero length");
+  std::vector<std::size_t> order(stiffness.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return yield_strain[a] < yield_strain[b]; });
+  ModelParameters m;
+  m.name = "Mroz equivalent of an Iwan system";
+  const double g = std::accumulate(stiffness.begin(), stiffness.end(), 0.0);
+  m.elasticity.shear_modulus = g;
+  m.elasticity.bulk_modulus = g;
+  double remaining = g;  // Σ k_i of the elements still elastic
+  for (std::size_t r = 0; r < order.size(); ++r) {
+    const double eps_y = yield_strain[order[r]];
+    double force = 0.0;
+    for (std::size_t i = 0; i < stiffness.size(); ++i)
+      force += stiffness[i] * std::min(eps_y, yield_strain[i]);
+    remaining -= stiffness[order[r]];
+    const double tangent = r + 1 == order.size() ? 0.0 : remaining;
+    const double h = tangent <= 0.0 ? 0.0 : 1.0 / (1.0 / tangent - 1.0 / g);
+    m.surfaces.push_back({force, h, 0.0});
+  }
+  validate(m, "mroz_from_iwan");
+  return m;
+}
+
+Material::Material(const ModelParameters& m) : model(&m), compliance(element_compliances(m)) {
+  for (const Surface& s : m.surfaces) {
+    radius.push_back(s.radius);
+    recall.push_back(s.recall);
+  }
+}
+
+double Material::bulk(double p) const {
+  const auto& e = model->elasticity;
+  if (e.exponent == 0.0) return e.bulk_modulus;
+  return e.bulk_modulus * std::pow(std::max(p, 0.0) / e.reference_pressure, e.exponent);
+}
+
+double Material::shear(double p) const {
+  const auto& e = model->elasticity;
+  if (e.exponent == 0.0) return e.shear_modulus;
+  return e.shear_modulus * std::pow(std::max(p, 0.0) / e.reference_pressure, e.exponent);
+}
+
+double Material::dilatancy(double p, double q) const {
+  const auto& d = model->dilatancy;
+  if (d.rate == 0.0) return 0.0;
+  const double eta = p > 0.0 ? q / p : 0.0;
+  return d.rate * (1.0 - std::abs(eta) / d.stress_ratio);
+}
+
+}  // namespace shakedown::plasticity

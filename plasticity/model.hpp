@@ -1,0 +1,143 @@
+#pragma once
+/// @file
+/// The nested-surface kinematic-hardening model of MODEL.md §3 as plain, validated
+/// values, and the pointwise relations every integrator shares.
+///
+/// Stress space is the (p, q) plane of the biaxial test; compression positive,
+/// p = (σ_1 + σ_2)/2, q = (σ_2 − σ_1)/2, ε_v = ε_1 + ε_2, γ = ε_2 − ε_1.
+///
+/// The yield surfaces live on one "driving" variable x:
+///   form = stress        x = q            radii R_k and moduli H_k in stress units
+///   form = stress_ratio  x = η = q / p    radii m_k and moduli H_k dimensionless
+/// Surface k is |x − α_k| ≤ R_k with R_1 < … < R_n. While the stress point sits on
+/// surfaces 1..k and moves outward, those surfaces translate with it (Mróz; in 1D a rigid
+/// shift, so they stay tangent at the stress point and never cross) and, with no recall,
+/// the plastic shear strain grows at dγ^p = dx / H_k. H_1 > H_2 > … > H_n ≥ 0;
+/// H_n = 0 makes surface n the failure surface.
+///
+/// Equivalent series form (exact in 1D, Iwan 1967): surface j is an element with
+/// compliance c_j = 1/H_j − 1/H_{j−1} (1/H_0 = 0), backstress α_j and plastic strain
+/// γ_j; the elements on which the stress point sits slide, γ^p = Σ γ_j, so
+/// 1/H_k = Σ_{j≤k} c_j. Armstrong–Frederick recall acts per element:
+///   dα_j = dγ_j / c_j − ζ_j α_j |dγ_j|   ⇔   dγ_j = c_j dα_j / (1 − ζ_j c_j s α_j)
+/// with s = sign(dγ_j). Because a sliding element's centre is tied to the stress point
+/// (α_j = x − s R_j), recall changes how much plastic strain each element makes, not
+/// where the surfaces are: the nesting holds for any ζ. With every ζ_j = 0 the model is
+/// exactly Mróz / Iwan. Recall saturates element j at |α_j| → 1/(ζ_j c_j); a stress
+/// point beyond R_j + 1/(ζ_j c_j) cannot be carried (incremental collapse).
+///
+/// Elasticity: dp = K(p) dε_v^e, dq = G(p) dγ^e, K, G ∝ (p / p_ref)^n (n = 0: constant).
+/// Dilatancy / compaction: dε_v^p = d_0 (1 − |η| / M_d) |dγ^p|, compaction positive
+/// below the stress ratio M_d, dilation above it (η = q/p in either form).
+/// Viscoplastic regularisation (viscosity η_v > 0, Perzyna overstress, per element):
+///   dγ_j/dt = ⟨|x − α_j| − R_j⟩ / η_v · sign(x − α_j)
+/// which tends to the rate-independent model as η_v → 0. η_v is in [x]·[time].
+///
+/// Energy (per unit volume): plastic work ∫ (q dγ^p + p dε_v^p); energy stored in the
+/// backstresses, rate s_x Σ_j c_j α_j dα_j (stress form: ψ = Σ_j c_j α_j² / 2; a failure surface,
+/// c_j = ∞, never moves and stores nothing), s_x = 1 (stress form) or p (ratio form);
+/// dissipation rate
+///   s_x Σ_j [(x − α_j) dγ_j + ζ_j c_j α_j² |dγ_j|] + p dε_v^p   (≥ 0 without dilation),
+/// so that plastic work = dissipation + stored energy change, pointwise.
+
+#include <string>
+#include <vector>
+
+namespace shakedown::plasticity {
+
+/// Which variable the surfaces are drawn in.
+enum class SurfaceForm {
+  stress,        ///< x = q: radii and moduli in stress units
+  stress_ratio,  ///< x = η = q/p: radii and moduli dimensionless (frictional cones)
+};
+
+/// Elastic moduli K(p) = bulk (p/p_ref)^exponent, G(p) = shear (p/p_ref)^exponent.
+struct Elasticity {
+  double bulk_modulus = 0.0;        ///< K at p_ref [stress]
+  double shear_modulus = 0.0;       ///< G at p_ref [stress]
+  double reference_pressure = 1.0;  ///< p_ref [stress]
+  double exponent = 0.0;            ///< n ∈ [0, 1]; 0 = constant moduli
+};
+
+/// One yield surface.
+struct Surface {
+  double radius = 0.0;   ///< R_k [x]
+  double modulus = 0.0;  ///< H_k, tangent plastic modulus while on surface k [x]
+  double recall = 0.0;   ///< ζ_k ≥ 0, Armstrong–Frederick recall of element k [1]
+};
+
+/// dε_v^p = rate (1 − |η| / stress_ratio) |dγ^p|.
+struct Dilatancy {
+  double rate = 0.0;          ///< d_0 ≥ 0 [1]; 0 switches the coupling off
+  double stress_ratio = 1.0;  ///< M_d > 0: compaction below, dilation above [1]
+};
+
+/// The model's parameters: plain values, validated by validate().
+struct ModelParameters {
+  std::string name = "model";
+  SurfaceForm form = SurfaceForm::stress;
+  Elasticity elasticity;
+  std::vector<Surface> surfaces;  ///< innermost first
+  Dilatancy dilatancy;
+  double viscosity = 0.0;           ///< η_v ≥ 0 [x·time]; 0 = rate independent
+  std::string stress_unit = "k_n";  ///< label only: the unit of the stresses used
+  std::string time_unit = "t_s";    ///< label only
+
+  [[nodiscard]] int size() const noexcept { return static_cast<int>(surfaces.size()); }
+  [[nodiscard]] bool rate_independent() const noexcept { return viscosity == 0.0; }
+  [[nodiscard]] bool has_recall() const noexcept;
+  [[nodiscard]] bool has_failure_surface() const noexcept {
+    return !surfaces.empty() && surfaces.back().modulus == 0.0;
+  }
+};
+
+/// Throws Error naming `where` (a file or "model"), the parameter and the allowed range
+/// unless: 1 ≤ n ≤ 1000 surfaces; radii finite, > 0 and strictly increasing; moduli finite,
+/// ≥ 0 and strictly decreasing (0 only on the outermost); recall finite and ≥ 0 (and 0 on a failure
+/// surface); K, G > 0 finite; p_ref > 0; exponent ∈ [0, 1]; dilatancy rate ≥ 0, M_d > 0; viscosity
+/// ≥ 0.
+void validate(const ModelParameters& model, const std::string& where = "model");
+
+/// Reads a model from TOML text (see README "Model files"); `source` names the file in
+/// errors. Unknown keys are errors. The result is validated.
+ModelParameters parse_model(const std::string& toml_text, const std::string& source);
+/// Reads and parses a model file.
+ModelParameters load_model(const std::string& path);
+/// The model as TOML that parse_model() reads back to the same values (17 digits).
+std::string to_toml(const ModelParameters& model);
+
+/// Element compliances c_j = 1/H_j − 1/H_{j−1} (1/H_0 = 0) [1/x], > 0; +inf on a failure
+/// surface (H_j = 0).
+std::vector<double> element_compliances(const ModelParameters& model);
+
+/// The model an Iwan parallel–series system of elastic–perfectly-plastic elements
+/// (stiffness k_i, yield strain ε_yi; F(ε) = Σ k_i min(ε, ε_yi)) is equivalent to in 1D:
+/// G = Σ k_i, R_k = F(ε_yk) (elements sorted by ε_y), H_k = 1/(1/E_t,k − 1/G) with
+/// E_t,k = Σ_{i>k} k_i (H_n = 0). Stress form, K = G.
+ModelParameters mroz_from_iwan(const std::vector<double>& stiffness,
+                               const std::vector<double>& yield_strain);
+
+/// Pointwise relations shared by every integrator.
+struct Material {
+  explicit Material(const ModelParameters& model);
+
+  const ModelParameters* model;
+  std::vector<double> radius;      ///< R_j
+  std::vector<double> compliance;  ///< c_j (see element_compliances)
+  std::vector<double> recall;      ///< ζ_j
+
+  [[nodiscard]] double bulk(double p) const;   ///< K(p) [stress]
+  [[nodiscard]] double shear(double p) const;  ///< G(p) [stress]
+  /// x(p, q): q or q/p.
+  [[nodiscard]] double driving(double p, double q) const {
+    return model->form == SurfaceForm::stress ? q : q / p;
+  }
+  /// dε_v^p / |dγ^p| at the stress (p, q).
+  [[nodiscard]] double dilatancy(double p, double q) const;
+  /// The factor s_x that turns x-space work into stress work: 1 or p.
+  [[nodiscard]] double work_scale(double p) const {
+    return model->form == SurfaceForm::stress ? 1.0 : p;
+  }
+};
+
+}  // namespace shakedown::plasticity

@@ -1,0 +1,339 @@
+#include "plasticity/path.hpp"
+
+#include <fmt/format.h>
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "common/error.hpp"
+#include "common/hdf5_io.hpp"
+
+namespace shakedown::plasticity {
+
+namespace {
+
+constexpr double kTwoPi = 2.0 * M_PI;
+
+/// Index i of the table segment [t_i, t_{i+1}) containing t (clamped to the ends).
+std::size_t segment(const std::vector<double>& times, double t) {
+  const auto it = std::upper_bound(times.begin(), times.end(), t);
+  if (it == times.begin()) return 0;
+  return std::min<std::size_t>(static_cast<std::size_t>(it - times.begin()) - 1, times.size() - 2);
+}
+
+void check_channel(const Channel& c, const std::string& name, const std::string& source) {
+  if (c.kind == Channel::Kind::cosine) {
+    if (!(std::isfinite(c.base) && std::isfinite(c.range)))
+      throw Error(fmt::format("{}: the {} channel needs finite base and range", source, name));
+    if (!(c.period > 0.0 && std::isfinite(c.period)))
+      throw Error(
+          fmt::format("{}: the {} channel's period = {} must be > 0", source, name, c.period));
+    return;
+  }
+  if (c.times.size() < 2 || c.times.size() != c.values.size())
+    throw Error(
+        fmt::format("{}: the {} table needs at least 2 rows of (time, value), has {} "
+                    "times and {} values",
+                    source, name, c.times.size(), c.values.size()));
+  for (std::size_t i = 0; i < c.times.size(); ++i) {
+    if (!std::isfinite(c.times[i]) || !std::isfinite(c.values[i]))
+      throw Error(fmt::format("{}: row {} of the {} table is not finite", source, i + 1, name));
+    if (i > 0 && !(c.times[i] > c.times[i - 1]))
+      throw Error(
+          fmt::format("{}: the times of the {} table must increase strictly (row {}: "
+                      "{} after {})",
+                      source, name, i + 1, c.times[i], c.times[i - 1]));
+  }
+}
+
+void check_path(const LoadPath& path, const std::string& source) {
+  check_channel(path.p, path.p.control == Control::stress ? "p" : "eps_v", source);
+  check_channel(path.q, path.q.control == Control::stress ? "q" : "gamma", source);
+  if (!(path.period > 0.0 && std::isfinite(path.period)))
+    throw Error(fmt::format("{}: path.period = {} must be > 0", source, path.period));
+  if (path.cycles < 1 || path.cycles > 100'000'000)
+    throw Error(fmt::format("{}: path.cycles = {} must be in 1 … 100000000", source, path.cycles));
+  if (path.p.control == Control::stress) {
+    // p must stay positive where it matters; for cosine channels the extremes are known.
+    const double p_min = path.p.kind == Channel::Kind::cosine
+                             ? std::min(path.p.base, path.p.base + path.p.range)
+                             : *std::min_element(path.p.values.begin(), path.p.values.end());
+    if (!(p_min > 0.0))
+      throw Error(
+          fmt::format("{}: the mean stress p must stay > 0 (compression positive); the "
+                      "path reaches p = {}",
+                      source, p_min));
+  }
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(fmt::format("cannot read {}", path));
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return buffer.str();
+}
+
+/// Reads a CSV with a header row; header names may carry a " [unit]" suffix.
+std::vector<std::pair<std::string, std::vector<double>>> read_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(fmt::format("cannot read path table {}", path));
+  std::string line;
+  if (!std::getline(in, line)) throw Error(fmt::format("{}: empty file", path));
+  std::vector<std::pair<std::string, std::vector<double>>> columns;
+  {
+    std::stringstream header(line);
+    std::string name;
+    while (std::getline(header, name, ',')) {
+      const auto bracket = name.find('[');
+      if (bracket != std::string::npos) name = name.substr(0, bracket);
+      name.erase(0, name.find_first_not_of(" \t\r"));
+      name.erase(name.find_last_not_of(" \t\r") + 1);
+      columns.push_back({name, {}});
+    }
+  }
+  int row = 1;
+  while (std::getline(in, line)) {
+    ++row;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::stringstream cells(line);
+    std::string cell;
+    std::size_t k = 0;
+    while (std::getline(cells, cell, ',')) {
+      if (k >= columns.size())
+        throw Error(fmt::format("{}:{}: more cells than header columns", path, row));
+      char* end = nullptr;
+      const double v = std::strtod(cell.c_str(), &end);
+      if (end == cell.c_str())
+        throw Error(fmt::format("{}:{}: cell {} = \"{}\" is not a number", path, row, k + 1, cell));
+      columns[k++].second.push_back(v);
+    }
+    if (k != columns.size())
+      throw Error(fmt::format("{}:{}: {} cells, the header has {}", path, row, k, columns.size()));
+  }
+  return columns;
+}
+
+}  // namespace
+
+double Channel::value(double t) const {
+  if (kind == Kind::cosine) return base + 0.5 * range * (1.0 - std::cos(kTwoPi * t / period));
+  if (t <= times.front()) return values.front();
+  if (t >= times.back()) return values.back();
+  const std::size_t i = segment(times, t);
+  const double w = (t - times[i]) / (times[i + 1] - times[i]);
+  return values[i] + w * (values[i + 1] - values[i]);
+}
+
+double Channel::rate(double t) const {
+  if (kind == Kind::cosine) return 0.5 * range * kTwoPi / period * std::sin(kTwoPi * t / period);
+  if (t < times.front() || t >= times.back()) return 0.0;
+  const std::size_t i = segment(times, t);
+  return (values[i + 1] - values[i]) / (times[i + 1] - times[i]);
+}
+
+std::vector<double> LoadPath::breakpoints() const {
+  std::vector<double> out;
+  const double end = end_time();
+  auto add = [&](const Channel& c) {
+    if (c.kind == Channel::Kind::cosine) {
+      if (c.range == 0.0) return;
+      const double half = 0.5 * c.period;
+      for (long k = 1; static_cast<double>(k) * half < end; ++k)
+        out.push_back(static_cast<double>(k) * half);
+    } else {
+      for (double t : c.times)
+        if (t > 0.0 && t < end) out.push_back(t);
+    }
+  };
+  add(p);
+  add(q);
+  std::sort(out.begin(), out.end());
+  // Merge times closer than a relative 1e-12 of the end (a knot at a half period).
+  std::vector<double> merged;
+  for (double t : out)
+    if (merged.empty() || t - merged.back() > 1e-12 * end) merged.push_back(t);
+  return merged;
+}
+
+LoadPath cyclic_biaxial_path(double p0, double amplitude, double period, int cycles) {
+  if (!(p0 > 0.0 && std::isfinite(p0)))
+    throw Error(fmt::format("cyclic path: p0 = {} must be finite and > 0", p0));
+  if (!(amplitude >= 0.0 && std::isfinite(amplitude)))
+    throw Error(fmt::format("cyclic path: amplitude = {} must be finite and >= 0", amplitude));
+  if (!(period > 0.0 && std::isfinite(period)))
+    throw Error(fmt::format("cyclic path: period = {} must be finite and > 0", period));
+  if (cycles < 1) throw Error(fmt::format("cyclic path: cycles = {} must be >= 1", cycles));
+  LoadPath path;
+  const double q_range = 0.5 * p0 * amplitude;  // q_max − q_min = P0 Δσ / 2
+  path.q = {Control::stress, Channel::Kind::cosine, 0.0, q_range, period, {}, {}};
+  path.p = {Control::stress, Channel::Kind::cosine, p0, q_range, period, {}, {}};
+  path.period = period;
+  path.cycles = cycles;
+  path.p0 = p0;
+  path.amplitude = amplitude;
+  path.description = fmt::format(
+      "DEM biaxial path: sigma1 = P0, sigma2 = P0 (1 + (A/2)(1 - cos 2 pi t/T)), P0 = {:.17g}, "
+      "A = {:.17g}, T = {:.17g}, {} cycles",
+      p0, amplitude, period, cycles);
+  return path;
+}
+
+LoadPath path_from_dem_file(const std::string& h5_path) {
+  io::H5Reader in(h5_path);
+  if (!in.has("/meta/scene"))
+    throw Error(fmt::format("{}: /meta/scene is missing: not a shakedown DEM run file", h5_path));
+  const std::string scene_text = in.read_text("/meta", "scene");
+  toml::table scene;
+  try {
+    scene = toml::parse(scene_text, h5_path + ":/meta/scene");
+  } catch (const toml::parse_error& e) {
+    throw Error(fmt::format("{}: /meta/scene is not valid TOML: {}", h5_path, e.description()));
+  }
+  auto number = [&](const char* key) {
+    auto v = scene["loading"][key].value<double>();
+    if (!v) throw Error(fmt::format("{}: /meta/scene has no loading.{}", h5_path, key));
+    return *v;
+  };
+  const double p0 = number("p0"), amplitude = number("amplitude"), period = number("period");
+  const auto cycles = in.read_int_attribute("/meta", "cycles_done");
+  if (cycles < 1)
+    throw Error(
+        fmt::format("{}: /meta cycles_done = {}: the run has no complete cycle", h5_path, cycles));
+  LoadPath path = cyclic_biaxial_path(p0, amplitude, period, static_cast<int>(cycles));
+  path.stress_unit = in.read_string_attribute("/meta", "stress_unit");
+  path.time_unit = in.read_string_attribute("/meta", "time_unit");
+  path.description += fmt::format(" (from {})", h5_path);
+
+  // The history holds the applied stresses; they must be this path.
+  const Table history = in.read_table("/history");
+  const auto& t = history.values("t");
+  const auto& s1 = history.values("sigma1");
+  const auto& s2 = history.values("sigma2");
+  double worst = 0.0;
+  std::size_t worst_row = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (t[i] > path.end_time() * (1.0 + 1e-12)) break;
+    const double q = path.q.value(t[i]);
+    const double e = std::max(std::abs(s1[i] - p0), std::abs(s2[i] - (p0 + 2.0 * q))) / p0;
+    if (e > worst) worst = e, worst_row = i;
+  }
+  if (worst > 1e-9)
+    throw Error(
+        fmt::format("{}: /history sigma1/sigma2 at row {} (t = {}) differ from the "
+                    "scene's loading by {:.3g} P0: the file's stress path is not the "
+                    "one its scene describes",
+                    h5_path, worst_row, t[worst_row], worst));
+  return path;
+}
+
+LoadPath parse_path(const std::string& text, const std::string& source,
+                    const std::string& directory) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    const auto& r = e.source();
+    throw Error(fmt::format("{}:{}:{}: {}", source, r.begin.line, r.begin.column, e.description()));
+  }
+  const toml::table* table = root["path"].as_table();
+  if (!table) throw Error(fmt::format("{}: the [path] table is missing", source));
+  auto text_of = [&](const char* key) -> std::string {
+    auto v = (*table)[key].value<std::string>();
+    if (!v) throw Error(fmt::format("{}: path.{} (a string) is missing", source, key));
+    return *v;
+  };
+  auto number_of = [&](const char* key) {
+    auto v = (*table)[key].value<double>();
+    if (!v) throw Error(fmt::format("{}: path.{} (a number) is missing", source, key));
+    return *v;
+  };
+  auto allow = [&](std::initializer_list<std::string_view> keys) {
+    for (const auto& [key, node] : *table)
+      if (std::find(keys.begin(), keys.end(), key.str()) == keys.end())
+        throw Error(fmt::format("{}: unknown key path.{} for kind = \"{}\"", source, key.str(),
+                                text_of("kind")));
+  };
+  auto resolve = [&](const std::string& file) {
+    std::filesystem::path f(file);
+    return f.is_absolute() ? f.string() : (std::filesystem::path(directory) / f).string();
+  };
+  const std::string kind = text_of("kind");
+  if (kind == "cyclic") {
+    allow({"kind", "p0", "amplitude", "period", "cycles", "stress_unit", "time_unit"});
+    const double cycles = number_of("cycles");
+    if (cycles != std::floor(cycles) || cycles < 1 || cycles > 1e8)
+      throw Error(
+          fmt::format("{}: path.cycles = {} must be a whole number in 1 … 1e8", source, cycles));
+    LoadPath path = cyclic_biaxial_path(number_of("p0"), number_of("amplitude"),
+                                        number_of("period"), static_cast<int>(cycles));
+    if (auto u = (*table)["stress_unit"].value<std::string>()) path.stress_unit = *u;
+    if (auto u = (*table)["time_unit"].value<std::string>()) path.time_unit = *u;
+    return path;
+  }
+  if (kind == "dem") {
+    allow({"kind", "file"});
+    return path_from_dem_file(resolve(text_of("file")));
+  }
+  if (kind != "table")
+    throw Error(fmt::format("{}: path.kind = \"{}\" is not one of \"cyclic\", \"table\", \"dem\"",
+                            source, kind));
+  allow({"kind", "file", "p_control", "q_control", "period", "cycles", "stress_unit", "time_unit"});
+  LoadPath path;
+  auto control = [&](const char* key) {
+    const std::string c = text_of(key);
+    if (c == "stress") return Control::stress;
+    if (c == "strain") return Control::strain;
+    throw Error(
+        fmt::format("{}: path.{} = \"{}\" is not \"stress\" or \"strain\"", source, key, c));
+  };
+  path.p.control = control("p_control");
+  path.q.control = control("q_control");
+  path.period = number_of("period");
+  const double cycles = number_of("cycles");
+  if (cycles != std::floor(cycles) || cycles < 1 || cycles > 1e8)
+    throw Error(
+        fmt::format("{}: path.cycles = {} must be a whole number in 1 … 1e8", source, cycles));
+  path.cycles = static_cast<int>(cycles);
+  if (auto u = (*table)["stress_unit"].value<std::string>()) path.stress_unit = *u;
+  if (auto u = (*table)["time_unit"].value<std::string>()) path.time_unit = *u;
+  const std::string file = resolve(text_of("file"));
+  const auto columns = read_csv(file);
+  auto column = [&](const std::string& name) -> const std::vector<double>& {
+    for (const auto& [n, v] : columns)
+      if (n == name) return v;
+    throw Error(
+        fmt::format("{}: column \"{}\" is missing (header names: t and p or eps_v, q or "
+                    "gamma, as the controls ask)",
+                    file, name));
+  };
+  const std::string p_name = path.p.control == Control::stress ? "p" : "eps_v";
+  const std::string q_name = path.q.control == Control::stress ? "q" : "gamma";
+  for (Channel* c : {&path.p, &path.q}) {
+    c->kind = Channel::Kind::table;
+    c->times = column("t");
+    c->values = column(c == &path.p ? p_name : q_name);
+  }
+  if (path.p.times.front() != 0.0)
+    throw Error(fmt::format("{}: the table must start at t = 0 (first t = {})", file,
+                            path.p.times.front()));
+  path.description =
+      fmt::format("table path from {} ({} {}-controlled, {} {}-controlled)", file, p_name,
+                  p_name == "p" ? "stress" : "strain", q_name, q_name == "q" ? "stress" : "strain");
+  check_path(path, file);
+  return path;
+}
+
+LoadPath load_path(const std::string& toml_path) {
+  if (toml_path.size() > 3 && toml_path.substr(toml_path.size() - 3) == ".h5")
+    return path_from_dem_file(toml_path);
+  return parse_path(read_file(toml_path), toml_path,
+                    std::filesystem::path(toml_path).parent_path().string());
+}
+
+}  // namespace shakedown::plasticity

@@ -1,0 +1,116 @@
+#pragma once
+/// @file
+/// What a model run produces, in the same shape as a DEM run (dem/biaxial.hpp): a
+/// sampled /history and a per-cycle /cycles table whose shared columns have the same
+/// names, units and definitions (common/cycle_measures.hpp), plus the model's own
+/// columns. Written to HDF5 (atomically) and CSV.
+
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "common/table.hpp"
+#include "plasticity/model.hpp"
+#include "plasticity/path.hpp"
+
+namespace shakedown::plasticity {
+
+/// The material state at one time. Strains and stresses compression positive.
+struct State {
+  double t = 0.0;
+  double p = 0.0, q = 0.0;              ///< [stress]
+  double eps_v = 0.0, gamma = 0.0;      ///< total strains [1]
+  double eps_v_p = 0.0, gamma_p = 0.0;  ///< plastic parts [1]
+  std::vector<double> backstress;       ///< α_j, innermost first [x]
+  int active = 0;                       ///< surfaces on which the stress point sits and slides
+  int direction = 0;                    ///< +1 / −1 direction of the current flow, 0 elastic
+  // Cumulative integrals from t = 0 [stress = energy per unit volume]:
+  double work_dev = 0.0;       ///< ∫ q dγ
+  double work_total = 0.0;     ///< ∫ (p dε_v + q dγ)
+  double plastic_work = 0.0;   ///< ∫ (q dγ^p + p dε_v^p)
+  double dissipation = 0.0;    ///< ∫ dissipation rate (model.hpp), integrated on its own
+  double stored_energy = 0.0;  ///< ∫ stored-energy rate (stress form: Σ c_j α_j²/2)
+};
+
+/// How a run ended.
+enum class RunStatus {
+  complete,           ///< every cycle of the path ran
+  collapse,           ///< incremental collapse: failure surface or saturated recall reached
+                      ///< under stress control, or |strain| beyond collapse_strain
+  numerical_failure,  ///< the integrator failed (message says where, when, what to try)
+  interrupted,        ///< stopped by the interrupt flag
+};
+
+/// "complete", "collapse", "numerical failure", "interrupted".
+std::string to_string(RunStatus status);
+
+/// The output of one run. Tables hold everything up to where the run stopped.
+struct Response {
+  Table history;
+  Table cycles;
+  RunStatus status = RunStatus::complete;
+  std::string message = "complete";  ///< one sentence: what ended the run and when
+  int cycles_done = 0;
+  std::string integrator;  ///< "exact", "cvode-bdf", "cvode-adams"
+  double wall_seconds = 0.0;
+  long rhs_evaluations = 0, steps = 0, events = 0;  ///< integrator statistics
+  State final_state;
+  /// With status collapse: true if the run stopped only because |γ| or |ε_v| passed
+  /// IntegrationOptions::collapse_strain (a cap on the run, not a limit of the material:
+  /// steady ratcheting reaches it too, given enough cycles); false for the failure surface
+  /// or saturated recall.
+  bool strain_limit = false;
+  [[nodiscard]] bool complete() const { return status == RunStatus::complete; }
+};
+
+/// Collects the history (at sample times) and the per-cycle table (at cycle ends) from
+/// the states an integrator reports at the times of stop_times(), in order.
+class Recorder {
+ public:
+  /// samples_per_cycle = 0 records no history (fastest; cycles only).
+  Recorder(const ModelParameters& model, const LoadPath& path, int samples_per_cycle);
+
+  /// Every time at which the integrator must call observe(): t = 0, the samples, each
+  /// half cycle and each cycle end. Sorted, unique, last = path end.
+  [[nodiscard]] const std::vector<double>& stop_times() const { return stops_; }
+
+  /// Reports the state at stop_times()[k] for k = 0, 1, … in order (state.t must equal it).
+  /// Returns the number of completed cycles so far.
+  int observe(const State& state);
+
+  /// Called by integrators at any other time (events) so that within-cycle extrema
+  /// (max γ) see every turning point. Does not record a history row.
+  void observe_extremum(const State& state);
+
+  /// Finishes the tables; `status`, `message` say how the run ended.
+  Response finish(RunStatus status, std::string message, std::string integrator,
+                  const State& final_state);
+
+  [[nodiscard]] int cycles_done() const { return cycles_done_; }
+
+ private:
+  const ModelParameters* model_;
+  const LoadPath* path_;
+  int samples_per_cycle_;
+  std::vector<double> stops_;
+  std::vector<unsigned char> kinds_;
+  std::vector<double> row_;
+  std::size_t next_ = 0;
+  Table history_, cycles_;
+  int cycles_done_ = 0;
+  double gamma_prev_ = 0.0, eps_v_prev_ = 0.0;
+  double gamma_max_ = 0.0, q_min_ = 0.0, q_max_ = 0.0;
+  double work_dev_start_ = 0.0, work_total_start_ = 0.0, work_dev_half_ = 0.0;
+  double plastic_work_start_ = 0.0, dissipation_start_ = 0.0, stored_start_ = 0.0;
+  int max_active_ = 0;
+};
+
+/// Writes `/meta` (units, sign convention, status, model TOML, path description,
+/// integrator), `/history` and `/cycles` to HDF5 via a `.partial` file renamed on success.
+void write_response(const std::string& h5_path, const ModelParameters& model, const LoadPath& path,
+                    const Response& response);
+/// Writes `<stem>_history.csv` and `<stem>_cycles.csv` beside `x.h5`.
+void write_response_csv(const std::string& h5_path, const Response& response);
+
+}  // namespace shakedown::plasticity

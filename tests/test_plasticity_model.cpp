@@ -1,0 +1,283 @@
+// The model's parameters (validation, TOML round trip, derived compliances), loading paths
+// (channels, breakpoints, path files, DEM run files) and the Recorder's bookkeeping.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "common/error.hpp"
+#include "common/hdf5_io.hpp"
+#include "plasticity/model.hpp"
+#include "plasticity/path.hpp"
+#include "plasticity/response.hpp"
+
+namespace fs = std::filesystem;
+using namespace shakedown;
+using namespace shakedown::plasticity;
+
+namespace {
+
+fs::path scratch() {
+  static const fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("shakedown_model_" + std::to_string(::getpid()));
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+const char* kThreeSurfaces = R"(
+[model]
+name = "three"
+form = "stress"
+
+[elasticity]
+shear_modulus = 175.0
+bulk_modulus = 300.0
+
+[surfaces]
+radius = [1.75, 2.5, 3.0]
+modulus = [131.25, 29.166666666666668, 0.0]
+)";
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string with(const std::string& base, const std::string& from, const std::string& to) {
+  std::string s = base;
+  const auto at = s.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return s.replace(at, from.size(), to);
+}
+
+}  // namespace
+
+TEST(ModelParameters, ParsesAndRoundTrips) {
+  ModelParameters m = parse_model(kThreeSurfaces, "three.toml");
+  ASSERT_EQ(m.size(), 3);
+  EXPECT_EQ(m.surfaces[1].radius, 2.5);
+  EXPECT_EQ(m.surfaces[2].modulus, 0.0);
+  EXPECT_EQ(m.surfaces[0].recall, 0.0);  // default
+  EXPECT_EQ(m.elasticity.bulk_modulus, 300.0);
+  EXPECT_TRUE(m.has_failure_surface());
+  EXPECT_TRUE(m.rate_independent());
+  m.surfaces[0].recall = 0.125;
+  m.viscosity = 1.0 / 3.0;
+  m.dilatancy = {0.3, 0.7};
+  const ModelParameters back = parse_model(to_toml(m), "round trip");
+  ASSERT_EQ(back.size(), 3);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(back.surfaces[k].radius, m.surfaces[k].radius);
+    EXPECT_EQ(back.surfaces[k].modulus, m.surfaces[k].modulus);  // 17 digits: exact
+    EXPECT_EQ(back.surfaces[k].recall, m.surfaces[k].recall);
+  }
+  EXPECT_EQ(back.viscosity, m.viscosity);
+  EXPECT_EQ(back.dilatancy.rate, 0.3);
+  EXPECT_EQ(back.dilatancy.stress_ratio, 0.7);
+}
+
+TEST(ModelParameters, ScalarRecallIsBroadcast) {
+  const auto m = parse_model(with(kThreeSurfaces, "modulus = [131.25, 29.166666666666668, 0.0]",
+                                  "modulus = [131.25, 29.0, 10.0]\nrecall = 2.0"),
+                             "x");
+  for (const auto& s : m.surfaces) EXPECT_EQ(s.recall, 2.0);
+}
+
+TEST(ModelParameters, ErrorsNameTheParameterAndTheRule) {
+  auto parse = [](const std::string& text) {
+    return error_of([&] { parse_model(text, "m.toml"); });
+  };
+  EXPECT_NE(parse(with(kThreeSurfaces, "[1.75, 2.5, 3.0]", "[1.75, 1.5, 3.0]"))
+                .find("surfaces.radius must increase strictly"),
+            std::string::npos);
+  EXPECT_NE(parse(with(kThreeSurfaces, "[131.25, 29.166666666666668, 0.0]", "[10, 29, 0]"))
+                .find("modulus[1] = 29 is not below modulus[0] = 10"),
+            std::string::npos);
+  EXPECT_NE(parse(with(kThreeSurfaces, "[131.25, 29.166666666666668, 0.0]", "[10, 0, 0]"))
+                .find("only on the outermost surface"),
+            std::string::npos);
+  EXPECT_NE(parse(with(kThreeSurfaces, "modulus = [131.25, 29.166666666666668, 0.0]",
+                       "modulus = [131.25, 29.0, 1.0]\nrecall = [0, -1, 0]"))
+                .find("surfaces.recall[1] = -1 must be finite and >= 0"),
+            std::string::npos);
+  EXPECT_NE(parse(with(kThreeSurfaces, "shear_modulus = 175.0", "shear_modulus = -1"))
+                .find("elasticity.shear_modulus = -1 must be finite and > 0"),
+            std::string::npos);
+  EXPECT_NE(parse(with(kThreeSurfaces, "form = \"stress\"", "form = \"strain\""))
+                .find("model.form = \"strain\""),
+            std::string::npos);
+  EXPECT_NE(parse(with(kThreeSurfaces, "form = \"stress\"", "form = \"stress_ratio\""))
+                .find("must be < 1 in the stress_ratio form"),
+            std::string::npos);
+  EXPECT_NE(parse(with(kThreeSurfaces, "name = \"three\"", "name = \"three\"\nviscosty = 1"))
+                .find("unknown key model.viscosty"),
+            std::string::npos);
+  EXPECT_NE(parse(with(kThreeSurfaces, "[1.75, 2.5, 3.0]", "[1.75, 2.5]")).find("same length"),
+            std::string::npos);
+  EXPECT_NE(parse(std::string(kThreeSurfaces) + "[extra]\n").find("unknown table [extra]"),
+            std::string::npos);
+  // The position of a TOML syntax error is given.
+  EXPECT_NE(parse("[model\n").find("m.toml:1:"), std::string::npos);
+  EXPECT_NE(error_of([] { load_model("/nonexistent/m.toml"); }).find("/nonexistent/m.toml"),
+            std::string::npos);
+}
+
+TEST(ModelParameters, ElementCompliancesAreTheSeriesForm) {
+  // 1/H_k = Σ_{j≤k} c_j (MODEL.md §3, equivalent series form).
+  const auto m = parse_model(kThreeSurfaces, "x");
+  const auto c = element_compliances(m);
+  EXPECT_DOUBLE_EQ(c[0], 1.0 / 131.25);
+  EXPECT_NEAR(c[0] + c[1], 1.0 / 29.166666666666668, 1e-15);
+  EXPECT_TRUE(std::isinf(c[2]));
+  // Moduli twelve decades apart keep their relative accuracy.
+  ModelParameters wide = m;
+  wide.surfaces = {{1.0, 1e12, 0.0}, {2.0, 1.0, 0.0}, {3.0, 0.0, 0.0}};
+  const auto cw = element_compliances(wide);
+  EXPECT_DOUBLE_EQ(cw[0], 1e-12);
+  EXPECT_NEAR(cw[1], 1.0 - 1e-12, 1e-16);
+}
+
+TEST(ModelParameters, IwanSystemMapsToMroz) {
+  // k = [100, 50, 25], ε_y = [0.01, 0.02, 0.04]: G = 175, R = F(ε_y) = 1.75, 2.5, 3.0;
+  // tangent moduli 75, 25, 0 ⇒ H = 1/(1/75 − 1/175) = 131.25, 1/(1/25 − 1/175) = 175/6.
+  const auto m = mroz_from_iwan({100, 50, 25}, {0.01, 0.02, 0.04});
+  EXPECT_DOUBLE_EQ(m.elasticity.shear_modulus, 175.0);
+  ASSERT_EQ(m.size(), 3);
+  EXPECT_DOUBLE_EQ(m.surfaces[0].radius, 1.75);
+  EXPECT_DOUBLE_EQ(m.surfaces[1].radius, 2.5);
+  EXPECT_DOUBLE_EQ(m.surfaces[2].radius, 3.0);
+  EXPECT_NEAR(m.surfaces[0].modulus, 131.25, 1e-12);
+  EXPECT_NEAR(m.surfaces[1].modulus, 175.0 / 6.0, 1e-12);
+  EXPECT_EQ(m.surfaces[2].modulus, 0.0);
+}
+
+TEST(Path, CyclicBiaxialPathIsTheDemLoading) {
+  const double p0 = 6e-4, a = 0.01, t0 = 1000.0;
+  const LoadPath path = cyclic_biaxial_path(p0, a, t0, 3);
+  for (double t : {0.0, 125.0, 500.0, 730.0, 1000.0, 2250.0}) {
+    const double s2 = p0 * (1.0 + 0.5 * a * (1.0 - std::cos(2.0 * M_PI * t / t0)));
+    const double q = path.q.value(t), p = path.p.value(t);
+    EXPECT_NEAR(p - q, p0, 1e-18);  // σ_1 = P0
+    EXPECT_NEAR(p + q, s2, 1e-18);  // σ_2 of MODEL.md §2.4
+    const double h = 1e-3;          // central difference, error O(h²) ~ 1e-13 of the rate
+    EXPECT_NEAR(path.q.rate(t), (path.q.value(t + h) - path.q.value(t - h)) / (2 * h), 1e-15);
+  }
+  const auto b = path.breakpoints();
+  ASSERT_EQ(b.size(), 5u);  // half periods inside (0, 3000)
+  EXPECT_DOUBLE_EQ(b[0], 500.0);
+  EXPECT_DOUBLE_EQ(b[4], 2500.0);
+  EXPECT_NE(error_of([] { cyclic_biaxial_path(-1.0, 0.1, 1.0, 1); }).find("p0 = -1"),
+            std::string::npos);
+}
+
+TEST(Path, TablePathFromCsvAndToml) {
+  const fs::path dir = scratch();
+  {
+    std::ofstream csv(dir / "strain.csv");
+    csv << "t [s],p [Pa],gamma [1]\n0,100,0\n1,100,0.01\n2,100,-0.01\n3,100,0.0\n";
+  }
+  {
+    std::ofstream toml(dir / "strain.toml");
+    toml << "[path]\nkind = \"table\"\nfile = \"strain.csv\"\np_control = \"stress\"\n"
+            "q_control = \"strain\"\nperiod = 3.0\ncycles = 1\n";
+  }
+  const LoadPath path = load_path((dir / "strain.toml").string());
+  EXPECT_EQ(path.q.control, Control::strain);
+  EXPECT_DOUBLE_EQ(path.q.value(1.5), 0.0);
+  EXPECT_DOUBLE_EQ(path.q.value(0.25), 0.0025);
+  EXPECT_DOUBLE_EQ(path.q.rate(1.5), -0.02);
+  EXPECT_DOUBLE_EQ(path.q.rate(1.0), -0.02);  // right derivative at a knot
+  EXPECT_EQ(path.breakpoints(), (std::vector<double>{1.0, 2.0}));
+  {
+    std::ofstream csv(dir / "bad.csv");
+    csv << "t,p,gamma\n0,100,0\n1,100,x\n";
+  }
+  const std::string bad =
+      "[path]\nkind = \"table\"\nfile = \"bad.csv\"\np_control = \"stress\"\n"
+      "q_control = \"strain\"\nperiod = 1.0\ncycles = 1\n";
+  EXPECT_NE(error_of([&] { parse_path(bad, "b.toml", dir.string()); }).find("bad.csv:3"),
+            std::string::npos);
+  const std::string unknown =
+      "[path]\nkind = \"cyclic\"\np0 = 1\namplitude = 0.1\nperiod = 1\n"
+      "cycles = 2\nperiods = 3\n";
+  EXPECT_NE(error_of([&] { parse_path(unknown, "u.toml", "."); }).find("unknown key path.periods"),
+            std::string::npos);
+}
+
+TEST(Path, DemRunFileGivesItsAppliedPath) {
+  // A file with the layout dem/ writes: /meta attributes, /meta/scene, /history.
+  const double p0 = 6e-4, a = 0.05, t0 = 1000.0;
+  auto write = [&](const fs::path& file, double perturbation) {
+    io::H5Writer out(file.string());
+    out.write_attributes("/meta", {{"stress_unit", std::string("k_n")},
+                                   {"time_unit", std::string("t_s")},
+                                   {"cycles_done", std::int64_t{2}}});
+    out.write_text("/meta", "scene",
+                   "units = \"reduced\"\n[loading]\np0 = 6e-4\namplitude = 0.05\nperiod = 1000.0\n"
+                   "cycles = 5\n");
+    Table h("history");
+    h.add_column("t", "t_s", "");
+    h.add_column("sigma1", "k_n", "");
+    h.add_column("sigma2", "k_n", "");
+    for (int i = 0; i <= 40; ++i) {
+      const double t = 50.0 * i;
+      h.append_row({t, p0,
+                    p0 * (1 + 0.5 * a * (1 - std::cos(2 * M_PI * t / t0))) +
+                        (i == 17 ? perturbation : 0.0)});
+    }
+    out.write_table("/history", h);
+    out.commit();
+  };
+  write(scratch() / "dem_ok.h5", 0.0);
+  const LoadPath path = path_from_dem_file((scratch() / "dem_ok.h5").string());
+  EXPECT_EQ(path.cycles, 2);  // the cycles the file holds, not the scene's request
+  EXPECT_DOUBLE_EQ(path.p0, p0);
+  EXPECT_DOUBLE_EQ(path.amplitude, a);
+  EXPECT_DOUBLE_EQ(path.period, t0);
+  write(scratch() / "dem_bad.h5", 1e-8);  // 1.7e-5 P0 off at row 17
+  const std::string e = error_of([&] { path_from_dem_file((scratch() / "dem_bad.h5").string()); });
+  EXPECT_NE(e.find("row 17"), std::string::npos) << e;
+  EXPECT_NE(e.find("dem_bad.h5"), std::string::npos) << e;
+}
+
+TEST(Recorder, StopTimesAndCycleMeasures) {
+  // A hand-driven elastic material: γ = q/G, ε_v = p/K, exact work integrals.
+  const auto m = parse_model(kThreeSurfaces, "x");
+  const double p0 = 1.0, a = 2.0, t0 = 10.0, g = 175.0, k = 300.0;
+  const LoadPath path = cyclic_biaxial_path(p0, a, t0, 2);
+  Recorder rec(m, path, 5);  // odd sample count: the half cycle is its own stop
+  const auto& stops = rec.stop_times();
+  ASSERT_EQ(stops.size(), 1u + 2u * 6u);
+  EXPECT_DOUBLE_EQ(stops[3], 5.0);
+  EXPECT_DOUBLE_EQ(stops.back(), 20.0);
+  for (double t : stops) {
+    State s;
+    s.t = t;
+    s.p = path.p.value(t);
+    s.q = path.q.value(t);
+    s.gamma = s.q / g;
+    s.eps_v = (s.p - p0) / k;
+    s.work_dev = s.q * s.q / (2 * g);
+    s.work_total = s.work_dev + (s.p * s.p - p0 * p0) / (2 * k);
+    s.backstress.assign(3, 0.0);
+    rec.observe(s);
+  }
+  const Response r = rec.finish(RunStatus::complete, "complete", "hand", State{});
+  ASSERT_EQ(r.cycles.rows(), 2u);
+  EXPECT_EQ(r.history.rows(), 11u);  // t = 0 and 5 samples per cycle
+  const double q_max = 0.5 * p0 * a;
+  EXPECT_DOUBLE_EQ(r.cycles.values("resilient_strain")[1], q_max / g);
+  EXPECT_DOUBLE_EQ(r.cycles.values("resilient_modulus")[1], g);
+  EXPECT_NEAR(r.cycles.values("loop_dissipation")[1], 0.0, 1e-15);
+  EXPECT_DOUBLE_EQ(r.cycles.values("loading_work")[0], q_max * q_max / (2 * g));
+  EXPECT_EQ(r.history.values("sigma1")[3], p0);
+  EXPECT_TRUE(r.history.has_column("alpha_3"));
+}
