@@ -2,3 +2,4 @@
 add_subdirectory(step)
 add_subdirectory(peer)
 add_subdirectory(accuracy)
+add_subdirectory(plasticity)

@@ -2,6 +2,7 @@ add_executable(shakedown
   main.cpp
   progress.cpp
   dem_commands.cpp
+  model_commands.cpp
 )
-target_link_libraries(shakedown PRIVATE shakedown::dem CLI11::CLI11 fmt::fmt)
+target_link_libraries(shakedown PRIVATE shakedown::dem shakedown::plasticity CLI11::CLI11 fmt::fmt)
 install(TARGETS shakedown)

@@ -10,6 +10,9 @@ namespace shakedown::cli {
 /// `shakedown dem run|prepare|sweep|check`.
 void add_dem_commands(CLI::App& app);
 
+/// `shakedown model run|limits|accuracy`.
+void add_model_commands(CLI::App& app);
+
 /// Exit status set by the last command (0 ok, 1 run stopped early, 130 interrupted).
 int exit_status();
 void set_exit_status(int status);

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("shakedown ") + shakedown::kVersion);
   app.require_subcommand(1);
   shakedown::cli::add_dem_commands(app);
+  shakedown::cli::add_model_commands(app);
   shakedown::cli::install_interrupt_handler();
   try {
     app.parse(argc, argv);

@@ -7,3 +7,15 @@ add_test(NAME example_paper_biaxial_short
          COMMAND shakedown dem run ${CMAKE_CURRENT_SOURCE_DIR}/paper_biaxial.toml
                  --set loading.cycles=2 -o ${PROJECT_BINARY_DIR}/example_paper_biaxial.h5 -q)
 set_tests_properties(example_quick_biaxial example_paper_biaxial_short PROPERTIES TIMEOUT 900)
+
+# The nested-surface model: 50 cycles of the DEM path, and the accuracy study's quick form.
+add_test(NAME example_model_run
+         COMMAND shakedown model run ${CMAKE_CURRENT_SOURCE_DIR}/model_10_surfaces.toml
+                 --amplitude 0.1 --cycles 50 -o ${PROJECT_BINARY_DIR}/example_model_run.h5 --csv -q)
+add_test(NAME example_model_accuracy_quick
+         COMMAND shakedown model accuracy ${CMAKE_CURRENT_SOURCE_DIR}/model_10_surfaces.toml
+                 --amplitude 0.1 --quick -o ${PROJECT_BINARY_DIR}/example_model_accuracy)
+add_test(NAME example_model_strain_path
+         COMMAND shakedown model run ${CMAKE_CURRENT_SOURCE_DIR}/iwan_3_surfaces.toml
+                 --path ${CMAKE_CURRENT_SOURCE_DIR}/strain_cycles.toml
+                 -o ${PROJECT_BINARY_DIR}/example_model_strain_path.h5 -q)
