@@ -39,7 +39,7 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
                 : fmt::format("set terminal pngcairo size {},{} enhanced font 'Helvetica,12'\n",
                               f.width, f.height);
   script += fmt::format("set output {}\n", quoted(partial));
-  script += "set encoding utf8\nset key outside right top box opaque\nset grid\n";
+  script += "set encoding utf8\nset key below box\nset grid\n";
   script += fmt::format("set title {} noenhanced\n", quoted(f.title));
   script += fmt::format("set xlabel {} noenhanced\nset ylabel {} noenhanced\n", quoted(f.x_label),
                         quoted(f.y_label));
