@@ -20,3 +20,5 @@ shakedown_add_test(test_plasticity_model SOURCES test_plasticity_model.cpp LIBS 
 shakedown_add_test(test_plasticity_exact SOURCES test_plasticity_exact.cpp LIBS shakedown::plasticity)
 shakedown_add_test(test_plasticity_cvode SOURCES test_plasticity_cvode.cpp LIBS shakedown::plasticity)
 shakedown_add_test(test_shakedown SOURCES test_shakedown.cpp LIBS shakedown::plasticity)
+shakedown_add_test(test_model_cli SOURCES test_model_cli.cpp LIBS shakedown::plasticity)
+add_dependencies(test_model_cli shakedown)

@@ -1,0 +1,156 @@
+// `shakedown model …` as a user runs it: outputs, paths from files, limits, bad input and
+// exit codes. The numbers asserted are the closed forms of MODEL.md §3.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "common/hdf5_io.hpp"
+#include "plasticity/model.hpp"
+
+namespace fs = std::filesystem;
+using namespace shakedown;
+
+namespace {
+
+fs::path scratch() {
+  static const fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("shakedown_model_cli_" + std::to_string(::getpid()));
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+const std::string kBinary = std::string(SHAKEDOWN_BINARY_DIR) + "/shakedown";
+const std::string kExamples = std::string(SHAKEDOWN_SOURCE_DIR) + "/examples";
+
+int run(const std::string& args, std::string* output = nullptr) {
+  const fs::path log = scratch() / "command.log";
+  const int status = std::system((kBinary + " " + args + " > " + log.string() + " 2>&1").c_str());
+  if (output) {
+    std::stringstream ss;
+    ss << std::ifstream(log).rdbuf();
+    *output = ss.str();
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Mróz, 2 surfaces, stress form: R_1 = 1e-5, R_2 = 2e-4 (failure) at P0 = 6e-4 gives the
+// elastic limit 2R_1/P0 = 1/30, elastic shakedown up to 4R_1/P0 = 1/15 and collapse at
+// 2R_2/P0 = 2/3 (q_max = P0 Δσ / 2).
+const char* kMroz = R"([model]
+name = "two surfaces"
+[elasticity]
+shear_modulus = 0.05
+[surfaces]
+radius = [1e-5, 2e-4]
+modulus = [0.01, 0.0]
+)";
+
+}  // namespace
+
+TEST(ModelCli, RunWritesTablesWithTheModelAndUnits) {
+  const fs::path out = scratch() / "iwan.h5";
+  std::string log;
+  ASSERT_EQ(run("model run " + kExamples + "/iwan_3_surfaces.toml --path " + kExamples +
+                    "/strain_cycles.toml -o " + out.string() + " --csv -q",
+                &log),
+            0)
+      << log;
+  io::H5Reader in(out.string());
+  EXPECT_EQ(in.read_int_attribute("/meta", "complete"), 1);
+  EXPECT_EQ(in.read_string_attribute("/meta", "integrator"), "exact");
+  const auto model = plasticity::parse_model(in.read_text("/meta", "model"), "stored");
+  EXPECT_EQ(model.size(), 3);
+  const Table cycles = in.read_table("/cycles");
+  ASSERT_EQ(cycles.rows(), 4u);
+  EXPECT_EQ(cycles.column("loop_dissipation").unit, "1");
+  // Cycle 1 (amplitude 0.005 < ε_y1 = 0.01) is elastic: no loop.
+  EXPECT_NEAR(cycles.values("loop_dissipation")[0], 0.0, 1e-15);
+  // Peak of cycle 4 (γ = 0.05): F(0.05) = 3.0 on the backbone, reached after the
+  // reversal at −0.03 … the q of the history at t = 3.25 equals the failure radius.
+  const Table history = in.read_table("/history");
+  const auto& t = history.values("t");
+  const auto& q = history.values("q");
+  for (std::size_t i = 0; i < t.size(); ++i)
+    if (std::abs(t[i] - 3.25) < 1e-12) EXPECT_NEAR(q[i], 3.0, 1e-12);
+  EXPECT_TRUE(fs::exists(scratch() / "iwan_cycles.csv"));
+  EXPECT_TRUE(fs::exists(scratch() / "iwan_history.csv"));
+}
+
+TEST(ModelCli, LimitsOfAMrozModelAreItsClosedForms) {
+  const fs::path model = scratch() / "mroz.toml";
+  std::ofstream(model) << kMroz;
+  std::string log;
+  const fs::path csv = scratch() / "limits.csv";
+  ASSERT_EQ(run("model limits " + model.string() + " --tolerance 1e-4 -q -o " + csv.string(), &log),
+            0)
+      << log;
+  // Lines: "<name> inside the range <low> <high> <estimate> …"
+  auto estimate = [&](const std::string& name) {
+    std::istringstream lines(log);
+    std::string line;
+    while (std::getline(lines, line)) {
+      if (line.rfind(name + " ", 0) != 0 || line.find(" inside the range ") == std::string::npos)
+        continue;
+      std::istringstream w(line.substr(line.find("range") + 5));
+      double low = 0, high = 0, est = 0;
+      w >> low >> high >> est;
+      return est;
+    }
+    return std::nan("");
+  };
+  // The bracket is 1e-4 wide (relative), so the estimate is within 1e-4 of the limit.
+  EXPECT_NEAR(estimate("elastic"), 1.0 / 30.0, 1e-4 / 30.0) << log;
+  EXPECT_NEAR(estimate("shakedown"), 1.0 / 15.0, 1e-4 / 15.0) << log;
+  EXPECT_NEAR(estimate("collapse"), 2.0 / 3.0, 1e-4 * 2.0 / 3.0) << log;
+  EXPECT_TRUE(fs::exists(csv));
+}
+
+TEST(ModelCli, BadInputNamesFileAndKeyAndWritesNothing) {
+  const fs::path model = scratch() / "bad.toml";
+  std::string text = kMroz;
+  text.replace(text.find("[1e-5, 2e-4]"), 12, "[3e-4, 2e-4]");
+  std::ofstream(model) << text;
+  const fs::path out = scratch() / "bad.h5";
+  std::string log;
+  EXPECT_EQ(run("model run " + model.string() + " -o " + out.string(), &log), 2);
+  EXPECT_NE(log.find("bad.toml"), std::string::npos) << log;
+  EXPECT_NE(log.find("surfaces.radius must increase strictly"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  // An unknown integrator and a path file that does not exist.
+  EXPECT_EQ(
+      run("model run " + kExamples + "/model_10_surfaces.toml --integrator rk4 -o " + out.string(),
+          &log),
+      2);
+  EXPECT_NE(log.find("not one of exact, cvode-bdf, cvode-adams"), std::string::npos) << log;
+  EXPECT_EQ(
+      run("model run " + kExamples + "/model_10_surfaces.toml --path /nonexistent.toml", &log), 2);
+  EXPECT_NE(log.find("/nonexistent.toml"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(ModelCli, CollapseIsAResultNotAnError) {
+  const fs::path model = scratch() / "mroz_collapse.toml";
+  std::ofstream(model) << kMroz;
+  const fs::path out = scratch() / "collapse.h5";
+  std::string log;
+  // Δσ = 0.7 > 2/3: the stress passes the failure surface in the first rising half.
+  ASSERT_EQ(run("model run " + model.string() + " --amplitude 0.7 --cycles 3 -q -o " + out.string(),
+                &log),
+            0)
+      << log;
+  io::H5Reader in(out.string());
+  EXPECT_EQ(in.read_int_attribute("/meta", "collapsed"), 1);
+  EXPECT_EQ(in.read_int_attribute("/meta", "complete"), 0);
+  EXPECT_EQ(in.read_int_attribute("/meta", "cycles_done"), 0);
+  EXPECT_NE(in.read_string_attribute("/meta", "status").find("failure surface"), std::string::npos)
+      << in.read_string_attribute("/meta", "status");
+}
