@@ -42,13 +42,24 @@ struct ModelOptions {
 };
 
 /// The path: a file (--path) or the DEM loading from --p0/--amplitude/--period/--cycles.
-LoadPath path_of(const ModelOptions& o) {
+/// The units: the default path takes the model's; a path from a file must agree with them.
+LoadPath path_of(const ModelOptions& o, const ModelParameters& model) {
   if (!o.path_file.empty()) {
     LoadPath path = load_path(o.path_file);
     if (o.cycles > 0) path.cycles = o.cycles;
+    if (path.stress_unit != model.stress_unit || path.time_unit != model.time_unit)
+      throw Error(
+          fmt::format("{} is in stress unit \"{}\" and time unit \"{}\", the model {} in "
+                      "\"{}\" and \"{}\": set model.stress_unit / model.time_unit to the "
+                      "path's units (and its parameters in them)",
+                      o.path_file, path.stress_unit, path.time_unit, o.model_path,
+                      model.stress_unit, model.time_unit));
     return path;
   }
-  return cyclic_biaxial_path(o.p0, o.amplitude, o.period, o.cycles > 0 ? o.cycles : 100);
+  LoadPath path = cyclic_biaxial_path(o.p0, o.amplitude, o.period, o.cycles > 0 ? o.cycles : 100);
+  path.stress_unit = model.stress_unit;
+  path.time_unit = model.time_unit;
+  return path;
 }
 
 IntegrationOptions integration_of(const ModelOptions& o, const ModelParameters& model,
@@ -64,6 +75,10 @@ IntegrationOptions integration_of(const ModelOptions& o, const ModelParameters& 
   if (o.atol > 0) io.absolute_tolerance = o.atol;
   require(o.samples >= 0 && o.samples <= 100000,
           fmt::format("--samples = {} must be in 0 … 100000", o.samples));
+  require(static_cast<double>(o.samples) * path.cycles <= 5e7,
+          fmt::format("--samples {} × {} cycles = {:.3g} history rows is more than the 5e7 this "
+                      "program holds in memory: lower --samples (0 keeps only the cycles table)",
+                      o.samples, path.cycles, static_cast<double>(o.samples) * path.cycles));
   io.samples_per_cycle = o.samples;
   io.interrupt = &g_interrupted;
   return io;
@@ -71,16 +86,15 @@ IntegrationOptions integration_of(const ModelOptions& o, const ModelParameters& 
 
 void run_command(const ModelOptions& o) {
   const ModelParameters model = load_model(o.model_path);
-  const LoadPath path = path_of(o);
+  const LoadPath path = path_of(o, model);
   const IntegrationOptions io = integration_of(o, model, path);
   if (!o.quiet)
-    std::fprintf(stderr, "shakedown model: %s, %d surfaces (%s form%s), %s, %d cycles, %s\n",
-                 model.name.c_str(), model.size(),
-                 model.form == SurfaceForm::stress ? "stress" : "stress-ratio",
-                 model.rate_independent()
-                     ? ", rate independent"
-                     : fmt::format(", viscosity {:g}", model.viscosity).c_str(),
-                 path.description.c_str(), path.cycles, to_string(io.integrator).c_str());
+    std::fprintf(
+        stderr, "shakedown model: %s, %d surfaces (%s form%s), %s, %s\n", model.name.c_str(),
+        model.size(), model.form == SurfaceForm::stress ? "stress" : "stress-ratio",
+        model.rate_independent() ? ", rate independent"
+                                 : fmt::format(", viscosity {:g}", model.viscosity).c_str(),
+        path.description.c_str(), to_string(io.integrator).c_str());
   const Response r = simulate(model, path, io);
   const std::string out =
       o.output.empty() ? fs::path(o.model_path).stem().string() + "_run.h5" : o.output;
@@ -107,7 +121,7 @@ void accuracy_command(const ModelOptions& o) {
   const ModelParameters model = load_model(o.model_path);
   ModelOptions oo = o;
   if (oo.cycles == 0) oo.cycles = o.quick ? 5 : 20;
-  const LoadPath path = path_of(oo);
+  const LoadPath path = path_of(oo, model);
   AccuracyOptions ao;
   if (o.quick) {
     ao.tolerances = {1e-3, 1e-6, 1e-9};
@@ -221,17 +235,22 @@ void add_model_commands(CLI::App& app) {
   auto* model_app = app.add_subcommand("model", "nested-surface kinematic-hardening model");
   model_app->require_subcommand(1);
   auto options = std::make_shared<ModelOptions>();
-  auto common = [options](CLI::App* sub) {
+  auto common = [options](CLI::App* sub, bool with_path) {
     sub->add_option("model", options->model_path, "TOML model file")
         ->required()
         ->check(CLI::ExistingFile);
-    sub->add_option("--path", options->path_file,
-                    "path file: TOML with a [path] table, or a DEM run (.h5) whose applied path "
-                    "is rebuilt; default: the DEM loading from --p0/--amplitude/--period");
-    sub->add_option("--p0", options->p0, "confining pressure P0 of the DEM path [stress]");
-    sub->add_option("--amplitude", options->amplitude, "relative amplitude Delta sigma");
-    sub->add_option("--period", options->period, "load period [time]");
-    sub->add_option("--cycles", options->cycles, "number of cycles");
+    if (with_path) {
+      sub->add_option("--path", options->path_file,
+                      "path file: TOML with a [path] table, or a DEM run (.h5) whose applied "
+                      "path is rebuilt; default: the DEM loading from --p0/--amplitude/--period");
+      sub->add_option("--amplitude", options->amplitude, "relative amplitude Delta sigma")
+          ->check(CLI::Range(0.0, 100.0));
+      sub->add_option("--cycles", options->cycles, "number of cycles (1 … 10000000)")
+          ->check(CLI::Range(1, 10'000'000));
+    }
+    sub->add_option("--p0", options->p0, "confining pressure P0 of the DEM path [stress]")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--period", options->period, "load period [time]")->check(CLI::PositiveNumber);
     sub->add_option("--integrator", options->integrator,
                     "exact, cvode-bdf or cvode-adams (default: exact where it applies)");
     sub->add_option("--rtol", options->rtol, "CVODE relative tolerance (default 1e-8)");
@@ -239,7 +258,7 @@ void add_model_commands(CLI::App& app) {
     sub->add_flag("-q,--quiet", options->quiet, "no progress output");
   };
   auto* run = model_app->add_subcommand("run", "run the model along a stress or strain path");
-  common(run);
+  common(run, true);
   run->add_option("--samples", options->samples, "history rows per cycle (0: cycles only)");
   run->add_option("-o,--output", options->output, "HDF5 output (default: <model>_run.h5)");
   run->add_flag("--csv", options->csv, "also write <output>_history.csv and _cycles.csv");
@@ -247,19 +266,21 @@ void add_model_commands(CLI::App& app) {
 
   auto* limits = model_app->add_subcommand(
       "limits", "shakedown limits of the model on the DEM path: bisection in Delta sigma");
-  common(limits);
+  common(limits, false);
   limits->add_option("--min", options->amplitude_min, "smallest Delta sigma searched (1e-8)");
   limits->add_option("--max", options->amplitude_max, "largest Delta sigma searched (10)");
   limits->add_option("--tolerance", options->limit_tolerance,
                      "relative width of each limit's bracket (1e-3)");
-  limits->add_option("--max-cycles", options->max_cycles,
-                     "most cycles run to classify one amplitude (640)");
+  limits
+      ->add_option("--max-cycles", options->max_cycles,
+                   "most cycles run to classify one amplitude (3 … 1000000; 640)")
+      ->check(CLI::Range(3, 1'000'000));
   limits->add_option("-o,--output", options->output, "CSV of every amplitude classified");
   limits->callback([options] { limits_command(*options); });
 
   auto* accuracy = model_app->add_subcommand(
       "accuracy", "error of gamma_N and loop dissipation against run time, every integrator");
-  common(accuracy);
+  common(accuracy, true);
   accuracy->add_option("-o,--output", options->output, "output folder (default: model_accuracy)");
   accuracy->add_flag("--quick", options->quick, "a few settings only (CI smoke test)");
   accuracy->callback([options] { accuracy_command(*options); });

@@ -18,6 +18,8 @@
 // Everything a SUNDIALS call returns is checked; failures end the run with
 // RunStatus::numerical_failure and a message that says what, when, and what to try.
 
+#include <fmt/format.h>
+
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
@@ -188,6 +190,7 @@ class CvodeRun {
   EvalStatus eval_ri(double t, const double* y, int k, int s, Rates& r) const;
   void eval_vp(double t, const double* y, double* ydot, Rates& r) const;
   void fill_rhs(const Rates& r, double* ydot) const;
+  void add_pressure_term(const double* y, Rates& r) const;
   void jacobian_vp(double t, const double* y, SUNMatrix J) const;
 
   static int rhs_fn(sunrealtype t, N_Vector y, N_Vector ydot, void* data);
@@ -220,6 +223,10 @@ class CvodeRun {
   bool dilatancy_on_ = false;
   int ip_ = -1, iq_ = -1, ia_ = -1, size_ = 0;
   int failure_index_ = 0;  // first element with c = ∞ (n if none)
+  // The stress path touches the failure surface and turns back before passing it (within
+  // the root finder's resolution): the failure element is not engaged on this piece.
+  bool touching_failure_ = false;
+  [[nodiscard]] bool only_touches_failure(int s, double t_next) const;
   std::vector<double> radius_, compliance_, recall_;
   std::string integrator_name_;
 
@@ -402,6 +409,24 @@ void CvodeRun::eval_vp(double t, const double* y, double* ydot, Rates& r) const 
   r.stored_rate = sx * stored;
 }
 
+// Stress-ratio form: the stored energy is the state function ψ = p Σ_j c_j α_j² / 2, so
+// besides p Σ c_j α_j α̇_j its rate has ṗ Σ_j c_j α_j² / 2, which the dissipation (plastic
+// work − ψ̇) gives back. Without it, ψ would drift in a periodic cycle of p.
+void CvodeRun::add_pressure_term(const double* y, Rates& r) const {
+  if (model_.form != SurfaceForm::stress_ratio || r.pdot == 0.0) return;
+  double sum = 0.0;
+  for (int j = 0; j < n_; ++j) {
+    const double cj = compliance_[j];
+    if (!std::isfinite(cj)) continue;
+    const double aj = viscous_
+                          ? y[ia_ + j]
+                          : ((j < k_ && j < failure_index_) ? r.x - s_ * radius_[j] : alpha_[j]);
+    sum += 0.5 * cj * aj * aj;
+  }
+  r.stored_rate += r.pdot * sum;
+  r.dissipation_rate -= r.pdot * sum;
+}
+
 void CvodeRun::fill_rhs(const Rates& r, double* ydot) const {
   ydot[kGamma] = r.gamma_dot;
   ydot[kEpsV] = r.eps_v_dot;
@@ -435,6 +460,7 @@ int CvodeRun::rhs_fn(sunrealtype t, N_Vector yv, N_Vector ydotv, void* data) {
       return 1;  // recoverable: CVODE retries with a smaller step
     }
   }
+  run->add_pressure_term(y, r);
   run->fill_rhs(r, ydot);
   for (int i = 0; i < run->size_; ++i)
     if (!std::isfinite(ydot[i])) {
@@ -603,7 +629,8 @@ int CvodeRun::root_fn(sunrealtype t, N_Vector yv, sunrealtype* g, void* data) {
   const EvalStatus status = run->eval_ri(t, y, k, s, r);
   g[kRootA] = status == EvalStatus::ok ? r.multiplier : 1.0;
   g[kRootB] = 1.0;
-  if (k < n && k <= run->failure_index_) g[kRootB] = s * (x - run->alpha_[k]) - run->radius_[k];
+  if (k < n && k <= run->failure_index_ && !(run->touching_failure_ && k == run->failure_index_))
+    g[kRootB] = s * (x - run->alpha_[k]) - run->radius_[k];
   double umin = 1.0;
   if (k <= run->failure_index_)
     for (int j = 0; j < k; ++j) {
@@ -709,10 +736,18 @@ void CvodeRun::setup(double t0) {
   scale = std::max(scale, q_strain_ ? G0 * channel_magnitude(path_.q) : channel_magnitude(path_.q));
   if (!(scale > 0.0) || !std::isfinite(scale)) scale = std::max(std::abs(p0), 1.0);
   stress_scale_ = scale;
-  const double atol = options_.absolute_tolerance;
+  // A strain tolerance above the strains of the path would let the solver ignore them
+  // (Δσ = 1e-8 gives strains ~1e-10): atol is capped at rtol × the deviatoric strain
+  // scale, and the energies' tolerance follows the deviatoric work scale.
+  const double q_mag = q_strain_ ? G0 * channel_magnitude(path_.q) : channel_magnitude(path_.q);
+  const double strain_scale = q_mag / G0;
+  double atol = options_.absolute_tolerance;
+  if (strain_scale > 0.0 && std::isfinite(strain_scale))
+    atol = std::min(atol, options_.relative_tolerance * strain_scale);
+  const double energy_scale = q_mag > 0.0 && std::isfinite(q_mag) ? std::min(scale, q_mag) : scale;
   double* at = N_VGetArrayPointer(abstol_);
   for (int i = 0; i < size_; ++i) at[i] = atol;
-  for (int i = kWorkDev; i <= kStored; ++i) at[i] = atol * scale;
+  for (int i = kWorkDev; i <= kStored; ++i) at[i] = atol * energy_scale;
   if (ip_ >= 0) at[ip_] = atol * K0;
   if (iq_ >= 0) at[iq_] = atol * G0;
   const double x_scale = ratio_ ? scale / std::max(std::abs(p0), 1e-300) : scale;
@@ -778,8 +813,16 @@ int CvodeRun::engaged_count(int s, double x, int from) const {
 
 // Chooses the rate-independent mode at time t from the state in y_, looking at the rates
 // just after t (t_next bounds the smooth piece of the path). Ends the run on collapse.
+bool CvodeRun::only_touches_failure(int s, double t_next) const {
+  if (p_strain_ || q_strain_ || failure_index_ >= n_) return false;
+  const double x_next = material_.driving(path_.p.value(t_next), path_.q.value(t_next));
+  const double r = radius_[failure_index_];
+  return s * (x_next - alpha_[failure_index_]) - r <= 1e-9 * r;
+}
+
 void CvodeRun::decide_mode(double t, double t_next) {
   const double* y = N_VGetArrayPointer(y_);
+  touching_failure_ = false;
   const double x = material_.driving(p_of(t, y), q_of(t, y));
   // Freeze the centres of the sliding elements where they are now.
   for (int j = 0; j < k_ && j < failure_index_; ++j) alpha_[j] = x - s_ * radius_[j];
@@ -799,8 +842,16 @@ void CvodeRun::decide_mode(double t, double t_next) {
     }
     if (st == EvalStatus::infeasible && k > failure_index_) {
       Rates e;
-      if (eval_ri(te, y, 0, 0, e) == EvalStatus::ok && s_ * e.xdot > 0.0)
+      if (eval_ri(te, y, 0, 0, e) == EvalStatus::ok && s_ * e.xdot > 0.0) {
+        if (only_touches_failure(s_, t_next) &&
+            eval_ri(te, y, failure_index_, s_, r) == EvalStatus::ok) {
+          k_ = failure_index_;
+          touching_failure_ = true;
+          set_root_directions();
+          return;
+        }
         collapse("incremental collapse: the stress path loads beyond the failure surface");
+      }
     }
     k_ = 0;
     s_ = 0;
@@ -817,8 +868,16 @@ void CvodeRun::decide_mode(double t, double t_next) {
       Rates pr;
       const EvalStatus ps = eval_ri(te, y, k, s, pr);
       if (ps == EvalStatus::saturated) collapse("incremental collapse: recall saturated");
-      if (ps == EvalStatus::infeasible && k > failure_index_)
+      if (ps == EvalStatus::infeasible && k > failure_index_) {
+        if (only_touches_failure(s, t_next)) {
+          k_ = failure_index_;
+          s_ = s;
+          touching_failure_ = true;
+          set_root_directions();
+          return;
+        }
         collapse("incremental collapse: the stress path loads beyond the failure surface");
+      }
       if (ps == EvalStatus::ok && pr.multiplier > 0.0) {
         k_ = k;
         s_ = s;
@@ -960,6 +1019,9 @@ Response CvodeRun::execute() {
         }
       }
       if (tout == seg_end && b + 1 < breaks.size()) {
+        // A breakpoint (table knot, half period) can be a turning point: within-cycle
+        // extremes must see it even when it is not an output time.
+        if (next == 0 || tout != stops[next - 1]) recorder_.observe_extremum(make_state(t));
         ++b;
         seg_end = breaks[b];
         if (!viscous_) decide_mode(t, seg_end);
@@ -1003,6 +1065,25 @@ Response simulate_cvode(const ModelParameters& model, const LoadPath& path,
           "absolute_tolerance must be positive and finite");
   require(options.max_steps > 0, "max_steps must be positive");
   require(options.collapse_strain > 0.0, "collapse_strain must be positive");
+  // The model starts from its virgin state, x = 0 with every α = 0 and zero strain. The
+  // exact integrator loads to a path start elsewhere in closed form; CVODE has no such
+  // closed form, so it refuses a start away from it.
+  if (path.q.control == Control::stress && path.q.value(0.0) != 0.0)
+    throw Error(fmt::format(
+        "the path starts at q = {:.6g}, but the model starts from its virgin state at q = 0: "
+        "begin the path at q = 0 (add a first row to the table) or use the exact integrator, "
+        "which loads to the starting stress at t = 0",
+        path.q.value(0.0)));
+  if (path.q.control == Control::strain && path.q.value(0.0) != 0.0)
+    throw Error(
+        fmt::format("the path starts at gamma = {:.6g}, but the model starts from its "
+                    "virgin state at gamma = 0: begin the strain table at 0",
+                    path.q.value(0.0)));
+  if (path.p.control == Control::strain && path.p.value(0.0) != 0.0)
+    throw Error(
+        fmt::format("the path starts at eps_v = {:.6g}, but the model starts from its "
+                    "virgin state at eps_v = 0: begin the strain table at 0",
+                    path.p.value(0.0)));
   CvodeRun run(model, path, options);
   Response response = run.execute();
   response.wall_seconds =

@@ -36,15 +36,6 @@ Response simulate(const ModelParameters& model, const LoadPath& path,
     throw Error(fmt::format("absolute tolerance {} must be > 0", options.absolute_tolerance));
   if (!(options.collapse_strain > 0.0))
     throw Error(fmt::format("collapse strain {} must be > 0", options.collapse_strain));
-  // The model starts from its virgin state, x = 0 with every α = 0. The exact integrator
-  // loads to a path start with q ≠ 0 at t = 0 in closed form; CVODE has no such closed form.
-  if (options.integrator != Integrator::exact && path.q.control == Control::stress &&
-      path.q.value(0.0) != 0.0)
-    throw Error(fmt::format(
-        "the path starts at q = {:.6g}, but the model starts from its virgin state at q = 0: "
-        "begin the path at q = 0 (add a first row to the table) or use --integrator exact, "
-        "which loads to the starting stress at t = 0",
-        path.q.value(0.0)));
   const auto start = std::chrono::steady_clock::now();
   Response r = options.integrator == Integrator::exact ? simulate_exact(model, path, options)
                                                        : simulate_cvode(model, path, options);

@@ -5,9 +5,12 @@
 ///                constant p), constant elastic moduli, no dilatancy, rate independent;
 ///                the reference for the others. Throws Error naming the unsupported
 ///                feature otherwise.
-///   cvode_bdf    SUNDIALS CVODE, BDF + Newton + dense direct solver with an analytic
-///                Jacobian; root-finding locates surface engagement and unloading and the
-///                solver is re-initialised at each event. Rate-independent and viscoplastic.
+///   cvode_bdf    SUNDIALS CVODE, BDF + Newton + dense direct solver; root-finding locates
+///                surface engagement and unloading and the solver is re-initialised at each
+///                event. Rate-independent and viscoplastic. Jacobian: analytic for the
+///                viscoplastic form (the stiff one); in the rate-independent form it is
+///                exactly 0 under stress control (the rates do not depend on the state) and
+///                by differences in the strain-controlled p, q columns otherwise.
 ///   cvode_adams  the same with Adams–Moulton (non-stiff) and fixed-point iteration.
 /// Collapse and solver failure end the run with the status set and the tables holding
 /// every cycle completed before it (never NaN in a state column; resilient_modulus and

@@ -34,11 +34,12 @@
 /// which tends to the rate-independent model as η_v → 0. η_v is in [x]·[time].
 ///
 /// Energy (per unit volume): plastic work ∫ (q dγ^p + p dε_v^p); energy stored in the
-/// backstresses, rate s_x Σ_j c_j α_j dα_j (stress form: ψ = Σ_j c_j α_j² / 2; a failure surface,
-/// c_j = ∞, never moves and stores nothing), s_x = 1 (stress form) or p (ratio form);
-/// dissipation rate
-///   s_x Σ_j [(x − α_j) dγ_j + ζ_j c_j α_j² |dγ_j|] + p dε_v^p   (≥ 0 without dilation),
-/// so that plastic work = dissipation + stored energy change, pointwise.
+/// backstresses ψ = s_x Σ_j c_j α_j² / 2, s_x = 1 (stress form) or p (ratio form), a state
+/// function (a failure surface, c_j = ∞, never moves and stores nothing); dissipation =
+/// plastic work − Δψ, integrated on its own from the rate
+///   s_x Σ_j [(x − α_j) dγ_j + ζ_j c_j α_j² |dγ_j|] + p dε_v^p − ṗ Σ_j c_j α_j² / 2 [ratio form]
+/// (≥ 0 in the stress form without dilation), so the balance holds pointwise and a periodic
+/// cycle dissipates exactly its plastic work.
 
 #include <string>
 #include <vector>

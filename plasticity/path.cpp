@@ -107,12 +107,17 @@ std::vector<std::pair<std::string, std::vector<double>>> read_csv(const std::str
     while (std::getline(cells, cell, ',')) {
       if (k >= columns.size())
         throw Error(fmt::format("{}:{}: more cells than header columns", path, row));
+      cell.erase(0, cell.find_first_not_of(" \t\r"));
+      cell.erase(cell.find_last_not_of(" \t\r") + 1);
       char* end = nullptr;
       const double v = std::strtod(cell.c_str(), &end);
-      if (end == cell.c_str())
+      if (cell.empty() || end != cell.c_str() + cell.size())
         throw Error(fmt::format("{}:{}: cell {} = \"{}\" is not a number", path, row, k + 1, cell));
       columns[k++].second.push_back(v);
     }
+    if (!line.empty() && (line.back() == ',' ||
+                          (line.size() > 1 && line.back() == '\r' && line[line.size() - 2] == ',')))
+      throw Error(fmt::format("{}:{}: the row ends with an empty cell", path, row));
     if (k != columns.size())
       throw Error(fmt::format("{}:{}: {} cells, the header has {}", path, row, k, columns.size()));
   }
@@ -319,6 +324,9 @@ LoadPath parse_path(const std::string& text, const std::string& source,
     c->times = column("t");
     c->values = column(c == &path.p ? p_name : q_name);
   }
+  if (path.p.times.size() < 2)
+    throw Error(fmt::format("{}: the path table needs at least 2 rows of data, has {}", file,
+                            path.p.times.size()));
   if (path.p.times.front() != 0.0)
     throw Error(fmt::format("{}: the table must start at t = 0 (first t = {})", file,
                             path.p.times.front()));
@@ -330,8 +338,13 @@ LoadPath parse_path(const std::string& text, const std::string& source,
 }
 
 LoadPath load_path(const std::string& toml_path) {
-  if (toml_path.size() > 3 && toml_path.substr(toml_path.size() - 3) == ".h5")
-    return path_from_dem_file(toml_path);
+  // An HDF5 file (whatever its name) is a DEM run: detect it by its signature.
+  {
+    std::ifstream in(toml_path, std::ios::binary);
+    char signature[8] = {};
+    if (in.read(signature, 8) && std::string(signature, 8) == std::string("\x89HDF\r\n\x1a\n", 8))
+      return path_from_dem_file(toml_path);
+  }
   return parse_path(read_file(toml_path), toml_path,
                     std::filesystem::path(toml_path).parent_path().string());
 }

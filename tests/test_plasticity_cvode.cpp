@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "common/error.hpp"
 #include "plasticity/integrate.hpp"
 #include "plasticity/model.hpp"
 #include "plasticity/path.hpp"
@@ -207,6 +208,30 @@ TEST_P(BothIntegrators, TenSurfacesDemPathMatchesExact) {
   }
   // The run ratchets (recall): the last rate is well above the integration error.
   EXPECT_GT(col(r, "dgamma_dN")[9], 1e-5);
+}
+
+// In a periodic steady cycle the backstresses return to where they were, so the stored
+// energy does not change and the dissipation (integrated from its own rate) equals the
+// loop area ∮ q dγ (integrated from q γ̇; the elastic part of a closed stress cycle is 0 at
+// constant moduli). Stress form with recall (ratcheting, but α periodic) and the
+// stress-ratio form on the DEM path, where p varies with q: ψ = p Σ c α²/2 must be a
+// state function for this to hold.
+TEST_P(BothIntegrators, SteadyCycleDissipationIsTheLoopArea) {
+  sp::ModelParameters ratio;
+  ratio.form = sp::SurfaceForm::stress_ratio;
+  ratio.elasticity.shear_modulus = ratio.elasticity.bulk_modulus = 100.0;
+  ratio.surfaces = {{0.05, 20.0, 0.0}, {0.2, 5.0, 0.0}, {0.5, 0.0, 0.0}};
+  const auto path = sp::cyclic_biaxial_path(1.0, 0.8, 1.0, 4);
+  for (const sp::ModelParameters& model : {ten_surfaces(), ratio}) {
+    const auto r = sp::simulate_cvode(model, path, tight(GetParam()));
+    ASSERT_TRUE(r.complete()) << r.message;
+    for (int n = 1; n < 4; ++n) {
+      const double loop = col(r, "loop_dissipation")[n];
+      ASSERT_GT(loop, 0.0);
+      EXPECT_LT(std::abs(col(r, "stored_energy_change")[n]), 1e-8 * loop) << "cycle " << n + 1;
+      EXPECT_LT(rel(col(r, "dissipation")[n], loop), 1e-8) << "cycle " << n + 1;
+    }
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Cvode, BothIntegrators,
@@ -492,11 +517,23 @@ TEST(CvodeExtremes, LoadingExactlyToTheFailureSurface) {
   const auto model = sp::mroz_from_iwan({100.0, 50.0, 25.0}, {0.01, 0.02, 0.04});
   for (Integrator integrator : {Integrator::cvode_bdf, Integrator::cvode_adams}) {
     const auto cosine = sp::cyclic_biaxial_path(10.0, 0.6, 1.0, 2);  // q_max = 3.0
+    // Touching the failure surface at the peak is carried, as the exact integrator does,
+    // and gives its answer.
     const auto a = sp::simulate_cvode(model, cosine, tight(integrator, 10));
-    EXPECT_TRUE(clear_outcome(a)) << a.message;
+    ASSERT_TRUE(a.complete()) << a.message;
+    sp::IntegrationOptions eo;
+    eo.integrator = Integrator::exact;
+    const auto ea = sp::simulate_exact(model, cosine, eo);
+    ASSERT_TRUE(ea.complete()) << ea.message;
+    EXPECT_LT(rel(col(a, "gamma").back(), col(ea, "gamma").back()), 1e-8);
+    // The second cycle is elastic (range 3 < 2 R_1 = 3.5): its loop is 0 up to rounding, so
+    // the loop is compared against the cycle's loading work.
+    EXPECT_LT(std::abs(col(a, "loop_dissipation").back() - col(ea, "loop_dissipation").back()),
+              1e-8 * col(ea, "loading_work").back());
+    EXPECT_LT(rel(col(a, "loop_dissipation")[0], col(ea, "loop_dissipation")[0]), 1e-8);
     const auto b =
         sp::simulate_cvode(model, one_sided_cycles(3.0, 0.0, 2, 10.0), tight(integrator, 10));
-    EXPECT_TRUE(clear_outcome(b)) << b.message;
+    EXPECT_TRUE(b.complete()) << b.message;
     const auto c =
         sp::simulate_cvode(model, one_sided_cycles(3.01, 0.0, 2, 10.0), tight(integrator, 10));
     EXPECT_EQ(c.status, sp::RunStatus::collapse) << c.message;
@@ -552,4 +589,50 @@ TEST(CvodeFailure, InterruptStopsTheRun) {
   const auto r = sp::simulate_cvode(ten_surfaces(), sp::cyclic_biaxial_path(1.0, 0.5, 1.0, 3), o);
   EXPECT_EQ(r.status, sp::RunStatus::interrupted);
   EXPECT_EQ(r.cycles_done, 0);
+}
+
+// A turning point at a table knot that is not an output time still bounds the cycle's
+// resilient strain (strain cycle 0 → 0.005 → 0 → −0.005 → 0, elastic: resilient 0.005).
+TEST(CvodeOutputs, ExtremesAtKnotsBetweenOutputs) {
+  const auto model = sp::mroz_from_iwan({100.0, 50.0, 25.0}, {0.01, 0.02, 0.04});
+  sp::LoadPath path;
+  path.p = constant_stress(1.0);
+  path.q = table(Control::strain, {0.0, 0.25, 0.5, 0.75, 1.0}, {0.0, 0.005, 0.0, -0.005, 0.0});
+  path.period = 1.0;
+  path.cycles = 1;
+  for (Integrator integrator : {Integrator::cvode_bdf, Integrator::cvode_adams}) {
+    const auto r = sp::simulate_cvode(model, path, tight(integrator, 0));
+    ASSERT_TRUE(r.complete()) << r.message;
+    EXPECT_NEAR(col(r, "resilient_strain")[0], 0.005, 1e-12);
+    EXPECT_NEAR(col(r, "resilient_modulus")[0], 2.0 * 175.0 * 0.005 / 0.005, 1e-6);
+  }
+}
+
+// Default tolerances at Δσ = 1e-8: the strain tolerance follows the path's strain scale,
+// so the resilient strain (q_range / G = 5e-10 / 10) comes out to rtol, not to atol.
+TEST(CvodeOutputs, DefaultTolerancesResolveTinyStrains) {
+  const auto model = ten_surfaces();
+  const auto path = sp::cyclic_biaxial_path(1.0, 1e-8, 1.0, 2);
+  for (Integrator integrator : {Integrator::cvode_bdf, Integrator::cvode_adams}) {
+    sp::IntegrationOptions o;  // rtol 1e-8, atol 1e-12
+    o.integrator = integrator;
+    o.samples_per_cycle = 0;
+    const auto r = sp::simulate_cvode(model, path, o);
+    ASSERT_TRUE(r.complete()) << r.message;
+    EXPECT_LT(rel(col(r, "resilient_strain")[1], 0.5e-8 / 10.0), 1e-6);
+  }
+}
+
+// The virgin state is at zero stress and strain; CVODE refuses a path that starts away
+// from it (the exact integrator loads there in closed form).
+TEST(CvodeInput, PathMustStartAtTheVirginState) {
+  const auto model = sp::mroz_from_iwan({100.0, 50.0, 25.0}, {0.01, 0.02, 0.04});
+  sp::LoadPath path;
+  path.p = constant_stress(1.0);
+  path.q = table(Control::strain, {0.0, 1.0}, {0.02, 0.03});
+  path.period = 1.0;
+  path.cycles = 1;
+  EXPECT_THROW(sp::simulate_cvode(model, path, tight(Integrator::cvode_bdf)), shakedown::Error);
+  path.q = table(Control::stress, {0.0, 1.0}, {2.0, 2.5});
+  EXPECT_THROW(sp::simulate_cvode(model, path, tight(Integrator::cvode_bdf)), shakedown::Error);
 }

@@ -205,6 +205,13 @@ TEST(Path, TablePathFromCsvAndToml) {
       "q_control = \"strain\"\nperiod = 1.0\ncycles = 1\n";
   EXPECT_NE(error_of([&] { parse_path(bad, "b.toml", dir.string()); }).find("bad.csv:3"),
             std::string::npos);
+  // Malformed tables: no data rows, a number with a tail, a trailing empty cell.
+  for (const char* rows : {"", "0,100,0\n1,100,0.01x\n", "0,100,0\n1,100,0.01,\n"}) {
+    std::ofstream(dir / "bad.csv") << "t,p,gamma\n" << rows;
+    EXPECT_NE(error_of([&] { parse_path(bad, "b.toml", dir.string()); }).find("bad.csv"),
+              std::string::npos)
+        << rows;
+  }
   const std::string unknown =
       "[path]\nkind = \"cyclic\"\np0 = 1\namplitude = 0.1\nperiod = 1\n"
       "cycles = 2\nperiods = 3\n";
