@@ -144,9 +144,9 @@ void accuracy_command(const ModelOptions& o) {
   write_accuracy_csv((dir / "accuracy.csv").string(), s);
   for (const char* which : {"gamma", "dissipation"}) {
     plot::Figure f;
-    f.title =
-        fmt::format("{}: error of {} after {} cycles against the exact integrator", model.name,
-                    which == std::string("gamma") ? "gamma_N" : "the loop dissipation", s.cycles);
+    f.title = fmt::format("{} error after {} cycles vs exact ({:.2g} ms/run), {}",
+                          which == std::string("gamma") ? "gamma_N" : "loop dissipation", s.cycles,
+                          1e3 * s.reference_seconds, model.name);
     f.x_label = "run time per model run [s]";
     f.y_label = "relative error [1]";
     f.log_x = f.log_y = true;

@@ -2,7 +2,7 @@
 /// Cycles per second of the nested-surface model on the DEM biaxial path, 10 surfaces
 /// (examples/model_10_surfaces.toml, recall on), 200 cycles per run, cycles table only
 /// (samples_per_cycle 0: what calibration runs), for each integrator:
-///   exact; CVODE BDF and Adams at rtol 1e-6 and 1e-8 (rate independent);
+///   exact; CVODE BDF and Adams at rtol 1e-6 and 1e-8 (names `_rtol_1e6`, `_rtol_1e8`);
 ///   CVODE BDF viscoplastic with a relaxation time of 1e-4 of the period.
 /// Counters: `cycles_per_second`; the time per iteration is the 200-cycle run time.
 ///
@@ -35,8 +35,10 @@ void run(benchmark::State& state, Integrator integrator, double rtol, double rel
   if (relaxation > 0) m.viscosity = relaxation * path.period / element_compliances(m).front();
   IntegrationOptions o;
   o.integrator = integrator;
-  o.relative_tolerance = rtol;
-  o.absolute_tolerance = rtol * 1e-4;
+  if (rtol > 0) {  // the exact integrator has no tolerance
+    o.relative_tolerance = rtol;
+    o.absolute_tolerance = rtol * 1e-4;
+  }
   o.samples_per_cycle = 0;
   long steps = 0;
   for (auto _ : state) {
@@ -57,15 +59,15 @@ void run(benchmark::State& state, Integrator integrator, double rtol, double rel
 }  // namespace
 
 BENCHMARK_CAPTURE(run, exact, Integrator::exact, 0.0, 0.0)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(run, bdf_rtol1e - 6, Integrator::cvode_bdf, 1e-6, 0.0)
+BENCHMARK_CAPTURE(run, bdf_rtol_1e6, Integrator::cvode_bdf, 1e-6, 0.0)
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(run, bdf_rtol1e - 8, Integrator::cvode_bdf, 1e-8, 0.0)
+BENCHMARK_CAPTURE(run, bdf_rtol_1e8, Integrator::cvode_bdf, 1e-8, 0.0)
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(run, adams_rtol1e - 6, Integrator::cvode_adams, 1e-6, 0.0)
+BENCHMARK_CAPTURE(run, adams_rtol_1e6, Integrator::cvode_adams, 1e-6, 0.0)
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(run, adams_rtol1e - 8, Integrator::cvode_adams, 1e-8, 0.0)
+BENCHMARK_CAPTURE(run, adams_rtol_1e8, Integrator::cvode_adams, 1e-8, 0.0)
     ->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(run, bdf_viscoplastic_tau1e - 4, Integrator::cvode_bdf, 1e-8, 1e-4)
+BENCHMARK_CAPTURE(run, bdf_viscoplastic_tau_1e4, Integrator::cvode_bdf, 1e-8, 1e-4)
     ->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();
