@@ -189,7 +189,7 @@ LoadPath cyclic_biaxial_path(double p0, double amplitude, double period, int cyc
   return path;
 }
 
-LoadPath path_from_dem_file(const std::string& h5_path) {
+LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles) {
   io::H5Reader in(h5_path);
   if (!in.has("/meta/scene"))
     throw Error(fmt::format("{}: /meta/scene is missing: not a shakedown DEM run file", h5_path));
@@ -207,10 +207,11 @@ LoadPath path_from_dem_file(const std::string& h5_path) {
   };
   const double p0 = number("p0"), amplitude = number("amplitude"), period = number("period");
   const auto cycles = in.read_int_attribute("/meta", "cycles_done");
-  if (cycles < 1)
+  if (cycles < 1 && require_cycles)
     throw Error(
         fmt::format("{}: /meta cycles_done = {}: the run has no complete cycle", h5_path, cycles));
-  LoadPath path = cyclic_biaxial_path(p0, amplitude, period, static_cast<int>(cycles));
+  LoadPath path = cyclic_biaxial_path(p0, amplitude, period,
+                                      static_cast<int>(std::max<std::int64_t>(1, cycles)));
   path.stress_unit = in.read_string_attribute("/meta", "stress_unit");
   path.time_unit = in.read_string_attribute("/meta", "time_unit");
   path.description += fmt::format(" (from {})", h5_path);

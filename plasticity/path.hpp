@@ -61,7 +61,9 @@ LoadPath cyclic_biaxial_path(double p0, double amplitude, double period, int cyc
 /// The path a DEM run applied, rebuilt exactly from the resolved scene in its /meta/scene
 /// ([loading] p0, amplitude, period, and the cycles the file holds) and checked against the
 /// sampled /history (sigma1, sigma2 to 1e-9 relative). Errors name the file and dataset.
-LoadPath path_from_dem_file(const std::string& h5_path);
+/// With `require_cycles` false a run without a complete cycle (collapse in cycle 1) gives
+/// the path's shape with cycles = 1.
+LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles = true);
 
 /// A path from a TOML file with a [path] table:
 ///   kind = "cyclic"   p0, amplitude, period, cycles           (the DEM path)
