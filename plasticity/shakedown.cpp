@@ -8,6 +8,8 @@
 #include <limits>
 #include <list>
 #include <map>
+#include <numeric>
+#include <random>
 
 #include "common/error.hpp"
 
@@ -28,7 +30,13 @@ class MebSolver {
  public:
   explicit MebSolver(const Eigen::MatrixXd& points)
       : points_(points), dim_(static_cast<int>(points.rows())) {
-    for (Eigen::Index i = 0; i < points.cols(); ++i) order_.push_back(static_cast<int>(i));
+    // Welzl's expected O(N) needs the points in random order: sampled paths arrive sorted
+    // along the curve, which makes the recursion quadratic. A fixed seed keeps it
+    // deterministic.
+    std::vector<int> order(static_cast<std::size_t>(points.cols()));
+    std::iota(order.begin(), order.end(), 0);
+    std::shuffle(order.begin(), order.end(), std::mt19937(20261214u));
+    order_.assign(order.begin(), order.end());
     const Eigen::VectorXd extent = points.rowwise().maxCoeff() - points.rowwise().minCoeff();
     // Points within this squared distance of the boundary count as inside: rounding in the
     // circumcentre solve must not send the recursion after points already on the sphere.
