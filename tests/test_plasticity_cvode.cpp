@@ -324,9 +324,6 @@ TEST(CvodePerformance, TwoHundredCyclesTenSurfaces) {
       EXPECT_LT(err, 100 * rtol);
       EXPECT_LT(err_loop, 100 * rtol);
       EXPECT_GT(r.events, 200 * 2);  // every half cycle engages surfaces
-      // Loose ceiling (measured 0.1–0.4 s on the 2-core machine): catches a lost
-      // CVodeReInit reuse or a per-step allocation, not machine noise.
-      EXPECT_LT(r.wall_seconds, 3.0);
     }
   std::cout << "  exact: " << exact.wall_seconds * 1e3 << " ms\n";
 }

@@ -1,0 +1,111 @@
+#include "calibration/dem_run.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "common/error.hpp"
+#include "common/hdf5_io.hpp"
+
+namespace shakedown::calibration {
+
+namespace {
+
+const char* const kCycleColumns[] = {"cycle",
+                                     "gamma",
+                                     "dgamma_dN",
+                                     "eps_v",
+                                     "resilient_strain",
+                                     "loop_dissipation",
+                                     "loop_dissipation_total",
+                                     "loading_work",
+                                     "Lambda",
+                                     "sliding_fraction_max"};
+const char* const kHistoryColumns[] = {"t", "q", "gamma", "eps_v"};
+
+bool same(double a, double b) {
+  return std::abs(a - b) <= 1e-12 * std::max(std::abs(a), std::abs(b));
+}
+
+}  // namespace
+
+DemRun load_dem_run(const std::string& file) {
+  DemRun run;
+  run.file = file;
+  io::H5Reader in(file);
+  for (const char* object : {"/meta", "/meta/scene", "/cycles", "/history"})
+    if (!in.has(object))
+      throw Error(
+          fmt::format("{}: {} is missing: not a shakedown DEM run file (written by "
+                      "`shakedown dem run` or `dem sweep`)",
+                      file, object));
+  const std::string sign = in.read_string_attribute("/meta", "sign_convention");
+  if (sign.find("compression positive") == std::string::npos)
+    throw Error(
+        fmt::format("{}: /meta sign_convention = \"{}\": calibration needs the "
+                    "compression-positive convention of dem/",
+                    file, sign));
+  run.stress_unit = in.read_string_attribute("/meta", "stress_unit");
+  run.time_unit = in.read_string_attribute("/meta", "time_unit");
+  run.complete = in.read_int_attribute("/meta", "complete") != 0;
+  run.collapsed = in.read_int_attribute("/meta", "collapsed") != 0;
+  run.status = in.read_string_attribute("/meta", "status");
+  // The applied path, rebuilt from the scene and checked against the history.
+  run.path = plasticity::path_from_dem_file(file, /*require_cycles=*/false);
+  run.p0 = run.path.p0;
+  run.amplitude = run.path.amplitude;
+  run.period = run.path.period;
+  run.cycles = static_cast<int>(in.read_int_attribute("/meta", "cycles_done"));
+
+  run.cycle_table = in.read_table("/cycles");
+  for (const char* column : kCycleColumns)
+    if (!run.cycle_table.has_column(column))
+      throw Error(
+          fmt::format("{}: /cycles/{} is missing (not written by this version of dem/: "
+                      "re-run the DEM)",
+                      file, column));
+  if (static_cast<int>(run.cycle_table.rows()) != run.cycles)
+    throw Error(fmt::format("{}: /cycles has {} rows but /meta cycles_done = {}", file,
+                            run.cycle_table.rows(), run.cycles));
+  for (const char* column : {"gamma", "eps_v", "loop_dissipation", "resilient_strain"})
+    for (std::size_t i = 0; i < run.cycle_table.rows(); ++i)
+      if (!std::isfinite(run.cycle_table.values(column)[i]))
+        throw Error(
+            fmt::format("{}: /cycles/{} row {} (cycle {}) is not finite", file, column, i, i + 1));
+  run.history = in.read_table("/history");
+  for (const char* column : kHistoryColumns)
+    if (!run.history.has_column(column))
+      throw Error(fmt::format("{}: /history/{} is missing", file, column));
+  int per_cycle = 0;
+  for (double t : run.history.values("t"))
+    if (t > 0.0 && t <= run.period * (1.0 + 1e-12)) ++per_cycle;
+  run.samples_per_cycle = per_cycle;
+  return run;
+}
+
+std::vector<DemRun> load_dem_runs(const std::vector<std::string>& files) {
+  require(!files.empty(), "no DEM run files given");
+  std::vector<DemRun> runs;
+  for (const std::string& f : files) runs.push_back(load_dem_run(f));
+  const DemRun& a = runs.front();
+  for (std::size_t i = 1; i < runs.size(); ++i) {
+    const DemRun& b = runs[i];
+    if (a.stress_unit != b.stress_unit || a.time_unit != b.time_unit)
+      throw Error(
+          fmt::format("{} is in {} / {}, {} in {} / {}: runs to compare need the same "
+                      "units",
+                      a.file, a.stress_unit, a.time_unit, b.file, b.stress_unit, b.time_unit));
+    if (!same(a.p0, b.p0) || !same(a.period, b.period))
+      throw Error(
+          fmt::format("{} has P0 = {}, period {}; {} has P0 = {}, period {}: the "
+                      "calibration compares runs of one loading shape",
+                      a.file, a.p0, a.period, b.file, b.p0, b.period));
+    for (std::size_t j = 0; j < i; ++j)
+      if (same(runs[j].amplitude, b.amplitude))
+        throw Error(
+            fmt::format("{} and {} have the same amplitude {}", runs[j].file, b.file, b.amplitude));
+  }
+  return runs;
+}
+
+}  // namespace shakedown::calibration

@@ -1,0 +1,276 @@
+#pragma once
+/// @file
+/// Fitting the nested-surface model (plasticity/) to DEM runs with NLopt.
+///
+/// Parametrisation (a fit of n surfaces has at most 9 parameters, whatever n is):
+///   shear_modulus G, bulk_modulus K                         [stress]
+///   radius_min R_1, radius_max R_n (geometric radii between) [stress]
+///   modulus_max H_1, modulus_min H_{n−1} (geometric between; H_n = 0 if failure_surface,
+///     else H_n = modulus_min and geometric H_1 … H_n)       [stress]
+///   recall: ζ_j = recall · h_j / (R_n − R_j), h_j = 1/c_j — 1 makes every element
+///     saturate exactly at the failure surface, 0 is pure Mróz  [1]
+///   dilatancy_rate d_0, dilatancy_ratio M_d                  [1]
+/// Each is fixed (`value`) or fitted within `bounds` on a `log` or `linear` scale; the
+/// optimiser works on the unit cube of the fitted ones.
+///
+/// Misfit (README "Calibration"): for every fitting run r, measure m with weight w_m > 0
+/// and cycle N ≥ first_cycle, the residual
+///   e = w_m (model_m,N − dem_m,N) / s_{m,r},  s_{m,r} = RMS over N of dem_m,N (floored
+///   at floor_fraction × the largest s of that measure over the runs, so a measure that is
+///   ~0 in one run does not blow up),
+/// measures: gamma (γ_N), dgamma_dN, resilient_strain, loop_dissipation, eps_v, and
+/// optionally `loops` (γ(t) − γ at cycle start, point by point at the DEM history
+/// samples of every `loop_every`-th cycle, scaled by the run's resilient strain). The
+/// misfit is Σ e² / (number of residuals): 1 means "off by the typical size of the data".
+/// Parameters at which a model run fails or collapses where the DEM did not are
+/// infeasible: misfit = infeasible_misfit (counted, never thrown). A model that collapses
+/// when the DEM run also collapsed is compared over the cycles both have; each cycle the
+/// DEM has and the model lacks counts as one residual e = w_m per compared measure (and
+/// per loop sample), "off by the typical size", so that collapsing early never pays. The
+/// DEM defines the scales s (computed per set of runs: the fitting runs, or the
+/// validation runs); a measure whose s is 0 in every run of the set is not compared.
+/// Runs without a complete cycle are skipped.
+///
+/// Fit file (TOML; unknown keys are errors naming file:line:column and the key; every value
+/// is range-checked and the message gives the allowed range):
+///
+///   [fit]
+///   runs = ["a.h5", "b.h5"]      # DEM run files fitted (required, ≥ 1); relative to this file
+///   validation = ["c.h5"]        # DEM run files judged, not fitted (default none)
+///   surfaces = 8                 # n, 1 … 50
+///   failure_surface = true       # H_n = 0 (surface n is the failure surface)
+///   form = "stress"              # "stress" (x = q) or "stress_ratio" (x = q/p; radii < 1)
+///
+///   [parameters.<name>]          # name: shear_modulus, bulk_modulus, radius_min, radius_max,
+///                                #   modulus_max, modulus_min, recall, dilatancy_rate,
+///                                #   dilatancy_ratio. The first six are required; recall and
+///                                #   dilatancy_rate default to value = 0, dilatancy_ratio to 1.
+///   value = 0.05                 # fixed value; with bounds, the start (default the centre
+///                                #   of the bounds in the chosen scale); inside the bounds
+///   bounds = [1e-3, 1.0]         # lower < upper, finite, within the parameter's physical range
+///                                #   (> 0 for moduli and radii, < 1 for radii in stress_ratio,
+///                                #   ≥ 0 recall and dilatancy_rate, > 0 dilatancy_ratio)
+///   scale = "log"                # "log" | "linear" (default log for moduli and radii, linear
+///                                #   for recall and the dilatancy pair); log needs lower > 0
+///   fit = true                   # default: true when bounds are given; fit = true needs bounds
+///
+///   [misfit]
+///   weights = { gamma = 1, dgamma_dN = 1, resilient_strain = 1, loop_dissipation = 1,
+///               eps_v = 0, loops = 0 }   # w_m ≥ 0 (measure_names(); omitted keep these
+///                                #   defaults); at least one > 0
+///   loop_every = 10              # every loop_every-th cycle from first_cycle compared point
+///                                #   by point when weights.loops > 0; ≥ 1
+///   first_cycle = 1              # cycles before it are not compared; ≥ 1
+///   floor_fraction = 0.05        # scale floor, in [0, 1]
+///   infeasible_misfit = 1e6      # the misfit of infeasible parameters; > 0
+///
+///   [optimizer]
+///   global = "GN_CRS2_LM"        # any NLopt algorithm name (nlopt_algorithm_names()) or "none"
+///   local = "LN_BOBYQA"          # the polish from the global best; any NLopt name or "none".
+///                                #   MLSL / AUGLAG variants get the local algorithm (LN_BOBYQA
+///                                #   if local is "none" or not local) as their subsidiary
+///                                #   optimiser; gradient-based ones get forward differences
+///   seed = 1                     # nlopt::srand seed, 0 … 2^32−1: same seed, same fit
+///   max_evaluations = 3000       # over both stages (and the start point), 1 … 1e8
+///   global_fraction = 0.6        # share of max_evaluations for the global stage, [0, 1]
+///                                #   (all of it when local = "none", none when global = "none")
+///   max_seconds = 300            # wall time over both stages, > 0
+///   relative_tolerance = 1e-7    # ftol_rel and xtol_rel of the local stage, (0, 1)
+///
+///   [integration]
+///   integrator = "auto"          # "auto" (exact where exact_supports(), else cvode-bdf),
+///                                #   "exact", "cvode-bdf", "cvode-adams"
+///   rtol = 1e-8                  # CVODE relative tolerance, [1e-12, 1e-2]
+///   collapse_strain = 0.5        # |γ| or |ε_v| beyond it ends a model run as collapse, > 0
+
+#include <atomic>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "calibration/dem_run.hpp"
+#include "plasticity/integrate.hpp"
+#include "plasticity/model.hpp"
+
+namespace shakedown::calibration {
+
+/// One model parameter of the parametrisation above.
+struct ParameterSpec {
+  std::string name;  ///< one of kParameterNames
+  bool fitted = false;
+  double value = 0.0;               ///< used when not fitted; the start when fitted (0 = centre)
+  double lower = 0.0, upper = 0.0;  ///< bounds when fitted (lower < upper; > 0 on log scale)
+  bool log_scale = false;
+  bool has_start = false;  ///< value is the start even if it is 0 (the fit file sets it)
+};
+
+/// The names, in the order of the parameter vector.
+inline const std::vector<std::string> kParameterNames = {
+    "shear_modulus", "bulk_modulus", "radius_min",     "radius_max",     "modulus_max",
+    "modulus_min",   "recall",       "dilatancy_rate", "dilatancy_ratio"};
+
+/// What a fit file says (README "Fit files"). Relative file names are resolved beside it.
+struct FitSpec {
+  std::string source;                        ///< the fit file (for messages)
+  std::vector<std::string> fit_runs;         ///< DEM files fitted
+  std::vector<std::string> validation_runs;  ///< DEM files judged, not fitted
+  int surfaces = 8;                          ///< n, 1 … 50
+  bool failure_surface = true;               ///< H_n = 0
+  plasticity::SurfaceForm form = plasticity::SurfaceForm::stress;
+  std::vector<ParameterSpec> parameters;  ///< all of kParameterNames, in order
+  // misfit
+  double weight_gamma = 1.0, weight_dgamma_dN = 1.0, weight_resilient_strain = 1.0,
+         weight_loop_dissipation = 1.0, weight_eps_v = 0.0, weight_loops = 0.0;
+  int loop_every = 10;  ///< cycles between loops compared point by point
+  int first_cycle = 1;  ///< cycles before it are not compared
+  double floor_fraction = 0.05;
+  double infeasible_misfit = 1e6;
+  // optimiser
+  std::string global_algorithm = "GN_CRS2_LM";  ///< any NLopt name ("none" to skip)
+  std::string local_algorithm = "LN_BOBYQA";    ///< any NLopt name ("none" to skip)
+  unsigned seed = 1;
+  int max_evaluations = 3000;                  ///< total over both stages
+  double global_fraction = 0.6;                ///< share of evaluations for the global stage
+  double max_seconds = 300.0;                  ///< wall-time limit over both stages
+  double relative_tolerance = 1e-7;            ///< local stage: ftol_rel and xtol_rel
+  plasticity::IntegrationOptions integration;  ///< integrator: exact where it applies
+  bool auto_integrator = true;  ///< exact where exact_supports(), else cvode-bdf (ignores
+                                ///< integration.integrator)
+};
+
+/// Reads a fit file; errors name the file, the key and the allowed range.
+FitSpec load_fit_spec(const std::string& path);
+FitSpec parse_fit_spec(const std::string& toml_text, const std::string& source,
+                       const std::string& directory);
+
+/// The model a parameter vector (all kParameterNames, physical values) describes.
+plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
+                                                  const std::vector<double>& values);
+
+/// The indices (into kParameterNames) of the fitted parameters, in order: the optimiser's
+/// coordinates.
+std::vector<int> fitted_indices(const FitSpec& spec);
+/// All kParameterNames' physical values at the unit-cube point `unit` (one per fitted
+/// parameter, each in [0, 1]; clipped); fixed parameters keep their value.
+std::vector<double> parameters_from_unit(const FitSpec& spec, const std::vector<double>& unit);
+/// The unit-cube coordinates of a full parameter vector (inverse of parameters_from_unit).
+std::vector<double> unit_from_parameters(const FitSpec& spec, const std::vector<double>& values);
+/// The start: each fitted parameter's value if given (has_start or ≠ 0), else its centre.
+std::vector<double> start_parameters(const FitSpec& spec);
+/// Every NLopt algorithm name this NLopt knows (e.g. "GN_CRS2_LM", "LN_BOBYQA").
+std::vector<std::string> nlopt_algorithm_names();
+/// Throws Error naming `where` and listing the valid names unless `name` is one of them
+/// or "none".
+void check_algorithm_name(const std::string& name, const std::string& where);
+
+/// One run of the model along one DEM run's path, compared.
+struct RunComparison {
+  std::string file;
+  double amplitude = 0.0;
+  bool fitted = false;                    ///< a fitting (true) or validation (false) run
+  double misfit = 0.0;                    ///< Σ e² / count for this run
+  std::vector<double> misfit_by_measure;  ///< per measure, in the order of measure_names()
+  plasticity::Response model;             ///< the model's response (history at the DEM samples)
+  bool feasible = true;
+};
+/// "gamma", "dgamma_dN", "resilient_strain", "loop_dissipation", "eps_v", "loops".
+const std::vector<std::string>& measure_names();
+
+/// The residual vector and per-run comparison of `model` against `runs`.
+std::vector<RunComparison> compare_runs(const FitSpec& spec,
+                                        const plasticity::ModelParameters& model,
+                                        const std::vector<DemRun>& runs, bool fitted,
+                                        std::vector<double>* residuals = nullptr);
+
+/// One point of the optimiser's progress.
+struct ProgressPoint {
+  int evaluation = 0;
+  double seconds = 0.0;  ///< wall time since the fit started
+  double misfit = 0.0;   ///< of this evaluation
+  double best = 0.0;     ///< best so far
+  std::string stage;     ///< "global" or "local" (the start point: the first stage run)
+};
+
+/// Parameter uncertainty from the residual Jacobian at the optimum (finite differences
+/// in the fitted parameters' scaled coordinates): covariance σ² (JᵀJ)⁻¹ with σ² = misfit
+/// sum / (residuals − parameters), correlations, and the parameters the data do not
+/// determine (a singular vector with singular value below 1e-6 of the largest loads on
+/// them, or a relative standard error above 1).
+struct Identifiability {
+  std::vector<std::string> names;  ///< fitted parameters
+  std::vector<double> value;       ///< physical values at the optimum
+  std::vector<double> std_error;   ///< physical standard errors (log scale: value × σ_ln)
+  Eigen::MatrixXd covariance;      ///< in the optimiser's coordinates
+  Eigen::MatrixXd correlation;
+  std::vector<double> singular_values;
+  std::vector<std::string> undetermined;
+  int residuals = 0;
+};
+
+/// The identifiability at `parameters` (all kParameterNames, physical) of `spec`'s fitted
+/// parameters against `runs` (as in fit_model; 2 × fitted + 1 model evaluations of every
+/// run). Central differences with step 1e-4 in unit coordinates, clipped at the bounds
+/// (one-sided where a side is infeasible; a column with both sides infeasible is 0). The
+/// covariance is σ² V S⁻² Vᵀ over the determined singular directions; an undetermined
+/// direction (singular value < 1e-6 × the largest) gets the variance 1/12 of a uniform
+/// distribution over the bounds instead. A parameter is undetermined if such a direction
+/// loads on it (|v_i| > 0.3) or its relative standard error exceeds 1.
+Identifiability identifiability(const FitSpec& spec, const std::vector<DemRun>& runs,
+                                const std::vector<double>& parameters);
+
+/// How a fit ended: the last stage's NLopt result (converged = ftol/xtol/stopval/success or
+/// roundoff), the evaluation or time budget, the interrupt flag, or failed (NLopt failure,
+/// or no feasible point found).
+enum class FitStatus { converged, max_evaluations, max_time, interrupted, failed };
+/// "converged", "max evaluations", "max time", "interrupted", "failed".
+std::string to_string(FitStatus status);
+
+struct FitResult {
+  FitStatus status = FitStatus::failed;
+  std::string message;
+  std::vector<double> parameters;  ///< all kParameterNames at the best point
+  plasticity::ModelParameters model;
+  double misfit = 0.0;             ///< on the fitting runs: the best the optimiser saw
+  double validation_misfit = 0.0;  ///< on the validation runs (NaN if none)
+  std::vector<RunComparison> fitting, validation;
+  std::vector<ProgressPoint> progress;
+  Identifiability identifiability;
+  int evaluations = 0, infeasible = 0;
+  double seconds = 0.0;
+  std::string global_algorithm, local_algorithm;
+};
+
+struct FitOptions {
+  const std::atomic<bool>* interrupt = nullptr;  ///< stops the optimiser: best so far kept
+  std::function<void(const ProgressPoint&)> progress;
+  bool identifiability = true;  ///< computed unless the fit was interrupted or failed
+};
+
+/// Fits `spec` to `fit_runs`, judges it on `validation_runs`. Reproducible for a given
+/// seed (nlopt::srand). Throws Error only for invalid input (unknown algorithm names, no
+/// fitted parameter, …); an interrupted fit returns the best point with status interrupted.
+/// The start point (start_parameters) is evaluated first, so every result has a best
+/// point. Budget: the global stage gets round(global_fraction × max_evaluations)
+/// evaluations including the start, the local stage the rest; max_seconds covers both.
+FitResult fit_model(const FitSpec& spec, const std::vector<DemRun>& fit_runs,
+                    const std::vector<DemRun>& validation_runs, const FitOptions& options = {});
+
+/// One row of --compare-algorithms.
+struct AlgorithmComparison {
+  std::string global_algorithm, local_algorithm;
+  double misfit = 0.0, seconds = 0.0;
+  int evaluations = 0;
+  FitStatus status = FitStatus::failed;
+  std::vector<ProgressPoint> progress;
+  std::string message;
+};
+/// Runs the same fit with each (global, local) pair, without identifiability.
+std::vector<AlgorithmComparison> compare_algorithms(
+    const FitSpec& spec, const std::vector<DemRun>& fit_runs,
+    const std::vector<std::pair<std::string, std::string>>& algorithms,
+    const FitOptions& options = {});
+
+}  // namespace shakedown::calibration

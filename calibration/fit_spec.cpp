@@ -1,0 +1,411 @@
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "calibration/fit.hpp"
+#include "common/error.hpp"
+
+namespace shakedown::calibration {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string at(const toml::node& node, const std::string& source) {
+  const auto& r = node.source();
+  if (!r.begin) return source;
+  return fmt::format("{}:{}:{}", source, r.begin.line, r.begin.column);
+}
+
+/// Strict reader of one table: every key must be asked for, types are checked, and a
+/// value's location is kept for range messages.
+class Reader {
+ public:
+  Reader(const toml::table* table, std::string name, std::string source,
+         std::vector<std::string> allowed)
+      : table_(table),
+        name_(std::move(name)),
+        source_(std::move(source)),
+        allowed_(std::move(allowed)) {
+    if (!table_) return;
+    for (const auto& [key, node] : *table_) {
+      const std::string k(key.str());
+      if (std::find(allowed_.begin(), allowed_.end(), k) == allowed_.end())
+        throw Error(fmt::format("{}: unknown key {}.{} (allowed: {})", at(node, source_), name_, k,
+                                fmt::join(allowed_, ", ")));
+    }
+  }
+
+  [[nodiscard]] const toml::node* get(const std::string& key) const {
+    return table_ ? table_->get(key) : nullptr;
+  }
+  /// "file:line:col: table.key" for messages.
+  [[nodiscard]] std::string where(const std::string& key) const {
+    const toml::node* node = get(key);
+    return fmt::format("{}: {}.{}", node ? at(*node, source_) : source_, name_, key);
+  }
+
+  std::optional<double> number(const std::string& key) const {
+    const toml::node* node = get(key);
+    if (!node) return std::nullopt;
+    if (auto v = node->value<double>()) return *v;
+    throw Error(fmt::format("{} must be a number", where(key)));
+  }
+  /// A number in [lo, hi] (the message states the range).
+  double number(const std::string& key, double fallback, double lo, double hi, bool open_lo = false,
+                bool open_hi = false) const {
+    const double v = number(key).value_or(fallback);
+    const bool ok =
+        std::isfinite(v) && (open_lo ? v > lo : v >= lo) && (open_hi ? v < hi : v <= hi);
+    if (!ok)
+      throw Error(fmt::format("{} = {} must be in {}{}, {}{}", where(key), v, open_lo ? "(" : "[",
+                              lo, hi, open_hi ? ")" : "]"));
+    return v;
+  }
+  long long integer(const std::string& key, long long fallback, long long lo, long long hi) const {
+    const toml::node* node = get(key);
+    long long v = fallback;
+    if (node) {
+      auto i = node->value_exact<int64_t>();
+      if (!i) throw Error(fmt::format("{} must be an integer", where(key)));
+      v = *i;
+    }
+    if (v < lo || v > hi)
+      throw Error(fmt::format("{} = {} must be an integer in [{}, {}]", where(key), v, lo, hi));
+    return v;
+  }
+  bool boolean(const std::string& key, bool fallback) const {
+    const toml::node* node = get(key);
+    if (!node) return fallback;
+    if (auto v = node->value_exact<bool>()) return *v;
+    throw Error(fmt::format("{} must be true or false", where(key)));
+  }
+  std::string text(const std::string& key, const std::string& fallback) const {
+    const toml::node* node = get(key);
+    if (!node) return fallback;
+    if (auto v = node->value_exact<std::string>()) return *v;
+    throw Error(fmt::format("{} must be a string", where(key)));
+  }
+  std::vector<std::string> texts(const std::string& key) const {
+    std::vector<std::string> out;
+    const toml::node* node = get(key);
+    if (!node) return out;
+    const toml::array* array = node->as_array();
+    if (!array) throw Error(fmt::format("{} must be an array of strings", where(key)));
+    for (const toml::node& item : *array) {
+      auto v = item.value_exact<std::string>();
+      if (!v)
+        throw Error(
+            fmt::format("{}: {}.{} must contain only strings", at(item, source_), name_, key));
+      out.push_back(*v);
+    }
+    return out;
+  }
+  [[nodiscard]] const toml::table* table(const std::string& key) const {
+    const toml::node* node = get(key);
+    if (!node) return nullptr;
+    if (const toml::table* t = node->as_table()) return t;
+    throw Error(fmt::format("{} must be a table", where(key)));
+  }
+  [[nodiscard]] const std::string& source() const { return source_; }
+
+ private:
+  const toml::table* table_;
+  std::string name_, source_;
+  std::vector<std::string> allowed_;
+};
+
+bool log_by_default(const std::string& name) {
+  return name != "recall" && name != "dilatancy_rate" && name != "dilatancy_ratio";
+}
+
+/// The physical range of a parameter: lower limit (inclusive or not), upper limit.
+struct Range {
+  double lo, hi;
+  bool open_lo, open_hi;
+};
+Range physical_range(const std::string& name, plasticity::SurfaceForm form) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  if (name == "recall" || name == "dilatancy_rate") return {0.0, inf, false, true};
+  if ((name == "radius_min" || name == "radius_max") &&
+      form == plasticity::SurfaceForm::stress_ratio)
+    return {0.0, 1.0, true, true};
+  return {0.0, inf, true, true};
+}
+bool inside(double v, const Range& r) {
+  return std::isfinite(v) && (r.open_lo ? v > r.lo : v >= r.lo) &&
+         (r.open_hi ? v < r.hi : v <= r.hi);
+}
+std::string describe(const Range& r) {
+  return fmt::format("{}{}, {}{}", r.open_lo ? "(" : "[", r.lo, r.hi, r.open_hi ? ")" : "]");
+}
+
+std::string resolve(const std::string& file, const std::string& directory) {
+  fs::path p(file);
+  if (p.is_relative() && !directory.empty()) p = fs::path(directory) / p;
+  return p.lexically_normal().string();
+}
+
+}  // namespace
+
+FitSpec load_fit_spec(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(fmt::format("{}: cannot open the fit file", path));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_fit_spec(ss.str(), path, fs::path(path).parent_path().string());
+}
+
+FitSpec parse_fit_spec(const std::string& text, const std::string& source,
+                       const std::string& directory) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    const auto& r = e.source();
+    throw Error(fmt::format("{}:{}:{}: {}", source, r.begin.line, r.begin.column, e.description()));
+  }
+  const Reader top(&root, "fit file", source,
+                   {"fit", "parameters", "misfit", "optimizer", "integration"});
+  FitSpec spec;
+  spec.source = source;
+
+  // [fit]
+  const toml::table* fit_table = top.table("fit");
+  if (!fit_table) throw Error(fmt::format("{}: the [fit] table (runs = [...]) is missing", source));
+  const Reader fit(fit_table, "fit", source,
+                   {"runs", "validation", "surfaces", "failure_surface", "form"});
+  for (const char* key : {"runs", "validation"}) {
+    std::vector<std::string>& out =
+        std::string(key) == "runs" ? spec.fit_runs : spec.validation_runs;
+    for (const std::string& f : fit.texts(key)) {
+      const std::string resolved = resolve(f, directory);
+      if (!fs::exists(resolved))
+        throw Error(fmt::format("{} names \"{}\": no such file ({})", fit.where(key), f, resolved));
+      out.push_back(resolved);
+    }
+  }
+  if (spec.fit_runs.empty())
+    throw Error(fmt::format("{} must name at least one DEM run file", fit.where("runs")));
+  spec.surfaces = static_cast<int>(fit.integer("surfaces", spec.surfaces, 1, 50));
+  spec.failure_surface = fit.boolean("failure_surface", spec.failure_surface);
+  const std::string form = fit.text("form", "stress");
+  if (form == "stress")
+    spec.form = plasticity::SurfaceForm::stress;
+  else if (form == "stress_ratio")
+    spec.form = plasticity::SurfaceForm::stress_ratio;
+  else
+    throw Error(
+        fmt::format("{} = \"{}\" must be \"stress\" or \"stress_ratio\"", fit.where("form"), form));
+
+  // [parameters.<name>]
+  const Reader parameters(top.table("parameters"), "parameters", source, kParameterNames);
+  for (const std::string& name : kParameterNames) {
+    ParameterSpec p;
+    p.name = name;
+    p.log_scale = log_by_default(name);
+    const std::string table_name = "parameters." + name;
+    const toml::table* t = parameters.table(name);
+    if (!t) {
+      if (name == "recall" || name == "dilatancy_rate") {
+        p.value = 0.0;
+      } else if (name == "dilatancy_ratio") {
+        p.value = 1.0;
+      } else {
+        throw Error(
+            fmt::format("{}: [parameters.{}] is missing: give value = … (fixed) or "
+                        "bounds = [lo, hi] (fitted)",
+                        source, name));
+      }
+      spec.parameters.push_back(p);
+      continue;
+    }
+    const Reader r(t, table_name, source, {"value", "bounds", "scale", "fit"});
+    const Range range = physical_range(name, spec.form);
+    const std::optional<double> value = r.number("value");
+    const toml::node* bounds = r.get("bounds");
+    const std::string scale = r.text("scale", p.log_scale ? "log" : "linear");
+    if (scale != "log" && scale != "linear")
+      throw Error(
+          fmt::format("{} = \"{}\" must be \"log\" or \"linear\"", r.where("scale"), scale));
+    p.log_scale = scale == "log";
+    p.fitted = r.boolean("fit", bounds != nullptr);
+    if (bounds) {
+      const toml::array* a = bounds->as_array();
+      std::optional<double> lo, hi;
+      if (a && a->size() == 2) {
+        lo = (*a)[0].value<double>();
+        hi = (*a)[1].value<double>();
+      }
+      if (!lo || !hi)
+        throw Error(
+            fmt::format("{} must be an array of two numbers [lower, upper]", r.where("bounds")));
+      p.lower = *lo;
+      p.upper = *hi;
+      if (!(std::isfinite(p.lower) && std::isfinite(p.upper) && p.lower < p.upper))
+        throw Error(fmt::format("{} = [{}, {}] must be finite with lower < upper",
+                                r.where("bounds"), p.lower, p.upper));
+      if (!inside(p.lower, range) || !inside(p.upper, range))
+        throw Error(fmt::format("{} = [{}, {}] must lie in {} (the physical range of {})",
+                                r.where("bounds"), p.lower, p.upper, describe(range), name));
+      if (p.log_scale && !(p.lower > 0.0))
+        throw Error(
+            fmt::format("{} = [{}, {}] needs lower > 0 on the log scale (scale = "
+                        "\"linear\" allows 0)",
+                        r.where("bounds"), p.lower, p.upper));
+    }
+    if (p.fitted) {
+      if (!bounds)
+        throw Error(fmt::format("{} = true needs bounds = [lower, upper]", r.where("fit")));
+      if (value) {
+        if (!(*value >= p.lower && *value <= p.upper))
+          throw Error(fmt::format("{} = {} (the start) must be inside bounds [{}, {}]",
+                                  r.where("value"), *value, p.lower, p.upper));
+        p.value = *value;
+        p.has_start = true;
+      } else {
+        p.value = p.log_scale ? std::sqrt(p.lower * p.upper) : 0.5 * (p.lower + p.upper);
+      }
+    } else {
+      if (!value)
+        throw Error(
+            fmt::format("{}: {} is fixed and needs value = … (or bounds = [lo, hi] "
+                        "to fit it)",
+                        at(*t, source), table_name));
+      if (!inside(*value, range))
+        throw Error(
+            fmt::format("{} = {} must be in {}", r.where("value"), *value, describe(range)));
+      p.value = *value;
+    }
+    spec.parameters.push_back(p);
+  }
+  bool any_fitted = false;
+  for (const ParameterSpec& p : spec.parameters) any_fitted = any_fitted || p.fitted;
+  if (!any_fitted)
+    throw Error(
+        fmt::format("{}: no parameter is fitted: give at least one [parameters.<name>] "
+                    "bounds = [lo, hi]",
+                    source));
+
+  // [misfit]
+  const Reader misfit(
+      top.table("misfit"), "misfit", source,
+      {"weights", "loop_every", "first_cycle", "floor_fraction", "infeasible_misfit"});
+  {
+    const Reader w(misfit.table("weights"), "misfit.weights", source, measure_names());
+    const double inf = std::numeric_limits<double>::infinity();
+    spec.weight_gamma = w.number("gamma", spec.weight_gamma, 0.0, inf, false, true);
+    spec.weight_dgamma_dN = w.number("dgamma_dN", spec.weight_dgamma_dN, 0.0, inf, false, true);
+    spec.weight_resilient_strain =
+        w.number("resilient_strain", spec.weight_resilient_strain, 0.0, inf, false, true);
+    spec.weight_loop_dissipation =
+        w.number("loop_dissipation", spec.weight_loop_dissipation, 0.0, inf, false, true);
+    spec.weight_eps_v = w.number("eps_v", spec.weight_eps_v, 0.0, inf, false, true);
+    spec.weight_loops = w.number("loops", spec.weight_loops, 0.0, inf, false, true);
+    if (spec.weight_gamma + spec.weight_dgamma_dN + spec.weight_resilient_strain +
+            spec.weight_loop_dissipation + spec.weight_eps_v + spec.weight_loops <=
+        0.0)
+      throw Error(
+          fmt::format("{}: misfit.weights are all 0: at least one measure must be "
+                      "compared",
+                      source));
+  }
+  spec.loop_every = static_cast<int>(misfit.integer("loop_every", spec.loop_every, 1, 1000000));
+  spec.first_cycle = static_cast<int>(misfit.integer("first_cycle", spec.first_cycle, 1, 1000000));
+  spec.floor_fraction = misfit.number("floor_fraction", spec.floor_fraction, 0.0, 1.0);
+  spec.infeasible_misfit = misfit.number("infeasible_misfit", spec.infeasible_misfit, 0.0,
+                                         std::numeric_limits<double>::max(), true, false);
+
+  // [optimizer]
+  const Reader opt(top.table("optimizer"), "optimizer", source,
+                   {"global", "local", "seed", "max_evaluations", "max_seconds",
+                    "relative_tolerance", "global_fraction"});
+  spec.global_algorithm = opt.text("global", spec.global_algorithm);
+  check_algorithm_name(spec.global_algorithm, opt.where("global"));
+  spec.local_algorithm = opt.text("local", spec.local_algorithm);
+  check_algorithm_name(spec.local_algorithm, opt.where("local"));
+  if (spec.global_algorithm == "none" && spec.local_algorithm == "none")
+    throw Error(fmt::format("{}: optimizer.global and optimizer.local are both \"none\"", source));
+  spec.seed = static_cast<unsigned>(opt.integer("seed", spec.seed, 0, 4294967295LL));
+  spec.max_evaluations =
+      static_cast<int>(opt.integer("max_evaluations", spec.max_evaluations, 1, 100000000));
+  spec.max_seconds = opt.number("max_seconds", spec.max_seconds, 0.0,
+                                std::numeric_limits<double>::max(), true, false);
+  spec.relative_tolerance =
+      opt.number("relative_tolerance", spec.relative_tolerance, 0.0, 1.0, true, true);
+  spec.global_fraction = opt.number("global_fraction", spec.global_fraction, 0.0, 1.0);
+
+  // [integration]
+  const Reader integration(top.table("integration"), "integration", source,
+                           {"integrator", "rtol", "collapse_strain"});
+  const std::string integrator = integration.text("integrator", "auto");
+  spec.auto_integrator = integrator == "auto";
+  if (!spec.auto_integrator) {
+    try {
+      spec.integration.integrator = plasticity::parse_integrator(integrator);
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {} (or \"auto\")", integration.where("integrator"), e.what()));
+    }
+  }
+  spec.integration.relative_tolerance =
+      integration.number("rtol", spec.integration.relative_tolerance, 1e-12, 1e-2);
+  spec.integration.collapse_strain = integration.number(
+      "collapse_strain", spec.integration.collapse_strain, 0.0, 1e6, true, false);
+  return spec;
+}
+
+plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
+                                                  const std::vector<double>& values) {
+  require(values.size() == kParameterNames.size(),
+          fmt::format("model_from_parameters needs {} values ({}), got {}", kParameterNames.size(),
+                      fmt::join(kParameterNames, ", "), values.size()));
+  enum { G, K, R1, Rn, Hmax, Hmin, recall, d0, Md };
+  const int n = spec.surfaces;
+  require(n >= 1 && n <= 1000,
+          fmt::format("{}: fit.surfaces = {} must be in [1, 50]", spec.source, n));
+  plasticity::ModelParameters m;
+  m.name = "fitted";
+  m.form = spec.form;
+  m.elasticity.shear_modulus = values[G];
+  m.elasticity.bulk_modulus = values[K];
+  m.surfaces.resize(n);
+  // Radii geometric from R_1 to R_n (one surface: R_n).
+  for (int k = 0; k < n; ++k)
+    m.surfaces[k].radius =
+        n == 1 ? values[Rn] : values[R1] * std::pow(values[Rn] / values[R1], double(k) / (n - 1));
+  // Moduli geometric from H_max over the hardening surfaces; H_n = 0 with a failure surface.
+  const int hardening = spec.failure_surface ? n - 1 : n;
+  for (int k = 0; k < hardening; ++k)
+    m.surfaces[k].modulus = hardening == 1 ? values[Hmax]
+                                           : values[Hmax] * std::pow(values[Hmin] / values[Hmax],
+                                                                     double(k) / (hardening - 1));
+  if (spec.failure_surface) m.surfaces[n - 1].modulus = 0.0;
+  // Pin the end points exactly (pow may round them).
+  if (n > 1) m.surfaces[0].radius = values[R1];
+  m.surfaces[n - 1].radius = values[Rn];
+  m.dilatancy.rate = values[d0];
+  m.dilatancy.stress_ratio = values[Md];
+  plasticity::validate(m, spec.source.empty() ? "fitted model" : spec.source);
+  // ζ_j = recall · h_j / (R_n − R_j): element j saturates (|α_j| = 1/(ζ_j c_j)) exactly
+  // when the stress reaches R_n at recall = 1. The outermost element has no recall (a
+  // failure surface cannot have any; without one there is no R_n − R_n scale).
+  if (values[recall] != 0.0) {
+    const std::vector<double> c = plasticity::element_compliances(m);
+    for (int j = 0; j < n - 1; ++j)
+      m.surfaces[j].recall = values[recall] / (c[j] * (values[Rn] - m.surfaces[j].radius));
+    plasticity::validate(m, spec.source.empty() ? "fitted model" : spec.source);
+  }
+  return m;
+}
+
+}  // namespace shakedown::calibration

@@ -1,0 +1,198 @@
+#pragma once
+/// @file
+/// Shakedown limits from both sides: the regime of each DEM run of a sweep from its
+/// per-cycle data, the limits as intervals between amplitudes, and the fitted model's
+/// limits (plasticity/shakedown.hpp) with their spread under the parameter uncertainty.
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "calibration/dem_run.hpp"
+#include "calibration/fit.hpp"
+#include "plasticity/shakedown.hpp"
+
+namespace shakedown::calibration {
+
+/// Regimes a DEM run can show (MODEL.md §2.5), by severity.
+enum class DemRegime {
+  viscous_shakedown,     ///< no contact slides after a transient: purely viscous dissipation,
+                         ///< Λ independent of Δσ, the permanent strain only wanders
+  plastic_shakedown,     ///< contacts slide, the strain rate decays to ~0
+  ratcheting,            ///< post-compaction then a small nearly constant rate
+  incremental_collapse,  ///< the rate does not decay, or the run collapsed
+};
+/// "viscous shakedown", "plastic shakedown", "ratcheting", "incremental collapse".
+std::string to_string(DemRegime regime);
+
+/// How a DEM run is classified (README "Shakedown limits from the DEM").
+///
+/// Evidence, from the /cycles table of the run (N = 1 … cycles):
+///   tail      the last `tail_cycles` cycles (0: the last third, at least 3 when the run
+///             has them); all figures below are averaged over it, because a single cycle is
+///             noisy (Λ_N above all at small Δσ, where loop areas are tiny);
+///   n_s       mean of sliding_fraction_max over the tail;
+///   Λ         mean of Lambda over the tail (cycles with Λ_N = NaN are left out);
+///   ε_r       mean resilient_strain over the tail;
+///   rate      least-squares slope of γ_N against N over the tail (the mean of dγ/dN,
+///             robust against the scatter of single cycles); rate_ratio = |rate| / ε_r;
+///   decay     slope of γ_N over the last third / slope over the middle third of the run
+///             (signed; NaN below 6 cycles, and then the trend tests 4, 5b are skipped):
+///             ≈ 1 for a steady rate, → 0 for a decaying one (< 0 if it reverses), > 1 for
+///             an accelerating one.
+/// Decision, in this order (the first that applies):
+///   1. /meta collapsed                                               → incremental collapse
+///   2. n_s < sliding_threshold                                       → viscous shakedown
+///      (nothing slides: the dissipation is viscous and whatever γ_N does is wander — at
+///      small Δσ ε_r is tiny, so the rate ratio of a wandering strain means nothing)
+///   3. rate_ratio ≤ ratchet_threshold                                → plastic shakedown
+///   4. decay < decay_threshold                                       → plastic shakedown
+///      (the rate is still falling fast: the run is in its post-compaction phase and shows
+///      no steady accumulation yet; the reason says so)
+///   5. (a) rate_ratio ≥ collapse_rate, (b) decay ≥ growth_threshold,
+///      or (c) Λ ≥ lambda_collapse                                        → incremental collapse
+///      (fast, accelerating, or dissipating more than the loading work — MODEL.md §2.5)
+///   6. otherwise                                                     → ratcheting
+/// Defaults and why:
+///   sliding_threshold 1e-3 — a 400-disk sample has ~800 contacts, so n_s < 1e-3 means
+///     fewer than one sliding contact at the peak of the average tail cycle;
+///   ratchet_threshold 1e-3 — a permanent strain of 0.1 % of the resilient strain per
+///     cycle needs 1000 cycles to add one resilient strain: below it the loops are closed
+///     to the resolution of a few hundred cycles of DEM;
+///   decay_threshold 0.5 — the rate halves between the middle and the last third; a
+///     steady rate gives 1 ± its scatter;
+///   collapse_rate 0.05 — one resilient strain of permanent strain every 20 cycles;
+///   growth_threshold 2 — the rate doubles between the middle and the last third;
+///   lambda_collapse 1 — a loop that dissipates more than the work put in on loading
+///     (Λ > 1) only happens while the sample flows.
+/// The post-compaction law γ_N = a arctan(b N + c) + d is fitted (fit_arctan_law) for
+/// plastic shakedown and ratcheting runs, over cycles arctan_first_cycle … N_e − 1, N_e the
+/// first cycle at or after the rate's peak whose dγ/dN (3-cycle running mean) falls below
+/// arctan_rate_factor × max(|tail rate|, ratchet_threshold · ε_r): the transient before
+/// the steady rate takes over. A window shorter than arctan_min_cycles gets no fit (the
+/// ArctanFit's note says why); check rms_relative before trusting a fit.
+struct DemClassifyOptions {
+  double sliding_threshold = 1e-3;  ///< n_s over the last cycles below this: nothing slides
+  double ratchet_threshold = 1e-3;  ///< |dγ/dN| / resilient strain over the last cycles above
+                                    ///< this: accumulation (ratcheting or collapse)
+  double decay_threshold = 0.5;     ///< rate(last third) / rate(middle third) below this: the
+                                    ///< rate is still decaying → plastic shakedown
+  double collapse_rate = 0.05;      ///< |dγ/dN| / resilient strain above this and not decaying
+  int tail_cycles = 0;              ///< cycles judged at the end (0: the last third)
+  double growth_threshold = 2.0;    ///< decay above this: accelerating → incremental collapse
+  double lambda_collapse = 1.0;     ///< tail Λ at or above this with accumulation → collapse
+  double arctan_rate_factor = 3.0;  ///< end of the arctan window (see above), > 1
+  int arctan_first_cycle = 1;       ///< first cycle of the arctan window, ≥ 1
+  int arctan_min_cycles = 6;        ///< fewer cycles in the window: no fit
+};
+
+/// The arctan law of the post-compaction phase, γ_N = a arctan(b N + c) + d.
+struct ArctanFit {
+  bool fitted = false;
+  double a = 0, b = 0, c = 0, d = 0;
+  double rms = 0.0;           ///< RMS residual [1]
+  int first = 0, last = 0;    ///< cycles fitted
+  double rms_relative = 0.0;  ///< rms / (γ_last − γ_first) over the window
+  std::string note;           ///< why no fit was made, or "" when fitted
+};
+
+/// Least-squares fit of γ_N = a arctan(b N + c) + d to `gamma` at cycles `cycle` (equal
+/// sizes, at least 4 points): variable projection on a grid of (b, b N_first + c) — b from
+/// 0.1 to 100 per window length, b N_first + c ∈ [−10, 10] — with a, d solved linearly,
+/// then Levenberg–Marquardt on all four from the three best grid points (in cycles and
+/// strains scaled to the window). b > 0 by convention (the law is odd in (a, b, c)).
+ArctanFit fit_arctan_law(const std::vector<double>& cycle, const std::vector<double>& gamma);
+
+/// The verdict for one DEM run, with its evidence.
+struct DemClassification {
+  std::string file;
+  double amplitude = 0.0;
+  DemRegime regime = DemRegime::viscous_shakedown;
+  std::string reason;             ///< one sentence with the figures
+  double sliding_fraction = 0.0;  ///< mean n_s over the tail
+  double lambda = 0.0;            ///< mean Λ over the tail (NaN if no finite Λ_N)
+  double rate = 0.0;              ///< least-squares slope of γ_N over the tail [1 per cycle]
+  double rate_ratio = 0.0;        ///< |rate| / resilient strain
+  double decay = 0.0;             ///< rate(last third) / rate(middle third)
+  ArctanFit arctan;
+  int cycles = 0;
+  double resilient_strain = 0.0;  ///< mean over the tail [1]
+  int tail_first = 0;             ///< first cycle of the tail
+  bool collapsed = false;         ///< /meta collapsed
+};
+
+/// Classifies one run (see DemClassifyOptions). Needs the /cycles columns gamma,
+/// resilient_strain and sliding_fraction_max (Lambda is used when present); throws Error
+/// naming the file and the column otherwise. A run with no complete cycle is incremental
+/// collapse if it collapsed, else an Error (nothing to judge).
+DemClassification classify_dem_run(const DemRun& run, const DemClassifyOptions& options = {});
+
+/// A limit between two regimes as an interval of Δσ.
+struct AmplitudeInterval {
+  std::string name;    ///< "plastic shakedown", "ratcheting", "incremental collapse": the onset
+  double low = 0.0;    ///< largest amplitude below the onset (0 if none)
+  double high = 0.0;   ///< smallest amplitude at or above it (inf if none)
+  bool found = false;  ///< both ends are runs of the sweep
+  /// No run above `high` falls back below the onset's regime and none below `low` reaches
+  /// it (false in a non-monotone sweep: the interval is then the first crossing).
+  bool monotone = true;
+};
+
+/// The DEM side of the limits. For each onset k (plastic shakedown, ratcheting,
+/// incremental collapse, in severity order): high = the smallest amplitude whose regime is
+/// at least k, low = the largest amplitude below it (whose regime is then below k).
+struct DemLimits {
+  std::vector<DemClassification> runs;    ///< sorted by amplitude
+  std::vector<AmplitudeInterval> limits;  ///< onsets of plastic shakedown, ratcheting, collapse
+  bool monotone = true;                   ///< regimes increase with Δσ
+  /// Empty when monotone; else one sentence per inversion: "Δσ = … (ratcheting) is followed
+  /// by Δσ = … (plastic shakedown)".
+  std::vector<std::string> inversions;
+};
+/// Classifies every run and brackets the onsets. Throws Error for an empty list or two runs
+/// with the same amplitude.
+DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& options = {});
+
+/// The fitted model's limits, with their spread under the parameter uncertainty.
+struct ModelLimits {
+  plasticity::ShakedownLimits best;  ///< at the best-fit parameters
+  int samples = 0;                   ///< parameter samples drawn from the covariance
+  /// Per transition (elastic, shakedown, ratcheting, collapse, melan_shakedown,
+  /// melan_failure): 16th, 50th and 84th percentile of the estimate over the samples.
+  std::vector<std::string> names;
+  std::vector<std::array<double, 3>> percentiles;
+  double seconds = 0.0;
+  /// Per transition: the fraction of the evaluated samples whose bracket was inside the
+  /// searched range (found()); percentiles of the others use the finite range end.
+  std::vector<double> found_fraction;
+  int failed = 0;                 ///< samples whose model was invalid or whose search threw
+  double p0 = 0.0, period = 0.0;  ///< the DEM path the limits are on
+};
+/// `samples` parameter vectors are drawn (seeded with spec.seed, std::mt19937) from
+/// N(optimum, covariance) in the optimiser's coordinates, clipped to the bounds.
+///
+/// The optimiser's coordinates are those of fit.hpp: each fitted parameter (in the order of
+/// kParameterNames, = fit.identifiability.names) mapped to [0, 1],
+/// u = (ln v − ln lower)/(ln upper − ln lower) on a log scale, (v − lower)/(upper − lower) on
+/// a linear one. A sample is u* + L z with z ~ N(0, I) and L L^T = covariance (symmetric
+/// eigen-decomposition, negative eigenvalues of a near-singular covariance set to 0), each
+/// component clipped to [0, 1], mapped back, model_from_parameters(), find_limits(). With
+/// samples = 0, or no fitted parameter, every percentile is the best-fit estimate.
+/// Percentiles interpolate linearly between order statistics (Hyndman–Fan type 7).
+/// This form takes P0 and the period from the fit: the stress σ_1 of the first fitting
+/// comparison's model history and the t_end of its first cycle, else from the first file
+/// of spec.fit_runs. Throws Error when neither exists, the covariance does not match the
+/// fitted parameters, or the best-fit search fails. Samples whose model is invalid or whose
+/// search throws are counted in `failed` and left out.
+ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, int samples,
+                         const plasticity::LimitOptions& options = {});
+/// The same on the DEM path with confining stress p0 and period given.
+ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, double p0, double period,
+                         int samples, const plasticity::LimitOptions& options = {});
+
+/// The optimiser's unit coordinate of a fitted parameter's physical value (see above),
+/// and back. Not clipped.
+double to_unit(const ParameterSpec& parameter, double value);
+double from_unit(const ParameterSpec& parameter, double u);
+
+}  // namespace shakedown::calibration

@@ -1,0 +1,688 @@
+// Fitting the nested-surface model to DEM runs (calibration/fit.hpp). The "DEM" runs are
+// written by the model itself with known parameters, in the file layout dem/ writes, so a
+// fit must give those parameters back: exactly without noise, within the spread the noise
+// implies with it.
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "calibration/fit.hpp"
+#include "common/error.hpp"
+#include "common/hdf5_io.hpp"
+#include "plasticity/integrate.hpp"
+
+namespace fs = std::filesystem;
+using namespace shakedown;
+using namespace shakedown::calibration;
+
+namespace {
+
+fs::path scratch() {
+  static const fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("shakedown_fit_" + std::to_string(::getpid()));
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+template <class F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+constexpr double kP0 = 6e-4, kPeriod = 1000.0;
+constexpr int kSurfaces = 6;
+// The "true" material: G, K, R_1, R_n, H_1, H_{n−1}, recall, d_0, M_d. At Δσ = 0.05 … 0.3 it
+// yields on 2 … 5 surfaces and ratchets (recall), without reaching the failure surface.
+const std::vector<double> kTruth = {0.05, 0.08, 4e-6, 1.2e-4, 0.3, 0.01, 0.3, 0.0, 1.0};
+
+/// A fit spec with every parameter fixed at kTruth (tests then free some).
+FitSpec base_spec() {
+  FitSpec s;
+  s.source = "test.toml";
+  s.surfaces = kSurfaces;
+  for (std::size_t i = 0; i < kParameterNames.size(); ++i) {
+    ParameterSpec p;
+    p.name = kParameterNames[i];
+    p.value = kTruth[i];
+    p.log_scale = i < 6;
+    s.parameters.push_back(p);
+  }
+  s.integration.integrator = plasticity::Integrator::exact;
+  return s;
+}
+
+void free_parameter(FitSpec& s, const std::string& name, double lower, double upper) {
+  for (ParameterSpec& p : s.parameters)
+    if (p.name == name) {
+      p.fitted = true;
+      p.lower = lower;
+      p.upper = upper;
+      p.value = 0.0;  // start at the centre
+      p.has_start = false;
+    }
+}
+
+/// Writes a "DEM" file in dem/'s layout from the model's own response at amplitude `a`.
+/// `noise` > 0 multiplies every compared /cycles value by (1 + noise ξ), ξ ~ N(0, 1), seeded.
+std::string write_run(const std::string& name, const std::vector<double>& truth, double a,
+                      int cycles, double noise = 0.0, unsigned seed = 1,
+                      double collapse_strain = 0.5, bool additive = false) {
+  FitSpec s = base_spec();
+  const auto model = model_from_parameters(s, truth);
+  const auto path = plasticity::cyclic_biaxial_path(kP0, a, kPeriod, cycles);
+  plasticity::IntegrationOptions o;
+  o.integrator = plasticity::Integrator::exact;
+  o.samples_per_cycle = 20;
+  o.collapse_strain = collapse_strain;
+  plasticity::Response r = plasticity::simulate(model, path, o);
+  Table cycles_table = r.cycles;
+  cycles_table.columns().push_back(
+      {"sliding_fraction_max", "1", "", std::vector<double>(cycles_table.rows(), 0.0)});
+  if (noise > 0.0) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> xi(0.0, 1.0);
+    for (const char* column :
+         {"gamma", "dgamma_dN", "resilient_strain", "loop_dissipation", "eps_v"}) {
+      auto& values = cycles_table.columns()[cycles_table.index_of(column)].values;
+      double rms = 0.0;  // the misfit's scale s of this measure (first_cycle = 1)
+      for (double v : values) rms += v * v / values.size();
+      rms = std::sqrt(rms);
+      for (double& v : values)
+        v = additive ? v + noise * rms * xi(rng) : v * (1.0 + noise * xi(rng));
+    }
+  }
+  const std::string file = (scratch() / name).string();
+  io::H5Writer out(file);
+  const bool collapsed = r.status == plasticity::RunStatus::collapse;
+  out.write_attributes("/meta", {{"stress_unit", std::string("k_n")},
+                                 {"time_unit", std::string("t_s")},
+                                 {"sign_convention", std::string("compression positive: test")},
+                                 {"complete", std::int64_t{r.complete() ? 1 : 0}},
+                                 {"collapsed", std::int64_t{collapsed ? 1 : 0}},
+                                 {"status", std::string(collapsed ? "collapse" : "complete")},
+                                 {"cycles_done", std::int64_t{r.cycles_done}}});
+  out.write_text("/meta", "scene",
+                 fmt::format("units = \"reduced\"\n[loading]\np0 = {:.17g}\namplitude = {:.17g}\n"
+                             "period = {:.17g}\ncycles = {}\n",
+                             kP0, a, kPeriod, cycles));
+  out.write_table("/cycles", cycles_table);
+  out.write_table("/history", r.history);
+  out.commit();
+  return file;
+}
+
+DemRun load_run(const std::string& file) {
+  return load_dem_run(file);
+}
+
+const std::vector<double> kAmplitudes = {0.05, 0.1, 0.2, 0.3};
+constexpr double kValidationAmplitude = 0.15;
+constexpr int kCycles = 50;
+
+const std::vector<DemRun>& clean_runs() {
+  static const std::vector<DemRun> runs = [] {
+    std::vector<DemRun> out;
+    for (double a : kAmplitudes)
+      out.push_back(load_run(write_run(fmt::format("clean_{}.h5", a), kTruth, a, kCycles)));
+    return out;
+  }();
+  return runs;
+}
+
+const DemRun& validation_run() {
+  static const DemRun run =
+      load_run(write_run("validation.h5", kTruth, kValidationAmplitude, kCycles));
+  return run;
+}
+
+double relative_error(double value, double truth) {
+  return std::abs(value / truth - 1.0);
+}
+
+/// The six parameters the cycle data determine (K does not: ε_v is 0 at every cycle end
+/// without dilatancy), free within a factor 3 … 5 of the truth.
+FitSpec recovery_spec() {
+  FitSpec s = base_spec();
+  free_parameter(s, "shear_modulus", 0.01, 0.2);
+  free_parameter(s, "radius_min", 1e-6, 2e-5);
+  free_parameter(s, "radius_max", 6e-5, 3e-4);
+  free_parameter(s, "modulus_max", 0.1, 1.0);
+  free_parameter(s, "modulus_min", 3e-3, 3e-2);
+  free_parameter(s, "recall", 0.0, 1.0);
+  s.parameters[6].log_scale = false;
+  s.max_evaluations = 4000;
+  s.global_fraction = 0.5;
+  s.relative_tolerance = 1e-12;
+  return s;
+}
+
+}  // namespace
+
+TEST(DemRunFile, LoaderFillsTheTablesTheFitCompares) {
+  // The fit compares /cycles and /history: load_dem_run (dem_run.hpp) promises both.
+  const DemRun run = load_dem_run(write_run("loader.h5", kTruth, 0.1, 3));
+  EXPECT_EQ(run.cycles, 3);
+  EXPECT_EQ(run.cycle_table.rows(), 3u);
+  EXPECT_EQ(run.history.rows(), 61u);
+  EXPECT_EQ(run.samples_per_cycle, 20);
+}
+
+TEST(ModelFromParameters, GeometricRadiiModuliAndRecallScale) {
+  FitSpec s = base_spec();
+  const auto m = model_from_parameters(s, kTruth);
+  ASSERT_EQ(m.size(), kSurfaces);
+  const double ratio_r = std::pow(kTruth[3] / kTruth[2], 1.0 / (kSurfaces - 1));
+  const double ratio_h = std::pow(kTruth[5] / kTruth[4], 1.0 / (kSurfaces - 2));
+  for (int k = 1; k < kSurfaces; ++k)
+    EXPECT_NEAR(m.surfaces[k].radius / m.surfaces[k - 1].radius, ratio_r, 1e-12);
+  for (int k = 1; k < kSurfaces - 1; ++k)
+    EXPECT_NEAR(m.surfaces[k].modulus / m.surfaces[k - 1].modulus, ratio_h, 1e-12);
+  EXPECT_EQ(m.surfaces.back().modulus, 0.0);  // failure surface
+  EXPECT_EQ(m.surfaces.back().recall, 0.0);
+  // recall = 1 saturates every element exactly at the failure surface: R_j + 1/(ζ_j c_j) = R_n.
+  std::vector<double> v = kTruth;
+  v[6] = 1.0;
+  const auto m1 = model_from_parameters(s, v);
+  const auto c = plasticity::element_compliances(m1);
+  for (int j = 0; j < kSurfaces - 1; ++j)
+    EXPECT_NEAR(m1.surfaces[j].radius + 1.0 / (m1.surfaces[j].recall * c[j]), kTruth[3],
+                1e-12 * kTruth[3]);
+  // Without a failure surface the moduli run geometrically over all n surfaces.
+  s.failure_surface = false;
+  const auto m2 = model_from_parameters(s, kTruth);
+  EXPECT_DOUBLE_EQ(m2.surfaces.front().modulus, kTruth[4]);
+  EXPECT_NEAR(m2.surfaces.back().modulus, kTruth[5], 1e-15);
+  // Inconsistent values are Errors (the objective counts them as infeasible).
+  v = kTruth;
+  v[2] = 2 * v[3];  // R_1 > R_n
+  EXPECT_NE(error_of([&] { model_from_parameters(s, v); }).find("radius"), std::string::npos);
+}
+
+TEST(FitFile, ParsesEveryTableAndResolvesRunsBesideIt) {
+  const fs::path dir = scratch() / "fitfile";
+  fs::create_directories(dir);
+  write_run("fitfile/a.h5", kTruth, 0.1, 2);
+  write_run("fitfile/b.h5", kTruth, 0.2, 2);
+  const std::string text = R"(
+[fit]
+runs = ["a.h5"]
+validation = ["b.h5"]
+surfaces = 4
+failure_surface = false
+form = "stress"
+[parameters.shear_modulus]
+bounds = [0.01, 1.0]
+[parameters.bulk_modulus]
+value = 0.1
+[parameters.radius_min]
+bounds = [1e-6, 1e-4]
+value = 1e-5
+[parameters.radius_max]
+bounds = [1e-4, 1e-3]
+scale = "linear"
+[parameters.modulus_max]
+value = 0.3
+[parameters.modulus_min]
+value = 0.01
+[parameters.recall]
+bounds = [0.0, 2.0]
+[misfit]
+weights = { gamma = 2, loops = 0.5 }
+loop_every = 5
+first_cycle = 2
+floor_fraction = 0.1
+[optimizer]
+global = "GN_ISRES"
+local = "LN_SBPLX"
+seed = 7
+max_evaluations = 500
+max_seconds = 10
+relative_tolerance = 1e-6
+global_fraction = 0.3
+[integration]
+integrator = "cvode-adams"
+rtol = 1e-6
+)";
+  std::ofstream((dir / "fit.toml").string()) << text;
+  const FitSpec s = load_fit_spec((dir / "fit.toml").string());
+  ASSERT_EQ(s.fit_runs.size(), 1u);
+  EXPECT_EQ(fs::path(s.fit_runs[0]), (dir / "a.h5").lexically_normal());
+  EXPECT_EQ(fs::path(s.validation_runs[0]), (dir / "b.h5").lexically_normal());
+  EXPECT_EQ(s.surfaces, 4);
+  EXPECT_FALSE(s.failure_surface);
+  ASSERT_EQ(s.parameters.size(), kParameterNames.size());
+  EXPECT_TRUE(s.parameters[0].fitted);
+  EXPECT_TRUE(s.parameters[0].log_scale);          // moduli log by default
+  EXPECT_NEAR(s.parameters[0].value, 0.1, 1e-15);  // start: the log centre
+  EXPECT_FALSE(s.parameters[1].fitted);
+  EXPECT_DOUBLE_EQ(s.parameters[2].value, 1e-5);  // given start
+  EXPECT_FALSE(s.parameters[3].log_scale);        // scale = "linear"
+  EXPECT_FALSE(s.parameters[6].log_scale);        // recall linear by default
+  EXPECT_DOUBLE_EQ(s.parameters[6].value, 1.0);
+  EXPECT_EQ(s.parameters[7].value, 0.0);  // dilatancy_rate default
+  EXPECT_EQ(s.parameters[8].value, 1.0);  // dilatancy_ratio default
+  EXPECT_EQ(s.weight_gamma, 2.0);
+  EXPECT_EQ(s.weight_dgamma_dN, 1.0);  // omitted weights keep their defaults
+  EXPECT_EQ(s.weight_loops, 0.5);
+  EXPECT_EQ(s.loop_every, 5);
+  EXPECT_EQ(s.first_cycle, 2);
+  EXPECT_EQ(s.floor_fraction, 0.1);
+  EXPECT_EQ(s.global_algorithm, "GN_ISRES");
+  EXPECT_EQ(s.local_algorithm, "LN_SBPLX");
+  EXPECT_EQ(s.seed, 7u);
+  EXPECT_EQ(s.max_evaluations, 500);
+  EXPECT_EQ(s.max_seconds, 10.0);
+  EXPECT_EQ(s.relative_tolerance, 1e-6);
+  EXPECT_EQ(s.global_fraction, 0.3);
+  EXPECT_FALSE(s.auto_integrator);
+  EXPECT_EQ(s.integration.integrator, plasticity::Integrator::cvode_adams);
+  EXPECT_EQ(s.integration.relative_tolerance, 1e-6);
+}
+
+TEST(FitFile, ErrorsNameTheFileTheKeyAndTheRange) {
+  const fs::path dir = scratch() / "fitfile_errors";
+  fs::create_directories(dir);
+  write_run("fitfile_errors/a.h5", kTruth, 0.1, 2);
+  const std::string head =
+      "[fit]\nruns = [\"a.h5\"]\n"
+      "[parameters.shear_modulus]\nbounds = [0.01, 1.0]\n"
+      "[parameters.bulk_modulus]\nvalue = 0.1\n[parameters.radius_min]\nvalue = 1e-6\n"
+      "[parameters.radius_max]\nvalue = 1e-4\n[parameters.modulus_max]\nvalue = 0.3\n"
+      "[parameters.modulus_min]\nvalue = 0.01\n";
+  auto parse = [&](const std::string& tail) {
+    return error_of([&] { parse_fit_spec(head + tail, "f.toml", dir.string()); });
+  };
+  EXPECT_EQ(parse(""), "(no error)");
+  // Unknown keys: file, line (head has 14 lines), column and the key.
+  EXPECT_NE(
+      parse("[optimizer]\nglobl = \"GN_ISRES\"\n").find("f.toml:16:9: unknown key optimizer.globl"),
+      std::string::npos)
+      << parse("[optimizer]\nglobl = \"GN_ISRES\"\n");
+  EXPECT_NE(parse("[misfit.weights]\ngama = 1\n").find("unknown key misfit.weights.gama"),
+            std::string::npos);
+  EXPECT_NE(parse("[parameters.recal]\nvalue = 1\n").find("unknown key parameters.recal"),
+            std::string::npos);
+  EXPECT_NE(parse("[fitting]\n").find("unknown key fit file.fitting"), std::string::npos);
+  // Bounds.
+  std::string e = error_of([&] {
+    std::string t = head;
+    t.replace(t.find("[0.01, 1.0]"), 11, "[1.0, 0.01]");
+    parse_fit_spec(t, "f.toml", dir.string());
+  });
+  EXPECT_NE(e.find("f.toml:4:10: parameters.shear_modulus.bounds"), std::string::npos) << e;
+  EXPECT_NE(e.find("lower < upper"), std::string::npos) << e;
+  e = parse("[parameters.recall]\nbounds = [0, 1]\nscale = \"log\"\n");
+  EXPECT_NE(e.find("parameters.recall.bounds"), std::string::npos) << e;
+  EXPECT_NE(e.find("lower > 0 on the log scale"), std::string::npos) << e;
+  e = parse("[parameters.recall]\nbounds = [-1, 1]\n");
+  EXPECT_NE(e.find("[0, inf)"), std::string::npos) << e;
+  e = parse("[parameters.recall]\nbounds = [0, 1]\nvalue = 2\n");
+  EXPECT_NE(e.find("parameters.recall.value = 2 (the start) must be inside bounds [0, 1]"),
+            std::string::npos)
+      << e;
+  // Unknown algorithm: names the key and lists the valid names.
+  e = parse("[optimizer]\nlocal = \"LN_BOBYCA\"\n");
+  EXPECT_NE(e.find("f.toml:16:9: optimizer.local = \"LN_BOBYCA\" is not an NLopt algorithm"),
+            std::string::npos)
+      << e;
+  EXPECT_NE(e.find("LN_BOBYQA"), std::string::npos) << e;
+  EXPECT_NE(e.find("GN_MLSL_LDS"), std::string::npos) << e;
+  // Ranges.
+  e = parse("[fit]\n");  // a second [fit] is a TOML error with its position
+  EXPECT_NE(e.find("f.toml:15:1"), std::string::npos) << e;
+  e = error_of(
+      [&] { parse_fit_spec("[fit]\nruns = [\"a.h5\"]\nsurfaces = 0\n", "f.toml", dir.string()); });
+  EXPECT_NE(e.find("f.toml:3:12: fit.surfaces = 0 must be an integer in [1, 50]"),
+            std::string::npos)
+      << e;
+  EXPECT_NE(parse("[optimizer]\nglobal_fraction = 1.5\n")
+                .find("optimizer.global_fraction = 1.5 must be in [0, 1]"),
+            std::string::npos);
+  EXPECT_NE(parse("[integration]\nintegrator = \"rk4\"\n").find("integration.integrator"),
+            std::string::npos);
+  EXPECT_NE(
+      parse("[misfit]\nloop_every = 0\n").find("misfit.loop_every = 0 must be an integer in [1,"),
+      std::string::npos);
+  // Missing run file and missing parameter.
+  e = error_of([&] { parse_fit_spec("[fit]\nruns = [\"nope.h5\"]\n", "f.toml", dir.string()); });
+  EXPECT_NE(e.find("f.toml:2:8: fit.runs names \"nope.h5\": no such file"), std::string::npos) << e;
+  e = error_of([&] { parse_fit_spec("[fit]\nruns = [\"a.h5\"]\n", "f.toml", dir.string()); });
+  EXPECT_NE(e.find("[parameters.shear_modulus] is missing"), std::string::npos) << e;
+}
+
+TEST(Misfit, ZeroAtTheTruthAndDefinedByTheDocumentedScales) {
+  FitSpec s = base_spec();
+  s.weight_loops = 1.0;
+  s.loop_every = 7;
+  const auto truth = model_from_parameters(s, kTruth);
+  std::vector<double> r;
+  const auto c = compare_runs(s, truth, clean_runs(), true, &r);
+  ASSERT_EQ(c.size(), kAmplitudes.size());
+  // Residuals: 4 cycle measures (eps_v is 0 at every cycle end: not compared) × 50 cycles,
+  // plus 20 samples of the loops of cycles 1, 8, …, 50 (8 loops), per run.
+  EXPECT_EQ(r.size(), kAmplitudes.size() * (4 * 50 + 8 * 20));
+  for (double e : r) EXPECT_NEAR(e, 0.0, 1e-9);
+  for (const auto& run : c) {
+    EXPECT_TRUE(run.feasible);
+    EXPECT_LT(run.misfit, 1e-18);
+    EXPECT_TRUE(std::isnan(run.misfit_by_measure[4]));    // eps_v not compared
+    EXPECT_EQ(run.model.history.rows(), 50u * 20u + 1u);  // history at the DEM samples
+  }
+  // A model 1 % stiffer elastically: the resilient strain residuals follow from the
+  // closed form of the elastic part (Δγ^e = q_range/G), the others do not vanish.
+  std::vector<double> v = kTruth;
+  v[0] *= 1.01;
+  const auto off = compare_runs(s, model_from_parameters(s, v), clean_runs(), true);
+  for (const auto& run : off) {
+    EXPECT_GT(run.misfit_by_measure[2], 1e-8);
+    EXPECT_GT(run.misfit_by_measure[5], 1e-8);  // loops
+    EXPECT_LT(run.misfit, 1.0);
+  }
+}
+
+TEST(Misfit, InfeasibleParametersAreCountedNotThrown) {
+  FitSpec s = base_spec();
+  // R_n below q_max of the Δσ = 0.3 run (9e-5): the model collapses where the DEM did not.
+  std::vector<double> v = kTruth;
+  v[3] = 8e-5;
+  const auto c = compare_runs(s, model_from_parameters(s, v), clean_runs(), true);
+  EXPECT_TRUE(c[0].feasible);
+  EXPECT_FALSE(c[3].feasible);
+  EXPECT_EQ(c[3].misfit, s.infeasible_misfit);
+  // A fit whose bounds reach into collapse and into R_1 > R_n: counted, never thrown.
+  free_parameter(s, "radius_max", 1e-5, 3e-4);
+  free_parameter(s, "radius_min", 1e-6, 1e-4);
+  s.global_algorithm = "GN_CRS2_LM";
+  s.max_evaluations = 300;
+  FitOptions o;
+  o.identifiability = false;
+  const FitResult f = fit_model(s, clean_runs(), {}, o);
+  EXPECT_GT(f.infeasible, 10);
+  EXPECT_LT(f.infeasible, f.evaluations);
+  EXPECT_LT(f.misfit, s.infeasible_misfit);
+  EXPECT_NE(f.status, FitStatus::failed);
+}
+
+TEST(Misfit, ACollapsedDemRunIsComparedOverTheCyclesBothHave) {
+  // With a strain cap of 0.012 the Δσ = 0.3 "DEM" run (γ_1 = 3.3e-3, γ_10 = 8.1e-3, within
+  // cycle γ rises 3.5e-3 above γ_N) collapses at about cycle 11.
+  const DemRun collapsed = load_run(write_run("collapsed.h5", kTruth, 0.3, 20, 0.0, 1, 0.012));
+  ASSERT_TRUE(collapsed.collapsed);
+  ASSERT_GE(collapsed.cycles, 1);
+  ASSERT_LT(collapsed.cycles, 20);
+  FitSpec s = base_spec();
+  s.integration.collapse_strain = 0.012;
+  const std::vector<DemRun> runs = {collapsed};
+  std::vector<double> r;
+  auto c = compare_runs(s, model_from_parameters(s, kTruth), runs, true, &r);
+  EXPECT_TRUE(c[0].feasible);
+  EXPECT_EQ(r.size(), 4u * collapsed.cycles);
+  EXPECT_LT(c[0].misfit, 1e-18);
+  // A model that collapses earlier (softer): still feasible, but every cycle it lacks costs
+  // a residual of w (= 1), so its misfit is at least that share.
+  std::vector<double> v = kTruth;
+  v[5] = 0.003;
+  c = compare_runs(s, model_from_parameters(s, v), runs, true, &r);
+  EXPECT_TRUE(c[0].feasible);
+  EXPECT_LT(c[0].model.cycles_done, collapsed.cycles);
+  const double missing = collapsed.cycles - c[0].model.cycles_done;
+  EXPECT_GE(c[0].misfit, missing / collapsed.cycles - 1e-12);
+}
+
+TEST(Fit, RecoversTheParametersWithoutNoise) {
+  const FitSpec s = recovery_spec();
+  const FitResult f = fit_model(s, clean_runs(), {validation_run()});
+  std::printf(
+      "noise-free fit: %d evaluations (%d infeasible), %.2f s (%.0f us per evaluation of "
+      "4 runs x 50 cycles), misfit %.3g, validation misfit %.3g, status %s\n",
+      f.evaluations, f.infeasible, f.seconds, 1e6 * f.seconds / f.evaluations, f.misfit,
+      f.validation_misfit, to_string(f.status).c_str());
+  for (int i : fitted_indices(s))
+    std::printf("  %-16s %.9g (truth %.9g, error %.2e)\n", kParameterNames[i].c_str(),
+                f.parameters[i], kTruth[i], relative_error(f.parameters[i], kTruth[i]));
+  EXPECT_LT(f.misfit, 1e-10);
+  EXPECT_LT(f.validation_misfit, 1e-10);
+  for (int i : fitted_indices(s))
+    EXPECT_LT(relative_error(f.parameters[i], kTruth[i]), 1e-3) << kParameterNames[i];
+  EXPECT_LE(f.evaluations, s.max_evaluations);
+  EXPECT_EQ(static_cast<int>(f.progress.size()), f.evaluations);
+  // Progress: numbered 1…n, best non-increasing and equal to the least misfit so far, the
+  // global stage first.
+  double best = INFINITY;
+  for (std::size_t k = 0; k < f.progress.size(); ++k) {
+    const ProgressPoint& p = f.progress[k];
+    EXPECT_EQ(p.evaluation, static_cast<int>(k) + 1);
+    best = std::min(best, p.misfit);
+    EXPECT_EQ(p.best, best);
+    if (k > 0) {
+      EXPECT_GE(p.seconds, f.progress[k - 1].seconds);
+    }
+  }
+  EXPECT_EQ(f.progress.front().stage, "global");
+  EXPECT_EQ(f.progress.back().stage, "local");
+  EXPECT_EQ(f.misfit, best);
+  EXPECT_EQ(f.identifiability.names.size(), 6u);
+  EXPECT_TRUE(f.identifiability.undetermined.empty());
+}
+
+/// Noisy copies of the fitting runs.
+std::vector<DemRun> noisy_runs(const std::string& stem, double noise, bool additive) {
+  std::vector<DemRun> runs;
+  for (std::size_t i = 0; i < kAmplitudes.size(); ++i)
+    runs.push_back(load_run(write_run(fmt::format("{}_{}.h5", stem, kAmplitudes[i]), kTruth,
+                                      kAmplitudes[i], kCycles, noise, 11 + i, 0.5, additive)));
+  return runs;
+}
+
+double misfit_of(const FitSpec& s, const std::vector<double>& values,
+                 const std::vector<DemRun>& runs) {
+  std::vector<double> r;
+  compare_runs(s, model_from_parameters(s, values), runs, true, &r);
+  double sum = 0.0;
+  for (double e : r) sum += e * e;
+  return sum / r.size();
+}
+
+TEST(Fit, RecoversTheParametersWithinMultiplicativeNoise) {
+  // 1 % multiplicative noise on every compared cycle value (ξ ~ N(0, 1) per value).
+  // - The misfit at the truth is the noise: Σ (0.01 ξ dem / s)² / count ≈ 1e-4 (s = RMS
+  //   of dem), and the fit must do at least as well as the truth (it is the least-squares
+  //   optimum, not the truth, that an optimiser finds).
+  // - Each parameter within 5 × the noise level: the cycle measures of 4 runs × 50 cycles
+  //   average the noise down, but a parameter that only a few values see (R_1: the small
+  //   loops; the cycle-1 values dominate the RMS of dgamma_dN) is not averaged much, and
+  //   its sensitivity d ln(measure) / d ln(parameter) can be well below 1 (measured: 0.4 %
+  //   … 3.5 %).
+  // - A noise-free run at an amplitude the fit has not seen is matched to a misfit well
+  //   below the noise level (≤ 1e-4: RMS ≤ 1 % of the typical size).
+  const std::vector<DemRun> runs = noisy_runs("noisy", 0.01, false);
+  FitSpec s = recovery_spec();
+  s.max_evaluations = 3000;
+  const FitResult f = fit_model(s, runs, {validation_run()});
+  const double at_truth = misfit_of(s, kTruth, runs);
+  std::printf(
+      "1%% multiplicative noise: %d evaluations, %.2f s, misfit %.3g (at the truth "
+      "%.3g), validation misfit %.3g\n",
+      f.evaluations, f.seconds, f.misfit, at_truth, f.validation_misfit);
+  for (int i : fitted_indices(s)) {
+    std::printf("  %-16s %.6g (truth %.6g, error %.2e)\n", kParameterNames[i].c_str(),
+                f.parameters[i], kTruth[i], relative_error(f.parameters[i], kTruth[i]));
+    EXPECT_LT(relative_error(f.parameters[i], kTruth[i]), 0.05) << kParameterNames[i];
+  }
+  EXPECT_GT(at_truth, 0.3e-4);
+  EXPECT_LT(at_truth, 3e-4);
+  EXPECT_LE(f.misfit, at_truth);
+  EXPECT_LT(f.validation_misfit, 1e-4);
+}
+
+TEST(Fit, StandardErrorsCoverTheTruthUnderResidualNoise) {
+  // Additive noise of 1 % of the misfit's scale s_{m,r}: every residual e gets the same
+  // N(0, 0.01²) noise, the setting in which σ² (JᵀJ)⁻¹ is the covariance of a linearised
+  // least-squares estimate. The truth must lie within 4 standard errors (a 4σ band fails
+  // by chance with p ≈ 6e-5 per parameter), and the errors are small (< 5 %).
+  const std::vector<DemRun> runs = noisy_runs("additive", 0.01, true);
+  FitSpec s = recovery_spec();
+  s.floor_fraction = 0.0;  // s_{m,r} = the RMS the noise was scaled by, in every run
+  s.max_evaluations = 3000;
+  const FitResult f = fit_model(s, runs, {});
+  const Identifiability& id = f.identifiability;
+  ASSERT_EQ(id.names.size(), 6u);
+  EXPECT_TRUE(id.undetermined.empty());
+  std::printf("1%% residual noise: %d evaluations, %.2f s, misfit %.3g\n", f.evaluations, f.seconds,
+              f.misfit);
+  const std::vector<int> fitted = fitted_indices(s);
+  for (std::size_t k = 0; k < fitted.size(); ++k) {
+    const double truth = kTruth[fitted[k]];
+    std::printf("  %-16s %.6g ± %.2g (truth %.6g, %.1f σ)\n", id.names[k].c_str(), id.value[k],
+                id.std_error[k], truth, std::abs(id.value[k] - truth) / id.std_error[k]);
+    EXPECT_LT(std::abs(id.value[k] - truth), 4.0 * id.std_error[k]) << id.names[k];
+    EXPECT_LT(relative_error(id.value[k], truth), 0.05) << id.names[k];
+  }
+  // Σ e² / count ≈ 1e-4 (1 − 6/800) with a χ² spread of √(2/800) = 5 %: 4 of those.
+  EXPECT_NEAR(f.misfit, 1e-4, 0.2e-4);
+}
+
+TEST(Fit, SameSeedSameFitAndTheSeedMatters) {
+  FitSpec s = recovery_spec();
+  s.max_evaluations = 300;
+  FitOptions o;
+  o.identifiability = false;
+  const std::vector<DemRun> runs = {clean_runs()[1], clean_runs()[3]};
+  const FitResult a = fit_model(s, runs, {}, o);
+  const FitResult b = fit_model(s, runs, {}, o);
+  ASSERT_EQ(a.evaluations, b.evaluations);
+  EXPECT_EQ(a.parameters, b.parameters);  // bit for bit
+  EXPECT_EQ(a.misfit, b.misfit);
+  for (std::size_t k = 0; k < a.progress.size(); ++k)
+    ASSERT_EQ(a.progress[k].misfit, b.progress[k].misfit) << k;
+  s.seed = 2;
+  const FitResult c = fit_model(s, runs, {}, o);
+  bool differs = c.evaluations != a.evaluations;
+  for (std::size_t k = 0; !differs && k < c.progress.size(); ++k)
+    differs = c.progress[k].misfit != a.progress[k].misfit;
+  EXPECT_TRUE(differs);
+}
+
+TEST(Fit, InterruptReturnsTheBestPointSoFar) {
+  FitSpec s = recovery_spec();
+  const std::atomic<bool> stop{true};
+  FitOptions o;
+  o.interrupt = &stop;
+  const FitResult f = fit_model(s, clean_runs(), {}, o);
+  EXPECT_EQ(f.status, FitStatus::interrupted);
+  EXPECT_EQ(f.evaluations, 1);  // the start point only
+  const std::vector<double> start = start_parameters(s);
+  for (std::size_t i = 0; i < start.size(); ++i)
+    EXPECT_NEAR(f.parameters[i], start[i], 1e-12 * start[i]);  // via the unit cube
+  EXPECT_TRUE(std::isfinite(f.misfit));
+  EXPECT_LT(f.misfit, s.infeasible_misfit);
+  ASSERT_EQ(f.fitting.size(), clean_runs().size());
+  // Set during the fit (by the progress callback at evaluation 50): stops there.
+  std::atomic<bool> later{false};
+  o.interrupt = &later;
+  o.progress = [&](const ProgressPoint& p) {
+    if (p.evaluation == 50) later = true;
+  };
+  const FitResult g = fit_model(s, clean_runs(), {}, o);
+  EXPECT_EQ(g.status, FitStatus::interrupted);
+  EXPECT_EQ(g.evaluations, 50);
+  EXPECT_EQ(g.misfit, g.progress.back().best);
+}
+
+TEST(Fit, StopsAtTheEvaluationAndTimeBudgets) {
+  FitSpec s = recovery_spec();
+  s.local_algorithm = "none";
+  s.max_evaluations = 120;
+  FitOptions o;
+  o.identifiability = false;
+  FitResult f = fit_model(s, clean_runs(), {}, o);
+  EXPECT_EQ(f.status, FitStatus::max_evaluations);
+  EXPECT_EQ(f.evaluations, 120);
+  s.max_evaluations = 1000000;
+  s.max_seconds = 0.3;
+  f = fit_model(s, clean_runs(), {}, o);
+  EXPECT_EQ(f.status, FitStatus::max_time);
+  // Stopped by the clock, not the budget (tests do not time things: no bound on seconds).
+  EXPECT_LT(f.evaluations, 1000000);
+  EXPECT_GE(f.seconds, 0.3);
+}
+
+TEST(Identifiability, FlagsParametersTheDataCannotSee) {
+  // K cannot matter: without dilatancy ε_v is elastic and 0 at every cycle end, and the
+  // loops compare γ only.
+  FitSpec s = recovery_spec();
+  free_parameter(s, "bulk_modulus", 0.01, 1.0);
+  Identifiability id = identifiability(s, clean_runs(), kTruth);
+  ASSERT_EQ(id.names.size(), 7u);
+  EXPECT_EQ(id.undetermined, std::vector<std::string>{"bulk_modulus"});
+  EXPECT_EQ(id.singular_values.back(), 0.0);
+  EXPECT_EQ(id.residuals, 4 * 4 * 50);
+  // At the truth the misfit is 0, so σ² = 0: the determined parameters have zero error,
+  // the undetermined one the spread of its bounds (√(1/12) of ln(100) in log).
+  EXPECT_NEAR(id.std_error[1] / kTruth[1], std::sqrt(1.0 / 12.0) * std::log(100.0), 1e-9);
+  EXPECT_LT(id.std_error[0], 1e-9);
+  EXPECT_NEAR(id.correlation(0, 0), 1.0, 1e-15);
+  // Dilatancy with weight_eps_v = 0: the compared γ measures do not depend on it (stress
+  // form: dε_v^p = D |dγ^p| feeds nothing back); with weight 1 it is determined. CVODE
+  // runs it (dilatancy is outside the exact integrator): two short runs.
+  FitSpec d = base_spec();
+  d.auto_integrator = true;
+  d.integration.relative_tolerance = 1e-6;
+  free_parameter(d, "shear_modulus", 0.01, 0.2);
+  free_parameter(d, "dilatancy_rate", 0.0, 1.0);
+  d.parameters[7].log_scale = false;
+  const std::vector<DemRun> runs = {load_run(write_run("dil_a.h5", kTruth, 0.1, 5)),
+                                    load_run(write_run("dil_b.h5", kTruth, 0.2, 5))};
+  std::vector<double> v = kTruth;
+  v[7] = 0.2;
+  d.weight_eps_v = 0.0;
+  id = identifiability(d, runs, v);
+  EXPECT_EQ(id.undetermined, std::vector<std::string>{"dilatancy_rate"});
+}
+
+TEST(CompareAlgorithms, TabulatesEachPair) {
+  FitSpec s = recovery_spec();
+  s.max_evaluations = 200;
+  const std::vector<DemRun> runs = {clean_runs()[1], clean_runs()[3]};
+  const std::vector<std::pair<std::string, std::string>> pairs = {{"GN_CRS2_LM", "LN_BOBYQA"},
+                                                                  {"GN_MLSL_LDS", "LN_BOBYQA"},
+                                                                  {"GN_ISRES", "none"},
+                                                                  {"none", "LN_NELDERMEAD"},
+                                                                  {"GN_DIRECT_L", "LN_SBPLX"}};
+  const auto rows = compare_algorithms(s, runs, pairs);
+  ASSERT_EQ(rows.size(), pairs.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const auto& r = rows[k];
+    std::printf("  %-12s %-14s misfit %.3g  %d evaluations  %.3f s  %s\n",
+                r.global_algorithm.c_str(), r.local_algorithm.c_str(), r.misfit, r.evaluations,
+                r.seconds, to_string(r.status).c_str());
+    EXPECT_EQ(r.global_algorithm, pairs[k].first);
+    EXPECT_LE(r.evaluations, s.max_evaluations);
+    EXPECT_EQ(static_cast<int>(r.progress.size()), r.evaluations);
+    EXPECT_NE(r.status, FitStatus::failed) << r.message;
+    // Never worse than the start (evaluated first); a local polish improves on it.
+    EXPECT_LE(r.misfit, r.progress.front().misfit);
+    if (r.local_algorithm != "none") {
+      EXPECT_LT(r.misfit, 0.5 * r.progress.front().misfit);
+    }
+  }
+  EXPECT_NE(error_of([&] {
+              compare_algorithms(s, runs, {{"GN_FOO", "none"}});
+            }).find("\"GN_FOO\" is not an NLopt algorithm"),
+            std::string::npos);
+}
