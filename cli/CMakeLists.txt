@@ -3,6 +3,7 @@ add_executable(shakedown
   progress.cpp
   dem_commands.cpp
   model_commands.cpp
+  calibration_commands.cpp
 )
-target_link_libraries(shakedown PRIVATE shakedown::dem shakedown::plasticity CLI11::CLI11 fmt::fmt)
+target_link_libraries(shakedown PRIVATE shakedown::dem shakedown::plasticity shakedown::calibration CLI11::CLI11 fmt::fmt)
 install(TARGETS shakedown)

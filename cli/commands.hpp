@@ -13,6 +13,9 @@ void add_dem_commands(CLI::App& app);
 /// `shakedown model run|limits|accuracy`.
 void add_model_commands(CLI::App& app);
 
+/// `shakedown fit`, `shakedown compare`, `shakedown demo`.
+void add_calibration_commands(CLI::App& app);
+
 /// Exit status set by the last command (0 ok, 1 run stopped early, 130 interrupted).
 int exit_status();
 void set_exit_status(int status);

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   shakedown::cli::add_dem_commands(app);
   shakedown::cli::add_model_commands(app);
+  shakedown::cli::add_calibration_commands(app);
   shakedown::cli::install_interrupt_handler();
   try {
     app.parse(argc, argv);

@@ -41,8 +41,8 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
   script += fmt::format("set output {}\n", quoted(partial));
   script += "set encoding utf8\nset key below box\nset grid\n";
   script += fmt::format("set title {} noenhanced\n", quoted(f.title));
-  script += fmt::format("set xlabel {} noenhanced\nset ylabel {} noenhanced\n", quoted(f.x_label),
-                        quoted(f.y_label));
+  script += fmt::format("set xlabel {} noenhanced offset 0,0.6\nset ylabel {} noenhanced\n",
+                        quoted(f.x_label), quoted(f.y_label));
   if (f.log_x) script += "set logscale x\nset format x '10^{%L}'\n";
   if (f.log_y) script += "set logscale y\nset format y '10^{%L}'\n";
   int block = 0;
@@ -76,7 +76,10 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
        << ".gp (writes " << fs::path(partial).filename().string() << ")\n"
        << script;
   }
-  FILE* pipe = ::popen("gnuplot 2>&1", "w");
+  // gnuplot's messages go to a log beside the image, not to the program's output; the
+  // log is kept only when gnuplot failed (its last line becomes the reason).
+  const std::string log = image_path + ".log";
+  FILE* pipe = ::popen(("gnuplot > '" + log + "' 2>&1").c_str(), "w");
   if (!pipe) {
     if (why) *why = "cannot start gnuplot (install gnuplot-nox: scripts/install-deps.sh)";
     return false;
@@ -86,13 +89,20 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
   std::error_code ec;
   if (status != 0 || !fs::exists(partial, ec) || fs::file_size(partial, ec) == 0) {
     fs::remove(partial, ec);
+    std::string last;
+    {
+      std::ifstream in(log);
+      for (std::string line; std::getline(in, line);)
+        if (!line.empty()) last = line;
+    }
     if (why)
       *why = status == 127 * 256
-                 ? "gnuplot is not installed (scripts/install-deps.sh installs "
-                   "gnuplot-nox)"
-                 : fmt::format("gnuplot failed (status {}) on {}.gp", status, image_path);
+                 ? "gnuplot is not installed (scripts/install-deps.sh installs gnuplot-nox)"
+                 : fmt::format("gnuplot failed (status {}) on {}.gp: {} (log: {})", status,
+                               image_path, last, log);
     return false;
   }
+  fs::remove(log, ec);
   fs::rename(partial, image_path, ec);
   if (ec) {
     if (why) *why = "cannot rename " + partial + ": " + ec.message();

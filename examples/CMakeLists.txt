@@ -19,3 +19,9 @@ add_test(NAME example_model_strain_path
          COMMAND shakedown model run ${CMAKE_CURRENT_SOURCE_DIR}/iwan_3_surfaces.toml
                  --path ${CMAKE_CURRENT_SOURCE_DIR}/strain_cycles.toml
                  -o ${PROJECT_BINARY_DIR}/example_model_strain_path.h5 -q)
+
+# The main job's quick form: prepare, sweep, fit, limits, report (a few seconds).
+add_test(NAME example_demo_quick
+         COMMAND shakedown demo --quick --settings ${CMAKE_CURRENT_SOURCE_DIR}/demo.toml
+                 -o ${PROJECT_BINARY_DIR}/example_demo_quick -q)
+set_tests_properties(example_demo_quick PROPERTIES TIMEOUT 600)

@@ -22,3 +22,6 @@ shakedown_add_test(test_plasticity_cvode SOURCES test_plasticity_cvode.cpp LIBS 
 shakedown_add_test(test_shakedown SOURCES test_shakedown.cpp LIBS shakedown::plasticity)
 shakedown_add_test(test_model_cli SOURCES test_model_cli.cpp LIBS shakedown::plasticity)
 add_dependencies(test_model_cli shakedown)
+shakedown_add_test(test_calibration_fit SOURCES test_calibration_fit.cpp LIBS shakedown::calibration)
+shakedown_add_test(test_calibration_regimes SOURCES test_calibration_regimes.cpp LIBS shakedown::calibration)
+shakedown_add_test(test_report SOURCES test_report.cpp LIBS shakedown::calibration)

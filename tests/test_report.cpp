@@ -1,0 +1,289 @@
+// The calibration report writer: a ReportInput built by hand (two runs with closed-form
+// loops, a fit, limits from both sides, an algorithm comparison) is written and read back.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "calibration/report.hpp"
+#include "plasticity/model.hpp"
+
+namespace fs = std::filesystem;
+using namespace shakedown;
+using namespace shakedown::calibration;
+
+namespace {
+
+constexpr double kP0 = 6e-4, kPeriod = 1000.0;
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// A history of `cycles` elliptic loops q(t) = P0 Δσ/4 (1 − cos), γ = q/G + drift·t/T.
+Table loop_history(double amplitude, int cycles, double modulus, double drift) {
+  Table t("history");
+  t.add_column("t", "t_s", "time");
+  t.add_column("q", "k_n", "deviatoric stress");
+  t.add_column("gamma", "1", "shear strain");
+  t.add_column("eps_v", "1", "volumetric strain");
+  const int per = 20;
+  for (int i = 0; i <= cycles * per; ++i) {
+    const double time = kPeriod * i / per;
+    const double q = kP0 * amplitude / 4.0 * (1.0 - std::cos(2.0 * M_PI * time / kPeriod));
+    t.append_row({time, q, q / modulus + drift * time / kPeriod, 0.0});
+  }
+  return t;
+}
+
+Table cycle_table(int cycles, double rate, double lambda) {
+  Table t("cycles");
+  t.add_column("cycle", "1", "N");
+  t.add_column("gamma", "1", "gamma_N");
+  t.add_column("dgamma_dN", "1", "rate");
+  t.add_column("Lambda", "1", "Lambda_N");
+  for (int n = 1; n <= cycles; ++n) t.append_row({double(n), rate * n, rate, lambda});
+  return t;
+}
+
+DemRun dem_run(const std::string& file, double amplitude, int cycles, double rate) {
+  DemRun r;
+  r.file = file;
+  r.p0 = kP0;
+  r.amplitude = amplitude;
+  r.period = kPeriod;
+  r.cycles = cycles;
+  r.stress_unit = "k_n";
+  r.time_unit = "t_s";
+  r.complete = true;
+  r.status = "complete";
+  r.samples_per_cycle = 20;
+  r.cycle_table = cycle_table(cycles, rate, 0.3);
+  r.history = loop_history(amplitude, cycles, 0.04, rate);
+  return r;
+}
+
+ReportInput hand_made_input() {
+  ReportInput in;
+  in.title = "test report";
+  in.command = "shakedown fit test.toml";
+  in.model = plasticity::load_model(std::string(SHAKEDOWN_SOURCE_DIR) +
+                                    "/examples/model_10_surfaces.toml");
+  in.runs = {dem_run("/runs/dem_amp_0.01.h5", 0.01, 6, 1e-6),
+             dem_run("/runs/dem_amp_0.1.h5", 0.1, 6, 1e-4)};
+
+  FitSpec spec;
+  for (const std::string& name : kParameterNames) {
+    ParameterSpec p;
+    p.name = name;
+    p.fitted = name == "shear_modulus" || name == "radius_max";
+    p.lower = 1e-3;
+    p.upper = 1.0;
+    p.log_scale = true;
+    spec.parameters.push_back(p);
+  }
+  in.spec = spec;
+
+  FitResult fit;
+  fit.status = FitStatus::converged;
+  fit.parameters = {0.0412, 0.08, 1e-6, 3.1e-4, 0.08, 4e-3, 1.0, 0.0, 1.0};
+  fit.model = in.model;
+  fit.misfit = 0.0123;
+  fit.validation_misfit = 0.0456;
+  fit.evaluations = 321;
+  fit.infeasible = 7;
+  fit.seconds = 4.5;
+  fit.global_algorithm = "GN_CRS2_LM";
+  fit.local_algorithm = "LN_BOBYQA";
+  for (int k = 1; k <= 30; ++k)
+    fit.progress.push_back(
+        {k, 0.1 * k, 1.0 / k + 0.01, 1.0 / k + 0.01, k < 20 ? "global" : "local"});
+  fit.identifiability.names = {"shear_modulus", "radius_max"};
+  fit.identifiability.value = {0.0412, 3.1e-4};
+  fit.identifiability.std_error = {0.0021, 2.5e-5};
+  fit.identifiability.correlation = Eigen::MatrixXd{{1.0, -0.75}, {-0.75, 1.0}};
+  fit.identifiability.covariance = Eigen::MatrixXd::Identity(2, 2) * 1e-4;
+  fit.identifiability.singular_values = {3.0, 0.5};
+  fit.identifiability.undetermined = {"radius_max"};
+  fit.identifiability.residuals = 60;
+  for (std::size_t i = 0; i < in.runs.size(); ++i) {
+    RunComparison c;
+    c.file = in.runs[i].file;
+    c.amplitude = in.runs[i].amplitude;
+    c.fitted = i == 0;
+    c.misfit = i == 0 ? 0.0123 : 0.0456;
+    c.misfit_by_measure = {0.01, 0.02, 0.03, 0.04, 0.0, 0.05};
+    c.model.history = loop_history(c.amplitude, 6, 0.05, 0.0);
+    c.model.cycles = cycle_table(6, 2e-6, 0.25);
+    c.model.cycles_done = 6;
+    (i == 0 ? fit.fitting : fit.validation).push_back(c);
+  }
+  in.fit = fit;
+
+  DemLimits dl;
+  DemClassification a;
+  a.file = in.runs[0].file;
+  a.amplitude = 0.01;
+  a.regime = DemRegime::plastic_shakedown;
+  a.reason = "contacts slide, the rate decays";
+  a.rate = 1e-6;
+  a.lambda = 0.3;
+  DemClassification b = a;
+  b.file = in.runs[1].file;
+  b.amplitude = 0.1;
+  b.regime = DemRegime::ratcheting;
+  b.rate = 1e-4;
+  dl.runs = {a, b};
+  dl.limits = {{"plastic shakedown", 0.0, 0.01, false},
+               {"ratcheting", 0.01, 0.1, true},
+               {"incremental collapse", 0.1, std::numeric_limits<double>::infinity(), false}};
+  in.dem_limits = dl;
+
+  ModelLimits ml;
+  ml.best.ratcheting.name = "ratcheting";
+  ml.best.ratcheting.location = plasticity::LimitLocation::inside;
+  ml.best.ratcheting.low = 0.031;
+  ml.best.ratcheting.high = 0.032;
+  ml.best.ratcheting.estimate = 0.0315;
+  ml.best.melan_shakedown.name = "melan shakedown";
+  ml.best.melan_shakedown.location = plasticity::LimitLocation::inside;
+  ml.best.melan_shakedown.estimate = 0.0067;
+  ml.samples = 10;
+  ml.names = {"ratcheting"};
+  ml.percentiles = {{0.028, 0.0316, 0.035}};
+  ml.found_fraction = {1.0};
+  in.model_limits = ml;
+  in.model_rates = {{0.005, 1e-7, false}, {0.05, 1e-5, false}, {0.2, 3e-4, false}};
+
+  AlgorithmComparison alg;
+  alg.global_algorithm = "none";
+  alg.local_algorithm = "LN_SBPLX";
+  alg.misfit = 0.0222;
+  alg.evaluations = 100;
+  alg.seconds = 1.5;
+  alg.status = FitStatus::max_evaluations;
+  alg.progress = fit.progress;
+  in.algorithms = {alg};
+  in.timings = {{"DEM sweep", 12.5}, {"fit", 4.5}};
+  return in;
+}
+
+bool gnuplot_available() {
+  return std::system("gnuplot --version > /dev/null 2>&1") == 0;
+}
+
+}  // namespace
+
+TEST(Report, WritesEveryFileWithTheNumbersPutIn) {
+  const fs::path dir = fs::path(SHAKEDOWN_BINARY_DIR) / "test_report_out";
+  fs::remove_all(dir);
+  const ReportInput in = hand_made_input();
+  const ReportFiles files = write_report(dir.string(), in);
+  for (const char* name : {"report.md", "report.html", "report.json", "model.toml"})
+    EXPECT_TRUE(fs::exists(dir / name)) << name;
+
+  const nlohmann::json j = nlohmann::json::parse(slurp(dir / "report.json"));
+  EXPECT_EQ(j["status"], "complete");
+  EXPECT_EQ(j["fit"]["status"], "converged");
+  EXPECT_DOUBLE_EQ(j["fit"]["misfit"].get<double>(), 0.0123);
+  EXPECT_DOUBLE_EQ(j["fit"]["validation_misfit"].get<double>(), 0.0456);
+  EXPECT_EQ(j["fit"]["evaluations"], 321);
+  EXPECT_EQ(j["fit"]["parameters"][0]["name"], "shear_modulus");
+  EXPECT_DOUBLE_EQ(j["fit"]["parameters"][0]["value"].get<double>(), 0.0412);
+  EXPECT_DOUBLE_EQ(j["fit"]["parameters"][0]["std_error"].get<double>(), 0.0021);
+  EXPECT_EQ(j["fit"]["parameters"][1]["fitted"], false);
+  EXPECT_DOUBLE_EQ(j["fit"]["correlation"][0][1].get<double>(), -0.75);
+  EXPECT_EQ(j["fit"]["undetermined"][0], "radius_max");
+  EXPECT_EQ(j["fit"]["progress"].size(), 30u);
+  ASSERT_EQ(j["runs"].size(), 2u);
+  EXPECT_EQ(j["runs"][0]["role"], "fitting");
+  EXPECT_EQ(j["runs"][1]["role"], "validation");
+  EXPECT_DOUBLE_EQ(j["runs"][1]["misfit"].get<double>(), 0.0456);
+  EXPECT_DOUBLE_EQ(j["runs"][0]["misfit_by_measure"]["loop_dissipation"].get<double>(), 0.04);
+  EXPECT_EQ(j["dem_limits"]["classifications"][1]["regime"], to_string(DemRegime::ratcheting));
+  EXPECT_DOUBLE_EQ(j["dem_limits"]["limits"][1]["high"].get<double>(), 0.1);
+  EXPECT_TRUE(j["dem_limits"]["limits"][2]["high"].is_null());  // +inf: no run at or above
+  EXPECT_DOUBLE_EQ(j["model_limits"]["best"]["ratcheting"]["estimate"].get<double>(), 0.0315);
+  EXPECT_DOUBLE_EQ(j["model_limits"]["percentiles"]["ratcheting"]["p84"].get<double>(), 0.035);
+  EXPECT_DOUBLE_EQ(j["model_limits"]["best"]["melan_shakedown"]["estimate"].get<double>(), 0.0067);
+  EXPECT_DOUBLE_EQ(j["algorithms"][0]["misfit"].get<double>(), 0.0222);
+  EXPECT_DOUBLE_EQ(j["timings"]["DEM sweep"].get<double>(), 12.5);
+
+  const std::string md = slurp(dir / "report.md");
+  EXPECT_NE(md.find("| parameter | value | std error |"), std::string::npos);
+  EXPECT_NE(md.find("| shear_modulus | 0.0412 | 0.0021 |"), std::string::npos);
+  EXPECT_NE(md.find("| run | Δσ | role | cycles | misfit |"), std::string::npos);
+  EXPECT_NE(md.find("| onset of ratcheting | (0.01, 0.1] | 0.0315 |"), std::string::npos);
+  EXPECT_NE(md.find("fitted, undetermined"), std::string::npos);
+
+  const std::string html = slurp(dir / "report.html");
+  EXPECT_NE(html.find("<table>"), std::string::npos);
+  EXPECT_EQ(html.find("<?xml"), std::string::npos);  // prologs stripped when inlining
+  EXPECT_EQ(html.find("<img"), std::string::npos);   // self-contained
+  if (!gnuplot_available()) GTEST_SKIP() << "gnuplot missing: no plots to inline";
+  EXPECT_TRUE(files.warnings.empty()) << files.warnings.front();
+  // Rate, fit progress, algorithms, and per run: loops, gamma_N, Lambda_N.
+  EXPECT_EQ(files.plots.size(), 3u + 2u * 3u);
+  for (const char* plot : {"ratcheting_rate.svg", "misfit_vs_time.svg", "misfit_algorithms.svg",
+                           "loops_amp_0.01.svg", "gamma_N_amp_0.1.svg", "Lambda_N_amp_0.1.svg"}) {
+    EXPECT_TRUE(fs::exists(dir / plot)) << plot;
+    EXPECT_NE(md.find(std::string("](") + plot + ")"), std::string::npos) << plot;
+  }
+  std::size_t svgs = 0;
+  for (std::size_t at = html.find("<svg"); at != std::string::npos; at = html.find("<svg", at + 1))
+    ++svgs;
+  EXPECT_EQ(svgs, files.plots.size());
+}
+
+TEST(Report, MarksAnInterruptedRunAndSummarises) {
+  ReportInput in = hand_made_input();
+  in.interrupted = true;
+  const nlohmann::json j = nlohmann::json::parse(report_json(in));
+  EXPECT_EQ(j["status"], "interrupted");
+  const std::string s = terminal_summary(in);
+  EXPECT_NE(s.find("INTERRUPTED"), std::string::npos);
+  EXPECT_NE(s.find("shear_modulus"), std::string::npos);
+  EXPECT_NE(s.find("± 0.0021"), std::string::npos);
+  EXPECT_NE(s.find("(fixed)"), std::string::npos);
+}
+
+TEST(Report, CompareWithoutFitHasNoFitSection) {
+  ReportInput in = hand_made_input();
+  in.comparisons = in.fit->fitting;
+  in.fit.reset();
+  in.spec.reset();
+  in.algorithms.clear();
+  in.model_limits.reset();
+  in.model_rates.clear();
+  const nlohmann::json j = nlohmann::json::parse(report_json(in));
+  EXPECT_FALSE(j.contains("fit"));
+  EXPECT_EQ(j["runs"][0]["role"], "fitting");
+  EXPECT_EQ(j["runs"][1]["role"], "—");  // no comparison given for it
+}
+
+// The rate curve measures what the DEM classification measures. A Mróz model (no recall)
+// closes its loops from cycle 2 under stress cycles, so its mean rate over the last third
+// is 0 to rounding below collapse; with recall (the 10-surface example) it ratchets.
+TEST(Report, ModelRatchetingRates) {
+  plasticity::ModelParameters model = plasticity::load_model(std::string(SHAKEDOWN_SOURCE_DIR) +
+                                                             "/examples/model_10_surfaces.toml");
+  const auto with_recall =
+      model_ratcheting_rates(model, kP0, kPeriod, 30, {0.1}, plasticity::IntegrationOptions{});
+  ASSERT_EQ(with_recall.size(), 1u);
+  EXPECT_GT(with_recall[0].rate, 0.0);
+  for (auto& s : model.surfaces) s.recall = 0.0;
+  // R_10 = 3e-4 = P0/2, so collapse needs q_max = P0 Δσ/2 ≥ R_10: Δσ ≥ 1.
+  const auto mroz =
+      model_ratcheting_rates(model, kP0, kPeriod, 30, {0.1, 2.0}, plasticity::IntegrationOptions{});
+  ASSERT_EQ(mroz.size(), 2u);
+  EXPECT_NEAR(mroz[0].rate, 0.0, 1e-14);
+  EXPECT_FALSE(mroz[0].collapsed);
+  EXPECT_TRUE(mroz[1].collapsed);
+}
