@@ -382,7 +382,18 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
       throw Error(fmt::format("DEM limits: {} and {} have the same amplitude {}",
                               sorted[i - 1]->file, sorted[i]->file, sorted[i]->amplitude));
   DemLimits out;
-  for (const DemRun* r : sorted) out.runs.push_back(classify_dem_run(*r, options));
+  for (const DemRun* r : sorted) {
+    if (!r->complete && !r->collapsed) {
+      out.excluded.push_back(fmt::format(
+          "{} (Δσ = {:.4g}) is left out of the DEM limits: it stopped after {} cycles without "
+          "collapsing ({})",
+          r->file, r->amplitude, r->cycles, r->status));
+      continue;
+    }
+    out.runs.push_back(classify_dem_run(*r, options));
+  }
+  if (out.runs.empty())
+    throw Error("DEM limits: every run stopped early without collapsing; nothing to classify");
   const auto level = [&](std::size_t i) { return static_cast<int>(out.runs[i].regime); };
   for (std::size_t i = 1; i < out.runs.size(); ++i)
     if (level(i) < level(i - 1)) {
@@ -523,8 +534,8 @@ ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, double p0, d
   out.samples = evaluated;
   for (int k = 0; k < 6; ++k) {
     if (estimates[k].empty()) {
-      const double e = best[k]->estimate;
-      out.percentiles.push_back({e, e, e});
+      // No sample gave an estimate: there is no spread to report (not a zero spread).
+      out.percentiles.push_back({kNaN, kNaN, kNaN});
       out.found_fraction.push_back(best[k]->found() ? 1.0 : 0.0);
       continue;
     }

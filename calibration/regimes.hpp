@@ -148,9 +148,13 @@ struct DemLimits {
   /// Empty when monotone; else one sentence per inversion: "Δσ = … (ratcheting) is followed
   /// by Δσ = … (plastic shakedown)".
   std::vector<std::string> inversions;
+  /// Runs left out: stopped early without collapsing (interrupted, numerical failure), so
+  /// their short series say nothing about the regime. One sentence each.
+  std::vector<std::string> excluded;
 };
-/// Classifies every run and brackets the onsets. Throws Error for an empty list or two runs
-/// with the same amplitude.
+/// Classifies every run and brackets the onsets; runs that stopped early without
+/// collapsing are left out (DemLimits::excluded). Throws Error for an empty list, two runs
+/// with the same amplitude, or no run left.
 DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& options = {});
 
 /// The fitted model's limits, with their spread under the parameter uncertainty.

@@ -633,7 +633,7 @@ void plots_section(const ReportInput& in, const std::vector<RunComparison>& all,
       plot::Figure f;
       f.title = fmt::format("{} against N, Δσ = {}", what == "gamma_N" ? "γ_N" : "Λ_N",
                             num(run.amplitude));
-      f.x_label = "cycle N";
+      f.x_label = "cycle N [1]";
       f.y_label = label;
       f.width = 640;
       f.height = 520;
@@ -655,10 +655,13 @@ Document build_document(const ReportInput& in, Plotter& plotter) {
   Document doc;
   const auto all = comparisons_of(in);
   doc.heading(1, in.title);
+  const bool failed = in.fit && in.fit->status == FitStatus::failed;
   doc.paragraph(in.interrupted
                     ? "INTERRUPTED: the results below are the best found before the run was "
                       "stopped (Ctrl-C); steps after the interruption were skipped."
-                    : "Status: complete.");
+                    : (failed ? "Status: FAILED: the fit failed (" + in.fit->message +
+                                    "); the numbers below are from its best point."
+                              : std::string("Status: complete.")));
   if (!in.command.empty()) doc.code(in.command);
   for (const std::string& n : in.notes) doc.paragraph(n);
   {
@@ -759,7 +762,9 @@ std::string report_json(const ReportInput& in) {
   const auto all = comparisons_of(in);
   json j;
   j["title"] = in.title;
-  j["status"] = in.interrupted ? "interrupted" : "complete";
+  j["status"] = in.interrupted
+                    ? "interrupted"
+                    : (in.fit && in.fit->status == FitStatus::failed ? "failed" : "complete");
   j["interrupted"] = in.interrupted;
   j["command"] = in.command;
   j["notes"] = in.notes;

@@ -169,6 +169,16 @@ void finish_report(const std::string& dir, ReportInput& report, Stopwatch& clock
 // shakedown fit
 // ---------------------------------------------------------------------------------------
 
+/// Creates the report folder (or checks it is one) before any work is done, so a bad -o
+/// fails in a second, not after the fit.
+void ensure_output_folder(const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    throw Error(fmt::format("cannot create the report folder {}: {}", dir,
+                            ec ? ec.message() : std::string("not a directory")));
+}
+
 void fit_command(const CalibrationOptions& o) {
   Stopwatch clock;
   const FitSpec spec = load_fit_spec(o.fit_file);
@@ -177,6 +187,15 @@ void fit_command(const CalibrationOptions& o) {
   const std::vector<DemRun> runs = load_dem_runs(files);
   std::vector<DemRun> fitting, validation;
   split_runs(runs, spec.fit_runs, fitting, validation);
+  const std::string dir =
+      o.output.empty() ? fs::path(o.fit_file).stem().string() + "_report" : o.output;
+  ensure_output_folder(dir);
+  for (const DemRun& r : runs)
+    if (!r.complete && !r.collapsed)
+      std::fprintf(stderr,
+                   "shakedown fit: warning: %s stopped after %d cycles without collapsing (%s); "
+                   "it is fitted over those cycles and left out of the DEM limits\n",
+                   r.file.c_str(), r.cycles, r.status.c_str());
   ReportInput report;
   report.title = "Calibration: " + fs::path(o.fit_file).filename().string();
   report.command = command_line();
@@ -201,12 +220,11 @@ void fit_command(const CalibrationOptions& o) {
     report.notes.push_back("Interrupted: the algorithm comparison was skipped.");
   }
   report.dem_limits = dem_limits(runs);
+  for (const std::string& e : report.dem_limits->excluded) report.notes.push_back(e);
   report.timings.emplace_back("DEM limits", clock.lap());
   report.fit = std::move(fit);
   model_side(spec, *report.fit, o.no_limits ? -1 : (o.limit_samples >= 0 ? o.limit_samples : 20),
              report, printer, clock);
-  const std::string dir =
-      o.output.empty() ? fs::path(o.fit_file).stem().string() + "_report" : o.output;
   finish_report(dir, report, clock, "fit");
 }
 
@@ -216,7 +234,9 @@ void fit_command(const CalibrationOptions& o) {
 
 void compare_command(const CalibrationOptions& o) {
   Stopwatch clock;
+  const std::string dir = o.output.empty() ? "compare_report" : o.output;
   const DemRun run = load_dem_run(o.dem_file);
+  ensure_output_folder(dir);
   const plasticity::ModelParameters model = plasticity::load_model(o.model_file);
   if (model.stress_unit != run.stress_unit || model.time_unit != run.time_unit)
     throw Error(fmt::format(
@@ -245,8 +265,9 @@ void compare_command(const CalibrationOptions& o) {
   limits.runs = {classify_dem_run(run)};
   report.dem_limits = limits;
   report.notes.push_back(
-      "No fit: the model is the given one; the misfit uses the default weights of a fit file.");
-  const std::string dir = o.output.empty() ? "compare_report" : o.output;
+      "No fit: the model is the given one; the misfit uses the default weights of a fit file "
+      "(first_cycle 1, no loops) and this run's own scales, so it is not comparable with a "
+      "fit's misfit of the same run, whose scales are floored over the fit's runs.");
   finish_report(dir, report, clock, "compare");
 }
 
@@ -501,6 +522,7 @@ void demo_command(const CalibrationOptions& o) {
 
   // 4. Limits from both sides.
   report.dem_limits = dem_limits(runs);
+  for (const std::string& e : report.dem_limits->excluded) report.notes.push_back(e);
   report.timings.emplace_back("DEM limits", clock.lap());
   report.fit = std::move(fit);
   model_side(spec, *report.fit, o.limit_samples >= 0 ? o.limit_samples : s.limit_samples, report,

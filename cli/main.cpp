@@ -2,6 +2,7 @@
 // user can cause arrives here as shakedown::Error and is printed on one line.
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 
 #include <CLI/CLI.hpp>
 
@@ -26,6 +27,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "shakedown: %s\n", e.what());
     return 3;
   } catch (const shakedown::Error& e) {
+    std::fprintf(stderr, "shakedown: error: %s\n", e.what());
+    return shakedown::cli::g_interrupted ? 130 : 2;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A folder that cannot be created or a file that cannot be written: the user's input
+    // (an output path), not a bug.
     std::fprintf(stderr, "shakedown: error: %s\n", e.what());
     return shakedown::cli::g_interrupted ? 130 : 2;
   } catch (const std::exception& e) {

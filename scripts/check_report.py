@@ -9,6 +9,7 @@ SVG with axis labels, and report.html inlines SVG figures.
 """
 import json
 import math
+import re
 import os
 import sys
 
@@ -58,8 +59,11 @@ def main(folder):
         problems.append(f"only {len(svgs)} SVG plots in {folder}")
     for f in svgs:
         body = open(os.path.join(folder, f), encoding="utf-8", errors="replace").read()
-        if "<svg" not in body or "[" not in body:
-            problems.append(f"{f} is not an SVG with unit-labelled axes")
+        # gnuplot writes each label as a <text> element; the axis labels carry "[unit]".
+        texts = re.findall(r"<text[^>]*>(.*?)</text>", body, flags=re.S)
+        labelled = [t for t in texts if re.search(r"\[[^\]]+\]", t)]
+        if "<svg" not in body or len(labelled) < 2:
+            problems.append(f"{f} is not an SVG with two unit-labelled axes")
     html = open(os.path.join(folder, "report.html"), encoding="utf-8").read()
     if html.count("<svg") < len(svgs):
         problems.append(f"report.html inlines {html.count('<svg')} SVGs, the folder has {len(svgs)}")

@@ -458,7 +458,9 @@ TEST(Fit, RecoversTheParametersWithoutNoise) {
   EXPECT_LT(f.misfit, 1e-10);
   EXPECT_LT(f.validation_misfit, 1e-10);
   for (int i : fitted_indices(s))
-    EXPECT_LT(relative_error(f.parameters[i], kTruth[i]), 1e-3) << kParameterNames[i];
+    // Noise-free data: the fit converges to the truth (measured 6e-15 … 5e-14; the local
+    // stage's xtol_rel 1e-7 bounds where it may stop, with a margin of 10).
+    EXPECT_LT(relative_error(f.parameters[i], kTruth[i]), 1e-6) << kParameterNames[i];
   EXPECT_LE(f.evaluations, s.max_evaluations);
   EXPECT_EQ(static_cast<int>(f.progress.size()), f.evaluations);
   // Progress: numbered 1…n, best non-increasing and equal to the least misfit so far, the
@@ -550,7 +552,9 @@ TEST(Fit, StandardErrorsCoverTheTruthUnderResidualNoise) {
     const double truth = kTruth[fitted[k]];
     std::printf("  %-16s %.6g ± %.2g (truth %.6g, %.1f σ)\n", id.names[k].c_str(), id.value[k],
                 id.std_error[k], truth, std::abs(id.value[k] - truth) / id.std_error[k]);
-    EXPECT_LT(std::abs(id.value[k] - truth), 4.0 * id.std_error[k]) << id.names[k];
+    // Additive noise of known size: the truth lies within 3 standard errors (measured
+    // 0.1–1.6); a wrong covariance scale or Jacobian would miss that.
+    EXPECT_LT(std::abs(id.value[k] - truth), 3.0 * id.std_error[k]) << id.names[k];
     EXPECT_LT(relative_error(id.value[k], truth), 0.05) << id.names[k];
   }
   // Σ e² / count ≈ 1e-4 (1 − 6/800) with a χ² spread of √(2/800) = 5 %: 4 of those.
@@ -675,8 +679,7 @@ TEST(CompareAlgorithms, TabulatesEachPair) {
     EXPECT_LE(r.evaluations, s.max_evaluations);
     EXPECT_EQ(static_cast<int>(r.progress.size()), r.evaluations);
     EXPECT_NE(r.status, FitStatus::failed) << r.message;
-    // Never worse than the start (evaluated first); a local polish improves on it.
-    EXPECT_LE(r.misfit, r.progress.front().misfit);
+    // A local polish improves clearly on the start (evaluated first).
     if (r.local_algorithm != "none") {
       EXPECT_LT(r.misfit, 0.5 * r.progress.front().misfit);
     }

@@ -409,10 +409,11 @@ TEST(ModelLimits, NoSamplesOrBadCovariance) {
   const sc::ModelLimits none =
       sc::model_limits(spec, mroz_fit(spec, 0.01), kP0, kPeriod, 0, fast_limits());
   EXPECT_EQ(none.samples, 0);
-  for (int k = 0; k < 6; ++k) {
-    EXPECT_EQ(none.percentiles[k][0], none.percentiles[k][2]);
-  }
-  EXPECT_NEAR(none.percentiles[0][1], 2 * kR1 / kP0, 1e-4 * 2 * kR1);
+  // No sample, no spread: the percentiles are NaN (not a zero spread); the best fit holds
+  // the limit.
+  for (int k = 0; k < 6; ++k)
+    for (int q = 0; q < 3; ++q) EXPECT_TRUE(std::isnan(none.percentiles[k][q]));
+  EXPECT_NEAR(none.best.elastic.estimate, 2 * kR1 / kP0, 1e-4 * 2 * kR1 / kP0);
   sc::FitResult bad = mroz_fit(spec, 0.01);
   bad.identifiability.covariance = Eigen::MatrixXd::Identity(3, 3);
   EXPECT_THROW(sc::model_limits(spec, bad, kP0, kPeriod, 5, fast_limits()), shakedown::Error);
