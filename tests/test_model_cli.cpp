@@ -79,7 +79,9 @@ TEST(ModelCli, RunWritesTablesWithTheModelAndUnits) {
   const auto& t = history.values("t");
   const auto& q = history.values("q");
   for (std::size_t i = 0; i < t.size(); ++i)
-    if (std::abs(t[i] - 3.25) < 1e-12) EXPECT_NEAR(q[i], 3.0, 1e-12);
+    if (std::abs(t[i] - 3.25) < 1e-12) {
+      EXPECT_NEAR(q[i], 3.0, 1e-12);
+    }
   EXPECT_TRUE(fs::exists(scratch() / "iwan_cycles.csv"));
   EXPECT_TRUE(fs::exists(scratch() / "iwan_history.csv"));
 }
