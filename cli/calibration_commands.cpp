@@ -21,6 +21,7 @@
 #include "calibration/report.hpp"
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
+#include "cli/sample_progress.hpp"
 #include "common/error.hpp"
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
@@ -438,19 +439,9 @@ void demo_command(const CalibrationOptions& o) {
 
   // 1. The sample.
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
-  const dem::Packing packing =
-      dem::make_sample(scene, [&](const std::string& phase, double t, double ke) {
-        if (g_interrupted)
-          throw Error("interrupted while preparing the sample; nothing was written");
-        printer.update(fmt::format("prepare: {} t = {:.4g} {}  kinetic energy/disk = {:.3g}", phase,
-                                   t, scene.time_unit(), ke));
-      });
-  printer.finish();
+  const dem::Packing packing = prepare_with_progress(scene, printer, "demo");
   if (packing.report.source == "prepared")
     dem::save_packing((dem_dir / "packing.h5").string(), packing, scene);
-  std::fprintf(stderr, "shakedown demo: sample %s: packing fraction %.4f, coordination %.3f\n",
-               packing.report.source.c_str(), packing.report.packing_fraction,
-               packing.report.coordination_number);
   report.timings.emplace_back("preparation", clock.lap());
 
   // 2. The sweep, one run per core.

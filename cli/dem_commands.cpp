@@ -10,6 +10,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
+#include "cli/sample_progress.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "dem/biaxial.hpp"
@@ -64,29 +65,6 @@ void print_setup(const dem::Scene& scene, const dem::TimeStepInfo& step,
                static_cast<long long>(steps_per_cycle));
 }
 
-dem::Packing prepare_with_progress(const dem::Scene& scene, ProgressPrinter& printer) {
-  if (scene.preparation.from_file.empty())
-    std::fprintf(stderr,
-                 "shakedown dem: preparing a %d-disk sample (central field, then P0 = %g %s)\n",
-                 scene.grains.count, scene.loading.p0, scene.stress_unit().c_str());
-  dem::Packing packing =
-      dem::make_sample(scene, [&](const std::string& phase, double t, double ke) {
-        if (g_interrupted)
-          throw Error("interrupted while preparing the sample; nothing was written");
-        printer.update(fmt::format("prepare: {} t = {:.4g} {}  kinetic energy/disk = {:.3g}", phase,
-                                   t, scene.time_unit(), ke));
-      });
-  printer.finish();
-  std::fprintf(
-      stderr, "shakedown dem: sample %s: packing fraction %.4f, coordination %.3f%s\n",
-      packing.report.source.c_str(), packing.report.packing_fraction,
-      packing.report.coordination_number,
-      packing.report.source == "prepared"
-          ? fmt::format(", prepared in {:.4g} {}", packing.report.time, scene.time_unit()).c_str()
-          : "");
-  return packing;
-}
-
 std::string progress_line(const dem::CycleProgress& p) {
   const double eta = p.cycle > 0 ? p.elapsed_seconds / p.cycle * (p.cycles - p.cycle) : NAN;
   return fmt::format("cycle {}/{}  gamma = {:.6g}  Lambda = {:.4g}  elapsed {}  left ~{}", p.cycle,
@@ -106,7 +84,7 @@ void report_result(const dem::RunResult& r, const std::string& path) {
 void run_command(const DemOptions& o) {
   const dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
-  dem::Packing packing = prepare_with_progress(scene, printer);
+  dem::Packing packing = prepare_with_progress(scene, printer, "dem");
   dem::System system = dem::system_from_packing(scene, packing);
   const dem::TimeStepInfo step = dem::derive_time_step(scene, packing.particles);
   print_setup(scene, step, std::llround(scene.loading.period / step.dt));
@@ -128,7 +106,7 @@ void run_command(const DemOptions& o) {
 void prepare_command(const DemOptions& o) {
   const dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
-  const dem::Packing packing = prepare_with_progress(scene, printer);
+  const dem::Packing packing = prepare_with_progress(scene, printer, "dem");
   const std::string out = o.output.empty() ? "packing.h5" : o.output;
   dem::save_packing(out, packing, scene);
   std::fprintf(stderr, "shakedown dem: wrote %s (use it with preparation.from_file = \"%s\")\n",
@@ -139,7 +117,7 @@ void sweep_command(const DemOptions& o) {
   const dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
   const std::vector<double> amplitudes = parse_amplitudes(o.amplitudes);
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
-  const dem::Packing packing = prepare_with_progress(scene, printer);
+  const dem::Packing packing = prepare_with_progress(scene, printer, "dem");
   const std::string folder = o.output.empty() ? "sweep" : o.output;
   std::filesystem::create_directories(folder);
   if (packing.report.source == "prepared")
@@ -171,6 +149,30 @@ void check_command(const DemOptions& o) {
 }
 
 }  // namespace
+
+dem::Packing prepare_with_progress(const dem::Scene& scene, ProgressPrinter& printer,
+                                   const std::string& who) {
+  if (scene.preparation.from_file.empty())
+    std::fprintf(stderr,
+                 "shakedown %s: preparing a %d-disk sample (central field, then P0 = %g %s)\n",
+                 who.c_str(), scene.grains.count, scene.loading.p0, scene.stress_unit().c_str());
+  dem::Packing packing =
+      dem::make_sample(scene, [&](const std::string& phase, double t, double ke) {
+        if (g_interrupted)
+          throw Error("interrupted while preparing the sample; nothing was written");
+        printer.update(fmt::format("prepare: {} t = {:.4g} {}  kinetic energy/disk = {:.3g}", phase,
+                                   t, scene.time_unit(), ke));
+      });
+  printer.finish();
+  std::fprintf(
+      stderr, "shakedown %s: sample %s: packing fraction %.4f, coordination %.3f%s\n", who.c_str(),
+      packing.report.source.c_str(), packing.report.packing_fraction,
+      packing.report.coordination_number,
+      packing.report.source == "prepared"
+          ? fmt::format(", prepared in {:.4g} {}", packing.report.time, scene.time_unit()).c_str()
+          : "");
+  return packing;
+}
 
 int exit_status() {
   return g_exit_status;
