@@ -14,18 +14,13 @@
 
 #include "calibration/fit.hpp"
 #include "common/error.hpp"
+#include "plasticity/toml_input.hpp"
 
 namespace shakedown::calibration {
 
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string at(const toml::node& node, const std::string& source) {
-  const auto& r = node.source();
-  if (!r.begin) return source;
-  return fmt::format("{}:{}:{}", source, r.begin.line, r.begin.column);
-}
 
 /// Strict reader of one table: every key must be asked for, types are checked, and a
 /// value's location is kept for range messages.
@@ -41,7 +36,8 @@ class Reader {
     for (const auto& [key, node] : *table_) {
       const std::string k(key.str());
       if (std::find(allowed_.begin(), allowed_.end(), k) == allowed_.end())
-        throw Error(fmt::format("{}: unknown key {}.{} (allowed: {})", at(node, source_), name_, k,
+        throw Error(fmt::format("{}: unknown key {}.{} (allowed: {})",
+                                plasticity::toml_position(node, source_), name_, k,
                                 fmt::join(allowed_, ", ")));
     }
   }
@@ -52,7 +48,8 @@ class Reader {
   /// "file:line:col: table.key" for messages.
   [[nodiscard]] std::string where(const std::string& key) const {
     const toml::node* node = get(key);
-    return fmt::format("{}: {}.{}", node ? at(*node, source_) : source_, name_, key);
+    return fmt::format("{}: {}.{}", node ? plasticity::toml_position(*node, source_) : source_,
+                       name_, key);
   }
 
   std::optional<double> number(const std::string& key) const {
@@ -105,8 +102,8 @@ class Reader {
     for (const toml::node& item : *array) {
       auto v = item.value_exact<std::string>();
       if (!v)
-        throw Error(
-            fmt::format("{}: {}.{} must contain only strings", at(item, source_), name_, key));
+        throw Error(fmt::format("{}: {}.{} must contain only strings",
+                                plasticity::toml_position(item, source_), name_, key));
       out.push_back(*v);
     }
     return out;
@@ -168,13 +165,7 @@ FitSpec load_fit_spec(const std::string& path) {
 
 FitSpec parse_fit_spec(const std::string& text, const std::string& source,
                        const std::string& directory) {
-  toml::table root;
-  try {
-    root = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    const auto& r = e.source();
-    throw Error(fmt::format("{}:{}:{}: {}", source, r.begin.line, r.begin.column, e.description()));
-  }
+  const toml::table root = plasticity::parse_toml(text, source);
   const Reader top(&root, "fit file", source,
                    {"fit", "parameters", "misfit", "optimizer", "integration"});
   FitSpec spec;
@@ -281,7 +272,7 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
         throw Error(
             fmt::format("{}: {} is fixed and needs value = … (or bounds = [lo, hi] "
                         "to fit it)",
-                        at(*t, source), table_name));
+                        plasticity::toml_position(*t, source), table_name));
       if (!inside(*value, range))
         throw Error(
             fmt::format("{} = {} must be in {}", r.where("value"), *value, describe(range)));

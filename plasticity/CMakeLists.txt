@@ -1,4 +1,5 @@
 add_library(shakedown_plasticity
+  toml_input.cpp
   model.cpp
   path.cpp
   response.cpp

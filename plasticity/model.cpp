@@ -13,18 +13,13 @@
 #include <sstream>
 
 #include "common/error.hpp"
+#include "plasticity/toml_input.hpp"
 
 namespace shakedown::plasticity {
 
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-std::string at(const toml::node& node, const std::string& source) {
-  const auto& r = node.source();
-  if (!r.begin) return source;
-  return fmt::format("{}:{}:{}", source, r.begin.line, r.begin.column);
-}
 
 /// Strict reader of one table: every key must be consumed, types are checked.
 class TableReader {
@@ -38,14 +33,16 @@ class TableReader {
     const toml::node* node = get(key);
     if (!node) return fallback;
     if (auto v = node->value<double>()) return *v;
-    throw Error(fmt::format("{}: {}.{} must be a number", at(*node, source_), name_, key));
+    throw Error(
+        fmt::format("{}: {}.{} must be a number", toml_position(*node, source_), name_, key));
   }
 
   std::string text(const std::string& key, const std::string& fallback) {
     const toml::node* node = get(key);
     if (!node) return fallback;
     if (auto v = node->value<std::string>()) return *v;
-    throw Error(fmt::format("{}: {}.{} must be a string", at(*node, source_), name_, key));
+    throw Error(
+        fmt::format("{}: {}.{} must be a string", toml_position(*node, source_), name_, key));
   }
 
   /// A number or an array of numbers; a scalar is broadcast to `n` entries (n > 0).
@@ -57,13 +54,13 @@ class TableReader {
     const toml::array* array = node->as_array();
     if (!array)
       throw Error(fmt::format("{}: {}.{} must be a number or an array of numbers",
-                              at(*node, source_), name_, key));
+                              toml_position(*node, source_), name_, key));
     std::vector<double> out;
     for (const toml::node& item : *array) {
       auto v = item.value<double>();
       if (!v)
-        throw Error(
-            fmt::format("{}: {}.{} must contain only numbers", at(item, source_), name_, key));
+        throw Error(fmt::format("{}: {}.{} must contain only numbers", toml_position(item, source_),
+                                name_, key));
       out.push_back(*v);
     }
     return out;
@@ -74,8 +71,8 @@ class TableReader {
     if (!table_) return;
     for (const auto& [key, node] : *table_) {
       if (!used_.count(std::string(key.str())))
-        throw Error(fmt::format("{}: unknown key {}.{} (allowed: {})", at(node, source_), name_,
-                                key.str(), allowed_));
+        throw Error(fmt::format("{}: unknown key {}.{} (allowed: {})", toml_position(node, source_),
+                                name_, key.str(), allowed_));
     }
   }
   void allow(const std::string& keys) { allowed_ = keys; }
@@ -159,21 +156,16 @@ void validate(const ModelParameters& m, const std::string& where) {
 }
 
 ModelParameters parse_model(const std::string& text, const std::string& source) {
-  toml::table root;
-  try {
-    root = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    const auto& r = e.source();
-    throw Error(fmt::format("{}:{}:{}: {}", source, r.begin.line, r.begin.column, e.description()));
-  }
+  const toml::table root = parse_toml(text, source);
   for (const auto& [key, node] : root) {
     const std::string k(key.str());
     if (k != "model" && k != "elasticity" && k != "surfaces" && k != "dilatancy")
       throw Error(
           fmt::format("{}: unknown table [{}] (allowed: model, elasticity, surfaces, "
                       "dilatancy)",
-                      at(node, source), k));
-    if (!node.is_table()) throw Error(fmt::format("{}: {} must be a table", at(node, source), k));
+                      toml_position(node, source), k));
+    if (!node.is_table())
+      throw Error(fmt::format("{}: {} must be a table", toml_position(node, source), k));
   }
   ModelParameters m;
   TableReader model(root["model"].as_table(), "model", source);

@@ -12,6 +12,7 @@
 
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
+#include "plasticity/toml_input.hpp"
 
 namespace shakedown::plasticity {
 
@@ -240,13 +241,7 @@ LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles) {
 
 LoadPath parse_path(const std::string& text, const std::string& source,
                     const std::string& directory) {
-  toml::table root;
-  try {
-    root = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    const auto& r = e.source();
-    throw Error(fmt::format("{}:{}:{}: {}", source, r.begin.line, r.begin.column, e.description()));
-  }
+  const toml::table root = parse_toml(text, source);
   const toml::table* table = root["path"].as_table();
   if (!table) throw Error(fmt::format("{}: the [path] table is missing", source));
   auto text_of = [&](const char* key) -> std::string {
