@@ -93,20 +93,24 @@ void Recorder::observe_extremum(const State& s) {
   max_active_ = std::max(max_active_, s.active);
 }
 
+void Recorder::start_cycle(const State& s) {
+  gamma_max_ = s.gamma;
+  q_min_ = q_max_ = s.q;
+  max_active_ = s.active;
+  work_dev_start_ = s.work_dev;
+  work_total_start_ = s.work_total;
+  plastic_work_start_ = s.plastic_work;
+  dissipation_start_ = s.dissipation;
+  stored_start_ = s.stored_energy;
+}
+
 int Recorder::observe(const State& s) {
   require(next_ < stops_.size(), "Recorder::observe called after the last stop time");
   const unsigned char kind = kinds_[next_];
   const bool first = next_ == 0;
   ++next_;
   if (first) {
-    gamma_max_ = s.gamma;
-    q_min_ = q_max_ = s.q;
-    max_active_ = s.active;
-    work_dev_start_ = s.work_dev;
-    work_total_start_ = s.work_total;
-    plastic_work_start_ = s.plastic_work;
-    dissipation_start_ = s.dissipation;
-    stored_start_ = s.stored_energy;
+    start_cycle(s);
   } else {
     observe_extremum(s);
   }
@@ -139,14 +143,7 @@ int Recorder::observe(const State& s) {
     ++cycles_done_;
     gamma_prev_ = s.gamma;
     eps_v_prev_ = s.eps_v;
-    gamma_max_ = s.gamma;
-    q_min_ = q_max_ = s.q;
-    max_active_ = s.active;
-    work_dev_start_ = s.work_dev;
-    work_total_start_ = s.work_total;
-    plastic_work_start_ = s.plastic_work;
-    dissipation_start_ = s.dissipation;
-    stored_start_ = s.stored_energy;
+    start_cycle(s);
   }
   return cycles_done_;
 }

@@ -90,6 +90,9 @@ class Recorder {
   [[nodiscard]] int cycles_done() const { return cycles_done_; }
 
  private:
+  /// The state `s` begins a cycle: extrema and the integrals' starting values.
+  void start_cycle(const State& s);
+
   const ModelParameters* model_;
   const LoadPath* path_;
   int samples_per_cycle_;
