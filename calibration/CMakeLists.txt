@@ -1,6 +1,7 @@
 find_package(nlohmann_json 3 REQUIRED)
 add_library(shakedown_calibration
   dem_run.cpp
+  ensemble.cpp
   fit_spec.cpp
   fit.cpp
   regimes.cpp

@@ -50,6 +50,12 @@ DemRun load_dem_run(const std::string& file) {
   run.complete = in.read_int_attribute("/meta", "complete") != 0;
   run.collapsed = in.read_int_attribute("/meta", "collapsed") != 0;
   run.status = in.read_string_attribute("/meta", "status");
+  if (in.has_attribute("/meta", "quasi_static")) {
+    run.quasi_static = in.read_int_attribute("/meta", "quasi_static") != 0;
+    run.quasi_static_summary = in.read_string_attribute("/meta", "quasi_static_summary");
+  } else {
+    run.quasi_static_summary = "not judged (file without the quasi-static criterion)";
+  }
   // The applied path, rebuilt from the scene and checked against the history.
   run.path = plasticity::path_from_dem_file(file, /*require_cycles=*/false);
   run.p0 = run.path.p0;

@@ -24,6 +24,11 @@ struct DemRun {
   bool collapsed = false;     ///< /meta collapsed (incremental collapse ended the run)
   std::string status;         ///< /meta status
   int samples_per_cycle = 0;  ///< history rows per cycle (0 if no history)
+  /// /meta quasi_static: the run's loops passed the quasi-static criterion
+  /// (dem/quasi_static.hpp); files written before the criterion existed count as passed
+  /// with quasi_static_summary "not judged (file without the quasi-static criterion)".
+  bool quasi_static = true;
+  std::string quasi_static_summary;
   /// Exactly the applied path (path_from_dem_file) over the `cycles` complete cycles; a run
   /// without one (collapse in cycle 1) keeps the shape with path.cycles = 1.
   plasticity::LoadPath path;

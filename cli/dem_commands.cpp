@@ -8,12 +8,20 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <atomic>
+#include <exception>
+#include <mutex>
+
+#include "calibration/ensemble.hpp"
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
 #include "cli/sample_progress.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
+#include "common/plot.hpp"
 #include "dem/biaxial.hpp"
+#include "dem/converge.hpp"
 #include "dem/sample.hpp"
 #include "dem/sweep.hpp"
 
@@ -30,10 +38,19 @@ struct DemOptions {
   bool csv = false;
   bool quiet = false;
   std::string amplitudes;
+  std::string seeds;
   int jobs = 0;
+  // dem converge
+  double amplitude = 0.1;
+  int cycles = 15;
+  double tolerance = 0.05;
+  double lambda_floor = 0.1;
+  int max_doublings = 6;
+  std::string time_step_factors;
 };
 
-std::vector<double> parse_amplitudes(const std::string& text) {
+std::vector<double> parse_list(const std::string& text, const std::string& option, double lo,
+                               double hi, const std::string& example) {
   std::vector<double> values;
   std::size_t pos = 0;
   while (pos <= text.size()) {
@@ -42,14 +59,18 @@ std::vector<double> parse_amplitudes(const std::string& text) {
         text.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
     char* end = nullptr;
     const double v = std::strtod(item.c_str(), &end);
-    require(!item.empty() && end && *end == '\0' && std::isfinite(v) && v >= 0.0 && v <= 100.0,
-            "--amplitudes: '" + item +
-                "' is not a number in 0 … 100 (comma-separated list, e.g. 1e-4,0.01,0.1)");
+    require(!item.empty() && end && *end == '\0' && std::isfinite(v) && v >= lo && v <= hi,
+            fmt::format("{}: '{}' is not a number in {} … {} (comma-separated list, e.g. {})",
+                        option, item, lo, hi, example));
     values.push_back(v);
     if (comma == std::string::npos) break;
     pos = comma + 1;
   }
   return values;
+}
+
+std::vector<double> parse_amplitudes(const std::string& text) {
+  return parse_list(text, "--amplitudes", 0.0, 100.0, "1e-4,0.01,0.1");
 }
 
 void print_setup(const dem::Scene& scene, const dem::TimeStepInfo& step,
@@ -75,6 +96,11 @@ std::string progress_line(const dem::CycleProgress& p) {
 void report_result(const dem::RunResult& r, const std::string& path) {
   std::fprintf(stderr, "shakedown dem: %s after %d cycles in %s; wrote %s\n", r.status.c_str(),
                r.cycles_done, format_duration(r.wall_seconds).c_str(), path.c_str());
+  if (!r.quasi_static.quasi_static)
+    std::fprintf(stderr,
+                 "shakedown dem: warning: the loops of %s are rate-dependent (%s); a longer "
+                 "loading.period makes them quasi-static (`shakedown dem converge` finds one)\n",
+                 path.c_str(), r.quasi_static.summary.c_str());
   if (!r.complete && !r.collapsed) {
     std::fprintf(stderr, "shakedown dem: the output is marked incomplete (/meta complete = 0)\n");
     set_exit_status(g_interrupted ? 130 : 1);
@@ -113,22 +139,94 @@ void prepare_command(const DemOptions& o) {
                out.c_str(), out.c_str());
 }
 
+/// "1-8", "3", "1,4,9", "2-4,10": distinct seeds in the order given.
+std::vector<std::uint64_t> parse_seeds(const std::string& text) {
+  std::vector<std::uint64_t> seeds;
+  auto number = [&](const std::string& item) {
+    char* end = nullptr;
+    const unsigned long long v = std::strtoull(item.c_str(), &end, 10);
+    require(!item.empty() && item[0] != '-' && end && *end == '\0',
+            "--seeds: '" + item + "' is not a non-negative whole number (e.g. --seeds 1-8)");
+    return static_cast<std::uint64_t>(v);
+  };
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    const std::size_t comma = text.find(',', pos);
+    const std::string item =
+        text.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+    const std::size_t dash = item.find('-', 1);
+    const std::uint64_t lo = number(item.substr(0, dash));
+    const std::uint64_t hi = dash == std::string::npos ? lo : number(item.substr(dash + 1));
+    require(lo <= hi && hi - lo < 10000,
+            "--seeds: range '" + item + "' must go upwards and hold at most 10000 seeds");
+    for (std::uint64_t v = lo; v <= hi; ++v) {
+      require(std::find(seeds.begin(), seeds.end(), v) == seeds.end(),
+              "--seeds: seed " + std::to_string(v) + " is given twice");
+      seeds.push_back(v);
+    }
+    if (comma == std::string::npos) break;
+    pos = comma + 1;
+  }
+  return seeds;
+}
+
 void sweep_command(const DemOptions& o) {
   const dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
   const std::vector<double> amplitudes = parse_amplitudes(o.amplitudes);
-  ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
-  const dem::Packing packing = prepare_with_progress(scene, printer, "dem");
+  const bool ensemble = !o.seeds.empty();
+  const std::vector<std::uint64_t> seeds =
+      ensemble ? parse_seeds(o.seeds) : std::vector<std::uint64_t>{scene.grains.seed};
+  require(!ensemble || scene.preparation.from_file.empty(),
+          scene.source + ": --seeds prepares one sample per seed, but preparation.from_file = \"" +
+              scene.preparation.from_file + "\" loads one; remove one of the two");
   const std::string folder = o.output.empty() ? "sweep" : o.output;
-  std::filesystem::create_directories(folder);
-  if (packing.report.source == "prepared")
-    dem::save_packing((std::filesystem::path(folder) / "packing.h5").string(), packing, scene);
   const int jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
-  std::fprintf(stderr, "shakedown dem: sweeping %zu amplitudes, %d at a time\n", amplitudes.size(),
-               jobs);
+  ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
+
+  // One sample per seed, `jobs` preparations at a time.
+  std::vector<dem::Packing> packings(seeds.size());
+  std::vector<dem::SweepSample> samples(seeds.size());
+  {
+    std::atomic<std::size_t> next{0};
+    std::exception_ptr error;
+    std::mutex error_mutex;
+    auto worker = [&] {
+      for (std::size_t k = next++; k < seeds.size(); k = next++) {
+        try {
+          dem::Scene s = scene;
+          s.grains.seed = seeds[k];
+          packings[k] = prepare_with_progress(
+              s, printer, ensemble ? fmt::format("dem (seed {})", seeds[k]) : "dem");
+          samples[k] = {
+              seeds[k], &packings[k],
+              ensemble ? (std::filesystem::path(folder) / fmt::format("seed_{}", seeds[k])).string()
+                       : folder};
+          std::filesystem::create_directories(samples[k].folder);
+          if (packings[k].report.source == "prepared")
+            dem::save_packing((std::filesystem::path(samples[k].folder) / "packing.h5").string(),
+                              packings[k], s);
+        } catch (...) {
+          std::lock_guard lock(error_mutex);
+          if (!error) error = std::current_exception();
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 0; t < std::min<int>(jobs, static_cast<int>(seeds.size())); ++t)
+      pool.emplace_back(worker);
+    for (auto& t : pool) t.join();
+    if (error) std::rethrow_exception(error);
+  }
+  std::fprintf(stderr,
+               "shakedown dem: sweeping %zu amplitudes on %zu sample(s), %d runs at a time\n",
+               amplitudes.size(), seeds.size(), jobs);
   const auto runs = dem::run_sweep(
-      scene, packing, amplitudes, folder, jobs, o.csv,
+      scene, samples, amplitudes, jobs, o.csv,
       [&](std::size_t k, const dem::CycleProgress& p) {
-        printer.update(fmt::format("amplitude {:.4g}: {}", amplitudes[k], progress_line(p)));
+        printer.update(fmt::format(
+            "{}amplitude {:.4g}: {}",
+            ensemble ? fmt::format("seed {} ", seeds[k / amplitudes.size()]) : std::string(),
+            amplitudes[k % amplitudes.size()], progress_line(p)));
       },
       &g_interrupted);
   printer.finish();
@@ -137,6 +235,135 @@ void sweep_command(const DemOptions& o) {
   io::write_csv(summary_path, summary);
   for (const auto& r : runs) report_result(r.result, r.output);
   std::fprintf(stderr, "shakedown dem: wrote %s\n", summary_path.c_str());
+  if (!ensemble) return;
+  // The ensemble: mean and spread per amplitude over the seeds, and the regime counts.
+  std::vector<calibration::DemRun> finished;
+  for (const auto& r : runs)
+    if (!r.output.empty() && (r.result.complete || r.result.collapsed))
+      finished.push_back(calibration::load_dem_run(r.output));
+  const Table table = calibration::ensemble_summary(finished);
+  const std::string ensemble_path = (std::filesystem::path(folder) / "sweep_ensemble.csv").string();
+  io::write_csv(ensemble_path, table);
+  std::printf("%10s %7s %22s %22s %20s %6s %s\n", "amplitude", "samples", "gamma_final mean±std",
+              "rate_late mean±std", "Lambda_late mean±std", "q-s",
+              "regimes (visc/plast/ratch/coll)");
+  for (std::size_t k = 0; k < table.rows(); ++k) {
+    auto v = [&](const char* name) { return table.values(name)[k]; };
+    std::printf(
+        "%10.4g %7.0f %11.4g ± %-8.2g %11.4g ± %-8.2g %9.4g ± %-8.2g %6.0f %.0f/%.0f/%.0f/%.0f\n",
+        v("amplitude"), v("samples"), v("gamma_final_mean"), v("gamma_final_std"),
+        v("rate_late_mean"), v("rate_late_std"), v("Lambda_late_mean"), v("Lambda_late_std"),
+        v("quasi_static_runs"), v("viscous_shakedown"), v("plastic_shakedown"), v("ratcheting"),
+        v("incremental_collapse"));
+  }
+  std::fprintf(stderr, "shakedown dem: wrote %s\n", ensemble_path.c_str());
+}
+
+/// The measures of a convergence study against the period, each over its value at the
+/// longest period run, so the three share one axis.
+void plot_convergence(const dem::ConvergenceStudy& study, const dem::Scene& scene,
+                      const std::string& path) {
+  std::vector<const dem::ConvergenceRow*> periods;
+  for (const auto& r : study.rows)
+    if (r.time_step_factor == scene.integration.time_step_factor) periods.push_back(&r);
+  if (periods.empty()) return;
+  const dem::ConvergenceRow& ref = *periods.back();
+  plot::Figure f;
+  f.title = fmt::format("Δσ = {:g}: measures after {} cycles against the loading period",
+                        scene.loading.amplitude, scene.loading.cycles);
+  f.x_label = fmt::format("loading period t0 [{}]", scene.time_unit());
+  f.y_label = "value / value at the longest period [1]";
+  f.log_x = true;
+  plot::Series g{"gamma_K", {}, {}}, l{"Lambda (median of the last third)", {}, {}},
+      e{"resilient strain (median of the last third)", {}, {}};
+  for (const auto* r : periods) {
+    g.x.push_back(r->period);
+    g.y.push_back(r->gamma / ref.gamma);
+    l.x.push_back(r->period);
+    l.y.push_back(r->lambda / ref.lambda);
+    e.x.push_back(r->period);
+    e.y.push_back(r->resilient / ref.resilient);
+  }
+  f.series = {g, l, e};
+  std::string why;
+  if (!plot::render(f, path, &why))
+    std::fprintf(stderr, "shakedown dem: warning: no plot (%s)\n", why.c_str());
+}
+
+void converge_command(const DemOptions& o) {
+  dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
+  require(std::isfinite(o.amplitude) && o.amplitude >= 0.0 && o.amplitude <= 100.0,
+          fmt::format("--amplitude {} is out of range: allowed 0 … 100", o.amplitude));
+  const std::string folder = o.output.empty() ? "converge" : o.output;
+  std::filesystem::create_directories(folder);
+  dem::ConvergenceOptions options;
+  options.amplitude = o.amplitude;
+  options.cycles = o.cycles;
+  options.tolerance = o.tolerance;
+  options.lambda_floor = o.lambda_floor;
+  options.max_doublings = o.max_doublings;
+  if (!o.time_step_factors.empty())
+    options.time_step_factors =
+        parse_list(o.time_step_factors, "--time-step-factors", 1e-6,
+                   dem::stable_time_step_factor(scene.integration.integrator), "0.05,0.025");
+  options.jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
+  options.interrupt = &g_interrupted;
+  ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
+  const dem::Packing packing = prepare_with_progress(scene, printer, "dem");
+  if (packing.report.source == "prepared")
+    dem::save_packing((std::filesystem::path(folder) / "packing.h5").string(), packing, scene);
+  std::fprintf(stderr,
+               "shakedown dem: convergence at Δσ = %g over %d cycles, periods %g × 2^0…%d, "
+               "tolerance %g, %d runs at a time\n",
+               o.amplitude, o.cycles, scene.loading.period, o.max_doublings, o.tolerance,
+               options.jobs);
+  options.progress = [&](double period, const dem::CycleProgress& p) {
+    printer.update(fmt::format("period {:g}: {}", period, progress_line(p)));
+  };
+  options.on_run = [&](const dem::Scene& s, const dem::RunResult& r) {
+    const std::string path =
+        (std::filesystem::path(folder) /
+         fmt::format("run_t0_{:g}_f_{:g}.h5", s.loading.period, s.integration.time_step_factor))
+            .string();
+    dem::write_run(path, s, r);
+  };
+  const dem::ConvergenceStudy study = dem::run_convergence(scene, packing, options);
+  printer.finish();
+  const Table table = study.table(scene.time_unit());
+  const std::string csv = (std::filesystem::path(folder) / "converge.csv").string();
+  io::write_csv(csv, table);
+  dem::Scene plotted = scene;
+  plotted.loading.amplitude = o.amplitude;
+  plotted.loading.cycles = o.cycles;
+  plot_convergence(study, plotted, (std::filesystem::path(folder) / "converge.svg").string());
+  std::printf("%10s %8s %7s %12s %9s %11s %9s %9s %9s %5s %5s %9s %8s\n", "period", "factor",
+              "cycles", "gamma_K", "Lambda", "resilient", "d_gamma", "d_Lambda", "d_resil", "conv",
+              "q-s", "lag", "wall_s");
+  for (const auto& r : study.rows)
+    std::printf("%10.6g %8.4g %7d %12.6g %9.4g %11.5g %9.3g %9.3g %9.3g %5s %5s %9.3g %8.1f\n",
+                r.period, r.time_step_factor, r.result.cycles_done, r.gamma, r.lambda, r.resilient,
+                r.change_gamma, r.change_lambda, r.change_resilient, r.converged ? "yes" : "no",
+                r.result.quasi_static.quasi_static ? "yes" : "no",
+                r.result.quasi_static.median_phase_lag, r.result.wall_seconds);
+  if (study.interrupted) {
+    std::fprintf(stderr, "shakedown dem: the study was interrupted; wrote %s\n", csv.c_str());
+    set_exit_status(g_interrupted ? 130 : 1);
+    return;
+  }
+  if (std::isnan(study.converged_period)) {
+    std::fprintf(stderr,
+                 "shakedown dem: not converged up to period %g: raise --max-doublings or "
+                 "--tolerance; wrote %s\n",
+                 study.rows.back().period, csv.c_str());
+    set_exit_status(1);
+    return;
+  }
+  std::printf(
+      "smallest converged period: %g %s (measures within %g of those at twice the "
+      "period)\n",
+      study.converged_period, scene.time_unit().c_str(), o.tolerance);
+  std::fprintf(stderr, "shakedown dem: wrote %s, %s/converge.svg and one run file per row\n",
+               csv.c_str(), folder.c_str());
 }
 
 void check_command(const DemOptions& o) {
@@ -210,10 +437,36 @@ void add_dem_commands(CLI::App& app) {
   common(sweep);
   sweep->add_option("--amplitudes", options->amplitudes, "comma-separated list of Delta sigma")
       ->required();
+  sweep->add_option("--seeds", options->seeds,
+                    "an ensemble: one sample per seed, e.g. 1-8 or 1,3,5 (runs in seed_<s>/)");
   sweep->add_option("-o,--output", options->output, "output folder (default: sweep)");
   sweep->add_option("-j,--jobs", options->jobs, "runs at a time (default: all cores)");
   sweep->add_flag("--csv", options->csv, "also write CSV tables");
   sweep->callback([options] { sweep_command(*options); });
+
+  auto* converge = dem_app->add_subcommand(
+      "converge", "run one amplitude at doubling periods until the loops stop changing");
+  common(converge);
+  converge->add_option("--amplitude", options->amplitude, "Delta sigma of every run")->required();
+  converge->add_option("--cycles", options->cycles, "K: cycles per run (default 15)")
+      ->check(CLI::Range(1, 100000));
+  converge
+      ->add_option("--tolerance", options->tolerance,
+                   "largest relative change of a converged period (default 0.05)")
+      ->check(CLI::Range(1e-6, 0.999));
+  converge
+      ->add_option("--lambda-floor", options->lambda_floor,
+                   "Lambda changes are relative to at least this (default 0.1)")
+      ->check(CLI::Range(0.0, 10.0));
+  converge
+      ->add_option("--max-doublings", options->max_doublings,
+                   "periods up to t0 * 2^this (default 6)")
+      ->check(CLI::Range(1, 20));
+  converge->add_option("--time-step-factors", options->time_step_factors,
+                       "also run the converged period at these factors, e.g. 0.05,0.025");
+  converge->add_option("-o,--output", options->output, "output folder (default: converge)");
+  converge->add_option("-j,--jobs", options->jobs, "runs at a time (default: all cores)");
+  converge->callback([options] { converge_command(*options); });
 
   auto* check =
       dem_app->add_subcommand("check", "validate a scene, print it resolved and the time step");

@@ -1,5 +1,6 @@
 #include "common/cycle_measures.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace shakedown {
@@ -21,6 +22,13 @@ void add_cycle_columns(Table& c, const std::string& S, const std::string& T) {
 
 std::vector<double> cycle_row(const CycleMeasures& m, double gamma_prev, double eps_v_prev) {
   const double resilient = m.gamma_max - m.gamma;
+  // The loading work is rounding noise when it is below kLoadingWorkNoise of the work
+  // scale q_range × (largest strain excursion of the cycle); Λ is then undefined.
+  const double excursion =
+      std::max({resilient, m.gamma_max - gamma_prev, std::abs(m.gamma - gamma_prev)});
+  const double work_scale = std::abs(m.q_range) * excursion;
+  const bool work_defined =
+      m.loading_work != 0.0 && std::abs(m.loading_work) > kLoadingWorkNoise * work_scale;
   return {static_cast<double>(m.cycle),
           m.t_end,
           m.gamma,
@@ -32,7 +40,7 @@ std::vector<double> cycle_row(const CycleMeasures& m, double gamma_prev, double 
           m.loop_dissipation,
           m.loop_dissipation_total,
           m.loading_work,
-          m.loading_work != 0.0 ? m.loop_dissipation / m.loading_work : NAN};
+          work_defined ? m.loop_dissipation / m.loading_work : NAN};
 }
 
 }  // namespace shakedown

@@ -33,6 +33,12 @@ struct CycleMeasures {
 /// Number of columns add_cycle_columns() adds.
 inline constexpr int kCycleColumns = 12;
 
+/// Relative size below which a cycle's loading work counts as rounding noise: |W| ≤
+/// kLoadingWorkNoise × q_range × (largest strain excursion of the cycle from its start or
+/// its end). A loading work summed over n ≤ 1e7 steps in double precision carries a
+/// rounding error of at most ~n·2⁻⁵³ ≈ 1e-9 of that scale.
+inline constexpr double kLoadingWorkNoise = 1e-9;
+
 /// Adds the shared per-cycle columns (see the file comment) to an empty table.
 void add_cycle_columns(Table& table, const std::string& stress_unit, const std::string& time_unit);
 
@@ -40,7 +46,7 @@ void add_cycle_columns(Table& table, const std::string& stress_unit, const std::
 /// the end of the previous cycle (0 before cycle 1). The resilient strain is
 /// gamma_max − gamma, the resilient modulus q_range / resilient strain (NaN if the
 /// resilient strain is not positive), Λ_N = loop_dissipation / loading_work (NaN if the
-/// loading work is 0).
+/// loading work is rounding noise, see kLoadingWorkNoise).
 std::vector<double> cycle_row(const CycleMeasures& m, double gamma_prev, double eps_v_prev);
 
 }  // namespace shakedown

@@ -429,6 +429,14 @@ bool H5Reader::has(const std::string& object_path) const {
   return guarded(path_, "look up", object, [&] { return link_exists(impl_->file, object); });
 }
 
+bool H5Reader::has_attribute(const std::string& object, const std::string& name) const {
+  const std::string path = normalized(object);
+  return guarded(path_, "look up attribute of", path, [&] {
+    return impl_->with_object(
+        path, [&](const H5::H5Object& h5object) { return h5object.attrExists(name); });
+  });
+}
+
 Table H5Reader::read_table(const std::string& group) const {
   const std::string path = normalized(group);
   return guarded(path_, "read table", path, [&] {

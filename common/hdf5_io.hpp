@@ -75,6 +75,8 @@ class H5Reader {
   H5Reader& operator=(const H5Reader&) = delete;
 
   [[nodiscard]] bool has(const std::string& object_path) const;
+  /// True if the (existing) object carries an attribute called `name`.
+  [[nodiscard]] bool has_attribute(const std::string& object, const std::string& name) const;
   [[nodiscard]] Table read_table(const std::string& group) const;
   [[nodiscard]] std::string read_text(const std::string& group, const std::string& name) const;
   /// Returns the data row-major; `rows`/`cols` receive the shape (cols = 1 for 1-D).

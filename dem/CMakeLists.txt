@@ -4,6 +4,8 @@ add_library(shakedown_dem
   system.cpp
   sample.cpp
   biaxial.cpp
+  quasi_static.cpp
+  converge.cpp
   sweep.cpp
 )
 add_library(shakedown::dem ALIAS shakedown_dem)

@@ -8,6 +8,7 @@
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "common/version.hpp"
+#include "dem/quasi_static.hpp"
 
 namespace shakedown::dem {
 
@@ -57,6 +58,7 @@ Table make_cycle_table(const Scene& s) {
   c.add_column("contacts_broken", "1", "contacts opened during the cycle");
   c.add_column("packing_fraction", "1", "disk area / wall box area at the end");
   c.add_column("coordination_number", "1", "(2 disk-disk + disk-wall contacts) / disks");
+  CycleDiagnostics::add_columns(c);
   if (s.output.energy_ledger) {
     c.add_column("wall_work", E, "work of the applied stresses during the cycle");
     c.add_column("kinetic_energy_change", E, "change of kinetic energy over the cycle");
@@ -130,10 +132,17 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
   double elastic_start = ledger ? system.elastic_energy() : 0.0;
   EnergyLedger ledger_start = system.ledger();
 
+  double mean_radius = 0.0;
+  for (double r : system.particles().radius) mean_radius += r;
+  mean_radius /= static_cast<double>(system.particles().size());
+  CycleDiagnostics diagnostics(steps_per_cycle, 2.0 * mean_radius, scene.grains.density);
+
   auto sample = [&](double t_rel) {
     const double e1 = system.strain1(), e2 = system.strain2();
     const double q = q_of(system.time());
     const auto s = system.internal_stress();
+    const double kinetic = system.kinetic_energy(), elastic = system.elastic_energy();
+    diagnostics.add_sample(system.time(), e2 - e1, p0 + q, kinetic, elastic);
     std::vector<double> row = {t_rel,
                                p0,
                                p0 + 2.0 * q,
@@ -148,11 +157,11 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
                                e2 - e1,
                                p0 + q,
                                q,
-                               system.kinetic_energy(),
+                               kinetic,
                                static_cast<double>(system.counters().contacts),
                                static_cast<double>(system.counters().sliding)};
     if (ledger) {
-      row.push_back(system.elastic_energy());
+      row.push_back(elastic);
       row.push_back(system.ledger().wall_work);
       row.push_back(system.ledger().frictional_dissipation);
       row.push_back(system.ledger().viscous_dissipation);
@@ -170,6 +179,7 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
       double epsv_old = system.strain1() + system.strain2();
       double q_old = q_of(system.time());
       double gamma_max = gamma_old;
+      diagnostics.start_cycle(system.time(), gamma_old);
       std::int64_t step = 0;
       bool interrupted = false;
       system.advance(steps_per_cycle, [&]() {
@@ -182,6 +192,7 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
         w_total += dw + (p0 + 0.5 * (q + q_old)) * (epsv - epsv_old);
         if (2 * step <= steps_per_cycle) w_load += dw;
         gamma_max = std::max(gamma_max, gamma);
+        diagnostics.add_step(gamma);
         gamma_old = gamma;
         epsv_old = epsv;
         q_old = q;
@@ -193,6 +204,7 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
       if (interrupted) {
         result.status = "interrupted at cycle " + std::to_string(cycle);
         result.complete = false;
+        result.quasi_static = judge_quasi_static(result.cycles);
         result.wall_seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
         return result;
@@ -214,6 +226,8 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
                              static_cast<double>(system.counters().made),
                              static_cast<double>(system.counters().broken),
                              system.packing_fraction(), system.coordination_number()});
+      const std::vector<double> diagnosed = diagnostics.finish();
+      row.insert(row.end(), diagnosed.begin(), diagnosed.end());
       if (ledger) {
         const double kinetic = system.kinetic_energy(), elastic = system.elastic_energy();
         const EnergyLedger& now = system.ledger();
@@ -257,6 +271,7 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
     result.complete = false;
     result.status = std::string("numerical failure: ") + failure.what();
   }
+  result.quasi_static = judge_quasi_static(result.cycles);
   result.wall_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   return result;
@@ -292,7 +307,15 @@ void write_run(const std::string& path, const Scene& scene, const RunResult& res
        {"wall_seconds", result.wall_seconds},
        {"preparation_source", result.preparation.source},
        {"initial_packing_fraction", result.preparation.packing_fraction},
-       {"initial_coordination_number", result.preparation.coordination_number}});
+       {"initial_coordination_number", result.preparation.coordination_number},
+       {"preparation_drift_per_period", result.preparation.drift_per_period},
+       {"quasi_static", static_cast<std::int64_t>(result.quasi_static.quasi_static)},
+       {"quasi_static_summary", result.quasi_static.summary},
+       {"quasi_static_median_phase_lag", result.quasi_static.median_phase_lag},
+       {"quasi_static_median_inertial_number", result.quasi_static.median_inertial_number},
+       {"quasi_static_median_kinetic_ratio", result.quasi_static.median_kinetic_ratio},
+       {"quasi_static_max_phase_lag", QuasiStaticCriterion{}.max_phase_lag},
+       {"quasi_static_max_inertial_number", QuasiStaticCriterion{}.max_inertial_number}});
   out.write_text("/meta", "scene", to_toml(scene), "resolved scene (all defaults filled in)");
   out.write_table("/history", result.history);
   out.write_table("/cycles", result.cycles);

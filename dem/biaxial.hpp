@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "common/table.hpp"
+#include "dem/quasi_static.hpp"
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
 #include "dem/system.hpp"
@@ -57,6 +58,7 @@ struct RunResult {
                            ///< "numerical failure: …", "interrupted at cycle N"
   double wall_seconds = 0.0;
   PreparationReport preparation;
+  QuasiStaticVerdict quasi_static;  ///< judged from `cycles` (dem/quasi_static.hpp)
 };
 
 /// Progress of a running test: called after every cycle.
@@ -80,7 +82,8 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
 
 /// Writes a run to HDF5 (`/meta`, `/history`, `/cycles`, `/snapshots` if any), atomically.
 /// `/meta` attributes: program, units, sign_convention, complete, collapsed, status,
-/// time_step, steps_per_cycle, unit labels; `/meta/scene` is the resolved scene.
+/// time_step, steps_per_cycle, unit labels, the quasi-static verdict (quasi_static = 0/1,
+/// quasi_static_summary, the medians and limits); `/meta/scene` is the resolved scene.
 void write_run(const std::string& path, const Scene& scene, const RunResult& result);
 
 /// Writes `<stem>_history.csv` and `<stem>_cycles.csv` beside an output path `x.h5`.

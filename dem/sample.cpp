@@ -5,6 +5,8 @@
 #include <numeric>
 #include <random>
 
+#include <fmt/format.h>
+
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "common/version.hpp"
@@ -197,6 +199,33 @@ Packing prepare_sample(const Scene& scene, const PreparationProgress& progress) 
     if (system.time() > prep.max_time) fail_timeout("equilibrium at P0");
   }
   PreparationReport report;
+  // Phase 5 (optional): settle until the strain drift per loading period is below
+  // max_drift. The drift is measured with the scene's own physics, the damping only
+  // speeds the approach to rest (docs/dem.md "Settling").
+  if (prep.max_drift > 0.0) {
+    const auto steps_per_period = std::llround(scene.loading.period / step.dt);
+    const double factor = std::exp(-prep.settle_damping_rate * step.dt);
+    while (true) {
+      system.advance(steps_per_period, [&] {
+        system.damp_motion(factor);
+        return true;
+      });
+      const double ux = system.right_wall().displacement, uy = system.top_wall().displacement;
+      system.advance(steps_per_period);
+      const double d1 = -(system.right_wall().displacement - ux) / system.width();
+      const double d2 = -(system.top_wall().displacement - uy) / system.height();
+      report.drift_per_period = std::max(std::abs(d2 - d1), std::abs(d1 + d2));
+      if (progress) progress("settling", system.time(), kinetic_energy_per_disk(system));
+      if (report.drift_per_period < prep.max_drift) break;
+      if (system.time() > prep.max_time)
+        throw Error(fmt::format(
+            "{}: preparation did not settle within preparation.max_time = {:g}: the strain "
+            "still drifts by {:.3g} per loading period, wanted below preparation.max_drift = "
+            "{:.3g}; raise preparation.max_time, or preparation.settle_damping_rate (now {:g})",
+            scene.source, prep.max_time, report.drift_per_period, prep.max_drift,
+            prep.settle_damping_rate));
+    }
+  }
   const auto s = system.internal_stress();
   report.time = system.time();
   report.steps = static_cast<std::int64_t>(std::llround(system.time() / step.dt));
@@ -277,6 +306,7 @@ void save_packing(const std::string& path, const Packing& packing, const Scene& 
                                     {"packing_fraction", report.packing_fraction},
                                     {"coordination_number", report.coordination_number},
                                     {"preparation_time", report.time},
+                                    {"drift_per_period", report.drift_per_period},
                                     {"length_unit", L}});
   out.commit();
 }
@@ -319,6 +349,8 @@ Packing load_packing(const std::string& path, const Scene& scene) {
   k.report.packing_fraction = in.read_double_attribute("/packing", "packing_fraction");
   k.report.coordination_number = in.read_double_attribute("/packing", "coordination_number");
   k.report.time = in.read_double_attribute("/packing", "preparation_time");
+  if (in.has_attribute("/packing", "drift_per_period"))
+    k.report.drift_per_period = in.read_double_attribute("/packing", "drift_per_period");
   k.report.source = path;
   return k;
 }

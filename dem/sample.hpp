@@ -9,8 +9,12 @@
 /// order. The central field and the walls at P0 then compact the sample:
 ///   g(t) = g0 for t < t0; g0 + ½ (g_f − g0)(1 + cos(100 π t / t0)) for t0 ≤ t < 2 t0;
 ///   g0 after 2 t0 until the disks are at rest; then the field is switched off and the
-///   sample relaxes at σ_1 = σ_2 = P0 until the internal stress equals P0.
+///   sample relaxes at σ_1 = σ_2 = P0 until the internal stress equals P0;
+///   if preparation.max_drift > 0 it then settles: one loading period under a background
+///   damping (velocities × exp(−ν dt) after every step), one period without it to measure
+///   the strain drift, repeated until that drift is below max_drift.
 
+#include <cmath>
 #include <functional>
 #include <optional>
 #include <string>
@@ -42,6 +46,9 @@ struct PreparationReport {
   double coordination_number = 0.0;
   double stress_xx = 0.0, stress_yy = 0.0;  ///< internal stress at the end [stress]
   double kinetic_energy = 0.0;
+  /// Largest of |Δγ| and |Δε_v| over one loading period at P0 at the end of preparation
+  /// (measured without the settling damping); NaN if not measured [1 per period].
+  double drift_per_period = NAN;
   std::string source;  ///< "prepared" or the packing file it was loaded from
 };
 

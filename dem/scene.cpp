@@ -222,6 +222,8 @@ void for_each_key(S& s, Visitor&& visit) {
   visit(Key{"preparation", "rest_kinetic_energy"}, p.rest_kinetic_energy, above(0));
   visit(Key{"preparation", "stress_tolerance"}, p.stress_tolerance, above_up_to(0, 1));
   visit(Key{"preparation", "max_time"}, p.max_time, above(0, Dim::time));
+  visit(Key{"preparation", "max_drift"}, p.max_drift, closed(0, 1));
+  visit(Key{"preparation", "settle_damping_rate"}, p.settle_damping_rate, above(0, Dim::rate));
 
   auto& l = s.loading;
   visit(Key{"loading", "p0"}, l.p0, above(0, Dim::stress));

@@ -62,6 +62,11 @@ struct PreparationSpec {
   double rest_kinetic_energy = 1e-8;       ///< "at rest": KE per disk / (P0 λ²) below this
   double stress_tolerance = 1e-3;          ///< equilibrium: |σ_internal − P0| / P0 below this
   double max_time = 2e6;                   ///< give up preparation after this time [time]
+  /// Settling (docs/dem.md "Settling"): if > 0, after the relaxation the sample settles
+  /// under a background damping until its strain drifts by less than this per loading
+  /// period at P0 without it [1 per period]; 0 = no settling phase.
+  double max_drift = 0.0;
+  double settle_damping_rate = 0.05;  ///< ν of the background damping while settling [1/time]
 };
 
 /// Cyclic loading (MODEL.md §2.4).

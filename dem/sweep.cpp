@@ -17,15 +17,25 @@ std::vector<SweepRun> run_sweep(
     const std::string& folder, int jobs, bool csv,
     const std::function<void(std::size_t, const CycleProgress&)>& progress,
     const std::atomic<bool>* interrupt) {
+  return run_sweep(scene, {SweepSample{scene.grains.seed, &packing, folder}}, amplitudes, jobs, csv,
+                   progress, interrupt);
+}
+
+std::vector<SweepRun> run_sweep(
+    const Scene& scene, const std::vector<SweepSample>& samples,
+    const std::vector<double>& amplitudes, int jobs, bool csv,
+    const std::function<void(std::size_t, const CycleProgress&)>& progress,
+    const std::atomic<bool>* interrupt) {
   require(!amplitudes.empty(), "dem sweep: no amplitudes given");
+  require(!samples.empty(), "dem sweep: no sample given");
   for (std::size_t a = 0; a < amplitudes.size(); ++a)
     for (std::size_t b = a + 1; b < amplitudes.size(); ++b)
       require(fmt::format("{:.6g}", amplitudes[a]) != fmt::format("{:.6g}", amplitudes[b]),
               fmt::format("dem sweep: amplitudes {} and {} are the same to 6 digits (they "
                           "would write the same file); give distinct values",
                           amplitudes[a], amplitudes[b]));
-  std::filesystem::create_directories(folder);
-  std::vector<SweepRun> runs(amplitudes.size());
+  for (const SweepSample& sample : samples) std::filesystem::create_directories(sample.folder);
+  std::vector<SweepRun> runs(samples.size() * amplitudes.size());
   std::atomic<std::size_t> next{0};
   std::exception_ptr first_error;
   std::mutex error_mutex;
@@ -34,20 +44,24 @@ std::vector<SweepRun> run_sweep(
   auto worker = [&]() {
     for (std::size_t k = next++; k < runs.size(); k = next++) {
       if (interrupt && interrupt->load()) break;  // do not start new runs after Ctrl-C
+      const SweepSample& sample = samples[k / amplitudes.size()];
+      const double amplitude = amplitudes[k % amplitudes.size()];
       try {
         Scene s = scene;
-        s.loading.amplitude = amplitudes[k];
+        s.grains.seed = sample.seed;
+        s.loading.amplitude = amplitude;
         s.integration.threads = 1;
         validate(s);
-        System system = system_from_packing(s, packing);
+        System system = system_from_packing(s, *sample.packing);
         RunOptions options;
         options.interrupt = interrupt;
         if (progress) options.progress = [&, k](const CycleProgress& p) { progress(k, p); };
-        runs[k].amplitude = amplitudes[k];
+        runs[k].seed = sample.seed;
+        runs[k].amplitude = amplitude;
         runs[k].result = run_cyclic_test(system, s, options);
-        runs[k].result.preparation = packing.report;
+        runs[k].result.preparation = sample.packing->report;
         runs[k].output =
-            (std::filesystem::path(folder) / fmt::format("dem_amp_{:.6g}.h5", amplitudes[k]))
+            (std::filesystem::path(sample.folder) / fmt::format("dem_amp_{:.6g}.h5", amplitude))
                 .string();
         std::lock_guard lock(write_mutex);
         write_run(runs[k].output, s, runs[k].result);
@@ -67,7 +81,8 @@ std::vector<SweepRun> run_sweep(
 }
 
 Table sweep_summary(const std::vector<SweepRun>& runs) {
-  Table t("sweep", "one row per load amplitude of a DEM sweep");
+  Table t("sweep", "one row per run of a DEM sweep (sample seed and load amplitude)");
+  t.add_column("seed", "1", "grains.seed of the sample");
   t.add_column("amplitude", "1", "relative load amplitude Delta sigma");
   t.add_column("cycles_done", "1", "cycles completed");
   t.add_column("gamma_final", "1", "permanent deviatoric strain after the last cycle");
@@ -77,6 +92,7 @@ Table sweep_summary(const std::vector<SweepRun>& runs) {
   t.add_column("sliding_fraction_max", "1", "max n_s over all cycles");
   t.add_column("complete", "1", "1 if all cycles ran");
   t.add_column("collapsed", "1", "1 if stopped as incremental collapse");
+  t.add_column("quasi_static", "1", "1 if the loops pass the quasi-static criterion");
   for (const SweepRun& r : runs) {
     const Table& c = r.result.cycles;
     const std::size_t n = c.rows();
@@ -91,8 +107,10 @@ Table sweep_summary(const std::vector<SweepRun>& runs) {
       rate /= static_cast<double>(n - from);
       for (double v : c.values("sliding_fraction_max")) ns = std::max(ns, v);
     }
-    t.append_row({r.amplitude, static_cast<double>(r.result.cycles_done), gamma, rate, epsv, lambda,
-                  ns, r.result.complete ? 1.0 : 0.0, r.result.collapsed ? 1.0 : 0.0});
+    t.append_row({static_cast<double>(r.seed), r.amplitude,
+                  static_cast<double>(r.result.cycles_done), gamma, rate, epsv, lambda, ns,
+                  r.result.complete ? 1.0 : 0.0, r.result.collapsed ? 1.0 : 0.0,
+                  r.result.quasi_static.quasi_static ? 1.0 : 0.0});
   }
   return t;
 }

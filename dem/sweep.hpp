@@ -13,10 +13,27 @@ namespace shakedown::dem {
 
 /// One amplitude of a sweep.
 struct SweepRun {
+  std::uint64_t seed = 0;  ///< grains.seed of the sample it ran on
   double amplitude = 0.0;
   std::string output;  ///< HDF5 file written
   RunResult result;
 };
+
+/// One prepared sample of an ensemble sweep and the folder its runs are written to.
+struct SweepSample {
+  std::uint64_t seed = 0;
+  const Packing* packing = nullptr;
+  std::string folder;
+};
+
+/// Runs every amplitude on every sample, `jobs` runs at a time from one shared queue (each
+/// run with one thread), writing `<sample folder>/dem_amp_<Δσ>.h5` (and CSV if `csv`).
+/// Runs are in sample-major order; `progress` gets the run's index in that order.
+std::vector<SweepRun> run_sweep(
+    const Scene& scene, const std::vector<SweepSample>& samples,
+    const std::vector<double>& amplitudes, int jobs, bool csv,
+    const std::function<void(std::size_t, const CycleProgress&)>& progress = {},
+    const std::atomic<bool>* interrupt = nullptr);
 
 /// Runs `scene` at each amplitude from `packing`, `jobs` runs at a time (each run with
 /// one thread), writing `<folder>/dem_amp_<Δσ>.h5` (and CSV if `csv`). `progress` is
@@ -27,8 +44,8 @@ std::vector<SweepRun> run_sweep(
     const std::function<void(std::size_t, const CycleProgress&)>& progress = {},
     const std::atomic<bool>* interrupt = nullptr);
 
-/// One row per amplitude: final γ, mean ratcheting rate over the last quarter of the
-/// cycles, final Λ, max n_s, status flags.
+/// One row per run: seed, amplitude, final γ, mean ratcheting rate over the last quarter
+/// of the cycles, final Λ, max n_s, status flags, quasi-static verdict.
 Table sweep_summary(const std::vector<SweepRun>& runs);
 
 }  // namespace shakedown::dem

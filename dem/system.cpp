@@ -156,6 +156,13 @@ void System::set_reference() {
   top_.displacement = 0.0;
 }
 
+void System::damp_motion(double factor) {
+  for (auto* v : {&p_.vx, &p_.vy, &p_.w})
+    for (double& value : *v) value *= factor;
+  right_.v *= factor;
+  top_.v *= factor;
+}
+
 void System::restore_springs(const std::vector<std::int64_t>& first,
                              const std::vector<std::int64_t>& second,
                              const std::vector<std::int64_t>& touching,

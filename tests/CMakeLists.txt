@@ -14,6 +14,7 @@ shakedown_add_test(test_scene SOURCES test_scene.cpp LIBS shakedown::dem)
 shakedown_add_test(test_contact_law SOURCES test_contact_law.cpp LIBS shakedown::dem)
 shakedown_add_test(test_dem_physics SOURCES test_dem_physics.cpp LIBS shakedown::dem)
 shakedown_add_test(test_dem_run SOURCES test_dem_run.cpp LIBS shakedown::dem)
+shakedown_add_test(test_dem_quasi_static SOURCES test_dem_quasi_static.cpp LIBS shakedown::dem)
 # test_dem_run runs the shakedown program.
 add_dependencies(test_dem_run shakedown)
 shakedown_add_test(test_plasticity_model SOURCES test_plasticity_model.cpp LIBS shakedown::plasticity)

@@ -1,0 +1,98 @@
+#include "calibration/ensemble.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "calibration/regimes.hpp"
+
+namespace shakedown::calibration {
+
+namespace {
+
+struct Moments {
+  double sum = 0.0, sum2 = 0.0;
+  int n = 0;
+  void add(double v) {
+    if (!std::isfinite(v)) return;
+    sum += v;
+    sum2 += v * v;
+    ++n;
+  }
+  [[nodiscard]] double mean() const { return n > 0 ? sum / n : NAN; }
+  [[nodiscard]] double spread() const {
+    if (n < 2) return NAN;
+    const double m = mean();
+    return std::sqrt(std::max(0.0, (sum2 - n * m * m) / (n - 1)));
+  }
+};
+
+}  // namespace
+
+RunMeasures run_measures(const Table& c) {
+  RunMeasures m;
+  const std::size_t n = c.rows();
+  if (n == 0) return {NAN, NAN, NAN, NAN};
+  m.gamma_final = c.values("gamma").back();
+  const std::size_t from = n - std::max<std::size_t>(1, n / 4);
+  std::vector<double> lambdas;
+  for (std::size_t k = from; k < n; ++k) {
+    m.rate_late += c.values("dgamma_dN")[k];
+    if (std::isfinite(c.values("Lambda")[k])) lambdas.push_back(c.values("Lambda")[k]);
+  }
+  m.rate_late /= static_cast<double>(n - from);
+  if (lambdas.empty()) {
+    m.lambda_late = NAN;
+  } else {
+    std::sort(lambdas.begin(), lambdas.end());
+    const std::size_t mid = lambdas.size() / 2;
+    m.lambda_late = lambdas.size() % 2 ? lambdas[mid] : 0.5 * (lambdas[mid - 1] + lambdas[mid]);
+  }
+  for (double v : c.values("sliding_fraction_max")) m.sliding_max = std::max(m.sliding_max, v);
+  return m;
+}
+
+Table ensemble_summary(const std::vector<DemRun>& runs) {
+  struct Group {
+    Moments gamma, rate, lambda, sliding;
+    int samples = 0, quasi_static = 0;
+    int regimes[4] = {0, 0, 0, 0};
+  };
+  std::map<double, Group> groups;
+  for (const DemRun& run : runs) {
+    Group& g = groups[run.amplitude];
+    const RunMeasures m = run_measures(run.cycle_table);
+    g.gamma.add(m.gamma_final);
+    g.rate.add(m.rate_late);
+    g.lambda.add(m.lambda_late);
+    g.sliding.add(m.sliding_max);
+    ++g.samples;
+    g.quasi_static += run.quasi_static ? 1 : 0;
+    if (run.cycles > 0) ++g.regimes[static_cast<int>(classify_dem_run(run).regime)];
+  }
+  Table t("ensemble", "DEM runs of several samples (seeds) per amplitude: mean and spread");
+  t.add_column("amplitude", "1", "relative load amplitude Delta sigma");
+  t.add_column("samples", "1", "runs (seeds) at this amplitude");
+  t.add_column("gamma_final_mean", "1", "mean permanent deviatoric strain after the last cycle");
+  t.add_column("gamma_final_std", "1", "its sample standard deviation over the seeds");
+  t.add_column("rate_late_mean", "1", "mean of dgamma/dN averaged over the last quarter");
+  t.add_column("rate_late_std", "1", "its sample standard deviation");
+  t.add_column("Lambda_late_mean", "1", "mean of the median Lambda_N over the last quarter");
+  t.add_column("Lambda_late_std", "1", "its sample standard deviation");
+  t.add_column("sliding_max_mean", "1", "mean of the largest n_s over all cycles");
+  t.add_column("sliding_max_std", "1", "its sample standard deviation");
+  t.add_column("quasi_static_runs", "1", "runs that pass the quasi-static criterion");
+  t.add_column("viscous_shakedown", "1", "runs classified viscous shakedown");
+  t.add_column("plastic_shakedown", "1", "runs classified plastic shakedown");
+  t.add_column("ratcheting", "1", "runs classified ratcheting");
+  t.add_column("incremental_collapse", "1", "runs classified incremental collapse");
+  for (const auto& [amplitude, g] : groups)
+    t.append_row({amplitude, static_cast<double>(g.samples), g.gamma.mean(), g.gamma.spread(),
+                  g.rate.mean(), g.rate.spread(), g.lambda.mean(), g.lambda.spread(),
+                  g.sliding.mean(), g.sliding.spread(), static_cast<double>(g.quasi_static),
+                  static_cast<double>(g.regimes[0]), static_cast<double>(g.regimes[1]),
+                  static_cast<double>(g.regimes[2]), static_cast<double>(g.regimes[3])});
+  return t;
+}
+
+}  // namespace shakedown::calibration

@@ -1,0 +1,120 @@
+#include "dem/quasi_static.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+namespace shakedown::dem {
+
+CycleDiagnostics::CycleDiagnostics(std::int64_t steps_per_cycle, double mean_diameter,
+                                   double density)
+    : steps_per_cycle_(steps_per_cycle), diameter_(mean_diameter), density_(density) {
+  gamma_.reserve(static_cast<std::size_t>(steps_per_cycle) + 1);
+}
+
+void CycleDiagnostics::start_cycle(double time, double gamma) {
+  gamma_.clear();
+  gamma_.push_back(gamma);
+  last_time_ = time;
+  last_gamma_ = gamma;
+  ratio_max_ = 0.0;
+  inertial_max_ = 0.0;
+}
+
+void CycleDiagnostics::add_step(double gamma) {
+  gamma_.push_back(gamma);
+}
+
+void CycleDiagnostics::add_sample(double time, double gamma, double p, double kinetic,
+                                  double elastic) {
+  if (elastic > 0.0) ratio_max_ = std::max(ratio_max_, kinetic / elastic);
+  const double dt = time - last_time_;
+  if (dt > 0.0 && p > 0.0) {
+    const double rate = std::abs(gamma - last_gamma_) / dt;
+    inertial_max_ = std::max(inertial_max_, rate * diameter_ * std::sqrt(density_ / p));
+  }
+  last_time_ = time;
+  last_gamma_ = gamma;
+}
+
+std::vector<double> CycleDiagnostics::finish() const {
+  // Peak of γ minus the chord between the cycle's end values, placed between steps by a
+  // parabola through the largest value and its two neighbours. A fit over a wider window
+  // would be biased: a hysteretic loop is flatter after the peak (elastic unloading) than
+  // before it (plastic loading), so a rate-independent loop would show a lag.
+  const std::size_t n = gamma_.size() - 1;
+  if (n < 2 || static_cast<std::int64_t>(n) != steps_per_cycle_)
+    return {NAN, ratio_max_, inertial_max_};
+  const double g0 = gamma_.front(), slope = (gamma_.back() - g0) / static_cast<double>(n);
+  auto detrended = [&](std::size_t k) { return gamma_[k] - g0 - slope * static_cast<double>(k); };
+  std::size_t best = 0;
+  double best_value = detrended(0);
+  for (std::size_t k = 1; k <= n; ++k)
+    if (const double v = detrended(k); v > best_value) {
+      best_value = v;
+      best = k;
+    }
+  double position = static_cast<double>(best);
+  if (best > 0 && best < n) {
+    const double a = detrended(best - 1), c = detrended(best + 1);
+    const double curvature = a - 2.0 * best_value + c;
+    if (curvature < 0.0) position += 0.5 * (a - c) / curvature;
+  }
+  return {position / static_cast<double>(n) - 0.5, ratio_max_, inertial_max_};
+}
+
+void CycleDiagnostics::add_columns(Table& c) {
+  c.add_column("phase_lag", "1",
+               "time of the largest detrended gamma minus time of the largest q, over the "
+               "period (0 = rate-independent; > 0: the strain lags the load)");
+  c.add_column("kinetic_elastic_ratio_max", "1",
+               "max over the history samples of kinetic energy / stored elastic energy");
+  c.add_column("inertial_number_max", "1",
+               "max over the history samples of |dgamma/dt| d sqrt(rho/p), d mean diameter");
+}
+
+namespace {
+
+double median(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return NAN;
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
+  double m = v[mid];
+  if (v.size() % 2 == 0) m = 0.5 * (m + *std::max_element(v.begin(), v.begin() + mid));
+  return m;
+}
+
+}  // namespace
+
+QuasiStaticVerdict judge_quasi_static(const Table& cycles, const QuasiStaticCriterion& criterion) {
+  QuasiStaticVerdict v;
+  const std::size_t n = cycles.rows();
+  const std::size_t from = n >= 3 ? 1 : 0;
+  std::vector<double> lag, inertial, ratio;
+  for (std::size_t k = from; k < n; ++k) {
+    lag.push_back(std::abs(cycles.values("phase_lag")[k]));
+    inertial.push_back(cycles.values("inertial_number_max")[k]);
+    ratio.push_back(cycles.values("kinetic_elastic_ratio_max")[k]);
+  }
+  v.cycles_judged = static_cast<int>(n - from);
+  v.median_phase_lag = median(lag);
+  v.median_inertial_number = median(inertial);
+  v.median_kinetic_ratio = median(ratio);
+  // NaN medians (no cycle) do not flag a run: there is nothing to judge.
+  const bool lag_bad = v.median_phase_lag > criterion.max_phase_lag;
+  const bool inertial_bad = v.median_inertial_number > criterion.max_inertial_number;
+  v.quasi_static = !(lag_bad || inertial_bad);
+  v.summary = fmt::format(
+      "{}: median over {} cycles of |phase lag| {:.3g} (limit {:.3g}), inertial number "
+      "{:.3g} (limit {:.3g}), kinetic/elastic energy {:.3g}",
+      n == 0           ? "not judged (no cycle)"
+      : v.quasi_static ? "quasi-static"
+                       : "rate-dependent",
+      v.cycles_judged, v.median_phase_lag, criterion.max_phase_lag, v.median_inertial_number,
+      criterion.max_inertial_number, v.median_kinetic_ratio);
+  return v;
+}
+
+}  // namespace shakedown::dem
