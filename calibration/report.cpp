@@ -1,6 +1,7 @@
 #include "calibration/report.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
@@ -676,6 +677,26 @@ Document build_document(const ReportInput& in, Plotter& plotter) {
                                 num(in.runs.front().p0), stress_unit_of(in),
                                 num(in.runs.front().period), in.runs.front().time_unit));
     doc.table({"file", "Δσ", "role", "cycles", "complete", "collapsed", "status"}, rows);
+    // Collapsed runs end in flow, which is dynamic by nature: they are named apart.
+    std::vector<std::string> dynamic;
+    int collapsed = 0;
+    for (const DemRun& run : in.runs) {
+      if (run.collapsed) ++collapsed;
+      if (!run.quasi_static && !run.collapsed)
+        dynamic.push_back(fmt::format("{} ({})", base_name(run.file), run.quasi_static_summary));
+    }
+    const std::string flow =
+        collapsed > 0
+            ? fmt::format(" {} collapsed run(s) end in flow and are not judged.", collapsed)
+            : std::string();
+    doc.paragraph(
+        dynamic.empty()
+            ? "Quasi-static: every DEM run that did not collapse passes the quasi-static "
+              "criterion (median phase lag and inertial number below their limits)." +
+                  flow
+            : fmt::format("Rate-dependent DEM loops: {} of {} runs fail the quasi-static "
+                          "criterion, so a rate-independent model cannot follow them: {}.{}",
+                          dynamic.size(), in.runs.size(), fmt::join(dynamic, "; "), flow));
   }
   if (in.fit) parameters_section(in, doc);
   misfit_section(in, all, doc);
@@ -779,6 +800,7 @@ std::string report_json(const ReportInput& in) {
            {"p0", jnum(run.p0)},         {"period", jnum(run.period)},
            {"cycles", run.cycles},       {"complete", run.complete},
            {"collapsed", run.collapsed}, {"status", run.status},
+           {"quasi_static", run.quasi_static}, {"quasi_static_summary", run.quasi_static_summary},
            {"role", role_of(in, c)}};
     if (c) {
       json by = json::object();

@@ -96,7 +96,7 @@ std::string progress_line(const dem::CycleProgress& p) {
 void report_result(const dem::RunResult& r, const std::string& path) {
   std::fprintf(stderr, "shakedown dem: %s after %d cycles in %s; wrote %s\n", r.status.c_str(),
                r.cycles_done, format_duration(r.wall_seconds).c_str(), path.c_str());
-  if (!r.quasi_static.quasi_static)
+  if (!r.quasi_static.quasi_static && !r.collapsed)  // a collapse ends in flow: dynamic anyway
     std::fprintf(stderr,
                  "shakedown dem: warning: the loops of %s are rate-dependent (%s); a longer "
                  "loading.period makes them quasi-static (`shakedown dem converge` finds one)\n",

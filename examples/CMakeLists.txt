@@ -6,7 +6,14 @@ add_test(NAME example_quick_biaxial
 add_test(NAME example_paper_biaxial_short
          COMMAND shakedown dem run ${CMAKE_CURRENT_SOURCE_DIR}/paper_biaxial.toml
                  --set loading.cycles=2 -o ${PROJECT_BINARY_DIR}/example_paper_biaxial.h5 -q)
-set_tests_properties(example_quick_biaxial example_paper_biaxial_short PROPERTIES TIMEOUT 900)
+add_test(NAME example_quick_quasistatic
+         COMMAND shakedown dem run ${CMAKE_CURRENT_SOURCE_DIR}/quick_quasistatic.toml
+                 -o ${PROJECT_BINARY_DIR}/example_quick_quasistatic.h5 --csv -q)
+add_test(NAME example_quasistatic_biaxial_short
+         COMMAND shakedown dem run ${CMAKE_CURRENT_SOURCE_DIR}/quasistatic_biaxial.toml
+                 --set loading.cycles=1 -o ${PROJECT_BINARY_DIR}/example_quasistatic_biaxial.h5 -q)
+set_tests_properties(example_quick_biaxial example_paper_biaxial_short example_quick_quasistatic
+                     example_quasistatic_biaxial_short PROPERTIES TIMEOUT 900)
 
 # The nested-surface model: 50 cycles of the DEM path, and the accuracy study's quick form.
 add_test(NAME example_model_run

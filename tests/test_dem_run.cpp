@@ -73,6 +73,24 @@ int run_command(const std::string& command, std::string* output = nullptr) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+/// Reads a CSV written by io::write_csv ("name [unit]" headers) back into a Table.
+Table read_csv_table(const fs::path& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  Table t("csv");
+  std::stringstream header(line);
+  for (std::string cell; std::getline(header, cell, ',');)
+    t.add_column(cell.substr(0, cell.find(" [")), "", "");
+  while (std::getline(in, line)) {
+    std::vector<double> row;
+    std::stringstream cells(line);
+    for (std::string cell; std::getline(cells, cell, ',');) row.push_back(std::stod(cell));
+    t.append_row(row);
+  }
+  return t;
+}
+
 void write_file(const fs::path& path, const std::string& text) {
   std::ofstream(path) << text;
 }
@@ -373,4 +391,50 @@ TEST(DemCli, RunWritesOutputAndCsvAndNoPartialFile) {
   std::string header;
   std::getline(csv, header);
   EXPECT_EQ(header.substr(0, 15), "t [t_s],sigma1 ");
+}
+
+// An ensemble: one sample per seed (different samples, so different strains), every
+// amplitude on each, the ensemble table with two samples per amplitude and a spread; and
+// bad seed lists are input errors (exit 2) that write nothing.
+TEST(DemCli, SweepWithSeedsWritesOneSamplePerSeedAndTheEnsemble) {
+  const fs::path scene = scratch() / "seeds.toml";
+  write_file(scene,
+             "[grains]\ncount = 30\n[loading]\ncycles = 2\n[output]\nsamples_per_cycle = 10\n");
+  const fs::path out = scratch() / "seeds_sweep";
+  std::string log;
+  ASSERT_EQ(run_command(shakedown_binary() + " dem sweep " + scene.string() +
+                            " --amplitudes 0.05,0.1 --seeds 4-5 -q -o " + out.string(),
+                        &log),
+            0)
+      << log;
+  for (const char* seed : {"seed_4", "seed_5"}) {
+    EXPECT_TRUE(fs::exists(out / seed / "packing.h5")) << seed;
+    EXPECT_TRUE(fs::exists(out / seed / "dem_amp_0.1.h5")) << seed;
+  }
+  const Table summary = read_csv_table(out / "sweep_summary.csv");
+  ASSERT_EQ(summary.rows(), 4u);
+  EXPECT_EQ(summary.values("seed"), (std::vector<double>{4, 4, 5, 5}));
+  EXPECT_NE(summary.values("gamma_final")[1], summary.values("gamma_final")[3]);
+  const Table ensemble = read_csv_table(out / "sweep_ensemble.csv");
+  ASSERT_EQ(ensemble.rows(), 2u);
+  EXPECT_EQ(ensemble.values("samples"), (std::vector<double>{2, 2}));
+  const double mean = ensemble.values("gamma_final_mean")[1];
+  EXPECT_NEAR(mean, 0.5 * (summary.values("gamma_final")[1] + summary.values("gamma_final")[3]),
+              1e-15);
+  EXPECT_GT(ensemble.values("gamma_final_std")[1], 0.0);
+  double regimes = 0;
+  for (const char* r : {"viscous_shakedown", "plastic_shakedown", "ratcheting",
+                        "incremental_collapse"})
+    regimes += ensemble.values(r)[1];
+  EXPECT_EQ(regimes, 2.0);
+  for (const char* bad : {"5-4", "x", "1,1", "-3"}) {
+    const fs::path none = scratch() / "seeds_bad";
+    EXPECT_EQ(run_command(shakedown_binary() + " dem sweep " + scene.string() +
+                              " --amplitudes 0.1 --seeds " + bad + " -q -o " + none.string(),
+                          &log),
+              2)
+        << bad << ": " << log;
+    EXPECT_NE(log.find("--seeds"), std::string::npos) << log;
+    EXPECT_FALSE(fs::exists(none)) << bad;
+  }
 }

@@ -23,7 +23,7 @@ for amplitude in $amplitudes; do
   mkdir -p "$out"
   /usr/bin/time -f "wall %e s" "$S" dem converge examples/paper_biaxial.toml \
     --amplitude "$amplitude" --cycles 15 --max-doublings 6 --time-step-factors 0.05 \
-    -o "$out/runs" -q 2>&1 | tee "$out/study.log"
+    -o "$out/runs" -q 2>&1 | tee "$out/study.log" || true  # exit 1: not converged (a result)
   mv "$out/runs/converge.csv" "$out/runs/converge.svg" "$out/runs/converge.svg.gp" "$out/"
   rm -rf "$out/runs"  # the run files are large; the table holds the figures
 done

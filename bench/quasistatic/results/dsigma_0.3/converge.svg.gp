@@ -1,0 +1,33 @@
+# Δσ = 0.3: measures after 15 cycles against the loading period -- run with: gnuplot converge.svg.gp (writes converge.svg.partial)
+set terminal svg size 800,560 dynamic enhanced font 'Helvetica,14' background rgb 'white'
+set output "bench/quasistatic/results/dsigma_0.3/runs/converge.svg.partial"
+set encoding utf8
+set key below box
+set grid
+set title "Δσ = 0.3: measures after 15 cycles against the loading period" noenhanced
+set xlabel "loading period t0 [t_s]" noenhanced offset 0,0.6
+set ylabel "value / value at the longest period [1]" noenhanced
+set logscale x
+set format x '10^{%L}'
+$d0 << EOD
+1000 3.471547335
+2000 1.161977156
+4000 1.018227579
+8000 1
+EOD
+$d1 << EOD
+1000 4.966372964
+2000 1.549296749
+4000 1.034221539
+8000 1
+EOD
+$d2 << EOD
+1000 2.332709933
+2000 1.307160168
+4000 1.032299265
+8000 1
+EOD
+plot $d0 using 1:2 with linespoints lw 2 title "gamma_K" noenhanced, \
+     $d1 using 1:2 with linespoints lw 2 title "Lambda (median of the last third)" noenhanced, \
+     $d2 using 1:2 with linespoints lw 2 title "resilient strain (median of the last third)" noenhanced
+unset output
