@@ -796,11 +796,16 @@ std::string report_json(const ReportInput& in) {
   json runs = json::array();
   for (const DemRun& run : in.runs) {
     const RunComparison* c = comparison_for(all, run);
-    json r{{"file", run.file},           {"amplitude", jnum(run.amplitude)},
-           {"p0", jnum(run.p0)},         {"period", jnum(run.period)},
-           {"cycles", run.cycles},       {"complete", run.complete},
-           {"collapsed", run.collapsed}, {"status", run.status},
-           {"quasi_static", run.quasi_static}, {"quasi_static_summary", run.quasi_static_summary},
+    json r{{"file", run.file},
+           {"amplitude", jnum(run.amplitude)},
+           {"p0", jnum(run.p0)},
+           {"period", jnum(run.period)},
+           {"cycles", run.cycles},
+           {"complete", run.complete},
+           {"collapsed", run.collapsed},
+           {"status", run.status},
+           {"quasi_static", run.quasi_static},
+           {"quasi_static_summary", run.quasi_static_summary},
            {"role", role_of(in, c)}};
     if (c) {
       json by = json::object();

@@ -423,8 +423,8 @@ TEST(DemCli, SweepWithSeedsWritesOneSamplePerSeedAndTheEnsemble) {
               1e-15);
   EXPECT_GT(ensemble.values("gamma_final_std")[1], 0.0);
   double regimes = 0;
-  for (const char* r : {"viscous_shakedown", "plastic_shakedown", "ratcheting",
-                        "incremental_collapse"})
+  for (const char* r :
+       {"viscous_shakedown", "plastic_shakedown", "ratcheting", "incremental_collapse"})
     regimes += ensemble.values(r)[1];
   EXPECT_EQ(regimes, 2.0);
   for (const char* bad : {"5-4", "x", "1,1", "-3"}) {
