@@ -4,24 +4,13 @@
 
 #include <cmath>
 
+#include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 
 namespace shakedown::calibration {
 
 namespace {
-
-const char* const kCycleColumns[] = {"cycle",
-                                     "gamma",
-                                     "dgamma_dN",
-                                     "eps_v",
-                                     "resilient_strain",
-                                     "loop_dissipation",
-                                     "loop_dissipation_total",
-                                     "loading_work",
-                                     "Lambda",
-                                     "sliding_fraction_max"};
-const char* const kHistoryColumns[] = {"t", "q", "gamma", "eps_v"};
 
 bool same(double a, double b) {
   return std::abs(a - b) <= 1e-12 * std::max(std::abs(a), std::abs(b));
@@ -33,38 +22,29 @@ DemRun load_dem_run(const std::string& file) {
   DemRun run;
   run.file = file;
   io::H5Reader in(file);
-  for (const char* object : {"/meta", "/meta/scene", "/cycles", "/history"})
+  const run_file::DemRunMeta meta = run_file::read_dem_run_meta(in);
+  for (const char* object : {run_file::kCycles, run_file::kHistory})
     if (!in.has(object))
       throw Error(
           fmt::format("{}: {} is missing: not a shakedown DEM run file (written by "
                       "`shakedown dem run` or `dem sweep`)",
                       file, object));
-  const std::string sign = in.read_string_attribute("/meta", "sign_convention");
-  if (sign.find("compression positive") == std::string::npos)
-    throw Error(
-        fmt::format("{}: /meta sign_convention = \"{}\": calibration needs the "
-                    "compression-positive convention of dem/",
-                    file, sign));
-  run.stress_unit = in.read_string_attribute("/meta", "stress_unit");
-  run.time_unit = in.read_string_attribute("/meta", "time_unit");
-  run.complete = in.read_int_attribute("/meta", "complete") != 0;
-  run.collapsed = in.read_int_attribute("/meta", "collapsed") != 0;
-  run.status = in.read_string_attribute("/meta", "status");
-  if (in.has_attribute("/meta", "quasi_static")) {
-    run.quasi_static = in.read_int_attribute("/meta", "quasi_static") != 0;
-    run.quasi_static_summary = in.read_string_attribute("/meta", "quasi_static_summary");
-  } else {
-    run.quasi_static_summary = "not judged (file without the quasi-static criterion)";
-  }
-  // The applied path, rebuilt from the scene and checked against the history.
+  run.stress_unit = meta.stress_unit;
+  run.time_unit = meta.time_unit;
+  run.complete = meta.complete;
+  run.collapsed = meta.collapsed;
+  run.status = meta.status;
+  run.quasi_static = meta.quasi_static;
+  run.quasi_static_summary = meta.quasi_static_summary;
+  // The applied path, rebuilt from /meta and checked against the history.
   run.path = plasticity::path_from_dem_file(file, /*require_cycles=*/false);
-  run.p0 = run.path.p0;
-  run.amplitude = run.path.amplitude;
-  run.period = run.path.period;
-  run.cycles = static_cast<int>(in.read_int_attribute("/meta", "cycles_done"));
+  run.p0 = meta.p0;
+  run.amplitude = meta.amplitude;
+  run.period = meta.period;
+  run.cycles = static_cast<int>(meta.cycles_done);
 
-  run.cycle_table = in.read_table("/cycles");
-  for (const char* column : kCycleColumns)
+  run.cycle_table = in.read_table(run_file::kCycles);
+  for (const char* column : run_file::kCycleColumns)
     if (!run.cycle_table.has_column(column))
       throw Error(
           fmt::format("{}: /cycles/{} is missing (not written by this version of dem/: "
@@ -78,8 +58,8 @@ DemRun load_dem_run(const std::string& file) {
       if (!std::isfinite(run.cycle_table.values(column)[i]))
         throw Error(
             fmt::format("{}: /cycles/{} row {} (cycle {}) is not finite", file, column, i, i + 1));
-  run.history = in.read_table("/history");
-  for (const char* column : kHistoryColumns)
+  run.history = in.read_table(run_file::kHistory);
+  for (const char* column : run_file::kHistoryColumns)
     if (!run.history.has_column(column))
       throw Error(fmt::format("{}: /history/{} is missing", file, column));
   int per_cycle = 0;

@@ -25,8 +25,7 @@ struct DemRun {
   std::string status;         ///< /meta status
   int samples_per_cycle = 0;  ///< history rows per cycle (0 if no history)
   /// /meta quasi_static: the run's loops passed the quasi-static criterion
-  /// (dem/quasi_static.hpp); files written before the criterion existed count as passed
-  /// with quasi_static_summary "not judged (file without the quasi-static criterion)".
+  /// (dem/quasi_static.hpp), and the one-line summary of the verdict.
   bool quasi_static = true;
   std::string quasi_static_summary;
   /// Exactly the applied path (path_from_dem_file) over the `cycles` complete cycles; a run
@@ -36,12 +35,10 @@ struct DemRun {
   Table history;      ///< /history (empty if the file has none)
 };
 
-/// Reads and checks one DEM run: /meta attributes (stress_unit, time_unit,
-/// sign_convention "compression positive", complete, collapsed, status, cycles_done),
-/// /meta/scene, the /cycles columns the calibration compares (gamma, dgamma_dN, eps_v,
-/// resilient_strain, loop_dissipation, loop_dissipation_total, loading_work, Lambda,
-/// sliding_fraction_max) with one row per complete cycle, and /history (t, q, gamma,
-/// eps_v). Every problem is an Error naming the file and the dataset or attribute.
+/// Reads and checks one DEM run (common/dem_run_file.hpp): /meta, the /cycles columns
+/// a reader may rely on (run_file::kCycleColumns) with one row per complete cycle, and
+/// /history (run_file::kHistoryColumns). Every problem is an Error naming the file and the
+/// dataset or attribute.
 DemRun load_dem_run(const std::string& file);
 
 /// Reads several runs and checks they are comparable: same stress and time units, same

@@ -4,6 +4,7 @@ add_library(shakedown_common
   cycle_measures.cpp
   plot.cpp
   hdf5_io.cpp
+  dem_run_file.cpp
 )
 add_library(shakedown::common ALIAS shakedown_common)
 target_include_directories(shakedown_common PUBLIC ${PROJECT_SOURCE_DIR})

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "common/cycle_measures.hpp"
+#include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "common/version.hpp"
@@ -279,50 +280,52 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
 
 void write_run(const std::string& path, const Scene& scene, const RunResult& result) {
   io::H5Writer out(path);
-  out.write_attributes(
-      "/meta",
-      {{"program", std::string("shakedown ") + kVersion},
-       {"kind", std::string("dem cyclic biaxial test")},
-       {"units", scene.units == UnitSystem::si ? std::string("SI") : std::string("reduced")},
-       {"units_description",
-        scene.units == UnitSystem::si
-            ? std::string("SI: m, kg, s, Pa; 2D forces per unit thickness (N/m), energies J/m")
-            : std::string("reduced: mean radius lambda = density rho = k_n = 1; time unit "
-                          "t_s = lambda sqrt(rho/k_n); energies per unit thickness")},
-       {"stress_unit", scene.stress_unit()},
-       {"length_unit", scene.length_unit()},
-       {"time_unit", scene.time_unit()},
-       {"energy_unit", scene.energy_unit()},
-       {"sign_convention",
-        std::string("compression positive: eps1 = (Lx0-Lx)/Lx0, eps2 = (Ly0-Ly)/Ly0, "
-                    "gamma = eps2 - eps1, eps_v = eps1 + eps2, q = (sigma2 - sigma1)/2")},
-       {"complete", static_cast<std::int64_t>(result.complete)},
-       {"collapsed", static_cast<std::int64_t>(result.collapsed)},
-       {"status", result.status},
-       {"cycles_done", static_cast<std::int64_t>(result.cycles_done)},
-       {"time_step", result.time_step.dt},
-       {"time_step_factor", result.time_step.factor},
-       {"shortest_contact_period", result.time_step.shortest_period},
-       {"steps_per_cycle", result.steps_per_cycle},
-       {"wall_seconds", result.wall_seconds},
-       {"preparation_source", result.preparation.source},
-       {"initial_packing_fraction", result.preparation.packing_fraction},
-       {"initial_coordination_number", result.preparation.coordination_number},
-       {"preparation_drift_per_period", result.preparation.drift_per_period},
-       {"quasi_static", static_cast<std::int64_t>(result.quasi_static.quasi_static)},
-       {"quasi_static_summary", result.quasi_static.summary},
-       {"quasi_static_median_phase_lag", result.quasi_static.median_phase_lag},
-       {"quasi_static_median_inertial_number", result.quasi_static.median_inertial_number},
-       {"quasi_static_median_kinetic_ratio", result.quasi_static.median_kinetic_ratio},
-       {"quasi_static_max_phase_lag", QuasiStaticCriterion{}.max_phase_lag},
-       {"quasi_static_max_inertial_number", QuasiStaticCriterion{}.max_inertial_number}});
-  out.write_text("/meta", "scene", to_toml(scene), "resolved scene (all defaults filled in)");
-  out.write_table("/history", result.history);
-  out.write_table("/cycles", result.cycles);
+  run_file::DemRunMeta m;
+  m.program = std::string("shakedown ") + kVersion;
+  m.units = scene.units == UnitSystem::si ? "SI" : "reduced";
+  m.units_description =
+      scene.units == UnitSystem::si
+          ? "SI: m, kg, s, Pa; 2D forces per unit thickness (N/m), energies J/m"
+          : "reduced: mean radius lambda = density rho = k_n = 1; time unit t_s = lambda "
+            "sqrt(rho/k_n); energies per unit thickness";
+  m.stress_unit = scene.stress_unit();
+  m.length_unit = scene.length_unit();
+  m.time_unit = scene.time_unit();
+  m.energy_unit = scene.energy_unit();
+  m.p0 = scene.loading.p0;
+  m.amplitude = scene.loading.amplitude;
+  m.period = scene.loading.period;
+  m.cycles_requested = scene.loading.cycles;
+  m.samples_per_cycle = scene.output.samples_per_cycle;
+  m.complete = result.complete;
+  m.collapsed = result.collapsed;
+  m.status = result.status;
+  m.cycles_done = result.cycles_done;
+  m.wall_seconds = result.wall_seconds;
+  m.time_step = result.time_step.dt;
+  m.time_step_factor = result.time_step.factor;
+  m.shortest_contact_period = result.time_step.shortest_period;
+  m.steps_per_cycle = result.steps_per_cycle;
+  m.preparation_source = result.preparation.source;
+  m.initial_packing_fraction = result.preparation.packing_fraction;
+  m.initial_coordination_number = result.preparation.coordination_number;
+  m.preparation_drift_per_period = result.preparation.drift_per_period;
+  m.quasi_static = result.quasi_static.quasi_static;
+  m.quasi_static_summary = result.quasi_static.summary;
+  m.quasi_static_median_phase_lag = result.quasi_static.median_phase_lag;
+  m.quasi_static_median_inertial_number = result.quasi_static.median_inertial_number;
+  m.quasi_static_median_kinetic_ratio = result.quasi_static.median_kinetic_ratio;
+  m.quasi_static_max_phase_lag = QuasiStaticCriterion{}.max_phase_lag;
+  m.quasi_static_max_inertial_number = QuasiStaticCriterion{}.max_inertial_number;
+  run_file::write_dem_run_meta(out, m);
+  out.write_text(run_file::kMeta, run_file::kSceneText, to_toml(scene),
+                 "resolved scene (all defaults filled in)");
+  out.write_table(run_file::kHistory, result.history);
+  out.write_table(run_file::kCycles, result.cycles);
   if (!result.snapshots.empty()) {
     const std::string L = scene.length_unit(), T = scene.time_unit();
-    out.write_attributes("/snapshots", {{"description", std::string("state at the end of "
-                                                                    "selected cycles")}});
+    out.write_attributes(run_file::kSnapshots, {{"description", std::string("state at the end of "
+                                                                            "selected cycles")}});
     for (const Snapshot& s : result.snapshots) {
       char name[64];
       std::snprintf(name, sizeof name, "/snapshots/cycle_%06d", s.cycle);

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "plasticity/toml_input.hpp"
@@ -192,33 +193,20 @@ LoadPath cyclic_biaxial_path(double p0, double amplitude, double period, int cyc
 
 LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles) {
   io::H5Reader in(h5_path);
-  if (!in.has("/meta/scene"))
-    throw Error(fmt::format("{}: /meta/scene is missing: not a shakedown DEM run file", h5_path));
-  const std::string scene_text = in.read_text("/meta", "scene");
-  toml::table scene;
-  try {
-    scene = toml::parse(scene_text, h5_path + ":/meta/scene");
-  } catch (const toml::parse_error& e) {
-    throw Error(fmt::format("{}: /meta/scene is not valid TOML: {}", h5_path, e.description()));
-  }
-  auto number = [&](const char* key) {
-    auto v = scene["loading"][key].value<double>();
-    if (!v) throw Error(fmt::format("{}: /meta/scene has no loading.{}", h5_path, key));
-    return *v;
-  };
-  const double p0 = number("p0"), amplitude = number("amplitude"), period = number("period");
-  const auto cycles = in.read_int_attribute("/meta", "cycles_done");
+  const run_file::DemRunMeta meta = run_file::read_dem_run_meta(in);
+  const double p0 = meta.p0, amplitude = meta.amplitude, period = meta.period;
+  const auto cycles = meta.cycles_done;
   if (cycles < 1 && require_cycles)
     throw Error(
         fmt::format("{}: /meta cycles_done = {}: the run has no complete cycle", h5_path, cycles));
   LoadPath path = cyclic_biaxial_path(p0, amplitude, period,
                                       static_cast<int>(std::max<std::int64_t>(1, cycles)));
-  path.stress_unit = in.read_string_attribute("/meta", "stress_unit");
-  path.time_unit = in.read_string_attribute("/meta", "time_unit");
+  path.stress_unit = meta.stress_unit;
+  path.time_unit = meta.time_unit;
   path.description += fmt::format(" (from {})", h5_path);
 
   // The history holds the applied stresses; they must be this path.
-  const Table history = in.read_table("/history");
+  const Table history = in.read_table(run_file::kHistory);
   const auto& t = history.values("t");
   const auto& s1 = history.values("sigma1");
   const auto& s2 = history.values("sigma2");

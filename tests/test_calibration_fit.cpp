@@ -15,6 +15,7 @@
 #include <random>
 
 #include "calibration/fit.hpp"
+#include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "plasticity/integrate.hpp"
@@ -109,17 +110,19 @@ std::string write_run(const std::string& name, const std::vector<double>& truth,
   const std::string file = (scratch() / name).string();
   io::H5Writer out(file);
   const bool collapsed = r.status == plasticity::RunStatus::collapse;
-  out.write_attributes("/meta", {{"stress_unit", std::string("k_n")},
-                                 {"time_unit", std::string("t_s")},
-                                 {"sign_convention", std::string("compression positive: test")},
-                                 {"complete", std::int64_t{r.complete() ? 1 : 0}},
-                                 {"collapsed", std::int64_t{collapsed ? 1 : 0}},
-                                 {"status", std::string(collapsed ? "collapse" : "complete")},
-                                 {"cycles_done", std::int64_t{r.cycles_done}}});
-  out.write_text("/meta", "scene",
-                 fmt::format("units = \"reduced\"\n[loading]\np0 = {:.17g}\namplitude = {:.17g}\n"
-                             "period = {:.17g}\ncycles = {}\n",
-                             kP0, a, kPeriod, cycles));
+  run_file::DemRunMeta meta;
+  meta.stress_unit = "k_n";
+  meta.time_unit = "t_s";
+  meta.p0 = kP0;
+  meta.amplitude = a;
+  meta.period = kPeriod;
+  meta.cycles_requested = cycles;
+  meta.samples_per_cycle = 20;
+  meta.complete = r.complete();
+  meta.collapsed = collapsed;
+  meta.status = collapsed ? "collapse" : "complete";
+  meta.cycles_done = r.cycles_done;
+  run_file::write_dem_run_meta(out, meta);
   out.write_table("/cycles", cycles_table);
   out.write_table("/history", r.history);
   out.commit();

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "plasticity/model.hpp"
@@ -224,12 +225,15 @@ TEST(Path, DemRunFileGivesItsAppliedPath) {
   const double p0 = 6e-4, a = 0.05, t0 = 1000.0;
   auto write = [&](const fs::path& file, double perturbation) {
     io::H5Writer out(file.string());
-    out.write_attributes("/meta", {{"stress_unit", std::string("k_n")},
-                                   {"time_unit", std::string("t_s")},
-                                   {"cycles_done", std::int64_t{2}}});
-    out.write_text("/meta", "scene",
-                   "units = \"reduced\"\n[loading]\np0 = 6e-4\namplitude = 0.05\nperiod = 1000.0\n"
-                   "cycles = 5\n");
+    run_file::DemRunMeta meta;
+    meta.stress_unit = "k_n";
+    meta.time_unit = "t_s";
+    meta.p0 = p0;
+    meta.amplitude = a;
+    meta.period = t0;
+    meta.cycles_requested = 5;
+    meta.cycles_done = 2;
+    run_file::write_dem_run_meta(out, meta);
     Table h("history");
     h.add_column("t", "t_s", "");
     h.add_column("sigma1", "k_n", "");
@@ -249,6 +253,17 @@ TEST(Path, DemRunFileGivesItsAppliedPath) {
   EXPECT_DOUBLE_EQ(path.p0, p0);
   EXPECT_DOUBLE_EQ(path.amplitude, a);
   EXPECT_DOUBLE_EQ(path.period, t0);
+  // A file of shakedown < 0.2 kept the loading only in /meta/scene: named as such.
+  {
+    io::H5Writer out((scratch() / "dem_old.h5").string());
+    out.write_attributes("/meta", {{"stress_unit", std::string("k_n")},
+                                   {"sign_convention", std::string("compression positive")},
+                                   {"cycles_done", std::int64_t{2}}});
+    out.commit();
+  }
+  const std::string old =
+      error_of([&] { path_from_dem_file((scratch() / "dem_old.h5").string()); });
+  EXPECT_NE(old.find("before 0.2"), std::string::npos) << old;
   write(scratch() / "dem_bad.h5", 1e-8);  // 1.7e-5 P0 off at row 17
   const std::string e = error_of([&] { path_from_dem_file((scratch() / "dem_bad.h5").string()); });
   EXPECT_NE(e.find("row 17"), std::string::npos) << e;

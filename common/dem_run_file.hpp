@@ -1,0 +1,92 @@
+#pragma once
+/// @file
+/// The DEM run file: one contract for its writer (dem::write_run) and every reader
+/// (calibration's DEM runs, the model's DEM path), so that names, units and meanings
+/// live in one place. Layout (HDF5, readable by h5py):
+///   /meta           attributes: DemRunMeta below (units, sign convention, status, the
+///                   loading, the time step, the preparation, the quasi-static verdict)
+///   /meta/scene     the resolved scene as TOML text (for people and for re-running; readers
+///                   take the loading from the attributes, not from this text)
+///   /history        the time history (common/table.hpp layout: one dataset per column)
+///   /cycles         the per-cycle table (common/cycle_measures.hpp columns first)
+///   /snapshots/…    optional per-cycle states
+/// Compression positive: ε_1 = (L_x0 − L_x)/L_x0, ε_2 = (L_y0 − L_y)/L_y0, γ = ε_2 − ε_1,
+/// ε_v = ε_1 + ε_2, q = (σ_2 − σ_1)/2.
+
+#include <cstdint>
+#include <string>
+
+#include "common/hdf5_io.hpp"
+
+namespace shakedown::run_file {
+
+inline constexpr const char* kMeta = "/meta";
+inline constexpr const char* kSceneText = "scene";  ///< text dataset in /meta
+inline constexpr const char* kHistory = "/history";
+inline constexpr const char* kCycles = "/cycles";
+inline constexpr const char* kSnapshots = "/snapshots";
+
+/// /meta kind of a DEM run file.
+inline constexpr const char* kDemKind = "dem cyclic biaxial test";
+/// /meta sign_convention of a DEM run file.
+inline constexpr const char* kDemSignConvention =
+    "compression positive: eps1 = (Lx0-Lx)/Lx0, eps2 = (Ly0-Ly)/Ly0, gamma = eps2 - eps1, "
+    "eps_v = eps1 + eps2, q = (sigma2 - sigma1)/2";
+
+/// /history columns a reader may rely on (the writer has more).
+inline constexpr const char* kHistoryColumns[] = {"t", "sigma1", "sigma2", "q", "gamma", "eps_v"};
+/// /cycles columns a reader may rely on.
+inline constexpr const char* kCycleColumns[] = {"cycle",
+                                                "gamma",
+                                                "dgamma_dN",
+                                                "eps_v",
+                                                "resilient_strain",
+                                                "loop_dissipation",
+                                                "loop_dissipation_total",
+                                                "loading_work",
+                                                "Lambda",
+                                                "sliding_fraction_max"};
+
+/// The /meta attributes of a DEM run, typed. Units are the scene's (`stress_unit`, …).
+struct DemRunMeta {
+  std::string program;            ///< "shakedown <version>"
+  std::string units;              ///< "reduced" or "SI"
+  std::string units_description;  ///< what the unit system means
+  std::string stress_unit, length_unit, time_unit, energy_unit;
+  std::string sign_convention = kDemSignConvention;
+  // The loading (dem/biaxial.hpp): σ_1 = P0, σ_2 = P0 [1 + (Δσ/2)(1 − cos 2πτ/t0)].
+  double p0 = 0.0;                     ///< P0 [stress]
+  double amplitude = 0.0;              ///< Δσ [1]
+  double period = 0.0;                 ///< t0 [time]
+  std::int64_t cycles_requested = 0;   ///< loading.cycles
+  std::int64_t samples_per_cycle = 0;  ///< /history rows per cycle
+  // How the run ended.
+  bool complete = false;   ///< every requested cycle ran
+  bool collapsed = false;  ///< stopped as incremental collapse (a result)
+  std::string status;      ///< "complete", "incremental collapse at cycle N: …", …
+  std::int64_t cycles_done = 0;
+  double wall_seconds = 0.0;
+  // Time step.
+  double time_step = 0.0, time_step_factor = 0.0, shortest_contact_period = 0.0;
+  std::int64_t steps_per_cycle = 0;
+  // The sample.
+  std::string preparation_source;  ///< "prepared" or the packing file
+  double initial_packing_fraction = 0.0, initial_coordination_number = 0.0;
+  double preparation_drift_per_period = 0.0;  ///< NaN if the sample was not settled
+  // The quasi-static verdict (dem/quasi_static.hpp).
+  bool quasi_static = true;
+  std::string quasi_static_summary;
+  double quasi_static_median_phase_lag = 0.0, quasi_static_median_inertial_number = 0.0,
+         quasi_static_median_kinetic_ratio = 0.0;
+  double quasi_static_max_phase_lag = 0.0, quasi_static_max_inertial_number = 0.0;
+};
+
+/// Writes `meta` as the /meta attributes (kind = kDemKind).
+void write_dem_run_meta(io::H5Writer& out, const DemRunMeta& meta);
+
+/// Reads /meta of a DEM run file and checks it is one: kind, a compression-positive sign
+/// convention, the loading. Throws Error naming the file and the attribute; a file written
+/// before the loading was stored in /meta (shakedown < 0.2) is named as such.
+DemRunMeta read_dem_run_meta(const io::H5Reader& in);
+
+}  // namespace shakedown::run_file
