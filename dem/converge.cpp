@@ -138,20 +138,13 @@ ConvergenceStudy run_convergence(const Scene& scene, const Packing& packing,
   if (!o.time_step_factors.empty() && !stopped()) {
     const std::size_t base =
         std::isnan(study.converged_period) ? study.rows.size() - 1 : converged_row;
-    const ConvergenceRow reference = [&] {
-      ConvergenceRow r = study.rows[base];
-      r.result = {};
-      return r;
-    }();
+    const double period = study.rows[base].period;
     std::vector<Scene> batch;
-    for (double f : o.time_step_factors) batch.push_back(scene_at(reference.period, f));
+    for (double f : o.time_step_factors) batch.push_back(scene_at(period, f));
     std::vector<RunResult> results = run_all(batch, packing, o);
-    for (std::size_t k = 0; k < batch.size(); ++k) {
-      // Compare with the reference run's measures (its cycles_done is what add_row reads).
-      ConvergenceRow ref = reference;
-      ref.result.cycles_done = study.rows[base].result.cycles_done;
-      add_row(batch[k], std::move(results[k]), &ref);
-    }
+    // Each against the reference run (add_row reads it before it appends the new row).
+    for (std::size_t k = 0; k < batch.size(); ++k)
+      add_row(batch[k], std::move(results[k]), &study.rows[base]);
   }
   return study;
 }
