@@ -233,7 +233,15 @@ void sweep_command(const DemOptions& o) {
   const auto summary = dem::sweep_summary(runs);
   const std::string summary_path = (std::filesystem::path(folder) / "sweep_summary.csv").string();
   io::write_csv(summary_path, summary);
-  for (const auto& r : runs) report_result(r.result, r.output);
+  for (const auto& r : runs) {
+    if (!r.output.empty()) {
+      report_result(r.result, r.output);
+      continue;
+    }
+    std::fprintf(stderr, "shakedown dem: seed %llu, Δσ = %g: not started (interrupted)\n",
+                 static_cast<unsigned long long>(r.seed), r.amplitude);
+    set_exit_status(130);
+  }
   std::fprintf(stderr, "shakedown dem: wrote %s\n", summary_path.c_str());
   if (!ensemble) return;
   // The ensemble: mean and spread per amplitude over the seeds, and the regime counts.

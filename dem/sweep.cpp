@@ -36,6 +36,10 @@ std::vector<SweepRun> run_sweep(
                           amplitudes[a], amplitudes[b]));
   for (const SweepSample& sample : samples) std::filesystem::create_directories(sample.folder);
   std::vector<SweepRun> runs(samples.size() * amplitudes.size());
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    runs[k].seed = samples[k / amplitudes.size()].seed;
+    runs[k].amplitude = amplitudes[k % amplitudes.size()];
+  }
   std::atomic<std::size_t> next{0};
   std::exception_ptr first_error;
   std::mutex error_mutex;
@@ -56,8 +60,6 @@ std::vector<SweepRun> run_sweep(
         RunOptions options;
         options.interrupt = interrupt;
         if (progress) options.progress = [&, k](const CycleProgress& p) { progress(k, p); };
-        runs[k].seed = sample.seed;
-        runs[k].amplitude = amplitude;
         runs[k].result = run_cyclic_test(system, s, options);
         runs[k].result.preparation = sample.packing->report;
         runs[k].output =
@@ -94,6 +96,7 @@ Table sweep_summary(const std::vector<SweepRun>& runs) {
   t.add_column("collapsed", "1", "1 if stopped as incremental collapse");
   t.add_column("quasi_static", "1", "1 if the loops pass the quasi-static criterion");
   for (const SweepRun& r : runs) {
+    if (r.output.empty()) continue;  // never started (interrupted sweep): nothing to sum up
     const Table& c = r.result.cycles;
     const std::size_t n = c.rows();
     double gamma = NAN, rate = NAN, epsv = NAN, lambda = NAN, ns = 0.0;

@@ -28,7 +28,8 @@ struct SweepSample {
 
 /// Runs every amplitude on every sample, `jobs` runs at a time from one shared queue (each
 /// run with one thread), writing `<sample folder>/dem_amp_<Δσ>.h5` (and CSV if `csv`).
-/// Runs are in sample-major order; `progress` gets the run's index in that order.
+/// Runs are in sample-major order; `progress` gets the run's index in that order. After an
+/// interrupt, runs that never started keep their seed and amplitude and an empty `output`.
 std::vector<SweepRun> run_sweep(
     const Scene& scene, const std::vector<SweepSample>& samples,
     const std::vector<double>& amplitudes, int jobs, bool csv,
@@ -44,7 +45,8 @@ std::vector<SweepRun> run_sweep(
     const std::function<void(std::size_t, const CycleProgress&)>& progress = {},
     const std::atomic<bool>* interrupt = nullptr);
 
-/// One row per run: seed, amplitude, final γ, mean ratcheting rate over the last quarter
+/// One row per run that started (runs an interrupt kept from starting are left out): seed,
+/// amplitude, final γ, mean ratcheting rate over the last quarter
 /// of the cycles, final Λ, max n_s, status flags, quasi-static verdict.
 Table sweep_summary(const std::vector<SweepRun>& runs);
 

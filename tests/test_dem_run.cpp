@@ -314,6 +314,20 @@ TEST(DemRun, SweepRunsEveryAmplitudeFromOneSample) {
   EXPECT_GT(summary.values("gamma_final")[1], summary.values("gamma_final")[0]);
 }
 
+// A sweep interrupted before its runs start writes nothing for them: no summary row with
+// a zero amplitude (issue 12, item 8), and each unstarted run keeps its own amplitude.
+TEST(DemRun, InterruptedSweepLeavesUnstartedRunsOutOfTheSummary) {
+  Scene s = small_scene();
+  s.loading.cycles = 1;
+  const std::atomic<bool> stop{true};
+  const auto runs = run_sweep(s, small_packing(), {0.01, 0.1},
+                              (scratch() / "sweep_stopped").string(), 1, false, {}, &stop);
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(runs[1].amplitude, 0.1);
+  EXPECT_TRUE(runs[0].output.empty());
+  EXPECT_EQ(sweep_summary(runs).rows(), 0u);
+}
+
 TEST(DemRun, PackingFileRoundTripGivesTheSameRun) {
   Scene s = small_scene();
   s.loading.cycles = 1;
