@@ -5,6 +5,7 @@
 #include <map>
 
 #include "calibration/regimes.hpp"
+#include "common/cycle_measures.hpp"
 
 namespace shakedown::calibration {
 
@@ -29,29 +30,6 @@ struct Moments {
 
 }  // namespace
 
-RunMeasures run_measures(const Table& c) {
-  RunMeasures m;
-  const std::size_t n = c.rows();
-  if (n == 0) return {NAN, NAN, NAN, NAN};
-  m.gamma_final = c.values("gamma").back();
-  const std::size_t from = n - std::max<std::size_t>(1, n / 4);
-  std::vector<double> lambdas;
-  for (std::size_t k = from; k < n; ++k) {
-    m.rate_late += c.values("dgamma_dN")[k];
-    if (std::isfinite(c.values("Lambda")[k])) lambdas.push_back(c.values("Lambda")[k]);
-  }
-  m.rate_late /= static_cast<double>(n - from);
-  if (lambdas.empty()) {
-    m.lambda_late = NAN;
-  } else {
-    std::sort(lambdas.begin(), lambdas.end());
-    const std::size_t mid = lambdas.size() / 2;
-    m.lambda_late = lambdas.size() % 2 ? lambdas[mid] : 0.5 * (lambdas[mid - 1] + lambdas[mid]);
-  }
-  for (double v : c.values("sliding_fraction_max")) m.sliding_max = std::max(m.sliding_max, v);
-  return m;
-}
-
 Table ensemble_summary(const std::vector<DemRun>& runs) {
   struct Group {
     Moments gamma, rate, lambda, sliding;
@@ -61,7 +39,7 @@ Table ensemble_summary(const std::vector<DemRun>& runs) {
   std::map<double, Group> groups;
   for (const DemRun& run : runs) {
     Group& g = groups[run.amplitude];
-    const RunMeasures m = run_measures(run.cycle_table);
+    const LateMeasures m = late_measures(run.cycle_table);
     g.gamma.add(m.gamma_final);
     g.rate.add(m.rate_late);
     g.lambda.add(m.lambda_late);

@@ -43,4 +43,32 @@ std::vector<double> cycle_row(const CycleMeasures& m, double gamma_prev, double 
           work_defined ? m.loop_dissipation / m.loading_work : NAN};
 }
 
+double median_of_finite(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const std::size_t m = v.size() / 2;
+  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+LateMeasures late_measures(const Table& c) {
+  LateMeasures m;
+  const std::size_t n = c.rows();
+  if (n == 0) return m;
+  m.gamma_final = c.values("gamma").back();
+  m.eps_v_final = c.values("eps_v").back();
+  m.lambda_final = c.values("Lambda").back();
+  const std::size_t from = n - std::max<std::size_t>(1, n / 4);
+  const auto& rate = c.values("dgamma_dN");
+  const auto& lambda = c.values("Lambda");
+  m.rate_late = 0.0;
+  for (std::size_t k = from; k < n; ++k) m.rate_late += rate[k];
+  m.rate_late /= static_cast<double>(n - from);
+  m.lambda_late = median_of_finite(
+      std::vector<double>(lambda.begin() + static_cast<std::ptrdiff_t>(from), lambda.end()));
+  m.sliding_max = 0.0;
+  for (double v : c.values("sliding_fraction_max")) m.sliding_max = std::max(m.sliding_max, v);
+  return m;
+}
+
 }  // namespace shakedown

@@ -9,6 +9,7 @@
 ///   cycle, t_end, gamma, dgamma_dN, eps_v, deps_v_dN, resilient_strain,
 ///   resilient_modulus, loop_dissipation, loop_dissipation_total, loading_work, Lambda
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -48,5 +49,23 @@ void add_cycle_columns(Table& table, const std::string& stress_unit, const std::
 /// resilient strain is not positive), Λ_N = loop_dissipation / loading_work (NaN if the
 /// loading work is rounding noise, see kLoadingWorkNoise).
 std::vector<double> cycle_row(const CycleMeasures& m, double gamma_prev, double eps_v_prev);
+
+/// Median of the finite values of `values` (NaN if there is none; the mean of the two
+/// middle values for an even count).
+double median_of_finite(std::vector<double> values);
+
+/// What the end of a run shows, from a /cycles table with the shared columns and
+/// sliding_fraction_max (NaN where the table has no cycle): γ_N of the last cycle, the mean
+/// dγ/dN and the median finite Λ_N over the last quarter of the cycles (at least one), the
+/// largest n_s over all cycles.
+struct LateMeasures {
+  double gamma_final = NAN;   ///< [1]
+  double eps_v_final = NAN;   ///< [1]
+  double rate_late = NAN;     ///< [1 per cycle]
+  double lambda_late = NAN;   ///< [1]
+  double lambda_final = NAN;  ///< Λ_N of the last cycle [1]
+  double sliding_max = NAN;   ///< [1]
+};
+LateMeasures late_measures(const Table& cycles);
 
 }  // namespace shakedown

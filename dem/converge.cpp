@@ -6,19 +6,12 @@
 #include <mutex>
 #include <thread>
 
+#include "common/cycle_measures.hpp"
 #include "common/error.hpp"
 
 namespace shakedown::dem {
 
 namespace {
-
-double median_of(std::vector<double> v) {
-  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const std::size_t m = v.size() / 2;
-  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-}
 
 double relative_change(double now, double before, double floor) {
   const double scale = std::max({std::abs(now), std::abs(before), floor});
@@ -70,7 +63,8 @@ void measures_after_cycles(const RunResult& run, double* gamma, double* lambda, 
   const std::size_t last = std::max<std::size_t>(1, n / 3);
   const auto tail = [&](const char* name) {
     const auto& v = c.values(name);
-    return median_of(std::vector<double>(v.end() - static_cast<std::ptrdiff_t>(last), v.end()));
+    return median_of_finite(
+        std::vector<double>(v.end() - static_cast<std::ptrdiff_t>(last), v.end()));
   };
   *gamma = c.values("gamma").back();
   *lambda = tail("Lambda");

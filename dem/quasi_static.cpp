@@ -5,6 +5,8 @@
 
 #include <fmt/format.h>
 
+#include "common/cycle_measures.hpp"
+
 namespace shakedown::dem {
 
 CycleDiagnostics::CycleDiagnostics(std::int64_t steps_per_cycle, double mean_diameter,
@@ -74,20 +76,6 @@ void CycleDiagnostics::add_columns(Table& c) {
                "max over the history samples of |dgamma/dt| d sqrt(rho/p), d mean diameter");
 }
 
-namespace {
-
-double median(std::vector<double> v) {
-  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
-  if (v.empty()) return NAN;
-  const std::size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
-  double m = v[mid];
-  if (v.size() % 2 == 0) m = 0.5 * (m + *std::max_element(v.begin(), v.begin() + mid));
-  return m;
-}
-
-}  // namespace
-
 QuasiStaticVerdict judge_quasi_static(const Table& cycles, const QuasiStaticCriterion& criterion) {
   QuasiStaticVerdict v;
   const std::size_t n = cycles.rows();
@@ -99,9 +87,9 @@ QuasiStaticVerdict judge_quasi_static(const Table& cycles, const QuasiStaticCrit
     ratio.push_back(cycles.values("kinetic_elastic_ratio_max")[k]);
   }
   v.cycles_judged = static_cast<int>(n - from);
-  v.median_phase_lag = median(lag);
-  v.median_inertial_number = median(inertial);
-  v.median_kinetic_ratio = median(ratio);
+  v.median_phase_lag = median_of_finite(lag);
+  v.median_inertial_number = median_of_finite(inertial);
+  v.median_kinetic_ratio = median_of_finite(ratio);
   // NaN medians (no cycle) do not flag a run: there is nothing to judge.
   const bool lag_bad = v.median_phase_lag > criterion.max_phase_lag;
   const bool inertial_bad = v.median_inertial_number > criterion.max_inertial_number;

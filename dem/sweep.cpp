@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "common/cycle_measures.hpp"
 #include "common/error.hpp"
 
 namespace shakedown::dem {
@@ -91,27 +92,17 @@ Table sweep_summary(const std::vector<SweepRun>& runs) {
   t.add_column("rate_late", "1", "mean dgamma/dN over the last quarter of the cycles");
   t.add_column("eps_v_final", "1", "permanent volumetric strain after the last cycle");
   t.add_column("Lambda_final", "1", "scaled dissipation of the last cycle");
+  t.add_column("Lambda_late", "1", "median Lambda_N over the last quarter of the cycles");
   t.add_column("sliding_fraction_max", "1", "max n_s over all cycles");
   t.add_column("complete", "1", "1 if all cycles ran");
   t.add_column("collapsed", "1", "1 if stopped as incremental collapse");
   t.add_column("quasi_static", "1", "1 if the loops pass the quasi-static criterion");
   for (const SweepRun& r : runs) {
     if (r.output.empty()) continue;  // never started (interrupted sweep): nothing to sum up
-    const Table& c = r.result.cycles;
-    const std::size_t n = c.rows();
-    double gamma = NAN, rate = NAN, epsv = NAN, lambda = NAN, ns = 0.0;
-    if (n > 0) {
-      gamma = c.values("gamma").back();
-      epsv = c.values("eps_v").back();
-      lambda = c.values("Lambda").back();
-      const std::size_t from = n - std::max<std::size_t>(1, n / 4);
-      rate = 0.0;
-      for (std::size_t k = from; k < n; ++k) rate += c.values("dgamma_dN")[k];
-      rate /= static_cast<double>(n - from);
-      for (double v : c.values("sliding_fraction_max")) ns = std::max(ns, v);
-    }
+    const LateMeasures m = late_measures(r.result.cycles);
     t.append_row({static_cast<double>(r.seed), r.amplitude,
-                  static_cast<double>(r.result.cycles_done), gamma, rate, epsv, lambda, ns,
+                  static_cast<double>(r.result.cycles_done), m.gamma_final, m.rate_late,
+                  m.eps_v_final, m.lambda_final, m.lambda_late, m.sliding_max,
                   r.result.complete ? 1.0 : 0.0, r.result.collapsed ? 1.0 : 0.0,
                   r.result.quasi_static.quasi_static ? 1.0 : 0.0});
   }
