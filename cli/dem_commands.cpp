@@ -1,6 +1,9 @@
 // `shakedown dem …`: prepare a sample, run one cyclic biaxial test, sweep amplitudes.
+#include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <string>
 #include <thread>
@@ -144,9 +147,14 @@ std::vector<std::uint64_t> parse_seeds(const std::string& text) {
   std::vector<std::uint64_t> seeds;
   auto number = [&](const std::string& item) {
     char* end = nullptr;
+    errno = 0;
     const unsigned long long v = std::strtoull(item.c_str(), &end, 10);
-    require(!item.empty() && item[0] != '-' && end && *end == '\0',
-            "--seeds: '" + item + "' is not a non-negative whole number (e.g. --seeds 1-8)");
+    require(!item.empty() && std::isdigit(static_cast<unsigned char>(item[0])) && end &&
+                *end == '\0' && errno == 0 &&
+                v <= static_cast<unsigned long long>(std::numeric_limits<std::int64_t>::max()),
+            "--seeds: '" + item +
+                "' is not a whole number in 0 … 9223372036854775807 (grains.seed's range; "
+                "e.g. --seeds 1-8)");
     return static_cast<std::uint64_t>(v);
   };
   std::size_t pos = 0;
@@ -159,7 +167,8 @@ std::vector<std::uint64_t> parse_seeds(const std::string& text) {
     const std::uint64_t hi = dash == std::string::npos ? lo : number(item.substr(dash + 1));
     require(lo <= hi && hi - lo < 10000,
             "--seeds: range '" + item + "' must go upwards and hold at most 10000 seeds");
-    for (std::uint64_t v = lo; v <= hi; ++v) {
+    for (std::uint64_t i = 0; i <= hi - lo; ++i) {  // by count: hi may be the largest seed
+      const std::uint64_t v = lo + i;
       require(std::find(seeds.begin(), seeds.end(), v) == seeds.end(),
               "--seeds: seed " + std::to_string(v) + " is given twice");
       seeds.push_back(v);

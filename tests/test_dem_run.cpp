@@ -441,7 +441,8 @@ TEST(DemCli, SweepWithSeedsWritesOneSamplePerSeedAndTheEnsemble) {
        {"viscous_shakedown", "plastic_shakedown", "ratcheting", "incremental_collapse"})
     regimes += ensemble.values(r)[1];
   EXPECT_EQ(regimes, 2.0);
-  for (const char* bad : {"5-4", "x", "1,1", "-3"}) {
+  for (const char* bad :
+       {"5-4", "x", "1,1", "-3", "+2", "99999999999999999999", "9223372036854775808", "1-20000"}) {
     const fs::path none = scratch() / "seeds_bad";
     EXPECT_EQ(run_command(shakedown_binary() + " dem sweep " + scene.string() +
                               " --amplitudes 0.1 --seeds " + bad + " -q -o " + none.string(),
