@@ -204,6 +204,9 @@ void sweep_command(const DemOptions& o) {
         try {
           dem::Scene s = scene;
           s.grains.seed = seeds[k];
+          // Several preparations run side by side, one thread each (a packing does not
+          // depend on the thread count).
+          if (seeds.size() > 1) s.integration.threads = 1;
           packings[k] = prepare_with_progress(
               s, printer, ensemble ? fmt::format("dem (seed {})", seeds[k]) : "dem");
           samples[k] = {
