@@ -26,6 +26,7 @@ struct DemRun {
   int samples_per_cycle = 0;  ///< history rows per cycle (0 if no history)
   /// /meta quasi_static: the run's loops passed the quasi-static criterion
   /// (dem/quasi_static.hpp), and the one-line summary of the verdict.
+  bool quasi_static_judged = false;
   bool quasi_static = true;
   std::string quasi_static_summary;
   /// Exactly the applied path (path_from_dem_file) over the `cycles` complete cycles; a run

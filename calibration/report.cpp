@@ -679,16 +679,20 @@ Document build_document(const ReportInput& in, Plotter& plotter) {
     doc.table({"file", "Δσ", "role", "cycles", "complete", "collapsed", "status"}, rows);
     // Collapsed runs end in flow, which is dynamic by nature: they are named apart.
     std::vector<std::string> dynamic;
-    int collapsed = 0;
+    int collapsed = 0, unjudged = 0;
     for (const DemRun& run : in.runs) {
-      if (run.collapsed) ++collapsed;
-      if (!run.quasi_static && !run.collapsed)
+      if (run.collapsed)
+        ++collapsed;
+      else if (!run.quasi_static_judged)
+        ++unjudged;
+      else if (!run.quasi_static)
         dynamic.push_back(fmt::format("{} ({})", base_name(run.file), run.quasi_static_summary));
     }
-    const std::string flow =
+    std::string flow =
         collapsed > 0
             ? fmt::format(" {} collapsed run(s) end in flow and are not judged.", collapsed)
             : std::string();
+    if (unjudged > 0) flow += fmt::format(" {} run(s) had no cycle to judge.", unjudged);
     doc.paragraph(
         dynamic.empty()
             ? "Quasi-static: every DEM run that did not collapse passes the quasi-static "

@@ -22,6 +22,7 @@
 #include "cli/sample_progress.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
+#include "common/parallel.hpp"
 #include "common/plot.hpp"
 #include "dem/biaxial.hpp"
 #include "dem/converge.hpp"
@@ -99,7 +100,8 @@ std::string progress_line(const dem::CycleProgress& p) {
 void report_result(const dem::RunResult& r, const std::string& path) {
   std::fprintf(stderr, "shakedown dem: %s after %d cycles in %s; wrote %s\n", r.status.c_str(),
                r.cycles_done, format_duration(r.wall_seconds).c_str(), path.c_str());
-  if (!r.quasi_static.quasi_static && !r.collapsed)  // a collapse ends in flow: dynamic anyway
+  // A collapse ends in flow: dynamic anyway.
+  if (r.quasi_static.judged && !r.quasi_static.quasi_static && !r.collapsed)
     std::fprintf(stderr,
                  "shakedown dem: warning: the loops of %s are rate-dependent (%s); a longer "
                  "loading.period makes them quasi-static (`shakedown dem converge` finds one)\n",
@@ -192,42 +194,31 @@ void sweep_command(const DemOptions& o) {
   const int jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
 
-  // One sample per seed, `jobs` preparations at a time.
+  // One sample per seed, `jobs` preparations at a time; saved afterwards, on this thread
+  // (the HDF5 C++ wrappers are not thread-safe).
   std::vector<dem::Packing> packings(seeds.size());
   std::vector<dem::SweepSample> samples(seeds.size());
-  {
-    std::atomic<std::size_t> next{0};
-    std::exception_ptr error;
-    std::mutex error_mutex;
-    auto worker = [&] {
-      for (std::size_t k = next++; k < seeds.size(); k = next++) {
-        try {
-          dem::Scene s = scene;
-          s.grains.seed = seeds[k];
-          // Several preparations run side by side, one thread each (a packing does not
-          // depend on the thread count).
-          if (seeds.size() > 1) s.integration.threads = 1;
-          packings[k] = prepare_with_progress(
-              s, printer, ensemble ? fmt::format("dem (seed {})", seeds[k]) : "dem");
-          samples[k] = {
-              seeds[k], &packings[k],
-              ensemble ? (std::filesystem::path(folder) / fmt::format("seed_{}", seeds[k])).string()
-                       : folder};
-          std::filesystem::create_directories(samples[k].folder);
-          if (packings[k].report.source == "prepared")
-            dem::save_packing((std::filesystem::path(samples[k].folder) / "packing.h5").string(),
-                              packings[k], s);
-        } catch (...) {
-          std::lock_guard lock(error_mutex);
-          if (!error) error = std::current_exception();
-        }
-      }
-    };
-    std::vector<std::thread> pool;
-    for (int t = 0; t < std::min<int>(jobs, static_cast<int>(seeds.size())); ++t)
-      pool.emplace_back(worker);
-    for (auto& t : pool) t.join();
-    if (error) std::rethrow_exception(error);
+  auto scene_of = [&](std::size_t k) {
+    dem::Scene s = scene;
+    s.grains.seed = seeds[k];
+    // Several preparations run side by side, one thread each (a packing does not depend
+    // on the thread count).
+    if (seeds.size() > 1) s.integration.threads = 1;
+    return s;
+  };
+  parallel_for(seeds.size(), jobs, [&](std::size_t k) {
+    packings[k] = prepare_with_progress(scene_of(k), printer,
+                                        ensemble ? fmt::format("dem (seed {})", seeds[k]) : "dem");
+  });
+  for (std::size_t k = 0; k < seeds.size(); ++k) {
+    samples[k] = {seeds[k], &packings[k],
+                  ensemble
+                      ? (std::filesystem::path(folder) / fmt::format("seed_{}", seeds[k])).string()
+                      : folder};
+    std::filesystem::create_directories(samples[k].folder);
+    if (packings[k].report.source == "prepared")
+      dem::save_packing((std::filesystem::path(samples[k].folder) / "packing.h5").string(),
+                        packings[k], scene_of(k));
   }
   std::fprintf(stderr,
                "shakedown dem: sweeping %zu amplitudes on %zu sample(s), %d runs at a time\n",
@@ -312,10 +303,11 @@ void plot_convergence(const dem::ConvergenceStudy& study, const dem::Scene& scen
 
 void converge_command(const DemOptions& o) {
   dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
-  require(std::isfinite(o.amplitude) && o.amplitude >= 0.0 && o.amplitude <= 100.0,
-          fmt::format("--amplitude {} is out of range: allowed 0 … 100", o.amplitude));
+  require(std::isfinite(o.amplitude) && o.amplitude > 0.0 && o.amplitude <= 100.0,
+          fmt::format("--amplitude {} is out of range: allowed > 0 … 100 (a zero load has no "
+                      "loop to converge)",
+                      o.amplitude));
   const std::string folder = o.output.empty() ? "converge" : o.output;
-  std::filesystem::create_directories(folder);
   dem::ConvergenceOptions options;
   options.amplitude = o.amplitude;
   options.cycles = o.cycles;
@@ -330,6 +322,7 @@ void converge_command(const DemOptions& o) {
   options.interrupt = &g_interrupted;
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
   const dem::Packing packing = prepare_with_progress(scene, printer, "dem");
+  std::filesystem::create_directories(folder);  // only once the input is known to be good
   if (packing.report.source == "prepared")
     dem::save_packing((std::filesystem::path(folder) / "packing.h5").string(), packing, scene);
   std::fprintf(stderr,
@@ -382,6 +375,12 @@ void converge_command(const DemOptions& o) {
       "smallest converged period: %g %s (measures within %g of those at twice the "
       "period)\n",
       study.converged_period, scene.time_unit().c_str(), o.tolerance);
+  if (std::isnan(study.quasi_static_period))
+    std::printf("no converged period up to %g %s passes the quasi-static criterion\n",
+                study.rows.back().period, scene.time_unit().c_str());
+  else
+    std::printf("smallest quasi-static period: %g %s (converged and passing the criterion)\n",
+                study.quasi_static_period, scene.time_unit().c_str());
   std::fprintf(stderr, "shakedown dem: wrote %s, %s/converge.svg and one run file per row\n",
                csv.c_str(), folder.c_str());
 }

@@ -39,6 +39,7 @@ void write_dem_run_meta(io::H5Writer& out, const DemRunMeta& m) {
               {"initial_packing_fraction", m.initial_packing_fraction},
               {"initial_coordination_number", m.initial_coordination_number},
               {"preparation_drift_per_period", m.preparation_drift_per_period},
+              {"quasi_static_judged", static_cast<I>(m.quasi_static_judged)},
               {"quasi_static", static_cast<I>(m.quasi_static)},
               {"quasi_static_summary", m.quasi_static_summary},
               {"quasi_static_median_phase_lag", m.quasi_static_median_phase_lag},
@@ -105,6 +106,7 @@ DemRunMeta read_dem_run_meta(const io::H5Reader& in) {
   m.initial_packing_fraction = number("initial_packing_fraction");
   m.initial_coordination_number = number("initial_coordination_number");
   m.preparation_drift_per_period = number("preparation_drift_per_period");
+  m.quasi_static_judged = count("quasi_static_judged") != 0;
   m.quasi_static = count("quasi_static") != 0;
   m.quasi_static_summary = text("quasi_static_summary");
   m.quasi_static_median_phase_lag = number("quasi_static_median_phase_lag");

@@ -74,7 +74,8 @@ struct DemRunMeta {
   double initial_packing_fraction = 0.0, initial_coordination_number = 0.0;
   double preparation_drift_per_period = 0.0;  ///< NaN if the sample was not settled
   // The quasi-static verdict (dem/quasi_static.hpp).
-  bool quasi_static = true;
+  bool quasi_static_judged = false;  ///< the run had a cycle to judge
+  bool quasi_static = true;          ///< meaningful only if judged
   std::string quasi_static_summary;
   double quasi_static_median_phase_lag = 0.0, quasi_static_median_inertial_number = 0.0,
          quasi_static_median_kinetic_ratio = 0.0;

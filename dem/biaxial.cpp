@@ -310,6 +310,7 @@ void write_run(const std::string& path, const Scene& scene, const RunResult& res
   m.initial_packing_fraction = result.preparation.packing_fraction;
   m.initial_coordination_number = result.preparation.coordination_number;
   m.preparation_drift_per_period = result.preparation.drift_per_period;
+  m.quasi_static_judged = result.quasi_static.judged;
   m.quasi_static = result.quasi_static.quasi_static;
   m.quasi_static_summary = result.quasi_static.summary;
   m.quasi_static_median_phase_lag = result.quasi_static.median_phase_lag;

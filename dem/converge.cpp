@@ -2,18 +2,18 @@
 
 #include <algorithm>
 #include <cmath>
-#include <exception>
-#include <mutex>
-#include <thread>
 
 #include "common/cycle_measures.hpp"
 #include "common/error.hpp"
+#include "common/parallel.hpp"
 
 namespace shakedown::dem {
 
 namespace {
 
+/// NaN (never within a tolerance) when either value is not a number.
 double relative_change(double now, double before, double floor) {
+  if (!std::isfinite(now) || !std::isfinite(before)) return NAN;
   const double scale = std::max({std::abs(now), std::abs(before), floor});
   return scale > 0.0 ? std::abs(now - before) / scale : 0.0;
 }
@@ -22,32 +22,17 @@ double relative_change(double now, double before, double floor) {
 std::vector<RunResult> run_all(const std::vector<Scene>& scenes, const Packing& packing,
                                const ConvergenceOptions& o) {
   std::vector<RunResult> results(scenes.size());
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  std::atomic<std::size_t> next{0};
-  auto worker = [&] {
-    for (std::size_t k = next++; k < scenes.size(); k = next++) {
-      try {
-        System system = system_from_packing(scenes[k], packing);
-        RunOptions run_options;
-        run_options.interrupt = o.interrupt;
-        if (o.progress) {
-          const double period = scenes[k].loading.period;
-          run_options.progress = [&o, period](const CycleProgress& p) { o.progress(period, p); };
-        }
-        results[k] = run_cyclic_test(system, scenes[k], run_options);
-        results[k].preparation = packing.report;
-      } catch (...) {
-        std::lock_guard lock(error_mutex);
-        if (!error) error = std::current_exception();
-      }
+  parallel_for(scenes.size(), o.jobs, [&](std::size_t k) {
+    System system = system_from_packing(scenes[k], packing);
+    RunOptions run_options;
+    run_options.interrupt = o.interrupt;
+    if (o.progress) {
+      const double period = scenes[k].loading.period;
+      run_options.progress = [&o, period](const CycleProgress& p) { o.progress(period, p); };
     }
-  };
-  std::vector<std::thread> pool;
-  const int n = std::max(1, std::min<int>(o.jobs, static_cast<int>(scenes.size())));
-  for (int t = 0; t < n; ++t) pool.emplace_back(worker);
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
+    results[k] = run_cyclic_test(system, scenes[k], run_options);
+    results[k].preparation = packing.report;
+  });
   return results;
 }
 
@@ -74,6 +59,8 @@ void measures_after_cycles(const RunResult& run, double* gamma, double* lambda, 
 ConvergenceStudy run_convergence(const Scene& scene, const Packing& packing,
                                  const ConvergenceOptions& o) {
   require(o.cycles >= 1, "dem converge: --cycles must be at least 1");
+  require(std::isfinite(o.amplitude) && o.amplitude > 0.0 && o.amplitude <= 100.0,
+          "dem converge: --amplitude must be in (0, 100] (a zero load has no loop to converge)");
   require(o.tolerance > 0.0 && o.tolerance < 1.0, "dem converge: --tolerance must be in (0, 1)");
   require(o.max_doublings >= 1 && o.max_doublings <= 20,
           "dem converge: --max-doublings must be in 1 … 20");
@@ -111,22 +98,29 @@ ConvergenceStudy run_convergence(const Scene& scene, const Packing& packing,
   const double factor = scene.integration.time_step_factor;
   int doubling = 0;
   std::size_t converged_row = 0;
-  while (doubling <= o.max_doublings && std::isnan(study.converged_period) && !stopped()) {
+  while (doubling <= o.max_doublings && std::isnan(study.quasi_static_period) && !stopped()) {
     std::vector<Scene> batch;
     for (int j = 0; j < std::max(1, o.jobs) && doubling <= o.max_doublings; ++j, ++doubling)
       batch.push_back(scene_at(scene.loading.period * std::ldexp(1.0, doubling), factor));
     std::vector<RunResult> results = run_all(batch, packing, o);
     for (std::size_t k = 0; k < batch.size(); ++k) {
       const ConvergenceRow* before = study.rows.empty() ? nullptr : &study.rows.back();
-      const bool cut_short = !results[k].complete && !results[k].collapsed;
       add_row(batch[k], std::move(results[k]), before);
-      if (cut_short) study.interrupted = true;
-      if (study.rows.back().converged && std::isnan(study.converged_period)) {
+      if (!study.rows.back().converged) continue;
+      const ConvergenceRow& half = study.rows[study.rows.size() - 2];
+      if (std::isnan(study.converged_period)) {
         converged_row = study.rows.size() - 2;
-        study.converged_period = study.rows[converged_row].period;
+        study.converged_period = half.period;
       }
+      if (std::isnan(study.quasi_static_period) && half.result.quasi_static.quasi_static)
+        study.quasi_static_period = half.period;
     }
-    if (study.interrupted) return study;
+    // A numerical failure at a short period is a result (that period is not converged);
+    // only Ctrl-C ends the study.
+    if (stopped()) {
+      study.interrupted = true;
+      return study;
+    }
   }
   // Time-step factors at the converged period (else at the longest period run).
   if (!o.time_step_factors.empty() && !stopped()) {

@@ -12,7 +12,9 @@
 ///   resilient:  |ε_r(P) − ε_r(P/2)| / max(ε_r(P), ε_r(P/2))
 /// (the floors keep a drift of γ_K far below the loop, or a Λ near zero, from being
 /// judged as a relative change of noise). The smallest converged period is the first P/2
-/// whose three changes to P are all within the tolerance.
+/// whose three changes to P are all within the tolerance; the smallest quasi-static period
+/// the first that is converged and passes the quasi-static criterion (dem/quasi_static.hpp).
+/// A run that failed numerically at a short period is a row that is not converged.
 
 #include <atomic>
 #include <functional>
@@ -59,6 +61,9 @@ struct ConvergenceStudy {
   std::vector<ConvergenceRow> rows;
   /// Smallest period whose measures agree with those at twice the period; NaN if none.
   double converged_period = NAN;
+  /// Smallest period that is converged and passes the quasi-static criterion (the study
+  /// doubles until it finds one); NaN if none.
+  double quasi_static_period = NAN;
   bool interrupted = false;
   /// One row per run: period, factor, measures, changes, the run's quasi-static verdict.
   [[nodiscard]] Table table(const std::string& time_unit) const;

@@ -41,26 +41,22 @@ void CycleDiagnostics::add_sample(double time, double gamma, double p, double ki
 }
 
 std::vector<double> CycleDiagnostics::finish() const {
-  // Peak of γ minus the chord between the cycle's end values, placed between steps by a
-  // parabola through the largest value and its two neighbours. A fit over a wider window
-  // would be biased: a hysteretic loop is flatter after the peak (elastic unloading) than
-  // before it (plastic loading), so a rate-independent loop would show a lag.
+  // Peak of γ itself, placed between steps by a parabola through the largest value and its
+  // two neighbours. Not detrended: a rate-independent material accrues permanent strain
+  // only while the load rises, so its γ peaks exactly with q whatever it ratchets (a chord
+  // subtracted over the whole cycle would move that peak earlier), while a creep goes on
+  // after the peak and moves it later, as it should: creep is rate dependence. A wider
+  // fitted window would be biased too: a loop is flatter after its peak (elastic
+  // unloading) than before it (plastic loading).
   const std::size_t n = gamma_.size() - 1;
   if (n < 2 || static_cast<std::int64_t>(n) != steps_per_cycle_)
     return {NAN, ratio_max_, inertial_max_};
-  const double g0 = gamma_.front(), slope = (gamma_.back() - g0) / static_cast<double>(n);
-  auto detrended = [&](std::size_t k) { return gamma_[k] - g0 - slope * static_cast<double>(k); };
-  std::size_t best = 0;
-  double best_value = detrended(0);
-  for (std::size_t k = 1; k <= n; ++k)
-    if (const double v = detrended(k); v > best_value) {
-      best_value = v;
-      best = k;
-    }
+  const auto best =
+      static_cast<std::size_t>(std::max_element(gamma_.begin(), gamma_.end()) - gamma_.begin());
   double position = static_cast<double>(best);
   if (best > 0 && best < n) {
-    const double a = detrended(best - 1), c = detrended(best + 1);
-    const double curvature = a - 2.0 * best_value + c;
+    const double a = gamma_[best - 1], b = gamma_[best], c = gamma_[best + 1];
+    const double curvature = a - 2.0 * b + c;
     if (curvature < 0.0) position += 0.5 * (a - c) / curvature;
   }
   return {position / static_cast<double>(n) - 0.5, ratio_max_, inertial_max_};
@@ -68,8 +64,8 @@ std::vector<double> CycleDiagnostics::finish() const {
 
 void CycleDiagnostics::add_columns(Table& c) {
   c.add_column("phase_lag", "1",
-               "time of the largest detrended gamma minus time of the largest q, over the "
-               "period (0 = rate-independent; > 0: the strain lags the load)");
+               "time of the largest gamma minus time of the largest q, over the period "
+               "(0 = rate-independent; > 0: the strain lags the load)");
   c.add_column("kinetic_elastic_ratio_max", "1",
                "max over the history samples of kinetic energy / stored elastic energy");
   c.add_column("inertial_number_max", "1",
@@ -82,11 +78,12 @@ QuasiStaticVerdict judge_quasi_static(const Table& cycles, const QuasiStaticCrit
   const std::size_t from = n >= 3 ? 1 : 0;
   std::vector<double> lag, inertial, ratio;
   for (std::size_t k = from; k < n; ++k) {
-    lag.push_back(std::abs(cycles.values("phase_lag")[k]));
+    lag.push_back(cycles.values("phase_lag")[k]);
     inertial.push_back(cycles.values("inertial_number_max")[k]);
     ratio.push_back(cycles.values("kinetic_elastic_ratio_max")[k]);
   }
   v.cycles_judged = static_cast<int>(n - from);
+  v.judged = v.cycles_judged > 0;
   v.median_phase_lag = median_of_finite(lag);
   v.median_inertial_number = median_of_finite(inertial);
   v.median_kinetic_ratio = median_of_finite(ratio);
@@ -95,7 +92,7 @@ QuasiStaticVerdict judge_quasi_static(const Table& cycles, const QuasiStaticCrit
   const bool inertial_bad = v.median_inertial_number > criterion.max_inertial_number;
   v.quasi_static = !(lag_bad || inertial_bad);
   v.summary = fmt::format(
-      "{}: median over {} cycles of |phase lag| {:.3g} (limit {:.3g}), inertial number "
+      "{}: median over {} cycles of phase lag {:.3g} (limit {:.3g}), inertial number "
       "{:.3g} (limit {:.3g}), kinetic/elastic energy {:.3g}",
       n == 0           ? "not judged (no cycle)"
       : v.quasi_static ? "quasi-static"

@@ -5,18 +5,18 @@
 ///
 /// A rate-independent material under a stress cycle reaches its largest strain when the
 /// load peaks; inertia and viscosity make the strain lag behind. Three measures per cycle:
-///   phase_lag                  (τ at the largest detrended γ − τ at the largest q) / t0,
-///                              in [−0.5, 0.5); q peaks at τ = t0/2. γ is detrended by the
-///                              straight line between its values at the cycle's ends, so
-///                              a steady ratchet or creep does not move the peak.
+///   phase_lag                  (τ at the largest γ − τ at the largest q) / t0, in
+///                              [−0.5, 0.5]; q peaks at τ = t0/2. A rate-independent
+///                              material peaks with the load, however it ratchets; inertia,
+///                              viscosity and creep delay the peak (lag > 0).
 ///   kinetic_elastic_ratio_max  max over the history samples of (kinetic energy of disks
 ///                              and walls) / (elastic energy stored in the contacts)
 ///   inertial_number_max        max over the history samples of I = |dγ/dt| d √(ρ / p),
 ///                              dγ/dt over one sample interval, d the mean diameter,
 ///                              ρ the grain density, p the mean applied stress
 /// A run is flagged rate-dependent when, over its cycles (the first left out when there
-/// are three or more), the median |phase_lag| or the median inertial number exceeds its
-/// limit in QuasiStaticCriterion.
+/// are three or more), the median phase_lag (signed: only a delay is rate dependence) or
+/// the median inertial number exceeds its limit in QuasiStaticCriterion.
 
 #include <cstdint>
 #include <string>
@@ -62,8 +62,9 @@ class CycleDiagnostics {
 
 /// The run-level verdict from a /cycles table with the diagnostic columns.
 struct QuasiStaticVerdict {
-  bool quasi_static = true;
-  double median_phase_lag = 0.0;        ///< median |phase_lag| over the judged cycles
+  bool judged = false;                  ///< the run had a cycle to judge
+  bool quasi_static = true;             ///< meaningful only if judged
+  double median_phase_lag = 0.0;        ///< median phase_lag over the judged cycles
   double median_inertial_number = 0.0;  ///< median inertial_number_max
   double median_kinetic_ratio = 0.0;    ///< median kinetic_elastic_ratio_max (reported)
   int cycles_judged = 0;

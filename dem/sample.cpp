@@ -131,17 +131,21 @@ Particles generate_disks(const Scene& scene, double* box_side) {
   return p;
 }
 
-TimeStepInfo derive_time_step(const Scene& scene, const Particles& particles) {
+namespace {
+
+/// factor × the shortest contact period, before any rounding.
+TimeStepInfo contact_time_step(const Scene& scene, const Particles& particles) {
   const double r_min = *std::min_element(particles.radius.begin(), particles.radius.end());
   TimeStepInfo info;
   info.shortest_period = shortest_contact_period(scene, r_min, wall_mass(scene, particles));
-  const double dt_max = scene.integration.time_step_factor * info.shortest_period;
-  const auto samples = static_cast<double>(scene.output.samples_per_cycle);
-  const double steps_per_cycle = samples * std::ceil(scene.loading.period / (samples * dt_max));
-  info.dt = scene.loading.period / steps_per_cycle;
-  info.factor = info.dt / info.shortest_period;
-  // Damping also limits explicit steps: strongly damped modes need ν dt small
-  // (Gear5 with these coefficients goes unstable near ν dt ≈ 0.16, Verlet near 2).
+  info.dt = scene.integration.time_step_factor * info.shortest_period;
+  info.factor = scene.integration.time_step_factor;
+  return info;
+}
+
+/// Damping also limits explicit steps: strongly damped modes need ν dt small (Gear5 with
+/// these coefficients goes unstable near ν dt ≈ 0.16, Verlet near 2). Throws Error.
+void check_damping_limit(const Scene& scene, const TimeStepInfo& info) {
   const bool gear = scene.integration.integrator == IntegratorKind::gear5;
   const double limit = gear ? 0.1 : 1.0;
   const double nu = std::max(scene.contact.damping_rate, scene.walls.damping_rate);
@@ -151,13 +155,33 @@ TimeStepInfo derive_time_step(const Scene& scene, const Particles& particles) {
               std::to_string(nu * info.dt) + ", above the stable " + std::to_string(limit) +
               " of " + (gear ? "gear5" : "velocity_verlet") +
               "; lower integration.time_step_factor or the damping rate");
+}
+
+}  // namespace
+
+TimeStepInfo preparation_time_step(const Scene& scene, const Particles& particles) {
+  const TimeStepInfo info = contact_time_step(scene, particles);
+  check_damping_limit(scene, info);
+  return info;
+}
+
+TimeStepInfo derive_time_step(const Scene& scene, const Particles& particles) {
+  TimeStepInfo info = contact_time_step(scene, particles);
+  const double dt_max = info.dt;
+  const auto samples = static_cast<double>(scene.output.samples_per_cycle);
+  const double steps_per_cycle = samples * std::ceil(scene.loading.period / (samples * dt_max));
+  info.dt = scene.loading.period / steps_per_cycle;
+  info.factor = info.dt / info.shortest_period;
+  check_damping_limit(scene, info);
   return info;
 }
 
 Packing prepare_sample(const Scene& scene, const PreparationProgress& progress) {
   double side = 0.0;
   Particles disks = generate_disks(scene, &side);
-  const TimeStepInfo step = derive_time_step(scene, disks);
+  // The preparation's step comes from the contacts alone, so the sample depends on the
+  // grains and the preparation, not on the loading period or the history sampling.
+  const TimeStepInfo step = preparation_time_step(scene, disks);
   System system(scene, std::move(disks), side, side, step.dt);
   const auto& prep = scene.preparation;
   const double p0 = scene.loading.p0, t0 = prep.field_period;
@@ -210,11 +234,18 @@ Packing prepare_sample(const Scene& scene, const PreparationProgress& progress) 
         system.damp_motion(factor);
         return true;
       });
+      // The largest excursion of γ and ε_v from their values at the start of the period,
+      // over every step of it: a wall that rings cannot pass by being back in place at
+      // the period's end.
       const double ux = system.right_wall().displacement, uy = system.top_wall().displacement;
-      system.advance(steps_per_period);
-      const double d1 = -(system.right_wall().displacement - ux) / system.width();
-      const double d2 = -(system.top_wall().displacement - uy) / system.height();
-      report.drift_per_period = std::max(std::abs(d2 - d1), std::abs(d1 + d2));
+      double excursion = 0.0;
+      system.advance(steps_per_period, [&] {
+        const double d1 = -(system.right_wall().displacement - ux) / system.width();
+        const double d2 = -(system.top_wall().displacement - uy) / system.height();
+        excursion = std::max({excursion, std::abs(d2 - d1), std::abs(d1 + d2)});
+        return true;
+      });
+      report.drift_per_period = excursion;
       if (progress) progress("settling", system.time(), kinetic_energy_per_disk(system));
       if (report.drift_per_period < prep.max_drift) break;
       if (system.time() > prep.max_time)

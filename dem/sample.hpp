@@ -12,7 +12,8 @@
 ///   sample relaxes at σ_1 = σ_2 = P0 until the internal stress equals P0;
 ///   if preparation.max_drift > 0 it then settles: one loading period under a background
 ///   damping (velocities × exp(−ν dt) after every step), one period without it to measure
-///   the strain drift, repeated until that drift is below max_drift.
+///   the strain drift (largest excursion of γ, ε_v within it), repeated until that drift is
+///   below max_drift.
 
 #include <cmath>
 #include <functional>
@@ -33,6 +34,10 @@ std::vector<std::size_t> spatial_order(const std::vector<double>& x, const std::
 /// Radii and non-overlapping random positions in a square box of side `box_side`.
 Particles generate_disks(const Scene& scene, double* box_side);
 
+/// Time step of the preparation: factor × shortest contact period (independent of the
+/// loading, so a seed's sample is the same whatever period or sampling the runs use).
+TimeStepInfo preparation_time_step(const Scene& scene, const Particles& particles);
+
 /// Time step: the largest dt ≤ factor × shortest contact period that divides the loading
 /// period into a whole number of steps, itself a multiple of samples_per_cycle, so that
 /// cycle ends and history samples fall exactly on steps.
@@ -46,8 +51,9 @@ struct PreparationReport {
   double coordination_number = 0.0;
   double stress_xx = 0.0, stress_yy = 0.0;  ///< internal stress at the end [stress]
   double kinetic_energy = 0.0;
-  /// Largest of |Δγ| and |Δε_v| over one loading period at P0 at the end of preparation
-  /// (measured without the settling damping); NaN if not measured [1 per period].
+  /// Largest excursion of γ and ε_v within one loading period at P0 at the end of
+  /// preparation, from their values at its start (measured without the settling damping);
+  /// NaN if not measured [1 per period].
   double drift_per_period = NAN;
   std::string source;  ///< "prepared" or the packing file it was loaded from
 };

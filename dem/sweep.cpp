@@ -4,12 +4,12 @@
 #include <cmath>
 #include <filesystem>
 #include <mutex>
-#include <thread>
 
 #include <fmt/format.h>
 
 #include "common/cycle_measures.hpp"
 #include "common/error.hpp"
+#include "common/parallel.hpp"
 
 namespace shakedown::dem {
 
@@ -41,45 +41,33 @@ std::vector<SweepRun> run_sweep(
     runs[k].seed = samples[k / amplitudes.size()].seed;
     runs[k].amplitude = amplitudes[k % amplitudes.size()];
   }
-  std::atomic<std::size_t> next{0};
-  std::exception_ptr first_error;
-  std::mutex error_mutex;
   // The HDF5 C++ wrappers are not thread-safe: one file is written at a time.
   std::mutex write_mutex;
-  auto worker = [&]() {
-    for (std::size_t k = next++; k < runs.size(); k = next++) {
-      if (interrupt && interrupt->load()) break;  // do not start new runs after Ctrl-C
-      const SweepSample& sample = samples[k / amplitudes.size()];
-      const double amplitude = amplitudes[k % amplitudes.size()];
-      try {
+  parallel_for(
+      runs.size(), jobs,
+      [&](std::size_t k) {
+        const SweepSample& sample = samples[k / amplitudes.size()];
         Scene s = scene;
         s.grains.seed = sample.seed;
-        s.loading.amplitude = amplitude;
+        s.loading.amplitude = runs[k].amplitude;
         s.integration.threads = 1;
         validate(s);
         System system = system_from_packing(s, *sample.packing);
         RunOptions options;
         options.interrupt = interrupt;
         if (progress) options.progress = [&, k](const CycleProgress& p) { progress(k, p); };
-        runs[k].result = run_cyclic_test(system, s, options);
-        runs[k].result.preparation = sample.packing->report;
-        runs[k].output =
-            (std::filesystem::path(sample.folder) / fmt::format("dem_amp_{:.6g}.h5", amplitude))
-                .string();
+        RunResult result = run_cyclic_test(system, s, options);
+        result.preparation = sample.packing->report;
+        const std::string output = (std::filesystem::path(sample.folder) /
+                                    fmt::format("dem_amp_{:.6g}.h5", runs[k].amplitude))
+                                       .string();
         std::lock_guard lock(write_mutex);
-        write_run(runs[k].output, s, runs[k].result);
-        if (csv) write_run_csv(runs[k].output, runs[k].result);
-      } catch (...) {
-        std::lock_guard lock(error_mutex);
-        if (!first_error) first_error = std::current_exception();
-      }
-    }
-  };
-  const int n_threads = std::max(1, std::min<int>(jobs, static_cast<int>(runs.size())));
-  std::vector<std::thread> pool;
-  for (int t = 0; t < n_threads; ++t) pool.emplace_back(worker);
-  for (auto& t : pool) t.join();
-  if (first_error) std::rethrow_exception(first_error);
+        write_run(output, s, result);
+        if (csv) write_run_csv(output, result);
+        runs[k].result = std::move(result);
+        runs[k].output = output;
+      },
+      interrupt);  // no new run starts after Ctrl-C
   return runs;
 }
 

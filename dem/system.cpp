@@ -157,10 +157,17 @@ void System::set_reference() {
 }
 
 void System::damp_motion(double factor) {
-  for (auto* v : {&p_.vx, &p_.vy, &p_.w})
+  // Gear's higher derivatives are scaled with the velocity, so that its predictor does not
+  // bring back the motion just removed (a relaxation device: the trajectory is not physics).
+  for (auto* v : {&p_.vx, &p_.vy, &p_.w, &p_.bx, &p_.by, &p_.bw, &p_.cx, &p_.cy, &p_.cw, &p_.ex,
+                  &p_.ey, &p_.ew})
     for (double& value : *v) value *= factor;
-  right_.v *= factor;
-  top_.v *= factor;
+  for (MovingWall* wall : {&right_, &top_}) {
+    wall->v *= factor;
+    wall->b *= factor;
+    wall->c *= factor;
+    wall->e *= factor;
+  }
 }
 
 void System::restore_springs(const std::vector<std::int64_t>& first,

@@ -123,10 +123,10 @@ class System {
   /// Sets the strain reference to the current wall positions (L_x0, L_y0).
   void set_reference();
 
-  /// Multiplies every velocity (disks: translation and spin; moving walls) by `factor`
-  /// in [0, 1]: one operator-split step of a background damping dv/dt = −ν v with
-  /// factor = exp(−ν dt). Used between steps by the preparation's settling phase; never
-  /// by the physics of a run.
+  /// Multiplies every velocity (disks: translation and spin; moving walls), and Gear's
+  /// higher derivatives with it, by `factor` in [0, 1]: one operator-split step of a
+  /// background damping dv/dt = −ν v with factor = exp(−ν dt). Used between steps by the
+  /// preparation's settling phase; never by the physics of a run.
   void damp_motion(double factor);
 
   [[nodiscard]] double time() const noexcept { return time_; }

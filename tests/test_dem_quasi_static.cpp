@@ -48,23 +48,55 @@ double median(std::vector<double> v) {
 
 }  // namespace
 
-// A loop γ(τ) = a (1 − cos 2π(τ/T − φ)) + drift·τ peaks at τ = (φ + ½) T once the drift
-// is detrended: the lag must come out as φ. With 1000 steps and the three-point parabola
-// the peak is placed to O(h³) of the step: 1e-6 of the period is far above that error.
+// A loop γ(τ) = a (1 − cos 2π(τ/T − φ)) peaks at τ = (φ + ½) T: the lag must come out
+// as φ. With 1000 steps and the three-point parabola the peak is placed to O(h³) of the
+// step: 1e-6 of the period is far above that error.
 TEST(QuasiStatic, PhaseLagOfASyntheticLoopIsItsShift) {
   const int n = 1000;
   for (double phi : {0.0, 0.013, 0.1, -0.07, 0.31}) {
-    for (double drift : {0.0, 3.0, -5.0}) {  // drift per cycle, in units of a
+    CycleDiagnostics d(n, 2.0, 1.0);
+    auto gamma = [&](int k) {
+      return 1.0 - std::cos(2.0 * M_PI * (static_cast<double>(k) / n - phi));
+    };
+    d.start_cycle(0.0, gamma(0));
+    for (int k = 1; k <= n; ++k) d.add_step(gamma(k));
+    EXPECT_NEAR(d.finish()[0], phi, 1e-6) << "phi " << phi;
+  }
+}
+
+// A rate-independent loop that ratchets — elastic strain q/G plus a permanent strain that
+// grows as (q/q_max)^m only while q rises — peaks with the load however large the ratchet.
+// Its peak is a kink (steeper before than after), where the three-point parabola places
+// the vertex within half a step of the true peak: lag 0 to 0.5/n. A creep that goes on at a
+// constant rate after the peak delays it (positive lag, the rate dependence the criterion is for).
+TEST(QuasiStatic, RatchetingDoesNotLagButCreepDoes) {
+  const int n = 1000;
+  for (double ratchet : {0.1, 1.0, 3.0}) {  // permanent strain per cycle / resilient strain
+    for (double m : {1.0, 3.0}) {
       CycleDiagnostics d(n, 2.0, 1.0);
+      double permanent = 0.0, q_peak = 0.0;
       auto gamma = [&](int k) {
-        const double x = static_cast<double>(k) / n;
-        return 1.0 - std::cos(2.0 * M_PI * (x - phi)) + drift * x;
+        const double q = 0.5 * (1.0 - std::cos(2.0 * M_PI * k / n));  // 0 … 1 … 0
+        if (q > q_peak) {
+          permanent += ratchet * (std::pow(q, m) - std::pow(q_peak, m));
+          q_peak = q;
+        }
+        return q + permanent;
       };
       d.start_cycle(0.0, gamma(0));
       for (int k = 1; k <= n; ++k) d.add_step(gamma(k));
-      EXPECT_NEAR(d.finish()[0], phi, 1e-6) << "phi " << phi << " drift " << drift;
+      EXPECT_NEAR(d.finish()[0], 0.0, 0.5 / n) << "ratchet " << ratchet << " m " << m;
     }
   }
+  CycleDiagnostics d(n, 2.0, 1.0);
+  auto creeping = [&](int k) {
+    const double x = static_cast<double>(k) / n;
+    return 0.5 * (1.0 - std::cos(2.0 * M_PI * x)) + 0.5 * x;  // creep: half a loop per cycle
+  };
+  d.start_cycle(0.0, creeping(0));
+  for (int k = 1; k <= n; ++k) d.add_step(creeping(k));
+  // dγ/dτ = π sin 2πx + 0.5 = 0 at sin 2πx = −1/(2π): x = ½ + asin(1/(2π))/(2π).
+  EXPECT_NEAR(d.finish()[0], std::asin(1.0 / (2.0 * M_PI)) / (2.0 * M_PI), 1e-6);
 }
 
 // I = |dγ/dt| d √(ρ/p) from the sample intervals; the largest interval rate is taken,
@@ -106,6 +138,7 @@ TEST(QuasiStatic, FlagsADynamicRunAndPassesAConvergedOne) {
   const RunResult fast = run_at(s, quick_packing());
   EXPECT_FALSE(fast.quasi_static.quasi_static) << fast.quasi_static.summary;
   EXPECT_GT(fast.quasi_static.median_phase_lag, 0.1);
+  EXPECT_TRUE(fast.quasi_static.judged);
   EXPECT_NE(fast.quasi_static.summary.find("rate-dependent"), std::string::npos);
   s.loading.cycles = 3;
   s.loading.period = 16000.0;
@@ -139,14 +172,17 @@ TEST(QuasiStatic, ConvergenceFindsTheSmallestConvergedPeriod) {
     EXPECT_EQ(r.converged, within);
     if (!found) {
       EXPECT_EQ(within, study.rows[k - 1].period == study.converged_period) << r.period;
-      if (within) {
-        found = true;
-        EXPECT_TRUE(study.rows[k - 1].result.quasi_static.quasi_static)
-            << study.rows[k - 1].result.quasi_static.summary;
-      }
+      if (within) found = true;
     }
   }
   EXPECT_TRUE(found);
+  // The independent diagnostic (lag, inertial number) agrees: the study's quasi-static
+  // period is converged and passes, and it is not shorter than the converged one.
+  ASSERT_FALSE(std::isnan(study.quasi_static_period));
+  EXPECT_GE(study.quasi_static_period, study.converged_period);
+  for (const ConvergenceRow& r : study.rows)
+    if (r.period == study.quasi_static_period && r.time_step_factor == 0.1)
+      EXPECT_TRUE(r.result.quasi_static.quasi_static) << r.result.quasi_static.summary;
   EXPECT_GT(study.converged_period, quick_scene().loading.period);  // the paper's is too short
   // Halving the time step at the converged period changes nothing that matters.
   const ConvergenceRow& finer = study.rows.back();
@@ -190,6 +226,23 @@ TEST(QuasiStatic, SettledSampleResolvesTheTiniestLoads) {
   EXPECT_LT(std::abs(median(lambda_small) - median(lambda_larger)), 0.1 * scatter);
   for (std::size_t k = 0; k < lambda_small.size(); ++k)
     EXPECT_NEAR(lambda_small[k], lambda_larger[k], 0.1 * scatter) << "cycle " << k + 2;
+}
+
+// A seed's prepared sample depends on the grains and the preparation only: runs at any
+// loading period or history sampling start from the same packing, bit for bit.
+TEST(QuasiStatic, PreparedSampleDoesNotDependOnTheLoading) {
+  Scene a = quick_scene();
+  a.grains.count = 40;
+  Scene b = a;
+  b.loading.period = 8000.0;
+  b.output.samples_per_cycle = 25;
+  validate(a);
+  validate(b);
+  const Packing pa = prepare_sample(a), pb = prepare_sample(b);
+  EXPECT_EQ(pa.particles.x, pb.particles.x);
+  EXPECT_EQ(pa.particles.vy, pb.particles.vy);
+  EXPECT_EQ(pa.spring_xi, pb.spring_xi);
+  EXPECT_EQ(pa.width, pb.width);
 }
 
 // Seeds make different samples, the same seed the same sample bit for bit.
