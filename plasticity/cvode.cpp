@@ -65,7 +65,9 @@ enum Slot : int {
 constexpr double kSaturation = 1e-9;
 
 // Root-function slots of the rate-independent formulation.
+// kRootDetach follows them only with densification hardening (docs/plasticity.md §3).
 enum RootSlot : int { kRootA = 0, kRootB, kRootSaturation, kRootGamma, kRootEpsV, kRiRoots };
+constexpr int kRootDetach = kRiRoots;
 
 enum class EvalStatus { ok, infeasible, saturated, bad_pressure };
 
@@ -77,6 +79,10 @@ struct Rates {
   double gamma_p_dot = 0, eps_v_p_dot = 0;
   double multiplier = 0;  // s·ẋ (regular plastic mode), s·λ (failure mode)
   double dissipation_rate = 0, stored_rate = 0;
+  double kappa_dot = 0, eps_c_dot = 0;  // recall fading, densification (when on)
+  // Densification: 1 + h D⁺ Σ_j w_j (R⁰_j − R⁰_k) ≥ 0 while the outermost sliding surface k
+  // keeps up with the stress point (it stops sliding when its growth outruns it).
+  double detach = 1.0;
 };
 
 double channel_magnitude(const Channel& ch) {
@@ -144,6 +150,12 @@ class CvodeRun {
     size_ = next;
     alpha_.assign(n_, 0.0);
     dilatancy_on_ = model.dilatancy.rate > 0.0;
+    fading_ = model.recall_fading.on();
+    densify_ = model.densification.on();
+    // Absolute states of the optional terms after p and q (none without them: the state,
+    // and so CVODE's steps, stay what they were before these terms existed).
+    if (fading_) ik_ = size_++;
+    if (densify_) ic_ = size_++;
     integrator_name_ = options.integrator == Integrator::cvode_adams ? "cvode-adams" : "cvode-bdf";
   }
 
@@ -181,6 +193,15 @@ class CvodeRun {
   [[nodiscard]] double dilatancy(double p, double q) const {
     return dilatancy_on_ ? material_.dilatancy(p, q) : 0.0;
   }
+  /// ζ_j at the state y (faded with κ when recall fading is on).
+  [[nodiscard]] double recall_at(int j, const double* y) const {
+    return fading_ ? recall_[j] * material_.recall_factor(y[ik_]) : recall_[j];
+  }
+  /// R_j at the state y (hardening surfaces grow with ε_c when densification is on).
+  [[nodiscard]] double radius_at(int j, const double* y) const {
+    return densify_ && j < failure_index_ ? radius_[j] * material_.radius_scale(y[ic_])
+                                          : radius_[j];
+  }
   [[nodiscard]] bool pressure_ok(double p) const {
     if (!std::isfinite(p)) return false;
     if (ratio_ || model_.elasticity.exponent != 0.0 || dilatancy_on_) return p > 0.0;
@@ -205,7 +226,9 @@ class CvodeRun {
   void check(int flag, const char* function, double t);
   void accumulate_statistics();
   void decide_mode(double t, double t_next);
-  [[nodiscard]] int engaged_count(int s, double x, int from) const;
+  [[nodiscard]] int engaged_count(int s, double x, int from, const double* y) const;
+  /// Densification: drops outer sliding surfaces whose growth outruns the stress point.
+  int keep_up(double t, const double* y, int k, int s, Rates& r) const;
   void set_root_directions();
   [[nodiscard]] State make_state(double t) const;
   [[nodiscard]] std::string describe(double t) const;
@@ -220,8 +243,8 @@ class CvodeRun {
 
   int n_ = 0;
   bool viscous_ = false, p_strain_ = false, q_strain_ = false, ratio_ = false;
-  bool dilatancy_on_ = false;
-  int ip_ = -1, iq_ = -1, ia_ = -1, size_ = 0;
+  bool dilatancy_on_ = false, fading_ = false, densify_ = false;
+  int ip_ = -1, iq_ = -1, ia_ = -1, ik_ = -1, ic_ = -1, size_ = 0;
   int failure_index_ = 0;  // first element with c = ∞ (n if none)
   // The stress path touches the failure surface and turns back before passing it (within
   // the root finder's resolution): the failure element is not engaged on this piece.
@@ -307,25 +330,44 @@ EvalStatus CvodeRun::eval_ri(double t, const double* y, int k, int s, Rates& r) 
     r.multiplier = s * lambda;
     r.dissipation_rate = sx * s * radius_[failure_index_] * lambda + p * r.eps_v_p_dot;
     r.stored_rate = 0.0;
+    // Only the failure element slides: κ grows, the hardening elements (and ε_c) do not.
+    r.kappa_dot = std::abs(lambda);
     return EvalStatus::ok;
   }
 
   // Regular mode: γ̇^p = C ẋ, C = Σ_{j<k} c_j / (1 − ζ_j c_j s α_j), α_j = x − s R_j.
+  // With densification (docs/plasticity.md §3) the sliding surfaces grow at
+  // Ṙ_j = R⁰_j h ε̇_c, ε̇_c = D⁺ |γ̇^p|, so s α̇_j = s ẋ − Ṙ_j and |γ̇^p| = C s ẋ / (1 + h D⁺ B),
+  // B = Σ_j w_j R⁰_j: C below becomes C / (1 + h D⁺ B).
   double C = 0.0, diss_lin = 0.0, diss_abs = 0.0, stored_coef = 0.0;
+  double B = 0.0, densify_diss = 0.0, densify_stored = 0.0;
   for (int j = 0; j < k; ++j) {
     const double cj = compliance_[j];
     if (cj == 0.0) continue;
-    const double aj = x - s * radius_[j];
-    const double u = 1.0 - recall_[j] * cj * s * aj;
+    const double rj = radius_at(j, y);
+    const double zj = recall_at(j, y);
+    const double aj = x - s * rj;
+    const double u = 1.0 - zj * cj * s * aj;
     if (!(u > 0.0)) {
       rhs_problem_ = "recall of element " + std::to_string(j + 1) + " is saturated";
       return EvalStatus::saturated;
     }
     const double w = cj / u;
     C += w;
-    diss_lin += s * radius_[j] * w;
-    diss_abs += recall_[j] * cj * aj * aj * w;
+    diss_lin += s * rj * w;
+    diss_abs += zj * cj * aj * aj * w;
     stored_coef += cj * aj;
+    if (densify_) {
+      B += w * radius_[j];
+      densify_diss += (rj + zj * cj * aj * aj) * w * radius_[j];
+      densify_stored += cj * aj * radius_[j];
+    }
+  }
+  const double h = model_.densification.hardening;
+  const double d_plus = densify_ ? std::max(D, 0.0) : 0.0;
+  if (densify_) {
+    r.detach = k > 0 ? 1.0 + h * d_plus * (B - radius_[k - 1] * C) : 1.0;
+    C /= 1.0 + h * d_plus * B;
   }
   // ε̇_v = m11 ṗ + m12 q̇, γ̇ = m21 ṗ + m22 q̇ (with ε̇_v^p = D s γ̇^p).
   const double m11 = 1.0 / K + ds * C * a, m12 = ds * C * b;
@@ -352,6 +394,14 @@ EvalStatus CvodeRun::eval_ri(double t, const double* y, int k, int s, Rates& r) 
   r.multiplier = s * xdot;
   r.dissipation_rate = sx * (diss_lin * xdot + diss_abs * std::abs(xdot)) + p * r.eps_v_p_dot;
   r.stored_rate = sx * stored_coef * xdot;
+  r.kappa_dot = std::abs(r.gamma_p_dot);
+  if (densify_) {
+    // |γ̇_j| = w_j (s ẋ − R⁰_j h ε̇_c): the growth of the surfaces takes its share off every
+    // element's flow, off its dissipation and off the stored energy (α̇_j = ẋ − s Ṙ_j).
+    r.eps_c_dot = d_plus * std::abs(r.gamma_p_dot);
+    r.dissipation_rate -= sx * h * r.eps_c_dot * densify_diss;
+    r.stored_rate -= sx * s * h * r.eps_c_dot * densify_stored;
+  }
   return EvalStatus::ok;
 }
 
@@ -418,9 +468,9 @@ void CvodeRun::add_pressure_term(const double* y, Rates& r) const {
   for (int j = 0; j < n_; ++j) {
     const double cj = compliance_[j];
     if (!std::isfinite(cj)) continue;
-    const double aj = viscous_
-                          ? y[ia_ + j]
-                          : ((j < k_ && j < failure_index_) ? r.x - s_ * radius_[j] : alpha_[j]);
+    const double aj =
+        viscous_ ? y[ia_ + j]
+                 : ((j < k_ && j < failure_index_) ? r.x - s_ * radius_at(j, y) : alpha_[j]);
     sum += 0.5 * cj * aj * aj;
   }
   r.stored_rate += r.pdot * sum;
@@ -439,6 +489,8 @@ void CvodeRun::fill_rhs(const Rates& r, double* ydot) const {
   ydot[kStored] = r.stored_rate;
   if (ip_ >= 0) ydot[ip_] = r.pdot;
   if (iq_ >= 0) ydot[iq_] = r.qdot;
+  if (ik_ >= 0) ydot[ik_] = r.kappa_dot;
+  if (ic_ >= 0) ydot[ic_] = r.eps_c_dot;
 }
 
 int CvodeRun::rhs_fn(sunrealtype t, N_Vector yv, N_Vector ydotv, void* data) {
@@ -620,9 +672,10 @@ int CvodeRun::root_fn(sunrealtype t, N_Vector yv, sunrealtype* g, void* data) {
   const double x = run->material_.driving(p, q);
   if (k == 0) {
     const double d = x - run->alpha_[0];
-    g[kRootA] = d - run->radius_[0];
-    g[kRootB] = -d - run->radius_[0];
+    g[kRootA] = d - run->radius_at(0, y);
+    g[kRootB] = -d - run->radius_at(0, y);
     g[kRootSaturation] = 1.0;
+    if (run->densify_) g[kRootDetach] = 1.0;
     return 0;
   }
   Rates r;
@@ -630,15 +683,16 @@ int CvodeRun::root_fn(sunrealtype t, N_Vector yv, sunrealtype* g, void* data) {
   g[kRootA] = status == EvalStatus::ok ? r.multiplier : 1.0;
   g[kRootB] = 1.0;
   if (k < n && k <= run->failure_index_ && !(run->touching_failure_ && k == run->failure_index_))
-    g[kRootB] = s * (x - run->alpha_[k]) - run->radius_[k];
+    g[kRootB] = s * (x - run->alpha_[k]) - run->radius_at(k, y);
   double umin = 1.0;
   if (k <= run->failure_index_)
     for (int j = 0; j < k; ++j) {
       if (run->recall_[j] == 0.0 || run->compliance_[j] == 0.0) continue;
-      umin = std::min(umin,
-                      1.0 - run->recall_[j] * run->compliance_[j] * s * (x - s * run->radius_[j]));
+      umin = std::min(umin, 1.0 - run->recall_at(j, y) * run->compliance_[j] * s *
+                                      (x - s * run->radius_at(j, y)));
     }
   g[kRootSaturation] = umin - kSaturation;
+  if (run->densify_) g[kRootDetach] = status == EvalStatus::ok ? r.detach : 1.0;
   return 0;
 }
 
@@ -649,6 +703,7 @@ void CvodeRun::set_root_directions() {
   root_direction_[kRootSaturation] = -1;
   root_direction_[kRootGamma] = 1;
   root_direction_[kRootEpsV] = 1;
+  if (densify_) root_direction_[kRootDetach] = -1;
   check(CVodeSetRootDirection(mem_, root_direction_.data()), "CVodeSetRootDirection", 0.0);
 }
 
@@ -780,7 +835,7 @@ void CvodeRun::setup(double t0) {
     check(CVodeSetLinearSolver(mem_, ls_, matrix_), "CVodeSetLinearSolver", t0);
     check(CVodeSetJacFn(mem_, jac_fn), "CVodeSetJacFn", t0);
   }
-  const int nroots = viscous_ ? n_ + 2 : kRiRoots;
+  const int nroots = viscous_ ? n_ + 2 : kRiRoots + (densify_ ? 1 : 0);
   check(CVodeRootInit(mem_, nroots, root_fn), "CVodeRootInit", t0);
   check(CVodeSetNoInactiveRootWarn(mem_), "CVodeSetNoInactiveRootWarn", t0);
   root_direction_.assign(nroots, 0);
@@ -804,11 +859,20 @@ void CvodeRun::restart(double t) {
 
 // Number of consecutive surfaces, from index `from`, on which the stress point sits for
 // flow direction s (within a relative 1e-9 of the radius: roots land just past a crossing).
-int CvodeRun::engaged_count(int s, double x, int from) const {
+int CvodeRun::engaged_count(int s, double x, int from, const double* y) const {
   int m = from;
-  while (m < n_ && m <= failure_index_ && s * (x - alpha_[m]) - radius_[m] >= -1e-9 * radius_[m])
+  while (m < n_ && m <= failure_index_ &&
+         s * (x - alpha_[m]) - radius_at(m, y) >= -1e-9 * radius_at(m, y))
     ++m;
   return m;
+}
+
+int CvodeRun::keep_up(double t, const double* y, int k, int s, Rates& r) const {
+  while (densify_ && k > 1 && k <= failure_index_ && r.detach < 0.0) {
+    --k;
+    if (eval_ri(t, y, k, s, r) != EvalStatus::ok) break;
+  }
+  return k;
 }
 
 // Chooses the rate-independent mode at time t from the state in y_, looking at the rates
@@ -825,18 +889,25 @@ void CvodeRun::decide_mode(double t, double t_next) {
   touching_failure_ = false;
   const double x = material_.driving(p_of(t, y), q_of(t, y));
   // Freeze the centres of the sliding elements where they are now.
-  for (int j = 0; j < k_ && j < failure_index_; ++j) alpha_[j] = x - s_ * radius_[j];
+  for (int j = 0; j < k_ && j < failure_index_; ++j) alpha_[j] = x - s_ * radius_at(j, y);
+  if (densify_ && failure_index_ < n_ && failure_index_ > 0 &&
+      radius_at(failure_index_ - 1, y) >= radius_[failure_index_])
+    throw RunEnd{RunStatus::numerical_failure,
+                 "densification has grown surface " + std::to_string(failure_index_) +
+                     " to the failure surface's radius at " + describe(t) +
+                     ": the nested surfaces would cross; lower densification.hardening (now " +
+                     fmt_num(model_.densification.hardening) + ")"};
   const double te = t + 1e-9 * (t_next - t);
   Rates r;
   auto collapse = [&](const std::string& why) {
     throw RunEnd{RunStatus::collapse, why + " at " + describe(t)};
   };
   if (k_ > 0) {
-    const int k = engaged_count(s_, x, std::min(k_, failure_index_));
+    const int k = engaged_count(s_, x, std::min(k_, failure_index_), y);
     const EvalStatus st = eval_ri(te, y, k, s_, r);
     if (st == EvalStatus::saturated) collapse("incremental collapse: recall saturated");
     if (st == EvalStatus::ok && r.multiplier > 0.0) {
-      k_ = k;
+      k_ = keep_up(te, y, k, s_, r);
       set_root_directions();
       return;
     }
@@ -863,7 +934,7 @@ void CvodeRun::decide_mode(double t, double t_next) {
         "the elastic rate equations cannot be evaluated at " + describe(t) + ": " + rhs_problem_};
   const int s = static_cast<int>(sign_of(r.xdot));
   if (s != 0) {
-    const int k = engaged_count(s, x, 0);
+    const int k = engaged_count(s, x, 0, y);
     if (k > 0) {
       Rates pr;
       const EvalStatus ps = eval_ri(te, y, k, s, pr);
@@ -879,7 +950,7 @@ void CvodeRun::decide_mode(double t, double t_next) {
         collapse("incremental collapse: the stress path loads beyond the failure surface");
       }
       if (ps == EvalStatus::ok && pr.multiplier > 0.0) {
-        k_ = k;
+        k_ = keep_up(te, y, k, s, pr);
         s_ = s;
       }
     }
@@ -902,6 +973,8 @@ State CvodeRun::make_state(double t) const {
   st.plastic_work = total(y, kPlasticWork);
   st.dissipation = total(y, kDissipation);
   st.stored_energy = total(y, kStored);
+  if (ik_ >= 0) st.kappa = y[ik_];
+  if (ic_ >= 0) st.eps_c = y[ic_];
   const double x = material_.driving(st.p, st.q);
   st.backstress.resize(n_);
   if (viscous_) {
@@ -919,7 +992,7 @@ State CvodeRun::make_state(double t) const {
     st.direction = static_cast<int>(sign_of(gp));
   } else {
     for (int j = 0; j < n_; ++j)
-      st.backstress[j] = (j < k_ && j < failure_index_) ? x - s_ * radius_[j] : alpha_[j];
+      st.backstress[j] = (j < k_ && j < failure_index_) ? x - s_ * radius_at(j, y) : alpha_[j];
     st.active = k_;
     st.direction = k_ > 0 ? s_ : 0;
   }
@@ -965,7 +1038,7 @@ Response CvodeRun::execute() {
     }
     double last_event_t = -kInf;
     int events_here = 0;
-    std::vector<int> found(viscous_ ? n_ + 2 : kRiRoots);
+    std::vector<int> found(viscous_ ? n_ + 2 : kRiRoots + (densify_ ? 1 : 0));
     while (next < stops.size()) {
       const double tout = std::min(stops[next], seg_end);
       sunrealtype tret = tout;
@@ -1084,6 +1157,11 @@ Response simulate_cvode(const ModelParameters& model, const LoadPath& path,
         fmt::format("the path starts at eps_v = {:.6g}, but the model starts from its "
                     "virgin state at eps_v = 0: begin the strain table at 0",
                     path.p.value(0.0)));
+  if (!model.rate_independent() && (model.recall_fading.on() || model.densification.on()))
+    throw Error(fmt::format(
+        "recall fading and densification hardening are implemented for the rate-independent "
+        "model only (model.viscosity = {} > 0): set model.viscosity = 0, or switch them off",
+        model.viscosity));
   CvodeRun run(model, path, options);
   Response response = run.execute();
   response.wall_seconds =

@@ -4,10 +4,22 @@
 // and dissipation are closed-form functions of the end points. The path is therefore cut
 // at its breakpoints (where x may turn) and at the recorder's stop times, and each piece is
 // one closed-form update: no time steps, no tolerances.
+//
+// Where the mean stress matters (pressure-dependent moduli, dilatancy, the stress-ratio
+// form with p varying; docs/plasticity.md §5), the play operators still give every α_j and
+// γ_j in closed form, and what depends on p(t) — the elastic shear strain ∫ dq/G(p), the
+// plastic compaction ∫ D(η) |dγ^p|, and in the ratio form the works and the dissipation with
+// their factor p — is a smooth function of t between the engagements of the elements. Each
+// piece is cut there (and where η changes sign, the kink of D) and each sub-piece integrated by
+// Gauss–Legendre quadrature with kNodes nodes: the integrands are analytic on it, so the
+// error falls like (length)^(2 kNodes) and is at rounding level for the DEM path.
 
 #include <fmt/format.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -66,6 +78,43 @@ double recall_dissipation(double c, double kappa, double u_a, double u_b) {
   return std::max(0.0, c * (d / kappa) / kappa);
 }
 
+/// Gauss–Legendre nodes per sub-piece: the error of an 8-node rule on a half period of a
+/// cosine path is ~(π/2)^17 · 8!⁴ / (17 · 16!³) ≈ 1e-15 of the integrand (docs/plasticity.md
+/// §5), the sub-pieces between engagements are shorter still.
+constexpr int kNodes = 8;
+
+/// The rule on [−1, 1] by Golub–Welsch: the nodes are the eigenvalues of the Jacobi matrix
+/// of the Legendre polynomials (off-diagonal k / √(4k² − 1)), the weights 2 v_0² from the
+/// eigenvectors' first components.
+struct GaussLegendre {
+  std::array<double, kNodes> node{}, weight{};
+  GaussLegendre() {
+    Eigen::MatrixXd jacobi = Eigen::MatrixXd::Zero(kNodes, kNodes);
+    for (int k = 1; k < kNodes; ++k)
+      jacobi(k, k - 1) = jacobi(k - 1, k) = k / std::sqrt(4.0 * k * k - 1.0);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(jacobi);
+    for (int i = 0; i < kNodes; ++i) {
+      node[i] = solver.eigenvalues()(i);
+      weight[i] = 2.0 * solver.eigenvectors()(0, i) * solver.eigenvectors()(0, i);
+    }
+  }
+};
+
+const GaussLegendre& gauss_legendre() {
+  static const GaussLegendre rule;
+  return rule;
+}
+
+/// What the quadrature of one piece adds (see the file comment).
+struct PieceIntegrals {
+  double gamma_e = 0.0;     ///< ∫ q̇/G(p) dt
+  double work_dev_e = 0.0;  ///< ∫ q q̇/G(p) dt
+  double eps_v_p = 0.0;     ///< ∫ D |γ̇^p| dt
+  double work_v_p = 0.0;    ///< ∫ p ε̇_v^p dt
+  double work_q_p = 0.0;    ///< ∫ q γ̇^p dt (ratio form)
+  double dissipation = 0.0;  ///< ratio form: ∫ p Σ_j (R_j + κ_j u_j²)|γ̇_j| − ṗ Σ_j c_j α_j²/2 dt
+};
+
 enum class ElementKind : unsigned char {
   rigid,    ///< c = 0: never slides, never moves
   finite,   ///< 0 < c < ∞
@@ -85,6 +134,13 @@ struct Point {
   std::vector<unsigned char> engaged;  ///< element slides (α_j = x − s R_j) in direction `move`
   int move = 0;                        ///< direction x last moved in (0 before any motion)
   long events = 0;                     ///< engagements + reversals
+  double gamma_e = 0.0;                ///< elastic shear strain (quadrature mode)
+};
+
+/// The closed-form part of one monotone move of x: what the sliding elements add.
+struct ElementSums {
+  double dgamma_p = 0.0, plastic = 0.0, dissipated = 0.0, stored = 0.0;
+  int active = 0;
 };
 
 class ExactRun {
@@ -104,6 +160,13 @@ class ExactRun {
     }
     ratio_form_ = model.form == SurfaceForm::stress_ratio;
     p_start_ = path.p.value(0.0);
+    const bool p_varies =
+        !(path.p.kind == Channel::Kind::cosine
+              ? path.p.range == 0.0
+              : std::all_of(path.p.values.begin(), path.p.values.end(),
+                            [&](double v) { return v == path.p.values.front(); }));
+    pressure_elastic_ = model.elasticity.exponent != 0.0;
+    quadrature_ = pressure_elastic_ || model.dilatancy.rate != 0.0 || (ratio_form_ && p_varies);
     shear_ = material_.shear(p_start_);
     bulk_ = material_.bulk(p_start_);
     // Stress form: x = q, so dγ^e/dx = 1/G. Ratio form (p constant): q = p x.
@@ -118,6 +181,19 @@ class ExactRun {
   bool move_stress(Point& pt, double x_b, double q_b, Cause* cause);
   bool move_strain(Point& pt, double gamma_b, Cause* cause);
   bool commit(Point& pt, double x_b, int s, Cause* cause);
+  bool slide_elements(Point& pt, double x_b, int s, Cause* cause, ElementSums* sums);
+  /// Quadrature mode: the move from pt.state.t to t_b (both components stress-controlled).
+  bool move_quadrature(Point& pt, double t_b, Cause* cause);
+  /// Adds the integrals over [t0, t1], on which the engaged set does not change.
+  bool integrate_piece(const Point& pt, double t0, double t1, int s, PieceIntegrals* out) const;
+  /// The time in [lo, hi] where x(t) = x_target, x monotone in direction s there.
+  [[nodiscard]] double time_of(double x_target, double lo, double hi, int s) const;
+  [[nodiscard]] double driving_at(double t) const {
+    return material_.driving(path_.p.value(t), path_.q.value(t));
+  }
+  /// ε_v^e(p) from p(0), and ∫ p dε_v^e from p_a to p_b, for K(p) = K0 (p/p_ref)^n.
+  [[nodiscard]] double elastic_volumetric(double p) const;
+  [[nodiscard]] double elastic_volumetric_work(double p_a, double p_b) const;
   void slip_on_failure(Point& pt, double dgamma, int s);
   void update_pressure(Point& pt, double p_b);
   /// s·(γ(x) − γ) for x = pt.x + s·y reached monotonically from pt, and its slope.
@@ -132,7 +208,7 @@ class ExactRun {
   std::vector<ElementKind> kind_;
   std::vector<double> kappa_;  ///< ζ_j c_j
   int failure_ = -1;
-  bool ratio_form_ = false;
+  bool ratio_form_ = false, quadrature_ = false, pressure_elastic_ = false;
   double p_start_ = 0.0, shear_ = 0.0, bulk_ = 0.0, scale_ = 1.0, elastic_compliance_ = 0.0;
   long increments_ = 0, evaluations_ = 0;
 };
@@ -144,7 +220,7 @@ void ExactRun::reverse_if_needed(Point& pt, int s) const {
   pt.move = s;
 }
 
-bool ExactRun::commit(Point& pt, double x_b, int s, Cause* cause) {
+bool ExactRun::slide_elements(Point& pt, double x_b, int s, Cause* cause, ElementSums* sums) {
   State& st = pt.state;
   const int n = model_.size();
   double dgamma_p = 0.0, plastic = 0.0, dissipated = 0.0, stored = 0.0;
@@ -196,6 +272,17 @@ bool ExactRun::commit(Point& pt, double x_b, int s, Cause* cause) {
     }
     ++active;
   }
+  *sums = {dgamma_p, plastic, dissipated, stored, active};
+  return true;
+}
+
+bool ExactRun::commit(Point& pt, double x_b, int s, Cause* cause) {
+  State& st = pt.state;
+  ElementSums sums;
+  if (!slide_elements(pt, x_b, s, cause, &sums)) return false;
+  const double dgamma_p = sums.dgamma_p, plastic = sums.plastic, dissipated = sums.dissipated,
+               stored = sums.stored;
+  const int active = sums.active;
   const double q_a = st.q;
   const double q_b = ratio_form_ ? scale_ * x_b : x_b;
   const double elastic_work = (q_b - q_a) * (q_b + q_a) / (2.0 * shear_);
@@ -335,12 +422,14 @@ bool ExactRun::step(Point& pt, double t, Cause* cause) {
   ++increments_;
   const double p_b = path_.p.value(t);
   const double v = path_.q.value(t);
-  if (path_.q.control == Control::stress) {
+  if (quadrature_) {
+    if (!move_quadrature(pt, t, cause)) return false;
+  } else if (path_.q.control == Control::stress) {
     if (!move_stress(pt, ratio_form_ ? v / p_start_ : v, v, cause)) return false;
   } else if (!move_strain(pt, v, cause)) {
     return false;
   }
-  update_pressure(pt, p_b);
+  if (!quadrature_) update_pressure(pt, p_b);
   pt.state.t = t;
   if (!(std::abs(pt.state.gamma) <= options_.collapse_strain)) {
     cause->kind = Cause::strain_limit;
@@ -350,6 +439,179 @@ bool ExactRun::step(Point& pt, double t, Cause* cause) {
     cause->kind = Cause::volume_limit;
     return false;
   }
+  return true;
+}
+
+double ExactRun::elastic_volumetric(double p) const {
+  const Elasticity& e = model_.elasticity;
+  if (e.exponent == 0.0) return (p - p_start_) / bulk_;
+  const double pr = e.reference_pressure;
+  if (e.exponent == 1.0) return pr / e.bulk_modulus * std::log(p / p_start_);
+  const double m = 1.0 - e.exponent;
+  return pr / (e.bulk_modulus * m) * (std::pow(p / pr, m) - std::pow(p_start_ / pr, m));
+}
+
+double ExactRun::elastic_volumetric_work(double p_a, double p_b) const {
+  const Elasticity& e = model_.elasticity;
+  if (e.exponent == 0.0) return (p_b - p_a) * (p_b + p_a) / (2.0 * bulk_);
+  const double pr = e.reference_pressure, m = 2.0 - e.exponent;
+  return pr * pr / (e.bulk_modulus * m) * (std::pow(p_b / pr, m) - std::pow(p_a / pr, m));
+}
+
+double ExactRun::time_of(double x_target, double lo, double hi, int s) const {
+  // Safeguarded Newton: x is monotone on [lo, hi] (a piece between breakpoints), so the
+  // bracket shrinks every step; the rates of the channels give the slope.
+  double t = lo + 0.5 * (hi - lo);
+  for (int iteration = 0; iteration < 100; ++iteration) {
+    const double p = path_.p.value(t), q = path_.q.value(t);
+    const double f = s * (material_.driving(p, q) - x_target);
+    if (f == 0.0) return t;
+    if (f < 0.0)
+      lo = t;
+    else
+      hi = t;
+    const double qdot = path_.q.rate(t);
+    const double xdot = ratio_form_ ? (qdot - q / p * path_.p.rate(t)) / p : qdot;
+    double next = t - f / (s * xdot);
+    if (!(next > lo && next < hi)) next = lo + 0.5 * (hi - lo);
+    if (std::abs(next - t) <= 2.0 * kEps * std::max(1.0, std::abs(t)) || !(hi > lo)) return next;
+    t = next;
+  }
+  return t;
+}
+
+bool ExactRun::integrate_piece(const Point& pt, double t0, double t1, int s,
+                               PieceIntegrals* out) const {
+  if (!(t1 > t0)) return true;
+  const GaussLegendre& rule = gauss_legendre();
+  const double mid = 0.5 * (t0 + t1), half = 0.5 * (t1 - t0);
+  const int n = model_.size();
+  const bool dilatant = model_.dilatancy.rate != 0.0;
+  for (int i = 0; i < kNodes; ++i) {
+    const double t = mid + half * rule.node[i], w = half * rule.weight[i];
+    const double p = path_.p.value(t), q = path_.q.value(t);
+    const double pdot = path_.p.rate(t), qdot = path_.q.rate(t);
+    const double x = material_.driving(p, q);
+    const double xdot = ratio_form_ ? (qdot - x * pdot) / p : qdot;
+    if (pressure_elastic_) {
+      const double g = material_.shear(p);
+      out->gamma_e += w * qdot / g;
+      out->work_dev_e += w * q * qdot / g;
+    }
+    // C = dγ^p/dx of the engaged elements; the element terms of the ratio-form dissipation.
+    double C = 0.0, elements = 0.0, frozen_or_tied = 0.0;
+    for (int j = 0; j < n; ++j) {
+      if (kind_[j] != ElementKind::finite) continue;
+      const double c = material_.compliance[j];
+      if (!pt.engaged[j]) {
+        const double a = pt.state.backstress[j];
+        frozen_or_tied += 0.5 * c * a * a;
+        continue;
+      }
+      const double u = s * x - material_.radius[j];
+      const double wj = 1.0 - kappa_[j] * u;
+      if (!(wj > 0.0)) return false;  // saturated within the piece
+      C += c / wj;
+      elements += (material_.radius[j] + kappa_[j] * u * u) * c / wj;
+      frozen_or_tied += 0.5 * c * u * u;
+    }
+    const double flow = s * xdot * C;  // |γ̇^p|
+    const double compaction = dilatant ? material_.dilatancy(p, q) * flow : 0.0;
+    out->eps_v_p += w * compaction;
+    out->work_v_p += w * p * compaction;
+    if (ratio_form_) {
+      out->work_q_p += w * q * C * xdot;
+      out->dissipation += w * (p * elements * s * xdot - pdot * frozen_or_tied);
+    }
+  }
+  return true;
+}
+
+bool ExactRun::move_quadrature(Point& pt, double t_b, Cause* cause) {
+  State& st = pt.state;
+  const double t_a = st.t;
+  const double p_a = st.p, q_a = st.q;
+  const double p_b = path_.p.value(t_b), q_b = path_.q.value(t_b);
+  const double x_b = material_.driving(p_b, q_b);
+  const int n = model_.size();
+  const int s = x_b > pt.x ? 1 : (x_b < pt.x ? -1 : (pt.move != 0 ? pt.move : 1));
+  if (x_b != pt.x) reverse_if_needed(pt, s);
+  // Where the engaged set changes within the piece (and η = 0, the kink of D): in x, then
+  // in t. A failure surface cannot be crossed under stress control (as in commit).
+  std::vector<std::pair<double, int>> splits;
+  for (int j = 0; j < n; ++j) {
+    if (kind_[j] == ElementKind::rigid || pt.engaged[j]) continue;
+    const double x_s = st.backstress[j] + s * material_.radius[j];
+    if (!(s * (x_b - x_s) > 0.0)) continue;
+    if (kind_[j] == ElementKind::failure) {
+      if (s * (x_b - x_s) > 8.0 * kEps * material_.radius[j]) {
+        cause->kind = Cause::failure_surface;
+        cause->element = j;
+        return false;
+      }
+      continue;
+    }
+    splits.emplace_back(x_s, j);
+  }
+  if (pt.x * x_b < 0.0) splits.emplace_back(0.0, -1);
+  std::sort(splits.begin(), splits.end(),
+            [s](const auto& a, const auto& b) { return s * a.first < s * b.first; });
+  // ψ_a for the ratio form's stored energy (a state function, p Σ c_j α_j² / 2).
+  auto stored_energy = [&](double p) {
+    double sum = 0.0;
+    for (int j = 0; j < n; ++j)
+      if (kind_[j] == ElementKind::finite)
+        sum += 0.5 * material_.compliance[j] * st.backstress[j] * st.backstress[j];
+    return p * sum;
+  };
+  const double psi_a = ratio_form_ ? stored_energy(p_a) : 0.0;
+  PieceIntegrals in;
+  double tau = t_a;
+  Point probe = pt;  // the engaged set as it grows through the piece
+  for (const auto& [x_s, j] : splits) {
+    const double t_s = time_of(x_s, tau, t_b, s);
+    if (!integrate_piece(probe, tau, t_s, s, &in)) {
+      cause->kind = Cause::saturation;
+      return false;
+    }
+    if (j >= 0) probe.engaged[j] = 1;
+    tau = t_s;
+  }
+  if (!integrate_piece(probe, tau, t_b, s, &in)) {
+    cause->kind = Cause::saturation;
+    for (int j = 0; j < n; ++j)
+      if (kappa_[j] > 0.0 && probe.engaged[j]) cause->element = j;
+    return false;
+  }
+  ElementSums sums;
+  const bool moved = x_b != pt.x;
+  if (moved && !slide_elements(pt, x_b, s, cause, &sums)) return false;
+  // γ^p, α exact; the rest from the quadrature (and closed forms where they exist).
+  st.gamma_p += sums.dgamma_p;
+  pt.gamma_e += pressure_elastic_ ? in.gamma_e : (q_b - q_a) / shear_;
+  const double elastic_dev =
+      pressure_elastic_ ? in.work_dev_e : (q_b - q_a) * (q_b + q_a) / (2.0 * shear_);
+  const double plastic_dev = ratio_form_ ? in.work_q_p : sums.plastic;
+  st.eps_v_p += in.eps_v_p;
+  st.plastic_work += plastic_dev + in.work_v_p;
+  if (ratio_form_) {
+    st.dissipation += in.dissipation + in.work_v_p;
+    st.stored_energy += stored_energy(p_b) - psi_a;
+  } else {
+    st.dissipation += sums.dissipated + in.work_v_p;
+    st.stored_energy += sums.stored;
+  }
+  st.work_dev += elastic_dev + plastic_dev;
+  st.work_total += elastic_dev + plastic_dev + elastic_volumetric_work(p_a, p_b) + in.work_v_p;
+  st.p = p_b;
+  st.q = q_b;
+  st.gamma = pt.gamma_e + st.gamma_p;
+  st.eps_v = elastic_volumetric(p_b) + st.eps_v_p;
+  if (moved) {
+    st.active = sums.active;
+    st.direction = sums.active > 0 ? s : 0;
+  }
+  pt.x = x_b;
   return true;
 }
 
@@ -483,15 +745,48 @@ bool exact_supports(const ModelParameters& model, const LoadPath& path, std::str
   };
   if (!model.rate_independent())
     return no(fmt::format("viscoplastic regularisation (viscosity = {} > 0)", model.viscosity));
-  if (model.elasticity.exponent != 0.0)
-    return no(fmt::format("pressure-dependent elastic moduli (elasticity.exponent = {} > 0)",
-                          model.elasticity.exponent));
-  if (model.dilatancy.rate != 0.0)
-    return no(fmt::format("dilatancy coupling (dilatancy.rate = {} > 0)", model.dilatancy.rate));
+  if (model.recall_fading.on())
+    return no(
+        fmt::format("recall fading (recall_fading.strain = {} > 0)", model.recall_fading.strain));
+  if (model.densification.on())
+    return no(fmt::format("densification hardening (densification.hardening = {} > 0)",
+                          model.densification.hardening));
   if (path.p.control == Control::strain)
     return no("a strain-controlled volumetric channel (eps_v prescribed instead of p)");
-  if (model.form == SurfaceForm::stress_ratio && !constant_channel(path.p))
-    return no("the stress_ratio form with a varying mean stress p");
+  // The quadrature mode (docs/plasticity.md §5): p(t) enters through K(p), G(p), D(q/p) or
+  // x = q/p. It integrates stress-controlled paths from the virgin state on which p > 0 and
+  // x is monotone between breakpoints.
+  const bool ratio_varying = model.form == SurfaceForm::stress_ratio && !constant_channel(path.p);
+  std::string term;
+  if (model.elasticity.exponent != 0.0)
+    term = fmt::format("pressure-dependent elastic moduli (elasticity.exponent = {})",
+                       model.elasticity.exponent);
+  else if (model.dilatancy.rate != 0.0)
+    term = fmt::format("dilatancy (dilatancy.rate = {})", model.dilatancy.rate);
+  else if (ratio_varying)
+    term = "the stress_ratio form with a varying mean stress p";
+  if (!term.empty()) {
+    if (path.q.control == Control::strain)
+      return no(term + " on a strain-controlled shear channel (gamma prescribed)");
+    if (path.q.value(0.0) != 0.0)
+      return no(term + fmt::format(" on a path that starts at q = {:.6g} (not the virgin q = 0)",
+                                   path.q.value(0.0)));
+    const double p_min = path.p.kind == Channel::Kind::cosine
+                             ? std::min(path.p.base, path.p.base + path.p.range)
+                             : *std::min_element(path.p.values.begin(), path.p.values.end());
+    if (!(p_min > 0.0))
+      return no(term + fmt::format(" on a path whose mean stress reaches p = {:.6g} <= 0", p_min));
+    // x = q/p is monotone between breakpoints when p and q are both linear there (tables: a
+    // linear fraction) or both the same cosine (a monotone function of one phase).
+    const bool same_cosine = path.p.kind == Channel::Kind::cosine &&
+                             path.q.kind == Channel::Kind::cosine && path.p.period == path.q.period;
+    const bool both_tables =
+        path.p.kind == Channel::Kind::table && path.q.kind == Channel::Kind::table;
+    if (ratio_varying && !same_cosine && !both_tables)
+      return no(term +
+                " where p and q are not both tables or both the same cosine (q/p may "
+                "turn between breakpoints)");
+  }
   if (why) why->clear();
   return true;
 }

@@ -150,6 +150,28 @@ void validate(const ModelParameters& m, const std::string& where) {
   if (!(std::isfinite(m.dilatancy.stress_ratio) && m.dilatancy.stress_ratio > 0.0))
     fail(fmt::format("dilatancy.stress_ratio = {} must be finite and > 0",
                      m.dilatancy.stress_ratio));
+  const RecallFading& fade = m.recall_fading;
+  if (!(std::isfinite(fade.strain) && fade.strain >= 0.0))
+    fail(fmt::format("recall_fading.strain = {} must be finite and >= 0 (0 = no fading)",
+                     fade.strain));
+  if (!(fade.floor >= 0.0 && fade.floor <= 1.0))
+    fail(fmt::format("recall_fading.floor = {} must be in [0, 1]", fade.floor));
+  if (fade.on() && !m.has_recall())
+    fail(fmt::format(
+        "recall_fading.strain = {} > 0 needs recall to fade: set surfaces.recall > 0 on some "
+        "surface, or recall_fading.strain = 0",
+        fade.strain));
+  const double h = m.densification.hardening;
+  if (!(std::isfinite(h) && h >= 0.0))
+    fail(fmt::format("densification.hardening = {} must be finite and >= 0 (0 = off)", h));
+  if (h > 0.0 && m.dilatancy.rate == 0.0)
+    fail(
+        fmt::format("densification.hardening = {} > 0 needs plastic compaction to feed it: set "
+                    "dilatancy.rate > 0, or densification.hardening = 0",
+                    h));
+  if (h > 0.0 && m.surfaces.front().modulus == 0.0)
+    fail(fmt::format(
+        "densification.hardening = {} > 0 needs a hardening surface (modulus > 0) to grow", h));
   if (!(std::isfinite(m.viscosity) && m.viscosity >= 0.0))
     fail(fmt::format("model.viscosity = {} must be finite and >= 0 (0 = rate independent)",
                      m.viscosity));
@@ -159,10 +181,11 @@ ModelParameters parse_model(const std::string& text, const std::string& source) 
   const toml::table root = parse_toml(text, source);
   for (const auto& [key, node] : root) {
     const std::string k(key.str());
-    if (k != "model" && k != "elasticity" && k != "surfaces" && k != "dilatancy")
+    if (k != "model" && k != "elasticity" && k != "surfaces" && k != "dilatancy" &&
+        k != "recall_fading" && k != "densification")
       throw Error(
           fmt::format("{}: unknown table [{}] (allowed: model, elasticity, surfaces, "
-                      "dilatancy)",
+                      "dilatancy, recall_fading, densification)",
                       toml_position(node, source), k));
     if (!node.is_table())
       throw Error(fmt::format("{}: {} must be a table", toml_position(node, source), k));
@@ -219,6 +242,17 @@ ModelParameters parse_model(const std::string& text, const std::string& source) 
   m.dilatancy.rate = di.number("rate", 0.0);
   m.dilatancy.stress_ratio = di.number("stress_ratio", 1.0);
   di.finish();
+
+  TableReader fa(root["recall_fading"].as_table(), "recall_fading", source);
+  fa.allow("strain, floor");
+  m.recall_fading.strain = fa.number("strain", 0.0);
+  m.recall_fading.floor = fa.number("floor", 0.0);
+  fa.finish();
+
+  TableReader de(root["densification"].as_table(), "densification", source);
+  de.allow("hardening");
+  m.densification.hardening = de.number("hardening", 0.0);
+  de.finish();
   validate(m, source);
   return m;
 }
@@ -253,6 +287,13 @@ std::string to_toml(const ModelParameters& m) {
   out += "recall = " + list([](const Surface& s) { return s.recall; }) + "\n\n";
   out += fmt::format("[dilatancy]\nrate = {:.17g}\nstress_ratio = {:.17g}\n", m.dilatancy.rate,
                      m.dilatancy.stress_ratio);
+  // The new tables only when they are used: a model without them writes the same text as
+  // before they existed (outputs stay byte-identical).
+  if (m.recall_fading.strain != 0.0 || m.recall_fading.floor != 0.0)
+    out += fmt::format("\n[recall_fading]\nstrain = {:.17g}\nfloor = {:.17g}\n",
+                       m.recall_fading.strain, m.recall_fading.floor);
+  if (m.densification.hardening != 0.0)
+    out += fmt::format("\n[densification]\nhardening = {:.17g}\n", m.densification.hardening);
   return out;
 }
 
@@ -307,6 +348,18 @@ Material::Material(const ModelParameters& m) : model(&m), compliance(element_com
     radius.push_back(s.radius);
     recall.push_back(s.recall);
   }
+}
+
+double Material::recall_factor(double kappa) const {
+  const RecallFading& f = model->recall_fading;
+  if (!f.on()) return 1.0;
+  return f.floor + (1.0 - f.floor) * std::exp(-kappa / f.strain);
+}
+
+double Material::recall_factor_slope(double kappa) const {
+  const RecallFading& f = model->recall_fading;
+  if (!f.on()) return 0.0;
+  return -(1.0 - f.floor) * std::exp(-kappa / f.strain) / f.strain;
 }
 
 double Material::bulk(double p) const {

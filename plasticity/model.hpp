@@ -33,6 +33,16 @@
 ///   dγ_j/dt = ⟨|x − α_j| − R_j⟩ / η_v · sign(x − α_j)
 /// which tends to the rate-independent model as η_v → 0. η_v is in [x]·[time].
 ///
+/// Fading recall (optional, docs/plasticity.md §2): ζ_j(κ) = ζ_j⁰ [r + (1 − r) e^{−κ/κ₀}],
+/// κ = ∫ Σ_j |dγ_j| the accumulated plastic shear strain (= ∫ |dγ^p| while every sliding
+/// element moves one way, as in the rate-independent form). r = 0: the recall dies out and a
+/// stress cycle shakes down after a post-compaction phase; r > 0: a steady ratchet remains.
+/// Densification hardening (optional, docs/plasticity.md §3): every hardening surface
+/// (H_j > 0) grows with the densification strain ε_c, R_j = R_j⁰ (1 + h ε_c), where
+/// dε_c = ⟨D⟩ Σ_{j hardening} |dγ_j| is the compaction that the hardening elements' flow makes
+/// (the dilatancy coupling above feeds it; dilation does not soften). The failure surface
+/// keeps its radius (critical-state strength does not depend on density).
+///
 /// Energy (per unit volume): plastic work ∫ (q dγ^p + p dε_v^p); energy stored in the
 /// backstresses ψ = s_x Σ_j c_j α_j² / 2, s_x = 1 (stress form) or p (ratio form), a state
 /// function (a failure surface, c_j = ∞, never moves and stores nothing); dissipation =
@@ -73,6 +83,19 @@ struct Dilatancy {
   double stress_ratio = 1.0;  ///< M_d > 0: compaction below, dilation above [1]
 };
 
+/// Recall fading with accumulated plastic shear strain (see the file comment).
+struct RecallFading {
+  double strain = 0.0;  ///< κ₀ ≥ 0 [1]; 0 switches fading off (constant recall)
+  double floor = 0.0;   ///< r ∈ [0, 1]: the share of the recall that never fades [1]
+  [[nodiscard]] bool on() const noexcept { return strain > 0.0; }
+};
+
+/// Densification hardening of the hardening surfaces (see the file comment).
+struct Densification {
+  double hardening = 0.0;  ///< h ≥ 0 [1]: R_j = R_j⁰ (1 + h ε_c); 0 switches it off
+  [[nodiscard]] bool on() const noexcept { return hardening > 0.0; }
+};
+
 /// The model's parameters: plain values, validated by validate().
 struct ModelParameters {
   std::string name = "model";
@@ -80,6 +103,8 @@ struct ModelParameters {
   Elasticity elasticity;
   std::vector<Surface> surfaces;  ///< innermost first
   Dilatancy dilatancy;
+  RecallFading recall_fading;       ///< off by default
+  Densification densification;      ///< off by default
   double viscosity = 0.0;           ///< η_v ≥ 0 [x·time]; 0 = rate independent
   std::string stress_unit = "k_n";  ///< label only: the unit of the stresses used
   std::string time_unit = "t_s";    ///< label only
@@ -96,7 +121,8 @@ struct ModelParameters {
 /// unless: 1 ≤ n ≤ 1000 surfaces; radii finite, > 0 and strictly increasing; moduli finite,
 /// ≥ 0 and strictly decreasing (0 only on the outermost); recall finite and ≥ 0 (and 0 on a failure
 /// surface); K, G > 0 finite; p_ref > 0; exponent ∈ [0, 1]; dilatancy rate ≥ 0, M_d > 0; viscosity
-/// ≥ 0.
+/// ≥ 0; recall_fading.strain ≥ 0 (> 0 only with some recall), floor ∈ [0, 1];
+/// densification.hardening ≥ 0 (> 0 only with dilatancy.rate > 0 and a hardening surface).
 void validate(const ModelParameters& model, const std::string& where = "model");
 
 /// Reads a model from TOML text (see README "Model files"); `source` names the file in
@@ -125,7 +151,16 @@ struct Material {
   const ModelParameters* model;
   std::vector<double> radius;      ///< R_j
   std::vector<double> compliance;  ///< c_j (see element_compliances)
-  std::vector<double> recall;      ///< ζ_j
+  std::vector<double> recall;      ///< ζ_j⁰ (before fading)
+
+  /// ζ_j(κ) / ζ_j⁰ = r + (1 − r) e^{−κ/κ₀}; exactly 1 with fading off.
+  [[nodiscard]] double recall_factor(double kappa) const;
+  /// d(recall_factor)/dκ.
+  [[nodiscard]] double recall_factor_slope(double kappa) const;
+  /// R_j(ε_c) / R_j⁰ for a hardening surface: 1 + h ε_c (1 with densification off).
+  [[nodiscard]] double radius_scale(double eps_c) const {
+    return 1.0 + model->densification.hardening * eps_c;
+  }
 
   [[nodiscard]] double bulk(double p) const;   ///< K(p) [stress]
   [[nodiscard]] double shear(double p) const;  ///< G(p) [stress]

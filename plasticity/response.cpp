@@ -41,6 +41,14 @@ Table make_history(const ModelParameters& m, const LoadPath& path, int samples_p
     h.add_column(fmt::format("alpha_{}", j + 1), X,
                  fmt::format("backstress (centre) of surface {}, in {}", j + 1,
                              m.form == SurfaceForm::stress ? "q" : "q/p"));
+  // Columns of the optional terms only when they are on (outputs without them unchanged).
+  if (m.recall_fading.on())
+    h.add_column("kappa", "1",
+                 "accumulated plastic shear strain (recall fades with it, docs/plasticity.md)");
+  if (m.densification.on())
+    h.add_column("eps_c", "1",
+                 "densification strain: hardening radii are R_j0 (1 + h eps_c) "
+                 "(docs/plasticity.md)");
   return h;
 }
 
@@ -119,6 +127,8 @@ int Recorder::observe(const State& s) {
                  s.eps_v, s.gamma, s.p, s.q, s.gamma_p, s.eps_v_p, static_cast<double>(s.active),
                  static_cast<double>(s.direction), s.plastic_work, s.dissipation, s.stored_energy});
     row_.insert(row_.end(), s.backstress.begin(), s.backstress.end());
+    if (model_->recall_fading.on()) row_.push_back(s.kappa);
+    if (model_->densification.on()) row_.push_back(s.eps_c);
     history_.append_row(row_);
   }
   if (kind & kHalf) work_dev_half_ = s.work_dev;

@@ -23,8 +23,10 @@ struct State {
   double eps_v = 0.0, gamma = 0.0;      ///< total strains [1]
   double eps_v_p = 0.0, gamma_p = 0.0;  ///< plastic parts [1]
   std::vector<double> backstress;       ///< α_j, innermost first [x]
-  int active = 0;                       ///< surfaces on which the stress point sits and slides
-  int direction = 0;                    ///< +1 / −1 direction of the current flow, 0 elastic
+  double kappa = 0.0;  ///< accumulated plastic shear strain ∫ Σ_j |dγ_j| (recall fading) [1]
+  double eps_c = 0.0;  ///< densification strain ∫ ⟨D⟩ Σ_hardening |dγ_j| (densification) [1]
+  int active = 0;      ///< surfaces on which the stress point sits and slides
+  int direction = 0;   ///< +1 / −1 direction of the current flow, 0 elastic
   // Cumulative integrals from t = 0 [stress = energy per unit volume]:
   double work_dev = 0.0;       ///< ∫ q dγ
   double work_total = 0.0;     ///< ∫ (p dε_v + q dγ)

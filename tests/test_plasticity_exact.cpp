@@ -632,6 +632,15 @@ TEST(ExactScope, UnsupportedFeaturesAreNamed) {
   ModelParameters base = nested({0.01, 0.02}, {10.0, 1.0}, {}, 100.0, 100.0);
   std::string why;
   EXPECT_TRUE(exact_supports(base, dem, &why)) << why;
+  // The terms the quadrature mode covers, on the DEM path.
+  {
+    ModelParameters m = base;
+    m.elasticity.exponent = 0.5;
+    m.dilatancy.rate = 0.1;
+    EXPECT_TRUE(exact_supports(m, dem, &why)) << why;
+    m.form = SurfaceForm::stress_ratio;
+    EXPECT_TRUE(exact_supports(m, dem, &why)) << why;
+  }
   struct Case {
     ModelParameters model;
     LoadPath path;
@@ -646,17 +655,33 @@ TEST(ExactScope, UnsupportedFeaturesAreNamed) {
   {
     ModelParameters m = base;
     m.elasticity.exponent = 0.5;
-    cases.push_back({m, dem, "exponent"});
+    cases.push_back({m, strain_cycles(0.01, 1), "strain-controlled shear"});
   }
   {
     ModelParameters m = base;
     m.dilatancy.rate = 0.1;
-    cases.push_back({m, dem, "dilatancy"});
+    LoadPath path = dem;
+    path.p.base = -0.5;
+    cases.push_back({m, path, "p = -0.5 <= 0"});
   }
   {
     ModelParameters m = base;
     m.form = SurfaceForm::stress_ratio;
-    cases.push_back({m, dem, "varying mean stress"});
+    LoadPath path = dem;
+    path.q = {Control::stress, Channel::Kind::table, 0, 0, 1, {0.0, 1.0, 2.0}, {0.0, 0.1, 0.0}};
+    cases.push_back({m, path, "q/p may turn"});
+  }
+  {
+    ModelParameters m = base;
+    m.surfaces[0].recall = 1.0;
+    m.recall_fading.strain = 0.1;
+    cases.push_back({m, dem, "recall fading"});
+  }
+  {
+    ModelParameters m = base;
+    m.dilatancy.rate = 0.1;
+    m.densification.hardening = 1.0;
+    cases.push_back({m, dem, "densification"});
   }
   {
     LoadPath path = dem;
@@ -674,6 +699,90 @@ TEST(ExactScope, UnsupportedFeaturesAreNamed) {
       EXPECT_NE(what.find(c.feature), std::string::npos) << what;
       EXPECT_NE(what.find("cvode-bdf"), std::string::npos) << what;
     }
+  }
+}
+
+// --- the quadrature mode against CVODE --------------------------------------------------
+
+// Where p(t) enters (pressure-dependent moduli, dilatancy, the stress-ratio form on the DEM
+// path, where p = P0 + q varies), the exact integrator integrates the p-dependent parts by
+// Gauss–Legendre quadrature between engagements (docs/plasticity.md §5). Against CVODE BDF at
+// rtol 1e-10 and 1e-12: the difference must be at CVODE's own error — a few hundred rtol, so
+// 1e-7 at rtol 1e-10 — and must shrink with CVODE's rtol (to 1e-9 at rtol 1e-12), which shows
+// that what is left is CVODE's error, not the quadrature's. Per-cycle γ_N, ε_v,N, the loop
+// dissipation, the dissipation and the plastic work of each cycle, relative to the largest
+// of the run (the loop measures of early cycles can be small), strains at least against the
+// cycle's elastic volumetric range.
+TEST(ExactQuadrature, AgreesWithCvodeOnPressureDependentDilatantAndRatioPaths) {
+  std::vector<double> radii, moduli, ratio_radii;
+  for (int j = 1; j <= 10; ++j) {
+    radii.push_back(0.02 * j);
+    ratio_radii.push_back(0.015 * j);
+    moduli.push_back(10.0 / j);
+  }
+  struct Case {
+    std::string name;
+    ModelParameters model;
+  };
+  std::vector<Case> cases;
+  {
+    ModelParameters m = nested(radii, moduli, std::vector<double>(10, 0.5), 10.0, 20.0);
+    m.elasticity.exponent = 0.5;
+    m.elasticity.reference_pressure = 1.0;
+    cases.push_back({"pressure-dependent moduli", m});
+  }
+  {
+    ModelParameters m = nested(radii, moduli, std::vector<double>(10, 0.5), 10.0, 20.0);
+    m.dilatancy = {0.3, 0.15};  // η = q/p up to 0.2: compaction, then dilation above 0.15
+    cases.push_back({"dilatancy", m});
+  }
+  {
+    ModelParameters m = nested(ratio_radii, moduli, std::vector<double>(10, 0.5), 10.0, 20.0);
+    m.form = SurfaceForm::stress_ratio;
+    cases.push_back({"stress ratio", m});
+  }
+  {
+    ModelParameters m = nested(ratio_radii, moduli, std::vector<double>(10, 0.5), 10.0, 20.0);
+    m.form = SurfaceForm::stress_ratio;
+    m.elasticity.exponent = 0.7;
+    m.dilatancy = {0.3, 0.15};
+    cases.push_back({"all three", m});
+  }
+  const LoadPath path = cyclic_biaxial_path(1.0, 0.5, 1.0, 10);
+  const std::vector<std::string> measures = {"gamma", "eps_v", "loop_dissipation", "dissipation",
+                                             "plastic_work"};
+  for (const Case& c : cases) {
+    std::string why;
+    ASSERT_TRUE(exact_supports(c.model, path, &why)) << c.name << ": " << why;
+    const Response e = simulate_exact(c.model, path, exact(0));
+    ASSERT_TRUE(e.complete()) << c.name << ": " << e.message;
+    for (double rtol : {1e-10, 1e-12}) {
+      IntegrationOptions o;
+      o.integrator = Integrator::cvode_bdf;
+      o.relative_tolerance = rtol;
+      o.absolute_tolerance = rtol * 1e-4;
+      o.samples_per_cycle = 0;
+      const Response v = simulate_cvode(c.model, path, o);
+      ASSERT_TRUE(v.complete()) << c.name << ": " << v.message;
+      double worst = 0.0;
+      for (const std::string& name : measures) {
+        const auto& a = e.cycles.values(name);
+        const auto& b = v.cycles.values(name);
+        double scale = 0.0;
+        for (double x : b) scale = std::max(scale, std::abs(x));
+        // ε_v,N is 0 at the cycle ends without dilatancy (p is back at P0): strains are
+        // compared against the elastic strain range of the cycle, Δp/K = 0.25/20, at least.
+        if (name == "gamma" || name == "eps_v") scale = std::max(scale, 0.25 / 20.0);
+        for (std::size_t n = 0; n < a.size(); ++n)
+          worst = std::max(worst, std::abs(a[n] - b[n]) / scale);
+      }
+      std::cout << "  " << c.name << ", CVODE rtol " << rtol << ": largest relative difference "
+                << worst << "\n";
+      EXPECT_LT(worst, rtol == 1e-10 ? 1e-7 : 1e-9) << c.name << " at rtol " << rtol;
+    }
+    // The energy balance closes to the quadrature's rounding.
+    for (double residual : e.cycles.values("energy_residual"))
+      EXPECT_LT(std::abs(residual), 1e-12 * std::abs(e.cycles.values("plastic_work")[9])) << c.name;
   }
 }
 

@@ -427,9 +427,10 @@ TEST(RunUntilClassified, ArmstrongFrederickRatchetsAtTheClosedFormRate) {
             Regime::elastic_shakedown);
 }
 
-TEST(RunUntilClassified, CompactionUnderClosedShearLoopsIsRatchetingWithCvode) {
-  // The two-surface Mróz model with dilatancy d_0 = 0.1, M_d = 1 (not exact-supported, so
-  // CVODE BDF). Δσ = 0.05: q ∈ [0, 2.5], the γ loops close (plastic shakedown in shear) but
+TEST(RunUntilClassified, CompactionUnderClosedShearLoopsIsRatcheting) {
+  // The two-surface Mróz model with dilatancy d_0 = 0.1, M_d = 1 (the exact integrator with
+  // its quadrature, docs/plasticity.md §5; CVODE BDF as the cross-check). Δσ = 0.05:
+  // q ∈ [0, 2.5], the γ loops close (plastic shakedown in shear) but
   // each cycle compacts by d_0 ∮ (1 − η/M_d) |dγ^p|, η = q/(P0 + q), over the plastic parts
   // q: 2 → 2.5 (loading) and 0.5 → 0 (unloading), dγ^p = dq/H_1:
   //   ∫_a^b (1 − q/(M (P0+q))) dq / H = [(b − a)(1 − 1/M) + (P0/M) ln((P0+b)/(P0+a))] / H.
@@ -440,19 +441,25 @@ TEST(RunUntilClassified, CompactionUnderClosedShearLoopsIsRatchetingWithCvode) {
   };
   const double compaction = 0.1 * (part(2.0, 2.5) + part(0.0, 0.5));  // ≈ 9.8775e-5 per cycle
   const sp::LoadPath path = sp::cyclic_biaxial_path(kP0, 0.05, kPeriod, 1);
-  sp::RunOptions o;
-  EXPECT_EQ(sp::choose_integrator(m, path, o), sp::Integrator::cvode_bdf);
-  const sp::ClassifiedRun run = sp::run_until_classified(m, path, o);
-  const auto& c = run.classification;
-  EXPECT_EQ(c.regime, Regime::ratcheting) << c.reason;
-  EXPECT_TRUE(c.clear);
-  // CVODE at rtol 1e-8 scatters Δε_v,N by ~5e-6 relative from cycle to cycle (measured; at
-  // rtol 1e-12 it matches the closed form to 1e-9): the fit averages, so 2e-5 relative.
-  EXPECT_NEAR(c.eps_v_rate.limit, compaction, 2e-5 * compaction);
-  // Shear loops close: Δγ_N is integration noise, far below the volumetric rate.
-  EXPECT_LT(std::abs(c.gamma_rate.limit), 1e-3 * compaction);
-  std::printf("cvode compaction run: %d runs, %ld cycles, %.3f s, deps_v/dN %.10g vs %.10g\n",
-              run.runs, run.cycles_simulated, run.wall_seconds, c.eps_v_rate.limit, compaction);
+  for (sp::Integrator integrator : {sp::Integrator::exact, sp::Integrator::cvode_bdf}) {
+    sp::RunOptions o;
+    if (integrator != sp::Integrator::exact) o.integrator = integrator;
+    EXPECT_EQ(sp::choose_integrator(m, path, o), integrator);
+    const sp::ClassifiedRun run = sp::run_until_classified(m, path, o);
+    const auto& c = run.classification;
+    EXPECT_EQ(c.regime, Regime::ratcheting) << c.reason;
+    EXPECT_TRUE(c.clear);
+    // CVODE at rtol 1e-8 scatters Δε_v,N by ~5e-6 relative from cycle to cycle (measured; at
+    // rtol 1e-12 it matches the closed form to 1e-9): the fit averages, so 2e-5 relative.
+    // The quadrature is exact to rounding over a cycle's ~1e3 terms: 1e-10.
+    const double tolerance = integrator == sp::Integrator::exact ? 1e-10 : 2e-5;
+    EXPECT_NEAR(c.eps_v_rate.limit, compaction, tolerance * compaction);
+    // Shear loops close: Δγ_N is integration noise, far below the volumetric rate.
+    EXPECT_LT(std::abs(c.gamma_rate.limit), 1e-3 * compaction);
+    std::printf("%s compaction run: %d runs, %ld cycles, deps_v/dN %.12g vs %.12g\n",
+                sp::to_string(integrator).c_str(), run.runs, run.cycles_simulated,
+                c.eps_v_rate.limit, compaction);
+  }
 }
 
 // ==================================================================== limit search
