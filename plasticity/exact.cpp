@@ -9,10 +9,15 @@
 // form with p varying; docs/plasticity.md §5), the play operators still give every α_j and
 // γ_j in closed form, and what depends on p(t) — the elastic shear strain ∫ dq/G(p), the
 // plastic compaction ∫ D(η) |dγ^p|, and in the ratio form the works and the dissipation with
-// their factor p — is a smooth function of t between the engagements of the elements. Each
-// piece is cut there (and where η changes sign, the kink of D) and each sub-piece integrated by
-// Gauss–Legendre quadrature with kNodes nodes: the integrands are analytic on it, so the
-// error falls like (length)^(2 kNodes) and is at rounding level for the DEM path.
+// their factor p — is a path integral along the stress path (rate independence: only the
+// path in the (p, q) plane matters, not the speed). The paths it accepts are straight
+// segments in (p, q) between breakpoints (the DEM path: p = P0 + q; tables; a constant p),
+// so a piece is parametrised by λ ∈ [0, 1], (p, q) = (p_a, q_a) + λ (Δp, Δq): no time, no
+// trigonometry, and the engagement of element j (x = x_s) is at a λ found in closed form.
+// The piece is cut there (and where η changes sign, the kink of D) and each sub-piece
+// integrated by Gauss–Legendre quadrature with kNodes nodes: the integrands are analytic on
+// it, so the error falls like (length)^(2 kNodes); it is at rounding level (measured against
+// CVODE at rtol 1e-12, tests/test_plasticity_exact.cpp).
 
 #include <fmt/format.h>
 
@@ -107,12 +112,17 @@ const GaussLegendre& gauss_legendre() {
 
 /// What the quadrature of one piece adds (see the file comment).
 struct PieceIntegrals {
-  double gamma_e = 0.0;     ///< ∫ q̇/G(p) dt
-  double work_dev_e = 0.0;  ///< ∫ q q̇/G(p) dt
-  double eps_v_p = 0.0;     ///< ∫ D |γ̇^p| dt
-  double work_v_p = 0.0;    ///< ∫ p ε̇_v^p dt
-  double work_q_p = 0.0;    ///< ∫ q γ̇^p dt (ratio form)
-  double dissipation = 0.0;  ///< ratio form: ∫ p Σ_j (R_j + κ_j u_j²)|γ̇_j| − ṗ Σ_j c_j α_j²/2 dt
+  double gamma_e = 0.0;     ///< ∫ dq/G(p)
+  double work_dev_e = 0.0;  ///< ∫ q dq/G(p)
+  double eps_v_p = 0.0;     ///< ∫ D |dγ^p|
+  double work_v_p = 0.0;    ///< ∫ p dε_v^p
+  double work_q_p = 0.0;    ///< ∫ q dγ^p (ratio form)
+  double dissipation = 0.0;  ///< ratio form: ∫ p Σ_j (R_j + κ_j u_j²)|dγ_j| − dp Σ_j c_j α_j²/2
+};
+
+/// One piece of the path as a straight segment in (p, q): (p_a, q_a) + λ (dp, dq).
+struct Segment {
+  double p_a = 0.0, q_a = 0.0, dp = 0.0, dq = 0.0;
 };
 
 enum class ElementKind : unsigned char {
@@ -166,7 +176,8 @@ class ExactRun {
               : std::all_of(path.p.values.begin(), path.p.values.end(),
                             [&](double v) { return v == path.p.values.front(); }));
     pressure_elastic_ = model.elasticity.exponent != 0.0;
-    quadrature_ = pressure_elastic_ || model.dilatancy.rate != 0.0 || (ratio_form_ && p_varies);
+    plastic_quadrature_ = model.dilatancy.rate != 0.0 || (ratio_form_ && p_varies);
+    quadrature_ = pressure_elastic_ || plastic_quadrature_;
     shear_ = material_.shear(p_start_);
     bulk_ = material_.bulk(p_start_);
     // Stress form: x = q, so dγ^e/dx = 1/G. Ratio form (p constant): q = p x.
@@ -184,13 +195,14 @@ class ExactRun {
   bool slide_elements(Point& pt, double x_b, int s, Cause* cause, ElementSums* sums);
   /// Quadrature mode: the move from pt.state.t to t_b (both components stress-controlled).
   bool move_quadrature(Point& pt, double t_b, Cause* cause);
-  /// Adds the integrals over [t0, t1], on which the engaged set does not change.
-  bool integrate_piece(const Point& pt, double t0, double t1, int s, PieceIntegrals* out) const;
-  /// The time in [lo, hi] where x(t) = x_target, x monotone in direction s there.
-  [[nodiscard]] double time_of(double x_target, double lo, double hi, int s) const;
-  [[nodiscard]] double driving_at(double t) const {
-    return material_.driving(path_.p.value(t), path_.q.value(t));
-  }
+  /// Adds the integrals over λ ∈ [l0, l1] of `seg`, on which the engaged set is fixed.
+  /// False if an engaged element saturates there.
+  bool integrate_piece(const Point& pt, const Segment& seg, double l0, double l1, int s,
+                       PieceIntegrals* out) const;
+  /// The elastic shear integrals over the whole of `seg` (pressure-dependent G).
+  void integrate_elastic(const Segment& seg, PieceIntegrals* out) const;
+  /// The λ of `seg` where x = x_target (x is monotone along a straight segment).
+  [[nodiscard]] double lambda_of(double x_target, const Segment& seg) const;
   /// ε_v^e(p) from p(0), and ∫ p dε_v^e from p_a to p_b, for K(p) = K0 (p/p_ref)^n.
   [[nodiscard]] double elastic_volumetric(double p) const;
   [[nodiscard]] double elastic_volumetric_work(double p_a, double p_b) const;
@@ -209,6 +221,11 @@ class ExactRun {
   std::vector<double> kappa_;  ///< ζ_j c_j
   int failure_ = -1;
   bool ratio_form_ = false, quadrature_ = false, pressure_elastic_ = false;
+  /// The plastic parts need the quadrature too (dilatancy; ratio form with p varying), so
+  /// pieces are cut at engagements; pressure-dependent moduli alone need one pass a piece.
+  bool plastic_quadrature_ = false;
+  std::vector<std::pair<double, int>> splits_;  ///< scratch of move_quadrature
+  Point probe_;                                 ///< scratch of move_quadrature
   double p_start_ = 0.0, shear_ = 0.0, bulk_ = 0.0, scale_ = 1.0, elastic_compliance_ = 0.0;
   long increments_ = 0, evaluations_ = 0;
 };
@@ -458,46 +475,53 @@ double ExactRun::elastic_volumetric_work(double p_a, double p_b) const {
   return pr * pr / (e.bulk_modulus * m) * (std::pow(p_b / pr, m) - std::pow(p_a / pr, m));
 }
 
-double ExactRun::time_of(double x_target, double lo, double hi, int s) const {
-  // Safeguarded Newton: x is monotone on [lo, hi] (a piece between breakpoints), so the
-  // bracket shrinks every step; the rates of the channels give the slope.
-  double t = lo + 0.5 * (hi - lo);
-  for (int iteration = 0; iteration < 100; ++iteration) {
-    const double p = path_.p.value(t), q = path_.q.value(t);
-    const double f = s * (material_.driving(p, q) - x_target);
-    if (f == 0.0) return t;
-    if (f < 0.0)
-      lo = t;
-    else
-      hi = t;
-    const double qdot = path_.q.rate(t);
-    const double xdot = ratio_form_ ? (qdot - q / p * path_.p.rate(t)) / p : qdot;
-    double next = t - f / (s * xdot);
-    if (!(next > lo && next < hi)) next = lo + 0.5 * (hi - lo);
-    if (std::abs(next - t) <= 2.0 * kEps * std::max(1.0, std::abs(t)) || !(hi > lo)) return next;
-    t = next;
-  }
-  return t;
+double ExactRun::lambda_of(double x_target, const Segment& seg) const {
+  // Stress form x = q_a + λ dq; ratio form x = (q_a + λ dq)/(p_a + λ dp).
+  const double lambda = ratio_form_ ? (x_target * seg.p_a - seg.q_a) / (seg.dq - x_target * seg.dp)
+                                    : (x_target - seg.q_a) / seg.dq;
+  return std::clamp(lambda, 0.0, 1.0);
 }
 
-bool ExactRun::integrate_piece(const Point& pt, double t0, double t1, int s,
-                               PieceIntegrals* out) const {
-  if (!(t1 > t0)) return true;
+void ExactRun::integrate_elastic(const Segment& seg, PieceIntegrals* out) const {
+  // ∫ dq/G(p) and ∫ q dq/G(p) along the whole piece: smooth, no cut needed.
   const GaussLegendre& rule = gauss_legendre();
-  const double mid = 0.5 * (t0 + t1), half = 0.5 * (t1 - t0);
-  const int n = model_.size();
-  const bool dilatant = model_.dilatancy.rate != 0.0;
   for (int i = 0; i < kNodes; ++i) {
-    const double t = mid + half * rule.node[i], w = half * rule.weight[i];
-    const double p = path_.p.value(t), q = path_.q.value(t);
-    const double pdot = path_.p.rate(t), qdot = path_.q.rate(t);
+    const double lambda = 0.5 + 0.5 * rule.node[i], w = 0.5 * rule.weight[i];
+    const double p = seg.p_a + lambda * seg.dp, q = seg.q_a + lambda * seg.dq;
+    const double g = material_.shear(p);
+    out->gamma_e += w * seg.dq / g;
+    out->work_dev_e += w * q * seg.dq / g;
+  }
+}
+
+bool ExactRun::integrate_piece(const Point& pt, const Segment& seg, double l0, double l1, int s,
+                               PieceIntegrals* out) const {
+  if (!plastic_quadrature_ || !(l1 > l0)) return true;
+  const int n = model_.size();
+  bool sliding = false;
+  for (int j = 0; j < n && !sliding; ++j)
+    sliding = kind_[j] == ElementKind::finite && pt.engaged[j];
+  if (!sliding) {
+    // Elastic sub-piece: nothing flows; in the ratio form only ψ's pressure term, closed form.
+    if (ratio_form_) {
+      double frozen = 0.0;
+      for (int j = 0; j < n; ++j)
+        if (kind_[j] == ElementKind::finite)
+          frozen += 0.5 * material_.compliance[j] * pt.state.backstress[j] * pt.state.backstress[j];
+      out->dissipation -= seg.dp * (l1 - l0) * frozen;
+    }
+    return true;
+  }
+  const GaussLegendre& rule = gauss_legendre();
+  const double mid = 0.5 * (l0 + l1), half = 0.5 * (l1 - l0);
+  const bool dilatant = model_.dilatancy.rate != 0.0;
+  // The rates below are derivatives with respect to λ.
+  const double pdot = seg.dp, qdot = seg.dq;
+  for (int i = 0; i < kNodes; ++i) {
+    const double lambda = mid + half * rule.node[i], w = half * rule.weight[i];
+    const double p = seg.p_a + lambda * seg.dp, q = seg.q_a + lambda * seg.dq;
     const double x = material_.driving(p, q);
     const double xdot = ratio_form_ ? (qdot - x * pdot) / p : qdot;
-    if (pressure_elastic_) {
-      const double g = material_.shear(p);
-      out->gamma_e += w * qdot / g;
-      out->work_dev_e += w * q * qdot / g;
-    }
     // C = dγ^p/dx of the engaged elements; the element terms of the ratio-form dissipation.
     double C = 0.0, elements = 0.0, frozen_or_tied = 0.0;
     for (int j = 0; j < n; ++j) {
@@ -505,15 +529,17 @@ bool ExactRun::integrate_piece(const Point& pt, double t0, double t1, int s,
       const double c = material_.compliance[j];
       if (!pt.engaged[j]) {
         const double a = pt.state.backstress[j];
-        frozen_or_tied += 0.5 * c * a * a;
+        if (ratio_form_) frozen_or_tied += 0.5 * c * a * a;
         continue;
       }
       const double u = s * x - material_.radius[j];
       const double wj = 1.0 - kappa_[j] * u;
       if (!(wj > 0.0)) return false;  // saturated within the piece
       C += c / wj;
-      elements += (material_.radius[j] + kappa_[j] * u * u) * c / wj;
-      frozen_or_tied += 0.5 * c * u * u;
+      if (ratio_form_) {
+        elements += (material_.radius[j] + kappa_[j] * u * u) * c / wj;
+        frozen_or_tied += 0.5 * c * u * u;
+      }
     }
     const double flow = s * xdot * C;  // |γ̇^p|
     const double compaction = dilatant ? material_.dilatancy(p, q) * flow : 0.0;
@@ -529,7 +555,6 @@ bool ExactRun::integrate_piece(const Point& pt, double t0, double t1, int s,
 
 bool ExactRun::move_quadrature(Point& pt, double t_b, Cause* cause) {
   State& st = pt.state;
-  const double t_a = st.t;
   const double p_a = st.p, q_a = st.q;
   const double p_b = path_.p.value(t_b), q_b = path_.q.value(t_b);
   const double x_b = material_.driving(p_b, q_b);
@@ -538,8 +563,9 @@ bool ExactRun::move_quadrature(Point& pt, double t_b, Cause* cause) {
   if (x_b != pt.x) reverse_if_needed(pt, s);
   // Where the engaged set changes within the piece (and η = 0, the kink of D): in x, then
   // in t. A failure surface cannot be crossed under stress control (as in commit).
-  std::vector<std::pair<double, int>> splits;
-  for (int j = 0; j < n; ++j) {
+  std::vector<std::pair<double, int>>& splits = splits_;
+  splits.clear();
+  for (int j = 0; j < n && plastic_quadrature_; ++j) {
     if (kind_[j] == ElementKind::rigid || pt.engaged[j]) continue;
     const double x_s = st.backstress[j] + s * material_.radius[j];
     if (!(s * (x_b - x_s) > 0.0)) continue;
@@ -553,7 +579,7 @@ bool ExactRun::move_quadrature(Point& pt, double t_b, Cause* cause) {
     }
     splits.emplace_back(x_s, j);
   }
-  if (pt.x * x_b < 0.0) splits.emplace_back(0.0, -1);
+  if (plastic_quadrature_ && pt.x * x_b < 0.0) splits.emplace_back(0.0, -1);
   std::sort(splits.begin(), splits.end(),
             [s](const auto& a, const auto& b) { return s * a.first < s * b.first; });
   // ψ_a for the ratio form's stored energy (a state function, p Σ c_j α_j² / 2).
@@ -566,21 +592,23 @@ bool ExactRun::move_quadrature(Point& pt, double t_b, Cause* cause) {
   };
   const double psi_a = ratio_form_ ? stored_energy(p_a) : 0.0;
   PieceIntegrals in;
-  double tau = t_a;
-  Point probe = pt;  // the engaged set as it grows through the piece
+  const Segment seg{p_a, q_a, p_b - p_a, q_b - q_a};
+  if (pressure_elastic_) integrate_elastic(seg, &in);
+  double from = 0.0;
+  probe_ = pt;  // the engaged set as it grows through the piece
   for (const auto& [x_s, j] : splits) {
-    const double t_s = time_of(x_s, tau, t_b, s);
-    if (!integrate_piece(probe, tau, t_s, s, &in)) {
+    const double to = std::max(from, lambda_of(x_s, seg));
+    if (!integrate_piece(probe_, seg, from, to, s, &in)) {
       cause->kind = Cause::saturation;
       return false;
     }
-    if (j >= 0) probe.engaged[j] = 1;
-    tau = t_s;
+    if (j >= 0) probe_.engaged[j] = 1;
+    from = to;
   }
-  if (!integrate_piece(probe, tau, t_b, s, &in)) {
+  if (!integrate_piece(probe_, seg, from, 1.0, s, &in)) {
     cause->kind = Cause::saturation;
     for (int j = 0; j < n; ++j)
-      if (kappa_[j] > 0.0 && probe.engaged[j]) cause->element = j;
+      if (kappa_[j] > 0.0 && probe_.engaged[j]) cause->element = j;
     return false;
   }
   ElementSums sums;
@@ -776,16 +804,17 @@ bool exact_supports(const ModelParameters& model, const LoadPath& path, std::str
                              : *std::min_element(path.p.values.begin(), path.p.values.end());
     if (!(p_min > 0.0))
       return no(term + fmt::format(" on a path whose mean stress reaches p = {:.6g} <= 0", p_min));
-    // x = q/p is monotone between breakpoints when p and q are both linear there (tables: a
-    // linear fraction) or both the same cosine (a monotone function of one phase).
+    // The quadrature follows straight segments in (p, q) between breakpoints: p constant,
+    // p and q both tables (linear between the knots of both), or both cosines of one period
+    // (affine in the same phase).
     const bool same_cosine = path.p.kind == Channel::Kind::cosine &&
                              path.q.kind == Channel::Kind::cosine && path.p.period == path.q.period;
     const bool both_tables =
         path.p.kind == Channel::Kind::table && path.q.kind == Channel::Kind::table;
-    if (ratio_varying && !same_cosine && !both_tables)
+    if (!constant_channel(path.p) && !same_cosine && !both_tables)
       return no(term +
-                " where p and q are not both tables or both the same cosine (q/p may "
-                "turn between breakpoints)");
+                " where p and q are not both tables or both the same cosine (the stress path is "
+                "not a straight segment between breakpoints)");
   }
   if (why) why->clear();
   return true;

@@ -296,11 +296,11 @@ TEST(CvodeViscoplastic, ConvergesToRateIndependent) {
 }
 
 // The calibration workload: 200 cycles of the DEM path, ten surfaces with recall, cycles
-// table only. Prints the cost (see the report for figures); asserts the accuracy of the
+// table only (its cost is measured by bench_model_cycles); asserts the accuracy of the
 // long run against the exact integrator: the cumulative strains and energies are
 // integrated as increments per segment, so the error stays at a few tens of rtol over
 // 2700 events instead of growing with them (it was 1e-3 at rtol 1e-6 before that change).
-TEST(CvodePerformance, TwoHundredCyclesTenSurfaces) {
+TEST(CvodeAccuracy, TwoHundredCyclesTenSurfaces) {
   const auto model = ten_surfaces();
   const auto path = sp::cyclic_biaxial_path(1.0, 0.5, 1.0, 200);
   const auto exact = sp::simulate_exact(model, path, tight(Integrator::exact));
@@ -317,15 +317,13 @@ TEST(CvodePerformance, TwoHundredCyclesTenSurfaces) {
       const double err = rel(col(r, "gamma")[199], col(exact, "gamma")[199]);
       const double err_loop =
           rel(col(r, "loop_dissipation")[199], col(exact, "loop_dissipation")[199]);
-      std::cout << "  " << sp::to_string(integrator) << " rtol " << rtol << ": "
-                << r.wall_seconds * 1e3 << " ms, steps " << r.steps << ", rhs " << r.rhs_evaluations
-                << ", events " << r.events << ", rel. error γ_200 " << err << ", loop_200 "
-                << err_loop << "\n";
+      std::cout << "  " << sp::to_string(integrator) << " rtol " << rtol << ": steps " << r.steps
+                << ", rhs " << r.rhs_evaluations << ", events " << r.events << ", rel. error γ_200 "
+                << err << ", loop_200 " << err_loop << "\n";
       EXPECT_LT(err, 100 * rtol);
       EXPECT_LT(err_loop, 100 * rtol);
       EXPECT_GT(r.events, 200 * 2);  // every half cycle engages surfaces
     }
-  std::cout << "  exact: " << exact.wall_seconds * 1e3 << " ms\n";
 }
 
 // plastic work = dissipation + stored-energy change, per cycle, with recall and

@@ -9,7 +9,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <iostream>
 #include <random>
@@ -669,7 +668,7 @@ TEST(ExactScope, UnsupportedFeaturesAreNamed) {
     m.form = SurfaceForm::stress_ratio;
     LoadPath path = dem;
     path.q = {Control::stress, Channel::Kind::table, 0, 0, 1, {0.0, 1.0, 2.0}, {0.0, 0.1, 0.0}};
-    cases.push_back({m, path, "q/p may turn"});
+    cases.push_back({m, path, "straight segment"});
   }
   {
     ModelParameters m = base;
@@ -796,9 +795,10 @@ TEST(ExactScope, InterruptStopsAtTheNextStopTime) {
   EXPECT_EQ(r.history.rows(), 2u);  // t = 0 and the first sample
 }
 
-TEST(ExactScope, StatisticsAndRunTime) {
-  // 200 cycles, 10 surfaces on the DEM path, no history: the calibration workload. The time
-  // is printed, not asserted.
+// The calibration workload (200 cycles, 10 surfaces, DEM path, no history): one closed-form
+// update per half cycle (401 increments) and the engagements and reversals counted. Its run
+// time is measured by bench_model_cycles (run/exact), not here.
+TEST(ExactScope, StatisticsOfTheCalibrationWorkload) {
   std::vector<double> radii, moduli;
   for (int k = 0; k < 10; ++k) {
     radii.push_back(2e-6 * (k + 1));
@@ -806,15 +806,12 @@ TEST(ExactScope, StatisticsAndRunTime) {
   }
   const ModelParameters m = nested(radii, moduli, {}, 0.5, 1.0);
   const LoadPath path = cyclic_biaxial_path(6e-4, 0.1, 1000.0, 200);
-  Response r = simulate_exact(m, path, exact(0));
+  const Response r = simulate_exact(m, path, exact(0));
   ASSERT_TRUE(r.complete()) << r.message;
   EXPECT_EQ(r.cycles.rows(), 200u);
-  EXPECT_GT(r.events, 0);
-  const int repeats = 200;
-  const auto start = std::chrono::steady_clock::now();
-  for (int i = 0; i < repeats; ++i) r = simulate_exact(m, path, exact(0));
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / repeats;
-  std::cout << "[ measured ] 200 cycles x 10 surfaces, DEM path: " << seconds * 1e6
-            << " us per run, " << r.events << " events, " << r.steps << " increments\n";
+  EXPECT_EQ(r.steps, 401);  // t = 0 and every half cycle
+  // Events: the first loading to q_max = 3e-5 engages all ten (R_k = 2e-6 k ≤ 2e-5); each
+  // later half cycle is one reversal and the engagement of the k with 2 R_k < 3e-5 (k ≤ 7):
+  // 10 + 399 · (1 + 7) = 3202.
+  EXPECT_EQ(r.events, 3202);
 }
