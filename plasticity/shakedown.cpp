@@ -209,10 +209,16 @@ MelanResult melan_check(const ModelParameters& model, const LoadPath& path,
 
   // The outer structure: element j slides when |x − α_j| = R_j, so |α_1 − α_j| ≤ R_j − R_1;
   // a failure surface never moves (α_n = 0) and recall keeps |α_j| < 1/(ζ_j c_j).
+  // Fading recall (docs/plasticity.md §6): a state that stays elastic stops accumulating κ,
+  // so the recall of a shaken-down state is whatever it faded to; the check asks for the
+  // state after the fading, ζ_j → r ζ_j⁰ (r = 0: no recall bound at all). Densification:
+  // radii only grow, so the virgin radii used here give a guarantee that holds for ever.
+  const double faded = model.recall_fading.on() ? model.recall_fading.floor : 1.0;
   r.backstress_bound = kInf;
   r.outer_limit = kInf;
   for (int j = 0; j < model.size(); ++j) {
-    const double rj = material.radius[j], cj = material.compliance[j], zj = material.recall[j];
+    const double rj = material.radius[j], cj = material.compliance[j],
+                 zj = faded * material.recall[j];
     if (std::isinf(cj)) {
       r.backstress_bound = std::min(r.backstress_bound, rj - r1);
       r.outer_limit = std::min(r.outer_limit, rj);

@@ -97,6 +97,11 @@ struct MelanResult {
 /// known in advance); in the stress_ratio form p must stay > 0. Throws Error otherwise.
 /// The check is exact for the 1D model: elastic shakedown ⇔ margin ≥ 0 and the interval
 /// [alpha_min, alpha_max] is non-empty (Melan for bounded kinematic hardening).
+/// The optional terms (docs/plasticity.md §6): with recall fading, the recall bounds are those
+/// of the faded recall r ζ_j⁰ (the state after post-compaction; r = 0 removes them); with
+/// densification the virgin radii are used (radii only grow: the guarantee is conservative);
+/// moduli, dilatancy and viscosity do not enter (the static check is rate independent).
+/// The incremental check (run_until_classified) sees all of them.
 MelanResult melan_check(const ModelParameters& model, const LoadPath& path,
                         const MelanOptions& options = {});
 

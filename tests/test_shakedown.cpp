@@ -337,6 +337,24 @@ TEST(MelanCheck, RecallBoundsTheBackstress) {
   EXPECT_EQ(sp::melan_check(m, stress_cycle(-150.0, 410.0)).verdict, sp::MelanVerdict::failure);
 }
 
+// Fading recall: the static check asks for the faded state, ζ → r ζ⁰. With r = 0.5 the AF
+// bound c = 1/(ζ c) doubles to 400 (outer limit R + 400 = 600), so q_max = 410, beyond the
+// constant-recall limit 400, is no failure; with r = 0 nothing bounds α (no failure surface):
+// a range ≤ 2R shakes down wherever it sits.
+TEST(MelanCheck, FadingRecallBoundsWithTheFadedRecall) {
+  sp::ModelParameters m = armstrong_frederick();
+  m.recall_fading = {5e-3, 0.5};
+  sp::MelanResult r = sp::melan_check(m, stress_cycle(-150.0, 410.0));
+  EXPECT_EQ(r.verdict, sp::MelanVerdict::not_guaranteed) << r.explanation;
+  EXPECT_DOUBLE_EQ(r.backstress_bound, 400.0);
+  EXPECT_DOUBLE_EQ(r.outer_limit, 600.0);
+  EXPECT_EQ(sp::melan_check(m, stress_cycle(-150.0, 610.0)).verdict, sp::MelanVerdict::failure);
+  m.recall_fading.floor = 0.0;
+  r = sp::melan_check(m, stress_cycle(1000.0, 1390.0));
+  EXPECT_EQ(r.verdict, sp::MelanVerdict::elastic_shakedown) << r.explanation;
+  EXPECT_TRUE(std::isinf(r.outer_limit));
+}
+
 TEST(MelanCheck, StressRatioFormUsesQOverP) {
   // x = q/(P0 + q) on the DEM path: η_max = P0Δσ/2 / (P0 (1 + Δσ/2)), so the range fits
   // 2 m_1 = 0.4 iff Δσ ≤ 4/3 (η_max = 0.4).
@@ -425,6 +443,55 @@ TEST(RunUntilClassified, ArmstrongFrederickRatchetsAtTheClosedFormRate) {
   // Range below 2R: the loops stop dissipating.
   EXPECT_EQ(sp::run_until_classified(m, stress_cycle(-150.0, 240.0)).classification.regime,
             Regime::elastic_shakedown);
+}
+
+// The incremental check with the optional terms (docs/plasticity.md §2, §3), on the AF cycle
+// q ∈ [−150, 300] that ratchets steadily with constant recall (test above):
+//  - recall fading to r = 0 (κ₀ = 5e-3, twice the plastic strain of a half cycle, so the
+//    recall falls by e^{−1} a cycle): the ratchet dies out geometrically and the Masing-like
+//    loop stays: plastic shakedown, its loop the recall-free one, 2R · 2(q_a − R)/H = 1.0;
+//  - r = 0.5: a steady ratchet at the AF rate of ζ = 50, c = 400 (MODEL.md's closed form);
+//  - densification (h = 40 on a compacting dilatancy): the surface grows until the range fits
+//    (2R → 450): elastic shakedown, where the same model without it compacts for ever.
+// CVODE BDF at the default rtol 1e-8: rates to 1e-6 relative (100 rtol, the noise floor the
+// classifier uses).
+TEST(RunUntilClassified, FadingRecallAndDensificationShakeDown) {
+  sp::ModelParameters fading = armstrong_frederick();
+  fading.recall_fading = {5e-3, 0.0};
+  // The same cycle from the virgin state (CVODE starts at q = 0): 0 → 300, then −150 ↔ 300,
+  // tabulated for the longest run (640 cycles).
+  sp::LoadPath path = stress_cycle(-150.0, 300.0);
+  path.q = {sp::Control::stress, sp::Channel::Kind::table, 0.0, 0.0, 1.0, {0.0}, {0.0}};
+  for (int n = 0; n < 640; ++n) {
+    path.q.times.insert(path.q.times.end(), {n + 0.5, n + 1.0});
+    path.q.values.insert(path.q.values.end(), {300.0, -150.0});
+  }
+  EXPECT_EQ(sp::choose_integrator(fading, path, {}), sp::Integrator::cvode_bdf);
+  const sp::ClassifiedRun shaken = sp::run_until_classified(fading, path);
+  EXPECT_EQ(shaken.classification.regime, Regime::plastic_shakedown)
+      << shaken.classification.reason;
+  EXPECT_NEAR(shaken.classification.dissipation.limit, 1.0, 1e-6);
+
+  fading.recall_fading.floor = 0.5;
+  const double c = 400.0, zeta = 50.0, xa = 50.0, xb = 100.0;
+  const double rate = std::log((c * c - xa * xa) / (c * c - xb * xb)) / zeta;
+  const sp::ClassifiedRun steady = sp::run_until_classified(fading, path);
+  EXPECT_EQ(steady.classification.regime, Regime::ratcheting) << steady.classification.reason;
+  EXPECT_NEAR(steady.classification.gamma_rate.limit, rate, 1e-6 * rate);
+
+  sp::ModelParameters dense = armstrong_frederick();
+  dense.surfaces = {{200.0, 2e4, 0.0}, {1e4, 0.0, 0.0}};
+  dense.dilatancy = {0.5, 1e9};
+  dense.densification.hardening = 40.0;
+  const sp::ClassifiedRun elastic = sp::run_until_classified(dense, path);
+  EXPECT_EQ(elastic.classification.regime, Regime::elastic_shakedown)
+      << elastic.classification.reason;
+  // Without densification the same surfaces dissipate for ever and compact every cycle by
+  // d_0 × the plastic strain walked, 0.5 · 2 (450 − 400)/H = 2.5e-3: volumetric ratcheting.
+  dense.densification.hardening = 0.0;
+  const sp::ClassifiedRun compacting = sp::run_until_classified(dense, path);
+  EXPECT_EQ(compacting.classification.regime, Regime::ratcheting);
+  EXPECT_NEAR(compacting.classification.eps_v_rate.limit, 2.5e-3, 1e-6 * 2.5e-3);
 }
 
 TEST(RunUntilClassified, CompactionUnderClosedShearLoopsIsRatcheting) {
