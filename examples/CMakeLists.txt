@@ -25,3 +25,8 @@ add_test(NAME example_demo_quick
          COMMAND shakedown demo --quick --settings ${CMAKE_CURRENT_SOURCE_DIR}/demo.toml
                  -o ${PROJECT_BINARY_DIR}/example_demo_quick -q)
 set_tests_properties(example_demo_quick PROPERTIES TIMEOUT 600)
+
+# The optional terms of the model (recall fading, densification; CVODE): 20 cycles.
+add_test(NAME example_model_post_compaction
+         COMMAND shakedown model run ${CMAKE_CURRENT_SOURCE_DIR}/model_post_compaction.toml
+                 --amplitude 0.1 --cycles 20 -o ${PROJECT_BINARY_DIR}/example_model_post_compaction.h5 -q)
