@@ -7,7 +7,10 @@ add_library(shakedown_plasticity
   accuracy.cpp
   exact.cpp
   cvode.cpp
-  shakedown.cpp
+  enclosing_ball.cpp
+  melan.cpp
+  classify.cpp
+  limits.cpp
 )
 add_library(shakedown::plasticity ALIAS shakedown_plasticity)
 target_include_directories(shakedown_plasticity PUBLIC ${PROJECT_SOURCE_DIR})
