@@ -6,6 +6,10 @@ add_library(shakedown_plasticity
   integrate.cpp
   accuracy.cpp
   exact.cpp
+  cvode_formulation.cpp
+  cvode_rate_independent.cpp
+  cvode_viscoplastic.cpp
+  cvode_driver.cpp
   cvode.cpp
   enclosing_ball.cpp
   melan.cpp

@@ -7,6 +7,10 @@
 
 #include <gtest/gtest.h>
 
+#include <nvector/nvector_serial.h>
+#include <sunmatrix/sunmatrix_dense.h>
+#include <sundials/sundials_context.hpp>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -15,6 +19,7 @@
 #include <vector>
 
 #include "common/error.hpp"
+#include "plasticity/cvode_formulation.hpp"
 #include "plasticity/integrate.hpp"
 #include "plasticity/model.hpp"
 #include "plasticity/path.hpp"
@@ -293,6 +298,87 @@ TEST(CvodeViscoplastic, ConvergesToRateIndependent) {
   }
   // Four decades of η_v, four decades of error.
   EXPECT_LT(mid_errors.back(), 2e-4 * mid_errors.front());
+}
+
+// The analytic Jacobian of the viscoplastic formulation (what BDF's Newton iteration uses)
+// against central differences of its own rate function, column by column, in a state where
+// two elements are overstressed (one with recall), one is inside its surface and the failure
+// surface is not reached; ratio form with pressure-dependent moduli and dilatancy, so every
+// term of the Jacobian is non-zero somewhere. Both channels strain-controlled (p and q are
+// states) and both stress-controlled (the γ and ε_v rows carry G(p)'s derivative). The rows
+// of the five energy integrals are left at zero by design (they feed nothing back) and are
+// not compared. Differences with h = 1e-6 of the component's scale: truncation ~h² = 1e-12,
+// rounding ~ε/h ≈ 2e-10 of the row's largest entry; a wrong or missing term is of the order
+// of the entry itself, so 1e-6 of the row's largest entry separates the two.
+TEST(CvodeViscoplastic, AnalyticJacobianMatchesDifferences) {
+  sp::ModelParameters m;
+  m.form = sp::SurfaceForm::stress_ratio;
+  m.elasticity = {20.0, 10.0, 1.0, 0.5};
+  m.surfaces = {{0.05, 50.0, 2.0}, {0.1, 20.0, 1.0}, {0.2, 5.0, 0.5}, {0.6, 0.0, 0.0}};
+  m.dilatancy = {0.3, 0.5};
+  m.viscosity = 1e-3;
+  sp::validate(m);
+  sundials::Context ctx;
+  for (Control control : {Control::strain, Control::stress}) {
+    sp::LoadPath path;
+    const std::vector<double> p_values =
+        control == Control::strain ? std::vector<double>{0.0, 0.01} : std::vector<double>{1.0, 1.2};
+    const std::vector<double> q_values =
+        control == Control::strain ? std::vector<double>{0.0, 0.02} : std::vector<double>{0.0, 0.5};
+    path.p = table(control, {0.0, 1.0}, p_values);
+    path.q = table(control, {0.0, 1.0}, q_values);
+    sp::IntegrationOptions o = tight(Integrator::cvode_bdf);
+    sp::cvode::Viscoplastic f(m, path, o);
+    const int n = f.size();
+    N_Vector yv = N_VNew_Serial(n, ctx);
+    double* y = N_VGetArrayPointer(yv);
+    for (int i = 0; i < n; ++i) y[i] = 1e-3 * (i + 1);  // cumulative slots: any values
+    const double t = 0.4;
+    // The stress point: p = 1, q = 0.3 (x = 0.3) when they are states; the path gives
+    // p = 1.08, q = 0.2 (x = 0.185) otherwise. Centres: |x − α_1| > R_1, |x − α_2| > R_2,
+    // |x − α_3| < R_3, failure element at 0.
+    const int ip = sp::cvode::kFixedSlots, iq = ip + 1;
+    double x = 0.0;
+    if (control == Control::strain) {
+      y[ip] = 1.0;
+      y[iq] = 0.3;
+      x = 0.3;
+    } else {
+      x = path.q.value(t) / path.p.value(t);
+    }
+    const double alpha[] = {x - 0.1, x + 0.16, x - 0.05, 0.0};
+    for (int j = 0; j < 4; ++j) y[f.backstress_slot(j)] = alpha[j];
+    SUNMatrix J = SUNDenseMatrix(n, n, ctx);
+    f.analytic_jacobian(t, y, J);
+    std::vector<double> plus(n), minus(n);
+    std::vector<std::vector<double>> numeric(n, std::vector<double>(n, 0.0));
+    for (int k = 0; k < n; ++k) {
+      const double h = 1e-6 * std::max(std::abs(y[k]), 0.1);
+      const double keep = y[k];
+      y[k] = keep + h;
+      ASSERT_EQ(f.rhs(t, y, plus.data()), 0);
+      y[k] = keep - h;
+      ASSERT_EQ(f.rhs(t, y, minus.data()), 0);
+      y[k] = keep;
+      for (int i = 0; i < n; ++i) numeric[i][k] = (plus[i] - minus[i]) / (2.0 * h);
+    }
+    int compared = 0;
+    for (int i = 0; i < n; ++i) {
+      if (i >= sp::cvode::kWorkDev && i <= sp::cvode::kStored) continue;
+      double row_scale = 0.0;
+      for (int k = 0; k < n; ++k) row_scale = std::max(row_scale, std::abs(numeric[i][k]));
+      for (int k = 0; k < n; ++k) {
+        EXPECT_NEAR(SM_ELEMENT_D(J, i, k), numeric[i][k], 1e-6 * row_scale + 1e-300)
+            << (control == Control::strain ? "strain" : "stress") << " control, row " << i
+            << ", column " << k;
+        if (numeric[i][k] != 0.0) ++compared;
+      }
+    }
+    // Non-zero entries compared: the backstress columns (and p, q under strain control).
+    EXPECT_GE(compared, 10);
+    SUNMatDestroy(J);
+    N_VDestroy(yv);
+  }
 }
 
 // The calibration workload: 200 cycles of the DEM path, ten surfaces with recall, cycles

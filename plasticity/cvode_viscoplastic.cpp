@@ -1,0 +1,238 @@
+// The viscoplastic (Perzyna) CVODE formulation (cvode_formulation.hpp): every backstress
+// a state, the Macaulay kinks root functions, an analytic Jacobian for BDF's Newton
+// iteration (checked against differences in tests/test_plasticity_cvode.cpp).
+
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "plasticity/cvode_formulation.hpp"
+
+namespace shakedown::plasticity::cvode {
+
+Viscoplastic::Viscoplastic(const ModelParameters& model, const LoadPath& path,
+                           const IntegrationOptions& options)
+    : Formulation(model, path, options) {
+  ia_ = size_;
+  size_ += n_;
+}
+
+void Viscoplastic::eval(double t, const double* y, double* ydot, Rates& r) const {
+  const double p = p_of(t, y), q = q_of(t, y);
+  r.p = p;
+  r.q = q;
+  const double x = material_.driving(p, q);
+  const double sx = material_.work_scale(p);
+  r.x = x;
+  const double eta = model_.viscosity;
+  double gp = 0.0, diss = 0.0, stored = 0.0;
+  for (int j = 0; j < n_; ++j) {
+    const double cj = compliance_[j];
+    const double aj = y[ia_ + j];
+    double adot = 0.0;
+    if (cj != 0.0) {
+      const double d = x - aj;
+      const double f = std::abs(d) - radius_[j];
+      if (f > 0.0) {
+        const double g = sign_of(d) * f / eta;
+        gp += g;
+        if (std::isfinite(cj)) {
+          adot = g / cj - recall_[j] * aj * std::abs(g);
+          diss += d * g + recall_[j] * cj * aj * aj * std::abs(g);
+          stored += cj * aj * adot;
+        } else {
+          diss += d * g;
+        }
+      }
+    }
+    ydot[ia_ + j] = adot;
+  }
+  const double D = dilatancy(p, q);
+  const double K = material_.bulk(p), G = material_.shear(p);
+  r.gamma_p_dot = gp;
+  r.eps_v_p_dot = D * std::abs(gp);
+  if (p_strain_) {
+    r.eps_v_dot = path_.p.rate(t);
+    r.pdot = K * (r.eps_v_dot - r.eps_v_p_dot);
+  } else {
+    r.pdot = path_.p.rate(t);
+    r.eps_v_dot = r.pdot / K + r.eps_v_p_dot;
+  }
+  if (q_strain_) {
+    r.gamma_dot = path_.q.rate(t);
+    r.qdot = G * (r.gamma_dot - gp);
+  } else {
+    r.qdot = path_.q.rate(t);
+    r.gamma_dot = r.qdot / G + gp;
+  }
+  r.dissipation_rate = sx * diss + p * r.eps_v_p_dot;
+  r.stored_rate = sx * stored;
+}
+
+int Viscoplastic::rhs(double t, const double* y, double* ydot) {
+  if (!pressure_ok(p_of(t, y))) {
+    rhs_problem_ = "p = " + fmt_num(p_of(t, y)) + " is not positive";
+    return 1;
+  }
+  Rates r;
+  eval(t, y, ydot, r);
+  return finish_rhs(t, y, r, ydot);
+}
+
+// Analytic Jacobian of the viscoplastic rates with respect to the states that feed back
+// (p, q when strain-controlled, and the backstresses) for the rows that they drive: the
+// strains, plastic strains, p, q and the backstresses. The five energy integrals feed
+// nothing back, so their rows are left at zero: Newton then converges them one iteration
+// behind the rest, which is exact at convergence.
+void Viscoplastic::analytic_jacobian(double t, const double* y, SUNMatrix J) const {
+  SUNMatZero(J);
+  const double p = p_of(t, y), q = q_of(t, y);
+  const double x = material_.driving(p, q);
+  const double eta = model_.viscosity;
+  const double xp = ratio_ ? -q / (p * p) : 0.0;  // ∂x/∂p
+  const double xq = ratio_ ? 1.0 / p : 1.0;       // ∂x/∂q
+  double gp = 0.0, dG_dx = 0.0;
+  std::vector<double> dG_da(n_, 0.0);
+  auto set = [&](int row, int col, double v) { SM_ELEMENT_D(J, row, col) += v; };
+  for (int j = 0; j < n_; ++j) {
+    const double cj = compliance_[j];
+    if (cj == 0.0) continue;
+    const double aj = y[ia_ + j];
+    const double d = x - aj;
+    const double f = std::abs(d) - radius_[j];
+    if (!(f > 0.0)) continue;
+    const double sg = sign_of(d);
+    const double g = sg * f / eta;
+    gp += g;
+    dG_dx += 1.0 / eta;
+    dG_da[j] = -1.0 / eta;
+    if (std::isfinite(cj)) {
+      const double da_da =
+          -1.0 / (cj * eta) - recall_[j] * std::abs(g) + recall_[j] * aj * sg / eta;
+      const double da_dx = 1.0 / (cj * eta) - recall_[j] * aj * sg / eta;
+      set(ia_ + j, ia_ + j, da_da);
+      if (ip_ >= 0) set(ia_ + j, ip_, da_dx * xp);
+      if (iq_ >= 0) set(ia_ + j, iq_, da_dx * xq);
+    }
+  }
+  const double D = dilatancy(p, q);
+  const double sG = sign_of(gp);
+  // ∂D/∂p, ∂D/∂q of D = d0 (1 − |q/p| / M_d)
+  double Dp = 0.0, Dq = 0.0;
+  if (dilatancy_on_) {
+    const double d0 = model_.dilatancy.rate, Md = model_.dilatancy.stress_ratio;
+    Dp = d0 * std::abs(q) / (p * p * Md);
+    Dq = -d0 * sign_of(q) / (p * Md);
+  }
+  const double K = material_.bulk(p), G = material_.shear(p);
+  const double nexp = model_.elasticity.exponent;
+  const double Kp = nexp * K / p, Gp = nexp * G / p;
+  // Derivatives of γ̇^p (=: Gs) and ε̇_v^p (=: E) with respect to p, q and α_j.
+  const double Gs_p = dG_dx * xp, Gs_q = dG_dx * xq;
+  const double E_p = Dp * std::abs(gp) + D * sG * Gs_p;
+  const double E_q = Dq * std::abs(gp) + D * sG * Gs_q;
+  std::vector<int> cols;
+  if (ip_ >= 0) cols.push_back(ip_);
+  if (iq_ >= 0) cols.push_back(iq_);
+  auto Gs_d = [&](int col) { return col == ip_ ? Gs_p : Gs_q; };
+  auto E_d = [&](int col) { return col == ip_ ? E_p : E_q; };
+  for (int col : cols) {
+    set(kGammaP, col, Gs_d(col));
+    set(kEpsVP, col, E_d(col));
+  }
+  for (int j = 0; j < n_; ++j) {
+    if (dG_da[j] == 0.0) continue;
+    set(kGammaP, ia_ + j, dG_da[j]);
+    set(kEpsVP, ia_ + j, D * sG * dG_da[j]);
+  }
+  // ε_v and p rows
+  if (p_strain_) {
+    const double ev = path_.p.rate(t), E = D * std::abs(gp);
+    for (int col : cols) set(ip_, col, -K * E_d(col));
+    set(ip_, ip_, Kp * (ev - E));
+    for (int j = 0; j < n_; ++j)
+      if (dG_da[j] != 0.0) set(ip_, ia_ + j, -K * D * sG * dG_da[j]);
+  } else {
+    for (int col : cols) set(kEpsV, col, E_d(col));
+    for (int j = 0; j < n_; ++j)
+      if (dG_da[j] != 0.0) set(kEpsV, ia_ + j, D * sG * dG_da[j]);
+  }
+  // γ and q rows
+  if (q_strain_) {
+    const double gd = path_.q.rate(t);
+    for (int col : cols) set(iq_, col, -G * Gs_d(col));
+    if (ip_ >= 0) set(iq_, ip_, Gp * (gd - gp));
+    for (int j = 0; j < n_; ++j)
+      if (dG_da[j] != 0.0) set(iq_, ia_ + j, -G * dG_da[j]);
+  } else {
+    const double qd = path_.q.rate(t);
+    for (int col : cols) set(kGamma, col, Gs_d(col));
+    if (ip_ >= 0) set(kGamma, ip_, -qd * Gp / (G * G));
+    for (int j = 0; j < n_; ++j)
+      if (dG_da[j] != 0.0) set(kGamma, ia_ + j, dG_da[j]);
+  }
+}
+
+int Viscoplastic::jacobian(double t, N_Vector yv, N_Vector /*fy*/, SUNMatrix J, N_Vector /*t1*/,
+                           N_Vector /*t2*/) {
+  analytic_jacobian(t, N_VGetArrayPointer(yv), J);
+  return 0;
+}
+
+void Viscoplastic::roots(double t, const double* y, double* g) {
+  const int n = n_;
+  const double cs = options_.collapse_strain;
+  const double gamma = gamma_of(t, y), eps_v = eps_v_of(t, y);
+  const double x = material_.driving(p_of(t, y), q_of(t, y));
+  for (int j = 0; j < n; ++j)
+    g[j] = compliance_[j] == 0.0 ? 1.0 : std::abs(x - y[ia_ + j]) - radius_[j];
+  g[n] = std::abs(gamma) - cs;
+  g[n + 1] = std::abs(eps_v) - cs;
+}
+
+void Viscoplastic::on_roots(double t, const double* y, const int* found) {
+  if (found[n_] != 0 || found[n_ + 1] != 0)
+    throw RunEnd{RunStatus::collapse,
+                 std::string("collapse: |") + (found[n_] ? "γ" : "ε_v") +
+                     "| exceeded collapse_strain = " + fmt_num(options_.collapse_strain) + " at " +
+                     describe(t, y),
+                 true};
+}
+
+double Viscoplastic::backstress(int j, const Rates& /*r*/, const double* y) const {
+  return y[ia_ + j];
+}
+
+void Viscoplastic::fill_surfaces(const double* y, double x, State& st) const {
+  double gp = 0.0;
+  int active = 0;
+  for (int j = 0; j < n_; ++j) {
+    st.backstress[j] = y[ia_ + j];
+    const double d = x - y[ia_ + j];
+    if (compliance_[j] != 0.0 && std::abs(d) > radius_[j]) {
+      ++active;
+      gp += sign_of(d) * (std::abs(d) - radius_[j]);
+    }
+  }
+  st.active = active;
+  st.direction = static_cast<int>(sign_of(gp));
+}
+
+int Viscoplastic::active_surfaces(const double* y, double x) const {
+  int active = 0;
+  for (int j = 0; j < n_; ++j)
+    if (compliance_[j] != 0.0 && std::abs(x - y[ia_ + j]) > radius_[j]) ++active;
+  return active;
+}
+
+void Viscoplastic::own_tolerances(double* at, double atol, double x_scale) const {
+  for (int j = 0; j < n_; ++j) {
+    const double c = compliance_[j];
+    at[ia_ + j] = (c > 0.0 && std::isfinite(c)) ? atol / c : atol * x_scale;
+  }
+}
+
+}  // namespace shakedown::plasticity::cvode
