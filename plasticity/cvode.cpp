@@ -47,11 +47,6 @@ Response simulate_cvode(const ModelParameters& model, const LoadPath& path,
         fmt::format("the path starts at eps_v = {:.6g}, but the model starts from its "
                     "virgin state at eps_v = 0: begin the strain table at 0",
                     path.p.value(0.0)));
-  if (!model.rate_independent() && (model.recall_fading.on() || model.densification.on()))
-    throw Error(fmt::format(
-        "recall fading and densification hardening are implemented for the rate-independent "
-        "model only (model.viscosity = {} > 0): set model.viscosity = 0, or switch them off",
-        model.viscosity));
   std::unique_ptr<cvode::Formulation> formulation;
   if (model.rate_independent())
     formulation = std::make_unique<cvode::RateIndependent>(model, path, options);

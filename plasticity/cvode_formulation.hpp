@@ -12,9 +12,10 @@
 ///    densification (docs/plasticity.md §2, §3). Mode changes are root functions (engagement
 ///    of the next surface, unloading s·ẋ = 0, saturated recall, the collapse strain, a
 ///    surface outgrown by densification); the mode is re-decided there and CVODE restarted.
-///  Viscoplastic (viscosity > 0, Perzyna per element): every backstress is a state; the
-///    problem is stiff as η_v → 0, so BDF uses Newton with an analytic Jacobian. The Macaulay
-///    kinks f_j = 0 are root functions so that no step straddles one.
+///  Viscoplastic (viscosity > 0, Perzyna per element): every backstress is a state (and κ,
+///    ε_c with recall fading / densification); the problem is stiff as η_v → 0, so BDF uses
+///    Newton with an analytic Jacobian. The Macaulay kinks f_j = 0 are root functions so
+///    that no step straddles one.
 ///
 /// State layout: the fixed slots below (increments since the last restart, added to a base
 /// there: CVODE's relative tolerance then applies to what happens within a segment, not to
@@ -244,8 +245,12 @@ class Viscoplastic final : public Formulation {
   void fill_surfaces(const double* y, double x, State& st) const override;
   [[nodiscard]] int active_surfaces(const double* y, double x) const override;
   void own_tolerances(double* at, double atol, double x_scale) const override;
+  /// R_j at the state y (hardening surfaces grow with ε_c when densification is on).
+  [[nodiscard]] double radius_at(int j, const double* y) const;
 
   int ia_ = -1;  ///< first backstress slot
+  bool fading_ = false, densify_ = false;
+  int ik_ = -1, ic_ = -1;  ///< κ, ε_c slots (absolute values)
 };
 
 }  // namespace shakedown::plasticity::cvode

@@ -18,6 +18,17 @@ Viscoplastic::Viscoplastic(const ModelParameters& model, const LoadPath& path,
     : Formulation(model, path, options) {
   ia_ = size_;
   size_ += n_;
+  // κ and ε_c after the backstresses, only when recall fading / densification are on.
+  fading_ = model.recall_fading.on();
+  densify_ = model.densification.on();
+  if (fading_) ik_ = size_++;
+  if (densify_) ic_ = size_++;
+}
+
+double Viscoplastic::radius_at(int j, const double* y) const {
+  return densify_ && j < failure_index_ && compliance_[j] > 0.0
+             ? radius_[j] * material_.radius_scale(y[ic_])
+             : radius_[j];
 }
 
 void Viscoplastic::eval(double t, const double* y, double* ydot, Rates& r) const {
@@ -28,21 +39,27 @@ void Viscoplastic::eval(double t, const double* y, double* ydot, Rates& r) const
   const double sx = material_.work_scale(p);
   r.x = x;
   const double eta = model_.viscosity;
-  double gp = 0.0, diss = 0.0, stored = 0.0;
+  // Recall fading and densification (docs/plasticity.md §2, §3): ζ_j(κ), R_j(ε_c), with
+  // κ̇ = Σ_j |γ̇_j| and ε̇_c = D⁺ Σ_{j hardening} |γ̇_j|.
+  const double fade = fading_ ? material_.recall_factor(y[ik_]) : 1.0;
+  double gp = 0.0, diss = 0.0, stored = 0.0, flow = 0.0, hardening_flow = 0.0;
   for (int j = 0; j < n_; ++j) {
     const double cj = compliance_[j];
     const double aj = y[ia_ + j];
+    const double zj = fading_ ? recall_[j] * fade : recall_[j];
     double adot = 0.0;
     if (cj != 0.0) {
       const double d = x - aj;
-      const double f = std::abs(d) - radius_[j];
+      const double f = std::abs(d) - radius_at(j, y);
       if (f > 0.0) {
         const double g = sign_of(d) * f / eta;
         gp += g;
+        flow += std::abs(g);
         if (std::isfinite(cj)) {
-          adot = g / cj - recall_[j] * aj * std::abs(g);
-          diss += d * g + recall_[j] * cj * aj * aj * std::abs(g);
+          adot = g / cj - zj * aj * std::abs(g);
+          diss += d * g + zj * cj * aj * aj * std::abs(g);
           stored += cj * aj * adot;
+          hardening_flow += std::abs(g);
         } else {
           diss += d * g;
         }
@@ -51,6 +68,8 @@ void Viscoplastic::eval(double t, const double* y, double* ydot, Rates& r) const
     ydot[ia_ + j] = adot;
   }
   const double D = dilatancy(p, q);
+  if (fading_) ydot[ik_] = flow;
+  if (densify_) ydot[ic_] = std::max(D, 0.0) * hardening_flow;
   const double K = material_.bulk(p), G = material_.shear(p);
   r.gamma_p_dot = gp;
   r.eps_v_p_dot = D * std::abs(gp);
@@ -97,25 +116,47 @@ void Viscoplastic::analytic_jacobian(double t, const double* y, SUNMatrix J) con
   double gp = 0.0, dG_dx = 0.0;
   std::vector<double> dG_da(n_, 0.0);
   auto set = [&](int row, int col, double v) { SM_ELEMENT_D(J, row, col) += v; };
+  // Recall fading, densification: ζ_j = ζ_j⁰ φ(κ), R_j = R_j⁰ (1 + h ε_c) (hardening j).
+  const double fade = fading_ ? material_.recall_factor(y[ik_]) : 1.0;
+  const double fade_slope = fading_ ? material_.recall_factor_slope(y[ik_]) : 0.0;
+  const double h = model_.densification.hardening;
+  double dG_dc = 0.0;               // ∂γ̇^p/∂ε_c
+  double dF_dx = 0.0, dF_dc = 0.0;  // F = Σ_j |γ̇_j| (κ̇)
+  double dH_dx = 0.0, dH_dc = 0.0;  // H = Σ_hardening |γ̇_j| (ε̇_c = D⁺ H)
+  double hardening_flow = 0.0;
+  std::vector<double> dF_da(n_, 0.0), dH_da(n_, 0.0);
   for (int j = 0; j < n_; ++j) {
     const double cj = compliance_[j];
     if (cj == 0.0) continue;
     const double aj = y[ia_ + j];
     const double d = x - aj;
-    const double f = std::abs(d) - radius_[j];
+    const double f = std::abs(d) - radius_at(j, y);
     if (!(f > 0.0)) continue;
     const double sg = sign_of(d);
     const double g = sg * f / eta;
+    const double zj = fading_ ? recall_[j] * fade : recall_[j];
+    const bool grows = densify_ && std::isfinite(cj) && j < failure_index_;
+    // ∂f_j/∂ε_c = −R_j⁰ h for a growing surface.
+    const double df_dc = grows ? -radius_[j] * h : 0.0;
     gp += g;
     dG_dx += 1.0 / eta;
     dG_da[j] = -1.0 / eta;
+    dG_dc += sg * df_dc / eta;
+    dF_dx += sg / eta;
+    dF_da[j] = -sg / eta;
+    dF_dc += df_dc / eta;
     if (std::isfinite(cj)) {
-      const double da_da =
-          -1.0 / (cj * eta) - recall_[j] * std::abs(g) + recall_[j] * aj * sg / eta;
-      const double da_dx = 1.0 / (cj * eta) - recall_[j] * aj * sg / eta;
+      const double da_da = -1.0 / (cj * eta) - zj * std::abs(g) + zj * aj * sg / eta;
+      const double da_dx = 1.0 / (cj * eta) - zj * aj * sg / eta;
       set(ia_ + j, ia_ + j, da_da);
       if (ip_ >= 0) set(ia_ + j, ip_, da_dx * xp);
       if (iq_ >= 0) set(ia_ + j, iq_, da_dx * xq);
+      if (fading_) set(ia_ + j, ik_, -recall_[j] * fade_slope * aj * std::abs(g));
+      if (densify_) set(ia_ + j, ic_, sg * df_dc / (eta * cj) - zj * aj * df_dc / eta);
+      hardening_flow += std::abs(g);
+      dH_dx += sg / eta;
+      dH_da[j] = -sg / eta;
+      dH_dc += df_dc / eta;
     }
   }
   const double D = dilatancy(p, q);
@@ -134,11 +175,29 @@ void Viscoplastic::analytic_jacobian(double t, const double* y, SUNMatrix J) con
   const double Gs_p = dG_dx * xp, Gs_q = dG_dx * xq;
   const double E_p = Dp * std::abs(gp) + D * sG * Gs_p;
   const double E_q = Dq * std::abs(gp) + D * sG * Gs_q;
+  // ε_c enters γ̇^p (and so ε̇_v^p and the p, q rows) like p and q do: one more column.
+  const double Gs_c = dG_dc, E_c = D * sG * dG_dc;
   std::vector<int> cols;
   if (ip_ >= 0) cols.push_back(ip_);
   if (iq_ >= 0) cols.push_back(iq_);
-  auto Gs_d = [&](int col) { return col == ip_ ? Gs_p : Gs_q; };
-  auto E_d = [&](int col) { return col == ip_ ? E_p : E_q; };
+  if (ic_ >= 0) cols.push_back(ic_);
+  auto Gs_d = [&](int col) { return col == ip_ ? Gs_p : (col == iq_ ? Gs_q : Gs_c); };
+  auto E_d = [&](int col) { return col == ip_ ? E_p : (col == iq_ ? E_q : E_c); };
+  // The κ and ε_c rows.
+  if (fading_) {
+    if (ip_ >= 0) set(ik_, ip_, dF_dx * xp);
+    if (iq_ >= 0) set(ik_, iq_, dF_dx * xq);
+    if (ic_ >= 0) set(ik_, ic_, dF_dc);
+    for (int j = 0; j < n_; ++j)
+      if (dF_da[j] != 0.0) set(ik_, ia_ + j, dF_da[j]);
+  }
+  if (densify_ && D > 0.0) {
+    if (ip_ >= 0) set(ic_, ip_, Dp * hardening_flow + D * dH_dx * xp);
+    if (iq_ >= 0) set(ic_, iq_, Dq * hardening_flow + D * dH_dx * xq);
+    set(ic_, ic_, D * dH_dc);
+    for (int j = 0; j < n_; ++j)
+      if (dH_da[j] != 0.0) set(ic_, ia_ + j, D * dH_da[j]);
+  }
   for (int col : cols) {
     set(kGammaP, col, Gs_d(col));
     set(kEpsVP, col, E_d(col));
@@ -188,7 +247,7 @@ void Viscoplastic::roots(double t, const double* y, double* g) {
   const double gamma = gamma_of(t, y), eps_v = eps_v_of(t, y);
   const double x = material_.driving(p_of(t, y), q_of(t, y));
   for (int j = 0; j < n; ++j)
-    g[j] = compliance_[j] == 0.0 ? 1.0 : std::abs(x - y[ia_ + j]) - radius_[j];
+    g[j] = compliance_[j] == 0.0 ? 1.0 : std::abs(x - y[ia_ + j]) - radius_at(j, y);
   g[n] = std::abs(gamma) - cs;
   g[n + 1] = std::abs(eps_v) - cs;
 }
@@ -207,14 +266,17 @@ double Viscoplastic::backstress(int j, const Rates& /*r*/, const double* y) cons
 }
 
 void Viscoplastic::fill_surfaces(const double* y, double x, State& st) const {
+  if (ik_ >= 0) st.kappa = y[ik_];
+  if (ic_ >= 0) st.eps_c = y[ic_];
   double gp = 0.0;
   int active = 0;
   for (int j = 0; j < n_; ++j) {
     st.backstress[j] = y[ia_ + j];
     const double d = x - y[ia_ + j];
-    if (compliance_[j] != 0.0 && std::abs(d) > radius_[j]) {
+    const double rj = radius_at(j, y);
+    if (compliance_[j] != 0.0 && std::abs(d) > rj) {
       ++active;
-      gp += sign_of(d) * (std::abs(d) - radius_[j]);
+      gp += sign_of(d) * (std::abs(d) - rj);
     }
   }
   st.active = active;
@@ -224,7 +286,7 @@ void Viscoplastic::fill_surfaces(const double* y, double x, State& st) const {
 int Viscoplastic::active_surfaces(const double* y, double x) const {
   int active = 0;
   for (int j = 0; j < n_; ++j)
-    if (compliance_[j] != 0.0 && std::abs(x - y[ia_ + j]) > radius_[j]) ++active;
+    if (compliance_[j] != 0.0 && std::abs(x - y[ia_ + j]) > radius_at(j, y)) ++active;
   return active;
 }
 

@@ -303,8 +303,9 @@ TEST(CvodeViscoplastic, ConvergesToRateIndependent) {
 // The analytic Jacobian of the viscoplastic formulation (what BDF's Newton iteration uses)
 // against central differences of its own rate function, column by column, in a state where
 // two elements are overstressed (one with recall), one is inside its surface and the failure
-// surface is not reached; ratio form with pressure-dependent moduli and dilatancy, so every
-// term of the Jacobian is non-zero somewhere. Both channels strain-controlled (p and q are
+// surface is not reached; ratio form with pressure-dependent moduli, dilatancy, recall fading
+// and densification (docs/plasticity.md §2, §3), so every term of the Jacobian is non-zero
+// somewhere. Both channels strain-controlled (p and q are
 // states) and both stress-controlled (the γ and ε_v rows carry G(p)'s derivative). The rows
 // of the five energy integrals are left at zero by design (they feed nothing back) and are
 // not compared. Differences with h = 1e-6 of the component's scale: truncation ~h² = 1e-12,
@@ -317,6 +318,8 @@ TEST(CvodeViscoplastic, AnalyticJacobianMatchesDifferences) {
   m.surfaces = {{0.05, 50.0, 2.0}, {0.1, 20.0, 1.0}, {0.2, 5.0, 0.5}, {0.6, 0.0, 0.0}};
   m.dilatancy = {0.3, 0.5};
   m.viscosity = 1e-3;
+  m.recall_fading = {0.05, 0.2};    // κ: one more state, in the α rows
+  m.densification.hardening = 3.0;  // ε_c: one more state, in every flow row
   sp::validate(m);
   sundials::Context ctx;
   for (Control control : {Control::strain, Control::stress}) {

@@ -340,6 +340,52 @@ TEST(Viscosity, LoopTendsToTheRateIndependentOneAsViscosityVanishes) {
   EXPECT_LT(errors.back(), 1e-2 * prager);
 }
 
+// Recall fading and densification in the viscoplastic formulation: as η_v → 0 it tends to
+// the rate-independent run, the gap closing in proportion to η_v (first order, as for the
+// plain model: docs/plasticity.md §4). The fading AF surface of RecallFading.* and the
+// densifying surface of Densification.* on their paths, γ_N at the last cycle; two decades
+// of η_v, the error falling 8–12× a decade (first order; measured 10.0–10.5).
+TEST(Viscosity, FadingAndDensificationTendToTheRateIndependentModel) {
+  sp::ModelParameters dense;
+  dense.elasticity.shear_modulus = dense.elasticity.bulk_modulus = 1000.0;
+  dense.surfaces = {{1.0, 100.0, 0.0}, {50.0, 0.0, 0.0}};
+  dense.dilatancy = {0.5, 1e9};
+  dense.densification.hardening = 40.0;
+  struct Case {
+    const char* name;
+    sp::ModelParameters model;
+    sp::LoadPath path;
+  };
+  const std::vector<Case> cases = {
+      {"fading", fading_surface(0.25, 0.0), one_sided_cycles(kQmax, kQmin, 10)},
+      {"densification", dense, one_sided_cycles(4.0, -4.0, 5)}};
+  for (const Case& c : cases) {
+    const auto reference = sp::simulate_cvode(c.model, c.path, tight());
+    ASSERT_TRUE(reference.complete()) << c.name << ": " << reference.message;
+    const double target = col(reference, "gamma").back();
+    std::vector<double> errors;
+    for (double eta : {1e-3, 1e-4, 1e-5}) {
+      auto vp = c.model;
+      vp.viscosity = eta;
+      const auto r = sp::simulate_cvode(vp, c.path, tight());
+      ASSERT_TRUE(r.complete()) << c.name << ", η_v = " << eta << ": " << r.message;
+      errors.push_back(std::abs(col(r, "gamma").back() - target));
+      if (c.model.densification.on()) {
+        // The radius grew by the same law: ε_c of the two runs agree to the same order.
+        EXPECT_LT(std::abs(r.final_state.eps_c - reference.final_state.eps_c),
+                  10.0 * errors.back() + 1e-9)
+            << c.name;
+      }
+    }
+    for (std::size_t i = 1; i < errors.size(); ++i) {
+      const double ratio = errors[i - 1] / errors[i];
+      std::cout << "  " << c.name << ": error ratio per decade of eta " << ratio << "\n";
+      EXPECT_GT(ratio, 8.0) << c.name;
+      EXPECT_LT(ratio, 12.0) << c.name;
+    }
+  }
+}
+
 // Model files: the new keys read and write back, are range-checked with the file and key
 // named, and the terms are refused where they are not implemented.
 TEST(OptionalTerms, ModelFileKeysAndValidation) {
@@ -396,16 +442,8 @@ modulus = [10.0, 0.0]
             std::string::npos);
   EXPECT_NE(error_of(no_recall + "[densification]\nhardening = 1.0\n").find("dilatancy.rate"),
             std::string::npos);
-  // Viscoplastic CVODE and the exact integrator refuse them with the reason.
-  auto vp = m;
-  vp.viscosity = 1.0;
+  // The exact integrator refuses them with the reason.
   const auto path = sp::cyclic_biaxial_path(10.0, 0.1, 1.0, 1);
-  try {
-    sp::simulate_cvode(vp, path, tight());
-    ADD_FAILURE() << "viscoplastic with fading ran";
-  } catch (const shakedown::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("rate-independent"), std::string::npos) << e.what();
-  }
   std::string why;
   EXPECT_FALSE(sp::exact_supports(m, path, &why));
   EXPECT_NE(why.find("recall fading"), std::string::npos) << why;
