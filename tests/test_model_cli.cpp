@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "common/hdf5_io.hpp"
@@ -115,6 +116,12 @@ TEST(ModelCli, LimitsOfAMrozModelAreItsClosedForms) {
   EXPECT_TRUE(fs::exists(csv));
 }
 
+std::string with_value(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return at == std::string::npos ? text : text.replace(at, from.size(), to);
+}
+
 TEST(ModelCli, BadInputNamesFileAndKeyAndWritesNothing) {
   const fs::path model = scratch() / "bad.toml";
   std::string text = kMroz;
@@ -137,6 +144,45 @@ TEST(ModelCli, BadInputNamesFileAndKeyAndWritesNothing) {
       run("model run " + kExamples + "/model_10_surfaces.toml --path /nonexistent.toml", &log), 2);
   EXPECT_NE(log.find("/nonexistent.toml"), std::string::npos) << log;
   EXPECT_FALSE(fs::exists(out));
+}
+
+// The optional terms' keys (docs/plasticity.md): out of range is an input error (exit 2)
+// naming the file, the key and the range, and nothing is written; in range, the run writes
+// the terms' history columns.
+TEST(ModelCli, OptionalTermsAreCheckedAndWritten) {
+  const fs::path model = scratch() / "fading.toml";
+  std::string log;
+  const fs::path out = scratch() / "fading.h5";
+  std::string text;
+  {
+    std::ifstream in(kExamples + "/model_post_compaction.toml");
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  std::ofstream(model) << with_value(text, "floor = 0.1", "floor = 1.5");
+  EXPECT_EQ(run("model run " + model.string() + " -o " + out.string(), &log), 2);
+  EXPECT_NE(log.find("fading.toml: recall_fading.floor = 1.5 must be in [0, 1]"), std::string::npos)
+      << log;
+  EXPECT_FALSE(fs::exists(out));
+  std::ofstream(model) << with_value(text, "hardening = 5.0", "hardening = -1");
+  EXPECT_EQ(run("model run " + model.string() + " -o " + out.string(), &log), 2);
+  EXPECT_NE(log.find("densification.hardening = -1 must be finite and >= 0"), std::string::npos)
+      << log;
+  EXPECT_FALSE(fs::exists(out));
+  ASSERT_EQ(run("model run " + kExamples +
+                    "/model_post_compaction.toml --cycles 2 --samples 10 -q -o " + out.string(),
+                &log),
+            0)
+      << log;
+  io::H5Reader in(out.string());
+  EXPECT_EQ(in.read_string_attribute("/meta", "integrator"), "cvode-bdf");
+  // t = 0 and 10 samples a cycle: 21 rows of κ and ε_c, both growing from 0.
+  const std::vector<double> kappa = in.read_array("/history", "kappa");
+  const std::vector<double> eps_c = in.read_array("/history", "eps_c");
+  ASSERT_EQ(kappa.size(), 21u);
+  ASSERT_EQ(eps_c.size(), 21u);
+  EXPECT_EQ(kappa.front(), 0.0);
+  EXPECT_GT(kappa.back(), 0.0);
+  EXPECT_GT(eps_c.back(), 0.0);
 }
 
 TEST(ModelCli, CollapseIsAResultNotAnError) {
