@@ -590,7 +590,7 @@ bool ExactRun::move_quadrature(Point& pt, double t_b, Cause* cause) {
         sum += 0.5 * material_.compliance[j] * st.backstress[j] * st.backstress[j];
     return p * sum;
   };
-  const double psi_a = ratio_form_ ? stored_energy(p_a) : 0.0;
+  const double psi_a = ratio_form_ && plastic_quadrature_ ? stored_energy(p_a) : 0.0;
   PieceIntegrals in;
   const Segment seg{p_a, q_a, p_b - p_a, q_b - q_a};
   if (pressure_elastic_) integrate_elastic(seg, &in);
@@ -619,15 +619,19 @@ bool ExactRun::move_quadrature(Point& pt, double t_b, Cause* cause) {
   pt.gamma_e += pressure_elastic_ ? in.gamma_e : (q_b - q_a) / shear_;
   const double elastic_dev =
       pressure_elastic_ ? in.work_dev_e : (q_b - q_a) * (q_b + q_a) / (2.0 * shear_);
-  const double plastic_dev = ratio_form_ ? in.work_q_p : sums.plastic;
+  // The ratio form's works carry the factor p: by quadrature where p varies along the piece;
+  // at constant p (pressure-dependent moduli alone) the closed forms times p (scale_), as in
+  // commit(). The stress form: scale_ = 1.
+  const bool ratio_quadrature = ratio_form_ && plastic_quadrature_;
+  const double plastic_dev = ratio_quadrature ? in.work_q_p : scale_ * sums.plastic;
   st.eps_v_p += in.eps_v_p;
   st.plastic_work += plastic_dev + in.work_v_p;
-  if (ratio_form_) {
+  if (ratio_quadrature) {
     st.dissipation += in.dissipation + in.work_v_p;
     st.stored_energy += stored_energy(p_b) - psi_a;
   } else {
-    st.dissipation += sums.dissipated + in.work_v_p;
-    st.stored_energy += sums.stored;
+    st.dissipation += scale_ * sums.dissipated + in.work_v_p;
+    st.stored_energy += scale_ * sums.stored;
   }
   st.work_dev += elastic_dev + plastic_dev;
   st.work_total += elastic_dev + plastic_dev + elastic_volumetric_work(p_a, p_b) + in.work_v_p;

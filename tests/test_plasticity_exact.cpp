@@ -747,10 +747,23 @@ TEST(ExactQuadrature, AgreesWithCvodeOnPressureDependentDilatantAndRatioPaths) {
     m.dilatancy = {0.3, 0.15};
     cases.push_back({"all three", m});
   }
-  const LoadPath path = cyclic_biaxial_path(1.0, 0.5, 1.0, 10);
+  {
+    // The ratio form at constant p with pressure-dependent moduli (the closed forms times p,
+    // the elastic part by quadrature), on its own path below.
+    ModelParameters m = nested(ratio_radii, moduli, std::vector<double>(10, 0.5), 10.0, 20.0);
+    m.form = SurfaceForm::stress_ratio;
+    m.elasticity.exponent = 0.5;
+    m.elasticity.reference_pressure = 0.5;
+    cases.push_back({"stress ratio at constant p", m});
+  }
+  const LoadPath dem_path = cyclic_biaxial_path(1.0, 0.5, 1.0, 10);
+  LoadPath constant_p = dem_path;
+  constant_p.p.range = 0.0;
+  constant_p.p.base = 1.25;
   const std::vector<std::string> measures = {"gamma", "eps_v", "loop_dissipation", "dissipation",
                                              "plastic_work"};
   for (const Case& c : cases) {
+    const LoadPath& path = c.name == "stress ratio at constant p" ? constant_p : dem_path;
     std::string why;
     ASSERT_TRUE(exact_supports(c.model, path, &why)) << c.name << ": " << why;
     const Response e = simulate_exact(c.model, path, exact(0));
