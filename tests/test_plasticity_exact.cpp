@@ -798,6 +798,61 @@ TEST(ExactQuadrature, AgreesWithCvodeOnPressureDependentDilatantAndRatioPaths) {
   }
 }
 
+// Every combination of the p-dependent terms (stress / ratio form × moduli constant or
+// ∝ p^0.6 × dilatancy off / on) on a table path whose p and q have knots at different times
+// and whose q changes sign (η = 0 inside pieces: the kink of D), against CVODE BDF at rtol
+// 1e-10: the difference is CVODE's error, a few hundred rtol (1e-7 of the run's scale).
+TEST(ExactQuadrature, TablePathsEveryCombination) {
+  LoadPath path;
+  path.p = {Control::stress,
+            Channel::Kind::table,
+            0,
+            0,
+            1,
+            {0.0, 0.3, 0.7, 1.0, 1.6, 2.0},
+            {1.0, 1.3, 0.9, 1.1, 1.4, 1.0}};
+  path.q = {Control::stress,           Channel::Kind::table,         0, 0, 1,
+            {0.0, 0.5, 1.2, 1.5, 2.0}, {0.0, 0.22, -0.15, 0.05, 0.2}};
+  path.period = 1.0;
+  path.cycles = 2;
+  int runs = 0;
+  for (SurfaceForm form : {SurfaceForm::stress, SurfaceForm::stress_ratio})
+    for (double exponent : {0.0, 0.6})
+      for (double dilatancy : {0.0, 0.4}) {
+        if (exponent == 0.0 && dilatancy == 0.0 && form == SurfaceForm::stress) continue;
+        ModelParameters m =
+            nested({0.03, 0.06, 0.1, 0.4}, {20.0, 8.0, 2.0, 0.0}, {1.0, 0.5, 0.2, 0.0}, 10.0, 20.0);
+        m.form = form;
+        m.elasticity.exponent = exponent;
+        m.dilatancy = {dilatancy, 0.1};
+        std::string why;
+        ASSERT_TRUE(exact_supports(m, path, &why)) << why;
+        const Response e = simulate_exact(m, path, exact(20));
+        IntegrationOptions o;
+        o.integrator = Integrator::cvode_bdf;
+        o.relative_tolerance = 1e-10;
+        o.absolute_tolerance = 1e-14;
+        o.samples_per_cycle = 20;
+        const Response v = simulate_cvode(m, path, o);
+        ASSERT_TRUE(e.complete()) << e.message;
+        ASSERT_TRUE(v.complete()) << v.message;
+        for (const char* name :
+             {"gamma", "eps_v", "plastic_work", "dissipation", "stored_energy"}) {
+          const auto& a = e.history.values(name);
+          const auto& b = v.history.values(name);
+          ASSERT_EQ(a.size(), b.size());
+          double scale = 1e-2;  // strains: at least the elastic strain range 0.2/20
+          for (double x : b) scale = std::max(scale, std::abs(x));
+          for (std::size_t i = 0; i < a.size(); ++i)
+            EXPECT_LT(std::abs(a[i] - b[i]), 1e-7 * scale)
+                << name << " at row " << i << ", form " << static_cast<int>(form) << ", exponent "
+                << exponent << ", dilatancy " << dilatancy;
+        }
+        ++runs;
+      }
+  EXPECT_EQ(runs, 7);
+}
+
 TEST(ExactScope, InterruptStopsAtTheNextStopTime) {
   std::atomic<bool> stop{true};
   IntegrationOptions o = exact(10);
