@@ -6,8 +6,15 @@ add_library(shakedown_plasticity
   integrate.cpp
   accuracy.cpp
   exact.cpp
+  cvode_formulation.cpp
+  cvode_rate_independent.cpp
+  cvode_viscoplastic.cpp
+  cvode_driver.cpp
   cvode.cpp
-  shakedown.cpp
+  enclosing_ball.cpp
+  melan.cpp
+  classify.cpp
+  limits.cpp
 )
 add_library(shakedown::plasticity ALIAS shakedown_plasticity)
 target_include_directories(shakedown_plasticity PUBLIC ${PROJECT_SOURCE_DIR})

@@ -9,7 +9,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <iostream>
 #include <random>
@@ -632,6 +631,15 @@ TEST(ExactScope, UnsupportedFeaturesAreNamed) {
   ModelParameters base = nested({0.01, 0.02}, {10.0, 1.0}, {}, 100.0, 100.0);
   std::string why;
   EXPECT_TRUE(exact_supports(base, dem, &why)) << why;
+  // The terms the quadrature mode covers, on the DEM path.
+  {
+    ModelParameters m = base;
+    m.elasticity.exponent = 0.5;
+    m.dilatancy.rate = 0.1;
+    EXPECT_TRUE(exact_supports(m, dem, &why)) << why;
+    m.form = SurfaceForm::stress_ratio;
+    EXPECT_TRUE(exact_supports(m, dem, &why)) << why;
+  }
   struct Case {
     ModelParameters model;
     LoadPath path;
@@ -646,17 +654,33 @@ TEST(ExactScope, UnsupportedFeaturesAreNamed) {
   {
     ModelParameters m = base;
     m.elasticity.exponent = 0.5;
-    cases.push_back({m, dem, "exponent"});
+    cases.push_back({m, strain_cycles(0.01, 1), "strain-controlled shear"});
   }
   {
     ModelParameters m = base;
     m.dilatancy.rate = 0.1;
-    cases.push_back({m, dem, "dilatancy"});
+    LoadPath path = dem;
+    path.p.base = -0.5;
+    cases.push_back({m, path, "p = -0.5 <= 0"});
   }
   {
     ModelParameters m = base;
     m.form = SurfaceForm::stress_ratio;
-    cases.push_back({m, dem, "varying mean stress"});
+    LoadPath path = dem;
+    path.q = {Control::stress, Channel::Kind::table, 0, 0, 1, {0.0, 1.0, 2.0}, {0.0, 0.1, 0.0}};
+    cases.push_back({m, path, "straight segment"});
+  }
+  {
+    ModelParameters m = base;
+    m.surfaces[0].recall = 1.0;
+    m.recall_fading.strain = 0.1;
+    cases.push_back({m, dem, "recall fading"});
+  }
+  {
+    ModelParameters m = base;
+    m.dilatancy.rate = 0.1;
+    m.densification.hardening = 1.0;
+    cases.push_back({m, dem, "densification"});
   }
   {
     LoadPath path = dem;
@@ -677,6 +701,158 @@ TEST(ExactScope, UnsupportedFeaturesAreNamed) {
   }
 }
 
+// --- the quadrature mode against CVODE --------------------------------------------------
+
+// Where p(t) enters (pressure-dependent moduli, dilatancy, the stress-ratio form on the DEM
+// path, where p = P0 + q varies), the exact integrator integrates the p-dependent parts by
+// Gauss–Legendre quadrature between engagements (docs/plasticity.md §5). Against CVODE BDF at
+// rtol 1e-10 and 1e-12: the difference must be at CVODE's own error — a few hundred rtol, so
+// 1e-7 at rtol 1e-10 — and must shrink with CVODE's rtol (to 1e-9 at rtol 1e-12), which shows
+// that what is left is CVODE's error, not the quadrature's. Per-cycle γ_N, ε_v,N, the loop
+// dissipation, the dissipation and the plastic work of each cycle, relative to the largest
+// of the run (the loop measures of early cycles can be small), strains at least against the
+// cycle's elastic volumetric range.
+TEST(ExactQuadrature, AgreesWithCvodeOnPressureDependentDilatantAndRatioPaths) {
+  std::vector<double> radii, moduli, ratio_radii;
+  for (int j = 1; j <= 10; ++j) {
+    radii.push_back(0.02 * j);
+    ratio_radii.push_back(0.015 * j);
+    moduli.push_back(10.0 / j);
+  }
+  struct Case {
+    std::string name;
+    ModelParameters model;
+  };
+  std::vector<Case> cases;
+  {
+    ModelParameters m = nested(radii, moduli, std::vector<double>(10, 0.5), 10.0, 20.0);
+    m.elasticity.exponent = 0.5;
+    m.elasticity.reference_pressure = 1.0;
+    cases.push_back({"pressure-dependent moduli", m});
+  }
+  {
+    ModelParameters m = nested(radii, moduli, std::vector<double>(10, 0.5), 10.0, 20.0);
+    m.dilatancy = {0.3, 0.15};  // η = q/p up to 0.2: compaction, then dilation above 0.15
+    cases.push_back({"dilatancy", m});
+  }
+  {
+    ModelParameters m = nested(ratio_radii, moduli, std::vector<double>(10, 0.5), 10.0, 20.0);
+    m.form = SurfaceForm::stress_ratio;
+    cases.push_back({"stress ratio", m});
+  }
+  {
+    ModelParameters m = nested(ratio_radii, moduli, std::vector<double>(10, 0.5), 10.0, 20.0);
+    m.form = SurfaceForm::stress_ratio;
+    m.elasticity.exponent = 0.7;
+    m.dilatancy = {0.3, 0.15};
+    cases.push_back({"all three", m});
+  }
+  {
+    // The ratio form at constant p with pressure-dependent moduli (the closed forms times p,
+    // the elastic part by quadrature), on its own path below.
+    ModelParameters m = nested(ratio_radii, moduli, std::vector<double>(10, 0.5), 10.0, 20.0);
+    m.form = SurfaceForm::stress_ratio;
+    m.elasticity.exponent = 0.5;
+    m.elasticity.reference_pressure = 0.5;
+    cases.push_back({"stress ratio at constant p", m});
+  }
+  const LoadPath dem_path = cyclic_biaxial_path(1.0, 0.5, 1.0, 10);
+  LoadPath constant_p = dem_path;
+  constant_p.p.range = 0.0;
+  constant_p.p.base = 1.25;
+  const std::vector<std::string> measures = {"gamma", "eps_v", "loop_dissipation", "dissipation",
+                                             "plastic_work"};
+  for (const Case& c : cases) {
+    const LoadPath& path = c.name == "stress ratio at constant p" ? constant_p : dem_path;
+    std::string why;
+    ASSERT_TRUE(exact_supports(c.model, path, &why)) << c.name << ": " << why;
+    const Response e = simulate_exact(c.model, path, exact(0));
+    ASSERT_TRUE(e.complete()) << c.name << ": " << e.message;
+    for (double rtol : {1e-10, 1e-12}) {
+      IntegrationOptions o;
+      o.integrator = Integrator::cvode_bdf;
+      o.relative_tolerance = rtol;
+      o.absolute_tolerance = rtol * 1e-4;
+      o.samples_per_cycle = 0;
+      const Response v = simulate_cvode(c.model, path, o);
+      ASSERT_TRUE(v.complete()) << c.name << ": " << v.message;
+      double worst = 0.0;
+      for (const std::string& name : measures) {
+        const auto& a = e.cycles.values(name);
+        const auto& b = v.cycles.values(name);
+        double scale = 0.0;
+        for (double x : b) scale = std::max(scale, std::abs(x));
+        // ε_v,N is 0 at the cycle ends without dilatancy (p is back at P0): strains are
+        // compared against the elastic strain range of the cycle, Δp/K = 0.25/20, at least.
+        if (name == "gamma" || name == "eps_v") scale = std::max(scale, 0.25 / 20.0);
+        for (std::size_t n = 0; n < a.size(); ++n)
+          worst = std::max(worst, std::abs(a[n] - b[n]) / scale);
+      }
+      std::cout << "  " << c.name << ", CVODE rtol " << rtol << ": largest relative difference "
+                << worst << "\n";
+      EXPECT_LT(worst, rtol == 1e-10 ? 1e-7 : 1e-9) << c.name << " at rtol " << rtol;
+    }
+    // The energy balance closes to the quadrature's rounding.
+    for (double residual : e.cycles.values("energy_residual"))
+      EXPECT_LT(std::abs(residual), 1e-12 * std::abs(e.cycles.values("plastic_work")[9])) << c.name;
+  }
+}
+
+// Every combination of the p-dependent terms (stress / ratio form × moduli constant or
+// ∝ p^0.6 × dilatancy off / on) on a table path whose p and q have knots at different times
+// and whose q changes sign (η = 0 inside pieces: the kink of D), against CVODE BDF at rtol
+// 1e-10: the difference is CVODE's error, a few hundred rtol (1e-7 of the run's scale).
+TEST(ExactQuadrature, TablePathsEveryCombination) {
+  LoadPath path;
+  path.p = {Control::stress,
+            Channel::Kind::table,
+            0,
+            0,
+            1,
+            {0.0, 0.3, 0.7, 1.0, 1.6, 2.0},
+            {1.0, 1.3, 0.9, 1.1, 1.4, 1.0}};
+  path.q = {Control::stress,           Channel::Kind::table,         0, 0, 1,
+            {0.0, 0.5, 1.2, 1.5, 2.0}, {0.0, 0.22, -0.15, 0.05, 0.2}};
+  path.period = 1.0;
+  path.cycles = 2;
+  int runs = 0;
+  for (SurfaceForm form : {SurfaceForm::stress, SurfaceForm::stress_ratio})
+    for (double exponent : {0.0, 0.6})
+      for (double dilatancy : {0.0, 0.4}) {
+        if (exponent == 0.0 && dilatancy == 0.0 && form == SurfaceForm::stress) continue;
+        ModelParameters m =
+            nested({0.03, 0.06, 0.1, 0.4}, {20.0, 8.0, 2.0, 0.0}, {1.0, 0.5, 0.2, 0.0}, 10.0, 20.0);
+        m.form = form;
+        m.elasticity.exponent = exponent;
+        m.dilatancy = {dilatancy, 0.1};
+        std::string why;
+        ASSERT_TRUE(exact_supports(m, path, &why)) << why;
+        const Response e = simulate_exact(m, path, exact(20));
+        IntegrationOptions o;
+        o.integrator = Integrator::cvode_bdf;
+        o.relative_tolerance = 1e-10;
+        o.absolute_tolerance = 1e-14;
+        o.samples_per_cycle = 20;
+        const Response v = simulate_cvode(m, path, o);
+        ASSERT_TRUE(e.complete()) << e.message;
+        ASSERT_TRUE(v.complete()) << v.message;
+        for (const char* name :
+             {"gamma", "eps_v", "plastic_work", "dissipation", "stored_energy"}) {
+          const auto& a = e.history.values(name);
+          const auto& b = v.history.values(name);
+          ASSERT_EQ(a.size(), b.size());
+          double scale = 1e-2;  // strains: at least the elastic strain range 0.2/20
+          for (double x : b) scale = std::max(scale, std::abs(x));
+          for (std::size_t i = 0; i < a.size(); ++i)
+            EXPECT_LT(std::abs(a[i] - b[i]), 1e-7 * scale)
+                << name << " at row " << i << ", form " << static_cast<int>(form) << ", exponent "
+                << exponent << ", dilatancy " << dilatancy;
+        }
+        ++runs;
+      }
+  EXPECT_EQ(runs, 7);
+}
+
 TEST(ExactScope, InterruptStopsAtTheNextStopTime) {
   std::atomic<bool> stop{true};
   IntegrationOptions o = exact(10);
@@ -687,9 +863,10 @@ TEST(ExactScope, InterruptStopsAtTheNextStopTime) {
   EXPECT_EQ(r.history.rows(), 2u);  // t = 0 and the first sample
 }
 
-TEST(ExactScope, StatisticsAndRunTime) {
-  // 200 cycles, 10 surfaces on the DEM path, no history: the calibration workload. The time
-  // is printed, not asserted.
+// The calibration workload (200 cycles, 10 surfaces, DEM path, no history): one closed-form
+// update per half cycle (401 increments) and the engagements and reversals counted. Its run
+// time is measured by bench_model_cycles (run/exact), not here.
+TEST(ExactScope, StatisticsOfTheCalibrationWorkload) {
   std::vector<double> radii, moduli;
   for (int k = 0; k < 10; ++k) {
     radii.push_back(2e-6 * (k + 1));
@@ -697,15 +874,12 @@ TEST(ExactScope, StatisticsAndRunTime) {
   }
   const ModelParameters m = nested(radii, moduli, {}, 0.5, 1.0);
   const LoadPath path = cyclic_biaxial_path(6e-4, 0.1, 1000.0, 200);
-  Response r = simulate_exact(m, path, exact(0));
+  const Response r = simulate_exact(m, path, exact(0));
   ASSERT_TRUE(r.complete()) << r.message;
   EXPECT_EQ(r.cycles.rows(), 200u);
-  EXPECT_GT(r.events, 0);
-  const int repeats = 200;
-  const auto start = std::chrono::steady_clock::now();
-  for (int i = 0; i < repeats; ++i) r = simulate_exact(m, path, exact(0));
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / repeats;
-  std::cout << "[ measured ] 200 cycles x 10 surfaces, DEM path: " << seconds * 1e6
-            << " us per run, " << r.events << " events, " << r.steps << " increments\n";
+  EXPECT_EQ(r.steps, 401);  // t = 0 and every half cycle
+  // Events: the first loading to q_max = 3e-5 engages all ten (R_k = 2e-6 k ≤ 2e-5); each
+  // later half cycle is one reversal and the engagement of the k with 2 R_k < 3e-5 (k ≤ 7):
+  // 10 + 399 · (1 + 7) = 3202.
+  EXPECT_EQ(r.events, 3202);
 }

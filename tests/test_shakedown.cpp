@@ -337,6 +337,24 @@ TEST(MelanCheck, RecallBoundsTheBackstress) {
   EXPECT_EQ(sp::melan_check(m, stress_cycle(-150.0, 410.0)).verdict, sp::MelanVerdict::failure);
 }
 
+// Fading recall: the static check asks for the faded state, ζ → r ζ⁰. With r = 0.5 the AF
+// bound c = 1/(ζ c) doubles to 400 (outer limit R + 400 = 600), so q_max = 410, beyond the
+// constant-recall limit 400, is no failure; with r = 0 nothing bounds α (no failure surface):
+// a range ≤ 2R shakes down wherever it sits.
+TEST(MelanCheck, FadingRecallBoundsWithTheFadedRecall) {
+  sp::ModelParameters m = armstrong_frederick();
+  m.recall_fading = {5e-3, 0.5};
+  sp::MelanResult r = sp::melan_check(m, stress_cycle(-150.0, 410.0));
+  EXPECT_EQ(r.verdict, sp::MelanVerdict::not_guaranteed) << r.explanation;
+  EXPECT_DOUBLE_EQ(r.backstress_bound, 400.0);
+  EXPECT_DOUBLE_EQ(r.outer_limit, 600.0);
+  EXPECT_EQ(sp::melan_check(m, stress_cycle(-150.0, 610.0)).verdict, sp::MelanVerdict::failure);
+  m.recall_fading.floor = 0.0;
+  r = sp::melan_check(m, stress_cycle(1000.0, 1390.0));
+  EXPECT_EQ(r.verdict, sp::MelanVerdict::elastic_shakedown) << r.explanation;
+  EXPECT_TRUE(std::isinf(r.outer_limit));
+}
+
 TEST(MelanCheck, StressRatioFormUsesQOverP) {
   // x = q/(P0 + q) on the DEM path: η_max = P0Δσ/2 / (P0 (1 + Δσ/2)), so the range fits
   // 2 m_1 = 0.4 iff Δσ ≤ 4/3 (η_max = 0.4).
@@ -427,9 +445,59 @@ TEST(RunUntilClassified, ArmstrongFrederickRatchetsAtTheClosedFormRate) {
             Regime::elastic_shakedown);
 }
 
-TEST(RunUntilClassified, CompactionUnderClosedShearLoopsIsRatchetingWithCvode) {
-  // The two-surface Mróz model with dilatancy d_0 = 0.1, M_d = 1 (not exact-supported, so
-  // CVODE BDF). Δσ = 0.05: q ∈ [0, 2.5], the γ loops close (plastic shakedown in shear) but
+// The incremental check with the optional terms (docs/plasticity.md §2, §3), on the AF cycle
+// q ∈ [−150, 300] that ratchets steadily with constant recall (test above):
+//  - recall fading to r = 0 (κ₀ = 5e-3, twice the plastic strain of a half cycle, so the
+//    recall falls by e^{−1} a cycle): the ratchet dies out geometrically and the Masing-like
+//    loop stays: plastic shakedown, its loop the recall-free one, 2R · 2(q_a − R)/H = 1.0;
+//  - r = 0.5: a steady ratchet at the AF rate of ζ = 50, c = 400 (MODEL.md's closed form);
+//  - densification (h = 40 on a compacting dilatancy): the surface grows until the range fits
+//    (2R → 450): elastic shakedown, where the same model without it compacts for ever.
+// CVODE BDF at the default rtol 1e-8: rates to 1e-6 relative (100 rtol, the noise floor the
+// classifier uses).
+TEST(RunUntilClassified, FadingRecallAndDensificationShakeDown) {
+  sp::ModelParameters fading = armstrong_frederick();
+  fading.recall_fading = {5e-3, 0.0};
+  // The same cycle from the virgin state (CVODE starts at q = 0): 0 → 300, then −150 ↔ 300,
+  // tabulated for the longest run (640 cycles).
+  sp::LoadPath path = stress_cycle(-150.0, 300.0);
+  path.q = {sp::Control::stress, sp::Channel::Kind::table, 0.0, 0.0, 1.0, {0.0}, {0.0}};
+  for (int n = 0; n < 640; ++n) {
+    path.q.times.insert(path.q.times.end(), {n + 0.5, n + 1.0});
+    path.q.values.insert(path.q.values.end(), {300.0, -150.0});
+  }
+  EXPECT_EQ(sp::choose_integrator(fading, path, {}), sp::Integrator::cvode_bdf);
+  const sp::ClassifiedRun shaken = sp::run_until_classified(fading, path);
+  EXPECT_EQ(shaken.classification.regime, Regime::plastic_shakedown)
+      << shaken.classification.reason;
+  EXPECT_NEAR(shaken.classification.dissipation.limit, 1.0, 1e-6);
+
+  fading.recall_fading.floor = 0.5;
+  const double c = 400.0, zeta = 50.0, xa = 50.0, xb = 100.0;
+  const double rate = std::log((c * c - xa * xa) / (c * c - xb * xb)) / zeta;
+  const sp::ClassifiedRun steady = sp::run_until_classified(fading, path);
+  EXPECT_EQ(steady.classification.regime, Regime::ratcheting) << steady.classification.reason;
+  EXPECT_NEAR(steady.classification.gamma_rate.limit, rate, 1e-6 * rate);
+
+  sp::ModelParameters dense = armstrong_frederick();
+  dense.surfaces = {{200.0, 2e4, 0.0}, {1e4, 0.0, 0.0}};
+  dense.dilatancy = {0.5, 1e9};
+  dense.densification.hardening = 40.0;
+  const sp::ClassifiedRun elastic = sp::run_until_classified(dense, path);
+  EXPECT_EQ(elastic.classification.regime, Regime::elastic_shakedown)
+      << elastic.classification.reason;
+  // Without densification the same surfaces dissipate for ever and compact every cycle by
+  // d_0 × the plastic strain walked, 0.5 · 2 (450 − 400)/H = 2.5e-3: volumetric ratcheting.
+  dense.densification.hardening = 0.0;
+  const sp::ClassifiedRun compacting = sp::run_until_classified(dense, path);
+  EXPECT_EQ(compacting.classification.regime, Regime::ratcheting);
+  EXPECT_NEAR(compacting.classification.eps_v_rate.limit, 2.5e-3, 1e-6 * 2.5e-3);
+}
+
+TEST(RunUntilClassified, CompactionUnderClosedShearLoopsIsRatcheting) {
+  // The two-surface Mróz model with dilatancy d_0 = 0.1, M_d = 1 (the exact integrator with
+  // its quadrature, docs/plasticity.md §5; CVODE BDF as the cross-check). Δσ = 0.05:
+  // q ∈ [0, 2.5], the γ loops close (plastic shakedown in shear) but
   // each cycle compacts by d_0 ∮ (1 − η/M_d) |dγ^p|, η = q/(P0 + q), over the plastic parts
   // q: 2 → 2.5 (loading) and 0.5 → 0 (unloading), dγ^p = dq/H_1:
   //   ∫_a^b (1 − q/(M (P0+q))) dq / H = [(b − a)(1 − 1/M) + (P0/M) ln((P0+b)/(P0+a))] / H.
@@ -440,19 +508,25 @@ TEST(RunUntilClassified, CompactionUnderClosedShearLoopsIsRatchetingWithCvode) {
   };
   const double compaction = 0.1 * (part(2.0, 2.5) + part(0.0, 0.5));  // ≈ 9.8775e-5 per cycle
   const sp::LoadPath path = sp::cyclic_biaxial_path(kP0, 0.05, kPeriod, 1);
-  sp::RunOptions o;
-  EXPECT_EQ(sp::choose_integrator(m, path, o), sp::Integrator::cvode_bdf);
-  const sp::ClassifiedRun run = sp::run_until_classified(m, path, o);
-  const auto& c = run.classification;
-  EXPECT_EQ(c.regime, Regime::ratcheting) << c.reason;
-  EXPECT_TRUE(c.clear);
-  // CVODE at rtol 1e-8 scatters Δε_v,N by ~5e-6 relative from cycle to cycle (measured; at
-  // rtol 1e-12 it matches the closed form to 1e-9): the fit averages, so 2e-5 relative.
-  EXPECT_NEAR(c.eps_v_rate.limit, compaction, 2e-5 * compaction);
-  // Shear loops close: Δγ_N is integration noise, far below the volumetric rate.
-  EXPECT_LT(std::abs(c.gamma_rate.limit), 1e-3 * compaction);
-  std::printf("cvode compaction run: %d runs, %ld cycles, %.3f s, deps_v/dN %.10g vs %.10g\n",
-              run.runs, run.cycles_simulated, run.wall_seconds, c.eps_v_rate.limit, compaction);
+  for (sp::Integrator integrator : {sp::Integrator::exact, sp::Integrator::cvode_bdf}) {
+    sp::RunOptions o;
+    if (integrator != sp::Integrator::exact) o.integrator = integrator;
+    EXPECT_EQ(sp::choose_integrator(m, path, o), integrator);
+    const sp::ClassifiedRun run = sp::run_until_classified(m, path, o);
+    const auto& c = run.classification;
+    EXPECT_EQ(c.regime, Regime::ratcheting) << c.reason;
+    EXPECT_TRUE(c.clear);
+    // CVODE at rtol 1e-8 scatters Δε_v,N by ~5e-6 relative from cycle to cycle (measured; at
+    // rtol 1e-12 it matches the closed form to 1e-9): the fit averages, so 2e-5 relative.
+    // The quadrature is exact to rounding over a cycle's ~1e3 terms: 1e-10.
+    const double tolerance = integrator == sp::Integrator::exact ? 1e-10 : 2e-5;
+    EXPECT_NEAR(c.eps_v_rate.limit, compaction, tolerance * compaction);
+    // Shear loops close: Δγ_N is integration noise, far below the volumetric rate.
+    EXPECT_LT(std::abs(c.gamma_rate.limit), 1e-3 * compaction);
+    std::printf("%s compaction run: %d runs, %ld cycles, deps_v/dN %.12g vs %.12g\n",
+                sp::to_string(integrator).c_str(), run.runs, run.cycles_simulated,
+                c.eps_v_rate.limit, compaction);
+  }
 }
 
 // ==================================================================== limit search
