@@ -108,9 +108,21 @@ struct ParameterSpec {
 };
 
 /// The names, in the order of the parameter vector.
-inline const std::vector<std::string> kParameterNames = {
-    "shear_modulus", "bulk_modulus", "radius_min",     "radius_max",     "modulus_max",
-    "modulus_min",   "recall",       "dilatancy_rate", "dilatancy_ratio"};
+/// The last four are the model's optional terms (docs/plasticity.md): off (0) unless the
+/// fit file gives them, so fit files without them mean what they meant before.
+inline const std::vector<std::string> kParameterNames = {"shear_modulus",
+                                                         "bulk_modulus",
+                                                         "radius_min",
+                                                         "radius_max",
+                                                         "modulus_max",
+                                                         "modulus_min",
+                                                         "recall",
+                                                         "dilatancy_rate",
+                                                         "dilatancy_ratio",
+                                                         "viscosity",
+                                                         "recall_fading_strain",
+                                                         "recall_fading_floor",
+                                                         "densification_hardening"};
 
 /// What a fit file says (README "Fit files"). Relative file names are resolved beside it.
 struct FitSpec {

@@ -122,8 +122,16 @@ class Reader {
   std::vector<std::string> allowed_;
 };
 
+/// Parameters whose 0 means "off": they default to a fixed 0 when the fit file omits them.
+bool off_at_zero(const std::string& name) {
+  return name == "recall" || name == "dilatancy_rate" || name == "viscosity" ||
+         name == "recall_fading_strain" || name == "recall_fading_floor" ||
+         name == "densification_hardening";
+}
+
 bool log_by_default(const std::string& name) {
-  return name != "recall" && name != "dilatancy_rate" && name != "dilatancy_ratio";
+  return name != "recall" && name != "dilatancy_rate" && name != "dilatancy_ratio" &&
+         name != "recall_fading_floor" && name != "densification_hardening";
 }
 
 /// The physical range of a parameter: lower limit (inclusive or not), upper limit.
@@ -133,7 +141,8 @@ struct Range {
 };
 Range physical_range(const std::string& name, plasticity::SurfaceForm form) {
   constexpr double inf = std::numeric_limits<double>::infinity();
-  if (name == "recall" || name == "dilatancy_rate") return {0.0, inf, false, true};
+  if (name == "recall_fading_floor") return {0.0, 1.0, false, false};
+  if (off_at_zero(name)) return {0.0, inf, false, true};
   if ((name == "radius_min" || name == "radius_max") &&
       form == plasticity::SurfaceForm::stress_ratio)
     return {0.0, 1.0, true, true};
@@ -208,7 +217,7 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
     const std::string table_name = "parameters." + name;
     const toml::table* t = parameters.table(name);
     if (!t) {
-      if (name == "recall" || name == "dilatancy_rate") {
+      if (off_at_zero(name)) {
         p.value = 0.0;
       } else if (name == "dilatancy_ratio") {
         p.value = 1.0;
@@ -360,7 +369,7 @@ plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
   require(values.size() == kParameterNames.size(),
           fmt::format("model_from_parameters needs {} values ({}), got {}", kParameterNames.size(),
                       fmt::join(kParameterNames, ", "), values.size()));
-  enum { G, K, R1, Rn, Hmax, Hmin, recall, d0, Md };
+  enum { G, K, R1, Rn, Hmax, Hmin, recall, d0, Md, viscosity, kappa0, floor_r, hardening_h };
   const int n = spec.surfaces;
   require(n >= 1 && n <= 1000,
           fmt::format("{}: fit.surfaces = {} must be in [1, 50]", spec.source, n));
@@ -386,6 +395,8 @@ plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
   m.surfaces[n - 1].radius = values[Rn];
   m.dilatancy.rate = values[d0];
   m.dilatancy.stress_ratio = values[Md];
+  m.viscosity = values[viscosity];
+  m.densification.hardening = values[hardening_h];
   plasticity::validate(m, spec.source.empty() ? "fitted model" : spec.source);
   // ζ_j = recall · h_j / (R_n − R_j): element j saturates (|α_j| = 1/(ζ_j c_j)) exactly
   // when the stress reaches R_n at recall = 1. The outermost element has no recall (a
@@ -394,6 +405,12 @@ plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
     const std::vector<double> c = plasticity::element_compliances(m);
     for (int j = 0; j < n - 1; ++j)
       m.surfaces[j].recall = values[recall] / (c[j] * (values[Rn] - m.surfaces[j].radius));
+    plasticity::validate(m, spec.source.empty() ? "fitted model" : spec.source);
+  }
+  // Fading acts on the recall just set, so it is checked once the recall is there.
+  if (values[kappa0] != 0.0 || values[floor_r] != 0.0) {
+    m.recall_fading.strain = values[kappa0];
+    m.recall_fading.floor = values[floor_r];
     plasticity::validate(m, spec.source.empty() ? "fitted model" : spec.source);
   }
   return m;

@@ -47,9 +47,11 @@ std::string error_of(F&& f) {
 
 constexpr double kP0 = 6e-4, kPeriod = 1000.0;
 constexpr int kSurfaces = 6;
-// The "true" material: G, K, R_1, R_n, H_1, H_{n−1}, recall, d_0, M_d. At Δσ = 0.05 … 0.3 it
+// The "true" material: G, K, R_1, R_n, H_1, H_{n−1}, recall, d_0, M_d, and the optional
+// terms off (viscosity, recall fading κ₀ and floor, densification). At Δσ = 0.05 … 0.3 it
 // yields on 2 … 5 surfaces and ratchets (recall), without reaching the failure surface.
-const std::vector<double> kTruth = {0.05, 0.08, 4e-6, 1.2e-4, 0.3, 0.01, 0.3, 0.0, 1.0};
+const std::vector<double> kTruth = {0.05, 0.08, 4e-6, 1.2e-4, 0.3, 0.01, 0.3,
+                                    0.0,  1.0,  0.0,  0.0,    0.0, 0.0};
 
 /// A fit spec with every parameter fixed at kTruth (tests then free some).
 FitSpec base_spec() {
@@ -210,6 +212,23 @@ TEST(ModelFromParameters, GeometricRadiiModuliAndRecallScale) {
   const auto m2 = model_from_parameters(s, kTruth);
   EXPECT_DOUBLE_EQ(m2.surfaces.front().modulus, kTruth[4]);
   EXPECT_NEAR(m2.surfaces.back().modulus, kTruth[5], 1e-15);
+  // The optional terms reach the model as given (a fit can vary them).
+  v = kTruth;
+  v[7] = 0.2;    // dilatancy rate, which densification needs
+  v[9] = 3e-3;   // viscosity
+  v[10] = 0.05;  // recall fading κ₀
+  v[11] = 0.25;  // floor
+  v[12] = 2.0;   // densification
+  s.failure_surface = true;
+  const auto m3 = model_from_parameters(s, v);
+  EXPECT_EQ(m3.viscosity, 3e-3);
+  EXPECT_EQ(m3.recall_fading.strain, 0.05);
+  EXPECT_EQ(m3.recall_fading.floor, 0.25);
+  EXPECT_EQ(m3.densification.hardening, 2.0);
+  EXPECT_TRUE(model_from_parameters(s, kTruth).rate_independent());
+  v[11] = 1.5;  // a floor above 1 is not a model
+  EXPECT_NE(error_of([&] { model_from_parameters(s, v); }).find("floor"), std::string::npos);
+  s.failure_surface = false;
   // Inconsistent values are Errors (the objective counts them as infeasible).
   v = kTruth;
   v[2] = 2 * v[3];  // R_1 > R_n

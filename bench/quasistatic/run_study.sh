@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The loading-period convergence study of the default scene (examples/paper_biaxial.toml)
-# at a small, a large and the demo's largest amplitude (AMPLITUDES="…" runs a subset): `shakedown dem converge` from one packing at periods
+# at a small and a large amplitude and the demo's two largest (AMPLITUDES="…" runs a subset): `shakedown dem converge` from one packing at periods
 # t0, 2 t0, 4 t0, … (15 cycles each) until gamma_K, Lambda and the resilient strain change
 # by less than 5 %, then the converged period again at half the time-step factor.
-# Results: bench/quasistatic/results/dsigma_<A>/ (converge.csv, converge.svg, log).
+# Results: bench/quasistatic/results/dsigma_<A>/ (converge.csv, converge.svg, log) and
+# results/ensemble_t0_8000_15cycles*.csv.
 #   bench/quasistatic/run_study.sh            the committed study (~10 min on 2 cores)
 #   bench/quasistatic/run_study.sh --quick    100 disks, 4 cycles (CI, ~20 s)
 set -euo pipefail
@@ -16,7 +17,7 @@ if [[ "${1:-}" == "--quick" ]]; then
   rm -rf "$out"
   exit 0
 fi
-amplitudes=${AMPLITUDES:-0.01 0.3 0.7}
+amplitudes=${AMPLITUDES:-0.01 0.3 0.5 0.7}
 for amplitude in $amplitudes; do
   out=bench/quasistatic/results/dsigma_$amplitude
   rm -rf "$out"
@@ -27,3 +28,13 @@ for amplitude in $amplitudes; do
   mv "$out/runs/converge.csv" "$out/runs/converge.svg" "$out/runs/converge.svg.gp" "$out/"
   rm -rf "$out/runs"  # the run files are large; the table holds the figures
 done
+# The spread between samples at the quasi-static period, to judge the changes above against:
+# seeds 1-4 of examples/quasistatic_biaxial.toml, 15 cycles, the same amplitudes.
+if [[ -z "${AMPLITUDES:-}" ]]; then
+  out=$(mktemp -d)
+  "$S" dem sweep examples/quasistatic_biaxial.toml --amplitudes 0.01,0.3,0.5,0.7 --seeds 1-4 \
+    --set loading.cycles=15 -o "$out/ensemble" -q 2>&1 | tee bench/quasistatic/results/ensemble.log
+  cp "$out/ensemble/sweep_ensemble.csv" bench/quasistatic/results/ensemble_t0_8000_15cycles.csv
+  cp "$out/ensemble/sweep_summary.csv" bench/quasistatic/results/ensemble_t0_8000_15cycles_runs.csv
+  rm -rf "$out"
+fi
