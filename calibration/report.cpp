@@ -980,7 +980,7 @@ std::string terminal_summary(const ReportInput& in) {
           if (ps.name == kParameterNames[i]) fitted = ps.fitted;
       const bool undetermined = std::find(id.undetermined.begin(), id.undetermined.end(),
                                           kParameterNames[i]) != id.undetermined.end();
-      s += fmt::format("  {:<16} {:>12}{}{}\n", kParameterNames[i], num(f.parameters[i], 6),
+      s += fmt::format("  {:<23} {:>12}{}{}\n", kParameterNames[i], num(f.parameters[i], 6),
                        fitted ? " ± " + num(se, 2) : "  (fixed)",
                        undetermined ? "  undetermined" : "");
     }
