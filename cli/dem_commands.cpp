@@ -1,4 +1,5 @@
 // `shakedown dem …`: prepare a sample, run one cyclic biaxial test, sweep amplitudes.
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -10,11 +11,6 @@
 #include <vector>
 
 #include <fmt/format.h>
-
-#include <algorithm>
-#include <atomic>
-#include <exception>
-#include <mutex>
 
 #include "calibration/ensemble.hpp"
 #include "cli/commands.hpp"
