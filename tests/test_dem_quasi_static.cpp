@@ -180,9 +180,11 @@ TEST(QuasiStatic, ConvergenceFindsTheSmallestConvergedPeriod) {
   // period is converged and passes, and it is not shorter than the converged one.
   ASSERT_FALSE(std::isnan(study.quasi_static_period));
   EXPECT_GE(study.quasi_static_period, study.converged_period);
-  for (const ConvergenceRow& r : study.rows)
-    if (r.period == study.quasi_static_period && r.time_step_factor == 0.1)
+  for (const ConvergenceRow& r : study.rows) {
+    if (r.period == study.quasi_static_period && r.time_step_factor == 0.1) {
       EXPECT_TRUE(r.result.quasi_static.quasi_static) << r.result.quasi_static.summary;
+    }
+  }
   EXPECT_GT(study.converged_period, quick_scene().loading.period);  // the paper's is too short
   // Halving the time step at the converged period changes nothing that matters.
   const ConvergenceRow& finer = study.rows.back();
