@@ -60,9 +60,15 @@ DemRun load_dem_run(const std::string& file) {
         throw Error(
             fmt::format("{}: /cycles/{} row {} (cycle {}) is not finite", file, column, i, i + 1));
   run.history = in.read_table(run_file::kHistory);
-  for (const char* column : run_file::kHistoryColumns)
+  for (const char* column : run_file::kHistoryColumns) {
     if (!run.history.has_column(column))
       throw Error(fmt::format("{}: /history/{} is missing", file, column));
+    const auto& values = run.history.values(column);
+    for (std::size_t i = 0; i < values.size(); ++i)
+      if (!std::isfinite(values[i]))
+        throw Error(fmt::format("{}: /history/{} row {} is not finite: the file is damaged", file,
+                                column, i));
+  }
   int per_cycle = 0;
   for (double t : run.history.values("t"))
     if (t > 0.0 && t <= run.period * (1.0 + 1e-12)) ++per_cycle;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numeric>
 #include <random>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -373,6 +374,25 @@ Packing load_packing(const std::string& path, const Scene& scene) {
                                            scene.source + " uses '" + scene.length_unit() + "'");
   k.width = in.read_double_attribute("/packing", "width");
   k.height = in.read_double_attribute("/packing", "height");
+  require(std::isfinite(k.width) && k.width > 0.0 && std::isfinite(k.height) && k.height > 0.0,
+          fmt::format("{}: /packing width = {}, height = {}: a wall box needs finite positive "
+                      "sides",
+                      path, k.width, k.height));
+  // Every disk must be a disk inside the box: a negative or NaN radius or coordinate would
+  // otherwise "run" to a meaningless result.
+  for (std::size_t i = 0; i < p.x.size(); ++i) {
+    require(std::isfinite(p.radius[i]) && p.radius[i] > 0.0,
+            fmt::format("{}: /packing/radius row {} = {}: radii must be finite and positive", path,
+                        i, p.radius[i]));
+    for (const auto& [name, values] :
+         {std::pair{"x", &p.x}, {"y", &p.y}, {"vx", &p.vx}, {"vy", &p.vy}, {"w", &p.w}})
+      require(std::isfinite((*values)[i]),
+              fmt::format("{}: /packing/{} row {} is not finite", path, name, i));
+    require(p.x[i] > 0.0 && p.x[i] < k.width && p.y[i] > 0.0 && p.y[i] < k.height,
+            fmt::format("{}: /packing row {}: the centre ({}, {}) is outside the wall box "
+                        "[0, {}] × [0, {}]",
+                        path, i, p.x[i], p.y[i], k.width, k.height));
+  }
   k.spring_first = in.read_indices("/packing/springs", "first");
   k.spring_second = in.read_indices("/packing/springs", "second");
   k.spring_touching = in.read_indices("/packing/springs", "touching");

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
@@ -210,6 +211,11 @@ LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles) {
   const auto& t = history.values("t");
   const auto& s1 = history.values("sigma1");
   const auto& s2 = history.values("sigma2");
+  for (const auto& [name, values] : {std::pair{"t", &t}, {"sigma1", &s1}, {"sigma2", &s2}})
+    for (std::size_t i = 0; i < values->size(); ++i)
+      if (!std::isfinite((*values)[i]))
+        throw Error(fmt::format("{}: /history/{} row {} is not finite: the file is damaged",
+                                h5_path, name, i));
   double worst = 0.0;
   std::size_t worst_row = 0;
   for (std::size_t i = 0; i < t.size(); ++i) {

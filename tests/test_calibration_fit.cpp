@@ -84,7 +84,8 @@ void free_parameter(FitSpec& s, const std::string& name, double lower, double up
 /// `noise` > 0 multiplies every compared /cycles value by (1 + noise ξ), ξ ~ N(0, 1), seeded.
 std::string write_run(const std::string& name, const std::vector<double>& truth, double a,
                       int cycles, double noise = 0.0, unsigned seed = 1,
-                      double collapse_strain = 0.5, bool additive = false) {
+                      double collapse_strain = 0.5, bool additive = false,
+                      const char* nan_history_column = nullptr) {
   FitSpec s = base_spec();
   const auto model = model_from_parameters(s, truth);
   const auto path = plasticity::cyclic_biaxial_path(kP0, a, kPeriod, cycles);
@@ -126,6 +127,8 @@ std::string write_run(const std::string& name, const std::vector<double>& truth,
   meta.cycles_done = r.cycles_done;
   run_file::write_dem_run_meta(out, meta);
   out.write_table("/cycles", cycles_table);
+  if (nan_history_column)  // a damaged file: one NaN in the middle of a history column
+    r.history.columns()[r.history.index_of(nan_history_column)].values[5] = NAN;
   out.write_table("/history", r.history);
   out.commit();
   return file;
@@ -185,6 +188,15 @@ TEST(DemRunFile, LoaderFillsTheTablesTheFitCompares) {
   EXPECT_EQ(run.cycle_table.rows(), 3u);
   EXPECT_EQ(run.history.rows(), 61u);
   EXPECT_EQ(run.samples_per_cycle, 20);
+  // A NaN in the history the fit compares is a damaged file, named by column and row
+  // (issue 12, item 6: it used to pass into compare and fit).
+  for (const char* column : {"q", "gamma", "eps_v"}) {
+    const std::string file =
+        write_run(fmt::format("nan_{}.h5", column), kTruth, 0.1, 3, 0.0, 1, 0.5, false, column);
+    const std::string e = error_of([&] { load_dem_run(file); });
+    EXPECT_NE(e.find(fmt::format("/history/{} row 5 is not finite", column)), std::string::npos)
+        << e;
+  }
 }
 
 TEST(ModelFromParameters, GeometricRadiiModuliAndRecallScale) {

@@ -328,6 +328,31 @@ TEST(DemRun, InterruptedSweepLeavesUnstartedRunsOutOfTheSummary) {
   EXPECT_EQ(sweep_summary(runs).rows(), 0u);
 }
 
+// A packing file with a disk that is not a disk in the box is bad input, named by file,
+// dataset and row (issue 12, item 5: a negative radius used to "complete" a run).
+TEST(DemRun, DamagedPackingFilesAreRejectedWithTheRow) {
+  const Scene s = small_scene();
+  auto rejected = [&](const std::string& name, auto&& damage) {
+    Packing bad = small_packing();
+    damage(bad);
+    const std::string path = (scratch() / name).string();
+    save_packing(path, bad, s);
+    try {
+      (void)load_packing(path, s);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  std::string e = rejected("neg_radius.h5", [](Packing& p) { p.particles.radius[7] = -0.5; });
+  EXPECT_NE(e.find("/packing/radius row 7"), std::string::npos) << e;
+  e = rejected("nan_x.h5", [](Packing& p) { p.particles.x[3] = NAN; });
+  EXPECT_NE(e.find("/packing/x row 3 is not finite"), std::string::npos) << e;
+  e = rejected("outside.h5", [](Packing& p) { p.particles.y[5] = 2.0 * p.height; });
+  EXPECT_NE(e.find("row 5"), std::string::npos) << e;
+  EXPECT_NE(e.find("outside the wall box"), std::string::npos) << e;
+}
+
 TEST(DemRun, PackingFileRoundTripGivesTheSameRun) {
   Scene s = small_scene();
   s.loading.cycles = 1;

@@ -264,6 +264,11 @@ TEST(Path, DemRunFileGivesItsAppliedPath) {
   const std::string old =
       error_of([&] { path_from_dem_file((scratch() / "dem_old.h5").string()); });
   EXPECT_NE(old.find("before 0.2"), std::string::npos) << old;
+  // A damaged history (NaN) is named, not compared as "no difference" (issue 12, item 6).
+  write(scratch() / "dem_nan.h5", NAN);  // NaN at row 17
+  const std::string nan =
+      error_of([&] { path_from_dem_file((scratch() / "dem_nan.h5").string()); });
+  EXPECT_NE(nan.find("/history/sigma2 row 17 is not finite"), std::string::npos) << nan;
   write(scratch() / "dem_bad.h5", 1e-8);  // 1.7e-5 P0 off at row 17
   const std::string e = error_of([&] { path_from_dem_file((scratch() / "dem_bad.h5").string()); });
   EXPECT_NE(e.find("row 17"), std::string::npos) << e;
