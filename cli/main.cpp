@@ -22,7 +22,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; every other parse error (missing or directory input,
+    // no subcommand, unknown option, a value out of an option's range) is bad input: 2.
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const shakedown::NumericalFailure& e) {
     std::fprintf(stderr, "shakedown: %s\n", e.what());
     return 3;

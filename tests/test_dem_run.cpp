@@ -411,6 +411,20 @@ TEST(DemCli, BadSceneGivesOneLineNamingTheKeyAndExitsNonZero) {
   EXPECT_NE(out.find("integration.time_step_factor"), std::string::npos) << out;
 }
 
+// Errors the argument parser catches are bad input like any other: exit 2, with the
+// parser's message (issue 12, item 10: they exited 105, 106, 109); help and version exit 0.
+TEST(DemCli, ArgumentErrorsExitTwoHelpAndVersionZero) {
+  std::string out;
+  EXPECT_EQ(run_command(shakedown_binary(), &out), 2) << out;               // no subcommand
+  EXPECT_EQ(run_command(shakedown_binary() + " dem run", &out), 2) << out;  // no scene
+  EXPECT_EQ(run_command(shakedown_binary() + " dem run " + scratch().string(), &out), 2)
+      << out;  // a folder, not a scene file
+  EXPECT_EQ(run_command(shakedown_binary() + " dem check x.toml --no-such-option", &out), 2) << out;
+  EXPECT_EQ(run_command(shakedown_binary() + " --help", &out), 0) << out;
+  EXPECT_EQ(run_command(shakedown_binary() + " --version", &out), 0) << out;
+  EXPECT_NE(out.find("shakedown 0.2"), std::string::npos) << out;
+}
+
 TEST(DemCli, RunWritesOutputAndCsvAndNoPartialFile) {
   const fs::path scene = scratch() / "cli.toml";
   write_file(scene,
