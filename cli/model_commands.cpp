@@ -2,6 +2,7 @@
 // limits, and measure its integrators' error against run time.
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -33,13 +34,21 @@ struct ModelOptions {
   double p0 = 6e-4, amplitude = 0.01, period = 1000.0;
   int cycles = 0;
   std::string integrator;
-  double rtol = 0, atol = 0;
+  // −∞ = not given (the integrator's default); any value given, even a bad one, is passed
+  // on and checked where it is used, so `--rtol -1` or `--rtol nan` is an input error.
+  double rtol = -std::numeric_limits<double>::infinity(),
+         atol = -std::numeric_limits<double>::infinity();
   int samples = 100;
   std::string output;
   bool csv = false, quiet = false, quick = false;
   double amplitude_min = 1e-8, amplitude_max = 10.0, limit_tolerance = 1e-3;
   int max_cycles = 640;
 };
+
+/// An option left at its "not given" value (−∞).
+bool given(double option) {
+  return !(std::isinf(option) && option < 0.0);
+}
 
 /// The path: a file (--path) or the DEM loading from --p0/--amplitude/--period/--cycles.
 /// The units: the default path takes the model's; a path from a file must agree with them.
@@ -71,8 +80,8 @@ IntegrationOptions integration_of(const ModelOptions& o, const ModelParameters& 
   } else {
     io.integrator = parse_integrator(o.integrator);
   }
-  if (o.rtol > 0) io.relative_tolerance = o.rtol;
-  if (o.atol > 0) io.absolute_tolerance = o.atol;
+  if (given(o.rtol)) io.relative_tolerance = o.rtol;
+  if (given(o.atol)) io.absolute_tolerance = o.atol;
   require(o.samples >= 0 && o.samples <= 100000,
           fmt::format("--samples = {} must be in 0 … 100000", o.samples));
   require(static_cast<double>(o.samples) * path.cycles <= 5e7,
@@ -184,8 +193,8 @@ void limits_command(const ModelOptions& o) {
   lo.run.max_cycles = o.max_cycles;
   lo.run.first_cycles = std::min(lo.run.first_cycles, o.max_cycles);
   if (!o.integrator.empty()) lo.run.integrator = parse_integrator(o.integrator);
-  if (o.rtol > 0) lo.run.integration.relative_tolerance = o.rtol;
-  if (o.atol > 0) lo.run.integration.absolute_tolerance = o.atol;
+  if (given(o.rtol)) lo.run.integration.relative_tolerance = o.rtol;
+  if (given(o.atol)) lo.run.integration.absolute_tolerance = o.atol;
   lo.run.integration.interrupt = &g_interrupted;
   ProgressPrinter printer(5.0, o.quiet);
   lo.progress = [&](const LimitSample& s, int evaluations) {

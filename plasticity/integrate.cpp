@@ -40,6 +40,10 @@ Response simulate(const ModelParameters& model, const LoadPath& path,
   Response r = options.integrator == Integrator::exact ? simulate_exact(model, path, options)
                                                        : simulate_cvode(model, path, options);
   r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (options.integrator != Integrator::exact) {
+    r.relative_tolerance = options.relative_tolerance;
+    r.absolute_tolerance = options.absolute_tolerance;
+  }
   return r;
 }
 

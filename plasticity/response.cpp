@@ -204,6 +204,8 @@ void write_response(const std::string& h5_path, const ModelParameters& model, co
                 {"cycles_done", static_cast<std::int64_t>(r.cycles_done)},
                 {"integrator", r.integrator},
                 {"wall_seconds", r.wall_seconds},
+                {"relative_tolerance", r.relative_tolerance},
+                {"absolute_tolerance", r.absolute_tolerance},
                 {"steps", static_cast<std::int64_t>(r.steps)},
                 {"rhs_evaluations", static_cast<std::int64_t>(r.rhs_evaluations)},
                 {"events", static_cast<std::int64_t>(r.events)},

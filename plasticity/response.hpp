@@ -6,6 +6,7 @@
 /// columns. Written to HDF5 (atomically) and CSV.
 
 #include <atomic>
+#include <cmath>
 #include <functional>
 #include <string>
 #include <vector>
@@ -56,6 +57,8 @@ struct Response {
   int cycles_done = 0;
   std::string integrator;  ///< "exact", "cvode-bdf", "cvode-adams"
   double wall_seconds = 0.0;
+  /// CVODE's tolerances of the run (NaN for the exact integrator, which has none).
+  double relative_tolerance = NAN, absolute_tolerance = NAN;
   long rhs_evaluations = 0, steps = 0, events = 0;  ///< integrator statistics
   State final_state;
   /// With status collapse: true if the run stopped only because |γ| or |ε_v| passed

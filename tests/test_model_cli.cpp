@@ -185,6 +185,42 @@ TEST(ModelCli, OptionalTermsAreCheckedAndWritten) {
   EXPECT_GT(eps_c.back(), 0.0);
 }
 
+// A tolerance given on the command line is used or refused, never dropped in silence
+// (issue 12, item 7: `--rtol -1` and `--rtol nan` ran with the default), and the run
+// file says which tolerances CVODE had.
+TEST(ModelCli, ToleranceOptionsAreCheckedAndStored) {
+  const fs::path model = scratch() / "tol_model.toml";
+  std::ofstream(model) << kMroz;
+  for (const char* bad : {"--rtol -1", "--rtol nan", "--rtol 2", "--atol 0", "--atol nan"}) {
+    const fs::path out = scratch() / "tol_bad.h5";
+    std::string log;
+    EXPECT_EQ(run("model run " + model.string() + " --integrator cvode-bdf --cycles 2 " + bad +
+                      " -q -o " + out.string(),
+                  &log),
+              2)
+        << bad << ": " << log;
+    EXPECT_NE(log.find("tolerance"), std::string::npos) << log;
+    EXPECT_FALSE(fs::exists(out)) << bad;
+  }
+  const fs::path out = scratch() / "tol_ok.h5";
+  std::string log;
+  ASSERT_EQ(run("model run " + model.string() +
+                    " --integrator cvode-bdf --cycles 2 --rtol 1e-6 "
+                    "--atol 1e-13 -q -o " +
+                    out.string(),
+                &log),
+            0)
+      << log;
+  io::H5Reader in(out.string());
+  EXPECT_EQ(in.read_double_attribute("/meta", "relative_tolerance"), 1e-6);
+  EXPECT_EQ(in.read_double_attribute("/meta", "absolute_tolerance"), 1e-13);
+  const fs::path exact = scratch() / "tol_exact.h5";
+  ASSERT_EQ(run("model run " + model.string() + " --cycles 2 -q -o " + exact.string(), &log), 0)
+      << log;
+  EXPECT_TRUE(std::isnan(
+      io::H5Reader(exact.string()).read_double_attribute("/meta", "relative_tolerance")));
+}
+
 TEST(ModelCli, CollapseIsAResultNotAnError) {
   const fs::path model = scratch() / "mroz_collapse.toml";
   std::ofstream(model) << kMroz;
