@@ -3,6 +3,9 @@
 /// Subcommand registration. Each add_* function adds one subcommand family whose
 /// callbacks run inside CLI11's parse() and may throw shakedown::Error.
 
+#include <string>
+#include <vector>
+
 #include <CLI/CLI.hpp>
 
 namespace shakedown::cli {
@@ -15,6 +18,10 @@ void add_model_commands(CLI::App& app);
 
 /// `shakedown fit`, `shakedown compare`, `shakedown demo`.
 void add_calibration_commands(CLI::App& app);
+
+/// Throws Error (exit 2) if `output` is the same file as one of `inputs`, however spelt:
+/// called before any work, so that a run never destroys what it reads.
+void refuse_output_over_input(const std::string& output, const std::vector<std::string>& inputs);
 
 /// Exit status set by the last command (0 ok, 1 run stopped early, 130 interrupted).
 int exit_status();

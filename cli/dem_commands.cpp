@@ -110,6 +110,9 @@ void report_result(const dem::RunResult& r, const std::string& path) {
 
 void run_command(const DemOptions& o) {
   const dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
+  const std::string out =
+      o.output.empty() ? std::filesystem::path(o.scene_path).stem().string() + ".h5" : o.output;
+  refuse_output_over_input(out, {o.scene_path, scene.preparation.from_file});
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
   dem::Packing packing = prepare_with_progress(scene, printer, "dem");
   dem::System system = dem::system_from_packing(scene, packing);
@@ -123,8 +126,6 @@ void run_command(const DemOptions& o) {
   dem::RunResult result = dem::run_cyclic_test(system, scene, options);
   printer.finish();
   result.preparation = packing.report;
-  const std::string out =
-      o.output.empty() ? std::filesystem::path(o.scene_path).stem().string() + ".h5" : o.output;
   dem::write_run(out, scene, result);
   if (o.csv) dem::write_run_csv(out, result);
   report_result(result, out);
@@ -132,6 +133,8 @@ void run_command(const DemOptions& o) {
 
 void prepare_command(const DemOptions& o) {
   const dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
+  refuse_output_over_input(o.output.empty() ? "packing.h5" : o.output,
+                           {o.scene_path, scene.preparation.from_file});
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
   const dem::Packing packing = prepare_with_progress(scene, printer, "dem");
   const std::string out = o.output.empty() ? "packing.h5" : o.output;

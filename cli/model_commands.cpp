@@ -94,6 +94,9 @@ IntegrationOptions integration_of(const ModelOptions& o, const ModelParameters& 
 }
 
 void run_command(const ModelOptions& o) {
+  const std::string out =
+      o.output.empty() ? fs::path(o.model_path).stem().string() + "_run.h5" : o.output;
+  refuse_output_over_input(out, {o.model_path, o.path_file});
   const ModelParameters model = load_model(o.model_path);
   const LoadPath path = path_of(o, model);
   const IntegrationOptions io = integration_of(o, model, path);
@@ -105,8 +108,6 @@ void run_command(const ModelOptions& o) {
                                  : fmt::format(", viscosity {:g}", model.viscosity).c_str(),
         path.description.c_str(), to_string(io.integrator).c_str());
   const Response r = simulate(model, path, io);
-  const std::string out =
-      o.output.empty() ? fs::path(o.model_path).stem().string() + "_run.h5" : o.output;
   write_response(out, model, path, r);
   if (o.csv) write_response_csv(out, r);
   if (r.cycles_done > 0) {

@@ -425,6 +425,42 @@ TEST(DemCli, ArgumentErrorsExitTwoHelpAndVersionZero) {
   EXPECT_NE(out.find("shakedown 0.2"), std::string::npos) << out;
 }
 
+// An output that is an input is refused before any work and the input is left intact
+// (issue 12, item 2: `dem run x.toml -o x.toml` replaced the scene).
+TEST(DemCli, OutputOverAnInputIsRefused) {
+  const fs::path scene = scratch() / "self.toml";
+  const std::string text =
+      "[grains]\ncount = 30\n[loading]\ncycles = 1\n[output]\nsamples_per_cycle = 10\n";
+  write_file(scene, text);
+  std::string log;
+  const std::string spelt_otherwise = (scratch() / "." / "self.toml").string();
+  EXPECT_EQ(
+      run_command(shakedown_binary() + " dem run " + scene.string() + " -q -o " + spelt_otherwise,
+                  &log),
+      2)
+      << log;
+  EXPECT_NE(log.find("would destroy the input"), std::string::npos) << log;
+  std::stringstream back;
+  back << std::ifstream(scene).rdbuf();
+  EXPECT_EQ(back.str(), text);
+  // The packing a scene loads is an input too.
+  const fs::path packing = scratch() / "self_packing.h5";
+  ASSERT_EQ(run_command(shakedown_binary() + " dem prepare " + scene.string() + " -q -o " +
+                            packing.string(),
+                        &log),
+            0)
+      << log;
+  const auto size = fs::file_size(packing);
+  EXPECT_EQ(run_command(shakedown_binary() + " dem run " + scene.string() +
+                            " --set preparation.from_file=" + packing.string() + " -q -o " +
+                            packing.string(),
+                        &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("would destroy the input"), std::string::npos) << log;
+  EXPECT_EQ(fs::file_size(packing), size);
+}
+
 TEST(DemCli, RunWritesOutputAndCsvAndNoPartialFile) {
   const fs::path scene = scratch() / "cli.toml";
   write_file(scene,

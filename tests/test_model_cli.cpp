@@ -221,6 +221,31 @@ TEST(ModelCli, ToleranceOptionsAreCheckedAndStored) {
       io::H5Reader(exact.string()).read_double_attribute("/meta", "relative_tolerance")));
 }
 
+// An output that is an input (the model or the path) is refused before any work
+// (issue 12, item 2: `model run M --path run.h5 -o run.h5` replaced the DEM run).
+TEST(ModelCli, OutputOverAnInputIsRefused) {
+  const fs::path model = scratch() / "self_model.toml";
+  std::ofstream(model) << kMroz;
+  std::string log;
+  EXPECT_EQ(run("model run " + model.string() + " --cycles 2 -q -o " + model.string(), &log), 2)
+      << log;
+  EXPECT_NE(log.find("would destroy the input"), std::string::npos) << log;
+  std::stringstream back;
+  back << std::ifstream(model).rdbuf();
+  EXPECT_EQ(back.str(), kMroz);
+  const fs::path path = scratch() / "self_path.toml";
+  fs::copy_file(kExamples + "/strain_cycles.toml", path, fs::copy_options::overwrite_existing);
+  fs::copy_file(kExamples + "/strain_cycles.csv", scratch() / "strain_cycles.csv",
+                fs::copy_options::overwrite_existing);
+  const auto size = fs::file_size(path);
+  EXPECT_EQ(run("model run " + kExamples + "/iwan_3_surfaces.toml --path " + path.string() +
+                    " -q -o " + path.string(),
+                &log),
+            2)
+      << log;
+  EXPECT_EQ(fs::file_size(path), size);
+}
+
 TEST(ModelCli, CollapseIsAResultNotAnError) {
   const fs::path model = scratch() / "mroz_collapse.toml";
   std::ofstream(model) << kMroz;

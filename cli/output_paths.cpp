@@ -1,0 +1,27 @@
+// Output paths checked before any work.
+#include <filesystem>
+#include <system_error>
+
+#include <fmt/format.h>
+
+#include "cli/commands.hpp"
+#include "common/error.hpp"
+
+namespace shakedown::cli {
+
+void refuse_output_over_input(const std::string& output, const std::vector<std::string>& inputs) {
+  namespace fs = std::filesystem;
+  for (const std::string& input : inputs) {
+    if (input.empty()) continue;
+    std::error_code ec;
+    // Only an existing output can be an existing input; fs::equivalent sees through
+    // different spellings, links and relative paths.
+    if (fs::exists(output, ec) && fs::equivalent(output, input, ec) && !ec)
+      throw Error(
+          fmt::format("the output {} is the input {}: writing it would destroy the "
+                      "input; give another -o",
+                      output, input));
+  }
+}
+
+}  // namespace shakedown::cli
