@@ -2,6 +2,7 @@ add_library(shakedown_dem
   scene.cpp
   contact_law.cpp
   system.cpp
+  system_step.cpp
   sample.cpp
   biaxial.cpp
   quasi_static.cpp

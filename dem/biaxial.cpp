@@ -90,8 +90,9 @@ Snapshot take_snapshot(const System& sys, int cycle, double time) {
     if (!q.touching[k]) continue;
     snap.contact_i.push_back(p.id[q.first[k]]);
     snap.contact_j.push_back(p.id[q.second[k]]);
-    snap.contact_fx.push_back(q.fx[k]);
-    snap.contact_fy.push_back(q.fy[k]);
+    const ContactForce f = sys.contact_force(k);
+    snap.contact_fx.push_back(f.fx);
+    snap.contact_fy.push_back(f.fy);
   }
   return snap;
 }

@@ -51,8 +51,9 @@ inline double segment_series(double y) {
 /// (MODEL.md §2.1); both agree to round-off (tests/test_contact_law.cpp).
 /// The same with the reciprocals 1/a, 1/b, 1/s supplied (the hot loop has them), so that
 /// the common case needs no division.
+/// It has no branch on s ≥ a + b: the clamped Heron product is then 0 and so is the series,
+/// which lets the step evaluate pairs that do not overlap without a branch.
 inline double overlap_area(double a, double b, double s, double inv_a, double inv_b, double inv_s) {
-  if (s >= a + b) return 0.0;
   const double small = std::min(a, b);
   if (s <= std::abs(a - b)) return M_PI * small * small;
   const double heron = std::max((-s + a + b) * (s + a - b) * (s - a + b) * (s + a + b), 0.0);

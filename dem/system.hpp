@@ -7,10 +7,11 @@
 /// Data layout: structure of arrays (one std::vector<double> per quantity), particles in
 /// spatial (cell) order. The contacts live on a Verlet neighbour list (half list, i < j,
 /// rows sorted by j) built with a cell grid in O(N) and rebuilt only when some disk has
-/// moved more than half the skin. Each step computes one force per pair into per-pair
-/// arrays and then gathers them per particle, so the trajectory does not depend on the
-/// number of threads. The physics (normal law, friction, integrator, field, ledger) is
-/// chosen once, at construction, as a template instantiation of the step.
+/// moved more than half the skin. Each step computes one force per pair and adds it into
+/// the sums of its two disks in one fixed order (pair order), whatever the number of
+/// threads, so the trajectory is bit-identical for any thread count (system_step.cpp).
+/// The physics (normal law, friction, integrator, field, ledger) is chosen per call of
+/// advance() as a template instantiation of the step.
 ///
 /// Units are those of the scene; compression positive; the tangent is t = z × n with
 /// n pointing from j to i; torques and angular velocities are about +z.
@@ -48,20 +49,28 @@ struct MovingWall {
   [[nodiscard]] double position() const noexcept { return origin + displacement; }
 };
 
-/// Per-pair contact state on the neighbour list.
+/// Per-pair contact state on the neighbour list (a half list: i < j, rows of equal i
+/// contiguous and sorted by j). The forces are not stored per pair: the step adds each
+/// pair's force straight into the two disks' sums (System::contact_force gives a pair's
+/// force on request).
 struct PairList {
-  std::vector<std::int32_t> first, second;  ///< i < j, rows of equal i contiguous
+  std::vector<std::int32_t> first, second;  ///< i < j
   std::vector<std::int64_t> row_start;  ///< size N+1: pairs of i are row_start[i]…row_start[i+1]
-  std::vector<std::int64_t> as_second_start;  ///< size N+1, CSR of pairs where j is `second`
-  std::vector<std::int64_t> as_second;        ///< pair indices
-  std::vector<double> xi;                     ///< tangential spring elongation ξ [length]
-  std::vector<double> vt_last;         ///< tangential contact velocity of the last step (Gear)
-  std::vector<double> damping;         ///< ν m_i m_j / (m_i + m_j) of the pair [mass/time]
-  std::vector<std::uint8_t> touching;  ///< 1 if the disks overlapped at the last step
-  std::vector<double> fx, fy;          ///< force on `first` from `second`, last step
-  std::vector<double>
-      ft_lever;  ///< tangential force f_t × s/(r_i + r_j); torque on i: −r_i ft_lever
+  std::vector<double> xi;               ///< tangential spring elongation ξ [length]
+  std::vector<double> vt_last;          ///< tangential contact velocity of the last step (Gear)
+  std::vector<double> damping;          ///< ν m_i m_j / (m_i + m_j) of the pair [mass/time]
+  std::vector<std::uint8_t> touching;   ///< 1 if the disks overlapped at the last step
+  std::vector<std::uint8_t> sliding;    ///< 1 if the spring was at the Coulomb cap then
   [[nodiscard]] std::size_t size() const noexcept { return first.size(); }
+};
+
+/// Force of one disk–disk contact in the current state, on `first` from `second`
+/// [force/thickness]: normal (compression positive) and tangential components along n
+/// (from j to i) and t = z × n, and the same in x, y.
+struct ContactForce {
+  double normal = 0.0, tangential = 0.0;
+  double fx = 0.0, fy = 0.0;
+  bool sliding = false;  ///< the spring sits at the Coulomb cap μ f_n
 };
 
 /// Running sums of energy flows [energy/thickness] since the system was created.
@@ -86,6 +95,16 @@ struct TimeStepInfo {
   double dt = 0.0;               ///< time step actually used [time]
   double factor = 0.0;           ///< dt / shortest_period
 };
+
+namespace detail {
+struct StepTally;    // system_step.hpp
+struct StepContext;  // system_step.hpp
+/// Force and torque sums of one disk during a step; torque = Σ f_t × lever, the torque on
+/// the disk is −r × torque (system_step.cpp).
+struct ForceSum {
+  double fx = 0.0, fy = 0.0, torque = 0.0;
+};
+}  // namespace detail
 
 /// Mass of each moving wall: the scene's walls.mass, or if that is 0 the automatic
 /// √N × mean disk mass (about one row of disks) [mass].
@@ -157,6 +176,9 @@ class System {
   /// springs, disk–wall), from the current geometry, compression positive, over the wall
   /// box area: {σ_xx, σ_yy, σ_xy (symmetric part)} [stress].
   [[nodiscard]] std::array<double, 3> internal_stress() const;
+  /// Force of pair k of pairs() from the current positions, velocities and springs
+  /// (elastic + damping, clipped as in the step); zero if the disks do not overlap.
+  [[nodiscard]] ContactForce contact_force(std::size_t k) const;
   /// Disk area / wall-box area.
   [[nodiscard]] double packing_fraction() const;
   /// Mean contacts per disk, 2 C / N over disk–disk contacts plus disk–wall contacts/N.
@@ -167,14 +189,40 @@ class System {
   [[nodiscard]] const Scene& scene() const noexcept { return scene_; }
 
  private:
+  using ForceSum = detail::ForceSum;
+  /// The disks begin…end of one thread, the pairs from them into later blocks (cross pairs
+  /// cross_begin…cross_end of cross_pairs_) and the cross pairs of earlier blocks into them
+  /// (see system_step.cpp).
+  struct Block {
+    std::int64_t begin = 0, end = 0;
+    std::int64_t cross_begin = 0, cross_end = 0;
+    std::vector<std::int64_t> cross_in;  ///< indices into cross_pairs_, in pair order
+    std::vector<std::array<double, 2>> wall_reactions;  ///< (right, top) per disk touching one
+  };
+  using StepFn = void (System::*)();
+  /// The step's instantiation for a set of features (system_step.cpp).
+  static StepFn step_for(bool gear, bool area, bool friction, bool field, bool ledger);
+
   template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
   void step_impl();
+  template <IntegratorKind I>
+  double predict_disks(std::int64_t begin, std::int64_t end);
+  template <IntegratorKind I>
+  void predict_walls();
+  template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
+  void cross_forces(const detail::StepContext& c, const Block& block, detail::StepTally& tally);
+  template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
+  void forces_and_correct(const detail::StepContext& c, Block& block, detail::StepTally& tally);
+  template <IntegratorKind I, bool Ledger>
+  void correct_walls(const detail::StepContext& c, detail::StepTally& tally);
   void build_neighbour_list();
+  void partition_blocks();
   void check_failure();
 
   Scene scene_;
   Particles p_;
   PairList pairs_;
+  PairList spare_pairs_;  ///< the previous list, kept for its buffers
   MovingWall right_, top_;
   EnergyLedger ledger_;
   StepCounters counters_;
@@ -183,12 +231,19 @@ class System {
   std::int64_t steps_ = 0;
   double dt_ = 0.0;
   double skin_ = 0.0;
-  double cutoff_extra_ = 0.0;
   double sigma1_ = 0.0, sigma2_ = 0.0;  ///< applied stresses used in the last step
   std::vector<double> x_at_build_, y_at_build_;
-  std::vector<double> wall_force_right_, wall_force_top_;  ///< per-disk reactions, last step
+  std::vector<ForceSum> sums_;  ///< per disk, zero between steps
+  std::vector<Block> blocks_;   ///< one per thread
+  /// Per row: the first pair whose `second` lies beyond the row's block (cross pairs are a
+  /// suffix of each row, since rows are sorted by `second`).
+  std::vector<std::int64_t> row_cross_;
+  std::vector<std::int64_t> cross_pairs_;  ///< pairs between blocks, in pair order
+  std::vector<ForceSum> cross_force_;      ///< their forces, computed first in a step
+  // Cell-grid buffers of the neighbour search, reused across rebuilds.
+  std::vector<std::int64_t> cell_start_, cell_of_particle_;
+  std::vector<std::int32_t> cell_members_, row_buffer_;
   double max_radius_ = 0.0;
-  void (System::*step_)() = nullptr;
 
   // Failure flags set inside the parallel loops, examined after each step.
   std::int64_t failed_pair_ = -1, failed_particle_ = -1;

@@ -708,9 +708,12 @@ TEST_P(Gears, CoRotatingDisksSlipAndFrictionBrakesBothSpins) {
     // Gear's corrector moves the disks after the force evaluation by (3/40) dt² Δa, which
     // changes our f_n by ~1e-11 relative: asserted 1e-9.
     EXPECT_NEAR(system.pairs().xi[0], -cap / scene.contact.k_t, 1e-9 * cap / scene.contact.k_t);
-    // ft_lever is f_t times the lever factor s/(r_0 + r_1).
+    // The tangential force of the current state is the capped spring (ν = 0) and the
+    // contact is flagged as sliding.
     const double lever = g.s / (r0 + r1);
-    EXPECT_NEAR(system.pairs().ft_lever[0] / lever, cap, 1e-9 * cap);
+    const ContactForce force = system.contact_force(0);
+    EXPECT_NEAR(force.tangential, cap, 1e-9 * cap);
+    EXPECT_TRUE(force.sliding);
     impulse += cap * lever * system.dt();
   }
   // Torque −r_i λ f_t on both disks: both spins decrease by r_i ∫ λ f_t dt / I_i (f_n constant to
@@ -750,7 +753,7 @@ TEST(StickSlip, SpringBelowTheCoulombLimitThenSliding) {
     const double v_t = contact_velocity(system).vt;  // ≈ −V (t = (0, −1))
     const double trial = xi_prev + v_t * dt;
     const double xi = system.pairs().xi[0];
-    const double f_t = system.pairs().ft_lever[0] * 2.0 / g.s;  // lever factor s/(r_0 + r_1)
+    const double f_t = system.contact_force(0).tangential;
     const bool should_slide = k_t * std::abs(trial) > mu * f_n;
     // Which velocity of the step (start, middle, end) advances ξ is the integrator's choice;
     // they differ by up to dt |a_t| ≈ dt · 6 μ f_n/m ≈ 2e-11, i.e. 2e-7 of V (a_t: tangential

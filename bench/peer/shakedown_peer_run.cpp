@@ -135,6 +135,9 @@ int main(int argc, char** argv) {
     fmt::print("# list builds {} (incl. the initial one), wall displacement {:.3e} {:.3e}\n",
                system.counters().list_builds, system.right_wall().displacement,
                system.top_wall().displacement);
+    fmt::print("# pairs on the list per disk {:.3f}, contacts per disk {:.3f}\n",
+               static_cast<double>(system.pairs().size()) / n,
+               static_cast<double>(system.counters().contacts) / n);
   } catch (const shakedown::Error& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;

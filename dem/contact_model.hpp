@@ -1,0 +1,118 @@
+#pragma once
+/// @file
+/// The contact model of the step, written once (docs/dem.md, "Contact model"): the frame and
+/// relative motion of a disk pair, its elastic normal force under either law, the clipped
+/// normal and the tangential force, and the disk–wall contact. The step, contact_force,
+/// elastic_energy, internal_stress and wall_contacts all use these. Header-only and inline
+/// so that the step's loops inline them.
+
+#include <algorithm>
+#include <cmath>
+
+#include "dem/contact_law.hpp"
+#include "dem/scene.hpp"
+#include "dem/system.hpp"
+
+namespace shakedown::dem::contact {
+
+/// Frame and relative motion of an overlapping pair (i, j), from i's and j's state:
+/// n points from j to i, t = z × n. The lever factor s/(r_i + r_j) places the contact point
+/// on the branch vector in the ratio of the radii, so the pair's forces act at one point
+/// (angular momentum is conserved exactly) and gears with r_i ω_i = −r_j ω_j roll without
+/// slip; for touching disks the levers are the radii.
+struct PairFrame {
+  double s, inv_s;  ///< centre distance and its reciprocal
+  double nx, ny, tx, ty;
+  double lever;   ///< s / (r_i + r_j)
+  double vn, vt;  ///< contact velocity of i relative to j along n and t
+};
+
+/// `Disks` is Particles or a view of its arrays (anything with x, y, vx, vy, w, radius
+/// indexable by disk).
+template <class Disks>
+inline PairFrame pair_frame(const Disks& p, std::int64_t i, std::int64_t j, double rx, double ry,
+                            double s2, double reach) {
+  PairFrame f;
+  f.s = std::sqrt(s2);
+  // One division for 1/s and s/(r_i + r_j): it sits on the critical path of the pair.
+  const double inv = 1.0 / (f.s * reach);
+  f.inv_s = reach * inv;
+  f.nx = rx * f.inv_s;
+  f.ny = ry * f.inv_s;
+  f.tx = -f.ny;
+  f.ty = f.nx;
+  f.lever = s2 * inv;
+  const double spin = (p.radius[i] * p.w[i] + p.radius[j] * p.w[j]) * f.lever;
+  const double vcx = p.vx[i] - p.vx[j] - spin * f.tx, vcy = p.vy[i] - p.vy[j] - spin * f.ty;
+  f.vn = vcx * f.nx + vcy * f.ny;
+  f.vt = vcx * f.tx + vcy * f.ty;
+  return f;
+}
+
+/// Elastic normal force of a pair at centre distance s < r_i + r_j [force/thickness]; the
+/// reciprocals are those the step already has. Overlap area: k_n A / (2 (r_i + r_j)) (the
+/// division is off the critical path sqrt → 1/s → A); linear: k_n δ.
+template <NormalLaw L>
+inline double elastic_normal(double k_n, double ri, double rj, double s, double inv_ri,
+                             double inv_rj, double inv_s) {
+  if constexpr (L == NormalLaw::overlap_area) {
+    return 0.5 * k_n / (ri + rj) * overlap_area(ri, rj, s, inv_ri, inv_rj, inv_s);
+  } else {
+    (void)inv_ri, (void)inv_rj, (void)inv_s;
+    return k_n * (ri + rj - s);
+  }
+}
+
+/// The same with the law chosen at run time (diagnostics).
+inline double elastic_normal(NormalLaw law, double k_n, double ri, double rj, double s) {
+  return law == NormalLaw::overlap_area
+             ? elastic_normal<NormalLaw::overlap_area>(k_n, ri, rj, s, 1.0 / ri, 1.0 / rj, 1.0 / s)
+             : elastic_normal<NormalLaw::linear>(k_n, ri, rj, s, 0.0, 0.0, 0.0);
+}
+
+/// Total normal force: elastic minus damping on the approach, clipped at `floor` (0, or −∞
+/// when the scene allows attraction).
+inline double normal_force(double f_elastic, double damping, double vn, double floor) {
+  return std::max(f_elastic - damping * vn, floor);
+}
+
+/// Tangential force of a spring ξ with damping (the spring term only with friction).
+inline double tangential_force(double k_t, double xi, double damping, double vt) {
+  return -k_t * xi - damping * vt;
+}
+
+/// Elastic energy stored in a pair's normal contact [energy/thickness].
+inline double normal_energy(NormalLaw law, double k_n, double ri, double rj, double s) {
+  return law == NormalLaw::overlap_area ? overlap_area_energy(k_n, ri, rj, s)
+                                        : linear_energy(k_n, ri, rj, s);
+}
+
+/// The four frictionless walls seen from one disk: left x = 0, right x = x_right, bottom
+/// y = 0, top y = y_top, in that order.
+enum Wall : int { kLeft = 0, kRight = 1, kBottom = 2, kTop = 3 };
+
+/// Calls f(wall, axis, push, gap) for each wall the disk of radius r at (x, y) overlaps:
+/// axis 0 = x, 1 = y; push = ±1, the direction in which the wall pushes the disk; gap = the
+/// centre–wall distance (< r), which is also the lever of the wall force about the centre.
+template <class F>
+inline void for_each_wall_overlap(double x, double y, double r, double x_right, double y_top,
+                                  F&& f) {
+  if (x < r) f(kLeft, 0, 1.0, x);
+  if (x_right - x < r) f(kRight, 0, -1.0, x_right - x);
+  if (y < r) f(kBottom, 1, 1.0, y);
+  if (y_top - y < r) f(kTop, 1, -1.0, y_top - y);
+}
+
+/// Elastic disk–wall force k_n (r − gap) [force/thickness].
+inline double wall_elastic(double k_n, double r, double gap) {
+  return k_n * (r - gap);
+}
+
+/// Disk–wall force along the wall's push: elastic plus ν m_i times the approach velocity
+/// (the disk's velocity towards the wall minus the wall's), clipped like a disk contact's.
+inline double wall_force(double k_n, double nu_m, double r, double gap, double approach,
+                         double floor) {
+  return std::max(wall_elastic(k_n, r, gap) + nu_m * approach, floor);
+}
+
+}  // namespace shakedown::dem::contact

@@ -1,0 +1,558 @@
+/// @file
+/// One DEM time step, in stages (docs/dem.md, "The time step"):
+///   1. predict the disks and the walls to t + dt (and check the neighbour list);
+///   2. pair forces, added straight into the two disks' force sums;
+///   3. per disk, as soon as its sum is complete: wall contacts, field, correction;
+///   4. the walls: applied load, the disks' reactions, correction;
+///   5. the energy ledger and the counters.
+///
+/// Order of the sums, and why the trajectory does not depend on the thread count. A disk's
+/// force is the sum of its pairs' forces, added in pair order (rows of the half list by
+/// `first`, each row by `second`): the pairs in which it is `second` (all in rows before its
+/// own), then its own row. Once row i is done, no later row contains disk i (a row holds
+/// only larger indices), so disk i is corrected right there, in the same pass.
+/// With T threads, the disks are cut into T contiguous blocks of equal pair counts. A pair
+/// whose `second` lies in a later block than its `first` (a cross pair; few, along the
+/// blocks' borders) is computed first, into a buffer, and added by both blocks at the place
+/// pair order gives it: by the later block before its own rows (all its pairs come later in
+/// pair order), by the earlier one at its place in the row. Every disk therefore sums the
+/// same numbers in the same order for any T, and one thread is the case with no cross pairs.
+
+#include "dem/system_step.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <type_traits>
+#include <vector>
+
+#include "dem/contact_model.hpp"
+#include "dem/system.hpp"
+
+namespace shakedown::dem {
+
+namespace {
+
+// Gear's fifth-order corrector for second-order equations with velocity-dependent forces
+// (Gear 1971; Allen & Tildesley, App. E): 3/20 instead of 3/16 for the position term.
+constexpr double kGear0 = 3.0 / 20.0;
+constexpr double kGear1 = 251.0 / 360.0;
+constexpr double kGear3 = 11.0 / 18.0;
+constexpr double kGear4 = 1.0 / 6.0;
+constexpr double kGear5 = 1.0 / 60.0;
+
+/// Taylor predictor of one degree of freedom with derivatives (x, v, a, b, c, e), in
+/// Horner form on local copies: the values are loaded once and stored once, so the
+/// compiler need not assume that the arrays alias and the chains of different degrees
+/// of freedom overlap.
+struct GearPredictor {
+  double dt, h2, h3, h4, h5;  // dt, dt/2 … dt/5
+  explicit GearPredictor(double step)
+      : dt(step), h2(step / 2.0), h3(step / 3.0), h4(step / 4.0), h5(step / 5.0) {}
+  inline void apply(double& x, double& v, double& a, double& b, double& c, double e) const {
+    const double x0 = x, v0 = v, a0 = a, b0 = b, c0 = c;
+    x = x0 + dt * (v0 + h2 * (a0 + h3 * (b0 + h4 * (c0 + h5 * e))));
+    v = v0 + dt * (a0 + h2 * (b0 + h3 * (c0 + h4 * e)));
+    a = a0 + dt * (b0 + h2 * (c0 + h3 * e));
+    b = b0 + dt * (c0 + h2 * e);
+    c = c0 + dt * e;
+  }
+  /// The same without the position (rotation: the angle is not tracked).
+  inline void apply_rate(double& v, double& a, double& b, double& c, double e) const {
+    const double v0 = v, a0 = a, b0 = b, c0 = c;
+    v = v0 + dt * (a0 + h2 * (b0 + h3 * (c0 + h4 * e)));
+    a = a0 + dt * (b0 + h2 * (c0 + h3 * e));
+    b = b0 + dt * (c0 + h2 * e);
+    c = c0 + dt * e;
+  }
+};
+
+/// Gear corrector given the computed acceleration; the error is computed − predicted.
+struct GearCorrector {
+  double cx, cv, cb, cc, ce;
+  explicit GearCorrector(double dt)
+      : cx(kGear0 * dt * dt / 2.0),
+        cv(kGear1 * dt / 2.0),
+        cb(kGear3 * 3.0 / dt),
+        cc(kGear4 * 12.0 / (dt * dt)),
+        ce(kGear5 * 60.0 / (dt * dt * dt)) {}
+  inline void apply(double& x, double& v, double& a, double& b, double& c, double& e,
+                    double a_new) const {
+    const double da = a_new - a;
+    x += cx * da;
+    v += cv * da;
+    a = a_new;
+    b += cb * da;
+    c += cc * da;
+    e += ce * da;
+  }
+  inline void apply_rate(double& v, double& a, double& b, double& c, double& e,
+                         double a_new) const {
+    const double da = a_new - a;
+    v += cv * da;
+    a = a_new;
+    b += cb * da;
+    c += cc * da;
+    e += ce * da;
+  }
+};
+
+}  // namespace
+
+// ---- 1. Prediction -------------------------------------------------------------------------
+
+template <IntegratorKind I>
+double System::predict_disks(std::int64_t begin, std::int64_t end) {
+  Particles& p = p_;
+  const double dt = dt_;
+  const GearPredictor predict(dt);
+  double max_disp2 = 0.0;
+  for (std::int64_t i = begin; i < end; ++i) {
+    if constexpr (I == IntegratorKind::gear5) {
+      predict.apply(p.x[i], p.vx[i], p.ax[i], p.bx[i], p.cx[i], p.ex[i]);
+      predict.apply(p.y[i], p.vy[i], p.ay[i], p.by[i], p.cy[i], p.ey[i]);
+      predict.apply_rate(p.w[i], p.aw[i], p.bw[i], p.cw[i], p.ew[i]);
+    } else {
+      p.x[i] += (p.vx[i] + 0.5 * dt * p.ax[i]) * dt;
+      p.y[i] += (p.vy[i] + 0.5 * dt * p.ay[i]) * dt;
+      p.vx[i] += dt * p.ax[i];
+      p.vy[i] += dt * p.ay[i];
+      p.w[i] += dt * p.aw[i];
+    }
+    const double ux = p.x[i] - x_at_build_[i], uy = p.y[i] - y_at_build_[i];
+    max_disp2 = std::max(max_disp2, ux * ux + uy * uy);
+  }
+  return max_disp2;
+}
+
+template <IntegratorKind I>
+void System::predict_walls() {
+  const GearPredictor predict(dt_);
+  for (MovingWall* wall : {&right_, &top_}) {
+    if constexpr (I == IntegratorKind::gear5) {
+      predict.apply(wall->displacement, wall->v, wall->a, wall->b, wall->c, wall->e);
+    } else {
+      wall->displacement += (wall->v + 0.5 * dt_ * wall->a) * dt_;
+      wall->v += dt_ * wall->a;
+    }
+  }
+}
+
+// ---- Views -----------------------------------------------------------------------------
+
+/// Raw pointers to the arrays the force and correction stages touch, taken once per block.
+/// Through the vectors themselves the compiler would reload every data pointer after each
+/// byte store (an unsigned char may alias anything), several loads per pair.
+struct DiskView {
+  double *x, *y, *vx, *vy, *w, *ax, *ay, *aw;
+  double *bx, *by, *bw, *cx, *cy, *cw, *ex, *ey, *ew;
+  const double *radius, *inv_radius, *mass, *inv_mass, *inv_inertia;
+  explicit DiskView(Particles& p)
+      : x(p.x.data()),
+        y(p.y.data()),
+        vx(p.vx.data()),
+        vy(p.vy.data()),
+        w(p.w.data()),
+        ax(p.ax.data()),
+        ay(p.ay.data()),
+        aw(p.aw.data()),
+        bx(p.bx.data()),
+        by(p.by.data()),
+        bw(p.bw.data()),
+        cx(p.cx.data()),
+        cy(p.cy.data()),
+        cw(p.cw.data()),
+        ex(p.ex.data()),
+        ey(p.ey.data()),
+        ew(p.ew.data()),
+        radius(p.radius.data()),
+        inv_radius(p.inv_radius.data()),
+        mass(p.mass.data()),
+        inv_mass(p.inv_mass.data()),
+        inv_inertia(p.inv_inertia.data()) {}
+};
+
+struct PairView {
+  const std::int32_t* second;
+  const double* damping;
+  double *xi, *vt_last;
+  std::uint8_t *touching, *sliding;
+  explicit PairView(PairList& q)
+      : second(q.second.data()),
+        damping(q.damping.data()),
+        xi(q.xi.data()),
+        vt_last(q.vt_last.data()),
+        touching(q.touching.data()),
+        sliding(q.sliding.data()) {}
+};
+
+// ---- 2. Pair forces ------------------------------------------------------------------------
+
+/// Force of pair k (first = i) on i, from the predicted state; advances the pair's spring
+/// and contact flags. Branch-free: a pair that does not overlap is computed like the others
+/// and its force, spring and flags are then set to zero by a mask, because whether a pair
+/// in the list touches is a coin flip to the branch predictor, and each wrong guess would
+/// cost about as much as the pair's arithmetic.
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
+[[gnu::always_inline]] inline detail::ForceSum pair_force(const detail::StepContext& c,
+                                                          const DiskView& p, const PairView& q,
+                                                          std::int64_t k, std::int64_t i,
+                                                          detail::StepTally& tally) {
+  const std::int32_t j = q.second[k];
+  const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j];
+  const double ri = p.radius[i], rj = p.radius[j];
+  const double s2 = rx * rx + ry * ry, reach = ri + rj;
+  const bool in = s2 < reach * reach;
+  const double mask = in ? 1.0 : 0.0;
+  const bool was_in = q.touching[k] != 0;
+  const bool new_contact = in & !was_in;
+  tally.contacts += in;
+  tally.made += new_contact;
+  tally.broken += was_in & !in;
+  const contact::PairFrame g = contact::pair_frame(p, i, j, rx, ry, s2, reach);
+  // A centre inside the other disk (s < max(r_i, r_j) implies overlap).
+  if (g.s < std::max(ri, rj)) tally.failed_pair = std::min<std::int64_t>(tally.failed_pair, k);
+  const double damping = q.damping[k];  // ν m_ij
+  const double f_elastic = mask * contact::elastic_normal<L>(c.k_n, ri, rj, g.s, p.inv_radius[i],
+                                                             p.inv_radius[j], g.inv_s);
+  const double f_normal = mask * contact::normal_force(f_elastic, damping, g.vn, c.f_floor);
+  double f_tangent;
+  if constexpr (Friction) {
+    // ξ is integrated to second order: with Gear by the trapezoidal rule between the last
+    // and the predicted tangential velocity, with Verlet by the half-step velocity
+    // v_t − ½ dt a_t (old accelerations). The end-of-step velocity alone (rectangle rule)
+    // made both integrators first order (bench/accuracy).
+    double vt_step;
+    if constexpr (I == IntegratorKind::gear5) {
+      vt_step = new_contact ? g.vt : 0.5 * (q.vt_last[k] + g.vt);
+      q.vt_last[k] = g.vt;
+    } else {
+      const double at = (p.ax[i] - p.ax[j]) * g.tx + (p.ay[i] - p.ay[j]) * g.ty -
+                        (ri * p.aw[i] + rj * p.aw[j]) * g.lever;
+      vt_step = g.vt - 0.5 * c.dt * at;
+    }
+    const double xi_old = q.xi[k];
+    const double trial = mask * (xi_old + vt_step * c.dt);  // 0 for an open pair
+    // Coulomb: the spring is clipped at μ f_n / k_t with the sign of the trial.
+    const double limit = c.mu_over_k_t * f_elastic;
+    const double xi = std::clamp(trial, -limit, limit);
+    const bool slides = in & (std::abs(trial) > limit);
+    tally.sliding += slides;
+    if constexpr (Ledger) {
+      // Work of the mean spring force over the step, ½k_t(ξ_old + ξ)(ξ* − ξ_old), minus
+      // the change of stored energy: exact Coulomb dissipation for steady sliding, zero
+      // for a sticking step (consistent with the trapezoidal work of the integrator); and
+      // the spring's energy when the contact opens.
+      tally.fric_loss += 0.5 * c.k_t * (xi_old + xi) * (trial - xi);
+      tally.fric_loss += (was_in & !in) ? 0.5 * c.k_t * xi_old * xi_old : 0.0;
+    }
+    q.xi[k] = xi;
+    q.sliding[k] = slides;
+    f_tangent = mask * contact::tangential_force(c.k_t, xi, damping, g.vt);
+  } else {
+    f_tangent = mask * -damping * g.vt;
+  }
+  q.touching[k] = in;
+  if constexpr (Ledger) {
+    const double viscous_normal = f_normal - f_elastic;
+    const double viscous_tangent = f_tangent - (Friction ? -c.k_t * q.xi[k] : 0.0);
+    tally.visc_loss -= (viscous_normal * g.vn + viscous_tangent * g.vt) * c.dt;
+  }
+  // Torque on disk i is −r_i × torque (see PairFrame).
+  return {f_normal * g.nx + f_tangent * g.tx, f_normal * g.ny + f_tangent * g.ty,
+          f_tangent * g.lever};
+}
+
+// ---- 3. Per disk: walls, field, correction ---------------------------------------------
+
+/// Walls, field and correction of disk i whose force sum is complete. The reactions on the
+/// moving walls are appended to `reactions` (disk order).
+template <IntegratorKind I, bool Field, bool Ledger>
+[[gnu::always_inline]] inline void correct_disk(const detail::StepContext& c, const DiskView& p,
+                                                std::int64_t i, detail::ForceSum sum,
+                                                std::vector<std::array<double, 2>>& reactions,
+                                                detail::StepTally& tally) {
+  double fx = sum.fx, fy = sum.fy;
+  const double r = p.radius[i], mi = p.mass[i];
+  const double xi = p.x[i], yi = p.y[i];
+  const double nu_m = c.nu * mi;
+  double on_right = 0.0, on_top = 0.0;
+  contact::for_each_wall_overlap(
+      xi, yi, r, c.x_right, c.y_top, [&](int wall, int axis, double push, double gap) {
+        const double v = axis == 0 ? p.vx[i] : p.vy[i];
+        const double v_wall =
+            wall == contact::kRight ? c.v_right : (wall == contact::kTop ? c.v_top : 0.0);
+        const double approach = -push * (v - v_wall);
+        const double force = contact::wall_force(c.k_n, nu_m, r, gap, approach, c.f_floor);
+        (axis == 0 ? fx : fy) += push * force;
+        if (wall == contact::kRight) on_right = force;
+        if (wall == contact::kTop) on_top = force;
+        if constexpr (Ledger)
+          tally.wall_visc += (force - contact::wall_elastic(c.k_n, r, gap)) * approach * c.dt;
+      });
+  if (on_right != 0.0 || on_top != 0.0) reactions.push_back({on_right, on_top});
+  if constexpr (Field) {
+    fx += mi * c.field * (c.x_cm - xi);
+    fy += mi * c.field * (c.y_cm - yi);
+  }
+  const double ax = fx * p.inv_mass[i], ay = fy * p.inv_mass[i];
+  const double aw = -r * sum.torque * p.inv_inertia[i];
+  if (!std::isfinite(ax + ay + aw)) {
+    tally.failed_particle = std::min<std::int64_t>(tally.failed_particle, i);
+    tally.particle_kind = std::max<int>(tally.particle_kind, detail::kNotFinite);
+  } else if (!(xi >= 0.0 && xi <= c.x_right && yi >= 0.0 && yi <= c.y_top)) {
+    tally.failed_particle = std::min<std::int64_t>(tally.failed_particle, i);
+    tally.particle_kind = std::max<int>(tally.particle_kind, detail::kOutsideWalls);
+  }
+  if constexpr (I == IntegratorKind::gear5) {
+    const GearCorrector gear(c.dt);
+    gear.apply(p.x[i], p.vx[i], p.ax[i], p.bx[i], p.cx[i], p.ex[i], ax);
+    gear.apply(p.y[i], p.vy[i], p.ay[i], p.by[i], p.cy[i], p.ey[i], ay);
+    gear.apply_rate(p.w[i], p.aw[i], p.bw[i], p.cw[i], p.ew[i], aw);
+  } else {
+    p.vx[i] += 0.5 * c.dt * (ax - p.ax[i]);
+    p.vy[i] += 0.5 * c.dt * (ay - p.ay[i]);
+    p.w[i] += 0.5 * c.dt * (aw - p.aw[i]);
+    p.ax[i] = ax;
+    p.ay[i] = ay;
+    p.aw[i] = aw;
+  }
+}
+
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
+void System::cross_forces(const detail::StepContext& c, const Block& block,
+                          detail::StepTally& tally_out) {
+  detail::StepTally tally = tally_out;
+  const DiskView p(p_);
+  const PairView q(pairs_);
+  for (std::int64_t x = block.cross_begin; x < block.cross_end; ++x) {
+    const std::int64_t k = cross_pairs_[x];
+    cross_force_[x] = pair_force<I, L, Friction, Ledger>(c, p, q, k, pairs_.first[k], tally);
+  }
+  tally_out = tally;
+}
+
+// ---- 2 + 3 for one block ---------------------------------------------------------------
+
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
+void System::forces_and_correct(const detail::StepContext& c, Block& block,
+                                detail::StepTally& tally_out) {
+  // A local tally: the counters stay in registers (the pairs' byte stores could alias
+  // the caller's).
+  detail::StepTally tally = tally_out;
+  const DiskView p(p_);
+  const PairView q(pairs_);
+  const std::int64_t* row_start = pairs_.row_start.data();
+  const std::int64_t* row_cross = row_cross_.data();
+  const ForceSum* cross_force = cross_force_.data();
+  ForceSum* sums = sums_.data();
+  // Pairs of earlier blocks into this one come first in pair order.
+  for (const std::int64_t x : block.cross_in) {
+    ForceSum& s = sums[q.second[cross_pairs_[x]]];
+    s.fx -= cross_force[x].fx;
+    s.fy -= cross_force[x].fy;
+    s.torque += cross_force[x].torque;
+  }
+  block.wall_reactions.clear();
+  std::int64_t x = block.cross_begin;
+  for (std::int64_t i = block.begin; i < block.end; ++i) {
+    ForceSum own = sums[i];
+    for (std::int64_t k = row_start[i]; k < row_cross[i]; ++k) {
+      const ForceSum f = pair_force<I, L, Friction, Ledger>(c, p, q, k, i, tally);
+      own.fx += f.fx;
+      own.fy += f.fy;
+      own.torque += f.torque;
+      ForceSum& other = sums[q.second[k]];
+      other.fx -= f.fx;
+      other.fy -= f.fy;
+      other.torque += f.torque;
+    }
+    for (std::int64_t k = row_cross[i]; k < row_start[i + 1]; ++k, ++x) {
+      own.fx += cross_force[x].fx;
+      own.fy += cross_force[x].fy;
+      own.torque += cross_force[x].torque;
+    }
+    sums[i] = ForceSum{};  // zero for the next step
+    correct_disk<I, Field, Ledger>(c, p, i, own, block.wall_reactions, tally);
+  }
+  tally_out = tally;
+}
+
+// ---- 4. Walls ------------------------------------------------------------------------------
+
+template <IntegratorKind I, bool Ledger>
+void System::correct_walls(const detail::StepContext& c, detail::StepTally& tally) {
+  // The reactions are summed in disk order (blocks in order, disks in order in each), so
+  // the walls' motion does not depend on the thread count.
+  double force_on_right = 0.0, force_on_top = 0.0;
+  for (const Block& block : blocks_) {
+    for (const auto& [right, top] : block.wall_reactions) {
+      force_on_right += right;
+      force_on_top += top;
+    }
+  }
+  right_.contact_force = force_on_right;
+  top_.contact_force = force_on_top;
+  const double nu_wall = scene_.walls.damping_rate;
+  const double load_right = -sigma1_ * height(), load_top = -sigma2_ * width();
+  const GearCorrector gear(c.dt);
+  for (auto [wall, load] : {std::pair{&right_, load_right}, std::pair{&top_, load_top}}) {
+    const double a_new = (wall->contact_force + load) / wall->mass - nu_wall * wall->v;
+    if constexpr (Ledger) tally.wall_visc += wall->mass * nu_wall * wall->v * wall->v * c.dt;
+    if constexpr (I == IntegratorKind::gear5) {
+      gear.apply(wall->displacement, wall->v, wall->a, wall->b, wall->c, wall->e, a_new);
+    } else {
+      wall->v += 0.5 * c.dt * (a_new - wall->a);
+      wall->a = a_new;
+    }
+  }
+}
+
+// ---- The step ------------------------------------------------------------------------------
+
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
+void System::step_impl() {
+  static_assert(!(Field && Ledger), "the ledger is off under a field (System::advance)");
+  const auto n = static_cast<std::int64_t>(p_.size());
+  const int threads = static_cast<int>(blocks_.size());
+  // Time from a step count, not by repeated addition (no drift of the load phase).
+  const double t_new = time_origin_ + static_cast<double>(steps_ + 1) * dt_;
+
+  // 1. Predict disks and walls to t + dt.
+  double max_disp2 = 0.0;
+  if (threads == 1) {
+    max_disp2 = predict_disks<I>(0, n);
+  } else {
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(max : max_disp2)
+    for (int b = 0; b < threads; ++b)
+      max_disp2 = std::max(max_disp2, predict_disks<I>(blocks_[b].begin, blocks_[b].end));
+  }
+  detail::StepContext c;
+  if constexpr (Field) {
+    // Summed serially: a reduction's order (and so its last bits, which the chaotic
+    // packing amplifies) would depend on the thread count.
+    double mx_sum = 0.0, my_sum = 0.0, m_sum = 0.0;
+    for (std::int64_t i = 0; i < n; ++i) {
+      mx_sum += p_.mass[i] * p_.x[i];
+      my_sum += p_.mass[i] * p_.y[i];
+      m_sum += p_.mass[i];
+    }
+    c.field = field_of_t(t_new);
+    c.x_cm = mx_sum / m_sum;
+    c.y_cm = my_sum / m_sum;
+  }
+  const double right_before = right_.displacement, top_before = top_.displacement;
+  const double width_before = width(), height_before = height();
+  predict_walls<I>();
+  const double sigma1_before = sigma1_, sigma2_before = sigma2_;
+  sigma1_ = sigma1_of_t(t_new);
+  sigma2_ = sigma2_of_t(t_new);
+  // Rebuild the neighbour list when a disk may have moved into a pair's cut-off.
+  if (4.0 * max_disp2 > skin_ * skin_) build_neighbour_list();
+
+  // 2, 3. Pair forces, then per disk walls, field and correction.
+  c.dt = dt_;
+  c.k_n = scene_.contact.k_n;
+  c.k_t = scene_.contact.k_t;
+  c.mu_over_k_t = scene_.contact.k_t > 0.0 ? scene_.contact.friction / scene_.contact.k_t : 0.0;
+  c.nu = scene_.contact.damping_rate;
+  c.f_floor = scene_.contact.allow_attraction ? -std::numeric_limits<double>::infinity() : 0.0;
+  c.x_right = width();
+  c.y_top = height();
+  c.v_right = right_.v;
+  c.v_top = top_.v;
+  detail::StepTally tally;
+  if (threads == 1) {
+    forces_and_correct<I, L, Friction, Field, Ledger>(c, blocks_[0], tally);
+  } else {
+    std::vector<detail::StepTally> part(threads);
+#pragma omp parallel num_threads(threads)
+    {
+      const int id = omp_get_thread_num(), count = omp_get_num_threads();
+      for (int b = id; b < threads; b += count)
+        cross_forces<I, L, Friction, Ledger>(c, blocks_[b], part[b]);
+#pragma omp barrier
+      for (int b = id; b < threads; b += count)
+        forces_and_correct<I, L, Friction, Field, Ledger>(c, blocks_[b], part[b]);
+    }
+    for (const detail::StepTally& t : part) tally.add(t);
+  }
+
+  // 4. Walls.
+  correct_walls<I, Ledger>(c, tally);
+
+  // 5. Ledger and counters.
+  if constexpr (Ledger) {
+    // Work of the applied stresses, trapezoidal in stress and wall length.
+    ledger_.wall_work += -0.5 * (sigma1_before + sigma1_) * 0.5 * (height_before + height()) *
+                         (right_.displacement - right_before);
+    ledger_.wall_work += -0.5 * (sigma2_before + sigma2_) * 0.5 * (width_before + width()) *
+                         (top_.displacement - top_before);
+    ledger_.frictional_dissipation += tally.fric_loss;
+    ledger_.viscous_dissipation += tally.visc_loss + tally.wall_visc;
+  }
+  counters_.contacts = tally.contacts;
+  counters_.sliding = tally.sliding;
+  counters_.made += tally.made;
+  counters_.broken += tally.broken;
+  if (tally.contacts > 0)
+    counters_.max_sliding_fraction = std::max(counters_.max_sliding_fraction,
+                                              static_cast<double>(tally.sliding) / tally.contacts);
+  ++steps_;
+  time_ = t_new;
+
+  failure_kind_ = detail::kNone;
+  if (tally.failed_pair != detail::kNoIndex) {
+    failure_kind_ = detail::kCentreInside;
+    failed_pair_ = tally.failed_pair;
+  } else if (tally.particle_kind != detail::kNone) {
+    failure_kind_ = tally.particle_kind;
+    failed_particle_ = tally.failed_particle;
+  } else if (!(width() > 0.0 && height() > 0.0 && std::isfinite(width() + height()) &&
+               width() < 1e3 * right_.origin && height() < 1e3 * top_.origin)) {
+    failure_kind_ = detail::kWallBox;
+  }
+}
+
+// ---- Selection -----------------------------------------------------------------------------
+
+namespace {
+/// Calls f(std::bool_constant<b>{}): turns a run-time flag into a template argument.
+template <class F>
+auto with_flag(bool b, F&& f) {
+  return b ? f(std::true_type{}) : f(std::false_type{});
+}
+/// The flag carried by with_flag's argument (captured by reference in nested lambdas).
+template <class T>
+constexpr bool flag_of = std::remove_reference_t<T>::value;
+}  // namespace
+
+System::StepFn System::step_for(bool gear, bool area, bool friction, bool field, bool ledger) {
+  // The energy ledger is off under a central field (advance), so the 8 instantiations with
+  // both are never compiled: 24 of the 32 combinations exist.
+  return with_flag(gear, [&](auto g) {
+    return with_flag(area, [&](auto a) {
+      return with_flag(friction, [&](auto f) {
+        return with_flag(field, [&](auto fd) {
+          return with_flag(ledger && !field, [&](auto ld) -> StepFn {
+            constexpr IntegratorKind I =
+                flag_of<decltype(g)> ? IntegratorKind::gear5 : IntegratorKind::velocity_verlet;
+            constexpr NormalLaw L =
+                flag_of<decltype(a)> ? NormalLaw::overlap_area : NormalLaw::linear;
+            constexpr bool F = flag_of<decltype(f)>, Fd = flag_of<decltype(fd)>,
+                           Ld = flag_of<decltype(ld)>;
+            if constexpr (Fd && Ld) {
+              return nullptr;
+            } else {
+              return &System::step_impl<I, L, F, Fd, Ld>;
+            }
+          });
+        });
+      });
+    });
+  });
+}
+
+}  // namespace shakedown::dem
