@@ -356,26 +356,44 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
     s.torque += cross_force[x].torque;
   }
   block.wall_reactions.clear();
+  const std::int32_t* first = pairs_.first.data();
   std::int64_t x = block.cross_begin;
-  for (std::int64_t i = block.begin; i < block.end; ++i) {
-    ForceSum own = sums[i];
-    for (std::int64_t k = row_start[i]; k < row_cross[i]; ++k) {
-      const ForceSum f = pair_force<I, L, Friction, Ledger>(c, p, q, k, i, tally);
-      own.fx += f.fx;
-      own.fy += f.fy;
-      own.torque += f.torque;
-      ForceSum& other = sums[q.second[k]];
-      other.fx -= f.fx;
-      other.fy -= f.fy;
-      other.torque += f.torque;
+  // Pair forces are computed a batch of whole rows at a time into a small buffer, then
+  // added and the rows' disks corrected in pair order. The batch loop has no branches and
+  // no dependencies between pairs, so the processor overlaps them (and a vector unit can
+  // take several at once); the order of the sums is that of the rows, as before. A batch
+  // ends at a row with cross pairs (which were computed before, by cross_forces).
+  constexpr std::int64_t kBatch = 64;
+  ForceSum batch[kBatch];
+  for (std::int64_t i = block.begin; i < block.end;) {
+    const std::int64_t k0 = row_start[i];
+    std::int64_t i_end = i + 1;
+    while (i_end < block.end && row_cross[i_end - 1] == row_start[i_end] &&
+           row_cross[i_end] - k0 <= kBatch)
+      ++i_end;
+    const std::int64_t k1 = row_cross[i_end - 1];
+    for (std::int64_t k = k0; k < k1; ++k)
+      batch[k - k0] = pair_force<I, L, Friction, Ledger>(c, p, q, k, first[k], tally);
+    for (; i < i_end; ++i) {
+      ForceSum own = sums[i];
+      for (std::int64_t k = row_start[i]; k < row_cross[i]; ++k) {
+        const ForceSum& f = batch[k - k0];
+        own.fx += f.fx;
+        own.fy += f.fy;
+        own.torque += f.torque;
+        ForceSum& other = sums[q.second[k]];
+        other.fx -= f.fx;
+        other.fy -= f.fy;
+        other.torque += f.torque;
+      }
+      for (std::int64_t k = row_cross[i]; k < row_start[i + 1]; ++k, ++x) {
+        own.fx += cross_force[x].fx;
+        own.fy += cross_force[x].fy;
+        own.torque += cross_force[x].torque;
+      }
+      sums[i] = ForceSum{};  // zero for the next step
+      correct_disk<I, Field, Ledger>(c, p, i, own, block.wall_reactions, tally);
     }
-    for (std::int64_t k = row_cross[i]; k < row_start[i + 1]; ++k, ++x) {
-      own.fx += cross_force[x].fx;
-      own.fy += cross_force[x].fy;
-      own.torque += cross_force[x].torque;
-    }
-    sums[i] = ForceSum{};  // zero for the next step
-    correct_disk<I, Field, Ledger>(c, p, i, own, block.wall_reactions, tally);
   }
   tally_out = tally;
 }

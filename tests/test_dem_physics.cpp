@@ -1089,27 +1089,33 @@ TEST_F(PreparedSample, SameSceneAndSeedGiveBitIdenticalRuns) {
   expect_identical_tables(run.cycles, run_->cycles);
 }
 
-TEST_F(PreparedSample, TwoThreadsGiveTheSameTrajectory) {
-  Scene scene = *scene_;
-  scene.integration.threads = 2;
-  validate(scene);
-  System system = system_from_packing(scene, *packing_);
-  const RunResult run = run_cyclic_test(system, scene);
-  // Everything that follows from the trajectory must be bit-identical. The ledger's
-  // frictional and viscous sums are OpenMP reductions over pairs and differ in the last
-  // bits (measured 4e-16 relative once the trajectory is identical), and so do the cycle
-  // columns computed from them: those only to 1e-13 of the column's largest value (of the
-  // wall work for the residual, a difference of terms 1e4 times larger than itself).
-  expect_identical_tables(run.history, run_->history,
-                          {{"frictional_dissipation", "frictional_dissipation"},
-                           {"viscous_dissipation", "viscous_dissipation"}},
-                          1e-13);
-  expect_identical_tables(run.cycles, run_->cycles,
-                          {{"frictional_dissipation", "frictional_dissipation"},
-                           {"viscous_dissipation", "viscous_dissipation"},
-                           {"ledger_residual", "wall_work"},
-                           {"micro_dissipation", "micro_dissipation"}},
-                          1e-13);
+TEST_F(PreparedSample, TwoAndThreeThreadsGiveTheSameTrajectory) {
+  // Two blocks have one border of cross pairs; three have a middle block that receives
+  // cross pairs from the first and sends them to the last (system_step.cpp).
+  for (const int threads : {2, 3}) {
+    Scene scene = *scene_;
+    scene.integration.threads = threads;
+    validate(scene);
+    System system = system_from_packing(scene, *packing_);
+    const RunResult run = run_cyclic_test(system, scene);
+    // Everything that follows from the trajectory must be bit-identical. The ledger's
+    // frictional and viscous sums are summed per block and then over blocks, and differ in
+    // the last bits (measured 4e-16 relative once the trajectory is identical), and so do
+    // the cycle columns computed from them: those only to 1e-13 of the column's largest
+    // value (of the wall work for the residual, a difference of terms 1e4 times larger than
+    // itself).
+    SCOPED_TRACE(std::to_string(threads) + " threads");
+    expect_identical_tables(run.history, run_->history,
+                            {{"frictional_dissipation", "frictional_dissipation"},
+                             {"viscous_dissipation", "viscous_dissipation"}},
+                            1e-13);
+    expect_identical_tables(run.cycles, run_->cycles,
+                            {{"frictional_dissipation", "frictional_dissipation"},
+                             {"viscous_dissipation", "viscous_dissipation"},
+                             {"ledger_residual", "wall_work"},
+                             {"micro_dissipation", "micro_dissipation"}},
+                            1e-13);
+  }
 }
 
 }  // namespace

@@ -10,16 +10,23 @@
 ///                                                                 # the deck's -var values
 ///   shakedown_peer_run --disks 4000 --steps 20000                 # timed run
 ///   shakedown_peer_run --disks 4000 --steps 1000 --report-every 100   # equivalence check
+///   shakedown_peer_run --disks 40000 --steps 2000 --threads 2         # two threads
+///   shakedown_peer_run --disks 4000 --steps 20000 --law area          # the default law
+/// --threads, --law area and --ledger leave the LAMMPS-equivalent physics (they measure our
+/// own options on the same packing); the `digest` line (a hash of every disk's position,
+/// velocity and acceleration bits) shows whether two runs are bit-identical.
 ///
 /// Output lines start with a keyword so that run_peer.sh can parse them:
 ///   vars  -var … for in.peer          loop  <seconds> <steps> <disks>
 ///   state <step> <KE translation> <KE rotation> <disk–disk contacts>
+///   digest <hex>
 
 #include <fmt/core.h>
 #include <CLI/CLI.hpp>
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 
 #include "bench/step/bench_system.hpp"
@@ -40,6 +47,23 @@ std::pair<double, double> disk_kinetic_energy(const dem::System& system) {
     rot += 0.5 * p.w[i] * p.w[i] / p.inv_inertia[i];
   }
   return {trans, rot};
+}
+
+/// FNV-1a over the bits of every disk's x, y, vx, vy, w, ax, ay, aw.
+std::uint64_t state_digest(const dem::System& system) {
+  const dem::Particles& p = system.particles();
+  std::uint64_t h = 1469598103934665603ULL;
+  for (const auto* v : {&p.x, &p.y, &p.vx, &p.vy, &p.w, &p.ax, &p.ay, &p.aw}) {
+    for (double value : *v) {
+      std::uint64_t bits = 0;
+      std::memcpy(&bits, &value, sizeof bits);
+      for (int b = 0; b < 8; ++b) {
+        h ^= (bits >> (8 * b)) & 0xffU;
+        h *= 1099511628211ULL;
+      }
+    }
+  }
+  return h;
 }
 
 void print_state(std::int64_t step, const dem::System& system, std::int64_t contacts) {
@@ -77,23 +101,30 @@ int main(int argc, char** argv) {
   int disks = 4000;
   std::int64_t steps = 0, report_every = 0;
   double speed = sb::BenchSystemSpec{}.speed;
-  std::string data_file;
+  std::string data_file, law = "linear";
+  int threads = 1;
+  bool ledger = false;
   app.add_option("--disks", disks, "number of disks (rounded to whole 400-disk tiles)");
   app.add_option("--steps", steps, "time steps to run and time (0 = none)");
   app.add_option("--report-every", report_every,
                  "print kinetic energy and contacts every this many steps (untimed run)");
   app.add_option("--speed", speed, "std of the random disk velocities [lambda/t_s]");
   app.add_option("--write-data", data_file, "write the packing as a LAMMPS data file");
+  app.add_option("--threads", threads, "threads of the step (1 = the comparison)")
+      ->check(CLI::Range(1, 64));
+  app.add_option("--law", law, "normal law: linear (the comparison) or area (overlap area)")
+      ->check(CLI::IsMember({"linear", "area"}));
+  app.add_flag("--ledger", ledger, "keep the energy ledger (off in the comparison)");
   CLI11_PARSE(app, argc, argv);
 
   try {
     sb::BenchSystemSpec spec;
     spec.count = disks;
-    spec.normal_law = dem::NormalLaw::linear;
+    spec.normal_law = law == "area" ? dem::NormalLaw::overlap_area : dem::NormalLaw::linear;
     spec.integrator = dem::IntegratorKind::velocity_verlet;
-    spec.threads = 1;
+    spec.threads = threads;
     spec.speed = speed;
-    spec.energy_ledger = false;
+    spec.energy_ledger = ledger;
     spec.lammps_equivalent = true;
     const sb::BenchPacking packing = sb::make_bench_packing(spec);
     const dem::Scene& s = packing.scene;
@@ -131,6 +162,7 @@ int main(int argc, char** argv) {
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       fmt::print("loop {:.6f} {} {}\n", seconds, steps, n);
       print_state(steps, system, system.counters().contacts);
+      fmt::print("digest {:016x}\n", state_digest(system));
     }
     fmt::print("# list builds {} (incl. the initial one), wall displacement {:.3e} {:.3e}\n",
                system.counters().list_builds, system.right_wall().displacement,
