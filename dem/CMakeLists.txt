@@ -10,6 +10,9 @@ add_library(shakedown_dem
   sweep.cpp
 )
 add_library(shakedown::dem ALIAS shakedown_dem)
+# The step's pair loop takes square roots of sums of squares: without errno, sqrt is one
+# instruction with no branch (nothing in the DEM reads errno).
+set_source_files_properties(system_step.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 target_include_directories(shakedown_dem PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shakedown_dem
   PUBLIC shakedown::common tomlplusplus::tomlplusplus fmt::fmt

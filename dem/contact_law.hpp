@@ -40,6 +40,17 @@ inline double segment_series(double y) {
   const double r0 = q0 + q1 * y2, r1 = q2 + q3 * y2, r2 = q4 + q5 * y2, r3 = q6 + q7 * y2;
   return (r0 + r1 * y4) + (r2 + r3 * y4) * y8;
 }
+
+/// The first 8 terms, for y ≤ 1/256 (x ≤ 1/16): the 9th is below 1e-19 relative there, so
+/// this equals the 16-term sum to round-off at half the cost. The overlaps of a dense
+/// packing (δ ~ 1e-3 r, y ≈ 2δ/r) are all in this range.
+inline double segment_series_short(double y) {
+  const double* c = kSegmentSeries.coefficient;
+  const double y2 = y * y, y4 = y2 * y2;
+  const double q0 = c[0] + c[1] * y, q1 = c[2] + c[3] * y, q2 = c[4] + c[5] * y,
+               q3 = c[6] + c[7] * y;
+  return (q0 + q1 * y2) + (q2 + q3 * y2) * y4;
+}
 }  // namespace detail
 
 /// Area of the lens shared by disks of radii a, b at centre distance s [length²].
@@ -61,10 +72,12 @@ inline double overlap_area(double a, double b, double s, double inv_a, double in
   const double s2 = s * s, a2 = a * a, b2 = b * b;
   if (h2 <= 0.0625 * small * small && s2 + a2 > b2 && s2 + b2 > a2) {
     const double h = std::sqrt(h2);
+    const double ya = h2 * inv_a * inv_a, yb = h2 * inv_b * inv_b;
     // r² x³ g(x²) = h³ g(h²/r²) / r
-    return h2 * h *
-           (detail::segment_series(h2 * inv_a * inv_a) * inv_a +
-            detail::segment_series(h2 * inv_b * inv_b) * inv_b);
+    if (std::max(ya, yb) <= 1.0 / 256.0)
+      return h2 * h *
+             (detail::segment_series_short(ya) * inv_a + detail::segment_series_short(yb) * inv_b);
+    return h2 * h * (detail::segment_series(ya) * inv_a + detail::segment_series(yb) * inv_b);
   }
   const double ca = std::clamp((s2 + a2 - b2) * 0.5 * inv_s * inv_a, -1.0, 1.0);
   const double cb = std::clamp((s2 + b2 - a2) * 0.5 * inv_s * inv_b, -1.0, 1.0);

@@ -23,8 +23,9 @@ namespace shakedown::dem::contact {
 struct PairFrame {
   double s, inv_s;  ///< centre distance and its reciprocal
   double nx, ny, tx, ty;
-  double lever;   ///< s / (r_i + r_j)
-  double vn, vt;  ///< contact velocity of i relative to j along n and t
+  double lever;      ///< s / (r_i + r_j)
+  double inv_reach;  ///< 1 / (r_i + r_j)
+  double vn, vt;     ///< contact velocity of i relative to j along n and t
 };
 
 /// `Disks` is Particles or a view of its arrays (anything with x, y, vx, vy, w, radius
@@ -41,6 +42,7 @@ inline PairFrame pair_frame(const Disks& p, std::int64_t i, std::int64_t j, doub
   f.ny = ry * f.inv_s;
   f.tx = -f.ny;
   f.ty = f.nx;
+  f.inv_reach = f.s * inv;
   f.lever = s2 * inv;
   const double spin = (p.radius[i] * p.w[i] + p.radius[j] * p.w[j]) * f.lever;
   const double vcx = p.vx[i] - p.vx[j] - spin * f.tx, vcy = p.vy[i] - p.vy[j] - spin * f.ty;
@@ -50,15 +52,15 @@ inline PairFrame pair_frame(const Disks& p, std::int64_t i, std::int64_t j, doub
 }
 
 /// Elastic normal force of a pair at centre distance s < r_i + r_j [force/thickness]; the
-/// reciprocals are those the step already has. Overlap area: k_n A / (2 (r_i + r_j)) (the
-/// division is off the critical path sqrt → 1/s → A); linear: k_n δ.
+/// reciprocals are those the step already has (no division). Overlap area:
+/// k_n A / (2 (r_i + r_j)); linear: k_n δ.
 template <NormalLaw L>
 inline double elastic_normal(double k_n, double ri, double rj, double s, double inv_ri,
-                             double inv_rj, double inv_s) {
+                             double inv_rj, double inv_s, double inv_reach) {
   if constexpr (L == NormalLaw::overlap_area) {
-    return 0.5 * k_n / (ri + rj) * overlap_area(ri, rj, s, inv_ri, inv_rj, inv_s);
+    return 0.5 * k_n * inv_reach * overlap_area(ri, rj, s, inv_ri, inv_rj, inv_s);
   } else {
-    (void)inv_ri, (void)inv_rj, (void)inv_s;
+    (void)inv_ri, (void)inv_rj, (void)inv_s, (void)inv_reach;
     return k_n * (ri + rj - s);
   }
 }
@@ -66,8 +68,9 @@ inline double elastic_normal(double k_n, double ri, double rj, double s, double 
 /// The same with the law chosen at run time (diagnostics).
 inline double elastic_normal(NormalLaw law, double k_n, double ri, double rj, double s) {
   return law == NormalLaw::overlap_area
-             ? elastic_normal<NormalLaw::overlap_area>(k_n, ri, rj, s, 1.0 / ri, 1.0 / rj, 1.0 / s)
-             : elastic_normal<NormalLaw::linear>(k_n, ri, rj, s, 0.0, 0.0, 0.0);
+             ? elastic_normal<NormalLaw::overlap_area>(k_n, ri, rj, s, 1.0 / ri, 1.0 / rj, 1.0 / s,
+                                                       1.0 / (ri + rj))
+             : elastic_normal<NormalLaw::linear>(k_n, ri, rj, s, 0.0, 0.0, 0.0, 0.0);
 }
 
 /// Total normal force: elastic minus damping on the approach, clipped at `floor` (0, or −∞

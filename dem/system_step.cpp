@@ -191,10 +191,9 @@ struct PairView {
 // ---- 2. Pair forces ------------------------------------------------------------------------
 
 /// Force of pair k (first = i) on i, from the predicted state; advances the pair's spring
-/// and contact flags. Branch-free: a pair that does not overlap is computed like the others
-/// and its force, spring and flags are then set to zero by a mask, because whether a pair
-/// in the list touches is a coin flip to the branch predictor, and each wrong guess would
-/// cost about as much as the pair's arithmetic.
+/// and contact flags. A pair that does not overlap gives zero (most pairs on the list do
+/// overlap, ~80 % in a dense packing, so that branch is cheap; the Coulomb clip, which is
+/// a coin flip in a sliding packing, has none).
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
 [[gnu::always_inline]] inline detail::ForceSum pair_force(const detail::StepContext& c,
                                                           const DiskView& p, const PairView& q,
@@ -204,20 +203,28 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
   const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j];
   const double ri = p.radius[i], rj = p.radius[j];
   const double s2 = rx * rx + ry * ry, reach = ri + rj;
-  const bool in = s2 < reach * reach;
-  const double mask = in ? 1.0 : 0.0;
   const bool was_in = q.touching[k] != 0;
-  const bool new_contact = in & !was_in;
-  tally.contacts += in;
+  if (s2 >= reach * reach) {
+    if (was_in) {
+      ++tally.broken;
+      if constexpr (Friction && Ledger) tally.fric_loss += 0.5 * c.k_t * q.xi[k] * q.xi[k];
+      q.touching[k] = 0;
+      q.sliding[k] = 0;
+      q.xi[k] = 0.0;
+    }
+    return {};
+  }
+  const bool new_contact = !was_in;
+  ++tally.contacts;
   tally.made += new_contact;
-  tally.broken += was_in & !in;
+  q.touching[k] = 1;
   const contact::PairFrame g = contact::pair_frame(p, i, j, rx, ry, s2, reach);
   // A centre inside the other disk (s < max(r_i, r_j) implies overlap).
-  if (g.s < std::max(ri, rj)) tally.failed_pair = std::min<std::int64_t>(tally.failed_pair, k);
+  tally.failed_pair = g.s < std::max(ri, rj) ? std::min(tally.failed_pair, k) : tally.failed_pair;
   const double damping = q.damping[k];  // ν m_ij
-  const double f_elastic = mask * contact::elastic_normal<L>(c.k_n, ri, rj, g.s, p.inv_radius[i],
-                                                             p.inv_radius[j], g.inv_s);
-  const double f_normal = mask * contact::normal_force(f_elastic, damping, g.vn, c.f_floor);
+  const double f_elastic = contact::elastic_normal<L>(c.k_n, ri, rj, g.s, p.inv_radius[i],
+                                                      p.inv_radius[j], g.inv_s, g.inv_reach);
+  const double f_normal = contact::normal_force(f_elastic, damping, g.vn, c.f_floor);
   double f_tangent;
   if constexpr (Friction) {
     // ξ is integrated to second order: with Gear by the trapezoidal rule between the last
@@ -234,27 +241,24 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
       vt_step = g.vt - 0.5 * c.dt * at;
     }
     const double xi_old = q.xi[k];
-    const double trial = mask * (xi_old + vt_step * c.dt);  // 0 for an open pair
+    const double trial = xi_old + vt_step * c.dt;
     // Coulomb: the spring is clipped at μ f_n / k_t with the sign of the trial.
     const double limit = c.mu_over_k_t * f_elastic;
     const double xi = std::clamp(trial, -limit, limit);
-    const bool slides = in & (std::abs(trial) > limit);
+    const bool slides = std::abs(trial) > limit;
     tally.sliding += slides;
     if constexpr (Ledger) {
       // Work of the mean spring force over the step, ½k_t(ξ_old + ξ)(ξ* − ξ_old), minus
       // the change of stored energy: exact Coulomb dissipation for steady sliding, zero
-      // for a sticking step (consistent with the trapezoidal work of the integrator); and
-      // the spring's energy when the contact opens.
+      // for a sticking step (consistent with the trapezoidal work of the integrator).
       tally.fric_loss += 0.5 * c.k_t * (xi_old + xi) * (trial - xi);
-      tally.fric_loss += (was_in & !in) ? 0.5 * c.k_t * xi_old * xi_old : 0.0;
     }
     q.xi[k] = xi;
     q.sliding[k] = slides;
-    f_tangent = mask * contact::tangential_force(c.k_t, xi, damping, g.vt);
+    f_tangent = contact::tangential_force(c.k_t, xi, damping, g.vt);
   } else {
-    f_tangent = mask * -damping * g.vt;
+    f_tangent = -damping * g.vt;
   }
-  q.touching[k] = in;
   if constexpr (Ledger) {
     const double viscous_normal = f_normal - f_elastic;
     const double viscous_tangent = f_tangent - (Friction ? -c.k_t * q.xi[k] : 0.0);
@@ -359,10 +363,9 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
   const std::int32_t* first = pairs_.first.data();
   std::int64_t x = block.cross_begin;
   // Pair forces are computed a batch of whole rows at a time into a small buffer, then
-  // added and the rows' disks corrected in pair order. The batch loop has no branches and
-  // no dependencies between pairs, so the processor overlaps them (and a vector unit can
-  // take several at once); the order of the sums is that of the rows, as before. A batch
-  // ends at a row with cross pairs (which were computed before, by cross_forces).
+  // added and the rows' disks corrected, in pair order. The batch loop has no dependencies
+  // between pairs, so the processor overlaps them. A batch ends at a row with cross pairs
+  // (computed before, by cross_forces).
   constexpr std::int64_t kBatch = 64;
   ForceSum batch[kBatch];
   for (std::int64_t i = block.begin; i < block.end;) {
@@ -372,25 +375,32 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
            row_cross[i_end] - k0 <= kBatch)
       ++i_end;
     const std::int64_t k1 = row_cross[i_end - 1];
+    detail::StepTally counts;  // local, so that its sums can live in registers
     for (std::int64_t k = k0; k < k1; ++k)
-      batch[k - k0] = pair_force<I, L, Friction, Ledger>(c, p, q, k, first[k], tally);
+      batch[k - k0] = pair_force<I, L, Friction, Ledger>(c, p, q, k, first[k], counts);
+    tally.add(counts);
+    // Added in pair order, in flat loops (rows are ~2.5 pairs long: a loop per row would
+    // mispredict its exit once per disk).
+    for (std::int64_t k = k0; k < k1; ++k) {
+      const ForceSum& f = batch[k - k0];
+      ForceSum& own = sums[first[k]];
+      own.fx += f.fx;
+      own.fy += f.fy;
+      own.torque += f.torque;
+      ForceSum& other = sums[q.second[k]];
+      other.fx -= f.fx;
+      other.fy -= f.fy;
+      other.torque += f.torque;
+    }
+    // Only the batch's last row can have cross pairs; they come last in its row.
+    ForceSum& last = sums[i_end - 1];
+    for (std::int64_t k = row_cross[i_end - 1]; k < row_start[i_end]; ++k, ++x) {
+      last.fx += cross_force[x].fx;
+      last.fy += cross_force[x].fy;
+      last.torque += cross_force[x].torque;
+    }
     for (; i < i_end; ++i) {
-      ForceSum own = sums[i];
-      for (std::int64_t k = row_start[i]; k < row_cross[i]; ++k) {
-        const ForceSum& f = batch[k - k0];
-        own.fx += f.fx;
-        own.fy += f.fy;
-        own.torque += f.torque;
-        ForceSum& other = sums[q.second[k]];
-        other.fx -= f.fx;
-        other.fy -= f.fy;
-        other.torque += f.torque;
-      }
-      for (std::int64_t k = row_cross[i]; k < row_start[i + 1]; ++k, ++x) {
-        own.fx += cross_force[x].fx;
-        own.fy += cross_force[x].fy;
-        own.torque += cross_force[x].torque;
-      }
+      const ForceSum own = sums[i];
       sums[i] = ForceSum{};  // zero for the next step
       correct_disk<I, Field, Ledger>(c, p, i, own, block.wall_reactions, tally);
     }

@@ -467,3 +467,24 @@ TEST(LinearLaw, ForceAndEnergy) {
 
 }  // namespace
 }  // namespace shakedown::dem
+
+namespace shakedown::dem {
+namespace {
+
+// The 8-term series stands in for the 16-term one at y = x² ≤ 1/256: the terms it drops
+// sum to below 1e-19 of the value (c_8 y^8 ≤ 5e-20 × 2/3), so the two must agree to a few
+// ulps (4e-16 relative) over the whole range; a wrong or missing term up to c_5 (≥ 1e-14
+// of the value at y = 1/256) would fail it.
+TEST(SegmentSeries, ShortSumEqualsTheFullSumWhereItIsUsed) {
+  for (int k = 0; k <= 256; ++k) {
+    const double y = k / 256.0 / 256.0;
+    const double full = detail::segment_series(y), short_sum = detail::segment_series_short(y);
+    EXPECT_NEAR(short_sum, full, 4e-16 * full) << "y = " << y;
+  }
+  // At y = 1/16 (the series' limit) the short sum is visibly off: it is not used there.
+  EXPECT_GT(std::abs(detail::segment_series_short(1.0 / 16.0) - detail::segment_series(1.0 / 16.0)),
+            1e-12);
+}
+
+}  // namespace
+}  // namespace shakedown::dem

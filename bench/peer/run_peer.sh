@@ -27,6 +27,7 @@ particle_steps=${PARTICLE_STEPS:-2e8}
 repeat=${REPEAT:-1}
 lmp=${LMP:-lmp}
 check=${CHECK:-1}
+csv=${CSV:-}
 
 command -v "$lmp" >/dev/null || { echo "run_peer.sh: LAMMPS ('$lmp') not found" >&2; exit 1; }
 if [[ ! -f $build/build.ninja && ! -f $build/Makefile ]]; then
@@ -106,6 +107,14 @@ for n in $sizes; do
   read -r _ _ s_ke s_rot s_contacts < <(grep '^state ' "$work/ours_${n}.txt")
   # ours counts the build at construction; LAMMPS's count excludes its setup build.
   s_builds=$(awk '/^# list builds/ {print $4 - 1}' "$work/ours_${n}.txt")
+  if [[ -n $csv ]]; then
+    [[ -s $csv ]] || echo "build,native,n,steps,lammps_s,ours_s,lammps_ns_per_particle_step,ours_ns_per_particle_step,speedup,lammps_contacts,ours_contacts,lammps_builds,ours_builds" >"$csv"
+    native=$(awk -F= '/^SHAKEDOWN_NATIVE:BOOL=/ {print $2}' "$build/CMakeCache.txt")
+    awk -v b="$(basename "$build")" -v nat="$native" -v n="$n" -v s="$steps" -v tl="$best_l" \
+      -v ts="$best_s" -v lc="$l_contacts" -v sc="$s_contacts" -v lb="$l_builds" -v sb="$s_builds" \
+      'BEGIN { printf "%s,%s,%d,%d,%.4f,%.4f,%.2f,%.2f,%.3f,%d,%d,%d,%d\n", b, nat, n, s, tl, ts,
+               tl / (n * s) * 1e9, ts / (n * s) * 1e9, tl / ts, lc, sc, lb, sb }' >>"$csv"
+  fi
   awk -v n="$n" -v s="$steps" -v tl="$best_l" -v ts="$best_s" -v lc="$l_contacts" \
     -v sc="$s_contacts" -v lk="$l_ke" -v lr="$l_rot" -v sk="$s_ke" -v sr="$s_rot" \
     -v lb="$l_builds" -v sb="$s_builds" 'BEGIN {
