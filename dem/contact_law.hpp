@@ -62,12 +62,13 @@ inline double segment_series_short(double y) {
 /// (MODEL.md §2.1); both agree to round-off (tests/test_contact_law.cpp).
 /// The same with the reciprocals 1/a, 1/b, 1/s supplied (the hot loop has them), so that
 /// the common case needs no division.
-/// It has no branch on s ≥ a + b: the clamped Heron product is then 0 and so is the series,
-/// which lets the step evaluate pairs that do not overlap without a branch.
+/// It has no branch on s ≥ a + b: the clamped Heron product is then exactly 0 and so is
+/// the series (the step calls it for overlapping pairs only).
 inline double overlap_area(double a, double b, double s, double inv_a, double inv_b, double inv_s) {
   const double small = std::min(a, b);
   if (s <= std::abs(a - b)) return M_PI * small * small;
-  const double heron = std::max((-s + a + b) * (s + a - b) * (s - a + b) * (s + a + b), 0.0);
+  // (a + b − s) first: exactly ≤ 0 for every s ≥ fl(a + b), so the clamp gives 0 there.
+  const double heron = std::max((a + b - s) * (s + a - b) * (s - a + b) * (s + a + b), 0.0);
   const double h2 = 0.25 * heron * inv_s * inv_s;  // half-chord squared
   const double s2 = s * s, a2 = a * a, b2 = b * b;
   if (h2 <= 0.0625 * small * small && s2 + a2 > b2 && s2 + b2 > a2) {

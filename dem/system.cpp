@@ -249,6 +249,11 @@ void System::partition_blocks() {
       for (std::int64_t k = row_cross_[r]; k < q.row_start[r + 1]; ++k) cross_pairs_.push_back(k);
     }
     block.cross_end = static_cast<std::int64_t>(cross_pairs_.size());
+    // A batch holds whole rows: at least the longest row of the block (system_step.cpp).
+    std::int64_t longest = 0;
+    for (std::int64_t r = block.begin; r < block.end; ++r)
+      longest = std::max(longest, row_cross_[r] - q.row_start[r]);
+    block.batch.resize(std::max<std::int64_t>(detail::kPairBatch, longest));
   }
   for (std::size_t x = 0; x < cross_pairs_.size(); ++x) {
     const std::int64_t j = q.second[cross_pairs_[x]];

@@ -198,6 +198,7 @@ class System {
     std::int64_t cross_begin = 0, cross_end = 0;
     std::vector<std::int64_t> cross_in;  ///< indices into cross_pairs_, in pair order
     std::vector<std::array<double, 2>> wall_reactions;  ///< (right, top) per disk touching one
+    std::vector<detail::ForceSum> batch;  ///< pair forces of one batch (≥ the longest row)
   };
   using StepFn = void (System::*)();
   /// The step's instantiation for a set of features (system_step.cpp).

@@ -362,17 +362,16 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
   block.wall_reactions.clear();
   const std::int32_t* first = pairs_.first.data();
   std::int64_t x = block.cross_begin;
-  // Pair forces are computed a batch of whole rows at a time into a small buffer, then
-  // added and the rows' disks corrected, in pair order. The batch loop has no dependencies
-  // between pairs, so the processor overlaps them. A batch ends at a row with cross pairs
-  // (computed before, by cross_forces).
-  constexpr std::int64_t kBatch = 64;
-  ForceSum batch[kBatch];
+  // Pair forces are computed a batch of whole rows at a time (up to kPairBatch pairs, or
+  // one longer row) into a small buffer, then added and the rows' disks corrected, in pair
+  // order. The batch loop has no dependencies between pairs, so the processor overlaps
+  // them. A batch ends at a row with cross pairs (computed before, by cross_forces).
+  ForceSum* batch = block.batch.data();  // partition_blocks sizes it to the longest row
   for (std::int64_t i = block.begin; i < block.end;) {
     const std::int64_t k0 = row_start[i];
     std::int64_t i_end = i + 1;
     while (i_end < block.end && row_cross[i_end - 1] == row_start[i_end] &&
-           row_cross[i_end] - k0 <= kBatch)
+           row_cross[i_end] - k0 <= detail::kPairBatch)
       ++i_end;
     const std::int64_t k1 = row_cross[i_end - 1];
     detail::StepTally counts;  // local, so that its sums can live in registers

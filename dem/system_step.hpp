@@ -19,6 +19,9 @@ enum FailureKind : int {
 
 inline constexpr std::int64_t kNoIndex = std::numeric_limits<std::int64_t>::max();
 
+/// Pairs per batch of the force stage (whole rows; a longer row is a batch of its own).
+inline constexpr std::int64_t kPairBatch = 64;
+
 /// Constants of the contact model and the state of the walls and the field during a step.
 struct StepContext {
   double dt = 0.0;

@@ -236,6 +236,11 @@ TEST(OverlapArea, SmallOverlapAsymptotics) {
 }
 
 TEST(OverlapArea, TouchingAndSeparated) {
+  // A pair whose radius sum is rounded down: (−s + a + b) at s = fl(a + b) would be its
+  // rounding error (> 0) and the area 4e-24 instead of 0; written (a + b − s) it is 0.
+  EXPECT_EQ(
+      overlap_area(1.2637746189766141, 0.7550690257394217, 1.2637746189766141 + 0.7550690257394217),
+      0.0);
   for (const Pair& p : kPairs) {
     const double reach = p.a + p.b;
     EXPECT_EQ(overlap_area(p.a, p.b, reach), 0.0);

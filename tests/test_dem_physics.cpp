@@ -1089,6 +1089,40 @@ TEST_F(PreparedSample, SameSceneAndSeedGiveBitIdenticalRuns) {
   expect_identical_tables(run.cycles, run_->cycles);
 }
 
+// A row longer than a force batch (64 pairs): one large disk (index 0) ringed by 100 small
+// ones that each overlap it by 0.01 and not each other. Its row of the half list holds all
+// 100 pairs. With 1, 2 and 3 threads the ring is pushed outwards (every small disk moves
+// away from the centre) and the trajectories agree bit for bit; a batch buffer sized for
+// 64 pairs would overrun here (ASan in CI).
+TEST(LongRows, ALargeDiskRingedBySmallOnesRunsOnAnyThreadCount) {
+  std::vector<Disk> disks = {{50.0, 50.0, 1.0}};
+  const int ring = 100;
+  for (int k = 0; k < ring; ++k) {
+    const double a = 2.0 * M_PI * k / ring;
+    disks.push_back({50.0 + 1.02 * std::cos(a), 50.0 + 1.02 * std::sin(a), 0.03});
+  }
+  std::vector<std::vector<double>> x_by_threads;
+  for (const int threads : {1, 2, 3}) {
+    Scene scene = small_scene(NormalLaw::overlap_area, IntegratorKind::velocity_verlet);
+    scene.integration.threads = threads;
+    System system = make_system(scene, disks, 0.005);
+    ASSERT_GE(system.pairs().row_start[1] - system.pairs().row_start[0], ring);
+    system.advance(50);
+    const Particles& p = system.particles();
+    for (int k = 1; k <= ring; ++k) {
+      const double radial = (p.x[k] - p.x[0]) * p.vx[k] + (p.y[k] - p.y[0]) * p.vy[k];
+      EXPECT_GT(radial, 0.0) << "disk " << k << ", " << threads << " threads";
+    }
+    x_by_threads.push_back(p.x);
+    x_by_threads.back().insert(x_by_threads.back().end(), p.vy.begin(), p.vy.end());
+  }
+  for (std::size_t t = 1; t < x_by_threads.size(); ++t)
+    EXPECT_EQ(std::memcmp(x_by_threads[t].data(), x_by_threads[0].data(),
+                          x_by_threads[0].size() * sizeof(double)),
+              0)
+        << t + 1 << " threads";
+}
+
 TEST_F(PreparedSample, TwoAndThreeThreadsGiveTheSameTrajectory) {
   // Two blocks have one border of cross pairs; three have a middle block that receives
   // cross pairs from the first and sends them to the last (system_step.cpp).

@@ -33,12 +33,14 @@ CSV=$out/peer_default.csv BUILD_DIR=$default REPEAT=$repeat CHECK=0 \
 
 # best_of BINARY ARGS…: prints "<ns per particle-step> <digest>" of the fastest of $repeat runs.
 best_of() {
-  local best="" digest="" line
+  local best="" digest="" line t d
   for ((r = 1; r <= repeat; ++r)); do
     line=$("$@" | awk '/^loop/ {t = $2 / ($3 * $4) * 1e9} /^digest/ {d = $2} END {print t, d}')
     read -r t d <<<"$line"
-    if [[ -z $best ]] || awk -v a="$t" -v b="$best" 'BEGIN { exit !(a < b) }'; then best=$t; fi
-    digest=$d
+    if [[ -z $best ]] || awk -v a="$t" -v b="$best" 'BEGIN { exit !(a < b) }'; then
+      best=$t
+      digest=$d
+    fi
   done
   echo "$best $digest"
 }
