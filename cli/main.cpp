@@ -1,5 +1,6 @@
 // The `shakedown` program: a thin command-line layer over the libraries. Every error a
 // user can cause arrives here as shakedown::Error and is printed on one line.
+#include <csignal>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -19,6 +20,9 @@ int main(int argc, char** argv) {
   shakedown::cli::add_model_commands(app);
   shakedown::cli::add_calibration_commands(app);
   shakedown::cli::install_interrupt_handler();
+  // A file size limit (ulimit -f) makes the write fail with EFBIG, reported as an error
+  // with the output removed, instead of killing the program with a half-written file.
+  std::signal(SIGXFSZ, SIG_IGN);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,9 +1,13 @@
 #include "common/hdf5_io.hpp"
 
 #include <H5Cpp.h>
+#include <fcntl.h>
 #include <fmt/format.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -150,8 +154,23 @@ void rename_partial(const std::string& partial, const std::string& path) {
 // H5Writer
 
 struct H5Writer::Impl {
-  H5::H5File file;
+  H5::H5File file;      // in memory (core driver without backing store)
   std::string partial;  // the file actually being written, named in every error
+  int fd = -1;          // the open .partial
+
+  // Closes and removes the .partial (no throw).
+  void discard() noexcept {
+    if (fd >= 0) ::close(fd);
+    fd = -1;
+    ::unlink(partial.c_str());
+  }
+  // A failed write of the image: the .partial goes, the error names file and reason.
+  [[noreturn]] void fail(const char* what) {
+    const int error = errno;
+    discard();
+    throw Error(fmt::format("{}: cannot {} the file: {}; nothing was written to {}", partial, what,
+                            std::strerror(error), partial.substr(0, partial.size() - 8)));
+  }
 
   // Opens group `group`, creating it and its parents where missing.
   H5::Group ensure_group(const std::string& group) {
@@ -185,27 +204,40 @@ H5Writer::H5Writer(std::string path) : impl_(nullptr), path_(std::move(path)) {
   H5::Exception::dontPrint();
   auto impl = std::make_unique<Impl>();
   impl->partial = path_ + ".partial";
+  // The .partial is created now, so a missing or read-only folder is found before the
+  // writes; the HDF5 file itself is built in memory and written out by commit().
+  impl->fd = ::open(impl->partial.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (impl->fd < 0)
+    throw Error(
+        fmt::format("{}: cannot create the file: {}; does the folder exist and is it "
+                    "writable?",
+                    impl->partial, std::strerror(errno)));
   try {
     H5::FileAccPropList access;
-    // Close the file for real in commit() even if an object handle were still open, so
-    // the rename never publishes a file whose last writes are pending.
     access.setFcloseDegree(H5F_CLOSE_STRONG);
+    // In memory (no backing store): HDF5 never writes to disk, so a full disk or a file
+    // size limit cannot fail inside HDF5, whose error paths (a failed H5Fclose closed
+    // again) crash. commit() writes the image with checked write(2) calls.
+    access.setCore(1 << 20, false);
     impl->file = H5::H5File(impl->partial, H5F_ACC_TRUNC, H5::FileCreatPropList::DEFAULT, access);
   } catch (const H5::Exception& e) {
+    ::close(impl->fd);
+    ::unlink(impl->partial.c_str());
     throw Error(
-        fmt::format("{}: cannot create HDF5 file; does the folder exist and is it "
-                    "writable? (HDF5: {})",
-                    impl->partial, hdf5_reason(e)));
+        fmt::format("{}: cannot create HDF5 file (HDF5: {})", impl->partial, hdf5_reason(e)));
   }
   impl_ = impl.release();
 }
 
 H5Writer::~H5Writer() {
   if (impl_ == nullptr) return;
-  try {
-    if (!committed_) impl_->file.close();
-  } catch (...) {
-    // A destructor must not throw; the .partial file stays behind, marked incomplete.
+  if (!committed_) {
+    try {
+      impl_->file.close();  // in memory: nothing on disk depends on it
+    } catch (...) {
+      // A destructor must not throw.
+    }
+    impl_->discard();  // an unfinished file is not left behind under any name
   }
   delete impl_;
 }
@@ -311,9 +343,41 @@ void H5Writer::write_indices(const std::string& group, const std::string& name,
 
 void H5Writer::commit() {
   require(!committed_, fmt::format("{}: already committed", path_));
-  guarded(impl_->partial, "close file", "/", [&] { impl_->file.close(); });
-  committed_ = true;
-  rename_partial(impl_->partial, path_);
+  std::vector<char> image;
+  guarded(impl_->partial, "flush file", "/", [&] {
+    impl_->file.flush(H5F_SCOPE_GLOBAL);
+    const ssize_t size = H5Fget_file_image(impl_->file.getId(), nullptr, 0);
+    if (size < 0) throw H5::FileIException("H5Fget_file_image", "cannot size the file image");
+    image.resize(static_cast<std::size_t>(size));
+    if (H5Fget_file_image(impl_->file.getId(), image.data(), image.size()) != size)
+      throw H5::FileIException("H5Fget_file_image", "cannot copy the file image");
+    impl_->file.close();
+  });
+  committed_ = true;  // the HDF5 file is closed; what remains is plain file I/O
+  const char* data = image.data();
+  std::size_t left = image.size();
+  while (left > 0) {
+    const ssize_t written = ::write(impl_->fd, data, left);
+    if (written < 0 && errno == EINTR) continue;
+    if (written <= 0) impl_->fail("write");
+    data += written;
+    left -= static_cast<std::size_t>(written);
+  }
+  if (::fdatasync(impl_->fd) != 0 && errno != EINVAL) impl_->fail("flush");
+  const int fd = impl_->fd;
+  impl_->fd = -1;
+  if (::close(fd) != 0) {
+    const int error = errno;
+    ::unlink(impl_->partial.c_str());
+    throw Error(fmt::format("{}: cannot close the file: {}; nothing was written to {}",
+                            impl_->partial, std::strerror(error), path_));
+  }
+  try {
+    rename_partial(impl_->partial, path_);
+  } catch (...) {
+    ::unlink(impl_->partial.c_str());
+    throw;
+  }
 }
 
 // ----------------------------------------------------------------------------------------
@@ -593,7 +657,13 @@ void write_csv(const std::string& path, const Table& table) {
       out << line << '\n';
     }
     out.close();
-    if (!out) throw Error(fmt::format("{}: writing the CSV file failed", partial));
+    if (!out) {
+      const int error = errno;
+      std::error_code ignored;
+      std::filesystem::remove(partial, ignored);
+      throw Error(fmt::format("{}: writing the CSV file failed ({}); nothing was written to {}",
+                              partial, error != 0 ? std::strerror(error) : "write error", path));
+    }
   }
   rename_partial(partial, path);
 }

@@ -6,10 +6,13 @@
 /// column, each with string attributes `unit` and `description`; the group has
 /// attributes `description` and `rows`.
 ///
-/// Writing is atomic: data goes to `<path>.partial` and is renamed to `<path>` by
-/// commit(). A writer destroyed without commit() (an exception, a crash) removes nothing
-/// and leaves the `.partial` file, whose name says it is incomplete; runs that stop on a
-/// numerical failure still commit, with `/meta` attributes `complete = 0` and `status`.
+/// Writing is atomic: the file is built in memory and commit() writes it to
+/// `<path>.partial`, then renames that to `<path>`. A failed write (disk full, `ulimit -f`)
+/// throws Error naming the file and the reason and removes the `.partial`; a writer
+/// destroyed without commit() (an exception) removes it too. An earlier file at `<path>`
+/// is replaced only by a complete one. Only a killed program leaves a `.partial`, whose
+/// name says it is incomplete. Runs that stop on a numerical failure still commit, with
+/// `/meta` attributes `complete = 0` and `status`.
 
 #include <cstdint>
 #include <string>
@@ -32,7 +35,8 @@ struct Attribute {
 /// shakedown::Error naming the file and the object.
 class H5Writer {
  public:
-  /// Creates `<path>.partial` (truncating it). Throws Error if the folder is not writable.
+  /// Creates `<path>.partial` (truncating it). Throws Error if the folder is missing or not
+  /// writable.
   explicit H5Writer(std::string path);
   ~H5Writer();
   H5Writer(const H5Writer&) = delete;
@@ -53,7 +57,8 @@ class H5Writer {
   void write_indices(const std::string& group, const std::string& name,
                      const std::vector<std::int64_t>& values, const std::string& description);
 
-  /// Flushes, closes and renames `<path>.partial` to `<path>` (replacing an old file).
+  /// Writes the file to `<path>.partial` and renames it to `<path>` (replacing an old
+  /// file). On a failure throws Error, removes the `.partial` and leaves `<path>` as it was.
   void commit();
 
   [[nodiscard]] const std::string& path() const noexcept { return path_; }
@@ -101,7 +106,8 @@ class H5Reader {
 };
 
 /// Writes `table` as CSV: a header row `name [unit]`, then one row per table row, numbers
-/// with 17 significant digits. Written to `<path>.partial` and renamed, like H5Writer.
+/// with 17 significant digits. Written to `<path>.partial` and renamed, like H5Writer; a
+/// failed write removes the `.partial`.
 void write_csv(const std::string& path, const Table& table);
 
 }  // namespace shakedown::io

@@ -482,6 +482,38 @@ TEST(DemCli, RunWritesOutputAndCsvAndNoPartialFile) {
   EXPECT_EQ(header.substr(0, 15), "t [t_s],sigma1 ");
 }
 
+// A write that fails (here a file size limit, as a full disk would) is an error with a
+// message and a non-zero status, the .partial is removed and an earlier result under the
+// final name is intact (issue 12, item 1: the program crashed with a segfault in
+// H5Writer's destructor and left a corrupt .partial).
+TEST(DemCli, FailedWriteIsAnErrorAndKeepsTheEarlierResult) {
+  const fs::path scene = scratch() / "full_disk.toml";
+  write_file(scene,
+             "[grains]\ncount = 30\n[loading]\ncycles = 1\n[output]\nsamples_per_cycle = 10\n");
+  const fs::path out = scratch() / "full_disk.h5";
+  write_file(out, "an earlier result");
+  std::string log;
+  EXPECT_EQ(run_command("bash -c 'ulimit -f 2; exec " + shakedown_binary() + " dem run " +
+                            scene.string() + " -q -o " + out.string() + "'",
+                        &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("File too large"), std::string::npos) << log;
+  EXPECT_EQ(log.find("H5Dclose"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  std::stringstream back;
+  back << std::ifstream(out).rdbuf();
+  EXPECT_EQ(back.str(), "an earlier result");
+  // The CSV tables too.
+  EXPECT_EQ(run_command("bash -c 'ulimit -f 0; exec " + shakedown_binary() + " dem run " +
+                            scene.string() + " -q --csv -o " + out.string() + "'",
+                        &log),
+            2)
+      << log;
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  EXPECT_FALSE(fs::exists(scratch() / "full_disk_history.csv.partial"));
+}
+
 // An ensemble: one sample per seed (different samples, so different strains), every
 // amplitude on each, the ensemble table with two samples per amplitude and a spread; and
 // bad seed lists are input errors (exit 2) that write nothing.

@@ -199,17 +199,23 @@ TEST_F(Hdf5IoTest, ReadTableWithoutColumnsAttributeUsesDatasets) {
   EXPECT_EQ(table.column("tau").unit, "");
 }
 
-TEST_F(Hdf5IoTest, UncommittedWriterLeavesOnlyPartialFile) {
+// A writer that goes away without commit() (an exception) leaves no file under any name
+// and the earlier file under the final name as it was (issue 12, item 1: a failed write
+// left a corrupt .partial behind).
+TEST_F(Hdf5IoTest, UncommittedWriterLeavesNothingAndKeepsTheEarlierFile) {
   const std::string path = file("crashed.h5");
+  {
+    H5Writer earlier(path);
+    earlier.write_attributes("/", {{"attempt", std::int64_t{1}}});
+    earlier.commit();
+  }
   {
     H5Writer writer(path);
     writer.write_table("/history", history_table());
+    EXPECT_TRUE(fs::exists(path + ".partial")) << "created at once: a bad folder fails early";
   }
-  EXPECT_FALSE(fs::exists(path));
-  ASSERT_TRUE(fs::exists(path + ".partial"));
-  // What was written before the writer went away is still readable for a post-mortem.
-  const Table table = H5Reader(path + ".partial").read_table("/history");
-  EXPECT_EQ(table.rows(), history_table().rows());
+  EXPECT_FALSE(fs::exists(path + ".partial"));
+  EXPECT_EQ(H5Reader(path).read_int_attribute("/", "attempt"), 1);
 }
 
 TEST_F(Hdf5IoTest, CommitReplacesAnOlderFile) {

@@ -246,6 +246,29 @@ TEST(ModelCli, OutputOverAnInputIsRefused) {
   EXPECT_EQ(fs::file_size(path), size);
 }
 
+// A failed write (a file size limit) is an error, removes the .partial and keeps the
+// earlier result (issue 12, item 1: a segfault in H5Writer's destructor).
+TEST(ModelCli, FailedWriteIsAnErrorAndKeepsTheEarlierResult) {
+  const fs::path model = scratch() / "full_disk_model.toml";
+  std::ofstream(model) << kMroz;
+  const fs::path out = scratch() / "full_disk_run.h5";
+  std::ofstream(out) << "an earlier result";
+  std::string log;
+  const int status = std::system(("bash -c 'ulimit -f 1; exec " + kBinary + " model run " +
+                                  model.string() + " --cycles 3 -q -o " + out.string() + "' > " +
+                                  (scratch() / "full_disk.log").string() + " 2>&1")
+                                     .c_str());
+  log.assign(std::istreambuf_iterator<char>(std::ifstream(scratch() / "full_disk.log").rdbuf()),
+             {});
+  ASSERT_TRUE(WIFEXITED(status)) << log;
+  EXPECT_EQ(WEXITSTATUS(status), 2) << log;
+  EXPECT_NE(log.find("File too large"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  std::stringstream back;
+  back << std::ifstream(out).rdbuf();
+  EXPECT_EQ(back.str(), "an earlier result");
+}
+
 TEST(ModelCli, CollapseIsAResultNotAnError) {
   const fs::path model = scratch() / "mroz_collapse.toml";
   std::ofstream(model) << kMroz;
