@@ -4,7 +4,9 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -1031,7 +1033,8 @@ ReportFiles write_report(const std::string& directory, const ReportInput& in) {
     std::ofstream out(path);
     out << text;
     out.close();
-    require(static_cast<bool>(out), fmt::format("cannot write {}", path.string()));
+    require(static_cast<bool>(out), fmt::format("cannot write {}: {}", path.string(),
+                                                errno != 0 ? std::strerror(errno) : "write error"));
     return path.string();
   };
   files.markdown = write("report.md", to_markdown(doc));

@@ -23,6 +23,7 @@
 #include "cli/progress.hpp"
 #include "cli/sample_progress.hpp"
 #include "common/error.hpp"
+#include "common/output.hpp"
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
 #include "dem/sweep.hpp"
@@ -147,15 +148,19 @@ void model_side(const FitSpec& spec, const FitResult& fit, int samples, ReportIn
   report.timings.emplace_back("model rate curve", clock.lap());
 }
 
-void finish_report(const std::string& dir, ReportInput& report, Stopwatch& clock, const char* who) {
+/// Writes the report into the staging folder and moves that into place: a report that
+/// fails half-way leaves the earlier one (if any) as it was.
+void finish_report(io::StagedFolder& out, ReportInput& report, Stopwatch& clock, const char* who) {
   report.interrupted = report.interrupted || g_interrupted;
   report.timings.emplace_back("report", 0.0);
   const double t_report_start = clock.lap();
   (void)t_report_start;
-  ReportFiles files = write_report(dir, report);
+  ReportFiles files = write_report(out.staging(), report);
   report.timings.back().second = clock.lap();
   // Written again so the stored timings include the report's own time (plots dominate).
-  files = write_report(dir, report);
+  files = write_report(out.staging(), report);
+  out.commit();
+  files.html = (fs::path(out.folder()) / "report.html").string();
   for (const std::string& w : files.warnings)
     std::fprintf(stderr, "shakedown %s: warning: %s\n", who, w.c_str());
   std::fputs(terminal_summary(report).c_str(), stdout);
@@ -170,14 +175,14 @@ void finish_report(const std::string& dir, ReportInput& report, Stopwatch& clock
 // shakedown fit
 // ---------------------------------------------------------------------------------------
 
-/// Creates the report folder (or checks it is one) before any work is done, so a bad -o
-/// fails in a second, not after the fit.
-void ensure_output_folder(const std::string& dir) {
+/// The report folder's staging folder, created before any work is done so a bad -o fails
+/// in a second, not after the fit; refused if -o names an existing file.
+std::unique_ptr<io::StagedFolder> staged_output_folder(const std::string& dir) {
   std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir))
-    throw Error(fmt::format("cannot create the report folder {}: {}", dir,
-                            ec ? ec.message() : std::string("not a directory")));
+  if (fs::exists(fs::symlink_status(dir, ec)) && !fs::is_directory(dir, ec))
+    throw Error(
+        fmt::format("-o {} is an existing file, not a report folder; give another -o", dir));
+  return std::make_unique<io::StagedFolder>(dir);
 }
 
 void fit_command(const CalibrationOptions& o) {
@@ -190,7 +195,7 @@ void fit_command(const CalibrationOptions& o) {
   split_runs(runs, spec.fit_runs, fitting, validation);
   const std::string dir =
       o.output.empty() ? fs::path(o.fit_file).stem().string() + "_report" : o.output;
-  ensure_output_folder(dir);
+  const auto out = staged_output_folder(dir);
   for (const DemRun& r : runs)
     if (!r.complete && !r.collapsed)
       std::fprintf(stderr,
@@ -226,7 +231,7 @@ void fit_command(const CalibrationOptions& o) {
   report.fit = std::move(fit);
   model_side(spec, *report.fit, o.no_limits ? -1 : (o.limit_samples >= 0 ? o.limit_samples : 20),
              report, printer, clock);
-  finish_report(dir, report, clock, "fit");
+  finish_report(*out, report, clock, "fit");
 }
 
 // ---------------------------------------------------------------------------------------
@@ -237,7 +242,7 @@ void compare_command(const CalibrationOptions& o) {
   Stopwatch clock;
   const std::string dir = o.output.empty() ? "compare_report" : o.output;
   const DemRun run = load_dem_run(o.dem_file);
-  ensure_output_folder(dir);
+  const auto out = staged_output_folder(dir);
   const plasticity::ModelParameters model = plasticity::load_model(o.model_file);
   if (model.stress_unit != run.stress_unit || model.time_unit != run.time_unit)
     throw Error(fmt::format(
@@ -269,7 +274,7 @@ void compare_command(const CalibrationOptions& o) {
       "No fit: the model is the given one; the misfit uses the default weights of a fit file "
       "(first_cycle 1, no loops) and this run's own scales, so it is not comparable with a "
       "fit's misfit of the same run, whose scales are floored over the fit's runs.");
-  finish_report(dir, report, clock, "compare");
+  finish_report(*out, report, clock, "compare");
 }
 
 // ---------------------------------------------------------------------------------------
@@ -420,8 +425,6 @@ void demo_command(const CalibrationOptions& o) {
   const DemoSettings s = read_demo_settings(settings_path, o.quick);
   const fs::path dir =
       o.output.empty() ? fs::path(o.quick ? "demo_quick" : "demo") : fs::path(o.output);
-  const fs::path dem_dir = dir / "dem";
-  fs::create_directories(dem_dir);
   const dem::Scene scene = dem::read_scene(s.scene, {fmt::format("loading.cycles={}", s.cycles)});
   std::fprintf(stderr,
                "shakedown demo: settings %s%s: %d disks (%s), %zu amplitudes × %d cycles, %zu "
@@ -433,6 +436,13 @@ void demo_command(const CalibrationOptions& o) {
   // run files to exist, so the scene file stands in for them here.
   (void)parse_fit_spec(demo_fit_file(s, {fs::absolute(s.scene).string()}, {}), settings_path,
                        dir.string());
+  // Everything is written under <dir>.partial and moved into place at the end; a failure
+  // keeps that folder (its DEM runs took the time) and an earlier demo stays as it was.
+  const auto out = staged_output_folder(dir.string());
+  out->keep_on_failure();
+  const fs::path staging = out->staging();
+  const fs::path dem_dir = staging / "dem";
+  fs::create_directories(dem_dir);
   ReportInput report;
   report.title = o.quick ? "shakedown demo (quick)" : "shakedown demo";
   report.command = command_line();
@@ -461,6 +471,8 @@ void demo_command(const CalibrationOptions& o) {
       &g_interrupted);
   printer.finish();
   report.timings.emplace_back("DEM sweep", clock.lap());
+  // The fit file names the runs relative to itself (dem/<run>.h5), so the folder stays
+  // valid when it is moved into place (or elsewhere).
   std::vector<std::string> fit_files, validation_files;
   for (std::size_t k = 0; k < sweep.size(); ++k) {
     const dem::SweepRun& r = sweep[k];
@@ -479,7 +491,8 @@ void demo_command(const CalibrationOptions& o) {
                  r.result.status.c_str(), r.result.cycles_done);
     const bool fitted = std::any_of(s.fit_amplitudes.begin(), s.fit_amplitudes.end(),
                                     [&](double a) { return same_amplitude(a, r.amplitude); });
-    (fitted ? fit_files : validation_files).push_back(fs::absolute(r.output).string());
+    (fitted ? fit_files : validation_files)
+        .push_back((fs::path("dem") / fs::path(r.output).filename()).string());
   }
   if (g_interrupted)
     report.notes.push_back("Interrupted during the DEM sweep: the runs hold the cycles done.");
@@ -493,15 +506,20 @@ void demo_command(const CalibrationOptions& o) {
                     : "no fitting run completed a cycle; see the DEM runs in " + dem_dir.string());
   const std::string fit_text = demo_fit_file(s, fit_files, validation_files);
   {
-    std::ofstream out(dir / "fit.toml");
-    out << fit_text;
+    std::ofstream fit_toml(staging / "fit.toml");
+    fit_toml << fit_text;
   }
-  const FitSpec spec = parse_fit_spec(fit_text, settings_path, dir.string());
-  std::vector<std::string> files = fit_files;
-  files.insert(files.end(), validation_files.begin(), validation_files.end());
-  const std::vector<DemRun> runs = load_dem_runs(files);
+  const FitSpec spec = parse_fit_spec(fit_text, settings_path, staging.string());
+  std::vector<std::string> files = spec.fit_runs;
+  files.insert(files.end(), spec.validation_runs.begin(), spec.validation_runs.end());
+  std::vector<DemRun> runs = load_dem_runs(files);
+  // The report names each run by where it will be: under <dir>/dem, not the staging folder.
+  std::vector<std::string> final_fit_files;
+  const fs::path final_dir = fs::absolute(dir);
+  for (const std::string& f : fit_files) final_fit_files.push_back((final_dir / f).string());
+  for (DemRun& r : runs) r.file = (final_dir / "dem" / fs::path(r.file).filename()).string();
   std::vector<DemRun> fitting, validation;
-  split_runs(runs, fit_files, fitting, validation);
+  split_runs(runs, final_fit_files, fitting, validation);
   report.runs = by_amplitude(runs);
   report.spec = spec;
   std::fprintf(stderr, "shakedown demo: fitting %d surfaces to %zu runs (%zu for validation)\n",
@@ -522,7 +540,7 @@ void demo_command(const CalibrationOptions& o) {
       "Demo settings: {}{}; the fit file it used is fit.toml beside this report; the DEM runs "
       "and the sample are in dem/.",
       settings_path, o.quick ? " with its [quick] table" : ""));
-  finish_report(dir.string(), report, clock, "demo");
+  finish_report(*out, report, clock, "demo");
   std::fprintf(stderr, "shakedown demo: done in %s; open %s\n",
                format_duration(total.lap()).c_str(), (dir / "report.html").string().c_str());
 }

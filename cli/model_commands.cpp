@@ -13,6 +13,7 @@
 #include "cli/progress.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
+#include "common/output.hpp"
 #include "common/plot.hpp"
 #include "plasticity/accuracy.hpp"
 #include "plasticity/integrate.hpp"
@@ -149,8 +150,11 @@ void accuracy_command(const ModelOptions& o) {
                 c.dissipation_error, 1e3 * c.seconds, c.steps,
                 c.status == "complete" ? "" : ("  " + c.status).c_str());
   std::printf("%s\n", s.recommendation.c_str());
-  const fs::path dir = o.output.empty() ? fs::path("model_accuracy") : fs::path(o.output);
-  fs::create_directories(dir);
+  const fs::path final_dir = o.output.empty() ? fs::path("model_accuracy") : fs::path(o.output);
+  // Written under <folder>.partial and moved into place: never half of a new study over
+  // an old one.
+  io::StagedFolder out(final_dir.string());
+  const fs::path dir = out.staging();
   write_accuracy_csv((dir / "accuracy.csv").string(), s);
   for (const char* which : {"gamma", "dissipation"}) {
     plot::Figure f;
@@ -181,8 +185,9 @@ void accuracy_command(const ModelOptions& o) {
     if (!plot::render(f, image, &why))
       std::fprintf(stderr, "shakedown model accuracy: warning: no plot: %s\n", why.c_str());
   }
+  out.commit();
   std::fprintf(stderr, "shakedown model accuracy: wrote %s/accuracy.csv and the plots\n",
-               dir.string().c_str());
+               final_dir.string().c_str());
 }
 
 void limits_command(const ModelOptions& o) {

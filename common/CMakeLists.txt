@@ -4,6 +4,7 @@ add_library(shakedown_common
   cycle_measures.cpp
   plot.cpp
   hdf5_io.cpp
+  output.cpp
   dem_run_file.cpp
   parallel.cpp
 )

@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <string_view>
 
 namespace shakedown::plot {
 
@@ -38,7 +40,9 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
                       f.width, f.height)
                 : fmt::format("set terminal pngcairo size {},{} enhanced font 'Helvetica,12'\n",
                               f.width, f.height);
-  script += fmt::format("set output {}\n", quoted(partial));
+  // The output line differs between the script kept beside the image (the image's own
+  // name, so it works where the folder is moved) and the one run now (the .partial).
+  const std::size_t output_line = script.size();
   script += "set encoding utf8\nset key below box\nset grid\n";
   script += fmt::format("set title {} noenhanced\n", quoted(f.title));
   script += fmt::format("set xlabel {} noenhanced offset 0,0.6\nset ylabel {} noenhanced\n",
@@ -72,10 +76,14 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
   script += plots + "\nunset output\n";
   {
     std::ofstream gp(image_path + ".gp");
-    gp << "# " << f.title << " -- run with: gnuplot " << fs::path(image_path).filename().string()
-       << ".gp (writes " << fs::path(partial).filename().string() << ")\n"
-       << script;
+    const std::string name = fs::path(image_path).filename().string();
+    gp << "# " << f.title << " -- run in this folder with: gnuplot " << name << ".gp (writes "
+       << name << ")\n"
+       << std::string_view(script).substr(0, output_line)
+       << fmt::format("set output {}\n", quoted(name))
+       << std::string_view(script).substr(output_line);
   }
+  script.insert(output_line, fmt::format("set output {}\n", quoted(partial)));
   // gnuplot's messages go to a log beside the image, not to the program's output; the
   // log is kept only when gnuplot failed (its last line becomes the reason).
   const std::string log = image_path + ".log";

@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "common/error.hpp"
@@ -512,6 +513,56 @@ TEST(DemCli, FailedWriteIsAnErrorAndKeepsTheEarlierResult) {
       << log;
   EXPECT_FALSE(fs::exists(out.string() + ".partial"));
   EXPECT_FALSE(fs::exists(scratch() / "full_disk_history.csv.partial"));
+}
+
+/// Every file of a folder, by name, with its contents.
+std::map<std::string, std::string> folder_contents(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    std::stringstream text;
+    text << std::ifstream(entry.path(), std::ios::binary).rdbuf();
+    files[entry.path().filename().string()] = text.str();
+  }
+  return files;
+}
+
+// A report that fails half-way (a file size limit) leaves the earlier report of that folder
+// exactly as it was and no staging folder (issue 12, item 3: a failed `compare -o cmp`
+// over a report left report.md, report.html and the SVGs truncated under their names).
+TEST(DemCli, FailedReportKeepsTheEarlierReport) {
+  const fs::path scene = scratch() / "report.toml";
+  write_file(scene,
+             "[grains]\ncount = 30\n[loading]\ncycles = 2\n[output]\nsamples_per_cycle = 10\n");
+  const fs::path run = scratch() / "report_run.h5";
+  const fs::path report = scratch() / "report_cmp";
+  const std::string model = std::string(SHAKEDOWN_SOURCE_DIR) + "/examples/model_10_surfaces.toml";
+  std::string log;
+  ASSERT_EQ(run_command(
+                shakedown_binary() + " dem run " + scene.string() + " -q -o " + run.string(), &log),
+            0)
+      << log;
+  const std::string compare =
+      shakedown_binary() + " compare " + run.string() + " " + model + " -q -o " + report.string();
+  ASSERT_EQ(run_command(compare, &log), 0) << log;
+  const auto earlier = folder_contents(report);
+  ASSERT_TRUE(earlier.count("report.html") == 1 && earlier.count("report.md") == 1);
+  EXPECT_FALSE(fs::exists(report.string() + ".partial"));
+  EXPECT_EQ(run_command("bash -c 'ulimit -f 1; exec " + compare + "'", &log), 2) << log;
+  EXPECT_NE(log.find("File too large"), std::string::npos) << log;
+  EXPECT_EQ(folder_contents(report), earlier);
+  EXPECT_FALSE(fs::exists(report.string() + ".partial"));
+  // A second report replaces the first as a whole.
+  fs::remove(report / "report.md");
+  ASSERT_EQ(run_command(compare, &log), 0) << log;
+  EXPECT_TRUE(fs::exists(report / "report.md"));
+  // -o naming a file is refused before any work and the file is left alone.
+  write_file(scratch() / "report_file", "x");
+  EXPECT_EQ(run_command(shakedown_binary() + " compare " + run.string() + " " + model + " -q -o " +
+                            (scratch() / "report_file").string(),
+                        &log),
+            2)
+      << log;
+  EXPECT_FALSE(fs::exists(scratch() / "report_file.partial"));
 }
 
 // An ensemble: one sample per seed (different samples, so different strains), every

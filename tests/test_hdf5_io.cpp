@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "common/error.hpp"
+#include "common/output.hpp"
 
 namespace {
 
@@ -401,3 +402,30 @@ TEST_F(Hdf5IoTest, CsvInMissingFolderThrowsNamingFile) {
 }
 
 }  // namespace
+
+// A staged folder replaces an earlier folder only when committed, as a whole; without
+// commit it leaves nothing (issue 12, item 3).
+TEST_F(Hdf5IoTest, StagedFolderReplacesTheFolderOnlyOnCommit) {
+  const std::string folder = file("report");
+  fs::create_directories(folder);
+  std::ofstream(folder + "/old.txt") << "old";
+  {
+    shakedown::io::StagedFolder staged(folder);
+    std::ofstream(staged.staging() + "/new.txt") << "new";
+  }
+  EXPECT_TRUE(fs::exists(folder + "/old.txt"));
+  EXPECT_FALSE(fs::exists(folder + "/new.txt"));
+  EXPECT_FALSE(fs::exists(folder + ".partial"));
+  {
+    shakedown::io::StagedFolder staged(folder);
+    std::ofstream(staged.staging() + "/new.txt") << "new";
+    staged.commit();
+  }
+  EXPECT_FALSE(fs::exists(folder + "/old.txt"));
+  EXPECT_TRUE(fs::exists(folder + "/new.txt"));
+  EXPECT_FALSE(fs::exists(folder + ".partial"));
+  const std::string fresh = file("fresh_report");
+  shakedown::io::StagedFolder staged(fresh);
+  staged.commit();
+  EXPECT_TRUE(fs::is_directory(fresh));
+}

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <unistd.h>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -33,6 +34,15 @@ TEST(Plot, SvgHoldsTitleLabelsAndLegend) {
     EXPECT_NE(svg.str().find(text), std::string::npos) << text;
   EXPECT_TRUE(fs::exists(dir / "f.svg.gp"));
   EXPECT_FALSE(fs::exists(dir / "f.svg.partial"));
+  // The script kept beside the image redraws it by its own name in whatever folder it is
+  // now (report folders are written under <folder>.partial and moved into place).
+  const fs::path moved = dir.string() + "_moved";
+  fs::remove_all(moved);
+  fs::rename(dir, moved);
+  fs::remove(moved / "f.svg");
+  ASSERT_EQ(std::system(("cd " + moved.string() + " && gnuplot f.svg.gp 2>/dev/null").c_str()), 0);
+  EXPECT_TRUE(fs::exists(moved / "f.svg"));
+  fs::rename(moved, dir);
   // Nothing finite to draw: no image, a reason.
   plot::Figure empty = f;
   empty.series = {{"nothing", {0.0}, {-1.0}, "points", false}};
