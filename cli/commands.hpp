@@ -3,10 +3,13 @@
 /// Subcommand registration. Each add_* function adds one subcommand family whose
 /// callbacks run inside CLI11's parse() and may throw shakedown::Error.
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
+
+#include "common/output.hpp"
 
 namespace shakedown::cli {
 
@@ -22,6 +25,10 @@ void add_calibration_commands(CLI::App& app);
 /// Throws Error (exit 2) if `output` is the same file as one of `inputs`, however spelt:
 /// called before any work, so that a run never destroys what it reads.
 void refuse_output_over_input(const std::string& output, const std::vector<std::string>& inputs);
+
+/// Locks the output folder `folder` (io::OutputLock on `<folder>.lock`), creating its
+/// parent folders first; called once the inputs are read, before any work.
+std::unique_ptr<io::OutputLock> lock_output_folder(const std::string& folder);
 
 /// Exit status set by the last command (0 ok, 1 run stopped early, 130 interrupted).
 int exit_status();

@@ -18,6 +18,7 @@
 #include "cli/sample_progress.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
+#include "common/output.hpp"
 #include "common/parallel.hpp"
 #include "common/plot.hpp"
 #include "dem/biaxial.hpp"
@@ -113,6 +114,7 @@ void run_command(const DemOptions& o) {
   const std::string out =
       o.output.empty() ? std::filesystem::path(o.scene_path).stem().string() + ".h5" : o.output;
   refuse_output_over_input(out, {o.scene_path, scene.preparation.from_file});
+  const io::OutputLock lock(out);  // held until the file is written
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
   dem::Packing packing = prepare_with_progress(scene, printer, "dem");
   dem::System system = dem::system_from_packing(scene, packing);
@@ -133,11 +135,11 @@ void run_command(const DemOptions& o) {
 
 void prepare_command(const DemOptions& o) {
   const dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
-  refuse_output_over_input(o.output.empty() ? "packing.h5" : o.output,
-                           {o.scene_path, scene.preparation.from_file});
+  const std::string out = o.output.empty() ? "packing.h5" : o.output;
+  refuse_output_over_input(out, {o.scene_path, scene.preparation.from_file});
+  const io::OutputLock lock(out);
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
   const dem::Packing packing = prepare_with_progress(scene, printer, "dem");
-  const std::string out = o.output.empty() ? "packing.h5" : o.output;
   dem::save_packing(out, packing, scene);
   std::fprintf(stderr, "shakedown dem: wrote %s (use it with preparation.from_file = \"%s\")\n",
                out.c_str(), out.c_str());
@@ -190,6 +192,7 @@ void sweep_command(const DemOptions& o) {
           scene.source + ": --seeds prepares one sample per seed, but preparation.from_file = \"" +
               scene.preparation.from_file + "\" loads one; remove one of the two");
   const std::string folder = o.output.empty() ? "sweep" : o.output;
+  const auto lock = lock_output_folder(folder);
   const int jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
 
@@ -307,6 +310,7 @@ void converge_command(const DemOptions& o) {
                       "loop to converge)",
                       o.amplitude));
   const std::string folder = o.output.empty() ? "converge" : o.output;
+  const auto lock = lock_output_folder(folder);
   dem::ConvergenceOptions options;
   options.amplitude = o.amplitude;
   options.cycles = o.cycles;

@@ -24,4 +24,15 @@ void refuse_output_over_input(const std::string& output, const std::vector<std::
   }
 }
 
+std::unique_ptr<io::OutputLock> lock_output_folder(const std::string& folder) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path parent = fs::path(folder).parent_path();
+  if (!parent.empty()) fs::create_directories(parent, ec);
+  if (ec)
+    throw Error(fmt::format("cannot create the folder {} (for {}): {}", parent.string(), folder,
+                            ec.message()));
+  return std::make_unique<io::OutputLock>(folder);
+}
+
 }  // namespace shakedown::cli

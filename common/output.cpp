@@ -2,7 +2,9 @@
 
 #include <fcntl.h>     // AT_FDCWD
 #include <stdio.h>     // renameat2, RENAME_EXCHANGE (glibc ≥ 2.28)
+#include <sys/file.h>  // flock
 #include <sys/stat.h>  // stat
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
@@ -17,9 +19,60 @@ namespace shakedown::io {
 
 namespace fs = std::filesystem;
 
+OutputLock::OutputLock(const std::string& output) : lock_path_(output + ".lock") {
+  for (;;) {
+    const int fd = ::open(lock_path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+    if (fd < 0)
+      throw Error(
+          fmt::format("cannot create {} (the lock that keeps two programs from writing "
+                      "{} at once): {}; does the folder exist and is it writable?",
+                      lock_path_, output, std::strerror(errno)));
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      const int error = errno;
+      char holder[32] = {};
+      const ssize_t n = ::pread(fd, holder, sizeof holder - 1, 0);
+      ::close(fd);
+      if (error == EWOULDBLOCK) {
+        const std::string pid = n > 0 ? std::string(holder, static_cast<std::size_t>(n)) : "";
+        throw Error(
+            fmt::format("{} is being written by another shakedown{} (it holds {}); "
+                        "wait for it to finish or give another -o",
+                        output, pid.empty() ? "" : " (process " + pid + ")", lock_path_));
+      }
+      throw Error(fmt::format("cannot lock {}: {}", lock_path_, std::strerror(error)));
+    }
+    // The holder before us removes the file on release: if it did so between our open and
+    // our flock, we hold a lock on a file nobody else sees; take the new one instead.
+    struct stat opened {};
+    struct stat named {};
+    if (::fstat(fd, &opened) == 0 && ::stat(lock_path_.c_str(), &named) == 0 &&
+        opened.st_ino == named.st_ino && opened.st_dev == named.st_dev) {
+      fd_ = fd;
+      break;
+    }
+    ::close(fd);
+  }
+  const std::string pid = std::to_string(::getpid());
+  if (::ftruncate(fd_, 0) == 0) {
+    [[maybe_unused]] const ssize_t n = ::pwrite(fd_, pid.data(), pid.size(), 0);
+  }
+}
+
+OutputLock::~OutputLock() {
+  if (fd_ < 0) return;
+  ::unlink(lock_path_.c_str());  // before closing: nobody can lock the name we remove
+  ::close(fd_);
+}
+
 StagedFolder::StagedFolder(std::string folder)
     : folder_(std::move(folder)), staging_(folder_ + ".partial") {
   std::error_code ec;
+  const fs::path parent = fs::path(folder_).parent_path();
+  if (!parent.empty()) fs::create_directories(parent, ec);
+  if (ec)
+    throw Error(fmt::format("cannot create the folder {} (for {}): {}", parent.string(), folder_,
+                            ec.message()));
+  lock_ = std::make_unique<OutputLock>(folder_);
   // A staging folder left by a killed run holds nothing anyone refers to.
   fs::remove_all(staging_, ec);
   if (!ec) fs::create_directories(staging_, ec);

@@ -16,6 +16,7 @@
 
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
+#include "common/output.hpp"
 #include "dem/biaxial.hpp"
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
@@ -563,6 +564,53 @@ TEST(DemCli, FailedReportKeepsTheEarlierReport) {
             2)
       << log;
   EXPECT_FALSE(fs::exists(scratch() / "report_file.partial"));
+}
+
+// A second program writing an output that a run is writing is refused at once with a
+// clear message, exit 2, and touches neither the output nor a .partial (issue 12, item 4:
+// both wrote one .partial; usually both exited 0 and one result vanished). The test holds
+// the lock the way a running `shakedown` does.
+TEST(DemCli, ConcurrentWriterOfAnOutputIsRefused) {
+  const fs::path scene = scratch() / "locked.toml";
+  write_file(scene,
+             "[grains]\ncount = 30\n[loading]\ncycles = 1\n[output]\nsamples_per_cycle = 10\n");
+  const fs::path out = scratch() / "locked.h5";
+  const fs::path folder = scratch() / "locked_sweep";
+  std::string log;
+  {
+    const io::OutputLock running(out.string());
+    const io::OutputLock sweeping(folder.string());
+    EXPECT_EQ(
+        run_command(shakedown_binary() + " dem run " + scene.string() + " -q -o " + out.string(),
+                    &log),
+        2)
+        << log;
+    EXPECT_NE(log.find("locked.h5 is being written by another shakedown"), std::string::npos)
+        << log;
+    EXPECT_NE(log.find("give another -o"), std::string::npos) << log;
+    EXPECT_EQ(log.find("preparing"), std::string::npos) << "refused before any work: " << log;
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+    EXPECT_EQ(run_command(shakedown_binary() + " dem sweep " + scene.string() +
+                              " --amplitudes 0.1 -q -o " + folder.string(),
+                          &log),
+              2)
+        << log;
+    EXPECT_NE(log.find("being written by another shakedown"), std::string::npos) << log;
+    EXPECT_FALSE(fs::exists(folder));
+  }
+  // Two real runs at once on one output: one writes it, the other is refused; never both
+  // exit 0 with one result lost.
+  const std::string slow = shakedown_binary() + " dem run " + scene.string() +
+                           " --set loading.cycles=20 -q -o " + out.string();
+  const int both = run_command("(" + slow + " & " + slow + " & wait %1; a=$?; wait %2; b=$?; " +
+                                   "echo status $a $b; [ $((a + b)) -eq 2 ])",
+                               &log);
+  EXPECT_EQ(both, 0) << log;
+  EXPECT_NE(log.find("being written by another shakedown"), std::string::npos) << log;
+  EXPECT_TRUE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  EXPECT_FALSE(fs::exists(out.string() + ".lock"));
 }
 
 // An ensemble: one sample per seed (different samples, so different strains), every

@@ -429,3 +429,32 @@ TEST_F(Hdf5IoTest, StagedFolderReplacesTheFolderOnlyOnCommit) {
   staged.commit();
   EXPECT_TRUE(fs::is_directory(fresh));
 }
+
+// One writer per output: a second lock on the same output is refused with a message naming
+// the output and the holder, and the lock file goes with the lock (issue 12, item 4: two
+// runs writing one -o shared one .partial and one result vanished).
+TEST_F(Hdf5IoTest, SecondWriterOfAnOutputIsRefused) {
+  const std::string output = file("locked.h5");
+  {
+    const shakedown::io::OutputLock first(output);
+    EXPECT_TRUE(fs::exists(output + ".lock"));
+    const std::string message = error_message([&] { shakedown::io::OutputLock second(output); });
+    EXPECT_NE(message.find("locked.h5 is being written by another shakedown (process " +
+                           std::to_string(::getpid()) + ")"),
+              std::string::npos)
+        << message;
+    // A staged folder locks its folder too.
+    const shakedown::io::StagedFolder folder(file("locked_report"));
+    EXPECT_NE(error_message([&] {
+                shakedown::io::StagedFolder again(file("locked_report"));
+              }).find("another shakedown"),
+              std::string::npos);
+  }
+  EXPECT_FALSE(fs::exists(output + ".lock"));
+  const shakedown::io::OutputLock again(output);  // free once released
+  // A missing folder is found when the lock is taken, before any work.
+  EXPECT_NE(error_message([&] {
+              shakedown::io::OutputLock lock(file("no/such/folder.h5"));
+            }).find("does the folder exist"),
+            std::string::npos);
+}
