@@ -13,7 +13,9 @@ void add_cycle_columns(Table& c, const std::string& S, const std::string& T) {
   c.add_column("eps_v", "1", "permanent volumetric strain at the end of the cycle");
   c.add_column("deps_v_dN", "1", "eps_v,N - eps_v,N-1");
   c.add_column("resilient_strain", "1", "max gamma within the cycle minus gamma_N");
-  c.add_column("resilient_modulus", S, "(q_max - q_min) / resilient_strain");
+  c.add_column("resilient_modulus", S,
+               "(q_max - q_min) / resilient_strain; NaN when resilient_strain is 0 (the cycle "
+               "recovered nothing: gamma was largest at its end, as in a collapsing run)");
   c.add_column("loop_dissipation", S, "loop area: closed integral of q dgamma over the cycle");
   c.add_column("loop_dissipation_total", S, "closed integral of (p deps_v + q dgamma)");
   c.add_column("loading_work", S, "integral of q dgamma over the rising half of the cycle");

@@ -63,7 +63,7 @@ struct DemRunMeta {
   // How the run ended.
   bool complete = false;   ///< every requested cycle ran
   bool collapsed = false;  ///< stopped as incremental collapse (a result)
-  std::string status;      ///< "complete", "incremental collapse at cycle N: …", …
+  std::string status;  ///< "complete", "incremental collapse during cycle N (t = … into it): …", …
   std::int64_t cycles_done = 0;
   double wall_seconds = 0.0;
   // Time step.

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <filesystem>
 
+#include <fmt/format.h>
+
 #include "common/cycle_measures.hpp"
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
@@ -182,7 +184,7 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
       double gamma_max = gamma_old;
       diagnostics.start_cycle(system.time(), gamma_old);
       std::int64_t step = 0;
-      bool interrupted = false;
+      bool interrupted = false, collapsing = false;
       system.advance(steps_per_cycle, [&]() {
         ++step;
         const double gamma = system.strain2() - system.strain1();
@@ -197,6 +199,12 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
         gamma_old = gamma;
         epsv_old = epsv;
         q_old = q;
+        // The cap is checked at every step, not at the end of the cycle: a flowing sample
+        // covers many times the cap within one cycle (γ = 2.64 with a cap of 0.2).
+        if (std::abs(gamma) > load.collapse_strain || std::abs(epsv) > load.collapse_strain) {
+          collapsing = true;
+          return false;
+        }
         if (step % steps_per_sample != 0) return true;
         sample(static_cast<double>(cycle - 1) * t0 + static_cast<double>(step) * dt);
         interrupted = options.interrupt && options.interrupt->load(std::memory_order_relaxed);
@@ -211,6 +219,18 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
         return result;
       }
       const double gamma = gamma_old, epsv = epsv_old;
+      if (collapsing) {
+        // The history ends where the cap was passed; the cycle is not closed, so it has
+        // no row in /cycles (cycles_done counts the closed ones).
+        sample(static_cast<double>(cycle - 1) * t0 + static_cast<double>(step) * dt);
+        result.collapsed = true;
+        result.status = fmt::format(
+            "incremental collapse during cycle {} (t = {:.6g} {} into it): |gamma| = {:.4g}, "
+            "|eps_v| = {:.4g} beyond loading.collapse_strain = {:g}",
+            cycle, static_cast<double>(step) * dt, scene.time_unit(), std::abs(gamma),
+            std::abs(epsv), load.collapse_strain);
+        break;
+      }
       CycleMeasures measures;
       measures.cycle = cycle;
       measures.t_end = system.time() - t_start;
@@ -257,14 +277,6 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
         pr.elapsed_seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
         options.progress(pr);
-      }
-      if (std::abs(gamma) > load.collapse_strain || std::abs(epsv) > load.collapse_strain) {
-        result.collapsed = true;
-        result.status = "incremental collapse at cycle " + std::to_string(cycle) +
-                        ": |gamma| = " + std::to_string(std::abs(gamma)) +
-                        ", |eps_v| = " + std::to_string(std::abs(epsv)) +
-                        " beyond loading.collapse_strain = " + std::to_string(load.collapse_strain);
-        break;
       }
     }
     result.complete = !result.collapsed;

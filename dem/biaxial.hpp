@@ -54,8 +54,8 @@ struct RunResult {
   int cycles_done = 0;
   bool complete = false;   ///< all requested cycles ran
   bool collapsed = false;  ///< stopped by the collapse-strain criterion
-  std::string status;      ///< "complete", "incremental collapse at cycle N: …",
-                           ///< "numerical failure: …", "interrupted at cycle N"
+  std::string status;  ///< "complete", "incremental collapse during cycle N (t = … into it): …",
+                       ///< "numerical failure: …", "interrupted at cycle N"
   double wall_seconds = 0.0;
   PreparationReport preparation;
   QuasiStaticVerdict quasi_static;  ///< judged from `cycles` (dem/quasi_static.hpp)

@@ -187,8 +187,18 @@ TEST(DemRun, LargeLoadIsReportedAsIncrementalCollapse) {
   EXPECT_TRUE(r.collapsed) << r.status;
   EXPECT_FALSE(r.complete);
   EXPECT_NE(r.status.find("incremental collapse"), std::string::npos) << r.status;
-  ASSERT_GE(r.cycles.rows(), 1u);
-  EXPECT_GT(std::abs(r.cycles.values("gamma").back()), 0.05);
+  // The cap is checked at every step (issue 12, item 9: it was checked at the end of a
+  // cycle, and a flowing sample went far past it): the run stops within one step of it.
+  // One step moves γ by at most its largest rate in the history times dt; 10 % of the cap
+  // is far more than that (the sample flows over thousands of steps).
+  const auto& gamma = r.history.values("gamma");
+  const auto& eps_v = r.history.values("eps_v");
+  const double reached = std::max(std::abs(gamma.back()), std::abs(eps_v.back()));
+  EXPECT_GT(reached, 0.05);
+  EXPECT_LT(reached, 0.055);
+  // The unclosed cycle has no row; the closed ones stayed under the cap.
+  EXPECT_EQ(r.cycles.rows(), static_cast<std::size_t>(r.cycles_done));
+  for (double g : r.cycles.values("gamma")) EXPECT_LE(std::abs(g), 0.05);
 }
 
 TEST(DemRun, NumericalFailureStopsTheRunAndKeepsWhatWasMeasured) {
