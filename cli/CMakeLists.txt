@@ -2,6 +2,7 @@ add_executable(shakedown
   main.cpp
   progress.cpp
   output_paths.cpp
+  validators.cpp
   dem_commands.cpp
   model_commands.cpp
   calibration_commands.cpp

@@ -30,6 +30,13 @@ void refuse_output_over_input(const std::string& output, const std::vector<std::
 /// parent folders first; called once the inputs are read, before any work.
 std::unique_ptr<io::OutputLock> lock_output_folder(const std::string& folder);
 
+/// A check for a floating-point option: a finite number in [lo, hi]; the message prints
+/// the range compactly ("--amplitude: 200 is not a number in 0 … 100").
+CLI::Validator number_in(double lo, double hi);
+/// A check for a floating-point option: a finite number > 0 ("--p0: inf is not a finite
+/// number > 0").
+CLI::Validator positive_number();
+
 /// Exit status set by the last command (0 ok, 1 run stopped early, 130 interrupted).
 int exit_status();
 void set_exit_status(int status);

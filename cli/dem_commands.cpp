@@ -475,11 +475,11 @@ void add_dem_commands(CLI::App& app) {
   converge
       ->add_option("--tolerance", options->tolerance,
                    "largest relative change of a converged period (default 0.05)")
-      ->check(CLI::Range(1e-6, 0.999));
+      ->check(number_in(1e-6, 0.999));
   converge
       ->add_option("--lambda-floor", options->lambda_floor,
                    "Lambda changes are relative to at least this (default 0.1)")
-      ->check(CLI::Range(0.0, 10.0));
+      ->check(number_in(0.0, 10.0));
   converge
       ->add_option("--max-doublings", options->max_doublings,
                    "periods up to t0 * 2^this (default 6)")

@@ -262,13 +262,13 @@ void add_model_commands(CLI::App& app) {
                       "path file: TOML with a [path] table, or a DEM run (.h5) whose applied "
                       "path is rebuilt; default: the DEM loading from --p0/--amplitude/--period");
       sub->add_option("--amplitude", options->amplitude, "relative amplitude Delta sigma")
-          ->check(CLI::Range(0.0, 100.0));
+          ->check(number_in(0.0, 100.0));
       sub->add_option("--cycles", options->cycles, "number of cycles (1 … 10000000)")
           ->check(CLI::Range(1, 10'000'000));
     }
     sub->add_option("--p0", options->p0, "confining pressure P0 of the DEM path [stress]")
-        ->check(CLI::PositiveNumber);
-    sub->add_option("--period", options->period, "load period [time]")->check(CLI::PositiveNumber);
+        ->check(positive_number());
+    sub->add_option("--period", options->period, "load period [time]")->check(positive_number());
     sub->add_option("--integrator", options->integrator,
                     "exact, cvode-bdf or cvode-adams (default: exact where it applies)");
     sub->add_option("--rtol", options->rtol, "CVODE relative tolerance (default 1e-8)");
@@ -285,10 +285,14 @@ void add_model_commands(CLI::App& app) {
   auto* limits = model_app->add_subcommand(
       "limits", "shakedown limits of the model on the DEM path: bisection in Delta sigma");
   common(limits, false);
-  limits->add_option("--min", options->amplitude_min, "smallest Delta sigma searched (1e-8)");
-  limits->add_option("--max", options->amplitude_max, "largest Delta sigma searched (10)");
-  limits->add_option("--tolerance", options->limit_tolerance,
-                     "relative width of each limit's bracket (1e-3)");
+  limits->add_option("--min", options->amplitude_min, "smallest Delta sigma searched (1e-8)")
+      ->check(positive_number());
+  limits->add_option("--max", options->amplitude_max, "largest Delta sigma searched (10)")
+      ->check(positive_number());
+  limits
+      ->add_option("--tolerance", options->limit_tolerance,
+                   "relative width of each limit's bracket (1e-3)")
+      ->check(number_in(1e-12, 0.5));
   limits
       ->add_option("--max-cycles", options->max_cycles,
                    "most cycles run to classify one amplitude (3 … 1000000; 640)")

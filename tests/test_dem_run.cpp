@@ -435,6 +435,13 @@ TEST(DemCli, ArgumentErrorsExitTwoHelpAndVersionZero) {
   EXPECT_EQ(run_command(shakedown_binary() + " --help", &out), 0) << out;
   EXPECT_EQ(run_command(shakedown_binary() + " --version", &out), 0) << out;
   EXPECT_NE(out.find("shakedown 0.2"), std::string::npos) << out;
+  // A range is printed compactly (issue 12, item 10: CLI11 printed 1e-06 as 0.000001).
+  EXPECT_EQ(run_command(shakedown_binary() + " dem converge " + std::string(SHAKEDOWN_SOURCE_DIR) +
+                            "/examples/quick_biaxial.toml --amplitude 1 --tolerance 2",
+                        &out),
+            2)
+      << out;
+  EXPECT_NE(out.find("--tolerance: 2 is not a number in 1e-06 … 0.999"), std::string::npos) << out;
 }
 
 // An output that is an input is refused before any work and the input is left intact

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iterator>
 #include <sstream>
+#include <vector>
 
 #include "common/hdf5_io.hpp"
 #include "plasticity/model.hpp"
@@ -144,6 +145,31 @@ TEST(ModelCli, BadInputNamesFileAndKeyAndWritesNothing) {
       run("model run " + kExamples + "/model_10_surfaces.toml --path /nonexistent.toml", &log), 2);
   EXPECT_NE(log.find("/nonexistent.toml"), std::string::npos) << log;
   EXPECT_FALSE(fs::exists(out));
+}
+
+// Out-of-range numbers on the command line are bad input whose message gives the range
+// compactly (issue 12, item 10: `--p0 inf` printed a 309-digit upper bound, and 1e-6 was
+// printed as 0.000001).
+TEST(ModelCli, OptionRangesArePrintedCompactly) {
+  const std::string model = kExamples + "/model_10_surfaces.toml";
+  const fs::path out = scratch() / "ranges.h5";
+  struct Case {
+    std::string args, expected;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"run " + model + " --p0 inf", "--p0: inf is not a finite number > 0"},
+           {"run " + model + " --p0 -1", "--p0: -1 is not a finite number > 0"},
+           {"run " + model + " --period nan", "--period: nan is not a finite number > 0"},
+           {"run " + model + " --amplitude 200", "--amplitude: 200 is not a number in 0 … 100"},
+           {"limits " + model + " --min inf", "--min: inf is not a finite number > 0"},
+           {"limits " + model + " --tolerance 2", "--tolerance: 2 is not a number in 1e-12 … 0.5"},
+       }) {
+    std::string log;
+    EXPECT_EQ(run("model " + c.args + " -q -o " + out.string(), &log), 2) << c.args << ": " << log;
+    EXPECT_NE(log.find(c.expected), std::string::npos) << c.args << ": " << log;
+    EXPECT_LT(log.size(), 200u) << c.args << ": " << log;
+    EXPECT_FALSE(fs::exists(out));
+  }
 }
 
 // The optional terms' keys (docs/plasticity.md): out of range is an input error (exit 2)
