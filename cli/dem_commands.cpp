@@ -114,6 +114,7 @@ void run_command(const DemOptions& o) {
   const std::string out =
       o.output.empty() ? std::filesystem::path(o.scene_path).stem().string() + ".h5" : o.output;
   refuse_output_over_input(out, {o.scene_path, scene.preparation.from_file});
+  io::check_output_file(out);
   const io::OutputLock lock(out);  // held until the file is written
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
   dem::Packing packing = prepare_with_progress(scene, printer, "dem");
@@ -137,6 +138,7 @@ void prepare_command(const DemOptions& o) {
   const dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
   const std::string out = o.output.empty() ? "packing.h5" : o.output;
   refuse_output_over_input(out, {o.scene_path, scene.preparation.from_file});
+  io::check_output_file(out);
   const io::OutputLock lock(out);
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
   const dem::Packing packing = prepare_with_progress(scene, printer, "dem");

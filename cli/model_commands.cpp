@@ -98,6 +98,7 @@ void run_command(const ModelOptions& o) {
   const std::string out =
       o.output.empty() ? fs::path(o.model_path).stem().string() + "_run.h5" : o.output;
   refuse_output_over_input(out, {o.model_path, o.path_file});
+  io::check_output_file(out);
   const io::OutputLock lock(out);
   const ModelParameters model = load_model(o.model_path);
   const LoadPath path = path_of(o, model);
@@ -215,7 +216,10 @@ void limits_command(const ModelOptions& o) {
                model.name.c_str(), o.p0, o.period, o.amplitude_min, o.amplitude_max,
                o.limit_tolerance);
   std::unique_ptr<io::OutputLock> lock;
-  if (!o.output.empty()) lock = std::make_unique<io::OutputLock>(o.output);
+  if (!o.output.empty()) {
+    io::check_output_file(o.output);
+    lock = std::make_unique<io::OutputLock>(o.output);
+  }
   const ShakedownLimits l = find_limits(model, o.p0, o.period, lo);
   printer.finish();
   std::printf("%-22s %-12s %14s %14s %14s  %s\n", "transition", "where", "low", "high", "estimate",

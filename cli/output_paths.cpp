@@ -32,6 +32,8 @@ std::unique_ptr<io::OutputLock> lock_output_folder(const std::string& folder) {
   if (ec)
     throw Error(fmt::format("cannot create the folder {} (for {}): {}", parent.string(), folder,
                             ec.message()));
+  if (fs::exists(folder, ec) && !fs::is_directory(folder, ec))
+    throw Error(fmt::format("-o {} is an existing file, not a folder; give another -o", folder));
   return std::make_unique<io::OutputLock>(folder);
 }
 

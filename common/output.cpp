@@ -19,6 +19,23 @@ namespace shakedown::io {
 
 namespace fs = std::filesystem;
 
+void check_output_file(const std::string& path, const std::string& option) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec))
+    throw Error(fmt::format("{} {} is a folder; give a file name (e.g. {})", option, path,
+                            (fs::path(path) / "run.h5").string()));
+  const fs::path parent =
+      fs::path(path).parent_path().empty() ? fs::path(".") : fs::path(path).parent_path();
+  if (!fs::exists(parent, ec))
+    throw Error(fmt::format("{} {}: the folder {} does not exist; create it first", option, path,
+                            parent.string()));
+  if (!fs::is_directory(parent, ec))
+    throw Error(fmt::format("{} {}: {} is not a folder", option, path, parent.string()));
+  if (::access(parent.c_str(), W_OK | X_OK) != 0)
+    throw Error(fmt::format("{} {}: the folder {} is not writable ({})", option, path,
+                            parent.string(), std::strerror(errno)));
+}
+
 OutputLock::OutputLock(const std::string& output) : lock_path_(output + ".lock") {
   for (;;) {
     const int fd = ::open(lock_path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);

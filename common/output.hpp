@@ -2,6 +2,8 @@
 /// @file
 /// Guards for the program's outputs, used before and around the work that fills them:
 ///
+/// - check_output_file(): an output file's folder exists and is writable and the output is
+///   not a folder, checked before any work (a bad `-o` fails in a second, not after the run);
 /// - OutputLock: one writer per output at a time. A second program writing the same output
 ///   is refused with a message naming the output, instead of both writing one `.partial`;
 /// - StagedFolder: a folder of results (a report) is written under `<folder>.partial` and
@@ -15,6 +17,11 @@
 #include <string>
 
 namespace shakedown::io {
+
+/// Throws Error (bad input, exit 2) unless `path` can be written as a file: its folder
+/// exists, is a folder and is writable, and `path` is not an existing folder. `option`
+/// names where the path came from in the message (e.g. "-o").
+void check_output_file(const std::string& path, const std::string& option = "-o");
 
 /// An exclusive advisory lock (flock) on `<output>.lock`, held for the object's lifetime;
 /// the lock file holds the holder's process id and is removed on release. A lock is held

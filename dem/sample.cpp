@@ -144,18 +144,29 @@ TimeStepInfo contact_time_step(const Scene& scene, const Particles& particles) {
   return info;
 }
 
-/// Damping also limits explicit steps: strongly damped modes need ν dt small (Gear5 with
-/// these coefficients goes unstable near ν dt ≈ 0.16, Verlet near 2). Throws Error.
+/// The largest damping rate × time step accepted. Damping also limits explicit steps: a
+/// disk's contacts add their ν m_ij, so its damping rate is several times ν. Gear5 with
+/// these coefficients goes unstable near ν dt ≈ 0.16; velocity Verlet, measured on a
+/// 30-disk preparation (coordination 3.6, factor 0.1): rests at ν dt = 0.07 and 0.10,
+/// rings without coming to rest at 0.14 and blows up at 0.19 and above (the bound was 1,
+/// so dampings it accepted blew up in preparation, where the blow-up's advice "more
+/// damping" was wrong — issue 12, item 11).
+constexpr double kStableDampingStep = 0.1;
+
+double damping_step(const Scene& scene, double dt) {
+  return std::max(scene.contact.damping_rate, scene.walls.damping_rate) * dt;
+}
+
+/// Throws Error if the damping is too strong for the step.
 void check_damping_limit(const Scene& scene, const TimeStepInfo& info) {
   const bool gear = scene.integration.integrator == IntegratorKind::gear5;
-  const double limit = gear ? 0.1 : 1.0;
   const double nu = std::max(scene.contact.damping_rate, scene.walls.damping_rate);
-  require(nu * info.dt <= limit,
-          scene.source + ": contact.damping_rate (or walls.damping_rate) = " + std::to_string(nu) +
-              " times the time step " + std::to_string(info.dt) + " is " +
-              std::to_string(nu * info.dt) + ", above the stable " + std::to_string(limit) +
-              " of " + (gear ? "gear5" : "velocity_verlet") +
-              "; lower integration.time_step_factor or the damping rate");
+  require(damping_step(scene, info.dt) <= kStableDampingStep,
+          fmt::format("{}: contact.damping_rate (or walls.damping_rate) = {:g} times the time "
+                      "step {:.4g} is {:.3g}, above the stable {:g} of {}; lower the damping "
+                      "rate or integration.time_step_factor",
+                      scene.source, nu, info.dt, damping_step(scene, info.dt), kStableDampingStep,
+                      gear ? "gear5" : "velocity_verlet"));
 }
 
 }  // namespace
@@ -197,11 +208,13 @@ Packing prepare_sample(const Scene& scene, const PreparationProgress& progress) 
   const double rest = prep.rest_kinetic_energy * p0 * lambda * lambda;
   const auto check_every = std::max<std::int64_t>(1, std::int64_t(0.01 * t0 / step.dt));
   auto fail_timeout = [&](const std::string& phase) {
-    throw Error(scene.source + ": preparation did not reach " + phase +
-                " within preparation.max_time = " + std::to_string(prep.max_time) +
-                " (kinetic energy per disk " + std::to_string(kinetic_energy_per_disk(system)) +
-                ", wanted below " + std::to_string(rest) +
-                "); raise preparation.max_time or damping");
+    // %g-style numbers: the energies are ~1e-12 in reduced units (std::to_string printed
+    // "0.000000, wanted below 0.000000").
+    throw Error(fmt::format(
+        "{}: preparation did not reach {} within preparation.max_time = {:g} (kinetic energy "
+        "per disk {:.3g}, wanted below {:.3g} = preparation.rest_kinetic_energy × P0 λ²); "
+        "raise preparation.max_time or preparation.rest_kinetic_energy",
+        scene.source, phase, prep.max_time, kinetic_energy_per_disk(system), rest));
   };
   // Phase 1–3: central field, modulated between t0 and 2 t0, then g0 until at rest.
   while (true) {

@@ -28,6 +28,10 @@ class TableReader {
       : table_(table), name_(std::move(name)), source_(std::move(source)) {}
 
   [[nodiscard]] bool present() const { return table_ != nullptr; }
+  /// True if the table sets `key` (whatever its value, NaN included).
+  [[nodiscard]] bool has(const std::string& key) const {
+    return table_ != nullptr && table_->contains(key);
+  }
 
   double number(const std::string& key, double fallback) {
     const toml::node* node = get(key);
@@ -210,13 +214,14 @@ ModelParameters parse_model(const std::string& text, const std::string& source) 
   TableReader el(root["elasticity"].as_table(), "elasticity", source);
   el.allow("shear_modulus, bulk_modulus, reference_pressure, exponent");
   if (!el.present()) throw Error(fmt::format("{}: the [elasticity] table is missing", source));
+  // Missing is told apart from a NaN value (which validate() rejects with its value).
+  if (!el.has("shear_modulus"))
+    throw Error(fmt::format("{}: elasticity.shear_modulus is missing", source));
   m.elasticity.shear_modulus = el.number("shear_modulus", NAN);
   m.elasticity.bulk_modulus = el.number("bulk_modulus", m.elasticity.shear_modulus);
   m.elasticity.reference_pressure = el.number("reference_pressure", 1.0);
   m.elasticity.exponent = el.number("exponent", 0.0);
   el.finish();
-  if (std::isnan(m.elasticity.shear_modulus))
-    throw Error(fmt::format("{}: elasticity.shear_modulus is missing", source));
 
   TableReader sf(root["surfaces"].as_table(), "surfaces", source);
   sf.allow("radius, modulus, recall");

@@ -83,11 +83,36 @@ std::string read_file(const std::string& path) {
 }
 
 /// Reads a CSV with a header row; header names may carry a " [unit]" suffix.
+/// `text` as it may go into a message: printable ASCII kept, other bytes as \xNN, at most
+/// 40 characters (a binary file's bytes must not reach the terminal).
+std::string printable(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    if (out.size() >= 40) return out + "…";
+    const auto byte = static_cast<unsigned char>(c);
+    out += byte >= 0x20 && byte < 0x7f ? std::string(1, c) : fmt::format("\\x{:02x}", byte);
+  }
+  return out;
+}
+
+/// Throws unless `line` (line `row` of `path`) is text: no control bytes but tab and CR.
+void require_text(const std::string& path, int row, const std::string& line) {
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const auto byte = static_cast<unsigned char>(line[i]);
+    if ((byte < 0x20 && byte != '\t' && byte != '\r') || byte == 0x7f)
+      throw Error(
+          fmt::format("{}:{}: byte {} is 0x{:02x}: this is not a text CSV file (a path "
+                      "table is a header such as t,p,q then rows of numbers)",
+                      path, row, i + 1, byte));
+  }
+}
+
 std::vector<std::pair<std::string, std::vector<double>>> read_csv(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw Error(fmt::format("cannot read path table {}", path));
   std::string line;
   if (!std::getline(in, line)) throw Error(fmt::format("{}: empty file", path));
+  require_text(path, 1, line);
   std::vector<std::pair<std::string, std::vector<double>>> columns;
   {
     std::stringstream header(line);
@@ -103,6 +128,7 @@ std::vector<std::pair<std::string, std::vector<double>>> read_csv(const std::str
   int row = 1;
   while (std::getline(in, line)) {
     ++row;
+    require_text(path, row, line);
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     std::stringstream cells(line);
     std::string cell;
@@ -115,7 +141,8 @@ std::vector<std::pair<std::string, std::vector<double>>> read_csv(const std::str
       char* end = nullptr;
       const double v = std::strtod(cell.c_str(), &end);
       if (cell.empty() || end != cell.c_str() + cell.size())
-        throw Error(fmt::format("{}:{}: cell {} = \"{}\" is not a number", path, row, k + 1, cell));
+        throw Error(fmt::format("{}:{}: cell {} = \"{}\" is not a number", path, row, k + 1,
+                                printable(cell)));
       columns[k++].second.push_back(v);
     }
     if (!line.empty() && (line.back() == ',' ||

@@ -630,6 +630,87 @@ TEST(DemCli, ConcurrentWriterOfAnOutputIsRefused) {
   EXPECT_FALSE(fs::exists(out.string() + ".lock"));
 }
 
+// Messages of issue 12, item 11 (DEM side): a packing with a NaN coordinate is bad input
+// (exit 2, no output); a damping the step cannot carry is refused before the preparation
+// (it was accepted up to ν dt = 1 and blew up, advising "more damping"); a preparation
+// timeout prints its energies readably (not "0.000000, wanted below 0.000000"); -o into a
+// missing folder or onto a folder is refused before the run and leaves no .partial (it was
+// found after the whole run, and a folder left a complete .partial).
+TEST(DemCli, MiscMessagesSayWhatIsWrong) {
+  const fs::path scene = scratch() / "misc.toml";
+  write_file(scene,
+             "[grains]\ncount = 30\n[loading]\ncycles = 1\n[output]\nsamples_per_cycle = 10\n");
+  std::string log;
+  const fs::path packing = scratch() / "misc_packing.h5";
+  ASSERT_EQ(run_command(shakedown_binary() + " dem prepare " + scene.string() + " -q -o " +
+                            packing.string(),
+                        &log),
+            0)
+      << log;
+  Scene s = read_scene(scene.string());
+  Packing damaged = load_packing(packing.string(), s);
+  damaged.particles.x[4] = NAN;
+  save_packing(packing.string(), damaged, s);
+  const fs::path out = scratch() / "misc_run.h5";
+  EXPECT_EQ(
+      run_command(shakedown_binary() + " dem run " + scene.string() +
+                      " --set preparation.from_file=" + packing.string() + " -q -o " + out.string(),
+                  &log),
+      2)
+      << log;
+  EXPECT_NE(log.find("/packing/x row 4 is not finite"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out));
+
+  EXPECT_EQ(run_command(shakedown_binary() + " dem run " + scene.string() +
+                            " --set contact.damping_rate=0.3 -q -o " + out.string(),
+                        &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("contact.damping_rate (or walls.damping_rate) = 0.3"), std::string::npos)
+      << log;
+  EXPECT_NE(log.find("above the stable 0.1"), std::string::npos) << log;
+  EXPECT_EQ(log.find("blow-up"), std::string::npos) << "refused before the preparation: " << log;
+  EXPECT_FALSE(fs::exists(out));
+
+  EXPECT_EQ(run_command(shakedown_binary() + " dem run " + scene.string() +
+                            " --set preparation.max_time=100 -q -o " + out.string(),
+                        &log),
+            2)
+      << log;
+  EXPECT_EQ(log.find("0.000000"), std::string::npos) << log;
+  EXPECT_NE(log.find("wanted below 6e-12"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out));
+
+  EXPECT_EQ(run_command(shakedown_binary() + " dem run " + scene.string() + " -q -o " +
+                            (scratch() / "no" / "such" / "run.h5").string(),
+                        &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("does not exist; create it first"), std::string::npos) << log;
+  EXPECT_EQ(log.find("preparing"), std::string::npos) << "refused before any work: " << log;
+  const fs::path folder = scratch() / "misc_folder";
+  fs::create_directories(folder);
+  EXPECT_EQ(
+      run_command(shakedown_binary() + " dem run " + scene.string() + " -q -o " + folder.string(),
+                  &log),
+      2)
+      << log;
+  EXPECT_NE(log.find("is a folder; give a file name"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(folder.string() + ".partial"));
+  if (::geteuid() != 0) {  // root writes into read-only folders
+    const fs::path locked = scratch() / "misc_read_only";
+    fs::create_directories(locked);
+    fs::permissions(locked, fs::perms::owner_read | fs::perms::owner_exec);
+    EXPECT_EQ(run_command(shakedown_binary() + " dem run " + scene.string() + " -q -o " +
+                              (locked / "run.h5").string(),
+                          &log),
+              2)
+        << log;
+    EXPECT_NE(log.find("is not writable"), std::string::npos) << log;
+    fs::permissions(locked, fs::perms::owner_all);
+  }
+}
+
 // An ensemble: one sample per seed (different samples, so different strains), every
 // amplitude on each, the ensemble table with two samples per amplitude and a spread; and
 // bad seed lists are input errors (exit 2) that write nothing.

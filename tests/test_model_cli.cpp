@@ -172,6 +172,49 @@ TEST(ModelCli, OptionRangesArePrintedCompactly) {
   }
 }
 
+// Messages of issue 12, item 11 (model side): a NaN modulus is reported as its value,
+// not as "missing"; a binary file given as a path table is named as not text and its bytes
+// are not echoed; -o into a missing folder or onto a folder is refused before the run.
+TEST(ModelCli, MiscMessagesSayWhatIsWrong) {
+  const fs::path model = scratch() / "nan_modulus.toml";
+  std::string text = kMroz;
+  text.replace(text.find("shear_modulus = 0.05"), 20, "shear_modulus = nan");
+  std::ofstream(model) << text;
+  std::string log;
+  EXPECT_EQ(run("model run " + model.string() + " -q -o " + (scratch() / "nan.h5").string(), &log),
+            2);
+  EXPECT_NE(log.find("elasticity.shear_modulus = nan must be finite and > 0"), std::string::npos)
+      << log;
+  EXPECT_EQ(log.find("missing"), std::string::npos) << log;
+
+  const fs::path binary = scratch() / "binary.csv";
+  {
+    std::ofstream out(binary, std::ios::binary);
+    out << "t,p,q\n0,1,\x01\x02\x1b[31m\xff\xfe\n";
+  }
+  const fs::path path = scratch() / "binary_path.toml";
+  std::ofstream(path) << "[path]\nkind = \"table\"\nfile = \"binary.csv\"\np_control = "
+                         "\"stress\"\nq_control = \"stress\"\nperiod = 1.0\ncycles = 1\n";
+  EXPECT_EQ(run("model run " + kExamples + "/iwan_3_surfaces.toml --path " + path.string() +
+                    " -q -o " + (scratch() / "binary.h5").string(),
+                &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("binary.csv:2: byte 5 is 0x01: this is not a text CSV file"),
+            std::string::npos)
+      << log;
+  for (const char byte : {'\x01', '\x02', '\x1b', '\xff'})
+    EXPECT_EQ(log.find(byte), std::string::npos) << "byte " << int(byte) << " echoed: " << log;
+
+  const std::string mroz = scratch().string() + "/nan_modulus_ok.toml";
+  std::ofstream(mroz) << kMroz;
+  EXPECT_EQ(run("model run " + mroz + " -q -o " + scratch().string() + "/no/such/run.h5", &log), 2);
+  EXPECT_NE(log.find("does not exist; create it first"), std::string::npos) << log;
+  EXPECT_EQ(run("model run " + mroz + " -q -o " + scratch().string(), &log), 2);
+  EXPECT_NE(log.find("is a folder; give a file name"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(scratch().string() + ".partial"));
+}
+
 // The optional terms' keys (docs/plasticity.md): out of range is an input error (exit 2)
 // naming the file, the key and the range, and nothing is written; in range, the run writes
 // the terms' history columns.
