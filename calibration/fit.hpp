@@ -158,6 +158,14 @@ FitSpec load_fit_spec(const std::string& path);
 FitSpec parse_fit_spec(const std::string& toml_text, const std::string& source,
                        const std::string& directory);
 
+/// Continues from an earlier fit: reads its best point from `report` (its report folder or
+/// that folder's report.json, `fit.parameters`; an interrupted fit's report holds the best
+/// point found before the interruption) and makes it the start of every fitted parameter
+/// of `spec` (value, has_start). Parameters `spec` does not fit keep their values. Throws
+/// Error naming the file if it holds no fit or a fitted parameter is missing, not finite or
+/// outside `spec`'s bounds.
+void start_from_report(FitSpec& spec, const std::string& report);
+
 /// The model a parameter vector (all kParameterNames, physical values) describes.
 plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
                                                   const std::vector<double>& values);

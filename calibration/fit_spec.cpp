@@ -1,5 +1,6 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
+#include <nlohmann/json.hpp>
 
 #include <toml++/toml.h>
 
@@ -414,6 +415,49 @@ plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
     plasticity::validate(m, spec.source.empty() ? "fitted model" : spec.source);
   }
   return m;
+}
+
+void start_from_report(FitSpec& spec, const std::string& report) {
+  const std::string file =
+      fs::is_directory(report) ? (fs::path(report) / "report.json").string() : report;
+  std::ifstream in(file);
+  if (!in)
+    throw Error(
+        fmt::format("--start-from {}: cannot read {} (give a report folder of "
+                    "`shakedown fit` or its report.json)",
+                    report, file));
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("{}: not a report.json ({})", file, e.what()));
+  }
+  const auto fit = j.find("fit");
+  if (fit == j.end() || !fit->is_object() || !fit->contains("parameters") ||
+      !(*fit)["parameters"].is_array())
+    throw Error(
+        fmt::format("{}: holds no fit (no fit.parameters): start from the report of a "
+                    "`shakedown fit` or `demo`",
+                    file));
+  for (ParameterSpec& p : spec.parameters) {
+    if (!p.fitted) continue;
+    const nlohmann::json* value = nullptr;
+    for (const auto& entry : (*fit)["parameters"])
+      if (entry.is_object() && entry.value("name", std::string()) == p.name &&
+          entry.contains("value"))
+        value = &entry["value"];
+    if (value == nullptr || !value->is_number())
+      throw Error(fmt::format("{}: fit.parameters has no value for {}, which {} fits", file, p.name,
+                              spec.source));
+    const double v = value->get<double>();
+    if (!std::isfinite(v) || v < p.lower || v > p.upper)
+      throw Error(
+          fmt::format("{}: {} = {:g} is outside the bounds [{:g}, {:g}] of {}; widen "
+                      "them or start afresh",
+                      file, p.name, v, p.lower, p.upper, spec.source));
+    p.value = v;
+    p.has_start = true;
+  }
 }
 
 }  // namespace shakedown::calibration

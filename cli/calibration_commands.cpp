@@ -38,7 +38,7 @@ namespace fs = std::filesystem;
 using namespace shakedown::calibration;
 
 struct CalibrationOptions {
-  std::string fit_file, dem_file, model_file, settings, output;
+  std::string fit_file, dem_file, model_file, settings, output, start_from;
   bool compare_algorithms = false, quick = false, quiet = false, no_limits = false;
   int limit_samples = -1;  // -1: the command's default
   int jobs = 0;
@@ -187,7 +187,8 @@ std::unique_ptr<io::StagedFolder> staged_output_folder(const std::string& dir) {
 
 void fit_command(const CalibrationOptions& o) {
   Stopwatch clock;
-  const FitSpec spec = load_fit_spec(o.fit_file);
+  FitSpec spec = load_fit_spec(o.fit_file);
+  if (!o.start_from.empty()) start_from_report(spec, o.start_from);
   std::vector<std::string> files = spec.fit_runs;
   files.insert(files.end(), spec.validation_runs.begin(), spec.validation_runs.end());
   const std::vector<DemRun> runs = load_dem_runs(files);
@@ -207,6 +208,9 @@ void fit_command(const CalibrationOptions& o) {
   report.command = command_line();
   report.runs = by_amplitude(runs);
   report.spec = spec;
+  if (!o.start_from.empty())
+    report.notes.push_back(
+        fmt::format("The fit started from the best point of {} (--start-from).", o.start_from));
   report.timings.emplace_back("reading", clock.lap());
 
   ProgressPrinter printer(5.0, o.quiet);
@@ -561,6 +565,9 @@ void add_calibration_commands(CLI::App& app) {
                   "parameter samples for the spread of the model's limits (default 20)")
       ->check(CLI::Range(0, 10000));
   fit->add_flag("--no-limits", options->no_limits, "skip the model's limits");
+  fit->add_option("--start-from", options->start_from,
+                  "continue from the best point of an earlier fit: its report folder (or "
+                  "report.json), e.g. one that was interrupted or ran out of evaluations");
   fit->add_flag("-q,--quiet", options->quiet, "no progress output");
   fit->callback([options] { fit_command(*options); });
 

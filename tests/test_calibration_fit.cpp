@@ -15,6 +15,7 @@
 #include <random>
 
 #include "calibration/fit.hpp"
+#include "calibration/report.hpp"
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
@@ -640,6 +641,61 @@ TEST(Fit, InterruptReturnsTheBestPointSoFar) {
   EXPECT_EQ(g.status, FitStatus::interrupted);
   EXPECT_EQ(g.evaluations, 50);
   EXPECT_EQ(g.misfit, g.progress.back().best);
+}
+
+// `fit --start-from`: a fit continues from the best point of an earlier one (its report),
+// so a fit that was interrupted or ran out of evaluations is not lost. The start point is
+// evaluated first, so the continued fit's first misfit is the earlier best (equal up to
+// the unit-cube round trip, 1e-12 relative in the parameters) and its best is no worse.
+TEST(Fit, StartFromAnEarlierReportContinuesFromItsBestPoint) {
+  FitSpec s = recovery_spec();
+  s.max_evaluations = 150;
+  FitOptions o;
+  o.identifiability = false;
+  const std::vector<DemRun> runs = {clean_runs()[1], clean_runs()[3]};
+  const FitResult earlier = fit_model(s, runs, {}, o);
+  ReportInput in;
+  in.spec = s;
+  in.runs = runs;
+  in.model = earlier.model;
+  in.fit = earlier;
+  const fs::path report = scratch() / "earlier_report";
+  fs::create_directories(report);
+  std::ofstream(report / "report.json") << report_json(in);
+
+  FitSpec continued = s;
+  start_from_report(continued, report.string());
+  const FitResult first = [&] {
+    FitSpec one = continued;
+    one.max_evaluations = 1;
+    return fit_model(one, runs, {}, o);
+  }();
+  ASSERT_FALSE(first.progress.empty());
+  EXPECT_NEAR(first.progress.front().misfit, earlier.misfit, 1e-9 * earlier.misfit);
+  const FitResult more = fit_model(continued, runs, {}, o);
+  EXPECT_LE(more.misfit, earlier.misfit * (1.0 + 1e-9));
+  // Without --start-from the fit starts at the centre of the bounds, not there.
+  const FitResult fresh = [&] {
+    FitSpec one = s;
+    one.max_evaluations = 1;
+    return fit_model(one, runs, {}, o);
+  }();
+  EXPECT_GT(fresh.progress.front().misfit, 1.01 * earlier.misfit);
+
+  // Errors name the file and the parameter: a point outside this fit's bounds, no fit.
+  FitSpec narrow = s;
+  for (ParameterSpec& p : narrow.parameters)
+    if (p.name == "shear_modulus") {
+      p.lower = 0.19;
+      p.upper = 0.2;
+    }
+  ASSERT_LT(earlier.parameters[0], 0.19);  // shear_modulus, fitted towards the truth 0.05
+  const std::string outside = error_of([&] { start_from_report(narrow, report.string()); });
+  EXPECT_NE(outside.find("shear_modulus = "), std::string::npos) << outside;
+  EXPECT_NE(outside.find("outside the bounds [0.19, 0.2]"), std::string::npos) << outside;
+  std::ofstream(report / "report.json") << "{\"runs\": []}";
+  EXPECT_NE(error_of([&] { start_from_report(continued, report.string()); }).find("holds no fit"),
+            std::string::npos);
 }
 
 TEST(Fit, StopsAtTheEvaluationAndTimeBudgets) {
