@@ -141,6 +141,11 @@ void accuracy_command(const ModelOptions& o) {
     ao.relaxation_fractions = {1e-2, 1e-4};
     ao.min_timing_seconds = 0.0;
   }
+  const fs::path final_dir = o.output.empty() ? fs::path("model_accuracy") : fs::path(o.output);
+  // Locked and staged before the study; written under <folder>.partial and moved into
+  // place: never half of a new study over an old one.
+  io::StagedFolder out(final_dir.string());
+  const fs::path dir = out.staging();
   std::fprintf(stderr, "shakedown model accuracy: %s, %d surfaces, %s\n", model.name.c_str(),
                model.size(), path.description.c_str());
   const AccuracyStudy s = run_accuracy_study(model, path, ao);
@@ -152,11 +157,6 @@ void accuracy_command(const ModelOptions& o) {
                 c.dissipation_error, 1e3 * c.seconds, c.steps,
                 c.status == "complete" ? "" : ("  " + c.status).c_str());
   std::printf("%s\n", s.recommendation.c_str());
-  const fs::path final_dir = o.output.empty() ? fs::path("model_accuracy") : fs::path(o.output);
-  // Written under <folder>.partial and moved into place: never half of a new study over
-  // an old one.
-  io::StagedFolder out(final_dir.string());
-  const fs::path dir = out.staging();
   write_accuracy_csv((dir / "accuracy.csv").string(), s);
   for (const char* which : {"gamma", "dissipation"}) {
     plot::Figure f;
