@@ -13,6 +13,7 @@
 #include "cli/progress.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
+#include "common/output.hpp"
 #include "common/plot.hpp"
 #include "plasticity/accuracy.hpp"
 #include "plasticity/integrate.hpp"
@@ -97,6 +98,8 @@ void run_command(const ModelOptions& o) {
   const std::string out =
       o.output.empty() ? fs::path(o.model_path).stem().string() + "_run.h5" : o.output;
   refuse_output_over_input(out, {o.model_path, o.path_file});
+  io::check_output_file(out);
+  const io::OutputLock lock(out);
   const ModelParameters model = load_model(o.model_path);
   const LoadPath path = path_of(o, model);
   const IntegrationOptions io = integration_of(o, model, path);
@@ -138,6 +141,11 @@ void accuracy_command(const ModelOptions& o) {
     ao.relaxation_fractions = {1e-2, 1e-4};
     ao.min_timing_seconds = 0.0;
   }
+  const fs::path final_dir = o.output.empty() ? fs::path("model_accuracy") : fs::path(o.output);
+  // Locked and staged before the study; written under <folder>.partial and moved into
+  // place: never half of a new study over an old one.
+  io::StagedFolder out(final_dir.string());
+  const fs::path dir = out.staging();
   std::fprintf(stderr, "shakedown model accuracy: %s, %d surfaces, %s\n", model.name.c_str(),
                model.size(), path.description.c_str());
   const AccuracyStudy s = run_accuracy_study(model, path, ao);
@@ -149,8 +157,6 @@ void accuracy_command(const ModelOptions& o) {
                 c.dissipation_error, 1e3 * c.seconds, c.steps,
                 c.status == "complete" ? "" : ("  " + c.status).c_str());
   std::printf("%s\n", s.recommendation.c_str());
-  const fs::path dir = o.output.empty() ? fs::path("model_accuracy") : fs::path(o.output);
-  fs::create_directories(dir);
   write_accuracy_csv((dir / "accuracy.csv").string(), s);
   for (const char* which : {"gamma", "dissipation"}) {
     plot::Figure f;
@@ -181,8 +187,9 @@ void accuracy_command(const ModelOptions& o) {
     if (!plot::render(f, image, &why))
       std::fprintf(stderr, "shakedown model accuracy: warning: no plot: %s\n", why.c_str());
   }
+  out.commit();
   std::fprintf(stderr, "shakedown model accuracy: wrote %s/accuracy.csv and the plots\n",
-               dir.string().c_str());
+               final_dir.string().c_str());
 }
 
 void limits_command(const ModelOptions& o) {
@@ -208,6 +215,11 @@ void limits_command(const ModelOptions& o) {
                "tolerance %g\n",
                model.name.c_str(), o.p0, o.period, o.amplitude_min, o.amplitude_max,
                o.limit_tolerance);
+  std::unique_ptr<io::OutputLock> lock;
+  if (!o.output.empty()) {
+    io::check_output_file(o.output);
+    lock = std::make_unique<io::OutputLock>(o.output);
+  }
   const ShakedownLimits l = find_limits(model, o.p0, o.period, lo);
   printer.finish();
   std::printf("%-22s %-12s %14s %14s %14s  %s\n", "transition", "where", "low", "high", "estimate",
@@ -254,13 +266,13 @@ void add_model_commands(CLI::App& app) {
                       "path file: TOML with a [path] table, or a DEM run (.h5) whose applied "
                       "path is rebuilt; default: the DEM loading from --p0/--amplitude/--period");
       sub->add_option("--amplitude", options->amplitude, "relative amplitude Delta sigma")
-          ->check(CLI::Range(0.0, 100.0));
+          ->check(number_in(0.0, 100.0));
       sub->add_option("--cycles", options->cycles, "number of cycles (1 … 10000000)")
           ->check(CLI::Range(1, 10'000'000));
     }
     sub->add_option("--p0", options->p0, "confining pressure P0 of the DEM path [stress]")
-        ->check(CLI::PositiveNumber);
-    sub->add_option("--period", options->period, "load period [time]")->check(CLI::PositiveNumber);
+        ->check(positive_number());
+    sub->add_option("--period", options->period, "load period [time]")->check(positive_number());
     sub->add_option("--integrator", options->integrator,
                     "exact, cvode-bdf or cvode-adams (default: exact where it applies)");
     sub->add_option("--rtol", options->rtol, "CVODE relative tolerance (default 1e-8)");
@@ -277,10 +289,14 @@ void add_model_commands(CLI::App& app) {
   auto* limits = model_app->add_subcommand(
       "limits", "shakedown limits of the model on the DEM path: bisection in Delta sigma");
   common(limits, false);
-  limits->add_option("--min", options->amplitude_min, "smallest Delta sigma searched (1e-8)");
-  limits->add_option("--max", options->amplitude_max, "largest Delta sigma searched (10)");
-  limits->add_option("--tolerance", options->limit_tolerance,
-                     "relative width of each limit's bracket (1e-3)");
+  limits->add_option("--min", options->amplitude_min, "smallest Delta sigma searched (1e-8)")
+      ->check(positive_number());
+  limits->add_option("--max", options->amplitude_max, "largest Delta sigma searched (10)")
+      ->check(positive_number());
+  limits
+      ->add_option("--tolerance", options->limit_tolerance,
+                   "relative width of each limit's bracket (1e-3)")
+      ->check(number_in(1e-12, 0.5));
   limits
       ->add_option("--max-cycles", options->max_cycles,
                    "most cycles run to classify one amplitude (3 … 1000000; 640)")

@@ -11,10 +11,12 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
+#include "common/output.hpp"
 #include "dem/biaxial.hpp"
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
@@ -185,8 +187,18 @@ TEST(DemRun, LargeLoadIsReportedAsIncrementalCollapse) {
   EXPECT_TRUE(r.collapsed) << r.status;
   EXPECT_FALSE(r.complete);
   EXPECT_NE(r.status.find("incremental collapse"), std::string::npos) << r.status;
-  ASSERT_GE(r.cycles.rows(), 1u);
-  EXPECT_GT(std::abs(r.cycles.values("gamma").back()), 0.05);
+  // The cap is checked at every step (issue 12, item 9: it was checked at the end of a
+  // cycle, and a flowing sample went far past it): the run stops within one step of it.
+  // One step moves γ by at most its largest rate in the history times dt; 10 % of the cap
+  // is far more than that (the sample flows over thousands of steps).
+  const auto& gamma = r.history.values("gamma");
+  const auto& eps_v = r.history.values("eps_v");
+  const double reached = std::max(std::abs(gamma.back()), std::abs(eps_v.back()));
+  EXPECT_GT(reached, 0.05);
+  EXPECT_LT(reached, 0.055);
+  // The unclosed cycle has no row; the closed ones stayed under the cap.
+  EXPECT_EQ(r.cycles.rows(), static_cast<std::size_t>(r.cycles_done));
+  for (double g : r.cycles.values("gamma")) EXPECT_LE(std::abs(g), 0.05);
 }
 
 TEST(DemRun, NumericalFailureStopsTheRunAndKeepsWhatWasMeasured) {
@@ -423,6 +435,13 @@ TEST(DemCli, ArgumentErrorsExitTwoHelpAndVersionZero) {
   EXPECT_EQ(run_command(shakedown_binary() + " --help", &out), 0) << out;
   EXPECT_EQ(run_command(shakedown_binary() + " --version", &out), 0) << out;
   EXPECT_NE(out.find("shakedown 0.2"), std::string::npos) << out;
+  // A range is printed compactly (issue 12, item 10: CLI11 printed 1e-06 as 0.000001).
+  EXPECT_EQ(run_command(shakedown_binary() + " dem converge " + std::string(SHAKEDOWN_SOURCE_DIR) +
+                            "/examples/quick_biaxial.toml --amplitude 1 --tolerance 2",
+                        &out),
+            2)
+      << out;
+  EXPECT_NE(out.find("--tolerance: 2 is not a number in 1e-06 … 0.999"), std::string::npos) << out;
 }
 
 // An output that is an input is refused before any work and the input is left intact
@@ -480,6 +499,216 @@ TEST(DemCli, RunWritesOutputAndCsvAndNoPartialFile) {
   std::string header;
   std::getline(csv, header);
   EXPECT_EQ(header.substr(0, 15), "t [t_s],sigma1 ");
+}
+
+// A write that fails (here a file size limit, as a full disk would) is an error with a
+// message and a non-zero status, the .partial is removed and an earlier result under the
+// final name is intact (issue 12, item 1: the program crashed with a segfault in
+// H5Writer's destructor and left a corrupt .partial).
+TEST(DemCli, FailedWriteIsAnErrorAndKeepsTheEarlierResult) {
+  const fs::path scene = scratch() / "full_disk.toml";
+  write_file(scene,
+             "[grains]\ncount = 30\n[loading]\ncycles = 1\n[output]\nsamples_per_cycle = 10\n");
+  const fs::path out = scratch() / "full_disk.h5";
+  write_file(out, "an earlier result");
+  std::string log;
+  EXPECT_EQ(run_command("bash -c 'ulimit -f 2; exec " + shakedown_binary() + " dem run " +
+                            scene.string() + " -q -o " + out.string() + "'",
+                        &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("File too large"), std::string::npos) << log;
+  EXPECT_EQ(log.find("H5Dclose"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  std::stringstream back;
+  back << std::ifstream(out).rdbuf();
+  EXPECT_EQ(back.str(), "an earlier result");
+  // The CSV tables too.
+  EXPECT_EQ(run_command("bash -c 'ulimit -f 0; exec " + shakedown_binary() + " dem run " +
+                            scene.string() + " -q --csv -o " + out.string() + "'",
+                        &log),
+            2)
+      << log;
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  EXPECT_FALSE(fs::exists(scratch() / "full_disk_history.csv.partial"));
+}
+
+/// Every file of a folder, by name, with its contents.
+std::map<std::string, std::string> folder_contents(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    std::stringstream text;
+    text << std::ifstream(entry.path(), std::ios::binary).rdbuf();
+    files[entry.path().filename().string()] = text.str();
+  }
+  return files;
+}
+
+// A report that fails half-way (a file size limit) leaves the earlier report of that folder
+// exactly as it was and no staging folder (issue 12, item 3: a failed `compare -o cmp`
+// over a report left report.md, report.html and the SVGs truncated under their names).
+TEST(DemCli, FailedReportKeepsTheEarlierReport) {
+  const fs::path scene = scratch() / "report.toml";
+  write_file(scene,
+             "[grains]\ncount = 30\n[loading]\ncycles = 2\n[output]\nsamples_per_cycle = 10\n");
+  const fs::path run = scratch() / "report_run.h5";
+  const fs::path report = scratch() / "report_cmp";
+  const std::string model = std::string(SHAKEDOWN_SOURCE_DIR) + "/examples/model_10_surfaces.toml";
+  std::string log;
+  ASSERT_EQ(run_command(
+                shakedown_binary() + " dem run " + scene.string() + " -q -o " + run.string(), &log),
+            0)
+      << log;
+  const std::string compare =
+      shakedown_binary() + " compare " + run.string() + " " + model + " -q -o " + report.string();
+  ASSERT_EQ(run_command(compare, &log), 0) << log;
+  const auto earlier = folder_contents(report);
+  ASSERT_TRUE(earlier.count("report.html") == 1 && earlier.count("report.md") == 1);
+  EXPECT_FALSE(fs::exists(report.string() + ".partial"));
+  EXPECT_EQ(run_command("bash -c 'ulimit -f 1; exec " + compare + "'", &log), 2) << log;
+  EXPECT_NE(log.find("File too large"), std::string::npos) << log;
+  EXPECT_EQ(folder_contents(report), earlier);
+  EXPECT_FALSE(fs::exists(report.string() + ".partial"));
+  // A second report replaces the first as a whole.
+  fs::remove(report / "report.md");
+  ASSERT_EQ(run_command(compare, &log), 0) << log;
+  EXPECT_TRUE(fs::exists(report / "report.md"));
+  // -o naming a file is refused before any work and the file is left alone.
+  write_file(scratch() / "report_file", "x");
+  EXPECT_EQ(run_command(shakedown_binary() + " compare " + run.string() + " " + model + " -q -o " +
+                            (scratch() / "report_file").string(),
+                        &log),
+            2)
+      << log;
+  EXPECT_FALSE(fs::exists(scratch() / "report_file.partial"));
+}
+
+// A second program writing an output that a run is writing is refused at once with a
+// clear message, exit 2, and touches neither the output nor a .partial (issue 12, item 4:
+// both wrote one .partial; usually both exited 0 and one result vanished). The test holds
+// the lock the way a running `shakedown` does.
+TEST(DemCli, ConcurrentWriterOfAnOutputIsRefused) {
+  const fs::path scene = scratch() / "locked.toml";
+  write_file(scene,
+             "[grains]\ncount = 30\n[loading]\ncycles = 1\n[output]\nsamples_per_cycle = 10\n");
+  const fs::path out = scratch() / "locked.h5";
+  const fs::path folder = scratch() / "locked_sweep";
+  std::string log;
+  {
+    const io::OutputLock running(out.string());
+    const io::OutputLock sweeping(folder.string());
+    EXPECT_EQ(
+        run_command(shakedown_binary() + " dem run " + scene.string() + " -q -o " + out.string(),
+                    &log),
+        2)
+        << log;
+    EXPECT_NE(log.find("locked.h5 is being written by another shakedown"), std::string::npos)
+        << log;
+    EXPECT_NE(log.find("give another -o"), std::string::npos) << log;
+    EXPECT_EQ(log.find("preparing"), std::string::npos) << "refused before any work: " << log;
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+    EXPECT_EQ(run_command(shakedown_binary() + " dem sweep " + scene.string() +
+                              " --amplitudes 0.1 -q -o " + folder.string(),
+                          &log),
+              2)
+        << log;
+    EXPECT_NE(log.find("being written by another shakedown"), std::string::npos) << log;
+    EXPECT_FALSE(fs::exists(folder));
+  }
+  // Two real runs at once on one output: one writes it, the other is refused; never both
+  // exit 0 with one result lost.
+  const std::string slow = shakedown_binary() + " dem run " + scene.string() +
+                           " --set loading.cycles=20 -q -o " + out.string();
+  const int both = run_command("(" + slow + " & " + slow + " & wait %1; a=$?; wait %2; b=$?; " +
+                                   "echo status $a $b; [ $((a + b)) -eq 2 ])",
+                               &log);
+  EXPECT_EQ(both, 0) << log;
+  EXPECT_NE(log.find("being written by another shakedown"), std::string::npos) << log;
+  EXPECT_TRUE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  EXPECT_FALSE(fs::exists(out.string() + ".lock"));
+}
+
+// Messages of issue 12, item 11 (DEM side): a packing with a NaN coordinate is bad input
+// (exit 2, no output); a damping the step cannot carry is refused before the preparation
+// (it was accepted up to ν dt = 1 and blew up, advising "more damping"); a preparation
+// timeout prints its energies readably (not "0.000000, wanted below 0.000000"); -o into a
+// missing folder or onto a folder is refused before the run and leaves no .partial (it was
+// found after the whole run, and a folder left a complete .partial).
+TEST(DemCli, MiscMessagesSayWhatIsWrong) {
+  const fs::path scene = scratch() / "misc.toml";
+  write_file(scene,
+             "[grains]\ncount = 30\n[loading]\ncycles = 1\n[output]\nsamples_per_cycle = 10\n");
+  std::string log;
+  const fs::path packing = scratch() / "misc_packing.h5";
+  ASSERT_EQ(run_command(shakedown_binary() + " dem prepare " + scene.string() + " -q -o " +
+                            packing.string(),
+                        &log),
+            0)
+      << log;
+  Scene s = read_scene(scene.string());
+  Packing damaged = load_packing(packing.string(), s);
+  damaged.particles.x[4] = NAN;
+  save_packing(packing.string(), damaged, s);
+  const fs::path out = scratch() / "misc_run.h5";
+  EXPECT_EQ(
+      run_command(shakedown_binary() + " dem run " + scene.string() +
+                      " --set preparation.from_file=" + packing.string() + " -q -o " + out.string(),
+                  &log),
+      2)
+      << log;
+  EXPECT_NE(log.find("/packing/x row 4 is not finite"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out));
+
+  EXPECT_EQ(run_command(shakedown_binary() + " dem run " + scene.string() +
+                            " --set contact.damping_rate=0.3 -q -o " + out.string(),
+                        &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("contact.damping_rate (or walls.damping_rate) = 0.3"), std::string::npos)
+      << log;
+  EXPECT_NE(log.find("above the stable 0.1"), std::string::npos) << log;
+  EXPECT_EQ(log.find("blow-up"), std::string::npos) << "refused before the preparation: " << log;
+  EXPECT_FALSE(fs::exists(out));
+
+  EXPECT_EQ(run_command(shakedown_binary() + " dem run " + scene.string() +
+                            " --set preparation.max_time=100 -q -o " + out.string(),
+                        &log),
+            2)
+      << log;
+  EXPECT_EQ(log.find("0.000000"), std::string::npos) << log;
+  EXPECT_NE(log.find("wanted below 6e-12"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out));
+
+  EXPECT_EQ(run_command(shakedown_binary() + " dem run " + scene.string() + " -q -o " +
+                            (scratch() / "no" / "such" / "run.h5").string(),
+                        &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("does not exist; create it first"), std::string::npos) << log;
+  EXPECT_EQ(log.find("preparing"), std::string::npos) << "refused before any work: " << log;
+  const fs::path folder = scratch() / "misc_folder";
+  fs::create_directories(folder);
+  EXPECT_EQ(
+      run_command(shakedown_binary() + " dem run " + scene.string() + " -q -o " + folder.string(),
+                  &log),
+      2)
+      << log;
+  EXPECT_NE(log.find("is a folder; give a file name"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(folder.string() + ".partial"));
+  if (::geteuid() != 0) {  // root writes into read-only folders
+    const fs::path locked = scratch() / "misc_read_only";
+    fs::create_directories(locked);
+    fs::permissions(locked, fs::perms::owner_read | fs::perms::owner_exec);
+    EXPECT_EQ(run_command(shakedown_binary() + " dem run " + scene.string() + " -q -o " +
+                              (locked / "run.h5").string(),
+                          &log),
+              2)
+        << log;
+    EXPECT_NE(log.find("is not writable"), std::string::npos) << log;
+    fs::permissions(locked, fs::perms::owner_all);
+  }
 }
 
 // An ensemble: one sample per seed (different samples, so different strains), every

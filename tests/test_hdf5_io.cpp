@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "common/error.hpp"
+#include "common/output.hpp"
 
 namespace {
 
@@ -199,17 +200,23 @@ TEST_F(Hdf5IoTest, ReadTableWithoutColumnsAttributeUsesDatasets) {
   EXPECT_EQ(table.column("tau").unit, "");
 }
 
-TEST_F(Hdf5IoTest, UncommittedWriterLeavesOnlyPartialFile) {
+// A writer that goes away without commit() (an exception) leaves no file under any name
+// and the earlier file under the final name as it was (issue 12, item 1: a failed write
+// left a corrupt .partial behind).
+TEST_F(Hdf5IoTest, UncommittedWriterLeavesNothingAndKeepsTheEarlierFile) {
   const std::string path = file("crashed.h5");
+  {
+    H5Writer earlier(path);
+    earlier.write_attributes("/", {{"attempt", std::int64_t{1}}});
+    earlier.commit();
+  }
   {
     H5Writer writer(path);
     writer.write_table("/history", history_table());
+    EXPECT_TRUE(fs::exists(path + ".partial")) << "created at once: a bad folder fails early";
   }
-  EXPECT_FALSE(fs::exists(path));
-  ASSERT_TRUE(fs::exists(path + ".partial"));
-  // What was written before the writer went away is still readable for a post-mortem.
-  const Table table = H5Reader(path + ".partial").read_table("/history");
-  EXPECT_EQ(table.rows(), history_table().rows());
+  EXPECT_FALSE(fs::exists(path + ".partial"));
+  EXPECT_EQ(H5Reader(path).read_int_attribute("/", "attempt"), 1);
 }
 
 TEST_F(Hdf5IoTest, CommitReplacesAnOlderFile) {
@@ -395,3 +402,59 @@ TEST_F(Hdf5IoTest, CsvInMissingFolderThrowsNamingFile) {
 }
 
 }  // namespace
+
+// A staged folder replaces an earlier folder only when committed, as a whole; without
+// commit it leaves nothing (issue 12, item 3).
+TEST_F(Hdf5IoTest, StagedFolderReplacesTheFolderOnlyOnCommit) {
+  const std::string folder = file("report");
+  fs::create_directories(folder);
+  std::ofstream(folder + "/old.txt") << "old";
+  {
+    shakedown::io::StagedFolder staged(folder);
+    std::ofstream(staged.staging() + "/new.txt") << "new";
+  }
+  EXPECT_TRUE(fs::exists(folder + "/old.txt"));
+  EXPECT_FALSE(fs::exists(folder + "/new.txt"));
+  EXPECT_FALSE(fs::exists(folder + ".partial"));
+  {
+    shakedown::io::StagedFolder staged(folder);
+    std::ofstream(staged.staging() + "/new.txt") << "new";
+    staged.commit();
+  }
+  EXPECT_FALSE(fs::exists(folder + "/old.txt"));
+  EXPECT_TRUE(fs::exists(folder + "/new.txt"));
+  EXPECT_FALSE(fs::exists(folder + ".partial"));
+  const std::string fresh = file("fresh_report");
+  shakedown::io::StagedFolder staged(fresh);
+  staged.commit();
+  EXPECT_TRUE(fs::is_directory(fresh));
+}
+
+// One writer per output: a second lock on the same output is refused with a message naming
+// the output and the holder, and the lock file goes with the lock (issue 12, item 4: two
+// runs writing one -o shared one .partial and one result vanished).
+TEST_F(Hdf5IoTest, SecondWriterOfAnOutputIsRefused) {
+  const std::string output = file("locked.h5");
+  {
+    const shakedown::io::OutputLock first(output);
+    EXPECT_TRUE(fs::exists(output + ".lock"));
+    const std::string message = error_message([&] { shakedown::io::OutputLock second(output); });
+    EXPECT_NE(message.find("locked.h5 is being written by another shakedown (process " +
+                           std::to_string(::getpid()) + ")"),
+              std::string::npos)
+        << message;
+    // A staged folder locks its folder too.
+    const shakedown::io::StagedFolder folder(file("locked_report"));
+    EXPECT_NE(error_message([&] {
+                shakedown::io::StagedFolder again(file("locked_report"));
+              }).find("another shakedown"),
+              std::string::npos);
+  }
+  EXPECT_FALSE(fs::exists(output + ".lock"));
+  const shakedown::io::OutputLock again(output);  // free once released
+  // A missing folder is found when the lock is taken, before any work.
+  EXPECT_NE(error_message([&] {
+              shakedown::io::OutputLock lock(file("no/such/folder.h5"));
+            }).find("does the folder exist"),
+            std::string::npos);
+}

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iterator>
 #include <sstream>
+#include <vector>
 
 #include "common/hdf5_io.hpp"
 #include "plasticity/model.hpp"
@@ -146,6 +147,74 @@ TEST(ModelCli, BadInputNamesFileAndKeyAndWritesNothing) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+// Out-of-range numbers on the command line are bad input whose message gives the range
+// compactly (issue 12, item 10: `--p0 inf` printed a 309-digit upper bound, and 1e-6 was
+// printed as 0.000001).
+TEST(ModelCli, OptionRangesArePrintedCompactly) {
+  const std::string model = kExamples + "/model_10_surfaces.toml";
+  const fs::path out = scratch() / "ranges.h5";
+  struct Case {
+    std::string args, expected;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"run " + model + " --p0 inf", "--p0: inf is not a finite number > 0"},
+           {"run " + model + " --p0 -1", "--p0: -1 is not a finite number > 0"},
+           {"run " + model + " --period nan", "--period: nan is not a finite number > 0"},
+           {"run " + model + " --amplitude 200", "--amplitude: 200 is not a number in 0 … 100"},
+           {"limits " + model + " --min inf", "--min: inf is not a finite number > 0"},
+           {"limits " + model + " --tolerance 2", "--tolerance: 2 is not a number in 1e-12 … 0.5"},
+       }) {
+    std::string log;
+    EXPECT_EQ(run("model " + c.args + " -q -o " + out.string(), &log), 2) << c.args << ": " << log;
+    EXPECT_NE(log.find(c.expected), std::string::npos) << c.args << ": " << log;
+    EXPECT_LT(log.size(), 200u) << c.args << ": " << log;
+    EXPECT_FALSE(fs::exists(out));
+  }
+}
+
+// Messages of issue 12, item 11 (model side): a NaN modulus is reported as its value,
+// not as "missing"; a binary file given as a path table is named as not text and its bytes
+// are not echoed; -o into a missing folder or onto a folder is refused before the run.
+TEST(ModelCli, MiscMessagesSayWhatIsWrong) {
+  const fs::path model = scratch() / "nan_modulus.toml";
+  std::string text = kMroz;
+  text.replace(text.find("shear_modulus = 0.05"), 20, "shear_modulus = nan");
+  std::ofstream(model) << text;
+  std::string log;
+  EXPECT_EQ(run("model run " + model.string() + " -q -o " + (scratch() / "nan.h5").string(), &log),
+            2);
+  EXPECT_NE(log.find("elasticity.shear_modulus = nan must be finite and > 0"), std::string::npos)
+      << log;
+  EXPECT_EQ(log.find("missing"), std::string::npos) << log;
+
+  const fs::path binary = scratch() / "binary.csv";
+  {
+    std::ofstream out(binary, std::ios::binary);
+    out << "t,p,q\n0,1,\x01\x02\x1b[31m\xff\xfe\n";
+  }
+  const fs::path path = scratch() / "binary_path.toml";
+  std::ofstream(path) << "[path]\nkind = \"table\"\nfile = \"binary.csv\"\np_control = "
+                         "\"stress\"\nq_control = \"stress\"\nperiod = 1.0\ncycles = 1\n";
+  EXPECT_EQ(run("model run " + kExamples + "/iwan_3_surfaces.toml --path " + path.string() +
+                    " -q -o " + (scratch() / "binary.h5").string(),
+                &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("binary.csv:2: byte 5 is 0x01: this is not a text CSV file"),
+            std::string::npos)
+      << log;
+  for (const char byte : {'\x01', '\x02', '\x1b', '\xff'})
+    EXPECT_EQ(log.find(byte), std::string::npos) << "byte " << int(byte) << " echoed: " << log;
+
+  const std::string mroz = scratch().string() + "/nan_modulus_ok.toml";
+  std::ofstream(mroz) << kMroz;
+  EXPECT_EQ(run("model run " + mroz + " -q -o " + scratch().string() + "/no/such/run.h5", &log), 2);
+  EXPECT_NE(log.find("does not exist; create it first"), std::string::npos) << log;
+  EXPECT_EQ(run("model run " + mroz + " -q -o " + scratch().string(), &log), 2);
+  EXPECT_NE(log.find("is a folder; give a file name"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(scratch().string() + ".partial"));
+}
+
 // The optional terms' keys (docs/plasticity.md): out of range is an input error (exit 2)
 // naming the file, the key and the range, and nothing is written; in range, the run writes
 // the terms' history columns.
@@ -244,6 +313,29 @@ TEST(ModelCli, OutputOverAnInputIsRefused) {
             2)
       << log;
   EXPECT_EQ(fs::file_size(path), size);
+}
+
+// A failed write (a file size limit) is an error, removes the .partial and keeps the
+// earlier result (issue 12, item 1: a segfault in H5Writer's destructor).
+TEST(ModelCli, FailedWriteIsAnErrorAndKeepsTheEarlierResult) {
+  const fs::path model = scratch() / "full_disk_model.toml";
+  std::ofstream(model) << kMroz;
+  const fs::path out = scratch() / "full_disk_run.h5";
+  std::ofstream(out) << "an earlier result";
+  std::string log;
+  const int status = std::system(("bash -c 'ulimit -f 1; exec " + kBinary + " model run " +
+                                  model.string() + " --cycles 3 -q -o " + out.string() + "' > " +
+                                  (scratch() / "full_disk.log").string() + " 2>&1")
+                                     .c_str());
+  log.assign(std::istreambuf_iterator<char>(std::ifstream(scratch() / "full_disk.log").rdbuf()),
+             {});
+  ASSERT_TRUE(WIFEXITED(status)) << log;
+  EXPECT_EQ(WEXITSTATUS(status), 2) << log;
+  EXPECT_NE(log.find("File too large"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  std::stringstream back;
+  back << std::ifstream(out).rdbuf();
+  EXPECT_EQ(back.str(), "an earlier result");
 }
 
 TEST(ModelCli, CollapseIsAResultNotAnError) {
