@@ -14,7 +14,7 @@
 
 namespace shakedown::calibration {
 
-/// Regimes a DEM run can show (MODEL.md §2.5), by severity.
+/// Regimes a DEM run can show (docs/physics.md §2.5), by severity.
 enum class DemRegime {
   viscous_shakedown,     ///< no contact slides after a transient: purely viscous dissipation,
                          ///< Λ independent of Δσ, the permanent strain only wanders
@@ -51,7 +51,7 @@ std::string to_string(DemRegime regime);
 ///      no steady accumulation yet; the reason says so)
 ///   5. (a) rate_ratio ≥ collapse_rate, (b) decay ≥ growth_threshold,
 ///      or (c) Λ ≥ lambda_collapse                                        → incremental collapse
-///      (fast, accelerating, or dissipating more than the loading work — MODEL.md §2.5)
+///      (fast, accelerating, or dissipating more than the loading work — docs/physics.md §2.5)
 ///   6. otherwise                                                     → ratcheting
 /// Defaults and why:
 ///   sliding_threshold 1e-3 — a 400-disk sample has ~800 contacts, so n_s < 1e-3 means

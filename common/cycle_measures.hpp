@@ -2,7 +2,7 @@
 /// @file
 /// The per-cycle measures that the DEM test (dem/) and the continuum model (plasticity/)
 /// both report, defined once so that calibration/ and users compare like with like
-/// (MODEL.md §2.5). Cycle N spans τ ∈ [(N−1) t0, N t0]; compression is positive,
+/// (docs/physics.md §2.5). Cycle N spans τ ∈ [(N−1) t0, N t0]; compression is positive,
 /// γ = ε_2 − ε_1, ε_v = ε_1 + ε_2, q = (σ_2 − σ_1)/2, p = (σ_1 + σ_2)/2.
 ///
 /// Columns written by add_cycle_columns(), in this order:

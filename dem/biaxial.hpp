@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// The cyclic biaxial test (MODEL.md §2.4–2.5) and its outputs.
+/// The cyclic biaxial test (docs/physics.md §2.4–2.5) and its outputs.
 ///
 /// Loading: σ_1 = P0 on the right wall; σ_2(τ) = P0 [1 + (Δσ/2)(1 − cos(2π τ / t0))] on
 /// the top wall, τ = time since the start of loading. Cycle N spans τ ∈ [(N−1) t0, N t0].

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Geometry and force laws of two overlapping disks (MODEL.md §2.1). Header-only so the
+/// Geometry and force laws of two overlapping disks (docs/physics.md §2.1). Header-only so the
 /// hot loop inlines them.
 ///
 /// Disks of radii a, b whose centres are a distance s apart overlap when s < a + b.
@@ -59,7 +59,7 @@ inline double segment_series_short(double y) {
 /// r² (asin x − x √(1 − x²)) with x = h/r. For the small overlaps of a dense packing
 /// (x ≤ 1/4 on both disks, chord on the far side of both centres) that is evaluated by a
 /// series, which costs a fraction of the two acos of the general formula used otherwise
-/// (MODEL.md §2.1); both agree to round-off (tests/test_contact_law.cpp).
+/// (docs/physics.md §2.1); both agree to round-off (tests/test_contact_law.cpp).
 /// The same with the reciprocals 1/a, 1/b, 1/s supplied (the hot loop has them), so that
 /// the common case needs no division.
 /// It has no branch on s ≥ a + b: the clamped Heron product is then exactly 0 and so is

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Sample preparation (MODEL.md §2.3) and prepared packings on disk.
+/// Sample preparation (docs/physics.md §2.3) and prepared packings on disk.
 ///
 /// Radii are Gaussian with mean λ and standard deviation `radius_std_fraction`·λ;
 /// draws outside mean ± `truncation_sigmas`·std are drawn again (so the distribution is

@@ -9,7 +9,7 @@
 /// times in t_s = λ √(ρ/k_n)) or in SI (`units = "SI"`: metres, kilograms, seconds,
 /// pascals; 2D forces are per unit thickness, N/m). All quantities in this struct are in
 /// the scene's own unit system; the equations are the same in both. Defaults are the
-/// paper's dimensionless groups (MODEL.md §2.6) times the scene's scales λ, ρ, k_n, so a
+/// paper's dimensionless groups (docs/physics.md §2.6) times the scene's scales λ, ρ, k_n, so a
 /// scene that only sets `units = "SI"` and the three scales gets the paper's physics.
 ///
 /// Sign convention: compression positive for stresses and strains.
@@ -52,7 +52,7 @@ struct WallSpec {
   double damping_rate = 0.0;  ///< extra viscous damping of the wall velocity [1/time]; ≥ 0
 };
 
-/// Sample preparation by central field (MODEL.md §2.3).
+/// Sample preparation by central field (docs/physics.md §2.3).
 struct PreparationSpec {
   std::string from_file;  ///< if set: load a prepared packing (HDF5 from `dem prepare`)
   double initial_packing_fraction = 0.35;  ///< random placement box, 0.05 … 0.6
@@ -69,7 +69,7 @@ struct PreparationSpec {
   double settle_damping_rate = 0.05;  ///< ν of the background damping while settling [1/time]
 };
 
-/// Cyclic loading (MODEL.md §2.4).
+/// Cyclic loading (docs/physics.md §2.4).
 struct LoadingSpec {
   double p0 = 6e-4;              ///< confining pressure P0 [stress], > 0
   double amplitude = 0.01;       ///< Δσ (relative), 0 … 100

@@ -2,7 +2,7 @@
 /// @file
 /// The DEM state and its time step: polydisperse disks in a box of four frictionless
 /// walls (left and bottom fixed at x = 0 and y = 0, right and top moving under the applied
-/// stresses), contact forces of MODEL.md §2.1, and the two integrators.
+/// stresses), contact forces of docs/physics.md §2.1, and the two integrators.
 ///
 /// Data layout: structure of arrays (one std::vector<double> per quantity), particles in
 /// spatial (cell) order. The contacts live on a Verlet neighbour list (half list, i < j,

@@ -18,7 +18,7 @@ namespace shakedown::plasticity {
 // 2. Incremental check
 // ---------------------------------------------------------------------------------------
 
-/// Response categories of MODEL.md §1, ordered by severity (find_limits relies on it).
+/// Response categories of docs/physics.md §1, ordered by severity (find_limits relies on it).
 enum class Regime {
   elastic,               ///< no plastic strain at all
   elastic_shakedown,     ///< plastic for finitely many cycles; dissipation per cycle → 0

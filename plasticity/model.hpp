@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// The nested-surface kinematic-hardening model of MODEL.md §3 as plain, validated
+/// The nested-surface kinematic-hardening model of docs/physics.md §3 as plain, validated
 /// values, and the pointwise relations every integrator shares.
 ///
 /// Stress space is the (p, q) plane of the biaxial test; compression positive,

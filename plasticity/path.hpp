@@ -3,7 +3,7 @@
 /// Loading paths for a single material point in the (p, q) / (ε_v, γ) pairs. Each of
 /// the two components is stress- or strain-controlled (mixed paths are one of each), and
 /// its prescribed value is a function of time: constant + cosine cycles (the DEM biaxial
-/// path, MODEL.md §2.4) or a piecewise-linear table.
+/// path, docs/physics.md §2.4) or a piecewise-linear table.
 ///
 /// The DEM path: σ_1 = P0, σ_2 = P0 [1 + (Δσ/2)(1 − cos 2πt/t0)], i.e.
 ///   q(t) = (P0 Δσ / 4)(1 − cos 2πt/t0),   p(t) = P0 + q(t),
@@ -54,7 +54,7 @@ struct LoadPath {
   [[nodiscard]] std::vector<double> breakpoints() const;
 };
 
-/// The DEM biaxial path of MODEL.md §2.4. Throws Error unless p0 > 0, amplitude ≥ 0
+/// The DEM biaxial path of docs/physics.md §2.4. Throws Error unless p0 > 0, amplitude ≥ 0
 /// finite, period > 0 and cycles ≥ 1.
 LoadPath cyclic_biaxial_path(double p0, double amplitude, double period, int cycles);
 

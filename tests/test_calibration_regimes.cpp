@@ -59,7 +59,7 @@ sc::DemRun make_run(const Synthetic& s) {
   return run;
 }
 
-// The four regimes, as MODEL.md §2.5 describes them.
+// The four regimes, as docs/physics.md §2.5 describes them.
 
 Synthetic viscous(double amplitude) {
   Synthetic s;

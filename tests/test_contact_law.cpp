@@ -1,5 +1,5 @@
-// Contact geometry and normal laws of two disks (dem/contact_law.hpp, MODEL.md §2.1), checked
-// against an independent long-double quadrature of the lens and against closed-form limits.
+// Contact geometry and normal laws of two disks (dem/contact_law.hpp, docs/physics.md §2.1),
+// checked against an independent long-double quadrature of the lens and against closed-form limits.
 //
 // The reference lens area. With disk a centred at the origin and disk b at (s, 0), the two
 // circles cross on the line x = x_c = (s² + a² − b²)/(2 s). Left of it the lens is bounded by
@@ -448,7 +448,7 @@ TEST(OverlapAreaEnergy, DerivativeIsMinusTheForce) {
 }
 
 TEST(OverlapAreaForce, IsTheAreaOverTheDiameterSum) {
-  // f_n = k_n A / (d_a + d_b), MODEL.md §2.1.
+  // f_n = k_n A / (d_a + d_b), docs/physics.md §2.1.
   const double k_n = 2e6, a = 1.2, b = 0.7, s = 1.85;
   EXPECT_DOUBLE_EQ(overlap_area_force(k_n, a, b, s), k_n * overlap_area(a, b, s) / (2 * a + 2 * b));
 }

@@ -1,5 +1,5 @@
-// Physics of the DEM step (dem/system.hpp, MODEL.md §2): binary collisions against the damped
-// oscillator, friction against impulse–momentum, energy conservation and the integrators'
+// Physics of the DEM step (dem/system.hpp, docs/physics.md §2): binary collisions against the
+// damped oscillator, friction against impulse–momentum, energy conservation and the integrators'
 // order, rolling without slip, stick–slip at the Coulomb limit, momentum conservation, a
 // prepared packing's stress, the energy ledger over load cycles, and reproducibility.
 //
@@ -96,7 +96,7 @@ Geometry geometry(const System& system) {
 }
 
 /// Normal and tangential components of the relative contact velocity of disks 0 and 1,
-/// v_c = v_0 − v_1 − (r_0 ω_0 + r_1 ω_1) λ t with t = z × n (MODEL.md §2.1) and the lever
+/// v_c = v_0 − v_1 − (r_0 ω_0 + r_1 ω_1) λ t with t = z × n (docs/physics.md §2.1) and the lever
 /// factor λ = s/(r_0 + r_1) of dem/system.cpp (contact point on the branch vector).
 struct ContactVelocity {
   double vn, vt;
@@ -811,7 +811,7 @@ TEST(StickSlip, SpringBelowTheCoulombLimitThenSliding) {
 //   for central forces (no friction, no damping), where velocity Verlet conserves L exactly
 //   (its kick–drift–kick preserves x × v for central pair forces): round-off, ~eps × |L| per
 //   step, asserted 1e-12 |L| over 2000 steps. With friction the torque lever r_i that
-//   MODEL.md §2.1 prescribes leaves −f_t δ: see AngularMomentumWithFriction.
+//   docs/physics.md §2.1 prescribes leaves −f_t δ: see AngularMomentumWithFriction.
 // ---------------------------------------------------------------------------------------
 
 struct Momenta {
@@ -903,7 +903,7 @@ INSTANTIATE_TEST_SUITE_P(Integrators, PairMomentum,
                          [](const auto& info) { return std::string(name_of(info.param)); });
 
 // ---------------------------------------------------------------------------------------
-// g–i. A prepared sample: 100 disks with the paper's physics (MODEL.md §2.6), prepared once
+// g–i. A prepared sample: 100 disks with the paper's physics (docs/physics.md §2.6), prepared once
 // for the suite (~1 s in Release), and one cyclic run on it (Δσ = 0.1, 2 cycles, ~0.2 s).
 // ---------------------------------------------------------------------------------------
 
@@ -952,7 +952,7 @@ TEST_F(PreparedSample, IsHeldAtP0) {
   EXPECT_NEAR(s[0], p0, tol * p0);
   EXPECT_NEAR(s[1], p0, tol * p0);
   // Independent of that criterion: each moving wall is in equilibrium, its contact force
-  // balancing the applied load σ L (MODEL.md §2.2), and at static equilibrium the Love–Weber
+  // balancing the applied load σ L (docs/physics.md §2.2), and at static equilibrium the Love–Weber
   // stress equals the boundary stress, σ_xx = F_right/L_y, σ_yy = F_top/L_x (the identity
   // Σ f ⊗ l = Σ_walls F ⊗ x_wall for disks at rest). The wall reacts to the disks with its
   // rattling at rest-level kinetic energy, so the same tolerance as the criterion.

@@ -1,5 +1,5 @@
 // `shakedown model …` as a user runs it: outputs, paths from files, limits, bad input and
-// exit codes. The numbers asserted are the closed forms of MODEL.md §3.
+// exit codes. The numbers asserted are the closed forms of docs/physics.md §3.
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>

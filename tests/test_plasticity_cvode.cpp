@@ -1,4 +1,4 @@
-// simulate_cvode against closed forms (MODEL.md §3) and against simulate_exact.
+// simulate_cvode against closed forms (docs/physics.md §3) and against simulate_exact.
 //
 // Tolerances: the rate-independent runs use rtol = 1e-10 (atol 1e-14 on strains); the
 // solution there is a quadrature of smooth functions between located events, so CVODE's
@@ -153,7 +153,7 @@ TEST_P(BothIntegrators, ArmstrongFrederickRatcheting) {
            (C / z + k) / z * std::log(C + z * X);
   };
   const double loop = F(Xb) - F(Xa);
-  EXPECT_NEAR(loop, 3.740338, 5e-7);  // the figure quoted in MODEL.md to its 7 digits
+  EXPECT_NEAR(loop, 3.740338, 5e-7);  // the figure quoted above, to its 7 digits
   for (int n = 1; n < 4; ++n) {
     EXPECT_LT(rel(col(r, "dgamma_dN")[n], ratchet), 1e-8) << "cycle " << n + 1;
     EXPECT_LT(rel(col(r, "loop_dissipation")[n], loop), 1e-8) << "cycle " << n + 1;

@@ -1,4 +1,4 @@
-// The exact (event-driven, closed-form) integrator against the closed forms of MODEL.md §3
+// The exact (event-driven, closed-form) integrator against the closed forms of docs/physics.md §3
 // and against an independent parallel-Iwan implementation.
 //
 // Tolerances: the integrator has no discretisation error, only rounding, so results are

@@ -132,7 +132,7 @@ TEST(ModelParameters, ErrorsNameTheParameterAndTheRule) {
 }
 
 TEST(ModelParameters, ElementCompliancesAreTheSeriesForm) {
-  // 1/H_k = Σ_{j≤k} c_j (MODEL.md §3, equivalent series form).
+  // 1/H_k = Σ_{j≤k} c_j (docs/physics.md §3, equivalent series form).
   const auto m = parse_model(kThreeSurfaces, "x");
   const auto c = element_compliances(m);
   EXPECT_DOUBLE_EQ(c[0], 1.0 / 131.25);
@@ -167,7 +167,7 @@ TEST(Path, CyclicBiaxialPathIsTheDemLoading) {
     const double s2 = p0 * (1.0 + 0.5 * a * (1.0 - std::cos(2.0 * M_PI * t / t0)));
     const double q = path.q.value(t), p = path.p.value(t);
     EXPECT_NEAR(p - q, p0, 1e-18);  // σ_1 = P0
-    EXPECT_NEAR(p + q, s2, 1e-18);  // σ_2 of MODEL.md §2.4
+    EXPECT_NEAR(p + q, s2, 1e-18);  // σ_2 of docs/physics.md §2.4
     const double h = 1e-3;          // central difference, error O(h²) ~ 1e-13 of the rate
     EXPECT_NEAR(path.q.rate(t), (path.q.value(t + h) - path.q.value(t - h)) / (2 * h), 1e-15);
   }

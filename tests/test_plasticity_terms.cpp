@@ -137,7 +137,7 @@ TEST(RecallFading, RatchetIsAGeometricSeriesAndShakesDownToTheMasingLoop) {
 }
 
 // r > 0: ζ → r ζ⁰ as κ grows without bound, and the ratchet tends to the steady
-// Armstrong–Frederick rate of MODEL.md §3 at that recall,
+// Armstrong–Frederick rate of docs/physics.md §3 at that recall,
 //   (1/ζ_∞) ln[(c_∞² − X_a²)/(c_∞² − X_b²)],  c_∞ = H/ζ_∞:
 // after 200 cycles κ ≈ 10 = 40 κ₀, the fading part (1 − r) e^{−40} is far below the
 // integration error, so the closed form holds to it (1e-7 relative).

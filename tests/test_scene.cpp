@@ -86,7 +86,7 @@ TEST(Scene, EmptyFileGivesThePapersDefaults) {
   const Scene s = parse_scene("", "empty.toml");
   expect_same_scene(s, Scene{});
   EXPECT_EQ(s.source, "empty.toml");
-  // MODEL.md §2.6 in reduced units: t0 = 1000 t_s, t_r = 100 t_s, k_t = 0.33 k_n, μ = 0.1,
+  // docs/physics.md §2.6 in reduced units: t0 = 1000 t_s, t_r = 100 t_s, k_t = 0.33 k_n, μ = 0.1,
   // P0 = 6e-4 k_n, g0 = 6.25e-8, 400 disks.
   EXPECT_EQ(s.loading.period, 1000.0);
   EXPECT_EQ(1.0 / s.contact.damping_rate, 100.0);

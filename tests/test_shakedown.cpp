@@ -1,6 +1,6 @@
 // Shakedown checks (plasticity/shakedown.hpp): the minimum-enclosing-ball routine against
 // known balls, the classifier on hand-made per-cycle tables with known limits, Melan's
-// static check and the limit search against the closed forms of MODEL.md §3.
+// static check and the limit search against the closed forms of docs/physics.md §3.
 
 #include <gtest/gtest.h>
 
@@ -407,7 +407,7 @@ TEST(RunUntilClassified, MrozEitherSideOfTheLimitsAgreesWithMelan) {
 TEST(RunUntilClassified, ThreeSurfaceMrozLoopIsTheMasingLoopEnergy) {
   // Iwan elements k = (6000, 3000, 1000), ε_y = (1e-4, 3e-4, 1e-3): R = (1, 1.8, 2.5),
   // failure at 2.5. Δσ = 0.045 > 4 R_1/P0 = 0.04: q ∈ [0, 2.25], stress amplitude 1.125 =
-  // F(ε_a) with ε_a = (1.125 − 0.6)/4000 = 1.3125e-4; loop energy (MODEL.md §3)
+  // F(ε_a) with ε_a = (1.125 − 0.6)/4000 = 1.3125e-4; loop energy (docs/physics.md §3)
   // Σ 4 k_i ε_yi (ε_a − ε_yi)_+ = 4·6000·1e-4·3.125e-5 = 7.5e-5, the same every cycle.
   const sp::ModelParameters m = sp::mroz_from_iwan({6000.0, 3000.0, 1000.0}, {1e-4, 3e-4, 1e-3});
   ASSERT_EQ(m.size(), 3);
@@ -450,7 +450,8 @@ TEST(RunUntilClassified, ArmstrongFrederickRatchetsAtTheClosedFormRate) {
 //  - recall fading to r = 0 (κ₀ = 5e-3, twice the plastic strain of a half cycle, so the
 //    recall falls by e^{−1} a cycle): the ratchet dies out geometrically and the Masing-like
 //    loop stays: plastic shakedown, its loop the recall-free one, 2R · 2(q_a − R)/H = 1.0;
-//  - r = 0.5: a steady ratchet at the AF rate of ζ = 50, c = 400 (MODEL.md's closed form);
+//  - r = 0.5: a steady ratchet at the AF rate of ζ = 50, c = 400 (the closed form of
+//  docs/physics.md §3);
 //  - densification (h = 40 on a compacting dilatancy): the surface grows until the range fits
 //    (2R → 450): elastic shakedown, where the same model without it compacts for ever.
 // CVODE BDF at the default rtol 1e-8: rates to 1e-6 relative (100 rtol, the noise floor the

@@ -1,4 +1,4 @@
-# Error against run time of the DEM time integration (MODEL.md §2.7): a whole-run driver that
+# Error against run time of the DEM time integration (docs/physics.md §2.7): a whole-run driver that
 # prints a table and writes CSV. It is a benchmark, not a test: it times, and is never in ctest.
 add_executable(dem_accuracy dem_accuracy.cpp)
 target_link_libraries(dem_accuracy PRIVATE shakedown::dem CLI11::CLI11 fmt::fmt)

@@ -1,4 +1,4 @@
-// dem_accuracy: error against run time of the DEM time integration (MODEL.md §2.7).
+// dem_accuracy: error against run time of the DEM time integration (docs/physics.md §2.7).
 //
 // Sample runs:
 //   cmake -S . -B build/bench -G Ninja -DSHAKEDOWN_BUILD_BENCHMARKS=ON
@@ -14,7 +14,8 @@
 // cached sample dem_accuracy_packing_n<disks>_seed<seed>.h5 (delete it to prepare afresh).
 //
 // What it does:
-// 1. Prepares ONE sample with the paper's physics (MODEL.md §2.6; --disks, default 400) and caches
+// 1. Prepares ONE sample with the paper's physics (docs/physics.md §2.6; --disks, default 400) and
+// caches
 //    it as HDF5 (--packing; reused only if the scene stored in it is the one asked for).
 // 2. For every amplitude Δσ (--amplitudes; default 0.1, where contacts slide, and 1e-3, where they
 //    do not), runs the cyclic test for N_c cycles (--cycles) from that same packing:

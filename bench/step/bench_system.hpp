@@ -3,7 +3,7 @@
 /// Benchmark systems of the DEM: dense polydisperse packings of N = 400 … 40'000+ disks in
 /// the wall box, built in seconds, shared by bench_dem_step and the LAMMPS comparison.
 ///
-/// How a packing is made. One 400-disk sample of the default scene (MODEL.md §2.6) is
+/// How a packing is made. One 400-disk sample of the default scene (docs/physics.md §2.6) is
 /// prepared once per normal law with dem::prepare_sample (central field, P0; a few seconds) and
 /// cached as an HDF5 packing in the cache directory. A system of N disks is a grid of
 /// nx × ny copies of that tile (nx·ny = round(N / 400), the most nearly square factor
