@@ -16,9 +16,11 @@
 /// Units are those of the scene; compression positive; the tangent is t = z × n with
 /// n pointing from j to i; torques and angular velocities are about +z.
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -97,8 +99,41 @@ struct TimeStepInfo {
 };
 
 namespace detail {
-struct StepTally;    // system_step.hpp
 struct StepContext;  // system_step.hpp
+
+enum FailureKind : int {
+  kNone = 0,
+  kCentreInside = 1,
+  kNotFinite = 2,
+  kOutsideWalls = 3,
+  kWallBox = 4,
+};
+
+inline constexpr std::int64_t kNoIndex = std::numeric_limits<std::int64_t>::max();
+
+/// Counts, energy losses and failures of one block of a step, summed over blocks in
+/// block order afterwards. The counts and the failure flags do not depend on the order;
+/// the losses (ledger only) may differ in the last bits between thread counts.
+struct StepTally {
+  std::int64_t contacts = 0, sliding = 0, made = 0, broken = 0;
+  std::int64_t failed_pair = kNoIndex, failed_particle = kNoIndex;
+  int particle_kind = kNone;
+  double fric_loss = 0.0, visc_loss = 0.0, wall_visc = 0.0;
+
+  void add(const StepTally& o) {
+    contacts += o.contacts;
+    sliding += o.sliding;
+    made += o.made;
+    broken += o.broken;
+    failed_pair = std::min(failed_pair, o.failed_pair);
+    failed_particle = std::min(failed_particle, o.failed_particle);
+    particle_kind = std::max(particle_kind, o.particle_kind);
+    fric_loss += o.fric_loss;
+    visc_loss += o.visc_loss;
+    wall_visc += o.wall_visc;
+  }
+};
+
 /// Force and torque sums of one disk during a step; torque = Σ f_t × lever, the torque on
 /// the disk is −r × torque (system_step.cpp).
 struct ForceSum {
@@ -199,6 +234,7 @@ class System {
     std::vector<std::int64_t> cross_in;  ///< indices into cross_pairs_, in pair order
     std::vector<std::array<double, 2>> wall_reactions;  ///< (right, top) per disk touching one
     std::vector<detail::ForceSum> batch;  ///< pair forces of one batch (≥ the longest row)
+    detail::StepTally tally;              ///< the block's counts in the current step
   };
   using StepFn = void (System::*)();
   /// The step's instantiation for a set of features (system_step.cpp).

@@ -494,17 +494,17 @@ void System::step_impl() {
   if (threads == 1) {
     forces_and_correct<I, L, Friction, Field, Ledger>(c, blocks_[0], tally);
   } else {
-    std::vector<detail::StepTally> part(threads);
+    for (Block& block : blocks_) block.tally = detail::StepTally{};
 #pragma omp parallel num_threads(threads)
     {
       const int id = omp_get_thread_num(), count = omp_get_num_threads();
       for (int b = id; b < threads; b += count)
-        cross_forces<I, L, Friction, Ledger>(c, blocks_[b], part[b]);
+        cross_forces<I, L, Friction, Ledger>(c, blocks_[b], blocks_[b].tally);
 #pragma omp barrier
       for (int b = id; b < threads; b += count)
-        forces_and_correct<I, L, Friction, Field, Ledger>(c, blocks_[b], part[b]);
+        forces_and_correct<I, L, Friction, Field, Ledger>(c, blocks_[b], blocks_[b].tally);
     }
-    for (const detail::StepTally& t : part) tally.add(t);
+    for (const Block& block : blocks_) tally.add(block.tally);
   }
 
   // 4. Walls.
