@@ -377,10 +377,6 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
   for (const DemRun& r : runs) sorted.push_back(&r);
   std::stable_sort(sorted.begin(), sorted.end(),
                    [](const DemRun* a, const DemRun* b) { return a->amplitude < b->amplitude; });
-  for (std::size_t i = 1; i < sorted.size(); ++i)
-    if (sorted[i]->amplitude == sorted[i - 1]->amplitude)
-      throw Error(fmt::format("DEM limits: {} and {} have the same amplitude {}",
-                              sorted[i - 1]->file, sorted[i]->file, sorted[i]->amplitude));
   DemLimits out;
   for (const DemRun* r : sorted) {
     if (!r->complete && !r->collapsed) {
@@ -394,29 +390,81 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
   }
   if (out.runs.empty())
     throw Error("DEM limits: every run stopped early without collapsing; nothing to classify");
-  const auto level = [&](std::size_t i) { return static_cast<int>(out.runs[i].regime); };
-  for (std::size_t i = 1; i < out.runs.size(); ++i)
+
+  // One verdict per amplitude: the majority regime, ties to the more severe.
+  const auto same = [](double a, double b) {
+    return std::abs(a - b) <= 1e-9 * std::max(std::abs(a), std::abs(b));
+  };
+  for (std::size_t i = 0; i < out.runs.size();) {
+    std::size_t j = i;
+    AmplitudeVerdict v;
+    v.amplitude = out.runs[i].amplitude;
+    std::vector<double> rates;
+    for (; j < out.runs.size() && same(out.runs[j].amplitude, v.amplitude); ++j) {
+      ++v.counts[static_cast<std::size_t>(out.runs[j].regime)];
+      rates.push_back(out.runs[j].rate);
+    }
+    v.samples = static_cast<int>(j - i);
+    for (int k = 0; k < 4; ++k)
+      if (v.counts[k] >= v.agreeing) {
+        v.agreeing = v.counts[k];
+        v.regime = static_cast<DemRegime>(k);
+      }
+    double sum = 0.0, sum2 = 0.0;
+    for (double r : rates) sum += r;
+    v.rate_mean = sum / v.samples;
+    for (double r : rates) sum2 += (r - v.rate_mean) * (r - v.rate_mean);
+    v.rate_std = v.samples > 1 ? std::sqrt(sum2 / (v.samples - 1)) : kNaN;
+    v.rate_min = *std::min_element(rates.begin(), rates.end());
+    v.rate_max = *std::max_element(rates.begin(), rates.end());
+    out.samples_max = std::max(out.samples_max, v.samples);
+    out.amplitudes.push_back(v);
+    i = j;
+  }
+
+  const auto& amps = out.amplitudes;
+  const auto level = [&](std::size_t i) { return static_cast<int>(amps[i].regime); };
+  for (std::size_t i = 1; i < amps.size(); ++i)
     if (level(i) < level(i - 1)) {
       out.monotone = false;
-      out.inversions.push_back(fmt::format(
-          "Δσ = {:.4g} ({}) is followed by Δσ = {:.4g} ({})", out.runs[i - 1].amplitude,
-          to_string(out.runs[i - 1].regime), out.runs[i].amplitude, to_string(out.runs[i].regime)));
+      out.inversions.push_back(fmt::format("Δσ = {:.4g} ({}) is followed by Δσ = {:.4g} ({})",
+                                           amps[i - 1].amplitude, to_string(amps[i - 1].regime),
+                                           amps[i].amplitude, to_string(amps[i].regime)));
     }
+  // The fraction of the samples at amplitude i on the side of onset k its verdict is on.
+  const auto share = [&](std::size_t i, int k, bool above) {
+    int n = 0;
+    for (int r = 0; r < 4; ++r)
+      if ((r >= k) == above) n += amps[i].counts[r];
+    return static_cast<double>(n) / amps[i].samples;
+  };
   const char* names[] = {"plastic shakedown", "ratcheting", "incremental collapse"};
   for (int k = 1; k <= 3; ++k) {
     AmplitudeInterval limit;
     limit.name = names[k - 1];
     std::size_t h = 0;
-    while (h < out.runs.size() && level(h) < k) ++h;
-    if (h == out.runs.size()) {
-      limit.low = out.runs.back().amplitude;
+    while (h < amps.size() && level(h) < k) ++h;
+    if (h == amps.size()) {
+      limit.low = amps.back().amplitude;
       limit.high = kInf;
     } else {
-      limit.low = h > 0 ? out.runs[h - 1].amplitude : 0.0;
-      limit.high = out.runs[h].amplitude;
+      limit.low = h > 0 ? amps[h - 1].amplitude : 0.0;
+      limit.high = amps[h].amplitude;
       limit.found = h > 0;
-      for (std::size_t j = h + 1; j < out.runs.size(); ++j)
+      for (std::size_t j = h + 1; j < amps.size(); ++j)
         if (level(j) < k) limit.monotone = false;
+    }
+    if (h > 0) {
+      limit.confidence_low = share(h - 1, k, false);
+      limit.samples_low = amps[h - 1].samples;
+    } else {
+      limit.confidence_low = kNaN;
+    }
+    if (h < amps.size()) {
+      limit.confidence_high = share(h, k, true);
+      limit.samples_high = amps[h].samples;
+    } else {
+      limit.confidence_high = kNaN;
     }
     out.limits.push_back(limit);
   }

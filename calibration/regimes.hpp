@@ -127,6 +127,23 @@ struct DemClassification {
 /// collapse if it collapsed, else an Error (nothing to judge).
 DemClassification classify_dem_run(const DemRun& run, const DemClassifyOptions& options = {});
 
+/// The verdict at one amplitude over the samples (seeds) run there: the regime most of
+/// them show and how many agree. A tie goes to the more severe regime (a limit read from it
+/// is then on the safe side).
+struct AmplitudeVerdict {
+  double amplitude = 0.0;
+  DemRegime regime = DemRegime::viscous_shakedown;
+  int samples = 0;                        ///< runs classified at this amplitude
+  int agreeing = 0;                       ///< of them, the runs showing `regime`
+  std::array<int, 4> counts{};            ///< runs per regime, in DemRegime order
+  double rate_mean = 0.0;                 ///< mean over the samples of the tail rate [1 per cycle]
+  double rate_std = 0.0;                  ///< its sample standard deviation (NaN for one sample)
+  double rate_min = 0.0, rate_max = 0.0;  ///< smallest and largest tail rate
+  [[nodiscard]] double confidence() const {
+    return samples > 0 ? static_cast<double>(agreeing) / samples : 0.0;
+  }
+};
+
 /// A limit between two regimes as an interval of Δσ.
 struct AmplitudeInterval {
   std::string name;    ///< "plastic shakedown", "ratcheting", "incremental collapse": the onset
@@ -136,25 +153,35 @@ struct AmplitudeInterval {
   /// No run above `high` falls back below the onset's regime and none below `low` reaches
   /// it (false in a non-monotone sweep: the interval is then the first crossing).
   bool monotone = true;
+  /// How sure the ensemble is of each end: the fraction of the samples at `low` whose
+  /// regime is below the onset, and of those at `high` whose regime is at or above it
+  /// (1 with a single sample; NaN for an end that is not a run).
+  double confidence_low = 1.0, confidence_high = 1.0;
+  int samples_low = 0, samples_high = 0;  ///< samples at each end (0: not a run)
 };
 
-/// The DEM side of the limits. For each onset k (plastic shakedown, ratcheting,
-/// incremental collapse, in severity order): high = the smallest amplitude whose regime is
-/// at least k, low = the largest amplitude below it (whose regime is then below k).
+/// The DEM side of the limits. Runs at the same amplitude (an ensemble of samples) are
+/// one amplitude's verdict (AmplitudeVerdict, majority regime). For each onset k (plastic
+/// shakedown, ratcheting, incremental collapse, in severity order): high = the smallest
+/// amplitude whose verdict is at least k, low = the largest amplitude below it (whose
+/// verdict is then below k).
 struct DemLimits {
-  std::vector<DemClassification> runs;    ///< sorted by amplitude
-  std::vector<AmplitudeInterval> limits;  ///< onsets of plastic shakedown, ratcheting, collapse
-  bool monotone = true;                   ///< regimes increase with Δσ
+  std::vector<DemClassification> runs;       ///< every run, sorted by amplitude (stable)
+  std::vector<AmplitudeVerdict> amplitudes;  ///< one per amplitude, ascending
+  std::vector<AmplitudeInterval> limits;     ///< onsets of plastic shakedown, ratcheting, collapse
+  bool monotone = true;                      ///< verdicts increase with Δσ
   /// Empty when monotone; else one sentence per inversion: "Δσ = … (ratcheting) is followed
   /// by Δσ = … (plastic shakedown)".
   std::vector<std::string> inversions;
   /// Runs left out: stopped early without collapsing (interrupted, numerical failure), so
   /// their short series say nothing about the regime. One sentence each.
   std::vector<std::string> excluded;
+  int samples_max = 1;  ///< the most samples at any amplitude (1: no ensemble)
 };
-/// Classifies every run and brackets the onsets; runs that stopped early without
-/// collapsing are left out (DemLimits::excluded). Throws Error for an empty list, two runs
-/// with the same amplitude, or no run left.
+/// Classifies every run, forms the verdict per amplitude and brackets the onsets; runs
+/// that stopped early without collapsing are left out (DemLimits::excluded). Amplitudes
+/// are the same when they differ by at most 1e-9 relative. Throws Error for an empty list
+/// or no run left.
 DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& options = {});
 
 /// The fitted model's limits, with their spread under the parameter uncertainty.

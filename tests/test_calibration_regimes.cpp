@@ -268,9 +268,59 @@ TEST(DemLimits, SweepGivesTheOnsetsAsIntervals) {
   EXPECT_EQ(m.limits[2].low, 1e-2);
   EXPECT_TRUE(std::isinf(m.limits[2].high));
   EXPECT_FALSE(m.limits[2].found);
-  // Two runs at one amplitude.
-  EXPECT_THROW(sc::dem_limits({make_run(plastic(1e-3)), make_run(viscous(1e-3))}),
-               shakedown::Error);
+}
+
+TEST(DemLimits, AnEnsembleGivesEachAmplitudeTheMajorityVerdictAndItsConfidence) {
+  // Three samples per amplitude. At 1e-3 two shake down plastically and one ratchets; at
+  // 1e-2 all three ratchet; at 0.1 one ratchets and two collapse; at 0.3 a tie between
+  // ratcheting and collapse goes to collapse (the severe side).
+  std::vector<sc::DemRun> runs;
+  auto add = [&](Synthetic s, int sample) {
+    sc::DemRun r = make_run(s);
+    r.file = "seed_" + std::to_string(sample) + "_" + r.file;
+    runs.push_back(r);
+  };
+  for (int k = 0; k < 3; ++k) add(k < 2 ? plastic(1e-3) : ratcheting(1e-3), k);
+  for (int k = 0; k < 3; ++k) add(ratcheting(1e-2), k);
+  for (int k = 0; k < 3; ++k) add(k < 1 ? ratcheting(0.1) : collapse_fast(0.1), k);
+  for (int k = 0; k < 2; ++k) add(k < 1 ? ratcheting(0.3) : collapse_fast(0.3), k);
+  const sc::DemLimits l = sc::dem_limits(runs);
+  EXPECT_EQ(l.runs.size(), 11u);
+  ASSERT_EQ(l.amplitudes.size(), 4u);
+  EXPECT_EQ(l.samples_max, 3);
+  const sc::DemRegime expected[] = {sc::DemRegime::plastic_shakedown, sc::DemRegime::ratcheting,
+                                    sc::DemRegime::incremental_collapse,
+                                    sc::DemRegime::incremental_collapse};
+  const int agreeing[] = {2, 3, 2, 1}, samples[] = {3, 3, 3, 2};
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(l.amplitudes[i].regime, expected[i]) << i;
+    EXPECT_EQ(l.amplitudes[i].agreeing, agreeing[i]) << i;
+    EXPECT_EQ(l.amplitudes[i].samples, samples[i]) << i;
+    EXPECT_LE(l.amplitudes[i].rate_min, l.amplitudes[i].rate_mean);
+    EXPECT_GE(l.amplitudes[i].rate_max, l.amplitudes[i].rate_mean);
+  }
+  EXPECT_DOUBLE_EQ(l.amplitudes[0].confidence(), 2.0 / 3.0);
+  EXPECT_TRUE(l.monotone);
+  // Ratcheting onset in (1e-3, 1e-2]: 2 of 3 at 1e-3 are below it, 3 of 3 at 1e-2 above.
+  EXPECT_EQ(l.limits[1].low, 1e-3);
+  EXPECT_EQ(l.limits[1].high, 1e-2);
+  EXPECT_DOUBLE_EQ(l.limits[1].confidence_low, 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(l.limits[1].confidence_high, 1.0);
+  EXPECT_EQ(l.limits[1].samples_low, 3);
+  // Collapse onset in (1e-2, 0.1]: all three at 1e-2 below it, 2 of 3 at 0.1 above.
+  EXPECT_EQ(l.limits[2].low, 1e-2);
+  EXPECT_EQ(l.limits[2].high, 0.1);
+  EXPECT_DOUBLE_EQ(l.limits[2].confidence_low, 1.0);
+  EXPECT_DOUBLE_EQ(l.limits[2].confidence_high, 2.0 / 3.0);
+  // Plastic-shakedown onset below the sweep: no run at its low end.
+  EXPECT_EQ(l.limits[0].low, 0.0);
+  EXPECT_TRUE(std::isnan(l.limits[0].confidence_low));
+  EXPECT_DOUBLE_EQ(l.limits[0].confidence_high, 1.0);
+  // One sample per amplitude is an ensemble of one: confidence 1 everywhere.
+  const sc::DemLimits one = sc::dem_limits({make_run(plastic(1e-3)), make_run(ratcheting(1e-2))});
+  EXPECT_EQ(one.samples_max, 1);
+  EXPECT_DOUBLE_EQ(one.limits[1].confidence_low, 1.0);
+  EXPECT_DOUBLE_EQ(one.limits[1].confidence_high, 1.0);
 }
 
 TEST(DemLimits, NonMonotoneSweepIsFlagged) {
