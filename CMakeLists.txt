@@ -35,6 +35,7 @@ add_subdirectory(common)
 add_subdirectory(dem)
 add_subdirectory(plasticity)
 add_subdirectory(calibration)
+add_subdirectory(pipeline)
 add_subdirectory(cli)
 
 if(SHAKEDOWN_BUILD_TESTS)

@@ -3,12 +3,15 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 
 namespace shakedown::calibration {
+
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -42,6 +45,7 @@ DemRun load_dem_run(const std::string& file) {
   run.p0 = meta.p0;
   run.amplitude = meta.amplitude;
   run.period = meta.period;
+  run.sample_seed = meta.sample_seed;
   run.cycles = static_cast<int>(meta.cycles_done);
 
   run.cycle_table = in.read_table(run_file::kCycles);
@@ -93,10 +97,16 @@ std::vector<DemRun> load_dem_runs(const std::vector<std::string>& files) {
           fmt::format("{} has P0 = {}, period {}; {} has P0 = {}, period {}: the "
                       "calibration compares runs of one loading shape",
                       a.file, a.p0, a.period, b.file, b.p0, b.period));
-    for (std::size_t j = 0; j < i; ++j)
-      if (same(runs[j].amplitude, b.amplitude))
-        throw Error(
-            fmt::format("{} and {} have the same amplitude {}", runs[j].file, b.file, b.amplitude));
+    for (std::size_t j = 0; j < i; ++j) {
+      if (fs::path(runs[j].file).lexically_normal() == fs::path(b.file).lexically_normal())
+        throw Error(fmt::format("{} is given twice", b.file));
+      if (same(runs[j].amplitude, b.amplitude) && runs[j].sample_seed >= 0 &&
+          runs[j].sample_seed == b.sample_seed)
+        throw Error(fmt::format(
+            "{} and {} have the same amplitude {} on the same sample (seed {}): give one of "
+            "them, or runs of other samples (dem sweep --seeds) to form an ensemble",
+            runs[j].file, b.file, b.amplitude, b.sample_seed));
+    }
   }
   return runs;
 }

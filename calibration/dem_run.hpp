@@ -4,6 +4,7 @@
 /// response, read from a file written by `shakedown dem run|sweep` (dem/biaxial.hpp) and
 /// checked. calibration/ reads the file format, not the dem library.
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -20,10 +21,11 @@ struct DemRun {
   double period = 0.0;     ///< t0 [time]
   int cycles = 0;          ///< complete cycles in the file (/meta cycles_done)
   std::string stress_unit, time_unit;
-  bool complete = false;      ///< /meta complete
-  bool collapsed = false;     ///< /meta collapsed (incremental collapse ended the run)
-  std::string status;         ///< /meta status
-  int samples_per_cycle = 0;  ///< history rows per cycle (0 if no history)
+  std::int64_t sample_seed = -1;  ///< /meta sample_seed: grains.seed of the sample (−1 unknown)
+  bool complete = false;          ///< /meta complete
+  bool collapsed = false;         ///< /meta collapsed (incremental collapse ended the run)
+  std::string status;             ///< /meta status
+  int samples_per_cycle = 0;      ///< history rows per cycle (0 if no history)
   /// /meta quasi_static: the run's loops passed the quasi-static criterion
   /// (dem/quasi_static.hpp), and the one-line summary of the verdict.
   bool quasi_static_judged = false;
@@ -43,7 +45,9 @@ struct DemRun {
 DemRun load_dem_run(const std::string& file);
 
 /// Reads several runs and checks they are comparable: same stress and time units, same
-/// P0 and period (to 1e-12 relative); amplitudes distinct. Errors name both files.
+/// P0 and period (to 1e-12 relative); no file twice, and runs at one amplitude are of
+/// different samples (an ensemble: their sample_seed differ, or one is unknown). Errors name
+/// both files.
 std::vector<DemRun> load_dem_runs(const std::vector<std::string>& files);
 
 }  // namespace shakedown::calibration

@@ -7,5 +7,5 @@ add_executable(shakedown
   model_commands.cpp
   calibration_commands.cpp
 )
-target_link_libraries(shakedown PRIVATE shakedown::dem shakedown::plasticity shakedown::calibration CLI11::CLI11 fmt::fmt)
+target_link_libraries(shakedown PRIVATE shakedown::dem shakedown::plasticity shakedown::calibration shakedown::pipeline CLI11::CLI11 fmt::fmt)
 install(TARGETS shakedown)

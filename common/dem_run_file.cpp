@@ -36,6 +36,7 @@ void write_dem_run_meta(io::H5Writer& out, const DemRunMeta& m) {
               {"steps_per_cycle", m.steps_per_cycle},
               {"wall_seconds", m.wall_seconds},
               {"preparation_source", m.preparation_source},
+              {"sample_seed", m.sample_seed},
               {"initial_packing_fraction", m.initial_packing_fraction},
               {"initial_coordination_number", m.initial_coordination_number},
               {"preparation_drift_per_period", m.preparation_drift_per_period},
@@ -103,6 +104,7 @@ DemRunMeta read_dem_run_meta(const io::H5Reader& in) {
   m.shortest_contact_period = number("shortest_contact_period");
   m.steps_per_cycle = count("steps_per_cycle");
   m.preparation_source = text("preparation_source");
+  m.sample_seed = in.has_attribute(kMeta, "sample_seed") ? count("sample_seed") : -1;
   m.initial_packing_fraction = number("initial_packing_fraction");
   m.initial_coordination_number = number("initial_coordination_number");
   m.preparation_drift_per_period = number("preparation_drift_per_period");

@@ -71,6 +71,9 @@ struct DemRunMeta {
   std::int64_t steps_per_cycle = 0;
   // The sample.
   std::string preparation_source;  ///< "prepared" or the packing file
+  /// grains.seed of the sample (samples of an ensemble differ in it); −1 when unknown (a
+  /// file written before shakedown stored it, or a sample loaded from a packing file).
+  std::int64_t sample_seed = -1;
   double initial_packing_fraction = 0.0, initial_coordination_number = 0.0;
   double preparation_drift_per_period = 0.0;  ///< NaN if the sample was not settled
   // The quasi-static verdict (dem/quasi_static.hpp).

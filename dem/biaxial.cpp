@@ -320,6 +320,9 @@ void write_run(const std::string& path, const Scene& scene, const RunResult& res
   m.shortest_contact_period = result.time_step.shortest_period;
   m.steps_per_cycle = result.steps_per_cycle;
   m.preparation_source = result.preparation.source;
+  m.sample_seed = result.preparation.source == "prepared"
+                      ? static_cast<std::int64_t>(scene.grains.seed)
+                      : std::int64_t{-1};
   m.initial_packing_fraction = result.preparation.packing_fraction;
   m.initial_coordination_number = result.preparation.coordination_number;
   m.preparation_drift_per_period = result.preparation.drift_per_period;

@@ -1,0 +1,58 @@
+#pragma once
+/// @file
+/// The settings of `shakedown demo` (examples/demo.toml): a fit file plus a [demo] table
+/// (scene, samples, amplitudes, which are fitted, cycles, limit samples, jobs) and a
+/// [quick] table that replaces keys of both for `demo --quick`.
+///
+///   [demo]
+///   scene = "quasistatic_biaxial.toml"  # relative to the settings file (required)
+///   seeds = [1, 2, 3]          # one sample per seed (grains.seed), distinct, 1 … 64 of them,
+///                              #   each 0 … 2^63−1; default: the scene's own seed
+///   amplitudes = [0.01, 0.1]   # Δσ swept on every sample, in (0, 100] (required)
+///   fit_amplitudes = [0.01]    # those fitted (each in amplitudes); the others validate
+///   cycles = 100               # per run, 3 … 1e6
+///   limit_samples = 20         # parameter samples for the model limits' spread, 0 … 1e4
+///   jobs = 0                   # DEM runs at a time, 0 … 1024; 0 = one per core
+///
+///   [quick]                    # the same keys, and [quick.<fit table>] tables merged into
+///                              #   the fit file's table of that name
+///
+/// Everything else is a fit file without fit.runs and fit.validation, which the demo fills
+/// in from the runs it makes. Errors name the file, the key and the allowed range.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <toml++/toml.h>
+
+namespace shakedown::pipeline {
+
+struct DemoSettings {
+  std::string source;                ///< the settings file
+  bool quick = false;                ///< its [quick] table was applied
+  std::string scene;                 ///< resolved path
+  std::vector<std::uint64_t> seeds;  ///< one sample each; empty: the scene's seed
+  std::vector<double> amplitudes, fit_amplitudes;
+  int cycles = 100;
+  int limit_samples = 20;
+  int jobs = 0;
+  toml::table fit;  ///< the fit file, without the run lists
+};
+
+/// Reads and checks the settings (and with `quick` applies [quick]).
+DemoSettings read_demo_settings(const std::string& path, bool quick);
+
+/// Where examples/demo.toml is by default: the working directory, then beside the
+/// program's build or install tree. Throws Error saying where it looked.
+std::string default_demo_settings();
+
+/// The fit file the demo hands to the fit: the settings' fit tables with fit.runs and
+/// fit.validation set to the files given (relative to the report folder).
+std::string demo_fit_file(const DemoSettings& settings, const std::vector<std::string>& fit_files,
+                          const std::vector<std::string>& validation_files);
+
+/// Amplitudes equal to 1e-9 relative.
+bool same_amplitude(double a, double b);
+
+}  // namespace shakedown::pipeline

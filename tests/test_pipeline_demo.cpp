@@ -1,0 +1,150 @@
+// The main job as a library call (pipeline/demo.hpp): its settings are checked before any
+// work with messages naming the file and the key, and a tiny ensemble demo (two samples ×
+// two amplitudes × a few cycles of the 100-disk quasi-static scene) runs end to end into a
+// report folder that holds what it promises.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "common/error.hpp"
+#include "pipeline/demo.hpp"
+#include "pipeline/demo_settings.hpp"
+
+namespace fs = std::filesystem;
+namespace pl = shakedown::pipeline;
+
+namespace {
+
+const std::string kScene = std::string(SHAKEDOWN_SOURCE_DIR) + "/examples/quick_quasistatic.toml";
+
+/// A demo settings file in a fresh folder: the [demo] table given, then a small fit file.
+std::string settings_file(const std::string& name, const std::string& demo) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("pipeline_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path path = dir / "demo.toml";
+  std::ofstream(path) << "[demo]\nscene = \"" << kScene << "\"\n"
+                      << demo << R"(
+[fit]
+surfaces = 3
+[parameters.shear_modulus]
+bounds = [0.005, 0.5]
+[parameters.bulk_modulus]
+value = 0.08
+[parameters.radius_min]
+value = 1e-7
+[parameters.radius_max]
+bounds = [3e-5, 1e-3]
+[parameters.modulus_max]
+value = 0.1
+[parameters.modulus_min]
+value = 1e-3
+[misfit]
+first_cycle = 2
+[optimizer]
+global = "none"
+max_evaluations = 30
+)";
+  return path.string();
+}
+
+/// The message of the Error `f` throws ("" if none).
+template <class F>
+std::string error_of(F f) {
+  try {
+    f();
+  } catch (const shakedown::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(DemoSettings, BadSettingsNameTheFileAndTheKey) {
+  struct Case {
+    const char* demo;
+    const char* wanted;
+  } cases[] = {
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\ncolour = 1\n", "unknown key colour"},
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.2]\n", "fit_amplitudes holds 0.2"},
+      {"amplitudes = [0.1, 0.1]\nfit_amplitudes = [0.1]\n", "amplitudes holds 0.1 twice"},
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\nseeds = [1, 1]\n", "seeds holds 1 twice"},
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\nseeds = [-3]\n", "seeds must be an array"},
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\nseeds = [1.5]\n", "seeds must be an array"},
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\ncycles = 2\n",
+       "cycles must be an integer in 3"},
+      {"amplitudes = [-1]\nfit_amplitudes = [0.1]\n", "amplitudes must hold numbers in (0, 100]"},
+  };
+  for (const Case& c : cases) {
+    const std::string path = settings_file("bad", c.demo);
+    const std::string message = error_of([&] { (void)pl::read_demo_settings(path, false); });
+    EXPECT_NE(message.find(path), std::string::npos) << message;
+    EXPECT_NE(message.find(c.wanted), std::string::npos) << c.demo << " → " << message;
+  }
+  const pl::DemoSettings s = pl::read_demo_settings(
+      settings_file("good", "amplitudes = [0.1, 0.01]\nfit_amplitudes = [0.1]\nseeds = [4, 2]\n"),
+      false);
+  EXPECT_EQ(s.seeds, (std::vector<std::uint64_t>{4, 2}));
+  EXPECT_EQ(s.cycles, 100);
+}
+
+TEST(Demo, ATinyEnsembleRunsEndToEndIntoAReportFolder) {
+  const std::string path =
+      settings_file("tiny",
+                    "seeds = [1, 2]\namplitudes = [0.01, 0.1]\nfit_amplitudes = [0.1]\ncycles = 4\n"
+                    "limit_samples = 0\njobs = 2\n");
+  const fs::path out = fs::path(path).parent_path() / "report";
+  // An earlier result under the final name is replaced only once the new one is complete.
+  fs::create_directories(out);
+  std::ofstream(out / "earlier.txt") << "earlier";
+  std::vector<std::string> said;
+  pl::Console console;
+  console.say = [&](const std::string& line) { said.push_back(line); };
+  pl::DemoOptions options;
+  options.output = out.string();
+  const pl::DemoOutcome done = pl::run_demo(pl::read_demo_settings(path, false), options, console);
+  EXPECT_FALSE(done.interrupted);
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  EXPECT_FALSE(fs::exists(out / "earlier.txt"));
+  for (const char* f : {"report.html", "report.md", "report.json", "model.toml", "fit.toml",
+                        "dem/seed_1/packing.h5", "dem/seed_2/packing.h5",
+                        "dem/seed_1/dem_amp_0.1.h5", "dem/seed_2/dem_amp_0.01.h5"})
+    EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
+  // Four runs; both samples of Δσ = 0.1 fitted, the others validate; each amplitude's
+  // verdict is over its two samples.
+  ASSERT_EQ(done.report.runs.size(), 4u);
+  ASSERT_TRUE(done.report.fit.has_value());
+  EXPECT_EQ(done.report.spec->fit_runs.size(), 2u);
+  EXPECT_EQ(done.report.spec->validation_runs.size(), 2u);
+  ASSERT_TRUE(done.report.dem_limits.has_value());
+  ASSERT_EQ(done.report.dem_limits->amplitudes.size(), 2u);
+  for (const auto& v : done.report.dem_limits->amplitudes) EXPECT_EQ(v.samples, 2);
+  // The report names the runs where they are now, not in the staging folder.
+  for (const auto& r : done.report.runs) {
+    EXPECT_EQ(r.file.find(".partial"), std::string::npos) << r.file;
+    EXPECT_TRUE(fs::is_regular_file(r.file)) << r.file;
+  }
+  EXPECT_FALSE(said.empty());
+}
+
+TEST(Demo, AnInterruptBeforeTheSweepKeepsTheEarlierFolderAndThePartial) {
+  const std::string path = settings_file(
+      "interrupted", "seeds = [1]\namplitudes = [0.1]\nfit_amplitudes = [0.1]\ncycles = 3\n");
+  const fs::path out = fs::path(path).parent_path() / "report";
+  fs::create_directories(out);
+  std::ofstream(out / "earlier.txt") << "earlier";
+  std::atomic<bool> stop{true};
+  pl::Console console;
+  console.interrupt = &stop;
+  pl::DemoOptions options;
+  options.output = out.string();
+  const std::string message =
+      error_of([&] { (void)pl::run_demo(pl::read_demo_settings(path, false), options, console); });
+  EXPECT_NE(message.find("interrupted"), std::string::npos) << message;
+  EXPECT_TRUE(fs::is_regular_file(out / "earlier.txt"));
+  EXPECT_TRUE(fs::is_directory(out.string() + ".partial"));
+}
