@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -50,7 +51,23 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
   if (f.log_x) script += "set logscale x\nset format x '10^{%L}'\n";
   if (f.log_y) script += "set logscale y\nset format y '10^{%L}'\n";
   int block = 0;
-  std::string plots;
+  std::string plots, keys;
+  for (std::size_t b = 0; b < f.bands.size(); ++b) {
+    const Band& band = f.bands[b];
+    if (!std::isfinite(band.x_low) || (f.log_x && band.x_low <= 0) || !(band.x_high > band.x_low))
+      continue;
+    const std::string to = std::isfinite(band.x_high) ? fmt::format("first {:.10g}", band.x_high)
+                                                      : std::string("graph 1");
+    script += fmt::format(
+        "set object {} rect from first {:.10g}, graph 0 to {}, graph 1 behind fc rgb {} "
+        "fs transparent solid 0.18 noborder\n",
+        b + 1, band.x_low, to, quoted(band.color));
+    keys += fmt::format(
+        ", \\\n     keyentry with boxes fc rgb {} fs transparent solid 0.35 "
+        "noborder title {} noenhanced",
+        quoted(band.color), quoted(band.label));
+  }
+  const auto next = [&] { return plots.empty() ? "plot " : ", \\\n     "; };
   for (const Series& s : f.series) {
     std::string data = fmt::format("$d{} << EOD\n", block);
     std::size_t points = 0;
@@ -64,11 +81,32 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
     data += "EOD\n";
     if (points == 0) continue;
     script += data;
-    plots += fmt::format("{}$d{} using 1:2 with {} lw 2{} title {} noenhanced",
-                         plots.empty() ? "plot " : ", \\\n     ", block, s.style,
-                         s.dashed ? " dt 2" : "", quoted(s.label));
+    plots += fmt::format("{}$d{} using 1:2 with {} lw 2{} title {} noenhanced", next(), block,
+                         s.style, s.dashed ? " dt 2" : "", quoted(s.label));
     ++block;
   }
+  for (const ErrorBars& s : f.error_bars) {
+    std::string data = fmt::format("$d{} << EOD\n", block);
+    std::size_t points = 0;
+    const std::size_t n = std::min({s.x.size(), s.y.size(), s.y_low.size(), s.y_high.size()});
+    for (std::size_t i = 0; i < n; ++i) {
+      const double x = s.x[i], y = s.y[i];
+      if (!std::isfinite(x) || !std::isfinite(y) || (f.log_x && x <= 0) || (f.log_y && y <= 0))
+        continue;
+      const auto end = [&](double v) { return std::isfinite(v) && (!f.log_y || v > 0) ? v : y; };
+      data +=
+          fmt::format("{:.10g} {:.10g} {:.10g} {:.10g}\n", x, y, end(s.y_low[i]), end(s.y_high[i]));
+      ++points;
+    }
+    data += "EOD\n";
+    if (points == 0) continue;
+    script += data;
+    plots +=
+        fmt::format("{}$d{} using 1:2:3:4 with yerrorbars pt 7 ps 1.3 lw 2 title {} noenhanced",
+                    next(), block, quoted(s.label));
+    ++block;
+  }
+  if (!plots.empty()) plots += keys;
   if (plots.empty()) {
     if (why) *why = "no finite points to plot in " + image_path;
     return false;

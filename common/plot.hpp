@@ -17,12 +17,29 @@ struct Series {
   bool dashed = false;
 };
 
+/// Points with a vertical bar from y_low to y_high at each (an ensemble's mean and range,
+/// say). Bar ends a log axis cannot show are drawn at the point.
+struct ErrorBars {
+  std::string label;
+  std::vector<double> x, y, y_low, y_high;  ///< equal sizes
+};
+
+/// A shaded vertical strip x_low < x < x_high over the whole height (an interval of x), with
+/// its own key entry. x_high = ∞ runs to the right edge.
+struct Band {
+  double x_low = 0.0, x_high = 0.0;
+  std::string label;
+  std::string color = "#88aadd";  ///< any gnuplot colour
+};
+
 struct Figure {
   std::string title;
   std::string x_label, y_label;  ///< include the unit, e.g. "run time [s]"
   bool log_x = false, log_y = false;
   std::vector<Series> series;
-  int width = 800, height = 560;  ///< pixels
+  std::vector<ErrorBars> error_bars;  ///< drawn after the series
+  std::vector<Band> bands;            ///< drawn behind the series
+  int width = 800, height = 560;      ///< pixels
 };
 
 /// Writes the figure to `image_path` (".svg" or ".png") and its script to

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "common/plot.hpp"
@@ -50,5 +51,36 @@ TEST(Plot, SvgHoldsTitleLabelsAndLegend) {
   EXPECT_NE(why.find("no finite points"), std::string::npos);
   EXPECT_FALSE(fs::exists(dir / "g.svg"));
   EXPECT_FALSE(plot::render(f, (dir / "f.pdf").string(), &why));
+  fs::remove_all(dir);
+}
+
+TEST(Plot, BandsAndErrorBarsAreDrawnWithTheirKeyEntries) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("shakedown_plot_bands_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  plot::Figure f;
+  f.title = "rate against amplitude";
+  f.x_label = "amplitude [1]";
+  f.y_label = "rate [1 per cycle]";
+  f.log_x = f.log_y = true;
+  // The lower end of the middle bar is ≤ 0: on a log axis it is drawn at the point.
+  f.error_bars.push_back({"ensemble mean",
+                          {0.01, 0.1, 1.0},
+                          {1e-6, 1e-5, 1e-3},
+                          {5e-7, -1.0, 5e-4},
+                          {2e-6, 3e-5, 2e-3}});
+  f.bands = {{0.01, 0.1, "DEM interval A", "#88aadd"},
+             {0.5, std::numeric_limits<double>::infinity(), "DEM interval B (open)", "#dd8888"}};
+  std::string why;
+  const fs::path image = dir / "b.svg";
+  ASSERT_TRUE(plot::render(f, image.string(), &why)) << why;
+  std::stringstream svg, gp;
+  svg << std::ifstream(image).rdbuf();
+  gp << std::ifstream(image.string() + ".gp").rdbuf();
+  for (const char* text : {"ensemble mean", "DEM interval A", "DEM interval B (open)"})
+    EXPECT_NE(svg.str().find(text), std::string::npos) << text;
+  EXPECT_NE(gp.str().find("with yerrorbars"), std::string::npos);
+  EXPECT_NE(gp.str().find("to graph 1, graph 1"), std::string::npos);  // the open band
+  EXPECT_NE(gp.str().find("0.1 1e-05 1e-05 3e-05"), std::string::npos) << gp.str();
   fs::remove_all(dir);
 }
