@@ -4,8 +4,14 @@ add_library(shakedown_calibration
   ensemble.cpp
   fit_spec.cpp
   fit.cpp
+  model_rates.cpp
   regimes.cpp
   report.cpp
+  report_data.cpp
+  report_document.cpp
+  report_json.cpp
+  report_plots.cpp
+  report_sections.cpp
 )
 add_library(shakedown::calibration ALIAS shakedown_calibration)
 target_include_directories(shakedown_calibration PUBLIC ${PROJECT_SOURCE_DIR})

@@ -1,6 +1,13 @@
 #pragma once
 /// @file
 /// The calibration report: what `shakedown fit`, `compare` and `demo` write into a folder.
+/// It answers first: the question, the shakedown limits from both sides with their
+/// uncertainty and whether they agree, how far the fit can be trusted, and the regime map;
+/// tables and per-amplitude plots follow (report_sections.hpp).
+///
+/// The parts: report_data (one walk over the input), report_plots (the figures),
+/// report_sections (the document), report_document (Markdown and HTML), report_json; the
+/// model's rate curve is a simulation and lives in model_rates.hpp.
 ///
 ///   report.md    tables (parameters with standard errors, correlations, misfit per run and
 ///                measure, DEM regimes, limits from both sides, algorithms, timings) and the
@@ -11,10 +18,9 @@
 ///   *.svg        the plots, each with its gnuplot script `*.svg.gp` (data inline, so a figure
 ///                can be restyled or rendered as PNG by hand: `set terminal pngcairo`).
 ///
-/// Plots: per DEM run, q against γ for a few cycles (DEM solid, model dashed), γ_N and Λ_N
-/// against N (DEM points, model line); over the sweep, the mean ratcheting rate against Δσ
-/// (DEM points, one series per regime, and the model's curve with its limits); the fit's
-/// best misfit against run time, and per algorithm with --compare-algorithms.
+/// Plots (report_plots.hpp): the regime map; per amplitude, q against γ for a few cycles
+/// (DEM solid, model dashed), γ_N and Λ_N against N (every sample's points, the model's
+/// line); the fit's misfit against run time, and per algorithm with --compare-algorithms.
 ///
 /// All rendering is here (not in the CLI) so that a test can build a ReportInput from
 /// hand-made data and check the files.
@@ -26,26 +32,11 @@
 
 #include "calibration/dem_run.hpp"
 #include "calibration/fit.hpp"
+#include "calibration/model_rates.hpp"
 #include "calibration/regimes.hpp"
 #include "plasticity/model.hpp"
 
 namespace shakedown::calibration {
-
-/// The model's mean ratcheting rate at one amplitude.
-struct RatePoint {
-  double amplitude = 0.0;  ///< Δσ [1]
-  double rate = 0.0;       ///< mean dγ/dN over the last third of the cycles [1] (NaN: failed)
-  bool collapsed = false;  ///< the model run ended in collapse (or hit the strain cap)
-};
-
-/// Runs `model` along the DEM path (P0, period) for `cycles` cycles at each amplitude and
-/// returns its mean ratcheting rate, measured as the DEM classification measures it (mean
-/// dγ/dN over the last third of the cycles). Integrator: exact where it applies, else
-/// `integration`. A failing run gives rate NaN (never throws for a numerical failure).
-std::vector<RatePoint> model_ratcheting_rates(const plasticity::ModelParameters& model, double p0,
-                                              double period, int cycles,
-                                              const std::vector<double>& amplitudes,
-                                              const plasticity::IntegrationOptions& integration);
 
 /// Everything a report shows. Only `runs` is required; the optional parts give their
 /// sections and plots when present.

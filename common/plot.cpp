@@ -44,10 +44,10 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
   // The output line differs between the script kept beside the image (the image's own
   // name, so it works where the folder is moved) and the one run now (the .partial).
   const std::size_t output_line = script.size();
-  script += "set encoding utf8\nset key below box\nset grid\n";
+  script += "set encoding utf8\nset grid\n";
   script += fmt::format("set title {} noenhanced\n", quoted(f.title));
-  script += fmt::format("set xlabel {} noenhanced offset 0,0.6\nset ylabel {} noenhanced\n",
-                        quoted(f.x_label), quoted(f.y_label));
+  script += fmt::format("set xlabel {} noenhanced\nset ylabel {} noenhanced\n", quoted(f.x_label),
+                        quoted(f.y_label));
   if (f.log_x) script += "set logscale x\nset format x '10^{%L}'\n";
   if (f.log_y) script += "set logscale y\nset format y '10^{%L}'\n";
   int block = 0;
@@ -107,6 +107,13 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
     ++block;
   }
   if (!plots.empty()) plots += keys;
+  // The key goes in one column at the bottom, in a margin sized to hold it below the tick
+  // labels and the x label ("set key below" lets a tall key cover the x label).
+  const std::size_t entries = static_cast<std::size_t>(block) +
+                              static_cast<std::size_t>(std::count(keys.begin(), keys.end(), '\n'));
+  script += fmt::format(
+      "set key at screen 0.5, screen 0.01 center bottom box maxcols 1\nset bmargin {}\n",
+      entries + 4);
   if (plots.empty()) {
     if (why) *why = "no finite points to plot in " + image_path;
     return false;

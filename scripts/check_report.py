@@ -1,11 +1,18 @@
 #!/usr/bin/env python3
 """Checks the contents of a report folder written by `shakedown demo` / `shakedown fit`.
 
-Usage: scripts/check_report.py REPORT_DIR
+Usage: scripts/check_report.py [--screenshot PNG] REPORT_DIR
 Fails (exit 1, a line per problem) unless report.md, report.html and report.json exist,
 report.json holds a finite fit misfit, a value for every fitted parameter, a DEM regime
 for every run and the limits from both sides, every plot it names exists as a non-empty
-SVG with axis labels, and report.html inlines SVG figures.
+SVG with axis labels, report.html inlines SVG figures, and the report answers first: its
+first section is "The answer" with the onsets from both sides and the regime map, and
+report.json's "answer" (verdict, onsets) comes before the tables.
+
+With --screenshot, report.html is also opened in headless Chromium (Debian's `chromium`)
+at 1280 × 1000 (a first screen) and the screenshot is saved as PNG and checked not to
+be blank: at least 3 % of its pixels not white and 50 distinct colours (text, tables and
+the regime map's colours). Needs python3-pil.
 """
 import json
 import math
@@ -71,15 +78,78 @@ def main(folder):
     for heading in ("## DEM runs", "## Fit", "Parameters"):
         if heading not in md:
             problems.append(f"report.md has no '{heading}'")
+    problems += answer_first(md, report)
     return problems
 
 
+def answer_first(md, report):
+    """The report's first section is the answer: onsets from both sides and the regime map."""
+    problems = []
+    sections = re.split(r"^## ", md, flags=re.M)
+    if len(sections) < 2 or not sections[1].startswith("The answer"):
+        first = sections[1].splitlines()[0] if len(sections) > 1 else "none"
+        return [f"report.md's first section is '{first}', not 'The answer'"]
+    answer = sections[1]
+    for onset in ("plastic shakedown", "ratcheting", "incremental collapse"):
+        if not re.search(r"^\| " + onset + r" \|", answer, flags=re.M):
+            problems.append(f"the answer has no row for the onset of {onset}")
+    if "](regime_map.svg)" not in answer:
+        problems.append("the answer does not show the regime map")
+    if not re.search(r"\*\*(AGREE|DO NOT AGREE)", answer):
+        problems.append("the answer does not say whether the two sides agree")
+    keys = list(report.keys())
+    if "answer" not in keys or keys.index("answer") > keys.index("runs"):
+        problems.append("report.json has no 'answer' before its tables")
+    else:
+        a = report["answer"]
+        if not a.get("verdict") or len(a.get("onsets") or []) != 3:
+            problems.append("report.json's answer lacks the verdict or the three onsets")
+        for o in a.get("onsets") or []:
+            if not (o.get("dem") and o["dem"].get("low") is not None):
+                problems.append(f"report.json's answer has no DEM interval for {o.get('name')}")
+            if not o.get("model"):
+                problems.append(f"report.json's answer has no model limit for {o.get('name')}")
+    return problems
+
+
+def screenshot(folder, png):
+    """Opens report.html in headless Chromium and checks the first screen is not blank."""
+    import subprocess
+    html = os.path.abspath(os.path.join(folder, "report.html"))
+    cmd = ["chromium", "--headless=new", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+           "--window-size=1280,1000", f"--screenshot={os.path.abspath(png)}", "file://" + html]
+    try:
+        subprocess.run(cmd, check=True, timeout=120, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL)
+    except (OSError, subprocess.SubprocessError) as e:
+        return [f"chromium could not render {html}: {e} (scripts/install-deps.sh installs it)"]
+    if not os.path.isfile(png):
+        return [f"chromium wrote no screenshot {png}"]
+    from PIL import Image
+    image = Image.open(png).convert("RGB")
+    pixels = list(image.getdata())
+    inked = sum(1 for p in pixels if p != (255, 255, 255)) / len(pixels)
+    colours = len(set(pixels))
+    if inked < 0.03 or colours < 50:
+        return [f"the screenshot {png} looks blank: {inked:.1%} of the pixels not white, "
+                f"{colours} colours"]
+    print(f"check_report: screenshot {png}: {inked:.1%} of the pixels not white, "
+          f"{colours} colours")
+    return []
+
+
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
+    args = sys.argv[1:]
+    png = None
+    if len(args) == 3 and args[0] == "--screenshot":
+        png, args = args[1], args[2:]
+    if len(args) != 1:
         sys.exit(__doc__)
-    found = main(sys.argv[1])
+    found = main(args[0])
+    if png and not found:
+        found = screenshot(args[0], png)
     for p in found:
         print("check_report:", p)
     if found:
         sys.exit(1)
-    print(f"check_report: {sys.argv[1]} is complete")
+    print(f"check_report: {args[0]} is complete")

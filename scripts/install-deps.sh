@@ -14,7 +14,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev libtomlplusplus-dev libfmt-dev nlohmann-json3-dev
   gnuplot-nox
-  python3 python3-h5py python3-numpy
+  python3 python3-h5py python3-numpy python3-pil
+  chromium
 )
 if [[ "${1:-}" == "--peers" ]]; then
   packages+=(lammps)

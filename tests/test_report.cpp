@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "calibration/report.hpp"
+#include "calibration/report_data.hpp"
 #include "plasticity/model.hpp"
 
 namespace fs = std::filesystem;
@@ -84,7 +85,7 @@ ReportInput hand_made_input() {
     ParameterSpec p;
     p.name = name;
     p.fitted = name == "shear_modulus" || name == "radius_max";
-    p.lower = 1e-3;
+    p.lower = name == "radius_max" ? 1e-4 : 1e-3;
     p.upper = 1.0;
     p.log_scale = true;
     spec.parameters.push_back(p);
@@ -147,6 +148,16 @@ ReportInput hand_made_input() {
   in.dem_limits = dl;
 
   ModelLimits ml;
+  ml.best.shakedown.name = "shakedown";
+  ml.best.shakedown.location = plasticity::LimitLocation::inside;
+  ml.best.shakedown.low = 0.0039;
+  ml.best.shakedown.high = 0.0041;
+  ml.best.shakedown.estimate = 0.004;
+  ml.best.collapse.name = "collapse";
+  ml.best.collapse.location = plasticity::LimitLocation::above_range;
+  ml.best.collapse.low = 10.0;
+  ml.best.collapse.high = 10.0;
+  ml.best.collapse.estimate = 10.0;
   ml.best.ratcheting.name = "ratcheting";
   ml.best.ratcheting.location = plasticity::LimitLocation::inside;
   ml.best.ratcheting.low = 0.031;
@@ -220,7 +231,28 @@ TEST(Report, WritesEveryFileWithTheNumbersPutIn) {
   EXPECT_NE(md.find("| parameter | value | std error |"), std::string::npos);
   EXPECT_NE(md.find("| shear_modulus | 0.0412 | 0.0021 |"), std::string::npos);
   EXPECT_NE(md.find("| run | Δσ | role | cycles | misfit |"), std::string::npos);
-  EXPECT_NE(md.find("| onset of ratcheting | (0.01, 0.1] | 0.0315 |"), std::string::npos);
+  // The answer first: the onsets from both sides, whether they agree, the regime map.
+  const std::size_t answer = md.find("## The answer"), runs_at = md.find("## DEM runs");
+  ASSERT_NE(answer, std::string::npos);
+  EXPECT_EQ(md.find("## "), answer);
+  EXPECT_LT(answer, runs_at);
+  const std::size_t row = md.find("| ratcheting | (0.01, 0.1] |");
+  EXPECT_GT(row, answer);
+  EXPECT_LT(row, runs_at);
+  // Model 0.0315 lies in the DEM's (0.01, 0.1]; its 16–84 % range 0.028 … 0.035 too.
+  EXPECT_NE(md.find("| 0.0315 | 0.028 … 0.035 | agrees: inside; 16–84 % range overlaps |"),
+            std::string::npos);
+  EXPECT_EQ(j["question"].get<std::string>().find("Under repeated loading"), 0u);
+  EXPECT_EQ(j["answer"]["onsets"][1]["name"], "ratcheting");
+  EXPECT_EQ(j["answer"]["onsets"][1]["offset"], 0);
+  EXPECT_EQ(j["answer"]["onsets"][1]["agrees"], true);
+  EXPECT_DOUBLE_EQ(j["answer"]["onsets"][1]["model"]["p84"].get<double>(), 0.035);
+  // Shakedown 0.004 in (0, 0.01]; collapse above the searched range, as the DEM's (0.1, ∞].
+  EXPECT_EQ(j["answer"]["onsets"][0]["agreement"], "inside");
+  EXPECT_EQ(j["answer"]["onsets"][2]["agreement"], "inside");
+  EXPECT_EQ(j["answer"]["onsets_compared"], 3);
+  EXPECT_EQ(j["answer"]["onsets_agreeing"], 3);
+  EXPECT_EQ(j["answer"]["verdict"].get<std::string>().rfind("AGREE", 0), 0u);
   EXPECT_NE(md.find("fitted, undetermined"), std::string::npos);
 
   const std::string html = slurp(dir / "report.html");
@@ -229,9 +261,10 @@ TEST(Report, WritesEveryFileWithTheNumbersPutIn) {
   EXPECT_EQ(html.find("<img"), std::string::npos);   // self-contained
   if (!gnuplot_available()) GTEST_SKIP() << "gnuplot missing: no plots to inline";
   EXPECT_TRUE(files.warnings.empty()) << files.warnings.front();
-  // Rate, fit progress, algorithms, and per run: loops, gamma_N, Lambda_N.
+  // Regime map, fit progress, algorithms, and per amplitude: loops, gamma_N, Lambda_N.
   EXPECT_EQ(files.plots.size(), 3u + 2u * 3u);
-  for (const char* plot : {"ratcheting_rate.svg", "misfit_vs_time.svg", "misfit_algorithms.svg",
+  EXPECT_LT(md.find("](regime_map.svg)"), runs_at);
+  for (const char* plot : {"regime_map.svg", "misfit_vs_time.svg", "misfit_algorithms.svg",
                            "loops_amp_0.01.svg", "gamma_N_amp_0.1.svg", "Lambda_N_amp_0.1.svg"}) {
     EXPECT_TRUE(fs::exists(dir / plot)) << plot;
     EXPECT_NE(md.find(std::string("](") + plot + ")"), std::string::npos) << plot;
@@ -286,4 +319,73 @@ TEST(Report, ModelRatchetingRates) {
   EXPECT_NEAR(mroz[0].rate, 0.0, 1e-14);
   EXPECT_FALSE(mroz[0].collapsed);
   EXPECT_TRUE(mroz[1].collapsed);
+}
+
+// The answer's agreement rule (calibration/report_data.hpp): the model's estimate counted in
+// intervals of the sweep from the DEM's interval; |offset| ≤ 1 agrees.
+TEST(ReportData, AgreementCountsIntervalsOfTheSweep) {
+  ReportInput in = hand_made_input();
+  DemLimits& dl = *in.dem_limits;
+  for (double a : {0.001, 0.01, 0.1, 1.0}) {
+    AmplitudeVerdict v;
+    v.amplitude = a;
+    v.samples = v.agreeing = 1;
+    dl.amplitudes.push_back(v);
+  }
+  // DEM: ratcheting in (0.01, 0.1]. The model's estimate moved through the intervals.
+  const std::pair<double, int> cases[] = {{0.05, 0},   {0.1, 0},     {0.5, 1},
+                                          {0.005, -1}, {0.0005, -2}, {5.0, 2}};
+  for (const auto& [estimate, offset] : cases) {
+    in.model_limits->best.ratcheting.estimate = estimate;
+    const ReportData d = report_data(in);
+    const OnsetView& o = d.onsets[1];
+    ASSERT_EQ(o.name, "ratcheting");
+    EXPECT_EQ(o.offset, offset) << estimate;
+    EXPECT_EQ(o.agrees, std::abs(offset) <= 1) << estimate;
+  }
+  const ReportData d = report_data(in);  // estimate 5: two intervals up
+  EXPECT_EQ(d.onsets[1].agreement, "2 intervals up");
+  EXPECT_EQ(d.verdict.rfind("DO NOT AGREE", 0), 0u) << d.verdict;
+  // The 16–84 % range (0.028 … 0.035) still meets (0.01, 0.1].
+  EXPECT_TRUE(d.onsets[1].range_overlaps);
+}
+
+TEST(ReportData, AnEnsembleTellsItsRunsApartAndFlagsParametersOnABound) {
+  ReportInput in = hand_made_input();
+  DemRun second = in.runs[0];
+  second.file = "seed_2/dem_amp_0.01.h5";
+  in.runs[0].sample_seed = 1;
+  second.sample_seed = 2;
+  in.runs.insert(in.runs.begin() + 1, second);
+  // shear_modulus is fitted in [1e-3, 1] on a log scale: 0.0412 is inside; put it on the top.
+  in.fit->parameters[0] = 1.0;
+  const ReportData d = report_data(in);
+  EXPECT_TRUE(d.ensemble);
+  ASSERT_EQ(d.runs.size(), 3u);
+  EXPECT_EQ(d.runs[0].label, "Δσ = 0.01, seed 1");
+  EXPECT_EQ(d.runs[1].label, "Δσ = 0.01, seed 2");
+  EXPECT_EQ(d.runs[2].label, "Δσ = 0.1");
+  EXPECT_NE(d.runs[0].tag, d.runs[1].tag);
+  EXPECT_EQ(d.parameters[0].at_bound, "upper");
+  EXPECT_TRUE(d.parameters[1].at_bound.empty());  // fixed
+  bool named = false;
+  for (const std::string& c : d.caveats)
+    named = named || c.find("shear_modulus (upper bound)") != std::string::npos;
+  EXPECT_TRUE(named);
+}
+
+// The report in a real browser: headless Chromium renders report.html and the first screen
+// of the screenshot is not blank; the report answers first (scripts/check_report.py).
+TEST(Report, OpensInABrowserWithTheAnswerFirst) {
+  if (!gnuplot_available()) GTEST_SKIP() << "gnuplot missing: no plots";
+  const fs::path dir = fs::path(SHAKEDOWN_BINARY_DIR) / "test_report_browser";
+  fs::remove_all(dir);
+  (void)write_report(dir.string(), hand_made_input());
+  const fs::path png = dir.string() + ".png";
+  fs::remove(png);
+  const std::string cmd = "/usr/bin/python3 " + std::string(SHAKEDOWN_SOURCE_DIR) +
+                          "/scripts/check_report.py --screenshot " + png.string() + " " +
+                          dir.string();
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  EXPECT_TRUE(fs::is_regular_file(png));
 }

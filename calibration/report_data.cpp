@@ -1,0 +1,273 @@
+#include "calibration/report_data.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <map>
+
+namespace shakedown::calibration {
+
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// The acceptance of issue 11: the validation misfit on amplitudes not fitted.
+constexpr double kValidationMisfitGoal = 0.05;
+/// Relative standard error above which a parameter is called poorly determined.
+constexpr double kRelativeErrorGoal = 0.5;
+
+const RunComparison* comparison_for(const std::vector<RunComparison>& all, const DemRun& run) {
+  for (const RunComparison& c : all)
+    if (c.file == run.file) return &c;
+  for (const RunComparison& c : all)  // a comparison built without the file name
+    if (c.file.empty() && c.amplitude == run.amplitude) return &c;
+  return nullptr;
+}
+
+const DemClassification* classification_for(const ReportInput& in, const DemRun& run) {
+  if (!in.dem_limits) return nullptr;
+  for (const DemClassification& c : in.dem_limits->runs)
+    if (c.file == run.file || (c.file.empty() && c.amplitude == run.amplitude)) return &c;
+  return nullptr;
+}
+
+const plasticity::LimitBracket* model_bracket(const plasticity::ShakedownLimits& l,
+                                              const std::string& key) {
+  if (key == "shakedown") return &l.shakedown;
+  if (key == "ratcheting") return &l.ratcheting;
+  if (key == "collapse") return &l.collapse;
+  return nullptr;
+}
+
+const std::array<double, 3>* percentiles_of(const ModelLimits& m, const std::string& key) {
+  for (std::size_t i = 0; i < m.names.size() && i < m.percentiles.size(); ++i)
+    if (m.names[i] == key) return &m.percentiles[i];
+  return nullptr;
+}
+
+std::string key_of(const std::string& onset) {
+  return onset == "plastic shakedown" ? "shakedown"
+         : onset == "ratcheting"      ? "ratcheting"
+                                      : "collapse";
+}
+
+/// The interval index of x among the sorted amplitudes: #{a < x} (a ≥ x lies above it).
+int interval_index(const std::vector<double>& amplitudes, double x) {
+  return static_cast<int>(std::lower_bound(amplitudes.begin(), amplitudes.end(), x) -
+                          amplitudes.begin());
+}
+
+void compare_onset(OnsetView& o, const std::vector<double>& amplitudes) {
+  if (o.dem == nullptr || o.model == nullptr || amplitudes.empty()) {
+    o.agreement = "—";
+    return;
+  }
+  const int h = interval_index(amplitudes, o.dem->high);
+  o.offset = interval_index(amplitudes, o.model->estimate) - h;
+  o.agrees = std::abs(o.offset) <= 1;
+  o.agreement =
+      o.offset == 0 ? "inside"
+      : std::abs(o.offset) == 1
+          ? (o.offset > 0 ? "next interval up" : "next interval down")
+          : fmt::format("{} intervals {}", std::abs(o.offset), o.offset > 0 ? "up" : "down");
+  if (o.percentiles != nullptr)
+    o.range_overlaps = (*o.percentiles)[0] <= o.dem->high && (*o.percentiles)[2] > o.dem->low;
+}
+
+}  // namespace
+
+std::string report_number(double x, int digits) {
+  if (std::isnan(x)) return "—";
+  if (std::isinf(x)) return x > 0 ? "∞" : "−∞";
+  return fmt::format("{:.{}g}", x, digits);
+}
+
+std::string interval_text(double low, double high) {
+  return fmt::format("({}, {}]", report_number(low), report_number(high));
+}
+
+ReportData report_data(const ReportInput& in) {
+  ReportData d;
+  d.input = &in;
+  const bool failed = in.fit && in.fit->status == FitStatus::failed;
+  d.status = in.interrupted ? "interrupted" : (failed ? "failed" : "complete");
+  d.stress_unit = !in.runs.empty() && !in.runs.front().stress_unit.empty()
+                      ? in.runs.front().stress_unit
+                      : in.model.stress_unit;
+  d.time_unit = in.runs.empty() ? in.model.time_unit : in.runs.front().time_unit;
+  d.comparisons = in.comparisons;
+  if (d.comparisons.empty() && in.fit) {
+    d.comparisons = in.fit->fitting;
+    d.comparisons.insert(d.comparisons.end(), in.fit->validation.begin(), in.fit->validation.end());
+  }
+
+  // Runs: an amplitude run on several samples is an ensemble; its runs are told apart by seed.
+  std::map<double, int> per_amplitude;
+  for (const DemRun& run : in.runs) ++per_amplitude[run.amplitude];
+  for (const auto& [a, n] : per_amplitude) d.ensemble = d.ensemble || n > 1;
+  std::map<std::string, int> tags;
+  for (const DemRun& run : in.runs) {
+    RunView v;
+    v.run = &run;
+    v.comparison = comparison_for(d.comparisons, run);
+    v.classification = classification_for(in, run);
+    v.role = v.comparison == nullptr ? "—"
+             : v.comparison->fitted  ? "fitting"
+             : in.fit                ? "validation"
+                                     : "compared";
+    const bool several = per_amplitude[run.amplitude] > 1;
+    v.label = fmt::format("Δσ = {}", report_number(run.amplitude));
+    v.tag = fmt::format("amp_{:g}", run.amplitude);
+    if (several && run.sample_seed >= 0) {
+      v.label += fmt::format(", seed {}", run.sample_seed);
+      v.tag += fmt::format("_seed_{}", run.sample_seed);
+    }
+    // Two runs that still share a tag (unknown seeds) are numbered.
+    const int seen = tags[v.tag]++;
+    if (seen > 0) {
+      v.tag += fmt::format("_{}", seen + 1);
+      v.label += fmt::format(" (run {})", seen + 1);
+    }
+    d.runs.push_back(v);
+  }
+
+  // Onsets from both sides.
+  std::vector<double> amplitudes;
+  if (in.dem_limits) {
+    for (const AmplitudeVerdict& v : in.dem_limits->amplitudes) amplitudes.push_back(v.amplitude);
+    if (amplitudes.empty())  // limits built without verdicts: the runs' amplitudes
+      for (const DemClassification& c : in.dem_limits->runs) amplitudes.push_back(c.amplitude);
+    std::sort(amplitudes.begin(), amplitudes.end());
+    amplitudes.erase(std::unique(amplitudes.begin(), amplitudes.end()), amplitudes.end());
+  }
+  if (in.dem_limits) {
+    for (const AmplitudeInterval& iv : in.dem_limits->limits) {
+      OnsetView o;
+      o.name = iv.name;
+      o.key = key_of(iv.name);
+      o.dem = &iv;
+      if (in.model_limits) {
+        o.model = model_bracket(in.model_limits->best, o.key);
+        o.percentiles = percentiles_of(*in.model_limits, o.key);
+      }
+      compare_onset(o, amplitudes);
+      d.onsets.push_back(o);
+    }
+  } else if (in.model_limits) {
+    for (const char* name : {"plastic shakedown", "ratcheting", "incremental collapse"}) {
+      OnsetView o;
+      o.name = name;
+      o.key = key_of(name);
+      o.model = model_bracket(in.model_limits->best, o.key);
+      o.percentiles = percentiles_of(*in.model_limits, o.key);
+      o.agreement = "—";
+      d.onsets.push_back(o);
+    }
+  }
+  for (const OnsetView& o : d.onsets)
+    if (o.offset != INT_MAX) {
+      ++d.onsets_compared;
+      if (o.agrees) ++d.onsets_agreeing;
+    }
+
+  // Parameters.
+  if (in.fit) {
+    const FitResult& fit = *in.fit;
+    const Identifiability& id = fit.identifiability;
+    for (std::size_t i = 0; i < kParameterNames.size() && i < fit.parameters.size(); ++i) {
+      ParameterView p;
+      p.name = kParameterNames[i];
+      p.value = fit.parameters[i];
+      if (in.spec)
+        for (const ParameterSpec& ps : in.spec->parameters)
+          if (ps.name == p.name) p.spec = &ps;
+      p.std_error = kNaN;
+      for (std::size_t j = 0; j < id.names.size() && j < id.std_error.size(); ++j)
+        if (id.names[j] == p.name) p.std_error = id.std_error[j];
+      p.fitted = p.spec ? p.spec->fitted : !std::isnan(p.std_error);
+      p.relative = p.fitted && p.value != 0.0 ? p.std_error / std::abs(p.value) : kNaN;
+      p.undetermined = std::find(id.undetermined.begin(), id.undetermined.end(), p.name) !=
+                       id.undetermined.end();
+      if (p.fitted && p.spec) {
+        const double u = to_unit(*p.spec, p.value);
+        p.at_bound = u <= 1e-3 ? "lower" : (u >= 1.0 - 1e-3 ? "upper" : "");
+      }
+      d.parameters.push_back(p);
+    }
+  }
+
+  // The question and the answer.
+  const std::string path = in.runs.empty()
+                               ? std::string()
+                               : fmt::format(" (confining stress P0 = {} {}, load period {} {})",
+                                             report_number(in.runs.front().p0), d.stress_unit,
+                                             report_number(in.runs.front().period), d.time_unit);
+  d.question = "Under repeated loading σ_2 = P0 [1 + Δσ (1 − cos 2πt/t0)/2]" + path +
+               ", does the sample shake down or ratchet, and at which load amplitude Δσ does that "
+               "change? Answered by the DEM (regimes of the sweep) and by the fitted model (its "
+               "limits), side by side.";
+  if (d.onsets_compared == 0) {
+    d.verdict = in.dem_limits ? "The model's limits were not computed, so the two sides cannot be "
+                                "compared."
+                              : "No DEM sweep is given, so only the model's limits are shown.";
+  } else {
+    std::vector<std::string> off;
+    for (const OnsetView& o : d.onsets)
+      if (o.offset != INT_MAX && !o.agrees)
+        off.push_back(fmt::format("{} ({})", o.name, o.agreement));
+    d.verdict = d.onsets_agreeing == d.onsets_compared
+                    ? fmt::format(
+                          "AGREE: the model's onsets lie inside the DEM's intervals or the next "
+                          "one for all {} onsets.",
+                          d.onsets_compared)
+                    : fmt::format(
+                          "DO NOT AGREE: {} of {} onsets agree (model inside the DEM's interval "
+                          "or the next one); off: {}.",
+                          d.onsets_agreeing, d.onsets_compared, fmt::join(off, "; "));
+  }
+  if (in.fit) {
+    const double v = in.fit->validation_misfit;
+    if (std::isfinite(v))
+      d.caveats.push_back(
+          fmt::format("Validation misfit {} on the amplitudes not fitted ({} the goal of {}).",
+                      report_number(v), v <= kValidationMisfitGoal ? "within" : "ABOVE",
+                      kValidationMisfitGoal));
+    std::vector<std::string> poor, bound;
+    for (const ParameterView& p : d.parameters) {
+      if (!p.fitted) continue;
+      if (p.undetermined || !(p.relative < kRelativeErrorGoal))
+        poor.push_back(fmt::format("{} (relative standard error {}{})", p.name,
+                                   report_number(p.relative, 2),
+                                   p.undetermined ? ", a near-singular direction" : ""));
+      if (!p.at_bound.empty()) bound.push_back(fmt::format("{} ({} bound)", p.name, p.at_bound));
+    }
+    d.caveats.push_back(
+        poor.empty() ? fmt::format("Every fitted parameter is determined (relative standard error "
+                                   "below {}).",
+                                   kRelativeErrorGoal)
+                     : fmt::format("Not determined by the data (relative standard error ≥ {}): "
+                                   "{}. Fix them or give the data that constrains them.",
+                                   kRelativeErrorGoal, fmt::join(poor, "; ")));
+    if (!bound.empty())
+      d.caveats.push_back(fmt::format(
+          "On a bound: {}: the optimum may lie beyond it; widen the bounds or the model lacks a "
+          "term the data need.",
+          fmt::join(bound, "; ")));
+  }
+  int dynamic = 0;
+  for (const DemRun& run : in.runs)
+    if (!run.collapsed && run.quasi_static_judged && !run.quasi_static) ++dynamic;
+  if (dynamic > 0)
+    d.caveats.push_back(
+        fmt::format("{} of {} DEM runs are rate-dependent (fail the quasi-static criterion): a "
+                    "rate-independent model cannot follow them.",
+                    dynamic, in.runs.size()));
+  return d;
+}
+
+}  // namespace shakedown::calibration

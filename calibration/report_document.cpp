@@ -1,0 +1,157 @@
+#include "calibration/report_document.hpp"
+
+#include <fmt/format.h>
+
+#include <fstream>
+#include <sstream>
+
+namespace shakedown::calibration {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string markdown_cell(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '|')
+      out += "\\|";
+    else if (c == '\n')
+      out += ' ';
+    else
+      out += c;
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string to_markdown(const Document& doc) {
+  std::string md;
+  for (const Block& b : doc.blocks) {
+    switch (b.kind) {
+      case Block::Kind::heading:
+        md += std::string(b.level, '#') + " " + b.text + "\n\n";
+        break;
+      case Block::Kind::paragraph:
+        md += b.emphasis ? "**" + b.text + "**\n\n" : b.text + "\n\n";
+        break;
+      case Block::Kind::code:
+        // Appended piecewise: "literal" + std::string trips a false -Wrestrict in g++ 12.
+        md += "```\n";
+        md += b.text;
+        md += b.text.ends_with('\n') ? "```\n\n" : "\n```\n\n";
+        break;
+      case Block::Kind::figure:
+        md += "![" + b.text + "](" + b.image + ")\n\n*" + b.text + "*\n\n";
+        break;
+      case Block::Kind::table: {
+        md += "|";
+        for (const auto& h : b.header) md += fmt::format(" {} |", markdown_cell(h));
+        md += "\n|";
+        for (std::size_t i = 0; i < b.header.size(); ++i) md += "---|";
+        md += "\n";
+        for (const auto& row : b.rows) {
+          md += "|";
+          for (const auto& c : row) md += fmt::format(" {} |", markdown_cell(c));
+          md += "\n";
+        }
+        md += "\n";
+        break;
+      }
+    }
+  }
+  return md;
+}
+
+namespace {
+
+std::string html_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+/// The SVG element of a gnuplot SVG file, without the XML prolog and DOCTYPE (which are not
+/// allowed inside HTML); empty if the file is missing.
+std::string inline_svg(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) return {};
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  const std::size_t start = text.find("<svg");
+  return start == std::string::npos ? std::string() : text.substr(start);
+}
+
+}  // namespace
+
+std::string to_html(const Document& doc, const std::string& title, const fs::path& dir) {
+  std::string h =
+      "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" +
+      html_escape(title) +
+      "</title>\n<style>\n"
+      "body{font-family:Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;"
+      "color:#222}\n"
+      "table{border-collapse:collapse;margin:0.5em 0 1.5em}\n"
+      "th,td{border:1px solid #bbb;padding:0.25em 0.6em;text-align:right;font-size:0.9em}\n"
+      "th{background:#eee}\ntd:first-child,th:first-child{text-align:left}\n"
+      "pre{background:#f6f6f6;padding:0.8em;overflow-x:auto}\n"
+      "figure{display:inline-block;margin:0.5em;vertical-align:top}\n"
+      "figure svg{max-width:100%;height:auto}\nfigcaption{font-size:0.85em;max-width:640px}\n"
+      "p.answer{font-size:1.15em;background:#f3f7ff;border-left:4px solid #36c;padding:0.5em}\n"
+      "</style>\n</head>\n<body>\n";
+  for (const Block& b : doc.blocks) {
+    switch (b.kind) {
+      case Block::Kind::heading:
+        h += fmt::format("<h{0}>{1}</h{0}>\n", b.level, html_escape(b.text));
+        break;
+      case Block::Kind::paragraph:
+        h += b.emphasis ? "<p class=\"answer\"><strong>" + html_escape(b.text) + "</strong></p>\n"
+                        : "<p>" + html_escape(b.text) + "</p>\n";
+        break;
+      case Block::Kind::code:
+        h += "<pre>" + html_escape(b.text) + "</pre>\n";
+        break;
+      case Block::Kind::figure: {
+        const std::string svg = inline_svg(dir / b.image);
+        h += "<figure>\n" +
+             (svg.empty() ? "<p>(plot " + html_escape(b.image) + " missing)</p>" : svg) +
+             "\n<figcaption>" + html_escape(b.text) + "</figcaption>\n</figure>\n";
+        break;
+      }
+      case Block::Kind::table: {
+        h += "<table>\n<tr>";
+        for (const auto& c : b.header) h += "<th>" + html_escape(c) + "</th>";
+        h += "</tr>\n";
+        for (const auto& row : b.rows) {
+          h += "<tr>";
+          for (const auto& c : row) h += "<td>" + html_escape(c) + "</td>";
+          h += "</tr>\n";
+        }
+        h += "</table>\n";
+        break;
+      }
+    }
+  }
+  return h + "</body>\n</html>\n";
+}
+
+}  // namespace shakedown::calibration

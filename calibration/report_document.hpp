@@ -1,0 +1,48 @@
+#pragma once
+/// @file
+/// A small document model of the report (headings, paragraphs, tables, figures, code),
+/// rendered both as Markdown and as self-contained HTML (SVGs inlined), so the two files
+/// always say the same thing.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace shakedown::calibration {
+
+struct Block {
+  enum class Kind { heading, paragraph, table, figure, code } kind = Kind::paragraph;
+  int level = 2;
+  std::string text;  ///< heading / paragraph / code / figure caption
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  std::string image;      ///< figure: file name inside the report folder
+  bool emphasis = false;  ///< paragraph: shown in bold (the answer)
+};
+
+struct Document {
+  std::vector<Block> blocks;
+  void heading(int level, std::string text) {
+    blocks.push_back({Block::Kind::heading, level, std::move(text), {}, {}, {}, false});
+  }
+  void paragraph(std::string text, bool emphasis = false) {
+    blocks.push_back({Block::Kind::paragraph, 0, std::move(text), {}, {}, {}, emphasis});
+  }
+  void table(std::vector<std::string> header, std::vector<std::vector<std::string>> rows) {
+    blocks.push_back({Block::Kind::table, 0, {}, std::move(header), std::move(rows), {}, false});
+  }
+  void figure(std::string image, std::string caption) {
+    blocks.push_back({Block::Kind::figure, 0, std::move(caption), {}, {}, std::move(image), false});
+  }
+  void code(std::string text) {
+    blocks.push_back({Block::Kind::code, 0, std::move(text), {}, {}, {}, false});
+  }
+};
+
+/// Markdown; figures as image links.
+std::string to_markdown(const Document& doc);
+/// One HTML file; each figure's SVG (read from `dir`) inlined.
+std::string to_html(const Document& doc, const std::string& title,
+                    const std::filesystem::path& dir);
+
+}  // namespace shakedown::calibration

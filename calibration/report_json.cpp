@@ -1,0 +1,301 @@
+#include "calibration/report_json.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <climits>
+#include <cmath>
+
+namespace shakedown::calibration {
+
+namespace {
+
+using json = nlohmann::ordered_json;
+
+json jnum(double x) {
+  return std::isfinite(x) ? json(x) : json(nullptr);
+}
+
+const char* const kBracketKeys[] = {"elastic",  "shakedown",       "ratcheting",
+                                    "collapse", "melan_shakedown", "melan_failure"};
+
+json bracket_json(const plasticity::LimitBracket& b) {
+  return json{{"name", b.name},
+              {"location", plasticity::to_string(b.location)},
+              {"low", jnum(b.low)},
+              {"high", jnum(b.high)},
+              {"estimate", jnum(b.estimate)},
+              {"below", plasticity::to_string(b.below)},
+              {"above", plasticity::to_string(b.above)},
+              {"runs", b.runs}};
+}
+
+json progress_json(const std::vector<ProgressPoint>& progress) {
+  json a = json::array();
+  for (const ProgressPoint& p : progress)
+    a.push_back({{"evaluation", p.evaluation},
+                 {"seconds", jnum(p.seconds)},
+                 {"misfit", jnum(p.misfit)},
+                 {"best", jnum(p.best)},
+                 {"stage", p.stage}});
+  return a;
+}
+
+json interval_json(const AmplitudeInterval& iv) {
+  return json{{"name", iv.name},
+              {"low", jnum(iv.low)},
+              {"high", jnum(iv.high)},
+              {"found", iv.found},
+              {"monotone", iv.monotone},
+              {"confidence_low", jnum(iv.confidence_low)},
+              {"confidence_high", jnum(iv.confidence_high)},
+              {"samples_low", iv.samples_low},
+              {"samples_high", iv.samples_high}};
+}
+
+/// The answer: the same as the report's first section.
+json answer_json(const ReportData& d) {
+  json onsets = json::array();
+  for (const OnsetView& o : d.onsets) {
+    json e{{"name", o.name}};
+    e["dem"] = o.dem ? interval_json(*o.dem) : json(nullptr);
+    if (o.model) {
+      json m = bracket_json(*o.model);
+      if (o.percentiles) {
+        m["p16"] = jnum((*o.percentiles)[0]);
+        m["p50"] = jnum((*o.percentiles)[1]);
+        m["p84"] = jnum((*o.percentiles)[2]);
+      }
+      e["model"] = m;
+    } else {
+      e["model"] = nullptr;
+    }
+    e["offset"] = o.offset == INT_MAX ? json(nullptr) : json(o.offset);
+    e["agrees"] = o.offset == INT_MAX ? json(nullptr) : json(o.agrees);
+    e["agreement"] = o.agreement;
+    e["range_overlaps"] = o.range_overlaps;
+    onsets.push_back(e);
+  }
+  json a{{"verdict", d.verdict},
+         {"onsets_compared", d.onsets_compared},
+         {"onsets_agreeing", d.onsets_agreeing},
+         {"onsets", onsets},
+         {"caveats", d.caveats},
+         {"ensemble", d.ensemble}};
+  if (d.input->model_limits) {
+    a["melan_shakedown"] = jnum(d.input->model_limits->best.melan_shakedown.estimate);
+    a["melan_failure"] = jnum(d.input->model_limits->best.melan_failure.estimate);
+  }
+  return a;
+}
+
+}  // namespace
+
+std::string render_report_json(const ReportData& d, const ReportFigures* figures) {
+  const ReportInput& in = *d.input;
+  json j;
+  j["title"] = in.title;
+  j["status"] = d.status;
+  j["interrupted"] = in.interrupted;
+  j["question"] = d.question;
+  j["answer"] = answer_json(d);
+  j["command"] = in.command;
+  j["notes"] = in.notes;
+  j["units"] = {
+      {"stress", d.stress_unit}, {"time", d.time_unit}, {"strain", "1, compression positive"}};
+  j["measures"] = measure_names();
+  json runs = json::array();
+  for (const RunView& v : d.runs) {
+    const DemRun& run = *v.run;
+    const RunComparison* c = v.comparison;
+    json r{{"file", run.file},
+           {"label", v.label},
+           {"sample_seed", run.sample_seed},
+           {"amplitude", jnum(run.amplitude)},
+           {"p0", jnum(run.p0)},
+           {"period", jnum(run.period)},
+           {"cycles", run.cycles},
+           {"complete", run.complete},
+           {"collapsed", run.collapsed},
+           {"status", run.status},
+           {"quasi_static", run.quasi_static},
+           {"quasi_static_summary", run.quasi_static_summary},
+           {"role", v.role}};
+    if (c) {
+      json by = json::object();
+      for (std::size_t m = 0; m < measure_names().size() && m < c->misfit_by_measure.size(); ++m)
+        by[measure_names()[m]] = jnum(c->misfit_by_measure[m]);
+      r["misfit"] = jnum(c->misfit);
+      r["feasible"] = c->feasible;
+      r["misfit_by_measure"] = by;
+      r["model_status"] = c->model.message;
+      r["model_cycles"] = c->model.cycles_done;
+    }
+    runs.push_back(r);
+  }
+  j["runs"] = runs;
+  if (in.fit) {
+    const FitResult& f = *in.fit;
+    json params = json::array();
+    for (const ParameterView& p : d.parameters) {
+      json e{{"name", p.name}, {"value", jnum(p.value)}, {"fitted", p.fitted}};
+      if (p.spec && p.spec->fitted) {
+        e["lower"] = jnum(p.spec->lower);
+        e["upper"] = jnum(p.spec->upper);
+        e["scale"] = p.spec->log_scale ? "log" : "linear";
+      }
+      if (p.fitted) {
+        e["std_error"] = jnum(p.std_error);
+        e["relative_std_error"] = jnum(p.relative);
+        e["undetermined"] = p.undetermined;
+        e["at_bound"] = p.at_bound.empty() ? json(nullptr) : json(p.at_bound);
+      }
+      params.push_back(e);
+    }
+    const Identifiability& id = f.identifiability;
+    json corr = json::array();
+    for (Eigen::Index r = 0; r < id.correlation.rows(); ++r) {
+      json row = json::array();
+      for (Eigen::Index c = 0; c < id.correlation.cols(); ++c)
+        row.push_back(jnum(id.correlation(r, c)));
+      corr.push_back(row);
+    }
+    json sv = json::array();
+    for (double s : id.singular_values) sv.push_back(jnum(s));
+    j["fit"] = {{"status", to_string(f.status)},
+                {"message", f.message},
+                {"misfit", jnum(f.misfit)},
+                {"validation_misfit", jnum(f.validation_misfit)},
+                {"evaluations", f.evaluations},
+                {"infeasible", f.infeasible},
+                {"seconds", jnum(f.seconds)},
+                {"global_algorithm", f.global_algorithm},
+                {"local_algorithm", f.local_algorithm},
+                {"parameters", params},
+                {"fitted_parameters", id.names},
+                {"correlation", corr},
+                {"singular_values", sv},
+                {"undetermined", id.undetermined},
+                {"residuals", id.residuals},
+                {"progress", progress_json(f.progress)}};
+  }
+  j["model_toml"] = plasticity::to_toml(in.model);
+  if (in.dem_limits) {
+    json cls = json::array();
+    for (const DemClassification& c : in.dem_limits->runs)
+      cls.push_back({{"file", c.file},
+                     {"amplitude", jnum(c.amplitude)},
+                     {"regime", to_string(c.regime)},
+                     {"reason", c.reason},
+                     {"sliding_fraction", jnum(c.sliding_fraction)},
+                     {"lambda", jnum(c.lambda)},
+                     {"rate", jnum(c.rate)},
+                     {"rate_ratio", jnum(c.rate_ratio)},
+                     {"decay", jnum(c.decay)},
+                     {"cycles", c.cycles},
+                     {"arctan",
+                      {{"fitted", c.arctan.fitted},
+                       {"a", jnum(c.arctan.a)},
+                       {"b", jnum(c.arctan.b)},
+                       {"c", jnum(c.arctan.c)},
+                       {"d", jnum(c.arctan.d)},
+                       {"rms", jnum(c.arctan.rms)},
+                       {"first", c.arctan.first},
+                       {"last", c.arctan.last}}}});
+    json lim = json::array();
+    for (const AmplitudeInterval& iv : in.dem_limits->limits) lim.push_back(interval_json(iv));
+    json amps = json::array();
+    for (const AmplitudeVerdict& v : in.dem_limits->amplitudes)
+      amps.push_back({{"amplitude", jnum(v.amplitude)},
+                      {"regime", to_string(v.regime)},
+                      {"samples", v.samples},
+                      {"agreeing", v.agreeing},
+                      {"counts",
+                       {{"viscous_shakedown", v.counts[0]},
+                        {"plastic_shakedown", v.counts[1]},
+                        {"ratcheting", v.counts[2]},
+                        {"incremental_collapse", v.counts[3]}}},
+                      {"rate_mean", jnum(v.rate_mean)},
+                      {"rate_std", jnum(v.rate_std)},
+                      {"rate_min", jnum(v.rate_min)},
+                      {"rate_max", jnum(v.rate_max)}});
+    j["dem_limits"] = {{"amplitudes", amps},
+                       {"classifications", cls},
+                       {"limits", lim},
+                       {"monotone", in.dem_limits->monotone},
+                       {"inversions", in.dem_limits->inversions}};
+  }
+  if (in.model_limits) {
+    const ModelLimits& m = *in.model_limits;
+    json best = json::object();
+    const plasticity::LimitBracket* bs[] = {&m.best.elastic,         &m.best.shakedown,
+                                            &m.best.ratcheting,      &m.best.collapse,
+                                            &m.best.melan_shakedown, &m.best.melan_failure};
+    for (std::size_t i = 0; i < 6; ++i) best[kBracketKeys[i]] = bracket_json(*bs[i]);
+    json pct = json::object();
+    for (std::size_t i = 0; i < m.names.size() && i < m.percentiles.size(); ++i)
+      pct[m.names[i]] = {
+          {"p16", jnum(m.percentiles[i][0])},
+          {"p50", jnum(m.percentiles[i][1])},
+          {"p84", jnum(m.percentiles[i][2])},
+          {"found_fraction", i < m.found_fraction.size() ? jnum(m.found_fraction[i]) : json()}};
+    json samples = json::array();
+    for (const plasticity::LimitSample& s : m.best.samples)
+      samples.push_back({{"amplitude", jnum(s.amplitude)},
+                         {"regime", plasticity::to_string(s.regime)},
+                         {"clear", s.clear},
+                         {"confidence", jnum(s.confidence)}});
+    j["model_limits"] = {{"best", best},
+                         {"percentiles", pct},
+                         {"parameter_samples", m.samples},
+                         {"failed_samples", m.failed},
+                         {"p0", jnum(m.p0)},
+                         {"period", jnum(m.period)},
+                         {"evaluations", m.best.evaluations},
+                         {"runs", m.best.runs},
+                         {"unclear", m.best.unclear},
+                         {"monotone", m.best.monotone},
+                         {"integrator", plasticity::to_string(m.best.integrator)},
+                         {"amplitudes_classified", samples},
+                         {"seconds", jnum(m.seconds)}};
+  }
+  if (!in.model_rates.empty()) {
+    json rates = json::array();
+    for (const RatePoint& p : in.model_rates)
+      rates.push_back(
+          {{"amplitude", jnum(p.amplitude)}, {"rate", jnum(p.rate)}, {"collapsed", p.collapsed}});
+    j["model_ratcheting_rates"] = rates;
+  }
+  if (!in.algorithms.empty()) {
+    json a = json::array();
+    for (const AlgorithmComparison& c : in.algorithms)
+      a.push_back({{"global_algorithm", c.global_algorithm},
+                   {"local_algorithm", c.local_algorithm},
+                   {"misfit", jnum(c.misfit)},
+                   {"seconds", jnum(c.seconds)},
+                   {"evaluations", c.evaluations},
+                   {"status", to_string(c.status)},
+                   {"progress", progress_json(c.progress)}});
+    j["algorithms"] = a;
+  }
+  json t = json::object();
+  for (const auto& [phase, seconds] : in.timings) t[phase] = jnum(seconds);
+  if (figures != nullptr) t["report plots"] = jnum(figures->seconds);
+  j["timings"] = t;
+  if (figures != nullptr) {
+    json f = json::array();
+    const auto add = [&](const std::optional<ReportFigure>& fig, const std::string& what) {
+      if (fig) f.push_back({{"image", fig->image}, {"caption", fig->caption}, {"what", what}});
+    };
+    add(figures->regime_map, "regime map");
+    add(figures->progress, "fit progress");
+    add(figures->algorithms, "algorithms");
+    for (const AmplitudeFigures& a : figures->amplitudes)
+      for (const ReportFigure& fig : a.figures)
+        f.push_back(
+            {{"image", fig.image}, {"caption", fig.caption}, {"amplitude", jnum(a.amplitude)}});
+    j["figures"] = f;
+  }
+  return j.dump(2) + "\n";
+}
+
+}  // namespace shakedown::calibration

@@ -1,0 +1,326 @@
+#include "calibration/report_sections.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <cmath>
+#include <filesystem>
+
+namespace shakedown::calibration {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string num(double x, int digits = 4) {
+  return report_number(x, digits);
+}
+
+std::string base_name(const std::string& file) {
+  const fs::path p(file);
+  // In an ensemble the sample's folder tells the runs apart: seed_2/dem_amp_0.1.h5.
+  const std::string parent = p.parent_path().filename().string();
+  return parent.starts_with("seed_") ? parent + "/" + p.filename().string() : p.filename().string();
+}
+
+std::string confidence_text(double confidence, int samples) {
+  if (samples <= 0 || std::isnan(confidence)) return "—";
+  return fmt::format("{}/{}", static_cast<int>(std::lround(confidence * samples)), samples);
+}
+
+void answer_section(const ReportData& d, const ReportFigures& figures, Document& doc) {
+  const ReportInput& in = *d.input;
+  doc.heading(2, "The answer");
+  doc.paragraph(d.question);
+  doc.paragraph(d.verdict, /*emphasis=*/true);
+  if (!d.onsets.empty()) doc.table(answer_header(), answer_rows(d));
+  if (in.dem_limits && d.ensemble)
+    doc.paragraph(
+        "Samples agreeing: of the samples run at each end of the DEM's interval, how many are on "
+        "that side of the onset (below it at the lower end, at or above it at the upper end).");
+  if (figures.regime_map) doc.figure(figures.regime_map->image, figures.regime_map->caption);
+  for (const std::string& c : d.caveats) doc.paragraph(c);
+  if (in.model_limits)
+    doc.paragraph(fmt::format(
+        "Melan (the fitted model's static bounds): elastic shakedown is guaranteed up to "
+        "Δσ = {}; the failure surface is reached from Δσ = {}.",
+        num(in.model_limits->best.melan_shakedown.estimate),
+        num(in.model_limits->best.melan_failure.estimate)));
+}
+
+void dem_runs_section(const ReportData& d, Document& doc) {
+  const ReportInput& in = *d.input;
+  doc.heading(2, "DEM runs");
+  if (!in.runs.empty())
+    doc.paragraph(fmt::format("P0 = {} {}, period {} {}; strains compression positive.",
+                              num(in.runs.front().p0), d.stress_unit, num(in.runs.front().period),
+                              d.time_unit));
+  if (in.dem_limits && d.ensemble) {
+    doc.heading(3, "Per amplitude, over the samples");
+    std::vector<std::vector<std::string>> rows;
+    for (const AmplitudeVerdict& v : in.dem_limits->amplitudes)
+      rows.push_back(
+          {num(v.amplitude), std::to_string(v.samples), to_string(v.regime),
+           fmt::format("{}/{}", v.agreeing, v.samples),
+           fmt::format("{} ± {}", num(v.rate_mean, 3), num(v.rate_std, 2)),
+           fmt::format("{} … {}", num(v.rate_min, 3), num(v.rate_max, 3)),
+           fmt::format("{}/{}/{}/{}", v.counts[0], v.counts[1], v.counts[2], v.counts[3])});
+    doc.table({"Δσ", "samples", "verdict", "agreeing", "dγ/dN mean ± std", "dγ/dN range",
+               "viscous/plastic/ratcheting/collapse"},
+              rows);
+  }
+  std::vector<std::vector<std::string>> rows;
+  for (const RunView& v : d.runs)
+    rows.push_back({base_name(v.run->file), num(v.run->amplitude), v.role,
+                    std::to_string(v.run->cycles), v.run->complete ? "yes" : "no",
+                    v.run->collapsed ? "yes" : "no", v.run->status});
+  if (d.ensemble) doc.heading(3, "Every run");
+  doc.table({"file", "Δσ", "role", "cycles", "complete", "collapsed", "status"}, rows);
+  // Collapsed runs end in flow, which is dynamic by nature: they are named apart.
+  std::vector<std::string> dynamic;
+  int collapsed = 0, unjudged = 0;
+  for (const DemRun& run : in.runs) {
+    if (run.collapsed)
+      ++collapsed;
+    else if (!run.quasi_static_judged)
+      ++unjudged;
+    else if (!run.quasi_static)
+      dynamic.push_back(fmt::format("{} ({})", base_name(run.file), run.quasi_static_summary));
+  }
+  std::string flow =
+      collapsed > 0 ? fmt::format(" {} collapsed run(s) end in flow and are not judged.", collapsed)
+                    : std::string();
+  if (unjudged > 0) flow += fmt::format(" {} run(s) had no cycle to judge.", unjudged);
+  doc.paragraph(dynamic.empty()
+                    ? "Quasi-static: every DEM run that did not collapse passes the quasi-static "
+                      "criterion (median phase lag and inertial number below their limits)." +
+                          flow
+                    : fmt::format("Rate-dependent DEM loops: {} of {} runs fail the quasi-static "
+                                  "criterion, so a rate-independent model cannot follow them: "
+                                  "{}.{}",
+                                  dynamic.size(), in.runs.size(), fmt::join(dynamic, "; "), flow));
+}
+
+void fit_section(const ReportData& d, Document& doc) {
+  const FitResult& fit = *d.input->fit;
+  doc.heading(2, "Fit");
+  doc.paragraph(fmt::format(
+      "Status: {}{}. Misfit {} on the fitting runs, {} on the validation runs (1 means off by "
+      "the typical size of the data). {} model evaluations ({} infeasible) in {}; algorithms: "
+      "global {}, local {}.",
+      to_string(fit.status), fit.message.empty() ? "" : " (" + fit.message + ")", num(fit.misfit),
+      num(fit.validation_misfit), fit.evaluations, fit.infeasible,
+      fmt::format("{:.3g} s", fit.seconds),
+      fit.global_algorithm.empty() ? "—" : fit.global_algorithm,
+      fit.local_algorithm.empty() ? "—" : fit.local_algorithm));
+  doc.heading(3, "Parameters");
+  std::vector<std::vector<std::string>> rows;
+  for (const ParameterView& p : d.parameters) {
+    std::string status = p.fitted ? (p.undetermined ? "fitted, undetermined" : "fitted") : "fixed";
+    if (!p.at_bound.empty()) status += ", on the " + p.at_bound + " bound";
+    rows.push_back({p.name, num(p.value, 6), p.fitted ? num(p.std_error, 3) : "",
+                    p.fitted && p.value != 0.0 ? num(p.relative, 3) : "", status,
+                    p.spec && p.spec->fitted
+                        ? fmt::format("[{}, {}] {}", num(p.spec->lower), num(p.spec->upper),
+                                      p.spec->log_scale ? "log" : "linear")
+                        : ""});
+  }
+  doc.table({"parameter", "value", "std error", "relative", "status", "bounds"}, rows);
+  const Identifiability& id = fit.identifiability;
+  doc.paragraph(
+      id.undetermined.empty()
+          ? "No near-singular direction: every fitted parameter is constrained by the data."
+          : "Not determined by the data: " + fmt::format("{}", fmt::join(id.undetermined, ", ")) +
+                " (a near-singular direction of the residual Jacobian loads on them, "
+                "or their relative standard error exceeds 1).");
+  if (id.correlation.rows() > 1 &&
+      id.correlation.rows() == static_cast<Eigen::Index>(id.names.size())) {
+    doc.heading(3, "Correlations of the fitted parameters");
+    std::vector<std::string> header = {""};
+    header.insert(header.end(), id.names.begin(), id.names.end());
+    std::vector<std::vector<std::string>> crow;
+    for (Eigen::Index i = 0; i < id.correlation.rows(); ++i) {
+      std::vector<std::string> r = {id.names[i]};
+      for (Eigen::Index j = 0; j < id.correlation.cols(); ++j)
+        r.push_back(fmt::format("{:.2f}", id.correlation(i, j)));
+      crow.push_back(r);
+    }
+    doc.table(header, crow);
+  }
+}
+
+void misfit_section(const ReportData& d, Document& doc) {
+  if (d.comparisons.empty()) return;
+  doc.heading(2, "Misfit per run and measure");
+  doc.paragraph(
+      "Mean squared scaled residual (model − DEM) / RMS of the DEM measure, per run and per "
+      "measure; a measure with weight 0 shows —.");
+  std::vector<std::string> header = {"run", "Δσ", "role", "cycles", "misfit"};
+  for (const auto& m : measure_names()) header.push_back(m);
+  std::vector<std::vector<std::string>> rows;
+  for (const RunView& v : d.runs) {
+    std::vector<std::string> r = {base_name(v.run->file), num(v.run->amplitude), v.role,
+                                  std::to_string(v.run->cycles)};
+    if (v.comparison == nullptr) {
+      r.push_back("—");
+    } else {
+      r.push_back(v.comparison->feasible ? num(v.comparison->misfit) : "infeasible");
+      for (std::size_t m = 0; m < measure_names().size(); ++m)
+        r.push_back(m < v.comparison->misfit_by_measure.size()
+                        ? num(v.comparison->misfit_by_measure[m])
+                        : "—");
+    }
+    r.resize(header.size(), "—");
+    rows.push_back(r);
+  }
+  doc.table(header, rows);
+}
+
+void regimes_section(const ReportData& d, Document& doc) {
+  const ReportInput& in = *d.input;
+  if (!in.dem_limits) return;
+  doc.heading(2, "DEM regimes per run");
+  doc.paragraph(
+      "The evidence of each run's regime over the tail of its cycles (the rules are in the "
+      "README, \"Shakedown limits from the DEM\").");
+  std::vector<std::vector<std::string>> rows;
+  for (const DemClassification& c : in.dem_limits->runs)
+    rows.push_back(
+        {base_name(c.file), num(c.amplitude), to_string(c.regime), num(c.sliding_fraction, 3),
+         num(c.lambda, 3), num(c.rate, 3), num(c.rate_ratio, 3), num(c.decay, 3),
+         c.arctan.fitted ? fmt::format("a = {}, b = {}", num(c.arctan.a, 3), num(c.arctan.b, 3))
+                         : "—",
+         std::to_string(c.cycles), c.reason});
+  doc.table({"run", "Δσ", "regime", "sliding n_s", "Λ", "dγ/dN", "rate / resilient", "decay",
+             "arctan fit", "cycles", "why"},
+            rows);
+  if (!in.dem_limits->monotone)
+    doc.paragraph(fmt::format(
+        "Warning: the DEM verdicts do not increase monotonically with Δσ ({}), so the onset "
+        "intervals are the first crossings and only indicative.",
+        fmt::join(in.dem_limits->inversions, "; ")));
+}
+
+void model_limits_section(const ReportData& d, Document& doc) {
+  const ReportInput& in = *d.input;
+  if (!in.model_limits) return;
+  const ModelLimits& m = *in.model_limits;
+  doc.heading(2, "The model's limits");
+  std::vector<std::vector<std::string>> rows;
+  const plasticity::LimitBracket* all[] = {&m.best.elastic,         &m.best.shakedown,
+                                           &m.best.ratcheting,      &m.best.collapse,
+                                           &m.best.melan_shakedown, &m.best.melan_failure};
+  const char* keys[] = {"elastic",  "shakedown",       "ratcheting",
+                        "collapse", "melan_shakedown", "melan_failure"};
+  for (std::size_t i = 0; i < 6; ++i) {
+    const std::array<double, 3>* p = nullptr;
+    for (std::size_t k = 0; k < m.names.size() && k < m.percentiles.size(); ++k)
+      if (m.names[k] == keys[i]) p = &m.percentiles[k];
+    rows.push_back(
+        {all[i]->name, all[i]->found() ? num(all[i]->estimate) : to_string(all[i]->location),
+         interval_text(all[i]->low, all[i]->high),
+         p ? fmt::format("{} … {} (median {})", num((*p)[0]), num((*p)[2]), num((*p)[1])) : "—"});
+  }
+  doc.table({"transition", "estimate", "bracket", "16–84 %"}, rows);
+  doc.paragraph(fmt::format(
+      "Bisection of the fitted model's regimes in Δσ along the DEM path: {} amplitudes "
+      "classified at the best fit ({} runs, {} unclear, regimes {} with Δσ); the 16–84 % range "
+      "is over {} parameter samples drawn from the fit's covariance ({} failed); {:.3g} s.",
+      m.best.evaluations, m.best.runs, m.best.unclear,
+      m.best.monotone ? "monotone" : "NOT monotone", m.samples, m.failed, m.seconds));
+}
+
+}  // namespace
+
+std::vector<std::string> answer_header() {
+  return {"onset",          "DEM: Δσ in",    "samples agreeing (low/high end)",
+          "model estimate", "model 16–84 %", "agreement"};
+}
+
+std::vector<std::vector<std::string>> answer_rows(const ReportData& d) {
+  std::vector<std::vector<std::string>> rows;
+  for (const OnsetView& o : d.onsets) {
+    std::vector<std::string> r = {o.name};
+    if (o.dem) {
+      r.push_back(interval_text(o.dem->low, o.dem->high) +
+                  (o.dem->found ? "" : " (open: the sweep does not bracket it)") +
+                  (o.dem->monotone ? "" : " (non-monotone)"));
+      r.push_back(confidence_text(o.dem->confidence_low, o.dem->samples_low) + " / " +
+                  confidence_text(o.dem->confidence_high, o.dem->samples_high));
+    } else {
+      r.insert(r.end(), {"—", "—"});
+    }
+    if (o.model) {
+      r.push_back(o.model->found() ? num(o.model->estimate)
+                                   : fmt::format("{} ({})", to_string(o.model->location),
+                                                 num(o.model->estimate)));
+      r.push_back(o.percentiles
+                      ? fmt::format("{} … {}", num((*o.percentiles)[0]), num((*o.percentiles)[2]))
+                      : "—");
+    } else {
+      r.insert(r.end(), {"—", "—"});
+    }
+    r.push_back(
+        o.offset == INT_MAX
+            ? "—"
+            : fmt::format("{}{}{}", o.agrees ? "agrees: " : "DISAGREES: ", o.agreement,
+                          o.percentiles && o.range_overlaps ? "; 16–84 % range overlaps" : ""));
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+Document report_document(const ReportData& d, const ReportFigures& figures) {
+  const ReportInput& in = *d.input;
+  Document doc;
+  doc.heading(1, in.title);
+  doc.paragraph(d.status == "interrupted"
+                    ? "INTERRUPTED: the results below are the best found before the run was "
+                      "stopped (Ctrl-C); steps after the interruption were skipped."
+                    : (d.status == "failed" ? "Status: FAILED: the fit failed (" + in.fit->message +
+                                                  "); the numbers below are from its best point."
+                                            : std::string("Status: complete.")));
+  answer_section(d, figures, doc);
+  if (!in.command.empty()) doc.code(in.command);
+  for (const std::string& n : in.notes) doc.paragraph(n);
+  dem_runs_section(d, doc);
+  if (in.fit) fit_section(d, doc);
+  misfit_section(d, doc);
+  regimes_section(d, doc);
+  model_limits_section(d, doc);
+  if (!in.algorithms.empty()) {
+    doc.heading(2, "Algorithms");
+    std::vector<std::vector<std::string>> rows;
+    for (const AlgorithmComparison& a : in.algorithms)
+      rows.push_back({a.global_algorithm, a.local_algorithm, num(a.misfit),
+                      std::to_string(a.evaluations), fmt::format("{:.3g}", a.seconds),
+                      to_string(a.status)});
+    doc.table({"global", "local", "misfit", "evaluations", "seconds", "status"}, rows);
+  }
+  doc.heading(2, "Plots");
+  if (figures.progress) doc.figure(figures.progress->image, figures.progress->caption);
+  if (figures.algorithms) doc.figure(figures.algorithms->image, figures.algorithms->caption);
+  for (const AmplitudeFigures& a : figures.amplitudes) {
+    doc.heading(3, a.heading);
+    for (const ReportFigure& f : a.figures) doc.figure(f.image, f.caption);
+  }
+  if (!in.timings.empty()) {
+    doc.heading(2, "Time spent");
+    std::vector<std::vector<std::string>> rows;
+    double total = 0.0;
+    for (const auto& [phase, seconds] : in.timings) {
+      rows.push_back({phase, fmt::format("{:.3g}", seconds)});
+      total += seconds;
+    }
+    rows.push_back({"report plots", fmt::format("{:.3g}", figures.seconds)});
+    total += figures.seconds;
+    rows.push_back({"total", fmt::format("{:.3g}", total)});
+    doc.table({"phase", "wall time [s]"}, rows);
+  }
+  doc.heading(2, in.fit ? "The fitted model" : "The model");
+  doc.paragraph("Also written as model.toml beside this report (shakedown model run model.toml).");
+  doc.code(plasticity::to_toml(in.model));
+  return doc;
+}
+
+}  // namespace shakedown::calibration
