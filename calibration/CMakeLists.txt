@@ -5,7 +5,9 @@ add_library(shakedown_calibration
   fit_spec.cpp
   fit.cpp
   model_rates.cpp
-  regimes.cpp
+  arctan_law.cpp
+  dem_regimes.cpp
+  model_limits.cpp
   report.cpp
   report_data.cpp
   report_document.cpp

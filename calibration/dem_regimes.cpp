@@ -1,13 +1,11 @@
-#include "calibration/regimes.hpp"
+#include "calibration/dem_regimes.hpp"
 
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <numeric>
-#include <random>
 
 #include "common/error.hpp"
 
@@ -52,90 +50,6 @@ double finite_mean(const std::vector<double>& v, std::size_t i0, std::size_t i1)
   return count > 0 ? sum / count : kNaN;
 }
 
-// --- arctan law in normalised coordinates: g(t) = A atan(B t + C) + D, t ∈ [0, 1] ---------
-
-double sse_of(const Eigen::VectorXd& t, const Eigen::VectorXd& g, const Eigen::Vector4d& p) {
-  double s = 0;
-  for (Eigen::Index i = 0; i < t.size(); ++i) {
-    const double r = p[0] * std::atan(p[1] * t[i] + p[2]) + p[3] - g[i];
-    s += r * r;
-  }
-  return s;
-}
-
-/// A and D by linear least squares for fixed B, C; returns the SSE.
-double project(const Eigen::VectorXd& t, const Eigen::VectorXd& g, double B, double C, double& A,
-               double& D) {
-  const Eigen::Index n = t.size();
-  Eigen::VectorXd x(n);
-  for (Eigen::Index i = 0; i < n; ++i) x[i] = std::atan(B * t[i] + C);
-  const double mx = x.mean(), mg = g.mean();
-  const double sxx = (x.array() - mx).square().sum();
-  A = sxx > 0 ? ((x.array() - mx) * (g.array() - mg)).sum() / sxx : 0.0;
-  D = mg - A * mx;
-  return ((A * x.array() + D) - g.array()).square().sum();
-}
-
-Eigen::Vector4d levenberg_marquardt(const Eigen::VectorXd& t, const Eigen::VectorXd& g,
-                                    Eigen::Vector4d p, double& sse) {
-  const Eigen::Index n = t.size();
-  sse = sse_of(t, g, p);
-  double lambda = 1e-3;
-  Eigen::MatrixXd J(n, 4);
-  Eigen::VectorXd r(n);
-  for (int iteration = 0; iteration < 500 && sse > 1e-28; ++iteration) {
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double u = p[1] * t[i] + p[2];
-      const double w = 1.0 / (1.0 + u * u);
-      r[i] = p[0] * std::atan(u) + p[3] - g[i];
-      J(i, 0) = std::atan(u);
-      J(i, 1) = p[0] * t[i] * w;
-      J(i, 2) = p[0] * w;
-      J(i, 3) = 1.0;
-    }
-    const Eigen::Matrix4d JtJ = J.transpose() * J;
-    const Eigen::Vector4d Jtr = J.transpose() * r;
-    bool improved = false;
-    for (int attempt = 0; attempt < 30 && !improved; ++attempt) {
-      Eigen::Matrix4d M = JtJ;
-      for (int k = 0; k < 4; ++k) M(k, k) += lambda * std::max(JtJ(k, k), 1e-30);
-      const Eigen::Vector4d step = M.ldlt().solve(-Jtr);
-      if (!step.allFinite()) {
-        lambda *= 10;
-        continue;
-      }
-      const Eigen::Vector4d trial = p + step;
-      const double s = sse_of(t, g, trial);
-      if (s < sse) {
-        const bool converged = sse - s <= 1e-14 * sse || step.norm() <= 1e-13 * (1 + p.norm());
-        p = trial;
-        sse = s;
-        lambda = std::max(lambda / 3.0, 1e-12);
-        improved = true;
-        if (converged) return p;
-      } else {
-        lambda *= 4.0;
-      }
-    }
-    if (!improved) break;
-  }
-  return p;
-}
-
-/// Hyndman–Fan type 7 percentile of sorted values.
-double percentile(const std::vector<double>& sorted, double q) {
-  if (sorted.empty()) return kNaN;
-  const double h = (static_cast<double>(sorted.size()) - 1.0) * q;
-  const auto lo = static_cast<std::size_t>(std::floor(h));
-  const std::size_t hi = std::min(lo + 1, sorted.size() - 1);
-  return sorted[lo] + (h - static_cast<double>(lo)) * (sorted[hi] - sorted[lo]);
-}
-
-std::array<const plasticity::LimitBracket*, 6> brackets(const plasticity::ShakedownLimits& l) {
-  return {&l.elastic,  &l.shakedown,       &l.ratcheting,
-          &l.collapse, &l.melan_shakedown, &l.melan_failure};
-}
-
 }  // namespace
 
 std::string to_string(DemRegime regime) {
@@ -150,71 +64,6 @@ std::string to_string(DemRegime regime) {
       return "incremental collapse";
   }
   return "unknown";
-}
-
-ArctanFit fit_arctan_law(const std::vector<double>& cycle, const std::vector<double>& gamma) {
-  ArctanFit fit;
-  require(cycle.size() == gamma.size(), "fit_arctan_law: cycle and gamma differ in length");
-  const auto n = static_cast<Eigen::Index>(cycle.size());
-  if (n < 4) {
-    fit.note = fmt::format("{} cycles: the arctan law has 4 parameters", n);
-    return fit;
-  }
-  fit.first = static_cast<int>(std::lround(cycle.front()));
-  fit.last = static_cast<int>(std::lround(cycle.back()));
-  // Normalise both axes so that one grid and one LM tolerance fit any run.
-  const double n0 = cycle.front(), length = std::max(cycle.back() - cycle.front(), 1.0);
-  double g_mean = 0;
-  for (double v : gamma) g_mean += v;
-  g_mean /= static_cast<double>(n);
-  double g_scale = 0;
-  for (double v : gamma) g_scale = std::max(g_scale, std::abs(v - g_mean));
-  if (!(g_scale > 0) || !std::isfinite(g_scale)) {
-    fit.note = "γ_N is constant over the window: no arctan transient to fit";
-    return fit;
-  }
-  Eigen::VectorXd t(n), g(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    t[i] = (cycle[i] - n0) / length;
-    g[i] = (gamma[i] - g_mean) / g_scale;
-  }
-  // Variable projection on a (B, C) grid, then LM from the three best grid points.
-  struct Start {
-    double sse;
-    Eigen::Vector4d p;
-  };
-  std::vector<Start> starts;
-  for (int k = 0; k < 31; ++k) {
-    const double B = 0.1 * std::pow(1000.0, k / 30.0);
-    for (int j = 0; j <= 40; ++j) {
-      const double C = -10.0 + 0.5 * j;
-      double A = 0, D = 0;
-      const double s = project(t, g, B, C, A, D);
-      if (std::isfinite(s)) starts.push_back({s, Eigen::Vector4d(A, B, C, D)});
-    }
-  }
-  std::partial_sort(starts.begin(), starts.begin() + std::min<std::size_t>(3, starts.size()),
-                    starts.end(), [](const Start& x, const Start& y) { return x.sse < y.sse; });
-  double best_sse = kInf;
-  Eigen::Vector4d best = starts.front().p;
-  for (std::size_t k = 0; k < std::min<std::size_t>(3, starts.size()); ++k) {
-    double s = 0;
-    const Eigen::Vector4d p = levenberg_marquardt(t, g, starts[k].p, s);
-    if (s < best_sse) best_sse = s, best = p;
-  }
-  if (best[1] < 0) best.head<3>() = -best.head<3>();  // a atan(−u) = −a atan(u)
-  // Back to cycles and strains: B t + C = (B/L) N + C − B N_0 / L.
-  fit.a = best[0] * g_scale;
-  fit.b = best[1] / length;
-  fit.c = best[2] - best[1] * n0 / length;
-  fit.d = best[3] * g_scale + g_mean;
-  fit.rms = std::sqrt(best_sse / static_cast<double>(n)) * g_scale;
-  const double range = std::abs(gamma.back() - gamma.front());
-  fit.rms_relative = range > 0 ? fit.rms / range : kInf;
-  fit.fitted =
-      std::isfinite(fit.a) && std::isfinite(fit.b) && std::isfinite(fit.c) && std::isfinite(fit.d);
-  if (!fit.fitted) fit.note = "the least-squares fit did not converge to finite values";
-  return fit;
 }
 
 DemClassification classify_dem_run(const DemRun& run, const DemClassifyOptions& options) {
@@ -468,131 +317,6 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
     }
     out.limits.push_back(limit);
   }
-  return out;
-}
-
-double to_unit(const ParameterSpec& p, double value) {
-  if (p.log_scale)
-    return (std::log(value) - std::log(p.lower)) / (std::log(p.upper) - std::log(p.lower));
-  return (value - p.lower) / (p.upper - p.lower);
-}
-
-double from_unit(const ParameterSpec& p, double u) {
-  if (p.log_scale) return std::exp(std::log(p.lower) + u * (std::log(p.upper) - std::log(p.lower)));
-  return p.lower + u * (p.upper - p.lower);
-}
-
-ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, int samples,
-                         const plasticity::LimitOptions& options) {
-  double p0 = 0, period = 0;
-  if (!fit.fitting.empty()) {
-    const plasticity::Response& r = fit.fitting.front().model;
-    if (r.history.has_column("sigma1") && r.history.rows() > 0)
-      p0 = r.history.values("sigma1").front();
-    if (r.cycles.has_column("t_end") && r.cycles.rows() > 0)
-      period = r.cycles.values("t_end").front();
-  }
-  if (!(p0 > 0 && period > 0) && !spec.fit_runs.empty()) {
-    const DemRun run = load_dem_run(spec.fit_runs.front());
-    p0 = run.p0;
-    period = run.period;
-  }
-  require(p0 > 0 && period > 0,
-          fmt::format("{}: model limits need the DEM path's P0 and period, and neither the fit "
-                      "result nor the fitting runs give them",
-                      spec.source));
-  return model_limits(spec, fit, p0, period, samples, options);
-}
-
-ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, double p0, double period,
-                         int samples, const plasticity::LimitOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
-  const std::size_t np = kParameterNames.size();
-  require(spec.parameters.size() == np && fit.parameters.size() == np,
-          fmt::format("{}: model limits need all {} parameters in the spec and the fit result "
-                      "(have {} and {})",
-                      spec.source, np, spec.parameters.size(), fit.parameters.size()));
-  require(samples >= 0, "model limits: samples must be ≥ 0");
-  std::vector<std::size_t> fitted;
-  for (std::size_t i = 0; i < np; ++i)
-    if (spec.parameters[i].fitted) fitted.push_back(i);
-  const auto m = static_cast<Eigen::Index>(fitted.size());
-
-  ModelLimits out;
-  out.p0 = p0;
-  out.period = period;
-  out.names = {"elastic",  "shakedown",       "ratcheting",
-               "collapse", "melan_shakedown", "melan_failure"};
-  out.best =
-      plasticity::find_limits(model_from_parameters(spec, fit.parameters), p0, period, options);
-  const auto best = brackets(out.best);
-
-  std::vector<std::vector<double>> estimates(6);
-  std::vector<int> found(6, 0);
-  int evaluated = 0;
-  if (samples > 0 && m > 0) {
-    const Eigen::MatrixXd& cov = fit.identifiability.covariance;
-    require(cov.rows() == m && cov.cols() == m && cov.allFinite(),
-            fmt::format("{}: the covariance is {}×{} (finite: {}), the fit has {} fitted "
-                        "parameters",
-                        spec.source, cov.rows(), cov.cols(), cov.allFinite(), m));
-    const auto& names = fit.identifiability.names;
-    for (Eigen::Index k = 0; k < m && static_cast<Eigen::Index>(names.size()) == m; ++k)
-      require(names[k] == kParameterNames[fitted[k]],
-              fmt::format("{}: covariance row {} is {}, the spec's fitted parameter {}",
-                          spec.source, k, names[k], kParameterNames[fitted[k]]));
-    // L Lᵀ = covariance: Cholesky, or the eigen-decomposition when it is only semidefinite.
-    Eigen::MatrixXd L;
-    const Eigen::LLT<Eigen::MatrixXd> llt(0.5 * (cov + cov.transpose()));
-    if (llt.info() == Eigen::Success) {
-      L = llt.matrixL();
-    } else {
-      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(0.5 * (cov + cov.transpose()));
-      L = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
-    }
-    Eigen::VectorXd u0(m);
-    for (Eigen::Index k = 0; k < m; ++k)
-      u0[k] = to_unit(spec.parameters[fitted[k]], fit.parameters[fitted[k]]);
-    std::mt19937 rng(spec.seed);
-    std::normal_distribution<double> normal(0.0, 1.0);
-    plasticity::LimitOptions quiet = options;
-    quiet.progress = nullptr;  // the caller's progress reports the best-fit search only
-    for (int s = 0; s < samples; ++s) {
-      Eigen::VectorXd z(m);
-      for (Eigen::Index k = 0; k < m; ++k) z[k] = normal(rng);
-      const Eigen::VectorXd u = (u0 + L * z).cwiseMax(0.0).cwiseMin(1.0);
-      std::vector<double> values = fit.parameters;
-      for (Eigen::Index k = 0; k < m; ++k)
-        values[fitted[k]] = from_unit(spec.parameters[fitted[k]], u[k]);
-      plasticity::ShakedownLimits limits;
-      try {
-        limits = plasticity::find_limits(model_from_parameters(spec, values), p0, period, quiet);
-      } catch (const Error&) {
-        ++out.failed;
-        continue;
-      }
-      ++evaluated;
-      const auto b = brackets(limits);
-      for (int k = 0; k < 6; ++k) {
-        estimates[k].push_back(b[k]->estimate);
-        found[k] += b[k]->found() ? 1 : 0;
-      }
-    }
-  }
-  out.samples = evaluated;
-  for (int k = 0; k < 6; ++k) {
-    if (estimates[k].empty()) {
-      // No sample gave an estimate: there is no spread to report (not a zero spread).
-      out.percentiles.push_back({kNaN, kNaN, kNaN});
-      out.found_fraction.push_back(best[k]->found() ? 1.0 : 0.0);
-      continue;
-    }
-    std::sort(estimates[k].begin(), estimates[k].end());
-    out.percentiles.push_back({percentile(estimates[k], 0.16), percentile(estimates[k], 0.50),
-                               percentile(estimates[k], 0.84)});
-    out.found_fraction.push_back(static_cast<double>(found[k]) / evaluated);
-  }
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }
 

@@ -1,0 +1,169 @@
+#pragma once
+/// @file
+/// The DEM side of the shakedown limits: the regime of each DEM run from its per-cycle
+/// data, the verdict per amplitude over an ensemble of samples, and the onsets as intervals
+/// between amplitudes of the sweep.
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "calibration/arctan_law.hpp"
+#include "calibration/dem_run.hpp"
+
+namespace shakedown::calibration {
+
+/// Regimes a DEM run can show (docs/physics.md §2.5), by severity.
+enum class DemRegime {
+  viscous_shakedown,     ///< no contact slides after a transient: purely viscous dissipation,
+                         ///< Λ independent of Δσ, the permanent strain only wanders
+  plastic_shakedown,     ///< contacts slide, the strain rate decays to ~0
+  ratcheting,            ///< post-compaction then a small nearly constant rate
+  incremental_collapse,  ///< the rate does not decay, or the run collapsed
+};
+/// "viscous shakedown", "plastic shakedown", "ratcheting", "incremental collapse".
+std::string to_string(DemRegime regime);
+
+/// How a DEM run is classified (README "Shakedown limits from the DEM").
+///
+/// Evidence, from the /cycles table of the run (N = 1 … cycles):
+///   tail      the last `tail_cycles` cycles (0: the last third, at least 3 when the run
+///             has them); all figures below are averaged over it, because a single cycle is
+///             noisy (Λ_N above all at small Δσ, where loop areas are tiny);
+///   n_s       mean of sliding_fraction_max over the tail;
+///   Λ         mean of Lambda over the tail (cycles with Λ_N = NaN are left out);
+///   ε_r       mean resilient_strain over the tail;
+///   rate      least-squares slope of γ_N against N over the tail (the mean of dγ/dN,
+///             robust against the scatter of single cycles); rate_ratio = |rate| / ε_r;
+///   decay     slope of γ_N over the last third / slope over the middle third of the run
+///             (signed; NaN below 6 cycles, and then the trend tests 4, 5b are skipped):
+///             ≈ 1 for a steady rate, → 0 for a decaying one (< 0 if it reverses), > 1 for
+///             an accelerating one.
+/// Decision, in this order (the first that applies):
+///   1. /meta collapsed                                               → incremental collapse
+///   2. n_s < sliding_threshold                                       → viscous shakedown
+///      (nothing slides: the dissipation is viscous and whatever γ_N does is wander — at
+///      small Δσ ε_r is tiny, so the rate ratio of a wandering strain means nothing)
+///   3. rate_ratio ≤ ratchet_threshold                                → plastic shakedown
+///   4. decay < decay_threshold                                       → plastic shakedown
+///      (the rate is still falling fast: the run is in its post-compaction phase and shows
+///      no steady accumulation yet; the reason says so)
+///   5. (a) rate_ratio ≥ collapse_rate, (b) decay ≥ growth_threshold,
+///      or (c) Λ ≥ lambda_collapse                                        → incremental collapse
+///      (fast, accelerating, or dissipating more than the loading work — docs/physics.md §2.5)
+///   6. otherwise                                                     → ratcheting
+/// Defaults and why:
+///   sliding_threshold 1e-3 — a 400-disk sample has ~800 contacts, so n_s < 1e-3 means
+///     fewer than one sliding contact at the peak of the average tail cycle;
+///   ratchet_threshold 1e-3 — a permanent strain of 0.1 % of the resilient strain per
+///     cycle needs 1000 cycles to add one resilient strain: below it the loops are closed
+///     to the resolution of a few hundred cycles of DEM;
+///   decay_threshold 0.5 — the rate halves between the middle and the last third; a
+///     steady rate gives 1 ± its scatter;
+///   collapse_rate 0.05 — one resilient strain of permanent strain every 20 cycles;
+///   growth_threshold 2 — the rate doubles between the middle and the last third;
+///   lambda_collapse 1 — a loop that dissipates more than the work put in on loading
+///     (Λ > 1) only happens while the sample flows.
+/// The post-compaction law γ_N = a arctan(b N + c) + d is fitted (fit_arctan_law) for
+/// plastic shakedown and ratcheting runs, over cycles arctan_first_cycle … N_e − 1, N_e the
+/// first cycle at or after the rate's peak whose dγ/dN (3-cycle running mean) falls below
+/// arctan_rate_factor × max(|tail rate|, ratchet_threshold · ε_r): the transient before
+/// the steady rate takes over. A window shorter than arctan_min_cycles gets no fit (the
+/// ArctanFit's note says why); check rms_relative before trusting a fit.
+struct DemClassifyOptions {
+  double sliding_threshold = 1e-3;  ///< n_s over the last cycles below this: nothing slides
+  double ratchet_threshold = 1e-3;  ///< |dγ/dN| / resilient strain over the last cycles above
+                                    ///< this: accumulation (ratcheting or collapse)
+  double decay_threshold = 0.5;     ///< rate(last third) / rate(middle third) below this: the
+                                    ///< rate is still decaying → plastic shakedown
+  double collapse_rate = 0.05;      ///< |dγ/dN| / resilient strain above this and not decaying
+  int tail_cycles = 0;              ///< cycles judged at the end (0: the last third)
+  double growth_threshold = 2.0;    ///< decay above this: accelerating → incremental collapse
+  double lambda_collapse = 1.0;     ///< tail Λ at or above this with accumulation → collapse
+  double arctan_rate_factor = 3.0;  ///< end of the arctan window (see above), > 1
+  int arctan_first_cycle = 1;       ///< first cycle of the arctan window, ≥ 1
+  int arctan_min_cycles = 6;        ///< fewer cycles in the window: no fit
+};
+
+/// The verdict for one DEM run, with its evidence.
+struct DemClassification {
+  std::string file;
+  double amplitude = 0.0;
+  DemRegime regime = DemRegime::viscous_shakedown;
+  std::string reason;             ///< one sentence with the figures
+  double sliding_fraction = 0.0;  ///< mean n_s over the tail
+  double lambda = 0.0;            ///< mean Λ over the tail (NaN if no finite Λ_N)
+  double rate = 0.0;              ///< least-squares slope of γ_N over the tail [1 per cycle]
+  double rate_ratio = 0.0;        ///< |rate| / resilient strain
+  double decay = 0.0;             ///< rate(last third) / rate(middle third)
+  ArctanFit arctan;
+  int cycles = 0;
+  double resilient_strain = 0.0;  ///< mean over the tail [1]
+  int tail_first = 0;             ///< first cycle of the tail
+  bool collapsed = false;         ///< /meta collapsed
+};
+
+/// Classifies one run (see DemClassifyOptions). Needs the /cycles columns gamma,
+/// resilient_strain and sliding_fraction_max (Lambda is used when present); throws Error
+/// naming the file and the column otherwise. A run with no complete cycle is incremental
+/// collapse if it collapsed, else an Error (nothing to judge).
+DemClassification classify_dem_run(const DemRun& run, const DemClassifyOptions& options = {});
+
+/// The verdict at one amplitude over the samples (seeds) run there: the regime most of
+/// them show and how many agree. A tie goes to the more severe regime (a limit read from it
+/// is then on the safe side).
+struct AmplitudeVerdict {
+  double amplitude = 0.0;
+  DemRegime regime = DemRegime::viscous_shakedown;
+  int samples = 0;                        ///< runs classified at this amplitude
+  int agreeing = 0;                       ///< of them, the runs showing `regime`
+  std::array<int, 4> counts{};            ///< runs per regime, in DemRegime order
+  double rate_mean = 0.0;                 ///< mean over the samples of the tail rate [1 per cycle]
+  double rate_std = 0.0;                  ///< its sample standard deviation (NaN for one sample)
+  double rate_min = 0.0, rate_max = 0.0;  ///< smallest and largest tail rate
+  [[nodiscard]] double confidence() const {
+    return samples > 0 ? static_cast<double>(agreeing) / samples : 0.0;
+  }
+};
+
+/// A limit between two regimes as an interval of Δσ.
+struct AmplitudeInterval {
+  std::string name;    ///< "plastic shakedown", "ratcheting", "incremental collapse": the onset
+  double low = 0.0;    ///< largest amplitude below the onset (0 if none)
+  double high = 0.0;   ///< smallest amplitude at or above it (inf if none)
+  bool found = false;  ///< both ends are runs of the sweep
+  /// No run above `high` falls back below the onset's regime and none below `low` reaches
+  /// it (false in a non-monotone sweep: the interval is then the first crossing).
+  bool monotone = true;
+  /// How sure the ensemble is of each end: the fraction of the samples at `low` whose
+  /// regime is below the onset, and of those at `high` whose regime is at or above it
+  /// (1 with a single sample; NaN for an end that is not a run).
+  double confidence_low = 1.0, confidence_high = 1.0;
+  int samples_low = 0, samples_high = 0;  ///< samples at each end (0: not a run)
+};
+
+/// The DEM side of the limits. Runs at the same amplitude (an ensemble of samples) are
+/// one amplitude's verdict (AmplitudeVerdict, majority regime). For each onset k (plastic
+/// shakedown, ratcheting, incremental collapse, in severity order): high = the smallest
+/// amplitude whose verdict is at least k, low = the largest amplitude below it (whose
+/// verdict is then below k).
+struct DemLimits {
+  std::vector<DemClassification> runs;       ///< every run, sorted by amplitude (stable)
+  std::vector<AmplitudeVerdict> amplitudes;  ///< one per amplitude, ascending
+  std::vector<AmplitudeInterval> limits;     ///< onsets of plastic shakedown, ratcheting, collapse
+  bool monotone = true;                      ///< verdicts increase with Δσ
+  /// Empty when monotone; else one sentence per inversion: "Δσ = … (ratcheting) is followed
+  /// by Δσ = … (plastic shakedown)".
+  std::vector<std::string> inversions;
+  /// Runs left out: stopped early without collapsing (interrupted, numerical failure), so
+  /// their short series say nothing about the regime. One sentence each.
+  std::vector<std::string> excluded;
+  int samples_max = 1;  ///< the most samples at any amplitude (1: no ensemble)
+};
+/// Classifies every run, forms the verdict per amplitude and brackets the onsets; runs
+/// that stopped early without collapsing are left out (DemLimits::excluded). Amplitudes
+/// are the same when they differ by at most 1e-9 relative. Throws Error for an empty list
+/// or no run left.
+DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& options = {});
+
+}  // namespace shakedown::calibration
