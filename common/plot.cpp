@@ -2,13 +2,22 @@
 
 #include <fmt/format.h>
 
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <algorithm>
+
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <string_view>
+
+extern char** environ;
 
 namespace shakedown::plot {
 
@@ -21,6 +30,51 @@ std::string quoted(const std::string& s) {
     out += c;
   }
   return out + "\"";
+}
+
+/// Runs gnuplot on `script` (its standard input) with its output and messages going to the
+/// file `log`; no shell is involved, so no file name needs quoting. Returns the wait status
+/// (127 << 8: gnuplot not found), or −1 if it could not be started.
+int run_gnuplot(const std::string& script, const std::string& log) {
+  int in[2];
+  if (::pipe(in) != 0) return -1;
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, in[0], STDIN_FILENO);
+  posix_spawn_file_actions_addclose(&actions, in[1]);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  char arg0[] = "gnuplot";
+  char* argv[] = {arg0, nullptr};
+  pid_t pid = 0;
+  const int spawned = ::posix_spawnp(&pid, "gnuplot", &actions, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&actions);
+  ::close(in[0]);
+  if (spawned != 0) {
+    ::close(in[1]);
+    return spawned == ENOENT ? 127 << 8 : -1;
+  }
+  // A gnuplot that exits early closes the pipe: ignore SIGPIPE for this write.
+  struct sigaction ignore {
+  }, previous{};
+  ignore.sa_handler = SIG_IGN;
+  ::sigaction(SIGPIPE, &ignore, &previous);
+  std::size_t written = 0;
+  while (written < script.size()) {
+    const ssize_t n = ::write(in[1], script.data() + written, script.size() - written);
+    if (n <= 0) {
+      if (n < 0 && errno == EINTR) continue;
+      break;
+    }
+    written += static_cast<std::size_t>(n);
+  }
+  ::close(in[1]);
+  ::sigaction(SIGPIPE, &previous, nullptr);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) return -1;
+  return status;
 }
 
 }  // namespace
@@ -132,13 +186,11 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
   // gnuplot's messages go to a log beside the image, not to the program's output; the
   // log is kept only when gnuplot failed (its last line becomes the reason).
   const std::string log = image_path + ".log";
-  FILE* pipe = ::popen(("gnuplot > '" + log + "' 2>&1").c_str(), "w");
-  if (!pipe) {
+  const int status = run_gnuplot(script, log);
+  if (status == -1) {
     if (why) *why = "cannot start gnuplot (install gnuplot-nox: scripts/install-deps.sh)";
     return false;
   }
-  std::fwrite(script.data(), 1, script.size(), pipe);
-  const int status = ::pclose(pipe);
   std::error_code ec;
   if (status != 0 || !fs::exists(partial, ec) || fs::file_size(partial, ec) == 0) {
     fs::remove(partial, ec);

@@ -84,3 +84,20 @@ TEST(Plot, BandsAndErrorBarsAreDrawnWithTheirKeyEntries) {
   EXPECT_NE(gp.str().find("0.1 1e-05 1e-05 3e-05"), std::string::npos) << gp.str();
   fs::remove_all(dir);
 }
+
+// gnuplot is run without a shell: a folder name with quotes and spaces is just a name.
+TEST(Plot, AnOutputPathWithQuotesAndSpacesWorks) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("shakedown_plot_it's \"quoted\" " + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  plot::Figure f;
+  f.title = "t";
+  f.x_label = "x [1]";
+  f.y_label = "y [1]";
+  f.series.push_back({"s", {0.0, 1.0}, {0.0, 1.0}, "lines", false});
+  std::string why;
+  EXPECT_TRUE(plot::render(f, (dir / "a'b.svg").string(), &why)) << why;
+  EXPECT_TRUE(fs::is_regular_file(dir / "a'b.svg"));
+  EXPECT_FALSE(fs::exists(dir / "a'b.svg.log"));
+  fs::remove_all(dir);
+}
