@@ -1,6 +1,9 @@
 #include "calibration/model_rates.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "common/error.hpp"
@@ -40,10 +43,62 @@ std::vector<RatePoint> model_ratcheting_rates(const plasticity::ModelParameters&
       const plasticity::Response r = plasticity::simulate(model, path, io);
       p.collapsed = r.status == plasticity::RunStatus::collapse;
       if (r.cycles.rows() > 0) p.rate = tail_mean(r.cycles.values("dgamma_dN"));
+      // The DEM's rules on the model's cycles: the share of surfaces sliding stands for the
+      // share of sliding contacts (0: elastic, the model's "nothing slides").
+      DemRun as_dem;
+      as_dem.file = fmt::format("model at Δσ = {:g}", a);
+      as_dem.amplitude = a;
+      as_dem.cycles = static_cast<int>(r.cycles.rows());
+      as_dem.collapsed = p.collapsed;
+      as_dem.complete = !p.collapsed;
+      as_dem.cycle_table = r.cycles;
+      std::vector<double> sliding = r.cycles.values("max_active_surfaces");
+      for (double& v : sliding)
+        v /= static_cast<double>(std::max<std::size_t>(1, model.surfaces.size()));
+      Column share;
+      share.name = "sliding_fraction_max";
+      share.unit = "1";
+      share.description = "largest share of the surfaces sliding during the cycle";
+      share.values = std::move(sliding);
+      as_dem.cycle_table.columns().push_back(std::move(share));
+      p.regime = classify_dem_run(as_dem).regime;
+      p.classified = true;
     } catch (const Error&) {
       // A failing model run leaves a gap in the curve; the report is not the place to stop.
     }
     out.push_back(p);
+  }
+  return out;
+}
+
+std::vector<RuleOnset> onsets_by_dem_rules(const std::vector<RatePoint>& curve) {
+  std::vector<const RatePoint*> points;
+  for (const RatePoint& p : curve)
+    if (p.classified) points.push_back(&p);
+  std::sort(points.begin(), points.end(),
+            [](const RatePoint* a, const RatePoint* b) { return a->amplitude < b->amplitude; });
+  std::vector<RuleOnset> out;
+  const char* names[] = {"plastic shakedown", "ratcheting", "incremental collapse"};
+  for (int k = 1; k <= 3; ++k) {
+    RuleOnset o;
+    o.name = names[k - 1];
+    std::size_t h = 0;
+    while (h < points.size() && static_cast<int>(points[h]->regime) < k) ++h;
+    if (points.empty()) {
+      o.estimate = std::numeric_limits<double>::quiet_NaN();
+    } else if (h == points.size()) {  // above the grid
+      o.low = o.high = o.estimate = points.back()->amplitude;
+      o.high = std::numeric_limits<double>::infinity();
+      o.estimate = points.back()->amplitude;
+    } else if (h == 0) {  // at or below the grid's first point
+      o.high = o.estimate = points.front()->amplitude;
+    } else {
+      o.low = points[h - 1]->amplitude;
+      o.high = points[h]->amplitude;
+      o.estimate = std::sqrt(o.low * o.high);
+      o.found = true;
+    }
+    out.push_back(o);
   }
   return out;
 }

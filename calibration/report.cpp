@@ -29,14 +29,19 @@ std::string terminal_summary(const ReportInput& in) {
   std::string s;
   if (in.interrupted) s += "INTERRUPTED: best result so far\n";
   // The answer first, as in the report.
+  const auto judged = [](int offset, bool agrees, const std::string& text) {
+    return offset == INT_MAX ? std::string()
+                             : (agrees ? "agrees" : "DISAGREES") + std::string(" (") + text + ")";
+  };
   for (const OnsetView& o : d.onsets)
     s += fmt::format(
-        "  onset of {:<21} DEM {:<20} model {:<12} {}\n", o.name,
-        o.dem ? interval_text(o.dem->low, o.dem->high) : "—",
+        "  onset of {:<21} DEM {:<16} model by the DEM's rules {:<18} {:<26} model's "
+        "own limit {} {}\n",
+        o.name, o.dem ? interval_text(o.dem->low, o.dem->high) : "—",
+        o.rule_offset == INT_MAX ? "—" : interval_text(o.rule.low, o.rule.high),
+        judged(o.rule_offset, o.rule_agrees, o.rule_agreement),
         o.model ? (o.model->found() ? num(o.model->estimate) : to_string(o.model->location)) : "—",
-        o.offset == INT_MAX
-            ? ""
-            : (o.agrees ? "agrees" : "DISAGREES") + std::string(" (") + o.agreement + ")");
+        judged(o.offset, o.agrees, o.agreement));
   s += d.verdict + "\n";
   if (in.model_limits)
     s += fmt::format("  Melan: elastic shakedown guaranteed up to {}, failure surface from {}\n",

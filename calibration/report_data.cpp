@@ -62,21 +62,38 @@ int interval_index(const std::vector<double>& amplitudes, double x) {
                           amplitudes.begin());
 }
 
+/// Offset in intervals of the sweep of `estimate` from the DEM's interval ending at `high`.
+int offset_of(const std::vector<double>& amplitudes, double high, double estimate) {
+  return interval_index(amplitudes, estimate) - interval_index(amplitudes, high);
+}
+
+std::string agreement_text(int offset) {
+  return offset == 0 ? "inside"
+         : std::abs(offset) == 1
+             ? (offset > 0 ? "next interval up" : "next interval down")
+             : fmt::format("{} intervals {}", std::abs(offset), offset > 0 ? "up" : "down");
+}
+
 void compare_onset(OnsetView& o, const std::vector<double>& amplitudes) {
-  if (o.dem == nullptr || o.model == nullptr || amplitudes.empty()) {
+  if (o.dem == nullptr || amplitudes.empty()) {
     o.agreement = "—";
     return;
   }
-  const int h = interval_index(amplitudes, o.dem->high);
-  o.offset = interval_index(amplitudes, o.model->estimate) - h;
-  o.agrees = std::abs(o.offset) <= 1;
-  o.agreement =
-      o.offset == 0 ? "inside"
-      : std::abs(o.offset) == 1
-          ? (o.offset > 0 ? "next interval up" : "next interval down")
-          : fmt::format("{} intervals {}", std::abs(o.offset), o.offset > 0 ? "up" : "down");
-  if (o.percentiles != nullptr)
-    o.range_overlaps = (*o.percentiles)[0] <= o.dem->high && (*o.percentiles)[2] > o.dem->low;
+  if (o.model != nullptr) {
+    o.offset = offset_of(amplitudes, o.dem->high, o.model->estimate);
+    o.agrees = std::abs(o.offset) <= 1;
+    o.agreement = agreement_text(o.offset);
+    if (o.percentiles != nullptr)
+      o.range_overlaps = (*o.percentiles)[0] <= o.dem->high && (*o.percentiles)[2] > o.dem->low;
+  } else {
+    o.agreement = "—";
+  }
+  if (std::isfinite(o.rule.estimate) && !o.rule.name.empty()) {
+    o.rule_offset =
+        offset_of(amplitudes, o.dem->high, std::isinf(o.rule.high) ? o.rule.high : o.rule.estimate);
+    o.rule_agrees = std::abs(o.rule_offset) <= 1;
+    o.rule_agreement = agreement_text(o.rule_offset);
+  }
 }
 
 }  // namespace
@@ -145,12 +162,21 @@ ReportData report_data(const ReportInput& in) {
     std::sort(amplitudes.begin(), amplitudes.end());
     amplitudes.erase(std::unique(amplitudes.begin(), amplitudes.end()), amplitudes.end());
   }
+  const std::vector<RuleOnset> rules = onsets_by_dem_rules(in.model_rates);
+  const auto rule_for = [&](const std::string& name) {
+    for (const RuleOnset& r : rules)
+      if (r.name == name) return r;
+    RuleOnset none;
+    none.estimate = kNaN;
+    return none;
+  };
   if (in.dem_limits) {
     for (const AmplitudeInterval& iv : in.dem_limits->limits) {
       OnsetView o;
       o.name = iv.name;
       o.key = key_of(iv.name);
       o.dem = &iv;
+      o.rule = rule_for(iv.name);
       if (in.model_limits) {
         o.model = model_bracket(in.model_limits->best, o.key);
         o.percentiles = percentiles_of(*in.model_limits, o.key);
@@ -169,11 +195,20 @@ ReportData report_data(const ReportInput& in) {
       d.onsets.push_back(o);
     }
   }
-  for (const OnsetView& o : d.onsets)
+  d.verdict_by_rules = std::any_of(d.onsets.begin(), d.onsets.end(),
+                                   [](const OnsetView& o) { return o.rule_offset != INT_MAX; });
+  int strict_compared = 0, strict_agreeing = 0;
+  for (const OnsetView& o : d.onsets) {
     if (o.offset != INT_MAX) {
-      ++d.onsets_compared;
-      if (o.agrees) ++d.onsets_agreeing;
+      ++strict_compared;
+      if (o.agrees) ++strict_agreeing;
     }
+    const int offset = d.verdict_by_rules ? o.rule_offset : o.offset;
+    if (offset != INT_MAX) {
+      ++d.onsets_compared;
+      if (std::abs(offset) <= 1) ++d.onsets_agreeing;
+    }
+  }
 
   // Parameters.
   if (in.fit) {
@@ -211,24 +246,30 @@ ReportData report_data(const ReportInput& in) {
                ", does the sample shake down or ratchet, and at which load amplitude Δσ does that "
                "change? Answered by the DEM (regimes of the sweep) and by the fitted model (its "
                "limits), side by side.";
-  if (d.onsets_compared == 0) {
+  if (d.onsets_compared == 0 && strict_compared == 0) {
     d.verdict = in.dem_limits ? "The model's limits were not computed, so the two sides cannot be "
                                 "compared."
                               : "No DEM sweep is given, so only the model's limits are shown.";
   } else {
     std::vector<std::string> off;
-    for (const OnsetView& o : d.onsets)
-      if (o.offset != INT_MAX && !o.agrees)
-        off.push_back(fmt::format("{} ({})", o.name, o.agreement));
+    for (const OnsetView& o : d.onsets) {
+      const int offset = d.verdict_by_rules ? o.rule_offset : o.offset;
+      if (offset != INT_MAX && std::abs(offset) > 1)
+        off.push_back(fmt::format("{} ({})", o.name, agreement_text(offset)));
+    }
+    const std::string how =
+        d.verdict_by_rules ? "the model's regimes judged by the DEM's rules lie inside the "
+                             "DEM's interval or the next one"
+                           : "the model's limits lie inside the DEM's interval or the next one";
     d.verdict = d.onsets_agreeing == d.onsets_compared
-                    ? fmt::format(
-                          "AGREE: the model's onsets lie inside the DEM's intervals or the next "
-                          "one for all {} onsets.",
-                          d.onsets_compared)
-                    : fmt::format(
-                          "DO NOT AGREE: {} of {} onsets agree (model inside the DEM's interval "
-                          "or the next one); off: {}.",
-                          d.onsets_agreeing, d.onsets_compared, fmt::join(off, "; "));
+                    ? fmt::format("AGREE: for all {} onsets, {}.", d.onsets_compared, how)
+                    : fmt::format("DO NOT AGREE: {} of {} onsets agree ({}); off: {}.",
+                                  d.onsets_agreeing, d.onsets_compared, how, fmt::join(off, "; "));
+    if (d.verdict_by_rules && strict_compared > 0)
+      d.verdict += fmt::format(
+          " The model's own limit search, which calls any ratchet however small ratcheting, "
+          "agrees on {} of {}.",
+          strict_agreeing, strict_compared);
   }
   if (in.fit) {
     const double v = in.fit->validation_misfit;

@@ -32,7 +32,11 @@ struct RunView {
   std::string tag;    ///< unique file-name part: "amp_0.1" or "amp_0.1_seed_2"
 };
 
-/// One onset (plastic shakedown, ratcheting, incremental collapse) from both sides.
+/// One onset (plastic shakedown, ratcheting, incremental collapse) from both sides. The
+/// model has two estimates: its own limit search (plasticity/limits.hpp: any ratchet,
+/// however small, is ratcheting) and its rate curve classified by the DEM's rules
+/// (model_rates.hpp: the same thresholds as the DEM's runs get). The verdict compares like
+/// with like, so it uses the second when there is a rate curve; both are shown.
 struct OnsetView {
   std::string name;  ///< "plastic shakedown", "ratcheting", "incremental collapse"
   std::string key;   ///< the model's bracket key: "shakedown", "ratcheting", "collapse"
@@ -43,6 +47,11 @@ struct OnsetView {
   bool agrees = false;          ///< |offset| ≤ 1
   bool range_overlaps = false;  ///< the model's 16–84 % range meets the DEM's interval
   std::string agreement;        ///< "inside", "next interval up", "3 intervals down", "—"
+  // By the DEM's rules (rule_offset INT_MAX: no rate curve).
+  RuleOnset rule;
+  int rule_offset = INT_MAX;
+  bool rule_agrees = false;
+  std::string rule_agreement = "—";
 };
 
 /// One parameter of the fit.
@@ -62,14 +71,15 @@ struct ReportData {
   const ReportInput* input = nullptr;
   std::string status;  ///< "complete", "interrupted", "failed"
   std::string stress_unit, time_unit;
-  std::vector<RunComparison> comparisons;  ///< fitting, then validation (or the input's)
-  std::vector<RunView> runs;               ///< in the input's order
-  std::vector<OnsetView> onsets;           ///< the DEM's onsets, or the model's alone
-  std::vector<ParameterView> parameters;   ///< empty without a fit
-  bool ensemble = false;                   ///< several samples at some amplitude
-  std::string question;                    ///< the question the report answers, with the path
-  std::string verdict;                     ///< one sentence: agree or not, and how
-  int onsets_compared = 0, onsets_agreeing = 0;
+  std::vector<RunComparison> comparisons;        ///< fitting, then validation (or the input's)
+  std::vector<RunView> runs;                     ///< in the input's order
+  std::vector<OnsetView> onsets;                 ///< the DEM's onsets, or the model's alone
+  std::vector<ParameterView> parameters;         ///< empty without a fit
+  bool ensemble = false;                         ///< several samples at some amplitude
+  std::string question;                          ///< the question the report answers, with the path
+  std::string verdict;                           ///< one sentence: agree or not, and how
+  int onsets_compared = 0, onsets_agreeing = 0;  ///< by the verdict's comparison
+  bool verdict_by_rules = false;  ///< the verdict compares the DEM's rules on both sides
   /// Sentences on how far the fit can be trusted: validation misfit against 0.05, the
   /// parameters not determined or on a bound, rate-dependent DEM runs.
   std::vector<std::string> caveats;

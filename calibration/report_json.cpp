@@ -69,6 +69,16 @@ json answer_json(const ReportData& d) {
     } else {
       e["model"] = nullptr;
     }
+    e["by_dem_rules"] =
+        o.rule.name.empty() || std::isnan(o.rule.estimate)
+            ? json(nullptr)
+            : json{{"low", jnum(o.rule.low)},
+                   {"high", jnum(o.rule.high)},
+                   {"estimate", jnum(o.rule.estimate)},
+                   {"found", o.rule.found},
+                   {"offset", o.rule_offset == INT_MAX ? json(nullptr) : json(o.rule_offset)},
+                   {"agrees", o.rule_offset == INT_MAX ? json(nullptr) : json(o.rule_agrees)},
+                   {"agreement", o.rule_agreement}};
     e["offset"] = o.offset == INT_MAX ? json(nullptr) : json(o.offset);
     e["agrees"] = o.offset == INT_MAX ? json(nullptr) : json(o.agrees);
     e["agreement"] = o.agreement;
@@ -76,6 +86,7 @@ json answer_json(const ReportData& d) {
     onsets.push_back(e);
   }
   json a{{"verdict", d.verdict},
+         {"verdict_by_dem_rules", d.verdict_by_rules},
          {"onsets_compared", d.onsets_compared},
          {"onsets_agreeing", d.onsets_agreeing},
          {"onsets", onsets},
@@ -261,8 +272,10 @@ std::string render_report_json(const ReportData& d, const ReportFigures* figures
   if (!in.model_rates.empty()) {
     json rates = json::array();
     for (const RatePoint& p : in.model_rates)
-      rates.push_back(
-          {{"amplitude", jnum(p.amplitude)}, {"rate", jnum(p.rate)}, {"collapsed", p.collapsed}});
+      rates.push_back({{"amplitude", jnum(p.amplitude)},
+                       {"rate", jnum(p.rate)},
+                       {"collapsed", p.collapsed},
+                       {"regime_by_dem_rules", p.classified ? json(to_string(p.regime)) : json()}});
     j["model_ratcheting_rates"] = rates;
   }
   if (!in.algorithms.empty()) {

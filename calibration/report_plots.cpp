@@ -133,14 +133,18 @@ std::optional<ReportFigure> regime_map(const ReportData& d, Plotter& plotter) {
     }
     f.series.push_back(s);
   }
-  if (in.model_limits && ymax > 0)
+  if (ymax > 0)
     for (const OnsetView& o : d.onsets) {
-      if (o.model == nullptr || !o.model->found()) continue;
+      // The onsets the verdict compares: by the DEM's rules, else the model's own search.
+      const bool by_rules = d.verdict_by_rules;
+      if (by_rules ? !o.rule.found : (o.model == nullptr || !o.model->found())) continue;
+      const double at = by_rules ? o.rule.estimate : o.model->estimate;
       plot::Series s;
-      s.label = fmt::format("model onset of {}: Δσ = {}", o.name, num(o.model->estimate, 3));
+      s.label = fmt::format("model onset of {}{}: Δσ = {}", o.name,
+                            by_rules ? " (DEM's rules)" : "", num(at, 3));
       s.style = "lines";
       s.dashed = true;
-      s.x = {o.model->estimate, o.model->estimate};
+      s.x = {at, at};
       s.y = {ymin, ymax};
       f.series.push_back(s);
     }

@@ -34,10 +34,15 @@ void answer_section(const ReportData& d, const ReportFigures& figures, Document&
   doc.paragraph(d.question);
   doc.paragraph(d.verdict, /*emphasis=*/true);
   if (!d.onsets.empty()) doc.table(answer_header(), answer_rows(d));
-  if (in.dem_limits && d.ensemble)
-    doc.paragraph(
-        "Samples agreeing: of the samples run at each end of the DEM's interval, how many are on "
-        "that side of the onset (below it at the lower end, at or above it at the upper end).");
+  doc.paragraph(
+      std::string(d.ensemble ? "Samples agreeing: of the samples run at each end of the DEM's "
+                               "interval, how many are on that side of the onset (below it at "
+                               "the lower end, at or above it at the upper end). "
+                             : "") +
+      "The model's onsets are given twice: its rate curve along the DEM path classified by the "
+      "DEM's rules (the same thresholds on the same measures: the like-for-like comparison the "
+      "verdict uses), and its own limit search, which calls any ratchet, however small, "
+      "ratcheting. Agreement: inside the DEM's interval or the next one up or down.");
   if (figures.regime_map) doc.figure(figures.regime_map->image, figures.regime_map->caption);
   for (const std::string& c : d.caveats) doc.paragraph(c);
   if (in.model_limits)
@@ -233,11 +238,19 @@ void model_limits_section(const ReportData& d, Document& doc) {
 }  // namespace
 
 std::vector<std::string> answer_header() {
-  return {"onset",          "DEM: Δσ in",    "samples agreeing (low/high end)",
-          "model estimate", "model 16–84 %", "agreement"};
+  return {"onset",
+          "DEM: Δσ in",
+          "samples agreeing (low/high end)",
+          "model, DEM's rules: Δσ in",
+          "agreement",
+          "model's own limit (16–84 %)",
+          "agreement"};
 }
 
 std::vector<std::vector<std::string>> answer_rows(const ReportData& d) {
+  const auto verdict = [](int offset, bool agrees, const std::string& text) {
+    return offset == INT_MAX ? std::string("—") : (agrees ? "agrees: " : "DISAGREES: ") + text;
+  };
   std::vector<std::vector<std::string>> rows;
   for (const OnsetView& o : d.onsets) {
     std::vector<std::string> r = {o.name};
@@ -250,21 +263,23 @@ std::vector<std::vector<std::string>> answer_rows(const ReportData& d) {
     } else {
       r.insert(r.end(), {"—", "—"});
     }
+    r.push_back(std::isnan(o.rule.estimate) || o.rule.name.empty()
+                    ? "—"
+                    : interval_text(o.rule.low, o.rule.high) +
+                          (o.rule.found ? "" : " (beyond the curve's range)"));
+    r.push_back(verdict(o.rule_offset, o.rule_agrees, o.rule_agreement));
     if (o.model) {
-      r.push_back(o.model->found() ? num(o.model->estimate)
-                                   : fmt::format("{} ({})", to_string(o.model->location),
-                                                 num(o.model->estimate)));
-      r.push_back(o.percentiles
-                      ? fmt::format("{} … {}", num((*o.percentiles)[0]), num((*o.percentiles)[2]))
-                      : "—");
+      std::string m = o.model->found() ? num(o.model->estimate)
+                                       : fmt::format("{} ({})", to_string(o.model->location),
+                                                     num(o.model->estimate));
+      if (o.percentiles)
+        m += fmt::format(" ({} … {})", num((*o.percentiles)[0]), num((*o.percentiles)[2]));
+      r.push_back(m);
     } else {
-      r.insert(r.end(), {"—", "—"});
+      r.push_back("—");
     }
-    r.push_back(
-        o.offset == INT_MAX
-            ? "—"
-            : fmt::format("{}{}{}", o.agrees ? "agrees: " : "DISAGREES: ", o.agreement,
-                          o.percentiles && o.range_overlaps ? "; 16–84 % range overlaps" : ""));
+    r.push_back(verdict(o.offset, o.agrees, o.agreement) +
+                (o.percentiles && o.range_overlaps ? "; 16–84 % range overlaps" : ""));
     rows.push_back(r);
   }
   return rows;

@@ -240,7 +240,7 @@ TEST(Report, WritesEveryFileWithTheNumbersPutIn) {
   EXPECT_GT(row, answer);
   EXPECT_LT(row, runs_at);
   // Model 0.0315 lies in the DEM's (0.01, 0.1]; its 16–84 % range 0.028 … 0.035 too.
-  EXPECT_NE(md.find("| 0.0315 | 0.028 … 0.035 | agrees: inside; 16–84 % range overlaps |"),
+  EXPECT_NE(md.find("| 0.0315 (0.028 … 0.035) | agrees: inside; 16–84 % range overlaps |"),
             std::string::npos);
   EXPECT_EQ(j["question"].get<std::string>().find("Under repeated loading"), 0u);
   EXPECT_EQ(j["answer"]["onsets"][1]["name"], "ratcheting");
@@ -319,6 +319,65 @@ TEST(Report, ModelRatchetingRates) {
   EXPECT_NEAR(mroz[0].rate, 0.0, 1e-14);
   EXPECT_FALSE(mroz[0].collapsed);
   EXPECT_TRUE(mroz[1].collapsed);
+  // By the DEM's rules: surfaces slide and the loops close → plastic shakedown; the run that
+  // collapses → incremental collapse.
+  ASSERT_TRUE(mroz[0].classified && mroz[1].classified);
+  EXPECT_EQ(mroz[0].regime, DemRegime::plastic_shakedown);
+  EXPECT_EQ(mroz[1].regime, DemRegime::incremental_collapse);
+  // Far below the first surface (R_1 of the example) nothing slides: the DEM's "viscous".
+  const auto elastic =
+      model_ratcheting_rates(model, kP0, kPeriod, 30, {1e-7}, plasticity::IntegrationOptions{});
+  EXPECT_EQ(elastic[0].regime, DemRegime::viscous_shakedown);
+}
+
+// The onsets of a rate curve by the DEM's rules, and the verdict that compares them.
+TEST(ReportData, TheVerdictComparesTheModelByTheDemsRules) {
+  std::vector<RatePoint> curve;
+  const std::pair<double, DemRegime> points[] = {
+      {0.001, DemRegime::viscous_shakedown}, {0.004, DemRegime::plastic_shakedown},
+      {0.02, DemRegime::plastic_shakedown},  {0.05, DemRegime::ratcheting},
+      {0.2, DemRegime::ratcheting},          {0.5, DemRegime::incremental_collapse}};
+  for (const auto& [a, regime] : points) {
+    RatePoint p;
+    p.amplitude = a;
+    p.rate = 1e-6;
+    p.classified = true;
+    p.regime = regime;
+    curve.push_back(p);
+  }
+  const std::vector<RuleOnset> onsets = onsets_by_dem_rules(curve);
+  ASSERT_EQ(onsets.size(), 3u);
+  EXPECT_TRUE(onsets[0].found);
+  EXPECT_EQ(onsets[0].low, 0.001);
+  EXPECT_EQ(onsets[0].high, 0.004);
+  EXPECT_DOUBLE_EQ(onsets[0].estimate, std::sqrt(0.001 * 0.004));
+  EXPECT_EQ(onsets[1].low, 0.02);
+  EXPECT_EQ(onsets[1].high, 0.05);
+  EXPECT_EQ(onsets[2].low, 0.2);
+  EXPECT_EQ(onsets[2].high, 0.5);
+  // The hand-made DEM: plastic (0, 0.01], ratcheting (0.01, 0.1], collapse (0.1, ∞]. By the
+  // rules the model's ratcheting onset √(0.02·0.05) ≈ 0.032 is inside (0.01, 0.1] and its
+  // collapse onset 0.32 inside (0.1, ∞]; its plastic onset 0.002 inside (0, 0.01].
+  ReportInput in = hand_made_input();
+  in.model_rates = curve;
+  const ReportData d = report_data(in);
+  EXPECT_TRUE(d.verdict_by_rules);
+  for (const OnsetView& o : d.onsets) {
+    EXPECT_EQ(o.rule_offset, 0) << o.name;
+    EXPECT_TRUE(o.rule_agrees) << o.name;
+  }
+  EXPECT_EQ(d.verdict.rfind("AGREE: for all 3 onsets, the model's regimes judged by the DEM's", 0),
+            0u)
+      << d.verdict;
+  // A model that ratchets from 0.004 on (onset ≈ 0.002, interval (0, 0.01]) against a DEM
+  // that only ratchets above the sweep, (0.1, ∞]: two intervals down, disagrees.
+  in.model_rates[1].regime = DemRegime::ratcheting;
+  in.dem_limits->limits[1].low = 0.1;
+  in.dem_limits->limits[1].high = std::numeric_limits<double>::infinity();
+  const ReportData e = report_data(in);
+  EXPECT_EQ(e.onsets[1].rule_offset, -2);
+  EXPECT_FALSE(e.onsets[1].rule_agrees);
+  EXPECT_EQ(e.verdict.rfind("DO NOT AGREE", 0), 0u) << e.verdict;
 }
 
 // The answer's agreement rule (calibration/report_data.hpp): the model's estimate counted in
