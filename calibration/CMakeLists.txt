@@ -3,7 +3,10 @@ add_library(shakedown_calibration
   dem_run.cpp
   ensemble.cpp
   fit_spec.cpp
-  fit.cpp
+  fit_misfit.cpp
+  fit_optimizer.cpp
+  fit_parameters.cpp
+  identifiability.cpp
   regimes.cpp
   report.cpp
 )

@@ -365,58 +365,6 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
   return spec;
 }
 
-plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
-                                                  const std::vector<double>& values) {
-  require(values.size() == kParameterNames.size(),
-          fmt::format("model_from_parameters needs {} values ({}), got {}", kParameterNames.size(),
-                      fmt::join(kParameterNames, ", "), values.size()));
-  enum { G, K, R1, Rn, Hmax, Hmin, recall, d0, Md, viscosity, kappa0, floor_r, hardening_h };
-  const int n = spec.surfaces;
-  require(n >= 1 && n <= 1000,
-          fmt::format("{}: fit.surfaces = {} must be in [1, 50]", spec.source, n));
-  plasticity::ModelParameters m;
-  m.name = "fitted";
-  m.form = spec.form;
-  m.elasticity.shear_modulus = values[G];
-  m.elasticity.bulk_modulus = values[K];
-  m.surfaces.resize(n);
-  // Radii geometric from R_1 to R_n (one surface: R_n).
-  for (int k = 0; k < n; ++k)
-    m.surfaces[k].radius =
-        n == 1 ? values[Rn] : values[R1] * std::pow(values[Rn] / values[R1], double(k) / (n - 1));
-  // Moduli geometric from H_max over the hardening surfaces; H_n = 0 with a failure surface.
-  const int hardening = spec.failure_surface ? n - 1 : n;
-  for (int k = 0; k < hardening; ++k)
-    m.surfaces[k].modulus = hardening == 1 ? values[Hmax]
-                                           : values[Hmax] * std::pow(values[Hmin] / values[Hmax],
-                                                                     double(k) / (hardening - 1));
-  if (spec.failure_surface) m.surfaces[n - 1].modulus = 0.0;
-  // Pin the end points exactly (pow may round them).
-  if (n > 1) m.surfaces[0].radius = values[R1];
-  m.surfaces[n - 1].radius = values[Rn];
-  m.dilatancy.rate = values[d0];
-  m.dilatancy.stress_ratio = values[Md];
-  m.viscosity = values[viscosity];
-  m.densification.hardening = values[hardening_h];
-  plasticity::validate(m, spec.source.empty() ? "fitted model" : spec.source);
-  // ζ_j = recall · h_j / (R_n − R_j): element j saturates (|α_j| = 1/(ζ_j c_j)) exactly
-  // when the stress reaches R_n at recall = 1. The outermost element has no recall (a
-  // failure surface cannot have any; without one there is no R_n − R_n scale).
-  if (values[recall] != 0.0) {
-    const std::vector<double> c = plasticity::element_compliances(m);
-    for (int j = 0; j < n - 1; ++j)
-      m.surfaces[j].recall = values[recall] / (c[j] * (values[Rn] - m.surfaces[j].radius));
-    plasticity::validate(m, spec.source.empty() ? "fitted model" : spec.source);
-  }
-  // Fading acts on the recall just set, so it is checked once the recall is there.
-  if (values[kappa0] != 0.0 || values[floor_r] != 0.0) {
-    m.recall_fading.strain = values[kappa0];
-    m.recall_fading.floor = values[floor_r];
-    plasticity::validate(m, spec.source.empty() ? "fitted model" : spec.source);
-  }
-  return m;
-}
-
 void start_from_report(FitSpec& spec, const std::string& report) {
   const std::string file =
       fs::is_directory(report) ? (fs::path(report) / "report.json").string() : report;
