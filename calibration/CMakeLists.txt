@@ -2,6 +2,7 @@ find_package(nlohmann_json 3 REQUIRED)
 add_library(shakedown_calibration
   dem_run.cpp
   ensemble.cpp
+  backbone.cpp
   fit_spec.cpp
   fit_misfit.cpp
   fit_optimizer.cpp

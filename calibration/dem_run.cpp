@@ -93,10 +93,11 @@ std::vector<DemRun> load_dem_runs(const std::vector<std::string>& files) {
           fmt::format("{} has P0 = {}, period {}; {} has P0 = {}, period {}: the "
                       "calibration compares runs of one loading shape",
                       a.file, a.p0, a.period, b.file, b.p0, b.period));
+    // Runs of one amplitude are samples of an ensemble (the fit groups them); the same
+    // file twice would count one sample as two.
     for (std::size_t j = 0; j < i; ++j)
-      if (same(runs[j].amplitude, b.amplitude))
-        throw Error(
-            fmt::format("{} and {} have the same amplitude {}", runs[j].file, b.file, b.amplitude));
+      if (runs[j].file == b.file)
+        throw Error(fmt::format("{} is given twice: each run file is one sample", b.file));
   }
   return runs;
 }

@@ -43,7 +43,9 @@ struct DemRun {
 DemRun load_dem_run(const std::string& file);
 
 /// Reads several runs and checks they are comparable: same stress and time units, same
-/// P0 and period (to 1e-12 relative); amplitudes distinct. Errors name both files.
+/// P0 and period (to 1e-12 relative); no file twice. Several runs may share an amplitude:
+/// samples (seeds) of one loading, which the fit compares as an ensemble. Errors name both
+/// files.
 std::vector<DemRun> load_dem_runs(const std::vector<std::string>& files);
 
 }  // namespace shakedown::calibration

@@ -2,34 +2,60 @@
 /// @file
 /// Fitting the nested-surface model (plasticity/) to DEM runs with NLopt.
 ///
-/// Parametrisation (a fit of n surfaces has at most 9 parameters, whatever n is):
+/// Parametrisation (a fit of n surfaces has at most 16 parameters, whatever n is):
 ///   shear_modulus G, bulk_modulus K                         [stress]
-///   radius_min R_1, radius_max R_n (geometric radii between) [stress]
-///   modulus_max H_1, modulus_min H_{n−1} (geometric between; H_n = 0 if failure_surface,
-///     else H_n = modulus_min and geometric H_1 … H_n)       [stress]
+///   radius_min R_1, radius_max R_n                           [stress]
+///   the moduli H_k and the radii between from the backbone (`[fit] backbone`):
+///   - "geometric" (default): radii geometric from R_1 to R_n; modulus_max H_1,
+///     modulus_min H_{n−1} (geometric between; H_n = 0 if failure_surface, else
+///     H_n = modulus_min and geometric H_1 … H_n)            [stress]
+///   - "hyperbolic": τ = G γ / (1 + γ/γ_ref), reference_strain γ_ref [1]; its asymptote
+///     G γ_ref must exceed the failure stress R_n
+///   - "ramberg_osgood": γ = τ/G (1 + α |τ/R_n|^(ρ−1)), ro_alpha α > 0 (plastic over
+///     elastic strain at the failure stress) [1], ro_exponent ρ > 1 [1]
+///     For both analytic backbones (calibration/backbone.hpp) R_1 is the first yield, R_n
+///     the failure stress, and the n radii are the stresses at strains geometric from
+///     γ(R_1) to γ(R_n); the moduli make the nested model's monotonic curve interpolate
+///     the analytic one's plastic strain (stress form only; n ≥ 2).
 ///   recall: ζ_j = recall · h_j / (R_n − R_j), h_j = 1/c_j — 1 makes every element
 ///     saturate exactly at the failure surface, 0 is pure Mróz  [1]
 ///   dilatancy_rate d_0, dilatancy_ratio M_d                  [1]
+///   and the model's optional terms (docs/plasticity.md): viscosity, recall_fading_strain,
+///   recall_fading_floor, densification_hardening (with any backbone).
 /// Each is fixed (`value`) or fitted within `bounds` on a `log` or `linear` scale; the
 /// optimiser works on the unit cube of the fitted ones.
 ///
-/// Misfit (README "Calibration"): for every fitting run r, measure m with weight w_m > 0
-/// and cycle N ≥ first_cycle, the residual
-///   e = w_m (model_m,N − dem_m,N) / s_{m,r},  s_{m,r} = RMS over N of dem_m,N (floored
-///   at floor_fraction × the largest s of that measure over the runs, so a measure that is
-///   ~0 in one run does not blow up),
+/// Misfit (README "Calibration"). The runs of a set (the fitting runs, or the validation
+/// runs) are first grouped: runs with the same loading — amplitude Δσ, P0 and period (from
+/// /meta, to 1e-9 relative), the same applied path, cycles, collapse flag and, when loops
+/// are compared, history samples at the same times — are an *ensemble* of DEM samples
+/// (seeds) of one experiment; any other run is a group of its own. The model runs once per
+/// group. For every group g, measure m with weight w_m > 0 and cycle N ≥ first_cycle, with
+/// d_{m,N} the group's data (the run's values, or the ensemble mean over its n samples):
+///   e = w_m (model_m,N − d_m,N) / s_{m,g}
+/// - a single run: s_{m,g} = RMS over N of d_m,N, floored at floor_fraction × the largest
+///   such RMS of that measure over the groups of the set (so a measure that is ~0 in one
+///   run does not blow up): the misfit 1 means "off by the typical size of the data";
+/// - an ensemble: s_{m,g} = σ_{m,g}/√n, the standard error of the mean, where σ_{m,g} is
+///   the measured noise — the RMS over the compared cycles of the sample standard
+///   deviation across the samples (pooled over cycles because 2–5 samples give a per-cycle
+///   deviation too rough to weight by). The misfit is then a reduced χ²: 1 means "off by
+///   the noise of the ensemble mean". If the samples agree exactly in a measure (σ = 0:
+///   no noise estimate) it keeps the single-run scale.
 /// measures: gamma (γ_N), dgamma_dN, resilient_strain, loop_dissipation, eps_v, and
 /// optionally `loops` (γ(t) − γ at cycle start, point by point at the DEM history
-/// samples of every `loop_every`-th cycle, scaled by the run's resilient strain). The
-/// misfit is Σ e² / (number of residuals): 1 means "off by the typical size of the data".
+/// samples of every `loop_every`-th cycle; scaled as a single run by the group's resilient
+/// strain RMS, as an ensemble by its own noise). The misfit is Σ e² / (number of
+/// residuals), summed over the groups in order (bit-identical for any thread count).
+/// Beside it, the *relative misfit* is the same sum with every scale replaced by the
+/// floored data RMS of the compared data (the single-run scale): scale-free, equal to the
+/// misfit for single runs, and what "validation misfit ≤ 0.05" is judged on.
 /// Parameters at which a model run fails or collapses where the DEM did not are
 /// infeasible: misfit = infeasible_misfit (counted, never thrown). A model that collapses
 /// when the DEM run also collapsed is compared over the cycles both have; each cycle the
 /// DEM has and the model lacks counts as one residual e = w_m per compared measure (and
-/// per loop sample), "off by the typical size", so that collapsing early never pays. The
-/// DEM defines the scales s (computed per set of runs: the fitting runs, or the
-/// validation runs); a measure whose s is 0 in every run of the set is not compared.
-/// Runs without a complete cycle are skipped.
+/// per loop sample), so that collapsing early never pays. A measure whose scale is 0 in
+/// every group of the set is not compared. Runs without a complete cycle are skipped.
 ///
 /// Fit file (TOML; unknown keys are errors naming file:line:column and the key; every value
 /// is range-checked and the message gives the allowed range):
@@ -40,16 +66,22 @@
 ///   surfaces = 8                 # n, 1 … 50
 ///   failure_surface = true       # H_n = 0 (surface n is the failure surface)
 ///   form = "stress"              # "stress" (x = q) or "stress_ratio" (x = q/p; radii < 1)
+///   backbone = "geometric"       # "geometric" | "hyperbolic" | "ramberg_osgood" (the last
+///                                #   two: form = "stress", surfaces ≥ 2)
 ///
-///   [parameters.<name>]          # name: shear_modulus, bulk_modulus, radius_min, radius_max,
-///                                #   modulus_max, modulus_min, recall, dilatancy_rate,
-///                                #   dilatancy_ratio. The first six are required; recall and
-///                                #   dilatancy_rate default to value = 0, dilatancy_ratio to 1.
+///   [parameters.<name>]          # name: one of kParameterNames. Required: shear_modulus,
+///                                #   bulk_modulus, radius_min, radius_max and the backbone's
+///                                #   own (geometric: modulus_max, modulus_min; hyperbolic:
+///                                #   reference_strain; ramberg_osgood: ro_alpha, ro_exponent);
+///                                #   another backbone's parameters are errors. recall,
+///                                #   dilatancy_rate and the optional terms default to a fixed
+///                                #   0, dilatancy_ratio to 1.
 ///   value = 0.05                 # fixed value; with bounds, the start (default the centre
 ///                                #   of the bounds in the chosen scale); inside the bounds
 ///   bounds = [1e-3, 1.0]         # lower < upper, finite, within the parameter's physical range
 ///                                #   (> 0 for moduli and radii, < 1 for radii in stress_ratio,
-///                                #   ≥ 0 recall and dilatancy_rate, > 0 dilatancy_ratio)
+///                                #   ≥ 0 recall and dilatancy_rate, > 0 dilatancy_ratio,
+///                                #   reference_strain and ro_alpha, > 1 ro_exponent)
 ///   scale = "log"                # "log" | "linear" (default log for moduli and radii, linear
 ///                                #   for recall and the dilatancy pair); log needs lower > 0
 ///   fit = true                   # default: true when bounds are given; fit = true needs bounds
@@ -76,6 +108,9 @@
 ///                                #   (all of it when local = "none", none when global = "none")
 ///   max_seconds = 300            # wall time over both stages, > 0
 ///   relative_tolerance = 1e-7    # ftol_rel and xtol_rel of the local stage, (0, 1)
+///   threads = 0                  # groups of runs evaluated at a time, 0 … 1024 (0: the
+///                                #   cores the process may use, its CPU affinity); the
+///                                #   misfit is bit-identical for any value
 ///
 ///   [integration]
 ///   integrator = "auto"          # "auto" (exact where exact_supports(), else cvode-bdf),
@@ -108,8 +143,10 @@ struct ParameterSpec {
 };
 
 /// The names, in the order of the parameter vector.
-/// The last four are the model's optional terms (docs/plasticity.md): off (0) unless the
-/// fit file gives them, so fit files without them mean what they meant before.
+/// viscosity … densification_hardening are the model's optional terms (docs/plasticity.md):
+/// off (0) unless the fit file gives them, so fit files without them mean what they meant
+/// before. The last three are the analytic backbones' (0 and unused with "geometric");
+/// modulus_max and modulus_min are unused (0) with an analytic backbone.
 inline const std::vector<std::string> kParameterNames = {"shear_modulus",
                                                          "bulk_modulus",
                                                          "radius_min",
@@ -122,7 +159,15 @@ inline const std::vector<std::string> kParameterNames = {"shear_modulus",
                                                          "viscosity",
                                                          "recall_fading_strain",
                                                          "recall_fading_floor",
-                                                         "densification_hardening"};
+                                                         "densification_hardening",
+                                                         "reference_strain",
+                                                         "ro_alpha",
+                                                         "ro_exponent"};
+
+/// How the surfaces' radii and moduli are generated (see "Parametrisation").
+enum class Backbone { geometric, hyperbolic, ramberg_osgood };
+/// "geometric", "hyperbolic", "ramberg_osgood".
+std::string to_string(Backbone backbone);
 
 /// What a fit file says (README "Fit files"). Relative file names are resolved beside it.
 struct FitSpec {
@@ -132,7 +177,8 @@ struct FitSpec {
   int surfaces = 8;                          ///< n, 1 … 50
   bool failure_surface = true;               ///< H_n = 0
   plasticity::SurfaceForm form = plasticity::SurfaceForm::stress;
-  std::vector<ParameterSpec> parameters;  ///< all of kParameterNames, in order
+  Backbone backbone = Backbone::geometric;  ///< [fit] backbone
+  std::vector<ParameterSpec> parameters;    ///< all of kParameterNames, in order
   // misfit
   double weight_gamma = 1.0, weight_dgamma_dN = 1.0, weight_resilient_strain = 1.0,
          weight_loop_dissipation = 1.0, weight_eps_v = 0.0, weight_loops = 0.0;
@@ -144,10 +190,11 @@ struct FitSpec {
   std::string global_algorithm = "GN_CRS2_LM";  ///< any NLopt name ("none" to skip)
   std::string local_algorithm = "LN_BOBYQA";    ///< any NLopt name ("none" to skip)
   unsigned seed = 1;
-  int max_evaluations = 3000;                  ///< total over both stages
-  double global_fraction = 0.6;                ///< share of evaluations for the global stage
-  double max_seconds = 300.0;                  ///< wall-time limit over both stages
-  double relative_tolerance = 1e-7;            ///< local stage: ftol_rel and xtol_rel
+  int max_evaluations = 3000;        ///< total over both stages
+  double global_fraction = 0.6;      ///< share of evaluations for the global stage
+  double max_seconds = 300.0;        ///< wall-time limit over both stages
+  double relative_tolerance = 1e-7;  ///< local stage: ftol_rel and xtol_rel
+  int threads = 0;                   ///< groups evaluated at a time (0: the CPU affinity's cores)
   plasticity::IntegrationOptions integration;  ///< integrator: exact where it applies
   bool auto_integrator = true;  ///< exact where exact_supports(), else cvode-bdf (ignores
                                 ///< integration.integrator)
@@ -186,24 +233,43 @@ std::vector<std::string> nlopt_algorithm_names();
 /// or "none".
 void check_algorithm_name(const std::string& name, const std::string& where);
 
-/// One run of the model along one DEM run's path, compared.
+/// One run of the model along one DEM run's path, compared. Every member of an ensemble
+/// gets one (with the same model response and the group's misfits).
 struct RunComparison {
   std::string file;
   double amplitude = 0.0;
-  bool fitted = false;                    ///< a fitting (true) or validation (false) run
-  double misfit = 0.0;                    ///< Σ e² / count for this run
+  bool fitted = false;  ///< a fitting (true) or validation (false) run
+  /// Σ e² / count of the run's group ("Misfit"): a single run's as before; an ensemble's
+  /// against its mean, scaled by the noise (a reduced χ²).
+  double misfit = 0.0;
   std::vector<double> misfit_by_measure;  ///< per measure, in the order of measure_names()
-  plasticity::Response model;             ///< the model's response (history at the DEM samples)
+  /// Σ e_rel² / count of the group: scaled by the floored data RMS of the compared data,
+  /// scale-free (= misfit for a single run; NaN if infeasible).
+  double relative_misfit = 0.0;
+  int ensemble = 0;       ///< index of the run's group among the groups of its set
+  int ensemble_size = 1;  ///< runs in the group: 1 = a single run
+  /// σ_m per measure (measure_names() order): the RMS over the compared cycles (loop
+  /// samples) of the standard deviation across the ensemble's samples, in the measure's
+  /// unit; NaN for a single run.
+  std::vector<double> noise_by_measure;
+  plasticity::Response model;  ///< the model's response (history at the DEM samples)
   bool feasible = true;
 };
 /// "gamma", "dgamma_dN", "resilient_strain", "loop_dissipation", "eps_v", "loops".
 const std::vector<std::string>& measure_names();
 
-/// The residual vector and per-run comparison of `model` against `runs`.
+/// The residual vector and per-run comparison of `model` against `runs` (one set: grouped
+/// and scaled together), one comparison per run in the order of `runs`.
 std::vector<RunComparison> compare_runs(const FitSpec& spec,
                                         const plasticity::ModelParameters& model,
                                         const std::vector<DemRun>& runs, bool fitted,
                                         std::vector<double>* residuals = nullptr);
+/// The comparison of the run `file` of the set `runs`, exactly as compare_runs gives it
+/// (the set's groups and scales), running the model only on that run's group: what
+/// `shakedown compare --fit` reports. Throws Error if no run of `runs` is `file`.
+RunComparison compare_run_in_set(const FitSpec& spec, const plasticity::ModelParameters& model,
+                                 const std::vector<DemRun>& runs, bool fitted,
+                                 const std::string& file);
 
 /// One point of the optimiser's progress.
 struct ProgressPoint {
@@ -248,6 +314,19 @@ enum class FitStatus { converged, max_evaluations, max_time, interrupted, failed
 /// "converged", "max evaluations", "max time", "interrupted", "failed".
 std::string to_string(FitStatus status);
 
+/// A fitted parameter whose optimum lies on a bound: within kBoundDistance of 0 or 1 in
+/// its unit-cube coordinate. The data pull it out of the bounds (or the bound is where the
+/// misfit is flat): widen the bounds, or fix it there.
+struct BoundHit {
+  std::string name;       ///< the parameter
+  bool upper = false;     ///< at the upper (true) or lower (false) bound
+  double distance = 0.0;  ///< unit-cube distance from that bound, ≤ kBoundDistance
+};
+/// 1e-3 of the bounds' range (on the parameter's scale): well above where a local optimiser
+/// pressed against a bound stops (0, or its xtol_rel 1e-7 away), well below any interior
+/// optimum worth reporting as such.
+constexpr double kBoundDistance = 1e-3;
+
 struct FitResult {
   FitStatus status = FitStatus::failed;
   std::string message;
@@ -255,6 +334,11 @@ struct FitResult {
   plasticity::ModelParameters model;
   double misfit = 0.0;             ///< on the fitting runs: the best the optimiser saw
   double validation_misfit = 0.0;  ///< on the validation runs (NaN if none)
+  /// The relative (scale-free, data-RMS-scaled) misfit at the best point on the fitting
+  /// runs and on the validation runs (NaN if none, or infeasible); = misfit and
+  /// validation_misfit when every group is a single run.
+  double relative_misfit = 0.0, validation_relative_misfit = 0.0;
+  std::vector<BoundHit> at_bound;  ///< fitted parameters whose optimum is on a bound
   std::vector<RunComparison> fitting, validation;
   std::vector<ProgressPoint> progress;
   Identifiability identifiability;

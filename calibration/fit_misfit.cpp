@@ -1,13 +1,17 @@
-// The misfit (calibration/fit.hpp, "Misfit"): the scales of a set of DEM runs, the model
-// run along each run's path and the residuals of the compared measures.
+// The misfit (calibration/fit.hpp, "Misfit"): the runs grouped into ensembles, their scales,
+// the model run once per group along its path and the residuals of the compared measures.
 #include "calibration/fit_misfit.hpp"
 
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
+#include <thread>
+
+#include <sched.h>
 
 #include "common/error.hpp"
+#include "common/parallel.hpp"
 
 namespace shakedown::calibration {
 
@@ -30,57 +34,188 @@ double weight(const FitSpec& spec, int m) {
   }
 }
 
+namespace {
+
+/// Relative agreement of two loading values. 1e-9: far above the round-off of a value
+/// written to /meta and read back, far below any intended difference of loadings.
+bool agree(double a, double b) {
+  return std::abs(a - b) <= 1e-9 * std::max({std::abs(a), std::abs(b), 1e-300});
+}
+
+bool same_channel(const plasticity::Channel& a, const plasticity::Channel& b) {
+  if (a.control != b.control || a.kind != b.kind || !agree(a.base, b.base) ||
+      !agree(a.range, b.range) || !agree(a.period, b.period) || a.times.size() != b.times.size() ||
+      a.values.size() != b.values.size())
+    return false;
+  for (std::size_t i = 0; i < a.times.size(); ++i)
+    if (!agree(a.times[i], b.times[i])) return false;
+  for (std::size_t i = 0; i < a.values.size(); ++i)
+    if (!agree(a.values[i], b.values[i])) return false;
+  return true;
+}
+
+/// Whether `b` is another sample of the loading of `a`: the same amplitude, P0 and period,
+/// the same applied path, the same cycles (and collapse), and, where loops are compared,
+/// history samples at the same times. The model then runs once for both.
+bool same_loading(const FitSpec& spec, const DemRun& a, const DemRun& b) {
+  if (a.cycles <= 0 || b.cycles <= 0 || a.cycles != b.cycles || a.collapsed != b.collapsed ||
+      a.stress_unit != b.stress_unit || a.time_unit != b.time_unit ||
+      !agree(a.amplitude, b.amplitude) || !agree(a.p0, b.p0) || !agree(a.period, b.period) ||
+      !agree(a.path.period, b.path.period) || !same_channel(a.path.p, b.path.p) ||
+      !same_channel(a.path.q, b.path.q))
+    return false;
+  if (spec.weight_loops > 0.0) {
+    if (a.samples_per_cycle != b.samples_per_cycle || a.history.rows() != b.history.rows())
+      return false;
+    if (a.history.has_column("t") && b.history.has_column("t")) {
+      const auto& ta = a.history.values("t");
+      const auto& tb = b.history.values("t");
+      for (std::size_t i = 0; i < ta.size(); ++i)
+        if (std::abs(ta[i] - tb[i]) > 1e-9 * a.period) return false;
+    }
+  }
+  return true;
+}
+
+/// RMS over the compared cycles N ≥ first_cycle of `v` (index N − 1).
+double rms_from(const std::vector<double>& v, int first_cycle, int cycles) {
+  double sum = 0.0;
+  int count = 0;
+  for (int N = first_cycle; N <= cycles; ++N, ++count) sum += v[N - 1] * v[N - 1];
+  return count > 0 ? std::sqrt(sum / count) : 0.0;
+}
+
+/// The mean over the members (columns of `samples`, one row per point) and the RMS over
+/// the points of the sample standard deviation.
+void mean_and_noise(const std::vector<std::vector<double>>& samples, std::vector<double>& mean,
+                    double& noise) {
+  const std::size_t n = samples.size(), points = samples.front().size();
+  mean.assign(points, 0.0);
+  double variance_sum = 0.0;
+  for (std::size_t i = 0; i < points; ++i) {
+    double sum = 0.0;
+    for (const auto& s : samples) sum += s[i];
+    mean[i] = sum / static_cast<double>(n);
+    double squares = 0.0;
+    for (const auto& s : samples) squares += (s[i] - mean[i]) * (s[i] - mean[i]);
+    variance_sum += squares / static_cast<double>(n - 1);
+  }
+  noise = points > 0 ? std::sqrt(variance_sum / static_cast<double>(points)) : 0.0;
+}
+
+/// The cores this process may run on (its CPU affinity: `taskset -c 1` gives 1), at least 1.
+int usable_cores() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof(set), &set) == 0) return std::max(1, CPU_COUNT(&set));
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+}  // namespace
+
 Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
   Prepared out;
-  double largest[kMeasures] = {0, 0, 0, 0, 0, 0};
-  for (const DemRun& run : runs) {
-    PreparedRun p;
-    p.run = &run;
+  out.threads = spec.threads > 0 ? spec.threads : usable_cores();
+  for (const DemRun& run : runs)
     if (run.cycles > 0) {
       for (const char* name : kCycleColumn) {
         if (!run.cycle_table.has_column(name))
           throw Error(fmt::format("{}: /cycles has no column {}", run.file, name));
-        p.dem.push_back(&run.cycle_table.values(name));
-        if (static_cast<int>(p.dem.back()->size()) < run.cycles)
+        if (static_cast<int>(run.cycle_table.values(name).size()) < run.cycles)
           throw Error(fmt::format("{}: /cycles has {} rows, /meta cycles_done = {}", run.file,
-                                  p.dem.back()->size(), run.cycles));
+                                  run.cycle_table.values(name).size(), run.cycles));
       }
-      // s_{m,r} = RMS over the compared cycles of the DEM values.
-      for (int m = 0; m < kCycleMeasures; ++m) {
-        double sum = 0.0;
-        int count = 0;
-        for (int N = spec.first_cycle; N <= run.cycles; ++N, ++count)
-          sum += (*p.dem[m])[N - 1] * (*p.dem[m])[N - 1];
-        p.scale[m] = count > 0 ? std::sqrt(sum / count) : 0.0;
-      }
-      p.scale[kLoops] = p.scale[2];  // loops are scaled by the resilient strain
-      if (spec.weight_loops > 0.0 && spec.first_cycle <= run.cycles) {
-        if (run.history.rows() == 0 || !run.history.has_column("t") ||
-            !run.history.has_column("gamma"))
-          throw Error(fmt::format("{}: misfit.weights.loops > 0 needs /history with t and gamma",
-                                  run.file));
-        const auto& t = run.history.values("t");
-        p.samples = run.samples_per_cycle;
-        if (p.samples <= 0) {  // infer: the rows within the first cycle
-          p.samples = 0;
-          for (double ti : t)
-            if (ti > 0.0 && ti <= run.period * (1.0 + 1e-12)) ++p.samples;
-        }
-        for (std::size_t i = 0; i < t.size(); ++i) {
-          const double cycle_position = t[i] / run.period;
-          const int N = static_cast<int>(std::ceil(cycle_position - 1e-9));
-          if (N < spec.first_cycle || N > run.cycles) continue;
-          if ((N - spec.first_cycle) % spec.loop_every != 0) continue;
-          p.loop_points.emplace_back(i, N);
-        }
-      }
+      if (spec.weight_loops > 0.0 && spec.first_cycle <= run.cycles &&
+          (run.history.rows() == 0 || !run.history.has_column("t") ||
+           !run.history.has_column("gamma")))
+        throw Error(
+            fmt::format("{}: misfit.weights.loops > 0 needs /history with t and gamma", run.file));
     }
-    for (int m = 0; m < kMeasures; ++m) largest[m] = std::max(largest[m], p.scale[m]);
-    out.runs.push_back(std::move(p));
+  // Groups: each run joins the first group whose first member has its loading.
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    PreparedGroup* group = nullptr;
+    for (PreparedGroup& g : out.groups)
+      if (same_loading(spec, *g.members.front(), runs[i])) group = &g;
+    if (!group) {
+      out.groups.emplace_back();
+      group = &out.groups.back();
+      group->cycles = runs[i].cycles;
+    }
+    group->members.push_back(&runs[i]);
+    group->indices.push_back(static_cast<int>(i));
   }
-  for (PreparedRun& p : out.runs)
-    for (int m = 0; m < kMeasures; ++m)
-      p.scale[m] = largest[m] > 0.0 ? std::max(p.scale[m], spec.floor_fraction * largest[m]) : 0.0;
+  double largest[kMeasures] = {0, 0, 0, 0, 0, 0};
+  for (PreparedGroup& g : out.groups) {
+    const DemRun& first = *g.members.front();
+    const std::size_t n = g.members.size();
+    if (g.cycles <= 0) continue;
+    for (int m = 0; m < kCycleMeasures; ++m) {
+      if (n == 1) {
+        g.dem.push_back(first.cycle_table.values(kCycleColumn[m]));
+        g.dem.back().resize(g.cycles);
+      } else {
+        // Mean and noise over the compared cycles only (the earlier ones are not compared).
+        std::vector<std::vector<double>> samples;
+        for (const DemRun* r : g.members) {
+          const auto& v = r->cycle_table.values(kCycleColumn[m]);
+          samples.emplace_back(
+              v.begin() + (spec.first_cycle - 1 < g.cycles ? spec.first_cycle - 1 : g.cycles),
+              v.begin() + g.cycles);
+        }
+        std::vector<double> mean;
+        if (samples.front().empty()) {
+          g.noise[m] = 0.0;
+        } else {
+          mean_and_noise(samples, mean, g.noise[m]);
+        }
+        g.dem.emplace_back(g.cycles, 0.0);
+        std::copy(mean.begin(), mean.end(), g.dem.back().end() - mean.size());
+      }
+      g.relative_scale[m] = rms_from(g.dem[m], spec.first_cycle, g.cycles);
+    }
+    g.relative_scale[kLoops] = g.relative_scale[2];  // loops: scaled by the resilient strain
+    if (spec.weight_loops > 0.0 && spec.first_cycle <= g.cycles) {
+      const auto& t = first.history.values("t");
+      g.samples = first.samples_per_cycle;
+      if (g.samples <= 0) {  // infer: the rows within the first cycle
+        g.samples = 0;
+        for (double ti : t)
+          if (ti > 0.0 && ti <= first.period * (1.0 + 1e-12)) ++g.samples;
+      }
+      for (std::size_t i = 0; i < t.size(); ++i) {
+        const double cycle_position = t[i] / first.period;
+        const int N = static_cast<int>(std::ceil(cycle_position - 1e-9));
+        if (N < spec.first_cycle || N > g.cycles) continue;
+        if ((N - spec.first_cycle) % spec.loop_every != 0) continue;
+        g.loop_points.emplace_back(i, N);
+      }
+      // γ(t) − γ at the cycle's start, per member at the same rows (same_loading).
+      std::vector<std::vector<double>> samples;
+      for (const DemRun* r : g.members) {
+        const auto& gamma = r->history.values("gamma");
+        const auto& cycle_gamma = r->cycle_table.values("gamma");
+        std::vector<double> v;
+        for (const auto& [row, N] : g.loop_points)
+          v.push_back(gamma[row] - (N >= 2 ? cycle_gamma[N - 2] : 0.0));
+        samples.push_back(std::move(v));
+      }
+      if (n == 1)
+        g.dem_loop = samples.front();
+      else if (!g.loop_points.empty())
+        mean_and_noise(samples, g.dem_loop, g.noise[kLoops]);
+    }
+    for (int m = 0; m < kMeasures; ++m) largest[m] = std::max(largest[m], g.relative_scale[m]);
+  }
+  for (PreparedGroup& g : out.groups)
+    for (int m = 0; m < kMeasures; ++m) {
+      double& s = g.relative_scale[m];
+      s = largest[m] > 0.0 ? std::max(s, spec.floor_fraction * largest[m]) : 0.0;
+      // An ensemble is scaled by the standard error of its mean; samples that agree exactly
+      // carry no noise estimate and keep the single-run scale.
+      const std::size_t n = g.members.size();
+      g.scale[m] =
+          n > 1 && s > 0.0 && g.noise[m] > 0.0 ? g.noise[m] / std::sqrt(static_cast<double>(n)) : s;
+    }
   return out;
 }
 
@@ -112,120 +247,189 @@ plasticity::IntegrationOptions run_options(const FitSpec& spec,
   return o;
 }
 
+/// One group's share of an evaluation.
+struct GroupOutcome {
+  double sum = 0.0, relative_sum = 0.0;
+  long count = 0;
+  bool feasible = true;
+  std::string why;
+  std::vector<double> residuals;
+  RunComparison comparison;
+};
+
+GroupOutcome evaluate_group(const FitSpec& spec, const PreparedGroup& g,
+                            const plasticity::ModelParameters& model, bool fitted,
+                            bool keep_history, const std::atomic<bool>* interrupt,
+                            bool keep_residuals) {
+  GroupOutcome out;
+  const DemRun& run = *g.members.front();
+  RunComparison& c = out.comparison;
+  c.fitted = fitted;
+  c.misfit_by_measure.assign(kMeasures, kNaN);
+  c.relative_misfit = kNaN;
+  c.ensemble_size = static_cast<int>(g.members.size());
+  c.noise_by_measure.assign(g.noise, g.noise + kMeasures);
+  auto infeasible = [&](std::string why) {
+    c.feasible = false;
+    c.misfit = spec.infeasible_misfit;
+    if (out.feasible) out.why = fmt::format("{}: {}", run.file, why);
+    out.feasible = false;
+  };
+  if (g.cycles <= 0) return out;
+  plasticity::LoadPath path = run.path;
+  path.cycles = g.cycles;
+  const bool loops = spec.weight_loops > 0.0 && !g.loop_points.empty();
+  const int samples =
+      keep_history ? std::max(g.samples, run.samples_per_cycle) : (loops ? g.samples : 0);
+  try {
+    c.model = plasticity::simulate(model, path, run_options(spec, model, path, samples, interrupt));
+  } catch (const Error& e) {
+    infeasible(e.what());
+  }
+  const plasticity::Response& r = c.model;
+  int compared = 0;  // cycles both have
+  if (c.feasible) {
+    if (r.status == plasticity::RunStatus::interrupted) throw Interrupted{};
+    if (r.status == plasticity::RunStatus::numerical_failure)
+      infeasible(r.message);
+    else if (r.status == plasticity::RunStatus::collapse && !run.collapsed)
+      infeasible(fmt::format("the model collapses ({}) where the DEM did not", r.message));
+    else
+      compared = std::min(g.cycles, r.cycles_done);
+    if (c.feasible && static_cast<int>(r.cycles.rows()) < compared)
+      infeasible("the model's cycle table is short");
+  }
+  if (!c.feasible) return out;
+  double run_sum = 0.0, relative_sum = 0.0;
+  long run_count = 0;
+  // One measure's residuals: e with the residual scale, e_rel with the relative scale (both
+  // summed the same way, so that they are equal bit for bit where the scales are); a cycle
+  // (loop sample) the model lacks costs w in both.
+  struct Sums {
+    double sum = 0.0, relative = 0.0;
+    long count = 0;
+  };
+  auto add = [&](double e, double e_relative, Sums& sums) {
+    sums.sum += e * e;
+    sums.relative += e_relative * e_relative;
+    ++sums.count;
+    if (keep_residuals) out.residuals.push_back(e);
+  };
+  auto close = [&](int m, const Sums& sums) {
+    if (sums.count > 0) c.misfit_by_measure[m] = sums.sum / sums.count;
+    run_sum += sums.sum;
+    relative_sum += sums.relative;
+    run_count += sums.count;
+  };
+  for (int m = 0; m < kCycleMeasures; ++m) {
+    const double w = weight(spec, m);
+    if (!(w > 0.0) || !(g.scale[m] > 0.0)) continue;
+    const auto& model_values = r.cycles.values(kCycleColumn[m]);
+    Sums sums;
+    for (int N = spec.first_cycle; N <= g.cycles; ++N) {
+      if (N <= compared) {
+        const double d = model_values[N - 1] - g.dem[m][N - 1];
+        add(w * d / g.scale[m], w * d / g.relative_scale[m], sums);
+      } else {
+        add(w, w, sums);  // a cycle the model lacks (collapsed earlier)
+      }
+    }
+    close(m, sums);
+  }
+  if (loops && g.scale[kLoops] > 0.0) {
+    const double w = spec.weight_loops;
+    const auto& dem_t = run.history.values("t");
+    const auto& model_t = r.history.values("t");
+    const auto& model_gamma = r.history.values("gamma");
+    const auto& model_cycle_gamma = r.cycles.values("gamma");
+    std::size_t hint = 0;
+    Sums sums;
+    for (std::size_t k = 0; k < g.loop_points.size(); ++k) {
+      const auto& [row, N] = g.loop_points[k];
+      if (N <= compared) {
+        const double start_model = N >= 2 ? model_cycle_gamma[N - 2] : 0.0;
+        const double gm = interpolate(model_t, model_gamma, dem_t[row], hint);
+        const double d = (gm - start_model) - g.dem_loop[k];
+        add(w * d / g.scale[kLoops], w * d / g.relative_scale[kLoops], sums);
+      } else {
+        add(w, w, sums);
+      }
+    }
+    close(kLoops, sums);
+  }
+  if (!std::isfinite(run_sum) || !std::isfinite(relative_sum)) {
+    infeasible("a compared model value is not finite");
+  } else {
+    c.misfit = run_count > 0 ? run_sum / run_count : 0.0;
+    c.relative_misfit = run_count > 0 ? relative_sum / run_count : 0.0;
+    out.sum = run_sum;
+    out.relative_sum = relative_sum;
+    out.count = run_count;
+  }
+  return out;
+}
+
 }  // namespace
 
 Evaluation evaluate(const FitSpec& spec, const Prepared& prepared,
                     const plasticity::ModelParameters& model, bool fitted, bool keep_history,
                     const std::atomic<bool>* interrupt, std::vector<double>* residuals,
-                    std::vector<RunComparison>* comparisons) {
+                    std::vector<RunComparison>* comparisons, int only_group) {
+  std::vector<std::size_t> groups;
+  for (std::size_t k = 0; k < prepared.groups.size(); ++k)
+    if (only_group < 0 || static_cast<int>(k) == only_group) groups.push_back(k);
+  std::vector<GroupOutcome> outcomes(groups.size());
+  auto body = [&](std::size_t k) {
+    outcomes[k] = evaluate_group(spec, prepared.groups[groups[k]], model, fitted, keep_history,
+                                 interrupt, residuals != nullptr);
+  };
+  // Each group's sums are its own and are added below in the order of the groups: the
+  // misfit is bit-identical for any thread count.
+  if (prepared.threads <= 1 || groups.size() <= 1)
+    for (std::size_t k = 0; k < groups.size(); ++k) body(k);
+  else
+    parallel_for(groups.size(), prepared.threads, body);
+
   Evaluation result;
-  double total = 0.0;
+  double total = 0.0, relative_total = 0.0;
   long total_count = 0;
   if (residuals) residuals->clear();
-  for (const PreparedRun& p : prepared.runs) {
-    const DemRun& run = *p.run;
-    RunComparison c;
-    c.file = run.file;
-    c.amplitude = run.amplitude;
-    c.fitted = fitted;
-    c.misfit_by_measure.assign(kMeasures, kNaN);
-    auto infeasible = [&](std::string why) {
-      c.feasible = false;
-      c.misfit = spec.infeasible_misfit;
-      if (result.feasible) result.why = fmt::format("{}: {}", run.file, why);
+  for (std::size_t k = 0; k < groups.size(); ++k) {
+    const GroupOutcome& o = outcomes[k];
+    if (!o.feasible && result.feasible) {
       result.feasible = false;
-    };
-    if (run.cycles > 0) {
-      plasticity::LoadPath path = run.path;
-      path.cycles = run.cycles;
-      const bool loops = spec.weight_loops > 0.0 && !p.loop_points.empty();
-      const int samples =
-          keep_history ? std::max(p.samples, run.samples_per_cycle) : (loops ? p.samples : 0);
-      try {
-        c.model =
-            plasticity::simulate(model, path, run_options(spec, model, path, samples, interrupt));
-      } catch (const Error& e) {
-        infeasible(e.what());
-      }
-      const plasticity::Response& r = c.model;
-      int compared = 0;  // cycles both have
-      if (c.feasible) {
-        if (r.status == plasticity::RunStatus::interrupted) throw Interrupted{};
-        if (r.status == plasticity::RunStatus::numerical_failure)
-          infeasible(r.message);
-        else if (r.status == plasticity::RunStatus::collapse && !run.collapsed)
-          infeasible(fmt::format("the model collapses ({}) where the DEM did not", r.message));
-        else
-          compared = std::min(run.cycles, r.cycles_done);
-        if (c.feasible && static_cast<int>(r.cycles.rows()) < compared)
-          infeasible("the model's cycle table is short");
-      }
-      if (c.feasible) {
-        double run_sum = 0.0;
-        long run_count = 0;
-        auto add = [&](int m, double e, double& sum, long& count) {
-          sum += e * e;
-          ++count;
-          if (residuals) residuals->push_back(e);
-          (void)m;
-        };
-        for (int m = 0; m < kCycleMeasures; ++m) {
-          const double w = weight(spec, m);
-          if (!(w > 0.0) || !(p.scale[m] > 0.0)) continue;
-          const auto& model_values = r.cycles.values(kCycleColumn[m]);
-          double sum = 0.0;
-          long count = 0;
-          for (int N = spec.first_cycle; N <= run.cycles; ++N) {
-            const double e = N <= compared
-                                 ? w * (model_values[N - 1] - (*p.dem[m])[N - 1]) / p.scale[m]
-                                 : w;  // a cycle the model lacks (collapsed earlier)
-            add(m, e, sum, count);
-          }
-          if (count > 0) c.misfit_by_measure[m] = sum / count;
-          run_sum += sum;
-          run_count += count;
-        }
-        if (spec.weight_loops > 0.0 && p.scale[kLoops] > 0.0 && !p.loop_points.empty()) {
-          const double w = spec.weight_loops;
-          const auto& dem_t = run.history.values("t");
-          const auto& dem_gamma = run.history.values("gamma");
-          const auto& dem_cycle_gamma = *p.dem[0];
-          const auto& model_t = r.history.values("t");
-          const auto& model_gamma = r.history.values("gamma");
-          const auto& model_cycle_gamma = r.cycles.values("gamma");
-          std::size_t hint = 0;
-          double sum = 0.0;
-          long count = 0;
-          for (const auto& [row, N] : p.loop_points) {
-            double e = w;
-            if (N <= compared) {
-              const double start_dem = N >= 2 ? dem_cycle_gamma[N - 2] : 0.0;
-              const double start_model = N >= 2 ? model_cycle_gamma[N - 2] : 0.0;
-              const double gm = interpolate(model_t, model_gamma, dem_t[row], hint);
-              e = w * ((gm - start_model) - (dem_gamma[row] - start_dem)) / p.scale[kLoops];
-            }
-            add(kLoops, e, sum, count);
-          }
-          if (count > 0) c.misfit_by_measure[kLoops] = sum / count;
-          run_sum += sum;
-          run_count += count;
-        }
-        if (!std::isfinite(run_sum)) {
-          infeasible("a compared model value is not finite");
-        } else {
-          c.misfit = run_count > 0 ? run_sum / run_count : 0.0;
-          total += run_sum;
-          total_count += run_count;
-        }
+      result.why = o.why;
+    }
+    total += o.sum;
+    relative_total += o.relative_sum;
+    total_count += o.count;
+    if (residuals) residuals->insert(residuals->end(), o.residuals.begin(), o.residuals.end());
+  }
+  if (comparisons) {
+    std::vector<std::pair<int, RunComparison>> rows;
+    for (std::size_t k = 0; k < groups.size(); ++k) {
+      const PreparedGroup& g = prepared.groups[groups[k]];
+      for (std::size_t i = 0; i < g.members.size(); ++i) {
+        RunComparison c =
+            i + 1 < g.members.size() ? outcomes[k].comparison : std::move(outcomes[k].comparison);
+        c.file = g.members[i]->file;
+        c.amplitude = g.members[i]->amplitude;
+        c.ensemble = static_cast<int>(groups[k]);
+        rows.emplace_back(g.indices[i], std::move(c));
       }
     }
-    if (comparisons) comparisons->push_back(std::move(c));
+    std::sort(rows.begin(), rows.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (auto& [index, c] : rows) comparisons->push_back(std::move(c));
   }
   if (!result.feasible) {
     result.misfit = spec.infeasible_misfit;
+    result.relative_misfit = kNaN;
     if (residuals) residuals->clear();
   } else {
     result.misfit = total_count > 0 ? total / static_cast<double>(total_count) : 0.0;
+    result.relative_misfit =
+        total_count > 0 ? relative_total / static_cast<double>(total_count) : 0.0;
   }
   return result;
 }
@@ -252,6 +456,26 @@ std::vector<RunComparison> compare_runs(const FitSpec& spec,
     // no interrupt flag is passed: cannot happen
   }
   return out;
+}
+
+RunComparison compare_run_in_set(const FitSpec& spec, const plasticity::ModelParameters& model,
+                                 const std::vector<DemRun>& runs, bool fitted,
+                                 const std::string& file) {
+  const Prepared prepared = prepare(spec, runs);
+  for (std::size_t k = 0; k < prepared.groups.size(); ++k)
+    for (const DemRun* r : prepared.groups[k].members)
+      if (r->file == file) {
+        std::vector<RunComparison> out;
+        try {
+          evaluate(spec, prepared, model, fitted, true, nullptr, nullptr, &out,
+                   static_cast<int>(k));
+        } catch (const Interrupted&) {
+          // no interrupt flag is passed: cannot happen
+        }
+        for (RunComparison& c : out)
+          if (c.file == file) return c;
+      }
+  throw Error(fmt::format("{} is not one of the {} runs compared", file, runs.size()));
 }
 
 }  // namespace shakedown::calibration

@@ -28,35 +28,55 @@ double weight(const FitSpec& spec, int m);
 /// Thrown through the objective when the interrupt flag stops a model run.
 struct Interrupted {};
 
-/// What one DEM run contributes, precomputed once per set of runs.
-struct PreparedRun {
-  const DemRun* run = nullptr;
-  std::vector<const std::vector<double>*> dem;   ///< the kCycleColumn columns
-  double scale[kMeasures] = {0, 0, 0, 0, 0, 0};  ///< s_{m,r} after the floor (0 = skipped)
-  int samples = 0;                               ///< history samples per cycle
-  /// Loop comparison points: DEM history row, cycle N.
+/// What one group of runs (an ensemble of samples with one loading, or a single run)
+/// contributes, precomputed once per set of runs. The model runs once per group, along
+/// the first member's path.
+struct PreparedGroup {
+  std::vector<const DemRun*> members;  ///< ≥ 1, in the order of the set
+  std::vector<int> indices;            ///< the members' indices in the set
+  int cycles = 0;                      ///< complete cycles, the same in every member
+  /// The compared data per measure and cycle N (index N − 1): the member's values for a
+  /// single run, the ensemble mean for an ensemble.
+  std::vector<std::vector<double>> dem;
+  /// The residual scale per measure (0 = not compared): single run s_{m,r}, the data RMS
+  /// after the floor; ensemble σ_m/√n (the standard error of the mean), or the floored data
+  /// RMS where the samples agree exactly (σ_m = 0).
+  double scale[kMeasures] = {0, 0, 0, 0, 0, 0};
+  /// The relative misfit's scale: the data RMS of `dem` after the floor (0 = not compared).
+  double relative_scale[kMeasures] = {0, 0, 0, 0, 0, 0};
+  /// σ_m: the RMS over the compared cycles (loop samples) of the sample standard deviation
+  /// across the members (NaN for a single run).
+  double noise[kMeasures] = {kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
+  int samples = 0;  ///< history samples per cycle
+  /// Loop comparison points: first member's history row, cycle N; and the compared loop
+  /// value there, γ(t) − γ at the cycle's start (the ensemble mean).
   std::vector<std::pair<std::size_t, int>> loop_points;
+  std::vector<double> dem_loop;
 };
 
 struct Prepared {
-  std::vector<PreparedRun> runs;
+  std::vector<PreparedGroup> groups;
+  int threads = 1;  ///< groups evaluated at a time
 };
-/// The scales and comparison points of `runs` (every problem an Error naming the file).
+/// The groups, scales and comparison points of `runs` (every problem an Error naming the
+/// file).
 Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs);
 
-/// Runs and compares the model on every prepared run. Returns Σ e² / count, or the
-/// infeasible misfit; residuals (if given) receive every e in a fixed order. With
+/// Runs and compares the model on every prepared group (in parallel, summed in the order of
+/// the groups, so the result does not depend on the thread count). Returns Σ e² / count, or
+/// the infeasible misfit; residuals (if given) receive every e in a fixed order. With
 /// `comparisons` the per-run results (and the model's response with its history at the
-/// DEM samples) are kept.
+/// DEM samples) are kept, one per member of every group, in the order of the set's runs.
 struct Evaluation {
   double misfit = 0.0;
+  double relative_misfit = 0.0;  ///< Σ e_rel² / count (NaN if infeasible)
   bool feasible = true;
   std::string why;  ///< the first infeasibility
 };
 Evaluation evaluate(const FitSpec& spec, const Prepared& prepared,
                     const plasticity::ModelParameters& model, bool fitted, bool keep_history,
                     const std::atomic<bool>* interrupt, std::vector<double>* residuals,
-                    std::vector<RunComparison>* comparisons);
+                    std::vector<RunComparison>* comparisons, int only_group = -1);
 
 /// `u` clipped to [0, 1] (NaN → 1/2).
 double checked_unit(double u);

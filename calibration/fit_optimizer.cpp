@@ -266,10 +266,9 @@ FitResult fit_model(const FitSpec& spec, const std::vector<DemRun>& fit_runs,
   const Prepared prepared = prepare(spec, fit_runs);
   {
     bool any = false;
-    for (const PreparedRun& p : prepared.runs)
+    for (const PreparedGroup& g : prepared.groups)
       for (int m = 0; m < kMeasures; ++m)
-        any =
-            any || (weight(spec, m) > 0.0 && p.scale[m] > 0.0 && p.run->cycles >= spec.first_cycle);
+        any = any || (weight(spec, m) > 0.0 && g.scale[m] > 0.0 && g.cycles >= spec.first_cycle);
     if (!any)
       throw Error(
           fmt::format("{}: nothing to compare: no run has a cycle at or after "
@@ -345,24 +344,29 @@ FitResult fit_model(const FitSpec& spec, const std::vector<DemRun>& fit_runs,
     result.model.time_unit = fit_runs.front().time_unit;
   }
   result.misfit = objective.best();
+  // Bound hits: where the optimiser's best point presses against a bound.
+  const std::vector<double>& best_unit = objective.best_x();
+  for (std::size_t k = 0; k < fitted.size() && k < best_unit.size(); ++k) {
+    const double u = best_unit[k];
+    if (u <= kBoundDistance || u >= 1.0 - kBoundDistance)
+      result.at_bound.push_back({spec.parameters[fitted[k]].name, u > 0.5, u > 0.5 ? 1.0 - u : u});
+  }
+  result.relative_misfit = kNaN;
+  result.validation_misfit = kNaN;
+  result.validation_relative_misfit = kNaN;
   if (!result.model.surfaces.empty()) {
-    result.fitting = compare_runs(spec, result.model, fit_runs, true);
-    result.validation_misfit = kNaN;
+    const Evaluation at_best =
+        evaluate(spec, prepared, result.model, true, true, nullptr, nullptr, &result.fitting);
+    result.relative_misfit = at_best.relative_misfit;
     if (!validation_runs.empty()) {
-      std::vector<double> r;
-      result.validation = compare_runs(spec, result.model, validation_runs, false, &r);
-      bool feasible = true;
-      for (const RunComparison& c : result.validation) feasible = feasible && c.feasible;
-      double sum = 0.0;
-      for (double e : r) sum += e * e;
-      result.validation_misfit = !feasible
-                                     ? spec.infeasible_misfit
-                                     : (r.empty() ? 0.0 : sum / static_cast<double>(r.size()));
+      const Prepared judged = prepare(spec, validation_runs);
+      const Evaluation v =
+          evaluate(spec, judged, result.model, false, true, nullptr, nullptr, &result.validation);
+      result.validation_misfit = v.misfit;
+      result.validation_relative_misfit = v.relative_misfit;
     }
     if (options.identifiability && status != FitStatus::interrupted && status != FitStatus::failed)
       result.identifiability = identifiability(spec, fit_runs, result.parameters);
-  } else {
-    result.validation_misfit = kNaN;
   }
   result.seconds = objective.seconds();
   return result;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "calibration/backbone.hpp"
 #include "calibration/fit_misfit.hpp"
 #include "common/error.hpp"
 
@@ -72,7 +73,24 @@ plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
   require(values.size() == kParameterNames.size(),
           fmt::format("model_from_parameters needs {} values ({}), got {}", kParameterNames.size(),
                       fmt::join(kParameterNames, ", "), values.size()));
-  enum { G, K, R1, Rn, Hmax, Hmin, recall, d0, Md, viscosity, kappa0, floor_r, hardening_h };
+  enum {
+    G,
+    K,
+    R1,
+    Rn,
+    Hmax,
+    Hmin,
+    recall,
+    d0,
+    Md,
+    viscosity,
+    kappa0,
+    floor_r,
+    hardening_h,
+    reference_strain,
+    ro_alpha,
+    ro_exponent
+  };
   const int n = spec.surfaces;
   require(n >= 1 && n <= 1000,
           fmt::format("{}: fit.surfaces = {} must be in [1, 50]", spec.source, n));
@@ -82,20 +100,39 @@ plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
   m.elasticity.shear_modulus = values[G];
   m.elasticity.bulk_modulus = values[K];
   m.surfaces.resize(n);
-  // Radii geometric from R_1 to R_n (one surface: R_n).
-  for (int k = 0; k < n; ++k)
-    m.surfaces[k].radius =
-        n == 1 ? values[Rn] : values[R1] * std::pow(values[Rn] / values[R1], double(k) / (n - 1));
-  // Moduli geometric from H_max over the hardening surfaces; H_n = 0 with a failure surface.
-  const int hardening = spec.failure_surface ? n - 1 : n;
-  for (int k = 0; k < hardening; ++k)
-    m.surfaces[k].modulus = hardening == 1 ? values[Hmax]
-                                           : values[Hmax] * std::pow(values[Hmin] / values[Hmax],
-                                                                     double(k) / (hardening - 1));
-  if (spec.failure_surface) m.surfaces[n - 1].modulus = 0.0;
-  // Pin the end points exactly (pow may round them).
-  if (n > 1) m.surfaces[0].radius = values[R1];
-  m.surfaces[n - 1].radius = values[Rn];
+  if (spec.backbone != Backbone::geometric) {
+    require(spec.form == plasticity::SurfaceForm::stress,
+            fmt::format("{}: fit.backbone = \"{}\" needs form = \"stress\"", spec.source,
+                        to_string(spec.backbone)));
+    BackboneCurve curve;
+    curve.kind = spec.backbone;
+    curve.shear_modulus = values[G];
+    curve.failure_stress = values[Rn];
+    curve.reference_strain = values[reference_strain];
+    curve.alpha = values[ro_alpha];
+    curve.exponent = values[ro_exponent];
+    check_backbone(curve, spec.source.empty() ? "fitted model" : spec.source);
+    const BackboneSurfaces b = backbone_surfaces(curve, values[R1], n, spec.failure_surface);
+    for (int k = 0; k < n; ++k) {
+      m.surfaces[k].radius = b.radius[k];
+      m.surfaces[k].modulus = b.modulus[k];
+    }
+  } else {
+    // Radii geometric from R_1 to R_n (one surface: R_n).
+    for (int k = 0; k < n; ++k)
+      m.surfaces[k].radius =
+          n == 1 ? values[Rn] : values[R1] * std::pow(values[Rn] / values[R1], double(k) / (n - 1));
+    // Moduli geometric from H_max over the hardening surfaces; H_n = 0 with a failure surface.
+    const int hardening = spec.failure_surface ? n - 1 : n;
+    for (int k = 0; k < hardening; ++k)
+      m.surfaces[k].modulus = hardening == 1 ? values[Hmax]
+                                             : values[Hmax] * std::pow(values[Hmin] / values[Hmax],
+                                                                       double(k) / (hardening - 1));
+    if (spec.failure_surface) m.surfaces[n - 1].modulus = 0.0;
+    // Pin the end points exactly (pow may round them).
+    if (n > 1) m.surfaces[0].radius = values[R1];
+    m.surfaces[n - 1].radius = values[Rn];
+  }
   m.dilatancy.rate = values[d0];
   m.dilatancy.stress_ratio = values[Md];
   m.viscosity = values[viscosity];

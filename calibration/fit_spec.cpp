@@ -123,6 +123,24 @@ class Reader {
   std::vector<std::string> allowed_;
 };
 
+/// The parameters only one backbone uses (required by it, refused by the others).
+bool backbone_parameter(const std::string& name, Backbone backbone) {
+  switch (backbone) {
+    case Backbone::geometric:
+      return name == "modulus_max" || name == "modulus_min";
+    case Backbone::hyperbolic:
+      return name == "reference_strain";
+    case Backbone::ramberg_osgood:
+      return name == "ro_alpha" || name == "ro_exponent";
+  }
+  return false;
+}
+bool any_backbone_parameter(const std::string& name) {
+  return backbone_parameter(name, Backbone::geometric) ||
+         backbone_parameter(name, Backbone::hyperbolic) ||
+         backbone_parameter(name, Backbone::ramberg_osgood);
+}
+
 /// Parameters whose 0 means "off": they default to a fixed 0 when the fit file omits them.
 bool off_at_zero(const std::string& name) {
   return name == "recall" || name == "dilatancy_rate" || name == "viscosity" ||
@@ -132,7 +150,8 @@ bool off_at_zero(const std::string& name) {
 
 bool log_by_default(const std::string& name) {
   return name != "recall" && name != "dilatancy_rate" && name != "dilatancy_ratio" &&
-         name != "recall_fading_floor" && name != "densification_hardening";
+         name != "recall_fading_floor" && name != "densification_hardening" &&
+         name != "ro_exponent";
 }
 
 /// The physical range of a parameter: lower limit (inclusive or not), upper limit.
@@ -143,6 +162,7 @@ struct Range {
 Range physical_range(const std::string& name, plasticity::SurfaceForm form) {
   constexpr double inf = std::numeric_limits<double>::infinity();
   if (name == "recall_fading_floor") return {0.0, 1.0, false, false};
+  if (name == "ro_exponent") return {1.0, inf, true, true};
   if (off_at_zero(name)) return {0.0, inf, false, true};
   if ((name == "radius_min" || name == "radius_max") &&
       form == plasticity::SurfaceForm::stress_ratio)
@@ -185,7 +205,7 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
   const toml::table* fit_table = top.table("fit");
   if (!fit_table) throw Error(fmt::format("{}: the [fit] table (runs = [...]) is missing", source));
   const Reader fit(fit_table, "fit", source,
-                   {"runs", "validation", "surfaces", "failure_surface", "form"});
+                   {"runs", "validation", "surfaces", "failure_surface", "form", "backbone"});
   for (const char* key : {"runs", "validation"}) {
     std::vector<std::string>& out =
         std::string(key) == "runs" ? spec.fit_runs : spec.validation_runs;
@@ -208,6 +228,27 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
   else
     throw Error(
         fmt::format("{} = \"{}\" must be \"stress\" or \"stress_ratio\"", fit.where("form"), form));
+  const std::string backbone = fit.text("backbone", "geometric");
+  if (backbone == "geometric")
+    spec.backbone = Backbone::geometric;
+  else if (backbone == "hyperbolic")
+    spec.backbone = Backbone::hyperbolic;
+  else if (backbone == "ramberg_osgood")
+    spec.backbone = Backbone::ramberg_osgood;
+  else
+    throw Error(
+        fmt::format("{} = \"{}\" must be \"geometric\", \"hyperbolic\" or \"ramberg_osgood\"",
+                    fit.where("backbone"), backbone));
+  if (spec.backbone != Backbone::geometric) {
+    // The analytic backbones are curves q(γ) at the elastic G; in the ratio form the
+    // surfaces live on η = q/p while G stays on q.
+    if (spec.form != plasticity::SurfaceForm::stress)
+      throw Error(
+          fmt::format("{} = \"{}\" needs form = \"stress\"", fit.where("backbone"), backbone));
+    if (spec.surfaces < 2)
+      throw Error(fmt::format("{} = \"{}\" needs surfaces ≥ 2 (fit.surfaces = {})",
+                              fit.where("backbone"), backbone, spec.surfaces));
+  }
 
   // [parameters.<name>]
   const Reader parameters(top.table("parameters"), "parameters", source, kParameterNames);
@@ -217,16 +258,26 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
     p.log_scale = log_by_default(name);
     const std::string table_name = "parameters." + name;
     const toml::table* t = parameters.table(name);
+    if (t && any_backbone_parameter(name) && !backbone_parameter(name, spec.backbone))
+      throw Error(fmt::format(
+          "{}: [parameters.{}] is not used by fit.backbone = \"{}\" (its radii and moduli come "
+          "from the backbone's own parameters): remove it",
+          plasticity::toml_position(*t, source), name, to_string(spec.backbone)));
     if (!t) {
-      if (off_at_zero(name)) {
+      if (any_backbone_parameter(name) && !backbone_parameter(name, spec.backbone)) {
+        p.value = 0.0;  // unused by this backbone
+      } else if (off_at_zero(name)) {
         p.value = 0.0;
       } else if (name == "dilatancy_ratio") {
         p.value = 1.0;
       } else {
-        throw Error(
-            fmt::format("{}: [parameters.{}] is missing: give value = … (fixed) or "
-                        "bounds = [lo, hi] (fitted)",
-                        source, name));
+        throw Error(fmt::format(
+            "{}: [parameters.{}] is missing{}: give value = … (fixed) or "
+            "bounds = [lo, hi] (fitted)",
+            source, name,
+            backbone_parameter(name, spec.backbone)
+                ? fmt::format(" (fit.backbone = \"{}\" needs it)", to_string(spec.backbone))
+                : ""));
       }
       spec.parameters.push_back(p);
       continue;
@@ -330,7 +381,7 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
   // [optimizer]
   const Reader opt(top.table("optimizer"), "optimizer", source,
                    {"global", "local", "seed", "max_evaluations", "max_seconds",
-                    "relative_tolerance", "global_fraction"});
+                    "relative_tolerance", "global_fraction", "threads"});
   spec.global_algorithm = opt.text("global", spec.global_algorithm);
   check_algorithm_name(spec.global_algorithm, opt.where("global"));
   spec.local_algorithm = opt.text("local", spec.local_algorithm);
@@ -345,6 +396,7 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
   spec.relative_tolerance =
       opt.number("relative_tolerance", spec.relative_tolerance, 0.0, 1.0, true, true);
   spec.global_fraction = opt.number("global_fraction", spec.global_fraction, 0.0, 1.0);
+  spec.threads = static_cast<int>(opt.integer("threads", spec.threads, 0, 1024));
 
   // [integration]
   const Reader integration(top.table("integration"), "integration", source,

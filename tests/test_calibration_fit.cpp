@@ -14,6 +14,7 @@
 #include <fstream>
 #include <random>
 
+#include "calibration/backbone.hpp"
 #include "calibration/fit.hpp"
 #include "calibration/report.hpp"
 #include "common/dem_run_file.hpp"
@@ -48,11 +49,12 @@ std::string error_of(F&& f) {
 
 constexpr double kP0 = 6e-4, kPeriod = 1000.0;
 constexpr int kSurfaces = 6;
-// The "true" material: G, K, R_1, R_n, H_1, H_{n−1}, recall, d_0, M_d, and the optional
-// terms off (viscosity, recall fading κ₀ and floor, densification). At Δσ = 0.05 … 0.3 it
-// yields on 2 … 5 surfaces and ratchets (recall), without reaching the failure surface.
-const std::vector<double> kTruth = {0.05, 0.08, 4e-6, 1.2e-4, 0.3, 0.01, 0.3,
-                                    0.0,  1.0,  0.0,  0.0,    0.0, 0.0};
+// The "true" material: G, K, R_1, R_n, H_1, H_{n−1}, recall, d_0, M_d, the optional
+// terms off (viscosity, recall fading κ₀ and floor, densification) and the analytic
+// backbones' parameters unused (γ_ref, α, ρ). At Δσ = 0.05 … 0.3 it yields on 2 … 5
+// surfaces and ratchets (recall), without reaching the failure surface.
+const std::vector<double> kTruth = {0.05, 0.08, 4e-6, 1.2e-4, 0.3, 0.01, 0.3, 0.0,
+                                    1.0,  0.0,  0.0,  0.0,    0.0, 0.0,  0.0, 0.0};
 
 /// A fit spec with every parameter fixed at kTruth (tests then free some).
 FitSpec base_spec() {
@@ -777,5 +779,432 @@ TEST(CompareAlgorithms, TabulatesEachPair) {
   EXPECT_NE(error_of([&] {
               compare_algorithms(s, runs, {{"GN_FOO", "none"}});
             }).find("\"GN_FOO\" is not an NLopt algorithm"),
+            std::string::npos);
+}
+
+// ---------------------------------------------------------------------------------------
+// Ensembles: several samples of one loading, compared through their mean and scaled by
+// their noise.
+// ---------------------------------------------------------------------------------------
+
+namespace {
+
+constexpr int kSamples = 3;
+constexpr double kNoise = 0.01;  ///< multiplicative noise of every compared cycle value
+
+/// kSamples noisy "samples" (seeds) at each of two amplitudes, interleaved in the set.
+const std::vector<DemRun>& ensemble_runs() {
+  static const std::vector<DemRun> runs = [] {
+    std::vector<DemRun> out;
+    for (int k = 0; k < kSamples; ++k)
+      for (double a : {0.1, 0.3})
+        out.push_back(load_run(write_run(fmt::format("ensemble_{}_{}.h5", a, k), kTruth, a, kCycles,
+                                         kNoise, 100 + k + (a > 0.2 ? 50 : 0))));
+    return out;
+  }();
+  return runs;
+}
+
+}  // namespace
+
+TEST(Ensemble, SamplesOfOneLoadingAreOneGroupScaledByTheirNoise) {
+  FitSpec s = base_spec();
+  s.floor_fraction = 0.0;  // the relative scales are then the plain RMS checked below
+  std::vector<double> r;
+  const auto c = compare_runs(s, model_from_parameters(s, kTruth), ensemble_runs(), true, &r);
+  ASSERT_EQ(c.size(), ensemble_runs().size());
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    EXPECT_EQ(c[i].file, ensemble_runs()[i].file);  // in the order of the set
+    EXPECT_EQ(c[i].ensemble_size, kSamples);
+    EXPECT_EQ(c[i].ensemble, static_cast<int>(i % 2));  // two groups, by amplitude
+  }
+  // One residual per group, measure and cycle, not per sample: 4 measures × 50 cycles × 2.
+  EXPECT_EQ(r.size(), 2u * 4u * kCycles);
+  // At the truth, mean − truth has the variance σ_N²/n of each cycle, and the scale is
+  // σ̄/√n with σ̄² the mean over cycles of the sample variances: Σ e²/count is a ratio of
+  // χ² averages, expected 1 (1.02 for the 2 × 50 degrees of freedom of σ̄²). Its spread
+  // over the 8 (measure, group) pairs: √(2/50 + 2/100)/√8 = 0.087; 4 of those.
+  double sum = 0.0;
+  for (double e : r) sum += e * e;
+  const double at_truth = sum / r.size();
+  std::printf("ensemble misfit at the truth %.4f, relative %.3g\n", at_truth, c[0].relative_misfit);
+  EXPECT_NEAR(at_truth, 1.0, 0.35);
+  // The documented definitions, from the files: σ_m = RMS over cycles of the sample
+  // standard deviation; relative misfit = Σ ((model − mean)/RMS(mean))² / count over the
+  // group's measures and cycles (model = truth = the noise-free values).
+  const DemRun clean = load_run(write_run("ensemble_clean.h5", kTruth, 0.1, kCycles));
+  double relative = 0.0;
+  int count = 0;
+  for (int m : {0, 1, 2, 3}) {
+    const std::string& name = measure_names()[m];
+    std::vector<double> mean(kCycles, 0.0);
+    double variance = 0.0, squares = 0.0;
+    for (int N = 0; N < kCycles; ++N) {
+      for (int k = 0; k < kSamples; ++k)
+        mean[N] += ensemble_runs()[2 * k].cycle_table.values(name)[N] / kSamples;
+      double v = 0.0;
+      for (int k = 0; k < kSamples; ++k)
+        v += std::pow(ensemble_runs()[2 * k].cycle_table.values(name)[N] - mean[N], 2);
+      variance += v / (kSamples - 1) / kCycles;
+      squares += mean[N] * mean[N] / kCycles;
+    }
+    EXPECT_NEAR(c[0].noise_by_measure[m], std::sqrt(variance), 1e-12 * std::sqrt(variance)) << m;
+    // 1 % multiplicative noise: σ_m / RMS ≈ 0.01 (to its sampling spread, 4 × 7 %).
+    EXPECT_NEAR(c[0].noise_by_measure[m] / std::sqrt(squares), kNoise, 0.3 * kNoise) << m;
+    for (int N = 0; N < kCycles; ++N, ++count)
+      relative += std::pow((clean.cycle_table.values(name)[N] - mean[N]) / std::sqrt(squares), 2);
+  }
+  EXPECT_NEAR(c[0].relative_misfit, relative / count, 1e-9 * relative / count);
+  EXPECT_EQ(c[0].noise_by_measure[4], 0.0);            // eps_v: 0 throughout, so
+  EXPECT_TRUE(std::isnan(c[0].misfit_by_measure[4]));  // not compared
+}
+
+TEST(Ensemble, ASingleRunKeepsItsScaleAndDifferentPathsStaySeparate) {
+  const FitSpec s = base_spec();
+  std::vector<double> v = kTruth;
+  v[0] *= 1.01;  // a model off the truth, so that the misfits are not 0
+  const auto model = model_from_parameters(s, v);
+  // Two identical samples carry no noise estimate: the group keeps the single-run scale,
+  // and its mean is the run, so its misfit is the single run's, bit for bit.
+  const DemRun one = load_run(write_run("twin_a.h5", kTruth, 0.2, 20, kNoise, 7));
+  const DemRun twin = load_run(write_run("twin_b.h5", kTruth, 0.2, 20, kNoise, 7));
+  const auto single = compare_runs(s, model, {one}, true);
+  const auto pair = compare_runs(s, model, {one, twin}, true);
+  ASSERT_EQ(pair.size(), 2u);
+  EXPECT_EQ(single[0].ensemble_size, 1);
+  EXPECT_EQ(pair[0].ensemble_size, 2);
+  EXPECT_EQ(pair[0].misfit, single[0].misfit);
+  EXPECT_EQ(pair[1].misfit, single[0].misfit);
+  EXPECT_EQ(single[0].relative_misfit, single[0].misfit);  // a single run: the same scale
+  EXPECT_TRUE(std::isnan(single[0].noise_by_measure[0]));
+  EXPECT_EQ(pair[0].noise_by_measure[0], 0.0);
+  // Same amplitude but a different number of cycles: another path, kept apart.
+  const DemRun shorter = load_run(write_run("twin_c.h5", kTruth, 0.2, 15, kNoise, 8));
+  const auto apart = compare_runs(s, model, {one, shorter}, true);
+  EXPECT_EQ(apart[0].ensemble_size, 1);
+  EXPECT_EQ(apart[1].ensemble_size, 1);
+  EXPECT_NE(apart[0].ensemble, apart[1].ensemble);
+  // The same file twice is refused by the loader (it would count one sample as two).
+  EXPECT_NE(error_of([&] {
+              load_dem_runs({one.file, one.file});
+            }).find("given twice"),
+            std::string::npos);
+  EXPECT_EQ(load_dem_runs({one.file, twin.file}).size(), 2u);
+}
+
+TEST(Ensemble, FitReachesTheNoiseLevelAndCompareInSetGivesTheFitsMisfit) {
+  FitSpec s = recovery_spec();
+  s.max_evaluations = 1500;
+  const FitResult f = fit_model(s, ensemble_runs(), {validation_run()});
+  std::vector<double> r;
+  compare_runs(s, model_from_parameters(s, kTruth), ensemble_runs(), true, &r);
+  double at_truth = 0.0;
+  for (double e : r) at_truth += e * e;
+  at_truth /= r.size();
+  std::printf(
+      "ensemble fit: %d evaluations, %.2f s, misfit %.4f (at the truth %.4f), relative %.3g, "
+      "validation relative %.3g\n",
+      f.evaluations, f.seconds, f.misfit, at_truth, f.relative_misfit,
+      f.validation_relative_misfit);
+  for (int i : fitted_indices(s))
+    std::printf("  %-16s %.6g (truth %.6g, error %.2e)\n", kParameterNames[i].c_str(),
+                f.parameters[i], kTruth[i], relative_error(f.parameters[i], kTruth[i]));
+  // The least-squares optimum is at least as good as the truth, and the truth is within
+  // the noise (see SamplesOfOneLoadingAreOneGroupScaledByTheirNoise).
+  EXPECT_LE(f.misfit, at_truth * (1.0 + 1e-9));
+  EXPECT_GT(f.misfit, 0.4);
+  // A noise-free run at an unseen amplitude: the acceptance scale (relative ≤ 0.05) with a
+  // wide margin — the fitted model is within the ensemble noise (1 %/√3) of the truth.
+  EXPECT_LT(f.validation_relative_misfit, 1e-3);
+  EXPECT_EQ(f.validation_relative_misfit, f.validation_misfit);  // a single run
+  // `compare --fit`: the misfit of each run as the fit reports it.
+  ASSERT_EQ(f.fitting.size(), ensemble_runs().size());
+  for (std::size_t i = 0; i < f.fitting.size(); ++i) {
+    const RunComparison c =
+        compare_run_in_set(s, f.model, ensemble_runs(), true, f.fitting[i].file);
+    EXPECT_NEAR(c.misfit, f.fitting[i].misfit, 1e-12 * f.fitting[i].misfit) << i;
+    EXPECT_NEAR(c.relative_misfit, f.fitting[i].relative_misfit,
+                1e-12 * f.fitting[i].relative_misfit)
+        << i;
+  }
+  EXPECT_NE(error_of([&] {
+              compare_run_in_set(s, f.model, ensemble_runs(), true, "x.h5");
+            }).find("x.h5 is not one of the 6 runs"),
+            std::string::npos);
+}
+
+// ---------------------------------------------------------------------------------------
+// Parallel evaluation: the groups on threads, summed in order.
+// ---------------------------------------------------------------------------------------
+
+TEST(Parallel, OneAndTwoThreadsGiveTheSameFitBitForBit) {
+  FitSpec s = recovery_spec();
+  s.max_evaluations = 200;
+  FitOptions o;
+  o.identifiability = false;
+  std::vector<double> r1, r2;
+  s.threads = 1;
+  const auto model = model_from_parameters(s, start_parameters(s));
+  compare_runs(s, model, clean_runs(), true, &r1);
+  const FitResult a = fit_model(s, clean_runs(), {}, o);
+  s.threads = 2;
+  compare_runs(s, model, clean_runs(), true, &r2);
+  const FitResult b = fit_model(s, clean_runs(), {}, o);
+  EXPECT_EQ(r1, r2);
+  ASSERT_EQ(a.evaluations, b.evaluations);
+  EXPECT_EQ(a.parameters, b.parameters);
+  EXPECT_EQ(a.misfit, b.misfit);
+  for (std::size_t k = 0; k < a.progress.size(); ++k)
+    ASSERT_EQ(a.progress[k].misfit, b.progress[k].misfit) << k;
+}
+
+// ---------------------------------------------------------------------------------------
+// Bounds: an optimum on a bound is flagged with the bound.
+// ---------------------------------------------------------------------------------------
+
+TEST(Identifiability, FlagsAnOptimumOnABound) {
+  FitSpec s = base_spec();
+  // G's truth 0.05 lies below these bounds: the best G is the lower bound. R_1's bounds
+  // hold its truth: not flagged.
+  free_parameter(s, "shear_modulus", 0.06, 0.2);
+  free_parameter(s, "radius_min", 1e-6, 2e-5);
+  s.max_evaluations = 400;
+  FitOptions o;
+  o.identifiability = false;
+  const FitResult f = fit_model(s, {clean_runs()[1], clean_runs()[3]}, {}, o);
+  ASSERT_EQ(f.at_bound.size(), 1u);
+  EXPECT_EQ(f.at_bound[0].name, "shear_modulus");
+  EXPECT_FALSE(f.at_bound[0].upper);
+  EXPECT_LE(f.at_bound[0].distance, kBoundDistance);
+  EXPECT_NEAR(f.parameters[0], 0.06, kBoundDistance * 0.06 * std::log(0.2 / 0.06));
+  // Upper: the truth above the bounds.
+  free_parameter(s, "shear_modulus", 0.01, 0.04);
+  const FitResult g = fit_model(s, {clean_runs()[1], clean_runs()[3]}, {}, o);
+  ASSERT_EQ(g.at_bound.size(), 1u);
+  EXPECT_TRUE(g.at_bound[0].upper);
+}
+
+// ---------------------------------------------------------------------------------------
+// Backbones.
+// ---------------------------------------------------------------------------------------
+
+namespace {
+
+/// The model's strain under monotonic loading q: 0 → q_max at constant p (exact
+/// integrator), sampled `samples` times.
+plasticity::Response monotonic(const plasticity::ModelParameters& model, double q_max,
+                               int samples) {
+  plasticity::LoadPath path;
+  path.p.control = plasticity::Control::stress;
+  path.p.kind = plasticity::Channel::Kind::cosine;
+  path.p.base = kP0;
+  path.p.range = 0.0;
+  path.p.period = 1.0;
+  path.q.control = plasticity::Control::stress;
+  path.q.kind = plasticity::Channel::Kind::table;
+  path.q.times = {0.0, 1.0};
+  path.q.values = {0.0, q_max};
+  path.period = 1.0;
+  path.cycles = 1;
+  plasticity::IntegrationOptions o;
+  o.integrator = plasticity::Integrator::exact;
+  o.samples_per_cycle = samples;
+  return plasticity::simulate(model, path, o);
+}
+
+FitSpec backbone_spec(Backbone backbone, int surfaces) {
+  FitSpec s = base_spec();
+  s.backbone = backbone;
+  s.surfaces = surfaces;
+  return s;
+}
+
+/// Hyperbolic truth: G = 0.05, γ_ref = 3e-3 (τ_max = 1.5e-4), τ_f = R_n = 1.2e-4, R_1 = 4e-6,
+/// recall 0.3: at Δσ = 0.3 (q_max = 9e-5) γ is 2.5 times the elastic strain.
+std::vector<double> hyperbolic_truth() {
+  std::vector<double> v = kTruth;
+  v[4] = v[5] = 0.0;  // the geometric moduli: unused
+  v[13] = 3e-3;
+  return v;
+}
+
+}  // namespace
+
+TEST(Backbone, MonotonicCurveInterpolatesTheAnalyticBackboneWithinTheDerivedError) {
+  struct Case {
+    Backbone backbone;
+    int surfaces;
+    std::vector<double> values;
+  };
+  std::vector<double> ro = kTruth;
+  ro[4] = ro[5] = 0.0;
+  ro[14] = 2.0;  // α: plastic strain twice the elastic at the failure stress
+  ro[15] = 2.5;  // ρ
+  // Without recall: recall adds strain on first loading as the elements near saturation,
+  // so the monotonic curve is the backbone's only at recall = 0.
+  std::vector<double> hyperbolic = hyperbolic_truth();
+  hyperbolic[6] = ro[6] = 0.0;
+  for (const Case& c :
+       {Case{Backbone::hyperbolic, 6, hyperbolic}, Case{Backbone::hyperbolic, 30, hyperbolic},
+        Case{Backbone::ramberg_osgood, 8, ro}}) {
+    const FitSpec s = backbone_spec(c.backbone, c.surfaces);
+    const auto model = model_from_parameters(s, c.values);
+    BackboneCurve curve;
+    curve.kind = c.backbone;
+    curve.shear_modulus = c.values[0];
+    curve.failure_stress = c.values[3];
+    curve.reference_strain = c.values[13];
+    curve.alpha = c.values[14];
+    curve.exponent = c.values[15];
+    std::vector<double> radius;
+    for (const auto& surface : model.surfaces) radius.push_back(surface.radius);
+    // Nodes: the model's strain at R_k is the backbone's minus δ_1 = g(R_1), in closed
+    // form from the surfaces (elastic R_k/G plus Σ (R_{j+1} − R_j)/H_j).
+    const double delta = curve.plastic_strain(radius[0]);
+    double plastic = 0.0;
+    for (int k = 1; k < c.surfaces; ++k) {
+      plastic += (radius[k] - radius[k - 1]) / model.surfaces[k - 1].modulus;
+      EXPECT_NEAR(radius[k] / curve.shear_modulus + plastic, curve.strain(radius[k]) - delta,
+                  1e-12 * curve.strain(radius[k]))
+          << k;
+    }
+    // The nested model run to 0.999 R_n: every sample within the derived interval (to
+    // round-off, 1e-12 of γ), and the interval is not vacuous: the largest error is at
+    // least a tenth of the interval's width.
+    const plasticity::Response r = monotonic(model, 0.999 * radius.back(), 2000);
+    ASSERT_EQ(r.status, plasticity::RunStatus::complete) << r.message;
+    const auto& q = r.history.values("q");
+    const auto& gamma = r.history.values("gamma");
+    double worst = 0.0, width = 0.0;
+    for (std::size_t i = 1; i < q.size(); ++i) {
+      const double e = gamma[i] - curve.strain(q[i]);
+      const auto [lo, hi] = backbone_error_interval(curve, radius, q[i]);
+      const double tol = 1e-12 * gamma[i];
+      EXPECT_GE(e, lo - tol) << i;
+      EXPECT_LE(e, hi + tol) << i;
+      worst = std::max(worst, std::abs(e));
+      width = std::max(width, std::max(std::abs(lo), std::abs(hi)));
+    }
+    std::printf("backbone %s, %d surfaces: largest |e| %.3g of γ(R_n) %.3g (bound %.3g)\n",
+                to_string(c.backbone).c_str(), c.surfaces, worst, curve.strain(radius.back()),
+                width);
+    EXPECT_GT(worst, 0.1 * width);
+  }
+}
+
+TEST(Backbone, AFitRecoversTheHyperbolicParameters) {
+  const std::vector<double> truth = hyperbolic_truth();
+  FitSpec s = backbone_spec(Backbone::hyperbolic, 8);
+  std::vector<DemRun> runs;
+  // "DEM" runs from the hyperbolic model (write_run's model comes from base_spec).
+  for (double a : kAmplitudes) {
+    const auto model = model_from_parameters(s, truth);
+    const auto path = plasticity::cyclic_biaxial_path(kP0, a, kPeriod, 30);
+    plasticity::IntegrationOptions o;
+    o.integrator = plasticity::Integrator::exact;
+    o.samples_per_cycle = 20;
+    plasticity::Response r = plasticity::simulate(model, path, o);
+    ASSERT_TRUE(r.complete());
+    Table cycles_table = r.cycles;
+    cycles_table.columns().push_back(
+        {"sliding_fraction_max", "1", "", std::vector<double>(cycles_table.rows(), 0.0)});
+    const std::string file = (scratch() / fmt::format("hyperbolic_{}.h5", a)).string();
+    io::H5Writer out(file);
+    run_file::DemRunMeta meta;
+    meta.stress_unit = "k_n";
+    meta.time_unit = "t_s";
+    meta.p0 = kP0;
+    meta.amplitude = a;
+    meta.period = kPeriod;
+    meta.cycles_requested = 30;
+    meta.samples_per_cycle = 20;
+    meta.complete = true;
+    meta.status = "complete";
+    meta.cycles_done = r.cycles_done;
+    run_file::write_dem_run_meta(out, meta);
+    out.write_table("/cycles", cycles_table);
+    out.write_table("/history", r.history);
+    out.commit();
+    runs.push_back(load_run(file));
+  }
+  s.parameters[4].value = s.parameters[5].value = 0.0;
+  s.parameters[13].value = truth[13];
+  s.parameters[13].log_scale = true;
+  free_parameter(s, "shear_modulus", 0.01, 0.2);
+  free_parameter(s, "reference_strain", 1e-3, 1e-2);
+  free_parameter(s, "radius_min", 1e-6, 2e-5);
+  free_parameter(s, "recall", 0.0, 1.0);
+  s.parameters[6].log_scale = false;
+  s.max_evaluations = 2500;
+  s.global_fraction = 0.5;
+  s.relative_tolerance = 1e-12;
+  const FitResult f = fit_model(s, runs, {});
+  std::printf("hyperbolic fit: %d evaluations (%d infeasible), %.2f s, misfit %.3g\n",
+              f.evaluations, f.infeasible, f.seconds, f.misfit);
+  for (int i : fitted_indices(s)) {
+    std::printf("  %-16s %.9g (truth %.9g, error %.2e)\n", kParameterNames[i].c_str(),
+                f.parameters[i], truth[i], relative_error(f.parameters[i], truth[i]));
+    // Noise-free: converges to the truth (as RecoversTheParametersWithoutNoise).
+    EXPECT_LT(relative_error(f.parameters[i], truth[i]), 1e-6) << kParameterNames[i];
+  }
+  EXPECT_LT(f.misfit, 1e-10);
+}
+
+TEST(FitFile, BackboneKeysAndTheirErrors) {
+  const fs::path dir = scratch() / "fitfile_backbone";
+  fs::create_directories(dir);
+  write_run("fitfile_backbone/a.h5", kTruth, 0.1, 2);
+  const std::string common =
+      "[parameters.shear_modulus]\nbounds = [0.01, 1.0]\n"
+      "[parameters.bulk_modulus]\nvalue = 0.1\n[parameters.radius_min]\nvalue = 1e-6\n"
+      "[parameters.radius_max]\nvalue = 1e-4\n";
+  auto parse = [&](const std::string& fit, const std::string& tail) {
+    return error_of([&] {
+      parse_fit_spec("[fit]\nruns = [\"a.h5\"]\n" + fit + common + tail, "f.toml", dir.string());
+    });
+  };
+  const std::string hyperbolic = "backbone = \"hyperbolic\"\n";
+  EXPECT_EQ(parse(hyperbolic, "[parameters.reference_strain]\nbounds = [1e-4, 1e-2]\n"),
+            "(no error)");
+  const FitSpec s =
+      parse_fit_spec("[fit]\nruns = [\"a.h5\"]\n" + hyperbolic + common +
+                         "[parameters.reference_strain]\nvalue = 1e-3\n[optimizer]\nthreads = 3\n",
+                     "f.toml", dir.string());
+  EXPECT_EQ(s.backbone, Backbone::hyperbolic);
+  EXPECT_EQ(s.threads, 3);
+  EXPECT_EQ(s.parameters[13].value, 1e-3);
+  EXPECT_EQ(s.parameters[4].value, 0.0);  // modulus_max: unused
+  std::string e = parse("backbone = \"cubic\"\n", "");
+  EXPECT_NE(e.find("f.toml:3:12: fit.backbone = \"cubic\" must be \"geometric\", \"hyperbolic\" "
+                   "or \"ramberg_osgood\""),
+            std::string::npos)
+      << e;
+  e = parse(hyperbolic, "");
+  EXPECT_NE(e.find("[parameters.reference_strain] is missing (fit.backbone = \"hyperbolic\" "
+                   "needs it)"),
+            std::string::npos)
+      << e;
+  e = parse(hyperbolic,
+            "[parameters.reference_strain]\nvalue = 1e-3\n[parameters.modulus_max]\nvalue = 1\n");
+  EXPECT_NE(e.find("f.toml:14:1: [parameters.modulus_max] is not used by fit.backbone = "
+                   "\"hyperbolic\""),
+            std::string::npos)
+      << e;
+  e = parse("backbone = \"ramberg_osgood\"\n",
+            "[parameters.ro_alpha]\nvalue = 1\n[parameters.ro_exponent]\nvalue = 1\n");
+  EXPECT_NE(e.find("parameters.ro_exponent.value = 1 must be in (1, inf)"), std::string::npos) << e;
+  e = parse("backbone = \"hyperbolic\"\nform = \"stress_ratio\"\n", "");
+  EXPECT_NE(e.find("fit.backbone = \"hyperbolic\" needs form = \"stress\""), std::string::npos)
+      << e;
+  e = parse("",
+            "[parameters.modulus_max]\nvalue = 0.3\n[parameters.modulus_min]\nvalue = 0.01\n"
+            "[optimizer]\nthreads = -1\n");
+  EXPECT_NE(e.find("optimizer.threads = -1 must be an integer in [0, 1024]"), std::string::npos)
+      << e;
+  // A hyperbola whose asymptote is below the failure stress is no model.
+  FitSpec b = backbone_spec(Backbone::hyperbolic, 4);
+  std::vector<double> v = hyperbolic_truth();
+  v[13] = 1e-3;  // G γ_ref = 5e-5 < R_n = 1.2e-4
+  EXPECT_NE(error_of([&] { model_from_parameters(b, v); }).find("must be below the asymptote"),
             std::string::npos);
 }

@@ -306,8 +306,9 @@ sc::FitSpec mroz_spec() {
   spec.failure_surface = true;
   spec.form = sp::SurfaceForm::stress;
   spec.seed = 11;
-  const double values[] = {1.0, 1.0, kR1, kRn, 10.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0};
-  static_assert(std::size(values) == 13, "one value per kParameterNames entry");
+  const double values[] = {1.0, 1.0, kR1, kRn, 10.0, 1.0, 0.0, 0.0,
+                           1.0, 0.0, 0.0, 0.0, 0.0,  0.0, 0.0, 0.0};
+  static_assert(std::size(values) == 16, "one value per kParameterNames entry");
   for (std::size_t i = 0; i < sc::kParameterNames.size(); ++i) {
     sc::ParameterSpec p;
     p.name = sc::kParameterNames[i];
