@@ -39,6 +39,8 @@ using namespace shakedown::calibration;
 
 struct CalibrationOptions {
   std::string fit_file, dem_file, model_file, settings, output, start_from;
+  std::string compare_fit;  // compare --fit: the fit file whose misfit is reported
+  int threads = -1;         // fit --threads (-1: the fit file's [optimizer] threads)
   bool compare_algorithms = false, quick = false, quiet = false, no_limits = false;
   int limit_samples = -1;  // -1: the command's default
   int jobs = 0;
@@ -188,6 +190,7 @@ std::unique_ptr<io::StagedFolder> staged_output_folder(const std::string& dir) {
 void fit_command(const CalibrationOptions& o) {
   Stopwatch clock;
   FitSpec spec = load_fit_spec(o.fit_file);
+  if (o.threads >= 0) spec.threads = o.threads;
   if (!o.start_from.empty()) start_from_report(spec, o.start_from);
   std::vector<std::string> files = spec.fit_runs;
   files.insert(files.end(), spec.validation_runs.begin(), spec.validation_runs.end());
@@ -254,13 +257,6 @@ void compare_command(const CalibrationOptions& o) {
         "set model.stress_unit / model.time_unit to the run's units (and its parameters in them)",
         o.dem_file, run.stress_unit, run.time_unit, o.model_file, model.stress_unit,
         model.time_unit));
-  FitSpec spec;  // default misfit weights; only the comparison is used
-  spec.source = o.model_file;
-  spec.form = model.form;
-  spec.integration.integrator = plasticity::exact_supports(model, run.path, nullptr)
-                                    ? plasticity::Integrator::exact
-                                    : plasticity::Integrator::cvode_bdf;
-  spec.integration.interrupt = &g_interrupted;
   ReportInput report;
   report.title =
       fmt::format("Comparison: {} against {}", fs::path(o.model_file).filename().string(),
@@ -269,15 +265,61 @@ void compare_command(const CalibrationOptions& o) {
   report.model = model;
   report.runs = {run};
   report.timings.emplace_back("reading", clock.lap());
-  report.comparisons = compare_runs(spec, model, report.runs, /*fitted=*/false);
+  if (!o.compare_fit.empty()) {
+    // The fit's misfit of this run: its weights, first_cycle, loops and integration, and
+    // the scales of the set the run belongs to (its ensemble, the floor over the set).
+    FitSpec spec = load_fit_spec(o.compare_fit);
+    spec.integration.interrupt = &g_interrupted;
+    std::vector<std::string> set;
+    bool fitted = false;
+    std::error_code ec;
+    for (const auto* files : {&spec.fit_runs, &spec.validation_runs})
+      for (const std::string& f : *files)
+        if (set.empty() && fs::equivalent(f, o.dem_file, ec)) {
+          set = *files;
+          fitted = files == &spec.fit_runs;
+        }
+    if (set.empty())
+      throw Error(fmt::format(
+          "{} is not one of the runs or validation runs of {}: --fit reports the misfit a fit "
+          "gives a run it compares",
+          o.dem_file, o.compare_fit));
+    const std::vector<DemRun> runs = load_dem_runs(set);
+    std::string file;
+    for (const DemRun& r : runs)
+      if (fs::equivalent(r.file, o.dem_file, ec)) file = r.file;
+    RunComparison c = compare_run_in_set(spec, model, runs, fitted, file);
+    report.notes.push_back(fmt::format(
+        "The misfit is the one the fit of {} gives this run: its weights, first_cycle and "
+        "loops, scaled over its {} {} runs{}; relative (scale-free) misfit {:.6g}.",
+        o.compare_fit, runs.size(), fitted ? "fitting" : "validation",
+        c.ensemble_size > 1
+            ? fmt::format(", as one of an ensemble of {} samples (residuals scaled by the "
+                          "ensemble's noise)",
+                          c.ensemble_size)
+            : "",
+        c.relative_misfit));
+    c.file = run.file;
+    report.comparisons = {std::move(c)};
+  } else {
+    FitSpec spec;  // default misfit weights; only the comparison is used
+    spec.source = o.model_file;
+    spec.form = model.form;
+    spec.integration.integrator = plasticity::exact_supports(model, run.path, nullptr)
+                                      ? plasticity::Integrator::exact
+                                      : plasticity::Integrator::cvode_bdf;
+    spec.integration.interrupt = &g_interrupted;
+    report.comparisons = compare_runs(spec, model, report.runs, /*fitted=*/false);
+    report.notes.push_back(
+        "No fit: the model is the given one; the misfit uses the default weights of a fit file "
+        "(first_cycle 1, no loops) and this run's own scales, so it is not comparable with a "
+        "fit's misfit of the same run, whose scales are floored over the fit's runs (give "
+        "--fit FIT.toml for that).");
+  }
   report.timings.emplace_back("model run", clock.lap());
   DemLimits limits;
   limits.runs = {classify_dem_run(run)};
   report.dem_limits = limits;
-  report.notes.push_back(
-      "No fit: the model is the given one; the misfit uses the default weights of a fit file "
-      "(first_cycle 1, no loops) and this run's own scales, so it is not comparable with a "
-      "fit's misfit of the same run, whose scales are floored over the fit's runs.");
   finish_report(*out, report, clock, "compare");
 }
 
@@ -568,6 +610,10 @@ void add_calibration_commands(CLI::App& app) {
   fit->add_option("--start-from", options->start_from,
                   "continue from the best point of an earlier fit: its report folder (or "
                   "report.json), e.g. one that was interrupted or ran out of evaluations");
+  fit->add_option("--threads", options->threads,
+                  "groups of runs evaluated at a time (default: the fit file's [optimizer] "
+                  "threads, else every core); the result does not depend on it")
+      ->check(CLI::Range(0, 1024));
   fit->add_flag("-q,--quiet", options->quiet, "no progress output");
   fit->callback([options] { fit_command(*options); });
 
@@ -578,6 +624,11 @@ void add_calibration_commands(CLI::App& app) {
       ->check(CLI::ExistingFile);
   compare->add_option("model_file", options->model_file, "model file (TOML)")
       ->required()
+      ->check(CLI::ExistingFile);
+  compare
+      ->add_option("--fit", options->compare_fit,
+                   "report the misfit this fit file's fit gives the run (its weights, loops, "
+                   "first_cycle and the scales of its runs); the run must be one of them")
       ->check(CLI::ExistingFile);
   compare->add_option("-o,--output", options->output, "report folder (default: compare_report)");
   compare->add_flag("-q,--quiet", options->quiet, "no progress output");

@@ -27,5 +27,7 @@ shakedown_add_test(test_shakedown SOURCES test_shakedown.cpp LIBS shakedown::pla
 shakedown_add_test(test_model_cli SOURCES test_model_cli.cpp LIBS shakedown::plasticity)
 add_dependencies(test_model_cli shakedown)
 shakedown_add_test(test_calibration_fit SOURCES test_calibration_fit.cpp LIBS shakedown::calibration)
+# test_calibration_fit runs `shakedown fit` and `shakedown compare --fit`.
+add_dependencies(test_calibration_fit shakedown)
 shakedown_add_test(test_calibration_regimes SOURCES test_calibration_regimes.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_report SOURCES test_report.cpp LIBS shakedown::calibration)

@@ -5,6 +5,9 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -13,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include "calibration/backbone.hpp"
 #include "calibration/fit.hpp"
@@ -1207,4 +1211,101 @@ TEST(FitFile, BackboneKeysAndTheirErrors) {
   v[13] = 1e-3;  // G γ_ref = 5e-5 < R_n = 1.2e-4
   EXPECT_NE(error_of([&] { model_from_parameters(b, v); }).find("must be below the asymptote"),
             std::string::npos);
+}
+
+// ---------------------------------------------------------------------------------------
+// `shakedown compare DEM.h5 MODEL.toml --fit FIT.toml`: the misfit the fit reports for it.
+// ---------------------------------------------------------------------------------------
+
+namespace {
+
+int run_shakedown(const std::string& args, std::string* output = nullptr) {
+  const fs::path log = scratch() / "command.log";
+  const std::string binary = std::string(SHAKEDOWN_BINARY_DIR) + "/shakedown";
+  const int status = std::system((binary + " " + args + " > " + log.string() + " 2>&1").c_str());
+  if (output) {
+    std::stringstream ss;
+    ss << std::ifstream(log).rdbuf();
+    *output = ss.str();
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+/// runs[].misfit of `file` in a report.json.
+double report_misfit(const fs::path& report, const std::string& file) {
+  std::ifstream in(report / "report.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  for (const auto& r : j.at("runs"))
+    if (fs::path(r.at("file").get<std::string>()).filename() == fs::path(file).filename())
+      return r.at("misfit").get<double>();
+  return NAN;
+}
+
+}  // namespace
+
+TEST(CompareCli, WithFitReportsTheMisfitTheFitGivesTheRun) {
+  const fs::path dir = scratch() / "compare_cli";
+  fs::create_directories(dir);
+  const std::string a = write_run("compare_cli/a.h5", kTruth, 0.1, 12, kNoise, 3);
+  const std::string b = write_run("compare_cli/b.h5", kTruth, 0.3, 12, kNoise, 4);
+  // Non-default misfit settings (first_cycle, loops), which compare without --fit ignores.
+  std::ofstream(dir / "fit.toml") << R"([fit]
+runs = ["a.h5", "b.h5"]
+surfaces = 6
+[parameters.shear_modulus]
+bounds = [0.01, 0.2]
+[parameters.bulk_modulus]
+value = 0.08
+[parameters.radius_min]
+value = 4e-6
+[parameters.radius_max]
+value = 1.2e-4
+[parameters.modulus_max]
+bounds = [0.1, 1.0]
+[parameters.modulus_min]
+value = 0.01
+[parameters.recall]
+value = 0.3
+[misfit]
+weights = { loops = 1 }
+loop_every = 4
+first_cycle = 2
+[optimizer]
+max_evaluations = 40
+[integration]
+integrator = "exact"
+)";
+  std::string log;
+  ASSERT_EQ(run_shakedown(fmt::format("fit {} -o {} --no-limits -q", (dir / "fit.toml").string(),
+                                      (dir / "fit_report").string()),
+                          &log),
+            0)
+      << log;
+  const fs::path model = dir / "fit_report" / "model.toml";
+  for (const std::string& run : {a, b}) {
+    const fs::path out = dir / ("compare_" + fs::path(run).stem().string());
+    ASSERT_EQ(run_shakedown(fmt::format("compare {} {} --fit {} -o {} -q", run, model.string(),
+                                        (dir / "fit.toml").string(), out.string()),
+                            &log),
+              0)
+        << log;
+    const double fit_misfit = report_misfit(dir / "fit_report", run);
+    const double compared = report_misfit(out, run);
+    // The fitted model round-trips through model.toml with 17 digits: the same numbers.
+    EXPECT_NEAR(compared, fit_misfit, 1e-12 * fit_misfit) << run;
+    // Without --fit: the default weights and the run's own scales, another number.
+    ASSERT_EQ(run_shakedown(fmt::format("compare {} {} -o {} -q", run, model.string(),
+                                        (out.string() + "_plain")),
+                            &log),
+              0)
+        << log;
+    EXPECT_GT(std::abs(report_misfit(out.string() + "_plain", run) / fit_misfit - 1.0), 1e-3);
+  }
+  // A run the fit does not compare: bad input (2), named.
+  const std::string c = write_run("compare_cli/c.h5", kTruth, 0.2, 12);
+  EXPECT_EQ(run_shakedown(fmt::format("compare {} {} --fit {} -o {} -q", c, model.string(),
+                                      (dir / "fit.toml").string(), (dir / "compare_c").string()),
+                          &log),
+            2);
+  EXPECT_NE(log.find("is not one of the runs or validation runs of"), std::string::npos) << log;
 }
