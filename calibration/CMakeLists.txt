@@ -8,6 +8,7 @@ add_library(shakedown_calibration
   fit_optimizer.cpp
   fit_parameters.cpp
   identifiability.cpp
+  profile.cpp
   regimes.cpp
   report.cpp
 )

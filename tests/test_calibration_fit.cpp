@@ -20,6 +20,7 @@
 
 #include "calibration/backbone.hpp"
 #include "calibration/fit.hpp"
+#include "calibration/profile.hpp"
 #include "calibration/report.hpp"
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
@@ -1308,4 +1309,71 @@ integrator = "exact"
                           &log),
             2);
   EXPECT_NE(log.find("is not one of the runs or validation runs of"), std::string::npos) << log;
+}
+
+// ---------------------------------------------------------------------------------------
+// Profile intervals of a derived scalar.
+// ---------------------------------------------------------------------------------------
+
+TEST(Profile, QuadraticMisfitGivesTheClosedFormInterval) {
+  // misfit(x) = m0 + Σ ((x_i − c_i)/s_i)², f(x) = a·x: over misfit ≤ T the range of f is
+  // a·c ± √(T − m0) √(Σ a_i² s_i²) (the support function of an ellipsoid).
+  const std::vector<double> c = {0.4, 0.5, 0.6}, s = {0.1, 0.05, 0.2}, a = {1.0, -2.0, 0.5};
+  const double m0 = 1.0, T = 1.5;
+  int calls = 0;
+  auto misfit = [&](const std::vector<double>& x) {
+    ++calls;
+    double q = m0;
+    for (int i = 0; i < 3; ++i) q += std::pow((x[i] - c[i]) / s[i], 2);
+    return q;
+  };
+  auto f = [&](const std::vector<double>& x) { return a[0] * x[0] + a[1] * x[1] + a[2] * x[2]; };
+  const ProfileInterval p = profile_range(misfit, f, c, T, 2000);
+  double centre = 0.0, spread = 0.0;
+  for (int i = 0; i < 3; ++i) centre += a[i] * c[i], spread += a[i] * a[i] * s[i] * s[i];
+  const double half = std::sqrt(T - m0) * std::sqrt(spread);
+  std::printf("quadratic profile: [%.9g, %.9g], closed form [%.9g, %.9g], %d evaluations\n",
+              p.lower, p.upper, centre - half, centre + half, p.evaluations);
+  EXPECT_DOUBLE_EQ(p.value, centre);
+  // The extremes are feasible points (never outside), within COBYLA's xtol_rel 1e-6 of the
+  // optimum: 1e-5 of the half width.
+  EXPECT_LE(p.upper, centre + half + 1e-12);
+  EXPECT_GE(p.lower, centre - half - 1e-12);
+  EXPECT_NEAR(p.upper, centre + half, 1e-5 * half);
+  EXPECT_NEAR(p.lower, centre - half, 1e-5 * half);
+  EXPECT_LE(misfit(p.upper_at), T);
+  EXPECT_EQ(p.evaluations, calls - 1);
+  // A bound cuts the region: f = x_0 with c_0 = 0.02 < s_0 √(T − m0) = 0.0707: lower = 0.
+  const std::vector<double> near_bound = {0.02, 0.5, 0.6};
+  auto misfit_b = [&](const std::vector<double>& x) {
+    return misfit({x[0] - near_bound[0] + c[0], x[1], x[2]});
+  };
+  const ProfileInterval b = profile_range(
+      misfit_b, [](const std::vector<double>& x) { return x[0]; }, near_bound, T);
+  EXPECT_NEAR(b.lower, 0.0, 1e-9);
+  EXPECT_NEAR(b.upper, 0.02 + s[0] * std::sqrt(T - m0), 1e-5 * s[0]);
+  // Δχ² of one degree of freedom: 1 at 68.27 %, 3.841 at 95 %.
+  EXPECT_NEAR(chi2_quantile_1(0.682689492137086), 1.0, 1e-12);
+  EXPECT_NEAR(chi2_quantile_1(0.95), 3.841458820694124, 1e-12);
+}
+
+TEST(Profile, IntervalOfAFittedParameterIsItsStandardErrorWhereTheModelIsNearlyLinear) {
+  // The additive-noise fit of StandardErrorsCoverTheTruthUnderResidualNoise: there the
+  // linearised covariance is right, so the 68 % profile interval of f = G is G ± its
+  // standard error to the nonlinearity over one standard error (0.1–1 %: 5 % allowed).
+  const std::vector<DemRun> runs = noisy_runs("profile_additive", 0.01, true);
+  FitSpec s = recovery_spec();
+  s.floor_fraction = 0.0;
+  s.max_evaluations = 3000;
+  const FitResult fit = fit_model(s, runs, {});
+  ASSERT_EQ(fit.identifiability.names[0], "shear_modulus");
+  const double se = fit.identifiability.std_error[0];
+  const ProfileInterval p = profile_interval(
+      s, runs, fit, [](const std::vector<double>& v) { return v[0]; }, 0.682689492137086, 3000);
+  std::printf("profile of G: %.6g [%.6g, %.6g], standard error %.3g, %d evaluations\n", p.value,
+              p.lower, p.upper, se, p.evaluations);
+  EXPECT_EQ(p.value, fit.parameters[0]);
+  EXPECT_NEAR((p.upper - p.value) / se, 1.0, 0.05);
+  EXPECT_NEAR((p.value - p.lower) / se, 1.0, 0.05);
+  EXPECT_NEAR(p.delta_chi2, 1.0, 1e-9);
 }
