@@ -2,8 +2,13 @@ find_package(nlohmann_json 3 REQUIRED)
 add_library(shakedown_calibration
   dem_run.cpp
   ensemble.cpp
+  backbone.cpp
   fit_spec.cpp
-  fit.cpp
+  fit_misfit.cpp
+  fit_optimizer.cpp
+  fit_parameters.cpp
+  identifiability.cpp
+  profile.cpp
   model_rates.cpp
   arctan_law.cpp
   dem_regimes.cpp
