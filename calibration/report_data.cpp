@@ -228,10 +228,8 @@ ReportData report_data(const ReportInput& in) {
       p.relative = p.fitted && p.value != 0.0 ? p.std_error / std::abs(p.value) : kNaN;
       p.undetermined = std::find(id.undetermined.begin(), id.undetermined.end(), p.name) !=
                        id.undetermined.end();
-      if (p.fitted && p.spec) {
-        const double u = to_unit(*p.spec, p.value);
-        p.at_bound = u <= 1e-3 ? "lower" : (u >= 1.0 - 1e-3 ? "upper" : "");
-      }
+      for (const BoundHit& b : fit.at_bound)
+        if (b.name == p.name) p.at_bound = b.upper ? "upper" : "lower";
       d.parameters.push_back(p);
     }
   }
@@ -272,12 +270,17 @@ ReportData report_data(const ReportInput& in) {
           strict_agreeing, strict_compared);
   }
   if (in.fit) {
-    const double v = in.fit->validation_misfit;
+    // Judged on the scale-free misfit (data-RMS-scaled), which an ensemble's noise-scaled
+    // χ² is not.
+    const double v = in.fit->validation_relative_misfit;
     if (std::isfinite(v))
-      d.caveats.push_back(
-          fmt::format("Validation misfit {} on the amplitudes not fitted ({} the goal of {}).",
-                      report_number(v), v <= kValidationMisfitGoal ? "within" : "ABOVE",
-                      kValidationMisfitGoal));
+      d.caveats.push_back(fmt::format(
+          "Validation misfit {} (relative, scale-free) on the amplitudes not fitted ({} the "
+          "goal of {}){}.",
+          report_number(v), v <= kValidationMisfitGoal ? "within" : "ABOVE", kValidationMisfitGoal,
+          d.ensemble ? fmt::format("; against the ensembles' noise it is χ² = {}",
+                                   report_number(in.fit->validation_misfit))
+                     : std::string()));
     std::vector<std::string> poor, bound;
     for (const ParameterView& p : d.parameters) {
       if (!p.fitted) continue;

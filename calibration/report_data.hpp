@@ -62,8 +62,8 @@ struct ParameterView {
   double std_error = 0.0;  ///< NaN when not fitted or not computed
   double relative = 0.0;   ///< std_error / |value| (NaN if value is 0)
   bool undetermined = false;
-  std::string at_bound;  ///< "lower", "upper" or "" (fitted and within 1e-3 of a bound in
-                         ///< the optimiser's unit coordinate)
+  std::string at_bound;  ///< "lower", "upper" or "" (FitResult::at_bound: within
+                         ///< kBoundDistance of a bound in the optimiser's unit coordinate)
   const ParameterSpec* spec = nullptr;
 };
 

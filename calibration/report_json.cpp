@@ -136,6 +136,8 @@ std::string render_report_json(const ReportData& d, const ReportFigures* figures
       for (std::size_t m = 0; m < measure_names().size() && m < c->misfit_by_measure.size(); ++m)
         by[measure_names()[m]] = jnum(c->misfit_by_measure[m]);
       r["misfit"] = jnum(c->misfit);
+      r["relative_misfit"] = jnum(c->relative_misfit);
+      r["ensemble_size"] = c->ensemble_size;
       r["feasible"] = c->feasible;
       r["misfit_by_measure"] = by;
       r["model_status"] = c->model.message;
@@ -176,6 +178,8 @@ std::string render_report_json(const ReportData& d, const ReportFigures* figures
                 {"message", f.message},
                 {"misfit", jnum(f.misfit)},
                 {"validation_misfit", jnum(f.validation_misfit)},
+                {"relative_misfit", jnum(f.relative_misfit)},
+                {"validation_relative_misfit", jnum(f.validation_relative_misfit)},
                 {"evaluations", f.evaluations},
                 {"infeasible", f.infeasible},
                 {"seconds", jnum(f.seconds)},

@@ -110,12 +110,12 @@ void fit_section(const ReportData& d, Document& doc) {
   const FitResult& fit = *d.input->fit;
   doc.heading(2, "Fit");
   doc.paragraph(fmt::format(
-      "Status: {}{}. Misfit {} on the fitting runs, {} on the validation runs (1 means off by "
-      "the typical size of the data). {} model evaluations ({} infeasible) in {}; algorithms: "
-      "global {}, local {}.",
+      "Status: {}{}. Misfit {} on the fitting runs, {} on the validation runs; relative "
+      "(scale-free: residuals over the RMS of the data, 1 = off by the typical size of the data) "
+      "{} and {}. {} model evaluations ({} infeasible) in {}; algorithms: global {}, local {}.",
       to_string(fit.status), fit.message.empty() ? "" : " (" + fit.message + ")", num(fit.misfit),
-      num(fit.validation_misfit), fit.evaluations, fit.infeasible,
-      fmt::format("{:.3g} s", fit.seconds),
+      num(fit.validation_misfit), num(fit.relative_misfit), num(fit.validation_relative_misfit),
+      fit.evaluations, fit.infeasible, fmt::format("{:.3g} s", fit.seconds),
       fit.global_algorithm.empty() ? "—" : fit.global_algorithm,
       fit.local_algorithm.empty() ? "—" : fit.local_algorithm));
   doc.heading(3, "Parameters");
@@ -158,9 +158,16 @@ void misfit_section(const ReportData& d, Document& doc) {
   if (d.comparisons.empty()) return;
   doc.heading(2, "Misfit per run and measure");
   doc.paragraph(
-      "Mean squared scaled residual (model − DEM) / RMS of the DEM measure, per run and per "
-      "measure; a measure with weight 0 shows —.");
-  std::vector<std::string> header = {"run", "Δσ", "role", "cycles", "misfit"};
+      d.ensemble
+          ? "Mean squared scaled residual per run and measure. Runs of one amplitude are an "
+            "ensemble: the model is compared with the samples' mean, each residual scaled by the "
+            "ensemble's noise (the standard error of the mean), so the misfit is a reduced χ² "
+            "(1: off by the noise) and every sample shows its ensemble's; \"relative\" scales by "
+            "the RMS of the data instead (1: off by the typical size of the data). A measure "
+            "with weight 0 shows —."
+          : "Mean squared scaled residual (model − DEM) / RMS of the DEM measure, per run and per "
+            "measure; a measure with weight 0 shows —.");
+  std::vector<std::string> header = {"run", "Δσ", "role", "cycles", "misfit", "relative"};
   for (const auto& m : measure_names()) header.push_back(m);
   std::vector<std::vector<std::string>> rows;
   for (const RunView& v : d.runs) {
@@ -170,6 +177,7 @@ void misfit_section(const ReportData& d, Document& doc) {
       r.push_back("—");
     } else {
       r.push_back(v.comparison->feasible ? num(v.comparison->misfit) : "infeasible");
+      r.push_back(v.comparison->feasible ? num(v.comparison->relative_misfit) : "—");
       for (std::size_t m = 0; m < measure_names().size(); ++m)
         r.push_back(m < v.comparison->misfit_by_measure.size()
                         ? num(v.comparison->misfit_by_measure[m])

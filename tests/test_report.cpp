@@ -416,8 +416,9 @@ TEST(ReportData, AnEnsembleTellsItsRunsApartAndFlagsParametersOnABound) {
   in.runs[0].sample_seed = 1;
   second.sample_seed = 2;
   in.runs.insert(in.runs.begin() + 1, second);
-  // shear_modulus is fitted in [1e-3, 1] on a log scale: 0.0412 is inside; put it on the top.
+  // The fit found shear_modulus on its upper bound (FitResult::at_bound).
   in.fit->parameters[0] = 1.0;
+  in.fit->at_bound = {{"shear_modulus", true, 0.0}};
   const ReportData d = report_data(in);
   EXPECT_TRUE(d.ensemble);
   ASSERT_EQ(d.runs.size(), 3u);
