@@ -275,7 +275,10 @@ GroupOutcome evaluate_group(const FitSpec& spec, const PreparedGroup& g,
     if (out.feasible) out.why = fmt::format("{}: {}", run.file, why);
     out.feasible = false;
   };
-  if (g.cycles <= 0) return out;
+  if (g.cycles <= 0) {  // nothing to compare: both misfits 0, as the run's share
+    c.relative_misfit = 0.0;
+    return out;
+  }
   plasticity::LoadPath path = run.path;
   path.cycles = g.cycles;
   const bool loops = spec.weight_loops > 0.0 && !g.loop_points.empty();

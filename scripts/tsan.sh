@@ -2,7 +2,7 @@
 # The threaded tests under ThreadSanitizer (preset tsan): the worker threads of
 # common/parallel_for — amplitude sweeps, seed ensembles (in the library and through the
 # program, whose own TSan report would fail the test's exit status), two writers of one
-# output, the convergence study.
+# output, the convergence study, the fit's parallel evaluation.
 #   scripts/tsan.sh          configure, build the four targets, run the tests
 #   JOBS=1 scripts/tsan.sh   build with one job (default: all cores)
 # Measured on the 2-core machine with JOBS=1 pinned to one core: build from scratch
@@ -20,9 +20,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cmake --preset tsan >/dev/null
 cmake --build --preset tsan -j "${JOBS:-$(nproc)}" \
-  --target shakedown test_dem_run test_dem_quasi_static
+  --target shakedown test_dem_run test_dem_quasi_static test_calibration_fit
 export TSAN_OPTIONS="halt_on_error=1 history_size=7"
 build/tsan/test_dem_run \
   --gtest_filter='DemRun.Sweep*:DemRun.InterruptedSweep*:DemCli.SweepWithSeeds*:DemCli.ConcurrentWriter*'
 build/tsan/test_dem_quasi_static --gtest_filter='QuasiStatic.ConvergenceFindsTheSmallestConvergedPeriod'
+# The fit's groups of runs on threads (exact integrator and CVODE; threads = the cores).
+build/tsan/test_calibration_fit \
+  --gtest_filter='Parallel.*:Ensemble.*:Identifiability.FlagsParametersTheDataCannotSee'
 echo "tsan: no data race in the threaded tests"
