@@ -17,20 +17,32 @@ namespace shakedown::calibration {
 namespace {
 
 struct Search {
-  const std::function<double(const std::vector<double>&)>* misfit;
-  const std::function<double(const std::vector<double>&)>* f;
-  double sign;  ///< +1: minimise f, −1: maximise
-  double threshold;
-  double f_scale;       ///< f's change over the first steps: the objective is O(1)
-  double misfit_scale;  ///< T − misfit(x_best): the constraint is O(1) too
+  const std::function<double(const std::vector<double>&)>* misfit = nullptr;
+  const std::function<double(const std::vector<double>&)>* f = nullptr;
+  double sign = 1.0;  ///< +1: minimise f, −1: maximise
+  double threshold = 0.0;
+  double f_scale = 1.0;       ///< f's change over the first steps: the objective is O(1)
+  double misfit_scale = 1.0;  ///< T − misfit(x_best): the constraint is O(1) too
   int evaluations = 0;
-  double best;  ///< the extreme of sign · f over the feasible points evaluated
+  double best = 0.0;  ///< the extreme of sign · f over the feasible points evaluated
   std::vector<double> best_x;
+  /// f at the last point: COBYLA asks for objective and constraint at the same x, and f
+  /// may be expensive (a limit of the model), so it is computed once per point.
+  std::vector<double> last_x;
+  double last_f = 0.0;
+
+  double f_at(const std::vector<double>& x) {
+    if (x != last_x) {
+      last_f = (*f)(x);
+      last_x = x;
+    }
+    return last_f;
+  }
 };
 
 double objective(const std::vector<double>& x, std::vector<double>& /*grad*/, void* data) {
   auto* s = static_cast<Search*>(data);
-  return s->sign * (*s->f)(x) / s->f_scale;
+  return s->sign * s->f_at(x) / s->f_scale;
 }
 
 double constraint(const std::vector<double>& x, std::vector<double>& /*grad*/, void* data) {
@@ -38,7 +50,7 @@ double constraint(const std::vector<double>& x, std::vector<double>& /*grad*/, v
   const double m = (*s->misfit)(x);
   ++s->evaluations;
   if (m <= s->threshold) {
-    const double v = s->sign * (*s->f)(x);
+    const double v = s->sign * s->f_at(x);
     if (v < s->best) {
       s->best = v;
       s->best_x = x;
@@ -75,7 +87,15 @@ ProfileInterval profile_range(const std::function<double(const std::vector<doubl
   const double misfit_scale = std::max(threshold - misfit(x_best), 1e-12 * threshold);
   out.evaluations = 1;
   for (double sign : {1.0, -1.0}) {
-    Search s{&misfit, &f, sign, threshold, f_scale, misfit_scale, 0, sign * out.value, x_best};
+    Search s;
+    s.misfit = &misfit;
+    s.f = &f;
+    s.sign = sign;
+    s.threshold = threshold;
+    s.f_scale = f_scale;
+    s.misfit_scale = misfit_scale;
+    s.best = sign * out.value;
+    s.best_x = x_best;
     nlopt::opt opt(nlopt::LN_COBYLA, d);
     opt.set_lower_bounds(std::vector<double>(d, 0.0));
     opt.set_upper_bounds(std::vector<double>(d, 1.0));

@@ -1327,8 +1327,15 @@ TEST(Profile, QuadraticMisfitGivesTheClosedFormInterval) {
     for (int i = 0; i < 3; ++i) q += std::pow((x[i] - c[i]) / s[i], 2);
     return q;
   };
-  auto f = [&](const std::vector<double>& x) { return a[0] * x[0] + a[1] * x[1] + a[2] * x[2]; };
+  int f_calls = 0;
+  auto f = [&](const std::vector<double>& x) {
+    ++f_calls;
+    return a[0] * x[0] + a[1] * x[1] + a[2] * x[2];
+  };
   const ProfileInterval p = profile_range(misfit, f, c, T, 2000);
+  // f (which may be costly, e.g. a limit of the model) once per point: at the best point,
+  // at the 3 first steps that scale it, and at most once per point of the searches.
+  EXPECT_LE(f_calls, p.evaluations + 3);
   double centre = 0.0, spread = 0.0;
   for (int i = 0; i < 3; ++i) centre += a[i] * c[i], spread += a[i] * a[i] * s[i] * s[i];
   const double half = std::sqrt(T - m0) * std::sqrt(spread);
