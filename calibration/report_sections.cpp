@@ -34,6 +34,7 @@ void answer_section(const ReportData& d, const ReportFigures& figures, Document&
   doc.paragraph(d.question);
   doc.paragraph(d.verdict, /*emphasis=*/true);
   if (!d.onsets.empty()) doc.table(answer_header(), answer_rows(d));
+  if (figures.regime_map) doc.figure(figures.regime_map->image, figures.regime_map->caption);
   doc.paragraph(
       std::string(d.ensemble ? "Samples agreeing: of the samples run at each end of the DEM's "
                                "interval, how many are on that side of the onset (below it at "
@@ -43,7 +44,6 @@ void answer_section(const ReportData& d, const ReportFigures& figures, Document&
       "DEM's rules (the same thresholds on the same measures: the like-for-like comparison the "
       "verdict uses), and its own limit search, which calls any ratchet, however small, "
       "ratcheting. Agreement: inside the DEM's interval or the next one up or down.");
-  if (figures.regime_map) doc.figure(figures.regime_map->image, figures.regime_map->caption);
   for (const std::string& c : d.caveats) doc.paragraph(c);
   if (in.model_limits)
     doc.paragraph(fmt::format(
