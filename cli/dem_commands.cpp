@@ -1,4 +1,7 @@
 // `shakedown dem …`: prepare a sample, run one cyclic biaxial test, sweep amplitudes.
+#include <signal.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -6,6 +9,7 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -22,6 +26,7 @@
 #include "common/parallel.hpp"
 #include "common/plot.hpp"
 #include "dem/biaxial.hpp"
+#include "dem/checkpoint.hpp"
 #include "dem/converge.hpp"
 #include "dem/sample.hpp"
 #include "dem/sweep.hpp"
@@ -41,6 +46,8 @@ struct DemOptions {
   std::string amplitudes;
   std::string seeds;
   int jobs = 0;
+  bool resume = false;
+  int checkpoint_every = -1;  ///< -1: the scene's output.checkpoint_every_cycles
   // dem converge
   double amplitude = 0.1;
   int cycles = 15;
@@ -109,28 +116,89 @@ void report_result(const dem::RunResult& r, const std::string& path) {
   }
 }
 
+/// The cycle after which a test kills the program with SIGKILL (environment variable
+/// SHAKEDOWN_KILL_AFTER_CYCLE, docs/dem.md "Checkpoints and --resume"); 0 = never.
+int kill_after_cycle() {
+  const char* value = std::getenv("SHAKEDOWN_KILL_AFTER_CYCLE");
+  return value ? std::atoi(value) : 0;
+}
+
+/// After each cycle: kills the program when a test asked for it at this cycle (its
+/// checkpoint, if one was due, is written by then).
+void maybe_kill(int cycle) {
+  static const int kill_after = kill_after_cycle();
+  if (kill_after > 0 && cycle == kill_after) ::kill(::getpid(), SIGKILL);
+}
+
+/// What a finished run leaves: its checkpoint is of no more use. An interrupted run keeps
+/// it for --resume.
+void settle_checkpoint(const dem::RunResult& result, const std::string& checkpoint) {
+  if (result.status.starts_with("interrupted")) {
+    if (std::filesystem::exists(checkpoint))
+      std::fprintf(stderr, "shakedown dem: continue with --resume (from %s)\n", checkpoint.c_str());
+    return;
+  }
+  std::error_code ignored;
+  std::filesystem::remove(checkpoint, ignored);
+}
+
 void run_command(const DemOptions& o) {
-  const dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
+  dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
+  if (o.checkpoint_every >= 0) scene.output.checkpoint_every_cycles = o.checkpoint_every;
   const std::string out =
       o.output.empty() ? std::filesystem::path(o.scene_path).stem().string() + ".h5" : o.output;
   refuse_output_over_input(out, {o.scene_path, scene.preparation.from_file});
   io::check_output_file(out);
   const io::OutputLock lock(out);  // held until the file is written
+  const std::string checkpoint_file = dem::checkpoint_path(out);
+  std::optional<dem::RunCheckpoint> checkpoint;
+  if (o.resume) {
+    switch (dem::resume_state(out, scene)) {
+      case dem::ResumeState::finished: {
+        std::error_code ignored;
+        std::filesystem::remove(checkpoint_file, ignored);
+        std::fprintf(stderr, "shakedown dem: %s is a finished run of this scene; nothing to do\n",
+                     out.c_str());
+        return;
+      }
+      case dem::ResumeState::resumable:
+        checkpoint = dem::read_checkpoint(checkpoint_file, scene);
+        break;
+      case dem::ResumeState::fresh:
+        std::fprintf(stderr, "shakedown dem: no checkpoint %s: starting from the beginning\n",
+                     checkpoint_file.c_str());
+        break;
+    }
+  }
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
-  dem::Packing packing = prepare_with_progress(scene, printer, "dem");
-  dem::System system = dem::system_from_packing(scene, packing);
-  const dem::TimeStepInfo step = dem::derive_time_step(scene, packing.particles);
-  print_setup(scene, step, std::llround(scene.loading.period / step.dt));
+  std::optional<dem::System> system;
   dem::RunOptions options;
+  if (checkpoint) {
+    system.emplace(scene, checkpoint->system);
+    options.resume = &*checkpoint;
+    std::fprintf(stderr, "shakedown dem: resuming %s after cycle %d of %d from %s\n", out.c_str(),
+                 checkpoint->cycles_done, scene.loading.cycles, checkpoint_file.c_str());
+  } else {
+    const dem::Packing packing = prepare_with_progress(scene, printer, "dem");
+    system.emplace(dem::system_from_packing(scene, packing));
+    options.preparation = packing.report;
+  }
+  const dem::TimeStepInfo step = dem::derive_time_step(scene, system->particles());
+  print_setup(scene, step, std::llround(scene.loading.period / step.dt));
   options.interrupt = &g_interrupted;
+  options.checkpoint_every = scene.output.checkpoint_every_cycles;
+  options.checkpoint = [&](const dem::RunCheckpoint& c) {
+    dem::write_checkpoint(checkpoint_file, scene, c);
+  };
   options.progress = [&](const dem::CycleProgress& p) {
     printer.update(progress_line(p), p.cycle == p.cycles);
+    maybe_kill(p.cycle);
   };
-  dem::RunResult result = dem::run_cyclic_test(system, scene, options);
+  dem::RunResult result = dem::run_cyclic_test(*system, scene, options);
   printer.finish();
-  result.preparation = packing.report;
   dem::write_run(out, scene, result);
   if (o.csv) dem::write_run_csv(out, result);
+  settle_checkpoint(result, checkpoint_file);
   report_result(result, out);
 }
 
@@ -185,7 +253,8 @@ std::vector<std::uint64_t> parse_seeds(const std::string& text) {
 }
 
 void sweep_command(const DemOptions& o) {
-  const dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
+  dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
+  if (o.checkpoint_every >= 0) scene.output.checkpoint_every_cycles = o.checkpoint_every;
   const std::vector<double> amplitudes = parse_amplitudes(o.amplitudes);
   const bool ensemble = !o.seeds.empty();
   const std::vector<std::uint64_t> seeds =
@@ -210,17 +279,29 @@ void sweep_command(const DemOptions& o) {
     if (seeds.size() > 1) s.integration.threads = 1;
     return s;
   };
+  auto folder_of = [&](std::size_t k) {
+    return ensemble ? (std::filesystem::path(folder) / fmt::format("seed_{}", seeds[k])).string()
+                    : folder;
+  };
+  // With --resume a sample is prepared only if one of its runs starts from the beginning.
+  std::vector<char> needed(seeds.size(), 1);
+  if (o.resume)
+    for (std::size_t k = 0; k < seeds.size(); ++k) {
+      needed[k] = 0;
+      for (double a : amplitudes)
+        if (dem::resume_state(dem::sweep_run_path(folder_of(k), a),
+                              dem::sweep_run_scene(scene, seeds[k], a)) == dem::ResumeState::fresh)
+          needed[k] = 1;
+    }
   parallel_for(seeds.size(), jobs, [&](std::size_t k) {
+    if (!needed[k]) return;
     packings[k] = prepare_with_progress(scene_of(k), printer,
                                         ensemble ? fmt::format("dem (seed {})", seeds[k]) : "dem");
   });
   for (std::size_t k = 0; k < seeds.size(); ++k) {
-    samples[k] = {seeds[k], &packings[k],
-                  ensemble
-                      ? (std::filesystem::path(folder) / fmt::format("seed_{}", seeds[k])).string()
-                      : folder};
+    samples[k] = {seeds[k], needed[k] ? &packings[k] : nullptr, folder_of(k)};
     std::filesystem::create_directories(samples[k].folder);
-    if (packings[k].report.source == "prepared")
+    if (needed[k] && packings[k].report.source == "prepared")
       dem::save_packing((std::filesystem::path(samples[k].folder) / "packing.h5").string(),
                         packings[k], scene_of(k));
   }
@@ -234,9 +315,17 @@ void sweep_command(const DemOptions& o) {
             "{}amplitude {:.4g}: {}",
             ensemble ? fmt::format("seed {} ", seeds[k / amplitudes.size()]) : std::string(),
             amplitudes[k % amplitudes.size()], progress_line(p)));
+        maybe_kill(p.cycle);
       },
-      &g_interrupted);
+      &g_interrupted, o.resume);
   printer.finish();
+  for (const auto& r : runs) {
+    if (r.skipped)
+      std::fprintf(stderr, "shakedown dem: %s is a finished run; skipped\n", r.output.c_str());
+    else if (r.resumed_after > 0)
+      std::fprintf(stderr, "shakedown dem: %s resumed after cycle %d\n", r.output.c_str(),
+                   r.resumed_after);
+  }
   const auto summary = dem::sweep_summary(runs);
   const std::string summary_path = (std::filesystem::path(folder) / "sweep_summary.csv").string();
   io::write_csv(summary_path, summary);
@@ -449,6 +538,13 @@ void add_dem_commands(CLI::App& app) {
   common(run);
   run->add_option("-o,--output", options->output, "HDF5 output file (default: <scene>.h5)");
   run->add_flag("--csv", options->csv, "also write <output>_history.csv and <output>_cycles.csv");
+  run->add_flag("--resume", options->resume,
+                "continue a killed run from <output>.checkpoint.h5 (nothing to do if <output> "
+                "is finished; from the start if there is no checkpoint)");
+  run->add_option("--checkpoint-every", options->checkpoint_every,
+                  "cycles between checkpoints (default: output.checkpoint_every_cycles, 5; 0: "
+                  "none)")
+      ->check(CLI::Range(0, 10'000'000));
   run->callback([options] { run_command(*options); });
 
   auto* prepare = dem_app->add_subcommand("prepare", "prepare a sample at P0 and save it");
@@ -466,6 +562,13 @@ void add_dem_commands(CLI::App& app) {
   sweep->add_option("-o,--output", options->output, "output folder (default: sweep)");
   sweep->add_option("-j,--jobs", options->jobs, "runs at a time (default: all cores)");
   sweep->add_flag("--csv", options->csv, "also write CSV tables");
+  sweep->add_flag("--resume", options->resume,
+                  "skip finished runs, continue interrupted ones from their checkpoints");
+  sweep
+      ->add_option("--checkpoint-every", options->checkpoint_every,
+                   "cycles between checkpoints of each run (default: "
+                   "output.checkpoint_every_cycles, 5; 0: none)")
+      ->check(CLI::Range(0, 10'000'000));
   sweep->callback([options] { sweep_command(*options); });
 
   auto* converge = dem_app->add_subcommand(

@@ -5,6 +5,7 @@ add_library(shakedown_dem
   system_step.cpp
   sample.cpp
   biaxial.cpp
+  checkpoint.cpp
   quasi_static.cpp
   converge.cpp
   sweep.cpp

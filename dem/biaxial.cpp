@@ -102,7 +102,11 @@ Snapshot take_snapshot(const System& sys, int cycle, double time) {
 }  // namespace
 
 RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& options) {
-  const auto wall_start = std::chrono::steady_clock::now();
+  const RunCheckpoint* resume = options.resume;
+  // A resumed run's clock starts at the time already spent.
+  const auto wall_start = std::chrono::steady_clock::now() -
+                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(resume ? resume->wall_seconds : 0.0));
   RunResult result;
   result.history = make_history_table(scene);
   result.cycles = make_cycle_table(scene);
@@ -122,7 +126,7 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
 
   // The deviatoric part of the load is computed on its own so that Δσ = 1e-8 is not lost
   // against P0: q(τ) = P0 Δσ/4 (1 − cos 2πτ/t0), σ_2 = P0 + 2 q.
-  const double t_start = system.time();
+  const double t_start = resume ? resume->t_start : system.time();
   auto q_of = [=](double t) {
     return 0.25 * p0 * amp * (1.0 - std::cos(2.0 * M_PI * (t - t_start) / t0));
   };
@@ -135,6 +139,26 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
   double kinetic_start = system.kinetic_energy();
   double elastic_start = ledger ? system.elastic_energy() : 0.0;
   EnergyLedger ledger_start = system.ledger();
+  int first_cycle = 1;
+  result.preparation = options.preparation;
+  if (resume) {
+    require(resume->cycles_done >= 0 && resume->cycles_done <= load.cycles &&
+                resume->history.columns().size() == result.history.columns().size() &&
+                resume->cycles.columns().size() == result.cycles.columns().size() &&
+                static_cast<int>(resume->cycles.rows()) == resume->cycles_done,
+            "a checkpoint does not fit the scene's run (cycles or table columns differ)");
+    gamma_prev_cycle = resume->gamma_prev;
+    epsv_prev_cycle = resume->eps_v_prev;
+    kinetic_start = resume->kinetic_start;
+    elastic_start = resume->elastic_start;
+    ledger_start = resume->ledger_start;
+    result.history = resume->history;
+    result.cycles = resume->cycles;
+    result.snapshots = resume->snapshots;
+    result.cycles_done = resume->cycles_done;
+    result.preparation = resume->preparation;
+    first_cycle = resume->cycles_done + 1;
+  }
 
   double mean_radius = 0.0;
   for (double r : system.particles().radius) mean_radius += r;
@@ -173,10 +197,10 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
     result.history.append_row(row);
   };
 
-  sample(0.0);
+  if (!resume) sample(0.0);
   result.status = "complete";
   try {
-    for (int cycle = 1; cycle <= load.cycles; ++cycle) {
+    for (int cycle = first_cycle; cycle <= load.cycles; ++cycle) {
       system.reset_counters();
       double w_dev = 0.0, w_total = 0.0, w_load = 0.0;
       double gamma_old = system.strain2() - system.strain1();
@@ -269,6 +293,25 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
       epsv_prev_cycle = epsv;
       if (scene.output.snapshot_every_cycles > 0 && cycle % scene.output.snapshot_every_cycles == 0)
         result.snapshots.push_back(take_snapshot(system, cycle, system.time() - t_start));
+      if (options.checkpoint && options.checkpoint_every > 0 &&
+          cycle % options.checkpoint_every == 0 && cycle < load.cycles) {
+        RunCheckpoint checkpoint;
+        checkpoint.cycles_done = cycle;
+        checkpoint.t_start = t_start;
+        checkpoint.gamma_prev = gamma_prev_cycle;
+        checkpoint.eps_v_prev = epsv_prev_cycle;
+        checkpoint.kinetic_start = kinetic_start;
+        checkpoint.elastic_start = elastic_start;
+        checkpoint.ledger_start = ledger_start;
+        checkpoint.history = result.history;
+        checkpoint.cycles = result.cycles;
+        checkpoint.snapshots = result.snapshots;
+        checkpoint.wall_seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+        checkpoint.preparation = result.preparation;
+        checkpoint.system = system.state();
+        options.checkpoint(checkpoint);
+      }
       if (options.progress) {
         CycleProgress pr;
         pr.cycle = cycle;
@@ -289,6 +332,60 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
   result.wall_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   return result;
+}
+
+void write_snapshots(io::H5Writer& out, const Scene& scene, const std::vector<Snapshot>& snapshots,
+                     const std::string& root) {
+  if (snapshots.empty()) return;
+  const std::string L = scene.length_unit(), T = scene.time_unit();
+  out.write_attributes(root, {{"description", std::string("state at the end of selected cycles")}});
+  for (const Snapshot& s : snapshots) {
+    char name[64];
+    std::snprintf(name, sizeof name, "/cycle_%06d", s.cycle);
+    const std::string group = root + name;
+    const std::size_t n = s.x.size(), c = s.contact_i.size();
+    out.write_attributes(group, {{"cycle", static_cast<std::int64_t>(s.cycle)}, {"t", s.time}});
+    out.write_array(group, "x", s.x, n, 1, L, "disk centre x");
+    out.write_array(group, "y", s.y, n, 1, L, "disk centre y");
+    out.write_array(group, "radius", s.radius, n, 1, L, "disk radius");
+    out.write_indices(group, "id", s.id,
+                      "disk id (generation order) of each row; contact_i/contact_j are ids");
+    out.write_array(group, "vx", s.vx, n, 1, L + "/" + T, "velocity x");
+    out.write_array(group, "vy", s.vy, n, 1, L + "/" + T, "velocity y");
+    out.write_array(group, "w", s.w, n, 1, "1/" + T, "angular velocity about +z");
+    out.write_indices(group, "contact_i", s.contact_i, "disk id of the first disk");
+    out.write_indices(group, "contact_j", s.contact_j, "disk id of the second disk");
+    out.write_array(group, "contact_fx", s.contact_fx, c, 1, scene.stress_unit() + "*" + L,
+                    "force on contact_i from contact_j, x (per unit thickness)");
+    out.write_array(group, "contact_fy", s.contact_fy, c, 1, scene.stress_unit() + "*" + L,
+                    "force on contact_i from contact_j, y (per unit thickness)");
+  }
+}
+
+std::vector<Snapshot> read_snapshots(const io::H5Reader& in, const std::string& root,
+                                     const std::vector<int>& cycles) {
+  std::vector<Snapshot> snapshots;
+  for (int cycle : cycles) {
+    char name[64];
+    std::snprintf(name, sizeof name, "/cycle_%06d", cycle);
+    const std::string group = root + name;
+    Snapshot s;
+    s.cycle = cycle;
+    s.time = in.read_double_attribute(group, "t");
+    s.x = in.read_array(group, "x");
+    s.y = in.read_array(group, "y");
+    s.radius = in.read_array(group, "radius");
+    s.id = in.read_indices(group, "id");
+    s.vx = in.read_array(group, "vx");
+    s.vy = in.read_array(group, "vy");
+    s.w = in.read_array(group, "w");
+    s.contact_i = in.read_indices(group, "contact_i");
+    s.contact_j = in.read_indices(group, "contact_j");
+    s.contact_fx = in.read_array(group, "contact_fx");
+    s.contact_fy = in.read_array(group, "contact_fy");
+    snapshots.push_back(std::move(s));
+  }
+  return snapshots;
 }
 
 void write_run(const std::string& path, const Scene& scene, const RunResult& result) {
@@ -336,32 +433,34 @@ void write_run(const std::string& path, const Scene& scene, const RunResult& res
                  "resolved scene (all defaults filled in)");
   out.write_table(run_file::kHistory, result.history);
   out.write_table(run_file::kCycles, result.cycles);
-  if (!result.snapshots.empty()) {
-    const std::string L = scene.length_unit(), T = scene.time_unit();
-    out.write_attributes(run_file::kSnapshots, {{"description", std::string("state at the end of "
-                                                                            "selected cycles")}});
-    for (const Snapshot& s : result.snapshots) {
-      char name[64];
-      std::snprintf(name, sizeof name, "/snapshots/cycle_%06d", s.cycle);
-      const std::size_t n = s.x.size(), c = s.contact_i.size();
-      out.write_attributes(name, {{"cycle", static_cast<std::int64_t>(s.cycle)}, {"t", s.time}});
-      out.write_array(name, "x", s.x, n, 1, L, "disk centre x");
-      out.write_array(name, "y", s.y, n, 1, L, "disk centre y");
-      out.write_array(name, "radius", s.radius, n, 1, L, "disk radius");
-      out.write_indices(name, "id", s.id,
-                        "disk id (generation order) of each row; contact_i/contact_j are ids");
-      out.write_array(name, "vx", s.vx, n, 1, L + "/" + T, "velocity x");
-      out.write_array(name, "vy", s.vy, n, 1, L + "/" + T, "velocity y");
-      out.write_array(name, "w", s.w, n, 1, "1/" + T, "angular velocity about +z");
-      out.write_indices(name, "contact_i", s.contact_i, "disk id of the first disk");
-      out.write_indices(name, "contact_j", s.contact_j, "disk id of the second disk");
-      out.write_array(name, "contact_fx", s.contact_fx, c, 1, scene.stress_unit() + "*" + L,
-                      "force on contact_i from contact_j, x (per unit thickness)");
-      out.write_array(name, "contact_fy", s.contact_fy, c, 1, scene.stress_unit() + "*" + L,
-                      "force on contact_i from contact_j, y (per unit thickness)");
-    }
-  }
+  write_snapshots(out, scene, result.snapshots, run_file::kSnapshots);
   out.commit();
+}
+
+RunResult read_run(const std::string& path) {
+  io::H5Reader in(path);
+  const run_file::DemRunMeta m = run_file::read_dem_run_meta(in);
+  RunResult r;
+  r.history = in.read_table(run_file::kHistory);
+  r.cycles = in.read_table(run_file::kCycles);
+  r.complete = m.complete;
+  r.collapsed = m.collapsed;
+  r.status = m.status;
+  r.cycles_done = static_cast<int>(m.cycles_done);
+  r.wall_seconds = m.wall_seconds;
+  r.time_step.dt = m.time_step;
+  r.time_step.factor = m.time_step_factor;
+  r.time_step.shortest_period = m.shortest_contact_period;
+  r.steps_per_cycle = m.steps_per_cycle;
+  r.preparation.source = m.preparation_source;
+  r.preparation.packing_fraction = m.initial_packing_fraction;
+  r.preparation.coordination_number = m.initial_coordination_number;
+  r.preparation.drift_per_period = m.preparation_drift_per_period;
+  require(static_cast<int>(r.cycles.rows()) == r.cycles_done,
+          fmt::format("{}: /cycles has {} rows but /meta cycles_done = {}", path, r.cycles.rows(),
+                      r.cycles_done));
+  r.quasi_static = judge_quasi_static(r.cycles);
+  return r;
 }
 
 void write_run_csv(const std::string& h5_path, const RunResult& result) {

@@ -31,6 +31,11 @@
 #include "dem/scene.hpp"
 #include "dem/system.hpp"
 
+namespace shakedown::io {
+class H5Writer;
+class H5Reader;
+}  // namespace shakedown::io
+
 namespace shakedown::dem {
 
 /// One /snapshots entry: the state at the end of a cycle.
@@ -69,10 +74,38 @@ struct CycleProgress {
 };
 using ProgressFn = std::function<void(const CycleProgress&)>;
 
+/// What run_cyclic_test keeps between two cycles: with the system's complete state, all a
+/// run needs to continue after cycle `cycles_done` exactly (bit for bit) as it would have
+/// gone on without stopping. Written to disk by dem/checkpoint.hpp.
+struct RunCheckpoint {
+  int cycles_done = 0;      ///< closed cycles; the run continues with cycle cycles_done + 1
+  double t_start = 0.0;     ///< system time at the start of the cyclic loading [time]
+  double gamma_prev = 0.0;  ///< γ at the end of cycle cycles_done [1]
+  double eps_v_prev = 0.0;  ///< ε_v at the end of cycle cycles_done [1]
+  double kinetic_start = 0.0, elastic_start = 0.0;  ///< energies then [energy/thickness]
+  EnergyLedger ledger_start;                        ///< the ledger then
+  Table history, cycles;                            ///< the tables written so far
+  std::vector<Snapshot> snapshots;
+  double wall_seconds = 0.0;      ///< run time so far (a resumed run adds to it) [s]
+  PreparationReport preparation;  ///< the sample's, for the final file
+  SystemState system;
+};
+
 /// Options that are not part of the physics.
 struct RunOptions {
   ProgressFn progress;
   const std::atomic<bool>* interrupt = nullptr;  ///< set to stop after the current step batch
+  /// Called after every `checkpoint_every` closed cycles (0 = never; not after the last
+  /// cycle, which the final file follows at once) with the run's state; typically writes
+  /// it (write_checkpoint). Called before `progress` for that cycle.
+  int checkpoint_every = 0;
+  std::function<void(const RunCheckpoint&)> checkpoint;
+  /// Continue from this checkpoint instead of starting: the system passed to
+  /// run_cyclic_test must be System(scene, resume->system) and the scene the checkpoint's.
+  const RunCheckpoint* resume = nullptr;
+  /// The sample's report, carried into the checkpoints and RunResult::preparation (a
+  /// resumed run takes the checkpoint's).
+  PreparationReport preparation;
 };
 
 /// Runs the scene's cyclic loading on `system` (a prepared sample at equilibrium, strain
@@ -85,6 +118,18 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
 /// time_step, steps_per_cycle, unit labels, the quasi-static verdict (quasi_static = 0/1,
 /// quasi_static_summary, the medians and limits); `/meta/scene` is the resolved scene.
 void write_run(const std::string& path, const Scene& scene, const RunResult& result);
+
+/// Writes `snapshots` as groups `<root>/cycle_NNNNNN` (the /snapshots layout of write_run).
+void write_snapshots(io::H5Writer& out, const Scene& scene, const std::vector<Snapshot>& snapshots,
+                     const std::string& root);
+/// Reads the snapshots of `cycles` that write_snapshots wrote under `root`.
+std::vector<Snapshot> read_snapshots(const io::H5Reader& in, const std::string& root,
+                                     const std::vector<int>& cycles);
+
+/// Reads back what write_run wrote, as far as a finished run's summary needs it: /meta
+/// (status, flags, cycles_done, time step, wall time), /history, /cycles, the quasi-static
+/// verdict judged again from /cycles. Throws Error naming the file if it is not a DEM run.
+RunResult read_run(const std::string& path);
 
 /// Writes `<stem>_history.csv` and `<stem>_cycles.csv` beside an output path `x.h5`.
 void write_run_csv(const std::string& h5_path, const RunResult& result);

@@ -246,6 +246,7 @@ void for_each_key(S& s, Visitor&& visit) {
   visit(Key{"output", "snapshot_every_cycles"}, o.snapshot_every_cycles, closed(0, 10'000'000));
   visit(Key{"output", "energy_ledger"}, o.energy_ledger, Bounds{});
   visit(Key{"output", "progress_seconds"}, o.progress_seconds, above(0));
+  visit(Key{"output", "checkpoint_every_cycles"}, o.checkpoint_every_cycles, closed(0, 10'000'000));
 }
 
 /// The allowed tables and keys, collected once from for_each_key.

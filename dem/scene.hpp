@@ -94,6 +94,10 @@ struct OutputSpec {
   int snapshot_every_cycles = 0;   ///< 0 = no /snapshots; else every that many cycles
   bool energy_ledger = true;       ///< track the grain-scale energy ledger
   double progress_seconds = 10.0;  ///< interval of plain log lines when not on a terminal
+  /// `dem run` and `dem sweep` write a checkpoint (dem/checkpoint.hpp) every that many
+  /// cycles, from which `--resume` continues a killed run exactly; 0 = none. Not part of
+  /// the physics: a run resumes under any value.
+  int checkpoint_every_cycles = 5;
 };
 
 /// A complete, validated scene.

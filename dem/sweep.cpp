@@ -4,12 +4,14 @@
 #include <cmath>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 
 #include <fmt/format.h>
 
 #include "common/cycle_measures.hpp"
 #include "common/error.hpp"
 #include "common/parallel.hpp"
+#include "dem/checkpoint.hpp"
 
 namespace shakedown::dem {
 
@@ -22,11 +24,24 @@ std::vector<SweepRun> run_sweep(
                    progress, interrupt);
 }
 
+std::string sweep_run_path(const std::string& folder, double amplitude) {
+  return (std::filesystem::path(folder) / fmt::format("dem_amp_{:.6g}.h5", amplitude)).string();
+}
+
+Scene sweep_run_scene(const Scene& scene, std::uint64_t seed, double amplitude) {
+  Scene s = scene;
+  s.grains.seed = seed;
+  s.loading.amplitude = amplitude;
+  s.integration.threads = 1;
+  validate(s);
+  return s;
+}
+
 std::vector<SweepRun> run_sweep(
     const Scene& scene, const std::vector<SweepSample>& samples,
     const std::vector<double>& amplitudes, int jobs, bool csv,
     const std::function<void(std::size_t, const CycleProgress&)>& progress,
-    const std::atomic<bool>* interrupt) {
+    const std::atomic<bool>* interrupt, bool resume) {
   require(!amplitudes.empty(), "dem sweep: no amplitudes given");
   require(!samples.empty(), "dem sweep: no sample given");
   for (std::size_t a = 0; a < amplitudes.size(); ++a)
@@ -47,23 +62,51 @@ std::vector<SweepRun> run_sweep(
       runs.size(), jobs,
       [&](std::size_t k) {
         const SweepSample& sample = samples[k / amplitudes.size()];
-        Scene s = scene;
-        s.grains.seed = sample.seed;
-        s.loading.amplitude = runs[k].amplitude;
-        s.integration.threads = 1;
-        validate(s);
-        System system = system_from_packing(s, *sample.packing);
+        const Scene s = sweep_run_scene(scene, sample.seed, runs[k].amplitude);
+        const std::string output = sweep_run_path(sample.folder, runs[k].amplitude);
+        const std::string checkpoint_file = checkpoint_path(output);
+        std::optional<RunCheckpoint> checkpoint;
+        if (resume) {
+          std::lock_guard lock(write_mutex);
+          const ResumeState state = resume_state(output, s);
+          if (state == ResumeState::finished) {
+            runs[k].result = read_run(output);
+            runs[k].output = output;
+            runs[k].skipped = true;
+            std::error_code ignored;
+            std::filesystem::remove(checkpoint_file, ignored);
+            return;
+          }
+          if (state == ResumeState::resumable) checkpoint = read_checkpoint(checkpoint_file, s);
+        }
         RunOptions options;
+        std::optional<System> system;
+        if (checkpoint) {
+          system.emplace(s, checkpoint->system);
+          options.resume = &*checkpoint;
+          runs[k].resumed_after = checkpoint->cycles_done;
+        } else {
+          require(sample.packing != nullptr,
+                  fmt::format("dem sweep: no sample for seed {} (run {} starts afresh)",
+                              sample.seed, output));
+          system.emplace(system_from_packing(s, *sample.packing));
+          options.preparation = sample.packing->report;
+        }
         options.interrupt = interrupt;
+        options.checkpoint_every = s.output.checkpoint_every_cycles;
+        options.checkpoint = [&](const RunCheckpoint& c) {
+          std::lock_guard lock(write_mutex);
+          write_checkpoint(checkpoint_file, s, c);
+        };
         if (progress) options.progress = [&, k](const CycleProgress& p) { progress(k, p); };
-        RunResult result = run_cyclic_test(system, s, options);
-        result.preparation = sample.packing->report;
-        const std::string output = (std::filesystem::path(sample.folder) /
-                                    fmt::format("dem_amp_{:.6g}.h5", runs[k].amplitude))
-                                       .string();
+        RunResult result = run_cyclic_test(*system, s, options);
         std::lock_guard lock(write_mutex);
         write_run(output, s, result);
         if (csv) write_run_csv(output, result);
+        if (!result.status.starts_with("interrupted")) {
+          std::error_code ignored;
+          std::filesystem::remove(checkpoint_file, ignored);
+        }
         runs[k].result = std::move(result);
         runs[k].output = output;
       },

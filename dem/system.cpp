@@ -74,6 +74,83 @@ System::System(const Scene& scene, Particles particles, double width, double hei
   build_neighbour_list();
 }
 
+namespace {
+
+/// Checks that the arrays of a saved state fit together, so that a damaged checkpoint is
+/// refused instead of indexing out of range; returns the particles to build the system on.
+Particles checked_particles(SystemState& state) {
+  Particles& p = state.particles;
+  const std::size_t n = p.size();
+  require(n >= 2, "a saved DEM state holds " + std::to_string(n) + " disks (at least 2 needed)");
+  for (const auto* v :
+       {&p.y, &p.vx, &p.vy, &p.w, &p.ax, &p.ay, &p.aw, &p.bx, &p.by, &p.bw, &p.cx, &p.cy, &p.cw,
+        &p.ex, &p.ey, &p.ew, &p.radius, &state.x_at_build, &state.y_at_build})
+    require(v->size() == n, "a saved DEM state has disk arrays of different lengths (" +
+                                std::to_string(v->size()) + " and " + std::to_string(n) + ")");
+  require(p.id.size() == n, "a saved DEM state has " + std::to_string(p.id.size()) +
+                                " disk ids for " + std::to_string(n) + " disks");
+  for (double r : p.radius)
+    require(std::isfinite(r) && r > 0.0, "a saved DEM state has a radius that is not positive");
+  const PairList& q = state.pairs;
+  const std::size_t m = q.first.size();
+  for (std::size_t size : {q.second.size(), q.xi.size(), q.vt_last.size(), q.damping.size(),
+                           q.touching.size(), q.sliding.size()})
+    require(size == m, "a saved DEM state has pair arrays of different lengths");
+  require(q.row_start.size() == n + 1 && q.row_start.front() == 0 &&
+              q.row_start.back() == static_cast<std::int64_t>(m),
+          "a saved DEM state has a neighbour list whose rows do not cover its pairs");
+  for (std::size_t i = 0; i < n; ++i) {
+    require(q.row_start[i] <= q.row_start[i + 1],
+            "a saved DEM state has a neighbour list with rows out of order");
+    for (std::int64_t k = q.row_start[i]; k < q.row_start[i + 1]; ++k)
+      require(q.first[k] == static_cast<std::int32_t>(i) && q.second[k] > q.first[k] &&
+                  q.second[k] < static_cast<std::int32_t>(n) &&
+                  (k == q.row_start[i] || q.second[k - 1] < q.second[k]),
+              "a saved DEM state has a neighbour list that is not a sorted half list");
+  }
+  require(std::isfinite(state.dt) && state.dt > 0.0 && state.steps >= 0,
+          "a saved DEM state has no valid time step or step count");
+  return std::move(p);
+}
+
+}  // namespace
+
+System::System(const Scene& scene, SystemState state)
+    : System(scene, checked_particles(state), state.right.origin, state.top.origin, state.dt) {
+  right_ = state.right;
+  top_ = state.top;
+  pairs_ = std::move(state.pairs);
+  x_at_build_ = std::move(state.x_at_build);
+  y_at_build_ = std::move(state.y_at_build);
+  ledger_ = state.ledger;
+  counters_ = state.counters;
+  time_ = state.time;
+  time_origin_ = state.time_origin;
+  steps_ = state.steps;
+  sigma1_ = state.sigma1;
+  sigma2_ = state.sigma2;
+  partition_blocks();  // the thread blocks of the restored list
+}
+
+SystemState System::state() const {
+  SystemState s;
+  s.particles = p_;
+  s.right = right_;
+  s.top = top_;
+  s.pairs = pairs_;
+  s.x_at_build = x_at_build_;
+  s.y_at_build = y_at_build_;
+  s.ledger = ledger_;
+  s.counters = counters_;
+  s.time = time_;
+  s.time_origin = time_origin_;
+  s.steps = steps_;
+  s.dt = dt_;
+  s.sigma1 = sigma1_;
+  s.sigma2 = sigma2_;
+  return s;
+}
+
 void System::set_reference() {
   right_.origin += right_.displacement;
   right_.displacement = 0.0;

@@ -98,6 +98,26 @@ struct TimeStepInfo {
   double factor = 0.0;           ///< dt / shortest_period
 };
 
+/// The complete dynamic state of a System between two steps: what a checkpoint stores so
+/// that a System rebuilt from it (System(scene, state)) continues bit for bit as the
+/// original would have. Holds the neighbour list itself (pair order is the force sum order,
+/// and the positions at its last build decide the next rebuild), the springs with their
+/// contact velocity of the last step and sliding flags, the Gear derivatives, the walls,
+/// the ledger, the counters and the step count the time is computed from. What System
+/// derives from these (masses, inverse radii, thread blocks) is recomputed.
+struct SystemState {
+  Particles particles;  ///< positions, velocities, accelerations, Gear derivatives, radii, ids
+  MovingWall right, top;
+  PairList pairs;
+  std::vector<double> x_at_build, y_at_build;  ///< disk centres at the last list build
+  EnergyLedger ledger;
+  StepCounters counters;
+  double time = 0.0, time_origin = 0.0;  ///< time = time_origin + steps dt
+  std::int64_t steps = 0;
+  double dt = 0.0;
+  double sigma1 = 0.0, sigma2 = 0.0;  ///< applied stresses of the last step
+};
+
 namespace detail {
 struct StepContext;  // system_step.hpp
 
@@ -154,6 +174,12 @@ class System {
   /// Takes the particles (positions, radii; velocities may be zero) and the wall box
   /// [0, width] × [0, height]. `dt` must be ≤ the scene's derived step.
   System(const Scene& scene, Particles particles, double width, double height, double dt);
+  /// A system in exactly the state `state` (taken by state() from a system of the same
+  /// scene). Throws Error if the state's arrays do not fit together (a damaged checkpoint).
+  System(const Scene& scene, SystemState state);
+
+  /// The complete dynamic state (see SystemState).
+  [[nodiscard]] SystemState state() const;
 
   /// Applied wall stresses σ_1 (on the right wall) and σ_2 (on the top wall) as functions
   /// of time [stress].

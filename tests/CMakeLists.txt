@@ -17,6 +17,8 @@ shakedown_add_test(test_dem_run SOURCES test_dem_run.cpp LIBS shakedown::dem)
 shakedown_add_test(test_dem_quasi_static SOURCES test_dem_quasi_static.cpp LIBS shakedown::dem)
 # test_dem_run runs the shakedown program.
 add_dependencies(test_dem_run shakedown)
+shakedown_add_test(test_dem_checkpoint SOURCES test_dem_checkpoint.cpp LIBS shakedown::dem)
+add_dependencies(test_dem_checkpoint shakedown)
 shakedown_add_test(test_plasticity_model SOURCES test_plasticity_model.cpp LIBS shakedown::plasticity)
 shakedown_add_test(test_plasticity_exact SOURCES test_plasticity_exact.cpp LIBS shakedown::plasticity)
 # test_plasticity_cvode checks the viscoplastic Jacobian on the formulation itself (SUNDIALS types).

@@ -55,6 +55,7 @@ void expect_same_scene(const Scene& a, const Scene& b) {
   EXPECT_EQ(a.integration.threads, b.integration.threads);
   EXPECT_EQ(a.output.samples_per_cycle, b.output.samples_per_cycle);
   EXPECT_EQ(a.output.snapshot_every_cycles, b.output.snapshot_every_cycles);
+  EXPECT_EQ(a.output.checkpoint_every_cycles, b.output.checkpoint_every_cycles);
   EXPECT_EQ(a.output.energy_ledger, b.output.energy_ledger);
   EXPECT_EQ(a.output.progress_seconds, b.output.progress_seconds);
 }
@@ -122,7 +123,7 @@ TEST(Scene, EveryNonDefaultValueRoundTripsExactly) {
   s.preparation = {"dir with space/pack \"1\"\\x.h5", 0.6, 0.0, 1.0, 1e-12, 5e-324, 1.0, 1e300};
   s.loading = {5e-7, 0.0, std::numbers::pi, 0, 1.0};
   s.integration = {IntegratorKind::velocity_verlet, 0.286, 2.0, 256};
-  s.output = {100'000, 7, false, 1e-3};
+  s.output = {100'000, 7, false, 1e-3, 0};
   ASSERT_NO_THROW(validate(s));
   expect_same_scene(parse_scene(to_toml(s), "resolved.toml"), s);
 }
