@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -445,6 +446,16 @@ void demo_command(const CalibrationOptions& o) {
   const auto out = staged_output_folder(dir.string());
   out->keep_on_failure();
   const fs::path staging = out->staging();
+  // The error that ends a failed demo does not say where its work went: this does.
+  struct KeptOnFailure {
+    std::string staging;
+    int exceptions = std::uncaught_exceptions();
+    ~KeptOnFailure() {
+      if (std::uncaught_exceptions() > exceptions)
+        std::fprintf(stderr, "shakedown demo: failed; the work done so far is kept in %s\n",
+                     staging.c_str());
+    }
+  } kept_on_failure{staging.string()};
   const fs::path dem_dir = staging / "dem";
   fs::create_directories(dem_dir);
   ReportInput report;

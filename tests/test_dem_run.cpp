@@ -757,3 +757,28 @@ TEST(DemCli, SweepWithSeedsWritesOneSamplePerSeedAndTheEnsemble) {
     EXPECT_FALSE(fs::exists(none)) << bad;
   }
 }
+
+// A demo that fails after it started writing keeps FOLDER.partial and says so (the error
+// itself names only the cause): here the preparation times out.
+TEST(DemRunCli, FailedDemoNamesTheFolderItKeeps) {
+  const fs::path scene = scratch() / "demo_fail_scene.toml";
+  write_file(scene, "[grains]\ncount = 20\n[preparation]\nmax_time = 1\n");
+  std::ifstream in(std::string(SHAKEDOWN_SOURCE_DIR) + "/examples/demo.toml");
+  std::stringstream settings;
+  for (std::string line; std::getline(in, line);)
+    settings << (line.starts_with("scene = ") ? "scene = \"" + scene.string() + "\"" : line)
+             << '\n';
+  const fs::path settings_file = scratch() / "demo_fail.toml";
+  write_file(settings_file, settings.str());
+  const fs::path dir = scratch() / "demo_fail";
+  std::string log;
+  EXPECT_EQ(run_command(shakedown_binary() + " demo -q --settings " + settings_file.string() +
+                            " -o " + dir.string(),
+                        &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("preparation.max_time"), std::string::npos) << log;
+  EXPECT_NE(log.find("kept in " + dir.string() + ".partial"), std::string::npos) << log;
+  EXPECT_TRUE(fs::is_directory(dir.string() + ".partial"));
+  EXPECT_FALSE(fs::exists(dir));
+}
