@@ -452,6 +452,18 @@ struct H5Reader::Impl {
                               object, kind, rank, class_name(actual)));
     std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
     space.getSimpleExtentDims(dims.data());
+    // A damaged dataspace can claim 10^13 values (found by fuzz/fuzz_run_file): refuse what
+    // the file cannot hold before allocating for it. A contiguous or compact dataset stores
+    // every value; a chunked one may be compressed, but not beyond a factor 1024.
+    const auto values = static_cast<double>(space.getSimpleExtentNpoints());
+    const double bytes = values * static_cast<double>(dataset.getDataType().getSize());
+    const double stored = static_cast<double>(dataset.getStorageSize());
+    const bool chunked = dataset.getCreatePlist().getLayout() == H5D_CHUNKED;
+    if (bytes > (chunked ? 1024.0 : 1.0) * stored && values > 0)
+      throw Error(
+          fmt::format("{}: dataset '{}' claims {:g} values but the file stores {:g} "
+                      "bytes of it: the file is damaged",
+                      path, object, values, stored));
     return dims;
   }
 

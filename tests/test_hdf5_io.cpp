@@ -458,3 +458,21 @@ TEST_F(Hdf5IoTest, SecondWriterOfAnOutputIsRefused) {
             }).find("does the folder exist"),
             std::string::npos);
 }
+
+// Found by fuzz/fuzz_run_file: a run file whose /history dataspace was damaged to claim
+// ~10^12 values made read_table allocate 10 TB (std::bad_alloc, or an ASan abort). The
+// reader now compares the claimed size with what the file stores and refuses it.
+TEST(Hdf5Damaged, DatasetClaimingMoreValuesThanTheFileHoldsIsRefused) {
+  const std::string file =
+      std::string(SHAKEDOWN_SOURCE_DIR) + "/tests/data/fuzz_run_file_huge_dataspace.h5";
+  shakedown::io::H5Reader in(file);
+  try {
+    (void)in.read_table("/history");
+    ADD_FAILURE() << "the damaged table was read";
+  } catch (const shakedown::Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("claims"), std::string::npos) << what;
+    EXPECT_NE(what.find("the file is damaged"), std::string::npos) << what;
+    EXPECT_NE(what.find(file), std::string::npos) << what;
+  }
+}
