@@ -191,8 +191,12 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
         std::string(key) == "runs" ? spec.fit_runs : spec.validation_runs;
     for (const std::string& f : fit.texts(key)) {
       const std::string resolved = resolve(f, directory);
-      if (!fs::exists(resolved))
-        throw Error(fmt::format("{} names \"{}\": no such file ({})", fit.where(key), f, resolved));
+      // The error_code form: a name too long for the file system is bad input, not a
+      // filesystem_error escaping the parser (found by fuzz/fuzz_fit_file).
+      std::error_code error;
+      if (!fs::exists(resolved, error))
+        throw Error(fmt::format("{} names \"{}\": no such file ({}{}{})", fit.where(key), f,
+                                resolved, error ? ": " : "", error ? error.message() : ""));
       out.push_back(resolved);
     }
   }

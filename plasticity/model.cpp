@@ -270,35 +270,65 @@ ModelParameters load_model(const std::string& path) {
   return parse_model(buffer.str(), path);
 }
 
+namespace {
+
+/// A TOML basic string: quotes, backslashes and control characters escaped (a name with a
+/// newline was written raw and could not be read back: found by fuzz/fuzz_model).
+std::string quoted(const std::string& text) {
+  std::string out = "\"";
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (u < 0x20 || u == 0x7f) {
+      out += fmt::format("\\u{:04X}", static_cast<unsigned>(u));
+    } else {
+      out += c;
+    }
+  }
+  return out + '"';
+}
+
+/// A number: 17 digits, and −0 as "-0.0" ("-0" reads back as the integer 0: found by
+/// fuzz/fuzz_model).
+std::string number(double value) {
+  if (value == 0.0 && std::signbit(value)) return "-0.0";
+  return fmt::format("{:.17g}", value);
+}
+
+}  // namespace
+
 std::string to_toml(const ModelParameters& m) {
   auto list = [&](auto field) {
     std::string s = "[";
     for (std::size_t k = 0; k < m.surfaces.size(); ++k)
-      s += fmt::format("{}{:.17g}", k ? ", " : "", field(m.surfaces[k]));
+      s += (k ? ", " : "") + number(field(m.surfaces[k]));
     return s + "]";
   };
   std::string out;
-  out += fmt::format("[model]\nname = \"{}\"\nform = \"{}\"\nviscosity = {:.17g}\n", m.name,
-                     form_name(m.form), m.viscosity);
-  out += fmt::format("stress_unit = \"{}\"\ntime_unit = \"{}\"\n\n", m.stress_unit, m.time_unit);
+  out += fmt::format("[model]\nname = {}\nform = \"{}\"\nviscosity = {}\n", quoted(m.name),
+                     form_name(m.form), number(m.viscosity));
+  out += fmt::format("stress_unit = {}\ntime_unit = {}\n\n", quoted(m.stress_unit),
+                     quoted(m.time_unit));
   out += fmt::format(
-      "[elasticity]\nshear_modulus = {:.17g}\nbulk_modulus = {:.17g}\nreference_pressure = "
-      "{:.17g}\nexponent = {:.17g}\n\n",
-      m.elasticity.shear_modulus, m.elasticity.bulk_modulus, m.elasticity.reference_pressure,
-      m.elasticity.exponent);
+      "[elasticity]\nshear_modulus = {}\nbulk_modulus = {}\nreference_pressure = "
+      "{}\nexponent = {}\n\n",
+      number(m.elasticity.shear_modulus), number(m.elasticity.bulk_modulus),
+      number(m.elasticity.reference_pressure), number(m.elasticity.exponent));
   out += "[surfaces]\n";
   out += "radius = " + list([](const Surface& s) { return s.radius; }) + "\n";
   out += "modulus = " + list([](const Surface& s) { return s.modulus; }) + "\n";
   out += "recall = " + list([](const Surface& s) { return s.recall; }) + "\n\n";
-  out += fmt::format("[dilatancy]\nrate = {:.17g}\nstress_ratio = {:.17g}\n", m.dilatancy.rate,
-                     m.dilatancy.stress_ratio);
+  out += fmt::format("[dilatancy]\nrate = {}\nstress_ratio = {}\n", number(m.dilatancy.rate),
+                     number(m.dilatancy.stress_ratio));
   // The new tables only when they are used: a model without them writes the same text as
   // before they existed (outputs stay byte-identical).
   if (m.recall_fading.strain != 0.0 || m.recall_fading.floor != 0.0)
-    out += fmt::format("\n[recall_fading]\nstrain = {:.17g}\nfloor = {:.17g}\n",
-                       m.recall_fading.strain, m.recall_fading.floor);
+    out += fmt::format("\n[recall_fading]\nstrain = {}\nfloor = {}\n",
+                       number(m.recall_fading.strain), number(m.recall_fading.floor));
   if (m.densification.hardening != 0.0)
-    out += fmt::format("\n[densification]\nhardening = {:.17g}\n", m.densification.hardening);
+    out += fmt::format("\n[densification]\nhardening = {}\n", number(m.densification.hardening));
   return out;
 }
 

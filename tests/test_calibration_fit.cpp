@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include "calibration/fit.hpp"
 #include "calibration/report.hpp"
@@ -778,4 +779,19 @@ TEST(CompareAlgorithms, TabulatesEachPair) {
               compare_algorithms(s, runs, {{"GN_FOO", "none"}});
             }).find("\"GN_FOO\" is not an NLopt algorithm"),
             std::string::npos);
+}
+
+// Found by fuzz/fuzz_fit_file: a run name longer than the file system allows escaped the
+// parser as std::filesystem::filesystem_error; it is bad input naming the key.
+TEST(FitFile, RunNameTooLongIsAnError) {
+  const std::string data = std::string(SHAKEDOWN_SOURCE_DIR) + "/tests/data";
+  std::ifstream in(data + "/fuzz_fit_file_long_name.toml");
+  std::stringstream text;
+  text << in.rdbuf();
+  try {
+    (void)parse_fit_spec(text.str(), "fuzz.toml", data);
+    ADD_FAILURE() << "the fit file was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no such file"), std::string::npos) << e.what();
+  }
 }

@@ -308,3 +308,18 @@ TEST(Recorder, StopTimesAndCycleMeasures) {
   EXPECT_EQ(r.history.values("sigma1")[3], p0);
   EXPECT_TRUE(r.history.has_column("alpha_3"));
 }
+
+// Found by fuzz/fuzz_model: to_toml wrote strings unescaped (a unit with a newline could not
+// be read back) and −0 as "-0" (read back as the integer 0, written "0"). Every accepted
+// model must write out as TOML that reads back to the same model.
+TEST(ModelToml, FuzzedModelsRoundTrip) {
+  for (const char* name : {"fuzz_model_newline_in_unit.toml", "fuzz_model_negative_zero.toml"}) {
+    SCOPED_TRACE(name);
+    const ModelParameters model =
+        load_model(std::string(SHAKEDOWN_SOURCE_DIR) + "/tests/data/" + name);
+    const std::string text = to_toml(model);
+    ModelParameters back;
+    ASSERT_NO_THROW(back = parse_model(text, "written.toml")) << text;
+    EXPECT_EQ(to_toml(back), text);
+  }
+}
