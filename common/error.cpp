@@ -4,13 +4,12 @@
 
 namespace shakedown {
 
-Error::Error(const std::string& message, std::source_location origin)
+Error::Error(const std::string& message, SourceLocation origin)
     : std::runtime_error(message),
       where_(std::filesystem::path(origin.file_name()).filename().string() + ":" +
              std::to_string(origin.line())) {}
 
-NumericalFailure::NumericalFailure(const std::string& message, double time,
-                                   std::source_location origin)
+NumericalFailure::NumericalFailure(const std::string& message, double time, SourceLocation origin)
     : Error(message, origin), time_(time) {}
 
 }  // namespace shakedown

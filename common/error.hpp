@@ -11,12 +11,30 @@
 
 namespace shakedown {
 
+#if defined(__cpp_lib_source_location)
+using SourceLocation = std::source_location;
+#else
+/// The part of std::source_location used here, for Clang 14 with libstdc++ 12 (the fuzzing
+/// build, scripts/fuzz.sh): that pair has no std::source_location, since libstdc++ builds it
+/// on a builtin Clang gained in version 15. __builtin_FILE/LINE in a default argument name
+/// the caller, as std::source_location::current() does.
+struct SourceLocation {
+  static constexpr SourceLocation current(const char* file = __builtin_FILE(),
+                                          unsigned line = __builtin_LINE()) noexcept {
+    return {file, line};
+  }
+  [[nodiscard]] constexpr const char* file_name() const noexcept { return file_; }
+  [[nodiscard]] constexpr unsigned line() const noexcept { return line_; }
+  const char* file_;
+  unsigned line_;
+};
+#endif
+
 /// An error a user can act on. `what()` is the user-facing sentence; `where()` is the
 /// source location that raised it (for bug reports, not shown by default).
 class Error : public std::runtime_error {
  public:
-  explicit Error(const std::string& message,
-                 std::source_location origin = std::source_location::current());
+  explicit Error(const std::string& message, SourceLocation origin = SourceLocation::current());
 
   /// "file.cpp:123" of the code that raised the error.
   [[nodiscard]] const std::string& where() const noexcept { return where_; }
@@ -30,7 +48,7 @@ class Error : public std::runtime_error {
 class NumericalFailure : public Error {
  public:
   NumericalFailure(const std::string& message, double time,
-                   std::source_location origin = std::source_location::current());
+                   SourceLocation origin = SourceLocation::current());
   /// Simulation time at which the failure was detected (scene time units).
   [[nodiscard]] double time() const noexcept { return time_; }
 
@@ -40,7 +58,7 @@ class NumericalFailure : public Error {
 
 /// Throws Error(message) unless `condition` holds.
 inline void require(bool condition, const std::string& message,
-                    std::source_location origin = std::source_location::current()) {
+                    SourceLocation origin = SourceLocation::current()) {
   if (!condition) throw Error(message, origin);
 }
 

@@ -15,6 +15,7 @@ packages=(
   libcli11-dev libtomlplusplus-dev libfmt-dev nlohmann-json3-dev
   gnuplot-nox
   python3 python3-h5py python3-numpy
+  clang-14 libfuzzer-14-dev libomp-14-dev  # scripts/fuzz.sh (libFuzzer; OpenMP under Clang)
 )
 if [[ "${1:-}" == "--peers" ]]; then
   packages+=(lammps)
