@@ -60,8 +60,9 @@ for h in "${harnesses[@]}"; do
   # not fatal) or in shakedown's code (fatal: fix it and add a regression test).
   for input in $(ls -t "$findings" | head -n $(( $(ls "$findings" | wc -l) - before ))); do
     replay=build/fuzz/$h.replay.log
-    build/fuzz/$h -malloc_limit_mb=$malloc_limit -rss_limit_mb=2048 "$findings/$input" \
-      > "$replay" 2>&1 && continue
+    # -timeout makes a hang print its stack; `timeout` is the backstop.
+    timeout 120 build/fuzz/$h -timeout=10 -malloc_limit_mb=$malloc_limit -rss_limit_mb=2048 \
+      "$findings/$input" > "$replay" 2>&1 && continue
     frame=$(top_frame "$replay")
     if [[ $frame == *libhdf5* ]]; then
       echo "fuzz: $h: $input: a defect inside HDF5 (${frame##* in }); not ours"

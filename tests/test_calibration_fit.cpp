@@ -1455,4 +1455,17 @@ TEST(RoundTrip, AnEnsembleFitRecoversTheLimitsAndTheReportLeadsWithThem) {
   const std::string answer = text.str().substr(0, text.str().find("## DEM runs"));
   EXPECT_NE(answer.find(fmt::format("{:.4g}", fitted.best.ratcheting.estimate)), std::string::npos)
       << answer;
+// Found by fuzz/fuzz_fit_file: a run name longer than the file system allows escaped the
+// parser as std::filesystem::filesystem_error; it is bad input naming the key.
+TEST(FitFile, RunNameTooLongIsAnError) {
+  const std::string data = std::string(SHAKEDOWN_SOURCE_DIR) + "/tests/data";
+  std::ifstream in(data + "/fuzz_fit_file_long_name.toml");
+  std::stringstream text;
+  text << in.rdbuf();
+  try {
+    (void)parse_fit_spec(text.str(), "fuzz.toml", data);
+    ADD_FAILURE() << "the fit file was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no such file"), std::string::npos) << e.what();
+  }
 }
