@@ -1455,6 +1455,8 @@ TEST(RoundTrip, AnEnsembleFitRecoversTheLimitsAndTheReportLeadsWithThem) {
   const std::string answer = text.str().substr(0, text.str().find("## DEM runs"));
   EXPECT_NE(answer.find(fmt::format("{:.4g}", fitted.best.ratcheting.estimate)), std::string::npos)
       << answer;
+}
+
 // Found by fuzz/fuzz_fit_file: a run name longer than the file system allows escaped the
 // parser as std::filesystem::filesystem_error; it is bad input naming the key.
 TEST(FitFile, RunNameTooLongIsAnError) {
