@@ -27,11 +27,22 @@ add_test(NAME example_model_strain_path
                  --path ${CMAKE_CURRENT_SOURCE_DIR}/strain_cycles.toml
                  -o ${PROJECT_BINARY_DIR}/example_model_strain_path.h5 -q)
 
-# The main job's quick form: prepare, sweep, fit, limits, report (a few seconds).
+# The main job's quick form: prepare, sweep, fit, limits, report (30 s on 2 cores). Label
+# main_job: the sanitizer preset leaves it out (75 s under ASan; test_pipeline_demo runs
+# the same chain in-process on a tiny ensemble there).
 add_test(NAME example_demo_quick
          COMMAND shakedown demo --quick --settings ${CMAKE_CURRENT_SOURCE_DIR}/demo.toml
                  -o ${PROJECT_BINARY_DIR}/example_demo_quick -q)
-set_tests_properties(example_demo_quick PROPERTIES TIMEOUT 600)
+set_tests_properties(example_demo_quick PROPERTIES TIMEOUT 600 LABELS main_job
+                     FIXTURES_SETUP demo_quick)
+# Its report: complete, answering first, and not blank in headless Chromium (CI's check of
+# the main job).
+add_test(NAME example_demo_quick_report
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_report.py
+                 --screenshot ${PROJECT_BINARY_DIR}/example_demo_quick.png
+                 ${PROJECT_BINARY_DIR}/example_demo_quick)
+set_tests_properties(example_demo_quick_report PROPERTIES TIMEOUT 300 LABELS main_job
+                     FIXTURES_REQUIRED demo_quick)
 
 # The optional terms of the model (recall fading, densification; CVODE): 20 cycles.
 add_test(NAME example_model_post_compaction
