@@ -16,7 +16,6 @@ namespace shakedown::calibration {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // --- arctan law in normalised coordinates: g(t) = A atan(B t + C) + D, t ∈ [0, 1] ---------
 

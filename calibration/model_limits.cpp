@@ -15,7 +15,6 @@ namespace shakedown::calibration {
 
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 /// Hyndman–Fan type 7 percentile of sorted values.

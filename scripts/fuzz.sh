@@ -30,13 +30,23 @@ cmake --build --preset fuzz -j "${JOBS:-$(nproc)}" --target "${harnesses[@]}"
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 
-# Where a finding happened: the first stack frame outside the sanitizer and libFuzzer
-# runtimes, the allocator and the C library (memcpy, strlen), from a replay of the input.
+# Where a finding happened, from a replay of the input: the first stack frame that is
+# inside the HDF5 library, or in this repository's code (a source path under it, or a
+# function of namespace shakedown or the harness's entry point). Frames of the sanitizer
+# and libFuzzer runtimes, the allocator, the C and C++ libraries and the sanitizers'
+# interceptors (strdup, memcpy, …: they live in the harness binary) decide nothing. No
+# deciding frame: counted as ours. llvm-symbolizer (package llvm-14) gives source paths.
+repo=$(pwd)
 top_frame() {
-  grep -E '^ +#[0-9]+ ' "$1" |
-    grep -vE 'fuzzer::|__asan|__sanitizer|__interceptor|__ubsan|libclang_rt|sysdeps/|libc\.so| in (malloc|calloc|realloc|free|operator new|operator delete|memcpy|memmove|strlen)' |
-    head -n 1 || true
+  local frames frame
+  frames=$(grep -E '^ +#[0-9]+ ' "$1") || true
+  frame=$(grep -E "libhdf5|$repo/[^ ]+\.(cpp|hpp):| in (shakedown::|LLVMFuzzerTestOneInput)" \
+    <<< "$frames" | head -n 1) || true
+  if [[ -n $frame ]]; then echo "$frame"; else head -n 1 <<< "$frames"; fi
 }
+if [[ -x /usr/lib/llvm-14/bin/llvm-symbolizer ]]; then
+  export ASAN_SYMBOLIZER_PATH=/usr/lib/llvm-14/bin/llvm-symbolizer
+fi
 
 ours=0
 for h in "${harnesses[@]}"; do

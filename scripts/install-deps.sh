@@ -16,7 +16,7 @@ packages=(
   gnuplot-nox
   python3 python3-h5py python3-numpy python3-pil
   chromium  # scripts/check_report.py --screenshot
-  clang-14 libfuzzer-14-dev libomp-14-dev  # scripts/fuzz.sh (libFuzzer; OpenMP under Clang)
+  clang-14 libfuzzer-14-dev libomp-14-dev llvm-14  # scripts/fuzz.sh (libFuzzer; OpenMP under Clang; llvm-symbolizer)
 )
 if [[ "${1:-}" == "--peers" ]]; then
   packages+=(lammps)
