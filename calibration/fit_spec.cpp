@@ -15,7 +15,7 @@
 
 #include "calibration/fit.hpp"
 #include "common/error.hpp"
-#include "plasticity/toml_input.hpp"
+#include "common/toml_input.hpp"
 
 namespace shakedown::calibration {
 
@@ -23,105 +23,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-/// Strict reader of one table: every key must be asked for, types are checked, and a
-/// value's location is kept for range messages.
-class Reader {
- public:
-  Reader(const toml::table* table, std::string name, std::string source,
-         std::vector<std::string> allowed)
-      : table_(table),
-        name_(std::move(name)),
-        source_(std::move(source)),
-        allowed_(std::move(allowed)) {
-    if (!table_) return;
-    for (const auto& [key, node] : *table_) {
-      const std::string k(key.str());
-      if (std::find(allowed_.begin(), allowed_.end(), k) == allowed_.end())
-        throw Error(fmt::format("{}: unknown key {}.{} (allowed: {})",
-                                plasticity::toml_position(node, source_), name_, k,
-                                fmt::join(allowed_, ", ")));
-    }
-  }
-
-  [[nodiscard]] const toml::node* get(const std::string& key) const {
-    return table_ ? table_->get(key) : nullptr;
-  }
-  /// "file:line:col: table.key" for messages.
-  [[nodiscard]] std::string where(const std::string& key) const {
-    const toml::node* node = get(key);
-    return fmt::format("{}: {}.{}", node ? plasticity::toml_position(*node, source_) : source_,
-                       name_, key);
-  }
-
-  std::optional<double> number(const std::string& key) const {
-    const toml::node* node = get(key);
-    if (!node) return std::nullopt;
-    if (auto v = node->value<double>()) return *v;
-    throw Error(fmt::format("{} must be a number", where(key)));
-  }
-  /// A number in [lo, hi] (the message states the range).
-  double number(const std::string& key, double fallback, double lo, double hi, bool open_lo = false,
-                bool open_hi = false) const {
-    const double v = number(key).value_or(fallback);
-    const bool ok =
-        std::isfinite(v) && (open_lo ? v > lo : v >= lo) && (open_hi ? v < hi : v <= hi);
-    if (!ok)
-      throw Error(fmt::format("{} = {} must be in {}{}, {}{}", where(key), v, open_lo ? "(" : "[",
-                              lo, hi, open_hi ? ")" : "]"));
-    return v;
-  }
-  long long integer(const std::string& key, long long fallback, long long lo, long long hi) const {
-    const toml::node* node = get(key);
-    long long v = fallback;
-    if (node) {
-      auto i = node->value_exact<int64_t>();
-      if (!i) throw Error(fmt::format("{} must be an integer", where(key)));
-      v = *i;
-    }
-    if (v < lo || v > hi)
-      throw Error(fmt::format("{} = {} must be an integer in [{}, {}]", where(key), v, lo, hi));
-    return v;
-  }
-  bool boolean(const std::string& key, bool fallback) const {
-    const toml::node* node = get(key);
-    if (!node) return fallback;
-    if (auto v = node->value_exact<bool>()) return *v;
-    throw Error(fmt::format("{} must be true or false", where(key)));
-  }
-  std::string text(const std::string& key, const std::string& fallback) const {
-    const toml::node* node = get(key);
-    if (!node) return fallback;
-    if (auto v = node->value_exact<std::string>()) return *v;
-    throw Error(fmt::format("{} must be a string", where(key)));
-  }
-  std::vector<std::string> texts(const std::string& key) const {
-    std::vector<std::string> out;
-    const toml::node* node = get(key);
-    if (!node) return out;
-    const toml::array* array = node->as_array();
-    if (!array) throw Error(fmt::format("{} must be an array of strings", where(key)));
-    for (const toml::node& item : *array) {
-      auto v = item.value_exact<std::string>();
-      if (!v)
-        throw Error(fmt::format("{}: {}.{} must contain only strings",
-                                plasticity::toml_position(item, source_), name_, key));
-      out.push_back(*v);
-    }
-    return out;
-  }
-  [[nodiscard]] const toml::table* table(const std::string& key) const {
-    const toml::node* node = get(key);
-    if (!node) return nullptr;
-    if (const toml::table* t = node->as_table()) return t;
-    throw Error(fmt::format("{} must be a table", where(key)));
-  }
-  [[nodiscard]] const std::string& source() const { return source_; }
-
- private:
-  const toml::table* table_;
-  std::string name_, source_;
-  std::vector<std::string> allowed_;
-};
+using Reader = input::Table;
 
 /// The parameters only one backbone uses (required by it, refused by the others).
 bool backbone_parameter(const std::string& name, Backbone backbone) {
@@ -154,27 +56,18 @@ bool log_by_default(const std::string& name) {
          name != "ro_exponent";
 }
 
-/// The physical range of a parameter: lower limit (inclusive or not), upper limit.
-struct Range {
-  double lo, hi;
-  bool open_lo, open_hi;
-};
-Range physical_range(const std::string& name, plasticity::SurfaceForm form) {
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  if (name == "recall_fading_floor") return {0.0, 1.0, false, false};
-  if (name == "ro_exponent") return {1.0, inf, true, true};
-  if (off_at_zero(name)) return {0.0, inf, false, true};
+/// The physical range of a parameter's value and bounds (finite values only).
+input::Bounds physical_range(const std::string& name, plasticity::SurfaceForm form) {
+  if (name == "recall_fading_floor") return input::closed(0.0, 1.0);
+  if (name == "ro_exponent") return input::above(1.0);
+  if (off_at_zero(name)) return input::at_least(0.0);
   if ((name == "radius_min" || name == "radius_max") &&
       form == plasticity::SurfaceForm::stress_ratio)
-    return {0.0, 1.0, true, true};
-  return {0.0, inf, true, true};
+    return input::Bounds{0.0, 1.0, true, true, {}, "the stress_ratio form"};
+  return input::above(0.0);
 }
-bool inside(double v, const Range& r) {
-  return std::isfinite(v) && (r.open_lo ? v > r.lo : v >= r.lo) &&
-         (r.open_hi ? v < r.hi : v <= r.hi);
-}
-std::string describe(const Range& r) {
-  return fmt::format("{}{}, {}{}", r.open_lo ? "(" : "[", r.lo, r.hi, r.open_hi ? ")" : "]");
+bool inside(double v, const input::Bounds& r) {
+  return std::isfinite(v) && r.contains(v);
 }
 
 std::string resolve(const std::string& file, const std::string& directory) {
@@ -195,7 +88,7 @@ FitSpec load_fit_spec(const std::string& path) {
 
 FitSpec parse_fit_spec(const std::string& text, const std::string& source,
                        const std::string& directory) {
-  const toml::table root = plasticity::parse_toml(text, source);
+  const toml::table root = input::parse_toml(text, source);
   const Reader top(&root, "fit file", source,
                    {"fit", "parameters", "misfit", "optimizer", "integration"});
   FitSpec spec;
@@ -224,25 +117,14 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
     throw Error(fmt::format("{} must name at least one DEM run file", fit.where("runs")));
   spec.surfaces = static_cast<int>(fit.integer("surfaces", spec.surfaces, 1, 50));
   spec.failure_surface = fit.boolean("failure_surface", spec.failure_surface);
-  const std::string form = fit.text("form", "stress");
-  if (form == "stress")
-    spec.form = plasticity::SurfaceForm::stress;
-  else if (form == "stress_ratio")
-    spec.form = plasticity::SurfaceForm::stress_ratio;
-  else
-    throw Error(
-        fmt::format("{} = \"{}\" must be \"stress\" or \"stress_ratio\"", fit.where("form"), form));
-  const std::string backbone = fit.text("backbone", "geometric");
-  if (backbone == "geometric")
-    spec.backbone = Backbone::geometric;
-  else if (backbone == "hyperbolic")
-    spec.backbone = Backbone::hyperbolic;
-  else if (backbone == "ramberg_osgood")
-    spec.backbone = Backbone::ramberg_osgood;
-  else
-    throw Error(
-        fmt::format("{} = \"{}\" must be \"geometric\", \"hyperbolic\" or \"ramberg_osgood\"",
-                    fit.where("backbone"), backbone));
+  spec.form = fit.choice("form", "stress", {"stress", "stress_ratio"}) == "stress"
+                  ? plasticity::SurfaceForm::stress
+                  : plasticity::SurfaceForm::stress_ratio;
+  const std::string backbone =
+      fit.choice("backbone", "geometric", {"geometric", "hyperbolic", "ramberg_osgood"});
+  spec.backbone = backbone == "geometric"    ? Backbone::geometric
+                  : backbone == "hyperbolic" ? Backbone::hyperbolic
+                                             : Backbone::ramberg_osgood;
   if (spec.backbone != Backbone::geometric) {
     // The analytic backbones are curves q(γ) at the elastic G; in the ratio form the
     // surfaces live on η = q/p while G stays on q.
@@ -266,7 +148,7 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
       throw Error(fmt::format(
           "{}: [parameters.{}] is not used by fit.backbone = \"{}\" (its radii and moduli come "
           "from the backbone's own parameters): remove it",
-          plasticity::toml_position(*t, source), name, to_string(spec.backbone)));
+          input::position(*t, source), name, to_string(spec.backbone)));
     if (!t) {
       if (any_backbone_parameter(name) && !backbone_parameter(name, spec.backbone)) {
         p.value = 0.0;  // unused by this backbone
@@ -287,13 +169,10 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
       continue;
     }
     const Reader r(t, table_name, source, {"value", "bounds", "scale", "fit"});
-    const Range range = physical_range(name, spec.form);
+    const input::Bounds range = physical_range(name, spec.form);
     const std::optional<double> value = r.number("value");
-    const toml::node* bounds = r.get("bounds");
-    const std::string scale = r.text("scale", p.log_scale ? "log" : "linear");
-    if (scale != "log" && scale != "linear")
-      throw Error(
-          fmt::format("{} = \"{}\" must be \"log\" or \"linear\"", r.where("scale"), scale));
+    const toml::node* bounds = r.node("bounds");
+    const std::string scale = r.choice("scale", p.log_scale ? "log" : "linear", {"log", "linear"});
     p.log_scale = scale == "log";
     p.fitted = r.boolean("fit", bounds != nullptr);
     if (bounds) {
@@ -312,8 +191,9 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
         throw Error(fmt::format("{} = [{}, {}] must be finite with lower < upper",
                                 r.where("bounds"), p.lower, p.upper));
       if (!inside(p.lower, range) || !inside(p.upper, range))
-        throw Error(fmt::format("{} = [{}, {}] must lie in {} (the physical range of {})",
-                                r.where("bounds"), p.lower, p.upper, describe(range), name));
+        throw Error(
+            fmt::format("{} = [{}, {}] is out of range: allowed {} (the physical range of {})",
+                        r.where("bounds"), p.lower, p.upper, input::range_text(range), name));
       if (p.log_scale && !(p.lower > 0.0))
         throw Error(
             fmt::format("{} = [{}, {}] needs lower > 0 on the log scale (scale = "
@@ -337,10 +217,10 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
         throw Error(
             fmt::format("{}: {} is fixed and needs value = … (or bounds = [lo, hi] "
                         "to fit it)",
-                        plasticity::toml_position(*t, source), table_name));
+                        input::position(*t, source), table_name));
       if (!inside(*value, range))
-        throw Error(
-            fmt::format("{} = {} must be in {}", r.where("value"), *value, describe(range)));
+        input::throw_out_of_range(input::position(*r.node("value"), source), r.full_name("value"),
+                                  input::number_text(*value), range);
       p.value = *value;
     }
     spec.parameters.push_back(p);
@@ -359,15 +239,14 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
       {"weights", "loop_every", "first_cycle", "floor_fraction", "infeasible_misfit"});
   {
     const Reader w(misfit.table("weights"), "misfit.weights", source, measure_names());
-    const double inf = std::numeric_limits<double>::infinity();
-    spec.weight_gamma = w.number("gamma", spec.weight_gamma, 0.0, inf, false, true);
-    spec.weight_dgamma_dN = w.number("dgamma_dN", spec.weight_dgamma_dN, 0.0, inf, false, true);
+    spec.weight_gamma = w.number("gamma", spec.weight_gamma, input::at_least(0.0));
+    spec.weight_dgamma_dN = w.number("dgamma_dN", spec.weight_dgamma_dN, input::at_least(0.0));
     spec.weight_resilient_strain =
-        w.number("resilient_strain", spec.weight_resilient_strain, 0.0, inf, false, true);
+        w.number("resilient_strain", spec.weight_resilient_strain, input::at_least(0.0));
     spec.weight_loop_dissipation =
-        w.number("loop_dissipation", spec.weight_loop_dissipation, 0.0, inf, false, true);
-    spec.weight_eps_v = w.number("eps_v", spec.weight_eps_v, 0.0, inf, false, true);
-    spec.weight_loops = w.number("loops", spec.weight_loops, 0.0, inf, false, true);
+        w.number("loop_dissipation", spec.weight_loop_dissipation, input::at_least(0.0));
+    spec.weight_eps_v = w.number("eps_v", spec.weight_eps_v, input::at_least(0.0));
+    spec.weight_loops = w.number("loops", spec.weight_loops, input::at_least(0.0));
     if (spec.weight_gamma + spec.weight_dgamma_dN + spec.weight_resilient_strain +
             spec.weight_loop_dissipation + spec.weight_eps_v + spec.weight_loops <=
         0.0)
@@ -378,9 +257,10 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
   }
   spec.loop_every = static_cast<int>(misfit.integer("loop_every", spec.loop_every, 1, 1000000));
   spec.first_cycle = static_cast<int>(misfit.integer("first_cycle", spec.first_cycle, 1, 1000000));
-  spec.floor_fraction = misfit.number("floor_fraction", spec.floor_fraction, 0.0, 1.0);
-  spec.infeasible_misfit = misfit.number("infeasible_misfit", spec.infeasible_misfit, 0.0,
-                                         std::numeric_limits<double>::max(), true, false);
+  spec.floor_fraction =
+      misfit.number("floor_fraction", spec.floor_fraction, input::closed(0.0, 1.0));
+  spec.infeasible_misfit =
+      misfit.number("infeasible_misfit", spec.infeasible_misfit, input::above(0.0));
 
   // [optimizer]
   const Reader opt(top.table("optimizer"), "optimizer", source,
@@ -395,11 +275,11 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
   spec.seed = static_cast<unsigned>(opt.integer("seed", spec.seed, 0, 4294967295LL));
   spec.max_evaluations =
       static_cast<int>(opt.integer("max_evaluations", spec.max_evaluations, 1, 100000000));
-  spec.max_seconds = opt.number("max_seconds", spec.max_seconds, 0.0,
-                                std::numeric_limits<double>::max(), true, false);
-  spec.relative_tolerance =
-      opt.number("relative_tolerance", spec.relative_tolerance, 0.0, 1.0, true, true);
-  spec.global_fraction = opt.number("global_fraction", spec.global_fraction, 0.0, 1.0);
+  spec.max_seconds = opt.number("max_seconds", spec.max_seconds, input::above(0.0).in("[s]"));
+  spec.relative_tolerance = opt.number("relative_tolerance", spec.relative_tolerance,
+                                       input::Bounds{0.0, 1.0, true, true, {}, {}});
+  spec.global_fraction =
+      opt.number("global_fraction", spec.global_fraction, input::closed(0.0, 1.0));
   spec.threads = static_cast<int>(opt.integer("threads", spec.threads, 0, 1024));
 
   // [integration]
@@ -415,9 +295,9 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
     }
   }
   spec.integration.relative_tolerance =
-      integration.number("rtol", spec.integration.relative_tolerance, 1e-12, 1e-2);
+      integration.number("rtol", spec.integration.relative_tolerance, input::closed(1e-12, 1e-2));
   spec.integration.collapse_strain = integration.number(
-      "collapse_strain", spec.integration.collapse_strain, 0.0, 1e6, true, false);
+      "collapse_strain", spec.integration.collapse_strain, input::above_up_to(0.0, 1e6));
   return spec;
 }
 

@@ -7,9 +7,10 @@ add_library(shakedown_common
   output.cpp
   dem_run_file.cpp
   parallel.cpp
+  toml_input.cpp
 )
 add_library(shakedown::common ALIAS shakedown_common)
 target_include_directories(shakedown_common PUBLIC ${PROJECT_SOURCE_DIR})
 find_package(Threads REQUIRED)
-target_link_libraries(shakedown_common PUBLIC HDF5::HDF5 Threads::Threads PRIVATE fmt::fmt)
+target_link_libraries(shakedown_common PUBLIC HDF5::HDF5 Threads::Threads tomlplusplus::tomlplusplus PRIVATE fmt::fmt)
 target_compile_definitions(shakedown_common PUBLIC SHAKEDOWN_VERSION_STRING="${PROJECT_VERSION}")

@@ -21,6 +21,7 @@
 #include <utility>
 
 #include "common/error.hpp"
+#include "common/toml_input.hpp"
 
 namespace shakedown::dem {
 
@@ -45,8 +46,6 @@ constexpr double kVerletStableFactor = 0.286;
 //    ζ = 0.05 → factor 0.104, ζ = 0.3 → 0.040, and ν dt ≳ 0.16 is unstable at any ω.
 //    This depends on ω and ν together, so only the run setup (which knows ω) can check it.
 constexpr double kGear5StableFactor = 0.120;
-
-constexpr double kInf = std::numeric_limits<double>::infinity();
 
 /// How a key's reduced-unit default becomes its default in SI (units = "SI"): multiplied by
 /// the named combination of the scales λ, ρ, k_n. The three `*_scale` keys are the scales.
@@ -76,28 +75,28 @@ std::string full_name(Key key) {
   return key.table.empty() ? std::string(key.name) : fmt::format("{}.{}", key.table, key.name);
 }
 
-/// Allowed interval of a numeric key and its dimension.
-struct Bounds {
-  double lo = -kInf;
-  double hi = kInf;
-  bool lo_open = false;
+/// Allowed interval of a numeric key (common/toml_input.hpp) and its dimension.
+struct Bounds : input::Bounds {
   Dim dim = Dim::none;
-  std::string note;  // why the bound is what it is, when it depends on other keys
-
-  [[nodiscard]] bool contains(double v) const { return (lo_open ? v > lo : v >= lo) && v <= hi; }
 };
 
+Bounds with_dim(input::Bounds range, Dim dim) {
+  Bounds b;
+  static_cast<input::Bounds&>(b) = std::move(range);
+  b.dim = dim;
+  return b;
+}
 Bounds closed(double lo, double hi, Dim dim = Dim::none) {
-  return {lo, hi, false, dim, {}};
+  return with_dim(input::closed(lo, hi), dim);
 }
 Bounds at_least(double lo, Dim dim = Dim::none) {
-  return {lo, kInf, false, dim, {}};
+  return with_dim(input::at_least(lo), dim);
 }
 Bounds above(double lo, Dim dim = Dim::none) {
-  return {lo, kInf, true, dim, {}};
+  return with_dim(input::above(lo), dim);
 }
 Bounds above_up_to(double lo, double hi, Dim dim = Dim::none) {
-  return {lo, hi, true, dim, {}};
+  return with_dim(input::above_up_to(lo, hi), dim);
 }
 
 /// Shortest decimal text that reads back to the same double, always a TOML float ("1.0").
@@ -107,32 +106,12 @@ std::string toml_double(double v) {
   return text;
 }
 
-std::string number_text(double v) {
-  return fmt::format("{}", v);
-}
-
-std::string range_text(const Bounds& b) {
-  std::string text;
-  std::vector<std::string> remarks;
-  if (std::isfinite(b.lo) && std::isfinite(b.hi)) {
-    text = fmt::format("{} … {}", number_text(b.lo), number_text(b.hi));
-    if (b.lo_open) remarks.push_back(fmt::format("{} excluded", number_text(b.lo)));
-  } else if (std::isfinite(b.lo)) {
-    text = fmt::format("{} {}", b.lo_open ? ">" : "≥", number_text(b.lo));
-  } else if (std::isfinite(b.hi)) {
-    text = fmt::format("≤ {}", number_text(b.hi));
-  } else {
-    text = "any finite number";
-  }
-  if (!b.note.empty()) remarks.push_back(b.note);
-  if (!remarks.empty()) text += fmt::format(" ({})", fmt::join(remarks, "; "));
-  return text;
-}
+using input::number_text;
+using input::range_text;
 
 [[noreturn]] void throw_out_of_range(std::string_view source, Key key, std::string_view value,
                                      const Bounds& b) {
-  throw Error(fmt::format("{}: {} = {} is out of range: allowed {}", source, full_name(key), value,
-                          range_text(b)));
+  input::throw_out_of_range(source, full_name(key), value, b);
 }
 
 // ---- enumerations ---------------------------------------------------------------------------
@@ -298,34 +277,7 @@ struct Schema {
   }
 };
 
-// Levenshtein distance, for "did you mean" hints on misspelt keys.
-std::size_t edit_distance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t above_cell = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = above_cell;
-    }
-  }
-  return row[b.size()];
-}
-
-std::string suggestion(std::string_view word, const std::vector<std::string>& candidates) {
-  std::string best;
-  std::size_t best_distance = std::max<std::size_t>(2, word.size() / 3) + 1;
-  for (const std::string& c : candidates) {
-    const std::size_t d = edit_distance(word, c);
-    if (d < best_distance) {
-      best_distance = d;
-      best = c;
-    }
-  }
-  return best.empty() ? "" : fmt::format(" (did you mean {}?)", best);
-}
+using input::suggestion;
 
 std::vector<std::string> names_in(const std::vector<Schema::Entry>& entries) {
   std::vector<std::string> names;
@@ -335,44 +287,8 @@ std::vector<std::string> names_in(const std::vector<Schema::Entry>& entries) {
 
 // ---- reading --------------------------------------------------------------------------------
 
-std::string position(std::string_view source, const toml::source_region& region) {
-  if (region.begin.line == 0) return std::string(source);
-  return fmt::format("{}:{}:{}", source, region.begin.line, region.begin.column);
-}
-
-std::string_view type_phrase(toml::node_type type) {
-  switch (type) {
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "an array";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a floating-point number";
-    case toml::node_type::boolean:
-      return "a boolean";
-    case toml::node_type::date:
-      return "a date";
-    case toml::node_type::time:
-      return "a time";
-    case toml::node_type::date_time:
-      return "a date-time";
-    default:
-      return "nothing";
-  }
-}
-
-std::string found_phrase(const toml::node& node) {
-  std::string text(type_phrase(node.type()));
-  if (const auto* v = node.as_integer()) text += fmt::format(" ({})", v->get());
-  if (const auto* v = node.as_floating_point()) text += fmt::format(" ({})", toml_double(v->get()));
-  if (const auto* v = node.as_boolean()) text += v->get() ? " (true)" : " (false)";
-  if (const auto* v = node.as_string()) text += fmt::format(" (\"{}\")", v->get());
-  return text;
-}
+using input::found_phrase;
+using input::position;
 
 /// Rejects unknown tables and keys and sections that are not tables.
 void check_structure(const toml::table& root, std::string_view source) {

@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "common/error.hpp"
+#include "common/toml_input.hpp"
 
 namespace shakedown::pipeline {
 
@@ -26,49 +27,6 @@ void merge(toml::table& base, const toml::table& over) {
   }
 }
 
-std::vector<double> number_list(const toml::table& t, const std::string& key,
-                                const std::string& where) {
-  const toml::array* a = t[key].as_array();
-  require(a != nullptr && !a->empty(),
-          fmt::format("{}: {} must be a non-empty array of numbers", where, key));
-  std::vector<double> v;
-  for (const auto& e : *a) {
-    const auto x = e.value<double>();
-    require(x.has_value() && std::isfinite(*x) && *x > 0.0 && *x <= 100.0,
-            fmt::format("{}: {} must hold numbers in (0, 100]", where, key));
-    v.push_back(*x);
-  }
-  return v;
-}
-
-std::vector<std::uint64_t> seed_list(const toml::table& t, const std::string& where) {
-  if (!t.contains("seeds")) return {};
-  const toml::array* a = t["seeds"].as_array();
-  const std::string range =
-      fmt::format("{}: seeds must be an array of 1 … 64 distinct whole numbers in 0 … {}", where,
-                  std::numeric_limits<std::int64_t>::max());
-  require(a != nullptr && !a->empty() && a->size() <= 64, range);
-  std::vector<std::uint64_t> seeds;
-  for (const auto& e : *a) {
-    const auto x = e.value_exact<std::int64_t>();
-    require(x.has_value() && *x >= 0, range);
-    const auto s = static_cast<std::uint64_t>(*x);
-    require(std::find(seeds.begin(), seeds.end(), s) == seeds.end(),
-            fmt::format("{}: seeds holds {} twice", where, s));
-    seeds.push_back(s);
-  }
-  return seeds;
-}
-
-int integer(const toml::table& t, const std::string& key, int fallback, int lo, int hi,
-            const std::string& where) {
-  if (!t.contains(key)) return fallback;
-  const auto x = t[key].value_exact<std::int64_t>();
-  require(x.has_value() && *x >= lo && *x <= hi,
-          fmt::format("{}: {} must be an integer in {} … {}", where, key, lo, hi));
-  return static_cast<int>(*x);
-}
-
 }  // namespace
 
 bool same_amplitude(double a, double b) {
@@ -76,65 +34,75 @@ bool same_amplitude(double a, double b) {
 }
 
 DemoSettings read_demo_settings(const std::string& path, bool quick) {
-  toml::table file;
-  try {
-    file = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    throw Error(fmt::format("{}:{}:{}: {}", path, e.source().begin.line, e.source().begin.column,
-                            e.description()));
-  }
+  const toml::table file = input::parse_toml_file(path);
   // [demo] and [quick] are the demo's; everything else is the fit file it hands to the fit.
-  toml::table demo = file["demo"].as_table() ? *file["demo"].as_table() : toml::table{};
   toml::table fit = file;
   fit.erase("demo");
   fit.erase("quick");
   if (quick && file["quick"].as_table()) {
-    toml::table q = *file["quick"].as_table();
+    const toml::table& q = *file["quick"].as_table();
     for (const char* fit_table : {"fit", "parameters", "misfit", "optimizer", "integration"})
       if (q[fit_table].as_table()) {
         toml::table over;
         over.insert_or_assign(fit_table, *q[fit_table].as_table());
         merge(fit, over);
-        q.erase(fit_table);
       }
-    merge(demo, q);
   }
   if (const toml::table* f = fit["fit"].as_table())
     for (const char* key : {"runs", "validation"})
-      require(!f->contains(key),
-              fmt::format("{}: fit.{} is set by the demo from demo.amplitudes and "
-                          "demo.fit_amplitudes; remove it",
-                          path, key));
-  const std::string where = path + (quick ? " [demo] with [quick]" : " [demo]");
-  static const std::vector<std::string> keys = {
-      "scene", "seeds", "amplitudes", "fit_amplitudes", "cycles", "limit_samples", "jobs"};
-  for (const auto& [key, value] : demo)
-    require(
-        std::find(keys.begin(), keys.end(), key.str()) != keys.end(),
-        fmt::format("{}: unknown key {} (allowed: {})", where, key.str(), fmt::join(keys, ", ")));
+      if (f->contains(key))
+        throw Error(
+            fmt::format("{}: fit.{} is set by the demo from demo.amplitudes and "
+                        "demo.fit_amplitudes; remove it",
+                        input::position(*f->get(key), path), key));
+  // The keys are read from the file's own tables (a copied toml++ node loses its position):
+  // from [quick] when it sets the key and the run is quick, else from [demo].
+  const std::vector<std::string> keys = {"scene",  "seeds",         "amplitudes", "fit_amplitudes",
+                                         "cycles", "limit_samples", "jobs"};
+  std::vector<std::string> quick_keys = keys;
+  for (const char* t : {"fit", "parameters", "misfit", "optimizer", "integration"})
+    quick_keys.push_back(t);
+  const input::Table demo_table(file["demo"].as_table(), "demo", path, keys);
+  const input::Table quick_table(file["quick"].as_table(), "quick", path, quick_keys);
+  auto from = [&](std::string_view key) -> const input::Table& {
+    return quick && quick_table.has(key) ? quick_table : demo_table;
+  };
   DemoSettings s;
   s.source = path;
   s.quick = quick;
-  const auto scene = demo["scene"].value<std::string>();
-  require(scene.has_value() && !scene->empty(),
-          fmt::format("{}: scene must name a scene file", where));
-  s.scene = (fs::path(path).parent_path() / *scene).lexically_normal().string();
-  require(fs::is_regular_file(s.scene),
-          fmt::format("{}: scene = \"{}\": {} does not exist", where, *scene, s.scene));
-  s.seeds = seed_list(demo, where);
-  s.amplitudes = number_list(demo, "amplitudes", where);
+  const std::string scene = from("scene").required_text("scene");
+  s.scene = (fs::path(path).parent_path() / scene).lexically_normal().string();
+  require(fs::is_regular_file(s.scene), fmt::format("{} = \"{}\": {} does not exist",
+                                                    from("scene").where("scene"), scene, s.scene));
+  if (from("seeds").has("seeds")) {
+    const std::vector<std::int64_t> seeds =
+        from("seeds").integers("seeds", 0, std::numeric_limits<std::int64_t>::max());
+    require(!seeds.empty() && seeds.size() <= 64,
+            fmt::format("{} must hold 1 … 64 seeds (it holds {})", from("seeds").where("seeds"),
+                        seeds.size()));
+    for (const std::int64_t x : seeds) {
+      const auto seed = static_cast<std::uint64_t>(x);
+      require(std::find(s.seeds.begin(), s.seeds.end(), seed) == s.seeds.end(),
+              fmt::format("{} holds {} twice", from("seeds").where("seeds"), seed));
+      s.seeds.push_back(seed);
+    }
+  }
+  const input::Bounds amplitude = input::above_up_to(0.0, 100.0).in("(Δσ / P0)");
+  s.amplitudes = from("amplitudes").number_array("amplitudes", amplitude);
   for (std::size_t i = 0; i < s.amplitudes.size(); ++i)
     for (std::size_t j = 0; j < i; ++j)
       require(!same_amplitude(s.amplitudes[i], s.amplitudes[j]),
-              fmt::format("{}: amplitudes holds {:g} twice", where, s.amplitudes[i]));
-  s.fit_amplitudes = number_list(demo, "fit_amplitudes", where);
+              fmt::format("{} holds {:g} twice", from("amplitudes").where("amplitudes"),
+                          s.amplitudes[i]));
+  s.fit_amplitudes = from("fit_amplitudes").number_array("fit_amplitudes", amplitude);
   for (double a : s.fit_amplitudes)
     require(std::any_of(s.amplitudes.begin(), s.amplitudes.end(),
                         [&](double b) { return same_amplitude(a, b); }),
-            fmt::format("{}: fit_amplitudes holds {:g}, which is not in amplitudes", where, a));
-  s.cycles = integer(demo, "cycles", 100, 3, 1'000'000, where);
-  s.limit_samples = integer(demo, "limit_samples", 20, 0, 10000, where);
-  s.jobs = integer(demo, "jobs", 0, 0, 1024, where);
+            fmt::format("{} holds {:g}, which is not in demo.amplitudes",
+                        from("fit_amplitudes").where("fit_amplitudes"), a));
+  s.cycles = static_cast<int>(from("cycles").integer("cycles", 100, 3, 1'000'000));
+  s.limit_samples = static_cast<int>(from("limit_samples").integer("limit_samples", 20, 0, 10000));
+  s.jobs = static_cast<int>(from("jobs").integer("jobs", 0, 0, 1024));
   s.fit = fit;
   return s;
 }

@@ -1,5 +1,4 @@
 add_library(shakedown_plasticity
-  toml_input.cpp
   model.cpp
   path.cpp
   response.cpp

@@ -13,83 +13,13 @@
 #include <sstream>
 
 #include "common/error.hpp"
-#include "plasticity/toml_input.hpp"
+#include "common/toml_input.hpp"
 
 namespace shakedown::plasticity {
 
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-/// Strict reader of one table: every key must be consumed, types are checked.
-class TableReader {
- public:
-  TableReader(const toml::table* table, std::string name, std::string source)
-      : table_(table), name_(std::move(name)), source_(std::move(source)) {}
-
-  [[nodiscard]] bool present() const { return table_ != nullptr; }
-  /// True if the table sets `key` (whatever its value, NaN included).
-  [[nodiscard]] bool has(const std::string& key) const {
-    return table_ != nullptr && table_->contains(key);
-  }
-
-  double number(const std::string& key, double fallback) {
-    const toml::node* node = get(key);
-    if (!node) return fallback;
-    if (auto v = node->value<double>()) return *v;
-    throw Error(
-        fmt::format("{}: {}.{} must be a number", toml_position(*node, source_), name_, key));
-  }
-
-  std::string text(const std::string& key, const std::string& fallback) {
-    const toml::node* node = get(key);
-    if (!node) return fallback;
-    if (auto v = node->value<std::string>()) return *v;
-    throw Error(
-        fmt::format("{}: {}.{} must be a string", toml_position(*node, source_), name_, key));
-  }
-
-  /// A number or an array of numbers; a scalar is broadcast to `n` entries (n > 0).
-  std::vector<double> numbers(const std::string& key, std::size_t n, bool* found) {
-    const toml::node* node = get(key);
-    *found = node != nullptr;
-    if (!node) return {};
-    if (auto v = node->value<double>()) return std::vector<double>(std::max<std::size_t>(n, 1), *v);
-    const toml::array* array = node->as_array();
-    if (!array)
-      throw Error(fmt::format("{}: {}.{} must be a number or an array of numbers",
-                              toml_position(*node, source_), name_, key));
-    std::vector<double> out;
-    for (const toml::node& item : *array) {
-      auto v = item.value<double>();
-      if (!v)
-        throw Error(fmt::format("{}: {}.{} must contain only numbers", toml_position(item, source_),
-                                name_, key));
-      out.push_back(*v);
-    }
-    return out;
-  }
-
-  /// Throws on keys nobody asked for.
-  void finish() const {
-    if (!table_) return;
-    for (const auto& [key, node] : *table_) {
-      if (!used_.count(std::string(key.str())))
-        throw Error(fmt::format("{}: unknown key {}.{} (allowed: {})", toml_position(node, source_),
-                                name_, key.str(), allowed_));
-    }
-  }
-  void allow(const std::string& keys) { allowed_ = keys; }
-
- private:
-  const toml::node* get(const std::string& key) {
-    used_.insert(key);
-    return table_ ? table_->get(key) : nullptr;
-  }
-  const toml::table* table_;
-  std::string name_, source_, allowed_;
-  std::set<std::string> used_;
-};
 
 std::string form_name(SurfaceForm form) {
   return form == SurfaceForm::stress ? "stress" : "stress_ratio";
@@ -182,58 +112,45 @@ void validate(const ModelParameters& m, const std::string& where) {
 }
 
 ModelParameters parse_model(const std::string& text, const std::string& source) {
-  const toml::table root = parse_toml(text, source);
-  for (const auto& [key, node] : root) {
-    const std::string k(key.str());
-    if (k != "model" && k != "elasticity" && k != "surfaces" && k != "dilatancy" &&
-        k != "recall_fading" && k != "densification")
-      throw Error(
-          fmt::format("{}: unknown table [{}] (allowed: model, elasticity, surfaces, "
-                      "dilatancy, recall_fading, densification)",
-                      toml_position(node, source), k));
-    if (!node.is_table())
-      throw Error(fmt::format("{}: {} must be a table", toml_position(node, source), k));
-  }
+  const toml::table root = input::parse_toml(text, source);
+  input::check_tables(
+      root, source,
+      {"model", "elasticity", "surfaces", "dilatancy", "recall_fading", "densification"});
+  // The values are read as written (NaN included) and checked by validate(), which the
+  // fitted models go through too.
+  auto table = [&](const char* name, std::vector<std::string> keys) {
+    return input::Table(root[name].as_table(), name, source, std::move(keys));
+  };
   ModelParameters m;
-  TableReader model(root["model"].as_table(), "model", source);
-  model.allow("name, form, viscosity, stress_unit, time_unit");
+  const input::Table model =
+      table("model", {"name", "form", "viscosity", "stress_unit", "time_unit"});
   m.name = model.text("name", m.name);
-  const std::string form = model.text("form", "stress");
-  if (form == "stress")
-    m.form = SurfaceForm::stress;
-  else if (form == "stress_ratio")
-    m.form = SurfaceForm::stress_ratio;
-  else
-    throw Error(fmt::format("{}: model.form = \"{}\" is not one of \"stress\", \"stress_ratio\"",
-                            source, form));
-  m.viscosity = model.number("viscosity", 0.0);
+  m.form = model.choice("form", "stress", {"stress", "stress_ratio"}) == "stress"
+               ? SurfaceForm::stress
+               : SurfaceForm::stress_ratio;
+  m.viscosity = model.number("viscosity").value_or(0.0);
   m.stress_unit = model.text("stress_unit", m.stress_unit);
   m.time_unit = model.text("time_unit", m.time_unit);
-  model.finish();
 
-  TableReader el(root["elasticity"].as_table(), "elasticity", source);
-  el.allow("shear_modulus, bulk_modulus, reference_pressure, exponent");
+  const input::Table el =
+      table("elasticity", {"shear_modulus", "bulk_modulus", "reference_pressure", "exponent"});
   if (!el.present()) throw Error(fmt::format("{}: the [elasticity] table is missing", source));
   // Missing is told apart from a NaN value (which validate() rejects with its value).
   if (!el.has("shear_modulus"))
-    throw Error(fmt::format("{}: elasticity.shear_modulus is missing", source));
-  m.elasticity.shear_modulus = el.number("shear_modulus", NAN);
-  m.elasticity.bulk_modulus = el.number("bulk_modulus", m.elasticity.shear_modulus);
-  m.elasticity.reference_pressure = el.number("reference_pressure", 1.0);
-  m.elasticity.exponent = el.number("exponent", 0.0);
-  el.finish();
+    throw Error(fmt::format("{} (a number > 0) is missing", el.where("shear_modulus")));
+  m.elasticity.shear_modulus = *el.number("shear_modulus");
+  m.elasticity.bulk_modulus = el.number("bulk_modulus").value_or(m.elasticity.shear_modulus);
+  m.elasticity.reference_pressure = el.number("reference_pressure").value_or(1.0);
+  m.elasticity.exponent = el.number("exponent").value_or(0.0);
 
-  TableReader sf(root["surfaces"].as_table(), "surfaces", source);
-  sf.allow("radius, modulus, recall");
+  const input::Table sf = table("surfaces", {"radius", "modulus", "recall"});
   if (!sf.present()) throw Error(fmt::format("{}: the [surfaces] table is missing", source));
-  bool found = false;
-  const std::vector<double> radius = sf.numbers("radius", 0, &found);
-  if (!found) throw Error(fmt::format("{}: surfaces.radius is missing", source));
-  const std::vector<double> modulus = sf.numbers("modulus", radius.size(), &found);
-  if (!found) throw Error(fmt::format("{}: surfaces.modulus is missing", source));
-  std::vector<double> recall = sf.numbers("recall", radius.size(), &found);
-  if (!found) recall.assign(radius.size(), 0.0);
-  sf.finish();
+  const std::vector<double> radius = sf.numbers("radius", 0);
+  if (!sf.has("radius")) throw Error(fmt::format("{} is missing", sf.where("radius")));
+  const std::vector<double> modulus = sf.numbers("modulus", radius.size());
+  if (!sf.has("modulus")) throw Error(fmt::format("{} is missing", sf.where("modulus")));
+  std::vector<double> recall = sf.numbers("recall", radius.size());
+  if (!sf.has("recall")) recall.assign(radius.size(), 0.0);
   if (modulus.size() != radius.size() || recall.size() != radius.size())
     throw Error(
         fmt::format("{}: surfaces.radius ({}), surfaces.modulus ({}) and surfaces.recall "
@@ -242,22 +159,16 @@ ModelParameters parse_model(const std::string& text, const std::string& source) 
   for (std::size_t k = 0; k < radius.size(); ++k)
     m.surfaces.push_back({radius[k], modulus[k], recall[k]});
 
-  TableReader di(root["dilatancy"].as_table(), "dilatancy", source);
-  di.allow("rate, stress_ratio");
-  m.dilatancy.rate = di.number("rate", 0.0);
-  m.dilatancy.stress_ratio = di.number("stress_ratio", 1.0);
-  di.finish();
+  const input::Table di = table("dilatancy", {"rate", "stress_ratio"});
+  m.dilatancy.rate = di.number("rate").value_or(0.0);
+  m.dilatancy.stress_ratio = di.number("stress_ratio").value_or(1.0);
 
-  TableReader fa(root["recall_fading"].as_table(), "recall_fading", source);
-  fa.allow("strain, floor");
-  m.recall_fading.strain = fa.number("strain", 0.0);
-  m.recall_fading.floor = fa.number("floor", 0.0);
-  fa.finish();
+  const input::Table fa = table("recall_fading", {"strain", "floor"});
+  m.recall_fading.strain = fa.number("strain").value_or(0.0);
+  m.recall_fading.floor = fa.number("floor").value_or(0.0);
 
-  TableReader de(root["densification"].as_table(), "densification", source);
-  de.allow("hardening");
-  m.densification.hardening = de.number("hardening", 0.0);
-  de.finish();
+  const input::Table de = table("densification", {"hardening"});
+  m.densification.hardening = de.number("hardening").value_or(0.0);
   validate(m, source);
   return m;
 }

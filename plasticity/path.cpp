@@ -14,7 +14,7 @@
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
-#include "plasticity/toml_input.hpp"
+#include "common/toml_input.hpp"
 
 namespace shakedown::plasticity {
 
@@ -262,69 +262,65 @@ LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles) {
 
 LoadPath parse_path(const std::string& text, const std::string& source,
                     const std::string& directory) {
-  const toml::table root = parse_toml(text, source);
-  const toml::table* table = root["path"].as_table();
-  if (!table) throw Error(fmt::format("{}: the [path] table is missing", source));
-  auto text_of = [&](const char* key) -> std::string {
-    auto v = (*table)[key].value<std::string>();
-    if (!v) throw Error(fmt::format("{}: path.{} (a string) is missing", source, key));
-    return *v;
-  };
-  auto number_of = [&](const char* key) {
-    auto v = (*table)[key].value<double>();
-    if (!v) throw Error(fmt::format("{}: path.{} (a number) is missing", source, key));
-    return *v;
-  };
-  auto allow = [&](std::initializer_list<std::string_view> keys) {
-    for (const auto& [key, node] : *table)
-      if (std::find(keys.begin(), keys.end(), key.str()) == keys.end())
-        throw Error(fmt::format("{}: unknown key path.{} for kind = \"{}\"", source, key.str(),
-                                text_of("kind")));
-  };
+  const toml::table root = input::parse_toml(text, source);
+  input::check_tables(root, source, {"path"});
+  const toml::table* raw = root["path"].as_table();
+  if (!raw) throw Error(fmt::format("{}: the [path] table is missing", source));
+  const std::vector<std::string> kinds = {"cyclic", "table", "dem"};
+  const std::string kind =
+      input::Table(raw, "path", source,
+                   {"kind", "p0", "amplitude", "period", "cycles", "stress_unit", "time_unit",
+                    "file", "p_control", "q_control"})
+          .choice("kind", "", kinds);
+  if (kind.empty())
+    throw Error(fmt::format("{}: path.kind (a string: \"cyclic\", \"table\" or \"dem\") is missing",
+                            source));
+  // The keys each kind reads; the others are refused.
+  std::vector<std::string> keys = {"kind"};
+  if (kind == "cyclic")
+    keys.insert(keys.end(), {"p0", "amplitude", "period", "cycles", "stress_unit", "time_unit"});
+  else if (kind == "dem")
+    keys.insert(keys.end(), {"file"});
+  else
+    keys.insert(keys.end(),
+                {"file", "p_control", "q_control", "period", "cycles", "stress_unit", "time_unit"});
+  const input::Table table(raw, "path", source, keys);
   auto resolve = [&](const std::string& file) {
     std::filesystem::path f(file);
     return f.is_absolute() ? f.string() : (std::filesystem::path(directory) / f).string();
   };
-  const std::string kind = text_of("kind");
-  if (kind == "cyclic") {
-    allow({"kind", "p0", "amplitude", "period", "cycles", "stress_unit", "time_unit"});
-    const double cycles = number_of("cycles");
-    if (cycles != std::floor(cycles) || cycles < 1 || cycles > 1e8)
+  auto cycles_of = [&] {
+    const double cycles = table.required_number("cycles", input::closed(1, 1e8));
+    if (cycles != std::floor(cycles))
       throw Error(
-          fmt::format("{}: path.cycles = {} must be a whole number in 1 … 1e8", source, cycles));
-    LoadPath path = cyclic_biaxial_path(number_of("p0"), number_of("amplitude"),
-                                        number_of("period"), static_cast<int>(cycles));
-    if (auto u = (*table)["stress_unit"].value<std::string>()) path.stress_unit = *u;
-    if (auto u = (*table)["time_unit"].value<std::string>()) path.time_unit = *u;
+          fmt::format("{} = {} must be a whole number in 1 … 1e8", table.where("cycles"), cycles));
+    return static_cast<int>(cycles);
+  };
+  if (kind == "cyclic") {
+    const int cycles = cycles_of();
+    LoadPath path =
+        cyclic_biaxial_path(table.required_number("p0", input::any_finite()),
+                            table.required_number("amplitude", input::any_finite()),
+                            table.required_number("period", input::any_finite()), cycles);
+    path.stress_unit = table.text("stress_unit", path.stress_unit);
+    path.time_unit = table.text("time_unit", path.time_unit);
     return path;
   }
-  if (kind == "dem") {
-    allow({"kind", "file"});
-    return path_from_dem_file(resolve(text_of("file")));
-  }
-  if (kind != "table")
-    throw Error(fmt::format("{}: path.kind = \"{}\" is not one of \"cyclic\", \"table\", \"dem\"",
-                            source, kind));
-  allow({"kind", "file", "p_control", "q_control", "period", "cycles", "stress_unit", "time_unit"});
+  if (kind == "dem") return path_from_dem_file(resolve(table.required_text("file")));
   LoadPath path;
   auto control = [&](const char* key) {
-    const std::string c = text_of(key);
-    if (c == "stress") return Control::stress;
-    if (c == "strain") return Control::strain;
-    throw Error(
-        fmt::format("{}: path.{} = \"{}\" is not \"stress\" or \"strain\"", source, key, c));
+    if (!table.has(key))
+      throw Error(fmt::format("{} (\"stress\" or \"strain\") is missing", table.where(key)));
+    return table.choice(key, "", {"stress", "strain"}) == "stress" ? Control::stress
+                                                                   : Control::strain;
   };
   path.p.control = control("p_control");
   path.q.control = control("q_control");
-  path.period = number_of("period");
-  const double cycles = number_of("cycles");
-  if (cycles != std::floor(cycles) || cycles < 1 || cycles > 1e8)
-    throw Error(
-        fmt::format("{}: path.cycles = {} must be a whole number in 1 … 1e8", source, cycles));
-  path.cycles = static_cast<int>(cycles);
-  if (auto u = (*table)["stress_unit"].value<std::string>()) path.stress_unit = *u;
-  if (auto u = (*table)["time_unit"].value<std::string>()) path.time_unit = *u;
-  const std::string file = resolve(text_of("file"));
+  path.period = table.required_number("period", input::any_finite());
+  path.cycles = cycles_of();
+  path.stress_unit = table.text("stress_unit", path.stress_unit);
+  path.time_unit = table.text("time_unit", path.time_unit);
+  const std::string file = resolve(table.required_text("file"));
   const auto columns = read_csv(file);
   auto column = [&](const std::string& name) -> const std::vector<double>& {
     for (const auto& [n, v] : columns)

@@ -356,7 +356,7 @@ TEST(FitFile, ErrorsNameTheFileTheKeyAndTheRange) {
   EXPECT_EQ(parse(""), "(no error)");
   // Unknown keys: file, line (head has 14 lines), column and the key.
   EXPECT_NE(
-      parse("[optimizer]\nglobl = \"GN_ISRES\"\n").find("f.toml:16:9: unknown key optimizer.globl"),
+      parse("[optimizer]\nglobl = \"GN_ISRES\"\n").find("f.toml:16:1: unknown key optimizer.globl"),
       std::string::npos)
       << parse("[optimizer]\nglobl = \"GN_ISRES\"\n");
   EXPECT_NE(parse("[misfit.weights]\ngama = 1\n").find("unknown key misfit.weights.gama"),
@@ -376,7 +376,9 @@ TEST(FitFile, ErrorsNameTheFileTheKeyAndTheRange) {
   EXPECT_NE(e.find("parameters.recall.bounds"), std::string::npos) << e;
   EXPECT_NE(e.find("lower > 0 on the log scale"), std::string::npos) << e;
   e = parse("[parameters.recall]\nbounds = [-1, 1]\n");
-  EXPECT_NE(e.find("[0, inf)"), std::string::npos) << e;
+  EXPECT_NE(e.find("f.toml:16:10: parameters.recall.bounds = [-1, 1] is out of range: allowed ≥ 0"),
+            std::string::npos)
+      << e;
   e = parse("[parameters.recall]\nbounds = [0, 1]\nvalue = 2\n");
   EXPECT_NE(e.find("parameters.recall.value = 2 (the start) must be inside bounds [0, 1]"),
             std::string::npos)
@@ -393,17 +395,17 @@ TEST(FitFile, ErrorsNameTheFileTheKeyAndTheRange) {
   EXPECT_NE(e.find("f.toml:15:1"), std::string::npos) << e;
   e = error_of(
       [&] { parse_fit_spec("[fit]\nruns = [\"a.h5\"]\nsurfaces = 0\n", "f.toml", dir.string()); });
-  EXPECT_NE(e.find("f.toml:3:12: fit.surfaces = 0 must be an integer in [1, 50]"),
+  EXPECT_NE(e.find("f.toml:3:12: fit.surfaces = 0 is out of range: allowed 1 … 50"),
             std::string::npos)
       << e;
   EXPECT_NE(parse("[optimizer]\nglobal_fraction = 1.5\n")
-                .find("optimizer.global_fraction = 1.5 must be in [0, 1]"),
+                .find("optimizer.global_fraction = 1.5 is out of range: allowed 0 … 1"),
             std::string::npos);
   EXPECT_NE(parse("[integration]\nintegrator = \"rk4\"\n").find("integration.integrator"),
             std::string::npos);
-  EXPECT_NE(
-      parse("[misfit]\nloop_every = 0\n").find("misfit.loop_every = 0 must be an integer in [1,"),
-      std::string::npos);
+  EXPECT_NE(parse("[misfit]\nloop_every = 0\n")
+                .find("misfit.loop_every = 0 is out of range: allowed 1 …"),
+            std::string::npos);
   // Missing run file and missing parameter.
   e = error_of([&] { parse_fit_spec("[fit]\nruns = [\"nope.h5\"]\n", "f.toml", dir.string()); });
   EXPECT_NE(e.find("f.toml:2:8: fit.runs names \"nope.h5\": no such file"), std::string::npos) << e;
@@ -1184,8 +1186,8 @@ TEST(FitFile, BackboneKeysAndTheirErrors) {
   EXPECT_EQ(s.parameters[13].value, 1e-3);
   EXPECT_EQ(s.parameters[4].value, 0.0);  // modulus_max: unused
   std::string e = parse("backbone = \"cubic\"\n", "");
-  EXPECT_NE(e.find("f.toml:3:12: fit.backbone = \"cubic\" must be \"geometric\", \"hyperbolic\" "
-                   "or \"ramberg_osgood\""),
+  EXPECT_NE(e.find("f.toml:3:12: fit.backbone = \"cubic\" is not allowed: allowed values are "
+                   "\"geometric\", \"hyperbolic\", \"ramberg_osgood\""),
             std::string::npos)
       << e;
   e = parse(hyperbolic, "");
@@ -1201,14 +1203,16 @@ TEST(FitFile, BackboneKeysAndTheirErrors) {
       << e;
   e = parse("backbone = \"ramberg_osgood\"\n",
             "[parameters.ro_alpha]\nvalue = 1\n[parameters.ro_exponent]\nvalue = 1\n");
-  EXPECT_NE(e.find("parameters.ro_exponent.value = 1 must be in (1, inf)"), std::string::npos) << e;
+  EXPECT_NE(e.find("parameters.ro_exponent.value = 1 is out of range: allowed > 1"),
+            std::string::npos)
+      << e;
   e = parse("backbone = \"hyperbolic\"\nform = \"stress_ratio\"\n", "");
   EXPECT_NE(e.find("fit.backbone = \"hyperbolic\" needs form = \"stress\""), std::string::npos)
       << e;
   e = parse("",
             "[parameters.modulus_max]\nvalue = 0.3\n[parameters.modulus_min]\nvalue = 0.01\n"
             "[optimizer]\nthreads = -1\n");
-  EXPECT_NE(e.find("optimizer.threads = -1 must be an integer in [0, 1024]"), std::string::npos)
+  EXPECT_NE(e.find("optimizer.threads = -1 is out of range: allowed 0 … 1024"), std::string::npos)
       << e;
   // A hyperbola whose asymptote is below the failure stress is no model.
   FitSpec b = backbone_spec(Backbone::hyperbolic, 4);

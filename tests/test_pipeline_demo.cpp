@@ -69,15 +69,19 @@ TEST(DemoSettings, BadSettingsNameTheFileAndTheKey) {
     const char* demo;
     const char* wanted;
   } cases[] = {
-      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\ncolour = 1\n", "unknown key colour"},
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\ncolour = 1\n",
+       "demo.toml:5:1: unknown key demo.colour"},
       {"amplitudes = [0.1]\nfit_amplitudes = [0.2]\n", "fit_amplitudes holds 0.2"},
       {"amplitudes = [0.1, 0.1]\nfit_amplitudes = [0.1]\n", "amplitudes holds 0.1 twice"},
       {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\nseeds = [1, 1]\n", "seeds holds 1 twice"},
-      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\nseeds = [-3]\n", "seeds must be an array"},
-      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\nseeds = [1.5]\n", "seeds must be an array"},
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\nseeds = [-3]\n",
+       "demo.toml:5:10: demo.seeds[0] = -3 is out of range: allowed 0 … "},
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\nseeds = [1.5]\n",
+       "demo.toml:5:10: demo.seeds[0] must be an integer, found a floating-point number (1.5)"},
       {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\ncycles = 2\n",
-       "cycles must be an integer in 3"},
-      {"amplitudes = [-1]\nfit_amplitudes = [0.1]\n", "amplitudes must hold numbers in (0, 100]"},
+       "demo.toml:5:10: demo.cycles = 2 is out of range: allowed 3 … 1000000"},
+      {"amplitudes = [-1]\nfit_amplitudes = [0.1]\n",
+       "demo.toml:3:15: demo.amplitudes[0] = -1 is out of range: allowed 0 … 100"},
   };
   for (const Case& c : cases) {
     const std::string path = settings_file("bad", c.demo);

@@ -1,0 +1,87 @@
+// The one TOML input layer (common/toml_input.hpp): every refusal names file:line:column,
+// the dotted key and what is allowed.
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "common/error.hpp"
+#include "common/toml_input.hpp"
+
+namespace in = shakedown::input;
+
+namespace {
+
+/// The message of the Error `f` throws ("" if none).
+template <class F>
+std::string error_of(F f) {
+  try {
+    f();
+  } catch (const shakedown::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+const char* const kText =
+    "[run]\n"              // 1
+    "period = 2.5\n"       // 2
+    "cycles = 3.0\n"       // 3
+    "count = 7\n"          // 4
+    "law = \"lineer\"\n"   // 5
+    "list = [1, 2, -4]\n"  // 6
+    "flag = 1\n";          // 7
+
+}  // namespace
+
+TEST(TomlInput, SyntaxErrorsAndUnknownNamesCarryTheirPosition) {
+  EXPECT_EQ(error_of([] { (void)in::parse_toml("a = [1,\n", "x.toml"); }).rfind("x.toml:", 0), 0u);
+  const toml::table root = in::parse_toml(kText, "x.toml");
+  const std::string e = error_of([&] {
+    (void)in::Table(root["run"].as_table(), "run", "x.toml",
+                    {"period", "cycles", "count", "law", "list", "flags"});
+  });
+  EXPECT_EQ(e,
+            "x.toml:7:1: unknown key run.flag; allowed keys of [run]: period, cycles, count, "
+            "law, list, flags (did you mean flags?)");
+  EXPECT_EQ(error_of([&] { in::check_tables(root, "x.toml", {"runs"}); }),
+            "x.toml:1:2: unknown table [run]; allowed tables: [runs] (did you mean runs?)");
+  EXPECT_EQ(error_of([&] { in::check_tables(root, "x.toml", {"run"}); }), "");
+}
+
+TEST(TomlInput, ValuesAreTypeAndRangeChecked) {
+  const toml::table root = in::parse_toml(kText, "x.toml");
+  const in::Table t(root["run"].as_table(), "run", "x.toml",
+                    {"period", "cycles", "count", "law", "list", "flag", "absent"});
+  EXPECT_EQ(t.number("period", 1.0, in::above(0.0)), 2.5);
+  EXPECT_EQ(t.number("absent", 1.0, in::above(0.0)), 1.0);   // the fallback
+  EXPECT_EQ(t.number("count", 0.0, in::any_finite()), 7.0);  // an integer is a number
+  EXPECT_EQ(error_of([&] { (void)t.number("period", 1.0, in::closed(0.0, 1.0).in("[s]")); }),
+            "x.toml:2:10: run.period = 2.5 is out of range: allowed 0 … 1 [s]");
+  EXPECT_EQ(error_of([&] {
+              (void)t.number("period", 1.0, in::Bounds{0, 2.5, false, true, {}, {}});
+            }),
+            "x.toml:2:10: run.period = 2.5 is out of range: allowed 0 … 2.5 (2.5 excluded)");
+  // 3.0 is not an integer in TOML.
+  EXPECT_EQ(error_of([&] { (void)t.integer("cycles", 1, 1, 10); }),
+            "x.toml:3:10: run.cycles must be an integer, found a floating-point number (3.0)");
+  EXPECT_EQ(error_of([&] { (void)t.integer("count", 1, 1, 5); }),
+            "x.toml:4:9: run.count = 7 is out of range: allowed 1 … 5");
+  EXPECT_EQ(t.integer("count", 1, 1, 10), 7);
+  EXPECT_EQ(error_of([&] {
+              (void)t.choice("law", "linear", {"linear", "overlap_area"});
+            }),
+            "x.toml:5:7: run.law = \"lineer\" is not allowed: allowed values are \"linear\", "
+            "\"overlap_area\" (did you mean linear?)");
+  EXPECT_EQ(error_of([&] { (void)t.number_array("list", in::at_least(0.0)); }),
+            "x.toml:6:15: run.list[2] = -4 is out of range: allowed ≥ 0");
+  EXPECT_EQ(t.numbers("period", 3), (std::vector<double>{2.5, 2.5, 2.5}));
+  EXPECT_EQ(error_of([&] { (void)t.boolean("flag", false); }),
+            "x.toml:7:8: run.flag must be a boolean (true or false), found an integer (1)");
+  EXPECT_EQ(error_of([&] { (void)t.required_text("absent"); }),
+            "x.toml:1:1: run.absent (a string) is missing");
+  // A missing table reads as empty.
+  const in::Table none(nullptr, "other", "x.toml", {"a"});
+  EXPECT_FALSE(none.present());
+  EXPECT_EQ(none.number("a", 4.0, in::above(0.0)), 4.0);
+}
