@@ -32,7 +32,7 @@ struct CycleMeasures {
 };
 
 /// Number of columns add_cycle_columns() adds.
-inline constexpr int kCycleColumns = 12;
+inline constexpr int kSharedCycleColumnCount = 12;
 
 /// Relative size below which a cycle's loading work counts as rounding noise: |W| ≤
 /// kLoadingWorkNoise × q_range × (largest strain excursion of the cycle from its start or

@@ -92,18 +92,10 @@ std::string position(const toml::node& node, std::string_view source) {
   return position(source, node.source());
 }
 
-std::string number_text(double v) {
-  return fmt::format("{}", v);
-}
-
 std::string found_phrase(const toml::node& node) {
   std::string text(type_phrase(node.type()));
   if (const auto* v = node.as_integer()) text += fmt::format(" ({})", v->get());
-  if (const auto* v = node.as_floating_point()) {
-    std::string number = fmt::format("{}", v->get());
-    if (number.find_first_of(".eEn") == std::string::npos) number += ".0";
-    text += fmt::format(" ({})", number);
-  }
+  if (const auto* v = node.as_floating_point()) text += fmt::format(" ({})", toml_number(v->get()));
   if (const auto* v = node.as_boolean()) text += v->get() ? " (true)" : " (false)";
   if (const auto* v = node.as_string()) text += fmt::format(" (\"{}\")", v->get());
   return text;

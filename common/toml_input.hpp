@@ -22,6 +22,8 @@
 
 #include <toml++/toml.h>
 
+#include "common/number_format.hpp"
+
 namespace shakedown::input {
 
 /// Parses `text`; a syntax error throws Error "source:line:column: description".
@@ -39,8 +41,7 @@ std::string position(const toml::node& node, std::string_view source);
 std::string found_phrase(const toml::node& node);
 /// " (did you mean X?)" for the candidate nearest to `word` by edit distance, or "".
 std::string suggestion(std::string_view word, const std::vector<std::string>& candidates);
-/// Shortest text that reads back to the same double.
-std::string number_text(double v);
+using shakedown::number_text;
 
 /// Allowed interval of a numeric value (finite values only), with a unit and a note on
 /// why the bound is what it is when it depends on other keys.

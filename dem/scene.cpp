@@ -99,13 +99,6 @@ Bounds above_up_to(double lo, double hi, Dim dim = Dim::none) {
   return with_dim(input::above_up_to(lo, hi), dim);
 }
 
-/// Shortest decimal text that reads back to the same double, always a TOML float ("1.0").
-std::string toml_double(double v) {
-  std::string text = fmt::format("{}", v);
-  if (text.find_first_of(".eEn") == std::string::npos) text += ".0";  // 'n': inf, nan
-  return text;
-}
-
 using input::number_text;
 using input::range_text;
 
@@ -637,7 +630,7 @@ class Writer {
   }
 
   void operator()(Key key, const double& value, const Bounds& bounds) {
-    line(key, toml_double(value), unit_label(bounds.dim));
+    line(key, toml_number(value), unit_label(bounds.dim));
   }
   void operator()(Key key, const int& value, const Bounds&) {
     line(key, std::to_string(value), "");

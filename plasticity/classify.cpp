@@ -336,14 +336,14 @@ ShakedownClassification classify_response(const Response& response,
 // ---------------------------------------------------------------------------------------
 
 Integrator choose_integrator(const ModelParameters& model, const LoadPath& path,
-                             const RunOptions& options) {
+                             const ClassifiedRunOptions& options) {
   if (options.integrator) return *options.integrator;
   std::string why;
   return exact_supports(model, path, &why) ? Integrator::exact : Integrator::cvode_bdf;
 }
 
 ClassifiedRun run_until_classified(const ModelParameters& model, const LoadPath& path_shape,
-                                   const RunOptions& options) {
+                                   const ClassifiedRunOptions& options) {
   if (options.first_cycles < 3)
     throw Error(fmt::format("run option first_cycles = {} must be >= 3", options.first_cycles));
   if (options.max_cycles < options.first_cycles)

@@ -124,7 +124,7 @@ ShakedownClassification classify_response(const Response& response,
                                           const ClassifyOptions& options = {});
 
 /// How run_until_classified runs the model.
-struct RunOptions {
+struct ClassifiedRunOptions {
   /// Integrator settings; samples_per_cycle defaults to 0 here (only /cycles is needed).
   IntegrationOptions integration = [] {
     IntegrationOptions o;
@@ -158,10 +158,10 @@ struct ClassifiedRun {
 /// collapses, or fails. Throws Error on invalid options (first_cycles < 3,
 /// max_cycles < first_cycles).
 ClassifiedRun run_until_classified(const ModelParameters& model, const LoadPath& path_shape,
-                                   const RunOptions& options = {});
+                                   const ClassifiedRunOptions& options = {});
 
 /// The integrator run_until_classified uses for this model and path.
 Integrator choose_integrator(const ModelParameters& model, const LoadPath& path,
-                             const RunOptions& options);
+                             const ClassifiedRunOptions& options);
 
 }  // namespace shakedown::plasticity

@@ -60,7 +60,7 @@ void Driver::error_fn(int code, const char* /*module*/, const char* function, ch
 void Driver::check(int flag, const char* function, double t) {
   if (flag >= 0) return;
   std::string message = std::string(function) + " failed with " + flag_name(flag) + " at " +
-                        (y_ ? describe(t) : "t = " + fmt_num(t));
+                        (y_ ? describe(t) : "t = " + number_text(t));
   if (!solver_message_.empty()) message += ": " + solver_message_;
   if (!formulation_.rhs_problem().empty())
     message += "; last refused rate evaluation: " + formulation_.rhs_problem();
@@ -72,9 +72,10 @@ void Driver::check_finite(double t) {
   const double* v = y();
   for (int i = 0; i < formulation_.size(); ++i)
     if (!std::isfinite(v[i]))
-      throw RunEnd{RunStatus::numerical_failure,
-                   "CVode returned a non-finite state (component " + std::to_string(i) + " = " +
-                       fmt_num(v[i]) + ") at " + describe(t) + "; " + formulation_.suggestion()};
+      throw RunEnd{RunStatus::numerical_failure, "CVode returned a non-finite state (component " +
+                                                     std::to_string(i) + " = " + number_text(v[i]) +
+                                                     ") at " + describe(t) + "; " +
+                                                     formulation_.suggestion()};
 }
 
 void Driver::accumulate_statistics() {
@@ -208,7 +209,7 @@ Response Driver::run() {
         ++next;
         if (options_.interrupt && options_.interrupt->load()) {
           status = RunStatus::interrupted;
-          message = "interrupted at t = " + fmt_num(t);
+          message = "interrupted at t = " + number_text(t);
           break;
         }
       }

@@ -21,13 +21,6 @@ double channel_magnitude(const Channel& ch) {
 
 }  // namespace
 
-std::string fmt_num(double v) {
-  std::ostringstream os;
-  os.precision(10);
-  os << v;
-  return os.str();
-}
-
 Formulation::Formulation(const ModelParameters& model, const LoadPath& path,
                          const IntegrationOptions& options)
     : model_(model), material_(model), path_(path), options_(options) {
@@ -133,7 +126,7 @@ int Formulation::finish_rhs(double t, const double* y, Rates& r, double* ydot) {
   for (int i = 0; i < size_; ++i)
     if (!std::isfinite(ydot[i])) {
       rhs_problem_ = "the rate of state component " + std::to_string(i) + " is " +
-                     fmt_num(ydot[i]) + " at t = " + fmt_num(t);
+                     number_text(ydot[i]) + " at t = " + number_text(t);
       return 1;
     }
   return 0;

@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "common/number_format.hpp"
 #include "plasticity/integrate.hpp"
 #include "plasticity/model.hpp"
 #include "plasticity/path.hpp"
@@ -71,8 +72,8 @@ struct Rates {
   double detach = 1.0;
 };
 
-/// "%.10g" of a number, for messages.
-std::string fmt_num(double v);
+/// Numbers in messages: the shortest text that reads back (common/number_format.hpp).
+using shakedown::number_text;
 
 inline double sign_of(double v) {
   return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0);

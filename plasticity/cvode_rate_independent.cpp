@@ -57,7 +57,7 @@ RateIndependent::EvalStatus RateIndependent::eval(double t, const double* y, int
   r.p = p;
   r.q = q;
   if (!pressure_ok(p) || !std::isfinite(q)) {
-    rhs_problem_ = "p = " + fmt_num(p) +
+    rhs_problem_ = "p = " + number_text(p) +
                    " is not positive (needed by the stress-ratio form, "
                    "pressure-dependent moduli or dilatancy)";
     return EvalStatus::bad_pressure;
@@ -252,8 +252,8 @@ void RateIndependent::on_roots(double t, const double* y, const int* found) {
   if (found[kRootGamma] != 0 || found[kRootEpsV] != 0)
     throw RunEnd{RunStatus::collapse,
                  std::string("collapse: |") + (found[kRootGamma] ? "γ" : "ε_v") +
-                     "| exceeded collapse_strain = " + fmt_num(options_.collapse_strain) + " at " +
-                     describe(t, y),
+                     "| exceeded collapse_strain = " + number_text(options_.collapse_strain) +
+                     " at " + describe(t, y),
                  true};
   if (found[kRootSaturation] != 0)
     throw RunEnd{RunStatus::collapse,
@@ -324,7 +324,7 @@ void RateIndependent::decide(double t, double t_next, const double* y) {
                  "densification has grown surface " + std::to_string(failure_index_) +
                      " to the failure surface's radius at " + describe(t, y) +
                      ": the nested surfaces would cross; lower densification.hardening (now " +
-                     fmt_num(model_.densification.hardening) + ")"};
+                     number_text(model_.densification.hardening) + ")"};
   const double te = t + 1e-9 * (t_next - t);
   Rates r;
   auto collapse = [&](const std::string& why) {

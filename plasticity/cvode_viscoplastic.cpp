@@ -93,7 +93,7 @@ void Viscoplastic::eval(double t, const double* y, double* ydot, Rates& r) const
 
 int Viscoplastic::rhs(double t, const double* y, double* ydot) {
   if (!pressure_ok(p_of(t, y))) {
-    rhs_problem_ = "p = " + fmt_num(p_of(t, y)) + " is not positive";
+    rhs_problem_ = "p = " + number_text(p_of(t, y)) + " is not positive";
     return 1;
   }
   Rates r;
@@ -256,8 +256,8 @@ void Viscoplastic::on_roots(double t, const double* y, const int* found) {
   if (found[n_] != 0 || found[n_ + 1] != 0)
     throw RunEnd{RunStatus::collapse,
                  std::string("collapse: |") + (found[n_] ? "γ" : "ε_v") +
-                     "| exceeded collapse_strain = " + fmt_num(options_.collapse_strain) + " at " +
-                     describe(t, y),
+                     "| exceeded collapse_strain = " + number_text(options_.collapse_strain) +
+                     " at " + describe(t, y),
                  true};
 }
 

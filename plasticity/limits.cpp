@@ -99,7 +99,7 @@ ShakedownLimits find_limits(const ModelParameters& model, double p0, double peri
         fmt::format("find_limits: scan_per_decade = {} must be >= 1", options.scan_per_decade));
 
   ShakedownLimits limits;
-  RunOptions run = options.run;
+  ClassifiedRunOptions run = options.run;
   // One integrator for the whole search, so that the regimes are comparable.
   run.integrator = choose_integrator(model, cyclic_biaxial_path(p0, a_max, period, 1), run);
   limits.integrator = *run.integrator;

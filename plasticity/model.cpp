@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "common/error.hpp"
+#include "common/number_format.hpp"
 #include "common/toml_input.hpp"
 
 namespace shakedown::plasticity {
@@ -201,45 +202,39 @@ std::string quoted(const std::string& text) {
   return out + '"';
 }
 
-/// A number: 17 digits, and −0 as "-0.0" ("-0" reads back as the integer 0: found by
-/// fuzz/fuzz_model).
-std::string number(double value) {
-  if (value == 0.0 && std::signbit(value)) return "-0.0";
-  return fmt::format("{:.17g}", value);
-}
-
 }  // namespace
 
 std::string to_toml(const ModelParameters& m) {
   auto list = [&](auto field) {
     std::string s = "[";
     for (std::size_t k = 0; k < m.surfaces.size(); ++k)
-      s += (k ? ", " : "") + number(field(m.surfaces[k]));
+      s += (k ? ", " : "") + toml_number(field(m.surfaces[k]));
     return s + "]";
   };
   std::string out;
   out += fmt::format("[model]\nname = {}\nform = \"{}\"\nviscosity = {}\n", quoted(m.name),
-                     form_name(m.form), number(m.viscosity));
+                     form_name(m.form), toml_number(m.viscosity));
   out += fmt::format("stress_unit = {}\ntime_unit = {}\n\n", quoted(m.stress_unit),
                      quoted(m.time_unit));
   out += fmt::format(
       "[elasticity]\nshear_modulus = {}\nbulk_modulus = {}\nreference_pressure = "
       "{}\nexponent = {}\n\n",
-      number(m.elasticity.shear_modulus), number(m.elasticity.bulk_modulus),
-      number(m.elasticity.reference_pressure), number(m.elasticity.exponent));
+      toml_number(m.elasticity.shear_modulus), toml_number(m.elasticity.bulk_modulus),
+      toml_number(m.elasticity.reference_pressure), toml_number(m.elasticity.exponent));
   out += "[surfaces]\n";
   out += "radius = " + list([](const Surface& s) { return s.radius; }) + "\n";
   out += "modulus = " + list([](const Surface& s) { return s.modulus; }) + "\n";
   out += "recall = " + list([](const Surface& s) { return s.recall; }) + "\n\n";
-  out += fmt::format("[dilatancy]\nrate = {}\nstress_ratio = {}\n", number(m.dilatancy.rate),
-                     number(m.dilatancy.stress_ratio));
+  out += fmt::format("[dilatancy]\nrate = {}\nstress_ratio = {}\n", toml_number(m.dilatancy.rate),
+                     toml_number(m.dilatancy.stress_ratio));
   // The new tables only when they are used: a model without them writes the same text as
   // before they existed (outputs stay byte-identical).
   if (m.recall_fading.strain != 0.0 || m.recall_fading.floor != 0.0)
     out += fmt::format("\n[recall_fading]\nstrain = {}\nfloor = {}\n",
-                       number(m.recall_fading.strain), number(m.recall_fading.floor));
+                       toml_number(m.recall_fading.strain), toml_number(m.recall_fading.floor));
   if (m.densification.hardening != 0.0)
-    out += fmt::format("\n[densification]\nhardening = {}\n", number(m.densification.hardening));
+    out +=
+        fmt::format("\n[densification]\nhardening = {}\n", toml_number(m.densification.hardening));
   return out;
 }
 

@@ -227,7 +227,7 @@ TEST(DemRegimes, MissingColumnsAndEmptyRunsAreErrors) {
   sc::DemRun run = make_run(plastic(1e-3));
   run.cycle_table = shakedown::Table("cycles");
   shakedown::add_cycle_columns(run.cycle_table, "k_n", "t_s");
-  run.cycle_table.append_row(std::vector<double>(shakedown::kCycleColumns, 0.0));
+  run.cycle_table.append_row(std::vector<double>(shakedown::kSharedCycleColumnCount, 0.0));
   try {
     sc::classify_dem_run(run);
     FAIL() << "no error";

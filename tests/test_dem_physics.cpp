@@ -8,8 +8,6 @@
 // chosen as a fraction of the contact period. Exceptions: the energy tests close a 10 × 10
 // box with (immobile, 1e12-mass) walls to get many collisions, and the tests that need a
 // prescribed kinematics use a million times heavier disks (heavy_scene, in SI units).
-// Tests marked GTEST_SKIP("blocked by bug: …") assert the physics the library does not yet
-// deliver; the reason is in the message.
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -4,7 +4,6 @@
 
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <functional>
 #include <random>
@@ -510,7 +509,7 @@ TEST(RunUntilClassified, CompactionUnderClosedShearLoopsIsRatcheting) {
   const double compaction = 0.1 * (part(2.0, 2.5) + part(0.0, 0.5));  // ≈ 9.8775e-5 per cycle
   const sp::LoadPath path = sp::cyclic_biaxial_path(kP0, 0.05, kPeriod, 1);
   for (sp::Integrator integrator : {sp::Integrator::exact, sp::Integrator::cvode_bdf}) {
-    sp::RunOptions o;
+    sp::ClassifiedRunOptions o;
     if (integrator != sp::Integrator::exact) o.integrator = integrator;
     EXPECT_EQ(sp::choose_integrator(m, path, o), integrator);
     const sp::ClassifiedRun run = sp::run_until_classified(m, path, o);
@@ -538,10 +537,7 @@ TEST(FindLimits, MrozLimitsToTheRequestedTolerance) {
   o.relative_tolerance = 1e-6;
   int calls = 0;
   o.progress = [&](const sp::LimitSample&, int evaluations) { EXPECT_EQ(++calls, evaluations); };
-  const auto start = std::chrono::steady_clock::now();
   const sp::ShakedownLimits l = sp::find_limits(m, kP0, kPeriod, o);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   // Closed forms: a bracket [low, high] with high/low − 1 ≤ 1e-6 must contain them. The
   // classifier resolves d_∞ = D/W ≥ 1e-8, i.e. an excess of the range over 2 R_1 of ~4e-9
   // relative for these moduli, far inside the tolerance.
@@ -570,9 +566,8 @@ TEST(FindLimits, MrozLimitsToTheRequestedTolerance) {
   EXPECT_EQ(static_cast<int>(l.samples.size()), l.evaluations);
   std::printf(
       "find_limits Mroz: elastic %.9g shakedown %.9g collapse %.9g; %d evaluations, %d "
-      "runs, %.3f s\n",
-      l.elastic.estimate, l.shakedown.estimate, l.collapse.estimate, l.evaluations, l.runs,
-      seconds);
+      "runs\n",
+      l.elastic.estimate, l.shakedown.estimate, l.collapse.estimate, l.evaluations, l.runs);
 }
 
 TEST(FindLimits, ArmstrongFrederickRatchetsWithoutPlasticShakedown) {
