@@ -14,6 +14,8 @@ option(SHAKEDOWN_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SHAKEDOWN_BUILD_BENCHMARKS "Build the Google Benchmark drivers in bench/" OFF)
 option(SHAKEDOWN_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
 option(SHAKEDOWN_FUZZ "Build the libFuzzer harnesses in fuzz/ (Clang only; preset fuzz)" OFF)
+option(SHAKEDOWN_PCH "Precompile the heavy third-party headers of each target (faster builds)" ON)
+option(SHAKEDOWN_WERROR "Treat warnings in the project's code as errors (the presets; CI)" OFF)
 
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(tomlplusplus REQUIRED)
@@ -28,6 +30,23 @@ find_package(NLopt 2.7 REQUIRED)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 add_compile_options(-Wall -Wextra -Wpedantic)
+if(SHAKEDOWN_WERROR)
+  add_compile_options(-Werror)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC 12's known false positives on libstdc++'s own string copies at -O2/-O3 (GCC bugs
+    # 105329, 105651, 107138: "forming offset … out of the bounds" inside char_traits.h)
+    # stay warnings; everything else is an error.
+    add_compile_options(-Wno-error=array-bounds -Wno-error=stringop-overflow
+                        -Wno-error=stringop-overread -Wno-error=restrict)
+  endif()
+endif()
+# Precompiles the third-party headers given (only those of libraries the target uses): they
+# are most of the compile time of a translation unit here (Eigen, CLI11, toml++, fmt, gtest).
+function(shakedown_precompile target)
+  if(SHAKEDOWN_PCH)
+    target_precompile_headers(${target} PRIVATE ${ARGN})
+  endif()
+endfunction()
 if(SHAKEDOWN_NATIVE)
   add_compile_options(-march=native)
 endif()

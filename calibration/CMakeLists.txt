@@ -25,3 +25,5 @@ target_include_directories(shakedown_calibration PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shakedown_calibration
   PUBLIC shakedown::plasticity shakedown::common Eigen3::Eigen
   PRIVATE NLopt::nlopt tomlplusplus::tomlplusplus fmt::fmt nlohmann_json::nlohmann_json)
+shakedown_precompile(shakedown_calibration <string> <vector> <Eigen/Dense> <fmt/format.h>
+                     <nlohmann/json.hpp> <toml++/toml.h> <H5Cpp.h>)

@@ -9,3 +9,4 @@ add_executable(shakedown
 )
 target_link_libraries(shakedown PRIVATE shakedown::dem shakedown::plasticity shakedown::calibration shakedown::pipeline CLI11::CLI11 fmt::fmt)
 install(TARGETS shakedown)
+shakedown_precompile(shakedown <string> <vector> <CLI/CLI.hpp> <fmt/format.h> <toml++/toml.h>)

@@ -10,3 +10,4 @@ target_include_directories(shakedown_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shakedown_pipeline
   PUBLIC shakedown::calibration shakedown::dem shakedown::common
   PRIVATE tomlplusplus::tomlplusplus fmt::fmt)
+shakedown_precompile(shakedown_pipeline <string> <vector> <fmt/format.h> <toml++/toml.h>)

@@ -5,6 +5,8 @@ add_library(shakedown_plasticity
   integrate.cpp
   accuracy.cpp
   exact.cpp
+  exact_elements.cpp
+  exact_quadrature.cpp
   cvode_formulation.cpp
   cvode_rate_independent.cpp
   cvode_viscoplastic.cpp
@@ -21,3 +23,4 @@ target_link_libraries(shakedown_plasticity
   PUBLIC shakedown::common Eigen3::Eigen
   PRIVATE tomlplusplus::tomlplusplus fmt::fmt
           SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense)
+shakedown_precompile(shakedown_plasticity <string> <vector> <Eigen/Dense> <fmt/format.h> <toml++/toml.h>)

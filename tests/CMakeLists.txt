@@ -1,11 +1,25 @@
-# One GoogleTest executable per area; every test is discovered into ctest.
+# One GoogleTest executable per area; every test is discovered into ctest. Every test links
+# the whole library stack, so that all compile with the same flags and share one precompiled
+# header (shakedown_test_pch: gtest, Eigen, fmt, toml++, HDF5).
+if(SHAKEDOWN_PCH)
+  add_library(shakedown_test_pch OBJECT test_pch.cpp)
+  target_link_libraries(shakedown_test_pch PRIVATE shakedown::pipeline GTest::gtest_main)
+  target_compile_definitions(shakedown_test_pch PRIVATE
+    SHAKEDOWN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SHAKEDOWN_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  target_precompile_headers(shakedown_test_pch PRIVATE <string> <vector> <gtest/gtest.h>
+                            <Eigen/Dense> <fmt/format.h> <toml++/toml.h> <H5Cpp.h>)
+endif()
 function(shakedown_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${T_LIBS} shakedown::pipeline GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     SHAKEDOWN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SHAKEDOWN_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(SHAKEDOWN_PCH)
+    target_precompile_headers(${name} REUSE_FROM shakedown_test_pch)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 

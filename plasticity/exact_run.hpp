@@ -1,0 +1,149 @@
+#pragma once
+/// @file
+/// The event-driven exact integrator's run (plasticity/exact.cpp: the method), shared by its
+/// three files: exact_elements.cpp (the play operators: sliding, engagement, reversal, the
+/// closed-form update of a monotone move), exact_quadrature.cpp (the path integrals where
+/// the mean stress matters) and exact.cpp (the run over the path, its messages, the entry
+/// points). Internal to the plasticity library.
+
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "plasticity/integrate.hpp"
+
+namespace shakedown::plasticity::exact_detail {
+
+inline constexpr double kEps = std::numeric_limits<double>::epsilon();
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// g(e) = log1p(e) − e + e²/2, accurate to rounding for e ∈ (−1, 1) (exact_elements.cpp).
+double log1p_remainder(double e);
+/// ln(1 + z) / z, 1 at z = 0.
+double log1p_ratio(double z);
+/// Recall part of an element's dissipation while sliding from u_a to u_b (u = s α):
+/// c ∫ κ u² / (1 − κ u) du, κ = ζ c (exact_elements.cpp).
+double recall_dissipation(double c, double kappa, double u_a, double u_b);
+
+/// What the quadrature of one piece adds (see the file comment).
+struct PieceIntegrals {
+  double gamma_e = 0.0;     ///< ∫ dq/G(p)
+  double work_dev_e = 0.0;  ///< ∫ q dq/G(p)
+  double eps_v_p = 0.0;     ///< ∫ D |dγ^p|
+  double work_v_p = 0.0;    ///< ∫ p dε_v^p
+  double work_q_p = 0.0;    ///< ∫ q dγ^p (ratio form)
+  double dissipation = 0.0;  ///< ratio form: ∫ p Σ_j (R_j + κ_j u_j²)|dγ_j| − dp Σ_j c_j α_j²/2
+};
+
+/// One piece of the path as a straight segment in (p, q): (p_a, q_a) + λ (dp, dq).
+struct Segment {
+  double p_a = 0.0, q_a = 0.0, dp = 0.0, dq = 0.0;
+};
+
+enum class ElementKind : unsigned char {
+  rigid,    ///< c = 0: never slides, never moves
+  finite,   ///< 0 < c < ∞
+  failure,  ///< c = ∞: the failure surface, centre fixed at 0
+};
+
+/// What ended an increment early.
+struct Cause {
+  enum Kind { none, failure_surface, saturation, strain_limit, volume_limit } kind = none;
+  int element = -1;
+};
+
+/// The integrator's full state: the public State plus the flags that make the update exact.
+struct Point {
+  State state;
+  double x = 0.0;                      ///< driving variable
+  std::vector<unsigned char> engaged;  ///< element slides (α_j = x − s R_j) in direction `move`
+  int move = 0;                        ///< direction x last moved in (0 before any motion)
+  long events = 0;                     ///< engagements + reversals
+  double gamma_e = 0.0;                ///< elastic shear strain (quadrature mode)
+};
+
+/// The closed-form part of one monotone move of x: what the sliding elements add.
+struct ElementSums {
+  double dgamma_p = 0.0, plastic = 0.0, dissipated = 0.0, stored = 0.0;
+  int active = 0;
+};
+
+class ExactRun {
+ public:
+  ExactRun(const ModelParameters& model, const LoadPath& path, const IntegrationOptions& options)
+      : model_(model), path_(path), options_(options), material_(model) {
+    const int n = model.size();
+    kind_.resize(n);
+    kappa_.resize(n);
+    for (int j = 0; j < n; ++j) {
+      const double c = material_.compliance[j];
+      kind_[j] = c == 0.0    ? ElementKind::rigid
+                 : c == kInf ? ElementKind::failure
+                             : ElementKind::finite;
+      kappa_[j] = kind_[j] == ElementKind::finite ? material_.recall[j] * c : 0.0;
+      if (kind_[j] == ElementKind::failure) failure_ = j;
+    }
+    ratio_form_ = model.form == SurfaceForm::stress_ratio;
+    p_start_ = path.p.value(0.0);
+    const bool p_varies =
+        !(path.p.kind == Channel::Kind::cosine
+              ? path.p.range == 0.0
+              : std::all_of(path.p.values.begin(), path.p.values.end(),
+                            [&](double v) { return v == path.p.values.front(); }));
+    pressure_elastic_ = model.elasticity.exponent != 0.0;
+    plastic_quadrature_ = model.dilatancy.rate != 0.0 || (ratio_form_ && p_varies);
+    quadrature_ = pressure_elastic_ || plastic_quadrature_;
+    shear_ = material_.shear(p_start_);
+    bulk_ = material_.bulk(p_start_);
+    // Stress form: x = q, so dγ^e/dx = 1/G. Ratio form (p constant): q = p x.
+    scale_ = ratio_form_ ? p_start_ : 1.0;
+    elastic_compliance_ = scale_ / shear_;
+  }
+
+  Response run();
+
+ private:
+  bool step(Point& pt, double t, Cause* cause);
+  bool move_stress(Point& pt, double x_b, double q_b, Cause* cause);
+  bool move_strain(Point& pt, double gamma_b, Cause* cause);
+  bool commit(Point& pt, double x_b, int s, Cause* cause);
+  bool slide_elements(Point& pt, double x_b, int s, Cause* cause, ElementSums* sums);
+  /// Quadrature mode: the move from pt.state.t to t_b (both components stress-controlled).
+  bool move_quadrature(Point& pt, double t_b, Cause* cause);
+  /// Adds the integrals over λ ∈ [l0, l1] of `seg`, on which the engaged set is fixed.
+  /// False if an engaged element saturates there.
+  bool integrate_piece(const Point& pt, const Segment& seg, double l0, double l1, int s,
+                       PieceIntegrals* out) const;
+  /// The elastic shear integrals over the whole of `seg` (pressure-dependent G).
+  void integrate_elastic(const Segment& seg, PieceIntegrals* out) const;
+  /// The λ of `seg` where x = x_target (x is monotone along a straight segment).
+  [[nodiscard]] double lambda_of(double x_target, const Segment& seg) const;
+  /// ε_v^e(p) from p(0), and ∫ p dε_v^e from p_a to p_b, for K(p) = K0 (p/p_ref)^n.
+  [[nodiscard]] double elastic_volumetric(double p) const;
+  [[nodiscard]] double elastic_volumetric_work(double p_a, double p_b) const;
+  void slip_on_failure(Point& pt, double dgamma, int s);
+  void update_pressure(Point& pt, double p_b);
+  /// s·(γ(x) − γ) for x = pt.x + s·y reached monotonically from pt, and its slope.
+  double deviatoric_gain(const Point& pt, double y, int s, double* slope) const;
+  void reverse_if_needed(Point& pt, int s) const;
+  [[nodiscard]] std::string describe(const Cause& cause, const Point& at, double t_hit) const;
+
+  const ModelParameters& model_;
+  const LoadPath& path_;
+  const IntegrationOptions& options_;
+  Material material_;
+  std::vector<ElementKind> kind_;
+  std::vector<double> kappa_;  ///< ζ_j c_j
+  int failure_ = -1;
+  bool ratio_form_ = false, quadrature_ = false, pressure_elastic_ = false;
+  /// The plastic parts need the quadrature too (dilatancy; ratio form with p varying), so
+  /// pieces are cut at engagements; pressure-dependent moduli alone need one pass a piece.
+  bool plastic_quadrature_ = false;
+  std::vector<std::pair<double, int>> splits_;  ///< scratch of move_quadrature
+  Point probe_;                                 ///< scratch of move_quadrature
+  double p_start_ = 0.0, shear_ = 0.0, bulk_ = 0.0, scale_ = 1.0, elastic_compliance_ = 0.0;
+  long increments_ = 0, evaluations_ = 0;
+};
+
+}  // namespace shakedown::plasticity::exact_detail
