@@ -52,7 +52,7 @@ struct LimitOptions {
   double amplitude_max = 10.0;
   double relative_tolerance = 1e-4;  ///< stop when high / low − 1 ≤ this, in [1e-12, 1)
   int scan_per_decade = 1;           ///< initial log-uniform scan, ≥ 1 point per decade
-  ClassifiedRunOptions run;                    ///< how each amplitude is run and classified
+  ClassifiedRunOptions run;          ///< how each amplitude is run and classified
   MelanOptions melan;                ///< for the Melan limits
   /// Called after every evaluation (optional).
   std::function<void(const LimitSample& sample, int evaluations)> progress;
