@@ -68,7 +68,7 @@ Eigen::Vector4d polish(const Eigen::VectorXd& t, const Eigen::VectorXd& g, Eigen
   } catch (const std::exception&) {
     // nlopt::roundoff_limited and friends: x holds the best point NLopt saw.
   }
-  const Eigen::Vector4d trial(x[0], x[1], x[2], x[3]);
+  Eigen::Vector4d trial(x[0], x[1], x[2], x[3]);
   const double s = sse_of(t, g, trial);
   if (std::isfinite(s) && s <= sse) {
     sse = s;

@@ -7,6 +7,7 @@
 #include <limits>
 #include <numeric>
 
+#include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 
 namespace shakedown::calibration {
@@ -241,9 +242,7 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
     throw Error("DEM limits: every run stopped early without collapsing; nothing to classify");
 
   // One verdict per amplitude: the majority regime, ties to the more severe.
-  const auto same = [](double a, double b) {
-    return std::abs(a - b) <= 1e-9 * std::max(std::abs(a), std::abs(b));
-  };
+  const auto same = run_file::same_loading_value;
   for (std::size_t i = 0; i < out.runs.size();) {
     std::size_t j = i;
     AmplitudeVerdict v;

@@ -223,6 +223,10 @@ std::vector<int> fitted_indices(const FitSpec& spec);
 /// All kParameterNames' physical values at the unit-cube point `unit` (one per fitted
 /// parameter, each in [0, 1]; clipped); fixed parameters keep their value.
 std::vector<double> parameters_from_unit(const FitSpec& spec, const std::vector<double>& unit);
+/// The optimiser's unit coordinate of one fitted parameter's physical value (log or linear
+/// between its bounds), and back; not clipped (parameters_from_unit clips).
+double to_unit(const ParameterSpec& parameter, double value);
+double from_unit(const ParameterSpec& parameter, double u);
 /// The unit-cube coordinates of a full parameter vector (inverse of parameters_from_unit).
 std::vector<double> unit_from_parameters(const FitSpec& spec, const std::vector<double>& values);
 /// The start: each fitted parameter's value if given (has_start or ≠ 0), else its centre.

@@ -10,6 +10,7 @@
 
 #include <sched.h>
 
+#include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/parallel.hpp"
 
@@ -36,10 +37,9 @@ double weight(const FitSpec& spec, int m) {
 
 namespace {
 
-/// Relative agreement of two loading values. 1e-9: far above the round-off of a value
-/// written to /meta and read back, far below any intended difference of loadings.
+/// Relative agreement of two loading values (common/dem_run_file.hpp).
 bool agree(double a, double b) {
-  return std::abs(a - b) <= 1e-9 * std::max({std::abs(a), std::abs(b), 1e-300});
+  return run_file::same_loading_value(a, b);
 }
 
 bool same_channel(const plasticity::Channel& a, const plasticity::Channel& b) {

@@ -25,6 +25,15 @@ std::vector<int> fitted_indices(const FitSpec& spec) {
   return out;
 }
 
+double to_unit(const ParameterSpec& p, double value) {
+  return p.log_scale ? std::log(value / p.lower) / std::log(p.upper / p.lower)
+                     : (value - p.lower) / (p.upper - p.lower);
+}
+
+double from_unit(const ParameterSpec& p, double u) {
+  return p.log_scale ? p.lower * std::pow(p.upper / p.lower, u) : p.lower + u * (p.upper - p.lower);
+}
+
 std::vector<double> parameters_from_unit(const FitSpec& spec, const std::vector<double>& unit) {
   require(spec.parameters.size() == kParameterNames.size(),
           fmt::format("{}: the fit needs all {} parameters", spec.source, kParameterNames.size()));
@@ -36,8 +45,7 @@ std::vector<double> parameters_from_unit(const FitSpec& spec, const std::vector<
   for (std::size_t k = 0; k < fitted.size(); ++k) {
     const ParameterSpec& p = spec.parameters[fitted[k]];
     const double u = checked_unit(unit[k]);
-    values[fitted[k]] =
-        p.log_scale ? p.lower * std::pow(p.upper / p.lower, u) : p.lower + u * (p.upper - p.lower);
+    values[fitted[k]] = from_unit(p, u);
     if (u == 0.0) values[fitted[k]] = p.lower;  // exactly at the bounds
     if (u == 1.0) values[fitted[k]] = p.upper;
   }
@@ -50,9 +58,7 @@ std::vector<double> unit_from_parameters(const FitSpec& spec, const std::vector<
   std::vector<double> unit;
   for (int i : fitted_indices(spec)) {
     const ParameterSpec& p = spec.parameters[i];
-    const double u = p.log_scale ? std::log(values[i] / p.lower) / std::log(p.upper / p.lower)
-                                 : (values[i] - p.lower) / (p.upper - p.lower);
-    unit.push_back(checked_unit(u));
+    unit.push_back(checked_unit(to_unit(p, values[i])));
   }
   return unit;
 }

@@ -150,10 +150,9 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
           "from the backbone's own parameters): remove it",
           input::position(*t, source), name, to_string(spec.backbone)));
     if (!t) {
-      if (any_backbone_parameter(name) && !backbone_parameter(name, spec.backbone)) {
-        p.value = 0.0;  // unused by this backbone
-      } else if (off_at_zero(name)) {
-        p.value = 0.0;
+      if ((any_backbone_parameter(name) && !backbone_parameter(name, spec.backbone)) ||
+          off_at_zero(name)) {
+        p.value = 0.0;  // unused by this backbone, or a term that is off at 0
       } else if (name == "dilatancy_ratio") {
         p.value = 1.0;
       } else {

@@ -32,7 +32,7 @@ Identifiability identifiability(const FitSpec& spec, const std::vector<DemRun>& 
   Identifiability id;
   std::vector<double> r0;
   // The centre point itself: with fixed parameters as given, fitted ones from `parameters`.
-  std::vector<double> full = parameters;
+  const std::vector<double>& full = parameters;
   bool ok = false;
   try {
     const auto model = model_from_parameters(spec, full);
@@ -72,8 +72,8 @@ Identifiability identifiability(const FitSpec& spec, const std::vector<DemRun>& 
   for (double e : r0) sum += e * e;
   const double sigma2 = m > d ? sum / (m - d) : sum / std::max(1, m);
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinV);
-  const Eigen::VectorXd s = svd.singularValues();
-  const Eigen::MatrixXd V = svd.matrixV();
+  const Eigen::VectorXd& s = svd.singularValues();
+  const Eigen::MatrixXd& V = svd.matrixV();
   const double smax = s.size() > 0 ? s(0) : 0.0;
   Eigen::MatrixXd C = Eigen::MatrixXd::Zero(d, d);
   std::vector<bool> undetermined(d, false);

@@ -33,17 +33,6 @@ std::array<const plasticity::LimitBracket*, 6> brackets(const plasticity::Shaked
 
 }  // namespace
 
-double to_unit(const ParameterSpec& p, double value) {
-  if (p.log_scale)
-    return (std::log(value) - std::log(p.lower)) / (std::log(p.upper) - std::log(p.lower));
-  return (value - p.lower) / (p.upper - p.lower);
-}
-
-double from_unit(const ParameterSpec& p, double u) {
-  if (p.log_scale) return std::exp(std::log(p.lower) + u * (std::log(p.upper) - std::log(p.lower)));
-  return p.lower + u * (p.upper - p.lower);
-}
-
 ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, int samples,
                          const plasticity::LimitOptions& options) {
   double p0 = 0, period = 0;
@@ -112,9 +101,8 @@ ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, double p0, d
       const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(0.5 * (cov + cov.transpose()));
       L = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
     }
-    Eigen::VectorXd u0(m);
-    for (Eigen::Index k = 0; k < m; ++k)
-      u0[k] = to_unit(spec.parameters[fitted[k]], fit.parameters[fitted[k]]);
+    const std::vector<double> best_unit = unit_from_parameters(spec, fit.parameters);
+    const Eigen::VectorXd u0 = Eigen::Map<const Eigen::VectorXd>(best_unit.data(), m);
     std::mt19937 rng(spec.seed);
     std::normal_distribution<double> normal(0.0, 1.0);
     plasticity::LimitOptions quiet = options;
@@ -123,9 +111,8 @@ ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, double p0, d
       Eigen::VectorXd z(m);
       for (Eigen::Index k = 0; k < m; ++k) z[k] = normal(rng);
       const Eigen::VectorXd u = (u0 + L * z).cwiseMax(0.0).cwiseMin(1.0);
-      std::vector<double> values = fit.parameters;
-      for (Eigen::Index k = 0; k < m; ++k)
-        values[fitted[k]] = from_unit(spec.parameters[fitted[k]], u[k]);
+      const std::vector<double> values =
+          parameters_from_unit(spec, std::vector<double>(u.data(), u.data() + m));
       plasticity::ShakedownLimits limits;
       try {
         limits = plasticity::find_limits(model_from_parameters(spec, values), p0, period, quiet);

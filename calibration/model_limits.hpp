@@ -49,9 +49,4 @@ ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, int samples,
 ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, double p0, double period,
                          int samples, const plasticity::LimitOptions& options = {});
 
-/// The optimiser's unit coordinate of a fitted parameter's physical value (see above),
-/// and back. Not clipped.
-double to_unit(const ParameterSpec& parameter, double value);
-double from_unit(const ParameterSpec& parameter, double u);
-
 }  // namespace shakedown::calibration

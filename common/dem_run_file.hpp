@@ -13,6 +13,8 @@
 /// Compression positive: ε_1 = (L_x0 − L_x)/L_x0, ε_2 = (L_y0 − L_y)/L_y0, γ = ε_2 − ε_1,
 /// ε_v = ε_1 + ε_2, q = (σ_2 − σ_1)/2.
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -46,6 +48,13 @@ inline constexpr const char* kCycleColumns[] = {"cycle",
                                                 "loading_work",
                                                 "Lambda",
                                                 "sliding_fraction_max"};
+
+/// Two loading values of runs (amplitudes Δσ, P0, periods) are the same loading when they
+/// agree to 1e-9 relative: far above the round-off of a value written to /meta and read
+/// back, far below any intended difference of loadings.
+inline bool same_loading_value(double a, double b) {
+  return std::abs(a - b) <= 1e-9 * std::max({std::abs(a), std::abs(b), 1e-300});
+}
 
 /// The /meta attributes of a DEM run, typed. Units are the scene's (`stress_unit`, …).
 struct DemRunMeta {

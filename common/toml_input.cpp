@@ -317,7 +317,7 @@ std::vector<double> Table::number_array(std::string_view key, const Bounds& each
   if (!n->is_array() || n->as_array()->empty())
     throw Error(fmt::format("{} must be a non-empty array of numbers, found {}", where(key),
                             found_phrase(*n)));
-  const std::vector<double> values = numbers(key, 1);
+  std::vector<double> values = numbers(key, 1);
   const toml::array& array = *n->as_array();
   for (std::size_t i = 0; i < values.size(); ++i)
     if (!(std::isfinite(values[i]) && each.contains(values[i])))

@@ -10,6 +10,7 @@
 #include "calibration/dem_run.hpp"
 #include "calibration/fit.hpp"
 #include "calibration/regimes.hpp"
+#include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/parallel.hpp"
 #include "dem/sample.hpp"
@@ -140,8 +141,9 @@ DemoOutcome run_demo(const DemoSettings& s, const DemoOptions& o, const Console&
     }
     console.tell(fmt::format("seed {}, Δσ = {:g}: {} after {} cycles", r.seed, r.amplitude,
                              r.result.status, r.result.cycles_done));
-    const bool fitted = std::any_of(s.fit_amplitudes.begin(), s.fit_amplitudes.end(),
-                                    [&](double a) { return same_amplitude(a, r.amplitude); });
+    const bool fitted =
+        std::any_of(s.fit_amplitudes.begin(), s.fit_amplitudes.end(),
+                    [&](double a) { return run_file::same_loading_value(a, r.amplitude); });
     (fitted ? fit_files : validation_files)
         .push_back(fs::relative(r.output, staging).lexically_normal().string());
   }

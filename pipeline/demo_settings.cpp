@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/toml_input.hpp"
 
@@ -28,10 +29,6 @@ void merge(toml::table& base, const toml::table& over) {
 }
 
 }  // namespace
-
-bool same_amplitude(double a, double b) {
-  return std::abs(a - b) <= 1e-9 * std::max(std::abs(a), std::abs(b));
-}
 
 DemoSettings read_demo_settings(const std::string& path, bool quick) {
   const toml::table file = input::parse_toml_file(path);
@@ -91,13 +88,13 @@ DemoSettings read_demo_settings(const std::string& path, bool quick) {
   s.amplitudes = from("amplitudes").number_array("amplitudes", amplitude);
   for (std::size_t i = 0; i < s.amplitudes.size(); ++i)
     for (std::size_t j = 0; j < i; ++j)
-      require(!same_amplitude(s.amplitudes[i], s.amplitudes[j]),
+      require(!run_file::same_loading_value(s.amplitudes[i], s.amplitudes[j]),
               fmt::format("{} holds {:g} twice", from("amplitudes").where("amplitudes"),
                           s.amplitudes[i]));
   s.fit_amplitudes = from("fit_amplitudes").number_array("fit_amplitudes", amplitude);
   for (double a : s.fit_amplitudes)
     require(std::any_of(s.amplitudes.begin(), s.amplitudes.end(),
-                        [&](double b) { return same_amplitude(a, b); }),
+                        [&](double b) { return run_file::same_loading_value(a, b); }),
             fmt::format("{} holds {:g}, which is not in demo.amplitudes",
                         from("fit_amplitudes").where("fit_amplitudes"), a));
   s.cycles = static_cast<int>(from("cycles").integer("cycles", 100, 3, 1'000'000));

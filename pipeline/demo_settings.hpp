@@ -52,7 +52,5 @@ std::string default_demo_settings();
 std::string demo_fit_file(const DemoSettings& settings, const std::vector<std::string>& fit_files,
                           const std::vector<std::string>& validation_files);
 
-/// Amplitudes equal to 1e-9 relative.
-bool same_amplitude(double a, double b);
 
 }  // namespace shakedown::pipeline

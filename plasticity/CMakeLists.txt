@@ -12,7 +12,6 @@ add_library(shakedown_plasticity
   cvode_viscoplastic.cpp
   cvode_driver.cpp
   cvode.cpp
-  enclosing_ball.cpp
   melan.cpp
   classify.cpp
   limits.cpp

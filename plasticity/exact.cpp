@@ -155,7 +155,6 @@ Response ExactRun::run() {
 namespace {
 
 using exact_detail::ExactRun;
-using exact_detail::kEps;
 
 bool constant_channel(const Channel& c) {
   if (c.kind == Channel::Kind::cosine) return c.range == 0.0;

@@ -60,23 +60,28 @@ MelanResult melan_check(const ModelParameters& model, const LoadPath& path,
     if (t >= t0 && t <= t1) times.push_back(t);
   std::sort(times.begin(), times.end());
 
-  Eigen::MatrixXd x(1, static_cast<Eigen::Index>(times.size()));
+  // The driving variable x = q (or q/p) is one-dimensional, so the smallest ball holding
+  // the cycle's samples is the interval [x_min, x_max].
+  std::vector<double> x(times.size());
   for (std::size_t i = 0; i < times.size(); ++i) {
     const double p = path.p.value(times[i]), q = path.q.value(times[i]);
     if (model.form == SurfaceForm::stress_ratio && !(p > 0.0))
       throw Error(fmt::format(
           "melan_check: p = {} at t = {} must be > 0 for the stress_ratio form (x = q/p)", p,
           times[i]));
-    x(0, static_cast<Eigen::Index>(i)) = material.driving(p, q);
+    x[i] = material.driving(p, q);
+    if (!std::isfinite(x[i]))
+      throw Error(fmt::format("melan_check: the driving variable at t = {} is {} (not finite)",
+                              times[i], x[i]));
   }
 
   MelanResult r;
   r.samples = static_cast<int>(times.size());
-  const Ball ball = minimum_enclosing_ball(x);
-  r.radius = ball.radius;
-  r.centre = ball.centre(0);
-  r.x_min = x.minCoeff();
-  r.x_max = x.maxCoeff();
+  const auto [lowest, highest] = std::minmax_element(x.begin(), x.end());
+  r.x_min = *lowest;
+  r.x_max = *highest;
+  r.radius = 0.5 * (r.x_max - r.x_min);
+  r.centre = 0.5 * (r.x_max + r.x_min);
   const double r1 = material.radius.front();
   r.margin = r1 - r.radius;
 

@@ -5,7 +5,6 @@
 
 #include <string>
 
-#include "plasticity/enclosing_ball.hpp"
 #include "plasticity/model.hpp"
 #include "plasticity/path.hpp"
 

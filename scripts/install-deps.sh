@@ -6,7 +6,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake ninja-build pkg-config clang-format
+  build-essential cmake ninja-build pkg-config clang-format clang-tidy-14
   libeigen3-dev
   libnlopt-dev libnlopt-cxx-dev
   libsundials-dev

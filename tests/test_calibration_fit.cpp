@@ -30,12 +30,18 @@
 #include "common/hdf5_io.hpp"
 #include "plasticity/integrate.hpp"
 #include "plasticity/limits.hpp"
+#include "tests/test_support.hpp"
 
 namespace fs = std::filesystem;
 using namespace shakedown;
 using namespace shakedown::calibration;
 
 namespace {
+
+template <class F>
+std::string error_of(F&& f) {
+  return shakedown::testing_support::error_of(std::forward<F>(f), "(no error)");
+}
 
 fs::path scratch() {
   static const fs::path dir = [] {
@@ -44,16 +50,6 @@ fs::path scratch() {
     return d;
   }();
   return dir;
-}
-
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 constexpr double kP0 = 6e-4, kPeriod = 1000.0;

@@ -390,7 +390,7 @@ sp::LimitOptions fast_limits() {
   o.relative_tolerance = 1e-4;
   // The cosine path's extremes are breakpoints that melan_check always adds, so a coarse
   // sampling gives the same interval; the default 4000 makes the (unshuffled) Welzl solver
-  // dominate the run time.
+  // dominated the run time.
   o.melan.samples_per_cycle = 200;
   return o;
 }

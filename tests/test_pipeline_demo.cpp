@@ -12,11 +12,14 @@
 #include "common/error.hpp"
 #include "pipeline/demo.hpp"
 #include "pipeline/demo_settings.hpp"
+#include "tests/test_support.hpp"
 
 namespace fs = std::filesystem;
 namespace pl = shakedown::pipeline;
 
 namespace {
+
+using shakedown::testing_support::error_of;
 
 const std::string kScene = std::string(SHAKEDOWN_SOURCE_DIR) + "/examples/quick_quasistatic.toml";
 
@@ -49,17 +52,6 @@ global = "none"
 max_evaluations = 30
 )";
   return path.string();
-}
-
-/// The message of the Error `f` throws ("" if none).
-template <class F>
-std::string error_of(F f) {
-  try {
-    f();
-  } catch (const shakedown::Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace

@@ -12,7 +12,6 @@
 #include <sundials/sundials_context.hpp>
 
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <iostream>
 #include <string>

@@ -13,12 +13,15 @@
 #include "plasticity/model.hpp"
 #include "plasticity/path.hpp"
 #include "plasticity/response.hpp"
+#include "tests/test_support.hpp"
 
 namespace fs = std::filesystem;
 using namespace shakedown;
 using namespace shakedown::plasticity;
 
 namespace {
+
+using shakedown::testing_support::error_of;
 
 fs::path scratch() {
   static const fs::path dir = [] {
@@ -42,15 +45,6 @@ bulk_modulus = 300.0
 radius = [1.75, 2.5, 3.0]
 modulus = [131.25, 29.166666666666668, 0.0]
 )";
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 std::string with(const std::string& base, const std::string& from, const std::string& to) {
   std::string s = base;

@@ -1,6 +1,6 @@
-// Shakedown checks (plasticity/shakedown.hpp): the minimum-enclosing-ball routine against
-// known balls, the classifier on hand-made per-cycle tables with known limits, Melan's
-// static check and the limit search against the closed forms of docs/physics.md §3.
+// Shakedown checks (plasticity/shakedown.hpp): the classifier on hand-made per-cycle tables with
+// known limits, Melan's static check and the limit search against the closed forms of
+// docs/physics.md §3.
 
 #include <gtest/gtest.h>
 
@@ -89,114 +89,6 @@ sp::Response synthetic(const Series& s, int cycles) {
 }
 
 }  // namespace
-
-// ============================================================ minimum enclosing ball
-
-TEST(MinimumEnclosingBall, OneDimensionIsTheInterval) {
-  Eigen::MatrixXd x(1, 5);
-  x << 3.0, -1.0, 2.0, 7.0, 0.5;
-  const sp::Ball b = sp::minimum_enclosing_ball(x);
-  EXPECT_DOUBLE_EQ(b.centre(0), 3.0);
-  EXPECT_DOUBLE_EQ(b.radius, 4.0);
-  EXPECT_EQ(b.support, 2);
-}
-
-TEST(MinimumEnclosingBall, TrianglesInTwoDimensions) {
-  // Equilateral, side 1: the circumcircle, radius 1/√3, through all three vertices.
-  Eigen::MatrixXd tri(2, 3);
-  tri << 0.0, 1.0, 0.5, 0.0, 0.0, std::sqrt(3.0) / 2.0;
-  sp::Ball b = sp::minimum_enclosing_ball(tri);
-  EXPECT_NEAR(b.radius, 1.0 / std::sqrt(3.0), 1e-14);
-  EXPECT_NEAR(b.centre(0), 0.5, 1e-14);
-  EXPECT_NEAR(b.centre(1), std::sqrt(3.0) / 6.0, 1e-14);
-  EXPECT_EQ(b.support, 3);
-  // Obtuse: the circle on the longest side (not the circumcircle, radius 4.25).
-  Eigen::MatrixXd obtuse(2, 3);
-  obtuse << 0.0, 4.0, 2.0, 0.0, 0.0, 0.5;
-  b = sp::minimum_enclosing_ball(obtuse);
-  EXPECT_NEAR(b.radius, 2.0, 1e-14);
-  EXPECT_NEAR(b.centre(0), 2.0, 1e-14);
-  EXPECT_NEAR(b.centre(1), 0.0, 1e-14);
-  EXPECT_EQ(b.support, 2);
-}
-
-TEST(MinimumEnclosingBall, TetrahedronAndCubeInThreeDimensions) {
-  // Regular tetrahedron inscribed in the sphere of radius √3 about 0.
-  Eigen::MatrixXd tet(3, 4);
-  tet << 1, 1, -1, -1, 1, -1, 1, -1, 1, -1, -1, 1;
-  sp::Ball b = sp::minimum_enclosing_ball(tet);
-  EXPECT_NEAR(b.radius, std::sqrt(3.0), 1e-14);
-  EXPECT_NEAR(b.centre.norm(), 0.0, 1e-14);
-  EXPECT_EQ(b.support, 4);
-  // The cube [0, 2]³ (corners, centre and edge midpoints): centre (1, 1, 1), radius √3.
-  Eigen::MatrixXd cube(3, 27);
-  int k = 0;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      for (int l = 0; l < 3; ++l) cube.col(k++) << i, j, l;
-  b = sp::minimum_enclosing_ball(cube);
-  EXPECT_NEAR(b.radius, std::sqrt(3.0), 1e-14);
-  EXPECT_NEAR((b.centre - Eigen::Vector3d(1, 1, 1)).norm(), 0.0, 1e-14);
-}
-
-// Random points inside a known ball plus one antipodal pair on its surface: the pair
-// forces radius ≥ R and every point lies within R of the centre, so the answer is that
-// ball exactly. Shuffled so the pair sits anywhere in the input order.
-void check_random_ball(int dim, int n, std::uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> normal;
-  std::uniform_real_distribution<double> uniform;
-  Eigen::VectorXd centre(dim);
-  for (int i = 0; i < dim; ++i) centre(i) = 3.0 * normal(rng);
-  const double radius = 2.5;
-  Eigen::MatrixXd x(dim, n);
-  for (int j = 0; j < n; ++j) {
-    Eigen::VectorXd u(dim);
-    for (int i = 0; i < dim; ++i) u(i) = normal(rng);
-    x.col(j) = centre + radius * std::pow(uniform(rng), 1.0 / dim) * 0.999 * u.normalized();
-  }
-  Eigen::VectorXd axis(dim);
-  for (int i = 0; i < dim; ++i) axis(i) = normal(rng);
-  axis.normalize();
-  const int a = static_cast<int>(rng() % n);
-  const int b = (a + 1 + static_cast<int>(rng() % (n - 1))) % n;
-  x.col(a) = centre + radius * axis;
-  x.col(b) = centre - radius * axis;
-  const sp::Ball ball = sp::minimum_enclosing_ball(x);
-  // Rounding of the circumcentre solve: ~1e-15 of the coordinates (|centre| ~ 10).
-  EXPECT_NEAR(ball.radius, radius, 1e-12) << "dim " << dim << " seed " << seed;
-  EXPECT_NEAR((ball.centre - centre).norm(), 0.0, 1e-12) << "dim " << dim << " seed " << seed;
-  for (int j = 0; j < n; ++j) ASSERT_LE((x.col(j) - ball.centre).norm(), ball.radius * (1 + 1e-12));
-}
-
-TEST(MinimumEnclosingBall, RandomCloudsWithKnownBall) {
-  for (std::uint32_t seed = 1; seed <= 5; ++seed) {
-    check_random_ball(2, 3000, seed);
-    check_random_ball(3, 3000, seed + 100);
-  }
-}
-
-TEST(MinimumEnclosingBall, DegenerateSetsCollinearAndDuplicated) {
-  // 1D data embedded in 3D (the Melan samples of a path are like this): points on a line,
-  // shuffled, with duplicates. The ball is the segment's midpoint and half-length; a
-  // collinear support would make the circumcentre system singular.
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<double> u(-3.0, 5.0);
-  const Eigen::Vector3d origin(1.0, -2.0, 0.5), direction = Eigen::Vector3d(1, 2, -2) / 3.0;
-  Eigen::MatrixXd x(3, 500);
-  for (int j = 0; j < 500; ++j) x.col(j) = origin + (j % 7 == 0 ? 5.0 : u(rng)) * direction;
-  x.col(250) = origin - 3.0 * direction;
-  const sp::Ball b = sp::minimum_enclosing_ball(x);
-  EXPECT_NEAR(b.radius, 4.0, 1e-13);
-  EXPECT_NEAR((b.centre - (origin + direction)).norm(), 0.0, 1e-13);
-}
-
-TEST(MinimumEnclosingBall, RejectsEmptyAndNonFinite) {
-  EXPECT_THROW(sp::minimum_enclosing_ball(Eigen::MatrixXd(2, 0)), shakedown::Error);
-  Eigen::MatrixXd x(2, 2);
-  x << 0.0, 1.0, NAN, 2.0;
-  EXPECT_THROW(sp::minimum_enclosing_ball(x), shakedown::Error);
-}
 
 // ============================================================= classifier, hand-made
 

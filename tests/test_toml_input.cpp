@@ -7,21 +7,13 @@
 
 #include "common/error.hpp"
 #include "common/toml_input.hpp"
+#include "tests/test_support.hpp"
 
 namespace in = shakedown::input;
 
 namespace {
 
-/// The message of the Error `f` throws ("" if none).
-template <class F>
-std::string error_of(F f) {
-  try {
-    f();
-  } catch (const shakedown::Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using shakedown::testing_support::error_of;
 
 const char* const kText =
     "[run]\n"              // 1
