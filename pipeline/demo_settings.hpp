@@ -52,5 +52,4 @@ std::string default_demo_settings();
 std::string demo_fit_file(const DemoSettings& settings, const std::vector<std::string>& fit_files,
                           const std::vector<std::string>& validation_files);
 
-
 }  // namespace shakedown::pipeline
