@@ -6,6 +6,7 @@
 #include <cctype>
 #include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <memory>
@@ -20,6 +21,7 @@
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
 #include "cli/sample_progress.hpp"
+#include "cli/sweep_command.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "common/output.hpp"
@@ -47,6 +49,8 @@ struct DemOptions {
   std::string seeds;
   int jobs = 0;
   bool resume = false;
+  std::string shard;          ///< dem sweep --shard i/n
+  bool merge = false;         ///< dem sweep --merge
   int checkpoint_every = -1;  ///< -1: the scene's output.checkpoint_every_cycles
   // dem converge
   double amplitude = 0.1;
@@ -121,13 +125,6 @@ void report_result(const dem::RunResult& r, const std::string& path) {
 int kill_after_cycle() {
   const char* value = std::getenv("SHAKEDOWN_KILL_AFTER_CYCLE");
   return value ? std::atoi(value) : 0;
-}
-
-/// After each cycle: kills the program when a test asked for it at this cycle (its
-/// checkpoint, if one was due, is written by then).
-void maybe_kill(int cycle) {
-  static const int kill_after = kill_after_cycle();
-  if (kill_after > 0 && cycle == kill_after) ::kill(::getpid(), SIGKILL);
 }
 
 /// What a finished run leaves: its checkpoint is of no more use. An interrupted run keeps
@@ -252,62 +249,158 @@ std::vector<std::uint64_t> parse_seeds(const std::string& text) {
   return seeds;
 }
 
+SweepSetup read_sweep_setup(const DemOptions& o) {
+  SweepSetup setup;
+  setup.scene = dem::read_scene(o.scene_path, o.overrides);
+  if (o.checkpoint_every >= 0) setup.scene.output.checkpoint_every_cycles = o.checkpoint_every;
+  setup.amplitudes = parse_amplitudes(o.amplitudes);
+  setup.ensemble = !o.seeds.empty();
+  setup.seeds =
+      setup.ensemble ? parse_seeds(o.seeds) : std::vector<std::uint64_t>{setup.scene.grains.seed};
+  require(!setup.ensemble || setup.scene.preparation.from_file.empty(),
+          setup.scene.source +
+              ": --seeds prepares one sample per seed, but preparation.from_file = \"" +
+              setup.scene.preparation.from_file + "\" loads one; remove one of the two");
+  setup.folder = o.output.empty() ? "sweep" : o.output;
+  setup.jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
+  setup.csv = o.csv;
+  setup.resume = o.resume;
+  setup.quiet = o.quiet;
+  return setup;
+}
+
+/// `dem sweep --merge`: the summary (and ensemble table) of a sweep whose runs were made by
+/// shards (or any mix of shards, MPI and single runs): every run must be a finished run of
+/// this scene, else nothing is written and the missing runs are named.
+void merge_sweep(const SweepSetup& setup) {
+  const auto lock = lock_output_folder(setup.folder);
+  std::vector<dem::SweepRun> runs(setup.run_count());
+  std::vector<std::string> missing;
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const std::string path = setup.run_path(k);
+    const dem::Scene s = dem::sweep_run_scene(setup.scene, setup.seeds[k / setup.amplitudes.size()],
+                                              setup.amplitudes[k % setup.amplitudes.size()]);
+    if (dem::resume_state(path, s) != dem::ResumeState::finished) {
+      missing.push_back(fmt::format("{} (run {})", path, k));
+      continue;
+    }
+    runs[k].seed = s.grains.seed;
+    runs[k].amplitude = s.loading.amplitude;
+    runs[k].output = path;
+    runs[k].result = dem::read_run(path);
+  }
+  if (!missing.empty())
+    throw Error(fmt::format(
+        "dem sweep --merge: {} of {} runs are not finished: {}; nothing was written. Run k is "
+        "made by the shard k mod n (--shard (k mod n)/n): run the shards that hold them, or "
+        "finish the sweep with --resume",
+        missing.size(), runs.size(), fmt::join(missing, ", ")));
+  std::vector<std::string> finished;
+  for (const auto& r : runs)
+    if (r.result.complete || r.result.collapsed) finished.push_back(r.output);
+  std::fprintf(stderr, "shakedown dem: merging the %zu runs of %s\n", runs.size(),
+               setup.folder.c_str());
+  write_sweep_outputs(setup, dem::sweep_summary(runs), finished);
+}
+
 void sweep_command(const DemOptions& o) {
-  dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
-  if (o.checkpoint_every >= 0) scene.output.checkpoint_every_cycles = o.checkpoint_every;
-  const std::vector<double> amplitudes = parse_amplitudes(o.amplitudes);
-  const bool ensemble = !o.seeds.empty();
-  const std::vector<std::uint64_t> seeds =
-      ensemble ? parse_seeds(o.seeds) : std::vector<std::uint64_t>{scene.grains.seed};
-  require(!ensemble || scene.preparation.from_file.empty(),
-          scene.source + ": --seeds prepares one sample per seed, but preparation.from_file = \"" +
-              scene.preparation.from_file + "\" loads one; remove one of the two");
-  const std::string folder = o.output.empty() ? "sweep" : o.output;
-  const auto lock = lock_output_folder(folder);
-  const int jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
+  const SweepSetup setup = read_sweep_setup(o);
+  require(!(o.merge && !o.shard.empty()),
+          "dem sweep: --merge reads the shards' runs and --shard makes them; give one of the two");
+  if (o.merge) {
+    require(!o.resume, "dem sweep: --merge runs nothing, so --resume does not apply to it");
+    merge_sweep(setup);
+    return;
+  }
+  const dem::Shard shard = o.shard.empty() ? dem::Shard{} : dem::parse_shard(o.shard);
+  if (started_by_mpi_launcher()) {
+    require(o.shard.empty(),
+            "dem sweep: --shard is for job arrays without MPI; under mpirun the ranks share the "
+            "runs by themselves, so leave --shard out");
+#ifdef SHAKEDOWN_WITH_MPI
+    mpi_sweep(setup);
+    return;
+#else
+    throw Error(
+        "dem sweep was started by an MPI launcher with several ranks, but this shakedown was "
+        "built without MPI (SHAKEDOWN_WITH_MPI=OFF): each rank would make the whole sweep. "
+        "Rebuild with libopenmpi-dev installed, or run the slices with --shard i/n");
+#endif
+  }
+  const dem::Scene& scene = setup.scene;
+  const std::vector<double>& amplitudes = setup.amplitudes;
+  const std::vector<std::uint64_t>& seeds = setup.seeds;
+  const bool ensemble = setup.ensemble;
+  const std::string& folder = setup.folder;
+  const int jobs = setup.jobs;
+  // A shard locks only its own slice (<folder>/shard_<i>_of_<n>.lock): the shards of an
+  // array run side by side in one folder.
+  std::unique_ptr<io::OutputLock> lock;
+  if (shard.count == 1) {
+    lock = lock_output_folder(folder);
+  } else {
+    std::error_code ec;
+    if (std::filesystem::exists(folder, ec) && !std::filesystem::is_directory(folder, ec))
+      throw Error(fmt::format("-o {} is an existing file, not a folder; give another -o", folder));
+    std::filesystem::create_directories(folder);
+    lock = std::make_unique<io::OutputLock>(
+        (std::filesystem::path(folder) / fmt::format("shard_{}_of_{}", shard.index, shard.count))
+            .string());
+  }
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
 
-  // One sample per seed, `jobs` preparations at a time; saved afterwards, on this thread
-  // (the HDF5 C++ wrappers are not thread-safe).
-  std::vector<dem::Packing> packings(seeds.size());
+  // A sample is prepared only if one of this shard's runs starts from it afresh (with
+  // --resume: a run without a finished file or a checkpoint); it is saved as packing.h5 by
+  // the shard that holds its first amplitude, so one process writes each packing file.
+  const std::size_t na = amplitudes.size();
   std::vector<dem::SweepSample> samples(seeds.size());
-  auto scene_of = [&](std::size_t k) {
-    dem::Scene s = scene;
-    s.grains.seed = seeds[k];
-    // Several preparations run side by side, one thread each (a packing does not depend
-    // on the thread count).
-    if (seeds.size() > 1) s.integration.threads = 1;
-    return s;
-  };
-  auto folder_of = [&](std::size_t k) {
-    return ensemble ? (std::filesystem::path(folder) / fmt::format("seed_{}", seeds[k])).string()
-                    : folder;
-  };
-  // With --resume a sample is prepared only if one of its runs starts from the beginning.
-  std::vector<char> needed(seeds.size(), 1);
-  if (o.resume)
-    for (std::size_t k = 0; k < seeds.size(); ++k) {
-      needed[k] = 0;
-      for (double a : amplitudes)
-        if (dem::resume_state(dem::sweep_run_path(folder_of(k), a),
-                              dem::sweep_run_scene(scene, seeds[k], a)) == dem::ResumeState::fresh)
-          needed[k] = 1;
-    }
-  parallel_for(seeds.size(), jobs, [&](std::size_t k) {
-    if (!needed[k]) return;
-    packings[k] = prepare_with_progress(scene_of(k), printer,
-                                        ensemble ? fmt::format("dem (seed {})", seeds[k]) : "dem");
-  });
+  std::vector<char> needed(seeds.size(), 0), saved(seeds.size(), 0);
   for (std::size_t k = 0; k < seeds.size(); ++k) {
-    samples[k] = {seeds[k], needed[k] ? &packings[k] : nullptr, folder_of(k)};
-    std::filesystem::create_directories(samples[k].folder);
-    if (needed[k] && packings[k].report.source == "prepared")
-      dem::save_packing((std::filesystem::path(samples[k].folder) / "packing.h5").string(),
-                        packings[k], scene_of(k));
+    samples[k] = {seeds[k], nullptr, setup.sample_folder(k)};
+    for (std::size_t a = 0; a < na; ++a) {
+      if (!shard.holds(k * na + a)) continue;
+      if (!o.resume || dem::resume_state(dem::sweep_run_path(samples[k].folder, amplitudes[a]),
+                                         dem::sweep_run_scene(scene, seeds[k], amplitudes[a])) ==
+                           dem::ResumeState::fresh)
+        needed[k] = 1;
+    }
+    saved[k] = needed[k] && shard.holds(k * na);
   }
-  std::fprintf(stderr,
-               "shakedown dem: sweeping %zu amplitudes on %zu sample(s), %d runs at a time\n",
-               amplitudes.size(), seeds.size(), jobs);
+  const auto needed_count = std::count(needed.begin(), needed.end(), 1);
+  if (needed_count > 0 && scene.preparation.from_file.empty())
+    std::fprintf(stderr,
+                 "shakedown dem: preparing %lld sample(s) of %d disks (central field, then P0 = "
+                 "%g %s)\n",
+                 static_cast<long long>(needed_count), scene.grains.count, scene.loading.p0,
+                 scene.stress_unit().c_str());
+  const std::vector<dem::Packing> packings = dem::prepare_sweep_samples(
+      scene, samples, needed, saved, jobs,
+      [&](std::size_t k, const std::string& phase, double t, double ke) {
+        if (g_interrupted)
+          throw Error("interrupted while preparing the sample; nothing was written");
+        printer.update(fmt::format("prepare{}: {} t = {:.4g} {}  kinetic energy/disk = {:.3g}",
+                                   ensemble ? fmt::format(" seed {}", seeds[k]) : std::string(),
+                                   phase, t, scene.time_unit(), ke));
+      });
+  printer.finish();
+  for (std::size_t k = 0; k < seeds.size(); ++k) {
+    if (!needed[k]) continue;
+    const dem::PreparationReport& r = packings[k].report;
+    std::fprintf(stderr,
+                 "shakedown dem: sample (seed %llu) %s: packing fraction %.4f, coordination %.3f\n",
+                 static_cast<unsigned long long>(seeds[k]), r.source.c_str(), r.packing_fraction,
+                 r.coordination_number);
+  }
+  if (shard.count == 1)
+    std::fprintf(stderr,
+                 "shakedown dem: sweeping %zu amplitudes on %zu sample(s), %d runs at a time\n",
+                 amplitudes.size(), seeds.size(), jobs);
+  else
+    std::fprintf(stderr,
+                 "shakedown dem: shard %d/%d: the runs k = %d, %d + %d, … of %zu (k mod %d = %d), "
+                 "%d at a time\n",
+                 shard.index, shard.count, shard.index, shard.index, shard.count, setup.run_count(),
+                 shard.count, shard.index, jobs);
   const auto runs = dem::run_sweep(
       scene, samples, amplitudes, jobs, o.csv,
       [&](std::size_t k, const dem::CycleProgress& p) {
@@ -317,7 +410,7 @@ void sweep_command(const DemOptions& o) {
             amplitudes[k % amplitudes.size()], progress_line(p)));
         maybe_kill(p.cycle);
       },
-      &g_interrupted, o.resume);
+      &g_interrupted, o.resume, shard);
   printer.finish();
   for (const auto& r : runs) {
     if (r.skipped)
@@ -326,41 +419,29 @@ void sweep_command(const DemOptions& o) {
       std::fprintf(stderr, "shakedown dem: %s resumed after cycle %d\n", r.output.c_str(),
                    r.resumed_after);
   }
-  const auto summary = dem::sweep_summary(runs);
-  const std::string summary_path = (std::filesystem::path(folder) / "sweep_summary.csv").string();
-  io::write_csv(summary_path, summary);
-  for (const auto& r : runs) {
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const auto& r = runs[k];
     if (!r.output.empty()) {
       report_result(r.result, r.output);
       continue;
     }
+    if (!shard.holds(k)) continue;
     std::fprintf(stderr, "shakedown dem: seed %llu, Δσ = %g: not started (interrupted)\n",
                  static_cast<unsigned long long>(r.seed), r.amplitude);
     set_exit_status(130);
   }
-  std::fprintf(stderr, "shakedown dem: wrote %s\n", summary_path.c_str());
-  if (!ensemble) return;
-  // The ensemble: mean and spread per amplitude over the seeds, and the regime counts.
-  std::vector<calibration::DemRun> finished;
+  if (shard.count > 1) {
+    std::fprintf(stderr,
+                 "shakedown dem: shard %d/%d done; once every shard is, the same command with "
+                 "--merge instead of --shard writes %s/sweep_summary.csv\n",
+                 shard.index, shard.count, folder.c_str());
+    return;
+  }
+  std::vector<std::string> finished;
   for (const auto& r : runs)
     if (!r.output.empty() && (r.result.complete || r.result.collapsed))
-      finished.push_back(calibration::load_dem_run(r.output));
-  const Table table = calibration::ensemble_summary(finished);
-  const std::string ensemble_path = (std::filesystem::path(folder) / "sweep_ensemble.csv").string();
-  io::write_csv(ensemble_path, table);
-  std::printf("%10s %7s %22s %22s %20s %6s %s\n", "amplitude", "samples", "gamma_final mean±std",
-              "rate_late mean±std", "Lambda_late mean±std", "q-s",
-              "regimes (visc/plast/ratch/coll)");
-  for (std::size_t k = 0; k < table.rows(); ++k) {
-    auto v = [&](const char* name) { return table.values(name)[k]; };
-    std::printf(
-        "%10.4g %7.0f %11.4g ± %-8.2g %11.4g ± %-8.2g %9.4g ± %-8.2g %6.0f %.0f/%.0f/%.0f/%.0f\n",
-        v("amplitude"), v("samples"), v("gamma_final_mean"), v("gamma_final_std"),
-        v("rate_late_mean"), v("rate_late_std"), v("Lambda_late_mean"), v("Lambda_late_std"),
-        v("quasi_static_runs"), v("viscous_shakedown"), v("plastic_shakedown"), v("ratcheting"),
-        v("incremental_collapse"));
-  }
-  std::fprintf(stderr, "shakedown dem: wrote %s\n", ensemble_path.c_str());
+      finished.push_back(r.output);
+  write_sweep_outputs(setup, dem::sweep_summary(runs), finished);
 }
 
 /// The measures of a convergence study against the period, each over its value at the
@@ -490,6 +571,54 @@ void check_command(const DemOptions& o) {
 
 }  // namespace
 
+void write_sweep_outputs(const SweepSetup& setup, const Table& summary,
+                         const std::vector<std::string>& finished) {
+  const std::string summary_path =
+      (std::filesystem::path(setup.folder) / "sweep_summary.csv").string();
+  io::write_csv(summary_path, summary);
+  std::fprintf(stderr, "shakedown dem: wrote %s\n", summary_path.c_str());
+  if (!setup.ensemble) return;
+  // The ensemble: mean and spread per amplitude over the seeds, and the regime counts.
+  std::vector<calibration::DemRun> runs;
+  for (const std::string& file : finished) runs.push_back(calibration::load_dem_run(file));
+  const Table table = calibration::ensemble_summary(runs);
+  const std::string ensemble_path =
+      (std::filesystem::path(setup.folder) / "sweep_ensemble.csv").string();
+  io::write_csv(ensemble_path, table);
+  std::printf("%10s %7s %22s %22s %20s %6s %s\n", "amplitude", "samples", "gamma_final mean±std",
+              "rate_late mean±std", "Lambda_late mean±std", "q-s",
+              "regimes (visc/plast/ratch/coll)");
+  for (std::size_t k = 0; k < table.rows(); ++k) {
+    auto v = [&](const char* name) { return table.values(name)[k]; };
+    std::printf(
+        "%10.4g %7.0f %11.4g ± %-8.2g %11.4g ± %-8.2g %9.4g ± %-8.2g %6.0f %.0f/%.0f/%.0f/%.0f\n",
+        v("amplitude"), v("samples"), v("gamma_final_mean"), v("gamma_final_std"),
+        v("rate_late_mean"), v("rate_late_std"), v("Lambda_late_mean"), v("Lambda_late_std"),
+        v("quasi_static_runs"), v("viscous_shakedown"), v("plastic_shakedown"), v("ratcheting"),
+        v("incremental_collapse"));
+  }
+  std::fprintf(stderr, "shakedown dem: wrote %s\n", ensemble_path.c_str());
+}
+
+void maybe_kill(int cycle) {
+  static const int kill_after = kill_after_cycle();
+  if (kill_after > 0 && cycle == kill_after) ::kill(::getpid(), SIGKILL);
+}
+
+void report_sweep_run(const dem::RunResult& result, const std::string& path) {
+  report_result(result, path);
+}
+
+bool started_by_mpi_launcher() {
+  // The world size as Open MPI's mpirun (OMPI_COMM_WORLD_SIZE) and PMI launchers (MPICH's
+  // Hydra, Slurm's srun --mpi=pmi2: PMI_SIZE) give it to each rank.
+  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"}) {
+    const char* value = std::getenv(name);
+    if (value && std::atoi(value) > 1) return true;
+  }
+  return false;
+}
+
 dem::Packing prepare_with_progress(const dem::Scene& scene, ProgressPrinter& printer,
                                    const std::string& who) {
   if (scene.preparation.from_file.empty())
@@ -564,6 +693,12 @@ void add_dem_commands(CLI::App& app) {
   sweep->add_flag("--csv", options->csv, "also write CSV tables");
   sweep->add_flag("--resume", options->resume,
                   "skip finished runs, continue interrupted ones from their checkpoints");
+  sweep->add_option("--shard", options->shard,
+                    "make only slice i of n of the runs (0 <= i < n; run k, numbered seed-major, "
+                    "goes to slice k mod n), e.g. for a job array: --shard $SLURM_ARRAY_TASK_ID/8");
+  sweep->add_flag("--merge", options->merge,
+                  "run nothing: write sweep_summary.csv (and sweep_ensemble.csv) from the runs "
+                  "the shards made in -o DIR (all must be finished)");
   sweep
       ->add_option("--checkpoint-every", options->checkpoint_every,
                    "cycles between checkpoints of each run (default: "

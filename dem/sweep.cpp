@@ -1,5 +1,6 @@
 #include "dem/sweep.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <filesystem>
@@ -37,11 +38,124 @@ Scene sweep_run_scene(const Scene& scene, std::uint64_t seed, double amplitude) 
   return s;
 }
 
+Shard parse_shard(const std::string& text, const std::string& option) {
+  const std::string help = fmt::format(
+      "{} '{}': give i/n, the slice i of n (whole numbers, 0 <= i < n <= 100000; run k of the "
+      "sweep goes to slice k mod n), e.g. {} 0/4 … {} 3/4",
+      option, text, option, option);
+  const std::size_t slash = text.find('/');
+  require(slash != std::string::npos, help);
+  auto number = [&](const std::string& item) {
+    require(!item.empty() && item.size() <= 6 &&
+                std::all_of(item.begin(), item.end(), [](char c) { return c >= '0' && c <= '9'; }),
+            help);
+    return std::stoi(item);
+  };
+  Shard shard;
+  shard.index = number(text.substr(0, slash));
+  shard.count = number(text.substr(slash + 1));
+  require(shard.count >= 1 && shard.count <= 100000 && shard.index < shard.count, help);
+  return shard;
+}
+
+std::string sweep_sample_folder(const std::string& folder, std::uint64_t seed, bool ensemble) {
+  return ensemble ? (std::filesystem::path(folder) / fmt::format("seed_{}", seed)).string()
+                  : folder;
+}
+
+Scene sweep_sample_scene(const Scene& scene, std::uint64_t seed, std::size_t samples) {
+  Scene s = scene;
+  s.grains.seed = seed;
+  if (samples > 1) s.integration.threads = 1;
+  return s;
+}
+
+std::vector<Packing> prepare_sweep_samples(const Scene& scene, std::vector<SweepSample>& samples,
+                                           const std::vector<char>& needed,
+                                           const std::vector<char>& saved, int jobs,
+                                           const SampleProgress& progress) {
+  require(needed.size() == samples.size() && saved.size() == samples.size(),
+          "prepare_sweep_samples: one needed and one saved flag per sample");
+  std::vector<Packing> packings(samples.size());
+  parallel_for(samples.size(), jobs, [&](std::size_t k) {
+    if (!needed[k]) return;
+    PreparationProgress report;
+    if (progress)
+      report = [&, k](const std::string& phase, double t, double ke) { progress(k, phase, t, ke); };
+    packings[k] = make_sample(sweep_sample_scene(scene, samples[k].seed, samples.size()), report);
+  });
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    std::filesystem::create_directories(samples[k].folder);
+    samples[k].packing = needed[k] ? &packings[k] : nullptr;
+    if (needed[k] && saved[k] && packings[k].report.source == "prepared")
+      save_packing((std::filesystem::path(samples[k].folder) / "packing.h5").string(), packings[k],
+                   sweep_sample_scene(scene, samples[k].seed, samples.size()));
+  }
+  return packings;
+}
+
+SweepRun run_sweep_run(const Scene& scene, const SweepSample& sample, double amplitude, bool csv,
+                       const std::function<void(const CycleProgress&)>& progress,
+                       const std::atomic<bool>* interrupt, bool resume, std::mutex& hdf5_mutex) {
+  SweepRun run;
+  run.seed = sample.seed;
+  run.amplitude = amplitude;
+  const Scene s = sweep_run_scene(scene, sample.seed, amplitude);
+  const std::string output = sweep_run_path(sample.folder, amplitude);
+  const std::string checkpoint_file = checkpoint_path(output);
+  std::optional<RunCheckpoint> checkpoint;
+  if (resume) {
+    std::lock_guard lock(hdf5_mutex);
+    const ResumeState state = resume_state(output, s);
+    if (state == ResumeState::finished) {
+      run.result = read_run(output);
+      run.output = output;
+      run.skipped = true;
+      std::error_code ignored;
+      std::filesystem::remove(checkpoint_file, ignored);
+      return run;
+    }
+    if (state == ResumeState::resumable) checkpoint = read_checkpoint(checkpoint_file, s);
+  }
+  RunOptions options;
+  std::optional<System> system;
+  if (checkpoint) {
+    system.emplace(s, checkpoint->system);
+    options.resume = &*checkpoint;
+    run.resumed_after = checkpoint->cycles_done;
+  } else {
+    require(sample.packing != nullptr,
+            fmt::format("dem sweep: no sample for seed {} (run {} starts "
+                        "afresh)",
+                        sample.seed, output));
+    system.emplace(system_from_packing(s, *sample.packing));
+    options.preparation = sample.packing->report;
+  }
+  options.interrupt = interrupt;
+  options.checkpoint_every = s.output.checkpoint_every_cycles;
+  options.checkpoint = [&](const RunCheckpoint& c) {
+    std::lock_guard lock(hdf5_mutex);
+    write_checkpoint(checkpoint_file, s, c);
+  };
+  if (progress) options.progress = progress;
+  RunResult result = run_cyclic_test(*system, s, options);
+  std::lock_guard lock(hdf5_mutex);
+  write_run(output, s, result);
+  if (csv) write_run_csv(output, result);
+  if (!result.status.starts_with("interrupted")) {
+    std::error_code ignored;
+    std::filesystem::remove(checkpoint_file, ignored);
+  }
+  run.result = std::move(result);
+  run.output = output;
+  return run;
+}
+
 std::vector<SweepRun> run_sweep(
     const Scene& scene, const std::vector<SweepSample>& samples,
     const std::vector<double>& amplitudes, int jobs, bool csv,
     const std::function<void(std::size_t, const CycleProgress&)>& progress,
-    const std::atomic<bool>* interrupt, bool resume) {
+    const std::atomic<bool>* interrupt, bool resume, const Shard& shard) {
   require(!amplitudes.empty(), "dem sweep: no amplitudes given");
   require(!samples.empty(), "dem sweep: no sample given");
   for (std::size_t a = 0; a < amplitudes.size(); ++a)
@@ -52,69 +166,28 @@ std::vector<SweepRun> run_sweep(
                           amplitudes[a], amplitudes[b]));
   for (const SweepSample& sample : samples) std::filesystem::create_directories(sample.folder);
   std::vector<SweepRun> runs(samples.size() * amplitudes.size());
+  std::vector<std::size_t> held;  // the run indices of this shard
   for (std::size_t k = 0; k < runs.size(); ++k) {
     runs[k].seed = samples[k / amplitudes.size()].seed;
     runs[k].amplitude = amplitudes[k % amplitudes.size()];
+    if (shard.holds(k)) held.push_back(k);
   }
   // The HDF5 C++ wrappers are not thread-safe: one file is written at a time.
   std::mutex write_mutex;
   parallel_for(
-      runs.size(), jobs,
-      [&](std::size_t k) {
-        const SweepSample& sample = samples[k / amplitudes.size()];
-        const Scene s = sweep_run_scene(scene, sample.seed, runs[k].amplitude);
-        const std::string output = sweep_run_path(sample.folder, runs[k].amplitude);
-        const std::string checkpoint_file = checkpoint_path(output);
-        std::optional<RunCheckpoint> checkpoint;
-        if (resume) {
-          std::lock_guard lock(write_mutex);
-          const ResumeState state = resume_state(output, s);
-          if (state == ResumeState::finished) {
-            runs[k].result = read_run(output);
-            runs[k].output = output;
-            runs[k].skipped = true;
-            std::error_code ignored;
-            std::filesystem::remove(checkpoint_file, ignored);
-            return;
-          }
-          if (state == ResumeState::resumable) checkpoint = read_checkpoint(checkpoint_file, s);
-        }
-        RunOptions options;
-        std::optional<System> system;
-        if (checkpoint) {
-          system.emplace(s, checkpoint->system);
-          options.resume = &*checkpoint;
-          runs[k].resumed_after = checkpoint->cycles_done;
-        } else {
-          require(sample.packing != nullptr,
-                  fmt::format("dem sweep: no sample for seed {} (run {} starts afresh)",
-                              sample.seed, output));
-          system.emplace(system_from_packing(s, *sample.packing));
-          options.preparation = sample.packing->report;
-        }
-        options.interrupt = interrupt;
-        options.checkpoint_every = s.output.checkpoint_every_cycles;
-        options.checkpoint = [&](const RunCheckpoint& c) {
-          std::lock_guard lock(write_mutex);
-          write_checkpoint(checkpoint_file, s, c);
-        };
-        if (progress) options.progress = [&, k](const CycleProgress& p) { progress(k, p); };
-        RunResult result = run_cyclic_test(*system, s, options);
-        std::lock_guard lock(write_mutex);
-        write_run(output, s, result);
-        if (csv) write_run_csv(output, result);
-        if (!result.status.starts_with("interrupted")) {
-          std::error_code ignored;
-          std::filesystem::remove(checkpoint_file, ignored);
-        }
-        runs[k].result = std::move(result);
-        runs[k].output = output;
+      held.size(), jobs,
+      [&](std::size_t h) {
+        const std::size_t k = held[h];
+        std::function<void(const CycleProgress&)> report;
+        if (progress) report = [&, k](const CycleProgress& p) { progress(k, p); };
+        runs[k] = run_sweep_run(scene, samples[k / amplitudes.size()], runs[k].amplitude, csv,
+                                report, interrupt, resume, write_mutex);
       },
       interrupt);  // no new run starts after Ctrl-C
   return runs;
 }
 
-Table sweep_summary(const std::vector<SweepRun>& runs) {
+Table sweep_summary_table(const std::vector<std::vector<double>>& rows) {
   Table t("sweep", "one row per run of a DEM sweep (sample seed and load amplitude)");
   t.add_column("seed", "1", "grains.seed of the sample");
   t.add_column("amplitude", "1", "relative load amplitude Delta sigma");
@@ -128,16 +201,32 @@ Table sweep_summary(const std::vector<SweepRun>& runs) {
   t.add_column("complete", "1", "1 if all cycles ran");
   t.add_column("collapsed", "1", "1 if stopped as incremental collapse");
   t.add_column("quasi_static", "1", "1 if the loops pass the quasi-static criterion");
-  for (const SweepRun& r : runs) {
-    if (r.output.empty()) continue;  // never started (interrupted sweep): nothing to sum up
-    const LateMeasures m = late_measures(r.result.cycles);
-    t.append_row({static_cast<double>(r.seed), r.amplitude,
-                  static_cast<double>(r.result.cycles_done), m.gamma_final, m.rate_late,
-                  m.eps_v_final, m.lambda_final, m.lambda_late, m.sliding_max,
-                  r.result.complete ? 1.0 : 0.0, r.result.collapsed ? 1.0 : 0.0,
-                  r.result.quasi_static.quasi_static ? 1.0 : 0.0});
-  }
+  for (const auto& row : rows) t.append_row(row);
   return t;
+}
+
+std::vector<double> sweep_summary_row(const SweepRun& r) {
+  const LateMeasures m = late_measures(r.result.cycles);
+  return {static_cast<double>(r.seed),
+          r.amplitude,
+          static_cast<double>(r.result.cycles_done),
+          m.gamma_final,
+          m.rate_late,
+          m.eps_v_final,
+          m.lambda_final,
+          m.lambda_late,
+          m.sliding_max,
+          r.result.complete ? 1.0 : 0.0,
+          r.result.collapsed ? 1.0 : 0.0,
+          r.result.quasi_static.quasi_static ? 1.0 : 0.0};
+}
+
+Table sweep_summary(const std::vector<SweepRun>& runs) {
+  std::vector<std::vector<double>> rows;
+  for (const SweepRun& r : runs)
+    if (!r.output.empty())  // never started (interrupted sweep): nothing to sum up
+      rows.push_back(sweep_summary_row(r));
+  return sweep_summary_table(rows);
 }
 
 }  // namespace shakedown::dem

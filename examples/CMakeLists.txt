@@ -48,3 +48,10 @@ set_tests_properties(example_demo_quick_report PROPERTIES TIMEOUT 300 LABELS mai
 add_test(NAME example_model_post_compaction
          COMMAND shakedown model run ${CMAKE_CURRENT_SOURCE_DIR}/model_post_compaction.toml
                  --amplitude 0.1 --cycles 20 -o ${PROJECT_BINARY_DIR}/example_model_post_compaction.h5 -q)
+
+# The job-array sweep outside Slurm: three shards one after the other, then the merge
+# (two samples of the quick scene × two amplitudes × 2 cycles).
+add_test(NAME example_sweep_array
+         COMMAND bash -c "rm -rf \"$OUT\" && bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_array.sbatch")
+set_tests_properties(example_sweep_array PROPERTIES TIMEOUT 300 ENVIRONMENT
+  "SHAKEDOWN=$<TARGET_FILE:shakedown>;SCENE=${CMAKE_CURRENT_SOURCE_DIR}/quick_biaxial.toml;SWEEP_ARGS=--seeds 1-2 --amplitudes 0.1,0.3 --set loading.cycles=2;OUT=${PROJECT_BINARY_DIR}/example_sweep_array;SHARDS=3")

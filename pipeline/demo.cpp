@@ -25,44 +25,36 @@ namespace {
 namespace fs = std::filesystem;
 using namespace shakedown::calibration;
 
-/// One sample per seed, `jobs` preparations at a time (one thread each: a packing does not
-/// depend on the thread count), saved under dem/ (dem/seed_<s>/ for an ensemble).
+/// One sample per seed, `jobs` preparations at a time (dem::prepare_sweep_samples), saved
+/// under dem/ (dem/seed_<s>/ for an ensemble).
 std::vector<dem::Packing> prepare_samples(const dem::Scene& scene, const DemoSettings& s,
                                           const fs::path& dem_dir, int jobs, const Console& console,
                                           std::vector<dem::SweepSample>& samples) {
   const bool ensemble = !s.seeds.empty();
   const std::vector<std::uint64_t> seeds =
       ensemble ? s.seeds : std::vector<std::uint64_t>{scene.grains.seed};
-  const auto scene_of = [&](std::size_t k) {
-    dem::Scene one = scene;
-    one.grains.seed = seeds[k];
-    if (seeds.size() > 1) one.integration.threads = 1;
-    return one;
-  };
   if (scene.preparation.from_file.empty())
     console.tell(
         fmt::format("preparing {} sample(s) of {} disks (central field, then P0 = {:g} {})",
                     seeds.size(), scene.grains.count, scene.loading.p0, scene.stress_unit()));
-  std::vector<dem::Packing> packings(seeds.size());
-  parallel_for(seeds.size(), jobs, [&](std::size_t k) {
-    packings[k] = dem::make_sample(scene_of(k), [&](const std::string& phase, double t, double ke) {
-      if (console.interrupted())
-        throw Error("interrupted while preparing the samples; the DEM runs were not started");
-      console.update(fmt::format("prepare seed {}: {} t = {:.4g} {}  kinetic energy/disk = {:.3g}",
-                                 seeds[k], phase, t, scene.time_unit(), ke));
-    });
-  });
+  samples.clear();
+  for (std::uint64_t seed : seeds)
+    samples.push_back({seed, nullptr, dem::sweep_sample_folder(dem_dir.string(), seed, ensemble)});
+  const std::vector<char> all(seeds.size(), 1);
+  std::vector<dem::Packing> packings = dem::prepare_sweep_samples(
+      scene, samples, all, all, jobs,
+      [&](std::size_t k, const std::string& phase, double t, double ke) {
+        if (console.interrupted())
+          throw Error("interrupted while preparing the samples; the DEM runs were not started");
+        console.update(
+            fmt::format("prepare seed {}: {} t = {:.4g} {}  kinetic energy/disk = {:.3g}", seeds[k],
+                        phase, t, scene.time_unit(), ke));
+      });
   console.done();
-  samples.resize(seeds.size());
   for (std::size_t k = 0; k < seeds.size(); ++k) {
-    const fs::path folder = ensemble ? dem_dir / fmt::format("seed_{}", seeds[k]) : dem_dir;
-    fs::create_directories(folder);
-    samples[k] = {seeds[k], &packings[k], folder.string()};
     const dem::PreparationReport& r = packings[k].report;
     console.tell(fmt::format("sample (seed {}) {}: packing fraction {:.4f}, coordination {:.3f}",
                              seeds[k], r.source, r.packing_fraction, r.coordination_number));
-    if (r.source == "prepared")
-      dem::save_packing((folder / "packing.h5").string(), packings[k], scene_of(k));
   }
   return packings;
 }

@@ -34,3 +34,12 @@ add_dependencies(test_calibration_fit shakedown)
 shakedown_add_test(test_calibration_regimes SOURCES test_calibration_regimes.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_report SOURCES test_report.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_pipeline_demo SOURCES test_pipeline_demo.cpp LIBS shakedown::pipeline)
+# Shards of a sweep merged, and the sweep over MPI ranks (mpirun -n 2), against the sweep
+# in one process; runs the shakedown program (and mpirun when built with MPI).
+shakedown_add_test(test_dem_sweep_distributed SOURCES test_dem_sweep_distributed.cpp
+                   LIBS shakedown::dem)
+add_dependencies(test_dem_sweep_distributed shakedown)
+if(SHAKEDOWN_WITH_MPI)
+  target_compile_definitions(test_dem_sweep_distributed PRIVATE
+                             SHAKEDOWN_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()

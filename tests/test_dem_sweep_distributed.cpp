@@ -1,0 +1,229 @@
+// A sweep made in slices — shards of a job array run one after the other, then merged
+// (`dem sweep --shard i/n`, `--merge`), and MPI ranks handing out runs (`mpirun -n 2 … dem
+// sweep`) — gives the same run files (/cycles and /history bit for bit) and the same
+// sweep_summary.csv and sweep_ensemble.csv, byte for byte, as the sweep in one process: a
+// run depends only on its scene and its sample, never on who made it. Small samples (40
+// disks), 4 cycles, two seeds × two amplitudes.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <bit>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "common/hdf5_io.hpp"
+#include "common/table.hpp"
+#include "dem/checkpoint.hpp"
+
+namespace fs = std::filesystem;
+using namespace shakedown;
+
+namespace {
+
+fs::path scratch() {
+  static const fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("shakedown_sweep_dist_" + std::to_string(::getpid()));
+    fs::remove_all(d);
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+std::string shakedown_binary() {
+  return (fs::path(SHAKEDOWN_BINARY_DIR) / "shakedown").string();
+}
+
+/// Runs a shell command; returns its exit status (128 + signal if killed) and output.
+int run_command(const std::string& command, std::string* output = nullptr) {
+  const fs::path log = scratch() / "command.log";
+  const int status = std::system((command + " > " + log.string() + " 2>&1").c_str());
+  if (output) {
+    std::ifstream in(log);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    *output = ss.str();
+  }
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  return WIFSIGNALED(status) ? 128 + WTERMSIG(status) : -1;
+}
+
+std::string bytes_of(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+const std::string kSceneText = R"(
+[grains]
+count = 40
+[loading]
+amplitude = 0.5
+period = 400
+cycles = 4
+[integration]
+skin = 0.01
+[output]
+samples_per_cycle = 10
+checkpoint_every_cycles = 2
+)";
+
+fs::path scene_file() {
+  const fs::path path = scratch() / "sweep.toml";
+  if (!fs::exists(path)) std::ofstream(path) << kSceneText;
+  return path;
+}
+
+/// The sweep's arguments after the scene: seeds 1 and 2, Δσ 0.5 and 0.2 (runs k = 0 … 3 in
+/// seed-major order: (1, 0.5), (1, 0.2), (2, 0.5), (2, 0.2)).
+const std::string kSweep = " --seeds 1-2 --amplitudes 0.5,0.2 -q ";
+const char* const kRuns[] = {"seed_1/dem_amp_0.5.h5", "seed_1/dem_amp_0.2.h5",
+                             "seed_2/dem_amp_0.5.h5", "seed_2/dem_amp_0.2.h5"};
+
+void expect_same_table(const Table& a, const Table& b) {
+  ASSERT_EQ(a.columns().size(), b.columns().size());
+  ASSERT_EQ(a.rows(), b.rows()) << a.name();
+  for (std::size_t c = 0; c < a.columns().size(); ++c) {
+    const auto &x = a.columns()[c].values, &y = b.columns()[c].values;
+    EXPECT_TRUE(x.size() == y.size() &&
+                (x.empty() || std::memcmp(x.data(), y.data(), x.size() * sizeof(double)) == 0))
+        << a.name() << "/" << a.columns()[c].name << " differs";
+  }
+}
+
+void expect_same_sweep(const fs::path& made, const fs::path& whole) {
+  for (const char* run : kRuns) {
+    SCOPED_TRACE(run);
+    ASSERT_TRUE(fs::exists(made / run));
+    io::H5Reader a((made / run).string()), b((whole / run).string());
+    expect_same_table(a.read_table("/cycles"), b.read_table("/cycles"));
+    expect_same_table(a.read_table("/history"), b.read_table("/history"));
+    EXPECT_FALSE(fs::exists(dem::checkpoint_path((made / run).string())));
+  }
+  for (const char* table : {"sweep_summary.csv", "sweep_ensemble.csv"}) {
+    SCOPED_TRACE(table);
+    ASSERT_TRUE(fs::exists(made / table));
+    EXPECT_EQ(bytes_of(made / table), bytes_of(whole / table));
+  }
+  for (const char* seed : {"seed_1", "seed_2"})
+    EXPECT_TRUE(fs::exists(made / seed / "packing.h5")) << seed;
+}
+
+/// The sweep in one process, made once for every test here.
+const fs::path& whole_sweep() {
+  static const fs::path whole = [] {
+    const fs::path dir = scratch() / "whole";
+    std::string log;
+    const int status = run_command(shakedown_binary() + " dem sweep " + scene_file().string() +
+                                       kSweep + "-j 1 -o " + dir.string(),
+                                   &log);
+    EXPECT_EQ(status, 0) << log;
+    return dir;
+  }();
+  return whole;
+}
+
+}  // namespace
+
+TEST(SweepShards, MergedShardsEqualTheWholeSweep) {
+  const fs::path& whole = whole_sweep();
+  const fs::path sharded = scratch() / "sharded";
+  const std::string sweep = shakedown_binary() + " dem sweep " + scene_file().string() + kSweep +
+                            "-j 1 -o " + sharded.string();
+  std::string log;
+  // Three shards of four runs: shard 0 holds runs 0 and 3 (both seeds), 1 and 2 one run each.
+  for (const char* shard : {"0/3", "2/3"}) {
+    ASSERT_EQ(run_command(sweep + " --shard " + shard, &log), 0) << log;
+    EXPECT_NE(log.find("--merge"), std::string::npos) << log;
+  }
+  EXPECT_TRUE(fs::exists(sharded / kRuns[0]));
+  EXPECT_FALSE(fs::exists(sharded / kRuns[1]));
+  EXPECT_TRUE(fs::exists(sharded / kRuns[2]));
+  EXPECT_TRUE(fs::exists(sharded / kRuns[3]));
+  EXPECT_FALSE(fs::exists(sharded / "sweep_summary.csv")) << "a shard writes no summary";
+
+  // A merge before every shard is done names the missing run, exit 2, writes nothing.
+  EXPECT_EQ(run_command(sweep + " --merge", &log), 2) << log;
+  EXPECT_NE(log.find("1 of 4 runs are not finished"), std::string::npos) << log;
+  EXPECT_NE(log.find("dem_amp_0.2.h5 (run 1)"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(sharded / "sweep_summary.csv"));
+
+  ASSERT_EQ(run_command(sweep + " --shard 1/3", &log), 0) << log;
+  ASSERT_EQ(run_command(sweep + " --merge", &log), 0) << log;
+  expect_same_sweep(sharded, whole);
+}
+
+TEST(SweepShards, BadShardValuesAreRefused) {
+  const std::string sweep = shakedown_binary() + " dem sweep " + scene_file().string() + kSweep;
+  for (const char* shard : {"3/3", "-1/2", "1/0", "a/b", "1", "1/2/3", "0/100001", "' '"}) {
+    SCOPED_TRACE(shard);
+    const fs::path out = scratch() / "bad_shard";
+    std::string log;
+    EXPECT_EQ(run_command(sweep + "--shard " + shard + " -o " + out.string(), &log), 2) << log;
+    EXPECT_NE(log.find("--shard"), std::string::npos) << log;
+    EXPECT_NE(log.find("0 <= i < n <= 100000"), std::string::npos) << log;
+    EXPECT_FALSE(fs::exists(out)) << "nothing is written";
+  }
+  std::string log;
+  EXPECT_EQ(
+      run_command(sweep + "--shard 0/2 --merge -o " + (scratch() / "bad_shard").string(), &log), 2)
+      << log;
+  EXPECT_NE(log.find("give one of the two"), std::string::npos) << log;
+}
+
+#ifdef SHAKEDOWN_MPIEXEC
+namespace {
+/// `mpirun -n 2` as this machine allows it: as root (containers), with two ranks on fewer
+/// cores, and without binding (the test may be confined to some cores, e.g. by taskset).
+std::string mpirun() {
+  return "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 " SHAKEDOWN_MPIEXEC
+         " -n 2 --oversubscribe --bind-to none ";
+}
+}  // namespace
+
+TEST(SweepMpi, TwoRanksEqualTheWholeSweep) {
+  const fs::path& whole = whole_sweep();
+  const fs::path made = scratch() / "mpi";
+  std::string log;
+  ASSERT_EQ(run_command(mpirun() + shakedown_binary() + " dem sweep " + scene_file().string() +
+                            kSweep + "-o " + made.string(),
+                        &log),
+            0)
+      << log;
+  EXPECT_NE(log.find("over 2 MPI ranks"), std::string::npos) << log;
+  expect_same_sweep(made, whole);
+}
+
+TEST(SweepMpi, KilledRanksLeaveFinishedRunsAndResumeFinishesTheSweep) {
+  const fs::path& whole = whole_sweep();
+  const fs::path made = scratch() / "mpi_killed";
+  const std::string sweep =
+      shakedown_binary() + " dem sweep " + scene_file().string() + kSweep + "-o " + made.string();
+  std::string log;
+  // Each rank kills itself after cycle 3 of its first run (a checkpoint of cycle 2 is there):
+  // the job dies; no run file is under its final name, the checkpoints are.
+  EXPECT_NE(run_command("SHAKEDOWN_KILL_AFTER_CYCLE=3 " + mpirun() + sweep, &log), 0) << log;
+  EXPECT_FALSE(fs::exists(made / "sweep_summary.csv"));
+  int checkpoints = 0;
+  for (const char* run : kRuns) {
+    EXPECT_FALSE(fs::exists(made / run)) << run;
+    checkpoints += fs::exists(dem::checkpoint_path((made / run).string()));
+  }
+  EXPECT_EQ(checkpoints, 2) << "the two runs that were under way: " << log;
+  // One run finished meanwhile (copied from the whole sweep): resumed, it stays as it is.
+  fs::create_directories((made / kRuns[3]).parent_path());
+  fs::copy_file(whole / kRuns[3], made / kRuns[3]);
+  const std::string finished = bytes_of(made / kRuns[3]);
+  ASSERT_EQ(run_command(mpirun() + sweep + " --resume", &log), 0) << log;
+  EXPECT_NE(log.find("resumed after cycle 2"), std::string::npos) << log;
+  EXPECT_NE(log.find("is a finished run; skipped"), std::string::npos) << log;
+  EXPECT_EQ(bytes_of(made / kRuns[3]), finished);
+  expect_same_sweep(made, whole);
+}
+#endif
