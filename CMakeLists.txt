@@ -14,6 +14,13 @@ option(SHAKEDOWN_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SHAKEDOWN_BUILD_BENCHMARKS "Build the Google Benchmark drivers in bench/" OFF)
 option(SHAKEDOWN_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
 option(SHAKEDOWN_FUZZ "Build the libFuzzer harnesses in fuzz/ (Clang only; preset fuzz)" OFF)
+# MPI sweeps (`mpirun -n K shakedown dem sweep …`, dem/sweep_mpi.hpp): on when an MPI is found
+# (Debian: libopenmpi-dev). Off, nothing in the build includes MPI.
+find_package(MPI QUIET COMPONENTS CXX)
+option(SHAKEDOWN_WITH_MPI "Build the MPI sweep (target shakedown::dem_mpi)" ${MPI_CXX_FOUND})
+if(SHAKEDOWN_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+endif()
 
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(tomlplusplus REQUIRED)

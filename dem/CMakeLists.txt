@@ -18,3 +18,11 @@ target_include_directories(shakedown_dem PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shakedown_dem
   PUBLIC shakedown::common tomlplusplus::tomlplusplus fmt::fmt
   PRIVATE OpenMP::OpenMP_CXX)
+
+# The sweep over MPI ranks: its own target, so that nothing else links MPI.
+if(SHAKEDOWN_WITH_MPI)
+  add_library(shakedown_dem_mpi sweep_mpi.cpp)
+  add_library(shakedown::dem_mpi ALIAS shakedown_dem_mpi)
+  target_include_directories(shakedown_dem_mpi PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(shakedown_dem_mpi PUBLIC shakedown::common PRIVATE MPI::MPI_CXX)
+endif()

@@ -11,6 +11,7 @@ packages=(
   libnlopt-dev libnlopt-cxx-dev
   libsundials-dev
   libhdf5-dev
+  libopenmpi-dev openmpi-bin  # MPI sweeps (SHAKEDOWN_WITH_MPI, `mpirun -n K shakedown dem sweep`)
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev libtomlplusplus-dev libfmt-dev nlohmann-json3-dev
   gnuplot-nox
