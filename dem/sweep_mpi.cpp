@@ -33,6 +33,12 @@ Session::Session(int* argc, char*** argv) {
 }
 
 Session::~Session() {
+  // Wait for the other ranks without spinning (MPI_Finalize's barrier polls a core, and a
+  // rank done early would take it from one still running on the same core), then finalise.
+  MPI_Request request;
+  if (MPI_Ibarrier(MPI_COMM_WORLD, &request) == MPI_SUCCESS)
+    for (int done = 0; MPI_Test(&request, &done, MPI_STATUS_IGNORE) == MPI_SUCCESS && !done;)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
   MPI_Finalize();
 }
 
