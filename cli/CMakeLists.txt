@@ -13,4 +13,14 @@ if(SHAKEDOWN_WITH_MPI)
   target_compile_definitions(shakedown PRIVATE SHAKEDOWN_WITH_MPI=1)
   target_link_libraries(shakedown PRIVATE shakedown::dem_mpi)
 endif()
+# `shakedown --version` says how it was built.
+set_source_files_properties(main.cpp PROPERTIES COMPILE_DEFINITIONS
+                            SHAKEDOWN_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+include(GNUInstallDirs)
 install(TARGETS shakedown)
+# The examples (settings of `demo`, scenes, models, the Slurm and Python examples), where an
+# installed shakedown looks for them (pipeline::bundled_examples_folder).
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/examples/
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/shakedown/examples
+        USE_SOURCE_PERMISSIONS
+        REGEX "examples/CMakeLists\\.txt$" EXCLUDE)

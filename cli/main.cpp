@@ -11,10 +11,28 @@
 #include "cli/progress.hpp"
 #include "common/error.hpp"
 #include "common/version.hpp"
+#include "pipeline/demo_settings.hpp"
+
+namespace {
+
+/// `shakedown --version`: what this program is, how it was built, where its examples are.
+std::string version_text() {
+#ifdef SHAKEDOWN_WITH_MPI
+  const char* mpi = "with MPI sweeps";
+#else
+  const char* mpi = "without MPI";
+#endif
+  const std::string examples = shakedown::pipeline::bundled_examples_folder();
+  return std::string("shakedown ") + shakedown::kVersion + " (" + SHAKEDOWN_BUILD_TYPE +
+         " build, " + mpi +
+         ")\nexamples: " + (examples.empty() ? "not found beside the program" : examples);
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"shakedown: DEM and nested-surface plasticity for the shakedown of granular layers"};
-  app.set_version_flag("--version", std::string("shakedown ") + shakedown::kVersion);
+  app.set_version_flag("--version", version_text);
   app.require_subcommand(1);
   shakedown::cli::add_dem_commands(app);
   shakedown::cli::add_model_commands(app);

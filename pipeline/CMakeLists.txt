@@ -10,3 +10,10 @@ target_include_directories(shakedown_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shakedown_pipeline
   PUBLIC shakedown::calibration shakedown::dem shakedown::common
   PRIVATE tomlplusplus::tomlplusplus fmt::fmt)
+# An installed program finds its examples relative to itself (demo_settings.cpp):
+# <prefix>/<bindir>/shakedown → <prefix>/<datadir>/shakedown/examples.
+include(GNUInstallDirs)
+file(RELATIVE_PATH shakedown_examples_from_bin "/prefix/${CMAKE_INSTALL_BINDIR}"
+     "/prefix/${CMAKE_INSTALL_DATADIR}/shakedown/examples")
+set_source_files_properties(demo_settings.cpp PROPERTIES COMPILE_DEFINITIONS
+                            SHAKEDOWN_EXAMPLES_FROM_BIN="${shakedown_examples_from_bin}")

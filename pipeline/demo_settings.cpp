@@ -139,19 +139,30 @@ DemoSettings read_demo_settings(const std::string& path, bool quick) {
   return s;
 }
 
-std::string default_demo_settings() {
-  std::vector<fs::path> candidates = {"examples/demo.toml"};
+std::string bundled_examples_folder() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec)
-    for (const char* rel : {"../../examples/demo.toml", "../examples/demo.toml",
-                            "../share/shakedown/examples/demo.toml"})
-      candidates.push_back(exe.parent_path() / rel);
-  for (const fs::path& p : candidates)
-    if (fs::is_regular_file(p, ec)) return fs::weakly_canonical(p).string();
-  throw Error(
-      "cannot find examples/demo.toml (looked in the working directory and beside the "
-      "program): run from the repository root or pass --settings FILE");
+  if (ec) return {};
+  // The build tree (build/<preset>/shakedown, or a build folder at the root) and the install
+  // tree (<prefix>/bin/shakedown beside <prefix>/share/shakedown/examples).
+  for (const char* rel : {"../../examples", "../examples", SHAKEDOWN_EXAMPLES_FROM_BIN}) {
+    const fs::path folder = exe.parent_path() / rel;
+    if (fs::is_regular_file(folder / "demo.toml", ec)) return fs::weakly_canonical(folder).string();
+  }
+  return {};
+}
+
+std::string default_demo_settings() {
+  std::error_code ec;
+  if (fs::is_regular_file("examples/demo.toml", ec))
+    return fs::weakly_canonical("examples/demo.toml").string();
+  const std::string bundled = bundled_examples_folder();
+  if (!bundled.empty()) return (fs::path(bundled) / "demo.toml").string();
+  throw Error(fmt::format(
+      "cannot find examples/demo.toml (looked in the working directory, beside the program's "
+      "build tree and in its install tree's {}): run from the repository root, install "
+      "shakedown (cmake --install), or pass --settings FILE",
+      SHAKEDOWN_EXAMPLES_FROM_BIN));
 }
 
 std::string demo_fit_file(const DemoSettings& s, const std::vector<std::string>& fit_files,

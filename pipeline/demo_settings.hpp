@@ -43,8 +43,14 @@ struct DemoSettings {
 /// Reads and checks the settings (and with `quick` applies [quick]).
 DemoSettings read_demo_settings(const std::string& path, bool quick);
 
-/// Where examples/demo.toml is by default: the working directory, then beside the
-/// program's build or install tree. Throws Error saying where it looked.
+/// The examples (and settings) that come with the running program: the repository's
+/// examples/ beside its build tree, or `<prefix>/share/shakedown/examples` of an installed
+/// one (found from /proc/self/exe, so from any working directory); empty if neither holds
+/// demo.toml.
+std::string bundled_examples_folder();
+
+/// Where examples/demo.toml is by default: the working directory's examples/, then
+/// bundled_examples_folder(). Throws Error saying where it looked.
 std::string default_demo_settings();
 
 /// The fit file the demo hands to the fit: the settings' fit tables with fit.runs and

@@ -43,3 +43,8 @@ if(SHAKEDOWN_WITH_MPI)
   target_compile_definitions(test_dem_sweep_distributed PRIVATE
                              SHAKEDOWN_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 endif()
+# `shakedown --version` names the program, its version and build, and finds the examples
+# beside the build tree (an installed one: scripts/check_install.sh).
+add_test(NAME cli_version COMMAND shakedown --version)
+set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION
+  "^shakedown ${PROJECT_VERSION} \\(${CMAKE_BUILD_TYPE} build, [^)]*\\)\nexamples: ${PROJECT_SOURCE_DIR}/examples\n")
