@@ -34,6 +34,7 @@ find_package(SUNDIALS 6.4...<7 REQUIRED COMPONENTS cvode nvecserial sunmatrixden
 find_package(NLopt 2.7 REQUIRED)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+include(GNUInstallDirs)
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(SHAKEDOWN_NATIVE)
   add_compile_options(-march=native)
@@ -55,6 +56,7 @@ add_subdirectory(plasticity)
 add_subdirectory(calibration)
 add_subdirectory(pipeline)
 add_subdirectory(cli)
+include(cmake/install.cmake)  # libraries, headers, shakedownConfig.cmake
 
 if(SHAKEDOWN_BUILD_TESTS)
   enable_testing()

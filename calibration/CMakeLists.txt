@@ -21,7 +21,9 @@ add_library(shakedown_calibration
   report_sections.cpp
 )
 add_library(shakedown::calibration ALIAS shakedown_calibration)
-target_include_directories(shakedown_calibration PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(shakedown_calibration PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)
+set_target_properties(shakedown_calibration PROPERTIES EXPORT_NAME calibration)
 target_link_libraries(shakedown_calibration
   PUBLIC shakedown::plasticity shakedown::common Eigen3::Eigen
   PRIVATE NLopt::nlopt tomlplusplus::tomlplusplus fmt::fmt nlohmann_json::nlohmann_json)

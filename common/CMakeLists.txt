@@ -9,7 +9,9 @@ add_library(shakedown_common
   parallel.cpp
 )
 add_library(shakedown::common ALIAS shakedown_common)
-target_include_directories(shakedown_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(shakedown_common PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)
+set_target_properties(shakedown_common PROPERTIES EXPORT_NAME common)
 find_package(Threads REQUIRED)
 target_link_libraries(shakedown_common PUBLIC HDF5::HDF5 Threads::Threads PRIVATE fmt::fmt)
 target_compile_definitions(shakedown_common PUBLIC SHAKEDOWN_VERSION_STRING="${PROJECT_VERSION}")

@@ -14,7 +14,9 @@ add_library(shakedown::dem ALIAS shakedown_dem)
 # The step's pair loop takes square roots of sums of squares: without errno, sqrt is one
 # instruction with no branch (nothing in the DEM reads errno).
 set_source_files_properties(system_step.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
-target_include_directories(shakedown_dem PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(shakedown_dem PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)
+set_target_properties(shakedown_dem PROPERTIES EXPORT_NAME dem)
 target_link_libraries(shakedown_dem
   PUBLIC shakedown::common tomlplusplus::tomlplusplus fmt::fmt
   PRIVATE OpenMP::OpenMP_CXX)
@@ -23,6 +25,6 @@ target_link_libraries(shakedown_dem
 if(SHAKEDOWN_WITH_MPI)
   add_library(shakedown_dem_mpi sweep_mpi.cpp)
   add_library(shakedown::dem_mpi ALIAS shakedown_dem_mpi)
-  target_include_directories(shakedown_dem_mpi PUBLIC ${PROJECT_SOURCE_DIR})
+  target_include_directories(shakedown_dem_mpi PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
   target_link_libraries(shakedown_dem_mpi PUBLIC shakedown::common PRIVATE MPI::MPI_CXX)
 endif()

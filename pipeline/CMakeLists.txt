@@ -6,7 +6,9 @@ add_library(shakedown_pipeline
   report_folder.cpp
 )
 add_library(shakedown::pipeline ALIAS shakedown_pipeline)
-target_include_directories(shakedown_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(shakedown_pipeline PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)
+set_target_properties(shakedown_pipeline PROPERTIES EXPORT_NAME pipeline)
 target_link_libraries(shakedown_pipeline
   PUBLIC shakedown::calibration shakedown::dem shakedown::common
   PRIVATE tomlplusplus::tomlplusplus fmt::fmt)

@@ -17,7 +17,9 @@ add_library(shakedown_plasticity
   limits.cpp
 )
 add_library(shakedown::plasticity ALIAS shakedown_plasticity)
-target_include_directories(shakedown_plasticity PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(shakedown_plasticity PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)
+set_target_properties(shakedown_plasticity PROPERTIES EXPORT_NAME plasticity)
 target_link_libraries(shakedown_plasticity
   PUBLIC shakedown::common Eigen3::Eigen
   PRIVATE tomlplusplus::tomlplusplus fmt::fmt

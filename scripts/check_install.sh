@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Checks the install tree: `cmake --install` of a build into a temporary prefix, then from
+# another working directory the installed `shakedown --version` (it must find its bundled
+# examples under the prefix) and the consumer project examples/consumer, as installed,
+# configured with find_package(shakedown) against the prefix, built and run (ten cycles of
+# the quick scene, γ_N printed for N = 1 … 10).
+#   scripts/check_install.sh [BUILD_DIR]     default build/release (already built)
+# JOBS=N limits the consumer's build to N jobs (default: all cores).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build/release}
+jobs=${JOBS:-$(nproc)}
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+prefix=$work/prefix
+
+cmake --install "$build" --prefix "$prefix" > "$work/install.log"
+for f in bin/shakedown include/shakedown/dem/scene.hpp lib/cmake/shakedown/shakedownConfig.cmake \
+         lib/cmake/shakedown/shakedownConfigVersion.cmake share/shakedown/examples/demo.toml; do
+  [[ -e "$prefix/$f" ]] || { echo "check_install: $prefix/$f was not installed"; exit 1; }
+done
+
+cd "$work"  # not the repository: the program must find its examples by itself
+version=$("$prefix/bin/shakedown" --version)
+echo "$version"
+grep -q "^examples: $prefix/share/shakedown/examples$" <<< "$version" || {
+  echo "check_install: the installed shakedown does not find $prefix/share/shakedown/examples"
+  exit 1
+}
+
+cmake -S "$prefix/share/shakedown/examples/consumer" -B "$work/consumer" -G Ninja \
+  -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$prefix" > "$work/configure.log" || {
+  cat "$work/configure.log"; echo "check_install: the consumer does not configure"; exit 1; }
+cmake --build "$work/consumer" -j "$jobs" > "$work/build.log" || {
+  cat "$work/build.log"; echo "check_install: the consumer does not build"; exit 1; }
+"$work/consumer/ten_cycles" "$prefix/share/shakedown/examples/quick_biaxial.toml" \
+  grains.count=60 > "$work/run.log"
+cat "$work/run.log"
+# Ten rows "N gamma_N", N = 1 … 10, every γ_N a finite number.
+rows=$(awk '!/^#/ && $1 ~ /^[0-9]+$/ && $2 ~ /^-?[0-9.]+e[-+][0-9]+$/ { n++; if ($1 != n) bad = 1 }
+            END { print bad ? -1 : n }' "$work/run.log")
+[[ "$rows" == 10 ]] || { echo "check_install: expected gamma_N for N = 1 … 10, got: $rows"; exit 1; }
+echo "check_install: the install tree works (program, examples, find_package(shakedown))"
