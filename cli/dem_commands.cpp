@@ -289,12 +289,17 @@ void merge_sweep(const SweepSetup& setup) {
     runs[k].output = path;
     runs[k].result = dem::read_run(path);
   }
-  if (!missing.empty())
+  const std::size_t missing_count = missing.size();
+  if (missing_count > 8) {  // the first ones say enough
+    missing.resize(8);
+    missing.push_back(fmt::format("and {} more", missing_count - 8));
+  }
+  if (missing_count > 0)
     throw Error(fmt::format(
         "dem sweep --merge: {} of {} runs are not finished: {}; nothing was written. Run k is "
         "made by the shard k mod n (--shard (k mod n)/n): run the shards that hold them, or "
         "finish the sweep with --resume",
-        missing.size(), runs.size(), fmt::join(missing, ", ")));
+        missing_count, runs.size(), fmt::join(missing, ", ")));
   std::vector<std::string> finished;
   for (const auto& r : runs)
     if (r.result.complete || r.result.collapsed) finished.push_back(r.output);

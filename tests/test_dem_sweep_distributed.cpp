@@ -181,8 +181,12 @@ TEST(SweepShards, BadShardValuesAreRefused) {
 namespace {
 /// `mpirun -n 2` as this machine allows it: as root (containers), with two ranks on fewer
 /// cores, and without binding (the test may be confined to some cores, e.g. by taskset).
+/// Under AddressSanitizer (preset asan) without leak detection: Open MPI keeps its own
+/// allocations at exit (LeakSanitizer counts ~120 kB in ~3000 allocations in libmpi for a
+/// program that only initialises and finalises MPI).
 std::string mpirun() {
-  return "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 " SHAKEDOWN_MPIEXEC
+  return "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+         "ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0 " SHAKEDOWN_MPIEXEC
          " -n 2 --oversubscribe --bind-to none ";
 }
 }  // namespace
