@@ -680,4 +680,26 @@ void write_csv(const std::string& path, const Table& table) {
   rename_partial(partial, path);
 }
 
+void write_text_file(const std::string& path, const std::string& text) {
+  const std::string partial = path + ".partial";
+  {
+    std::ofstream out(partial, std::ios::binary | std::ios::trunc);
+    if (!out)
+      throw Error(
+          fmt::format("{}: cannot create the file; does the folder exist and is it "
+                      "writable?",
+                      partial));
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.close();
+    if (!out) {
+      const int error = errno;
+      std::error_code ignored;
+      std::filesystem::remove(partial, ignored);
+      throw Error(fmt::format("{}: writing the file failed ({}); nothing was written to {}",
+                              partial, error != 0 ? std::strerror(error) : "write error", path));
+    }
+  }
+  rename_partial(partial, path);
+}
+
 }  // namespace shakedown::io

@@ -110,4 +110,8 @@ class H5Reader {
 /// failed write removes the `.partial`.
 void write_csv(const std::string& path, const Table& table);
 
+/// Writes `text` to `path` as it is, atomically like write_csv (`<path>.partial`, renamed);
+/// a failed write throws Error naming the file and the reason and removes the `.partial`.
+void write_text_file(const std::string& path, const std::string& text);
+
 }  // namespace shakedown::io

@@ -9,6 +9,7 @@ add_library(shakedown_dem
   quasi_static.cpp
   converge.cpp
   sweep.cpp
+  paraview.cpp
 )
 add_library(shakedown::dem ALIAS shakedown_dem)
 # The step's pair loop takes square roots of sums of squares: without errno, sqrt is one

@@ -11,6 +11,7 @@
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "common/version.hpp"
+#include "dem/paraview.hpp"
 #include "dem/quasi_static.hpp"
 
 namespace shakedown::dem {
@@ -95,6 +96,9 @@ Snapshot take_snapshot(const System& sys, int cycle, double time) {
     const ContactForce f = sys.contact_force(k);
     snap.contact_fx.push_back(f.fx);
     snap.contact_fy.push_back(f.fy);
+    snap.contact_fn.push_back(f.normal);
+    snap.contact_ft.push_back(f.tangential);
+    snap.contact_sliding.push_back(f.sliding ? 1 : 0);
   }
   return snap;
 }
@@ -359,6 +363,14 @@ void write_snapshots(io::H5Writer& out, const Scene& scene, const std::vector<Sn
                     "force on contact_i from contact_j, x (per unit thickness)");
     out.write_array(group, "contact_fy", s.contact_fy, c, 1, scene.stress_unit() + "*" + L,
                     "force on contact_i from contact_j, y (per unit thickness)");
+    out.write_array(group, "contact_fn", s.contact_fn, c, 1, scene.stress_unit() + "*" + L,
+                    "normal force on contact_i, along the unit vector from contact_j to "
+                    "contact_i (repulsion positive; per unit thickness)");
+    out.write_array(group, "contact_ft", s.contact_ft, c, 1, scene.stress_unit() + "*" + L,
+                    "tangential force on contact_i, along the normal turned +90 degrees (per "
+                    "unit thickness)");
+    out.write_indices(group, "contact_sliding", s.contact_sliding,
+                      "1 if the contact slides (tangential spring at the Coulomb cap), else 0");
   }
 }
 
@@ -383,12 +395,22 @@ std::vector<Snapshot> read_snapshots(const io::H5Reader& in, const std::string& 
     s.contact_j = in.read_indices(group, "contact_j");
     s.contact_fx = in.read_array(group, "contact_fx");
     s.contact_fy = in.read_array(group, "contact_fy");
+    // Files written before shakedown 0.2.0's ParaView output have no force components.
+    if (in.has(group + "/contact_fn")) {
+      s.contact_fn = in.read_array(group, "contact_fn");
+      s.contact_ft = in.read_array(group, "contact_ft");
+      s.contact_sliding = in.read_indices(group, "contact_sliding");
+    }
     snapshots.push_back(std::move(s));
   }
   return snapshots;
 }
 
 void write_run(const std::string& path, const Scene& scene, const RunResult& result) {
+  // The ParaView folder first: a run file under its final name (what --resume takes for a
+  // finished run) then always has its folder beside it.
+  if (scene.output.paraview && !result.snapshots.empty())
+    write_paraview(paraview_folder(path), result.snapshots);
   io::H5Writer out(path);
   run_file::DemRunMeta m;
   m.program = std::string("shakedown ") + kVersion;

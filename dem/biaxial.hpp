@@ -46,6 +46,11 @@ struct Snapshot {
   std::vector<std::int64_t> id;                    ///< disk id of each row
   std::vector<std::int64_t> contact_i, contact_j;  ///< disk ids of touching pairs
   std::vector<double> contact_fx, contact_fy;      ///< force on disk contact_i [force/thickness]
+  /// Normal force (along the unit vector from contact_j to contact_i, repulsion positive)
+  /// and tangential force (along that normal turned +90°) on contact_i [force/thickness]:
+  /// (fx, fy) = fn n + ft t.
+  std::vector<double> contact_fn, contact_ft;
+  std::vector<std::int64_t> contact_sliding;  ///< 1: the spring sits at the Coulomb cap μ f_n
 };
 
 /// What a cyclic run produced. Tables hold everything measured up to the end, also when
@@ -116,7 +121,8 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
 /// Writes a run to HDF5 (`/meta`, `/history`, `/cycles`, `/snapshots` if any), atomically.
 /// `/meta` attributes: program, units, sign_convention, complete, collapsed, status,
 /// time_step, steps_per_cycle, unit labels, the quasi-static verdict (quasi_static = 0/1,
-/// quasi_static_summary, the medians and limits); `/meta/scene` is the resolved scene.
+/// quasi_static_summary, the medians and limits); `/meta/scene` is the resolved scene. With
+/// output.paraview, first the snapshots as VTU/PVD in paraview_folder(path) (dem/paraview.hpp).
 void write_run(const std::string& path, const Scene& scene, const RunResult& result);
 
 /// Writes `snapshots` as groups `<root>/cycle_NNNNNN` (the /snapshots layout of write_run).

@@ -111,6 +111,7 @@ std::string resume_scene_text(const Scene& scene) {
   Scene s = scene;
   s.source.clear();
   s.output.checkpoint_every_cycles = 0;
+  s.output.paraview = false;
   s.output.progress_seconds = OutputSpec{}.progress_seconds;
   std::string text = to_toml(s);
   // The header comment names the source: dropped with it.

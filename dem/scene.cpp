@@ -247,6 +247,7 @@ void for_each_key(S& s, Visitor&& visit) {
   visit(Key{"output", "energy_ledger"}, o.energy_ledger, Bounds{});
   visit(Key{"output", "progress_seconds"}, o.progress_seconds, above(0));
   visit(Key{"output", "checkpoint_every_cycles"}, o.checkpoint_every_cycles, closed(0, 10'000'000));
+  visit(Key{"output", "paraview"}, o.paraview, Bounds{});
 }
 
 /// The allowed tables and keys, collected once from for_each_key.
@@ -849,6 +850,12 @@ Scene parse_scene(const std::string& toml_text, const std::string& source_name,
 
 void validate(const Scene& scene) {
   for_each_key(scene, Validator(scene));
+  if (scene.output.paraview && scene.output.snapshot_every_cycles == 0)
+    throw Error(fmt::format(
+        "{}: output.paraview = true writes the snapshots for ParaView, but "
+        "output.snapshot_every_cycles = 0 takes none: set output.snapshot_every_cycles to 1 … "
+        "10000000 (cycles between snapshots), or output.paraview = false",
+        scene.source.empty() ? "scene" : scene.source));
 }
 
 std::string to_toml(const Scene& scene) {

@@ -98,6 +98,10 @@ struct OutputSpec {
   /// cycles, from which `--resume` continues a killed run exactly; 0 = none. Not part of
   /// the physics: a run resumes under any value.
   int checkpoint_every_cycles = 5;
+  /// Also write the snapshots for ParaView (dem/paraview.hpp): VTU files and two PVD time
+  /// series (disks, contact network) in `<run file without .h5>_paraview/`. Needs
+  /// snapshot_every_cycles ≥ 1. Not part of the physics: a run resumes under either value.
+  bool paraview = false;
 };
 
 /// A complete, validated scene.

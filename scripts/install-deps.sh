@@ -16,6 +16,7 @@ packages=(
   libcli11-dev libtomlplusplus-dev libfmt-dev nlohmann-json3-dev
   gnuplot-nox
   python3 python3-h5py python3-numpy python3-pil
+  python3-vtk9 python3-matplotlib  # tests/check_paraview.py (VTK reads the VTU), examples/plot_run.py
   chromium  # scripts/check_report.py --screenshot
   clang-14 libfuzzer-14-dev libomp-14-dev  # scripts/fuzz.sh (libFuzzer; OpenMP under Clang)
 )

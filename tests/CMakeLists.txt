@@ -48,3 +48,15 @@ endif()
 add_test(NAME cli_version COMMAND shakedown --version)
 set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION
   "^shakedown ${PROJECT_VERSION} \\(${CMAKE_BUILD_TYPE} build, [^)]*\\)\nexamples: ${PROJECT_SOURCE_DIR}/examples\n")
+# ParaView output (output.paraview): a short run writes VTU/PVD, read back by VTK's Python
+# reader (python3-vtk9, scripts/install-deps.sh) and checked against /snapshots (h5py).
+add_test(NAME paraview_run
+         COMMAND shakedown dem run ${PROJECT_SOURCE_DIR}/examples/quick_biaxial.toml
+                 --set output.paraview=true --set output.snapshot_every_cycles=1
+                 --set loading.cycles=3 --set grains.count=60
+                 -o ${PROJECT_BINARY_DIR}/paraview_run.h5 -q)
+set_tests_properties(paraview_run PROPERTIES FIXTURES_SETUP paraview_run)
+add_test(NAME paraview_vtk_reads_snapshots
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_paraview.py
+                 ${PROJECT_BINARY_DIR}/paraview_run.h5)
+set_tests_properties(paraview_vtk_reads_snapshots PROPERTIES FIXTURES_REQUIRED paraview_run)

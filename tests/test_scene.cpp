@@ -58,6 +58,7 @@ void expect_same_scene(const Scene& a, const Scene& b) {
   EXPECT_EQ(a.output.checkpoint_every_cycles, b.output.checkpoint_every_cycles);
   EXPECT_EQ(a.output.energy_ledger, b.output.energy_ledger);
   EXPECT_EQ(a.output.progress_seconds, b.output.progress_seconds);
+  EXPECT_EQ(a.output.paraview, b.output.paraview);
 }
 
 // Runs `action`, expects shakedown::Error, and checks that what() contains every fragment.
@@ -123,7 +124,7 @@ TEST(Scene, EveryNonDefaultValueRoundTripsExactly) {
   s.preparation = {"dir with space/pack \"1\"\\x.h5", 0.6, 0.0, 1.0, 1e-12, 5e-324, 1.0, 1e300};
   s.loading = {5e-7, 0.0, std::numbers::pi, 0, 1.0};
   s.integration = {IntegratorKind::velocity_verlet, 0.286, 2.0, 256};
-  s.output = {100'000, 7, false, 1e-3, 0};
+  s.output = {100'000, 7, false, 1e-3, 0, true};
   ASSERT_NO_THROW(validate(s));
   expect_same_scene(parse_scene(to_toml(s), "resolved.toml"), s);
 }
@@ -271,6 +272,13 @@ TEST(SceneErrors, NegativeNormalStiffness) {
   expect_scene_error("units = \"SI\"\n[contact]\nk_n = -2e6\n",
                      {"quick.toml: contact.k_n = -2000000", "allowed > 0"});
   expect_scene_error("units = \"SI\"\n[contact]\nk_n = 0\n", {"contact.k_n = 0", "allowed > 0"});
+}
+
+TEST(SceneErrors, ParaviewNeedsSnapshots) {
+  expect_scene_error(
+      "[output]\nparaview = true\n",
+      {"quick.toml: output.paraview = true", "output.snapshot_every_cycles = 0", "1 … 10000000"});
+  EXPECT_NO_THROW(parse_scene("[output]\nparaview = true\nsnapshot_every_cycles = 2\n", "q.toml"));
 }
 
 TEST(SceneErrors, TangentialStiffnessAtMostTenNormal) {
