@@ -44,6 +44,17 @@ add_test(NAME example_demo_quick_report
 set_tests_properties(example_demo_quick_report PROPERTIES TIMEOUT 300 LABELS main_job
                      FIXTURES_REQUIRED demo_quick)
 
+# Plotting a run and its report with h5py, json and matplotlib (Agg, headless): a run of
+# the main job's quick form and its report.
+add_test(NAME example_plot_run
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plot_run.py
+                 ${PROJECT_BINARY_DIR}/example_demo_quick/dem/seed_1/dem_amp_0.1.h5
+                 ${PROJECT_BINARY_DIR}/example_demo_quick/report.json
+                 -o ${PROJECT_BINARY_DIR}/example_plot_run.png)
+set_tests_properties(example_plot_run PROPERTIES TIMEOUT 120 LABELS main_job
+                     FIXTURES_REQUIRED demo_quick
+                     PASS_REGULAR_EXPRESSION "plot_run: wrote [^ ]+example_plot_run.png \\([0-9]+ cycles, [0-9]+ points")
+
 # The optional terms of the model (recall fading, densification; CVODE): 20 cycles.
 add_test(NAME example_model_post_compaction
          COMMAND shakedown model run ${CMAKE_CURRENT_SOURCE_DIR}/model_post_compaction.toml
