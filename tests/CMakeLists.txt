@@ -60,3 +60,10 @@ add_test(NAME paraview_vtk_reads_snapshots
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_paraview.py
                  ${PROJECT_BINARY_DIR}/paraview_run.h5)
 set_tests_properties(paraview_vtk_reads_snapshots PROPERTIES FIXTURES_REQUIRED paraview_run)
+# The README's force-chain picture is drawn by docs/force_chains.py from such a folder.
+add_test(NAME paraview_force_chains_picture
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/docs/force_chains.py
+                 ${PROJECT_BINARY_DIR}/paraview_run_paraview
+                 -o ${PROJECT_BINARY_DIR}/paraview_force_chains.png)
+set_tests_properties(paraview_force_chains_picture PROPERTIES FIXTURES_REQUIRED paraview_run
+                     PASS_REGULAR_EXPRESSION "force_chains: wrote [^ ]+ \\(60 disks, [0-9]+ contacts\\)")
