@@ -314,6 +314,8 @@ void sweep_command(const DemOptions& o) {
           "dem sweep: --merge reads the shards' runs and --shard makes them; give one of the two");
   if (o.merge) {
     require(!o.resume, "dem sweep: --merge runs nothing, so --resume does not apply to it");
+    require(!started_by_mpi_launcher(),
+            "dem sweep --merge reads files and runs nothing: start it once, without mpirun");
     merge_sweep(setup);
     return;
   }
