@@ -12,13 +12,12 @@ install(TARGETS ${shakedown_libraries} EXPORT shakedownTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/shakedown)
+# The MPI sweep's header belongs to the program's target shakedown::dem_mpi, not installed.
 foreach(module common dem plasticity calibration pipeline)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${module}/
           DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/shakedown/${module}
-          FILES_MATCHING PATTERN "*.hpp")
+          FILES_MATCHING PATTERN "*.hpp" PATTERN "sweep_mpi.hpp" EXCLUDE)
 endforeach()
-# The MPI sweep's header belongs to the program's target shakedown::dem_mpi, not installed.
-install(CODE "file(REMOVE \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_INCLUDEDIR}/shakedown/dem/sweep_mpi.hpp\")")
 
 set(shakedown_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/shakedown)
 install(EXPORT shakedownTargets NAMESPACE shakedown:: DESTINATION ${shakedown_cmake_dir})
