@@ -363,6 +363,10 @@ void write_snapshots(io::H5Writer& out, const Scene& scene, const std::vector<Sn
                     "force on contact_i from contact_j, x (per unit thickness)");
     out.write_array(group, "contact_fy", s.contact_fy, c, 1, scene.stress_unit() + "*" + L,
                     "force on contact_i from contact_j, y (per unit thickness)");
+    // A snapshot carried over from a checkpoint of an earlier build has no force parts: the
+    // file then holds what that snapshot has (readers take the parts as optional).
+    if (s.contact_fn.size() != c || s.contact_ft.size() != c || s.contact_sliding.size() != c)
+      continue;
     out.write_array(group, "contact_fn", s.contact_fn, c, 1, scene.stress_unit() + "*" + L,
                     "normal force on contact_i, along the unit vector from contact_j to "
                     "contact_i (repulsion positive; per unit thickness)");
