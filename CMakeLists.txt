@@ -16,6 +16,13 @@ option(SHAKEDOWN_NATIVE "Compile for the build machine's CPU (-march=native)" OF
 option(SHAKEDOWN_FUZZ "Build the libFuzzer harnesses in fuzz/ (Clang only; preset fuzz)" OFF)
 option(SHAKEDOWN_PCH "Precompile the heavy third-party headers of each target (faster builds)" ON)
 option(SHAKEDOWN_WERROR "Treat warnings in the project's code as errors (the presets; CI)" OFF)
+# MPI sweeps (`mpirun -n K shakedown dem sweep …`, dem/sweep_mpi.hpp): on when an MPI is found
+# (Debian: libopenmpi-dev). Off, nothing in the build includes MPI.
+find_package(MPI QUIET COMPONENTS CXX)
+option(SHAKEDOWN_WITH_MPI "Build the MPI sweep (target shakedown::dem_mpi)" ${MPI_CXX_FOUND})
+if(SHAKEDOWN_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+endif()
 
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(tomlplusplus REQUIRED)
@@ -29,6 +36,7 @@ find_package(SUNDIALS 6.4...<7 REQUIRED COMPONENTS cvode nvecserial sunmatrixden
 find_package(NLopt 2.7 REQUIRED)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+include(GNUInstallDirs)
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(SHAKEDOWN_WERROR)
   add_compile_options(-Werror)
@@ -67,6 +75,7 @@ add_subdirectory(plasticity)
 add_subdirectory(calibration)
 add_subdirectory(pipeline)
 add_subdirectory(cli)
+include(cmake/install.cmake)  # libraries, headers, shakedownConfig.cmake
 
 if(SHAKEDOWN_BUILD_TESTS)
   enable_testing()

@@ -8,5 +8,20 @@ add_executable(shakedown
   calibration_commands.cpp
 )
 target_link_libraries(shakedown PRIVATE shakedown::dem shakedown::plasticity shakedown::calibration shakedown::pipeline CLI11::CLI11 fmt::fmt)
+if(SHAKEDOWN_WITH_MPI)
+  target_sources(shakedown PRIVATE sweep_mpi_command.cpp)
+  target_compile_definitions(shakedown PRIVATE SHAKEDOWN_WITH_MPI=1)
+  target_link_libraries(shakedown PRIVATE shakedown::dem_mpi)
+endif()
+# `shakedown --version` says how it was built.
+set_source_files_properties(main.cpp PROPERTIES COMPILE_DEFINITIONS
+                            SHAKEDOWN_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+include(GNUInstallDirs)
 install(TARGETS shakedown)
 shakedown_precompile(shakedown <string> <vector> <CLI/CLI.hpp> <fmt/format.h> <toml++/toml.h>)
+# The examples (settings of `demo`, scenes, models, the Slurm and Python examples), where an
+# installed shakedown looks for them (pipeline::bundled_examples_folder).
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/examples/
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/shakedown/examples
+        USE_SOURCE_PERMISSIONS
+        REGEX "examples/CMakeLists\\.txt$" EXCLUDE)

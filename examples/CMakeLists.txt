@@ -44,7 +44,25 @@ add_test(NAME example_demo_quick_report
 set_tests_properties(example_demo_quick_report PROPERTIES TIMEOUT 300 LABELS main_job
                      FIXTURES_REQUIRED demo_quick)
 
+# Plotting a run and its report with h5py, json and matplotlib (Agg, headless): a run of
+# the main job's quick form and its report.
+add_test(NAME example_plot_run
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plot_run.py
+                 ${PROJECT_BINARY_DIR}/example_demo_quick/dem/seed_1/dem_amp_0.1.h5
+                 ${PROJECT_BINARY_DIR}/example_demo_quick/report.json
+                 -o ${PROJECT_BINARY_DIR}/example_plot_run.png)
+set_tests_properties(example_plot_run PROPERTIES TIMEOUT 120 LABELS main_job
+                     FIXTURES_REQUIRED demo_quick
+                     PASS_REGULAR_EXPRESSION "plot_run: wrote [^ ]+example_plot_run.png \\([0-9]+ cycles, [0-9]+ points")
+
 # The optional terms of the model (recall fading, densification; CVODE): 20 cycles.
 add_test(NAME example_model_post_compaction
          COMMAND shakedown model run ${CMAKE_CURRENT_SOURCE_DIR}/model_post_compaction.toml
                  --amplitude 0.1 --cycles 20 -o ${PROJECT_BINARY_DIR}/example_model_post_compaction.h5 -q)
+
+# The job-array sweep outside Slurm: three shards one after the other, then the merge
+# (two samples of the quick scene × two amplitudes × 2 cycles).
+add_test(NAME example_sweep_array
+         COMMAND bash -c "rm -rf \"$OUT\" && bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_array.sbatch")
+set_tests_properties(example_sweep_array PROPERTIES TIMEOUT 300 ENVIRONMENT
+  "SHAKEDOWN=$<TARGET_FILE:shakedown>;SCENE=${CMAKE_CURRENT_SOURCE_DIR}/quick_biaxial.toml;SWEEP_ARGS=--seeds 1-2 --amplitudes 0.1,0.3 --set loading.cycles=2;OUT=${PROJECT_BINARY_DIR}/example_sweep_array;SHARDS=3")

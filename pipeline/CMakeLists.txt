@@ -6,8 +6,17 @@ add_library(shakedown_pipeline
   report_folder.cpp
 )
 add_library(shakedown::pipeline ALIAS shakedown_pipeline)
-target_include_directories(shakedown_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(shakedown_pipeline PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)
+set_target_properties(shakedown_pipeline PROPERTIES EXPORT_NAME pipeline)
 target_link_libraries(shakedown_pipeline
   PUBLIC shakedown::calibration shakedown::dem shakedown::common
   PRIVATE tomlplusplus::tomlplusplus fmt::fmt)
 shakedown_precompile(shakedown_pipeline <string> <vector> <fmt/format.h> <toml++/toml.h>)
+# An installed program finds its examples relative to itself (demo_settings.cpp):
+# <prefix>/<bindir>/shakedown → <prefix>/<datadir>/shakedown/examples.
+include(GNUInstallDirs)
+file(RELATIVE_PATH shakedown_examples_from_bin "/prefix/${CMAKE_INSTALL_BINDIR}"
+     "/prefix/${CMAKE_INSTALL_DATADIR}/shakedown/examples")
+set_source_files_properties(demo_settings.cpp PROPERTIES COMPILE_DEFINITIONS
+                            SHAKEDOWN_EXAMPLES_FROM_BIN="${shakedown_examples_from_bin}")

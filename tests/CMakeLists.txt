@@ -49,3 +49,36 @@ shakedown_add_test(test_calibration_regimes SOURCES test_calibration_regimes.cpp
 shakedown_add_test(test_report SOURCES test_report.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_pipeline_demo SOURCES test_pipeline_demo.cpp LIBS shakedown::pipeline)
 shakedown_add_test(test_toml_input SOURCES test_toml_input.cpp LIBS shakedown::common)
+# Shards of a sweep merged, and the sweep over MPI ranks (mpirun -n 2), against the sweep
+# in one process; runs the shakedown program (and mpirun when built with MPI).
+shakedown_add_test(test_dem_sweep_distributed SOURCES test_dem_sweep_distributed.cpp
+                   LIBS shakedown::dem)
+add_dependencies(test_dem_sweep_distributed shakedown)
+if(SHAKEDOWN_WITH_MPI)
+  target_compile_definitions(test_dem_sweep_distributed PRIVATE
+                             SHAKEDOWN_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
+# `shakedown --version` names the program, its version and build, and finds the examples
+# beside the build tree (an installed one: scripts/check_install.sh).
+add_test(NAME cli_version COMMAND shakedown --version)
+set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION
+  "^shakedown ${PROJECT_VERSION} \\(${CMAKE_BUILD_TYPE} build, [^)]*\\)\nexamples: ${PROJECT_SOURCE_DIR}/examples\n")
+# ParaView output (output.paraview): a short run writes VTU/PVD, read back by VTK's Python
+# reader (python3-vtk9, scripts/install-deps.sh) and checked against /snapshots (h5py).
+add_test(NAME paraview_run
+         COMMAND shakedown dem run ${PROJECT_SOURCE_DIR}/examples/quick_biaxial.toml
+                 --set output.paraview=true --set output.snapshot_every_cycles=1
+                 --set loading.cycles=3 --set grains.count=60
+                 -o ${PROJECT_BINARY_DIR}/paraview_run.h5 -q)
+set_tests_properties(paraview_run PROPERTIES FIXTURES_SETUP paraview_run)
+add_test(NAME paraview_vtk_reads_snapshots
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_paraview.py
+                 ${PROJECT_BINARY_DIR}/paraview_run.h5)
+set_tests_properties(paraview_vtk_reads_snapshots PROPERTIES FIXTURES_REQUIRED paraview_run)
+# The README's force-chain picture is drawn by docs/force_chains.py from such a folder.
+add_test(NAME paraview_force_chains_picture
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/docs/force_chains.py
+                 ${PROJECT_BINARY_DIR}/paraview_run_paraview
+                 -o ${PROJECT_BINARY_DIR}/paraview_force_chains.png)
+set_tests_properties(paraview_force_chains_picture PROPERTIES FIXTURES_REQUIRED paraview_run
+                     PASS_REGULAR_EXPRESSION "force_chains: wrote [^ ]+ \\(60 disks, [0-9]+ contacts\\)")
