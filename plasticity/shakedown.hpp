@@ -14,6 +14,6 @@
 ///
 /// Energies are per unit volume [stress]; strains [1]; "per cycle" means per load cycle N.
 
-#include "plasticity/classify.hpp"        // 2. incremental check
-#include "plasticity/limits.hpp"          // 3. limits
-#include "plasticity/melan.hpp"           // 1. static (Melan) check
+#include "plasticity/classify.hpp"  // 2. incremental check
+#include "plasticity/limits.hpp"    // 3. limits
+#include "plasticity/melan.hpp"     // 1. static (Melan) check
