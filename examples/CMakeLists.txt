@@ -14,6 +14,11 @@ add_test(NAME example_quasistatic_biaxial_short
                  --set loading.cycles=1 -o ${PROJECT_BINARY_DIR}/example_quasistatic_biaxial.h5 -q)
 set_tests_properties(example_quick_biaxial example_paper_biaxial_short example_quick_quasistatic
                      example_quasistatic_biaxial_short PROPERTIES TIMEOUT 900)
+# The two longest (16 and 20 s under ASan) are left out of the sanitizer suite (label
+# long_example): they run the same code as example_quick_biaxial and example_quick_quasistatic
+# on more disks and steps.
+set_tests_properties(example_paper_biaxial_short example_quasistatic_biaxial_short PROPERTIES
+                     LABELS long_example)
 
 # The nested-surface model: 50 cycles of the DEM path, and the accuracy study's quick form.
 add_test(NAME example_model_run

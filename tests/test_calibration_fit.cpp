@@ -44,11 +44,7 @@ std::string error_of(F&& f) {
 }
 
 fs::path scratch() {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("shakedown_fit_" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
+  static const fs::path dir = shakedown::testing_support::make_scratch_folder("shakedown_fit");
   return dir;
 }
 

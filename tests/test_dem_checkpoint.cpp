@@ -26,6 +26,7 @@
 #include "dem/checkpoint.hpp"
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
+#include "tests/test_support.hpp"
 
 namespace fs = std::filesystem;
 using namespace shakedown;
@@ -34,11 +35,8 @@ using namespace shakedown::dem;
 namespace {
 
 fs::path scratch() {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("shakedown_checkpoint_" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
+  static const fs::path dir =
+      shakedown::testing_support::make_scratch_folder("shakedown_checkpoint");
   return dir;
 }
 
@@ -226,17 +224,7 @@ std::string shakedown_binary() {
 
 /// Runs a shell command; returns its exit status (128 + signal if killed) and output.
 int run_command(const std::string& command, std::string* output = nullptr) {
-  const fs::path log = scratch() / "command.log";
-  const int status = std::system((command + " > " + log.string() + " 2>&1").c_str());
-  if (output) {
-    std::ifstream in(log);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    *output = ss.str();
-  }
-  // The shell reports a killed child as 128 + signal, or is itself replaced by it.
-  if (WIFEXITED(status)) return WEXITSTATUS(status);
-  return WIFSIGNALED(status) ? 128 + WTERMSIG(status) : -1;
+  return shakedown::testing_support::run_command(command, scratch() / "command.log", output);
 }
 
 const std::string kSceneText = R"(

@@ -21,6 +21,7 @@
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
 #include "dem/sweep.hpp"
+#include "tests/test_support.hpp"
 
 namespace fs = std::filesystem;
 using namespace shakedown;
@@ -29,11 +30,7 @@ using namespace shakedown::dem;
 namespace {
 
 fs::path scratch() {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("shakedown_dem_run_" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
+  static const fs::path dir = shakedown::testing_support::make_scratch_folder("shakedown_dem_run");
   return dir;
 }
 
@@ -64,15 +61,7 @@ std::string shakedown_binary() {
 
 /// Runs a shell command, returns its exit status and (if `output`) stdout+stderr.
 int run_command(const std::string& command, std::string* output = nullptr) {
-  const fs::path log = scratch() / "command.log";
-  const int status = std::system((command + " > " + log.string() + " 2>&1").c_str());
-  if (output) {
-    std::ifstream in(log);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    *output = ss.str();
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return shakedown::testing_support::run_command(command, scratch() / "command.log", output);
 }
 
 /// Reads a CSV written by io::write_csv ("name [unit]" headers) back into a Table.

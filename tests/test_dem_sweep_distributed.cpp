@@ -19,6 +19,7 @@
 #include "common/hdf5_io.hpp"
 #include "common/table.hpp"
 #include "dem/checkpoint.hpp"
+#include "tests/test_support.hpp"
 
 namespace fs = std::filesystem;
 using namespace shakedown;
@@ -26,12 +27,8 @@ using namespace shakedown;
 namespace {
 
 fs::path scratch() {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("shakedown_sweep_dist_" + std::to_string(::getpid()));
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-  }();
+  static const fs::path dir =
+      shakedown::testing_support::make_scratch_folder("shakedown_sweep_dist");
   return dir;
 }
 
@@ -41,16 +38,7 @@ std::string shakedown_binary() {
 
 /// Runs a shell command; returns its exit status (128 + signal if killed) and output.
 int run_command(const std::string& command, std::string* output = nullptr) {
-  const fs::path log = scratch() / "command.log";
-  const int status = std::system((command + " > " + log.string() + " 2>&1").c_str());
-  if (output) {
-    std::ifstream in(log);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    *output = ss.str();
-  }
-  if (WIFEXITED(status)) return WEXITSTATUS(status);
-  return WIFSIGNALED(status) ? 128 + WTERMSIG(status) : -1;
+  return shakedown::testing_support::run_command(command, scratch() / "command.log", output);
 }
 
 std::string bytes_of(const fs::path& path) {

@@ -14,6 +14,7 @@
 
 #include "common/hdf5_io.hpp"
 #include "plasticity/model.hpp"
+#include "tests/test_support.hpp"
 
 namespace fs = std::filesystem;
 using namespace shakedown;
@@ -21,11 +22,8 @@ using namespace shakedown;
 namespace {
 
 fs::path scratch() {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("shakedown_model_cli_" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
+  static const fs::path dir =
+      shakedown::testing_support::make_scratch_folder("shakedown_model_cli");
   return dir;
 }
 

@@ -24,11 +24,7 @@ namespace {
 using shakedown::testing_support::error_of;
 
 fs::path scratch() {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("shakedown_model_" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
+  static const fs::path dir = shakedown::testing_support::make_scratch_folder("shakedown_model");
   return dir;
 }
 
