@@ -60,6 +60,25 @@ void append_points(std::string& out, const Snapshot& s) {
   out += "</Points>\n";
 }
 
+/// The <Cells> block: every cell of one VTK type, given by its point indices and the end
+/// offset of each cell in them.
+void append_cells(std::string& out, const std::vector<std::int64_t>& connectivity,
+                  const std::vector<std::int64_t>& offsets, int type) {
+  out += "<Cells>\n";
+  append_integers(out, "Int64", "connectivity", connectivity);
+  append_integers(out, "Int64", "offsets", offsets);
+  append_integers(out, "UInt8", "types", std::vector<int>(offsets.size(), type));
+  out += "</Cells>\n";
+}
+
+/// Planar vectors (a_k, b_k, 0), interleaved as VTK's three components.
+std::vector<double> planar_vectors(const std::vector<double>& a, const std::vector<double>& b) {
+  std::vector<double> out;
+  out.reserve(3 * a.size());
+  for (std::size_t k = 0; k < a.size(); ++k) out.insert(out.end(), {a[k], b[k], 0.0});
+  return out;
+}
+
 std::string pvd(const std::vector<Snapshot>& snapshots, const char* series) {
   std::string out = "<?xml version=\"1.0\"?>\n";
   out += "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n";
@@ -86,10 +105,7 @@ std::string disks_vtu(const Snapshot& s) {
   append_header(out, n, n);
   out += "<PointData Scalars=\"radius\" Vectors=\"velocity\">\n";
   append_doubles(out, "radius", 1, s.radius);
-  std::vector<double> velocity;
-  velocity.reserve(3 * n);
-  for (std::size_t k = 0; k < n; ++k) velocity.insert(velocity.end(), {s.vx[k], s.vy[k], 0.0});
-  append_doubles(out, "velocity", 3, velocity);
+  append_doubles(out, "velocity", 3, planar_vectors(s.vx, s.vy));
   append_doubles(out, "spin", 1, s.w);
   append_integers(out, "Int64", "id", s.id);
   out += "</PointData>\n";
@@ -99,11 +115,7 @@ std::string disks_vtu(const Snapshot& s) {
     connectivity[k] = static_cast<std::int64_t>(k);
     offsets[k] = static_cast<std::int64_t>(k + 1);
   }
-  out += "<Cells>\n";
-  append_integers(out, "Int64", "connectivity", connectivity);
-  append_integers(out, "Int64", "offsets", offsets);
-  append_integers(out, "UInt8", "types", std::vector<int>(n, kVtkVertex));
-  out += "</Cells>\n";
+  append_cells(out, connectivity, offsets, kVtkVertex);
   append_footer(out);
   return out;
 }
@@ -130,11 +142,7 @@ std::string contacts_vtu(const Snapshot& s) {
   out += "<CellData Scalars=\"normal_force\" Vectors=\"force\">\n";
   append_doubles(out, "normal_force", 1, s.contact_fn);
   append_doubles(out, "tangential_force", 1, s.contact_ft);
-  std::vector<double> force;
-  force.reserve(3 * c);
-  for (std::size_t k = 0; k < c; ++k)
-    force.insert(force.end(), {s.contact_fx[k], s.contact_fy[k], 0.0});
-  append_doubles(out, "force", 3, force);
+  append_doubles(out, "force", 3, planar_vectors(s.contact_fx, s.contact_fy));
   append_integers(out, "UInt8", "sliding", s.contact_sliding);
   out += "</CellData>\n";
   append_points(out, s);
@@ -145,11 +153,7 @@ std::string contacts_vtu(const Snapshot& s) {
     connectivity.push_back(row(s.contact_j[k]));
     offsets.push_back(static_cast<std::int64_t>(2 * (k + 1)));
   }
-  out += "<Cells>\n";
-  append_integers(out, "Int64", "connectivity", connectivity);
-  append_integers(out, "Int64", "offsets", offsets);
-  append_integers(out, "UInt8", "types", std::vector<int>(c, kVtkLine));
-  out += "</Cells>\n";
+  append_cells(out, connectivity, offsets, kVtkLine);
   append_footer(out);
   return out;
 }
