@@ -15,6 +15,7 @@
 
 #include "calibration/fit.hpp"
 #include "common/error.hpp"
+#include "common/number_format.hpp"
 #include "common/toml_input.hpp"
 
 namespace shakedown::calibration {
@@ -219,7 +220,7 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
                         input::position(*t, source), table_name));
       if (!inside(*value, range))
         input::throw_out_of_range(input::position(*r.node("value"), source), r.full_name("value"),
-                                  input::number_text(*value), range);
+                                  number_text(*value), range);
       p.value = *value;
     }
     spec.parameters.push_back(p);

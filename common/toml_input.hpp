@@ -41,7 +41,6 @@ std::string position(const toml::node& node, std::string_view source);
 std::string found_phrase(const toml::node& node);
 /// " (did you mean X?)" for the candidate nearest to `word` by edit distance, or "".
 std::string suggestion(std::string_view word, const std::vector<std::string>& candidates);
-using shakedown::number_text;
 
 /// Allowed interval of a numeric value (finite values only), with a unit and a note on
 /// why the bound is what it is when it depends on other keys.

@@ -21,6 +21,7 @@
 #include <utility>
 
 #include "common/error.hpp"
+#include "common/number_format.hpp"
 #include "common/toml_input.hpp"
 
 namespace shakedown::dem {
@@ -99,7 +100,6 @@ Bounds above_up_to(double lo, double hi, Dim dim = Dim::none) {
   return with_dim(input::above_up_to(lo, hi), dim);
 }
 
-using input::number_text;
 using input::range_text;
 
 [[noreturn]] void throw_out_of_range(std::string_view source, Key key, std::string_view value,

@@ -72,9 +72,6 @@ struct Rates {
   double detach = 1.0;
 };
 
-/// Numbers in messages: the shortest text that reads back (common/number_format.hpp).
-using shakedown::number_text;
-
 inline double sign_of(double v) {
   return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0);
 }
