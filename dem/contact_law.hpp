@@ -10,6 +10,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "dem/simd.hpp"
+
 namespace shakedown::dem {
 
 namespace detail {
@@ -30,56 +32,95 @@ inline constexpr SegmentSeries kSegmentSeries{};
 
 /// (asin x − x √(1 − x²)) / x³ for y = x² ≤ 1/16, by Estrin's scheme: the same sum as
 /// Horner's rule but a dependency chain of depth 4 instead of 16, which the contact loop
-/// notices (it waits on this chain).
-inline double segment_series(double y) {
+/// notices (it waits on this chain). Generic in T, like segment_series_short.
+template <class T>
+inline T segment_series(T y) {
   const double* c = kSegmentSeries.coefficient;
-  const double y2 = y * y, y4 = y2 * y2, y8 = y4 * y4;
-  const double q0 = c[0] + c[1] * y, q1 = c[2] + c[3] * y, q2 = c[4] + c[5] * y,
-               q3 = c[6] + c[7] * y, q4 = c[8] + c[9] * y, q5 = c[10] + c[11] * y,
-               q6 = c[12] + c[13] * y, q7 = c[14] + c[15] * y;
-  const double r0 = q0 + q1 * y2, r1 = q2 + q3 * y2, r2 = q4 + q5 * y2, r3 = q6 + q7 * y2;
+  const T y2 = y * y, y4 = y2 * y2, y8 = y4 * y4;
+  const T q0 = c[0] + c[1] * y, q1 = c[2] + c[3] * y, q2 = c[4] + c[5] * y, q3 = c[6] + c[7] * y,
+          q4 = c[8] + c[9] * y, q5 = c[10] + c[11] * y, q6 = c[12] + c[13] * y,
+          q7 = c[14] + c[15] * y;
+  const T r0 = q0 + q1 * y2, r1 = q2 + q3 * y2, r2 = q4 + q5 * y2, r3 = q6 + q7 * y2;
   return (r0 + r1 * y4) + (r2 + r3 * y4) * y8;
 }
 
 /// The first 8 terms, for y ≤ 1/256 (x ≤ 1/16): the 9th is below 1e-19 relative there, so
 /// this equals the 16-term sum to round-off at half the cost. The overlaps of a dense
-/// packing (δ ~ 1e-3 r, y ≈ 2δ/r) are all in this range.
-inline double segment_series_short(double y) {
+/// packing (δ ~ 1e-3 r, y ≈ 2δ/r) are all in this range. Generic in T (a double or a
+/// simd::Vd of four pairs): the step's pair kernel evaluates it four lanes at a time.
+template <class T>
+inline T segment_series_short(T y) {
   const double* c = kSegmentSeries.coefficient;
-  const double y2 = y * y, y4 = y2 * y2;
-  const double q0 = c[0] + c[1] * y, q1 = c[2] + c[3] * y, q2 = c[4] + c[5] * y,
-               q3 = c[6] + c[7] * y;
+  const T y2 = y * y, y4 = y2 * y2;
+  const T q0 = c[0] + c[1] * y, q1 = c[2] + c[3] * y, q2 = c[4] + c[5] * y, q3 = c[6] + c[7] * y;
   return (q0 + q1 * y2) + (q2 + q3 * y2) * y4;
 }
 }  // namespace detail
 
+/// The half-chord of the lens of disks of radii a, b at centre distance s, and which series
+/// gives its area (docs/physics.md §2.1). The lens is two circular segments; a segment of a
+/// disk of radius r is r² (asin x − x √(1 − x²)) = h³ g(h²/r²) / r with x = h/r (h the
+/// half-chord), and g is a series in y = x². It applies when neither disk lies inside the
+/// other, the chord lies beyond both centres and x ≤ 1/4 on both disks; its first 8 terms
+/// suffice for x ≤ 1/16 (y ≤ 1/256), the common case of a dense packing.
+/// The reciprocals 1/a, 1/b, 1/s are those the caller has (no division). No branch, and
+/// generic in T (double, or simd::Vd with lane masks): the step's pair kernel takes four
+/// pairs at once, overlap_area one. For s ≥ fl(a + b) the clamped Heron product, and so h,
+/// is exactly 0: (a + b − s) comes first, which is exactly ≤ 0 there.
+template <class T>
+struct LensSeries {
+  T h2, h;   ///< half-chord squared, and half-chord
+  T ya, yb;  ///< h²/a², h²/b²
+  T inv_a, inv_b;
+  decltype(T{} < T{}) series, short_series;  ///< the series applies; its 8 terms suffice
+};
+
+template <class T>
+inline LensSeries<T> lens_series(T a, T b, T s, T inv_a, T inv_b, T inv_s) {
+  using simd::max;
+  LensSeries<T> l;
+  const T small = simd::min(a, b);
+  const T heron = max((a + b - s) * (s + a - b) * (s - a + b) * (s + a + b), T{});
+  l.h2 = 0.25 * heron * inv_s * inv_s;
+  const T s2 = s * s, a2 = a * a, b2 = b * b;
+  l.h = simd::sqrt(l.h2);
+  l.ya = l.h2 * inv_a * inv_a;
+  l.yb = l.h2 * inv_b * inv_b;
+  l.inv_a = inv_a;
+  l.inv_b = inv_b;
+  l.series =
+      (s > simd::abs(a - b)) & (l.h2 <= 0.0625 * small * small) & (s2 + a2 > b2) & (s2 + b2 > a2);
+  l.short_series = l.series & (max(l.ya, l.yb) <= 1.0 / 256.0);
+  return l;
+}
+
+/// The area by the series, 8 or 16 terms, where lens_series says it applies.
+template <class T>
+inline T lens_area_short(const LensSeries<T>& l) {
+  return l.h2 * l.h *
+         (detail::segment_series_short(l.ya) * l.inv_a +
+          detail::segment_series_short(l.yb) * l.inv_b);
+}
+template <class T>
+inline T lens_area_long(const LensSeries<T>& l) {
+  return l.h2 * l.h *
+         (detail::segment_series(l.ya) * l.inv_a + detail::segment_series(l.yb) * l.inv_b);
+}
+
 /// Area of the lens shared by disks of radii a, b at centre distance s [length²].
 /// 0 for s ≥ a + b; π min(a,b)² when one disk lies inside the other (s ≤ |a − b|).
-/// The lens is two circular segments of half-chord h; a segment of a disk of radius r is
-/// r² (asin x − x √(1 − x²)) with x = h/r. For the small overlaps of a dense packing
-/// (x ≤ 1/4 on both disks, chord on the far side of both centres) that is evaluated by a
-/// series, which costs a fraction of the two acos of the general formula used otherwise
-/// (docs/physics.md §2.1); both agree to round-off (tests/test_contact_law.cpp).
+/// The series where they apply (lens_series); otherwise the general formula with two acos
+/// (docs/physics.md §2.1). Both agree to round-off (tests/test_contact_law.cpp).
 /// The same with the reciprocals 1/a, 1/b, 1/s supplied (the hot loop has them), so that
 /// the common case needs no division.
-/// It has no branch on s ≥ a + b: the clamped Heron product is then exactly 0 and so is
-/// the series (the step calls it for overlapping pairs only).
 inline double overlap_area(double a, double b, double s, double inv_a, double inv_b, double inv_s) {
   const double small = std::min(a, b);
   if (s <= std::abs(a - b)) return M_PI * small * small;
-  // (a + b − s) first: exactly ≤ 0 for every s ≥ fl(a + b), so the clamp gives 0 there.
+  const LensSeries<double> l = lens_series(a, b, s, inv_a, inv_b, inv_s);
+  if (l.short_series) return lens_area_short(l);
+  if (l.series) return lens_area_long(l);
   const double heron = std::max((a + b - s) * (s + a - b) * (s - a + b) * (s + a + b), 0.0);
-  const double h2 = 0.25 * heron * inv_s * inv_s;  // half-chord squared
   const double s2 = s * s, a2 = a * a, b2 = b * b;
-  if (h2 <= 0.0625 * small * small && s2 + a2 > b2 && s2 + b2 > a2) {
-    const double h = std::sqrt(h2);
-    const double ya = h2 * inv_a * inv_a, yb = h2 * inv_b * inv_b;
-    // r² x³ g(x²) = h³ g(h²/r²) / r
-    if (std::max(ya, yb) <= 1.0 / 256.0)
-      return h2 * h *
-             (detail::segment_series_short(ya) * inv_a + detail::segment_series_short(yb) * inv_b);
-    return h2 * h * (detail::segment_series(ya) * inv_a + detail::segment_series(yb) * inv_b);
-  }
   const double ca = std::clamp((s2 + a2 - b2) * 0.5 * inv_s * inv_a, -1.0, 1.0);
   const double cb = std::clamp((s2 + b2 - a2) * 0.5 * inv_s * inv_b, -1.0, 1.0);
   return a2 * std::acos(ca) + b2 * std::acos(cb) - 0.5 * std::sqrt(heron);

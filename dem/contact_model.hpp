@@ -11,6 +11,7 @@
 
 #include "dem/contact_law.hpp"
 #include "dem/scene.hpp"
+#include "dem/simd.hpp"
 #include "dem/system.hpp"
 
 namespace shakedown::dem::contact {
@@ -20,23 +21,26 @@ namespace shakedown::dem::contact {
 /// on the branch vector in the ratio of the radii, so the pair's forces act at one point
 /// (angular momentum is conserved exactly) and gears with r_i ω_i = −r_j ω_j roll without
 /// slip; for touching disks the levers are the radii.
-struct PairFrame {
-  double s, inv_s;  ///< centre distance and its reciprocal
-  double nx, ny, tx, ty;
-  double lever;      ///< s / (r_i + r_j)
-  double inv_reach;  ///< 1 / (r_i + r_j)
-  double vn, vt;     ///< contact velocity of i relative to j along n and t
+template <class T>
+struct PairFrameOf {
+  T s, inv_s;  ///< centre distance and its reciprocal
+  T nx, ny, tx, ty;
+  T lever;      ///< s / (r_i + r_j)
+  T inv_reach;  ///< 1 / (r_i + r_j)
+  T vn, vt;     ///< contact velocity of i relative to j along n and t
 };
+using PairFrame = PairFrameOf<double>;
 
-/// `Disks` is Particles or a view of its arrays (anything with x, y, vx, vy, w, radius
-/// indexable by disk).
-template <class Disks>
-inline PairFrame pair_frame(const Disks& p, std::int64_t i, std::int64_t j, double rx, double ry,
-                            double s2, double reach) {
-  PairFrame f;
-  f.s = std::sqrt(s2);
+/// The frame from the branch vector (rx, ry) = x_i − x_j, s2 = |r|², reach = r_i + r_j and
+/// the two disks' radii, spins and velocities. Generic in T (double, or simd::Vd for four
+/// pairs at once in the step's pair kernel).
+template <class T>
+inline PairFrameOf<T> pair_frame(T rx, T ry, T s2, T reach, T ri, T rj, T wi, T wj, T vxi, T vxj,
+                                 T vyi, T vyj) {
+  PairFrameOf<T> f;
+  f.s = simd::sqrt(s2);
   // One division for 1/s and s/(r_i + r_j): it sits on the critical path of the pair.
-  const double inv = 1.0 / (f.s * reach);
+  const T inv = 1.0 / (f.s * reach);
   f.inv_s = reach * inv;
   f.nx = rx * f.inv_s;
   f.ny = ry * f.inv_s;
@@ -44,24 +48,44 @@ inline PairFrame pair_frame(const Disks& p, std::int64_t i, std::int64_t j, doub
   f.ty = f.nx;
   f.inv_reach = f.s * inv;
   f.lever = s2 * inv;
-  const double spin = (p.radius[i] * p.w[i] + p.radius[j] * p.w[j]) * f.lever;
-  const double vcx = p.vx[i] - p.vx[j] - spin * f.tx, vcy = p.vy[i] - p.vy[j] - spin * f.ty;
+  const T spin = (ri * wi + rj * wj) * f.lever;
+  const T vcx = vxi - vxj - spin * f.tx, vcy = vyi - vyj - spin * f.ty;
   f.vn = vcx * f.nx + vcy * f.ny;
   f.vt = vcx * f.tx + vcy * f.ty;
   return f;
 }
 
+/// The same for disks i, j of `p`, Particles or a view of its arrays (anything with x, y,
+/// vx, vy, w, radius indexable by disk).
+template <class Disks>
+inline PairFrame pair_frame(const Disks& p, std::int64_t i, std::int64_t j, double rx, double ry,
+                            double s2, double reach) {
+  return pair_frame(rx, ry, s2, reach, p.radius[i], p.radius[j], p.w[i], p.w[j], p.vx[i], p.vx[j],
+                    p.vy[i], p.vy[j]);
+}
+
 /// Elastic normal force of a pair at centre distance s < r_i + r_j [force/thickness]; the
 /// reciprocals are those the step already has (no division). Overlap area:
 /// k_n A / (2 (r_i + r_j)); linear: k_n δ.
+/// The two laws apart, generic in T like pair_frame: k_n δ, and k_n A / (2 (r_i + r_j)) of
+/// the lens area A.
+template <class T>
+inline T linear_normal(double k_n, T ri, T rj, T s) {
+  return k_n * (ri + rj - s);
+}
+template <class T>
+inline T area_normal(double k_n, T inv_reach, T area) {
+  return 0.5 * k_n * inv_reach * area;
+}
+
 template <NormalLaw L>
 inline double elastic_normal(double k_n, double ri, double rj, double s, double inv_ri,
                              double inv_rj, double inv_s, double inv_reach) {
   if constexpr (L == NormalLaw::overlap_area) {
-    return 0.5 * k_n * inv_reach * overlap_area(ri, rj, s, inv_ri, inv_rj, inv_s);
+    return area_normal(k_n, inv_reach, overlap_area(ri, rj, s, inv_ri, inv_rj, inv_s));
   } else {
     (void)inv_ri, (void)inv_rj, (void)inv_s, (void)inv_reach;
-    return k_n * (ri + rj - s);
+    return linear_normal(k_n, ri, rj, s);
   }
 }
 
@@ -74,13 +98,15 @@ inline double elastic_normal(NormalLaw law, double k_n, double ri, double rj, do
 }
 
 /// Total normal force: elastic minus damping on the approach, clipped at `floor` (0, or −∞
-/// when the scene allows attraction).
-inline double normal_force(double f_elastic, double damping, double vn, double floor) {
-  return std::max(f_elastic - damping * vn, floor);
+/// when the scene allows attraction). Generic in T, like pair_frame.
+template <class T>
+inline T normal_force(T f_elastic, T damping, T vn, double floor) {
+  return simd::max(f_elastic - damping * vn, simd::broadcast<T>(floor));
 }
 
 /// Tangential force of a spring ξ with damping (the spring term only with friction).
-inline double tangential_force(double k_t, double xi, double damping, double vt) {
+template <class T>
+inline T tangential_force(double k_t, T xi, T damping, T vt) {
   return -k_t * xi - damping * vt;
 }
 

@@ -338,7 +338,7 @@ void System::partition_blocks() {
                                         [](std::int64_t d, const Block& b) { return d < b.end; });
     owner->cross_in.push_back(static_cast<std::int64_t>(x));
   }
-  cross_force_.resize(cross_pairs_.size());
+  cross_force_.resize(static_cast<std::int64_t>(cross_pairs_.size()));
 }
 
 void System::check_failure() {

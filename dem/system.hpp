@@ -159,6 +159,19 @@ struct StepTally {
 struct ForceSum {
   double fx = 0.0, fy = 0.0, torque = 0.0;
 };
+
+/// Forces of a run of pairs, one entry per pair (structure of arrays, for the pair kernel's
+/// vector stores): the force on the pair's `first` disk (x, y), f_t × lever (ForceSum's
+/// torque term), and with the energy ledger the pair's frictional and viscous losses.
+struct PairForces {
+  std::vector<double> fx, fy, torque, fric, visc;
+  /// Room for n pairs, rounded up to whole groups of the kernel's 4 lanes (it stores
+  /// whole groups).
+  void resize(std::int64_t n) {
+    const auto size = static_cast<std::size_t>((n + 3) / 4 * 4);
+    for (auto* v : {&fx, &fy, &torque, &fric, &visc}) v->resize(size);
+  }
+};
 }  // namespace detail
 
 /// Mass of each moving wall: the scene's walls.mass, or if that is 0 the automatic
@@ -259,8 +272,8 @@ class System {
     std::int64_t cross_begin = 0, cross_end = 0;
     std::vector<std::int64_t> cross_in;  ///< indices into cross_pairs_, in pair order
     std::vector<std::array<double, 2>> wall_reactions;  ///< (right, top) per disk touching one
-    std::vector<detail::ForceSum> batch;  ///< pair forces of one batch (≥ the longest row)
-    detail::StepTally tally;              ///< the block's counts in the current step
+    detail::PairForces batch;  ///< pair forces of one batch (≥ the longest row)
+    detail::StepTally tally;   ///< the block's counts in the current step
   };
   using StepFn = void (System::*)();
   /// The step's instantiation for a set of features (system_step.cpp).
@@ -302,7 +315,7 @@ class System {
   /// suffix of each row, since rows are sorted by `second`).
   std::vector<std::int64_t> row_cross_;
   std::vector<std::int64_t> cross_pairs_;  ///< pairs between blocks, in pair order
-  std::vector<ForceSum> cross_force_;      ///< their forces, computed first in a step
+  detail::PairForces cross_force_;         ///< their forces, computed first in a step
   // Cell-grid buffers of the neighbour search, reused across rebuilds.
   std::vector<std::int64_t> cell_start_, cell_of_particle_;
   std::vector<std::int32_t> cell_members_, row_buffer_;

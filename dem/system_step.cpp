@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "dem/contact_model.hpp"
+#include "dem/pair_kernel.hpp"
 #include "dem/system.hpp"
 
 namespace shakedown::dem {
@@ -140,142 +141,53 @@ void System::predict_walls() {
   }
 }
 
-// ---- Views -----------------------------------------------------------------------------
-
-/// Raw pointers to the arrays the force and correction stages touch, taken once per block.
-/// Through the vectors themselves the compiler would reload every data pointer after each
-/// byte store (an unsigned char may alias anything), several loads per pair.
-struct DiskView {
-  double *x, *y, *vx, *vy, *w, *ax, *ay, *aw;
-  double *bx, *by, *bw, *cx, *cy, *cw, *ex, *ey, *ew;
-  const double *radius, *inv_radius, *mass, *inv_mass, *inv_inertia;
-  explicit DiskView(Particles& p)
-      : x(p.x.data()),
-        y(p.y.data()),
-        vx(p.vx.data()),
-        vy(p.vy.data()),
-        w(p.w.data()),
-        ax(p.ax.data()),
-        ay(p.ay.data()),
-        aw(p.aw.data()),
-        bx(p.bx.data()),
-        by(p.by.data()),
-        bw(p.bw.data()),
-        cx(p.cx.data()),
-        cy(p.cy.data()),
-        cw(p.cw.data()),
-        ex(p.ex.data()),
-        ey(p.ey.data()),
-        ew(p.ew.data()),
-        radius(p.radius.data()),
-        inv_radius(p.inv_radius.data()),
-        mass(p.mass.data()),
-        inv_mass(p.inv_mass.data()),
-        inv_inertia(p.inv_inertia.data()) {}
-};
-
-struct PairView {
-  const std::int32_t* second;
-  const double* damping;
-  double *xi, *vt_last;
-  std::uint8_t *touching, *sliding;
-  explicit PairView(PairList& q)
-      : second(q.second.data()),
-        damping(q.damping.data()),
-        xi(q.xi.data()),
-        vt_last(q.vt_last.data()),
-        touching(q.touching.data()),
-        sliding(q.sliding.data()) {}
-};
-
 // ---- 2. Pair forces ------------------------------------------------------------------------
 
-/// Force of pair k (first = i) on i, from the predicted state; advances the pair's spring
-/// and contact flags. A pair that does not overlap gives zero (most pairs on the list do
-/// overlap, ~80 % in a dense packing, so that branch is cheap; the Coulomb clip, which is
-/// a coin flip in a sliding packing, has none).
-template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
-[[gnu::always_inline]] inline detail::ForceSum pair_force(const detail::StepContext& c,
-                                                          const DiskView& p, const PairView& q,
-                                                          std::int64_t k, std::int64_t i,
-                                                          detail::StepTally& tally) {
-  const std::int32_t j = q.second[k];
-  const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j];
-  const double ri = p.radius[i], rj = p.radius[j];
-  const double s2 = rx * rx + ry * ry, reach = ri + rj;
-  const bool was_in = q.touching[k] != 0;
-  if (s2 >= reach * reach) {
-    if (was_in) {
-      ++tally.broken;
-      if constexpr (Friction && Ledger) tally.fric_loss += 0.5 * c.k_t * q.xi[k] * q.xi[k];
-      q.touching[k] = 0;
-      q.sliding[k] = 0;
-      q.xi[k] = 0.0;
-    }
-    return {};
-  }
-  const bool new_contact = !was_in;
-  ++tally.contacts;
-  tally.made += new_contact;
-  q.touching[k] = 1;
-  const contact::PairFrame g = contact::pair_frame(p, i, j, rx, ry, s2, reach);
-  // A centre inside the other disk (s < max(r_i, r_j) implies overlap).
-  tally.failed_pair = g.s < std::max(ri, rj) ? std::min(tally.failed_pair, k) : tally.failed_pair;
-  const double damping = q.damping[k];  // ν m_ij
-  const double f_elastic = contact::elastic_normal<L>(c.k_n, ri, rj, g.s, p.inv_radius[i],
-                                                      p.inv_radius[j], g.inv_s, g.inv_reach);
-  const double f_normal = contact::normal_force(f_elastic, damping, g.vn, c.f_floor);
-  double f_tangent;
-  if constexpr (Friction) {
-    // ξ is integrated to second order: with Gear by the trapezoidal rule between the last
-    // and the predicted tangential velocity, with Verlet by the half-step velocity
-    // v_t − ½ dt a_t (old accelerations). The end-of-step velocity alone (rectangle rule)
-    // made both integrators first order (bench/accuracy).
-    double vt_step;
-    if constexpr (I == IntegratorKind::gear5) {
-      vt_step = new_contact ? g.vt : 0.5 * (q.vt_last[k] + g.vt);
-      q.vt_last[k] = g.vt;
-    } else {
-      const double at = (p.ax[i] - p.ax[j]) * g.tx + (p.ay[i] - p.ay[j]) * g.ty -
-                        (ri * p.aw[i] + rj * p.aw[j]) * g.lever;
-      vt_step = g.vt - 0.5 * c.dt * at;
-    }
-    const double xi_old = q.xi[k];
-    const double trial = xi_old + vt_step * c.dt;
-    // Coulomb: the spring is clipped at μ f_n / k_t with the sign of the trial.
-    const double limit = c.mu_over_k_t * f_elastic;
-    const double xi = std::clamp(trial, -limit, limit);
-    const bool slides = std::abs(trial) > limit;
-    tally.sliding += slides;
-    if constexpr (Ledger) {
-      // Work of the mean spring force over the step, ½k_t(ξ_old + ξ)(ξ* − ξ_old), minus
-      // the change of stored energy: exact Coulomb dissipation for steady sliding, zero
-      // for a sticking step (consistent with the trapezoidal work of the integrator).
-      tally.fric_loss += 0.5 * c.k_t * (xi_old + xi) * (trial - xi);
-    }
-    q.xi[k] = xi;
-    q.sliding[k] = slides;
-    f_tangent = contact::tangential_force(c.k_t, xi, damping, g.vt);
-  } else {
-    f_tangent = -damping * g.vt;
-  }
-  if constexpr (Ledger) {
-    const double viscous_normal = f_normal - f_elastic;
-    const double viscous_tangent = f_tangent - (Friction ? -c.k_t * q.xi[k] : 0.0);
-    tally.visc_loss -= (viscous_normal * g.vn + viscous_tangent * g.vt) * c.dt;
-  }
-  // Torque on disk i is −r_i × torque (see PairFrame).
-  return {f_normal * g.nx + f_tangent * g.tx, f_normal * g.ny + f_tangent * g.ty,
-          f_tangent * g.lever};
+namespace {
+
+#if defined(__x86_64__) || defined(__i386__)
+/// Whether this processor has AVX2: then the pair kernel runs four lanes per instruction
+/// (the same bits as two SSE2 instructions per operation; pair_kernel.hpp).
+const bool kHaveAvx2 = [] {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") != 0;
+}();
+
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous>
+[[gnu::target("avx2")]] void pair_run_avx2(const detail::StepContext& c, const detail::DiskView& p,
+                                           const detail::PairView& q, const detail::PairRun& run,
+                                           const detail::PairOut& out, detail::StepTally& tally) {
+  detail::pair_run<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 }
+#endif
+
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous>
+void pair_run_baseline(const detail::StepContext& c, const detail::DiskView& p,
+                       const detail::PairView& q, const detail::PairRun& run,
+                       const detail::PairOut& out, detail::StepTally& tally) {
+  detail::pair_run<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
+}
+
+/// Forces of the pairs of `run` into `out`, by the widest kernel this processor runs.
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous>
+void pair_forces(const detail::StepContext& c, const detail::DiskView& p, const detail::PairView& q,
+                 const detail::PairRun& run, const detail::PairOut& out, detail::StepTally& tally) {
+#if defined(__x86_64__) || defined(__i386__)
+  if (kHaveAvx2) return pair_run_avx2<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
+#endif
+  pair_run_baseline<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
+}
+
+}  // namespace
 
 // ---- 3. Per disk: walls, field, correction ---------------------------------------------
 
 /// Walls, field and correction of disk i whose force sum is complete. The reactions on the
 /// moving walls are appended to `reactions` (disk order).
 template <IntegratorKind I, bool Field, bool Ledger>
-[[gnu::always_inline]] inline void correct_disk(const detail::StepContext& c, const DiskView& p,
-                                                std::int64_t i, detail::ForceSum sum,
+[[gnu::always_inline]] inline void correct_disk(const detail::StepContext& c,
+                                                const detail::DiskView& p, std::int64_t i,
+                                                detail::ForceSum sum,
                                                 std::vector<std::array<double, 2>>& reactions,
                                                 detail::StepTally& tally) {
   double fx = sum.fx, fy = sum.fy;
@@ -327,15 +239,21 @@ template <IntegratorKind I, bool Field, bool Ledger>
 
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
 void System::cross_forces(const detail::StepContext& c, const Block& block,
-                          detail::StepTally& tally_out) {
-  detail::StepTally tally = tally_out;
-  const DiskView p(p_);
-  const PairView q(pairs_);
-  for (std::int64_t x = block.cross_begin; x < block.cross_end; ++x) {
-    const std::int64_t k = cross_pairs_[x];
-    cross_force_[x] = pair_force<I, L, Friction, Ledger>(c, p, q, k, pairs_.first[k], tally);
+                          detail::StepTally& tally) {
+  const detail::PairRun run{0, cross_pairs_.data() + block.cross_begin,
+                            block.cross_end - block.cross_begin};
+  detail::StepTally counts;
+  pair_forces<I, L, Friction, Ledger, false>(c, detail::DiskView(p_), detail::PairView(pairs_), run,
+                                             detail::PairOut(cross_force_, block.cross_begin),
+                                             counts);
+  tally.add(counts);
+  if constexpr (Ledger) {
+    // The losses in pair order (the order of the scalar sums before the kernel).
+    for (std::int64_t x = block.cross_begin; x < block.cross_end; ++x) {
+      tally.fric_loss += cross_force_.fric[x];
+      tally.visc_loss -= cross_force_.visc[x];
+    }
   }
-  tally_out = tally;
 }
 
 // ---- 2 + 3 for one block ---------------------------------------------------------------
@@ -346,27 +264,27 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
   // A local tally: the counters stay in registers (the pairs' byte stores could alias
   // the caller's).
   detail::StepTally tally = tally_out;
-  const DiskView p(p_);
-  const PairView q(pairs_);
+  const detail::DiskView p(p_);
+  const detail::PairView q(pairs_);
   const std::int64_t* row_start = pairs_.row_start.data();
   const std::int64_t* row_cross = row_cross_.data();
-  const ForceSum* cross_force = cross_force_.data();
+  const double *cross_fx = cross_force_.fx.data(), *cross_fy = cross_force_.fy.data(),
+               *cross_torque = cross_force_.torque.data();
   ForceSum* sums = sums_.data();
   // Pairs of earlier blocks into this one come first in pair order.
   for (const std::int64_t x : block.cross_in) {
     ForceSum& s = sums[q.second[cross_pairs_[x]]];
-    s.fx -= cross_force[x].fx;
-    s.fy -= cross_force[x].fy;
-    s.torque += cross_force[x].torque;
+    s.fx -= cross_fx[x];
+    s.fy -= cross_fy[x];
+    s.torque += cross_torque[x];
   }
   block.wall_reactions.clear();
-  const std::int32_t* first = pairs_.first.data();
   std::int64_t x = block.cross_begin;
   // Pair forces are computed a batch of whole rows at a time (up to kPairBatch pairs, or
-  // one longer row) into a small buffer, then added and the rows' disks corrected, in pair
-  // order. The batch loop has no dependencies between pairs, so the processor overlaps
-  // them. A batch ends at a row with cross pairs (computed before, by cross_forces).
-  ForceSum* batch = block.batch.data();  // partition_blocks sizes it to the longest row
+  // one longer row) into a small buffer, by the pair kernel, then added and the rows'
+  // disks corrected, in pair order. A batch ends at a row with cross pairs (computed
+  // before, by cross_forces).
+  const detail::PairOut batch(block.batch, 0);  // partition_blocks sizes it to the longest row
   for (std::int64_t i = block.begin; i < block.end;) {
     const std::int64_t k0 = row_start[i];
     std::int64_t i_end = i + 1;
@@ -374,29 +292,37 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
            row_cross[i_end] - k0 <= detail::kPairBatch)
       ++i_end;
     const std::int64_t k1 = row_cross[i_end - 1];
-    detail::StepTally counts;  // local, so that its sums can live in registers
-    for (std::int64_t k = k0; k < k1; ++k)
-      batch[k - k0] = pair_force<I, L, Friction, Ledger>(c, p, q, k, first[k], counts);
-    tally.add(counts);
+    pair_forces<I, L, Friction, Ledger, true>(c, p, q, detail::PairRun{k0, nullptr, k1 - k0}, batch,
+                                              tally);
+    if constexpr (Ledger) {
+      // The losses in pair order (the order of the scalar sums before the kernel).
+      double fric = 0.0, visc = 0.0;
+      for (std::int64_t k = k0; k < k1; ++k) {
+        fric += batch.fric[k - k0];
+        visc -= batch.visc[k - k0];
+      }
+      tally.fric_loss += fric;
+      tally.visc_loss += visc;
+    }
     // Added in pair order, in flat loops (rows are ~2.5 pairs long: a loop per row would
     // mispredict its exit once per disk).
     for (std::int64_t k = k0; k < k1; ++k) {
-      const ForceSum& f = batch[k - k0];
-      ForceSum& own = sums[first[k]];
-      own.fx += f.fx;
-      own.fy += f.fy;
-      own.torque += f.torque;
+      const double fx = batch.fx[k - k0], fy = batch.fy[k - k0], torque = batch.torque[k - k0];
+      ForceSum& own = sums[q.first[k]];
+      own.fx += fx;
+      own.fy += fy;
+      own.torque += torque;
       ForceSum& other = sums[q.second[k]];
-      other.fx -= f.fx;
-      other.fy -= f.fy;
-      other.torque += f.torque;
+      other.fx -= fx;
+      other.fy -= fy;
+      other.torque += torque;
     }
     // Only the batch's last row can have cross pairs; they come last in its row.
     ForceSum& last = sums[i_end - 1];
     for (std::int64_t k = row_cross[i_end - 1]; k < row_start[i_end]; ++k, ++x) {
-      last.fx += cross_force[x].fx;
-      last.fy += cross_force[x].fy;
-      last.torque += cross_force[x].torque;
+      last.fx += cross_fx[x];
+      last.fy += cross_fy[x];
+      last.torque += cross_torque[x];
     }
     for (; i < i_end; ++i) {
       const ForceSum own = sums[i];
