@@ -174,6 +174,16 @@ struct PairForces {
 };
 }  // namespace detail
 
+/// The instruction set of the step's pair kernel (pair_kernel.hpp): baseline x86-64 (SSE2,
+/// two lanes per instruction) or AVX2 (four). By default the widest the processor runs;
+/// both give the same bits. Chosen here by tests and benchmarks, for the whole process.
+enum class PairKernel { baseline, avx2 };
+[[nodiscard]] bool pair_kernel_available(PairKernel kernel);
+/// Throws Error if this processor (or build) does not have `kernel`.
+void use_pair_kernel(PairKernel kernel);
+[[nodiscard]] PairKernel pair_kernel();
+[[nodiscard]] const char* pair_kernel_name(PairKernel kernel);
+
 /// Mass of each moving wall: the scene's walls.mass, or if that is 0 the automatic
 /// √N × mean disk mass (about one row of disks) [mass].
 double wall_mass(const Scene& scene, const Particles& particles);

@@ -23,11 +23,14 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
+#include <string>
 #include <type_traits>
 #include <vector>
 
+#include "common/error.hpp"
 #include "dem/contact_model.hpp"
 #include "dem/pair_kernel.hpp"
 #include "dem/system.hpp"
@@ -152,7 +155,13 @@ const bool kHaveAvx2 = [] {
   __builtin_cpu_init();
   return __builtin_cpu_supports("avx2") != 0;
 }();
+#else
+constexpr bool kHaveAvx2 = false;
+#endif
+/// The kernel in use (use_pair_kernel); read once per batch.
+std::atomic<bool> use_avx2{kHaveAvx2};
 
+#if defined(__x86_64__) || defined(__i386__)
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous>
 [[gnu::target("avx2")]] void pair_run_avx2(const detail::StepContext& c, const detail::DiskView& p,
                                            const detail::PairView& q, const detail::PairRun& run,
@@ -168,17 +177,37 @@ void pair_run_baseline(const detail::StepContext& c, const detail::DiskView& p,
   detail::pair_run<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 }
 
-/// Forces of the pairs of `run` into `out`, by the widest kernel this processor runs.
+/// Forces of the pairs of `run` into `out`, by the kernel in use (by default the widest this
+/// processor runs; use_pair_kernel).
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous>
 void pair_forces(const detail::StepContext& c, const detail::DiskView& p, const detail::PairView& q,
                  const detail::PairRun& run, const detail::PairOut& out, detail::StepTally& tally) {
 #if defined(__x86_64__) || defined(__i386__)
-  if (kHaveAvx2) return pair_run_avx2<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
+  if (use_avx2.load(std::memory_order_relaxed))
+    return pair_run_avx2<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 #endif
   pair_run_baseline<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 }
 
 }  // namespace
+
+bool pair_kernel_available(PairKernel kernel) {
+  return kernel == PairKernel::baseline || kHaveAvx2;
+}
+
+void use_pair_kernel(PairKernel kernel) {
+  require(pair_kernel_available(kernel), std::string("the ") + pair_kernel_name(kernel) +
+                                             " pair kernel does not run on this processor");
+  use_avx2.store(kernel == PairKernel::avx2);
+}
+
+PairKernel pair_kernel() {
+  return use_avx2.load() ? PairKernel::avx2 : PairKernel::baseline;
+}
+
+const char* pair_kernel_name(PairKernel kernel) {
+  return kernel == PairKernel::avx2 ? "AVX2" : "baseline (SSE2)";
+}
 
 // ---- 3. Per disk: walls, field, correction ---------------------------------------------
 

@@ -1150,5 +1150,22 @@ TEST_F(PreparedSample, TwoAndThreeThreadsGiveTheSameTrajectory) {
   }
 }
 
+TEST_F(PreparedSample, TheBaselinePairKernelGivesTheBitsOfTheAvx2One) {
+  // The pair kernel runs four lanes per AVX2 instruction, or two per SSE2 instruction, and
+  // both must perform the same IEEE operations (pair_kernel.hpp): the whole run, ledger
+  // included, is then the same bits. The fixture's run used the default, the widest.
+  if (!pair_kernel_available(PairKernel::avx2))
+    GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
+  ASSERT_EQ(pair_kernel(), PairKernel::avx2) << "the default is the widest kernel";
+  struct Restore {
+    ~Restore() { use_pair_kernel(PairKernel::avx2); }
+  } restore;
+  use_pair_kernel(PairKernel::baseline);
+  System system = system_from_packing(*scene_, *packing_);
+  const RunResult run = run_cyclic_test(system, *scene_);
+  expect_identical_tables(run.history, run_->history);
+  expect_identical_tables(run.cycles, run_->cycles);
+}
+
 }  // namespace
 }  // namespace shakedown::dem

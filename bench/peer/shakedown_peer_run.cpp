@@ -12,8 +12,9 @@
 ///   shakedown_peer_run --disks 4000 --steps 1000 --report-every 100   # equivalence check
 ///   shakedown_peer_run --disks 40000 --steps 2000 --threads 2         # two threads
 ///   shakedown_peer_run --disks 4000 --steps 20000 --law area          # the default law
-/// --threads, --law area and --ledger leave the LAMMPS-equivalent physics (they measure our
-/// own options on the same packing); the `digest` line (a hash of every disk's position,
+///   shakedown_peer_run --disks 4000 --steps 20000 --kernel baseline   # SSE2 pair kernel
+/// --threads, --law area, --ledger and --kernel leave the LAMMPS-equivalent physics (they measure
+/// our own options on the same packing); the `digest` line (a hash of every disk's position,
 /// velocity and acceleration bits) shows whether two runs are bit-identical.
 ///
 /// Output lines start with a keyword so that run_peer.sh can parse them:
@@ -104,6 +105,7 @@ int main(int argc, char** argv) {
   std::string data_file, law = "linear";
   int threads = 1;
   bool ledger = false;
+  std::string kernel = "widest";
   app.add_option("--disks", disks, "number of disks (rounded to whole 400-disk tiles)");
   app.add_option("--steps", steps, "time steps to run and time (0 = none)");
   app.add_option("--report-every", report_every,
@@ -115,9 +117,14 @@ int main(int argc, char** argv) {
   app.add_option("--law", law, "normal law: linear (the comparison) or area (overlap area)")
       ->check(CLI::IsMember({"linear", "area"}));
   app.add_flag("--ledger", ledger, "keep the energy ledger (off in the comparison)");
+  app.add_option("--kernel", kernel,
+                 "instruction set of the pair kernel: widest (default), avx2 or baseline (SSE2)")
+      ->check(CLI::IsMember({"widest", "avx2", "baseline"}));
   CLI11_PARSE(app, argc, argv);
 
   try {
+    if (kernel != "widest")
+      dem::use_pair_kernel(kernel == "avx2" ? dem::PairKernel::avx2 : dem::PairKernel::baseline);
     sb::BenchSystemSpec spec;
     spec.count = disks;
     spec.normal_law = law == "area" ? dem::NormalLaw::overlap_area : dem::NormalLaw::linear;
