@@ -19,16 +19,35 @@ constexpr std::array<double, 8> kWeights = {
 double overlap_area_energy(double k_n, double a, double b, double s) {
   const double contact = a + b;
   if (s >= contact) return 0.0;
-  // U = k/(2(a+b)) ∫_s^{a+b} A(s') ds' with s' = (a+b) − u², ds' = −2u du.
+  // U = k/(2(a+b)) ∫_s^{a+b} A(s') ds' with s' = (a+b) − u², ds' = −2u du. The 16 nodes,
+  // in the order of the sum (k, then −, +), go through the lens series four at a time (as
+  // the step's pair kernel does); each node's area has the bits of overlap_area(a, b, s').
   const double u_max = std::sqrt(contact - s);
   const double half = 0.5 * u_max;
-  double sum = 0.0;
+  const double inv_a = 1.0 / a, inv_b = 1.0 / b;
+  constexpr std::size_t kCount = 2 * kNodes.size();
+  std::array<double, kCount> u{}, area{};
   for (std::size_t k = 0; k < kNodes.size(); ++k) {
-    for (double sign : {-1.0, 1.0}) {
-      const double u = half * (1.0 + sign * kNodes[k]);
-      sum += kWeights[k] * overlap_area(a, b, contact - u * u) * 2.0 * u;
-    }
+    u[2 * k] = half * (1.0 - kNodes[k]);
+    u[2 * k + 1] = half * (1.0 + kNodes[k]);
   }
+  using simd::Vd;
+  for (std::size_t g = 0; g < kCount; g += simd::kLanes) {
+    const Vd node = simd::load(&u[g]);
+    const Vd at = contact - node * node;
+    const Vd inv_at = 1.0 / at;
+    const LensSeries<Vd> lens = lens_series(simd::splat(a), simd::splat(b), at, simd::splat(inv_a),
+                                            simd::splat(inv_b), inv_at);
+    Vd lane_area = lens_area_short(lens);
+    if (simd::any(~lens.short_series)) {
+      lane_area = simd::select(lens.short_series, lane_area, lens_area_long(lens));
+      for (int l = 0; l < simd::kLanes; ++l)
+        if (lens.series[l] == 0) lane_area[l] = overlap_area(a, b, at[l], inv_a, inv_b, inv_at[l]);
+    }
+    simd::store(&area[g], lane_area);
+  }
+  double sum = 0.0;
+  for (std::size_t n = 0; n < kCount; ++n) sum += kWeights[n / 2] * area[n] * 2.0 * u[n];
   return k_n / (2.0 * contact) * sum * half;
 }
 
