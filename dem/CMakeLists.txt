@@ -14,10 +14,10 @@ add_library(shakedown_dem
 add_library(shakedown::dem ALIAS shakedown_dem)
 # The step's pair loop (and the lens-area energy, with the same vector lens series) takes
 # square roots of sums of squares: without errno, sqrt is one instruction with no branch
-# (nothing in the DEM reads errno). Its pair kernel passes
-# 32-byte vectors between always-inlined functions only, so GCC's note that such arguments
-# changed ABI in GCC 4.6 (-Wpsabi) concerns no call that exists.
-# (Its flags differ from the library's precompiled header, which it therefore skips.)
+# (nothing in the DEM reads errno). Their vectors pass between always-inlined functions only,
+# so GCC's note that such arguments changed ABI in GCC 4.6 (-Wpsabi) concerns no call that
+# exists (the test dem_no_vector_calls checks the library for one).
+# (Their flags differ from the library's precompiled header, which it therefore skips.)
 set_source_files_properties(system_step.cpp contact_law.cpp
                             PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-Wno-psabi"
                             SKIP_PRECOMPILE_HEADERS ON)

@@ -34,7 +34,7 @@ inline constexpr SegmentSeries kSegmentSeries{};
 /// Horner's rule but a dependency chain of depth 4 instead of 16, which the contact loop
 /// notices (it waits on this chain). Generic in T, like segment_series_short.
 template <class T>
-inline T segment_series(T y) {
+[[gnu::always_inline]] inline T segment_series(T y) {
   const double* c = kSegmentSeries.coefficient;
   const T y2 = y * y, y4 = y2 * y2, y8 = y4 * y4;
   const T q0 = c[0] + c[1] * y, q1 = c[2] + c[3] * y, q2 = c[4] + c[5] * y, q3 = c[6] + c[7] * y,
@@ -49,7 +49,7 @@ inline T segment_series(T y) {
 /// packing (δ ~ 1e-3 r, y ≈ 2δ/r) are all in this range. Generic in T (a double or a
 /// simd::Vd of four pairs): the step's pair kernel evaluates it four lanes at a time.
 template <class T>
-inline T segment_series_short(T y) {
+[[gnu::always_inline]] inline T segment_series_short(T y) {
   const double* c = kSegmentSeries.coefficient;
   const T y2 = y * y, y4 = y2 * y2;
   const T q0 = c[0] + c[1] * y, q1 = c[2] + c[3] * y, q2 = c[4] + c[5] * y, q3 = c[6] + c[7] * y;
@@ -76,7 +76,7 @@ struct LensSeries {
 };
 
 template <class T>
-inline LensSeries<T> lens_series(T a, T b, T s, T inv_a, T inv_b, T inv_s) {
+[[gnu::always_inline]] inline LensSeries<T> lens_series(T a, T b, T s, T inv_a, T inv_b, T inv_s) {
   using simd::max;
   LensSeries<T> l;
   const T small = simd::min(a, b);
@@ -96,13 +96,13 @@ inline LensSeries<T> lens_series(T a, T b, T s, T inv_a, T inv_b, T inv_s) {
 
 /// The area by the series, 8 or 16 terms, where lens_series says it applies.
 template <class T>
-inline T lens_area_short(const LensSeries<T>& l) {
+[[gnu::always_inline]] inline T lens_area_short(const LensSeries<T>& l) {
   return l.h2 * l.h *
          (detail::segment_series_short(l.ya) * l.inv_a +
           detail::segment_series_short(l.yb) * l.inv_b);
 }
 template <class T>
-inline T lens_area_long(const LensSeries<T>& l) {
+[[gnu::always_inline]] inline T lens_area_long(const LensSeries<T>& l) {
   return l.h2 * l.h *
          (detail::segment_series(l.ya) * l.inv_a + detail::segment_series(l.yb) * l.inv_b);
 }

@@ -35,8 +35,8 @@ using PairFrame = PairFrameOf<double>;
 /// the two disks' radii, spins and velocities. Generic in T (double, or simd::Vd for four
 /// pairs at once in the step's pair kernel).
 template <class T>
-inline PairFrameOf<T> pair_frame(T rx, T ry, T s2, T reach, T ri, T rj, T wi, T wj, T vxi, T vxj,
-                                 T vyi, T vyj) {
+[[gnu::always_inline]] inline PairFrameOf<T> pair_frame(T rx, T ry, T s2, T reach, T ri, T rj, T wi,
+                                                        T wj, T vxi, T vxj, T vyi, T vyj) {
   PairFrameOf<T> f;
   f.s = simd::sqrt(s2);
   // One division for 1/s and s/(r_i + r_j): it sits on the critical path of the pair.
@@ -70,11 +70,11 @@ inline PairFrame pair_frame(const Disks& p, std::int64_t i, std::int64_t j, doub
 /// The two laws apart, generic in T like pair_frame: k_n δ, and k_n A / (2 (r_i + r_j)) of
 /// the lens area A.
 template <class T>
-inline T linear_normal(double k_n, T ri, T rj, T s) {
+[[gnu::always_inline]] inline T linear_normal(double k_n, T ri, T rj, T s) {
   return k_n * (ri + rj - s);
 }
 template <class T>
-inline T area_normal(double k_n, T inv_reach, T area) {
+[[gnu::always_inline]] inline T area_normal(double k_n, T inv_reach, T area) {
   return 0.5 * k_n * inv_reach * area;
 }
 
@@ -100,13 +100,13 @@ inline double elastic_normal(NormalLaw law, double k_n, double ri, double rj, do
 /// Total normal force: elastic minus damping on the approach, clipped at `floor` (0, or −∞
 /// when the scene allows attraction). Generic in T, like pair_frame.
 template <class T>
-inline T normal_force(T f_elastic, T damping, T vn, double floor) {
+[[gnu::always_inline]] inline T normal_force(T f_elastic, T damping, T vn, double floor) {
   return simd::max(f_elastic - damping * vn, simd::broadcast<T>(floor));
 }
 
 /// Tangential force of a spring ξ with damping (the spring term only with friction).
 template <class T>
-inline T tangential_force(double k_t, T xi, T damping, T vt) {
+[[gnu::always_inline]] inline T tangential_force(double k_t, T xi, T damping, T vt) {
   return -k_t * xi - damping * vt;
 }
 

@@ -189,7 +189,9 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
     f_tangent = contact::tangential_force(c.k_t, xi, damping, g.vt);
   } else {
     f_tangent = -damping * g.vt;
-    xi_new = xi_old;
+    // Without friction a spring keeps its ξ (a packing prepared with friction may bring
+    // some) until its contact opens, which releases it, as with friction.
+    xi_new = simd::select(~touch & was_in, Vd{}, xi_old);
   }
   Vd visc{};
   if constexpr (Ledger) {
@@ -201,6 +203,13 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
   const Vd fx = simd::select(touch, f_normal * g.nx + f_tangent * g.tx, Vd{});
   const Vd fy = simd::select(touch, f_normal * g.ny + f_tangent * g.ty, Vd{});
   const Vd torque = simd::select(touch, f_tangent * g.lever, Vd{});
+
+  // The sliding flag: set by the Coulomb clip of a contact with friction, cleared when a
+  // contact opens. A pair that is not touching never has it (it is set only for touching
+  // pairs, false for pairs new to the list and for springs restored from a packing; a
+  // checkpoint resumes only the scene that wrote it), and without friction no pair has it,
+  // so this is the scalar step's "set while touching, cleared on opening, else left".
+  const Vm sliding_new = slides;
 
   counts[0] -= touch & live;            // contacts
   counts[1] -= touch & ~was_in & live;  // made
@@ -220,11 +229,11 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
     std::uint8_t touching[simd::kLanes], sliding[simd::kLanes];
     for (int l = 0; l < simd::kLanes; ++l) {
       touching[l] = touch[l] != 0;
-      sliding[l] = slides[l] != 0;
+      sliding[l] = sliding_new[l] != 0;
     }
     std::memcpy(q.touching + k[0], touching, sizeof touching);
     std::memcpy(q.sliding + k[0], sliding, sizeof sliding);
-    if constexpr (Friction) simd::store(q.xi + k[0], xi_new);
+    simd::store(q.xi + k[0], xi_new);
     if constexpr (Friction && I == IntegratorKind::gear5) simd::store(q.vt_last + k[0], vt_new);
   } else {
     for (int l = 0; l < valid; ++l) {
@@ -238,8 +247,8 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
         }
       }
       q.touching[k[l]] = touch[l] != 0;
-      q.sliding[k[l]] = slides[l] != 0;
-      if constexpr (Friction) q.xi[k[l]] = xi_new[l];
+      q.sliding[k[l]] = sliding_new[l] != 0;
+      q.xi[k[l]] = xi_new[l];
       if constexpr (Friction && I == IntegratorKind::gear5) q.vt_last[k[l]] = vt_new[l];
     }
   }

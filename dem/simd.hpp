@@ -12,8 +12,9 @@
 #include <cstdint>
 #include <cstring>
 
-// These helpers are always inlined, so no call passes a Vd by value: GCC's note that such a
-// call's ABI changed in GCC 4.6 concerns none that exists.
+// These helpers, and every function of the contact model that takes a Vd, are always
+// inlined, so no call passes a Vd by value: GCC's note that such a call's ABI changed in
+// GCC 4.6 concerns none that exists (the test dem_no_vector_calls checks it).
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wpsabi"
 

@@ -148,20 +148,14 @@ void System::predict_walls() {
 
 namespace {
 
-#if defined(__x86_64__) || defined(__i386__)
-/// Whether this processor has AVX2: then the pair kernel runs four lanes per instruction
-/// (the same bits as two SSE2 instructions per operation; pair_kernel.hpp).
-const bool kHaveAvx2 = [] {
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx2") != 0;
-}();
-#else
-constexpr bool kHaveAvx2 = false;
-#endif
-/// The kernel in use (use_pair_kernel); read once per batch.
-std::atomic<bool> use_avx2{kHaveAvx2};
-
-#if defined(__x86_64__) || defined(__i386__)
+// Both kernels are the one body, pair_run, compiled for two instruction sets. Every
+// function it calls with a simd::Vd (simd.hpp, the generic contact model and lens series)
+// is always inlined, so none is called out of line: GCC passes a 32-byte vector in a
+// register from AVX code and in memory from SSE2 code, so such a call between the two would
+// be wrong (at -O0 and -O1 GCC does not inline plain `inline` templates). The test
+// dem_no_vector_calls (tests/CMakeLists.txt) checks that the DEM library defines no
+// function with a vector in its signature.
+#if defined(__x86_64__)
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous>
 [[gnu::target("avx2")]] void pair_run_avx2(const detail::StepContext& c, const detail::DiskView& p,
                                            const detail::PairView& q, const detail::PairRun& run,
@@ -177,13 +171,40 @@ void pair_run_baseline(const detail::StepContext& c, const detail::DiskView& p,
   detail::pair_run<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 }
 
+/// Whether this processor has AVX2 (asked once, on first use, so that a step run from a
+/// static initialiser elsewhere sees the answer too).
+bool have_avx2() {
+#if defined(__x86_64__)
+  static const bool has = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") != 0;
+  }();
+  return has;
+#else
+  return false;
+#endif
+}
+
+/// The kernel in use: −1 until first asked (then the widest), else 1 for AVX2, 0 for the
+/// baseline (use_pair_kernel). Read once per batch.
+std::atomic<int> kernel_choice{-1};
+
+bool use_avx2() {
+  int choice = kernel_choice.load(std::memory_order_relaxed);
+  if (choice < 0) {
+    choice = have_avx2() ? 1 : 0;
+    kernel_choice.store(choice, std::memory_order_relaxed);
+  }
+  return choice == 1;
+}
+
 /// Forces of the pairs of `run` into `out`, by the kernel in use (by default the widest this
 /// processor runs; use_pair_kernel).
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous>
 void pair_forces(const detail::StepContext& c, const detail::DiskView& p, const detail::PairView& q,
                  const detail::PairRun& run, const detail::PairOut& out, detail::StepTally& tally) {
-#if defined(__x86_64__) || defined(__i386__)
-  if (use_avx2.load(std::memory_order_relaxed))
+#if defined(__x86_64__)
+  if (use_avx2())
     return pair_run_avx2<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 #endif
   pair_run_baseline<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
@@ -192,21 +213,21 @@ void pair_forces(const detail::StepContext& c, const detail::DiskView& p, const 
 }  // namespace
 
 bool pair_kernel_available(PairKernel kernel) {
-  return kernel == PairKernel::baseline || kHaveAvx2;
+  return kernel == PairKernel::baseline || have_avx2();
 }
 
 void use_pair_kernel(PairKernel kernel) {
   require(pair_kernel_available(kernel), std::string("the ") + pair_kernel_name(kernel) +
                                              " pair kernel does not run on this processor");
-  use_avx2.store(kernel == PairKernel::avx2);
+  kernel_choice.store(kernel == PairKernel::avx2 ? 1 : 0);
 }
 
 PairKernel pair_kernel() {
-  return use_avx2.load() ? PairKernel::avx2 : PairKernel::baseline;
+  return use_avx2() ? PairKernel::avx2 : PairKernel::baseline;
 }
 
 const char* pair_kernel_name(PairKernel kernel) {
-  return kernel == PairKernel::avx2 ? "AVX2" : "baseline (SSE2)";
+  return kernel == PairKernel::avx2 ? "AVX2" : "baseline (the build's instruction set)";
 }
 
 // ---- 3. Per disk: walls, field, correction ---------------------------------------------

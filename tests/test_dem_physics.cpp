@@ -1167,5 +1167,75 @@ TEST_F(PreparedSample, TheBaselinePairKernelGivesTheBitsOfTheAvx2One) {
   expect_identical_tables(run.cycles, run_->cycles);
 }
 
+/// Every array of a system's state that the step writes, as bytes (for bitwise equality).
+std::vector<std::uint8_t> state_bytes(const System& system) {
+  const SystemState st = system.state();
+  std::vector<std::uint8_t> bytes;
+  auto add = [&](const auto& v) {
+    const auto* b = reinterpret_cast<const std::uint8_t*>(v.data());
+    bytes.insert(bytes.end(), b, b + v.size() * sizeof(v[0]));
+  };
+  const Particles& p = st.particles;
+  for (const auto* v : {&p.x, &p.y, &p.vx, &p.vy, &p.w, &p.ax, &p.ay, &p.aw, &p.bx, &p.cx, &p.ex})
+    add(*v);
+  add(st.pairs.xi);
+  add(st.pairs.vt_last);
+  add(st.pairs.touching);
+  add(st.pairs.sliding);
+  const double sums[] = {st.ledger.frictional_dissipation, st.ledger.viscous_dissipation,
+                         st.right.displacement, st.top.displacement};
+  add(std::vector<double>(std::begin(sums), std::end(sums)));
+  return bytes;
+}
+
+TEST_F(PreparedSample, BothPairKernelsGiveTheSameBitsForEveryLawIntegratorAndThreadCount) {
+  // The 16 step variants with the ledger (friction on and off, both laws and integrators,
+  // 1 and 3 threads: the cross pairs take the kernel's indirect path), from the prepared
+  // sample and from the sample squeezed by 1.5 % (overlaps of a few % of a radius, where
+  // the lens area needs its 16-term series and the general formula: the lanes finished one
+  // at a time), and without the ledger for the default physics. Friction off from a
+  // sample prepared with friction also checks that springs are kept and released as in
+  // the scalar step (ξ and the sliding flags are compared too).
+  if (!pair_kernel_available(PairKernel::avx2))
+    GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
+  struct Restore {
+    ~Restore() { use_pair_kernel(PairKernel::avx2); }
+  } restore;
+  int compared = 0;
+  for (const IntegratorKind integrator : {IntegratorKind::velocity_verlet, IntegratorKind::gear5})
+    for (const NormalLaw law : {NormalLaw::overlap_area, NormalLaw::linear})
+      for (const bool friction : {true, false})
+        for (const int threads : {1, 3})
+          for (const double squeeze : {1.0, 0.985})
+            for (const bool ledger : {true, false}) {
+              if (!ledger && (squeeze != 1.0 || !friction)) continue;
+              Scene scene = *scene_;
+              scene.integration.integrator = integrator;
+              scene.contact.normal_law = law;
+              scene.contact.friction = friction ? scene.contact.friction : 0.0;
+              scene.integration.threads = threads;
+              scene.output.energy_ledger = ledger;
+              validate(scene);
+              auto run = [&](PairKernel kernel) {
+                use_pair_kernel(kernel);
+                System system = system_from_packing(scene, *packing_);
+                for (std::size_t i = 0; i < system.particles().size(); ++i) {
+                  system.particles().x[i] *= squeeze;
+                  system.particles().y[i] *= squeeze;
+                }
+                system.advance(squeeze == 1.0 ? 300 : 40);
+                return state_bytes(system);
+              };
+              const std::vector<std::uint8_t> wide = run(PairKernel::avx2);
+              const std::vector<std::uint8_t> narrow = run(PairKernel::baseline);
+              EXPECT_TRUE(wide == narrow)
+                  << "integrator " << static_cast<int>(integrator) << ", law "
+                  << static_cast<int>(law) << ", friction " << friction << ", " << threads
+                  << " threads, squeeze " << squeeze << ", ledger " << ledger;
+              ++compared;
+            }
+  EXPECT_EQ(compared, 40);
+}
+
 }  // namespace
 }  // namespace shakedown::dem
