@@ -31,6 +31,8 @@
 namespace fs = std::filesystem;
 using namespace shakedown;
 using namespace shakedown::dem;
+using shakedown::testing_support::same_bits;
+using shakedown::testing_support::same_state;
 
 namespace {
 
@@ -66,38 +68,12 @@ const Packing& packing_of(const Scene& s) {
   return it->second;
 }
 
-/// Bit-for-bit equality of two arrays of doubles (NaN equal to the same NaN).
-template <class T>
-bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() &&
-         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
-}
-
 void expect_same_table(const Table& a, const Table& b) {
   ASSERT_EQ(a.columns().size(), b.columns().size());
   ASSERT_EQ(a.rows(), b.rows()) << a.name();
   for (std::size_t c = 0; c < a.columns().size(); ++c)
     EXPECT_TRUE(same_bits(a.columns()[c].values, b.columns()[c].values))
         << a.name() << "/" << a.columns()[c].name << " differs";
-}
-
-bool same_state(const SystemState& a, const SystemState& b) {
-  const Particles &p = a.particles, &q = b.particles;
-  for (auto m : {&Particles::x, &Particles::y, &Particles::vx, &Particles::vy, &Particles::w,
-                 &Particles::ax, &Particles::ay, &Particles::aw, &Particles::bx, &Particles::by,
-                 &Particles::bw, &Particles::cx, &Particles::cy, &Particles::cw, &Particles::ex,
-                 &Particles::ey, &Particles::ew})
-    if (!same_bits(p.*m, q.*m)) return false;
-  const PairList &s = a.pairs, &t = b.pairs;
-  return same_bits(s.first, t.first) && same_bits(s.second, t.second) && same_bits(s.xi, t.xi) &&
-         same_bits(s.vt_last, t.vt_last) && same_bits(s.touching, t.touching) &&
-         same_bits(s.sliding, t.sliding) && std::memcmp(&a.right, &b.right, sizeof a.right) == 0 &&
-         std::memcmp(&a.top, &b.top, sizeof a.top) == 0 && a.steps == b.steps &&
-         std::bit_cast<std::uint64_t>(a.time) == std::bit_cast<std::uint64_t>(b.time) &&
-         std::bit_cast<std::uint64_t>(a.ledger.wall_work) ==
-             std::bit_cast<std::uint64_t>(b.ledger.wall_work) &&
-         std::bit_cast<std::uint64_t>(a.ledger.frictional_dissipation) ==
-             std::bit_cast<std::uint64_t>(b.ledger.frictional_dissipation);
 }
 
 struct Stopped {

@@ -24,6 +24,7 @@
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
 #include "dem/system.hpp"
+#include "tests/test_support.hpp"
 
 namespace shakedown::dem {
 namespace {
@@ -1167,27 +1168,6 @@ TEST_F(PreparedSample, TheBaselinePairKernelGivesTheBitsOfTheAvx2One) {
   expect_identical_tables(run.cycles, run_->cycles);
 }
 
-/// Every array of a system's state that the step writes, as bytes (for bitwise equality).
-std::vector<std::uint8_t> state_bytes(const System& system) {
-  const SystemState st = system.state();
-  std::vector<std::uint8_t> bytes;
-  auto add = [&](const auto& v) {
-    const auto* b = reinterpret_cast<const std::uint8_t*>(v.data());
-    bytes.insert(bytes.end(), b, b + v.size() * sizeof(v[0]));
-  };
-  const Particles& p = st.particles;
-  for (const auto* v : {&p.x, &p.y, &p.vx, &p.vy, &p.w, &p.ax, &p.ay, &p.aw, &p.bx, &p.cx, &p.ex})
-    add(*v);
-  add(st.pairs.xi);
-  add(st.pairs.vt_last);
-  add(st.pairs.touching);
-  add(st.pairs.sliding);
-  const double sums[] = {st.ledger.frictional_dissipation, st.ledger.viscous_dissipation,
-                         st.right.displacement, st.top.displacement};
-  add(std::vector<double>(std::begin(sums), std::end(sums)));
-  return bytes;
-}
-
 TEST_F(PreparedSample, BothPairKernelsGiveTheSameBitsForEveryLawIntegratorAndThreadCount) {
   // The 16 step variants with the ledger (friction on and off, both laws and integrators,
   // 1 and 3 threads: the cross pairs take the kernel's indirect path), from the prepared
@@ -1224,11 +1204,11 @@ TEST_F(PreparedSample, BothPairKernelsGiveTheSameBitsForEveryLawIntegratorAndThr
                   system.particles().y[i] *= squeeze;
                 }
                 system.advance(squeeze == 1.0 ? 300 : 40);
-                return state_bytes(system);
+                return system.state();
               };
-              const std::vector<std::uint8_t> wide = run(PairKernel::avx2);
-              const std::vector<std::uint8_t> narrow = run(PairKernel::baseline);
-              EXPECT_TRUE(wide == narrow)
+              const SystemState wide = run(PairKernel::avx2);
+              const SystemState narrow = run(PairKernel::baseline);
+              EXPECT_TRUE(testing_support::same_state(wide, narrow))
                   << "integrator " << static_cast<int>(integrator) << ", law "
                   << static_cast<int>(law) << ", friction " << friction << ", " << threads
                   << " threads, squeeze " << squeeze << ", ledger " << ledger;

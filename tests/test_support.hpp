@@ -5,14 +5,19 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <bit>
+#include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "common/error.hpp"
+#include "dem/system.hpp"
 
 namespace shakedown::testing_support {
 
@@ -51,6 +56,36 @@ inline int run_command(const std::string& command, const std::filesystem::path& 
   // The shell reports a killed child as 128 + signal, or is itself replaced by it.
   if (WIFEXITED(status)) return WEXITSTATUS(status);
   return WIFSIGNALED(status) ? 128 + WTERMSIG(status) : -1;
+}
+
+/// Bit-for-bit equality of two arrays (NaN equal to the same NaN).
+template <class T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+
+/// Bit-for-bit equality of two DEM states: every disk array, the pair list with its springs
+/// and flags, the walls, the step count, the time and the energy ledger.
+inline bool same_state(const dem::SystemState& a, const dem::SystemState& b) {
+  using dem::Particles;
+  const Particles &p = a.particles, &q = b.particles;
+  for (auto m : {&Particles::x, &Particles::y, &Particles::vx, &Particles::vy, &Particles::w,
+                 &Particles::ax, &Particles::ay, &Particles::aw, &Particles::bx, &Particles::by,
+                 &Particles::bw, &Particles::cx, &Particles::cy, &Particles::cw, &Particles::ex,
+                 &Particles::ey, &Particles::ew})
+    if (!same_bits(p.*m, q.*m)) return false;
+  const dem::PairList &s = a.pairs, &t = b.pairs;
+  const auto same = [](double x, double y) {
+    return std::bit_cast<std::uint64_t>(x) == std::bit_cast<std::uint64_t>(y);
+  };
+  return same_bits(s.first, t.first) && same_bits(s.second, t.second) && same_bits(s.xi, t.xi) &&
+         same_bits(s.vt_last, t.vt_last) && same_bits(s.touching, t.touching) &&
+         same_bits(s.sliding, t.sliding) && std::memcmp(&a.right, &b.right, sizeof a.right) == 0 &&
+         std::memcmp(&a.top, &b.top, sizeof a.top) == 0 && a.steps == b.steps &&
+         same(a.time, b.time) && same(a.ledger.wall_work, b.ledger.wall_work) &&
+         same(a.ledger.frictional_dissipation, b.ledger.frictional_dissipation) &&
+         same(a.ledger.viscous_dissipation, b.ledger.viscous_dissipation);
 }
 
 }  // namespace shakedown::testing_support
