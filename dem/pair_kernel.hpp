@@ -154,6 +154,11 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
   const Vd f_normal = contact::normal_force(f_elastic, damping, g.vn, c.f_floor);
 
   Vd f_tangent, xi_new, fric{}, vt_new{};
+  // The sliding flag to store: set by the Coulomb clip of a contact with friction, else
+  // clear. A pair that is not touching never has it (it is set only for touching pairs,
+  // false for pairs new to the list and for springs restored from a packing; a checkpoint
+  // resumes only the scene that wrote it), and without friction no pair has it, so this is
+  // the scalar step's "set while touching, cleared on opening, else left".
   Vm slides{};
   if constexpr (Friction) {
     // ξ is integrated to second order: with Gear by the trapezoidal rule between the last
@@ -204,13 +209,6 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
   const Vd fy = simd::select(touch, f_normal * g.ny + f_tangent * g.ty, Vd{});
   const Vd torque = simd::select(touch, f_tangent * g.lever, Vd{});
 
-  // The sliding flag: set by the Coulomb clip of a contact with friction, cleared when a
-  // contact opens. A pair that is not touching never has it (it is set only for touching
-  // pairs, false for pairs new to the list and for springs restored from a packing; a
-  // checkpoint resumes only the scene that wrote it), and without friction no pair has it,
-  // so this is the scalar step's "set while touching, cleared on opening, else left".
-  const Vm sliding_new = slides;
-
   counts[0] -= touch & live;            // contacts
   counts[1] -= touch & ~was_in & live;  // made
   counts[2] -= ~touch & was_in & live;  // broken
@@ -229,7 +227,7 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
     std::uint8_t touching[simd::kLanes], sliding[simd::kLanes];
     for (int l = 0; l < simd::kLanes; ++l) {
       touching[l] = touch[l] != 0;
-      sliding[l] = sliding_new[l] != 0;
+      sliding[l] = slides[l] != 0;
     }
     std::memcpy(q.touching + k[0], touching, sizeof touching);
     std::memcpy(q.sliding + k[0], sliding, sizeof sliding);
@@ -247,7 +245,7 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
         }
       }
       q.touching[k[l]] = touch[l] != 0;
-      q.sliding[k[l]] = sliding_new[l] != 0;
+      q.sliding[k[l]] = slides[l] != 0;
       q.xi[k[l]] = xi_new[l];
       if constexpr (Friction && I == IntegratorKind::gear5) q.vt_last[k[l]] = vt_new[l];
     }

@@ -161,15 +161,13 @@ struct ForceSum {
 };
 
 /// Forces of a run of pairs, one entry per pair (structure of arrays, for the pair kernel's
-/// vector stores): the force on the pair's `first` disk (x, y), f_t × lever (ForceSum's
-/// torque term), and with the energy ledger the pair's frictional and viscous losses.
+/// vector stores, which never pass the run's last pair): the force on the pair's `first`
+/// disk (x, y), f_t × lever (ForceSum's torque term), and with the energy ledger the pair's
+/// frictional and viscous losses.
 struct PairForces {
   std::vector<double> fx, fy, torque, fric, visc;
-  /// Room for n pairs, rounded up to whole groups of the kernel's 4 lanes (it stores
-  /// whole groups).
   void resize(std::int64_t n) {
-    const auto size = static_cast<std::size_t>((n + 3) / 4 * 4);
-    for (auto* v : {&fx, &fy, &torque, &fric, &visc}) v->resize(size);
+    for (auto* v : {&fx, &fy, &torque, &fric, &visc}) v->resize(static_cast<std::size_t>(n));
   }
 };
 }  // namespace detail
