@@ -31,13 +31,15 @@
 /// are compared, history samples at the same times — are an *ensemble* of DEM samples
 /// (seeds) of one experiment; any other run is a group of its own. The model runs once per
 /// group. For every group g, measure m with weight w_m > 0 and cycle N ≥ first_cycle, with
-/// d_{m,N} the group's data (the run's values, or the ensemble mean over its n samples):
+/// d_{m,N} the group's data (the run's values, or over an ensemble's n samples their mean,
+/// or with centre = "median" their median, per cycle and loop point):
 ///   e = w_m (model_m,N − d_m,N) / s_{m,g}
 /// - a single run: s_{m,g} = RMS over N of d_m,N, floored at floor_fraction × the largest
 ///   such RMS of that measure over the groups of the set (so a measure that is ~0 in one
 ///   run does not blow up): the misfit 1 means "off by the typical size of the data";
-/// - an ensemble: s_{m,g} = σ_{m,g}/√n, the standard error of the mean, where σ_{m,g} is
-///   the measured noise — the RMS over the compared cycles of the sample standard
+/// - an ensemble: s_{m,g} = σ_{m,g}/√n, the standard error of the mean (of the median:
+///   σ_{m,g}·√(π/2n), its large-n value, for n ≥ 3; for n = 2 the median is the mean), where
+///   σ_{m,g} is the measured noise — the RMS over the compared cycles of the sample standard
 ///   deviation across the samples (pooled over cycles because 2–5 samples give a per-cycle
 ///   deviation too rough to weight by). The misfit is then a reduced χ²: 1 means "off by
 ///   the noise of the ensemble mean". If the samples agree exactly in a measure (σ = 0:
@@ -94,6 +96,7 @@
 ///                                #   by point when weights.loops > 0; ≥ 1
 ///   first_cycle = 1              # cycles before it are not compared; ≥ 1
 ///   floor_fraction = 0.05        # scale floor, in [0, 1]
+///   centre = "mean"              # an ensemble's data: "mean" | "median" (see above)
 ///   infeasible_misfit = 1e6      # the misfit of infeasible parameters; > 0
 ///
 ///   [optimizer]
@@ -169,6 +172,9 @@ enum class Backbone { geometric, hyperbolic, ramberg_osgood };
 /// "geometric", "hyperbolic", "ramberg_osgood".
 std::string to_string(Backbone backbone);
 
+/// What an ensemble's data d_{m,N} is: the mean over its samples, or the median.
+enum class EnsembleCentre { mean, median };
+
 /// What a fit file says (README "Fit files"). Relative file names are resolved beside it.
 struct FitSpec {
   std::string source;                        ///< the fit file (for messages)
@@ -186,6 +192,9 @@ struct FitSpec {
   int first_cycle = 1;  ///< cycles before it are not compared
   double floor_fraction = 0.05;
   double infeasible_misfit = 1e6;
+  /// The ensemble's data per cycle: its mean, or its median (the middle sample, which
+  /// follows the majority when the samples split into regimes).
+  EnsembleCentre centre = EnsembleCentre::mean;
   // optimiser
   std::string global_algorithm = "GN_CRS2_LM";  ///< any NLopt name ("none" to skip)
   std::string local_algorithm = "LN_BOBYQA";    ///< any NLopt name ("none" to skip)

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <thread>
 
 #include <sched.h>
@@ -85,20 +86,27 @@ double rms_from(const std::vector<double>& v, int first_cycle, int cycles) {
   return count > 0 ? std::sqrt(sum / count) : 0.0;
 }
 
-/// The mean over the members (columns of `samples`, one row per point) and the RMS over
-/// the points of the sample standard deviation.
-void mean_and_noise(const std::vector<std::vector<double>>& samples, std::vector<double>& mean,
-                    double& noise) {
+/// The centre (mean or median) over the members (columns of `samples`, one row per point)
+/// and the RMS over the points of the sample standard deviation.
+void centre_and_noise(const std::vector<std::vector<double>>& samples, EnsembleCentre how,
+                      std::vector<double>& centre, double& noise) {
   const std::size_t n = samples.size(), points = samples.front().size();
-  mean.assign(points, 0.0);
+  centre.assign(points, 0.0);
+  std::vector<double> column(n);
   double variance_sum = 0.0;
   for (std::size_t i = 0; i < points; ++i) {
     double sum = 0.0;
     for (const auto& s : samples) sum += s[i];
-    mean[i] = sum / static_cast<double>(n);
+    const double mean = sum / static_cast<double>(n);
     double squares = 0.0;
-    for (const auto& s : samples) squares += (s[i] - mean[i]) * (s[i] - mean[i]);
+    for (const auto& s : samples) squares += (s[i] - mean) * (s[i] - mean);
     variance_sum += squares / static_cast<double>(n - 1);
+    centre[i] = mean;
+    if (how == EnsembleCentre::median && n > 2) {
+      for (std::size_t k = 0; k < n; ++k) column[k] = samples[k][i];
+      std::sort(column.begin(), column.end());
+      centre[i] = n % 2 == 1 ? column[n / 2] : 0.5 * (column[n / 2 - 1] + column[n / 2]);
+    }
   }
   noise = points > 0 ? std::sqrt(variance_sum / static_cast<double>(points)) : 0.0;
 }
@@ -154,7 +162,7 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
         g.dem.push_back(first.cycle_table.values(kCycleColumn[m]));
         g.dem.back().resize(g.cycles);
       } else {
-        // Mean and noise over the compared cycles only (the earlier ones are not compared).
+        // Centre and noise over the compared cycles only (the earlier ones are not compared).
         std::vector<std::vector<double>> samples;
         for (const DemRun* r : g.members) {
           const auto& v = r->cycle_table.values(kCycleColumn[m]);
@@ -162,14 +170,14 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
               v.begin() + (spec.first_cycle - 1 < g.cycles ? spec.first_cycle - 1 : g.cycles),
               v.begin() + g.cycles);
         }
-        std::vector<double> mean;
+        std::vector<double> centre;
         if (samples.front().empty()) {
           g.noise[m] = 0.0;
         } else {
-          mean_and_noise(samples, mean, g.noise[m]);
+          centre_and_noise(samples, spec.centre, centre, g.noise[m]);
         }
         g.dem.emplace_back(g.cycles, 0.0);
-        std::copy(mean.begin(), mean.end(), g.dem.back().end() - mean.size());
+        std::copy(centre.begin(), centre.end(), g.dem.back().end() - centre.size());
       }
       g.relative_scale[m] = rms_from(g.dem[m], spec.first_cycle, g.cycles);
     }
@@ -202,7 +210,7 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
       if (n == 1)
         g.dem_loop = samples.front();
       else if (!g.loop_points.empty())
-        mean_and_noise(samples, g.dem_loop, g.noise[kLoops]);
+        centre_and_noise(samples, spec.centre, g.dem_loop, g.noise[kLoops]);
     }
     for (int m = 0; m < kMeasures; ++m) largest[m] = std::max(largest[m], g.relative_scale[m]);
   }
@@ -210,11 +218,16 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
     for (int m = 0; m < kMeasures; ++m) {
       double& s = g.relative_scale[m];
       s = largest[m] > 0.0 ? std::max(s, spec.floor_fraction * largest[m]) : 0.0;
-      // An ensemble is scaled by the standard error of its mean; samples that agree exactly
-      // carry no noise estimate and keep the single-run scale.
+      // An ensemble is scaled by the standard error of its centre: σ/√n for the mean, and
+      // for the median of n ≥ 3 samples its large-n value σ √(π/2n) (for n = 3 the exact
+      // normal value is 8 % smaller); samples that agree exactly carry no noise estimate and
+      // keep the single-run scale.
       const std::size_t n = g.members.size();
-      g.scale[m] =
-          n > 1 && s > 0.0 && g.noise[m] > 0.0 ? g.noise[m] / std::sqrt(static_cast<double>(n)) : s;
+      const double error_factor =
+          spec.centre == EnsembleCentre::median && n > 2 ? std::sqrt(std::numbers::pi / 2.0) : 1.0;
+      g.scale[m] = n > 1 && s > 0.0 && g.noise[m] > 0.0
+                       ? error_factor * g.noise[m] / std::sqrt(static_cast<double>(n))
+                       : s;
     }
   return out;
 }

@@ -36,11 +36,11 @@ struct PreparedGroup {
   std::vector<int> indices;            ///< the members' indices in the set
   int cycles = 0;                      ///< complete cycles, the same in every member
   /// The compared data per measure and cycle N (index N − 1): the member's values for a
-  /// single run, the ensemble mean for an ensemble.
+  /// single run, the ensemble centre (mean or median, FitSpec::centre) for an ensemble.
   std::vector<std::vector<double>> dem;
   /// The residual scale per measure (0 = not compared): single run s_{m,r}, the data RMS
-  /// after the floor; ensemble σ_m/√n (the standard error of the mean), or the floored data
-  /// RMS where the samples agree exactly (σ_m = 0).
+  /// after the floor; ensemble the standard error of its centre (σ_m/√n for the mean), or the
+  /// floored data RMS where the samples agree exactly (σ_m = 0).
   double scale[kMeasures] = {0, 0, 0, 0, 0, 0};
   /// The relative misfit's scale: the data RMS of `dem` after the floor (0 = not compared).
   double relative_scale[kMeasures] = {0, 0, 0, 0, 0, 0};
@@ -49,7 +49,7 @@ struct PreparedGroup {
   double noise[kMeasures] = {kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
   int samples = 0;  ///< history samples per cycle
   /// Loop comparison points: first member's history row, cycle N; and the compared loop
-  /// value there, γ(t) − γ at the cycle's start (the ensemble mean).
+  /// value there, γ(t) − γ at the cycle's start (the ensemble centre).
   std::vector<std::pair<std::size_t, int>> loop_points;
   std::vector<double> dem_loop;
 };

@@ -236,7 +236,7 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
   // [misfit]
   const Reader misfit(
       top.table("misfit"), "misfit", source,
-      {"weights", "loop_every", "first_cycle", "floor_fraction", "infeasible_misfit"});
+      {"weights", "loop_every", "first_cycle", "floor_fraction", "infeasible_misfit", "centre"});
   {
     const Reader w(misfit.table("weights"), "misfit.weights", source, measure_names());
     spec.weight_gamma = w.number("gamma", spec.weight_gamma, input::at_least(0.0));
@@ -261,6 +261,9 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
       misfit.number("floor_fraction", spec.floor_fraction, input::closed(0.0, 1.0));
   spec.infeasible_misfit =
       misfit.number("infeasible_misfit", spec.infeasible_misfit, input::above(0.0));
+  spec.centre = misfit.choice("centre", "mean", {"mean", "median"}) == "median"
+                    ? EnsembleCentre::median
+                    : EnsembleCentre::mean;
 
   // [optimizer]
   const Reader opt(top.table("optimizer"), "optimizer", source,

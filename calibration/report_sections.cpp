@@ -157,16 +157,22 @@ void fit_section(const ReportData& d, Document& doc) {
 void misfit_section(const ReportData& d, Document& doc) {
   if (d.comparisons.empty()) return;
   doc.heading(2, "Misfit per run and measure");
+  const bool median = d.input->spec && d.input->spec->centre == EnsembleCentre::median;
   doc.paragraph(
       d.ensemble
-          ? "Mean squared scaled residual per run and measure. Runs of one amplitude are an "
-            "ensemble: the model is compared with the samples' mean, each residual scaled by the "
-            "ensemble's noise (the standard error of the mean), so the misfit is a reduced χ² "
-            "(1: off by the noise) and every sample shows its ensemble's; \"relative\" scales by "
-            "the RMS of the data instead (1: off by the typical size of the data). A measure "
-            "with weight 0 shows —."
-          : "Mean squared scaled residual (model − DEM) / RMS of the DEM measure, per run and per "
-            "measure; a measure with weight 0 shows —.");
+          ? fmt::format(
+                "Mean squared scaled residual per run and measure. Runs of one amplitude are an "
+                "ensemble: the model is compared with the samples' {}, each residual scaled by "
+                "the ensemble's noise (the standard error of the {}), so the misfit is a reduced "
+                "χ² (1: off by the noise) and every sample shows its ensemble's; \"relative\" "
+                "scales by the RMS of the data instead (1: off by the typical size of the data). "
+                "A measure with weight 0 shows —.",
+                median ? "median cycle by cycle (the middle sample, which follows the majority "
+                         "when the samples split into regimes)"
+                       : "mean",
+                median ? "median" : "mean")
+          : std::string("Mean squared scaled residual (model − DEM) / RMS of the DEM measure, per "
+                        "run and per measure; a measure with weight 0 shows —."));
   std::vector<std::string> header = {"run", "Δσ", "role", "cycles", "misfit", "relative"};
   for (const auto& m : measure_names()) header.push_back(m);
   std::vector<std::vector<std::string>> rows;

@@ -10,12 +10,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <random>
 #include <sstream>
 #include <tuple>
@@ -284,6 +286,7 @@ weights = { gamma = 2, loops = 0.5 }
 loop_every = 5
 first_cycle = 2
 floor_fraction = 0.1
+centre = "median"
 [optimizer]
 global = "GN_ISRES"
 local = "LN_SBPLX"
@@ -320,6 +323,7 @@ rtol = 1e-6
   EXPECT_EQ(s.loop_every, 5);
   EXPECT_EQ(s.first_cycle, 2);
   EXPECT_EQ(s.floor_fraction, 0.1);
+  EXPECT_EQ(s.centre, EnsembleCentre::median);
   EXPECT_EQ(s.global_algorithm, "GN_ISRES");
   EXPECT_EQ(s.local_algorithm, "LN_SBPLX");
   EXPECT_EQ(s.seed, 7u);
@@ -382,6 +386,9 @@ TEST(FitFile, ErrorsNameTheFileTheKeyAndTheRange) {
       << e;
   EXPECT_NE(e.find("LN_BOBYQA"), std::string::npos) << e;
   EXPECT_NE(e.find("GN_MLSL_LDS"), std::string::npos) << e;
+  e = parse("[misfit]\ncentre = \"mode\"\n");
+  EXPECT_NE(e.find("f.toml:16:10: misfit.centre"), std::string::npos) << e;
+  EXPECT_NE(e.find("\"median\""), std::string::npos) << e;
   // Ranges.
   e = parse("[fit]\n");  // a second [fit] is a TOML error with its position
   EXPECT_NE(e.find("f.toml:15:1"), std::string::npos) << e;
@@ -860,6 +867,58 @@ TEST(Ensemble, SamplesOfOneLoadingAreOneGroupScaledByTheirNoise) {
   EXPECT_NEAR(c[0].relative_misfit, relative / count, 1e-9 * relative / count);
   EXPECT_EQ(c[0].noise_by_measure[4], 0.0);            // eps_v: 0 throughout, so
   EXPECT_TRUE(std::isnan(c[0].misfit_by_measure[4]));  // not compared
+}
+
+TEST(Ensemble, TheMedianFollowsTheMajorityOfASplitEnsemble) {
+  // Three samples of one loading: two of the truth (1 % noise) and one that ratchets
+  // faster (recall 0.3 → 1.5), as at the demo's amplitudes where one sample of three
+  // ratchets and two shake down. The mean is dragged by the odd sample; the median is a
+  // majority sample at every cycle, so the truth fits it to the noise only.
+  std::vector<double> odd = kTruth;
+  odd[6] = 1.5;
+  const std::vector<DemRun> runs = {load_run(write_run("split_a.h5", kTruth, 0.2, 30, kNoise, 11)),
+                                    load_run(write_run("split_b.h5", kTruth, 0.2, 30, kNoise, 12)),
+                                    load_run(write_run("split_c.h5", odd, 0.2, 30, kNoise, 13))};
+  FitSpec s = base_spec();
+  s.floor_fraction = 0.0;
+  const auto truth = model_from_parameters(s, kTruth);
+  const auto by_mean = compare_runs(s, truth, runs, true);
+  s.centre = EnsembleCentre::median;
+  const auto by_median = compare_runs(s, truth, runs, true);
+  ASSERT_EQ(by_median.size(), 3u);
+  EXPECT_EQ(by_median[0].ensemble_size, 3);
+  // The definitions, from the files: d_N = the middle of the three values; the relative
+  // misfit Σ ((model − d)/RMS(d))² / count, the misfit the same with the scale σ √(π/6).
+  const DemRun clean = load_run(write_run("split_clean.h5", kTruth, 0.2, 30));
+  double relative = 0.0, chi2 = 0.0;
+  int count = 0;
+  for (int m : {0, 1, 2, 3}) {
+    const std::string& name = measure_names()[m];
+    std::vector<double> median(30);
+    double squares = 0.0;
+    for (int N = 0; N < 30; ++N) {
+      double v[3] = {runs[0].cycle_table.values(name)[N], runs[1].cycle_table.values(name)[N],
+                     runs[2].cycle_table.values(name)[N]};
+      std::sort(v, v + 3);
+      median[N] = v[1];
+      squares += v[1] * v[1] / 30;
+    }
+    const double scale = by_median[0].noise_by_measure[m] * std::sqrt(std::numbers::pi / 6.0);
+    for (int N = 0; N < 30; ++N, ++count) {
+      const double d = clean.cycle_table.values(name)[N] - median[N];
+      relative += d * d / squares;
+      chi2 += d * d / (scale * scale);
+    }
+  }
+  EXPECT_NEAR(by_median[0].relative_misfit, relative / count, 1e-9 * relative / count);
+  EXPECT_NEAR(by_median[0].misfit, chi2 / count, 1e-9 * chi2 / count);
+  // The noise σ is the samples' spread either way; the median sits with the majority: its
+  // relative misfit is that of the noise (1 % → ~1e-4; 1e-3 allows the odd cycle where
+  // the odd sample is the middle one), the mean's is dragged by a third of the odd one's
+  // distance.
+  EXPECT_EQ(by_median[0].noise_by_measure[0], by_mean[0].noise_by_measure[0]);
+  EXPECT_LT(by_median[0].relative_misfit, 1e-3);
+  EXPECT_GT(by_mean[0].relative_misfit, 10.0 * by_median[0].relative_misfit);
 }
 
 TEST(Ensemble, ASingleRunKeepsItsScaleAndDifferentPathsStaySeparate) {
