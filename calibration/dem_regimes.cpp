@@ -228,6 +228,7 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
   std::stable_sort(sorted.begin(), sorted.end(),
                    [](const DemRun* a, const DemRun* b) { return a->amplitude < b->amplitude; });
   DemLimits out;
+  std::vector<std::int64_t> seeds;  // of out.runs, in their order
   for (const DemRun* r : sorted) {
     if (!r->complete && !r->collapsed) {
       out.excluded.push_back(fmt::format(
@@ -237,6 +238,7 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
       continue;
     }
     out.runs.push_back(classify_dem_run(*r, options));
+    seeds.push_back(r->sample_seed);
   }
   if (out.runs.empty())
     throw Error("DEM limits: every run stopped early without collapsing; nothing to classify");
@@ -316,6 +318,25 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
     }
     out.limits.push_back(limit);
   }
+
+  // Each sample's own onsets, from its runs alone (in amplitude order).
+  std::vector<std::int64_t> distinct = seeds;
+  std::sort(distinct.begin(), distinct.end());
+  distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
+  if (out.samples_max > 1 && distinct.size() > 1 && distinct.front() >= 0)
+    for (int k = 1; k <= 3; ++k)
+      for (const std::int64_t seed : distinct) {
+        SampleInterval s{seed, 0.0, kInf};
+        for (std::size_t i = 0; i < out.runs.size(); ++i) {
+          if (seeds[i] != seed) continue;
+          if (static_cast<int>(out.runs[i].regime) >= k) {
+            s.high = out.runs[i].amplitude;
+            break;
+          }
+          s.low = out.runs[i].amplitude;
+        }
+        out.limits[k - 1].per_sample.push_back(s);
+      }
   return out;
 }
 

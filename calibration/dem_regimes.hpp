@@ -5,6 +5,7 @@
 /// between amplitudes of the sweep.
 
 #include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -126,6 +127,12 @@ struct AmplitudeVerdict {
   }
 };
 
+/// One sample's own onset: (low, high] from its runs alone (high = inf if none reaches it).
+struct SampleInterval {
+  std::int64_t seed = -1;  ///< the sample's /meta sample_seed
+  double low = 0.0, high = 0.0;
+};
+
 /// A limit between two regimes as an interval of Δσ.
 struct AmplitudeInterval {
   std::string name;    ///< "plastic shakedown", "ratcheting", "incremental collapse": the onset
@@ -140,6 +147,10 @@ struct AmplitudeInterval {
   /// (1 with a single sample; NaN for an end that is not a run).
   double confidence_low = 1.0, confidence_high = 1.0;
   int samples_low = 0, samples_high = 0;  ///< samples at each end (0: not a run)
+  /// In an ensemble whose runs name their sample (sample_seed ≥ 0 at every run, at least
+  /// two samples): each sample's own onset, by seed. Their spread is how well the ensemble
+  /// brackets the onset; empty otherwise.
+  std::vector<SampleInterval> per_sample{};
 };
 
 /// The DEM side of the limits. Runs at the same amplitude (an ensemble of samples) are

@@ -269,6 +269,43 @@ ReportData report_data(const ReportInput& in) {
           "agrees on {} of {}.",
           strict_agreeing, strict_compared);
   }
+  // How well the ensemble brackets each onset: the samples' own onsets, where they differ,
+  // and whether the model's onset lies within their spread.
+  for (const OnsetView& o : d.onsets) {
+    if (!o.dem || o.dem->per_sample.empty()) continue;
+    std::vector<std::pair<std::pair<double, double>, std::vector<std::int64_t>>> groups;
+    double low = std::numeric_limits<double>::infinity(), high = 0.0;
+    for (const SampleInterval& s : o.dem->per_sample) {
+      low = std::min(low, s.low);
+      high = std::max(high, s.high);
+      auto g = std::find_if(groups.begin(), groups.end(), [&](const auto& e) {
+        return e.first == std::pair{s.low, s.high};
+      });
+      if (g == groups.end()) {
+        groups.push_back({{s.low, s.high}, {}});
+        g = groups.end() - 1;
+      }
+      g->second.push_back(s.seed);
+    }
+    if (groups.size() < 2) continue;
+    std::vector<std::string> parts;
+    for (const auto& [interval, seeds] : groups)
+      parts.push_back(fmt::format("{} (seed{} {})", interval_text(interval.first, interval.second),
+                                  seeds.size() > 1 ? "s" : "", fmt::join(seeds, ", ")));
+    std::string model;
+    const bool by_rules = d.verdict_by_rules && o.rule_offset != INT_MAX;
+    const double m_low = by_rules ? o.rule.low : (o.model ? o.model->low : kNaN);
+    const double m_high = by_rules ? o.rule.high : (o.model ? o.model->high : kNaN);
+    if (std::isfinite(m_low) && !std::isnan(m_high))
+      model = fmt::format("; the model's{}, {}, lies {} their spread {}",
+                          by_rules ? " (by the DEM's rules)" : "", interval_text(m_low, m_high),
+                          m_high > low && m_low < high ? "within" : "outside",
+                          interval_text(low, high));
+    d.caveats.push_back(fmt::format(
+        "The samples do not share one onset of {}: their own onsets are {}{}. The ensemble "
+        "brackets this onset only to that spread; more samples per amplitude narrow it.",
+        o.name, fmt::join(parts, ", "), model));
+  }
   if (in.fit) {
     // Judged on the scale-free misfit (data-RMS-scaled), which an ensemble's noise-scaled
     // χ² is not.

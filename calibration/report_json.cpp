@@ -41,7 +41,11 @@ json progress_json(const std::vector<ProgressPoint>& progress) {
 }
 
 json interval_json(const AmplitudeInterval& iv) {
+  json per_sample = json::array();
+  for (const SampleInterval& s : iv.per_sample)
+    per_sample.push_back(json{{"seed", s.seed}, {"low", jnum(s.low)}, {"high", jnum(s.high)}});
   return json{{"name", iv.name},
+              {"per_sample", per_sample},
               {"low", jnum(iv.low)},
               {"high", jnum(iv.high)},
               {"found", iv.found},

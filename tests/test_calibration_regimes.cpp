@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <random>
 
 #include "calibration/regimes.hpp"
@@ -278,6 +279,7 @@ TEST(DemLimits, AnEnsembleGivesEachAmplitudeTheMajorityVerdictAndItsConfidence) 
   auto add = [&](Synthetic s, int sample) {
     sc::DemRun r = make_run(s);
     r.file = "seed_" + std::to_string(sample) + "_" + r.file;
+    r.sample_seed = sample;
     runs.push_back(r);
   };
   for (int k = 0; k < 3; ++k) add(k < 2 ? plastic(1e-3) : ratcheting(1e-3), k);
@@ -316,9 +318,24 @@ TEST(DemLimits, AnEnsembleGivesEachAmplitudeTheMajorityVerdictAndItsConfidence) 
   EXPECT_EQ(l.limits[0].low, 0.0);
   EXPECT_TRUE(std::isnan(l.limits[0].confidence_low));
   EXPECT_DOUBLE_EQ(l.limits[0].confidence_high, 1.0);
+  // Each sample's own onsets, from its runs alone: sample 2 ratchets from the first
+  // amplitude, sample 0 never collapses (sample 2 has no run at 0.3).
+  const double inf = std::numeric_limits<double>::infinity();
+  const double own[3][3][2] = {{{0.0, 1e-3}, {0.0, 1e-3}, {0.0, 1e-3}},    // plastic shakedown
+                               {{1e-3, 1e-2}, {1e-3, 1e-2}, {0.0, 1e-3}},  // ratcheting
+                               {{0.3, inf}, {1e-2, 0.1}, {1e-2, 0.1}}};    // collapse
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_EQ(l.limits[k].per_sample.size(), 3u) << k;
+    for (int s = 0; s < 3; ++s) {
+      EXPECT_EQ(l.limits[k].per_sample[s].seed, s);
+      EXPECT_EQ(l.limits[k].per_sample[s].low, own[k][s][0]) << k << " " << s;
+      EXPECT_EQ(l.limits[k].per_sample[s].high, own[k][s][1]) << k << " " << s;
+    }
+  }
   // One sample per amplitude is an ensemble of one: confidence 1 everywhere.
   const sc::DemLimits one = sc::dem_limits({make_run(plastic(1e-3)), make_run(ratcheting(1e-2))});
   EXPECT_EQ(one.samples_max, 1);
+  EXPECT_TRUE(one.limits[1].per_sample.empty());
   EXPECT_DOUBLE_EQ(one.limits[1].confidence_low, 1.0);
   EXPECT_DOUBLE_EQ(one.limits[1].confidence_high, 1.0);
 }

@@ -432,6 +432,25 @@ TEST(ReportData, AnEnsembleTellsItsRunsApartAndFlagsParametersOnABound) {
   for (const std::string& c : d.caveats)
     named = named || c.find("shear_modulus (upper bound)") != std::string::npos;
   EXPECT_TRUE(named);
+
+  // The samples' own onsets: where they differ, a caveat gives them and whether the model's
+  // onset lies within their spread; where they agree, none.
+  const double inf = std::numeric_limits<double>::infinity();
+  in.dem_limits->limits[0].per_sample = {{1, 0.0, 0.01}, {2, 0.0, 0.01}};
+  in.dem_limits->limits[1].per_sample = {{1, 0.01, 0.1}, {2, 0.1, inf}};
+  std::string own;
+  for (const std::string& c : report_data(in).caveats) {
+    EXPECT_EQ(c.find("onset of plastic shakedown"), std::string::npos) << c;
+    if (c.find("do not share one onset of ratcheting") != std::string::npos) own = c;
+  }
+  EXPECT_NE(own.find("(0.01, 0.1] (seed 1), (0.1, ∞] (seed 2)"), std::string::npos) << own;
+  // The model's (0.031, 0.032] meets (0.01, ∞]; moved above it, it is outside.
+  EXPECT_NE(own.find("lies within their spread (0.01, ∞]"), std::string::npos) << own;
+  in.dem_limits->limits[1].per_sample = {{1, 0.01, 0.02}, {2, 0.001, 0.01}};
+  own.clear();
+  for (const std::string& c : report_data(in).caveats)
+    if (c.find("do not share one onset of ratcheting") != std::string::npos) own = c;
+  EXPECT_NE(own.find("lies outside their spread (0.001, 0.02]"), std::string::npos) << own;
 }
 
 // The report in a real browser: headless Chromium renders report.html and the first screen
