@@ -277,6 +277,17 @@ std::vector<RunComparison> compare_runs(const FitSpec& spec,
                                         const plasticity::ModelParameters& model,
                                         const std::vector<DemRun>& runs, bool fitted,
                                         std::vector<double>* residuals = nullptr);
+/// The noise floor of the relative misfit on `runs` (one set): the relative misfit that a
+/// model equal to the DEM's expected response would have, in expectation, because each
+/// ensemble's centre carries the noise of its samples. Each compared point of an ensemble
+/// adds (w_m s_{m,g} / s^rel_{m,g})² (its residual scale is the centre's standard error),
+/// a single run 0 (its noise is unknown), over the same count as the relative misfit. NaN
+/// if nothing is compared. A relative misfit near it is as good as these samples can show;
+/// it falls as 1/n with the samples per amplitude. With centre = "median" the scale is
+/// still built from the samples' standard deviation, which one odd sample inflates, so the
+/// floor is then on the high side.
+double relative_noise_floor(const FitSpec& spec, const std::vector<DemRun>& runs);
+
 /// The comparison of the run `file` of the set `runs`, exactly as compare_runs gives it
 /// (the set's groups and scales), running the model only on that run's group: what
 /// `shakedown compare --fit` reports. Throws Error if no run of `runs` is `file`.
@@ -351,6 +362,8 @@ struct FitResult {
   /// runs and on the validation runs (NaN if none, or infeasible); = misfit and
   /// validation_misfit when every group is a single run.
   double relative_misfit = 0.0, validation_relative_misfit = 0.0;
+  /// relative_noise_floor of the fitting and of the validation runs (NaN if none).
+  double relative_noise_floor = 0.0, validation_relative_noise_floor = 0.0;
   std::vector<BoundHit> at_bound;  ///< fitted parameters whose optimum is on a bound
   std::vector<RunComparison> fitting, validation;
   std::vector<ProgressPoint> progress;

@@ -229,6 +229,24 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
                        ? error_factor * g.noise[m] / std::sqrt(static_cast<double>(n))
                        : s;
     }
+  // The noise floor: the points evaluate_group compares (every cycle from first_cycle, every
+  // loop point), each (w s / s_rel)² in an ensemble with a noise estimate, else 0.
+  for (PreparedGroup& g : out.groups) {
+    if (g.cycles <= 0) continue;
+    const bool noisy = g.members.size() > 1;
+    for (int m = 0; m < kMeasures; ++m) {
+      const double w = weight(spec, m);
+      if (!(w > 0.0) || !(g.scale[m] > 0.0)) continue;
+      long points = 0;
+      if (m < kCycleMeasures)
+        points = std::max(0, g.cycles - spec.first_cycle + 1);
+      else if (!g.loop_points.empty())
+        points = static_cast<long>(g.loop_points.size());
+      const double ratio = w * g.scale[m] / g.relative_scale[m];
+      if (noisy && g.noise[m] > 0.0) g.floor_sum += static_cast<double>(points) * ratio * ratio;
+      g.floor_count += points;
+    }
+  }
   return out;
 }
 
@@ -472,6 +490,17 @@ std::vector<RunComparison> compare_runs(const FitSpec& spec,
     // no interrupt flag is passed: cannot happen
   }
   return out;
+}
+
+double relative_noise_floor(const FitSpec& spec, const std::vector<DemRun>& runs) {
+  const Prepared prepared = prepare(spec, runs);
+  double sum = 0.0;
+  long count = 0;
+  for (const PreparedGroup& g : prepared.groups) {
+    sum += g.floor_sum;
+    count += g.floor_count;
+  }
+  return count > 0 ? sum / static_cast<double>(count) : kNaN;
 }
 
 RunComparison compare_run_in_set(const FitSpec& spec, const plasticity::ModelParameters& model,

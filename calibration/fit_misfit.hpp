@@ -52,6 +52,9 @@ struct PreparedGroup {
   /// value there, γ(t) − γ at the cycle's start (the ensemble centre).
   std::vector<std::pair<std::size_t, int>> loop_points;
   std::vector<double> dem_loop;
+  /// The noise floor's sum over the compared points (relative_noise_floor) and their count.
+  double floor_sum = 0.0;
+  long floor_count = 0;
 };
 
 struct Prepared {

@@ -354,6 +354,9 @@ FitResult fit_model(const FitSpec& spec, const std::vector<DemRun>& fit_runs,
   result.relative_misfit = kNaN;
   result.validation_misfit = kNaN;
   result.validation_relative_misfit = kNaN;
+  result.relative_noise_floor = relative_noise_floor(spec, fit_runs);
+  result.validation_relative_noise_floor =
+      validation_runs.empty() ? kNaN : relative_noise_floor(spec, validation_runs);
   if (!result.model.surfaces.empty()) {
     const Evaluation at_best =
         evaluate(spec, prepared, result.model, true, true, nullptr, nullptr, &result.fitting);

@@ -310,14 +310,33 @@ ReportData report_data(const ReportInput& in) {
     // Judged on the scale-free misfit (data-RMS-scaled), which an ensemble's noise-scaled
     // χ² is not.
     const double v = in.fit->validation_relative_misfit;
+    const double floor = in.fit->validation_relative_noise_floor;
+    std::string noise;
+    if (d.ensemble && floor > 0.0) {
+      // The floor falls as 1/n: the samples per amplitude that would bring it under the goal.
+      int samples = 1;
+      for (const RunComparison& c : in.fit->validation)
+        samples = std::max(samples, c.ensemble_size);
+      noise = fmt::format(
+          ". The ensembles' own noise sets its floor: a model equal to the DEM's expected "
+          "response would score {} on these samples{}",
+          report_number(floor),
+          floor > kValidationMisfitGoal
+              ? fmt::format(", so the goal is below what {} samples per amplitude can show "
+                            "(about {} would bring the floor under it)",
+                            samples,
+                            static_cast<int>(std::ceil(samples * floor / kValidationMisfitGoal)))
+              : std::string());
+    }
     if (std::isfinite(v))
       d.caveats.push_back(fmt::format(
           "Validation misfit {} (relative, scale-free) on the amplitudes not fitted ({} the "
-          "goal of {}){}.",
+          "goal of {}){}{}.",
           report_number(v), v <= kValidationMisfitGoal ? "within" : "ABOVE", kValidationMisfitGoal,
           d.ensemble ? fmt::format("; against the ensembles' noise it is χ² = {}",
                                    report_number(in.fit->validation_misfit))
-                     : std::string()));
+                     : std::string(),
+          noise));
     std::vector<std::string> poor, bound;
     for (const ParameterView& p : d.parameters) {
       if (!p.fitted) continue;

@@ -184,6 +184,8 @@ std::string render_report_json(const ReportData& d, const ReportFigures* figures
                 {"validation_misfit", jnum(f.validation_misfit)},
                 {"relative_misfit", jnum(f.relative_misfit)},
                 {"validation_relative_misfit", jnum(f.validation_relative_misfit)},
+                {"relative_noise_floor", jnum(f.relative_noise_floor)},
+                {"validation_relative_noise_floor", jnum(f.validation_relative_noise_floor)},
                 {"evaluations", f.evaluations},
                 {"infeasible", f.infeasible},
                 {"seconds", jnum(f.seconds)},

@@ -865,6 +865,31 @@ TEST(Ensemble, SamplesOfOneLoadingAreOneGroupScaledByTheirNoise) {
       relative += std::pow((clean.cycle_table.values(name)[N] - mean[N]) / std::sqrt(squares), 2);
   }
   EXPECT_NEAR(c[0].relative_misfit, relative / count, 1e-9 * relative / count);
+  // The noise floor of the relative misfit: over both groups' compared points, the mean of
+  // (σ_m/√n / RMS_m)², RMS_m that of the group's mean.
+  double floor_sum = 0.0;
+  int floor_count = 0;
+  for (int group = 0; group < 2; ++group)
+    for (int m : {0, 1, 2, 3}) {
+      const std::string& name = measure_names()[m];
+      double squares = 0.0;
+      for (int N = 0; N < kCycles; ++N) {
+        double mean = 0.0;
+        for (int k = 0; k < kSamples; ++k)
+          mean += ensemble_runs()[2 * k + group].cycle_table.values(name)[N] / kSamples;
+        squares += mean * mean / kCycles;
+      }
+      const double sigma = c[group].noise_by_measure[m];
+      floor_sum += kCycles * sigma * sigma / kSamples / squares;
+      floor_count += kCycles;
+    }
+  const double floor = relative_noise_floor(s, ensemble_runs());
+  EXPECT_NEAR(floor, floor_sum / floor_count, 1e-9 * floor);
+  EXPECT_NEAR(floor, kNoise * kNoise / kSamples, 0.3 * kNoise * kNoise / kSamples);
+  // At the truth the relative misfit is the floor in expectation: per measure their ratio
+  // is that measure's χ², and with 1 % noise on every measure the floor weighs the 8
+  // (measure, group) pairs about equally, so the ratio spreads like the χ² above.
+  EXPECT_NEAR(0.5 * (c[0].relative_misfit + c[1].relative_misfit) / floor, 1.0, 0.35);
   EXPECT_EQ(c[0].noise_by_measure[4], 0.0);            // eps_v: 0 throughout, so
   EXPECT_TRUE(std::isnan(c[0].misfit_by_measure[4]));  // not compared
 }

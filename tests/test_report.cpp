@@ -451,6 +451,26 @@ TEST(ReportData, AnEnsembleTellsItsRunsApartAndFlagsParametersOnABound) {
   for (const std::string& c : report_data(in).caveats)
     if (c.find("do not share one onset of ratcheting") != std::string::npos) own = c;
   EXPECT_NE(own.find("lies outside their spread (0.001, 0.02]"), std::string::npos) << own;
+
+  // The validation misfit beside its noise floor, and the samples that would bring the floor
+  // under the goal (it falls as 1/n): 2 samples × 0.12 / 0.05 → 5.
+  in.fit->validation_relative_misfit = 0.3;
+  in.fit->validation_relative_noise_floor = 0.12;
+  in.fit->validation[0].ensemble_size = 2;
+  auto validation_caveat = [&] {
+    for (const std::string& c : report_data(in).caveats)
+      if (c.rfind("Validation misfit", 0) == 0) return c;
+    return std::string();
+  };
+  std::string v = validation_caveat();
+  EXPECT_NE(v.find("would score 0.12 on these samples, so the goal is below what 2 samples per "
+                   "amplitude can show (about 5 would bring the floor under it)"),
+            std::string::npos)
+      << v;
+  in.fit->validation_relative_noise_floor = 0.01;  // under the goal: the floor alone
+  v = validation_caveat();
+  EXPECT_NE(v.find("would score 0.01 on these samples."), std::string::npos) << v;
+  EXPECT_EQ(v.find("goal is below"), std::string::npos) << v;
 }
 
 // The report in a real browser: headless Chromium renders report.html and the first screen
