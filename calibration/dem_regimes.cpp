@@ -319,24 +319,44 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
     out.limits.push_back(limit);
   }
 
-  // Each sample's own onsets, from its runs alone (in amplitude order).
+  // Each sample's own onsets, from its runs alone, on the amplitudes of the verdicts. Only
+  // samples with one classified run at every amplitude take part: a gap (an amplitude not
+  // run, or a run left out) would widen that sample's interval and show a disagreement
+  // that the runs do not.
   std::vector<std::int64_t> distinct = seeds;
   std::sort(distinct.begin(), distinct.end());
   distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
-  if (out.samples_max > 1 && distinct.size() > 1 && distinct.front() >= 0)
-    for (int k = 1; k <= 3; ++k)
-      for (const std::int64_t seed : distinct) {
-        SampleInterval s{seed, 0.0, kInf};
-        for (std::size_t i = 0; i < out.runs.size(); ++i) {
-          if (seeds[i] != seed) continue;
-          if (static_cast<int>(out.runs[i].regime) >= k) {
-            s.high = out.runs[i].amplitude;
-            break;
-          }
-          s.low = out.runs[i].amplitude;
-        }
-        out.limits[k - 1].per_sample.push_back(s);
+  if (out.samples_max < 2 || distinct.size() < 2 || distinct.front() < 0) return out;
+  for (const std::int64_t seed : distinct) {
+    // The sample's regime at each amplitude of out.amplitudes (−1: no run there).
+    std::vector<int> regime(amps.size(), -1);
+    bool complete = true;
+    for (std::size_t i = 0, a = 0; i < out.runs.size(); ++i) {
+      while (a < amps.size() && !same(amps[a].amplitude, out.runs[i].amplitude)) ++a;
+      if (a == amps.size()) {  // cannot happen: every run is at one of the amplitudes
+        complete = false;
+        break;
       }
+      if (seeds[i] != seed) continue;
+      if (regime[a] >= 0) complete = false;  // two runs of one sample at one amplitude
+      regime[a] = static_cast<int>(out.runs[i].regime);
+    }
+    for (const int r : regime) complete = complete && r >= 0;
+    if (!complete) continue;
+    for (int k = 1; k <= 3; ++k) {
+      SampleInterval s{seed, 0.0, kInf};
+      for (std::size_t a = 0; a < amps.size(); ++a) {
+        if (regime[a] >= k) {
+          s.high = amps[a].amplitude;
+          break;
+        }
+        s.low = amps[a].amplitude;
+      }
+      out.limits[k - 1].per_sample.push_back(s);
+    }
+  }
+  if (out.limits.front().per_sample.size() < 2)
+    for (AmplitudeInterval& limit : out.limits) limit.per_sample.clear();
   return out;
 }
 

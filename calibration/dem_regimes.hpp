@@ -147,9 +147,10 @@ struct AmplitudeInterval {
   /// (1 with a single sample; NaN for an end that is not a run).
   double confidence_low = 1.0, confidence_high = 1.0;
   int samples_low = 0, samples_high = 0;  ///< samples at each end (0: not a run)
-  /// In an ensemble whose runs name their sample (sample_seed ≥ 0 at every run, at least
-  /// two samples): each sample's own onset, by seed. Their spread is how well the ensemble
-  /// brackets the onset; empty otherwise.
+  /// In an ensemble whose runs name their sample (sample_seed ≥ 0 at every run): each
+  /// sample's own onset, by seed, on the amplitudes of the verdicts, for the samples with
+  /// one classified run at every amplitude (empty if fewer than two). Their spread is how
+  /// well the ensemble brackets the onset.
   std::vector<SampleInterval> per_sample{};
 };
 

@@ -220,7 +220,7 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
       s = largest[m] > 0.0 ? std::max(s, spec.floor_fraction * largest[m]) : 0.0;
       // An ensemble is scaled by the standard error of its centre: σ/√n for the mean, and
       // for the median of n ≥ 3 samples its large-n value σ √(π/2n) (for n = 3 the exact
-      // normal value is 8 % smaller); samples that agree exactly carry no noise estimate and
+      // normal value is 7 % smaller); samples that agree exactly carry no noise estimate and
       // keep the single-run scale.
       const std::size_t n = g.members.size();
       const double error_factor =
@@ -493,7 +493,11 @@ std::vector<RunComparison> compare_runs(const FitSpec& spec,
 }
 
 double relative_noise_floor(const FitSpec& spec, const std::vector<DemRun>& runs) {
-  const Prepared prepared = prepare(spec, runs);
+  return detail::relative_noise_floor(detail::prepare(spec, runs));
+}
+
+namespace detail {
+double relative_noise_floor(const Prepared& prepared) {
   double sum = 0.0;
   long count = 0;
   for (const PreparedGroup& g : prepared.groups) {
@@ -502,6 +506,7 @@ double relative_noise_floor(const FitSpec& spec, const std::vector<DemRun>& runs
   }
   return count > 0 ? sum / static_cast<double>(count) : kNaN;
 }
+}  // namespace detail
 
 RunComparison compare_run_in_set(const FitSpec& spec, const plasticity::ModelParameters& model,
                                  const std::vector<DemRun>& runs, bool fitted,

@@ -81,6 +81,9 @@ Evaluation evaluate(const FitSpec& spec, const Prepared& prepared,
                     const std::atomic<bool>* interrupt, std::vector<double>* residuals,
                     std::vector<RunComparison>* comparisons, int only_group = -1);
 
+/// relative_noise_floor (fit.hpp) of a prepared set.
+double relative_noise_floor(const Prepared& prepared);
+
 /// `u` clipped to [0, 1] (NaN → 1/2).
 double checked_unit(double u);
 

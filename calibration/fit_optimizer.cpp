@@ -354,9 +354,8 @@ FitResult fit_model(const FitSpec& spec, const std::vector<DemRun>& fit_runs,
   result.relative_misfit = kNaN;
   result.validation_misfit = kNaN;
   result.validation_relative_misfit = kNaN;
-  result.relative_noise_floor = relative_noise_floor(spec, fit_runs);
-  result.validation_relative_noise_floor =
-      validation_runs.empty() ? kNaN : relative_noise_floor(spec, validation_runs);
+  result.relative_noise_floor = relative_noise_floor(prepared);
+  result.validation_relative_noise_floor = kNaN;
   if (!result.model.surfaces.empty()) {
     const Evaluation at_best =
         evaluate(spec, prepared, result.model, true, true, nullptr, nullptr, &result.fitting);
@@ -367,6 +366,7 @@ FitResult fit_model(const FitSpec& spec, const std::vector<DemRun>& fit_runs,
           evaluate(spec, judged, result.model, false, true, nullptr, nullptr, &result.validation);
       result.validation_misfit = v.misfit;
       result.validation_relative_misfit = v.relative_misfit;
+      result.validation_relative_noise_floor = relative_noise_floor(judged);
     }
     if (options.identifiability && status != FitStatus::interrupted && status != FitStatus::failed)
       result.identifiability = identifiability(spec, fit_runs, result.parameters);

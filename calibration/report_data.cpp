@@ -296,15 +296,22 @@ ReportData report_data(const ReportInput& in) {
     const bool by_rules = d.verdict_by_rules && o.rule_offset != INT_MAX;
     const double m_low = by_rules ? o.rule.low : (o.model ? o.model->low : kNaN);
     const double m_high = by_rules ? o.rule.high : (o.model ? o.model->high : kNaN);
-    if (std::isfinite(m_low) && !std::isnan(m_high))
-      model = fmt::format("; the model's{}, {}, lies {} their spread {}",
-                          by_rules ? " (by the DEM's rules)" : "", interval_text(m_low, m_high),
-                          m_high > low && m_low < high ? "within" : "outside",
-                          interval_text(low, high));
+    if (std::isfinite(m_low) && !std::isnan(m_high)) {
+      // The samples whose own interval (a, b] the model's (m_low, m_high] meets.
+      std::vector<std::int64_t> met;
+      for (const SampleInterval& s : o.dem->per_sample)
+        if (m_high > s.low && m_low < s.high) met.push_back(s.seed);
+      model =
+          fmt::format("; the model's{}, {}, {}", by_rules ? " (by the DEM's rules)" : "",
+                      interval_text(m_low, m_high),
+                      met.empty() ? "meets no sample's interval"
+                                  : fmt::format("meets the interval of seed{} {}",
+                                                met.size() > 1 ? "s" : "", fmt::join(met, ", ")));
+    }
     d.caveats.push_back(fmt::format(
         "The samples do not share one onset of {}: their own onsets are {}{}. The ensemble "
-        "brackets this onset only to that spread; more samples per amplitude narrow it.",
-        o.name, fmt::join(parts, ", "), model));
+        "brackets this onset only to {}; more samples per amplitude narrow it.",
+        o.name, fmt::join(parts, ", "), model, interval_text(low, high)));
   }
   if (in.fit) {
     // Judged on the scale-free misfit (data-RMS-scaled), which an ensemble's noise-scaled
@@ -319,13 +326,13 @@ ReportData report_data(const ReportInput& in) {
         samples = std::max(samples, c.ensemble_size);
       noise = fmt::format(
           ". The ensembles' own noise sets its floor: a model equal to the DEM's expected "
-          "response would score {} on these samples{}",
+          "response would score about {} on these samples{}",
           report_number(floor),
           floor > kValidationMisfitGoal
               ? fmt::format(", so the goal is below what {} samples per amplitude can show "
                             "(about {} would bring the floor under it)",
                             samples,
-                            static_cast<int>(std::ceil(samples * floor / kValidationMisfitGoal)))
+                            report_number(std::ceil(samples * floor / kValidationMisfitGoal)))
               : std::string());
     }
     if (std::isfinite(v))

@@ -890,6 +890,29 @@ TEST(Ensemble, SamplesOfOneLoadingAreOneGroupScaledByTheirNoise) {
   // is that measure's χ², and with 1 % noise on every measure the floor weighs the 8
   // (measure, group) pairs about equally, so the ratio spreads like the χ² above.
   EXPECT_NEAR(0.5 * (c[0].relative_misfit + c[1].relative_misfit) / floor, 1.0, 0.35);
+  // Counting: from first_cycle = 11 the 40 later cycles are compared (σ and the RMS over
+  // them), and a single run adds its 4 × 40 points to the count and nothing to the sum.
+  FitSpec s11 = s;
+  s11.first_cycle = 11;
+  std::vector<DemRun> with_single = ensemble_runs();
+  with_single.push_back(validation_run());
+  const auto c11 = compare_runs(s11, model_from_parameters(s, kTruth), with_single, true);
+  double sum11 = 0.0;
+  for (int group = 0; group < 2; ++group)
+    for (int m : {0, 1, 2, 3}) {
+      const std::string& name = measure_names()[m];
+      double squares = 0.0;
+      for (int N = 11; N <= kCycles; ++N) {
+        double mean = 0.0;
+        for (int k = 0; k < kSamples; ++k)
+          mean += ensemble_runs()[2 * k + group].cycle_table.values(name)[N - 1] / kSamples;
+        squares += mean * mean / (kCycles - 10);
+      }
+      const double sigma = c11[group].noise_by_measure[m];
+      sum11 += (kCycles - 10) * sigma * sigma / kSamples / squares;
+    }
+  const double floor11 = relative_noise_floor(s11, with_single);
+  EXPECT_NEAR(floor11, sum11 / (3 * 4 * (kCycles - 10)), 1e-9 * floor11);
   EXPECT_EQ(c[0].noise_by_measure[4], 0.0);            // eps_v: 0 throughout, so
   EXPECT_TRUE(std::isnan(c[0].misfit_by_measure[4]));  // not compared
 }

@@ -318,20 +318,26 @@ TEST(DemLimits, AnEnsembleGivesEachAmplitudeTheMajorityVerdictAndItsConfidence) 
   EXPECT_EQ(l.limits[0].low, 0.0);
   EXPECT_TRUE(std::isnan(l.limits[0].confidence_low));
   EXPECT_DOUBLE_EQ(l.limits[0].confidence_high, 1.0);
-  // Each sample's own onsets, from its runs alone: sample 2 ratchets from the first
-  // amplitude, sample 0 never collapses (sample 2 has no run at 0.3).
+  // Each sample's own onsets, from its runs alone. Sample 2 has no run at 0.3, so it takes
+  // no part (its interval would be bracketed by other amplitudes than the others'); sample
+  // 0 never collapses.
   const double inf = std::numeric_limits<double>::infinity();
-  const double own[3][3][2] = {{{0.0, 1e-3}, {0.0, 1e-3}, {0.0, 1e-3}},    // plastic shakedown
-                               {{1e-3, 1e-2}, {1e-3, 1e-2}, {0.0, 1e-3}},  // ratcheting
-                               {{0.3, inf}, {1e-2, 0.1}, {1e-2, 0.1}}};    // collapse
+  const double own[3][2][2] = {{{0.0, 1e-3}, {0.0, 1e-3}},    // plastic shakedown
+                               {{1e-3, 1e-2}, {1e-3, 1e-2}},  // ratcheting
+                               {{0.3, inf}, {1e-2, 0.1}}};    // collapse
   for (int k = 0; k < 3; ++k) {
-    ASSERT_EQ(l.limits[k].per_sample.size(), 3u) << k;
-    for (int s = 0; s < 3; ++s) {
+    ASSERT_EQ(l.limits[k].per_sample.size(), 2u) << k;
+    for (int s = 0; s < 2; ++s) {
       EXPECT_EQ(l.limits[k].per_sample[s].seed, s);
       EXPECT_EQ(l.limits[k].per_sample[s].low, own[k][s][0]) << k << " " << s;
       EXPECT_EQ(l.limits[k].per_sample[s].high, own[k][s][1]) << k << " " << s;
     }
   }
+  // Without sample 1 only sample 0 is complete: no per-sample onsets.
+  std::vector<sc::DemRun> gappy;
+  for (const sc::DemRun& r : runs)
+    if (r.sample_seed != 1) gappy.push_back(r);
+  for (const auto& limit : sc::dem_limits(gappy).limits) EXPECT_TRUE(limit.per_sample.empty());
   // One sample per amplitude is an ensemble of one: confidence 1 everywhere.
   const sc::DemLimits one = sc::dem_limits({make_run(plastic(1e-3)), make_run(ratcheting(1e-2))});
   EXPECT_EQ(one.samples_max, 1);

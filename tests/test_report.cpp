@@ -206,6 +206,7 @@ TEST(Report, WritesEveryFileWithTheNumbersPutIn) {
   EXPECT_DOUBLE_EQ(j["fit"]["misfit"].get<double>(), 0.0123);
   EXPECT_DOUBLE_EQ(j["fit"]["validation_misfit"].get<double>(), 0.0456);
   EXPECT_EQ(j["fit"]["evaluations"], 321);
+  EXPECT_EQ(j["fit"]["ensemble_centre"], "mean");  // the fit file's [misfit] centre
   EXPECT_EQ(j["fit"]["parameters"][0]["name"], "shear_modulus");
   EXPECT_DOUBLE_EQ(j["fit"]["parameters"][0]["value"].get<double>(), 0.0412);
   EXPECT_DOUBLE_EQ(j["fit"]["parameters"][0]["std_error"].get<double>(), 0.0021);
@@ -444,13 +445,15 @@ TEST(ReportData, AnEnsembleTellsItsRunsApartAndFlagsParametersOnABound) {
     if (c.find("do not share one onset of ratcheting") != std::string::npos) own = c;
   }
   EXPECT_NE(own.find("(0.01, 0.1] (seed 1), (0.1, ∞] (seed 2)"), std::string::npos) << own;
-  // The model's (0.031, 0.032] meets (0.01, ∞]; moved above it, it is outside.
-  EXPECT_NE(own.find("lies within their spread (0.01, ∞]"), std::string::npos) << own;
-  in.dem_limits->limits[1].per_sample = {{1, 0.01, 0.02}, {2, 0.001, 0.01}};
+  // The model's (0.031, 0.032] meets seed 1's (0.01, 0.1] only; in a gap between the
+  // samples' intervals it meets none.
+  EXPECT_NE(own.find("(0.031, 0.032], meets the interval of seed 1."), std::string::npos) << own;
+  EXPECT_NE(own.find("only to (0.01, ∞]"), std::string::npos) << own;
+  in.dem_limits->limits[1].per_sample = {{1, 0.01, 0.02}, {2, 0.1, 0.2}};
   own.clear();
   for (const std::string& c : report_data(in).caveats)
     if (c.find("do not share one onset of ratcheting") != std::string::npos) own = c;
-  EXPECT_NE(own.find("lies outside their spread (0.001, 0.02]"), std::string::npos) << own;
+  EXPECT_NE(own.find("meets no sample's interval"), std::string::npos) << own;
 
   // The validation misfit beside its noise floor, and the samples that would bring the floor
   // under the goal (it falls as 1/n): 2 samples × 0.12 / 0.05 → 5.
@@ -463,13 +466,14 @@ TEST(ReportData, AnEnsembleTellsItsRunsApartAndFlagsParametersOnABound) {
     return std::string();
   };
   std::string v = validation_caveat();
-  EXPECT_NE(v.find("would score 0.12 on these samples, so the goal is below what 2 samples per "
-                   "amplitude can show (about 5 would bring the floor under it)"),
-            std::string::npos)
+  EXPECT_NE(
+      v.find("would score about 0.12 on these samples, so the goal is below what 2 samples per "
+             "amplitude can show (about 5 would bring the floor under it)"),
+      std::string::npos)
       << v;
   in.fit->validation_relative_noise_floor = 0.01;  // under the goal: the floor alone
   v = validation_caveat();
-  EXPECT_NE(v.find("would score 0.01 on these samples."), std::string::npos) << v;
+  EXPECT_NE(v.find("would score about 0.01 on these samples."), std::string::npos) << v;
   EXPECT_EQ(v.find("goal is below"), std::string::npos) << v;
 }
 
