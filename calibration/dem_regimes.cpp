@@ -245,6 +245,7 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
 
   // One verdict per amplitude: the majority regime, ties to the more severe.
   const auto same = run_file::same_loading_value;
+  std::vector<std::size_t> amplitude_of;  // of out.runs: the index of its verdict
   for (std::size_t i = 0; i < out.runs.size();) {
     std::size_t j = i;
     AmplitudeVerdict v;
@@ -253,6 +254,7 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
     for (; j < out.runs.size() && same(out.runs[j].amplitude, v.amplitude); ++j) {
       ++v.counts[static_cast<std::size_t>(out.runs[j].regime)];
       rates.push_back(out.runs[j].rate);
+      amplitude_of.push_back(out.amplitudes.size());
     }
     v.samples = static_cast<int>(j - i);
     for (int k = 0; k < 4; ++k)
@@ -331,15 +333,11 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
     // The sample's regime at each amplitude of out.amplitudes (−1: no run there).
     std::vector<int> regime(amps.size(), -1);
     bool complete = true;
-    for (std::size_t i = 0, a = 0; i < out.runs.size(); ++i) {
-      while (a < amps.size() && !same(amps[a].amplitude, out.runs[i].amplitude)) ++a;
-      if (a == amps.size()) {  // cannot happen: every run is at one of the amplitudes
-        complete = false;
-        break;
-      }
+    for (std::size_t i = 0; i < out.runs.size(); ++i) {
       if (seeds[i] != seed) continue;
-      if (regime[a] >= 0) complete = false;  // two runs of one sample at one amplitude
-      regime[a] = static_cast<int>(out.runs[i].regime);
+      int& r = regime[amplitude_of[i]];
+      if (r >= 0) complete = false;  // two runs of one sample at one amplitude
+      r = static_cast<int>(out.runs[i].regime);
     }
     for (const int r : regime) complete = complete && r >= 0;
     if (!complete) continue;

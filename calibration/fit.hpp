@@ -174,6 +174,8 @@ std::string to_string(Backbone backbone);
 
 /// What an ensemble's data d_{m,N} is: the mean over its samples, or the median.
 enum class EnsembleCentre { mean, median };
+/// "mean", "median": the fit file's [misfit] centre.
+std::string to_string(EnsembleCentre centre);
 
 /// What a fit file says (README "Fit files"). Relative file names are resolved beside it.
 struct FitSpec {

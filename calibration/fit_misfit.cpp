@@ -17,6 +17,10 @@
 
 namespace shakedown::calibration {
 
+std::string to_string(EnsembleCentre centre) {
+  return centre == EnsembleCentre::median ? "median" : "mean";
+}
+
 namespace detail {
 
 double weight(const FitSpec& spec, int m) {

@@ -178,29 +178,27 @@ std::string render_report_json(const ReportData& d, const ReportFigures* figures
     }
     json sv = json::array();
     for (double s : id.singular_values) sv.push_back(jnum(s));
-    j["fit"] = {
-        {"status", to_string(f.status)},
-        {"message", f.message},
-        {"misfit", jnum(f.misfit)},
-        {"validation_misfit", jnum(f.validation_misfit)},
-        {"relative_misfit", jnum(f.relative_misfit)},
-        {"validation_relative_misfit", jnum(f.validation_relative_misfit)},
-        {"relative_noise_floor", jnum(f.relative_noise_floor)},
-        {"validation_relative_noise_floor", jnum(f.validation_relative_noise_floor)},
-        {"ensemble_centre",
-         in.spec ? (in.spec->centre == EnsembleCentre::median ? "median" : "mean") : json(nullptr)},
-        {"evaluations", f.evaluations},
-        {"infeasible", f.infeasible},
-        {"seconds", jnum(f.seconds)},
-        {"global_algorithm", f.global_algorithm},
-        {"local_algorithm", f.local_algorithm},
-        {"parameters", params},
-        {"fitted_parameters", id.names},
-        {"correlation", corr},
-        {"singular_values", sv},
-        {"undetermined", id.undetermined},
-        {"residuals", id.residuals},
-        {"progress", progress_json(f.progress)}};
+    j["fit"] = {{"status", to_string(f.status)},
+                {"message", f.message},
+                {"misfit", jnum(f.misfit)},
+                {"validation_misfit", jnum(f.validation_misfit)},
+                {"relative_misfit", jnum(f.relative_misfit)},
+                {"validation_relative_misfit", jnum(f.validation_relative_misfit)},
+                {"relative_noise_floor", jnum(f.relative_noise_floor)},
+                {"validation_relative_noise_floor", jnum(f.validation_relative_noise_floor)},
+                {"ensemble_centre", in.spec ? json(to_string(in.spec->centre)) : json(nullptr)},
+                {"evaluations", f.evaluations},
+                {"infeasible", f.infeasible},
+                {"seconds", jnum(f.seconds)},
+                {"global_algorithm", f.global_algorithm},
+                {"local_algorithm", f.local_algorithm},
+                {"parameters", params},
+                {"fitted_parameters", id.names},
+                {"correlation", corr},
+                {"singular_values", sv},
+                {"undetermined", id.undetermined},
+                {"residuals", id.residuals},
+                {"progress", progress_json(f.progress)}};
   }
   j["model_toml"] = plasticity::to_toml(in.model);
   if (in.dem_limits) {

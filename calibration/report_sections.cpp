@@ -170,7 +170,7 @@ void misfit_section(const ReportData& d, Document& doc) {
                 median ? "median cycle by cycle (the middle sample, which follows the majority "
                          "when the samples split into regimes)"
                        : "mean",
-                median ? "median" : "mean")
+                to_string(median ? EnsembleCentre::median : EnsembleCentre::mean))
           : std::string("Mean squared scaled residual (model − DEM) / RMS of the DEM measure, per "
                         "run and per measure; a measure with weight 0 shows —."));
   std::vector<std::string> header = {"run", "Δσ", "role", "cycles", "misfit", "relative"};
