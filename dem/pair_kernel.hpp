@@ -27,16 +27,28 @@ namespace shakedown::dem::detail {
 /// Raw pointers to the arrays the force and correction stages touch, taken once per block.
 /// Through the vectors themselves the compiler would reload every data pointer after each
 /// byte store (an unsigned char may alias anything), several loads per pair.
+///
+/// x, y, vx, vy, w are the disks at t + dt as predicted: the pair forces are computed there.
+/// Gear's corrector updates them in place (then done_… and next_… point to them too).
+/// Velocity Verlet's writes the velocities after the step to done_vx, done_vy, done_w, and
+/// predicts the next step in the same pass (System::predicted_): velocities in place,
+/// positions to next_x, next_y (the step then swaps them with the state's positions).
 struct DiskView {
   double *x, *y, *vx, *vy, *w, *ax, *ay, *aw;
   double *bx, *by, *bw, *cx, *cy, *cw, *ex, *ey, *ew;
+  double *done_vx, *done_vy, *done_w, *next_x, *next_y;
+  const double *x_at_build, *y_at_build;
   const double *radius, *inv_radius, *mass, *inv_mass, *inv_inertia;
-  explicit DiskView(Particles& p)
-      : x(p.x.data()),
-        y(p.y.data()),
-        vx(p.vx.data()),
-        vy(p.vy.data()),
-        w(p.w.data()),
+  /// The state `p`, the step's predicted disks (px … pw: p's own arrays under Gear) and the
+  /// positions of the list's last build (System::step_disks).
+  DiskView(Particles& p, std::vector<double>& px, std::vector<double>& py, std::vector<double>& pvx,
+           std::vector<double>& pvy, std::vector<double>& pw, const std::vector<double>& x_build,
+           const std::vector<double>& y_build)
+      : x(px.data()),
+        y(py.data()),
+        vx(pvx.data()),
+        vy(pvy.data()),
+        w(pw.data()),
         ax(p.ax.data()),
         ay(p.ay.data()),
         aw(p.aw.data()),
@@ -49,6 +61,13 @@ struct DiskView {
         ex(p.ex.data()),
         ey(p.ey.data()),
         ew(p.ew.data()),
+        done_vx(p.vx.data()),
+        done_vy(p.vy.data()),
+        done_w(p.w.data()),
+        next_x(p.x.data()),
+        next_y(p.y.data()),
+        x_at_build(x_build.data()),
+        y_at_build(y_build.data()),
         radius(p.radius.data()),
         inv_radius(p.inv_radius.data()),
         mass(p.mass.data()),

@@ -69,9 +69,10 @@ System::System(const Scene& scene, Particles particles, double width, double hei
   right_.mass = top_.mass = wall_mass(scene_, p_);
   skin_ = scene_.integration.skin * scene_.grains.mean_radius;
   sums_.assign(n, ForceSum{});
+  for (auto* v : {&next_x_, &next_y_, &next_vx_, &next_vy_, &next_w_}) resize(*v);
   sigma1_of_t = [p0 = scene_.loading.p0](double) { return p0; };
   sigma2_of_t = sigma1_of_t;
-  build_neighbour_list();
+  build_neighbour_list(p_.x, p_.y);
 }
 
 namespace {
@@ -170,6 +171,7 @@ void System::damp_motion(double factor) {
     wall->c *= factor;
     wall->e *= factor;
   }
+  predicted_ = false;  // the next step predicts from the damped velocities
 }
 
 void System::restore_springs(const std::vector<std::int64_t>& first,
@@ -200,24 +202,24 @@ void System::reset_counters() {
   counters_.max_sliding_fraction = 0.0;
 }
 
-void System::build_neighbour_list() {
+void System::build_neighbour_list(const std::vector<double>& x, const std::vector<double>& y) {
   const std::size_t n = p_.size();
   const double h = 2.0 * max_radius_ + skin_;
   double xmin = std::numeric_limits<double>::max(), ymin = xmin, xmax = -xmin, ymax = -xmin;
   for (std::size_t i = 0; i < n; ++i) {
-    xmin = std::min(xmin, p_.x[i]);
-    xmax = std::max(xmax, p_.x[i]);
-    ymin = std::min(ymin, p_.y[i]);
-    ymax = std::max(ymax, p_.y[i]);
+    xmin = std::min(xmin, x[i]);
+    xmax = std::max(xmax, x[i]);
+    ymin = std::min(ymin, y[i]);
+    ymax = std::max(ymax, y[i]);
   }
   const auto nx = static_cast<std::int64_t>(std::max(1.0, std::floor((xmax - xmin) / h)));
   const auto ny = static_cast<std::int64_t>(std::max(1.0, std::floor((ymax - ymin) / h)));
   const double hx = (xmax - xmin) / nx + 1e-300, hy = (ymax - ymin) / ny + 1e-300;
   auto cell_of = [&](std::size_t i) {
     const auto cx =
-        std::clamp<std::int64_t>(static_cast<std::int64_t>((p_.x[i] - xmin) / hx), 0, nx - 1);
+        std::clamp<std::int64_t>(static_cast<std::int64_t>((x[i] - xmin) / hx), 0, nx - 1);
     const auto cy =
-        std::clamp<std::int64_t>(static_cast<std::int64_t>((p_.y[i] - ymin) / hy), 0, ny - 1);
+        std::clamp<std::int64_t>(static_cast<std::int64_t>((y[i] - ymin) / hy), 0, ny - 1);
     return cy * nx + cx;
   };
   // Counting sort of particles into cells (the buffers keep their capacity across builds).
@@ -252,7 +254,7 @@ void System::build_neighbour_list() {
         for (std::int64_t k = cell_start_[o]; k < cell_start_[o + 1]; ++k) {
           const std::int32_t j = cell_members_[k];
           if (j <= static_cast<std::int32_t>(i)) continue;
-          const double rx = p_.x[i] - p_.x[j], ry = p_.y[i] - p_.y[j];
+          const double rx = x[i] - x[j], ry = y[i] - y[j];
           const double cut = p_.radius[i] + p_.radius[j] + skin_;
           if (rx * rx + ry * ry < cut * cut) row.push_back(j);
         }
@@ -292,8 +294,8 @@ void System::build_neighbour_list() {
     }
   }
   std::swap(pairs_, spare_pairs_);
-  x_at_build_.assign(p_.x.begin(), p_.x.end());
-  y_at_build_.assign(p_.y.begin(), p_.y.end());
+  x_at_build_.assign(x.begin(), x.end());
+  y_at_build_.assign(y.begin(), y.end());
   partition_blocks();
   ++counters_.list_builds;
 }

@@ -120,6 +120,7 @@ struct SystemState {
 
 namespace detail {
 struct StepContext;  // system_step.hpp
+struct DiskView;     // pair_kernel.hpp
 
 enum FailureKind : int {
   kNone = 0,
@@ -139,6 +140,7 @@ struct StepTally {
   std::int64_t failed_pair = kNoIndex, failed_particle = kNoIndex;
   int particle_kind = kNone;
   double fric_loss = 0.0, visc_loss = 0.0, wall_visc = 0.0;
+  double max_disp2 = 0.0;  ///< velocity Verlet: the largest squared displacement predicted
 
   void add(const StepTally& o) {
     contacts += o.contacts;
@@ -151,6 +153,7 @@ struct StepTally {
     fric_loss += o.fric_loss;
     visc_loss += o.visc_loss;
     wall_visc += o.wall_visc;
+    max_disp2 = std::max(max_disp2, o.max_disp2);
   }
 };
 
@@ -244,7 +247,12 @@ class System {
   [[nodiscard]] const MovingWall& top_wall() const noexcept { return top_; }
 
   [[nodiscard]] const Particles& particles() const noexcept { return p_; }
-  [[nodiscard]] Particles& particles() noexcept { return p_; }
+  /// The disks, to change between steps: the next step then predicts from them (it drops
+  /// the prediction the last step made, `predicted_`). Read through the const overload.
+  [[nodiscard]] Particles& particles() noexcept {
+    predicted_ = false;
+    return p_;
+  }
   [[nodiscard]] const PairList& pairs() const noexcept { return pairs_; }
   [[nodiscard]] const EnergyLedger& ledger() const noexcept { return ledger_; }
   [[nodiscard]] const StepCounters& counters() const noexcept { return counters_; }
@@ -292,6 +300,10 @@ class System {
   void step_impl();
   template <IntegratorKind I>
   double predict_disks(std::int64_t begin, std::int64_t end);
+  /// The arrays of the step's stages: the predicted disks are next_x_ … next_w_ under velocity
+  /// Verlet, the state's own arrays under Gear (pair_kernel.hpp, DiskView).
+  template <IntegratorKind I>
+  detail::DiskView step_disks();
   template <IntegratorKind I>
   void predict_walls();
   template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
@@ -300,7 +312,8 @@ class System {
   void forces_and_correct(const detail::StepContext& c, Block& block, detail::StepTally& tally);
   template <IntegratorKind I, bool Ledger>
   void correct_walls(const detail::StepContext& c, detail::StepTally& tally);
-  void build_neighbour_list();
+  /// Builds the list from the disks at (x, y): the positions the step computes forces at.
+  void build_neighbour_list(const std::vector<double>& x, const std::vector<double>& y);
   void partition_blocks();
   void check_failure();
 
@@ -318,6 +331,14 @@ class System {
   double skin_ = 0.0;
   double sigma1_ = 0.0, sigma2_ = 0.0;  ///< applied stresses used in the last step
   std::vector<double> x_at_build_, y_at_build_;
+  /// Velocity Verlet's next step, predicted as each disk is corrected (system_step.cpp,
+  /// stage 3): positions and velocities at t + dt and the largest squared displacement
+  /// since the list was built. Used only while `predicted_` holds; anything that changes
+  /// the disks between steps (damp_motion, a Gear step) clears it, and the step then
+  /// predicts in a pass of its own.
+  std::vector<double> next_x_, next_y_, next_vx_, next_vy_, next_w_;
+  double next_max_disp2_ = 0.0;
+  bool predicted_ = false;
   std::vector<ForceSum> sums_;  ///< per disk, zero between steps
   std::vector<Block> blocks_;   ///< one per thread
   /// Per row: the first pair whose `second` lies beyond the row's block (cross pairs are a

@@ -2,7 +2,9 @@
 /// One DEM time step, in stages (docs/dem.md, "The time step"):
 ///   1. predict the disks and the walls to t + dt (and check the neighbour list);
 ///   2. pair forces, added straight into the two disks' force sums;
-///   3. per disk, as soon as its sum is complete: wall contacts, field, correction;
+///   3. per disk, as soon as its sum is complete: wall contacts, field, correction (and,
+///      under velocity Verlet, the disk's prediction for the next step: stage 1 is then
+///      only the walls);
 ///   4. the walls: applied load, the disks' reactions, correction;
 ///   5. the energy ledger and the counters.
 ///
@@ -107,6 +109,10 @@ struct GearCorrector {
 
 // ---- 1. Prediction -------------------------------------------------------------------------
 
+/// Predicts disks [begin, end) to t + dt (Gear: in place; velocity Verlet: into next_x_ …
+/// next_w_, the step's disks) and returns the largest squared displacement since the list
+/// was built. Velocity Verlet's steps predict the next step in their corrector pass
+/// (correct_disk); this pass runs only when that prediction is missing or stale.
 template <IntegratorKind I>
 double System::predict_disks(std::int64_t begin, std::int64_t end) {
   Particles& p = p_;
@@ -114,21 +120,36 @@ double System::predict_disks(std::int64_t begin, std::int64_t end) {
   const GearPredictor predict(dt);
   double max_disp2 = 0.0;
   for (std::int64_t i = begin; i < end; ++i) {
+    double x = 0.0, y = 0.0;
     if constexpr (I == IntegratorKind::gear5) {
       predict.apply(p.x[i], p.vx[i], p.ax[i], p.bx[i], p.cx[i], p.ex[i]);
       predict.apply(p.y[i], p.vy[i], p.ay[i], p.by[i], p.cy[i], p.ey[i]);
       predict.apply_rate(p.w[i], p.aw[i], p.bw[i], p.cw[i], p.ew[i]);
+      x = p.x[i];
+      y = p.y[i];
     } else {
-      p.x[i] += (p.vx[i] + 0.5 * dt * p.ax[i]) * dt;
-      p.y[i] += (p.vy[i] + 0.5 * dt * p.ay[i]) * dt;
-      p.vx[i] += dt * p.ax[i];
-      p.vy[i] += dt * p.ay[i];
-      p.w[i] += dt * p.aw[i];
+      // The expressions of correct_disk's prediction, so that both give the same bits.
+      x = p.x[i] + (p.vx[i] + 0.5 * dt * p.ax[i]) * dt;
+      y = p.y[i] + (p.vy[i] + 0.5 * dt * p.ay[i]) * dt;
+      next_x_[i] = x;
+      next_y_[i] = y;
+      next_vx_[i] = p.vx[i] + dt * p.ax[i];
+      next_vy_[i] = p.vy[i] + dt * p.ay[i];
+      next_w_[i] = p.w[i] + dt * p.aw[i];
     }
-    const double ux = p.x[i] - x_at_build_[i], uy = p.y[i] - y_at_build_[i];
+    const double ux = x - x_at_build_[i], uy = y - y_at_build_[i];
     max_disp2 = std::max(max_disp2, ux * ux + uy * uy);
   }
   return max_disp2;
+}
+
+template <IntegratorKind I>
+detail::DiskView System::step_disks() {
+  if constexpr (I == IntegratorKind::gear5)
+    return detail::DiskView(p_, p_.x, p_.y, p_.vx, p_.vy, p_.w, x_at_build_, y_at_build_);
+  else
+    return detail::DiskView(p_, next_x_, next_y_, next_vx_, next_vy_, next_w_, x_at_build_,
+                            y_at_build_);
 }
 
 template <IntegratorKind I>
@@ -233,13 +254,15 @@ const char* pair_kernel_name(PairKernel kernel) {
 // ---- 3. Per disk: walls, field, correction ---------------------------------------------
 
 /// Walls, field and correction of disk i whose force sum is complete. The reactions on the
-/// moving walls are appended to `reactions` (disk order).
+/// moving walls are appended to `reactions` (disk order). Velocity Verlet: raises
+/// `max_disp2` to the next prediction's squared displacement (a local of the caller, so that
+/// the running maximum stays in a register).
 template <IntegratorKind I, bool Field, bool Ledger>
 [[gnu::always_inline]] inline void correct_disk(const detail::StepContext& c,
                                                 const detail::DiskView& p, std::int64_t i,
                                                 detail::ForceSum sum,
                                                 std::vector<std::array<double, 2>>& reactions,
-                                                detail::StepTally& tally) {
+                                                detail::StepTally& tally, double& max_disp2) {
   double fx = sum.fx, fy = sum.fy;
   const double r = p.radius[i], mi = p.mass[i];
   const double xi = p.x[i], yi = p.y[i];
@@ -278,12 +301,27 @@ template <IntegratorKind I, bool Field, bool Ledger>
     gear.apply(p.y[i], p.vy[i], p.ay[i], p.by[i], p.cy[i], p.ey[i], ay);
     gear.apply_rate(p.w[i], p.aw[i], p.bw[i], p.cw[i], p.ew[i], aw);
   } else {
-    p.vx[i] += 0.5 * c.dt * (ax - p.ax[i]);
-    p.vy[i] += 0.5 * c.dt * (ay - p.ay[i]);
-    p.w[i] += 0.5 * c.dt * (aw - p.aw[i]);
+    // Correct the velocities (the state after the step), then predict the next step right
+    // away: no later row of this step reads disk i (the file's head), so the pass that
+    // corrects it can also move it on, and the next step needs no pass of its own.
+    const double vx = p.vx[i] + 0.5 * c.dt * (ax - p.ax[i]);
+    const double vy = p.vy[i] + 0.5 * c.dt * (ay - p.ay[i]);
+    const double w = p.w[i] + 0.5 * c.dt * (aw - p.aw[i]);
+    p.done_vx[i] = vx;
+    p.done_vy[i] = vy;
+    p.done_w[i] = w;
     p.ax[i] = ax;
     p.ay[i] = ay;
     p.aw[i] = aw;
+    const double x_next = xi + (vx + 0.5 * c.dt * ax) * c.dt;
+    const double y_next = yi + (vy + 0.5 * c.dt * ay) * c.dt;
+    p.next_x[i] = x_next;
+    p.next_y[i] = y_next;
+    p.vx[i] = vx + c.dt * ax;
+    p.vy[i] = vy + c.dt * ay;
+    p.w[i] = w + c.dt * aw;
+    const double ux = x_next - p.x_at_build[i], uy = y_next - p.y_at_build[i];
+    max_disp2 = std::max(max_disp2, ux * ux + uy * uy);
   }
 }
 
@@ -293,7 +331,7 @@ void System::cross_forces(const detail::StepContext& c, const Block& block,
   const detail::PairRun run{0, cross_pairs_.data() + block.cross_begin,
                             block.cross_end - block.cross_begin};
   detail::StepTally counts;
-  pair_forces<I, L, Friction, Ledger, false>(c, detail::DiskView(p_), detail::PairView(pairs_), run,
+  pair_forces<I, L, Friction, Ledger, false>(c, step_disks<I>(), detail::PairView(pairs_), run,
                                              detail::PairOut(cross_force_, block.cross_begin),
                                              counts);
   tally.add(counts);
@@ -314,7 +352,7 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
   // A local tally: the counters stay in registers (the pairs' byte stores could alias
   // the caller's).
   detail::StepTally tally = tally_out;
-  const detail::DiskView p(p_);
+  const detail::DiskView p = step_disks<I>();
   const detail::PairView q(pairs_);
   const std::int64_t* row_start = pairs_.row_start.data();
   const std::int64_t* row_cross = row_cross_.data();
@@ -329,6 +367,7 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
     s.torque += cross_torque[x];
   }
   block.wall_reactions.clear();
+  double max_disp2 = 0.0;
   std::int64_t x = block.cross_begin;
   // Pair forces are computed a batch of whole rows at a time (up to kPairBatch pairs, or
   // one longer row) into a small buffer, by the pair kernel, then added and the rows'
@@ -377,9 +416,10 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
     for (; i < i_end; ++i) {
       const ForceSum own = sums[i];
       sums[i] = ForceSum{};  // zero for the next step
-      correct_disk<I, Field, Ledger>(c, p, i, own, block.wall_reactions, tally);
+      correct_disk<I, Field, Ledger>(c, p, i, own, block.wall_reactions, tally, max_disp2);
     }
   }
+  tally.max_disp2 = max_disp2;
   tally_out = tally;
 }
 
@@ -423,23 +463,28 @@ void System::step_impl() {
   // Time from a step count, not by repeated addition (no drift of the load phase).
   const double t_new = time_origin_ + static_cast<double>(steps_ + 1) * dt_;
 
-  // 1. Predict disks and walls to t + dt.
+  // 1. Predict disks and walls to t + dt (velocity Verlet: done by the last step's
+  // corrector pass unless the disks have changed since).
   double max_disp2 = 0.0;
-  if (threads == 1) {
+  if (I == IntegratorKind::velocity_verlet && predicted_) {
+    max_disp2 = next_max_disp2_;
+  } else if (threads == 1) {
     max_disp2 = predict_disks<I>(0, n);
   } else {
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(max : max_disp2)
     for (int b = 0; b < threads; ++b)
       max_disp2 = std::max(max_disp2, predict_disks<I>(blocks_[b].begin, blocks_[b].end));
   }
+  const std::vector<double>& x_step = I == IntegratorKind::gear5 ? p_.x : next_x_;
+  const std::vector<double>& y_step = I == IntegratorKind::gear5 ? p_.y : next_y_;
   detail::StepContext c;
   if constexpr (Field) {
     // Summed serially: a reduction's order (and so its last bits, which the chaotic
     // packing amplifies) would depend on the thread count.
     double mx_sum = 0.0, my_sum = 0.0, m_sum = 0.0;
     for (std::int64_t i = 0; i < n; ++i) {
-      mx_sum += p_.mass[i] * p_.x[i];
-      my_sum += p_.mass[i] * p_.y[i];
+      mx_sum += p_.mass[i] * x_step[i];
+      my_sum += p_.mass[i] * y_step[i];
       m_sum += p_.mass[i];
     }
     c.field = field_of_t(t_new);
@@ -453,7 +498,7 @@ void System::step_impl() {
   sigma1_ = sigma1_of_t(t_new);
   sigma2_ = sigma2_of_t(t_new);
   // Rebuild the neighbour list when a disk may have moved into a pair's cut-off.
-  if (4.0 * max_disp2 > skin_ * skin_) build_neighbour_list();
+  if (4.0 * max_disp2 > skin_ * skin_) build_neighbour_list(x_step, y_step);
 
   // 2, 3. Pair forces, then per disk walls, field and correction.
   c.dt = dt_;
@@ -482,6 +527,15 @@ void System::step_impl() {
     }
     for (const Block& block : blocks_) tally.add(block.tally);
   }
+
+  if constexpr (I == IntegratorKind::velocity_verlet) {
+    // The corrector pass wrote the next prediction's positions into the state's arrays and
+    // left this step's (velocity Verlet corrects no position) in next_x_, next_y_.
+    std::swap(p_.x, next_x_);
+    std::swap(p_.y, next_y_);
+    next_max_disp2_ = tally.max_disp2;
+  }
+  predicted_ = I == IntegratorKind::velocity_verlet;
 
   // 4. Walls.
   correct_walls<I, Ledger>(c, tally);

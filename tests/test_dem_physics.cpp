@@ -1151,6 +1151,34 @@ TEST_F(PreparedSample, TwoAndThreeThreadsGiveTheSameTrajectory) {
   }
 }
 
+TEST_F(PreparedSample, AStepAfterAChangeOfTheDisksStartsFromTheChangedDisks) {
+  // Velocity Verlet's step predicts the next one as it corrects each disk (system_step.cpp);
+  // damp_motion and writes through particles() between steps must drop that prediction. A
+  // system rebuilt from the changed state has none, so both must continue to the same bits
+  // (and they would not if the first used the prediction made before the change).
+  for (const int threads : {1, 2}) {
+    Scene scene = *scene_;
+    scene.integration.threads = threads;
+    scene.loading.amplitude = 0.3;
+    validate(scene);
+    for (const bool damp : {true, false}) {
+      System system = system_from_packing(scene, *packing_);
+      system.sigma2_of_t = [p0 = scene.loading.p0](double t) { return p0 * (1.0 + 0.3 * t); };
+      system.advance(200);
+      if (damp)
+        system.damp_motion(0.5);
+      else
+        system.particles().vx[7] += 1e-3 * scene.grains.mean_radius;
+      System rebuilt(scene, system.state());
+      rebuilt.sigma2_of_t = system.sigma2_of_t;
+      system.advance(200);
+      rebuilt.advance(200);
+      EXPECT_TRUE(testing_support::same_state(system.state(), rebuilt.state()))
+          << threads << " threads, " << (damp ? "damp_motion" : "a velocity changed");
+    }
+  }
+}
+
 TEST_F(PreparedSample, TheBaselinePairKernelGivesTheBitsOfTheAvx2One) {
   // The pair kernel runs four lanes per AVX2 instruction, or two per SSE2 instruction, and
   // both must perform the same IEEE operations (pair_kernel.hpp): the whole run, ledger
