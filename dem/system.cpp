@@ -69,7 +69,11 @@ System::System(const Scene& scene, Particles particles, double width, double hei
   right_.mass = top_.mass = wall_mass(scene_, p_);
   skin_ = scene_.integration.skin * scene_.grains.mean_radius;
   sums_.assign(n, ForceSum{});
-  for (auto* v : {&next_x_, &next_y_, &next_vx_, &next_vy_, &next_w_}) resize(*v);
+  const auto threads = static_cast<std::size_t>(std::max(1, scene_.integration.threads));
+  fuse_prediction_ = scene_.integration.integrator == IntegratorKind::velocity_verlet &&
+                     (threads == 1 ? n <= 10000 : n <= 20000 * threads);
+  if (fuse_prediction_)
+    for (auto* v : {&next_x_, &next_y_, &next_vx_, &next_vy_, &next_w_}) resize(*v);
   sigma1_of_t = [p0 = scene_.loading.p0](double) { return p0; };
   sigma2_of_t = sigma1_of_t;
   build_neighbour_list(p_.x, p_.y);

@@ -339,6 +339,11 @@ class System {
   std::vector<double> next_x_, next_y_, next_vx_, next_vy_, next_w_;
   double next_max_disp2_ = 0.0;
   bool predicted_ = false;
+  /// Whether velocity Verlet's steps predict in the corrector pass. It saves a pass and a
+  /// parallel region but streams five more arrays per step, which costs more than it saves
+  /// once they leave the cache (measured, docs/dem.md "The time step"): up to 10 000 disks on
+  /// one thread, up to 20 000 per thread on more.
+  bool fuse_prediction_ = false;
   std::vector<ForceSum> sums_;  ///< per disk, zero between steps
   std::vector<Block> blocks_;   ///< one per thread
   /// Per row: the first pair whose `second` lies beyond the row's block (cross pairs are a

@@ -109,15 +109,20 @@ struct GearCorrector {
 
 // ---- 1. Prediction -------------------------------------------------------------------------
 
-/// Predicts disks [begin, end) to t + dt (Gear: in place; velocity Verlet: into next_x_ …
-/// next_w_, the step's disks) and returns the largest squared displacement since the list
-/// was built. Velocity Verlet's steps predict the next step in their corrector pass
-/// (correct_disk); this pass runs only when that prediction is missing or stale.
+/// Predicts disks [begin, end) to t + dt (Gear: in place; velocity Verlet: into the step's
+/// disks, step_disks) and returns the largest squared displacement since the list was
+/// built. With fuse_prediction_, velocity Verlet's steps predict the next step in their
+/// corrector pass (correct_disk), and this pass runs only when that prediction is missing.
 template <IntegratorKind I>
 double System::predict_disks(std::int64_t begin, std::int64_t end) {
   Particles& p = p_;
   const double dt = dt_;
   const GearPredictor predict(dt);
+  double* const to_x = fuse_prediction_ ? next_x_.data() : p.x.data();
+  double* const to_y = fuse_prediction_ ? next_y_.data() : p.y.data();
+  double* const to_vx = fuse_prediction_ ? next_vx_.data() : p.vx.data();
+  double* const to_vy = fuse_prediction_ ? next_vy_.data() : p.vy.data();
+  double* const to_w = fuse_prediction_ ? next_w_.data() : p.w.data();
   double max_disp2 = 0.0;
   for (std::int64_t i = begin; i < end; ++i) {
     double x = 0.0, y = 0.0;
@@ -128,14 +133,17 @@ double System::predict_disks(std::int64_t begin, std::int64_t end) {
       x = p.x[i];
       y = p.y[i];
     } else {
-      // The expressions of correct_disk's prediction, so that both give the same bits.
+      // The expressions of correct_disk's prediction, so that both give the same bits; all
+      // read before any is stored (the targets may be the state's own arrays).
       x = p.x[i] + (p.vx[i] + 0.5 * dt * p.ax[i]) * dt;
       y = p.y[i] + (p.vy[i] + 0.5 * dt * p.ay[i]) * dt;
-      next_x_[i] = x;
-      next_y_[i] = y;
-      next_vx_[i] = p.vx[i] + dt * p.ax[i];
-      next_vy_[i] = p.vy[i] + dt * p.ay[i];
-      next_w_[i] = p.w[i] + dt * p.aw[i];
+      const double vx = p.vx[i] + dt * p.ax[i], vy = p.vy[i] + dt * p.ay[i];
+      const double w = p.w[i] + dt * p.aw[i];
+      to_x[i] = x;
+      to_y[i] = y;
+      to_vx[i] = vx;
+      to_vy[i] = vy;
+      to_w[i] = w;
     }
     const double ux = x - x_at_build_[i], uy = y - y_at_build_[i];
     max_disp2 = std::max(max_disp2, ux * ux + uy * uy);
@@ -145,11 +153,10 @@ double System::predict_disks(std::int64_t begin, std::int64_t end) {
 
 template <IntegratorKind I>
 detail::DiskView System::step_disks() {
-  if constexpr (I == IntegratorKind::gear5)
-    return detail::DiskView(p_, p_.x, p_.y, p_.vx, p_.vy, p_.w, x_at_build_, y_at_build_);
-  else
+  if (I == IntegratorKind::velocity_verlet && fuse_prediction_)
     return detail::DiskView(p_, next_x_, next_y_, next_vx_, next_vy_, next_w_, x_at_build_,
                             y_at_build_);
+  return detail::DiskView(p_, p_.x, p_.y, p_.vx, p_.vy, p_.w, x_at_build_, y_at_build_);
 }
 
 template <IntegratorKind I>
@@ -313,6 +320,7 @@ template <IntegratorKind I, bool Field, bool Ledger>
     p.ax[i] = ax;
     p.ay[i] = ay;
     p.aw[i] = aw;
+    if (!c.predict_next) return;
     const double x_next = xi + (vx + 0.5 * c.dt * ax) * c.dt;
     const double y_next = yi + (vy + 0.5 * c.dt * ay) * c.dt;
     p.next_x[i] = x_next;
@@ -466,7 +474,8 @@ void System::step_impl() {
   // 1. Predict disks and walls to t + dt (velocity Verlet: done by the last step's
   // corrector pass unless the disks have changed since).
   double max_disp2 = 0.0;
-  if (I == IntegratorKind::velocity_verlet && predicted_) {
+  const bool fused = I == IntegratorKind::velocity_verlet && fuse_prediction_;
+  if (fused && predicted_) {
     max_disp2 = next_max_disp2_;
   } else if (threads == 1) {
     max_disp2 = predict_disks<I>(0, n);
@@ -475,8 +484,8 @@ void System::step_impl() {
     for (int b = 0; b < threads; ++b)
       max_disp2 = std::max(max_disp2, predict_disks<I>(blocks_[b].begin, blocks_[b].end));
   }
-  const std::vector<double>& x_step = I == IntegratorKind::gear5 ? p_.x : next_x_;
-  const std::vector<double>& y_step = I == IntegratorKind::gear5 ? p_.y : next_y_;
+  const std::vector<double>& x_step = fused ? next_x_ : p_.x;
+  const std::vector<double>& y_step = fused ? next_y_ : p_.y;
   detail::StepContext c;
   if constexpr (Field) {
     // Summed serially: a reduction's order (and so its last bits, which the chaotic
@@ -502,6 +511,7 @@ void System::step_impl() {
 
   // 2, 3. Pair forces, then per disk walls, field and correction.
   c.dt = dt_;
+  c.predict_next = fused;
   c.k_n = scene_.contact.k_n;
   c.k_t = scene_.contact.k_t;
   c.mu_over_k_t = scene_.contact.k_t > 0.0 ? scene_.contact.friction / scene_.contact.k_t : 0.0;
@@ -528,14 +538,14 @@ void System::step_impl() {
     for (const Block& block : blocks_) tally.add(block.tally);
   }
 
-  if constexpr (I == IntegratorKind::velocity_verlet) {
+  if (fused) {
     // The corrector pass wrote the next prediction's positions into the state's arrays and
     // left this step's (velocity Verlet corrects no position) in next_x_, next_y_.
     std::swap(p_.x, next_x_);
     std::swap(p_.y, next_y_);
     next_max_disp2_ = tally.max_disp2;
   }
-  predicted_ = I == IntegratorKind::velocity_verlet;
+  predicted_ = fused;
 
   // 4. Walls.
   correct_walls<I, Ledger>(c, tally);

@@ -20,6 +20,7 @@ struct StepContext {
   double f_floor = 0.0;  ///< 0, or −∞ when the scene allows attraction
   double x_right = 0.0, y_top = 0.0, v_right = 0.0, v_top = 0.0;  ///< predicted walls
   double field = 0.0, x_cm = 0.0, y_cm = 0.0;                     ///< central field
+  bool predict_next = false;  ///< velocity Verlet: the corrector pass predicts the next step
 };
 
 }  // namespace shakedown::dem::detail
