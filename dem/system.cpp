@@ -175,7 +175,7 @@ void System::damp_motion(double factor) {
     wall->c *= factor;
     wall->e *= factor;
   }
-  predicted_ = false;  // the next step predicts from the damped velocities
+  drop_prediction();  // the next step predicts from the damped velocities
 }
 
 void System::restore_springs(const std::vector<std::int64_t>& first,

@@ -247,10 +247,11 @@ class System {
   [[nodiscard]] const MovingWall& top_wall() const noexcept { return top_; }
 
   [[nodiscard]] const Particles& particles() const noexcept { return p_; }
-  /// The disks, to change between steps: the next step then predicts from them (it drops
-  /// the prediction the last step made, `predicted_`). Read through the const overload.
+  /// The disks, to change before the next advance(): that step then predicts from them (the
+  /// call drops the prediction the last step made, `predicted_`, so a reference kept across
+  /// an advance() must not be written through). Read through the const overload.
   [[nodiscard]] Particles& particles() noexcept {
-    predicted_ = false;
+    drop_prediction();
     return p_;
   }
   [[nodiscard]] const PairList& pairs() const noexcept { return pairs_; }
@@ -299,11 +300,11 @@ class System {
   template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
   void step_impl();
   template <IntegratorKind I>
-  double predict_disks(std::int64_t begin, std::int64_t end);
+  double predict_disks(std::int64_t begin, std::int64_t end, bool fused);
   /// The arrays of the step's stages: the predicted disks are next_x_ … next_w_ under velocity
   /// Verlet, the state's own arrays under Gear (pair_kernel.hpp, DiskView).
   template <IntegratorKind I>
-  detail::DiskView step_disks();
+  detail::DiskView step_disks(bool fused);
   template <IntegratorKind I>
   void predict_walls();
   template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
@@ -333,12 +334,16 @@ class System {
   std::vector<double> x_at_build_, y_at_build_;
   /// Velocity Verlet's next step, predicted as each disk is corrected (system_step.cpp,
   /// stage 3): positions and velocities at t + dt and the largest squared displacement
-  /// since the list was built. Used only while `predicted_` holds; anything that changes
-  /// the disks between steps (damp_motion, a Gear step) clears it, and the step then
-  /// predicts in a pass of its own.
+  /// since the list was built. Used only while `predicted_` holds: anything that changes
+  /// the disks between steps (damp_motion, particles()) drops it, and the next step then
+  /// predicts in a pass of its own and leaves the one after to predict too (`dropped_`).
   std::vector<double> next_x_, next_y_, next_vx_, next_vy_, next_w_;
   double next_max_disp2_ = 0.0;
-  bool predicted_ = false;
+  bool predicted_ = false, dropped_ = false;
+  void drop_prediction() noexcept {
+    predicted_ = false;
+    dropped_ = true;
+  }
   /// Whether velocity Verlet's steps predict in the corrector pass. It saves a pass and a
   /// parallel region but streams five more arrays per step, which costs more than it saves
   /// once they leave the cache (measured, docs/dem.md "The time step"): up to 10 000 disks on

@@ -2,9 +2,9 @@
 /// One DEM time step, in stages (docs/dem.md, "The time step"):
 ///   1. predict the disks and the walls to t + dt (and check the neighbour list);
 ///   2. pair forces, added straight into the two disks' force sums;
-///   3. per disk, as soon as its sum is complete: wall contacts, field, correction (and,
-///      under velocity Verlet, the disk's prediction for the next step: stage 1 is then
-///      only the walls);
+///   3. per disk, as soon as its sum is complete: wall contacts, field, correction (and, in
+///      a fused velocity Verlet step, the disk's prediction for the next step, which then
+///      needs only the walls predicted in stage 1);
 ///   4. the walls: applied load, the disks' reactions, correction;
 ///   5. the energy ledger and the counters.
 ///
@@ -110,19 +110,19 @@ struct GearCorrector {
 // ---- 1. Prediction -------------------------------------------------------------------------
 
 /// Predicts disks [begin, end) to t + dt (Gear: in place; velocity Verlet: into the step's
-/// disks, step_disks) and returns the largest squared displacement since the list was
-/// built. With fuse_prediction_, velocity Verlet's steps predict the next step in their
-/// corrector pass (correct_disk), and this pass runs only when that prediction is missing.
+/// disks, step_disks(fused)) and returns the largest squared displacement since the list
+/// was built. A fused step (step_impl) predicts the next step in its corrector pass
+/// (correct_disk), and this pass runs only when that prediction is missing.
 template <IntegratorKind I>
-double System::predict_disks(std::int64_t begin, std::int64_t end) {
+double System::predict_disks(std::int64_t begin, std::int64_t end, bool fused) {
   Particles& p = p_;
   const double dt = dt_;
   const GearPredictor predict(dt);
-  double* const to_x = fuse_prediction_ ? next_x_.data() : p.x.data();
-  double* const to_y = fuse_prediction_ ? next_y_.data() : p.y.data();
-  double* const to_vx = fuse_prediction_ ? next_vx_.data() : p.vx.data();
-  double* const to_vy = fuse_prediction_ ? next_vy_.data() : p.vy.data();
-  double* const to_w = fuse_prediction_ ? next_w_.data() : p.w.data();
+  double* const to_x = fused ? next_x_.data() : p.x.data();
+  double* const to_y = fused ? next_y_.data() : p.y.data();
+  double* const to_vx = fused ? next_vx_.data() : p.vx.data();
+  double* const to_vy = fused ? next_vy_.data() : p.vy.data();
+  double* const to_w = fused ? next_w_.data() : p.w.data();
   double max_disp2 = 0.0;
   for (std::int64_t i = begin; i < end; ++i) {
     double x = 0.0, y = 0.0;
@@ -152,8 +152,8 @@ double System::predict_disks(std::int64_t begin, std::int64_t end) {
 }
 
 template <IntegratorKind I>
-detail::DiskView System::step_disks() {
-  if (I == IntegratorKind::velocity_verlet && fuse_prediction_)
+detail::DiskView System::step_disks(bool fused) {
+  if (fused)
     return detail::DiskView(p_, next_x_, next_y_, next_vx_, next_vy_, next_w_, x_at_build_,
                             y_at_build_);
   return detail::DiskView(p_, p_.x, p_.y, p_.vx, p_.vy, p_.w, x_at_build_, y_at_build_);
@@ -339,9 +339,9 @@ void System::cross_forces(const detail::StepContext& c, const Block& block,
   const detail::PairRun run{0, cross_pairs_.data() + block.cross_begin,
                             block.cross_end - block.cross_begin};
   detail::StepTally counts;
-  pair_forces<I, L, Friction, Ledger, false>(c, step_disks<I>(), detail::PairView(pairs_), run,
-                                             detail::PairOut(cross_force_, block.cross_begin),
-                                             counts);
+  pair_forces<I, L, Friction, Ledger, false>(
+      c, step_disks<I>(c.predict_next), detail::PairView(pairs_), run,
+      detail::PairOut(cross_force_, block.cross_begin), counts);
   tally.add(counts);
   if constexpr (Ledger) {
     // The losses in pair order (the order of the scalar sums before the kernel).
@@ -360,7 +360,7 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
   // A local tally: the counters stay in registers (the pairs' byte stores could alias
   // the caller's).
   detail::StepTally tally = tally_out;
-  const detail::DiskView p = step_disks<I>();
+  const detail::DiskView p = step_disks<I>(c.predict_next);
   const detail::PairView q(pairs_);
   const std::int64_t* row_start = pairs_.row_start.data();
   const std::int64_t* row_cross = row_cross_.data();
@@ -474,15 +474,18 @@ void System::step_impl() {
   // 1. Predict disks and walls to t + dt (velocity Verlet: done by the last step's
   // corrector pass unless the disks have changed since).
   double max_disp2 = 0.0;
-  const bool fused = I == IntegratorKind::velocity_verlet && fuse_prediction_;
+  // A step right after a dropped prediction does not predict the next one: its caller may
+  // change the disks after every step (the settling of sample.cpp damps them).
+  const bool fused = I == IntegratorKind::velocity_verlet && fuse_prediction_ && !dropped_;
+  dropped_ = false;
   if (fused && predicted_) {
     max_disp2 = next_max_disp2_;
   } else if (threads == 1) {
-    max_disp2 = predict_disks<I>(0, n);
+    max_disp2 = predict_disks<I>(0, n, fused);
   } else {
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(max : max_disp2)
     for (int b = 0; b < threads; ++b)
-      max_disp2 = std::max(max_disp2, predict_disks<I>(blocks_[b].begin, blocks_[b].end));
+      max_disp2 = std::max(max_disp2, predict_disks<I>(blocks_[b].begin, blocks_[b].end, fused));
   }
   const std::vector<double>& x_step = fused ? next_x_ : p_.x;
   const std::vector<double>& y_step = fused ? next_y_ : p_.y;

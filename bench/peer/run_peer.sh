@@ -15,7 +15,11 @@
 # Environment: BUILD_DIR (default <repo>/build/bench, configured with the preset if absent),
 #   SIZES (default "400 4000 40000"), PARTICLE_STEPS (N × steps per run, default 2e8, which
 #   is > 5 s for either code on the development machine), REPEAT (default 1; times are the
-#   best of REPEAT), LMP (default lmp), CHECK (1 = run the equivalence check, default 1).
+#   best of REPEAT), LMP (default lmp), CHECK (1 = run the equivalence check, default 1),
+#   PIN (the CPU both codes run on, default 0; "none" = wherever the scheduler puts them).
+# Why pin: on the development machine (a virtual machine) one virtual CPU was at times 1.5×
+# slower than the other (another guest on its host core); unpinned, the two codes of a pair
+# could land on different ones.
 set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -28,6 +32,11 @@ repeat=${REPEAT:-1}
 lmp=${LMP:-lmp}
 check=${CHECK:-1}
 csv=${CSV:-}
+pin=${PIN:-0}
+# on_cpu COMMAND…: runs COMMAND on CPU $pin.
+on_cpu() {
+  if [[ $pin == none ]]; then "$@"; else taskset -c "$pin" "$@"; fi
+}
 
 command -v "$lmp" >/dev/null || { echo "run_peer.sh: LAMMPS ('$lmp') not found" >&2; exit 1; }
 if [[ ! -f $build/build.ninja && ! -f $build/Makefile ]]; then
@@ -55,7 +64,7 @@ lammps_vars() {
 # run_lammps N STEPS EVERY LOG
 run_lammps() {
   # shellcheck disable=SC2046
-  if ! "$lmp" -in "$here/in.peer" -screen none -log "$4" $(lammps_vars "$1") \
+  if ! on_cpu "$lmp" -in "$here/in.peer" -screen none -log "$4" $(lammps_vars "$1") \
     -var steps "$2" -var every "$3" >/dev/null; then
     echo "run_peer.sh: LAMMPS failed, end of $4:" >&2
     tail -5 "$4" >&2
@@ -84,7 +93,7 @@ if [[ $check == 1 ]]; then
   echo
 fi
 
-echo "== Step cost, one thread each, best of $repeat run(s) per code"
+echo "== Step cost, one thread each, best of $repeat run(s) per code, CPU $pin"
 printf "%7s %8s %10s %12s %11s %11s %8s | %15s %21s %11s\n" N steps "LAMMPS s" "shakedown s" \
   "LAMMPS ns" "ours ns" speedup "contacts L/S" "KE L/S" "builds L/S"
 for n in $sizes; do
@@ -96,7 +105,7 @@ for n in $sizes; do
     t=$(awk '/^Loop time of/ {print $4}' "$log")
     [[ -z $best_l ]] || t=$(awk -v a="$t" -v b="$best_l" 'BEGIN { print (a < b) ? a : b }')
     best_l=$t
-    out=$("$ours" --disks "$n" --steps "$steps")
+    out=$(on_cpu "$ours" --disks "$n" --steps "$steps")
     echo "$out" >"$work/ours_${n}.txt"
     t=$(echo "$out" | awk '/^loop / {print $2}')
     [[ -z $best_s ]] || t=$(awk -v a="$t" -v b="$best_s" 'BEGIN { print (a < b) ? a : b }')

@@ -5,6 +5,8 @@
 #   threads_laws.csv   our step alone: 1 and 2 threads (with the digest that shows the
 #                      states are bit-identical), the linear and the overlap-area law
 #   options_1.txt, options_2.txt   bench_options on the 400-disk quasi-static scene
+#   cpu_speed.txt      one 4000-disk run on each CPU, before and after: two threads are only as
+#                      fast as the slower CPU (on a virtual machine they can differ by 1.5×)
 # Run it on an idle machine (it times things); ~12 minutes on the development machine.
 #   bench/peer/run_speed_study.sh
 # Environment: NATIVE_BUILD (default build/bench), DEFAULT_BUILD (default build/bench-default;
@@ -24,6 +26,16 @@ mkdir -p "$out"
 for b in "$native" "$default"; do
   cmake --build "$b" --target shakedown_peer_run bench_options >/dev/null
 done
+
+# cpu_speed LABEL: seconds of the same single-thread run pinned to each CPU.
+cpu_speed() {
+  local c
+  for c in $(seq 0 $(($(nproc) - 1))); do
+    echo "$1 cpu $c $(taskset -c "$c" "$default/shakedown_peer_run" --disks 4000 --steps 5000 |
+      awk '/^loop/ {print $2}') s"
+  done
+}
+cpu_speed before | tee "$out/cpu_speed.txt"
 
 rm -f "$out/peer_native.csv" "$out/peer_default.csv"
 CSV=$out/peer_native.csv BUILD_DIR=$native REPEAT=$repeat SIZES="400 4000 40000 160000" \
@@ -51,14 +63,18 @@ for b in "$native" "$default"; do
     for n in 400 4000 40000; do
       steps=$((80000000 / n))
       for t in 1 2; do
-        read -r ns d < <(best_of "$b/shakedown_peer_run" --disks "$n" --steps "$steps" --law "$law" \
-          --threads "$t")
+        # One thread on CPU 0, as run_peer.sh; two threads take both CPUs.
+        launch=()
+        [[ $t == 2 ]] || launch=(taskset -c 0)
+        read -r ns d < <(best_of "${launch[@]}" "$b/shakedown_peer_run" --disks "$n" \
+          --steps "$steps" --law "$law" --threads "$t")
         echo "$(basename "$b"),$law,$n,$t,$steps,$ns,$d" | tee -a "$csv"
       done
     done
   done
 done
-for t in 1 2; do
-  "$native/bench_options" "$repo/examples/quasistatic_biaxial.toml" --cycles 3 --threads "$t" |
-    tee "$out/options_$t.txt"
-done
+taskset -c 0 "$native/bench_options" "$repo/examples/quasistatic_biaxial.toml" --cycles 3 \
+  --threads 1 | tee "$out/options_1.txt"
+"$native/bench_options" "$repo/examples/quasistatic_biaxial.toml" --cycles 3 --threads 2 |
+  tee "$out/options_2.txt"
+cpu_speed after | tee -a "$out/cpu_speed.txt"
