@@ -263,6 +263,9 @@ struct RunComparison {
   double relative_misfit = 0.0;
   int ensemble = 0;       ///< index of the run's group among the groups of its set
   int ensemble_size = 1;  ///< runs in the group: 1 = a single run
+  /// The DEM's cycles N ≥ first_cycle the run's group compares: 0 when the run closed none
+  /// from first_cycle on (e.g. it collapsed first), and then it adds nothing to the misfit.
+  int compared_cycles = 0;
   /// σ_m per measure (measure_names() order): the RMS over the compared cycles (loop
   /// samples) of the standard deviation across the ensemble's samples, in the measure's
   /// unit; NaN for a single run.

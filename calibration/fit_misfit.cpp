@@ -303,6 +303,7 @@ GroupOutcome evaluate_group(const FitSpec& spec, const PreparedGroup& g,
   c.misfit_by_measure.assign(kMeasures, kNaN);
   c.relative_misfit = kNaN;
   c.ensemble_size = static_cast<int>(g.members.size());
+  c.compared_cycles = std::max(0, g.cycles - spec.first_cycle + 1);
   c.noise_by_measure.assign(g.noise, g.noise + kMeasures);
   auto infeasible = [&](std::string why) {
     c.feasible = false;

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <numeric>
 
 namespace shakedown::calibration {
 
@@ -344,6 +345,27 @@ ReportData report_data(const ReportInput& in) {
                                    report_number(in.fit->validation_misfit))
                      : std::string(),
           noise));
+    // Validation runs that compare nothing (they closed no cycle from first_cycle on, e.g.
+    // collapsed first): the misfit above does not cover them, per amplitude.
+    std::map<double, std::pair<int, int>> uncovered;  // amplitude → (compare nothing, runs)
+    for (const RunComparison& c : in.fit->validation) {
+      auto& [none, all] = uncovered[c.amplitude];
+      ++all;
+      if (c.compared_cycles == 0) ++none;
+    }
+    std::vector<std::string> gaps;
+    for (const auto& [amplitude, counts] : uncovered)
+      if (counts.first > 0)
+        gaps.push_back(fmt::format("{} of {} at amplitude {}", counts.first, counts.second,
+                                   report_number(amplitude)));
+    if (!gaps.empty())
+      d.caveats.push_back(fmt::format(
+          "The validation misfit leaves out {} validation run(s): {} close no cycle from cycle "
+          "{} on, so they have nothing to compare (a run that collapses in its first cycles "
+          "closes none).",
+          std::accumulate(uncovered.begin(), uncovered.end(), 0,
+                          [](int sum, const auto& u) { return sum + u.second.first; }),
+          fmt::join(gaps, ", "), in.spec ? in.spec->first_cycle : 1));
     std::vector<std::string> poor, bound;
     for (const ParameterView& p : d.parameters) {
       if (!p.fitted) continue;

@@ -142,6 +142,7 @@ std::string render_report_json(const ReportData& d, const ReportFigures* figures
       r["misfit"] = jnum(c->misfit);
       r["relative_misfit"] = jnum(c->relative_misfit);
       r["ensemble_size"] = c->ensemble_size;
+      r["compared_cycles"] = c->compared_cycles;
       r["feasible"] = c->feasible;
       r["misfit_by_measure"] = by;
       r["model_status"] = c->model.message;

@@ -913,6 +913,7 @@ TEST(Ensemble, SamplesOfOneLoadingAreOneGroupScaledByTheirNoise) {
     }
   const double floor11 = relative_noise_floor(s11, with_single);
   EXPECT_NEAR(floor11, sum11 / (3 * 4 * (kCycles - 10)), 1e-9 * floor11);
+  for (const RunComparison& run : c11) EXPECT_EQ(run.compared_cycles, kCycles - 10);
   EXPECT_EQ(c[0].noise_by_measure[4], 0.0);            // eps_v: 0 throughout, so
   EXPECT_TRUE(std::isnan(c[0].misfit_by_measure[4]));  // not compared
 }

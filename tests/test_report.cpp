@@ -2,6 +2,9 @@
 // loops, a fit, limits from both sides, an algorithm comparison) is written and read back.
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -124,6 +127,7 @@ ReportInput hand_made_input() {
     c.model.history = loop_history(c.amplitude, 6, 0.05, 0.0);
     c.model.cycles = cycle_table(6, 2e-6, 0.25);
     c.model.cycles_done = 6;
+    c.compared_cycles = 5;  // cycles 2 … 6
     (i == 0 ? fit.fitting : fit.validation).push_back(c);
   }
   in.fit = fit;
@@ -475,6 +479,29 @@ TEST(ReportData, AnEnsembleTellsItsRunsApartAndFlagsParametersOnABound) {
   v = validation_caveat();
   EXPECT_NE(v.find("would score about 0.01 on these samples."), std::string::npos) << v;
   EXPECT_EQ(v.find("goal is below"), std::string::npos) << v;
+
+  // A validation run that compares no cycle (it collapsed first) is named as left out of the
+  // validation misfit, with its amplitude and the runs there; none is named while all compare.
+  auto left_out = [&] {
+    for (const std::string& c : report_data(in).caveats)
+      if (c.rfind("The validation misfit leaves out", 0) == 0) return c;
+    return std::string();
+  };
+  EXPECT_EQ(left_out(), "");
+  RunComparison collapsed = in.fit->validation[0];
+  collapsed.compared_cycles = 0;
+  in.fit->validation.push_back(collapsed);
+  const auto at_amplitude =
+      std::count_if(in.fit->validation.begin(), in.fit->validation.end(),
+                    [&](const RunComparison& c) { return c.amplitude == collapsed.amplitude; });
+  const std::string gap = left_out();
+  EXPECT_NE(
+      gap.find(fmt::format("leaves out 1 validation run(s): 1 of {} at amplitude {} close "
+                           "no cycle from cycle {} on",
+                           at_amplitude, report_number(collapsed.amplitude), in.spec->first_cycle)),
+      std::string::npos)
+      << gap;
+  in.fit->validation.pop_back();
 }
 
 // The report in a real browser: headless Chromium renders report.html and the first screen
