@@ -82,6 +82,11 @@ bool same_loading(const FitSpec& spec, const DemRun& a, const DemRun& b) {
   return true;
 }
 
+/// How many of a group's `cycles` are compared: N = first_cycle … cycles.
+int compared_cycle_count(const FitSpec& spec, int cycles) {
+  return std::max(0, cycles - spec.first_cycle + 1);
+}
+
 /// RMS over the compared cycles N ≥ first_cycle of `v` (index N − 1).
 double rms_from(const std::vector<double>& v, int first_cycle, int cycles) {
   double sum = 0.0;
@@ -243,7 +248,7 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
       if (!(w > 0.0) || !(g.scale[m] > 0.0)) continue;
       long points = 0;
       if (m < kCycleMeasures)
-        points = std::max(0, g.cycles - spec.first_cycle + 1);
+        points = compared_cycle_count(spec, g.cycles);
       else if (!g.loop_points.empty())
         points = static_cast<long>(g.loop_points.size());
       const double ratio = w * g.scale[m] / g.relative_scale[m];
@@ -303,7 +308,7 @@ GroupOutcome evaluate_group(const FitSpec& spec, const PreparedGroup& g,
   c.misfit_by_measure.assign(kMeasures, kNaN);
   c.relative_misfit = kNaN;
   c.ensemble_size = static_cast<int>(g.members.size());
-  c.compared_cycles = std::max(0, g.cycles - spec.first_cycle + 1);
+  c.compared_cycles = compared_cycle_count(spec, g.cycles);
   c.noise_by_measure.assign(g.noise, g.noise + kMeasures);
   auto infeasible = [&](std::string why) {
     c.feasible = false;

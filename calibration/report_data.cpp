@@ -8,7 +8,6 @@
 #include <filesystem>
 #include <limits>
 #include <map>
-#include <numeric>
 
 namespace shakedown::calibration {
 
@@ -348,10 +347,14 @@ ReportData report_data(const ReportInput& in) {
     // Validation runs that compare nothing (they closed no cycle from first_cycle on, e.g.
     // collapsed first): the misfit above does not cover them, per amplitude.
     std::map<double, std::pair<int, int>> uncovered;  // amplitude → (compare nothing, runs)
+    int left_out = 0;
     for (const RunComparison& c : in.fit->validation) {
       auto& [none, all] = uncovered[c.amplitude];
       ++all;
-      if (c.compared_cycles == 0) ++none;
+      if (c.compared_cycles == 0) {
+        ++none;
+        ++left_out;
+      }
     }
     std::vector<std::string> gaps;
     for (const auto& [amplitude, counts] : uncovered)
@@ -363,9 +366,7 @@ ReportData report_data(const ReportInput& in) {
           "The validation misfit leaves out {} validation run(s): {} close no cycle from cycle "
           "{} on, so they have nothing to compare (a run that collapses in its first cycles "
           "closes none).",
-          std::accumulate(uncovered.begin(), uncovered.end(), 0,
-                          [](int sum, const auto& u) { return sum + u.second.first; }),
-          fmt::join(gaps, ", "), in.spec ? in.spec->first_cycle : 1));
+          left_out, fmt::join(gaps, ", "), in.spec ? in.spec->first_cycle : 1));
     std::vector<std::string> poor, bound;
     for (const ParameterView& p : d.parameters) {
       if (!p.fitted) continue;

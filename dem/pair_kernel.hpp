@@ -29,9 +29,10 @@ namespace shakedown::dem::detail {
 /// byte store (an unsigned char may alias anything), several loads per pair.
 ///
 /// x, y, vx, vy, w are the disks at t + dt as predicted: the pair forces are computed there.
-/// Gear's corrector updates them in place (then done_… and next_… point to them too).
-/// Velocity Verlet's writes the velocities after the step to done_vx, done_vy, done_w, and
-/// predicts the next step in the same pass (System::predicted_): velocities in place,
+/// Outside a fused step they are the state's own arrays, corrected in place (done_… and
+/// next_… then point to them too). In a fused step (velocity Verlet predicting in the
+/// corrector pass, System::fuse_prediction_) the corrector writes the velocities after the
+/// step to done_vx, done_vy, done_w and predicts the next step: velocities in place,
 /// positions to next_x, next_y (the step then swaps them with the state's positions).
 struct DiskView {
   double *x, *y, *vx, *vy, *w, *ax, *ay, *aw;

@@ -301,9 +301,9 @@ class System {
   void step_impl();
   template <IntegratorKind I>
   double predict_disks(std::int64_t begin, std::int64_t end, bool fused);
-  /// The arrays of the step's stages: the predicted disks are next_x_ … next_w_ under velocity
-  /// Verlet, the state's own arrays under Gear (pair_kernel.hpp, DiskView).
-  template <IntegratorKind I>
+  /// The arrays of the step's stages (pair_kernel.hpp, DiskView): the predicted disks are
+  /// next_x_ … next_w_ in a fused step (velocity Verlet predicting in the corrector pass),
+  /// the state's own arrays otherwise.
   detail::DiskView step_disks(bool fused);
   template <IntegratorKind I>
   void predict_walls();

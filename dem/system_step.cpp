@@ -75,6 +75,17 @@ struct GearPredictor {
   }
 };
 
+/// Velocity Verlet's predictor: x + (v + dt/2 a) dt and v + dt a. The one expression of the
+/// disks' separate pass, of their prediction in the corrector pass and of the walls, so
+/// that the passes give the same bits.
+struct VerletPredictor {
+  double dt;
+  [[nodiscard]] double position(double x, double v, double a) const {
+    return x + (v + 0.5 * dt * a) * dt;
+  }
+  [[nodiscard]] double velocity(double v, double a) const { return v + dt * a; }
+};
+
 /// Gear corrector given the computed acceleration; the error is computed − predicted.
 struct GearCorrector {
   double cx, cv, cb, cc, ce;
@@ -133,12 +144,12 @@ double System::predict_disks(std::int64_t begin, std::int64_t end, bool fused) {
       x = p.x[i];
       y = p.y[i];
     } else {
-      // The expressions of correct_disk's prediction, so that both give the same bits; all
-      // read before any is stored (the targets may be the state's own arrays).
-      x = p.x[i] + (p.vx[i] + 0.5 * dt * p.ax[i]) * dt;
-      y = p.y[i] + (p.vy[i] + 0.5 * dt * p.ay[i]) * dt;
-      const double vx = p.vx[i] + dt * p.ax[i], vy = p.vy[i] + dt * p.ay[i];
-      const double w = p.w[i] + dt * p.aw[i];
+      // All read before any is stored (the targets may be the state's own arrays).
+      const VerletPredictor verlet{dt};
+      x = verlet.position(p.x[i], p.vx[i], p.ax[i]);
+      y = verlet.position(p.y[i], p.vy[i], p.ay[i]);
+      const double vx = verlet.velocity(p.vx[i], p.ax[i]), vy = verlet.velocity(p.vy[i], p.ay[i]);
+      const double w = verlet.velocity(p.w[i], p.aw[i]);
       to_x[i] = x;
       to_y[i] = y;
       to_vx[i] = vx;
@@ -151,7 +162,6 @@ double System::predict_disks(std::int64_t begin, std::int64_t end, bool fused) {
   return max_disp2;
 }
 
-template <IntegratorKind I>
 detail::DiskView System::step_disks(bool fused) {
   if (fused)
     return detail::DiskView(p_, next_x_, next_y_, next_vx_, next_vy_, next_w_, x_at_build_,
@@ -166,8 +176,9 @@ void System::predict_walls() {
     if constexpr (I == IntegratorKind::gear5) {
       predict.apply(wall->displacement, wall->v, wall->a, wall->b, wall->c, wall->e);
     } else {
-      wall->displacement += (wall->v + 0.5 * dt_ * wall->a) * dt_;
-      wall->v += dt_ * wall->a;
+      const VerletPredictor verlet{dt_};
+      wall->displacement = verlet.position(wall->displacement, wall->v, wall->a);
+      wall->v = verlet.velocity(wall->v, wall->a);
     }
   }
 }
@@ -321,13 +332,13 @@ template <IntegratorKind I, bool Field, bool Ledger>
     p.ay[i] = ay;
     p.aw[i] = aw;
     if (!c.predict_next) return;
-    const double x_next = xi + (vx + 0.5 * c.dt * ax) * c.dt;
-    const double y_next = yi + (vy + 0.5 * c.dt * ay) * c.dt;
+    const VerletPredictor verlet{c.dt};
+    const double x_next = verlet.position(xi, vx, ax), y_next = verlet.position(yi, vy, ay);
     p.next_x[i] = x_next;
     p.next_y[i] = y_next;
-    p.vx[i] = vx + c.dt * ax;
-    p.vy[i] = vy + c.dt * ay;
-    p.w[i] = w + c.dt * aw;
+    p.vx[i] = verlet.velocity(vx, ax);
+    p.vy[i] = verlet.velocity(vy, ay);
+    p.w[i] = verlet.velocity(w, aw);
     const double ux = x_next - p.x_at_build[i], uy = y_next - p.y_at_build[i];
     max_disp2 = std::max(max_disp2, ux * ux + uy * uy);
   }
@@ -340,7 +351,7 @@ void System::cross_forces(const detail::StepContext& c, const Block& block,
                             block.cross_end - block.cross_begin};
   detail::StepTally counts;
   pair_forces<I, L, Friction, Ledger, false>(
-      c, step_disks<I>(c.predict_next), detail::PairView(pairs_), run,
+      c, step_disks(c.predict_next), detail::PairView(pairs_), run,
       detail::PairOut(cross_force_, block.cross_begin), counts);
   tally.add(counts);
   if constexpr (Ledger) {
@@ -360,7 +371,7 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
   // A local tally: the counters stay in registers (the pairs' byte stores could alias
   // the caller's).
   detail::StepTally tally = tally_out;
-  const detail::DiskView p = step_disks<I>(c.predict_next);
+  const detail::DiskView p = step_disks(c.predict_next);
   const detail::PairView q(pairs_);
   const std::int64_t* row_start = pairs_.row_start.data();
   const std::int64_t* row_cross = row_cross_.data();
