@@ -94,7 +94,8 @@ struct PairView {
 /// Where the pair kernel writes lane l's results: fx[l], fy[l], … (PairForces' arrays,
 /// from the first pair of the run).
 struct PairOut {
-  double *fx, *fy, *torque, *fric, *visc;
+  double *fx = nullptr, *fy = nullptr, *torque = nullptr, *fric = nullptr, *visc = nullptr;
+  PairOut() = default;
   PairOut(PairForces& f, std::int64_t offset)
       : fx(f.fx.data() + offset),
         fy(f.fy.data() + offset),

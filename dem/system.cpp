@@ -317,6 +317,9 @@ void System::partition_blocks() {
     block.begin = i;
     const std::int64_t target = m * (b + 1) / threads;
     while (i < n && (b == threads - 1 || q.row_start[i] < target)) ++i;
+    // A multiple of four, so that the groups of four disks the corrector takes together do
+    // not depend on the thread count (system_step.cpp, correct_disks).
+    i = std::min(n, (i + 3) / 4 * 4);
     block.end = i;
   }
   row_cross_.resize(n);

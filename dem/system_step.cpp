@@ -2,9 +2,10 @@
 /// One DEM time step, in stages (docs/dem.md, "The time step"):
 ///   1. predict the disks and the walls to t + dt (and check the neighbour list);
 ///   2. pair forces, added straight into the two disks' force sums;
-///   3. per disk, as soon as its sum is complete: wall contacts, field, correction (and, in
-///      a fused velocity Verlet step, the disk's prediction for the next step, which then
-///      needs only the walls predicted in stage 1);
+///   3. per disk, once its sum is complete: wall contacts, field, correction (and, in a
+///      fused velocity Verlet step, the disk's prediction for the next step, which then
+///      needs only the walls predicted in stage 1); in the AVX2 pass, velocity Verlet
+///      corrects four disks at a time (correct_disks);
 ///   4. the walls: applied load, the disks' reactions, correction;
 ///   5. the energy ledger and the counters.
 ///
@@ -80,10 +81,15 @@ struct GearPredictor {
 /// that the passes give the same bits.
 struct VerletPredictor {
   double dt;
-  [[nodiscard]] double position(double x, double v, double a) const {
+  /// Generic in T (a double, or simd::Vd for four disks: correct_four).
+  template <class T>
+  [[nodiscard, gnu::always_inline]] T position(T x, T v, T a) const {
     return x + (v + 0.5 * dt * a) * dt;
   }
-  [[nodiscard]] double velocity(double v, double a) const { return v + dt * a; }
+  template <class T>
+  [[nodiscard, gnu::always_inline]] T velocity(T v, T a) const {
+    return v + dt * a;
+  }
 };
 
 /// Gear corrector given the computed acceleration; the error is computed − predicted.
@@ -344,6 +350,86 @@ template <IntegratorKind I, bool Field, bool Ledger>
   }
 }
 
+/// correct_disk for velocity Verlet and the four disks i … i + 3, four lanes at a time: the
+/// same operations lane by lane, so the same bits. Returns false, having written nothing,
+/// when one of them touches a wall or fails a check (a force not finite, a centre outside
+/// the box); the caller then corrects the four one by one, which handles both.
+template <bool Field>
+[[gnu::always_inline]] inline bool correct_four(const detail::StepContext& c,
+                                                const detail::DiskView& p, std::int64_t i,
+                                                const detail::ForceSum* sums, double& max_disp2) {
+  using simd::Vd;
+  using simd::Vm;
+  const Vd x = simd::load(p.x + i), y = simd::load(p.y + i), r = simd::load(p.radius + i);
+  const Vm walls = (x < r) | (c.x_right - x < r) | (y < r) | (c.y_top - y < r);
+  const detail::ForceSum* s = sums + i;
+  Vd fx = {s[0].fx, s[1].fx, s[2].fx, s[3].fx}, fy = {s[0].fy, s[1].fy, s[2].fy, s[3].fy};
+  const Vd torque = {s[0].torque, s[1].torque, s[2].torque, s[3].torque};
+  if constexpr (Field) {
+    const Vd mi = simd::load(p.mass + i);
+    fx += mi * c.field * (c.x_cm - x);
+    fy += mi * c.field * (c.y_cm - y);
+  }
+  const Vd inv_mass = simd::load(p.inv_mass + i);
+  const Vd ax = fx * inv_mass, ay = fy * inv_mass;
+  const Vd aw = -r * torque * simd::load(p.inv_inertia + i);
+  // Finite: |v| ≤ the largest double, false for ±∞ and NaN, as std::isfinite.
+  const Vm finite = simd::abs(ax + ay + aw) <= std::numeric_limits<double>::max();
+  const Vm inside = (x >= 0.0) & (x <= c.x_right) & (y >= 0.0) & (y <= c.y_top);
+  if (simd::any(walls | ~finite | ~inside)) return false;
+  const Vd vx = simd::load(p.vx + i) + 0.5 * c.dt * (ax - simd::load(p.ax + i));
+  const Vd vy = simd::load(p.vy + i) + 0.5 * c.dt * (ay - simd::load(p.ay + i));
+  const Vd w = simd::load(p.w + i) + 0.5 * c.dt * (aw - simd::load(p.aw + i));
+  simd::store(p.done_vx + i, vx);
+  simd::store(p.done_vy + i, vy);
+  simd::store(p.done_w + i, w);
+  simd::store(p.ax + i, ax);
+  simd::store(p.ay + i, ay);
+  simd::store(p.aw + i, aw);
+  if (!c.predict_next) return true;
+  const VerletPredictor verlet{c.dt};
+  const Vd x_next = verlet.position(x, vx, ax), y_next = verlet.position(y, vy, ay);
+  simd::store(p.next_x + i, x_next);
+  simd::store(p.next_y + i, y_next);
+  simd::store(p.vx + i, verlet.velocity(vx, ax));
+  simd::store(p.vy + i, verlet.velocity(vy, ay));
+  simd::store(p.w + i, verlet.velocity(w, aw));
+  const Vd ux = x_next - simd::load(p.x_at_build + i), uy = y_next - simd::load(p.y_at_build + i);
+  const Vd d2 = ux * ux + uy * uy;
+  for (int l = 0; l < simd::kLanes; ++l) max_disp2 = std::max(max_disp2, d2[l]);
+  return true;
+}
+
+/// Corrects the disks from `from` on whose sums are complete (those before `complete`), in
+/// disk order: under velocity Verlet, whole aligned groups of four at a time (correct_four),
+/// so a disk takes the same path, and gets the same bits even where the build contracts to
+/// FMA, whichever batch or block it is in (blocks begin at multiples of four,
+/// partition_blocks); the rest one by one. With `complete` short of the block's end, a group
+/// not yet complete waits for the next batch. Returns the first disk not corrected.
+template <IntegratorKind I, bool Field, bool Ledger, bool Wide>
+[[gnu::always_inline]] inline std::int64_t correct_disks(
+    const detail::StepContext& c, const detail::DiskView& p, std::int64_t from,
+    std::int64_t complete, bool block_end, detail::ForceSum* sums,
+    std::vector<std::array<double, 2>>& reactions, detail::StepTally& tally, double& max_disp2) {
+  auto one = [&](std::int64_t i) {
+    const detail::ForceSum own = sums[i];
+    sums[i] = detail::ForceSum{};  // zero for the next step
+    correct_disk<I, Field, Ledger>(c, p, i, own, reactions, tally, max_disp2);
+  };
+  if constexpr (Wide && I == IntegratorKind::velocity_verlet) {
+    for (; from + simd::kLanes <= complete; from += simd::kLanes) {
+      if (correct_four<Field>(c, p, from, sums, max_disp2)) {
+        for (int l = 0; l < simd::kLanes; ++l) sums[from + l] = detail::ForceSum{};
+      } else {
+        for (int l = 0; l < simd::kLanes; ++l) one(from + l);
+      }
+    }
+    if (!block_end) return from;
+  }
+  for (; from < complete; ++from) one(from);
+  return from;
+}
+
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
 void System::cross_forces(const detail::StepContext& c, const Block& block,
                           detail::StepTally& tally) {
@@ -365,43 +451,78 @@ void System::cross_forces(const detail::StepContext& c, const Block& block,
 
 // ---- 2 + 3 for one block ---------------------------------------------------------------
 
-template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
-void System::forces_and_correct(const detail::StepContext& c, Block& block,
-                                detail::StepTally& tally_out) {
+namespace {
+
+/// What one block's pass (stages 2 and 3) works on besides the disks and the pairs: its
+/// disks begin…end, the rows, the cross pairs into it (cross_in, indices into cross_pairs)
+/// and from it (cross_begin on, in pair order), their forces, the disks' force sums, the
+/// batch buffer and where the wall reactions go.
+struct BlockPass {
+  std::int64_t begin = 0, end = 0;
+  const std::int64_t *row_start = nullptr, *row_cross = nullptr;
+  const std::int64_t* cross_pairs = nullptr;
+  const std::int64_t* cross_in = nullptr;
+  std::int64_t cross_in_count = 0, cross_begin = 0;
+  const double *cross_fx = nullptr, *cross_fy = nullptr, *cross_torque = nullptr;
+  detail::ForceSum* sums = nullptr;
+  detail::PairOut batch;
+  std::vector<std::array<double, 2>>* reactions = nullptr;
+};
+
+/// Whether the build's own instruction set has AVX2 (-march=native on such a machine): then
+/// its pass corrects four disks at a time as the AVX2 pass does (in SSE2 alone, GCC builds
+/// the four-lane vectors through memory, which costs more than the scalar code).
+#if defined(__AVX2__)
+constexpr bool kBaselineIsWide = true;
+#else
+constexpr bool kBaselineIsWide = false;
+#endif
+
+/// The pass of one block, compiled for two instruction sets like the pair kernel (Avx2: the
+/// AVX2 kernel, and the correction four disks at a time; else the baseline). Both give the
+/// same bits (correct_four performs correct_disk's operations lane by lane).
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger, bool Avx2>
+[[gnu::always_inline]] inline void block_pass(const detail::StepContext& c,
+                                              const detail::DiskView& p, const detail::PairView& q,
+                                              const BlockPass& b, detail::StepTally& tally_out) {
+  constexpr bool kWide = Avx2 || kBaselineIsWide;
   // A local tally: the counters stay in registers (the pairs' byte stores could alias
   // the caller's).
   detail::StepTally tally = tally_out;
-  const detail::DiskView p = step_disks(c.predict_next);
-  const detail::PairView q(pairs_);
-  const std::int64_t* row_start = pairs_.row_start.data();
-  const std::int64_t* row_cross = row_cross_.data();
-  const double *cross_fx = cross_force_.fx.data(), *cross_fy = cross_force_.fy.data(),
-               *cross_torque = cross_force_.torque.data();
-  ForceSum* sums = sums_.data();
+  const std::int64_t *row_start = b.row_start, *row_cross = b.row_cross;
+  const double *cross_fx = b.cross_fx, *cross_fy = b.cross_fy, *cross_torque = b.cross_torque;
+  detail::ForceSum* sums = b.sums;
   // Pairs of earlier blocks into this one come first in pair order.
-  for (const std::int64_t x : block.cross_in) {
-    ForceSum& s = sums[q.second[cross_pairs_[x]]];
+  for (std::int64_t n = 0; n < b.cross_in_count; ++n) {
+    const std::int64_t x = b.cross_in[n];
+    detail::ForceSum& s = sums[q.second[b.cross_pairs[x]]];
     s.fx -= cross_fx[x];
     s.fy -= cross_fy[x];
     s.torque += cross_torque[x];
   }
-  block.wall_reactions.clear();
+  b.reactions->clear();
   double max_disp2 = 0.0;
-  std::int64_t x = block.cross_begin;
+  std::int64_t x = b.cross_begin;
+  std::int64_t corrected = b.begin;  // the first disk not yet corrected
   // Pair forces are computed a batch of whole rows at a time (up to kPairBatch pairs, or
   // one longer row) into a small buffer, by the pair kernel, then added and the rows'
   // disks corrected, in pair order. A batch ends at a row with cross pairs (computed
   // before, by cross_forces).
-  const detail::PairOut batch(block.batch, 0);  // partition_blocks sizes it to the longest row
-  for (std::int64_t i = block.begin; i < block.end;) {
+  const detail::PairOut& batch = b.batch;  // partition_blocks sizes it to the longest row
+  for (std::int64_t i = b.begin; i < b.end;) {
     const std::int64_t k0 = row_start[i];
     std::int64_t i_end = i + 1;
-    while (i_end < block.end && row_cross[i_end - 1] == row_start[i_end] &&
+    while (i_end < b.end && row_cross[i_end - 1] == row_start[i_end] &&
            row_cross[i_end] - k0 <= detail::kPairBatch)
       ++i_end;
     const std::int64_t k1 = row_cross[i_end - 1];
-    pair_forces<I, L, Friction, Ledger, true>(c, p, q, detail::PairRun{k0, nullptr, k1 - k0}, batch,
-                                              tally);
+    const detail::PairRun run{k0, nullptr, k1 - k0};
+#if defined(__x86_64__)
+    if constexpr (Avx2)
+      pair_run_avx2<I, L, Friction, Ledger, true>(c, p, q, run, batch, tally);
+    else
+#endif
+      pair_run_baseline<I, L, Friction, Ledger, true>(c, p, q, run, batch, tally);
     if constexpr (Ledger) {
       // The losses in pair order (the order of the scalar sums before the kernel).
       double fric = 0.0, visc = 0.0;
@@ -416,30 +537,71 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
     // mispredict its exit once per disk).
     for (std::int64_t k = k0; k < k1; ++k) {
       const double fx = batch.fx[k - k0], fy = batch.fy[k - k0], torque = batch.torque[k - k0];
-      ForceSum& own = sums[q.first[k]];
+      detail::ForceSum& own = sums[q.first[k]];
       own.fx += fx;
       own.fy += fy;
       own.torque += torque;
-      ForceSum& other = sums[q.second[k]];
+      detail::ForceSum& other = sums[q.second[k]];
       other.fx -= fx;
       other.fy -= fy;
       other.torque += torque;
     }
     // Only the batch's last row can have cross pairs; they come last in its row.
-    ForceSum& last = sums[i_end - 1];
+    detail::ForceSum& last = sums[i_end - 1];
     for (std::int64_t k = row_cross[i_end - 1]; k < row_start[i_end]; ++k, ++x) {
       last.fx += cross_fx[x];
       last.fy += cross_fy[x];
       last.torque += cross_torque[x];
     }
-    for (; i < i_end; ++i) {
-      const ForceSum own = sums[i];
-      sums[i] = ForceSum{};  // zero for the next step
-      correct_disk<I, Field, Ledger>(c, p, i, own, block.wall_reactions, tally, max_disp2);
-    }
+    i = i_end;
+    corrected = correct_disks<I, Field, Ledger, kWide>(c, p, corrected, i, i == b.end, sums,
+                                                       *b.reactions, tally, max_disp2);
   }
   tally.max_disp2 = max_disp2;
   tally_out = tally;
+}
+
+#if defined(__x86_64__)
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
+[[gnu::target("avx2")]] void block_pass_avx2(const detail::StepContext& c,
+                                             const detail::DiskView& p, const detail::PairView& q,
+                                             const BlockPass& b, detail::StepTally& tally) {
+  block_pass<I, L, Friction, Field, Ledger, true>(c, p, q, b, tally);
+}
+#endif
+
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
+void block_pass_baseline(const detail::StepContext& c, const detail::DiskView& p,
+                         const detail::PairView& q, const BlockPass& b, detail::StepTally& tally) {
+  block_pass<I, L, Friction, Field, Ledger, false>(c, p, q, b, tally);
+}
+
+}  // namespace
+
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
+void System::forces_and_correct(const detail::StepContext& c, Block& block,
+                                detail::StepTally& tally) {
+  BlockPass b;
+  b.begin = block.begin;
+  b.end = block.end;
+  b.row_start = pairs_.row_start.data();
+  b.row_cross = row_cross_.data();
+  b.cross_pairs = cross_pairs_.data();
+  b.cross_in = block.cross_in.data();
+  b.cross_in_count = static_cast<std::int64_t>(block.cross_in.size());
+  b.cross_begin = block.cross_begin;
+  b.cross_fx = cross_force_.fx.data();
+  b.cross_fy = cross_force_.fy.data();
+  b.cross_torque = cross_force_.torque.data();
+  b.sums = sums_.data();
+  b.batch = detail::PairOut(block.batch, 0);
+  b.reactions = &block.wall_reactions;
+  const detail::DiskView p = step_disks(c.predict_next);
+  const detail::PairView q(pairs_);
+#if defined(__x86_64__)
+  if (use_avx2()) return block_pass_avx2<I, L, Friction, Field, Ledger>(c, p, q, b, tally);
+#endif
+  block_pass_baseline<I, L, Friction, Field, Ledger>(c, p, q, b, tally);
 }
 
 // ---- 4. Walls ------------------------------------------------------------------------------
