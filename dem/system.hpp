@@ -177,8 +177,9 @@ struct PairForces {
 
 /// The instruction set of the step's pair kernel (pair_kernel.hpp) and of the block's pass
 /// around it (pair sums and correction, system_step.cpp): the build's baseline (SSE2 in the
-/// default x86-64 build, two lanes per instruction, disks corrected one by one) or AVX2
-/// (four lanes; velocity Verlet corrects four disks at a time; x86-64 only). By default the
+/// default x86-64 build, two lanes per instruction, disks corrected one by one; a native
+/// build with AVX2 corrects as the AVX2 pass does) or AVX2 (four lanes; velocity Verlet
+/// corrects four disks at a time; x86-64 only). By default the
 /// widest the processor runs; both give the same bits. Chosen here by tests and benchmarks,
 /// for the whole process.
 enum class PairKernel { baseline, avx2 };
@@ -284,9 +285,9 @@ class System {
 
  private:
   using ForceSum = detail::ForceSum;
-  /// The disks begin…end of one thread, the pairs from them into later blocks (cross pairs
-  /// cross_begin…cross_end of cross_pairs_) and the cross pairs of earlier blocks into them
-  /// (see system_step.cpp).
+  /// The disks begin…end of one thread (begin a multiple of four: the corrector's groups),
+  /// the pairs from them into later blocks (cross pairs cross_begin…cross_end of
+  /// cross_pairs_) and the cross pairs of earlier blocks into them (see system_step.cpp).
   struct Block {
     std::int64_t begin = 0, end = 0;
     std::int64_t cross_begin = 0, cross_end = 0;

@@ -13,8 +13,10 @@
 /// force is the sum of its pairs' forces, added in pair order (rows of the half list by
 /// `first`, each row by `second`): the pairs in which it is `second` (all in rows before its
 /// own), then its own row. Once row i is done, no later row contains disk i (a row holds
-/// only larger indices), so disk i is corrected right there, in the same pass.
-/// With T threads, the disks are cut into T contiguous blocks of equal pair counts. A pair
+/// only larger indices), so disk i is corrected in the same pass: right there, or in the
+/// AVX2 pass once its aligned group of four disks is complete (correct_disks).
+/// With T threads, the disks are cut into T contiguous blocks of equal pair counts, each
+/// beginning at a multiple of four disks. A pair
 /// whose `second` lies in a later block than its `first` (a cross pair; few, along the
 /// blocks' borders) is computed first, into a buffer, and added by both blocks at the place
 /// pair order gives it: by the later block before its own rows (all its pairs come later in
@@ -193,9 +195,10 @@ void System::predict_walls() {
 
 namespace {
 
-// Both kernels are the one body, pair_run, compiled for two instruction sets. Every
-// function it calls with a simd::Vd (simd.hpp, the generic contact model and lens series)
-// is always inlined, so none is called out of line: GCC passes a 32-byte vector in a
+// Both kernels are the one body, pair_run, compiled for two instruction sets (and so is the
+// block's pass around it, block_pass). Every function they call with a simd::Vd (simd.hpp,
+// the generic contact model and lens series, VerletPredictor, correct_four) is always
+// inlined, so none is called out of line: GCC passes a 32-byte vector in a
 // register from AVX code and in memory from SSE2 code, so such a call between the two would
 // be wrong (at -O0 and -O1 GCC does not inline plain `inline` templates). The test
 // dem_no_vector_calls (tests/CMakeLists.txt) checks that the DEM library defines no
@@ -231,7 +234,7 @@ bool have_avx2() {
 }
 
 /// The kernel in use: −1 until first asked (then the widest), else 1 for AVX2, 0 for the
-/// baseline (use_pair_kernel). Read once per batch.
+/// baseline (use_pair_kernel). Read once per block's pass and per run of cross pairs.
 std::atomic<int> kernel_choice{-1};
 
 bool use_avx2() {
@@ -351,20 +354,46 @@ template <IntegratorKind I, bool Field, bool Ledger>
 }
 
 /// correct_disk for velocity Verlet and the four disks i … i + 3, four lanes at a time: the
-/// same operations lane by lane, so the same bits. Returns false, having written nothing,
-/// when one of them touches a wall or fails a check (a force not finite, a centre outside
-/// the box); the caller then corrects the four one by one, which handles both.
-template <bool Field>
+/// same operations lane by lane, so the same bits, and the wall reactions and losses in the
+/// same order. Returns false, having written nothing, when one of them fails a check (a force
+/// not finite, a centre outside the box); the caller then corrects the four one by one,
+/// which reports it.
+template <bool Field, bool Ledger>
 [[gnu::always_inline]] inline bool correct_four(const detail::StepContext& c,
                                                 const detail::DiskView& p, std::int64_t i,
-                                                const detail::ForceSum* sums, double& max_disp2) {
+                                                const detail::ForceSum* sums,
+                                                std::vector<std::array<double, 2>>& reactions,
+                                                detail::StepTally& tally, double& max_disp2) {
   using simd::Vd;
   using simd::Vm;
   const Vd x = simd::load(p.x + i), y = simd::load(p.y + i), r = simd::load(p.radius + i);
-  const Vm walls = (x < r) | (c.x_right - x < r) | (y < r) | (c.y_top - y < r);
   const detail::ForceSum* s = sums + i;
   Vd fx = {s[0].fx, s[1].fx, s[2].fx, s[3].fx}, fy = {s[0].fy, s[1].fy, s[2].fy, s[3].fy};
   const Vd torque = {s[0].torque, s[1].torque, s[2].torque, s[3].torque};
+  // The walls of contact::for_each_wall_overlap, in its order: left, right, bottom, top.
+  const Vd gap[4] = {x, c.x_right - x, y, c.y_top - y};
+  Vm touches[4];
+  for (int wall = 0; wall < 4; ++wall) touches[wall] = gap[wall] < r;
+  Vd on_right{}, on_top{}, wall_visc[4];
+  const bool walls = simd::any(touches[0] | touches[1] | touches[2] | touches[3]);
+  if (walls) {
+    const Vd vx_step = simd::load(p.vx + i), vy_step = simd::load(p.vy + i);
+    const Vd nu_m = c.nu * simd::load(p.mass + i);
+    for (int wall = 0; wall < 4; ++wall) {
+      const bool x_axis = wall == contact::kLeft || wall == contact::kRight;
+      const double push = wall == contact::kLeft || wall == contact::kBottom ? 1.0 : -1.0;
+      const double v_wall =
+          wall == contact::kRight ? c.v_right : (wall == contact::kTop ? c.v_top : 0.0);
+      const Vd approach = -push * ((x_axis ? vx_step : vy_step) - v_wall);
+      const Vd elastic = c.k_n * (r - gap[wall]);
+      const Vd force = simd::max(elastic + nu_m * approach, simd::splat(c.f_floor));
+      Vd& sum = x_axis ? fx : fy;
+      sum = simd::select(touches[wall], sum + push * force, sum);
+      if (wall == contact::kRight) on_right = simd::select(touches[wall], force, Vd{});
+      if (wall == contact::kTop) on_top = simd::select(touches[wall], force, Vd{});
+      if constexpr (Ledger) wall_visc[wall] = (force - elastic) * approach * c.dt;
+    }
+  }
   if constexpr (Field) {
     const Vd mi = simd::load(p.mass + i);
     fx += mi * c.field * (c.x_cm - x);
@@ -376,7 +405,15 @@ template <bool Field>
   // Finite: |v| ≤ the largest double, false for ±∞ and NaN, as std::isfinite.
   const Vm finite = simd::abs(ax + ay + aw) <= std::numeric_limits<double>::max();
   const Vm inside = (x >= 0.0) & (x <= c.x_right) & (y >= 0.0) & (y <= c.y_top);
-  if (simd::any(walls | ~finite | ~inside)) return false;
+  if (simd::any(~finite | ~inside)) return false;
+  if (walls) {
+    for (int l = 0; l < simd::kLanes; ++l) {
+      if constexpr (Ledger)
+        for (int wall = 0; wall < 4; ++wall)
+          if (touches[wall][l] != 0) tally.wall_visc += wall_visc[wall][l];
+      if (on_right[l] != 0.0 || on_top[l] != 0.0) reactions.push_back({on_right[l], on_top[l]});
+    }
+  }
   const Vd vx = simd::load(p.vx + i) + 0.5 * c.dt * (ax - simd::load(p.ax + i));
   const Vd vy = simd::load(p.vy + i) + 0.5 * c.dt * (ay - simd::load(p.ay + i));
   const Vd w = simd::load(p.w + i) + 0.5 * c.dt * (aw - simd::load(p.aw + i));
@@ -411,14 +448,14 @@ template <IntegratorKind I, bool Field, bool Ledger, bool Wide>
     const detail::StepContext& c, const detail::DiskView& p, std::int64_t from,
     std::int64_t complete, bool block_end, detail::ForceSum* sums,
     std::vector<std::array<double, 2>>& reactions, detail::StepTally& tally, double& max_disp2) {
-  auto one = [&](std::int64_t i) {
+  auto one = [&](std::int64_t i) __attribute__((always_inline)) {
     const detail::ForceSum own = sums[i];
     sums[i] = detail::ForceSum{};  // zero for the next step
     correct_disk<I, Field, Ledger>(c, p, i, own, reactions, tally, max_disp2);
   };
   if constexpr (Wide && I == IntegratorKind::velocity_verlet) {
     for (; from + simd::kLanes <= complete; from += simd::kLanes) {
-      if (correct_four<Field>(c, p, from, sums, max_disp2)) {
+      if (correct_four<Field, Ledger>(c, p, from, sums, reactions, tally, max_disp2)) {
         for (int l = 0; l < simd::kLanes; ++l) sums[from + l] = detail::ForceSum{};
       } else {
         for (int l = 0; l < simd::kLanes; ++l) one(from + l);

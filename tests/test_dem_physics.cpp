@@ -1223,6 +1223,36 @@ TEST_F(PreparedSample, TheBaselinePairKernelGivesTheBitsOfTheAvx2One) {
   expect_identical_tables(run.cycles, run_->cycles);
 }
 
+TEST_F(PreparedSample, BothKernelsGiveTheSameBitsUnderTheCentralField) {
+  // The preparation's central field adds a force per disk in the correction, which the AVX2
+  // pass makes four disks at a time and the baseline one by one (system_step.cpp,
+  // correct_four): the same operations, so the same bits. The field is the preparation's
+  // final one (g = 100 g0 of examples/quasistatic_biaxial.toml's 6.25e-8), strong enough to
+  // move the disks measurably in 300 steps.
+  if (!pair_kernel_available(PairKernel::avx2))
+    GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
+  struct Restore {
+    ~Restore() { use_pair_kernel(PairKernel::avx2); }
+  } restore;
+  for (const int threads : {1, 3}) {
+    Scene scene = *scene_;
+    scene.integration.threads = threads;
+    scene.output.energy_ledger = false;
+    auto run = [&](PairKernel kernel) {
+      use_pair_kernel(kernel);
+      System system = system_from_packing(scene, *packing_);
+      system.field_of_t = [](double) { return 6.25e-6; };
+      system.advance(300);
+      return system.state();
+    };
+    const SystemState wide = run(PairKernel::avx2);
+    const SystemState narrow = run(PairKernel::baseline);
+    const SystemState start = system_from_packing(scene, *packing_).state();
+    EXPECT_TRUE(testing_support::same_state(wide, narrow)) << threads << " threads";
+    EXPECT_FALSE(testing_support::same_state(wide, start)) << "the run moved nothing";
+  }
+}
+
 TEST_F(PreparedSample, BothPairKernelsGiveTheSameBitsForEveryLawIntegratorAndThreadCount) {
   // The 16 step variants with the ledger (friction on and off, both laws and integrators,
   // 1 and 3 threads: the cross pairs take the kernel's indirect path), from the prepared
