@@ -70,8 +70,8 @@ System::System(const Scene& scene, Particles particles, double width, double hei
   skin_ = scene_.integration.skin * scene_.grains.mean_radius;
   sums_.assign(n, ForceSum{});
   const auto threads = static_cast<std::size_t>(std::max(1, scene_.integration.threads));
-  fuse_prediction_ = scene_.integration.integrator == IntegratorKind::velocity_verlet &&
-                     (threads == 1 ? n <= 10000 : n <= 20000 * threads);
+  fuse_prediction_ =
+      scene_.integration.integrator == IntegratorKind::velocity_verlet && n <= 40000 * threads;
   if (fuse_prediction_)
     for (auto* v : {&next_x_, &next_y_, &next_vx_, &next_vy_, &next_w_}) resize(*v);
   sigma1_of_t = [p0 = scene_.loading.p0](double) { return p0; };

@@ -349,8 +349,8 @@ class System {
   }
   /// Whether velocity Verlet's steps predict in the corrector pass. It saves a pass and a
   /// parallel region but streams five more arrays per step, which costs more than it saves
-  /// once they leave the cache (measured, docs/dem.md "The time step"): up to 10 000 disks on
-  /// one thread, up to 20 000 per thread on more.
+  /// once they leave the cache (measured, docs/dem.md "The time step"): up to 40 000 disks
+  /// per thread.
   bool fuse_prediction_ = false;
   std::vector<ForceSum> sums_;  ///< per disk, zero between steps
   std::vector<Block> blocks_;   ///< one per thread

@@ -1122,12 +1122,12 @@ TEST(LongRows, ALargeDiskRingedBySmallOnesRunsOnAnyThreadCount) {
         << t + 1 << " threads";
 }
 
-// Velocity Verlet predicts the next step in the corrector pass on up to 10 000 disks on one
-// thread and up to 20 000 per thread on more (System::fuse_prediction_), and in a pass of
-// its own otherwise: a lattice of 101 × 101 overlapping, moving disks takes the second path
-// on one thread and the first on two, and both must give the same bits.
+// Velocity Verlet predicts the next step in the corrector pass on up to 40 000 disks per
+// thread (System::fuse_prediction_), and in a pass of its own otherwise: a lattice of
+// 201 × 201 overlapping, moving disks takes the second path on one thread and the first on
+// two, and both must give the same bits.
 TEST(LongRows, TheStepPredictsToTheSameBitsInTheCorrectorPassAndInAPassOfItsOwn) {
-  const int side = 101;
+  const int side = 201;
   std::mt19937_64 random(7);
   std::uniform_real_distribution<double> speed(-0.05, 0.05);
   std::vector<Disk> disks;
@@ -1135,13 +1135,13 @@ TEST(LongRows, TheStepPredictsToTheSameBitsInTheCorrectorPassAndInAPassOfItsOwn)
     for (int col = 0; col < side; ++col)
       disks.push_back(
           {0.6 + 0.99 * col, 0.6 + 0.99 * row, 0.5, speed(random), speed(random), speed(random)});
-  ASSERT_GT(disks.size(), 10000u);
+  ASSERT_GT(disks.size(), 40000u);
   std::vector<SystemState> states;
   for (const int threads : {1, 2}) {
     Scene scene = small_scene(NormalLaw::linear, IntegratorKind::velocity_verlet);
     scene.integration.threads = threads;
     scene.output.energy_ledger = false;  // its sums depend on the thread count (StepTally)
-    System system = make_system(scene, disks, 0.05, {}, {}, 101.0);
+    System system = make_system(scene, disks, 0.05, {}, {}, static_cast<double>(side));
     system.advance(60);
     EXPECT_GT(system.counters().list_builds, 1) << "the list was rebuilt during the run";
     states.push_back(system.state());
