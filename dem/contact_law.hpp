@@ -45,9 +45,10 @@ template <class T>
 }
 
 /// The first 8 terms, for y ≤ 1/256 (x ≤ 1/16): the 9th is below 1e-19 relative there, so
-/// this equals the 16-term sum to round-off at half the cost. The overlaps of a dense
-/// packing (δ ~ 1e-3 r, y ≈ 2δ/r) are all in this range. Generic in T (a double or a
-/// simd::Vd of four pairs): the step's pair kernel evaluates it four lanes at a time.
+/// this equals the 16-term sum to round-off at half the cost. Overlaps below about 2e-3 of a
+/// radius (y ≈ 2δ/r) are in this range; in the shipped scenes most contacts are not (counted
+/// in docs/dem.md, "The pair kernel"). Generic in T (a double or a simd::Vd of four pairs):
+/// the step's pair kernel evaluates it four lanes at a time.
 template <class T>
 [[gnu::always_inline]] inline T segment_series_short(T y) {
   const double* c = kSegmentSeries.coefficient;
@@ -62,7 +63,7 @@ template <class T>
 /// disk of radius r is r² (asin x − x √(1 − x²)) = h³ g(h²/r²) / r with x = h/r (h the
 /// half-chord), and g is a series in y = x². It applies when neither disk lies inside the
 /// other, the chord lies beyond both centres and x ≤ 1/4 on both disks; its first 8 terms
-/// suffice for x ≤ 1/16 (y ≤ 1/256), the common case of a dense packing.
+/// suffice for x ≤ 1/16 (y ≤ 1/256).
 /// The reciprocals 1/a, 1/b, 1/s are those the caller has (no division). No branch, and
 /// generic in T (double, or simd::Vd with lane masks): the step's pair kernel takes four
 /// pairs at once, overlap_area one. For s ≥ fl(a + b) the clamped Heron product, and so h,
