@@ -13,8 +13,8 @@ add_library(shakedown_dem
 )
 add_library(shakedown::dem ALIAS shakedown_dem)
 # The step's pair loop and block pass (and the lens-area energy, with the same vector lens
-# series) take square roots of sums of squares: without errno, sqrt is one instruction with no branch
-# (nothing in the DEM reads errno). Their vectors pass between always-inlined functions only,
+# series) take square roots of sums of squares: without errno, sqrt is one instruction with
+# no branch (nothing in the DEM reads errno). Their vectors pass between always-inlined functions only,
 # so GCC's note that such arguments changed ABI in GCC 4.6 (-Wpsabi) concerns no call that
 # exists (the test dem_no_vector_calls checks the library for one).
 # (Their flags differ from the library's precompiled header, which it therefore skips.)

@@ -132,16 +132,20 @@ inline void for_each_wall_overlap(double x, double y, double r, double x_right, 
   if (y_top - y < r) f(kTop, 1, -1.0, y_top - y);
 }
 
-/// Elastic disk–wall force k_n (r − gap) [force/thickness].
-inline double wall_elastic(double k_n, double r, double gap) {
+/// Elastic disk–wall force k_n (r − gap) [force/thickness]. Generic in T (a double, or a
+/// simd::Vd of four disks: the step's four-disk correction).
+template <class T>
+[[gnu::always_inline]] inline T wall_elastic(double k_n, T r, T gap) {
   return k_n * (r - gap);
 }
 
 /// Disk–wall force along the wall's push: elastic plus ν m_i times the approach velocity
 /// (the disk's velocity towards the wall minus the wall's), clipped like a disk contact's.
-inline double wall_force(double k_n, double nu_m, double r, double gap, double approach,
-                         double floor) {
-  return std::max(wall_elastic(k_n, r, gap) + nu_m * approach, floor);
+/// Generic in T like wall_elastic (simd::max is std::max lane by lane).
+template <class T>
+[[gnu::always_inline]] inline T wall_force(double k_n, T nu_m, T r, T gap, T approach,
+                                           double floor) {
+  return simd::max(wall_elastic(k_n, r, gap) + nu_m * approach, simd::broadcast<T>(floor));
 }
 
 }  // namespace shakedown::dem::contact

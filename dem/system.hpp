@@ -179,9 +179,8 @@ struct PairForces {
 /// around it (pair sums and correction, system_step.cpp): the build's baseline (SSE2 in the
 /// default x86-64 build, two lanes per instruction, disks corrected one by one; a native
 /// build with AVX2 corrects as the AVX2 pass does) or AVX2 (four lanes; velocity Verlet
-/// corrects four disks at a time; x86-64 only). By default the
-/// widest the processor runs; both give the same bits. Chosen here by tests and benchmarks,
-/// for the whole process.
+/// corrects four disks at a time; x86-64 only). By default the widest the processor runs;
+/// both give the same bits. Chosen here by tests and benchmarks, for the whole process.
 enum class PairKernel { baseline, avx2 };
 [[nodiscard]] bool pair_kernel_available(PairKernel kernel);
 /// Throws Error if this processor (or build) does not have `kernel`.

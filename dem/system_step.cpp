@@ -16,12 +16,12 @@
 /// only larger indices), so disk i is corrected in the same pass: right there, or in the
 /// AVX2 pass once its aligned group of four disks is complete (correct_disks).
 /// With T threads, the disks are cut into T contiguous blocks of equal pair counts, each
-/// beginning at a multiple of four disks. A pair
-/// whose `second` lies in a later block than its `first` (a cross pair; few, along the
-/// blocks' borders) is computed first, into a buffer, and added by both blocks at the place
-/// pair order gives it: by the later block before its own rows (all its pairs come later in
-/// pair order), by the earlier one at its place in the row. Every disk therefore sums the
-/// same numbers in the same order for any T, and one thread is the case with no cross pairs.
+/// beginning at a multiple of four disks. A pair whose `second` lies in a later block than
+/// its `first` (a cross pair; few, along the blocks' borders) is computed first, into a
+/// buffer, and added by both blocks at the place pair order gives it: by the later block
+/// before its own rows (all its pairs come later in pair order), by the earlier one at its
+/// place in the row. Every disk therefore sums the same numbers in the same order for any T,
+/// and one thread is the case with no cross pairs.
 
 #include "dem/system_step.hpp"
 
@@ -385,8 +385,8 @@ template <bool Field, bool Ledger>
       const double v_wall =
           wall == contact::kRight ? c.v_right : (wall == contact::kTop ? c.v_top : 0.0);
       const Vd approach = -push * ((x_axis ? vx_step : vy_step) - v_wall);
-      const Vd elastic = c.k_n * (r - gap[wall]);
-      const Vd force = simd::max(elastic + nu_m * approach, simd::splat(c.f_floor));
+      const Vd elastic = contact::wall_elastic(c.k_n, r, gap[wall]);
+      const Vd force = contact::wall_force(c.k_n, nu_m, r, gap[wall], approach, c.f_floor);
       Vd& sum = x_axis ? fx : fy;
       sum = simd::select(touches[wall], sum + push * force, sum);
       if (wall == contact::kRight) on_right = simd::select(touches[wall], force, Vd{});
