@@ -114,10 +114,10 @@ namespace {
 
 // Both kernels are the one body, pair_run, compiled for two instruction sets (and so is the
 // block's pass around it, block_pass). Every function they call with a simd::Vd (simd.hpp,
-// the generic contact model and lens series, disk_update.hpp's predictor and correction) is always
-// inlined, so none is called out of line: GCC passes a 32-byte vector in a
-// register from AVX code and in memory from SSE2 code, so such a call between the two would
-// be wrong (at -O0 and -O1 GCC does not inline plain `inline` templates). The test
+// the generic contact model and lens series, disk_update.hpp's predictor and correction) is
+// always inlined, so none is called out of line: GCC passes a 32-byte vector in a register
+// from AVX code and in memory from SSE2 code, so such a call between the two would be
+// wrong (at -O0 and -O1 GCC does not inline plain `inline` templates). The test
 // dem_no_vector_calls (tests/CMakeLists.txt) checks that the DEM library defines no
 // function with a vector in its signature.
 #if defined(__x86_64__)
