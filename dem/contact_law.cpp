@@ -20,7 +20,7 @@ double overlap_area_energy(double k_n, double a, double b, double s) {
   const double contact = a + b;
   if (s >= contact) return 0.0;
   // U = k/(2(a+b)) ∫_s^{a+b} A(s') ds' with s' = (a+b) − u², ds' = −2u du. The 16 nodes,
-  // in the order of the sum (k, then −, +), go through the lens series four at a time (as
+  // in the order of the sum (k, then −, +), go through the lens polynomial four at a time (as
   // the step's pair kernel does); each node's area has the bits of overlap_area(a, b, s').
   const double u_max = std::sqrt(contact - s);
   const double half = 0.5 * u_max;
@@ -36,13 +36,12 @@ double overlap_area_energy(double k_n, double a, double b, double s) {
     const Vd node = simd::load(&u[g]);
     const Vd at = contact - node * node;
     const Vd inv_at = 1.0 / at;
-    const LensSeries<Vd> lens = lens_series(simd::splat(a), simd::splat(b), at, simd::splat(inv_a),
-                                            simd::splat(inv_b), inv_at);
-    Vd lane_area = lens_area_short(lens);
-    if (simd::any(~lens.short_series)) {
-      lane_area = simd::select(lens.short_series, lane_area, lens_area_long(lens));
+    const LensChord<Vd> lens = lens_chord(simd::splat(a), simd::splat(b), at, simd::splat(inv_a),
+                                          simd::splat(inv_b), inv_at);
+    Vd lane_area = lens_area(lens);
+    if (simd::any(~lens.fits)) {
       for (int l = 0; l < simd::kLanes; ++l)
-        if (lens.series[l] == 0) lane_area[l] = overlap_area(a, b, at[l], inv_a, inv_b, inv_at[l]);
+        if (lens.fits[l] == 0) lane_area[l] = overlap_area(a, b, at[l], inv_a, inv_b, inv_at[l]);
     }
     simd::store(&area[g], lane_area);
   }

@@ -15,111 +15,143 @@
 namespace shakedown::dem {
 
 namespace detail {
-/// Taylor coefficients of g(y) = (asin x − x √(1 − x²)) / x³ in y = x²:
-/// g = Σ 2 c_k y^k / (2k + 3), c_k = C(2k, k) / 4^k. 16 terms give round-off accuracy
-/// for x ≤ 1/4 (the next term is below 1e-18 relative).
-struct SegmentSeries {
-  double coefficient[16];
-  constexpr SegmentSeries() : coefficient{} {
-    double c = 1.0;
-    for (int k = 0; k < 16; ++k) {
-      coefficient[k] = 2.0 * c / (2.0 * k + 3.0);
-      c *= (2.0 * k + 1.0) / (2.0 * k + 2.0);
+/// g(y) = (asin x − x √(1 − x²)) / x³ with y = x² ≤ 1/8, by one polynomial of degree 10:
+/// the Taylor series g = Σ 2 c_k y^k / (2k + 3), c_k = C(2k, k) / 4^k, economised on
+/// [0, 1/8] (Chebyshev). The coefficients are computed here at compile time, in long
+/// double, from the series' first 40 terms:
+///   1. substitute y = H (1 + t), H = 1/16, so that t ∈ [−1, 1];
+///   2. write each t^k in Chebyshev polynomials T_j(t) (all terms positive);
+///   3. drop T_11 and above, whose coefficients bound the error: `bound`, relative to g(0),
+///      is 2e-18 (asserted below 2^-56, a seventh of an ulp of g);
+///   4. expand T_0 … T_10 back into powers of y.
+/// The Taylor series itself needs 16 terms for round-off accuracy on y ≤ 1/16 only; this
+/// polynomial has 11 coefficients and covers twice that range, which holds the overlaps of
+/// a loaded dense packing (docs/dem.md, "The pair kernel").
+struct SegmentPolynomial {
+  static constexpr int kDegree = 10;
+  static constexpr int kTaylorTerms = 40;
+  double coefficient[kDegree + 1];
+  long double bound;
+  constexpr SegmentPolynomial() : coefficient{}, bound{} {
+    constexpr int n = kTaylorTerms;
+    constexpr long double half_range = 1.0L / 16.0L;
+    // 1. Taylor coefficients in y, then in t (binomial expansion of H^k (1 + t)^k).
+    long double taylor[n] = {}, in_t[n] = {};
+    long double c = 1.0L;
+    for (int k = 0; k < n; ++k) {
+      taylor[k] = 2.0L * c / (2.0L * k + 3.0L);
+      c *= (2.0L * k + 1.0L) / (2.0L * k + 2.0L);
     }
+    long double binomial[n][n] = {};
+    for (int k = 0; k < n; ++k) {
+      binomial[k][0] = 1.0L;
+      for (int j = 1; j <= k; ++j) binomial[k][j] = binomial[k - 1][j - 1] + binomial[k - 1][j];
+    }
+    long double power = 1.0L;
+    for (int k = 0; k < n; ++k, power *= half_range)
+      for (int j = 0; j <= k; ++j) in_t[j] += taylor[k] * power * binomial[k][j];
+    // 2. t^k = 2^{1−k} Σ_{i < k/2} C(k, i) T_{k−2i}, plus 2^{−k} C(k, k/2) T_0 for even k.
+    long double chebyshev[n] = {};
+    long double scale = 2.0L;  // 2^{1−k}
+    for (int k = 0; k < n; ++k, scale *= 0.5L) {
+      for (int i = 0; 2 * i < k; ++i) chebyshev[k - 2 * i] += in_t[k] * scale * binomial[k][i];
+      if (k % 2 == 0) chebyshev[0] += in_t[k] * 0.5L * scale * binomial[k][k / 2];
+    }
+    // 3. The dropped Chebyshev terms (|T_j| ≤ 1), and the Taylor terms beyond the 40th
+    // (each below the last times y ≤ 1/8: a geometric tail).
+    for (int j = kDegree + 1; j < n; ++j) bound += chebyshev[j] < 0 ? -chebyshev[j] : chebyshev[j];
+    long double last = taylor[n - 1];
+    for (int k = 0; k < n - 1; ++k) last *= 2.0L * half_range;
+    bound += last / (1.0L - 2.0L * half_range);
+    bound /= taylor[0];
+    // 4. T_j(t) with t = y/H − 1, by T_{j+1} = 2t T_j − T_{j−1}, as polynomials in y.
+    long double previous[kDegree + 1] = {1.0L}, current[kDegree + 1] = {-1.0L, 1.0L / half_range};
+    long double sum[kDegree + 1] = {chebyshev[0] - chebyshev[1], chebyshev[1] / half_range};
+    for (int j = 1; j < kDegree; ++j) {
+      long double next[kDegree + 1] = {};
+      for (int k = 0; k <= j; ++k) {
+        next[k + 1] += 2.0L * current[k] / half_range;
+        next[k] += -2.0L * current[k] - previous[k];
+      }
+      for (int k = 0; k <= kDegree; ++k) {
+        previous[k] = current[k];
+        current[k] = next[k];
+        sum[k] += chebyshev[j + 1] * next[k];
+      }
+    }
+    for (int k = 0; k <= kDegree; ++k) coefficient[k] = static_cast<double>(sum[k]);
   }
 };
-inline constexpr SegmentSeries kSegmentSeries{};
+inline constexpr SegmentPolynomial kSegmentPolynomial{};
+static_assert(kSegmentPolynomial.bound < 0x1p-56L, "the economised lens polynomial is too short");
 
-/// (asin x − x √(1 − x²)) / x³ for y = x² ≤ 1/16, by Estrin's scheme: the same sum as
-/// Horner's rule but a dependency chain of depth 4 instead of 16, which the contact loop
-/// notices (it waits on this chain). Generic in T, like segment_series_short.
+/// g(y) for 0 ≤ y ≤ 1/8 by kSegmentPolynomial, in Estrin's scheme: the same sum as
+/// Horner's rule but a dependency chain of depth 5 instead of 10. Generic in T (a double
+/// or a simd::Vd of four pairs): the step's pair kernel evaluates it four lanes at a time.
 template <class T>
-[[gnu::always_inline]] inline T segment_series(T y) {
-  const double* c = kSegmentSeries.coefficient;
+[[gnu::always_inline]] inline T segment_polynomial(T y) {
+  const double* c = kSegmentPolynomial.coefficient;
   const T y2 = y * y, y4 = y2 * y2, y8 = y4 * y4;
   const T q0 = c[0] + c[1] * y, q1 = c[2] + c[3] * y, q2 = c[4] + c[5] * y, q3 = c[6] + c[7] * y,
-          q4 = c[8] + c[9] * y, q5 = c[10] + c[11] * y, q6 = c[12] + c[13] * y,
-          q7 = c[14] + c[15] * y;
-  const T r0 = q0 + q1 * y2, r1 = q2 + q3 * y2, r2 = q4 + q5 * y2, r3 = q6 + q7 * y2;
-  return (r0 + r1 * y4) + (r2 + r3 * y4) * y8;
-}
-
-/// The first 8 terms, for y ≤ 1/256 (x ≤ 1/16): the 9th is below 1e-19 relative there, so
-/// this equals the 16-term sum to round-off at half the cost. Overlaps below about 2e-3 of a
-/// radius (y ≈ 2δ/r) are in this range; in the shipped scenes most contacts are not (counted
-/// in docs/dem.md, "The pair kernel"). Generic in T (a double or a simd::Vd of four pairs):
-/// the step's pair kernel evaluates it four lanes at a time.
-template <class T>
-[[gnu::always_inline]] inline T segment_series_short(T y) {
-  const double* c = kSegmentSeries.coefficient;
-  const T y2 = y * y, y4 = y2 * y2;
-  const T q0 = c[0] + c[1] * y, q1 = c[2] + c[3] * y, q2 = c[4] + c[5] * y, q3 = c[6] + c[7] * y;
-  return (q0 + q1 * y2) + (q2 + q3 * y2) * y4;
+          q4 = c[8] + c[9] * y;
+  const T r0 = q0 + q1 * y2, r1 = q2 + q3 * y2, r2 = q4 + c[10] * y2;
+  return (r0 + r1 * y4) + r2 * y8;
 }
 }  // namespace detail
 
-/// The half-chord of the lens of disks of radii a, b at centre distance s, and which series
-/// gives its area (docs/physics.md §2.1). The lens is two circular segments; a segment of a
-/// disk of radius r is r² (asin x − x √(1 − x²)) = h³ g(h²/r²) / r with x = h/r (h the
-/// half-chord), and g is a series in y = x². It applies when neither disk lies inside the
-/// other, the chord lies beyond both centres and x ≤ 1/4 on both disks; its first 8 terms
-/// suffice for x ≤ 1/16 (y ≤ 1/256).
+/// The half-chord of the lens of disks of radii a, b at centre distance s, and whether the
+/// polynomial gives its area (docs/physics.md §2.1). The lens is two circular segments; a
+/// segment of a disk of radius r is r² (asin x − x √(1 − x²)) = h³ g(h²/r²) / r with x = h/r
+/// (h the half-chord), and g is a polynomial in y = x² (detail::segment_polynomial). It
+/// applies when neither disk lies inside the other, the chord lies beyond both centres and
+/// y ≤ 1/8 on both disks (x ≤ 0.354).
 /// The reciprocals 1/a, 1/b, 1/s are those the caller has (no division). No branch, and
 /// generic in T (double, or simd::Vd with lane masks): the step's pair kernel takes four
 /// pairs at once, overlap_area one. For s ≥ fl(a + b) the clamped Heron product, and so h,
 /// is exactly 0: (a + b − s) comes first, which is exactly ≤ 0 there.
 template <class T>
-struct LensSeries {
+struct LensChord {
   T h2, h;   ///< half-chord squared, and half-chord
   T ya, yb;  ///< h²/a², h²/b²
   T inv_a, inv_b;
-  decltype(T{} < T{}) series, short_series;  ///< the series applies; its 8 terms suffice
+  decltype(T{} < T{}) fits;  ///< the polynomial applies
 };
 
 template <class T>
-[[gnu::always_inline]] inline LensSeries<T> lens_series(T a, T b, T s, T inv_a, T inv_b, T inv_s) {
-  using simd::max;
-  LensSeries<T> l;
-  const T small = simd::min(a, b);
-  const T heron = max((a + b - s) * (s + a - b) * (s - a + b) * (s + a + b), T{});
+[[gnu::always_inline]] inline LensChord<T> lens_chord(T a, T b, T s, T inv_a, T inv_b, T inv_s) {
+  LensChord<T> l;
+  const T reach = a + b, d = a - b;
+  const T heron = simd::max((reach - s) * (reach + s) * (s + d) * (s - d), T{});
   l.h2 = 0.25 * heron * inv_s * inv_s;
-  const T s2 = s * s, a2 = a * a, b2 = b * b;
   l.h = simd::sqrt(l.h2);
   l.ya = l.h2 * inv_a * inv_a;
   l.yb = l.h2 * inv_b * inv_b;
   l.inv_a = inv_a;
   l.inv_b = inv_b;
-  l.series =
-      (s > simd::abs(a - b)) & (l.h2 <= 0.0625 * small * small) & (s2 + a2 > b2) & (s2 + b2 > a2);
-  l.short_series = l.series & (max(l.ya, l.yb) <= 1.0 / 256.0);
+  // s² > |a² − b²| puts the chord beyond both centres (s² + a² > b² and s² + b² > a²) and
+  // implies s > |a − b| (neither disk inside the other).
+  l.fits = (s * s > simd::abs(reach * d)) & (simd::max(l.ya, l.yb) <= 0.125);
   return l;
 }
 
-/// The area by the series, 8 or 16 terms, where lens_series says it applies.
+/// The area by the polynomial, where lens_chord says it fits.
 template <class T>
-[[gnu::always_inline]] inline T lens_area_short(const LensSeries<T>& l) {
+[[gnu::always_inline]] inline T lens_area(const LensChord<T>& l) {
   return l.h2 * l.h *
-         (detail::segment_series_short(l.ya) * l.inv_a +
-          detail::segment_series_short(l.yb) * l.inv_b);
-}
-template <class T>
-[[gnu::always_inline]] inline T lens_area_long(const LensSeries<T>& l) {
-  return l.h2 * l.h *
-         (detail::segment_series(l.ya) * l.inv_a + detail::segment_series(l.yb) * l.inv_b);
+         (detail::segment_polynomial(l.ya) * l.inv_a + detail::segment_polynomial(l.yb) * l.inv_b);
 }
 
 /// Area of the lens shared by disks of radii a, b at centre distance s [length²].
 /// 0 for s ≥ a + b; π min(a,b)² when one disk lies inside the other (s ≤ |a − b|).
-/// The series where they apply (lens_series); otherwise the general formula with two acos
+/// The polynomial where it fits (lens_chord); otherwise the general formula with two acos
 /// (docs/physics.md §2.1). Both agree to round-off (tests/test_contact_law.cpp).
 /// The same with the reciprocals 1/a, 1/b, 1/s supplied (the hot loop has them), so that
 /// the common case needs no division.
 inline double overlap_area(double a, double b, double s, double inv_a, double inv_b, double inv_s) {
   const double small = std::min(a, b);
   if (s <= std::abs(a - b)) return M_PI * small * small;
-  const LensSeries<double> l = lens_series(a, b, s, inv_a, inv_b, inv_s);
-  if (l.short_series) return lens_area_short(l);
-  if (l.series) return lens_area_long(l);
+  const LensChord<double> l = lens_chord(a, b, s, inv_a, inv_b, inv_s);
+  if (l.fits) return lens_area(l);
   const double heron = std::max((a + b - s) * (s + a - b) * (s - a + b) * (s + a + b), 0.0);
   const double s2 = s * s, a2 = a * a, b2 = b * b;
   const double ca = std::clamp((s2 + a2 - b2) * 0.5 * inv_s * inv_a, -1.0, 1.0);

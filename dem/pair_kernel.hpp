@@ -157,13 +157,12 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
   Vd f_elastic;
   if constexpr (L == NormalLaw::overlap_area) {
     const Vd inv_ri = simd::gather(p.inv_radius, i), inv_rj = simd::gather(p.inv_radius, j);
-    const LensSeries<Vd> lens = lens_series(ri, rj, g.s, inv_ri, inv_rj, g.inv_s);
-    Vd area = lens_area_short(lens);
-    if (simd::any(touch & ~lens.short_series)) [[unlikely]] {
-      area = simd::select(lens.short_series, area, lens_area_long(lens));
+    const LensChord<Vd> lens = lens_chord(ri, rj, g.s, inv_ri, inv_rj, g.inv_s);
+    Vd area = lens_area(lens);
+    if (simd::any(touch & ~lens.fits)) [[unlikely]] {
       // The general formula (one disk inside the other, a chord between the centres or
-      // x > 1/4), one lane at a time.
-      const Vm general = touch & ~lens.series;
+      // y = x² > 1/8), one lane at a time.
+      const Vm general = touch & ~lens.fits;
       for (int l = 0; l < simd::kLanes; ++l)
         if (general[l] != 0)
           area[l] = overlap_area(ri[l], rj[l], g.s[l], inv_ri[l], inv_rj[l], g.inv_s[l]);

@@ -109,12 +109,11 @@ const std::vector<Pair> kPairs = {{1.0, 1.0},   {1.0, 0.8},  {0.8, 1.0},   {1.46
 const std::vector<double> kRelativeOverlaps = {1e-12, 1e-9, 1e-6, 1e-4, 1e-3, 0.01, 0.03, 0.06, 0.1,
                                                0.2,   0.35, 0.5,  0.8,  0.95, 1.2,  1.5,  1.8};
 
-/// Whether overlap_area takes its series branch (the same test as in contact_law.hpp).
-bool uses_series(double a, double b, double s) {
-  const double small = std::min(a, b);
-  const double heron = (-s + a + b) * (s + a - b) * (s - a + b) * (s + a + b);
-  const double h2 = 0.25 * heron / (s * s);
-  return h2 <= 0.0625 * small * small && s * s + a * a > b * b && s * s + b * b > a * a;
+/// Whether overlap_area takes its polynomial branch (its own test, lens_chord, with the
+/// reciprocals the convenience form computes).
+bool uses_polynomial(double a, double b, double s) {
+  if (s <= std::abs(a - b)) return false;
+  return lens_chord(a, b, s, 1.0 / a, 1.0 / b, 1.0 / s).fits;
 }
 
 /// Bound of the round-off of the two-acos formula relative to A. The cosines
@@ -122,8 +121,8 @@ bool uses_series(double a, double b, double s) {
 /// amplifies by 1/sin θ_a = a/h (h the half-chord); times a² that is
 /// 3 eps a² (s² + a² + b²)/(2 s h), likewise for b. Plus a few eps of each term a² θ_a.
 /// The 1/h makes this formula ill-conditioned at small overlaps and near internal tangency
-/// (θ → π), and for strongly unequal radii (θ_a = h/a small for the larger disk): 5e-13 at
-/// a/b = 2.7 just past the series switch.
+/// (θ → π), and for strongly unequal radii (θ_a = h/a small for the larger disk): 1.7e-12 at
+/// a/b = 2.7 just past the polynomial switch.
 double acos_formula_error(double a, double b, double s) {
   const double heron = (-s + a + b) * (s + a - b) * (s - a + b) * (s + a + b);
   const double h = 0.5 * std::sqrt(heron) / s;
@@ -138,7 +137,7 @@ double acos_formula_error(double a, double b, double s) {
 /// and 3/2 of that in A ∝ δ^{3/2}; and on the acos branch the conditioning above.
 double overlap_area_tolerance(double a, double b, double s) {
   const double tol = 8 * kEps + 2 * kEps * (a + b) / (a + b - s);
-  return uses_series(a, b, s) ? tol : tol + acos_formula_error(a, b, s);
+  return uses_polynomial(a, b, s) ? tol : tol + acos_formula_error(a, b, s);
 }
 
 /// A power of two near `target`: s ± h and s ± 2h are then exact for |s| ≲ 2^52 h, so a
@@ -180,12 +179,12 @@ TEST(OverlapArea, AgreesWithQuadratureForAllRadiiAndOverlaps) {
 
 TEST(OverlapArea, DeepOverlapWithTheChordBeyondACentre) {
   // a = 1, b = 0.5, s = 0.6: s² + b² < a², so the chord lies beyond the centre of b and more
-  // than half of b is inside a. The series branch must not be taken (it assumes the chord on
+  // than half of b is inside a. The polynomial branch must not be taken (it assumes the chord on
   // the near side of both centres); the result must still match the quadrature.
   const double a = 1.0, b = 0.5, s = 0.6;
   ASSERT_LT(s * s + b * b, a * a);
   const double exact = static_cast<double>(lens_area_quadrature(a, b, s));
-  ASSERT_FALSE(uses_series(a, b, s));
+  ASSERT_FALSE(uses_polynomial(a, b, s));
   EXPECT_NEAR(overlap_area(a, b, s), exact, overlap_area_tolerance(a, b, s) * exact);
   EXPECT_NEAR(overlap_area(b, a, s), exact, overlap_area_tolerance(b, a, s) * exact);
   // More than half of disk b is covered.
@@ -279,9 +278,10 @@ TEST(OverlapArea, FullOverlapIsTheSmallerDisk) {
   }
 }
 
-/// s at which the half-chord equals min(a, b)/4: the series/acos switch inside overlap_area.
+/// s at which the half-chord equals min(a, b)/√8: the polynomial/acos switch inside
+/// overlap_area.
 double switch_distance(double a, double b) {
-  const double target = std::min(a, b) / 4;
+  const double target = std::min(a, b) / std::sqrt(8.0);
   // h(s) decreases monotonically from s = √|a² − b²| (h = min) to s = a + b (h = 0).
   double lo = std::sqrt(std::abs(a * a - b * b)), hi = a + b;
   for (int it = 0; it < 200; ++it) {
@@ -293,27 +293,27 @@ double switch_distance(double a, double b) {
   return 0.5 * (lo + hi);
 }
 
-TEST(OverlapArea, ContinuousAcrossTheSeriesSwitch) {
+TEST(OverlapArea, ContinuousAcrossThePolynomialSwitch) {
   for (const Pair& p : kPairs) {
     const double s_switch = switch_distance(p.a, p.b);
     const double scale = p.a + p.b;
     // Walk across the switch in steps of 64 ulps on both sides: every value agrees with the
-    // quadrature (series side: a few ulps; acos side: within its conditioning, see
+    // quadrature (polynomial side: a few ulps; acos side: within its conditioning, see
     // acos_formula_error) and with the general formula, so there is no jump at the switch.
-    int series_side = 0, acos_side = 0;
+    int polynomial_side = 0, acos_side = 0;
     for (int k = -16; k <= 16; ++k) {
       const double s = s_switch + k * 64 * kEps * scale;
       const double exact = static_cast<double>(lens_area_quadrature(p.a, p.b, s));
       const double area = overlap_area(p.a, p.b, s);
       const double reference = overlap_area_reference(p.a, p.b, s);
-      (uses_series(p.a, p.b, s) ? series_side : acos_side)++;
+      (uses_polynomial(p.a, p.b, s) ? polynomial_side : acos_side)++;
       EXPECT_LT(std::abs(area - exact) / exact, overlap_area_tolerance(p.a, p.b, s))
           << "a = " << p.a << ", k = " << k;
       EXPECT_LT(std::abs(area - reference) / exact,
                 overlap_area_tolerance(p.a, p.b, s) + acos_formula_error(p.a, p.b, s))
           << "a = " << p.a << ", k = " << k;
     }
-    EXPECT_GT(series_side, 0);  // the walk really crosses the switch
+    EXPECT_GT(polynomial_side, 0);  // the walk really crosses the switch
     EXPECT_GT(acos_side, 0);
     // The two values straddling the switch differ by the area change c · Δs (c the chord)
     // plus at most the acos branch's round-off: no step at the switch.
@@ -321,7 +321,11 @@ TEST(OverlapArea, ContinuousAcrossTheSeriesSwitch) {
     const double jump = overlap_area(p.a, p.b, below) - overlap_area(p.a, p.b, above);
     const double expected = chord_length(p.a, p.b, s_switch) * (above - below);
     const double area = overlap_area(p.a, p.b, s_switch);
-    EXPECT_NEAR(jump, expected, overlap_area_tolerance(p.a, p.b, below) * area)
+    // (Which of the two is on which side depends on the rounding of h²: the acos branch's
+    // error is allowed for both.)
+    EXPECT_NEAR(
+        jump, expected,
+        (overlap_area_tolerance(p.a, p.b, below) + acos_formula_error(p.a, p.b, below)) * area)
         << "a = " << p.a << ", b = " << p.b;
   }
 }
@@ -476,19 +480,26 @@ TEST(LinearLaw, ForceAndEnergy) {
 namespace shakedown::dem {
 namespace {
 
-// The 8-term series stands in for the 16-term one at y = x² ≤ 1/256: the terms it drops
-// sum to below 1e-19 of the value (c_8 y^8 ≤ 5e-20 × 2/3), so the two must agree to a few
-// ulps (4e-16 relative) over the whole range; a wrong or missing term up to c_5 (≥ 1e-14
-// of the value at y = 1/256) would fail it.
-TEST(SegmentSeries, ShortSumEqualsTheFullSumWhereItIsUsed) {
-  for (int k = 0; k <= 256; ++k) {
-    const double y = k / 256.0 / 256.0;
-    const double full = detail::segment_series(y), short_sum = detail::segment_series_short(y);
-    EXPECT_NEAR(short_sum, full, 4e-16 * full) << "y = " << y;
+// The economised polynomial against g(y) = (asin x − x √(1 − x²)) / x³ summed from its
+// Taylor series in long double (60 terms: the tail is below 1e-55 at y ≤ 1/8), on 1025
+// points of [0, 1/8]. The polynomial's truncation is below 2.4e-18 relative (asserted at
+// compile time), and its evaluation in double by Estrin's scheme rounds about twenty
+// operations whose terms decrease from 2/3 (each step a fraction of an ulp, ulp = eps/2
+// for g ∈ [2/3, 1)): about 0.65 eps measured, 3 eps the bound. A wrong coefficient c_k
+// shows as an error of order c_k 8^{-k} ≥ 1e-11 at y = 1/8 for any k ≤ 10.
+TEST(SegmentPolynomial, MatchesTheTaylorSeriesToRoundOffOverItsRange) {
+  for (int k = 0; k <= 1024; ++k) {
+    const double y = k / 1024.0 / 8.0;
+    long double exact = 0.0L, term = 1.0L, power = 1.0L;
+    for (int n = 0; n < 60; ++n) {
+      exact += 2.0L * term / (2.0L * n + 3.0L) * power;
+      term *= (2.0L * n + 1.0L) / (2.0L * n + 2.0L);
+      power *= y;
+    }
+    const double value = detail::segment_polynomial(y);
+    EXPECT_LT(static_cast<double>(std::abs((value - exact) / exact)), 3 * kEps) << "y = " << y;
   }
-  // At y = 1/16 (the series' limit) the short sum is visibly off: it is not used there.
-  EXPECT_GT(std::abs(detail::segment_series_short(1.0 / 16.0) - detail::segment_series(1.0 / 16.0)),
-            1e-12);
+  EXPECT_LT(detail::kSegmentPolynomial.bound, 0x1p-56L);
 }
 
 }  // namespace

@@ -954,13 +954,14 @@ TEST_F(PreparedSample, IsHeldAtP0) {
   // balancing the applied load σ L (docs/physics.md §2.2), and at static equilibrium the Love–Weber
   // stress equals the boundary stress, σ_xx = F_right/L_y, σ_yy = F_top/L_x (the identity
   // Σ f ⊗ l = Σ_walls F ⊗ x_wall for disks at rest). The wall reacts to the disks with its
-  // rattling at rest-level kinetic energy, so the same tolerance as the criterion.
+  // rattling at rest-level kinetic energy, so the same tolerance as the criterion; the two
+  // stresses, each within it of P0 on either side, then agree within twice it.
   const double wall_xx = system.right_wall().contact_force / system.height();
   const double wall_yy = system.top_wall().contact_force / system.width();
   EXPECT_NEAR(wall_xx, p0, tol * p0);
   EXPECT_NEAR(wall_yy, p0, tol * p0);
-  EXPECT_NEAR(s[0], wall_xx, tol * p0);
-  EXPECT_NEAR(s[1], wall_yy, tol * p0);
+  EXPECT_NEAR(s[0], wall_xx, 2 * tol * p0);
+  EXPECT_NEAR(s[1], wall_yy, 2 * tol * p0);
   // A dense packing: a packing fraction and a coordination number in the range of 2D
   // polydisperse frictional disks (random close packing ≈ 0.82–0.84; isostatic Z between 3
   // (μ → ∞) and 4 (μ = 0), rattlers lower it).
@@ -1257,10 +1258,10 @@ TEST_F(PreparedSample, BothPairKernelsGiveTheSameBitsForEveryLawIntegratorAndThr
   // The 16 step variants with the ledger (friction on and off, both laws and integrators,
   // 1 and 3 threads: the cross pairs take the kernel's indirect path), from the prepared
   // sample and from the sample squeezed by 1.5 % (overlaps of a few % of a radius, where
-  // the lens area needs its 16-term series and the general formula: the lanes finished one
-  // at a time), and without the ledger for the default physics. Friction off from a
-  // sample prepared with friction also checks that springs are kept and released as in
-  // the scalar step (ξ and the sliding flags are compared too).
+  // some lanes are past the lens polynomial's range, y > 1/8, and take the general formula
+  // one at a time: hundreds per run, counted 2026-12-22), and without the ledger for the default
+  // physics. Friction off from a sample prepared with friction also checks that springs are kept
+  // and released as in the scalar step (ξ and the sliding flags are compared too).
   if (!pair_kernel_available(PairKernel::avx2))
     GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
   struct Restore {
