@@ -17,9 +17,17 @@ add_library(shakedown::dem ALIAS shakedown_dem)
 # no branch (nothing in the DEM reads errno). Their vectors pass between always-inlined functions only,
 # so GCC's note that such arguments changed ABI in GCC 4.6 (-Wpsabi) concerns no call that
 # exists (the test dem_no_vector_calls checks the library for one).
+# Both compile their vector code twice, for the baseline and for AVX2 with FMA; outside a
+# -march=native build, -ffp-contract=off keeps GCC from fusing multiply–adds in the second,
+# so the two give the same bits (the lens polynomial's fused multiply–adds are explicit,
+# std::fma, exact either way; docs/dem.md, "The pair kernel").
 # (Their flags differ from the library's precompiled header, which it therefore skips.)
+set(_dem_vector_flags "-fno-math-errno;-Wno-psabi")
+if(NOT SHAKEDOWN_NATIVE)
+  list(APPEND _dem_vector_flags "-ffp-contract=off")
+endif()
 set_source_files_properties(system_step.cpp contact_law.cpp
-                            PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-Wno-psabi"
+                            PROPERTIES COMPILE_OPTIONS "${_dem_vector_flags}"
                             SKIP_PRECOMPILE_HEADERS ON)
 target_include_directories(shakedown_dem PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)

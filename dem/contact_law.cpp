@@ -16,7 +16,9 @@ constexpr std::array<double, 8> kWeights = {
     0.0622535239386478928628438, 0.0271524594117540948517806};
 }  // namespace
 
-double overlap_area_energy(double k_n, double a, double b, double s) {
+namespace {
+/// U(s) of the overlap-area law by 16-point Gauss–Legendre quadrature of the force.
+[[gnu::always_inline]] inline double area_energy(double k_n, double a, double b, double s) {
   const double contact = a + b;
   if (s >= contact) return 0.0;
   // U = k/(2(a+b)) ∫_s^{a+b} A(s') ds' with s' = (a+b) − u², ds' = −2u du. The 16 nodes,
@@ -48,6 +50,33 @@ double overlap_area_energy(double k_n, double a, double b, double s) {
   double sum = 0.0;
   for (std::size_t n = 0; n < kCount; ++n) sum += kWeights[n / 2] * area[n] * 2.0 * u[n];
   return k_n / (2.0 * contact) * sum * half;
+}
+
+#if defined(__x86_64__)
+[[gnu::target("avx2,fma")]] double area_energy_fma(double k_n, double a, double b, double s) {
+  return area_energy(k_n, a, b, s);
+}
+/// Whether this processor has AVX2 and FMA (asked once).
+bool have_avx2_fma() {
+  static const bool has = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") != 0 && __builtin_cpu_supports("fma") != 0;
+  }();
+  return has;
+}
+#endif
+}  // namespace
+
+// The energy's lens polynomial has a fused multiply–add at each step (simd::fma): compiled
+// for AVX2 with FMA where the processor has them, for the baseline (where each lane's fma is
+// a call of the C library's) otherwise. Both give the same bits (-ffp-contract=off here, see
+// dem/CMakeLists.txt); the first is about ten times faster, which the history samples of a
+// run notice (elastic_energy).
+double overlap_area_energy(double k_n, double a, double b, double s) {
+#if defined(__x86_64__)
+  if (have_avx2_fma()) return area_energy_fma(k_n, a, b, s);
+#endif
+  return area_energy(k_n, a, b, s);
 }
 
 }  // namespace shakedown::dem

@@ -8,10 +8,12 @@
 /// centre lies inside the other disk, are finished one by one.
 ///
 /// Each lane performs the IEEE operations the scalar contact model (contact_model.hpp)
-/// performs, in its order: a pair's force is the same bits whichever lane, group or build
-/// (SSE2 or AVX2) computed it, so the thread count and the instruction set do not change
-/// the trajectory (with -ffp-contract=fast and FMA, GCC contracts the lanes the same way in
-/// every call of this one body).
+/// performs, in its order: a pair's force is the same bits whichever lane, group or kernel
+/// (SSE2, or AVX2 with FMA) computed it, so the thread count and the instruction set do not
+/// change the trajectory. The default build compiles the kernels with -ffp-contract=off, and
+/// the only fused multiply–adds are the lens polynomial's explicit ones (simd::fma, rounded
+/// once with or without the instruction); a -march=native build lets GCC contract, the same
+/// way in every call of this one body.
 
 #include <algorithm>
 #include <cstdint>

@@ -77,6 +77,18 @@ template <class T>
   return Vd{std::sqrt(v[0]), std::sqrt(v[1]), std::sqrt(v[2]), std::sqrt(v[3])};
 }
 
+/// a b + c rounded once (IEEE fusedMultiplyAdd), lane by lane: the same bits with or
+/// without an FMA instruction. Under an FMA target GCC makes it one vfmadd; without, each
+/// lane is a call of the C library's fma (which uses the instruction where the processor
+/// has it, and is exact in software otherwise).
+[[gnu::always_inline]] inline double fma(double a, double b, double c) {
+  return std::fma(a, b, c);
+}
+[[gnu::always_inline]] inline Vd fma(Vd a, Vd b, Vd c) {
+  return Vd{std::fma(a[0], b[0], c[0]), std::fma(a[1], b[1], c[1]), std::fma(a[2], b[2], c[2]),
+            std::fma(a[3], b[3], c[3])};
+}
+
 /// m ? a : b per lane.
 [[gnu::always_inline]] inline Vd select(Vm m, Vd a, Vd b) {
   return m ? a : b;

@@ -113,8 +113,11 @@ void System::predict_walls() {
 namespace {
 
 // Both kernels are the one body, pair_run, compiled for two instruction sets (and so is the
-// block's pass around it, block_pass). Every function they call with a simd::Vd (simd.hpp,
-// the generic contact model and lens series, disk_update.hpp's predictor and correction) is
+// block's pass around it, block_pass): the baseline and AVX2 with FMA. They give the same
+// bits: this file is compiled with -ffp-contract=off (dem/CMakeLists.txt), so the only
+// fused multiply–adds are the explicit simd::fma of the lens polynomial, which round once
+// with or without the instruction. Every function they call with a simd::Vd (simd.hpp,
+// the generic contact model and lens polynomial, disk_update.hpp's predictor and correction) is
 // always inlined, so none is called out of line: GCC passes a 32-byte vector in a register
 // from AVX code and in memory from SSE2 code, so such a call between the two would be
 // wrong (at -O0 and -O1 GCC does not inline plain `inline` templates). The test
@@ -122,9 +125,11 @@ namespace {
 // function with a vector in its signature.
 #if defined(__x86_64__)
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous>
-[[gnu::target("avx2")]] void pair_run_avx2(const detail::StepContext& c, const detail::DiskView& p,
-                                           const detail::PairView& q, const detail::PairRun& run,
-                                           const detail::PairOut& out, detail::StepTally& tally) {
+[[gnu::target("avx2,fma")]] void pair_run_avx2(const detail::StepContext& c,
+                                               const detail::DiskView& p, const detail::PairView& q,
+                                               const detail::PairRun& run,
+                                               const detail::PairOut& out,
+                                               detail::StepTally& tally) {
   detail::pair_run<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 }
 #endif
@@ -136,13 +141,14 @@ void pair_run_baseline(const detail::StepContext& c, const detail::DiskView& p,
   detail::pair_run<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 }
 
-/// Whether this processor has AVX2 (asked once, on first use, so that a step run from a
-/// static initialiser elsewhere sees the answer too).
+/// Whether this processor has AVX2 and FMA, which the AVX2 kernel is compiled for (asked
+/// once, on first use, so that a step run from a static initialiser elsewhere sees the
+/// answer too).
 bool have_avx2() {
 #if defined(__x86_64__)
   static const bool has = [] {
     __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") != 0;
+    return __builtin_cpu_supports("avx2") != 0 && __builtin_cpu_supports("fma") != 0;
   }();
   return has;
 #else
@@ -192,7 +198,7 @@ PairKernel pair_kernel() {
 }
 
 const char* pair_kernel_name(PairKernel kernel) {
-  return kernel == PairKernel::avx2 ? "AVX2" : "baseline (the build's instruction set)";
+  return kernel == PairKernel::avx2 ? "AVX2 (with FMA)" : "baseline (the build's instruction set)";
 }
 
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
@@ -328,9 +334,10 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger,
 
 #if defined(__x86_64__)
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
-[[gnu::target("avx2")]] void block_pass_avx2(const detail::StepContext& c,
-                                             const detail::DiskView& p, const detail::PairView& q,
-                                             const BlockPass& b, detail::StepTally& tally) {
+[[gnu::target("avx2,fma")]] void block_pass_avx2(const detail::StepContext& c,
+                                                 const detail::DiskView& p,
+                                                 const detail::PairView& q, const BlockPass& b,
+                                                 detail::StepTally& tally) {
   block_pass<I, L, Friction, Field, Ledger, true>(c, p, q, b, tally);
 }
 #endif
