@@ -13,22 +13,22 @@ add_library(shakedown_dem
 )
 add_library(shakedown::dem ALIAS shakedown_dem)
 # The step's pair loop and block pass (and the lens-area energy, with the same vector lens
-# series) take square roots of sums of squares: without errno, sqrt is one instruction with
+# polynomial) take square roots of sums of squares: without errno, sqrt is one instruction with
 # no branch (nothing in the DEM reads errno). Their vectors pass between always-inlined functions only,
 # so GCC's note that such arguments changed ABI in GCC 4.6 (-Wpsabi) concerns no call that
 # exists (the test dem_no_vector_calls checks the library for one).
-# Both compile their vector code twice, for the baseline and for AVX2 with FMA; outside a
-# -march=native build, -ffp-contract=off keeps GCC from fusing multiply–adds in the second,
-# so the two give the same bits (the lens polynomial's fused multiply–adds are explicit,
-# std::fma, exact either way; docs/dem.md, "The pair kernel").
 # (Their flags differ from the library's precompiled header, which it therefore skips.)
-set(_dem_vector_flags "-fno-math-errno;-Wno-psabi")
-if(NOT SHAKEDOWN_NATIVE)
-  list(APPEND _dem_vector_flags "-ffp-contract=off")
-endif()
 set_source_files_properties(system_step.cpp contact_law.cpp
-                            PROPERTIES COMPILE_OPTIONS "${_dem_vector_flags}"
+                            PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-Wno-psabi"
                             SKIP_PRECOMPILE_HEADERS ON)
+# Both compile their vector code twice, for the baseline and for AVX2 with FMA. Outside a
+# -march=native build, -ffp-contract=off keeps GCC from fusing multiply–adds anywhere in
+# the library (the AVX2 functions, or all of it where the baseline has FMA), so both kernels
+# and the scalar contact model give the same bits; the lens polynomial's fused
+# multiply–adds are explicit (std::fma, exact either way; docs/dem.md, "The pair kernel").
+if(NOT SHAKEDOWN_NATIVE)
+  target_compile_options(shakedown_dem PRIVATE -ffp-contract=off)
+endif()
 target_include_directories(shakedown_dem PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)
 set_target_properties(shakedown_dem PROPERTIES EXPORT_NAME dem)

@@ -17,7 +17,9 @@ constexpr std::array<double, 8> kWeights = {
 }  // namespace
 
 namespace {
-/// U(s) of the overlap-area law by 16-point Gauss–Legendre quadrature of the force.
+/// U(s) of the overlap-area law by 16-point Gauss–Legendre quadrature of the force; Fused
+/// as fused_polynomial().
+template <bool Fused>
 [[gnu::always_inline]] inline double area_energy(double k_n, double a, double b, double s) {
   const double contact = a + b;
   if (s >= contact) return 0.0;
@@ -40,7 +42,7 @@ namespace {
     const Vd inv_at = 1.0 / at;
     const LensChord<Vd> lens = lens_chord(simd::splat(a), simd::splat(b), at, simd::splat(inv_a),
                                           simd::splat(inv_b), inv_at);
-    Vd lane_area = lens_area(lens);
+    Vd lane_area = lens_area<Fused>(lens);
     if (simd::any(~lens.fits)) {
       for (int l = 0; l < simd::kLanes; ++l)
         if (lens.fits[l] == 0) lane_area[l] = overlap_area(a, b, at[l], inv_a, inv_b, inv_at[l]);
@@ -54,29 +56,20 @@ namespace {
 
 #if defined(__x86_64__)
 [[gnu::target("avx2,fma")]] double area_energy_fma(double k_n, double a, double b, double s) {
-  return area_energy(k_n, a, b, s);
-}
-/// Whether this processor has AVX2 and FMA (asked once).
-bool have_avx2_fma() {
-  static const bool has = [] {
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") != 0 && __builtin_cpu_supports("fma") != 0;
-  }();
-  return has;
+  return area_energy<true>(k_n, a, b, s);
 }
 #endif
 }  // namespace
 
-// The energy's lens polynomial has a fused multiply–add at each step (simd::fma): compiled
-// for AVX2 with FMA where the processor has them, for the baseline (where each lane's fma is
-// a call of the C library's) otherwise. Both give the same bits (-ffp-contract=off here, see
-// dem/CMakeLists.txt); the first is about ten times faster, which the history samples of a
-// run notice (elastic_energy).
+// With fused_polynomial() (the processor has FMA), compiled for AVX2 with FMA: in baseline
+// code each lane's fma would be a call of the C library's. (-ffp-contract=off keeps the
+// rest unfused, so both have the bits of overlap_area; see dem/CMakeLists.txt.)
 double overlap_area_energy(double k_n, double a, double b, double s) {
 #if defined(__x86_64__)
-  if (have_avx2_fma()) return area_energy_fma(k_n, a, b, s);
+  static const bool avx2_fma = detail::processor_has_fma() && __builtin_cpu_supports("avx2") != 0;
+  if (avx2_fma && fused_polynomial()) return area_energy_fma(k_n, a, b, s);
 #endif
-  return area_energy(k_n, a, b, s);
+  return fused_polynomial() ? area_energy<true>(k_n, a, b, s) : area_energy<false>(k_n, a, b, s);
 }
 
 }  // namespace shakedown::dem

@@ -8,6 +8,7 @@
 /// is positive.
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #include "dem/simd.hpp"
@@ -22,7 +23,7 @@ namespace detail {
 ///   1. substitute y = H (1 + t), H = 1/16, so that t ∈ [−1, 1];
 ///   2. write each t^k in Chebyshev polynomials T_j(t) (all terms positive);
 ///   3. drop T_11 and above, whose coefficients bound the error: `bound`, relative to g(0),
-///      is 2e-18 (asserted below 2^-56, a seventh of an ulp of g);
+///      is 2.3e-18 (asserted below 2^-56, a twelfth of an ulp of g);
 ///   4. expand T_0 … T_10 back into powers of y.
 /// The Taylor series itself needs 16 terms for round-off accuracy on y ≤ 1/16 only; this
 /// polynomial has 11 coefficients and covers twice that range, which holds the overlaps of
@@ -85,25 +86,69 @@ struct SegmentPolynomial {
 inline constexpr SegmentPolynomial kSegmentPolynomial{};
 static_assert(kSegmentPolynomial.bound < 0x1p-56L, "the economised lens polynomial is too short");
 
-/// g(y) for 0 ≤ y ≤ 1/8 by kSegmentPolynomial, in Estrin's scheme: the same sum as
-/// Horner's rule but a dependency chain of depth 5 instead of 10. Each step is a fused
-/// multiply–add (simd::fma: rounded once, so the same bits with or without the
-/// instruction), which makes the step's area law 6 % faster where the kernel has FMA.
+/// g(y) for 0 ≤ y ≤ 1/8 by kSegmentPolynomial, as c_0 + y Q(y) with Q (degree 9) in
+/// Estrin's scheme: the same sum as Horner's rule, but a dependency chain of depth 5
+/// instead of 10. Only the last step works at the size of g, so only it rounds by up to
+/// half an ulp of g. Fused: every step is one fused multiply–add (simd::fma, rounded once,
+/// so the same bits with or without the instruction); measured against the series summed
+/// in long double, at most 0.66 eps relative (0.9 ulp of g; tests/test_contact_law.cpp).
+/// Not fused: a multiply and an add, at most 0.67 eps. Which one runs is fused_polynomial().
 /// Generic in T (a double or a simd::Vd of four pairs): the step's pair kernel evaluates it
 /// four lanes at a time.
-template <class T>
+template <bool Fused, class T>
 [[gnu::always_inline]] inline T segment_polynomial(T y) {
-  using simd::fma;
   const double* c = kSegmentPolynomial.coefficient;
-  const T zero{};  // T{} + c[i]: the coefficient as a T (a double, or in every lane)
+  const T zero{};  // zero + c[i]: the coefficient as a T (a double, or in every lane)
+  using simd::mul_add;
   const T y2 = y * y, y4 = y2 * y2, y8 = y4 * y4;
-  const T q0 = fma(zero + c[1], y, zero + c[0]), q1 = fma(zero + c[3], y, zero + c[2]),
-          q2 = fma(zero + c[5], y, zero + c[4]), q3 = fma(zero + c[7], y, zero + c[6]),
-          q4 = fma(zero + c[9], y, zero + c[8]);
-  const T r0 = fma(q1, y2, q0), r1 = fma(q3, y2, q2), r2 = fma(zero + c[10], y2, q4);
-  return fma(r2, y8, fma(r1, y4, r0));
+  const T q0 = mul_add<Fused>(zero + c[2], y, zero + c[1]),
+          q1 = mul_add<Fused>(zero + c[4], y, zero + c[3]),
+          q2 = mul_add<Fused>(zero + c[6], y, zero + c[5]),
+          q3 = mul_add<Fused>(zero + c[8], y, zero + c[7]),
+          q4 = mul_add<Fused>(zero + c[10], y, zero + c[9]);
+  const T r0 = mul_add<Fused>(q1, y2, q0), r1 = mul_add<Fused>(q3, y2, q2);
+  const T q = mul_add<Fused>(q4, y8, mul_add<Fused>(r1, y4, r0));
+  return mul_add<Fused>(q, y, zero + c[0]);
 }
 }  // namespace detail
+
+namespace detail {
+/// Whether this processor has FMA (asked once).
+inline bool processor_has_fma() {
+#if defined(__x86_64__)
+  static const bool has = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("fma") != 0;
+  }();
+  return has;
+#elif defined(__aarch64__)
+  return true;  // fmadd is in the base instruction set
+#else
+  return false;
+#endif
+}
+/// −1 until first asked, else 1 (fused) or 0 (use_fused_polynomial).
+inline std::atomic<int> fused_choice{-1};
+}  // namespace detail
+
+/// Whether the lens polynomial is evaluated in fused multiply–adds: by default where the
+/// processor has FMA. Fused, the area law's step is 5–6 % faster (docs/dem.md, "The pair
+/// kernel"); without the instruction the C library's exact fma is two orders of magnitude
+/// slower, so a processor without it takes a multiply and an add, and its area-law
+/// trajectories differ from an FMA processor's at round-off. Every path (either kernel,
+/// any thread count, the scalar overlap_area, the energy) reads this one choice.
+inline bool fused_polynomial() {
+  int choice = detail::fused_choice.load(std::memory_order_relaxed);
+  if (choice < 0) {
+    choice = detail::processor_has_fma() ? 1 : 0;
+    detail::fused_choice.store(choice, std::memory_order_relaxed);
+  }
+  return choice == 1;
+}
+/// Overrides the choice, for tests and benchmarks (fused without FMA is exact but slow).
+inline void use_fused_polynomial(bool fused) {
+  detail::fused_choice.store(fused ? 1 : 0, std::memory_order_relaxed);
+}
 
 /// The half-chord of the lens of disks of radii a, b at centre distance s, and whether the
 /// polynomial gives its area (docs/physics.md §2.1). The lens is two circular segments; a
@@ -140,11 +185,12 @@ template <class T>
   return l;
 }
 
-/// The area by the polynomial, where lens_chord says it fits.
-template <class T>
+/// The area by the polynomial, where lens_chord says it fits; Fused as fused_polynomial().
+template <bool Fused, class T>
 [[gnu::always_inline]] inline T lens_area(const LensChord<T>& l) {
   return l.h2 * l.h *
-         (detail::segment_polynomial(l.ya) * l.inv_a + detail::segment_polynomial(l.yb) * l.inv_b);
+         (detail::segment_polynomial<Fused>(l.ya) * l.inv_a +
+          detail::segment_polynomial<Fused>(l.yb) * l.inv_b);
 }
 
 /// Area of the lens shared by disks of radii a, b at centre distance s [length²].
@@ -157,7 +203,7 @@ inline double overlap_area(double a, double b, double s, double inv_a, double in
   const double small = std::min(a, b);
   if (s <= std::abs(a - b)) return M_PI * small * small;
   const LensChord<double> l = lens_chord(a, b, s, inv_a, inv_b, inv_s);
-  if (l.fits) return lens_area(l);
+  if (l.fits) return fused_polynomial() ? lens_area<true>(l) : lens_area<false>(l);
   const double heron = std::max((a + b - s) * (s + a - b) * (s - a + b) * (s + a + b), 0.0);
   const double s2 = s * s, a2 = a * a, b2 = b * b;
   const double ca = std::clamp((s2 + a2 - b2) * 0.5 * inv_s * inv_a, -1.0, 1.0);

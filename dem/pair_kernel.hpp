@@ -160,7 +160,7 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
   if constexpr (L == NormalLaw::overlap_area) {
     const Vd inv_ri = simd::gather(p.inv_radius, i), inv_rj = simd::gather(p.inv_radius, j);
     const LensChord<Vd> lens = lens_chord(ri, rj, g.s, inv_ri, inv_rj, g.inv_s);
-    Vd area = lens_area(lens);
+    Vd area = c.fused_polynomial ? lens_area<true>(lens) : lens_area<false>(lens);
     if (simd::any(touch & ~lens.fits)) [[unlikely]] {
       // The general formula (one disk inside the other, a chord between the centres or
       // y = x² > 1/8), one lane at a time.

@@ -89,6 +89,16 @@ template <class T>
             std::fma(a[3], b[3], c[3])};
 }
 
+/// a b + c: fused (fma) or a multiply and an add.
+template <bool Fused, class T>
+[[gnu::always_inline]] inline T mul_add(T a, T b, T c) {
+  if constexpr (Fused) {
+    return fma(a, b, c);
+  } else {
+    return a * b + c;
+  }
+}
+
 /// m ? a : b per lane.
 [[gnu::always_inline]] inline Vd select(Vm m, Vd a, Vd b) {
   return m ? a : b;

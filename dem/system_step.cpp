@@ -460,6 +460,7 @@ void System::step_impl() {
   // 2, 3. Pair forces, then per disk walls, field and correction.
   c.dt = dt_;
   c.predict_next = fused;
+  c.fused_polynomial = fused_polynomial();
   c.k_n = scene_.contact.k_n;
   c.k_t = scene_.contact.k_t;
   c.mu_over_k_t = scene_.contact.k_t > 0.0 ? scene_.contact.friction / scene_.contact.k_t : 0.0;

@@ -20,7 +20,8 @@ struct StepContext {
   double f_floor = 0.0;  ///< 0, or −∞ when the scene allows attraction
   double x_right = 0.0, y_top = 0.0, v_right = 0.0, v_top = 0.0;  ///< predicted walls
   double field = 0.0, x_cm = 0.0, y_cm = 0.0;                     ///< central field
-  bool predict_next = false;  ///< velocity Verlet: the corrector pass predicts the next step
+  bool predict_next = false;      ///< velocity Verlet: the corrector pass predicts the next step
+  bool fused_polynomial = false;  ///< the lens polynomial in fused multiply–adds (contact_law.hpp)
 };
 
 }  // namespace shakedown::dem::detail

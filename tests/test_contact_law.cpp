@@ -482,12 +482,14 @@ namespace {
 
 // The economised polynomial against g(y) = (asin x − x √(1 − x²)) / x³ summed from its
 // Taylor series in long double (60 terms: the tail is below 1e-55 at y ≤ 1/8), on 1025
-// points of [0, 1/8]. The polynomial's truncation is below 2.4e-18 relative (asserted at
-// compile time), and its evaluation in double by Estrin's scheme rounds about twenty
-// operations whose terms decrease from 2/3 (each step a fraction of an ulp, ulp = eps/2
-// for g ∈ [2/3, 1)): about 0.65 eps measured, 3 eps the bound. A wrong coefficient c_k
-// shows as an error of order c_k 8^{-k} ≥ 1e-11 at y = 1/8 for any k ≤ 10.
-TEST(SegmentPolynomial, MatchesTheTaylorSeriesToRoundOffOverItsRange) {
+// points of [0, 1/8], in both forms (fused multiply–adds or not). The truncation is below
+// 2.4e-18 relative (asserted at compile time). The evaluation c_0 + y Q(y) rounds at the
+// size of g only in its last step, by half an ulp of g ≥ 2/3: 0.375 eps relative (eps =
+// 2^-52); y Q(y) is below 4 % of g, so the few eps of its own rounding and the rounding of
+// c_0 add at most 0.5 eps: 1 eps is the bound (measured: 0.66 eps fused, 0.67 not). A wrong
+// coefficient c_k shows as an error of order c_k 8^{-k} ≥ 1e-11 at y = 1/8 for any k ≤ 10.
+template <bool Fused>
+void expect_polynomial_matches_the_series() {
   for (int k = 0; k <= 1024; ++k) {
     const double y = k / 1024.0 / 8.0;
     long double exact = 0.0L, term = 1.0L, power = 1.0L;
@@ -496,10 +498,15 @@ TEST(SegmentPolynomial, MatchesTheTaylorSeriesToRoundOffOverItsRange) {
       term *= (2.0L * n + 1.0L) / (2.0L * n + 2.0L);
       power *= y;
     }
-    const double value = detail::segment_polynomial(y);
-    EXPECT_LT(static_cast<double>(std::abs((value - exact) / exact)), 3 * kEps) << "y = " << y;
+    const double value = detail::segment_polynomial<Fused>(y);
+    EXPECT_LT(static_cast<double>(std::abs((value - exact) / exact)), kEps)
+        << "y = " << y << (Fused ? " fused" : " not fused");
   }
-  EXPECT_LT(detail::kSegmentPolynomial.bound, 0x1p-56L);
+}
+
+TEST(SegmentPolynomial, MatchesTheTaylorSeriesToRoundOffOverItsRange) {
+  expect_polynomial_matches_the_series<true>();
+  expect_polynomial_matches_the_series<false>();
 }
 
 }  // namespace

@@ -954,14 +954,26 @@ TEST_F(PreparedSample, IsHeldAtP0) {
   // balancing the applied load σ L (docs/physics.md §2.2), and at static equilibrium the Love–Weber
   // stress equals the boundary stress, σ_xx = F_right/L_y, σ_yy = F_top/L_x (the identity
   // Σ f ⊗ l = Σ_walls F ⊗ x_wall for disks at rest). The wall reacts to the disks with its
-  // rattling at rest-level kinetic energy, so the same tolerance as the criterion; the two
-  // stresses, each within it of P0 on either side, then agree within twice it.
+  // rattling at rest-level kinetic energy, so the same tolerance as the criterion.
   const double wall_xx = system.right_wall().contact_force / system.height();
   const double wall_yy = system.top_wall().contact_force / system.width();
   EXPECT_NEAR(wall_xx, p0, tol * p0);
   EXPECT_NEAR(wall_yy, p0, tol * p0);
-  EXPECT_NEAR(s[0], wall_xx, 2 * tol * p0);
-  EXPECT_NEAR(s[1], wall_yy, 2 * tol * p0);
+  // The identity itself, apart from the rattling: averaged over more steps the two agree
+  // better and better (measured 2026-12-22, relative to P0: 1e-3 after one step, 2e-4 over
+  // 400, 1.6e-5 over 1600, 1e-6 over 25 600), so over 1600 steps a tenth of the tolerance.
+  constexpr int kSteps = 1600;
+  double mean[4] = {};
+  for (int step = 0; step < kSteps; ++step) {
+    system.advance(1);
+    const auto love = system.internal_stress();
+    mean[0] += love[0] / kSteps;
+    mean[1] += love[1] / kSteps;
+    mean[2] += system.right_wall().contact_force / system.height() / kSteps;
+    mean[3] += system.top_wall().contact_force / system.width() / kSteps;
+  }
+  EXPECT_NEAR(mean[0], mean[2], 0.1 * tol * p0);
+  EXPECT_NEAR(mean[1], mean[3], 0.1 * tol * p0);
   // A dense packing: a packing fraction and a coordination number in the range of 2D
   // polydisperse frictional disks (random close packing ≈ 0.82–0.84; isostatic Z between 3
   // (μ → ∞) and 4 (μ = 0), rattlers lower it).
@@ -1222,6 +1234,42 @@ TEST_F(PreparedSample, TheBaselinePairKernelGivesTheBitsOfTheAvx2One) {
   const RunResult run = run_cyclic_test(system, *scene_);
   expect_identical_tables(run.history, run_->history);
   expect_identical_tables(run.cycles, run_->cycles);
+}
+
+TEST_F(PreparedSample, WithoutFusedMultiplyAddsBothKernelsStillAgree) {
+  // A processor without FMA evaluates the lens polynomial with a multiply and an add on
+  // every path (contact_law.hpp, fused_polynomial): the two kernels must still give the
+  // same bits, here on 1 and 3 threads, and the choice must reach the kernel (the
+  // trajectory differs from the fused one, by round-off that the packing amplifies).
+  if (!pair_kernel_available(PairKernel::avx2))
+    GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
+  ASSERT_EQ(scene_->contact.normal_law, NormalLaw::overlap_area);
+  struct Restore {
+    bool fused = fused_polynomial();
+    ~Restore() {
+      use_pair_kernel(PairKernel::avx2);
+      use_fused_polynomial(fused);
+    }
+  } restore;
+  for (const int threads : {1, 3}) {
+    Scene scene = *scene_;
+    scene.integration.threads = threads;
+    auto run = [&](PairKernel kernel, bool fused) {
+      use_pair_kernel(kernel);
+      use_fused_polynomial(fused);
+      System system = system_from_packing(scene, *packing_);
+      RunResult result = run_cyclic_test(system, scene);
+      return std::pair{std::move(result), system.state()};
+    };
+    const auto [wide, wide_state] = run(PairKernel::avx2, false);
+    const auto [narrow, narrow_state] = run(PairKernel::baseline, false);
+    expect_identical_tables(wide.history, narrow.history);
+    expect_identical_tables(wide.cycles, narrow.cycles);
+    EXPECT_TRUE(testing_support::same_state(wide_state, narrow_state)) << threads;
+    const auto fused_state = run(PairKernel::avx2, true).second;
+    EXPECT_FALSE(testing_support::same_state(wide_state, fused_state))
+        << threads << " threads: the unfused run has the fused bits";
+  }
 }
 
 TEST_F(PreparedSample, BothKernelsGiveTheSameBitsUnderTheCentralField) {
