@@ -57,6 +57,12 @@ function(shakedown_precompile target)
 endfunction()
 if(SHAKEDOWN_NATIVE)
   add_compile_options(-march=native)
+  if(SHAKEDOWN_WERROR AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # On a processor with AVX-512, GCC 12 warns inside its own avx512fintrin.h that an
+    # intrinsic's undefined-by-design source "may be used uninitialized" (in Eigen's vector
+    # code, plasticity/exact_quadrature.cpp): a warning, not an error, there.
+    add_compile_options(-Wno-error=maybe-uninitialized)
+  endif()
 endif()
 if(SHAKEDOWN_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
