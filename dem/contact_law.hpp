@@ -86,29 +86,33 @@ struct SegmentPolynomial {
 inline constexpr SegmentPolynomial kSegmentPolynomial{};
 static_assert(kSegmentPolynomial.bound < 0x1p-56L, "the economised lens polynomial is too short");
 
-/// g(y) for 0 ≤ y ≤ 1/8 by kSegmentPolynomial, as c_0 + y Q(y) with Q (degree 9) in
-/// Estrin's scheme: the same sum as Horner's rule, but a dependency chain of depth 5
-/// instead of 10. Only the last step works at the size of g, so only it rounds by up to
-/// half an ulp of g. Fused: every step is one fused multiply–add (simd::fma, rounded once,
-/// so the same bits with or without the instruction); measured against the series summed
-/// in long double, at most 0.66 eps relative (0.9 ulp of g; tests/test_contact_law.cpp).
-/// Not fused: a multiply and an add, at most 0.67 eps. Which one runs is fused_polynomial().
-/// Generic in T (a double or a simd::Vd of four pairs): the step's pair kernel evaluates it
-/// four lanes at a time.
+/// g(y) for 0 ≤ y ≤ 1/8 by kSegmentPolynomial, by Horner's rule: ten multiply–adds, each
+/// on terms below the last, so only the last step rounds at the size of g. Fused: each step
+/// is one fused multiply–add (simd::fma, rounded once, so the same bits with or without the
+/// instruction); measured against the series summed in long double, at most 0.64 eps
+/// relative (0.9 ulp of g; tests/test_contact_law.cpp). Not fused: a multiply and an add,
+/// at most 0.65 eps. Which one runs is fused_polynomial(). Estrin's scheme (a chain of depth
+/// 5 instead of 10, but three more multiplies) was not faster: the pair kernel is bound by
+/// its operation count more than by this chain (4000 disks, 20 000 steps, pinned,
+/// interleaved: 2.39–2.40 s against 2.34–2.40 s). Generic in T (a double or a simd::Vd of
+/// four pairs): the step's pair kernel evaluates it four lanes at a time.
 template <bool Fused, class T>
 [[gnu::always_inline]] inline T segment_polynomial(T y) {
   const double* c = kSegmentPolynomial.coefficient;
   const T zero{};  // zero + c[i]: the coefficient as a T (a double, or in every lane)
+  static_assert(SegmentPolynomial::kDegree == 10);
+  // Written out: as a loop GCC keeps it rolled in the pair kernel, 6 % slower there.
   using simd::mul_add;
-  const T y2 = y * y, y4 = y2 * y2, y8 = y4 * y4;
-  const T q0 = mul_add<Fused>(zero + c[2], y, zero + c[1]),
-          q1 = mul_add<Fused>(zero + c[4], y, zero + c[3]),
-          q2 = mul_add<Fused>(zero + c[6], y, zero + c[5]),
-          q3 = mul_add<Fused>(zero + c[8], y, zero + c[7]),
-          q4 = mul_add<Fused>(zero + c[10], y, zero + c[9]);
-  const T r0 = mul_add<Fused>(q1, y2, q0), r1 = mul_add<Fused>(q3, y2, q2);
-  const T q = mul_add<Fused>(q4, y8, mul_add<Fused>(r1, y4, r0));
-  return mul_add<Fused>(q, y, zero + c[0]);
+  T r = mul_add<Fused>(zero + c[10], y, zero + c[9]);
+  r = mul_add<Fused>(r, y, zero + c[8]);
+  r = mul_add<Fused>(r, y, zero + c[7]);
+  r = mul_add<Fused>(r, y, zero + c[6]);
+  r = mul_add<Fused>(r, y, zero + c[5]);
+  r = mul_add<Fused>(r, y, zero + c[4]);
+  r = mul_add<Fused>(r, y, zero + c[3]);
+  r = mul_add<Fused>(r, y, zero + c[2]);
+  r = mul_add<Fused>(r, y, zero + c[1]);
+  return mul_add<Fused>(r, y, zero + c[0]);
 }
 }  // namespace detail
 

@@ -483,10 +483,10 @@ namespace {
 // The economised polynomial against g(y) = (asin x − x √(1 − x²)) / x³ summed from its
 // Taylor series in long double (60 terms: the tail is below 1e-55 at y ≤ 1/8), on 1025
 // points of [0, 1/8], in both forms (fused multiply–adds or not). The truncation is below
-// 2.4e-18 relative (asserted at compile time). The evaluation c_0 + y Q(y) rounds at the
-// size of g only in its last step, by half an ulp of g ≥ 2/3: 0.375 eps relative (eps =
-// 2^-52); y Q(y) is below 4 % of g, so the few eps of its own rounding and the rounding of
-// c_0 add at most 0.5 eps: 1 eps is the bound (measured: 0.66 eps fused, 0.67 not). A wrong
+// 2.4e-18 relative (asserted at compile time). Horner's rule ends with c_0 + y Q(y), which
+// rounds at the size of g, by half an ulp of g ≥ 2/3: 0.375 eps relative (eps = 2^-52);
+// y Q(y) is below 4 % of g, so the few eps of its own rounding and the rounding of c_0 add
+// at most 0.5 eps: 1 eps is the bound (measured: 0.64 eps fused, 0.65 not). A wrong
 // coefficient c_k shows as an error of order c_k 8^{-k} ≥ 1e-11 at y = 1/8 for any k ≤ 10.
 template <bool Fused>
 void expect_polynomial_matches_the_series() {
