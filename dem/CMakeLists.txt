@@ -28,6 +28,10 @@ set_source_files_properties(system_step.cpp contact_law.cpp
 # multiply–adds are explicit (std::fma, exact either way; docs/dem.md, "The pair kernel").
 if(NOT SHAKEDOWN_NATIVE)
   target_compile_options(shakedown_dem PRIVATE -ffp-contract=off)
+else()
+  # Tests that compare the fused and unfused lens polynomial need to know that here GCC
+  # contracts the unfused one too.
+  target_compile_definitions(shakedown_dem PUBLIC SHAKEDOWN_FP_CONTRACT=1)
 endif()
 target_include_directories(shakedown_dem PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)

@@ -137,19 +137,27 @@ inline std::atomic<int> fused_choice{-1};
 
 /// Whether the lens polynomial is evaluated in fused multiply–adds: by default where the
 /// processor has FMA. Fused, the area law's step is 5–6 % faster (docs/dem.md, "The pair
-/// kernel"); without the instruction the C library's exact fma is two orders of magnitude
-/// slower, so a processor without it takes a multiply and an add, and its area-law
+/// kernel"); without the instruction the C library's exact fma is some 40 times slower per
+/// call, so a processor without it takes a multiply and an add, and its area-law
 /// trajectories differ from an FMA processor's at round-off. Every path (either kernel,
 /// any thread count, the scalar overlap_area, the energy) reads this one choice.
 inline bool fused_polynomial() {
   int choice = detail::fused_choice.load(std::memory_order_relaxed);
   if (choice < 0) {
-    choice = detail::processor_has_fma() ? 1 : 0;
-    detail::fused_choice.store(choice, std::memory_order_relaxed);
+    // First use: the processor's answer, unless an override got there first.
+    int expected = -1;
+    const int answer = detail::processor_has_fma() ? 1 : 0;
+    choice =
+        detail::fused_choice.compare_exchange_strong(expected, answer, std::memory_order_relaxed)
+            ? answer
+            : expected;
   }
   return choice == 1;
 }
 /// Overrides the choice, for tests and benchmarks (fused without FMA is exact but slow).
+/// Call it between runs: a step reads the choice once, the scalar paths at every call. In a
+/// -march=native build GCC contracts the unfused form too, so there the choice changes no
+/// bit.
 inline void use_fused_polynomial(bool fused) {
   detail::fused_choice.store(fused ? 1 : 0, std::memory_order_relaxed);
 }

@@ -504,6 +504,36 @@ void expect_polynomial_matches_the_series() {
   }
 }
 
+// The scalar overlap_area follows the choice of fused multiply–adds (use_fused_polynomial),
+// as the pair kernels do: its polynomial-branch value has the bits of lens_area in the form
+// chosen, on both disks' segments, for every pair of radii and overlaps up to y = 1/8.
+TEST(OverlapArea, FollowsTheChoiceOfFusedMultiplyAdds) {
+  const bool before = fused_polynomial();
+  int compared = 0, forms_differ = 0;
+  for (const Pair& p : kPairs) {
+    for (int k = 1; k <= 200; ++k) {
+      const double rel = 0.06 * k / 200;
+      const double s = p.a + p.b - rel * std::min(p.a, p.b);
+      const LensChord<double> l = lens_chord(p.a, p.b, s, 1.0 / p.a, 1.0 / p.b, 1.0 / s);
+      if (!l.fits) continue;
+      const double fused = lens_area<true>(l), unfused = lens_area<false>(l);
+      use_fused_polynomial(true);
+      EXPECT_EQ(overlap_area(p.a, p.b, s), fused) << "a = " << p.a << ", δ/r = " << rel;
+      use_fused_polynomial(false);
+      EXPECT_EQ(overlap_area(p.a, p.b, s), unfused) << "a = " << p.a << ", δ/r = " << rel;
+      ++compared;
+      forms_differ += fused != unfused;
+    }
+  }
+  use_fused_polynomial(before);
+  EXPECT_GT(compared, 1000);
+#if !defined(SHAKEDOWN_FP_CONTRACT)
+  // The two forms' areas differ in the last bit at a few of these points (6 of 1600), so
+  // the test sees the choice (in a -march=native build GCC contracts the unfused form too).
+  EXPECT_GT(forms_differ, 0);
+#endif
+}
+
 TEST(SegmentPolynomial, MatchesTheTaylorSeriesToRoundOffOverItsRange) {
   expect_polynomial_matches_the_series<true>();
   expect_polynomial_matches_the_series<false>();

@@ -1266,9 +1266,12 @@ TEST_F(PreparedSample, WithoutFusedMultiplyAddsBothKernelsStillAgree) {
     expect_identical_tables(wide.history, narrow.history);
     expect_identical_tables(wide.cycles, narrow.cycles);
     EXPECT_TRUE(testing_support::same_state(wide_state, narrow_state)) << threads;
+#if !defined(SHAKEDOWN_FP_CONTRACT)
+    // (A -march=native build contracts the unfused form into the fused one.)
     const auto fused_state = run(PairKernel::avx2, true).second;
     EXPECT_FALSE(testing_support::same_state(wide_state, fused_state))
         << threads << " threads: the unfused run has the fused bits";
+#endif
   }
 }
 
