@@ -193,7 +193,9 @@ template <class T>
   l.inv_b = inv_b;
   // s² > |a² − b²| puts the chord beyond both centres (s² + a² > b² and s² + b² > a²) and
   // implies s > |a − b| (neither disk inside the other).
-  l.fits = (s * s > simd::abs(reach * d)) & (simd::max(l.ya, l.yb) <= 0.125);
+  const auto beyond_centres = s * s > simd::abs(reach * d);
+  const auto in_range = simd::max(l.ya, l.yb) <= 0.125;
+  l.fits = beyond_centres & in_range;
   return l;
 }
 
