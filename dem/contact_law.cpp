@@ -66,8 +66,7 @@ template <bool Fused>
 // rest unfused, so both have the bits of overlap_area; see dem/CMakeLists.txt.)
 double overlap_area_energy(double k_n, double a, double b, double s) {
 #if defined(__x86_64__)
-  static const bool avx2_fma = detail::processor_has_fma() && __builtin_cpu_supports("avx2") != 0;
-  if (avx2_fma && fused_polynomial()) return area_energy_fma(k_n, a, b, s);
+  if (detail::processor_has_avx2_fma() && fused_polynomial()) return area_energy_fma(k_n, a, b, s);
 #endif
   return fused_polynomial() ? area_energy<true>(k_n, a, b, s) : area_energy<false>(k_n, a, b, s);
 }

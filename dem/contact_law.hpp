@@ -114,9 +114,7 @@ template <bool Fused, class T>
   r = mul_add<Fused>(r, y, zero + c[1]);
   return mul_add<Fused>(r, y, zero + c[0]);
 }
-}  // namespace detail
 
-namespace detail {
 /// Whether this processor has FMA (asked once).
 inline bool processor_has_fma() {
 #if defined(__x86_64__)
@@ -127,6 +125,17 @@ inline bool processor_has_fma() {
   return has;
 #elif defined(__aarch64__)
   return true;  // fmadd is in the base instruction set
+#else
+  return false;
+#endif
+}
+/// Whether this processor has AVX2 and FMA, which the step's AVX2 kernel and the energy's
+/// AVX2 clone are compiled for (asked once, on first use, so that a step run from a static
+/// initialiser elsewhere sees the answer too).
+inline bool processor_has_avx2_fma() {
+#if defined(__x86_64__)
+  static const bool has = processor_has_fma() && __builtin_cpu_supports("avx2") != 0;
+  return has;
 #else
   return false;
 #endif

@@ -141,19 +141,9 @@ void pair_run_baseline(const detail::StepContext& c, const detail::DiskView& p,
   detail::pair_run<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 }
 
-/// Whether this processor has AVX2 and FMA, which the AVX2 kernel is compiled for (asked
-/// once, on first use, so that a step run from a static initialiser elsewhere sees the
-/// answer too).
+/// Whether this processor has AVX2 and FMA, which the AVX2 kernel is compiled for.
 bool have_avx2() {
-#if defined(__x86_64__)
-  static const bool has = [] {
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") != 0 && __builtin_cpu_supports("fma") != 0;
-  }();
-  return has;
-#else
-  return false;
-#endif
+  return detail::processor_has_avx2_fma();
 }
 
 /// The kernel in use: −1 until first asked (then the widest), else 1 for AVX2, 0 for the
