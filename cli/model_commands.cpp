@@ -224,8 +224,10 @@ void limits_command(const ModelOptions& o) {
   printer.finish();
   std::printf("%-22s %-12s %14s %14s %14s  %s\n", "transition", "where", "low", "high", "estimate",
               "regimes below / above");
-  for (const LimitBracket* b :
-       {&l.elastic, &l.shakedown, &l.ratcheting, &l.collapse, &l.melan_shakedown, &l.melan_failure})
+  std::vector<const LimitBracket*> brackets = {&l.elastic,  &l.shakedown,       &l.ratcheting,
+                                               &l.collapse, &l.melan_shakedown, &l.melan_failure};
+  if (model.recall_threshold.on()) brackets.push_back(&l.melan_ratcheting);
+  for (const LimitBracket* b : brackets)
     std::printf("%-22s %-12s %14.8g %14.8g %14.8g  %s / %s\n", b->name.c_str(),
                 to_string(b->location).c_str(), b->low, b->high, b->estimate,
                 to_string(b->below).c_str(), to_string(b->above).c_str());

@@ -32,6 +32,7 @@ Formulation::Formulation(const ModelParameters& model, const LoadPath& path,
   radius_ = material_.radius;
   compliance_ = material_.compliance;
   recall_ = material_.recall;
+  threshold_ = material_.threshold;
   failure_index_ = n_;
   for (int j = 0; j < n_; ++j)
     if (std::isinf(compliance_[j])) {

@@ -169,6 +169,7 @@ class Formulation {
   int ip_ = -1, iq_ = -1, size_ = 0;
   int failure_index_ = 0;  ///< first element with c = ∞ (n if none)
   std::vector<double> radius_, compliance_, recall_;
+  std::vector<double> threshold_;  ///< a_j (empty without a threshold; model.hpp)
   double stress_scale_ = 1.0;
   double base_[kFixedSlots] = {};
   mutable std::string rhs_problem_;  ///< why the last rate evaluation was refused
@@ -196,6 +197,7 @@ class RateIndependent final : public Formulation {
   [[nodiscard]] double backstress(int j, const Rates& r, const double* y) const override;
   void fill_surfaces(const double* y, double x, State& st) const override;
   [[nodiscard]] int active_surfaces(const double* y, double x) const override;
+  void own_tolerances(double* at, double atol, double x_scale) const override;
   /// ζ_j at the state y (faded with κ when recall fading is on).
   [[nodiscard]] double recall_at(int j, const double* y) const {
     return fading_ ? recall_[j] * material_.recall_factor(y[ik_]) : recall_[j];
@@ -205,6 +207,12 @@ class RateIndependent final : public Formulation {
     return densify_ && j < failure_index_ ? radius_[j] * material_.radius_scale(y[ic_])
                                           : radius_[j];
   }
+  /// Element j's recall threshold at the state y: its memory state (held at the cap once it
+  /// got there), else a_j; 0 without a threshold.
+  [[nodiscard]] double threshold_at(int j, const double* y) const {
+    if (it_ < 0) return threshold_.empty() ? 0.0 : threshold_[j];
+    return capped_[j] ? threshold_[j] : std::min(y[it_ + j], threshold_[j]);
+  }
   [[nodiscard]] int engaged_count(int s, double x, int from, const double* y) const;
   /// Densification: drops outer sliding surfaces whose growth outruns the stress point.
   int keep_up(double t, const double* y, int k, int s, Rates& r) const;
@@ -213,6 +221,12 @@ class RateIndependent final : public Formulation {
 
   bool fading_ = false, densify_ = false;
   int ik_ = -1, ic_ = -1;  ///< κ, ε_c slots (absolute values)
+  /// The threshold memory (model.hpp): first of the n threshold slots (absolute values), β,
+  /// and which thresholds have reached their cap (set where a root says so).
+  int it_ = -1;
+  double memory_ = 0.0;
+  std::vector<unsigned char> capped_;
+  int root_threshold_ = -1;  ///< first of the threshold roots (2 per element), -1 without
   // The stress path touches the failure surface and turns back before passing it (within
   // the root finder's resolution): the failure element is not engaged on this piece.
   bool touching_failure_ = false;
@@ -227,15 +241,19 @@ class Viscoplastic final : public Formulation {
   Viscoplastic(const ModelParameters& model, const LoadPath& path,
                const IntegrationOptions& options);
 
-  [[nodiscard]] int root_count() const override { return n_ + 2; }
+  [[nodiscard]] int root_count() const override;
   int rhs(double t, const double* y, double* ydot) override;
   int jacobian(double t, N_Vector y, N_Vector fy, SUNMatrix J, N_Vector t1, N_Vector t2) override;
   void roots(double t, const double* y, double* g) override;
   void on_roots(double t, const double* y, const int* found) override;
+  void start(double t, double t_next, double* y) override;
+  void decide(double t, double t_next, const double* y) override;
   /// The analytic Jacobian (what jacobian() gives CVODE), public for its test.
   void analytic_jacobian(double t, const double* y, SUNMatrix J) const;
   /// Index of backstress j in the state.
   [[nodiscard]] int backstress_slot(int j) const { return ia_ + j; }
+  /// Index of element j's threshold in the state (with memory; -1 without).
+  [[nodiscard]] int threshold_slot(int j) const { return it_ < 0 ? -1 : it_ + j; }
 
  private:
   void eval(double t, const double* y, double* ydot, Rates& r) const;
@@ -246,9 +264,20 @@ class Viscoplastic final : public Formulation {
   /// R_j at the state y (hardening surfaces grow with ε_c when densification is on).
   [[nodiscard]] double radius_at(int j, const double* y) const;
 
+  /// Element j's recall threshold at the state y (its memory state, held at the cap once it
+  /// got there, else a_j; 0 without a threshold).
+  [[nodiscard]] double threshold_at(int j, const double* y) const;
+  /// Whether element j's threshold grows at the state: memory on, below its cap, the centre
+  /// beyond it and moving outward (α̇ = adot).
+  [[nodiscard]] bool threshold_grows(int j, double aj, double adot, const double* y) const;
+
   int ia_ = -1;  ///< first backstress slot
   bool fading_ = false, densify_ = false;
   int ik_ = -1, ic_ = -1;  ///< κ, ε_c slots (absolute values)
+  /// The threshold memory: first of the n threshold slots, β, and the capped thresholds.
+  int it_ = -1;
+  double memory_ = 0.0;
+  std::vector<unsigned char> capped_;
 };
 
 }  // namespace shakedown::plasticity::cvode

@@ -34,10 +34,27 @@ RateIndependent::RateIndependent(const ModelParameters& model, const LoadPath& p
   // and so CVODE's steps, stay what they were before these terms existed).
   if (fading_) ik_ = size_++;
   if (densify_) ic_ = size_++;
+  // The threshold's memory: one state per element, then two roots per element (the kinks
+  // of φ at |α_j| = a_j, and a_j reaching its cap).
+  if (model.recall_threshold.has_memory()) {
+    memory_ = model.recall_threshold.memory;
+    it_ = size_;
+    size_ += n_;
+    capped_.assign(n_, 0);
+  }
+  if (model.recall_threshold.on()) root_threshold_ = kRiRoots + (densify_ ? 1 : 0);
 }
 
 int RateIndependent::root_count() const {
-  return kRiRoots + (densify_ ? 1 : 0);
+  return kRiRoots + (densify_ ? 1 : 0) + (root_threshold_ >= 0 ? 2 * n_ : 0);
+}
+
+void RateIndependent::own_tolerances(double* at, double atol, double x_scale) const {
+  if (it_ < 0) return;
+  for (int j = 0; j < n_; ++j) {
+    const double c = compliance_[j];
+    at[it_ + j] = (c > 0.0 && std::isfinite(c)) ? atol / c : atol * x_scale;
+  }
 }
 
 std::vector<int> RateIndependent::root_directions() const {
@@ -48,7 +65,7 @@ std::vector<int> RateIndependent::root_directions() const {
   d[kRootGamma] = 1;
   d[kRootEpsV] = 1;
   if (densify_) d[kRootDetach] = -1;
-  return d;
+  return d;  // the threshold roots: both directions (0)
 }
 
 RateIndependent::EvalStatus RateIndependent::eval(double t, const double* y, int k, int s,
@@ -120,7 +137,10 @@ RateIndependent::EvalStatus RateIndependent::eval(double t, const double* y, int
     const double rj = radius_at(j, y);
     const double zj = recall_at(j, y);
     const double aj = x - s * rj;
-    const double u = 1.0 - zj * cj * s * aj;
+    // φ_j: the part of the centre's excursion the recall acts on (α_j itself without a
+    // threshold).
+    const double phi = threshold_.empty() ? aj : Material::recalled(aj, threshold_at(j, y));
+    const double u = 1.0 - zj * cj * s * phi;
     if (!(u > 0.0)) {
       rhs_problem_ = "recall of element " + std::to_string(j + 1) + " is saturated";
       return EvalStatus::saturated;
@@ -128,11 +148,11 @@ RateIndependent::EvalStatus RateIndependent::eval(double t, const double* y, int
     const double w = cj / u;
     C += w;
     diss_lin += s * rj * w;
-    diss_abs += zj * cj * aj * aj * w;
+    diss_abs += zj * cj * aj * phi * w;
     stored_coef += cj * aj;
     if (densify_) {
       B += w * radius_[j];
-      densify_diss += (rj + zj * cj * aj * aj) * w * radius_[j];
+      densify_diss += (rj + zj * cj * aj * phi) * w * radius_[j];
       densify_stored += cj * aj * radius_[j];
     }
   }
@@ -188,6 +208,20 @@ int RateIndependent::rhs(double t, const double* y, double* ydot) {
   }
   if (ik_ >= 0) ydot[ik_] = r.kappa_dot;
   if (ic_ >= 0) ydot[ic_] = r.eps_c_dot;
+  if (it_ >= 0) {
+    // A sliding element's threshold takes up the share β of its centre's outward motion
+    // beyond it: s α̇_j = s ẋ − Ṙ_j while u = s α_j > a_j, until the cap.
+    const double h = model_.densification.hardening;
+    for (int j = 0; j < n_; ++j) {
+      double rate = 0.0;
+      if (j < k_ && j < failure_index_ && !capped_[j] && recall_[j] > 0.0 && compliance_[j] > 0.0 &&
+          s_ * (r.x - s_ * radius_at(j, y)) > threshold_at(j, y)) {
+        const double growth = densify_ ? radius_[j] * h * r.eps_c_dot : 0.0;
+        rate = memory_ * std::max(0.0, s_ * r.xdot - growth);
+      }
+      ydot[it_ + j] = rate;
+    }
+  }
   return finish_rhs(t, y, r, ydot);
 }
 
@@ -224,6 +258,16 @@ void RateIndependent::roots(double t, const double* y, double* g) {
   const int k = k_, s = s_;
   const double p = p_of(t, y), q = q_of(t, y);
   const double x = material_.driving(p, q);
+  // The kinks of the threshold recall of the sliding elements: |α_j| = a_j (u = ±a_j) and,
+  // with memory, a_j reaching its cap. Frozen elements have none.
+  if (root_threshold_ >= 0)
+    for (int j = 0; j < n; ++j) {
+      double* gj = g + root_threshold_ + 2 * j;
+      gj[0] = gj[1] = 1.0;
+      if (j >= k || j >= failure_index_ || recall_[j] == 0.0 || compliance_[j] == 0.0) continue;
+      gj[0] = std::abs(x - s * radius_at(j, y)) - threshold_at(j, y);
+      if (it_ >= 0 && !capped_[j]) gj[1] = threshold_[j] - y[it_ + j];
+    }
   if (k == 0) {
     const double d = x - alpha_[0];
     g[kRootA] = d - radius_at(0, y);
@@ -242,13 +286,18 @@ void RateIndependent::roots(double t, const double* y, double* g) {
   if (k <= failure_index_)
     for (int j = 0; j < k; ++j) {
       if (recall_[j] == 0.0 || compliance_[j] == 0.0) continue;
-      umin = std::min(umin, 1.0 - recall_at(j, y) * compliance_[j] * s * (x - s * radius_at(j, y)));
+      const double aj = x - s * radius_at(j, y);
+      const double phi = threshold_.empty() ? aj : Material::recalled(aj, threshold_at(j, y));
+      umin = std::min(umin, 1.0 - recall_at(j, y) * compliance_[j] * s * phi);
     }
   g[kRootSaturation] = umin - kSaturation;
   if (densify_) g[kRootDetach] = status == EvalStatus::ok ? r.detach : 1.0;
 }
 
 void RateIndependent::on_roots(double t, const double* y, const int* found) {
+  if (it_ >= 0)
+    for (int j = 0; j < n_; ++j)
+      if (found[root_threshold_ + 2 * j + 1] != 0) capped_[j] = 1;
   if (found[kRootGamma] != 0 || found[kRootEpsV] != 0)
     throw RunEnd{RunStatus::collapse,
                  std::string("collapse: |") + (found[kRootGamma] ? "γ" : "ε_v") +
@@ -262,6 +311,8 @@ void RateIndependent::on_roots(double t, const double* y, const int* found) {
 
 void RateIndependent::start(double t, double t_next, double* y) {
   Formulation::start(t, t_next, y);
+  if (it_ >= 0)
+    for (int j = 0; j < n_; ++j) y[it_ + j] = material_.virgin_threshold(j);
   // A path starting outside the innermost surfaces drags them there without strain.
   const double x0 = material_.driving(p_of(t, y), q_of(t, y));
   for (int j = 0; j < failure_index_; ++j)
@@ -278,6 +329,10 @@ void RateIndependent::fill_surfaces(const double* y, double x, State& st) const 
   if (ic_ >= 0) st.eps_c = y[ic_];
   for (int j = 0; j < n_; ++j)
     st.backstress[j] = (j < k_ && j < failure_index_) ? x - s_ * radius_at(j, y) : alpha_[j];
+  if (it_ >= 0) {
+    st.threshold.resize(n_);
+    for (int j = 0; j < n_; ++j) st.threshold[j] = threshold_at(j, y);
+  }
   st.active = k_;
   st.direction = k_ > 0 ? s_ : 0;
 }
@@ -315,6 +370,8 @@ bool RateIndependent::only_touches_failure(int s, double t_next) const {
 
 void RateIndependent::decide(double t, double t_next, const double* y) {
   touching_failure_ = false;
+  for (int j = 0; j < n_ && it_ >= 0; ++j)
+    if (y[it_ + j] >= threshold_[j]) capped_[j] = 1;
   const double x = material_.driving(p_of(t, y), q_of(t, y));
   // Freeze the centres of the sliding elements where they are now.
   for (int j = 0; j < k_ && j < failure_index_; ++j) alpha_[j] = x - s_ * radius_at(j, y);

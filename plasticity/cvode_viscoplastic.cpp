@@ -23,6 +23,26 @@ Viscoplastic::Viscoplastic(const ModelParameters& model, const LoadPath& path,
   densify_ = model.densification.on();
   if (fading_) ik_ = size_++;
   if (densify_) ic_ = size_++;
+  // The threshold's memory: one state per element after them (model.hpp).
+  if (model.recall_threshold.has_memory()) {
+    memory_ = model.recall_threshold.memory;
+    it_ = size_;
+    size_ += n_;
+    capped_.assign(n_, 0);
+  }
+}
+
+int Viscoplastic::root_count() const {
+  return n_ + 2 + (threshold_.empty() ? 0 : 2 * n_);
+}
+
+double Viscoplastic::threshold_at(int j, const double* y) const {
+  if (it_ < 0) return threshold_.empty() ? 0.0 : threshold_[j];
+  return capped_[j] ? threshold_[j] : std::min(y[it_ + j], threshold_[j]);
+}
+
+bool Viscoplastic::threshold_grows(int j, double aj, double adot, const double* y) const {
+  return it_ >= 0 && !capped_[j] && std::abs(aj) > threshold_at(j, y) && sign_of(aj) * adot > 0.0;
 }
 
 double Viscoplastic::radius_at(int j, const double* y) const {
@@ -56,8 +76,10 @@ void Viscoplastic::eval(double t, const double* y, double* ydot, Rates& r) const
         gp += g;
         flow += std::abs(g);
         if (std::isfinite(cj)) {
-          adot = g / cj - zj * aj * std::abs(g);
-          diss += d * g + zj * cj * aj * aj * std::abs(g);
+          // φ_j: the part of the centre's excursion the recall acts on (α_j without a threshold).
+          const double phi = threshold_.empty() ? aj : Material::recalled(aj, threshold_at(j, y));
+          adot = g / cj - zj * phi * std::abs(g);
+          diss += d * g + zj * cj * aj * phi * std::abs(g);
           stored += cj * aj * adot;
           hardening_flow += std::abs(g);
         } else {
@@ -66,6 +88,8 @@ void Viscoplastic::eval(double t, const double* y, double* ydot, Rates& r) const
       }
     }
     ydot[ia_ + j] = adot;
+    // The threshold takes up the share β of the centre's outward motion beyond it.
+    if (it_ >= 0) ydot[it_ + j] = threshold_grows(j, aj, adot, y) ? memory_ * std::abs(adot) : 0.0;
   }
   const double D = dilatancy(p, q);
   if (fading_) ydot[ik_] = flow;
@@ -146,13 +170,34 @@ void Viscoplastic::analytic_jacobian(double t, const double* y, SUNMatrix J) con
     dF_da[j] = -sg / eta;
     dF_dc += df_dc / eta;
     if (std::isfinite(cj)) {
-      const double da_da = -1.0 / (cj * eta) - zj * std::abs(g) + zj * aj * sg / eta;
-      const double da_dx = 1.0 / (cj * eta) - zj * aj * sg / eta;
+      // φ = recalled(α, a): dφ/dα = 1 beyond the threshold, 0 inside; dφ/da = −sign(α) beyond.
+      const double thr = threshold_.empty() ? 0.0 : threshold_at(j, y);
+      const double phi = threshold_.empty() ? aj : Material::recalled(aj, thr);
+      const double beyond = threshold_.empty() || std::abs(aj) > thr ? 1.0 : 0.0;
+      const double da_da = -1.0 / (cj * eta) - zj * beyond * std::abs(g) + zj * phi * sg / eta;
+      const double da_dx = 1.0 / (cj * eta) - zj * phi * sg / eta;
+      const double da_dc = sg * df_dc / (eta * cj) - zj * phi * df_dc / eta;
+      const double da_dk = -recall_[j] * fade_slope * phi * std::abs(g);
+      // With memory and a threshold below its cap, ∂α̇/∂a; the threshold's own row is β
+      // sign(α) times α̇'s while it grows.
+      const bool memory_state = it_ >= 0 && !capped_[j] && y[it_ + j] < threshold_[j];
+      const double da_dt = memory_state ? zj * beyond * sign_of(aj) * std::abs(g) : 0.0;
       set(ia_ + j, ia_ + j, da_da);
       if (ip_ >= 0) set(ia_ + j, ip_, da_dx * xp);
       if (iq_ >= 0) set(ia_ + j, iq_, da_dx * xq);
-      if (fading_) set(ia_ + j, ik_, -recall_[j] * fade_slope * aj * std::abs(g));
-      if (densify_) set(ia_ + j, ic_, sg * df_dc / (eta * cj) - zj * aj * df_dc / eta);
+      if (fading_) set(ia_ + j, ik_, da_dk);
+      if (densify_) set(ia_ + j, ic_, da_dc);
+      if (memory_state) set(ia_ + j, it_ + j, da_dt);
+      const double adot = g / cj - zj * phi * std::abs(g);
+      if (threshold_grows(j, aj, adot, y)) {
+        const double b = memory_ * sign_of(aj);
+        set(it_ + j, ia_ + j, b * da_da);
+        if (ip_ >= 0) set(it_ + j, ip_, b * da_dx * xp);
+        if (iq_ >= 0) set(it_ + j, iq_, b * da_dx * xq);
+        if (fading_) set(it_ + j, ik_, b * da_dk);
+        if (densify_) set(it_ + j, ic_, b * da_dc);
+        if (memory_state) set(it_ + j, it_ + j, b * da_dt);
+      }
       hardening_flow += std::abs(g);
       dH_dx += sg / eta;
       dH_da[j] = -sg / eta;
@@ -250,9 +295,32 @@ void Viscoplastic::roots(double t, const double* y, double* g) {
     g[j] = compliance_[j] == 0.0 ? 1.0 : std::abs(x - y[ia_ + j]) - radius_at(j, y);
   g[n] = std::abs(gamma) - cs;
   g[n + 1] = std::abs(eps_v) - cs;
+  // The kinks of the threshold recall: |α_j| = a_j, and a_j reaching its cap (memory).
+  if (!threshold_.empty())
+    for (int j = 0; j < n; ++j) {
+      double* gj = g + n + 2 + 2 * j;
+      gj[0] = gj[1] = 1.0;
+      if (recall_[j] == 0.0 || !(compliance_[j] > 0.0) || !std::isfinite(compliance_[j])) continue;
+      gj[0] = std::abs(y[ia_ + j]) - threshold_at(j, y);
+      if (it_ >= 0 && !capped_[j]) gj[1] = threshold_[j] - y[it_ + j];
+    }
+}
+
+void Viscoplastic::decide(double /*t*/, double /*t_next*/, const double* y) {
+  for (int j = 0; j < n_ && it_ >= 0; ++j)
+    if (y[it_ + j] >= threshold_[j]) capped_[j] = 1;
+}
+
+void Viscoplastic::start(double t, double t_next, double* y) {
+  Formulation::start(t, t_next, y);
+  if (it_ >= 0)
+    for (int j = 0; j < n_; ++j) y[it_ + j] = material_.virgin_threshold(j);
 }
 
 void Viscoplastic::on_roots(double t, const double* y, const int* found) {
+  if (it_ >= 0)
+    for (int j = 0; j < n_; ++j)
+      if (found[n_ + 2 + 2 * j + 1] != 0) capped_[j] = 1;
   if (found[n_] != 0 || found[n_ + 1] != 0)
     throw RunEnd{RunStatus::collapse,
                  std::string("collapse: |") + (found[n_] ? "γ" : "ε_v") +
@@ -268,6 +336,10 @@ double Viscoplastic::backstress(int j, const Rates& /*r*/, const double* y) cons
 void Viscoplastic::fill_surfaces(const double* y, double x, State& st) const {
   if (ik_ >= 0) st.kappa = y[ik_];
   if (ic_ >= 0) st.eps_c = y[ic_];
+  if (it_ >= 0) {
+    st.threshold.resize(n_);
+    for (int j = 0; j < n_; ++j) st.threshold[j] = threshold_at(j, y);
+  }
   double gp = 0.0;
   int active = 0;
   for (int j = 0; j < n_; ++j) {
@@ -294,6 +366,7 @@ void Viscoplastic::own_tolerances(double* at, double atol, double x_scale) const
   for (int j = 0; j < n_; ++j) {
     const double c = compliance_[j];
     at[ia_ + j] = (c > 0.0 && std::isfinite(c)) ? atol / c : atol * x_scale;
+    if (it_ >= 0) at[it_ + j] = at[ia_ + j];
   }
 }
 

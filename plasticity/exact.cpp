@@ -48,10 +48,12 @@ std::string ExactRun::describe(const Cause& cause, const Point& at, double t_hit
           when, x_name, cause.element + 1, material_.radius[cause.element]);
     case Cause::saturation: {
       const int j = cause.element;
+      if (j < 0) return fmt::format("incremental collapse at {}: a recall saturates", when);
       return fmt::format(
           "incremental collapse at {}: the recall of surface {} saturates (|alpha| -> "
-          "1/(zeta c) = {:.6g}, |{}| -> {:.6g}) and its plastic strain grows without bound",
-          when, j + 1, 1.0 / kappa_[j], x_name, material_.radius[j] + 1.0 / kappa_[j]);
+          "{}1/(zeta c) = {:.6g}, |{}| -> {:.6g}) and its plastic strain grows without bound",
+          when, j + 1, threshold_ ? "a + " : "", saturation_reach(j), x_name,
+          material_.radius[j] + saturation_reach(j));
     }
     case Cause::strain_limit:
       return fmt::format(
@@ -78,6 +80,9 @@ Response ExactRun::run() {
   Point pt;
   pt.state.p = p_start_;
   pt.state.backstress.assign(model_.size(), 0.0);
+  if (memory_ > 0.0)
+    for (int j = 0; j < model_.size(); ++j)
+      pt.state.threshold.push_back(material_.virgin_threshold(j));
   pt.engaged.assign(model_.size(), 0);
   Point saved = pt, trial = pt;
 

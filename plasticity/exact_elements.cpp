@@ -54,6 +54,92 @@ double recall_dissipation(double c, double kappa, double u_a, double u_b) {
   return std::max(0.0, c * (d / kappa) / kappa);
 }
 
+namespace {
+
+/// ln(1 + z) − z, without the cancellation of the direct form for small |z|.
+double log1p_minus(double z) {
+  return std::abs(z) >= 0.5 ? std::log1p(z) - z : log1p_remainder(z) - 0.5 * z * z;
+}
+
+/// c ∫ dv / (1 − κ v) from v_a to v_b (v_b ≥ v_a, 1 − κ v_b > 0): Armstrong–Frederick's
+/// closed form, (c/κ) ln[(1 − κ v_a)/(1 − κ v_b)], in the form that stays accurate as κ → 0.
+double recall_strain(double c, double kappa, double v_a, double v_b) {
+  const double ratio = (v_b - v_a) / (1.0 - kappa * v_b);
+  return c * ratio * log1p_ratio(kappa * ratio);
+}
+
+/// c ∫ κ v / (1 − κ v) dv from v_a to v_b = (c/κ) ln(1 + z) − c Δv, z = κ Δv / (1 − κ v_b):
+/// for small z rewritten as (c/κ)(ln(1 + z) − z) + c z v_b, which does not cancel there.
+double recall_linear(double c, double kappa, double v_a, double v_b) {
+  if (kappa == 0.0 || !(v_b > v_a)) return 0.0;
+  const double z = kappa * (v_b - v_a) / (1.0 - kappa * v_b);
+  if (z < 0.5) return c * (log1p_minus(z) / kappa + z * v_b);
+  return c * (std::log1p(z) / kappa - (v_b - v_a));
+}
+
+}  // namespace
+
+double threshold_along(const ElementThreshold& threshold, double u_ref, double u) {
+  const double start = std::max(u_ref, threshold.a);
+  if (!(threshold.memory > 0.0) || !(u > start) || !(threshold.a < threshold.cap))
+    return threshold.a;
+  return std::min(threshold.cap, threshold.a + threshold.memory * (u - start));
+}
+
+ThresholdSlide slide_with_threshold(double c, double kappa, const ElementThreshold& threshold,
+                                    double u_a, double u_b) {
+  ThresholdSlide r;
+  double a = threshold.a;
+  r.threshold = threshold_along(threshold, u_a, u_b);
+  const double w_b = 1.0 - kappa * Material::recalled(u_b, r.threshold);
+  r.slope = c / w_b;
+  if (!(w_b > 0.0)) {
+    r.saturated = true;
+    return r;
+  }
+  // The inner tail, u < −a: φ = u + a ≤ 0, the recall lessens the flow. There u φ = v² − a v
+  // with v = u + a, hence the linear term's sign.
+  if (u_a < -a) {
+    const double v_a = u_a + a, v_b = std::min(u_b, -a) + a;
+    r.strain += recall_strain(c, kappa, v_a, v_b);
+    r.recall += recall_dissipation(c, kappa, v_a, v_b) - a * recall_linear(c, kappa, v_a, v_b);
+  }
+  // The dead zone: Prager's c du, no recall.
+  const double dead_from = std::max(u_a, -a), dead_to = std::min(u_b, a);
+  if (dead_to > dead_from) r.strain += c * (dead_to - dead_from);
+  if (!(u_b > a)) return r;
+  // The outer tail, u > a. With memory the threshold first grows, a = a₀ + β (u − u₀), so φ
+  // = φ₀ + (1 − β)(u − u₀) and u = A + B φ with B = 1/(1 − β), A = u₀ − B φ₀: the strain is
+  // B times the closed form in φ, the recall dissipation B (A ∫κφ/(1−κφ) + B ∫κφ²/(1−κφ)).
+  double u_0 = std::max(u_a, a);
+  if (threshold.memory > 0.0 && a < threshold.cap) {
+    const double grown = u_0 + (threshold.cap - a) / threshold.memory;
+    const double u_1 = std::min(u_b, grown);
+    const double phi_0 = u_0 - a;
+    if (threshold.memory < 1.0) {
+      const double B = 1.0 / (1.0 - threshold.memory);
+      const double phi_1 = phi_0 + (1.0 - threshold.memory) * (u_1 - u_0);
+      r.strain += B * recall_strain(c, kappa, phi_0, phi_1);
+      r.recall += B * (B * recall_dissipation(c, kappa, phi_0, phi_1) +
+                       (u_0 - B * phi_0) * recall_linear(c, kappa, phi_0, phi_1));
+    } else {
+      // β = 1: the threshold follows the centre, φ stays at φ₀.
+      const double w = 1.0 - kappa * phi_0;
+      r.strain += c * (u_1 - u_0) / w;
+      r.recall += c * kappa * phi_0 * 0.5 * (u_1 - u_0) * (u_1 + u_0) / w;
+    }
+    a = u_1 == grown ? threshold.cap : std::min(threshold.cap, a + threshold.memory * (u_1 - u_0));
+    u_0 = u_1;
+  }
+  // The rest of the outer tail at a fixed threshold: φ = v = u − a, u φ = v² + a v.
+  if (u_b > u_0) {
+    const double v_a = u_0 - a, v_b = u_b - a;
+    r.strain += recall_strain(c, kappa, v_a, v_b);
+    r.recall += recall_dissipation(c, kappa, v_a, v_b) + a * recall_linear(c, kappa, v_a, v_b);
+  }
+  return r;
+}
+
 void ExactRun::reverse_if_needed(Point& pt, int s) const {
   if (s == pt.move) return;
   if (pt.move != 0) ++pt.events;  // a reversal: every element stops
@@ -87,17 +173,31 @@ bool ExactRun::slide_elements(Point& pt, double x_b, int s, Cause* cause, Elemen
     const double kappa = kappa_[j];
     const double b = x_b - s * radius;
     const double u_a = s * a, u_b = s * b, du = u_b - u_a;  // du ≥ 0
-    const double w_b = 1.0 - kappa * u_b;
-    if (!(w_b > 0.0)) {
-      cause->kind = Cause::saturation;
-      cause->element = j;
-      return false;
+    double dg = 0.0, recall = 0.0;
+    if (threshold_ && kappa > 0.0) {
+      const ThresholdSlide slide =
+          slide_with_threshold(c, kappa, element_threshold(pt, j), u_a, u_b);
+      if (slide.saturated) {
+        cause->kind = Cause::saturation;
+        cause->element = j;
+        return false;
+      }
+      dg = s * slide.strain;
+      recall = slide.recall;
+      if (memory_ > 0.0) st.threshold[j] = slide.threshold;
+    } else {
+      const double w_b = 1.0 - kappa * u_b;
+      if (!(w_b > 0.0)) {
+        cause->kind = Cause::saturation;
+        cause->element = j;
+        return false;
+      }
+      // Δγ_j = (s/ζ) ln[(1 − κ u_a)/(1 − κ u_b)] = s c (Δu/w_b) · ln(1+z)/z, z = κΔu/w_b,
+      // which is c Δα at ζ = 0 and stays accurate for tiny ζ.
+      const double ratio = du / w_b;
+      dg = s * c * ratio * log1p_ratio(kappa * ratio);
+      recall = recall_dissipation(c, kappa, u_a, u_b);
     }
-    // Δγ_j = (s/ζ) ln[(1 − κ u_a)/(1 − κ u_b)] = s c (Δu/w_b) · ln(1+z)/z, z = κΔu/w_b,
-    // which is c Δα at ζ = 0 and stays accurate for tiny ζ.
-    const double ratio = du / w_b;
-    const double dg = s * c * ratio * log1p_ratio(kappa * ratio);
-    const double recall = recall_dissipation(c, kappa, u_a, u_b);
     const double stored_j = c * (b - a) * (b + a) * 0.5;  // c Δ(α²)/2
     dgamma_p += dg;
     dissipated += radius * std::abs(dg) + recall;
@@ -172,6 +272,17 @@ double ExactRun::deviatoric_gain(const Point& pt, double y, int s, double* slope
     const double kappa = kappa_[j];
     const double u_a = s * a, u_b = s * x - radius;
     const double du = std::max(0.0, u_b - u_a);
+    if (threshold_ && kappa > 0.0) {
+      const ThresholdSlide slide =
+          slide_with_threshold(c, kappa, element_threshold(pt, j), u_a, u_a + du);
+      if (slide.saturated) {
+        *slope = kInf;
+        return kInf;
+      }
+      gain += slide.strain;
+      d += slide.slope;
+      continue;
+    }
     const double w_b = 1.0 - kappa * u_b;
     if (!(w_b > 0.0)) {
       *slope = kInf;
@@ -229,7 +340,7 @@ bool ExactRun::move_strain(Point& pt, double gamma_b, Cause* cause) {
   }
   for (int j = 0; j < model_.size(); ++j)
     if (kind_[j] == ElementKind::finite && kappa_[j] > 0.0)
-      hi = std::min(hi, material_.radius[j] + 1.0 / kappa_[j] - s * pt.x);
+      hi = std::min(hi, material_.radius[j] + saturation_reach(j) - s * pt.x);
   double lo = 0.0, y = 0.0, slope = 0.0;
   ++evaluations_;
   double f = deviatoric_gain(pt, 0.0, s, &slope) - target;

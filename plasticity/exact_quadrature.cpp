@@ -118,11 +118,16 @@ bool ExactRun::integrate_piece(const Point& pt, const Segment& seg, double l0, d
         continue;
       }
       const double u = s * x - material_.radius[j];
-      const double wj = 1.0 - kappa_[j] * u;
+      // φ(u): u itself for plain recall; beyond the threshold (as it grows with memory).
+      const double phi = threshold_ && kappa_[j] > 0.0
+                             ? Material::recalled(u, threshold_along(element_threshold(pt, j),
+                                                                     s * pt.state.backstress[j], u))
+                             : u;
+      const double wj = 1.0 - kappa_[j] * phi;
       if (!(wj > 0.0)) return false;  // saturated within the piece
       C += c / wj;
       if (ratio_form_) {
-        elements += (material_.radius[j] + kappa_[j] * u * u) * c / wj;
+        elements += (material_.radius[j] + kappa_[j] * u * phi) * c / wj;
         frozen_or_tied += 0.5 * c * u * u;
       }
     }
@@ -165,6 +170,20 @@ bool ExactRun::move_quadrature(Point& pt, double t_b, Cause* cause) {
     splits.emplace_back(x_s, j);
   }
   if (plastic_quadrature_ && pt.x * x_b < 0.0) splits.emplace_back(0.0, -1);
+  // The kinks of φ: where an element's u = s x − R_j crosses ∓a_j, and with memory where its
+  // threshold starts to grow and reaches its cap. The integrand is analytic between them.
+  for (int j = 0; j < n && plastic_quadrature_ && threshold_; ++j) {
+    if (kind_[j] != ElementKind::finite || !(kappa_[j] > 0.0)) continue;
+    const ElementThreshold th = element_threshold(pt, j);
+    const double u_ref = s * st.backstress[j];
+    const double grow_from = std::max(u_ref, th.a);
+    const double kinks[] = {
+        -th.a, th.a, memory_ > 0.0 && th.a < th.cap ? grow_from + (th.cap - th.a) / memory_ : th.a};
+    for (const double u : kinks) {
+      const double x = s * (u + material_.radius[j]);
+      if (s * (x - pt.x) > 0.0 && s * (x_b - x) > 0.0) splits.emplace_back(x, -1);
+    }
+  }
   std::sort(splits.begin(), splits.end(),
             [s](const auto& a, const auto& b) { return s * a.first < s * b.first; });
   // ψ_a for the ratio form's stored energy (a state function, p Σ c_j α_j² / 2).

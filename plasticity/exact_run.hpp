@@ -26,6 +26,30 @@ double log1p_ratio(double z);
 /// c ∫ κ u² / (1 − κ u) du, κ = ζ c (exact_elements.cpp).
 double recall_dissipation(double c, double kappa, double u_a, double u_b);
 
+/// An element's recall threshold while it slides (model.hpp, docs/plasticity.md §7): the
+/// current value a, its cap (a_j) and the memory β (0: a stays where it is).
+struct ElementThreshold {
+  double a = 0.0, cap = 0.0, memory = 0.0;
+};
+
+/// What one element with a threshold makes while it slides from u_a to u_b (u = s α,
+/// u_b ≥ u_a), recall κ = ζ̃ c acting on φ(u) = sign(u) ⟨|u| − a⟩. u crosses at most three
+/// stretches, each in closed form: the inner tail u < −a (φ = u + a), the dead zone |u| ≤ a
+/// (no recall: c du), and the outer tail u > a, where with memory a first grows at β per
+/// unit of u (φ grows at 1 − β) up to its cap, then stays.
+struct ThresholdSlide {
+  double strain = 0.0;     ///< ∫ c du / (1 − κ φ) = |Δγ_j|
+  double recall = 0.0;     ///< recall dissipation ∫ κ u φ c du / (1 − κ φ)
+  double threshold = 0.0;  ///< a at u_b
+  double slope = 0.0;      ///< d|γ_j|/du at u_b: c / (1 − κ φ(u_b))
+  bool saturated = false;  ///< 1 − κ φ(u_b) ≤ 0: the element cannot carry u_b
+};
+ThresholdSlide slide_with_threshold(double c, double kappa, const ElementThreshold& threshold,
+                                    double u_a, double u_b);
+/// The threshold at u along a slide that started at u_ref with threshold `threshold`
+/// (closed form of the memory rule), and φ there.
+double threshold_along(const ElementThreshold& threshold, double u_ref, double u);
+
 /// What the quadrature of one piece adds (see the file comment).
 struct PieceIntegrals {
   double gamma_e = 0.0;     ///< ∫ dq/G(p)
@@ -84,6 +108,8 @@ class ExactRun {
       kappa_[j] = kind_[j] == ElementKind::finite ? material_.recall[j] * c : 0.0;
       if (kind_[j] == ElementKind::failure) failure_ = j;
     }
+    threshold_ = model.recall_threshold.on();
+    memory_ = model.recall_threshold.has_memory() ? model.recall_threshold.memory : 0.0;
     ratio_form_ = model.form == SurfaceForm::stress_ratio;
     p_start_ = path.p.value(0.0);
     const bool p_varies =
@@ -127,6 +153,15 @@ class ExactRun {
   /// s·(γ(x) − γ) for x = pt.x + s·y reached monotonically from pt, and its slope.
   double deviatoric_gain(const Point& pt, double y, int s, double* slope) const;
   void reverse_if_needed(Point& pt, int s) const;
+  /// Element j's threshold in the state (its current value with memory, else a_j).
+  [[nodiscard]] ElementThreshold element_threshold(const Point& pt, int j) const {
+    return {memory_ > 0.0 ? pt.state.threshold[j] : material_.threshold[j], material_.threshold[j],
+            memory_};
+  }
+  /// The largest |u| element j can reach before its recall saturates [x].
+  [[nodiscard]] double saturation_reach(int j) const {
+    return (threshold_ ? material_.threshold[j] : 0.0) + 1.0 / kappa_[j];
+  }
   [[nodiscard]] std::string describe(const Cause& cause, const Point& at, double t_hit) const;
 
   const ModelParameters& model_;
@@ -137,6 +172,8 @@ class ExactRun {
   std::vector<double> kappa_;  ///< ζ_j c_j
   int failure_ = -1;
   bool ratio_form_ = false, quadrature_ = false, pressure_elastic_ = false;
+  bool threshold_ = false;  ///< recall acts beyond a threshold (model.hpp)
+  double memory_ = 0.0;     ///< β of the threshold's memory; 0: fixed thresholds
   /// The plastic parts need the quadrature too (dilatancy; ratio form with p varying), so
   /// pieces are cut at engagements; pressure-dependent moduli alone need one pass a piece.
   bool plastic_quadrature_ = false;

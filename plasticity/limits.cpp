@@ -181,6 +181,23 @@ ShakedownLimits find_limits(const ModelParameters& model, double p0, double peri
     b->below = melan_regime(b->low);
     b->above = melan_regime(b->high);
   }
+  limits.melan_ratcheting.name = "melan ratcheting";
+  if (model.recall_threshold.on()) {
+    // Ratchet-free loops (rank 0) give way to ratcheting (rank 1) once surface 1's settled
+    // excursion passes its threshold.
+    std::map<double, int> closed;
+    auto ratchet_rank = [&](double amplitude) {
+      return melan_check(model, cyclic_biaxial_path(p0, amplitude, period, 1), options.melan)
+                     .ratchet_free
+                 ? 0
+                 : 1;
+    };
+    closed[a_min] = ratchet_rank(a_min);
+    closed[a_max] = ratchet_rank(a_max);
+    limits.melan_ratcheting = bisect("melan ratcheting", closed, 0, rtol, ratchet_rank);
+    limits.melan_ratcheting.below = Regime::plastic_shakedown;
+    limits.melan_ratcheting.above = Regime::ratcheting;
+  }
   limits.wall_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return limits;

@@ -70,6 +70,10 @@ struct ShakedownLimits {
   /// Melan's static limits on the same path (bisection of melan_check, no runs):
   /// sup{Δσ: elastic shakedown guaranteed} and inf{Δσ: failure surface reached}.
   LimitBracket melan_shakedown, melan_failure;
+  /// With a threshold on the recall (model.hpp): sup{Δσ: MelanResult::ratchet_free}, the
+  /// static ratcheting limit (docs/plasticity.md §7); not searched (location above_range,
+  /// runs 0) without a threshold, where it is the shakedown limit.
+  LimitBracket melan_ratcheting;
   /// Whether some evaluation found each regime (indexed by Regime, undetermined last).
   std::array<bool, 6> present{};
   std::vector<LimitSample> samples;  ///< every evaluation, in order

@@ -101,7 +101,8 @@ MelanResult melan_check(const ModelParameters& model, const LoadPath& path,
       r.backstress_bound = std::min(r.backstress_bound, rj - r1);
       r.outer_limit = std::min(r.outer_limit, rj);
     } else if (zj > 0.0 && cj > 0.0) {
-      const double saturation = 1.0 / (zj * cj);
+      const double threshold = material.threshold.empty() ? 0.0 : material.threshold[j];
+      const double saturation = threshold + 1.0 / (zj * cj);
       r.backstress_bound = std::min(r.backstress_bound, rj - r1 + saturation);
       r.outer_limit = std::min(r.outer_limit, rj + saturation);
     }
@@ -116,7 +117,26 @@ MelanResult melan_check(const ModelParameters& model, const LoadPath& path,
   const double max_abs = std::max(std::abs(r.x_min), std::abs(r.x_max));
   r.elastic_from_virgin = max_abs <= r1 + slack;
 
+  // The settled loops: element j slides both ways when the half range exceeds R_j, its centre
+  // then between x_min + R_j and x_max − R_j, and the recall's share of each half cycle
+  // cancels only where φ_j at those ends does.
+  r.ratchet_free = true;
+  r.threshold_margin = kInf;
+  const double outer_scale = material.radius.back();
+  for (int j = 0; j < model.size(); ++j) {
+    const double rj = material.radius[j], cj = material.compliance[j],
+                 zj = faded * material.recall[j];
+    if (!(zj > 0.0 && cj > 0.0 && std::isfinite(cj)) || !(r.radius > rj)) continue;
+    const double a = material.threshold.empty() ? 0.0 : material.threshold[j];
+    const double low = r.x_min + rj, high = r.x_max - rj;
+    r.threshold_margin = std::min(r.threshold_margin, a - std::max(std::abs(low), std::abs(high)));
+    if (std::abs(Material::recalled(low, a) + Material::recalled(high, a)) >
+        options.tolerance * outer_scale)
+      r.ratchet_free = false;
+  }
+
   if (max_abs >= r.outer_limit * (1.0 - options.tolerance)) {
+    r.ratchet_free = false;
     r.verdict = MelanVerdict::failure;
     r.explanation = fmt::format(
         "max |x| = {:.6g} over cycle {} reaches the largest |x| the surfaces can carry, {:.6g} "

@@ -51,6 +51,17 @@ struct MelanResult {
   /// The cycle stays inside the virgin surface 1 (|x| ≤ R_1 with α = 0): purely elastic
   /// from the start, provided the earlier cycles did too.
   bool elastic_from_virgin = false;
+  /// The loops close: no element's recall acts unevenly over the cycle, so the strain stops
+  /// accumulating once the centres settle (plastic shakedown at most). An element that slides
+  /// both ways in the settled cycle (half range > R_j) has its centre in [x_min + R_j,
+  /// x_max − R_j]; it ratchets unless φ_j at the two ends cancels (φ_j = sign(α)⟨|α| − a_j⟩ with
+  /// the long-run threshold a_j: both inside the threshold, or the cycle symmetric about 0).
+  /// Without a threshold a one-sided cycle ratchets as soon as surface 1 slides both ways.
+  bool ratchet_free = false;
+  /// min over the elements that slide both ways in the settled cycle and have recall of
+  /// a_j − max(|x_min + R_j|, |x_max − R_j|) [x] (+inf if none): ≥ 0 ⇔ every centre stays within
+  /// its threshold.
+  double threshold_margin = 0.0;
   int samples = 0;          ///< points used
   std::string explanation;  ///< one sentence with the figures behind the verdict
 };
@@ -63,7 +74,9 @@ struct MelanResult {
 /// The optional terms (docs/plasticity.md §6): with recall fading, the recall bounds are those
 /// of the faded recall r ζ_j⁰ (the state after post-compaction; r = 0 removes them); with
 /// densification the virgin radii are used (radii only grow: the guarantee is conservative);
-/// moduli, dilatancy and viscosity do not enter (the static check is rate independent).
+/// moduli, dilatancy and viscosity do not enter (the static check is rate independent); with
+/// a threshold on the recall the saturation is a_j + 1/(ζ̃_j c_j) and ratchet_free compares the
+/// settled excursions with the long-run thresholds a_j (docs/plasticity.md §7).
 /// The incremental check (run_until_classified) sees all of them.
 MelanResult melan_check(const ModelParameters& model, const LoadPath& path,
                         const MelanOptions& options = {});

@@ -107,6 +107,29 @@ void validate(const ModelParameters& m, const std::string& where) {
   if (h > 0.0 && m.surfaces.front().modulus == 0.0)
     fail(fmt::format(
         "densification.hardening = {} > 0 needs a hardening surface (modulus > 0) to grow", h));
+  const RecallThreshold& th = m.recall_threshold;
+  if (!(th.fraction >= 0.0 && th.fraction < 1.0))
+    fail(fmt::format("recall_threshold.fraction = {} must be in [0, 1) (0 = no threshold)",
+                     th.fraction));
+  if (!(th.memory >= 0.0 && th.memory <= 1.0))
+    fail(fmt::format("recall_threshold.memory = {} must be in [0, 1] (0 = no memory)", th.memory));
+  if (!(th.initial >= 0.0 && th.initial <= 1.0))
+    fail(fmt::format("recall_threshold.initial = {} must be in [0, 1]", th.initial));
+  if (th.on() && !m.has_recall())
+    fail(fmt::format(
+        "recall_threshold.fraction = {} > 0 needs recall to act beyond it: set surfaces.recall > "
+        "0 on some surface, or recall_threshold.fraction = 0",
+        th.fraction));
+  if (th.on() && n < 2)
+    fail(fmt::format(
+        "recall_threshold.fraction = {} > 0 needs at least 2 surfaces (a_j = fraction (R_n - "
+        "R_j) is measured to the outermost one)",
+        th.fraction));
+  if ((th.memory > 0.0 || th.initial > 0.0) && !th.on())
+    fail(
+        fmt::format("recall_threshold.memory = {} and initial = {} need a threshold: set "
+                    "recall_threshold.fraction > 0",
+                    th.memory, th.initial));
   if (!(std::isfinite(m.viscosity) && m.viscosity >= 0.0))
     fail(fmt::format("model.viscosity = {} must be finite and >= 0 (0 = rate independent)",
                      m.viscosity));
@@ -114,9 +137,9 @@ void validate(const ModelParameters& m, const std::string& where) {
 
 ModelParameters parse_model(const std::string& text, const std::string& source) {
   const toml::table root = input::parse_toml(text, source);
-  input::check_tables(
-      root, source,
-      {"model", "elasticity", "surfaces", "dilatancy", "recall_fading", "densification"});
+  input::check_tables(root, source,
+                      {"model", "elasticity", "surfaces", "dilatancy", "recall_fading",
+                       "recall_threshold", "densification"});
   // The values are read as written (NaN included) and checked by validate(), which the
   // fitted models go through too.
   auto table = [&](const char* name, std::vector<std::string> keys) {
@@ -167,6 +190,11 @@ ModelParameters parse_model(const std::string& text, const std::string& source) 
   const input::Table fa = table("recall_fading", {"strain", "floor"});
   m.recall_fading.strain = fa.number("strain").value_or(0.0);
   m.recall_fading.floor = fa.number("floor").value_or(0.0);
+
+  const input::Table th = table("recall_threshold", {"fraction", "memory", "initial"});
+  m.recall_threshold.fraction = th.number("fraction").value_or(0.0);
+  m.recall_threshold.memory = th.number("memory").value_or(0.0);
+  m.recall_threshold.initial = th.number("initial").value_or(0.0);
 
   const input::Table de = table("densification", {"hardening"});
   m.densification.hardening = de.number("hardening").value_or(0.0);
@@ -232,6 +260,10 @@ std::string to_toml(const ModelParameters& m) {
   if (m.recall_fading.strain != 0.0 || m.recall_fading.floor != 0.0)
     out += fmt::format("\n[recall_fading]\nstrain = {}\nfloor = {}\n",
                        toml_number(m.recall_fading.strain), toml_number(m.recall_fading.floor));
+  const RecallThreshold& th = m.recall_threshold;
+  if (th.fraction != 0.0 || th.memory != 0.0 || th.initial != 0.0)
+    out += fmt::format("\n[recall_threshold]\nfraction = {}\nmemory = {}\ninitial = {}\n",
+                       toml_number(th.fraction), toml_number(th.memory), toml_number(th.initial));
   if (m.densification.hardening != 0.0)
     out +=
         fmt::format("\n[densification]\nhardening = {}\n", toml_number(m.densification.hardening));
@@ -289,6 +321,22 @@ Material::Material(const ModelParameters& m) : model(&m), compliance(element_com
     radius.push_back(s.radius);
     recall.push_back(s.recall);
   }
+  const RecallThreshold& th = m.recall_threshold;
+  if (th.on()) {
+    // ζ̃ = ζ / (1 − θ): saturation at a_j + (1 − θ) / (ζ_j c_j), which is R_n − R_j for an
+    // element that saturated there without the threshold.
+    const double outer = radius.back();
+    for (std::size_t j = 0; j < radius.size(); ++j) {
+      recall[j] /= 1.0 - th.fraction;
+      threshold.push_back(recall[j] > 0.0 ? th.fraction * (outer - radius[j]) : 0.0);
+    }
+  }
+}
+
+double Material::virgin_threshold(int j) const {
+  if (threshold.empty()) return 0.0;
+  const RecallThreshold& th = model->recall_threshold;
+  return th.has_memory() ? th.initial * threshold[j] : threshold[j];
 }
 
 double Material::recall_factor(double kappa) const {

@@ -37,6 +37,17 @@
 /// κ = ∫ Σ_j |dγ_j| the accumulated plastic shear strain (= ∫ |dγ^p| while every sliding
 /// element moves one way, as in the rate-independent form). r = 0: the recall dies out and a
 /// stress cycle shakes down after a post-compaction phase; r > 0: a steady ratchet remains.
+/// Threshold recall (optional, docs/plasticity.md §7; Chaboche's threshold in the dynamic
+/// recovery): element j recalls only the part of its centre's excursion beyond a_j =
+/// θ (R_n − R_j), φ_j(α) = sign(α) ⟨|α| − a_j⟩:
+///   dα_j = dγ_j / c_j − ζ̃_j φ_j(α_j) |dγ_j|,   ζ̃_j = ζ_j / (1 − θ),
+/// the scaling keeping an element that saturated at the failure surface (|α_j| = R_n − R_j)
+/// saturated there. While every centre stays within its threshold the model is Mróz / Iwan
+/// (closed loops: plastic shakedown); beyond it the ratchet grows from zero like the square
+/// of the excess. With memory (β > 0) the threshold is a state: it starts at initial · a_j and
+/// grows by β times every outward move of |α_j| beyond it, up to a_j, so the recall dies out
+/// in cycles whose excursions stay below a_j (post-compaction, then shakedown) and a steady
+/// ratchet remains above. θ = 0 is plain Armstrong–Frederick recall.
 /// Densification hardening (optional, docs/plasticity.md §3): every hardening surface
 /// (H_j > 0) grows with the densification strain ε_c, R_j = R_j⁰ (1 + h ε_c), where
 /// dε_c = ⟨D⟩ Σ_{j hardening} |dγ_j| is the compaction that the hardening elements' flow makes
@@ -90,6 +101,18 @@ struct RecallFading {
   [[nodiscard]] bool on() const noexcept { return strain > 0.0; }
 };
 
+/// A threshold on the recall (see the file comment; docs/plasticity.md §7): element j's recall
+/// acts only on the part of its centre's excursion beyond a_j = fraction · (R_n − R_j).
+struct RecallThreshold {
+  double fraction = 0.0;  ///< θ ∈ [0, 1) [1]; 0 switches the threshold off (plain AF recall)
+  /// β ∈ [0, 1] [1]: with memory the threshold starts at initial · a_j and takes up the share β
+  /// of every outward excursion of the centre beyond it, up to a_j; 0 = no memory (fixed a_j).
+  double memory = 0.0;
+  double initial = 0.0;  ///< a_j(0) / a_j ∈ [0, 1] with memory [1]
+  [[nodiscard]] bool on() const noexcept { return fraction > 0.0; }
+  [[nodiscard]] bool has_memory() const noexcept { return on() && memory > 0.0; }
+};
+
 /// Densification hardening of the hardening surfaces (see the file comment).
 struct Densification {
   double hardening = 0.0;  ///< h ≥ 0 [1]: R_j = R_j⁰ (1 + h ε_c); 0 switches it off
@@ -103,11 +126,12 @@ struct ModelParameters {
   Elasticity elasticity;
   std::vector<Surface> surfaces;  ///< innermost first
   Dilatancy dilatancy;
-  RecallFading recall_fading;       ///< off by default
-  Densification densification;      ///< off by default
-  double viscosity = 0.0;           ///< η_v ≥ 0 [x·time]; 0 = rate independent
-  std::string stress_unit = "k_n";  ///< label only: the unit of the stresses used
-  std::string time_unit = "t_s";    ///< label only
+  RecallFading recall_fading;        ///< off by default
+  RecallThreshold recall_threshold;  ///< off by default
+  Densification densification;       ///< off by default
+  double viscosity = 0.0;            ///< η_v ≥ 0 [x·time]; 0 = rate independent
+  std::string stress_unit = "k_n";   ///< label only: the unit of the stresses used
+  std::string time_unit = "t_s";     ///< label only
 
   [[nodiscard]] int size() const noexcept { return static_cast<int>(surfaces.size()); }
   [[nodiscard]] bool rate_independent() const noexcept { return viscosity == 0.0; }
@@ -122,7 +146,9 @@ struct ModelParameters {
 /// ≥ 0 and strictly decreasing (0 only on the outermost); recall finite and ≥ 0 (and 0 on a failure
 /// surface); K, G > 0 finite; p_ref > 0; exponent ∈ [0, 1]; dilatancy rate ≥ 0, M_d > 0; viscosity
 /// ≥ 0; recall_fading.strain ≥ 0 (> 0 only with some recall), floor ∈ [0, 1];
-/// densification.hardening ≥ 0 (> 0 only with dilatancy.rate > 0 and a hardening surface).
+/// densification.hardening ≥ 0 (> 0 only with dilatancy.rate > 0 and a hardening surface);
+/// recall_threshold.fraction ∈ [0, 1) (> 0 only with some recall and n ≥ 2), memory and initial
+/// ∈ [0, 1] (memory > 0 only with fraction > 0).
 void validate(const ModelParameters& model, const std::string& where = "model");
 
 /// Reads a model from TOML text (see README "Model files"); `source` names the file in
@@ -151,7 +177,20 @@ struct Material {
   const ModelParameters* model;
   std::vector<double> radius;      ///< R_j
   std::vector<double> compliance;  ///< c_j (see element_compliances)
-  std::vector<double> recall;      ///< ζ_j⁰ (before fading)
+  /// ζ_j⁰ (before fading); with a threshold the scaled recall ζ̃_j = ζ_j / (1 − θ).
+  std::vector<double> recall;
+  /// a_j = θ (R_n − R_j), the largest threshold of element j [x]; empty without a threshold.
+  std::vector<double> threshold;
+
+  /// φ_j(α) = sign(α) ⟨|α| − a⟩: the part of a centre's excursion the recall acts on, for a
+  /// threshold a ≥ 0 (α itself at a = 0).
+  [[nodiscard]] static double recalled(double alpha, double a) {
+    if (a == 0.0) return alpha;
+    return alpha > a ? alpha - a : (alpha < -a ? alpha + a : 0.0);
+  }
+  /// The threshold of element j in the virgin state: a_j, or initial · a_j with memory; 0
+  /// without a threshold.
+  [[nodiscard]] double virgin_threshold(int j) const;
 
   /// ζ_j(κ) / ζ_j⁰ = r + (1 − r) e^{−κ/κ₀}; exactly 1 with fading off.
   [[nodiscard]] double recall_factor(double kappa) const;

@@ -45,6 +45,12 @@ Table make_history(const ModelParameters& m, const LoadPath& path, int samples_p
   if (m.recall_fading.on())
     h.add_column("kappa", "1",
                  "accumulated plastic shear strain (recall fades with it, docs/plasticity.md)");
+  if (m.recall_threshold.has_memory())
+    for (int j = 0; j < m.size(); ++j)
+      h.add_column(fmt::format("threshold_{}", j + 1), X,
+                   fmt::format("recall threshold of surface {} (grows with the excursions of its "
+                               "centre, docs/plasticity.md)",
+                               j + 1));
   if (m.densification.on())
     h.add_column("eps_c", "1",
                  "densification strain: hardening radii are R_j0 (1 + h eps_c) "
@@ -128,6 +134,8 @@ int Recorder::observe(const State& s) {
                  static_cast<double>(s.direction), s.plastic_work, s.dissipation, s.stored_energy});
     row_.insert(row_.end(), s.backstress.begin(), s.backstress.end());
     if (model_->recall_fading.on()) row_.push_back(s.kappa);
+    if (model_->recall_threshold.has_memory())
+      row_.insert(row_.end(), s.threshold.begin(), s.threshold.end());
     if (model_->densification.on()) row_.push_back(s.eps_c);
     history_.append_row(row_);
   }

@@ -24,6 +24,8 @@ struct State {
   double eps_v = 0.0, gamma = 0.0;      ///< total strains [1]
   double eps_v_p = 0.0, gamma_p = 0.0;  ///< plastic parts [1]
   std::vector<double> backstress;       ///< α_j, innermost first [x]
+  /// The recall thresholds a_j(t) with memory (model.hpp), innermost first [x]; empty without.
+  std::vector<double> threshold;
   double kappa = 0.0;  ///< accumulated plastic shear strain ∫ Σ_j |dγ_j| (recall fading) [1]
   double eps_c = 0.0;  ///< densification strain ∫ ⟨D⟩ Σ_hardening |dγ_j| (densification) [1]
   int active = 0;      ///< surfaces on which the stress point sits and slides

@@ -383,6 +383,92 @@ TEST(CvodeViscoplastic, AnalyticJacobianMatchesDifferences) {
   }
 }
 
+// The same check with a threshold on the recall and its memory (docs/plasticity.md §7): the
+// threshold states are in the α rows (dα̇/da beyond the threshold) and have rows of their own
+// while they grow. Element 1 is beyond its threshold and moving outward (its threshold
+// grows), element 2 inside it (dead zone: no recall term), element 3 beyond it but moving
+// inward (no growth); thresholds below their caps. Stress ratio form, fading and
+// densification on as above, so that every column of the threshold rows is exercised.
+TEST(CvodeViscoplastic, AnalyticJacobianMatchesDifferencesWithAThresholdAndMemory) {
+  sp::ModelParameters m;
+  m.form = sp::SurfaceForm::stress_ratio;
+  m.elasticity = {20.0, 10.0, 1.0, 0.5};
+  m.surfaces = {{0.05, 50.0, 2.0}, {0.1, 20.0, 1.0}, {0.2, 5.0, 0.5}, {0.6, 0.0, 0.0}};
+  m.dilatancy = {0.3, 0.5};
+  m.viscosity = 1e-3;
+  m.recall_fading = {0.05, 0.2};
+  m.densification.hardening = 3.0;
+  m.recall_threshold = {0.4, 0.5, 0.2};  // caps a_j = 0.4 (0.6 − R_j): 0.22, 0.2, 0.16
+  sp::validate(m);
+  sundials::Context ctx;
+  for (Control control : {Control::strain, Control::stress}) {
+    sp::LoadPath path;
+    const std::vector<double> p_values =
+        control == Control::strain ? std::vector<double>{0.0, 0.01} : std::vector<double>{1.0, 1.2};
+    const std::vector<double> q_values =
+        control == Control::strain ? std::vector<double>{0.0, 0.02} : std::vector<double>{0.0, 0.5};
+    path.p = table(control, {0.0, 1.0}, p_values);
+    path.q = table(control, {0.0, 1.0}, q_values);
+    sp::IntegrationOptions o = tight(Integrator::cvode_bdf);
+    sp::cvode::Viscoplastic f(m, path, o);
+    const int n = f.size();
+    N_Vector yv = N_VNew_Serial(n, ctx);
+    double* y = N_VGetArrayPointer(yv);
+    for (int i = 0; i < n; ++i) y[i] = 1e-3 * (i + 1);
+    const double t = 0.4;
+    const int ip = sp::cvode::kFixedSlots, iq = ip + 1;
+    double x = 0.0;
+    if (control == Control::strain) {
+      y[ip] = 1.0;
+      y[iq] = 0.3;
+      x = 0.3;
+    } else {
+      x = path.q.value(t) / path.p.value(t);
+    }
+    // α_1 = 0.15 below x − R_1: overstressed upward, beyond its threshold 0.1 (growing);
+    // α_2 = 0.05 inside its threshold 0.15 and overstressed (x − α_2 > R_2 when x ≥ 0.16...
+    // a small x gives |x − α_2| ≤ R_2: then it is elastic, still no recall term);
+    // α_3 = −0.18 beyond its threshold 0.1 and pulled back towards x (moving inward).
+    const double alpha[] = {std::min(0.15, x - 0.06), 0.05, -0.18, 0.0};
+    const double threshold[] = {0.1, 0.15, 0.1, 0.0};
+    for (int j = 0; j < 4; ++j) {
+      y[f.backstress_slot(j)] = alpha[j];
+      y[f.threshold_slot(j)] = threshold[j];
+    }
+    SUNMatrix J = SUNDenseMatrix(n, n, ctx);
+    f.analytic_jacobian(t, y, J);
+    std::vector<double> plus(n), minus(n);
+    std::vector<std::vector<double>> numeric(n, std::vector<double>(n, 0.0));
+    for (int k = 0; k < n; ++k) {
+      const double h = 1e-6 * std::max(std::abs(y[k]), 0.1);
+      const double keep = y[k];
+      y[k] = keep + h;
+      ASSERT_EQ(f.rhs(t, y, plus.data()), 0);
+      y[k] = keep - h;
+      ASSERT_EQ(f.rhs(t, y, minus.data()), 0);
+      y[k] = keep;
+      for (int i = 0; i < n; ++i) numeric[i][k] = (plus[i] - minus[i]) / (2.0 * h);
+    }
+    int threshold_entries = 0;
+    for (int i = 0; i < n; ++i) {
+      if (i >= sp::cvode::kWorkDev && i <= sp::cvode::kStored) continue;
+      double row_scale = 0.0;
+      for (int k = 0; k < n; ++k) row_scale = std::max(row_scale, std::abs(numeric[i][k]));
+      for (int k = 0; k < n; ++k) {
+        EXPECT_NEAR(SM_ELEMENT_D(J, i, k), numeric[i][k], 1e-6 * row_scale + 1e-300)
+            << (control == Control::strain ? "strain" : "stress") << " control, row " << i
+            << ", column " << k;
+        if (numeric[i][k] != 0.0 && (i >= f.threshold_slot(0) || k >= f.threshold_slot(0)))
+          ++threshold_entries;
+      }
+    }
+    // Element 1's threshold row and the dα_1/da_1 entry, at least.
+    EXPECT_GE(threshold_entries, 3);
+    SUNMatDestroy(J);
+    N_VDestroy(yv);
+  }
+}
+
 // The calibration workload: 200 cycles of the DEM path, ten surfaces with recall, cycles
 // table only (its cost is measured by bench_model_cycles); asserts the accuracy of the
 // long run against the exact integrator: the cumulative strains and energies are
