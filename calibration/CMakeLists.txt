@@ -7,6 +7,7 @@ add_library(shakedown_calibration
   fit_misfit.cpp
   fit_optimizer.cpp
   fit_parameters.cpp
+  parameter_table.cpp
   identifiability.cpp
   profile.cpp
   model_rates.cpp

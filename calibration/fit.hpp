@@ -20,6 +20,8 @@
 ///   recall: ζ_j = recall · h_j / (R_n − R_j), h_j = 1/c_j — 1 makes every element
 ///     saturate exactly at the failure surface, 0 is pure Mróz  [1]
 ///   dilatancy_rate d_0, dilatancy_ratio M_d                  [1]
+///   recall_threshold θ, threshold_memory β, threshold_initial [1]: the threshold on the
+///     recall (plasticity/model.hpp), a_j = θ (R_n − R_j); only with recall > 0
 ///   and the model's optional terms (docs/plasticity.md): viscosity, recall_fading_strain,
 ///   recall_fading_floor, densification_hardening (with any backbone).
 /// Each is fixed (`value`) or fitted within `bounds` on a `log` or `linear` scale; the
@@ -71,7 +73,7 @@
 ///   backbone = "geometric"       # "geometric" | "hyperbolic" | "ramberg_osgood" (the last
 ///                                #   two: form = "stress", surfaces ≥ 2)
 ///
-///   [parameters.<name>]          # name: one of kParameterNames. Required: shear_modulus,
+///   [parameters.<name>]          # name: one of parameter_names(). Required: shear_modulus,
 ///                                #   bulk_modulus, radius_min, radius_max and the backbone's
 ///                                #   own (geometric: modulus_max, modulus_min; hyperbolic:
 ///                                #   reference_strain; ramberg_osgood: ro_alpha, ro_exponent);
@@ -130,6 +132,7 @@
 #include <Eigen/Dense>
 
 #include "calibration/dem_run.hpp"
+#include "calibration/parameter_table.hpp"
 #include "plasticity/integrate.hpp"
 #include "plasticity/model.hpp"
 
@@ -137,40 +140,13 @@ namespace shakedown::calibration {
 
 /// One model parameter of the parametrisation above.
 struct ParameterSpec {
-  std::string name;  ///< one of kParameterNames
+  std::string name;  ///< one of parameter_names()
   bool fitted = false;
   double value = 0.0;               ///< used when not fitted; the start when fitted (0 = centre)
   double lower = 0.0, upper = 0.0;  ///< bounds when fitted (lower < upper; > 0 on log scale)
   bool log_scale = false;
   bool has_start = false;  ///< value is the start even if it is 0 (the fit file sets it)
 };
-
-/// The names, in the order of the parameter vector.
-/// viscosity … densification_hardening are the model's optional terms (docs/plasticity.md):
-/// off (0) unless the fit file gives them, so fit files without them mean what they meant
-/// before. The last three are the analytic backbones' (0 and unused with "geometric");
-/// modulus_max and modulus_min are unused (0) with an analytic backbone.
-inline const std::vector<std::string> kParameterNames = {"shear_modulus",
-                                                         "bulk_modulus",
-                                                         "radius_min",
-                                                         "radius_max",
-                                                         "modulus_max",
-                                                         "modulus_min",
-                                                         "recall",
-                                                         "dilatancy_rate",
-                                                         "dilatancy_ratio",
-                                                         "viscosity",
-                                                         "recall_fading_strain",
-                                                         "recall_fading_floor",
-                                                         "densification_hardening",
-                                                         "reference_strain",
-                                                         "ro_alpha",
-                                                         "ro_exponent"};
-
-/// How the surfaces' radii and moduli are generated (see "Parametrisation").
-enum class Backbone { geometric, hyperbolic, ramberg_osgood };
-/// "geometric", "hyperbolic", "ramberg_osgood".
-std::string to_string(Backbone backbone);
 
 /// What an ensemble's data d_{m,N} is: the mean over its samples, or the median.
 enum class EnsembleCentre { mean, median };
@@ -186,7 +162,7 @@ struct FitSpec {
   bool failure_surface = true;               ///< H_n = 0
   plasticity::SurfaceForm form = plasticity::SurfaceForm::stress;
   Backbone backbone = Backbone::geometric;  ///< [fit] backbone
-  std::vector<ParameterSpec> parameters;    ///< all of kParameterNames, in order
+  std::vector<ParameterSpec> parameters;    ///< all of parameter_table(), in its order
   // misfit
   double weight_gamma = 1.0, weight_dgamma_dN = 1.0, weight_resilient_strain = 1.0,
          weight_loop_dissipation = 1.0, weight_eps_v = 0.0, weight_loops = 0.0;
@@ -224,14 +200,14 @@ FitSpec parse_fit_spec(const std::string& toml_text, const std::string& source,
 /// outside `spec`'s bounds.
 void start_from_report(FitSpec& spec, const std::string& report);
 
-/// The model a parameter vector (all kParameterNames, physical values) describes.
+/// The model a parameter vector (all parameter_names(), physical values) describes.
 plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
                                                   const std::vector<double>& values);
 
-/// The indices (into kParameterNames) of the fitted parameters, in order: the optimiser's
+/// The indices (into parameter_names()) of the fitted parameters, in order: the optimiser's
 /// coordinates.
 std::vector<int> fitted_indices(const FitSpec& spec);
-/// All kParameterNames' physical values at the unit-cube point `unit` (one per fitted
+/// All parameter_names()' physical values at the unit-cube point `unit` (one per fitted
 /// parameter, each in [0, 1]; clipped); fixed parameters keep their value.
 std::vector<double> parameters_from_unit(const FitSpec& spec, const std::vector<double>& unit);
 /// The optimiser's unit coordinate of one fitted parameter's physical value (log or linear
@@ -311,9 +287,10 @@ struct ProgressPoint {
 
 /// Parameter uncertainty from the residual Jacobian at the optimum (finite differences
 /// in the fitted parameters' scaled coordinates): covariance σ² (JᵀJ)⁻¹ with σ² = misfit
-/// sum / (residuals − parameters), correlations, and the parameters the data do not
+/// sum / (residuals − parameters), correlations, the parameters the data do not
 /// determine (a singular vector with singular value below 1e-6 of the largest loads on
-/// them, or a relative standard error above 1).
+/// them, or a relative standard error above 1), and the pairs they cannot tell apart
+/// (e.g. a threshold on the recall and the recall itself, where the data hold one rate).
 struct Identifiability {
   std::vector<std::string> names;  ///< fitted parameters
   std::vector<double> value;       ///< physical values at the optimum
@@ -322,10 +299,16 @@ struct Identifiability {
   Eigen::MatrixXd correlation;
   std::vector<double> singular_values;
   std::vector<std::string> undetermined;
+  /// Pairs of fitted parameters the data cannot tell apart: the correlation of their
+  /// estimates, from the shape of (JᵀJ)⁻¹ over the determined directions (so also at a
+  /// zero misfit), is at least kConfoundedCorrelation in magnitude.
+  std::vector<std::pair<std::string, std::string>> confounded;
   int residuals = 0;
 };
+/// The correlation from which two fitted parameters count as confounded.
+constexpr double kConfoundedCorrelation = 0.95;
 
-/// The identifiability at `parameters` (all kParameterNames, physical) of `spec`'s fitted
+/// The identifiability at `parameters` (all parameter_names(), physical) of `spec`'s fitted
 /// parameters against `runs` (as in fit_model; 2 × fitted + 1 model evaluations of every
 /// run). Central differences with step 1e-4 in unit coordinates, clipped at the bounds
 /// (one-sided where a side is infeasible; a column with both sides infeasible is 0). The
@@ -359,7 +342,7 @@ constexpr double kBoundDistance = 1e-3;
 struct FitResult {
   FitStatus status = FitStatus::failed;
   std::string message;
-  std::vector<double> parameters;  ///< all kParameterNames at the best point
+  std::vector<double> parameters;  ///< all parameter_names() at the best point
   plasticity::ModelParameters model;
   double misfit = 0.0;             ///< on the fitting runs: the best the optimiser saw
   double validation_misfit = 0.0;  ///< on the validation runs (NaN if none)

@@ -237,13 +237,13 @@ void check_algorithm_name(const std::string& name, const std::string& where) {
 
 FitResult fit_model(const FitSpec& spec, const std::vector<DemRun>& fit_runs,
                     const std::vector<DemRun>& validation_runs, const FitOptions& options) {
-  require(spec.parameters.size() == kParameterNames.size(),
+  require(spec.parameters.size() == parameter_names().size(),
           fmt::format("{}: the fit needs all {} parameters ({})", spec.source,
-                      kParameterNames.size(), fmt::join(kParameterNames, ", ")));
+                      parameter_names().size(), fmt::join(parameter_names(), ", ")));
   for (std::size_t i = 0; i < spec.parameters.size(); ++i)
-    require(spec.parameters[i].name == kParameterNames[i],
+    require(spec.parameters[i].name == parameter_names()[i],
             fmt::format("{}: parameter {} is {}, expected {}", spec.source, i,
-                        spec.parameters[i].name, kParameterNames[i]));
+                        spec.parameters[i].name, parameter_names()[i]));
   const std::vector<int> fitted = fitted_indices(spec);
   if (fitted.empty())
     throw Error(

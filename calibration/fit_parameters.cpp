@@ -35,8 +35,9 @@ double from_unit(const ParameterSpec& p, double u) {
 }
 
 std::vector<double> parameters_from_unit(const FitSpec& spec, const std::vector<double>& unit) {
-  require(spec.parameters.size() == kParameterNames.size(),
-          fmt::format("{}: the fit needs all {} parameters", spec.source, kParameterNames.size()));
+  require(
+      spec.parameters.size() == parameter_names().size(),
+      fmt::format("{}: the fit needs all {} parameters", spec.source, parameter_names().size()));
   std::vector<double> values;
   for (const ParameterSpec& p : spec.parameters) values.push_back(p.value);
   const std::vector<int> fitted = fitted_indices(spec);
@@ -53,8 +54,8 @@ std::vector<double> parameters_from_unit(const FitSpec& spec, const std::vector<
 }
 
 std::vector<double> unit_from_parameters(const FitSpec& spec, const std::vector<double>& values) {
-  require(values.size() == kParameterNames.size(),
-          fmt::format("{} values for {} parameters", values.size(), kParameterNames.size()));
+  require(values.size() == parameter_names().size(),
+          fmt::format("{} values for {} parameters", values.size(), parameter_names().size()));
   std::vector<double> unit;
   for (int i : fitted_indices(spec)) {
     const ParameterSpec& p = spec.parameters[i];
@@ -76,49 +77,34 @@ std::vector<double> start_parameters(const FitSpec& spec) {
 
 plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
                                                   const std::vector<double>& values) {
-  require(values.size() == kParameterNames.size(),
-          fmt::format("model_from_parameters needs {} values ({}), got {}", kParameterNames.size(),
-                      fmt::join(kParameterNames, ", "), values.size()));
-  enum {
-    G,
-    K,
-    R1,
-    Rn,
-    Hmax,
-    Hmin,
-    recall,
-    d0,
-    Md,
-    viscosity,
-    kappa0,
-    floor_r,
-    hardening_h,
-    reference_strain,
-    ro_alpha,
-    ro_exponent
-  };
+  require(values.size() == parameter_table().size(),
+          fmt::format("model_from_parameters needs {} values ({}), got {}",
+                      parameter_table().size(), fmt::join(parameter_names(), ", "), values.size()));
+  using P = Parameter;
+  const ParameterValues v(values);
   const int n = spec.surfaces;
   require(n >= 1 && n <= 1000,
-          fmt::format("{}: fit.surfaces = {} must be in [1, 50]", spec.source, n));
+          fmt::format("{}: fit.surfaces = {} must be in [1, 1000]", spec.source, n));
   plasticity::ModelParameters m;
   m.name = "fitted";
   m.form = spec.form;
-  m.elasticity.shear_modulus = values[G];
-  m.elasticity.bulk_modulus = values[K];
+  m.elasticity.shear_modulus = v[P::shear_modulus];
+  m.elasticity.bulk_modulus = v[P::bulk_modulus];
   m.surfaces.resize(n);
+  const double r1 = v[P::radius_min], rn = v[P::radius_max];
   if (spec.backbone != Backbone::geometric) {
     require(spec.form == plasticity::SurfaceForm::stress,
             fmt::format("{}: fit.backbone = \"{}\" needs form = \"stress\"", spec.source,
                         to_string(spec.backbone)));
     BackboneCurve curve;
     curve.kind = spec.backbone;
-    curve.shear_modulus = values[G];
-    curve.failure_stress = values[Rn];
-    curve.reference_strain = values[reference_strain];
-    curve.alpha = values[ro_alpha];
-    curve.exponent = values[ro_exponent];
+    curve.shear_modulus = v[P::shear_modulus];
+    curve.failure_stress = rn;
+    curve.reference_strain = v[P::reference_strain];
+    curve.alpha = v[P::ro_alpha];
+    curve.exponent = v[P::ro_exponent];
     check_backbone(curve, spec.source.empty() ? "fitted model" : spec.source);
-    const BackboneSurfaces b = backbone_surfaces(curve, values[R1], n, spec.failure_surface);
+    const BackboneSurfaces b = backbone_surfaces(curve, r1, n, spec.failure_surface);
     for (int k = 0; k < n; ++k) {
       m.surfaces[k].radius = b.radius[k];
       m.surfaces[k].modulus = b.modulus[k];
@@ -126,38 +112,47 @@ plasticity::ModelParameters model_from_parameters(const FitSpec& spec,
   } else {
     // Radii geometric from R_1 to R_n (one surface: R_n).
     for (int k = 0; k < n; ++k)
-      m.surfaces[k].radius =
-          n == 1 ? values[Rn] : values[R1] * std::pow(values[Rn] / values[R1], double(k) / (n - 1));
+      m.surfaces[k].radius = n == 1 ? rn : r1 * std::pow(rn / r1, double(k) / (n - 1));
     // Moduli geometric from H_max over the hardening surfaces; H_n = 0 with a failure surface.
+    const double h_max = v[P::modulus_max], h_min = v[P::modulus_min];
     const int hardening = spec.failure_surface ? n - 1 : n;
     for (int k = 0; k < hardening; ++k)
-      m.surfaces[k].modulus = hardening == 1 ? values[Hmax]
-                                             : values[Hmax] * std::pow(values[Hmin] / values[Hmax],
-                                                                       double(k) / (hardening - 1));
+      m.surfaces[k].modulus =
+          hardening == 1 ? h_max : h_max * std::pow(h_min / h_max, double(k) / (hardening - 1));
     if (spec.failure_surface) m.surfaces[n - 1].modulus = 0.0;
     // Pin the end points exactly (pow may round them).
-    if (n > 1) m.surfaces[0].radius = values[R1];
-    m.surfaces[n - 1].radius = values[Rn];
+    if (n > 1) m.surfaces[0].radius = r1;
+    m.surfaces[n - 1].radius = rn;
   }
-  m.dilatancy.rate = values[d0];
-  m.dilatancy.stress_ratio = values[Md];
-  m.viscosity = values[viscosity];
-  m.densification.hardening = values[hardening_h];
-  plasticity::validate(m, spec.source.empty() ? "fitted model" : spec.source);
+  m.dilatancy.rate = v[P::dilatancy_rate];
+  m.dilatancy.stress_ratio = v[P::dilatancy_ratio];
+  m.viscosity = v[P::viscosity];
+  m.densification.hardening = v[P::densification_hardening];
+  const std::string where = spec.source.empty() ? "fitted model" : spec.source;
+  plasticity::validate(m, where);
   // ζ_j = recall · h_j / (R_n − R_j): element j saturates (|α_j| = 1/(ζ_j c_j)) exactly
   // when the stress reaches R_n at recall = 1. The outermost element has no recall (a
   // failure surface cannot have any; without one there is no R_n − R_n scale).
-  if (values[recall] != 0.0) {
+  const double recall = v[P::recall];
+  if (recall != 0.0) {
     const std::vector<double> c = plasticity::element_compliances(m);
     for (int j = 0; j < n - 1; ++j)
-      m.surfaces[j].recall = values[recall] / (c[j] * (values[Rn] - m.surfaces[j].radius));
-    plasticity::validate(m, spec.source.empty() ? "fitted model" : spec.source);
+      m.surfaces[j].recall = recall / (c[j] * (rn - m.surfaces[j].radius));
+    plasticity::validate(m, where);
   }
   // Fading acts on the recall just set, so it is checked once the recall is there.
-  if (values[kappa0] != 0.0 || values[floor_r] != 0.0) {
-    m.recall_fading.strain = values[kappa0];
-    m.recall_fading.floor = values[floor_r];
-    plasticity::validate(m, spec.source.empty() ? "fitted model" : spec.source);
+  if (v[P::recall_fading_strain] != 0.0 || v[P::recall_fading_floor] != 0.0) {
+    m.recall_fading.strain = v[P::recall_fading_strain];
+    m.recall_fading.floor = v[P::recall_fading_floor];
+    plasticity::validate(m, where);
+  }
+  // The threshold acts on the recall too; without recall it has nothing to act on, and the
+  // model is the same whatever θ is (identifiability then says so).
+  if (recall != 0.0 && n >= 2 && v[P::recall_threshold] != 0.0) {
+    m.recall_threshold.fraction = v[P::recall_threshold];
+    m.recall_threshold.memory = v[P::threshold_memory];
+    m.recall_threshold.initial = v[P::threshold_memory] != 0.0 ? v[P::threshold_initial] : 0.0;
+    plasticity::validate(m, where);
   }
   return m;
 }

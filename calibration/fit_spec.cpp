@@ -26,47 +26,6 @@ namespace fs = std::filesystem;
 
 using Reader = input::Table;
 
-/// The parameters only one backbone uses (required by it, refused by the others).
-bool backbone_parameter(const std::string& name, Backbone backbone) {
-  switch (backbone) {
-    case Backbone::geometric:
-      return name == "modulus_max" || name == "modulus_min";
-    case Backbone::hyperbolic:
-      return name == "reference_strain";
-    case Backbone::ramberg_osgood:
-      return name == "ro_alpha" || name == "ro_exponent";
-  }
-  return false;
-}
-bool any_backbone_parameter(const std::string& name) {
-  return backbone_parameter(name, Backbone::geometric) ||
-         backbone_parameter(name, Backbone::hyperbolic) ||
-         backbone_parameter(name, Backbone::ramberg_osgood);
-}
-
-/// Parameters whose 0 means "off": they default to a fixed 0 when the fit file omits them.
-bool off_at_zero(const std::string& name) {
-  return name == "recall" || name == "dilatancy_rate" || name == "viscosity" ||
-         name == "recall_fading_strain" || name == "recall_fading_floor" ||
-         name == "densification_hardening";
-}
-
-bool log_by_default(const std::string& name) {
-  return name != "recall" && name != "dilatancy_rate" && name != "dilatancy_ratio" &&
-         name != "recall_fading_floor" && name != "densification_hardening" &&
-         name != "ro_exponent";
-}
-
-/// The physical range of a parameter's value and bounds (finite values only).
-input::Bounds physical_range(const std::string& name, plasticity::SurfaceForm form) {
-  if (name == "recall_fading_floor") return input::closed(0.0, 1.0);
-  if (name == "ro_exponent") return input::above(1.0);
-  if (off_at_zero(name)) return input::at_least(0.0);
-  if ((name == "radius_min" || name == "radius_max") &&
-      form == plasticity::SurfaceForm::stress_ratio)
-    return input::Bounds{0.0, 1.0, true, true, {}, "the stress_ratio form"};
-  return input::above(0.0);
-}
 bool inside(double v, const input::Bounds& r) {
   return std::isfinite(v) && r.contains(v);
 }
@@ -137,39 +96,39 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
                               fit.where("backbone"), backbone, spec.surfaces));
   }
 
-  // [parameters.<name>]
-  const Reader parameters(top.table("parameters"), "parameters", source, kParameterNames);
-  for (const std::string& name : kParameterNames) {
+  // [parameters.<name>]: what each may be, and what its absence means, from the table.
+  const Reader parameters(top.table("parameters"), "parameters", source, parameter_names());
+  for (const ParameterDescriptor& d : parameter_table()) {
+    const std::string name = d.name;
     ParameterSpec p;
     p.name = name;
-    p.log_scale = log_by_default(name);
+    p.log_scale = d.log_by_default;
     const std::string table_name = "parameters." + name;
     const toml::table* t = parameters.table(name);
-    if (t && any_backbone_parameter(name) && !backbone_parameter(name, spec.backbone))
+    const bool other_backbone = d.backbone && *d.backbone != spec.backbone;
+    if (t && other_backbone)
       throw Error(fmt::format(
           "{}: [parameters.{}] is not used by fit.backbone = \"{}\" (its radii and moduli come "
           "from the backbone's own parameters): remove it",
           input::position(*t, source), name, to_string(spec.backbone)));
     if (!t) {
-      if ((any_backbone_parameter(name) && !backbone_parameter(name, spec.backbone)) ||
-          off_at_zero(name)) {
-        p.value = 0.0;  // unused by this backbone, or a term that is off at 0
-      } else if (name == "dilatancy_ratio") {
-        p.value = 1.0;
+      if (other_backbone) {
+        p.value = 0.0;  // unused by this backbone
+      } else if (d.omitted) {
+        p.value = *d.omitted;  // a term that is off, or its neutral value
       } else {
         throw Error(fmt::format(
             "{}: [parameters.{}] is missing{}: give value = … (fixed) or "
             "bounds = [lo, hi] (fitted)",
             source, name,
-            backbone_parameter(name, spec.backbone)
-                ? fmt::format(" (fit.backbone = \"{}\" needs it)", to_string(spec.backbone))
-                : ""));
+            d.backbone ? fmt::format(" (fit.backbone = \"{}\" needs it)", to_string(spec.backbone))
+                       : ""));
       }
       spec.parameters.push_back(p);
       continue;
     }
     const Reader r(t, table_name, source, {"value", "bounds", "scale", "fit"});
-    const input::Bounds range = physical_range(name, spec.form);
+    const input::Bounds range = d.bounds(spec.form);
     const std::optional<double> value = r.number("value");
     const toml::node* bounds = r.node("bounds");
     const std::string scale = r.choice("scale", p.log_scale ? "log" : "linear", {"log", "linear"});

@@ -76,6 +76,7 @@ Identifiability identifiability(const FitSpec& spec, const std::vector<DemRun>& 
   const Eigen::MatrixXd& V = svd.matrixV();
   const double smax = s.size() > 0 ? s(0) : 0.0;
   Eigen::MatrixXd C = Eigen::MatrixXd::Zero(d, d);
+  Eigen::MatrixXd shape = Eigen::MatrixXd::Zero(d, d);  // (JᵀJ)⁻¹ on the determined directions
   std::vector<bool> undetermined(d, false);
   for (int j = 0; j < d; ++j) {
     id.singular_values.push_back(j < s.size() ? s(j) : 0.0);
@@ -85,6 +86,7 @@ Identifiability identifiability(const FitSpec& spec, const std::vector<DemRun>& 
     // uniform distribution on [0, 1].
     const double variance = null ? 1.0 / 12.0 : sigma2 / (s(j) * s(j));
     C += variance * v * v.transpose();
+    if (!null) shape += v * v.transpose() / (s(j) * s(j));
     if (null)
       for (int i = 0; i < d; ++i)
         if (std::abs(v(i)) > 0.3) undetermined[i] = true;
@@ -95,6 +97,11 @@ Identifiability identifiability(const FitSpec& spec, const std::vector<DemRun>& 
     for (int j = 0; j < d; ++j)
       if (i != j && C(i, i) > 0.0 && C(j, j) > 0.0)
         id.correlation(i, j) = C(i, j) / std::sqrt(C(i, i) * C(j, j));
+  for (int i = 0; i < d; ++i)
+    for (int j = i + 1; j < d; ++j)
+      if (shape(i, i) > 0.0 && shape(j, j) > 0.0 &&
+          std::abs(shape(i, j)) >= kConfoundedCorrelation * std::sqrt(shape(i, i) * shape(j, j)))
+        id.confounded.emplace_back(id.names[i], id.names[j]);
   for (int k = 0; k < d; ++k) {
     const ParameterSpec& p = spec.parameters[fitted[k]];
     const double su = std::sqrt(std::max(0.0, C(k, k)));

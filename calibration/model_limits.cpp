@@ -58,7 +58,7 @@ ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, int samples,
 ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, double p0, double period,
                          int samples, const plasticity::LimitOptions& options) {
   const auto start = std::chrono::steady_clock::now();
-  const std::size_t np = kParameterNames.size();
+  const std::size_t np = parameter_names().size();
   require(spec.parameters.size() == np && fit.parameters.size() == np,
           fmt::format("{}: model limits need all {} parameters in the spec and the fit result "
                       "(have {} and {})",
@@ -89,9 +89,9 @@ ModelLimits model_limits(const FitSpec& spec, const FitResult& fit, double p0, d
                         spec.source, cov.rows(), cov.cols(), cov.allFinite(), m));
     const auto& names = fit.identifiability.names;
     for (Eigen::Index k = 0; k < m && static_cast<Eigen::Index>(names.size()) == m; ++k)
-      require(names[k] == kParameterNames[fitted[k]],
+      require(names[k] == parameter_names()[fitted[k]],
               fmt::format("{}: covariance row {} is {}, the spec's fitted parameter {}",
-                          spec.source, k, names[k], kParameterNames[fitted[k]]));
+                          spec.source, k, names[k], parameter_names()[fitted[k]]));
     // L Lᵀ = covariance: Cholesky, or the eigen-decomposition when it is only semidefinite.
     Eigen::MatrixXd L;
     const Eigen::LLT<Eigen::MatrixXd> llt(0.5 * (cov + cov.transpose()));

@@ -31,7 +31,7 @@ struct ModelLimits {
 /// N(optimum, covariance) in the optimiser's coordinates, clipped to the bounds.
 ///
 /// The optimiser's coordinates are those of fit.hpp: each fitted parameter (in the order of
-/// kParameterNames, = fit.identifiability.names) mapped to [0, 1],
+/// parameter_names(), = fit.identifiability.names) mapped to [0, 1],
 /// u = (ln v − ln lower)/(ln upper − ln lower) on a log scale, (v − lower)/(upper − lower) on
 /// a linear one. A sample is u* + L z with z ~ N(0, I) and L L^T = covariance (symmetric
 /// eigen-decomposition, negative eigenvalues of a near-singular covariance set to 0), each

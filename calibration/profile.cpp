@@ -139,7 +139,7 @@ ProfileInterval profile_interval(const FitSpec& spec, const std::vector<DemRun>&
   using namespace detail;
   const std::vector<int> fitted = fitted_indices(spec);
   require(!fitted.empty(), fmt::format("{}: no parameter is fitted", spec.source));
-  require(result.parameters.size() == kParameterNames.size(),
+  require(result.parameters.size() == parameter_names().size(),
           fmt::format("{}: the fit result has no best point", spec.source));
   const Prepared prepared = prepare(spec, fit_runs);
   auto misfit_at = [&](const std::vector<double>& parameters, std::vector<double>* r) {

@@ -51,7 +51,7 @@ ProfileInterval profile_range(const std::function<double(const std::vector<doubl
 /// Δχ² of one degree of freedom at `level` in (0, 1): z² with erf(z/√2) = level.
 double chi2_quantile_1(double level);
 
-/// The profile interval of f(parameters) (all kParameterNames, physical) for `result`, a fit
+/// The profile interval of f(parameters) (all parameter_names(), physical) for `result`, a fit
 /// of `spec` to `fit_runs` (as fit_model was given them), at confidence `level`. lower_at and
 /// upper_at are full physical parameter vectors. The first steps are 0.3 × the marginal
 /// standard deviations of result.identifiability's covariance (unit coordinates, in

@@ -214,9 +214,9 @@ ReportData report_data(const ReportInput& in) {
   if (in.fit) {
     const FitResult& fit = *in.fit;
     const Identifiability& id = fit.identifiability;
-    for (std::size_t i = 0; i < kParameterNames.size() && i < fit.parameters.size(); ++i) {
+    for (std::size_t i = 0; i < parameter_names().size() && i < fit.parameters.size(); ++i) {
       ParameterView p;
-      p.name = kParameterNames[i];
+      p.name = parameter_names()[i];
       p.value = fit.parameters[i];
       if (in.spec)
         for (const ParameterSpec& ps : in.spec->parameters)

@@ -156,6 +156,8 @@ std::string render_report_json(const ReportData& d, const ReportFigures* figures
     json params = json::array();
     for (const ParameterView& p : d.parameters) {
       json e{{"name", p.name}, {"value", jnum(p.value)}, {"fitted", p.fitted}};
+      if (const std::optional<Parameter> id = find_parameter(p.name))
+        e["unit"] = descriptor(*id).unit;
       if (p.spec && p.spec->fitted) {
         e["lower"] = jnum(p.spec->lower);
         e["upper"] = jnum(p.spec->upper);
@@ -198,6 +200,12 @@ std::string render_report_json(const ReportData& d, const ReportFigures* figures
                 {"correlation", corr},
                 {"singular_values", sv},
                 {"undetermined", id.undetermined},
+                {"confounded",
+                 [&] {
+                   json pairs = json::array();
+                   for (const auto& [a, b] : id.confounded) pairs.push_back({a, b});
+                   return pairs;
+                 }()},
                 {"residuals", id.residuals},
                 {"progress", progress_json(f.progress)}};
   }

@@ -123,14 +123,16 @@ void fit_section(const ReportData& d, Document& doc) {
   for (const ParameterView& p : d.parameters) {
     std::string status = p.fitted ? (p.undetermined ? "fitted, undetermined" : "fitted") : "fixed";
     if (!p.at_bound.empty()) status += ", on the " + p.at_bound + " bound";
-    rows.push_back({p.name, num(p.value, 6), p.fitted ? num(p.std_error, 3) : "",
+    const std::optional<Parameter> id = find_parameter(p.name);
+    rows.push_back({p.name, id ? descriptor(*id).unit : "", num(p.value, 6),
+                    p.fitted ? num(p.std_error, 3) : "",
                     p.fitted && p.value != 0.0 ? num(p.relative, 3) : "", status,
                     p.spec && p.spec->fitted
                         ? fmt::format("[{}, {}] {}", num(p.spec->lower), num(p.spec->upper),
                                       p.spec->log_scale ? "log" : "linear")
                         : ""});
   }
-  doc.table({"parameter", "value", "std error", "relative", "status", "bounds"}, rows);
+  doc.table({"parameter", "unit", "value", "std error", "relative", "status", "bounds"}, rows);
   const Identifiability& id = fit.identifiability;
   doc.paragraph(
       id.undetermined.empty()
@@ -138,6 +140,15 @@ void fit_section(const ReportData& d, Document& doc) {
           : "Not determined by the data: " + fmt::format("{}", fmt::join(id.undetermined, ", ")) +
                 " (a near-singular direction of the residual Jacobian loads on them, "
                 "or their relative standard error exceeds 1).");
+  if (!id.confounded.empty()) {
+    std::vector<std::string> pairs;
+    for (const auto& [a, b] : id.confounded) pairs.push_back(a + " and " + b);
+    doc.paragraph(fmt::format(
+        "Not told apart by the data: {} (their estimates are correlated by {} or more: the data "
+        "fix a combination of them, not each; add amplitudes where they act differently, or "
+        "fix one).",
+        fmt::join(pairs, "; "), kConfoundedCorrelation));
+  }
   if (id.correlation.rows() > 1 &&
       id.correlation.rows() == static_cast<Eigen::Index>(id.names.size())) {
     doc.heading(3, "Correlations of the fitted parameters");

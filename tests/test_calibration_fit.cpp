@@ -53,20 +53,22 @@ fs::path scratch() {
 constexpr double kP0 = 6e-4, kPeriod = 1000.0;
 constexpr int kSurfaces = 6;
 // The "true" material: G, K, R_1, R_n, H_1, H_{n−1}, recall, d_0, M_d, the optional
-// terms off (viscosity, recall fading κ₀ and floor, densification) and the analytic
-// backbones' parameters unused (γ_ref, α, ρ). At Δσ = 0.05 … 0.3 it yields on 2 … 5
-// surfaces and ratchets (recall), without reaching the failure surface.
-const std::vector<double> kTruth = {0.05, 0.08, 4e-6, 1.2e-4, 0.3, 0.01, 0.3, 0.0,
-                                    1.0,  0.0,  0.0,  0.0,    0.0, 0.0,  0.0, 0.0};
+// terms off (viscosity, recall fading κ₀ and floor, densification), the analytic
+// backbones' parameters unused (γ_ref, α, ρ) and no threshold on the recall (θ, β, a₀/a).
+// At Δσ = 0.05 … 0.3 it yields on 2 … 5 surfaces and ratchets (recall), without reaching
+// the failure surface.
+const std::vector<double> kTruth = {0.05, 0.08, 4e-6, 1.2e-4, 0.3, 0.01, 0.3, 0.0, 1.0, 0.0,
+                                    0.0,  0.0,  0.0,  0.0,    0.0, 0.0,  0.0, 0.0, 0.0};
+static_assert(shakedown::calibration::kParameterCount == 19, "kTruth: one value per parameter");
 
 /// A fit spec with every parameter fixed at kTruth (tests then free some).
 FitSpec base_spec() {
   FitSpec s;
   s.source = "test.toml";
   s.surfaces = kSurfaces;
-  for (std::size_t i = 0; i < kParameterNames.size(); ++i) {
+  for (std::size_t i = 0; i < parameter_names().size(); ++i) {
     ParameterSpec p;
-    p.name = kParameterNames[i];
+    p.name = parameter_names()[i];
     p.value = kTruth[i];
     p.log_scale = i < 6;
     s.parameters.push_back(p);
@@ -306,7 +308,7 @@ rtol = 1e-6
   EXPECT_EQ(fs::path(s.validation_runs[0]), (dir / "b.h5").lexically_normal());
   EXPECT_EQ(s.surfaces, 4);
   EXPECT_FALSE(s.failure_surface);
-  ASSERT_EQ(s.parameters.size(), kParameterNames.size());
+  ASSERT_EQ(s.parameters.size(), parameter_names().size());
   EXPECT_TRUE(s.parameters[0].fitted);
   EXPECT_TRUE(s.parameters[0].log_scale);          // moduli log by default
   EXPECT_NEAR(s.parameters[0].value, 0.1, 1e-15);  // start: the log centre
@@ -500,14 +502,14 @@ TEST(Fit, RecoversTheParametersWithoutNoise) {
       f.evaluations, f.infeasible, f.seconds, 1e6 * f.seconds / f.evaluations, f.misfit,
       f.validation_misfit, to_string(f.status).c_str());
   for (int i : fitted_indices(s))
-    std::printf("  %-16s %.9g (truth %.9g, error %.2e)\n", kParameterNames[i].c_str(),
+    std::printf("  %-16s %.9g (truth %.9g, error %.2e)\n", parameter_names()[i].c_str(),
                 f.parameters[i], kTruth[i], relative_error(f.parameters[i], kTruth[i]));
   EXPECT_LT(f.misfit, 1e-10);
   EXPECT_LT(f.validation_misfit, 1e-10);
   for (int i : fitted_indices(s))
     // Noise-free data: the fit converges to the truth (measured 6e-15 … 5e-14; the local
     // stage's xtol_rel 1e-7 bounds where it may stop, with a margin of 10).
-    EXPECT_LT(relative_error(f.parameters[i], kTruth[i]), 1e-6) << kParameterNames[i];
+    EXPECT_LT(relative_error(f.parameters[i], kTruth[i]), 1e-6) << parameter_names()[i];
   EXPECT_LE(f.evaluations, s.max_evaluations);
   EXPECT_EQ(static_cast<int>(f.progress.size()), f.evaluations);
   // Progress: numbered 1…n, best non-increasing and equal to the least misfit so far, the
@@ -569,9 +571,9 @@ TEST(Fit, RecoversTheParametersWithinMultiplicativeNoise) {
       "%.3g), validation misfit %.3g\n",
       f.evaluations, f.seconds, f.misfit, at_truth, f.validation_misfit);
   for (int i : fitted_indices(s)) {
-    std::printf("  %-16s %.6g (truth %.6g, error %.2e)\n", kParameterNames[i].c_str(),
+    std::printf("  %-16s %.6g (truth %.6g, error %.2e)\n", parameter_names()[i].c_str(),
                 f.parameters[i], kTruth[i], relative_error(f.parameters[i], kTruth[i]));
-    EXPECT_LT(relative_error(f.parameters[i], kTruth[i]), 0.05) << kParameterNames[i];
+    EXPECT_LT(relative_error(f.parameters[i], kTruth[i]), 0.05) << parameter_names()[i];
   }
   EXPECT_GT(at_truth, 0.3e-4);
   EXPECT_LT(at_truth, 3e-4);
@@ -1018,7 +1020,7 @@ TEST(Ensemble, FitReachesTheNoiseLevelAndCompareInSetGivesTheFitsMisfit) {
       f.evaluations, f.seconds, f.misfit, at_truth, f.relative_misfit,
       f.validation_relative_misfit);
   for (int i : fitted_indices(s))
-    std::printf("  %-16s %.6g (truth %.6g, error %.2e)\n", kParameterNames[i].c_str(),
+    std::printf("  %-16s %.6g (truth %.6g, error %.2e)\n", parameter_names()[i].c_str(),
                 f.parameters[i], kTruth[i], relative_error(f.parameters[i], kTruth[i]));
   // The least-squares optimum is at least as good as the truth, and the truth is within
   // the noise (see SamplesOfOneLoadingAreOneGroupScaledByTheirNoise).
@@ -1253,10 +1255,10 @@ TEST(Backbone, AFitRecoversTheHyperbolicParameters) {
   std::printf("hyperbolic fit: %d evaluations (%d infeasible), %.2f s, misfit %.3g\n",
               f.evaluations, f.infeasible, f.seconds, f.misfit);
   for (int i : fitted_indices(s)) {
-    std::printf("  %-16s %.9g (truth %.9g, error %.2e)\n", kParameterNames[i].c_str(),
+    std::printf("  %-16s %.9g (truth %.9g, error %.2e)\n", parameter_names()[i].c_str(),
                 f.parameters[i], truth[i], relative_error(f.parameters[i], truth[i]));
     // Noise-free: converges to the truth (as RecoversTheParametersWithoutNoise).
-    EXPECT_LT(relative_error(f.parameters[i], truth[i]), 1e-6) << kParameterNames[i];
+    EXPECT_LT(relative_error(f.parameters[i], truth[i]), 1e-6) << parameter_names()[i];
   }
   EXPECT_LT(f.misfit, 1e-10);
 }

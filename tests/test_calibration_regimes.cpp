@@ -379,12 +379,12 @@ sc::FitSpec mroz_spec() {
   spec.failure_surface = true;
   spec.form = sp::SurfaceForm::stress;
   spec.seed = 11;
-  const double values[] = {1.0, 1.0, kR1, kRn, 10.0, 1.0, 0.0, 0.0,
-                           1.0, 0.0, 0.0, 0.0, 0.0,  0.0, 0.0, 0.0};
-  static_assert(std::size(values) == 16, "one value per kParameterNames entry");
-  for (std::size_t i = 0; i < sc::kParameterNames.size(); ++i) {
+  const double values[] = {1.0, 1.0, kR1, kRn, 10.0, 1.0, 0.0, 0.0, 1.0, 0.0,
+                           0.0, 0.0, 0.0, 0.0, 0.0,  0.0, 0.0, 0.0, 0.0};
+  static_assert(std::size(values) == sc::kParameterCount, "one value per parameter");
+  for (std::size_t i = 0; i < sc::parameter_names().size(); ++i) {
     sc::ParameterSpec p;
-    p.name = sc::kParameterNames[i];
+    p.name = sc::parameter_names()[i];
     p.value = values[i];
     if (p.name == "radius_min" || p.name == "radius_max") {
       p.fitted = true;

@@ -84,7 +84,7 @@ ReportInput hand_made_input() {
              dem_run("/runs/dem_amp_0.1.h5", 0.1, 6, 1e-4)};
 
   FitSpec spec;
-  for (const std::string& name : kParameterNames) {
+  for (const std::string& name : parameter_names()) {
     ParameterSpec p;
     p.name = name;
     p.fitted = name == "shear_modulus" || name == "radius_max";
@@ -233,8 +233,8 @@ TEST(Report, WritesEveryFileWithTheNumbersPutIn) {
   EXPECT_DOUBLE_EQ(j["timings"]["DEM sweep"].get<double>(), 12.5);
 
   const std::string md = slurp(dir / "report.md");
-  EXPECT_NE(md.find("| parameter | value | std error |"), std::string::npos);
-  EXPECT_NE(md.find("| shear_modulus | 0.0412 | 0.0021 |"), std::string::npos);
+  EXPECT_NE(md.find("| parameter | unit | value | std error |"), std::string::npos);
+  EXPECT_NE(md.find("| shear_modulus | stress | 0.0412 | 0.0021 |"), std::string::npos);
   EXPECT_NE(md.find("| run | Δσ | role | cycles | misfit |"), std::string::npos);
   // The answer first: the onsets from both sides, whether they agree, the regime map.
   const std::size_t answer = md.find("## The answer"), runs_at = md.find("## DEM runs");
