@@ -301,12 +301,14 @@ struct Identifiability {
   std::vector<std::string> undetermined;
   /// Pairs of fitted parameters the data cannot tell apart: the correlation of their
   /// estimates, from the shape of (JᵀJ)⁻¹ over the determined directions (so also at a
-  /// zero misfit), is at least kConfoundedCorrelation in magnitude.
+  /// zero misfit), is at least kConfoundedCorrelation in magnitude. 0.99: with two runs above
+  /// the onset of ratcheting a threshold and the recall still correlate by 0.96 and are told
+  /// apart; with one they correlate by 0.99997 (FitThreshold test).
   std::vector<std::pair<std::string, std::string>> confounded;
   int residuals = 0;
 };
 /// The correlation from which two fitted parameters count as confounded.
-constexpr double kConfoundedCorrelation = 0.95;
+constexpr double kConfoundedCorrelation = 0.99;
 
 /// The identifiability at `parameters` (all parameter_names(), physical) of `spec`'s fitted
 /// parameters against `runs` (as in fit_model; 2 × fitted + 1 model evaluations of every

@@ -1577,3 +1577,53 @@ TEST(FitFile, RunNameTooLongIsAnError) {
     EXPECT_NE(std::string(e.what()).find("no such file"), std::string::npos) << e.what();
   }
 }
+
+// The threshold on the recall (plasticity/model.hpp) in a fit: the "true" material with
+// θ = 0.5 ratchets only above Δσ_r = 2 [θ R_n + (1 − θ) R_1]/P0 = 0.2067 (docs/plasticity.md
+// §7). Runs on both sides of it determine θ and the recall apart; runs below it see neither
+// (Mróz loops: the recall never acts), and a single run above it holds one steady rate, which
+// a combination of the two can match: the pair is confounded. A fit from a start away from
+// the truth recovers θ (noise-free data: to the local optimiser's tolerance).
+TEST(FitThreshold, RecoversTheThresholdAndTellsWhenTheDataCannotSeparateIt) {
+  std::vector<double> truth = kTruth;
+  const auto theta = static_cast<std::size_t>(Parameter::recall_threshold);
+  truth[theta] = 0.5;
+  const double onset = 2.0 * (0.5 * truth[3] + 0.5 * truth[2]) / kP0;
+  ASSERT_NEAR(onset, 0.2067, 1e-4);
+  std::vector<DemRun> below, above;
+  for (double a : {0.1, 0.18})
+    below.push_back(load_run(write_run(fmt::format("theta_{}.h5", a), truth, a, 20)));
+  for (double a : {0.25, 0.32})
+    above.push_back(load_run(write_run(fmt::format("theta_{}.h5", a), truth, a, 20)));
+  FitSpec s = base_spec();
+  free_parameter(s, "recall", 0.0, 1.0);
+  s.parameters[6].log_scale = false;
+  free_parameter(s, "recall_threshold", 0.0, 0.9);
+  std::vector<DemRun> both = below;
+  both.insert(both.end(), above.begin(), above.end());
+  const Identifiability all = identifiability(s, both, truth);
+  EXPECT_TRUE(all.undetermined.empty());
+  EXPECT_TRUE(all.confounded.empty()) << all.correlation;
+  const Identifiability blind = identifiability(s, below, truth);
+  EXPECT_EQ(blind.undetermined, (std::vector<std::string>{"recall", "recall_threshold"}));
+  const Identifiability one = identifiability(s, {above.front()}, truth);
+  std::cout << "  one run above the onset: correlation " << one.correlation(0, 1) << "\n";
+  ASSERT_EQ(one.confounded.size(), 1u) << one.correlation;
+  EXPECT_EQ(one.confounded.front(),
+            (std::pair<std::string, std::string>{"recall", "recall_threshold"}));
+  // The fit.
+  s.global_algorithm = "none";
+  s.max_evaluations = 400;
+  s.relative_tolerance = 1e-12;
+  s.parameters[6].value = 0.45;
+  s.parameters[6].has_start = true;
+  s.parameters[theta].value = 0.3;
+  s.parameters[theta].has_start = true;
+  FitOptions o;
+  o.identifiability = false;
+  const FitResult f = fit_model(s, both, {}, o);
+  ASSERT_NE(f.status, FitStatus::failed) << f.message;
+  EXPECT_NEAR(f.parameters[theta], 0.5, 1e-4);
+  EXPECT_NEAR(f.parameters[6], truth[6], 1e-4);
+  EXPECT_TRUE(f.model.recall_threshold.on());
+}
