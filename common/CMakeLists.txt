@@ -8,6 +8,7 @@ add_library(shakedown_common
   dem_run_file.cpp
   parallel.cpp
   toml_input.cpp
+  key_reference.cpp
 )
 add_library(shakedown::common ALIAS shakedown_common)
 target_include_directories(shakedown_common PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -193,11 +194,21 @@ Table::Table(const toml::table* table, std::string name, std::string source,
   }
 }
 
+void Table::check_declared(std::string_view key) const {
+  // A key read but not declared could never be set in a file (the constructor refuses it),
+  // and would be missing from the key reference: a bug in the reader, not bad input.
+  if (std::find(keys_.begin(), keys_.end(), key) == keys_.end())
+    throw std::logic_error(
+        fmt::format("the reader of [{}] reads {}, which is not among its keys", name_, key));
+}
+
 bool Table::has(std::string_view key) const {
+  check_declared(key);
   return table_ != nullptr && table_->contains(key);
 }
 
 const toml::node* Table::node(std::string_view key) const {
+  check_declared(key);
   return table_ ? table_->get(key) : nullptr;
 }
 

@@ -83,7 +83,9 @@ void check_tables(const toml::table& root, std::string_view source,
 /// Strict reader of one table of a TOML file. Keys not in `keys` are refused when it is
 /// made; every getter checks the value's type (and range where one is given) and throws an
 /// Error naming file:line:column and `name.key`. A missing table reads as empty (every key
-/// takes its fallback).
+/// takes its fallback). Asking for a key not in `keys` is a bug in the reader
+/// (std::logic_error): the readers take `keys` from their key reference
+/// (common/key_reference.hpp), which must hold every key they read.
 class Table {
  public:
   /// `name` is the table's dotted name in messages ("model", "parameters.recall").
@@ -138,6 +140,7 @@ class Table {
  private:
   [[noreturn]] void wrong_type(std::string_view key, const toml::node& node,
                                std::string_view expected) const;
+  void check_declared(std::string_view key) const;
   const toml::table* table_;
   std::string name_, source_;
   std::vector<std::string> keys_;

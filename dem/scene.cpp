@@ -21,6 +21,7 @@
 #include <utility>
 
 #include "common/error.hpp"
+#include "common/key_reference.hpp"
 #include "common/number_format.hpp"
 #include "common/toml_input.hpp"
 
@@ -66,10 +67,12 @@ bool is_scale(Dim dim) {
   return dim == Dim::length_scale || dim == Dim::density_scale || dim == Dim::stress_scale;
 }
 
-/// A key of the scene: its table ("" for the top level) and its name in that table.
+/// A key of the scene: its table ("" for the top level), its name in that table and what it
+/// sets (for the key reference, scene_keys()).
 struct Key {
   std::string_view table;
   std::string_view name;
+  std::string_view meaning;
 };
 
 std::string full_name(Key key) {
@@ -160,66 +163,128 @@ double stable_factor_or_nan(IntegratorKind integrator) {
 /// k_t, integrator before time_step_factor.
 template <class S, class Visitor>
 void for_each_key(S& s, Visitor&& visit) {
-  visit(Key{"", "units"}, s.units, Bounds{});
+  visit(Key{"", "units",
+            "unit system: \"reduced\" (λ = ρ = k_n = 1, times in t_s = λ √(ρ/k_n)) or \"SI\" (m, "
+            "kg, s, Pa; forces per unit thickness)"},
+        s.units, Bounds{});
 
   auto& g = s.grains;
-  visit(Key{"grains", "count"}, g.count, closed(2, 10'000'000));
-  visit(Key{"grains", "mean_radius"}, g.mean_radius, above(0, Dim::length_scale));
-  visit(Key{"grains", "radius_std_fraction"}, g.radius_std_fraction, closed(0, 0.5));
-  visit(Key{"grains", "truncation_sigmas"}, g.truncation_sigmas, closed(0.5, 5));
-  visit(Key{"grains", "density"}, g.density, above(0, Dim::density_scale));
-  visit(Key{"grains", "seed"}, g.seed, Bounds{});
+  visit(Key{"grains", "count", "number of disks"}, g.count, closed(2, 10'000'000));
+  visit(Key{"grains", "mean_radius", "mean disk radius λ (a scale: 1 in reduced units)"},
+        g.mean_radius, above(0, Dim::length_scale));
+  visit(Key{"grains", "radius_std_fraction",
+            "standard deviation of the Gaussian radii, as a fraction of λ"},
+        g.radius_std_fraction, closed(0, 0.5));
+  visit(Key{"grains", "truncation_sigmas",
+            "radii drawn outside mean ± this many standard deviations are drawn again; "
+            "radius_std_fraction × truncation_sigmas < 0.95"},
+        g.truncation_sigmas, closed(0.5, 5));
+  visit(Key{"grains", "density",
+            "grain density ρ (a scale: 1 in reduced units; 2D mass per unit thickness ρ π r²)"},
+        g.density, above(0, Dim::density_scale));
+  visit(Key{"grains", "seed", "random seed of the radii and the placement"}, g.seed, Bounds{});
 
   auto& c = s.contact;
-  visit(Key{"contact", "normal_law"}, c.normal_law, Bounds{});
-  visit(Key{"contact", "k_n"}, c.k_n, above(0, Dim::stress_scale));
+  visit(Key{"contact", "normal_law",
+            "\"overlap_area\": f_n = k_n A/(d_i + d_j), A the lens area; \"linear\": f_n = k_n δ"},
+        c.normal_law, Bounds{});
+  visit(Key{"contact", "k_n", "normal stiffness (a scale: 1 in reduced units)"}, c.k_n,
+        above(0, Dim::stress_scale));
   Bounds k_t = closed(0, 10 * c.k_n, Dim::stress);
   k_t.note = fmt::format("upper bound k_n·10 with k_n = {}", number_text(c.k_n));
-  visit(Key{"contact", "k_t"}, c.k_t, k_t);
-  visit(Key{"contact", "friction"}, c.friction, closed(0, 10));
-  visit(Key{"contact", "damping_rate"}, c.damping_rate, at_least(0, Dim::rate));
-  visit(Key{"contact", "allow_attraction"}, c.allow_attraction, Bounds{});
+  visit(Key{"contact", "k_t", "tangential spring stiffness (0: no friction)"}, c.k_t, k_t);
+  visit(Key{"contact", "friction", "Coulomb coefficient μ: |f_t| ≤ μ f_n with the elastic f_n"},
+        c.friction, closed(0, 10));
+  visit(Key{"contact", "damping_rate",
+            "ν = 1/t_r: viscous force −ν m_ij v_c on the relative contact velocity; ν dt ≤ 0.1 is "
+            "also required"},
+        c.damping_rate, at_least(0, Dim::rate));
+  visit(Key{"contact", "allow_attraction",
+            "false: the total normal force (elastic + viscous) is clipped at 0, so an opening "
+            "contact never pulls"},
+        c.allow_attraction, Bounds{});
 
   auto& w = s.walls;
-  visit(Key{"walls", "mass"}, w.mass, at_least(0, Dim::mass));
-  visit(Key{"walls", "damping_rate"}, w.damping_rate, at_least(0, Dim::rate));
+  visit(Key{"walls", "mass", "mass of each moving wall; 0: √N × the mean disk mass"}, w.mass,
+        at_least(0, Dim::mass));
+  visit(Key{"walls", "damping_rate", "extra viscous damping of the wall velocity"}, w.damping_rate,
+        at_least(0, Dim::rate));
 
   auto& p = s.preparation;
-  visit(Key{"preparation", "from_file"}, p.from_file, Bounds{});
-  visit(Key{"preparation", "initial_packing_fraction"}, p.initial_packing_fraction,
-        closed(0.05, 0.6));
-  visit(Key{"preparation", "g0"}, p.g0, at_least(0, Dim::rate2));
-  visit(Key{"preparation", "gf_over_g0"}, p.gf_over_g0, at_least(1));
-  visit(Key{"preparation", "field_period"}, p.field_period, above(0, Dim::time));
-  visit(Key{"preparation", "rest_kinetic_energy"}, p.rest_kinetic_energy, above(0));
-  visit(Key{"preparation", "stress_tolerance"}, p.stress_tolerance, above_up_to(0, 1));
-  visit(Key{"preparation", "max_time"}, p.max_time, above(0, Dim::time));
-  visit(Key{"preparation", "max_drift"}, p.max_drift, closed(0, 1));
-  visit(Key{"preparation", "settle_damping_rate"}, p.settle_damping_rate, above(0, Dim::rate));
+  visit(Key{"preparation", "from_file",
+            "start from a packing saved by `dem prepare` (HDF5); \"\": prepare one"},
+        p.from_file, Bounds{});
+  visit(Key{"preparation", "initial_packing_fraction",
+            "packing fraction of the random placement box"},
+        p.initial_packing_fraction, closed(0.05, 0.6));
+  visit(Key{"preparation", "g0", "strength g0 of the central field g (x_cm − x_i)"}, p.g0,
+        at_least(0, Dim::rate2));
+  visit(Key{"preparation", "gf_over_g0",
+            "peak of the field's modulation between t0 and 2 t0, g_f / g0"},
+        p.gf_over_g0, at_least(1));
+  visit(Key{"preparation", "field_period", "t0 of the field's modulation"}, p.field_period,
+        above(0, Dim::time));
+  visit(Key{"preparation", "rest_kinetic_energy",
+            "\"at rest\": kinetic energy per disk / (P0 λ²) below this"},
+        p.rest_kinetic_energy, above(0));
+  visit(Key{"preparation", "stress_tolerance",
+            "equilibrium: the internal (Love–Weber) stress within this fraction of P0"},
+        p.stress_tolerance, above_up_to(0, 1));
+  visit(Key{"preparation", "max_time", "give up the preparation after this time"}, p.max_time,
+        above(0, Dim::time));
+  visit(Key{"preparation", "max_drift",
+            "settle until the strain drifts by less than this per loading period (docs/dem.md "
+            "\"Settling\"); 0: no settling"},
+        p.max_drift, closed(0, 1));
+  visit(Key{"preparation", "settle_damping_rate",
+            "background damping ν_s while settling (never in a run)"},
+        p.settle_damping_rate, above(0, Dim::rate));
 
   auto& l = s.loading;
-  visit(Key{"loading", "p0"}, l.p0, above(0, Dim::stress));
-  visit(Key{"loading", "amplitude"}, l.amplitude, closed(0, 100));
-  visit(Key{"loading", "period"}, l.period, above(0, Dim::time));
-  visit(Key{"loading", "cycles"}, l.cycles, closed(0, 10'000'000));
-  visit(Key{"loading", "collapse_strain"}, l.collapse_strain, above_up_to(0, 1));
+  visit(Key{"loading", "p0", "confining pressure P0"}, l.p0, above(0, Dim::stress));
+  visit(Key{"loading", "amplitude", "Δσ: σ_1 = P0, σ_2 = P0 [1 + (Δσ/2)(1 − cos 2πt/t0)]"},
+        l.amplitude, closed(0, 100));
+  visit(Key{"loading", "period", "load period t0"}, l.period, above(0, Dim::time));
+  visit(Key{"loading", "cycles", "number of load cycles"}, l.cycles, closed(0, 10'000'000));
+  visit(Key{"loading", "collapse_strain",
+            "a run stops as incremental collapse when |γ| or |ε_v| exceeds this"},
+        l.collapse_strain, above_up_to(0, 1));
 
   auto& i = s.integration;
-  visit(Key{"integration", "integrator"}, i.integrator, Bounds{});
+  visit(
+      Key{"integration", "integrator",
+          "\"velocity_verlet\", or \"gear5\" (Gear's 5th-order predictor–corrector, the paper's)"},
+      i.integrator, Bounds{});
   Bounds dt = above_up_to(0, stable_factor_or_nan(i.integrator));
   dt.note = fmt::format("upper bound: stability limit of integrator {}",
                         name_of(i.integrator).value_or("?"));
-  visit(Key{"integration", "time_step_factor"}, i.time_step_factor, dt);
-  visit(Key{"integration", "skin"}, i.skin, closed(0.01, 2));
-  visit(Key{"integration", "threads"}, i.threads, closed(1, 256));
+  visit(Key{"integration", "time_step_factor",
+            "dt / the shortest contact period (docs/dem.md \"The time step\")"},
+        i.time_step_factor, dt);
+  visit(Key{"integration", "skin", "Verlet-list skin / λ"}, i.skin, closed(0.01, 2));
+  visit(Key{"integration", "threads",
+            "OpenMP threads of one run (results are bit-identical for any count)"},
+        i.threads, closed(1, 256));
 
   auto& o = s.output;
-  visit(Key{"output", "samples_per_cycle"}, o.samples_per_cycle, closed(4, 100'000));
-  visit(Key{"output", "snapshot_every_cycles"}, o.snapshot_every_cycles, closed(0, 10'000'000));
-  visit(Key{"output", "energy_ledger"}, o.energy_ledger, Bounds{});
-  visit(Key{"output", "progress_seconds"}, o.progress_seconds, above(0));
-  visit(Key{"output", "checkpoint_every_cycles"}, o.checkpoint_every_cycles, closed(0, 10'000'000));
-  visit(Key{"output", "paraview"}, o.paraview, Bounds{});
+  visit(Key{"output", "samples_per_cycle", "/history rows per load cycle"}, o.samples_per_cycle,
+        closed(4, 100'000));
+  visit(Key{"output", "snapshot_every_cycles", "write /snapshots every that many cycles; 0: none"},
+        o.snapshot_every_cycles, closed(0, 10'000'000));
+  visit(
+      Key{"output", "energy_ledger", "track the energy ledger (its /history and /cycles columns)"},
+      o.energy_ledger, Bounds{});
+  visit(Key{"output", "progress_seconds",
+            "interval of the plain progress lines when not on a terminal"},
+        o.progress_seconds, above(0));
+  visit(Key{"output", "checkpoint_every_cycles",
+            "`dem run` and `dem sweep` write a checkpoint every that many cycles for `--resume`; "
+            "0: none (not compared on `--resume`)"},
+        o.checkpoint_every_cycles, closed(0, 10'000'000));
+  visit(Key{"output", "paraview",
+            "also write the snapshots as VTU + PVD in `<run>_paraview/` (needs "
+            "snapshot_every_cycles ≥ 1; not compared on `--resume`)"},
+        o.paraview, Bounds{});
 }
 
 /// The allowed tables and keys, collected once from for_each_key.
@@ -694,6 +759,71 @@ class Writer {
   std::string_view table_;
 };
 
+// ---- the key reference ----------------------------------------------------------------------
+
+/// One KeyDoc per key of a default scene: type, default, allowed range and dimension from the
+/// visitor's own fields and bounds.
+class Documenter {
+ public:
+  void operator()(Key key, const double& value, const Bounds& bounds) {
+    std::string meaning(key.meaning);
+    if (const std::string_view dim = dimension(bounds.dim); !dim.empty())
+      meaning += fmt::format(" [{}]", dim);
+    add(key, "number", toml_number(value), range_text(bounds), meaning);
+  }
+  void operator()(Key key, const int& value, const Bounds& bounds) {
+    add(key, "integer", std::to_string(value), range_text(bounds), std::string(key.meaning));
+  }
+  void operator()(Key key, const std::uint64_t& value, const Bounds&) {
+    // TOML integers are signed 64-bit (Validator).
+    add(key, "integer", std::to_string(value),
+        fmt::format("0 … {}", std::numeric_limits<std::int64_t>::max()), std::string(key.meaning));
+  }
+  void operator()(Key key, const bool& value, const Bounds&) {
+    add(key, "boolean", value ? "true" : "false", "true, false", std::string(key.meaning));
+  }
+  void operator()(Key key, const std::string& value, const Bounds&) {
+    add(key, "string", toml_string(value), "", std::string(key.meaning));
+  }
+  template <class E>
+  requires std::is_enum_v<E>
+  void operator()(Key key, const E& value, const Bounds&) {
+    add(key, "string", toml_string(name_of(value).value_or("?")), allowed_names(E{}),
+        std::string(key.meaning));
+  }
+
+  std::vector<input::KeyDoc> keys;
+
+ private:
+  void add(Key key, std::string type, std::string fallback, std::string allowed,
+           std::string meaning) {
+    keys.push_back({std::string(key.table), std::string(key.name), std::move(type),
+                    std::move(fallback), std::move(allowed), std::move(meaning)});
+  }
+  // The dimension in words: the unit is the scene's (reduced or SI).
+  static std::string_view dimension(Dim dim) {
+    switch (dim) {
+      case Dim::length_scale:
+        return "length";
+      case Dim::density_scale:
+        return "mass per volume";
+      case Dim::stress_scale:
+      case Dim::stress:
+        return "stress";
+      case Dim::time:
+        return "time";
+      case Dim::rate:
+        return "1/time";
+      case Dim::rate2:
+        return "1/time²";
+      case Dim::mass:
+        return "mass per unit thickness";
+      default:
+        return "";
+    }
+  }
+};
+
 }  // namespace
 
 // ---- public functions -----------------------------------------------------------------------
@@ -765,6 +895,21 @@ void validate(const Scene& scene) {
         "output.snapshot_every_cycles = 0 takes none: set output.snapshot_every_cycles to 1 … "
         "10000000 (cycles between snapshots), or output.paraview = false",
         scene.source.empty() ? "scene" : scene.source));
+}
+
+std::vector<input::KeyDoc> scene_keys() {
+  const Scene defaults;
+  Documenter documenter;
+  for_each_key(defaults, documenter);
+  // The time step's bound depends on the integrator: the other one's bound is added.
+  Scene gear5_scene;
+  gear5_scene.integration.integrator = IntegratorKind::gear5;
+  Documenter other;
+  for_each_key(std::as_const(gear5_scene), other);
+  for (std::size_t i = 0; i < documenter.keys.size(); ++i)
+    if (other.keys[i].allowed != documenter.keys[i].allowed)
+      documenter.keys[i].allowed += "; with gear5: " + other.keys[i].allowed;
+  return documenter.keys;
 }
 
 std::string to_toml(const Scene& scene) {

@@ -2,7 +2,7 @@
 /// @file
 /// A DEM scene: everything that defines a biaxial run, read from TOML and validated
 /// before the run starts. See examples/paper_biaxial.toml for a commented scene and
-/// README.md ("Scene files") for every key.
+/// docs/reference.md ("Scene files") for every key.
 ///
 /// Units. A scene is written either in reduced units (`units = "reduced"`: mean radius
 /// λ = density ρ = normal stiffness k_n = 1, so lengths are in λ, stresses in k_n and
@@ -18,6 +18,8 @@
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "common/key_reference.hpp"
 
 namespace shakedown::dem {
 
@@ -140,6 +142,10 @@ Scene parse_scene(const std::string& toml_text, const std::string& source_name,
 
 /// Checks every value of a scene built in code; throws Error as read_scene does.
 void validate(const Scene& scene);
+
+/// Every key of a scene file with its type, default (reduced units), allowed range and
+/// meaning, from the schema the reader, validator and writer share (`shakedown keys scene`).
+std::vector<input::KeyDoc> scene_keys();
 
 /// The resolved scene (every key, defaults filled in) as TOML text that parse_scene reads back
 /// to an identical Scene.

@@ -10,6 +10,7 @@
 #include <initializer_list>
 #include <limits>
 #include <numbers>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -108,6 +109,33 @@ TEST(Scene, DefaultsRoundTripThroughToToml) {
   EXPECT_NE(text.find("mean_radius = 1.0"), std::string::npos) << text;
   EXPECT_NE(text.find("period = 1000.0"), std::string::npos) << text;
   EXPECT_NE(text.find("count = 400\n"), std::string::npos) << text;
+}
+
+// The key reference is the schema the reader and writer share: every key the resolved scene
+// writes, in its order, with the default it writes, and a meaning for each.
+TEST(Scene, KeyReferenceIsTheSchemaWithItsDefaults) {
+  const std::vector<shakedown::input::KeyDoc> keys = scene_keys();
+  std::istringstream resolved(to_toml(Scene{}));
+  std::string line, table;
+  std::size_t k = 0;
+  while (std::getline(resolved, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (line[0] == '[') {
+      table = line.substr(1, line.size() - 2);
+      continue;
+    }
+    ASSERT_LT(k, keys.size()) << line;
+    EXPECT_EQ(keys[k].table, table) << line;
+    EXPECT_EQ(keys[k].key + " = " + keys[k].fallback, line.substr(0, line.find("  #"))) << line;
+    EXPECT_FALSE(keys[k].meaning.empty()) << line;
+    ++k;
+  }
+  EXPECT_EQ(k, keys.size());
+  // A bound that depends on the integrator gives both.
+  const auto dt = std::find_if(keys.begin(), keys.end(),
+                               [](const auto& key) { return key.key == "time_step_factor"; });
+  ASSERT_NE(dt, keys.end());
+  EXPECT_NE(dt->allowed.find("with gear5: 0 … 0.12"), std::string::npos) << dt->allowed;
 }
 
 TEST(Scene, EveryNonDefaultValueRoundTripsExactly) {

@@ -3,9 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "common/error.hpp"
+#include "common/key_reference.hpp"
 #include "common/toml_input.hpp"
 #include "tests/test_support.hpp"
 
@@ -76,4 +79,39 @@ TEST(TomlInput, ValuesAreTypeAndRangeChecked) {
   const in::Table none(nullptr, "other", "x.toml", {"a"});
   EXPECT_FALSE(none.present());
   EXPECT_EQ(none.number("a", 4.0, in::above(0.0)), 4.0);
+}
+
+// A reader asking for a key it did not declare is a bug: the key could never be set in a file
+// and the key reference would not show it.
+TEST(TomlInput, ReadingAnUndeclaredKeyIsABug) {
+  const toml::table root = in::parse_toml(kText, "x.toml");
+  const in::Table t(root["run"].as_table(), "run", "x.toml",
+                    {"period", "cycles", "count", "law", "list", "flag"});
+  EXPECT_THROW((void)t.number("periods", 1.0, in::above(0.0)), std::logic_error);
+  EXPECT_THROW((void)t.has("periods"), std::logic_error);
+  EXPECT_EQ(t.number("period", 1.0, in::above(0.0)), 2.5);
+}
+
+// The key reference: the keys of a table in order, the top-level tables of dotted names, and
+// a Markdown table whose cells survive a '|' and show TOML defaults as code, phrases as words.
+TEST(KeyReference, ListsKeysByTableAndRendersMarkdown) {
+  const std::vector<in::KeyDoc> keys = {
+      {"", "units", "string", "\"reduced\"", "\"reduced\", \"SI\"", "unit system"},
+      {"misfit", "first_cycle", "integer", "1", "≥ 1", "first compared cycle"},
+      {"misfit.weights", "gamma", "number", "1", "≥ 0", "weight of |γ|"},
+      {"misfit", "floor_fraction", "number", "required", "0 … 1", "scale floor"},
+  };
+  EXPECT_EQ(in::key_names(keys, "misfit"),
+            (std::vector<std::string>{"first_cycle", "floor_fraction"}));
+  EXPECT_EQ(in::key_names(keys, ""), (std::vector<std::string>{"units"}));
+  EXPECT_EQ(in::top_level_tables(keys), (std::vector<std::string>{"misfit"}));
+  EXPECT_EQ(in::key_reference(keys, true),
+            "| key | type | default | allowed | meaning |\n"
+            "|---|---|---|---|---|\n"
+            "| `units` | string | `\"reduced\"` | \"reduced\", \"SI\" | unit system |\n"
+            "| `misfit.first_cycle` | integer | `1` | ≥ 1 | first compared cycle |\n"
+            "| `misfit.weights.gamma` | number | `1` | ≥ 0 | weight of \\|γ\\| |\n"
+            "| `misfit.floor_fraction` | number | required | 0 … 1 | scale floor |\n");
+  EXPECT_EQ(in::key_reference({keys[1]}, false),
+            "misfit.first_cycle = 1  (integer; ≥ 1)\n    first compared cycle\n");
 }
