@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "common/error.hpp"
+#include "common/key_reference.hpp"
 #include "common/number_format.hpp"
 #include "common/toml_input.hpp"
 
@@ -135,19 +136,68 @@ void validate(const ModelParameters& m, const std::string& where) {
                      m.viscosity));
 }
 
+std::vector<input::KeyDoc> model_file_keys() {
+  // The ranges are validate()'s rules, in words; [x] is q (stress form) or q/p (ratio form).
+  return {
+      {"model", "name", "string", "\"model\"", "", "label written into outputs"},
+      {"model", "form", "string", "\"stress\"", "\"stress\", \"stress_ratio\"",
+       "the variable the surfaces live on: x = q (radii, moduli in stress units) or x = η = q/p "
+       "(dimensionless; nested cones)"},
+      {"model", "viscosity", "number", "0", "≥ 0",
+       "Perzyna overstress viscosity η_v; 0: rate independent [x·time]"},
+      {"model", "stress_unit", "string", "\"k_n\"", "",
+       "label of the stresses, written into outputs"},
+      {"model", "time_unit", "string", "\"t_s\"", "", "label of the times, written into outputs"},
+      {"elasticity", "shear_modulus", "number", "required", "> 0", "G at p_ref [stress]"},
+      {"elasticity", "bulk_modulus", "number", "shear_modulus", "> 0", "K at p_ref [stress]"},
+      {"elasticity", "reference_pressure", "number", "1", "> 0",
+       "p_ref of K, G ∝ (p/p_ref)^n [stress]"},
+      {"elasticity", "exponent", "number", "0", "0 … 1", "n; 0: constant moduli"},
+      {"surfaces", "radius", "number or array of numbers", "required",
+       "1 … 1000 surfaces, each > 0, strictly increasing; < 1 in the stress_ratio form",
+       "R_1 < R_2 < … < R_n, innermost first [x]"},
+      {"surfaces", "modulus", "number or array of numbers", "required",
+       "≥ 0, strictly decreasing; 0 only on the outermost",
+       "H_1 > … > H_n: the tangent plastic modulus while on surface k; H_n = 0 makes surface n "
+       "the failure surface [x]"},
+      {"surfaces", "recall", "number or array of numbers", "0", "≥ 0; 0 on a failure surface",
+       "Armstrong–Frederick recall ζ_k of each surface (a number: the same for all)"},
+      {"dilatancy", "rate", "number", "0", "≥ 0",
+       "d_0 of dε_v^p = d_0 (1 − |η|/M_d) |dγ^p|; 0: no coupling"},
+      {"dilatancy", "stress_ratio", "number", "1", "> 0",
+       "M_d: compaction below this stress ratio, dilation above"},
+      {"recall_fading", "strain", "number", "0", "≥ 0; > 0 needs some recall",
+       "κ₀ of ζ_j(κ) = ζ_j⁰ [r + (1 − r) e^{−κ/κ₀}], κ the accumulated plastic shear strain "
+       "(docs/plasticity.md §2); 0: off"},
+      {"recall_fading", "floor", "number", "0", "0 … 1",
+       "r: the share of the recall that never fades"},
+      {"recall_threshold", "fraction", "number", "0",
+       "0 … 1 (1 excluded); > 0 needs some recall and at least 2 surfaces",
+       "θ: element j recalls only the part of its centre's excursion beyond a_j = θ (R_n − R_j) "
+       "(docs/plasticity.md §7); 0: plain recall"},
+      {"recall_threshold", "memory", "number", "0", "0 … 1; > 0 needs fraction > 0",
+       "β: with memory the threshold starts at initial · a_j and takes up the share β of every "
+       "outward excursion beyond it, up to a_j; 0: a fixed a_j"},
+      {"recall_threshold", "initial", "number", "0", "0 … 1; > 0 needs fraction > 0",
+       "a_j(0) / a_j, the threshold's virgin value with memory"},
+      {"densification", "hardening", "number", "0",
+       "≥ 0; > 0 needs dilatancy.rate > 0 and a hardening surface",
+       "h of R_j = R_j⁰ (1 + h ε_c), ε_c the compaction of the hardening surfaces' flow "
+       "(docs/plasticity.md §3); 0: off"},
+  };
+}
+
 ModelParameters parse_model(const std::string& text, const std::string& source) {
   const toml::table root = input::parse_toml(text, source);
-  input::check_tables(root, source,
-                      {"model", "elasticity", "surfaces", "dilatancy", "recall_fading",
-                       "recall_threshold", "densification"});
+  const std::vector<input::KeyDoc> keys = model_file_keys();
+  input::check_tables(root, source, input::top_level_tables(keys));
   // The values are read as written (NaN included) and checked by validate(), which the
   // fitted models go through too.
-  auto table = [&](const char* name, std::vector<std::string> keys) {
-    return input::Table(root[name].as_table(), name, source, std::move(keys));
+  auto table = [&](const char* name) {
+    return input::Table(root[name].as_table(), name, source, input::key_names(keys, name));
   };
   ModelParameters m;
-  const input::Table model =
-      table("model", {"name", "form", "viscosity", "stress_unit", "time_unit"});
+  const input::Table model = table("model");
   m.name = model.text("name", m.name);
   m.form = model.choice("form", "stress", {"stress", "stress_ratio"}) == "stress"
                ? SurfaceForm::stress
@@ -156,8 +206,7 @@ ModelParameters parse_model(const std::string& text, const std::string& source) 
   m.stress_unit = model.text("stress_unit", m.stress_unit);
   m.time_unit = model.text("time_unit", m.time_unit);
 
-  const input::Table el =
-      table("elasticity", {"shear_modulus", "bulk_modulus", "reference_pressure", "exponent"});
+  const input::Table el = table("elasticity");
   if (!el.present()) throw Error(fmt::format("{}: the [elasticity] table is missing", source));
   // Missing is told apart from a NaN value (which validate() rejects with its value).
   if (!el.has("shear_modulus"))
@@ -167,7 +216,7 @@ ModelParameters parse_model(const std::string& text, const std::string& source) 
   m.elasticity.reference_pressure = el.number("reference_pressure").value_or(1.0);
   m.elasticity.exponent = el.number("exponent").value_or(0.0);
 
-  const input::Table sf = table("surfaces", {"radius", "modulus", "recall"});
+  const input::Table sf = table("surfaces");
   if (!sf.present()) throw Error(fmt::format("{}: the [surfaces] table is missing", source));
   const std::vector<double> radius = sf.numbers("radius", 0);
   if (!sf.has("radius")) throw Error(fmt::format("{} is missing", sf.where("radius")));
@@ -183,20 +232,20 @@ ModelParameters parse_model(const std::string& text, const std::string& source) 
   for (std::size_t k = 0; k < radius.size(); ++k)
     m.surfaces.push_back({radius[k], modulus[k], recall[k]});
 
-  const input::Table di = table("dilatancy", {"rate", "stress_ratio"});
+  const input::Table di = table("dilatancy");
   m.dilatancy.rate = di.number("rate").value_or(0.0);
   m.dilatancy.stress_ratio = di.number("stress_ratio").value_or(1.0);
 
-  const input::Table fa = table("recall_fading", {"strain", "floor"});
+  const input::Table fa = table("recall_fading");
   m.recall_fading.strain = fa.number("strain").value_or(0.0);
   m.recall_fading.floor = fa.number("floor").value_or(0.0);
 
-  const input::Table th = table("recall_threshold", {"fraction", "memory", "initial"});
+  const input::Table th = table("recall_threshold");
   m.recall_threshold.fraction = th.number("fraction").value_or(0.0);
   m.recall_threshold.memory = th.number("memory").value_or(0.0);
   m.recall_threshold.initial = th.number("initial").value_or(0.0);
 
-  const input::Table de = table("densification", {"hardening"});
+  const input::Table de = table("densification");
   m.densification.hardening = de.number("hardening").value_or(0.0);
   validate(m, source);
   return m;

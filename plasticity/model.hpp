@@ -65,6 +65,8 @@
 #include <string>
 #include <vector>
 
+#include "common/key_reference.hpp"
+
 namespace shakedown::plasticity {
 
 /// Which variable the surfaces are drawn in.
@@ -151,8 +153,11 @@ struct ModelParameters {
 /// ∈ [0, 1] (memory > 0 only with fraction > 0).
 void validate(const ModelParameters& model, const std::string& where = "model");
 
-/// Reads a model from TOML text (see README "Model files"); `source` names the file in
-/// errors. Unknown keys are errors. The result is validated.
+/// Every key of a model file (`shakedown keys model`); parse_model() allows these keys only.
+std::vector<input::KeyDoc> model_file_keys();
+
+/// Reads a model from TOML text (keys: model_file_keys(), docs/reference.md); `source` names
+/// the file in errors. Unknown keys are errors. The result is validated.
 ModelParameters parse_model(const std::string& toml_text, const std::string& source);
 /// Reads and parses a model file.
 ModelParameters load_model(const std::string& path);

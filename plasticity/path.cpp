@@ -14,6 +14,7 @@
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
+#include "common/key_reference.hpp"
 #include "common/toml_input.hpp"
 
 namespace shakedown::plasticity {
@@ -260,18 +261,42 @@ LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles) {
   return path;
 }
 
+std::vector<input::KeyDoc> path_file_keys() {
+  // Each kind reads some of the keys (parse_path); "(cyclic)" etc. in the meaning says which.
+  return {
+      {"path", "kind", "string", "required", "\"cyclic\", \"table\", \"dem\"",
+       "cyclic: the DEM's cyclic biaxial loading; table: a CSV of p or ε_v and q or γ against t; "
+       "dem: the path a DEM run file applied"},
+      {"path", "p0", "number", "required", "> 0", "(cyclic) confining pressure P0 [stress]"},
+      {"path", "amplitude", "number", "required", "≥ 0",
+       "(cyclic) Δσ: q = (P0 Δσ/4)(1 − cos 2πt/t0), p = P0 + q"},
+      {"path", "period", "number", "required", "> 0",
+       "(cyclic, table) the cycle length t0 [time]; a table is not repeated: it holds its last "
+       "value after its end"},
+      {"path", "cycles", "number", "required", "a whole number, 1 … 1e8",
+       "(cyclic, table) the path ends at cycles × period"},
+      {"path", "stress_unit", "string", "\"k_n\"", "", "(cyclic, table) label of the stresses"},
+      {"path", "time_unit", "string", "\"t_s\"", "", "(cyclic, table) label of the times"},
+      {"path", "file", "string", "required", "an existing file, relative to the path file",
+       "(table) a CSV with a column t and p or eps_v, q or gamma as the controls ask; (dem) a "
+       "DEM run file (HDF5), whose path is rebuilt from /meta and checked against /history"},
+      {"path", "p_control", "string", "required", "\"stress\", \"strain\"",
+       "(table) whether the first component is p (stress) or ε_v (strain)"},
+      {"path", "q_control", "string", "required", "\"stress\", \"strain\"",
+       "(table) whether the second component is q (stress) or γ (strain)"},
+  };
+}
+
 LoadPath parse_path(const std::string& text, const std::string& source,
                     const std::string& directory) {
   const toml::table root = input::parse_toml(text, source);
-  input::check_tables(root, source, {"path"});
+  const std::vector<input::KeyDoc> all_keys = path_file_keys();
+  input::check_tables(root, source, input::top_level_tables(all_keys));
   const toml::table* raw = root["path"].as_table();
   if (!raw) throw Error(fmt::format("{}: the [path] table is missing", source));
   const std::vector<std::string> kinds = {"cyclic", "table", "dem"};
-  const std::string kind =
-      input::Table(raw, "path", source,
-                   {"kind", "p0", "amplitude", "period", "cycles", "stress_unit", "time_unit",
-                    "file", "p_control", "q_control"})
-          .choice("kind", "", kinds);
+  const std::string kind = input::Table(raw, "path", source, input::key_names(all_keys, "path"))
+                               .choice("kind", "", kinds);
   if (kind.empty())
     throw Error(fmt::format("{}: path.kind (a string: \"cyclic\", \"table\" or \"dem\") is missing",
                             source));

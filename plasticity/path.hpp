@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "common/key_reference.hpp"
+
 namespace shakedown::plasticity {
 
 enum class Control { stress, strain };
@@ -64,6 +66,9 @@ LoadPath cyclic_biaxial_path(double p0, double amplitude, double period, int cyc
 /// With `require_cycles` false a run without a complete cycle (collapse in cycle 1) gives
 /// the path's shape with cycles = 1.
 LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles = true);
+
+/// Every key of a path file (`shakedown keys path`); parse_path() allows these keys only.
+std::vector<input::KeyDoc> path_file_keys();
 
 /// A path from a TOML file with a [path] table:
 ///   kind = "cyclic"   p0, amplitude, period, cycles           (the DEM path)
