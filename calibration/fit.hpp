@@ -27,7 +27,7 @@
 /// Each is fixed (`value`) or fitted within `bounds` on a `log` or `linear` scale; the
 /// optimiser works on the unit cube of the fitted ones.
 ///
-/// Misfit (README "Calibration"). The runs of a set (the fitting runs, or the validation
+/// Misfit (docs/calibration.md §4). The runs of a set (the fitting runs, or the validation
 /// runs) are first grouped: runs with the same loading — amplitude Δσ, P0 and period (from
 /// /meta, to 1e-9 relative), the same applied path, cycles, collapse flag and, when loops
 /// are compared, history samples at the same times — are an *ensemble* of DEM samples
@@ -61,67 +61,9 @@
 /// per loop sample), so that collapsing early never pays. A measure whose scale is 0 in
 /// every group of the set is not compared. Runs without a complete cycle are skipped.
 ///
-/// Fit file (TOML; unknown keys are errors naming file:line:column and the key; every value
-/// is range-checked and the message gives the allowed range):
-///
-///   [fit]
-///   runs = ["a.h5", "b.h5"]      # DEM run files fitted (required, ≥ 1); relative to this file
-///   validation = ["c.h5"]        # DEM run files judged, not fitted (default none)
-///   surfaces = 8                 # n, 1 … 50
-///   failure_surface = true       # H_n = 0 (surface n is the failure surface)
-///   form = "stress"              # "stress" (x = q) or "stress_ratio" (x = q/p; radii < 1)
-///   backbone = "geometric"       # "geometric" | "hyperbolic" | "ramberg_osgood" (the last
-///                                #   two: form = "stress", surfaces ≥ 2)
-///
-///   [parameters.<name>]          # name: one of parameter_names(). Required: shear_modulus,
-///                                #   bulk_modulus, radius_min, radius_max and the backbone's
-///                                #   own (geometric: modulus_max, modulus_min; hyperbolic:
-///                                #   reference_strain; ramberg_osgood: ro_alpha, ro_exponent);
-///                                #   another backbone's parameters are errors. recall,
-///                                #   dilatancy_rate and the optional terms default to a fixed
-///                                #   0, dilatancy_ratio to 1.
-///   value = 0.05                 # fixed value; with bounds, the start (default the centre
-///                                #   of the bounds in the chosen scale); inside the bounds
-///   bounds = [1e-3, 1.0]         # lower < upper, finite, within the parameter's physical range
-///                                #   (> 0 for moduli and radii, < 1 for radii in stress_ratio,
-///                                #   ≥ 0 recall and dilatancy_rate, > 0 dilatancy_ratio,
-///                                #   reference_strain and ro_alpha, > 1 ro_exponent)
-///   scale = "log"                # "log" | "linear" (default log for moduli and radii, linear
-///                                #   for recall and the dilatancy pair); log needs lower > 0
-///   fit = true                   # default: true when bounds are given; fit = true needs bounds
-///
-///   [misfit]
-///   weights = { gamma = 1, dgamma_dN = 1, resilient_strain = 1, loop_dissipation = 1,
-///               eps_v = 0, loops = 0 }   # w_m ≥ 0 (measure_names(); omitted keep these
-///                                #   defaults); at least one > 0
-///   loop_every = 10              # every loop_every-th cycle from first_cycle compared point
-///                                #   by point when weights.loops > 0; ≥ 1
-///   first_cycle = 1              # cycles before it are not compared; ≥ 1
-///   floor_fraction = 0.05        # scale floor, in [0, 1]
-///   centre = "mean"              # an ensemble's data: "mean" | "median" (see above)
-///   infeasible_misfit = 1e6      # the misfit of infeasible parameters; > 0
-///
-///   [optimizer]
-///   global = "GN_CRS2_LM"        # any NLopt algorithm name (nlopt_algorithm_names()) or "none"
-///   local = "LN_BOBYQA"          # the polish from the global best; any NLopt name or "none".
-///                                #   MLSL / AUGLAG variants get the local algorithm (LN_BOBYQA
-///                                #   if local is "none" or not local) as their subsidiary
-///                                #   optimiser; gradient-based ones get forward differences
-///   seed = 1                     # nlopt::srand seed, 0 … 2^32−1: same seed, same fit
-///   max_evaluations = 3000       # over both stages (and the start point), 1 … 1e8
-///   global_fraction = 0.6        # share of max_evaluations for the global stage, [0, 1]
-///                                #   (all of it when local = "none", none when global = "none")
-///   max_seconds = 300            # wall time over both stages, > 0
-///   relative_tolerance = 1e-7    # ftol_rel and xtol_rel of the local stage, (0, 1)
-///   threads = 0                  # groups of runs evaluated at a time, 0 … 1024 (0: the
-///                                #   cores the process may use, its CPU affinity); the
-///                                #   misfit is bit-identical for any value
-///
-///   [integration]
-///   integrator = "auto"          # "auto" (exact where exact_supports(), else cvode-bdf),
-///                                #   "exact", "cvode-bdf", "cvode-adams"
-///   rtol = 1e-8                  # CVODE relative tolerance, [1e-12, 1e-2]
-///   collapse_strain = 0.5        # |γ| or |ε_v| beyond it ends a model run as collapse, > 0
+/// Fit file (TOML): its keys, their defaults and allowed ranges are fit_file_keys()
+/// (docs/reference.md "Fit files", `shakedown keys fit`); unknown keys are errors naming
+/// file:line:column and the key, and every value is range-checked.
 
 #include <atomic>
 #include <functional>
@@ -133,6 +75,7 @@
 
 #include "calibration/dem_run.hpp"
 #include "calibration/parameter_table.hpp"
+#include "common/key_reference.hpp"
 #include "plasticity/integrate.hpp"
 #include "plasticity/model.hpp"
 
@@ -153,7 +96,7 @@ enum class EnsembleCentre { mean, median };
 /// "mean", "median": the fit file's [misfit] centre.
 std::string to_string(EnsembleCentre centre);
 
-/// What a fit file says (README "Fit files"). Relative file names are resolved beside it.
+/// What a fit file says (fit_file_keys()). Relative file names are resolved beside it.
 struct FitSpec {
   std::string source;                        ///< the fit file (for messages)
   std::vector<std::string> fit_runs;         ///< DEM files fitted
@@ -186,6 +129,10 @@ struct FitSpec {
   bool auto_integrator = true;  ///< exact where exact_supports(), else cvode-bdf (ignores
                                 ///< integration.integrator)
 };
+
+/// Every key of a fit file, the parameters' tables included (`shakedown keys fit`);
+/// parse_fit_spec() allows these keys only.
+std::vector<input::KeyDoc> fit_file_keys();
 
 /// Reads a fit file; errors name the file, the key and the allowed range.
 FitSpec load_fit_spec(const std::string& path);

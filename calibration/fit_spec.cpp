@@ -15,6 +15,7 @@
 
 #include "calibration/fit.hpp"
 #include "common/error.hpp"
+#include "common/key_reference.hpp"
 #include "common/number_format.hpp"
 #include "common/toml_input.hpp"
 
@@ -36,7 +37,113 @@ std::string resolve(const std::string& file, const std::string& directory) {
   return p.lexically_normal().string();
 }
 
+/// What a fit file that omits [parameters.<name>] means, from the descriptor.
+std::string omitted_text(const ParameterDescriptor& d) {
+  if (d.backbone)
+    return fmt::format("required with backbone \"{}\" (refused with the others)",
+                       to_string(*d.backbone));
+  if (d.omitted) return "fixed " + number_text(*d.omitted);
+  return "required";
+}
+
 }  // namespace
+
+std::vector<input::KeyDoc> fit_file_keys() {
+  const FitSpec d;  // the defaults parse_fit_spec falls back to
+  std::vector<input::KeyDoc> keys = {
+      {"fit", "runs", "array of strings", "required", "≥ 1 existing file, relative to the fit file",
+       "the DEM run files fitted"},
+      {"fit", "validation", "array of strings", "[]", "existing files, relative to the fit file",
+       "DEM run files judged, not fitted"},
+      {"fit", "surfaces", "integer", std::to_string(d.surfaces), "1 … 50",
+       "n, the model's surfaces"},
+      {"fit", "failure_surface", "boolean", d.failure_surface ? "true" : "false", "true, false",
+       "H_n = 0: surface n is the failure surface"},
+      {"fit", "form", "string", "\"stress\"", "\"stress\", \"stress_ratio\"",
+       "the model's form: x = q, or x = q/p (radii < 1)"},
+      {"fit", "backbone", "string", "\"" + to_string(d.backbone) + "\"",
+       "\"geometric\", \"hyperbolic\", \"ramberg_osgood\" (the last two: form = \"stress\", "
+       "surfaces ≥ 2)",
+       "how the radii and moduli are generated: geometric radii and moduli, or the surfaces "
+       "interpolating an analytic curve τ(γ) (docs/calibration.md §4)"},
+  };
+  // One row per parameter, from the descriptor table the parser reads.
+  for (const ParameterDescriptor& p : parameter_table()) {
+    std::string allowed = input::range_text(p.bounds(plasticity::SurfaceForm::stress));
+    if (p.id == Parameter::radius_min || p.id == Parameter::radius_max)
+      allowed += "; < 1 in the stress_ratio form";
+    keys.push_back({"parameters", p.name, "table", omitted_text(p), allowed,
+                    fmt::format("{} [{}]; default scale {}", p.meaning, p.unit,
+                                p.log_by_default ? "log" : "linear")});
+  }
+  const std::vector<input::KeyDoc> rest = {
+      {"parameters.<name>", "value", "number",
+       "required when fixed; fitted: the centre of the bounds",
+       "the parameter's range (row above); inside the bounds when fitted",
+       "the fixed value; with bounds, the start (the centre in the chosen scale if absent)"},
+      {"parameters.<name>", "bounds", "array of 2 numbers", "none: fixed",
+       "finite, lower < upper, within the parameter's range; lower > 0 on the log scale",
+       "fit the parameter within [lower, upper]"},
+      {"parameters.<name>", "scale", "string", "the parameter's default scale",
+       "\"log\", \"linear\"", "the scale the optimiser's unit cube maps to"},
+      {"parameters.<name>", "fit", "boolean", "true when bounds are given",
+       "true, false; true needs bounds", "whether the parameter is fitted"},
+      {"misfit", "weights", "table", "", "",
+       "w_m of each measure ([misfit.weights]); at least one > 0"},
+      {"misfit", "loop_every", "integer", std::to_string(d.loop_every), "1 … 1000000",
+       "every loop_every-th cycle from first_cycle is compared point by point when "
+       "weights.loops > 0"},
+      {"misfit", "first_cycle", "integer", std::to_string(d.first_cycle), "1 … 1000000",
+       "cycles before it are not compared"},
+      {"misfit", "floor_fraction", "number", number_text(d.floor_fraction), "0 … 1",
+       "a single run's scale is floored at this fraction of the largest over the set"},
+      {"misfit", "infeasible_misfit", "number", number_text(d.infeasible_misfit), "> 0",
+       "the misfit of parameters where the model fails or collapses and the DEM did not"},
+      {"misfit", "centre", "string", "\"" + to_string(d.centre) + "\"", "\"mean\", \"median\"",
+       "what an ensemble's data are: the samples' mean, or their median cycle by cycle"},
+      {"misfit.weights", "gamma", "number", number_text(d.weight_gamma), "≥ 0", "weight of γ_N"},
+      {"misfit.weights", "dgamma_dN", "number", number_text(d.weight_dgamma_dN), "≥ 0",
+       "weight of the ratcheting rate dγ/dN"},
+      {"misfit.weights", "resilient_strain", "number", number_text(d.weight_resilient_strain),
+       "≥ 0", "weight of the resilient strain"},
+      {"misfit.weights", "loop_dissipation", "number", number_text(d.weight_loop_dissipation),
+       "≥ 0", "weight of the loop dissipation"},
+      {"misfit.weights", "eps_v", "number", number_text(d.weight_eps_v), "≥ 0", "weight of ε_v"},
+      {"misfit.weights", "loops", "number", number_text(d.weight_loops), "≥ 0",
+       "weight of the loops point by point: γ(t) − γ at the cycle's start at the DEM's history "
+       "samples"},
+      {"optimizer", "global", "string", "\"" + d.global_algorithm + "\"",
+       "any NLopt algorithm name, or \"none\"", "the global stage"},
+      {"optimizer", "local", "string", "\"" + d.local_algorithm + "\"",
+       "any NLopt algorithm name, or \"none\"",
+       "the polish from the global best; MLSL and AUGLAG variants get it (LN_BOBYQA if it is "
+       "\"none\" or not local) as their subsidiary optimiser; gradient-based ones get forward "
+       "differences"},
+      {"optimizer", "seed", "integer", std::to_string(d.seed), "0 … 4294967295",
+       "nlopt::srand seed: the same seed gives the same fit"},
+      {"optimizer", "max_evaluations", "integer", std::to_string(d.max_evaluations),
+       "1 … 100000000", "evaluations over both stages and the start point"},
+      {"optimizer", "global_fraction", "number", number_text(d.global_fraction), "0 … 1",
+       "the global stage's share of max_evaluations (all when local = \"none\", none when "
+       "global = \"none\")"},
+      {"optimizer", "max_seconds", "number", number_text(d.max_seconds), "> 0",
+       "wall time over both stages [s]"},
+      {"optimizer", "relative_tolerance", "number", number_text(d.relative_tolerance),
+       "0 … 1, both excluded", "ftol_rel and xtol_rel of the local stage"},
+      {"optimizer", "threads", "integer", std::to_string(d.threads), "0 … 1024",
+       "groups of runs evaluated at a time; 0: the cores the process may use; the fit is "
+       "bit-identical for any value"},
+      {"integration", "integrator", "string", "\"auto\"",
+       "\"auto\", \"exact\", \"cvode-bdf\", \"cvode-adams\"",
+       "the model's integrator; auto: exact where it applies, else cvode-bdf"},
+      {"integration", "rtol", "number", number_text(d.integration.relative_tolerance),
+       "1e-12 … 0.01", "CVODE relative tolerance"},
+      {"integration", "collapse_strain", "number", number_text(d.integration.collapse_strain),
+       "0 … 1000000 (0 excluded)", "|γ| or |ε_v| beyond it ends a model run as collapse"},
+  };
+  keys.insert(keys.end(), rest.begin(), rest.end());
+  return keys;
+}
 
 FitSpec load_fit_spec(const std::string& path) {
   std::ifstream in(path);
@@ -49,16 +156,15 @@ FitSpec load_fit_spec(const std::string& path) {
 FitSpec parse_fit_spec(const std::string& text, const std::string& source,
                        const std::string& directory) {
   const toml::table root = input::parse_toml(text, source);
-  const Reader top(&root, "fit file", source,
-                   {"fit", "parameters", "misfit", "optimizer", "integration"});
+  const std::vector<input::KeyDoc> keys = fit_file_keys();
+  const Reader top(&root, "fit file", source, input::top_level_tables(keys));
   FitSpec spec;
   spec.source = source;
 
   // [fit]
   const toml::table* fit_table = top.table("fit");
   if (!fit_table) throw Error(fmt::format("{}: the [fit] table (runs = [...]) is missing", source));
-  const Reader fit(fit_table, "fit", source,
-                   {"runs", "validation", "surfaces", "failure_surface", "form", "backbone"});
+  const Reader fit(fit_table, "fit", source, input::key_names(keys, "fit"));
   for (const char* key : {"runs", "validation"}) {
     std::vector<std::string>& out =
         std::string(key) == "runs" ? spec.fit_runs : spec.validation_runs;
@@ -127,7 +233,7 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
       spec.parameters.push_back(p);
       continue;
     }
-    const Reader r(t, table_name, source, {"value", "bounds", "scale", "fit"});
+    const Reader r(t, table_name, source, input::key_names(keys, "parameters.<name>"));
     const input::Bounds range = d.bounds(spec.form);
     const std::optional<double> value = r.number("value");
     const toml::node* bounds = r.node("bounds");
@@ -193,11 +299,10 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
                     source));
 
   // [misfit]
-  const Reader misfit(
-      top.table("misfit"), "misfit", source,
-      {"weights", "loop_every", "first_cycle", "floor_fraction", "infeasible_misfit", "centre"});
+  const Reader misfit(top.table("misfit"), "misfit", source, input::key_names(keys, "misfit"));
   {
-    const Reader w(misfit.table("weights"), "misfit.weights", source, measure_names());
+    const Reader w(misfit.table("weights"), "misfit.weights", source,
+                   input::key_names(keys, "misfit.weights"));
     spec.weight_gamma = w.number("gamma", spec.weight_gamma, input::at_least(0.0));
     spec.weight_dgamma_dN = w.number("dgamma_dN", spec.weight_dgamma_dN, input::at_least(0.0));
     spec.weight_resilient_strain =
@@ -226,8 +331,7 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
 
   // [optimizer]
   const Reader opt(top.table("optimizer"), "optimizer", source,
-                   {"global", "local", "seed", "max_evaluations", "max_seconds",
-                    "relative_tolerance", "global_fraction", "threads"});
+                   input::key_names(keys, "optimizer"));
   spec.global_algorithm = opt.text("global", spec.global_algorithm);
   check_algorithm_name(spec.global_algorithm, opt.where("global"));
   spec.local_algorithm = opt.text("local", spec.local_algorithm);
@@ -246,7 +350,7 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
 
   // [integration]
   const Reader integration(top.table("integration"), "integration", source,
-                           {"integrator", "rtol", "collapse_strain"});
+                           input::key_names(keys, "integration"));
   const std::string integrator = integration.text("integrator", "auto");
   spec.auto_integrator = integrator == "auto";
   if (!spec.auto_integrator) {

@@ -10,6 +10,7 @@
 
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
+#include "common/key_reference.hpp"
 #include "common/toml_input.hpp"
 
 namespace shakedown::pipeline {
@@ -29,6 +30,26 @@ void merge(toml::table& base, const toml::table& over) {
 }
 
 }  // namespace
+
+std::vector<input::KeyDoc> demo_settings_keys() {
+  const DemoSettings d;
+  return {
+      {"demo", "scene", "string", "required", "an existing file, relative to the settings file",
+       "the DEM scene of every sample and run"},
+      {"demo", "seeds", "array of integers", "the scene's own seed",
+       "1 … 64 distinct seeds, each 0 … 9223372036854775807",
+       "one sample per seed (grains.seed): an ensemble per amplitude"},
+      {"demo", "amplitudes", "array of numbers", "required", "each 0 … 100 (0 excluded), distinct",
+       "the Δσ swept on every sample"},
+      {"demo", "fit_amplitudes", "array of numbers", "required", "each one of amplitudes",
+       "the amplitudes fitted; the others validate the fit"},
+      {"demo", "cycles", "integer", std::to_string(d.cycles), "3 … 1000000", "load cycles per run"},
+      {"demo", "limit_samples", "integer", std::to_string(d.limit_samples), "0 … 10000",
+       "parameter vectors drawn from the fit's covariance for the spread of the model's limits"},
+      {"demo", "jobs", "integer", std::to_string(d.jobs), "0 … 1024",
+       "DEM runs at a time; 0: one per core"},
+  };
+}
 
 DemoSettings read_demo_settings(const std::string& path, bool quick) {
   const toml::table file = input::parse_toml_file(path);
@@ -54,8 +75,7 @@ DemoSettings read_demo_settings(const std::string& path, bool quick) {
                         input::position(*f->get(key), path), key));
   // The keys are read from the file's own tables (a copied toml++ node loses its position):
   // from [quick] when it sets the key and the run is quick, else from [demo].
-  const std::vector<std::string> keys = {"scene",  "seeds",         "amplitudes", "fit_amplitudes",
-                                         "cycles", "limit_samples", "jobs"};
+  const std::vector<std::string> keys = input::key_names(demo_settings_keys(), "demo");
   std::vector<std::string> quick_keys = keys;
   for (const char* t : {"fit", "parameters", "misfit", "optimizer", "integration"})
     quick_keys.push_back(t);

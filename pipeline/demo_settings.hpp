@@ -4,18 +4,9 @@
 /// (scene, samples, amplitudes, which are fitted, cycles, limit samples, jobs) and a
 /// [quick] table that replaces keys of both for `demo --quick`.
 ///
-///   [demo]
-///   scene = "quasistatic_biaxial.toml"  # relative to the settings file (required)
-///   seeds = [1, 2, 3]          # one sample per seed (grains.seed), distinct, 1 … 64 of them,
-///                              #   each 0 … 2^63−1; default: the scene's own seed
-///   amplitudes = [0.01, 0.1]   # Δσ swept on every sample, in (0, 100] (required)
-///   fit_amplitudes = [0.01]    # those fitted (each in amplitudes); the others validate
-///   cycles = 100               # per run, 3 … 1e6
-///   limit_samples = 20         # parameter samples for the model limits' spread, 0 … 1e4
-///   jobs = 0                   # DEM runs at a time, 0 … 1024; 0 = one per core
-///
-///   [quick]                    # the same keys, and [quick.<fit table>] tables merged into
-///                              #   the fit file's table of that name
+/// The keys of [demo] are demo_settings_keys() (docs/reference.md "Main-job settings");
+/// [quick] takes the same keys, and [quick.<fit table>] tables merged into the fit file's
+/// table of that name.
 ///
 /// Everything else is a fit file without fit.runs and fit.validation, which the demo fills
 /// in from the runs it makes. Errors name the file, the key and the allowed range.
@@ -25,6 +16,8 @@
 #include <vector>
 
 #include <toml++/toml.h>
+
+#include "common/key_reference.hpp"
 
 namespace shakedown::pipeline {
 
@@ -39,6 +32,10 @@ struct DemoSettings {
   int jobs = 0;
   toml::table fit;  ///< the fit file, without the run lists
 };
+
+/// The keys of the [demo] table (`shakedown keys settings`); read_demo_settings() allows
+/// these keys only.
+std::vector<input::KeyDoc> demo_settings_keys();
 
 /// Reads and checks the settings (and with `quick` applies [quick]).
 DemoSettings read_demo_settings(const std::string& path, bool quick);

@@ -338,6 +338,17 @@ rtol = 1e-6
   EXPECT_EQ(s.integration.relative_tolerance, 1e-6);
 }
 
+// The key reference's parameter tables are the parametrisation's, and its weights the
+// measures the misfit compares: the parser reads them from the reference.
+TEST(FitFile, KeyReferenceHoldsEveryParameterAndMeasure) {
+  const std::vector<shakedown::input::KeyDoc> keys = fit_file_keys();
+  EXPECT_EQ(shakedown::input::key_names(keys, "parameters"), parameter_names());
+  EXPECT_EQ(shakedown::input::key_names(keys, "misfit.weights"), measure_names());
+  EXPECT_EQ(shakedown::input::top_level_tables(keys),
+            (std::vector<std::string>{"fit", "parameters", "misfit", "optimizer", "integration"}));
+  for (const auto& key : keys) EXPECT_FALSE(key.meaning.empty()) << key.table << "." << key.key;
+}
+
 TEST(FitFile, ErrorsNameTheFileTheKeyAndTheRange) {
   const fs::path dir = scratch() / "fitfile_errors";
   fs::create_directories(dir);
