@@ -6,6 +6,7 @@ add_executable(shakedown
   dem_commands.cpp
   model_commands.cpp
   calibration_commands.cpp
+  keys_command.cpp
 )
 target_link_libraries(shakedown PRIVATE shakedown::dem shakedown::plasticity shakedown::calibration shakedown::pipeline CLI11::CLI11 fmt::fmt)
 if(SHAKEDOWN_WITH_MPI)

@@ -303,7 +303,7 @@ void add_calibration_commands(CLI::App& app) {
   auto options = std::make_shared<CalibrationOptions>();
   auto* fit = app.add_subcommand(
       "fit", "fit the nested-surface model to DEM runs and write a report folder");
-  fit->add_option("fit_file", options->fit_file, "fit file (TOML, README \"Fit files\")")
+  fit->add_option("fit_file", options->fit_file, "fit file (TOML; keys: shakedown keys fit)")
       ->required()
       ->check(CLI::ExistingFile);
   fit->add_option("-o,--output", options->output, "report folder (default: <fit file>_report)");

@@ -22,6 +22,9 @@ void add_model_commands(CLI::App& app);
 /// `shakedown fit`, `shakedown compare`, `shakedown demo`.
 void add_calibration_commands(CLI::App& app);
 
+/// `shakedown keys KIND [--markdown]`.
+void add_keys_command(CLI::App& app);
+
 /// Throws Error (exit 2) if `output` is the same file as one of `inputs`, however spelt:
 /// called before any work, so that a run never destroys what it reads.
 void refuse_output_over_input(const std::string& output, const std::vector<std::string>& inputs);

@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
   shakedown::cli::add_dem_commands(app);
   shakedown::cli::add_model_commands(app);
   shakedown::cli::add_calibration_commands(app);
+  shakedown::cli::add_keys_command(app);
   shakedown::cli::install_interrupt_handler();
   // A file size limit (ulimit -f) makes the write fail with EFBIG, reported as an error
   // with the output removed, instead of killing the program with a half-written file.

@@ -71,6 +71,10 @@ endif()
 add_test(NAME cli_version COMMAND shakedown --version)
 set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION
   "^shakedown ${PROJECT_VERSION} \\(${CMAKE_BUILD_TYPE} build, [^)]*\\)\nexamples: ${PROJECT_SOURCE_DIR}/examples\n")
+# The key tables of docs/reference.md are what the program's key tables print (`shakedown keys
+# KIND --markdown`); scripts/update_reference.sh rewrites them after a key changes.
+add_test(NAME docs_reference_matches_key_tables
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/update_reference.sh --check $<TARGET_FILE:shakedown>)
 # ParaView output (output.paraview): a short run writes VTU/PVD, read back by VTK's Python
 # reader (python3-vtk9, scripts/install-deps.sh) and checked against /snapshots (h5py).
 add_test(NAME paraview_run
