@@ -2,8 +2,8 @@
 """Draws the force-chain network of a run's last ParaView snapshot (output.paraview) as
 ParaView would show it — the disks, and the contacts as lines whose width and colour follow
 the normal force, sliding contacts dashed — reading the VTU files with VTK's own reader
-(python3-vtk9) and drawing with matplotlib (Agg, headless). docs/force_chains.png in the
-README was made with it (the command below); a test draws the test run's snapshot.
+(python3-vtk9) and drawing with matplotlib (Agg, headless). docs/images/force_chains.png in
+docs/guide.md was made with it (the command below); a test draws the test run's snapshot.
 
   /usr/bin/python3 docs/force_chains.py RUN_paraview/ -o force_chains.png
 """

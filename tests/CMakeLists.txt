@@ -87,7 +87,7 @@ add_test(NAME paraview_vtk_reads_snapshots
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_paraview.py
                  ${PROJECT_BINARY_DIR}/paraview_run.h5)
 set_tests_properties(paraview_vtk_reads_snapshots PROPERTIES FIXTURES_REQUIRED paraview_run)
-# The README's force-chain picture is drawn by docs/force_chains.py from such a folder.
+# The guide's force-chain picture is drawn by docs/force_chains.py from such a folder.
 add_test(NAME paraview_force_chains_picture
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/docs/force_chains.py
                  ${PROJECT_BINARY_DIR}/paraview_run_paraview
