@@ -75,6 +75,9 @@ set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION
 # KIND --markdown`); scripts/update_reference.sh rewrites them after a key changes.
 add_test(NAME docs_reference_matches_key_tables
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/update_reference.sh --check $<TARGET_FILE:shakedown>)
+# CITATION.cff names the version CMakeLists.txt builds.
+add_test(NAME citation_names_the_project_version
+         COMMAND grep -qx "version: \"${PROJECT_VERSION}\"" ${PROJECT_SOURCE_DIR}/CITATION.cff)
 # ParaView output (output.paraview): a short run writes VTU/PVD, read back by VTK's Python
 # reader (python3-vtk9, scripts/install-deps.sh) and checked against /snapshots (h5py).
 add_test(NAME paraview_run
