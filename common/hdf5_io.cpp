@@ -452,9 +452,9 @@ struct H5Reader::Impl {
                               object, kind, rank, class_name(actual)));
     std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
     space.getSimpleExtentDims(dims.data());
-    // A damaged dataspace can claim 10^13 values (found by fuzz/fuzz_run_file): refuse what
-    // the file cannot hold before allocating for it. A contiguous or compact dataset stores
-    // every value; a chunked one may be compressed, but not beyond a factor 1024.
+    // A damaged dataspace can claim 10^13 values (tests/data/fuzz_run_file_huge_dataspace.h5):
+    // refuse what the file cannot hold before allocating for it. A contiguous or compact
+    // dataset stores every value; a chunked one may be compressed, but not beyond a factor 1024.
     const auto values = static_cast<double>(space.getSimpleExtentNpoints());
     const double bytes = values * static_cast<double>(dataset.getDataType().getSize());
     const double stored = static_cast<double>(dataset.getStorageSize());

@@ -91,10 +91,9 @@ static_assert(kSegmentPolynomial.bound < 0x1p-56L, "the economised lens polynomi
 /// is one fused multiply–add (simd::fma, rounded once, so the same bits with or without the
 /// instruction); measured against the series summed in long double, at most 0.64 eps
 /// relative (0.9 ulp of g; tests/test_contact_law.cpp). Not fused: a multiply and an add,
-/// at most 0.65 eps. Which one runs is fused_polynomial(). Estrin's scheme (a chain of depth
-/// 5 instead of 10, but three more multiplies) was not faster: the pair kernel is bound by
-/// its operation count more than by this chain (4000 disks, 20 000 steps, pinned,
-/// interleaved: 2.39–2.40 s against 2.34–2.40 s). Generic in T (a double or a simd::Vd of
+/// at most 0.65 eps. Which one runs is fused_polynomial(). Not Estrin's scheme (a chain of
+/// depth 5 instead of 10, but three more multiplies): the pair kernel is bound by its
+/// operation count more than by this chain. Generic in T (a double or a simd::Vd of
 /// four pairs): the step's pair kernel evaluates it four lanes at a time.
 template <bool Fused, class T>
 [[gnu::always_inline]] inline T segment_polynomial(T y) {

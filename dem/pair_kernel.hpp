@@ -186,7 +186,7 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
     // ξ is integrated to second order: with Gear by the trapezoidal rule between the last
     // and the predicted tangential velocity, with Verlet by the half-step velocity
     // v_t − ½ dt a_t (old accelerations). The end-of-step velocity alone (rectangle rule)
-    // made both integrators first order (bench/accuracy).
+    // would make both integrators first order (bench/accuracy).
     Vd vt_step;
     if constexpr (I == IntegratorKind::gear5) {
       const Vd vt_last =

@@ -148,9 +148,9 @@ TimeStepInfo contact_time_step(const Scene& scene, const Particles& particles) {
 /// disk's contacts add their ν m_ij, so its damping rate is several times ν. Gear5 with
 /// these coefficients goes unstable near ν dt ≈ 0.16; velocity Verlet, measured on a
 /// 30-disk preparation (coordination 3.6, factor 0.1): rests at ν dt = 0.07 and 0.10,
-/// rings without coming to rest at 0.14 and blows up at 0.19 and above (the bound was 1,
-/// so dampings it accepted blew up in preparation, where the blow-up's advice "more
-/// damping" was wrong — issue 12, item 11).
+/// rings without coming to rest at 0.14 and blows up at 0.19 and above. A looser bound would
+/// let such a damping blow up in preparation, where the failure's advice, "more damping",
+/// would be wrong.
 constexpr double kStableDampingStep = 0.1;
 
 double damping_step(const Scene& scene, double dt) {

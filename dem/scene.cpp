@@ -40,7 +40,7 @@ constexpr double kVerletStableFactor = 0.286;
 // corrector {3/20, 251/360, 1, 11/18, 1/6, 1/60}): found numerically from the eigenvalues of
 // the 6×6 amplification matrix (Eigen, long double, scan in ω dt with step 1e-3 and bisection).
 // A parasitic root leaves the unit circle at ω dt = 0.840168, a true limit of 0.133717;
-// 0.9 × = 0.120345. Caveats found on the way (see tests/test_scene.cpp):
+// 0.9 × = 0.120345. Caveats (see tests/test_scene.cpp):
 //  * the principal root is weakly anti-damped at every step, |λ| − 1 ≈ 0.073 (ω dt)^8, so an
 //    undamped contact gains amplitude slowly at any dt (×1.9 in 10^5 steps at factor 0.05);
 //    the contact damping ν has to outweigh it, which it does for the paper's parameters;

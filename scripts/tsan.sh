@@ -5,8 +5,7 @@
 # output, the convergence study, the fit's parallel evaluation.
 #   scripts/tsan.sh          configure, build the four targets, run the tests
 #   JOBS=1 scripts/tsan.sh   build with one job (default: all cores)
-# Measured on the 2-core machine with JOBS=1 pinned to one core: build from scratch
-# ≈ 7 min 40 s, tests 35 s (so it is not part of .ci/run).
+# It takes about 8 minutes on one core, most of it the build, so it is not part of .ci/run.
 #
 # Not covered: the OpenMP step (integration.threads > 1). GCC's libgomp is not built with
 # TSan, so TSan cannot see its barriers and reports every access across a parallel region

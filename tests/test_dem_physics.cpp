@@ -960,7 +960,7 @@ TEST_F(PreparedSample, IsHeldAtP0) {
   EXPECT_NEAR(wall_xx, p0, tol * p0);
   EXPECT_NEAR(wall_yy, p0, tol * p0);
   // The identity itself, apart from the rattling: averaged over more steps the two agree
-  // better and better (measured 2026-12-22, relative to P0: 1e-3 after one step, 2e-4 over
+  // better and better (measured, relative to P0: 1e-3 after one step, 2e-4 over
   // 400, 1.6e-5 over 1600, 1e-6 over 25 600), so over 1600 steps a tenth of the tolerance.
   constexpr int kSteps = 1600;
   double mean[4] = {};
@@ -1310,7 +1310,7 @@ TEST_F(PreparedSample, BothPairKernelsGiveTheSameBitsForEveryLawIntegratorAndThr
   // 1 and 3 threads: the cross pairs take the kernel's indirect path), from the prepared
   // sample and from the sample squeezed by 1.5 % (overlaps of a few % of a radius, where
   // some lanes are past the lens polynomial's range, y > 1/8, and take the general formula
-  // one at a time: hundreds per run, counted 2026-12-22), and without the ledger for the default
+  // one at a time: hundreds per run), and without the ledger for the default
   // physics. Friction off from a sample prepared with friction also checks that springs are kept
   // and released as in the scalar step (ξ and the sliding flags are compared too).
   if (!pair_kernel_available(PairKernel::avx2))

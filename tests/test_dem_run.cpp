@@ -176,8 +176,8 @@ TEST(DemRun, LargeLoadIsReportedAsIncrementalCollapse) {
   EXPECT_TRUE(r.collapsed) << r.status;
   EXPECT_FALSE(r.complete);
   EXPECT_NE(r.status.find("incremental collapse"), std::string::npos) << r.status;
-  // The cap is checked at every step (issue 12, item 9: it was checked at the end of a
-  // cycle, and a flowing sample went far past it): the run stops within one step of it.
+  // The cap is checked at every step (checked at a cycle's end only, a flowing sample
+  // would go far past it): the run stops within one step of it.
   // One step moves γ by at most its largest rate in the history times dt; 10 % of the cap
   // is far more than that (the sample flows over thousands of steps).
   const auto& gamma = r.history.values("gamma");
@@ -316,7 +316,7 @@ TEST(DemRun, SweepRunsEveryAmplitudeFromOneSample) {
 }
 
 // A sweep interrupted before its runs start writes nothing for them: no summary row with
-// a zero amplitude (issue 12, item 8), and each unstarted run keeps its own amplitude.
+// a zero amplitude, and each unstarted run keeps its own amplitude.
 TEST(DemRun, InterruptedSweepLeavesUnstartedRunsOutOfTheSummary) {
   Scene s = small_scene();
   s.loading.cycles = 1;
@@ -330,7 +330,7 @@ TEST(DemRun, InterruptedSweepLeavesUnstartedRunsOutOfTheSummary) {
 }
 
 // A packing file with a disk that is not a disk in the box is bad input, named by file,
-// dataset and row (issue 12, item 5: a negative radius used to "complete" a run).
+// dataset and row (a negative radius must not "complete" a run).
 TEST(DemRun, DamagedPackingFilesAreRejectedWithTheRow) {
   const Scene s = small_scene();
   auto rejected = [&](const std::string& name, auto&& damage) {
@@ -413,7 +413,7 @@ TEST(DemCli, BadSceneGivesOneLineNamingTheKeyAndExitsNonZero) {
 }
 
 // Errors the argument parser catches are bad input like any other: exit 2, with the
-// parser's message (issue 12, item 10: they exited 105, 106, 109); help and version exit 0.
+// parser's message (not CLI11's own codes, 105, 106, 109); help and version exit 0.
 TEST(DemCli, ArgumentErrorsExitTwoHelpAndVersionZero) {
   std::string out;
   EXPECT_EQ(run_command(shakedown_binary(), &out), 2) << out;               // no subcommand
@@ -424,7 +424,7 @@ TEST(DemCli, ArgumentErrorsExitTwoHelpAndVersionZero) {
   EXPECT_EQ(run_command(shakedown_binary() + " --help", &out), 0) << out;
   EXPECT_EQ(run_command(shakedown_binary() + " --version", &out), 0) << out;
   EXPECT_NE(out.find("shakedown 0.2"), std::string::npos) << out;
-  // A range is printed compactly (issue 12, item 10: CLI11 printed 1e-06 as 0.000001).
+  // A range is printed compactly (1e-06, not CLI11's 0.000001).
   EXPECT_EQ(run_command(shakedown_binary() + " dem converge " + std::string(SHAKEDOWN_SOURCE_DIR) +
                             "/examples/quick_biaxial.toml --amplitude 1 --tolerance 2",
                         &out),
@@ -434,7 +434,7 @@ TEST(DemCli, ArgumentErrorsExitTwoHelpAndVersionZero) {
 }
 
 // An output that is an input is refused before any work and the input is left intact
-// (issue 12, item 2: `dem run x.toml -o x.toml` replaced the scene).
+// (`dem run x.toml -o x.toml` must not replace the scene).
 TEST(DemCli, OutputOverAnInputIsRefused) {
   const fs::path scene = scratch() / "self.toml";
   const std::string text =
@@ -492,8 +492,7 @@ TEST(DemCli, RunWritesOutputAndCsvAndNoPartialFile) {
 
 // A write that fails (here a file size limit, as a full disk would) is an error with a
 // message and a non-zero status, the .partial is removed and an earlier result under the
-// final name is intact (issue 12, item 1: the program crashed with a segfault in
-// H5Writer's destructor and left a corrupt .partial).
+// final name is intact (no crash in H5Writer's destructor, no corrupt .partial left).
 TEST(DemCli, FailedWriteIsAnErrorAndKeepsTheEarlierResult) {
   const fs::path scene = scratch() / "full_disk.toml";
   write_file(scene,
@@ -534,8 +533,8 @@ std::map<std::string, std::string> folder_contents(const fs::path& dir) {
 }
 
 // A report that fails half-way (a file size limit) leaves the earlier report of that folder
-// exactly as it was and no staging folder (issue 12, item 3: a failed `compare -o cmp`
-// over a report left report.md, report.html and the SVGs truncated under their names).
+// exactly as it was and no staging folder (not report.md, report.html and the SVGs
+// truncated under their names).
 TEST(DemCli, FailedReportKeepsTheEarlierReport) {
   const fs::path scene = scratch() / "report.toml";
   write_file(scene,
@@ -573,9 +572,9 @@ TEST(DemCli, FailedReportKeepsTheEarlierReport) {
 }
 
 // A second program writing an output that a run is writing is refused at once with a
-// clear message, exit 2, and touches neither the output nor a .partial (issue 12, item 4:
-// both wrote one .partial; usually both exited 0 and one result vanished). The test holds
-// the lock the way a running `shakedown` does.
+// clear message, exit 2, and touches neither the output nor a .partial (two writers of one
+// .partial would both exit 0 with one result lost). The test holds the lock the way a
+// running `shakedown` does.
 TEST(DemCli, ConcurrentWriterOfAnOutputIsRefused) {
   const fs::path scene = scratch() / "locked.toml";
   write_file(scene,
@@ -619,12 +618,12 @@ TEST(DemCli, ConcurrentWriterOfAnOutputIsRefused) {
   EXPECT_FALSE(fs::exists(out.string() + ".lock"));
 }
 
-// Messages of issue 12, item 11 (DEM side): a packing with a NaN coordinate is bad input
+// Messages that say what is wrong (DEM side): a packing with a NaN coordinate is bad input
 // (exit 2, no output); a damping the step cannot carry is refused before the preparation
-// (it was accepted up to ν dt = 1 and blew up, advising "more damping"); a preparation
+// (where it would blow up, and "more damping" would be the wrong advice); a preparation
 // timeout prints its energies readably (not "0.000000, wanted below 0.000000"); -o into a
-// missing folder or onto a folder is refused before the run and leaves no .partial (it was
-// found after the whole run, and a folder left a complete .partial).
+// missing folder or onto a folder is refused before the run and leaves no .partial (not
+// found after the whole run).
 TEST(DemCli, MiscMessagesSayWhatIsWrong) {
   const fs::path scene = scratch() / "misc.toml";
   write_file(scene,

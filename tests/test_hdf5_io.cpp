@@ -201,8 +201,7 @@ TEST_F(Hdf5IoTest, ReadTableWithoutColumnsAttributeUsesDatasets) {
 }
 
 // A writer that goes away without commit() (an exception) leaves no file under any name
-// and the earlier file under the final name as it was (issue 12, item 1: a failed write
-// left a corrupt .partial behind).
+// (no corrupt .partial) and the earlier file under the final name as it was.
 TEST_F(Hdf5IoTest, UncommittedWriterLeavesNothingAndKeepsTheEarlierFile) {
   const std::string path = file("crashed.h5");
   {
@@ -404,7 +403,7 @@ TEST_F(Hdf5IoTest, CsvInMissingFolderThrowsNamingFile) {
 }  // namespace
 
 // A staged folder replaces an earlier folder only when committed, as a whole; without
-// commit it leaves nothing (issue 12, item 3).
+// commit it leaves nothing.
 TEST_F(Hdf5IoTest, StagedFolderReplacesTheFolderOnlyOnCommit) {
   const std::string folder = file("report");
   fs::create_directories(folder);
@@ -431,8 +430,8 @@ TEST_F(Hdf5IoTest, StagedFolderReplacesTheFolderOnlyOnCommit) {
 }
 
 // One writer per output: a second lock on the same output is refused with a message naming
-// the output and the holder, and the lock file goes with the lock (issue 12, item 4: two
-// runs writing one -o shared one .partial and one result vanished).
+// the output and the holder, and the lock file goes with the lock (two runs writing one
+// -o would share one .partial and lose one result).
 TEST_F(Hdf5IoTest, SecondWriterOfAnOutputIsRefused) {
   const std::string output = file("locked.h5");
   {
@@ -459,9 +458,9 @@ TEST_F(Hdf5IoTest, SecondWriterOfAnOutputIsRefused) {
             std::string::npos);
 }
 
-// Found by fuzz/fuzz_run_file: a run file whose /history dataspace was damaged to claim
-// ~10^12 values made read_table allocate 10 TB (std::bad_alloc, or an ASan abort). The
-// reader now compares the claimed size with what the file stores and refuses it.
+// A run file whose /history dataspace is damaged to claim ~10^12 values (a fuzz_run_file
+// input) would make read_table allocate 10 TB (std::bad_alloc, or an ASan abort): the
+// reader compares the claimed size with what the file stores and refuses it.
 TEST(Hdf5Damaged, DatasetClaimingMoreValuesThanTheFileHoldsIsRefused) {
   const std::string file =
       std::string(SHAKEDOWN_SOURCE_DIR) + "/tests/data/fuzz_run_file_huge_dataspace.h5";

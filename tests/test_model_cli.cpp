@@ -146,8 +146,7 @@ TEST(ModelCli, BadInputNamesFileAndKeyAndWritesNothing) {
 }
 
 // Out-of-range numbers on the command line are bad input whose message gives the range
-// compactly (issue 12, item 10: `--p0 inf` printed a 309-digit upper bound, and 1e-6 was
-// printed as 0.000001).
+// compactly (no 309-digit upper bound for `--p0 inf`, 1e-6 rather than 0.000001).
 TEST(ModelCli, OptionRangesArePrintedCompactly) {
   const std::string model = kExamples + "/model_10_surfaces.toml";
   const fs::path out = scratch() / "ranges.h5";
@@ -170,7 +169,7 @@ TEST(ModelCli, OptionRangesArePrintedCompactly) {
   }
 }
 
-// Messages of issue 12, item 11 (model side): a NaN modulus is reported as its value,
+// Messages that say what is wrong (model side): a NaN modulus is reported as its value,
 // not as "missing"; a binary file given as a path table is named as not text and its bytes
 // are not echoed; -o into a missing folder or onto a folder is refused before the run.
 TEST(ModelCli, MiscMessagesSayWhatIsWrong) {
@@ -253,8 +252,8 @@ TEST(ModelCli, OptionalTermsAreCheckedAndWritten) {
 }
 
 // A tolerance given on the command line is used or refused, never dropped in silence
-// (issue 12, item 7: `--rtol -1` and `--rtol nan` ran with the default), and the run
-// file says which tolerances CVODE had.
+// (`--rtol -1` and `--rtol nan` must not run with the default), and the run file says
+// which tolerances CVODE had.
 TEST(ModelCli, ToleranceOptionsAreCheckedAndStored) {
   const fs::path model = scratch() / "tol_model.toml";
   std::ofstream(model) << kMroz;
@@ -289,7 +288,7 @@ TEST(ModelCli, ToleranceOptionsAreCheckedAndStored) {
 }
 
 // An output that is an input (the model or the path) is refused before any work
-// (issue 12, item 2: `model run M --path run.h5 -o run.h5` replaced the DEM run).
+// (`model run M --path run.h5 -o run.h5` must not replace the DEM run).
 TEST(ModelCli, OutputOverAnInputIsRefused) {
   const fs::path model = scratch() / "self_model.toml";
   std::ofstream(model) << kMroz;
@@ -314,7 +313,7 @@ TEST(ModelCli, OutputOverAnInputIsRefused) {
 }
 
 // A failed write (a file size limit) is an error, removes the .partial and keeps the
-// earlier result (issue 12, item 1: a segfault in H5Writer's destructor).
+// earlier result (no crash in H5Writer's destructor).
 TEST(ModelCli, FailedWriteIsAnErrorAndKeepsTheEarlierResult) {
   const fs::path model = scratch() / "full_disk_model.toml";
   std::ofstream(model) << kMroz;

@@ -473,7 +473,7 @@ TEST(CvodeViscoplastic, AnalyticJacobianMatchesDifferencesWithAThresholdAndMemor
 // table only (its cost is measured by bench_model_cycles); asserts the accuracy of the
 // long run against the exact integrator: the cumulative strains and energies are
 // integrated as increments per segment, so the error stays at a few tens of rtol over
-// 2700 events instead of growing with them (it was 1e-3 at rtol 1e-6 before that change).
+// 2700 events instead of growing with them.
 TEST(CvodeAccuracy, TwoHundredCyclesTenSurfaces) {
   const auto model = ten_surfaces();
   const auto path = sp::cyclic_biaxial_path(1.0, 0.5, 1.0, 200);

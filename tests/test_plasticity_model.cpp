@@ -254,7 +254,7 @@ TEST(Path, DemRunFileGivesItsAppliedPath) {
   const std::string old =
       error_of([&] { path_from_dem_file((scratch() / "dem_old.h5").string()); });
   EXPECT_NE(old.find("before 0.2"), std::string::npos) << old;
-  // A damaged history (NaN) is named, not compared as "no difference" (issue 12, item 6).
+  // A damaged history (NaN) is named, not compared as "no difference".
   write(scratch() / "dem_nan.h5", NAN);  // NaN at row 17
   const std::string nan =
       error_of([&] { path_from_dem_file((scratch() / "dem_nan.h5").string()); });
@@ -299,9 +299,9 @@ TEST(Recorder, StopTimesAndCycleMeasures) {
   EXPECT_TRUE(r.history.has_column("alpha_3"));
 }
 
-// Found by fuzz/fuzz_model: to_toml wrote strings unescaped (a unit with a newline could not
-// be read back) and −0 as "-0" (read back as the integer 0, written "0"). Every accepted
-// model must write out as TOML that reads back to the same model.
+// Inputs from fuzz_model: a unit with a newline must be written escaped to be read back, and
+// −0 as "-0.0" ("-0" reads back as the integer 0). Every accepted model must write out as
+// TOML that reads back to the same model.
 TEST(ModelToml, FuzzedModelsRoundTrip) {
   for (const char* name : {"fuzz_model_newline_in_unit.toml", "fuzz_model_negative_zero.toml"}) {
     SCOPED_TRACE(name);

@@ -57,18 +57,7 @@
 // and the N_c errors are ≤ max(tolerance, 3 × floor); the suggestion is the largest factor that
 // passes together with every smaller one.
 //
-// Findings of the full study (400 disks, N_c = 12; the committed run is in
-// bench/accuracy/results/, discussed in README "Time step"):
-// - no factor makes the packing hum (mean kinetic energy equal to the reference's);
-// - at Δσ = 0.1 the noise floor is 8e-8 over cycles 1..3 and 0.5 % of γ_N at N = 12; every
-//   factor's first-cycle error (~1e-3) is amplified by the same chaos to 1-2 % of γ_N and Λ_N,
-//   so no factor meets "3 × floor": the differences are one chaotic sample against another;
-// - at Δσ = 1e-3 the floor stays at 1e-7 but γ_N (1.8e-6) wanders near zero and hinges on
-//   discrete events (contacts reaching the Coulomb limit) that any change of dt flips — even
-//   Verlet at the reference step differs by 3 %; over cycles 1..3 the error of both
-//   integrators is roughly proportional to dt (events a fixed step does not locate);
-// - default: velocity_verlet at 0.1 (as accurate as smaller factors within that scatter, 2.5×
-//   below the factor where its errors grow, ~3× below its stability limit; paper scene 81 s).
+// What the study found, with the committed runs and their dates: bench/accuracy/README.md.
 //
 // Time steps: a factor is validated against the integrator's stability limit, and the step used
 // is the largest dt ≤ factor × shortest contact period that divides the load period into whole

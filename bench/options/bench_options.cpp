@@ -1,6 +1,6 @@
 /// @file
-/// What each output option of a scene costs (issue: "what a scene does not need costs
-/// nothing"): from one prepared packing of a scene it times
+/// What each output option of a scene costs, so that what a scene does not need can be
+/// seen to cost nothing: from one prepared packing of a scene it times
 ///   step        System::advance alone, under the constant load P0 (the physics step);
 ///   run, bare   the cyclic test with the energy ledger off, no snapshots, 4 history
 ///               samples per cycle;
@@ -10,7 +10,8 @@
 ///   as scene    the scene's own output settings,
 /// each for the same number of cycles, and prints seconds per cycle, nanoseconds per
 /// disk-step and the cost relative to `step`. The cycle cost and the wall time of 1000
-/// cycles (extrapolated from the measured cycles) are what README's speed table quotes.
+/// cycles (extrapolated from the measured cycles) are what the speed study's table quotes
+/// (bench/peer/README.md).
 ///
 /// Sample runs:
 ///   bench_options examples/quasistatic_biaxial.toml --cycles 3            # one thread

@@ -15,8 +15,8 @@
 ///
 /// The packing fraction and contacts per disk of the tile survive the tiling: φ = 0.846
 /// (both laws; the linear law at kLinearConfiningPressure), 3.86–4.01 disk–disk contacts
-/// per disk (4.02 with the wall contacts), mean overlap ≈ 0.02 λ, with the defaults of
-/// December 2026; `bench_dem_step --figures` prints them per N.
+/// per disk (4.02 with the wall contacts), mean overlap ≈ 0.02 λ, with the default scene
+/// parameters; `bench_dem_step --figures` prints them per N.
 ///
 /// Velocities. Each disk gets a Gaussian random velocity of standard deviation `speed`
 /// per component (net momentum removed) and an angular velocity of standard deviation
