@@ -84,7 +84,7 @@ struct LoadingSpec {
 struct IntegrationSpec {
   IntegratorKind integrator = IntegratorKind::velocity_verlet;
   /// dt = factor × shortest contact period; 0 < factor ≤ stable limit. The default is from
-  /// the error-against-run-time study (bench/accuracy, README "Time step").
+  /// the error-against-run-time study (bench/accuracy/README.md).
   double time_step_factor = 0.1;
   double skin = 0.3;  ///< Verlet-list skin / λ, 0.01 … 2
   int threads = 1;    ///< OpenMP threads for one run, 1 … 256

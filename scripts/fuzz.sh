@@ -14,7 +14,7 @@
 # fix it and add the input as a regression test to the normal suite). One inside the HDF5
 # library (1.10.8 has memory-safety defects on damaged files, e.g. its global-heap read of
 # a damaged variable-length string) is reported and does not fail the run: the run-file
-# reader cannot prevent it (README "What is guaranteed").
+# reader cannot prevent it (docs/guide.md "What is guaranteed").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=30

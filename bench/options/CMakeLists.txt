@@ -1,4 +1,4 @@
-# Cost of each output option of a scene against the step alone (README, "Speed"). Run:
+# Cost of each output option of a scene against the step alone (bench/peer/README.md). Run:
 #   <build>/bench_options examples/quasistatic_biaxial.toml --cycles 3 [--threads 2]
 add_executable(bench_options bench_options.cpp)
 target_link_libraries(bench_options PRIVATE shakedown::dem CLI11::CLI11 fmt::fmt)
