@@ -25,7 +25,7 @@ enum class DemRegime {
 /// "viscous shakedown", "plastic shakedown", "ratcheting", "incremental collapse".
 std::string to_string(DemRegime regime);
 
-/// How a DEM run is classified (README "Shakedown limits from the DEM").
+/// How a DEM run is classified (docs/calibration.md §5).
 ///
 /// Evidence, from the /cycles table of the run (N = 1 … cycles):
 ///   tail      the last `tail_cycles` cycles (0: the last third, at least 3 when the run

@@ -211,8 +211,8 @@ void regimes_section(const ReportData& d, Document& doc) {
   if (!in.dem_limits) return;
   doc.heading(2, "DEM regimes per run");
   doc.paragraph(
-      "The evidence of each run's regime over the tail of its cycles (the rules are in the "
-      "README, \"Shakedown limits from the DEM\").");
+      "The evidence of each run's regime over the tail of its cycles (the rules are in "
+      "docs/calibration.md §5).");
   std::vector<std::vector<std::string>> rows;
   for (const DemClassification& c : in.dem_limits->runs)
     rows.push_back(
