@@ -7,6 +7,7 @@ add_library(shakedown_plasticity
   exact.cpp
   exact_elements.cpp
   exact_quadrature.cpp
+  exact_fading.cpp
   cvode_formulation.cpp
   cvode_rate_independent.cpp
   cvode_viscoplastic.cpp

@@ -176,9 +176,6 @@ bool exact_supports(const ModelParameters& model, const LoadPath& path, std::str
   };
   if (!model.rate_independent())
     return no(fmt::format("viscoplastic regularisation (viscosity = {} > 0)", model.viscosity));
-  if (model.recall_fading.on())
-    return no(
-        fmt::format("recall fading (recall_fading.strain = {} > 0)", model.recall_fading.strain));
   if (model.densification.on())
     return no(fmt::format("densification hardening (densification.hardening = {} > 0)",
                           model.densification.hardening));
@@ -196,6 +193,15 @@ bool exact_supports(const ModelParameters& model, const LoadPath& path, std::str
     term = fmt::format("dilatancy (dilatancy.rate = {})", model.dilatancy.rate);
   else if (ratio_varying)
     term = "the stress_ratio form with a varying mean stress p";
+  // Recall fading is integrated along each move of x under stress control (exact_fading.cpp);
+  // the strain-controlled inversion and the quadrature pieces assume closed-form strains.
+  if (model.recall_fading.on()) {
+    const std::string fading =
+        fmt::format("recall fading (recall_fading.strain = {} > 0)", model.recall_fading.strain);
+    if (path.q.control == Control::strain)
+      return no(fading + " on a strain-controlled shear channel (gamma prescribed)");
+    if (!term.empty()) return no(fading + " with " + term);
+  }
   if (!term.empty()) {
     if (path.q.control == Control::strain)
       return no(term + " on a strain-controlled shear channel (gamma prescribed)");

@@ -148,6 +148,7 @@ void ExactRun::reverse_if_needed(Point& pt, int s) const {
 }
 
 bool ExactRun::slide_elements(Point& pt, double x_b, int s, Cause* cause, ElementSums* sums) {
+  if (fading_) return slide_fading(pt, x_b, s, cause, sums);
   State& st = pt.state;
   const int n = model_.size();
   double dgamma_p = 0.0, plastic = 0.0, dissipated = 0.0, stored = 0.0;

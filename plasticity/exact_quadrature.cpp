@@ -13,6 +13,20 @@
 
 namespace shakedown::plasticity::exact_detail {
 
+void gauss_legendre_rule(int m, double* node, double* weight) {
+  // Golub–Welsch: the nodes are the eigenvalues of the Jacobi matrix of the Legendre
+  // polynomials (off-diagonal k / √(4k² − 1)), the weights 2 v_0² from the eigenvectors' first
+  // components.
+  Eigen::MatrixXd jacobi = Eigen::MatrixXd::Zero(m, m);
+  for (int k = 1; k < m; ++k)
+    jacobi(k, k - 1) = jacobi(k - 1, k) = k / std::sqrt(4.0 * k * k - 1.0);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(jacobi);
+  for (int i = 0; i < m; ++i) {
+    node[i] = solver.eigenvalues()(i);
+    weight[i] = 2.0 * solver.eigenvectors()(0, i) * solver.eigenvectors()(0, i);
+  }
+}
+
 namespace {
 
 /// Gauss–Legendre nodes per sub-piece: the error of an 8-node rule on a half period of a
@@ -20,21 +34,9 @@ namespace {
 /// §5), the sub-pieces between engagements are shorter still.
 constexpr int kNodes = 8;
 
-/// The rule on [−1, 1] by Golub–Welsch: the nodes are the eigenvalues of the Jacobi matrix
-/// of the Legendre polynomials (off-diagonal k / √(4k² − 1)), the weights 2 v_0² from the
-/// eigenvectors' first components.
 struct GaussLegendre {
   std::array<double, kNodes> node{}, weight{};
-  GaussLegendre() {
-    Eigen::MatrixXd jacobi = Eigen::MatrixXd::Zero(kNodes, kNodes);
-    for (int k = 1; k < kNodes; ++k)
-      jacobi(k, k - 1) = jacobi(k - 1, k) = k / std::sqrt(4.0 * k * k - 1.0);
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(jacobi);
-    for (int i = 0; i < kNodes; ++i) {
-      node[i] = solver.eigenvalues()(i);
-      weight[i] = 2.0 * solver.eigenvectors()(0, i) * solver.eigenvectors()(0, i);
-    }
-  }
+  GaussLegendre() { gauss_legendre_rule(kNodes, node.data(), weight.data()); }
 };
 
 const GaussLegendre& gauss_legendre() {

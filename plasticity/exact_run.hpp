@@ -50,6 +50,20 @@ ThresholdSlide slide_with_threshold(double c, double kappa, const ElementThresho
 /// (closed form of the memory rule), and φ there.
 double threshold_along(const ElementThreshold& threshold, double u_ref, double u);
 
+/// The m-node Gauss–Legendre rule on [−1, 1] (nodes ascending) into node[0..m), weight[0..m).
+void gauss_legendre_rule(int m, double* node, double* weight);
+
+/// One sliding element of a move with recall fading (exact_fading.cpp): it slides from
+/// y = y_on on, where u = s α_j starts at u_on and then grows as u_on + (y − y_on).
+struct FadingElement {
+  int j = 0;
+  double y_on = 0.0, u_on = 0.0;
+  double c = 0.0, kappa = 0.0;          ///< c_j and ζ_j⁰ c_j (before fading)
+  ElementThreshold threshold;           ///< a, cap, memory: all 0 without a threshold
+  double strain = 0.0, recall = 0.0;    ///< |Δγ_j| and its recall dissipation so far
+  double phi_0 = 0.0, phi_slope = 0.0;  ///< φ at the interval's start, dφ/dy along it
+};
+
 /// What the quadrature of one piece adds (see the file comment).
 struct PieceIntegrals {
   double gamma_e = 0.0;     ///< ∫ dq/G(p)
@@ -109,6 +123,7 @@ class ExactRun {
       if (kind_[j] == ElementKind::failure) failure_ = j;
     }
     threshold_ = model.recall_threshold.on();
+    fading_ = model.recall_fading.on();
     memory_ = model.recall_threshold.has_memory() ? model.recall_threshold.memory : 0.0;
     ratio_form_ = model.form == SurfaceForm::stress_ratio;
     p_start_ = path.p.value(0.0);
@@ -135,6 +150,12 @@ class ExactRun {
   bool move_strain(Point& pt, double gamma_b, Cause* cause);
   bool commit(Point& pt, double x_b, int s, Cause* cause);
   bool slide_elements(Point& pt, double x_b, int s, Cause* cause, ElementSums* sums);
+  /// slide_elements with recall fading: the recall depends on κ = ∫ |dγ^p|, which the move
+  /// itself accumulates, so the strains are integrated along the move (exact_fading.cpp).
+  bool slide_fading(Point& pt, double x_b, int s, Cause* cause, ElementSums* sums);
+  /// Integrates the engaged elements of `sliding_` from y0 to y1 (no breakpoint between),
+  /// starting at κ = *kappa. False, with the element, if a recall saturates.
+  bool integrate_fading(double y0, double y1, double* kappa, int* saturated);
   /// Quadrature mode: the move from pt.state.t to t_b (both components stress-controlled).
   bool move_quadrature(Point& pt, double t_b, Cause* cause);
   /// Adds the integrals over λ ∈ [l0, l1] of `seg`, on which the engaged set is fixed.
@@ -172,8 +193,13 @@ class ExactRun {
   std::vector<double> kappa_;  ///< ζ_j c_j
   int failure_ = -1;
   bool ratio_form_ = false, quadrature_ = false, pressure_elastic_ = false;
-  bool threshold_ = false;  ///< recall acts beyond a threshold (model.hpp)
-  double memory_ = 0.0;     ///< β of the threshold's memory; 0: fixed thresholds
+  bool threshold_ = false;              ///< recall acts beyond a threshold (model.hpp)
+  bool fading_ = false;                 ///< the recall fades with κ (model.hpp)
+  std::vector<FadingElement> sliding_;  ///< scratch of slide_fading
+  std::vector<double> fading_breaks_;   ///< scratch of slide_fading
+  std::vector<FadingElement*> active_;  ///< scratch of integrate_fading: the engaged elements
+  std::vector<double> flows_;           ///< scratch of integrate_fading: c/w per node, element
+  double memory_ = 0.0;                 ///< β of the threshold's memory; 0: fixed thresholds
   /// The plastic parts need the quadrature too (dilatancy; ratio form with p varying), so
   /// pieces are cut at engagements; pressure-dependent moduli alone need one pass a piece.
   bool plastic_quadrature_ = false;

@@ -674,6 +674,7 @@ TEST(ExactScope, UnsupportedFeaturesAreNamed) {
     ModelParameters m = base;
     m.surfaces[0].recall = 1.0;
     m.recall_fading.strain = 0.1;
+    m.dilatancy.rate = 0.1;  // fading is integrated along moves, not in the quadrature pieces
     cases.push_back({m, dem, "recall fading"});
   }
   {

@@ -442,9 +442,16 @@ modulus = [10.0, 0.0]
             std::string::npos);
   EXPECT_NE(error_of(no_recall + "[densification]\nhardening = 1.0\n").find("dilatancy.rate"),
             std::string::npos);
-  // The exact integrator refuses them with the reason.
+  // The exact integrator refuses densification with the reason, and fading with dilatancy
+  // (its quadrature pieces); fading alone it follows under stress control.
   const auto path = sp::cyclic_biaxial_path(10.0, 0.1, 1.0, 1);
   std::string why;
   EXPECT_FALSE(sp::exact_supports(m, path, &why));
+  EXPECT_NE(why.find("densification"), std::string::npos) << why;
+  auto fading_only = m;
+  fading_only.densification.hardening = 0.0;
+  EXPECT_FALSE(sp::exact_supports(fading_only, path, &why));
   EXPECT_NE(why.find("recall fading"), std::string::npos) << why;
+  fading_only.dilatancy.rate = 0.0;
+  EXPECT_TRUE(sp::exact_supports(fading_only, path, &why)) << why;
 }

@@ -345,7 +345,8 @@ TEST(RunUntilClassified, ArmstrongFrederickRatchetsAtTheClosedFormRate) {
 //  docs/physics.md §3);
 //  - densification (h = 40 on a compacting dilatancy): the surface grows until the range fits
 //    (2R → 450): elastic shakedown, where the same model without it compacts for ever.
-// CVODE BDF at the default rtol 1e-8: rates to 1e-6 relative (100 rtol, the noise floor the
+// Fading runs on the exact integrator (collocation in κ, to rounding), densification on CVODE
+// BDF at the default rtol 1e-8: rates to 1e-6 relative (100 rtol, the noise floor the
 // classifier uses).
 TEST(RunUntilClassified, FadingRecallAndDensificationShakeDown) {
   sp::ModelParameters fading = armstrong_frederick();
@@ -358,7 +359,7 @@ TEST(RunUntilClassified, FadingRecallAndDensificationShakeDown) {
     path.q.times.insert(path.q.times.end(), {n + 0.5, n + 1.0});
     path.q.values.insert(path.q.values.end(), {300.0, -150.0});
   }
-  EXPECT_EQ(sp::choose_integrator(fading, path, {}), sp::Integrator::cvode_bdf);
+  EXPECT_EQ(sp::choose_integrator(fading, path, {}), sp::Integrator::exact);
   const sp::ClassifiedRun shaken = sp::run_until_classified(fading, path);
   EXPECT_EQ(shaken.classification.regime, Regime::plastic_shakedown)
       << shaken.classification.reason;

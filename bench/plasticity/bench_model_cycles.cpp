@@ -10,12 +10,16 @@
 ///   dilatancy    dilatancy.rate = 0.5, stress_ratio = 0.04      (exact: quadrature mode)
 ///   ratio        the stress_ratio form, radii and moduli / P0   (exact: quadrature mode)
 ///   all          the three together                             (exact: quadrature mode)
-///   fading       recall_fading.strain = 1e-3, floor = 0.1       (CVODE)
+///   threshold    recall_threshold.fraction = 0.5               (exact: closed form)
+///   memory       the threshold with memory 0.3 from 0            (exact: closed form)
+///   fading       recall_fading.strain = 1e-3, floor = 0.1       (exact: collocation in κ)
+///   fading_memory  fading and the threshold with memory          (exact: collocation in κ)
 ///   densify      dilatancy.rate = 0.5, stress_ratio = 1 + densification.hardening = 2 (CVODE)
-/// Counters: `cycles_per_second`, `steps`, and for the terms `err_gamma` and `err_loop`: the
-/// relative error of γ_200 and of the last loop dissipation against the reference (the exact
-/// integrator where it applies, else CVODE BDF at rtol 1e-12): the error-against-run-time
-/// table of the terms.
+/// Counters: `cycles_per_second`, `steps`, `evaluations` (CVODE's right sides; the exact
+/// integrator's collocation sweeps and Newton steps), and for the terms `err_gamma` and `err_loop`:
+/// the relative error of γ_200 and of the last loop dissipation against the reference (the exact
+/// integrator where it is closed form or quadrature, else CVODE BDF at rtol 1e-12, which is
+/// also the reference of the collocation in κ): the error-against-run-time table of the terms.
 ///
 /// Sample runs:
 ///   bench_model_cycles
@@ -106,7 +110,13 @@ ModelParameters with_term(const std::string& term) {
     dilatancy();
     ratio();
   }
+  if (term == "threshold") m.recall_threshold = {0.5, 0.0, 0.0};
+  if (term == "memory") m.recall_threshold = {0.5, 0.3, 0.0};
   if (term == "fading") m.recall_fading = {1e-3, 0.1};
+  if (term == "fading_memory") {
+    m.recall_fading = {1e-3, 0.1};
+    m.recall_threshold = {0.5, 0.3, 0.0};
+  }
   if (term == "densify") {
     m.dilatancy = {0.5, 1.0};         // compaction everywhere on this path
     m.densification.hardening = 2.0;  // radii +~10 % over the 200 cycles
@@ -115,13 +125,14 @@ ModelParameters with_term(const std::string& term) {
   return m;
 }
 
-/// The reference run of a term: exact where it applies, else CVODE BDF at rtol 1e-12.
+/// The reference run of a term: exact where it applies in closed form or by quadrature, else
+/// CVODE BDF at rtol 1e-12.
 const Response& reference(const std::string& term) {
   static std::map<std::string, Response> cache;
   auto it = cache.find(term);
   if (it != cache.end()) return it->second;
   const ModelParameters m = with_term(term);
-  const bool exact = exact_supports(m, dem_path(), nullptr);
+  const bool exact = exact_supports(m, dem_path(), nullptr) && !m.recall_fading.on();
   Response r =
       simulate(m, dem_path(),
                exact ? options(Integrator::exact, 0.0) : options(Integrator::cvode_bdf, 1e-12));
@@ -157,6 +168,7 @@ void run_term(benchmark::State& state, std::string term, Integrator integrator, 
       benchmark::Counter(static_cast<double>(kCycles) * static_cast<double>(state.iterations()),
                          benchmark::Counter::kIsRate);
   state.counters["steps"] = static_cast<double>(r.steps);
+  state.counters["evaluations"] = static_cast<double>(r.rhs_evaluations);
   state.counters["err_gamma"] = error("gamma");
   state.counters["err_loop"] = error("loop_dissipation");
 }
@@ -194,7 +206,14 @@ SHAKEDOWN_TERM_EXACT(ratio)
 SHAKEDOWN_TERM_CVODE(ratio)
 SHAKEDOWN_TERM_EXACT(all)
 SHAKEDOWN_TERM_CVODE(all)
+SHAKEDOWN_TERM_EXACT(threshold)
+SHAKEDOWN_TERM_CVODE(threshold)
+SHAKEDOWN_TERM_EXACT(memory)
+SHAKEDOWN_TERM_CVODE(memory)
+SHAKEDOWN_TERM_EXACT(fading)
 SHAKEDOWN_TERM_CVODE(fading)
+SHAKEDOWN_TERM_EXACT(fading_memory)
+SHAKEDOWN_TERM_CVODE(fading_memory)
 SHAKEDOWN_TERM_CVODE(densify)
 
 BENCHMARK_MAIN();
