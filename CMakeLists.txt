@@ -55,6 +55,23 @@ function(shakedown_precompile target)
     target_precompile_headers(${target} PRIVATE ${ARGN})
   endif()
 endfunction()
+# One library of the project: the target shakedown_<name> and its alias shakedown::<name>
+# (the name the installed package exports, cmake/install.cmake), the repository root as the
+# root of its includes (installed: include/shakedown), its links and precompiled headers.
+#   shakedown_add_library(<name> SOURCES … [PUBLIC …] [PRIVATE …] [PRECOMPILE …])
+function(shakedown_add_library name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "SOURCES;PUBLIC;PRIVATE;PRECOMPILE")
+  set(target shakedown_${name})
+  add_library(${target} ${arg_SOURCES})
+  add_library(shakedown::${name} ALIAS ${target})
+  target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${name})
+  target_link_libraries(${target} PUBLIC ${arg_PUBLIC} PRIVATE ${arg_PRIVATE})
+  if(arg_PRECOMPILE)
+    shakedown_precompile(${target} ${arg_PRECOMPILE})
+  endif()
+endfunction()
 if(SHAKEDOWN_NATIVE)
   add_compile_options(-march=native)
   if(SHAKEDOWN_WERROR AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

@@ -1,32 +1,11 @@
 find_package(nlohmann_json 3 REQUIRED)
-add_library(shakedown_calibration
-  dem_run.cpp
-  ensemble.cpp
-  backbone.cpp
-  fit_spec.cpp
-  fit_misfit.cpp
-  fit_optimizer.cpp
-  fit_parameters.cpp
-  parameter_table.cpp
-  identifiability.cpp
-  profile.cpp
-  model_rates.cpp
-  arctan_law.cpp
-  dem_regimes.cpp
-  model_limits.cpp
-  report.cpp
-  report_data.cpp
-  report_document.cpp
-  report_json.cpp
-  report_plots.cpp
-  report_sections.cpp
-)
-add_library(shakedown::calibration ALIAS shakedown_calibration)
-target_include_directories(shakedown_calibration PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
-                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)
-set_target_properties(shakedown_calibration PROPERTIES EXPORT_NAME calibration)
-target_link_libraries(shakedown_calibration
+shakedown_add_library(calibration
+  SOURCES dem_run.cpp ensemble.cpp backbone.cpp fit_spec.cpp fit_misfit.cpp fit_optimizer.cpp
+          fit_parameters.cpp parameter_table.cpp identifiability.cpp profile.cpp
+          model_rates.cpp arctan_law.cpp dem_regimes.cpp model_limits.cpp
+          report.cpp report_data.cpp report_document.cpp report_json.cpp report_plots.cpp
+          report_sections.cpp
   PUBLIC shakedown::plasticity shakedown::common Eigen3::Eigen
-  PRIVATE NLopt::nlopt tomlplusplus::tomlplusplus fmt::fmt nlohmann_json::nlohmann_json)
-shakedown_precompile(shakedown_calibration <string> <vector> <Eigen/Dense> <fmt/format.h>
-                     <nlohmann/json.hpp> <toml++/toml.h> <H5Cpp.h>)
+  PRIVATE NLopt::nlopt tomlplusplus::tomlplusplus fmt::fmt nlohmann_json::nlohmann_json
+  PRECOMPILE <string> <vector> <Eigen/Dense> <fmt/format.h> <nlohmann/json.hpp> <toml++/toml.h>
+             <H5Cpp.h>)

@@ -1,17 +1,9 @@
-add_library(shakedown_dem
-  scene.cpp
-  contact_law.cpp
-  system.cpp
-  system_step.cpp
-  sample.cpp
-  biaxial.cpp
-  checkpoint.cpp
-  quasi_static.cpp
-  converge.cpp
-  sweep.cpp
-  paraview.cpp
-)
-add_library(shakedown::dem ALIAS shakedown_dem)
+shakedown_add_library(dem
+  SOURCES scene.cpp contact_law.cpp system.cpp system_step.cpp sample.cpp biaxial.cpp
+          checkpoint.cpp quasi_static.cpp converge.cpp sweep.cpp paraview.cpp
+  PUBLIC shakedown::common tomlplusplus::tomlplusplus fmt::fmt
+  PRIVATE OpenMP::OpenMP_CXX
+  PRECOMPILE <string> <vector> <fmt/format.h> <toml++/toml.h> <H5Cpp.h>)
 # The step's pair loop and block pass (and the lens-area energy, with the same vector lens
 # polynomial) take square roots of sums of squares: without errno, sqrt is one instruction with
 # no branch (nothing in the DEM reads errno). Their vectors pass between always-inlined functions only,
@@ -33,13 +25,6 @@ else()
   # contracts the unfused one too.
   target_compile_definitions(shakedown_dem PUBLIC SHAKEDOWN_FP_CONTRACT=1)
 endif()
-target_include_directories(shakedown_dem PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
-                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)
-set_target_properties(shakedown_dem PROPERTIES EXPORT_NAME dem)
-target_link_libraries(shakedown_dem
-  PUBLIC shakedown::common tomlplusplus::tomlplusplus fmt::fmt
-  PRIVATE OpenMP::OpenMP_CXX)
-shakedown_precompile(shakedown_dem <string> <vector> <fmt/format.h> <toml++/toml.h> <H5Cpp.h>)
 
 # The sweep over MPI ranks: its own target, so that nothing else links MPI.
 if(SHAKEDOWN_WITH_MPI)

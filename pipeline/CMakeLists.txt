@@ -1,18 +1,8 @@
-add_library(shakedown_pipeline
-  console.cpp
-  demo_settings.cpp
-  demo.cpp
-  model_side.cpp
-  report_folder.cpp
-)
-add_library(shakedown::pipeline ALIAS shakedown_pipeline)
-target_include_directories(shakedown_pipeline PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
-                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)
-set_target_properties(shakedown_pipeline PROPERTIES EXPORT_NAME pipeline)
-target_link_libraries(shakedown_pipeline
+shakedown_add_library(pipeline
+  SOURCES console.cpp demo_settings.cpp demo.cpp model_side.cpp report_folder.cpp
   PUBLIC shakedown::calibration shakedown::dem shakedown::common
-  PRIVATE tomlplusplus::tomlplusplus fmt::fmt)
-shakedown_precompile(shakedown_pipeline <string> <vector> <fmt/format.h> <toml++/toml.h>)
+  PRIVATE tomlplusplus::tomlplusplus fmt::fmt
+  PRECOMPILE <string> <vector> <fmt/format.h> <toml++/toml.h>)
 # An installed program finds its examples relative to itself (demo_settings.cpp):
 # <prefix>/<bindir>/shakedown → <prefix>/<datadir>/shakedown/examples.
 include(GNUInstallDirs)
