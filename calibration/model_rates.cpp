@@ -42,7 +42,15 @@ std::vector<RatePoint> model_ratcheting_rates(const plasticity::ModelParameters&
         io.integrator = plasticity::Integrator::exact;
       const plasticity::Response r = plasticity::simulate(model, path, io);
       p.collapsed = r.status == plasticity::RunStatus::collapse;
-      if (r.cycles.rows() > 0) p.rate = tail_mean(r.cycles.values("dgamma_dN"));
+      if (r.cycles.rows() > 0) {
+        p.rate = tail_mean(r.cycles.values("dgamma_dN"));
+        // dγ/dN is a difference of two γ_N, each rounded to ε |γ|: a mean within a few of
+        // those roundings is no rate, and is reported (and drawn) as none.
+        double scale = 0.0;
+        for (double g : r.cycles.values("gamma")) scale = std::max(scale, std::abs(g));
+        if (std::abs(p.rate) <= 16.0 * std::numeric_limits<double>::epsilon() * scale)
+          p.rate = 0.0;
+      }
       // The DEM's rules on the model's cycles: the share of surfaces sliding stands for the
       // share of sliding contacts (0: elastic, the model's "nothing slides").
       DemRun as_dem;

@@ -17,7 +17,9 @@ namespace shakedown::calibration {
 /// The model's mean ratcheting rate at one amplitude, and its regime by the DEM's rules.
 struct RatePoint {
   double amplitude = 0.0;  ///< Δσ [1]
-  double rate = 0.0;       ///< mean dγ/dN over the last third of the cycles [1] (NaN: failed)
+  /// Mean dγ/dN over the last third of the cycles [1]; exactly 0 where it is within rounding
+  /// of γ (16 ε max |γ_N|), NaN where the run failed.
+  double rate = 0.0;
   bool collapsed = false;  ///< the model run ended in collapse (or hit the strain cap)
   /// The model run classified as a DEM run is (classify_dem_run on its /cycles, with the
   /// fraction of surfaces sliding standing for the fraction of sliding contacts): the same

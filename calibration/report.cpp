@@ -43,10 +43,15 @@ std::string terminal_summary(const ReportInput& in) {
         o.model ? (o.model->found() ? num(o.model->estimate) : to_string(o.model->location)) : "—",
         judged(o.offset, o.agrees, o.agreement));
   s += d.verdict + "\n";
-  if (in.model_limits)
-    s += fmt::format("  Melan: elastic shakedown guaranteed up to {}, failure surface from {}\n",
-                     num(in.model_limits->best.melan_shakedown.estimate),
-                     num(in.model_limits->best.melan_failure.estimate));
+  if (in.model_limits) {
+    const plasticity::ShakedownLimits& best = in.model_limits->best;
+    s += fmt::format("  Melan: elastic shakedown guaranteed up to {}, failure surface from {}",
+                     num(best.melan_shakedown.estimate), num(best.melan_failure.estimate));
+    if (best.melan_ratcheting.found())
+      s += fmt::format(", loops close in the long run up to {}",
+                       num(best.melan_ratcheting.estimate));
+    s += "\n";
+  }
   for (const std::string& c : d.caveats) s += "  " + c + "\n";
   if (in.fit) {
     const FitResult& f = *in.fit;

@@ -99,6 +99,9 @@ json answer_json(const ReportData& d) {
   if (d.input->model_limits) {
     a["melan_shakedown"] = jnum(d.input->model_limits->best.melan_shakedown.estimate);
     a["melan_failure"] = jnum(d.input->model_limits->best.melan_failure.estimate);
+    // With a threshold on the recall: the static ratcheting limit (null without one).
+    const plasticity::LimitBracket& ratcheting = d.input->model_limits->best.melan_ratcheting;
+    a["melan_ratcheting"] = ratcheting.found() ? jnum(ratcheting.estimate) : json();
   }
   return a;
 }

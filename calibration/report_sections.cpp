@@ -45,12 +45,30 @@ void answer_section(const ReportData& d, const ReportFigures& figures, Document&
       "verdict uses), and its own limit search, which calls any ratchet, however small, "
       "ratcheting. Agreement: inside the DEM's interval or the next one up or down.");
   for (const std::string& c : d.caveats) doc.paragraph(c);
-  if (in.model_limits)
-    doc.paragraph(fmt::format(
+  if (in.model_limits) {
+    const plasticity::ShakedownLimits& best = in.model_limits->best;
+    std::string text = fmt::format(
         "Melan (the fitted model's static bounds): elastic shakedown is guaranteed up to "
         "Δσ = {}; the failure surface is reached from Δσ = {}.",
-        num(in.model_limits->best.melan_shakedown.estimate),
-        num(in.model_limits->best.melan_failure.estimate)));
+        num(best.melan_shakedown.estimate), num(best.melan_failure.estimate));
+    if (best.melan_ratcheting.found()) {
+      text += fmt::format(
+          " With its threshold on the recall the settled loops close (no ratchet in the long "
+          "run) up to Δσ = {}.",
+          num(best.melan_ratcheting.estimate));
+      // Below that limit a threshold with memory still grows by its share of each excursion
+      // beyond it, and a small excursion far from the centre takes very many cycles to be
+      // covered: the cycles the limit search runs end while the ratchet is still dying out.
+      if (in.model.recall_threshold.has_memory() && best.ratcheting.found() &&
+          best.ratcheting.estimate < best.melan_ratcheting.estimate)
+        text += fmt::format(
+            " Below it the threshold's memory makes the ratchet die out only as the threshold "
+            "grows, which for small excursions takes more cycles than the limit search runs: "
+            "that is why its own limit of ratcheting, Δσ = {}, lies lower.",
+            num(best.ratcheting.estimate));
+    }
+    doc.paragraph(text);
+  }
 }
 
 void dem_runs_section(const ReportData& d, Document& doc) {

@@ -308,7 +308,8 @@ TEST(Report, CompareWithoutFitHasNoFitSection) {
 
 // The rate curve measures what the DEM classification measures. A Mróz model (no recall)
 // closes its loops from cycle 2 under stress cycles, so its mean rate over the last third
-// is 0 to rounding below collapse; with recall (the 10-surface example) it ratchets.
+// is 0 to rounding below collapse, which the curve reports as exactly 0 (no rate); with
+// recall (the 10-surface example) it ratchets.
 TEST(Report, ModelRatchetingRates) {
   plasticity::ModelParameters model = plasticity::load_model(std::string(SHAKEDOWN_SOURCE_DIR) +
                                                              "/examples/model_10_surfaces.toml");
@@ -321,7 +322,7 @@ TEST(Report, ModelRatchetingRates) {
   const auto mroz =
       model_ratcheting_rates(model, kP0, kPeriod, 30, {0.1, 2.0}, plasticity::IntegrationOptions{});
   ASSERT_EQ(mroz.size(), 2u);
-  EXPECT_NEAR(mroz[0].rate, 0.0, 1e-14);
+  EXPECT_EQ(mroz[0].rate, 0.0);
   EXPECT_FALSE(mroz[0].collapsed);
   EXPECT_TRUE(mroz[1].collapsed);
   // By the DEM's rules: surfaces slide and the loops close → plastic shakedown; the run that
