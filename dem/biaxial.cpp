@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "common/cycle_measures.hpp"
+#include "common/cyclic_load.hpp"
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
@@ -128,14 +129,10 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
       std::max<std::int64_t>(1, steps_per_cycle / scene.output.samples_per_cycle);
   const bool ledger = scene.output.energy_ledger;
 
-  // The deviatoric part of the load is computed on its own so that Δσ = 1e-8 is not lost
-  // against P0: q(τ) = P0 Δσ/4 (1 − cos 2πτ/t0), σ_2 = P0 + 2 q.
-  const double t_start = resume ? resume->t_start : system.time();
-  auto q_of = [=](double t) {
-    return 0.25 * p0 * amp * (1.0 - std::cos(2.0 * M_PI * (t - t_start) / t0));
-  };
-  system.sigma1_of_t = [p0](double) { return p0; };
-  system.sigma2_of_t = [=](double t) { return p0 + 2.0 * q_of(t); };
+  const CyclicLoad cyclic{p0, amp, t0, resume ? resume->t_start : system.time()};
+  const double t_start = cyclic.t_start;
+  system.sigma1_of_t = [cyclic](double t) { return cyclic.sigma1(t); };
+  system.sigma2_of_t = [cyclic](double t) { return cyclic.sigma2(t); };
   system.field_of_t = nullptr;
 
   const double area0 = system.width0() * system.height0();
@@ -171,7 +168,7 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
 
   auto sample = [&](double t_rel) {
     const double e1 = system.strain1(), e2 = system.strain2();
-    const double q = q_of(system.time());
+    const double q = cyclic.q(system.time());
     const auto s = system.internal_stress();
     const double kinetic = system.kinetic_energy(), elastic = system.elastic_energy();
     diagnostics.add_sample(system.time(), e2 - e1, p0 + q, kinetic, elastic);
@@ -209,7 +206,7 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
       double w_dev = 0.0, w_total = 0.0, w_load = 0.0;
       double gamma_old = system.strain2() - system.strain1();
       double epsv_old = system.strain1() + system.strain2();
-      double q_old = q_of(system.time());
+      double q_old = cyclic.q(system.time());
       double gamma_max = gamma_old;
       diagnostics.start_cycle(system.time(), gamma_old);
       std::int64_t step = 0;
@@ -218,7 +215,7 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
         ++step;
         const double gamma = system.strain2() - system.strain1();
         const double epsv = system.strain1() + system.strain2();
-        const double q = q_of(system.time());
+        const double q = cyclic.q(system.time());
         const double dw = 0.5 * (q + q_old) * (gamma - gamma_old);
         w_dev += dw;
         w_total += dw + (p0 + 0.5 * (q + q_old)) * (epsv - epsv_old);

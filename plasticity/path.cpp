@@ -11,6 +11,7 @@
 #include <sstream>
 #include <utility>
 
+#include "common/cyclic_load.hpp"
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
@@ -206,7 +207,9 @@ LoadPath cyclic_biaxial_path(double p0, double amplitude, double period, int cyc
     throw Error(fmt::format("cyclic path: period = {} must be finite and > 0", period));
   if (cycles < 1) throw Error(fmt::format("cyclic path: cycles = {} must be >= 1", cycles));
   LoadPath path;
-  const double q_range = 0.5 * p0 * amplitude;  // q_max − q_min = P0 Δσ / 2
+  // The Channel cosine base + range (1 − cos 2πt/T)/2 with range = q_range() is CyclicLoad's
+  // q(t) and p(t) to the last bit (the halving is exact): the DEM's load, one definition.
+  const double q_range = CyclicLoad{p0, amplitude, period, 0.0}.q_range();
   path.q = {Control::stress, Channel::Kind::cosine, 0.0, q_range, period, {}, {}};
   path.p = {Control::stress, Channel::Kind::cosine, p0, q_range, period, {}, {}};
   path.period = period;
@@ -234,30 +237,16 @@ LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles) {
   path.time_unit = meta.time_unit;
   path.description += fmt::format(" (from {})", h5_path);
 
-  // The history holds the applied stresses; they must be this path.
+  // The history holds the applied stresses: a damaged one is named here, not fitted. They
+  // are the path by construction (both sides use CyclicLoad).
   const Table history = in.read_table(run_file::kHistory);
-  const auto& t = history.values("t");
-  const auto& s1 = history.values("sigma1");
-  const auto& s2 = history.values("sigma2");
-  for (const auto& [name, values] : {std::pair{"t", &t}, {"sigma1", &s1}, {"sigma2", &s2}})
-    for (std::size_t i = 0; i < values->size(); ++i)
-      if (!std::isfinite((*values)[i]))
+  for (const char* name : {"t", "sigma1", "sigma2"}) {
+    const auto& values = history.values(name);
+    for (std::size_t i = 0; i < values.size(); ++i)
+      if (!std::isfinite(values[i]))
         throw Error(fmt::format("{}: /history/{} row {} is not finite: the file is damaged",
                                 h5_path, name, i));
-  double worst = 0.0;
-  std::size_t worst_row = 0;
-  for (std::size_t i = 0; i < t.size(); ++i) {
-    if (t[i] > path.end_time() * (1.0 + 1e-12)) break;
-    const double q = path.q.value(t[i]);
-    const double e = std::max(std::abs(s1[i] - p0), std::abs(s2[i] - (p0 + 2.0 * q))) / p0;
-    if (e > worst) worst = e, worst_row = i;
   }
-  if (worst > 1e-9)
-    throw Error(
-        fmt::format("{}: /history sigma1/sigma2 at row {} (t = {}) differ from the "
-                    "scene's loading by {:.3g} P0: the file's stress path is not the "
-                    "one its scene describes",
-                    h5_path, worst_row, t[worst_row], worst));
   return path;
 }
 

@@ -60,9 +60,9 @@ struct LoadPath {
 /// finite, period > 0 and cycles ≥ 1.
 LoadPath cyclic_biaxial_path(double p0, double amplitude, double period, int cycles);
 
-/// The path a DEM run applied, rebuilt exactly from the resolved scene in its /meta/scene
-/// ([loading] p0, amplitude, period, and the cycles the file holds) and checked against the
-/// sampled /history (sigma1, sigma2 to 1e-9 relative). Errors name the file and dataset.
+/// The path a DEM run applied, rebuilt exactly from its /meta (p0, amplitude, period of the
+/// CyclicLoad the DEM applied, and the cycles the file holds); its /history's t, sigma1 and
+/// sigma2 must be finite. Errors name the file and dataset.
 /// With `require_cycles` false a run without a complete cycle (collapse in cycle 1) gives
 /// the path's shape with cycles = 1.
 LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles = true);

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "common/cyclic_load.hpp"
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
@@ -259,10 +260,22 @@ TEST(Path, DemRunFileGivesItsAppliedPath) {
   const std::string nan =
       error_of([&] { path_from_dem_file((scratch() / "dem_nan.h5").string()); });
   EXPECT_NE(nan.find("/history/sigma2 row 17 is not finite"), std::string::npos) << nan;
-  write(scratch() / "dem_bad.h5", 1e-8);  // 1.7e-5 P0 off at row 17
-  const std::string e = error_of([&] { path_from_dem_file((scratch() / "dem_bad.h5").string()); });
-  EXPECT_NE(e.find("row 17"), std::string::npos) << e;
-  EXPECT_NE(e.find("dem_bad.h5"), std::string::npos) << e;
+}
+
+// The model's DEM path is the DEM's load, CyclicLoad, to the last bit: q(t) and p(t) of the
+// path's channels against CyclicLoad's over cycles, for a tiny and a large Δσ (the channel's
+// halving of the range is exact, and both take the same cosine of the same angle).
+TEST(Path, TheDemPathIsTheDemsCyclicLoadBitForBit) {
+  for (const double amplitude : {1e-8, 0.3, 0.7}) {
+    const double p0 = 6e-4, t0 = 8000.0;
+    const LoadPath path = cyclic_biaxial_path(p0, amplitude, t0, 3);
+    const shakedown::CyclicLoad load{p0, amplitude, t0, 0.0};
+    for (int i = 0; i <= 3000; ++i) {
+      const double t = 3.0 * t0 * i / 3000.0 + 0.37 * (i % 7);
+      ASSERT_EQ(path.q.value(t), load.q(t)) << "amplitude " << amplitude << ", t = " << t;
+      ASSERT_EQ(path.p.value(t), load.p(t)) << "amplitude " << amplitude << ", t = " << t;
+    }
+  }
 }
 
 TEST(Recorder, StopTimesAndCycleMeasures) {
