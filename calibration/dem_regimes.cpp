@@ -42,6 +42,87 @@ double slope(const std::vector<double>& x, const std::vector<double>& y, std::si
   return sxx > 0 ? sxy / sxx : 0.0;
 }
 
+double median_of(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
+  const double upper = v[mid];
+  if (v.size() % 2 == 1) return upper;
+  return 0.5 * (upper + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid)));
+}
+
+/// The rate of γ_N over cycles [i0, i1) with its intermittent bursts told apart.
+struct SteadyRate {
+  double rate = 0.0;          ///< least-squares slope with the bursts' excess taken out
+  int burst_cycles = 0;       ///< cycles taken out as bursts
+  double burst_strain = 0.0;  ///< their increments in excess of the median increment
+};
+/// The rules are DemClassifyOptions' (burst_factor …); `floor` is the rules' own resolution,
+/// ratchet_threshold × ε_r: an excess below it is no burst. The bursts' excess over the
+/// median increment is taken out of γ_N before the least-squares slope, so a burst does not
+/// read as a rate, while a series without bursts gets exactly the plain least-squares slope.
+SteadyRate steady_rate(const std::vector<double>& cycle, const std::vector<double>& gamma,
+                       std::size_t i0, std::size_t i1, double floor,
+                       const DemClassifyOptions& options) {
+  SteadyRate out;
+  if (i1 < i0 + 2) {
+    out.rate = slope(cycle, gamma, i0, i1);
+    return out;
+  }
+  std::vector<double> increments;  // per cycle, of rows i0 + 1 … i1 − 1
+  for (std::size_t i = i0 + 1; i < i1; ++i) {
+    const double dn = cycle[i] - cycle[i - 1];
+    increments.push_back(dn > 0 ? (gamma[i] - gamma[i - 1]) / dn : 0.0);
+  }
+  const double median = median_of(increments);
+  std::vector<double> deviation;
+  for (const double d : increments) deviation.push_back(std::abs(d - median));
+  const double scale = std::max(1.4826 * median_of(deviation), floor);
+  std::vector<bool> burst(increments.size(), false);
+  for (std::size_t j = 0; j < increments.size(); ++j)
+    burst[j] = std::isfinite(increments[j]) && deviation[j] > options.burst_factor * scale;
+  // A burst is an excursion: a run of such cycles with ordinary cycles before it (else it is
+  // the end of a transient that began before the segment) and after it (else it has not
+  // settled, and the run's latest behaviour is not intermittent).
+  const std::size_t settle = static_cast<std::size_t>(std::max(options.burst_settle_cycles, 1));
+  const std::vector<bool> flagged = burst;
+  for (std::size_t j = 0; j < flagged.size();) {
+    if (!flagged[j]) {
+      ++j;
+      continue;
+    }
+    std::size_t end = j;
+    while (end < flagged.size() && flagged[end]) ++end;
+    std::size_t before = 0, after = 0;
+    for (std::size_t b = j; b-- > 0 && !flagged[b];) ++before;
+    for (std::size_t a = end; a < flagged.size() && !flagged[a]; ++a) ++after;
+    if (before < settle || after < settle)
+      for (std::size_t k = j; k < end; ++k) burst[k] = false;
+    j = end;
+  }
+  for (const bool b : burst) out.burst_cycles += b ? 1 : 0;
+  if (out.burst_cycles == 0 ||
+      out.burst_cycles > options.burst_fraction_max * static_cast<double>(increments.size())) {
+    // None, or so frequent that they are the way the strain accumulates: the plain rate.
+    out.burst_cycles = 0;
+    out.rate = slope(cycle, gamma, i0, i1);
+    return out;
+  }
+  std::vector<double> steady(gamma.begin(), gamma.end());
+  double removed = 0.0;
+  for (std::size_t j = 0; j < increments.size(); ++j) {
+    const std::size_t i = i0 + 1 + j;
+    if (burst[j]) {
+      const double excess = (increments[j] - median) * (cycle[i] - cycle[i - 1]);
+      removed += excess;
+      out.burst_strain += excess;
+    }
+    steady[i] = gamma[i] - removed;
+  }
+  out.rate = slope(cycle, steady, i0, i1);
+  return out;
+}
+
 /// Mean of the finite values over [i0, i1); NaN if there are none.
 double finite_mean(const std::vector<double>& v, std::size_t i0, std::size_t i1) {
   double sum = 0;
@@ -115,22 +196,40 @@ DemClassification classify_dem_run(const DemRun& run, const DemClassifyOptions& 
   out.resilient_strain = finite_mean(resilient, t0, n);
   out.rate = tail >= 2 ? slope(cycle, gamma, t0, n) : rate_per_cycle.back();
   const double er = std::isfinite(out.resilient_strain) ? out.resilient_strain : 0.0;
-  out.rate_ratio = er > 0 ? std::abs(out.rate) / er : (out.rate == 0 ? 0.0 : kInf);
-  // Trend: signed slope ratio of the last to the middle third (NaN below 6 cycles).
+  const double floor = options.ratchet_threshold * er;
+  if (tail >= 2) {
+    const SteadyRate steady = steady_rate(cycle, gamma, t0, n, floor, options);
+    out.steady_rate = steady.rate;
+    out.burst_cycles = steady.burst_cycles;
+    out.burst_strain = steady.burst_strain;
+  } else {
+    out.steady_rate = out.rate;
+  }
+  out.rate_ratio = er > 0 ? std::abs(out.steady_rate) / er : (out.steady_rate == 0 ? 0.0 : kInf);
+  // Trend: signed ratio of the steady rates of the last and the middle third (NaN below 6
+  // cycles); a burst in either third would otherwise read as a decay or a growth.
   if (n >= 6) {
-    const double s_mid = slope(cycle, gamma, n / 3, (2 * n) / 3);
-    const double s_last = slope(cycle, gamma, (2 * n) / 3, n);
+    const double s_mid = steady_rate(cycle, gamma, n / 3, (2 * n) / 3, floor, options).rate;
+    const double s_last = steady_rate(cycle, gamma, (2 * n) / 3, n, floor, options).rate;
     out.decay = s_mid != 0 ? s_last / s_mid : (s_last == 0 ? 1.0 : std::copysign(kInf, s_last));
   } else {
     out.decay = kNaN;
   }
 
   const auto cycles_text = fmt::format("cycles {}–{}", out.tail_first, std::lround(cycle.back()));
+  const auto bursts =
+      out.burst_cycles > 0
+          ? fmt::format(
+                "; {} burst cycle{} add {:.3g} ({:.3g} ε_r) beside the steady rate, "
+                "mean dγ/dN {:.3g}",
+                out.burst_cycles, out.burst_cycles > 1 ? "s" : "", out.burst_strain,
+                er > 0 ? out.burst_strain / er : kNaN, out.rate)
+          : std::string();
   const auto evidence = fmt::format(
       "n_s = {:.3g}, |dγ/dN| / ε_r = {:.3g} (dγ/dN = {:.3g}, ε_r = {:.3g}), decay {:.3g}, Λ = "
-      "{:.3g} over {}",
-      out.sliding_fraction, out.rate_ratio, out.rate, out.resilient_strain, out.decay, out.lambda,
-      cycles_text);
+      "{:.3g} over {}{}",
+      out.sliding_fraction, out.rate_ratio, out.steady_rate, out.resilient_strain, out.decay,
+      out.lambda, cycles_text, bursts);
   const bool trend = std::isfinite(out.decay) || std::isinf(out.decay);
   if (run.collapsed) {
     out.regime = DemRegime::incremental_collapse;
@@ -144,7 +243,7 @@ DemClassification classify_dem_run(const DemRun& run, const DemClassifyOptions& 
         "n_s = {:.3g} < {:.3g} over {}: no contact slides, the "
         "dissipation is viscous (Λ = {:.3g}) and γ_N only wanders "
         "({:.3g} per cycle, {:.3g} of ε_r = {:.3g})",
-        out.sliding_fraction, options.sliding_threshold, cycles_text, out.lambda, out.rate,
+        out.sliding_fraction, options.sliding_threshold, cycles_text, out.lambda, out.steady_rate,
         out.rate_ratio, out.resilient_strain);
   } else if (out.rate_ratio <= options.ratchet_threshold) {
     out.regime = DemRegime::plastic_shakedown;
@@ -190,8 +289,7 @@ DemClassification classify_dem_run(const DemRun& run, const DemClassifyOptions& 
       const std::size_t a = i > 0 ? i - 1 : 0, b = std::min(i + 2, n);
       smooth[i] = direction * finite_mean(rate_per_cycle, a, b);
     }
-    const double r_end =
-        options.arctan_rate_factor * std::max(std::abs(out.rate), options.ratchet_threshold * er);
+    const double r_end = options.arctan_rate_factor * std::max(std::abs(out.steady_rate), floor);
     std::size_t peak = i0;
     for (std::size_t i = i0; i < n; ++i)
       if (smooth[i] > smooth[peak]) peak = i;

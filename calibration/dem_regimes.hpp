@@ -35,11 +35,23 @@ std::string to_string(DemRegime regime);
 ///   Λ         mean of Lambda over the tail (cycles with Λ_N = NaN are left out);
 ///   ε_r       mean resilient_strain over the tail;
 ///   rate      least-squares slope of γ_N against N over the tail (the mean of dγ/dN,
-///             robust against the scatter of single cycles); rate_ratio = |rate| / ε_r;
-///   decay     slope of γ_N over the last third / slope over the middle third of the run
-///             (signed; NaN below 6 cycles, and then the trend tests 4, 5b are skipped):
-///             ≈ 1 for a steady rate, → 0 for a decaying one (< 0 if it reverses), > 1 for
-///             an accelerating one.
+///             robust against the scatter of single cycles), bursts included;
+///   bursts    cycles of the tail whose increment γ_N − γ_{N−1} differs from the tail's
+///             median increment by more than burst_factor robust standard deviations
+///             (1.4826 × the median absolute deviation of the increments, at least
+///             ratchet_threshold · ε_r), in runs of consecutive cycles with at least
+///             burst_settle_cycles ordinary cycles before and after each (an excursion that
+///             settled: a run at the start of the tail is the end of the transient, one at
+///             its end has not settled — both stay in the rate), and together at most
+///             burst_fraction_max of the tail (more often, they are how the strain
+///             accumulates, and none is counted); burst_strain is their summed excess over
+///             the median increment;
+///   steady    the least-squares slope of γ_N with the bursts' excess taken out (= rate
+///             when there is no burst): the sustained rate; rate_ratio = |steady| / ε_r;
+///   decay     steady rate over the last third / over the middle third of the run, each
+///             with its own bursts taken out (signed; NaN below 6 cycles, and then the trend
+///             tests 4, 5b are skipped): ≈ 1 for a steady rate, → 0 for a decaying one (< 0
+///             if it reverses), > 1 for an accelerating one.
 /// Decision, in this order (the first that applies):
 ///   1. /meta collapsed                                               → incremental collapse
 ///   2. n_s < sliding_threshold                                       → viscous shakedown
@@ -65,6 +77,12 @@ std::string to_string(DemRegime regime);
 ///   growth_threshold 2 — the rate doubles between the middle and the last third;
 ///   lambda_collapse 1 — a loop that dissipates more than the work put in on loading
 ///     (Λ > 1) only happens while the sample flows.
+///   burst_factor 5 — a Gaussian scatter of the increments exceeds 5 standard deviations
+///     once in ~3·10⁶ cycles, so a pure noise series shows no burst;
+///   burst_settle_cycles 3 — "then settling": three ordinary cycles on either side;
+///   burst_fraction_max 0.25 — bursts in more than a quarter of the cycles are a rate (a
+///     stick-slip ratchet), not intermittency.
+/// A burst lasting most of the tail cannot be told from a rate by the tail alone.
 /// The post-compaction law γ_N = a arctan(b N + c) + d is fitted (fit_arctan_law) for
 /// plastic shakedown and ratcheting runs, over cycles arctan_first_cycle … N_e − 1, N_e the
 /// first cycle at or after the rate's peak whose dγ/dN (3-cycle running mean) falls below
@@ -72,18 +90,21 @@ std::string to_string(DemRegime regime);
 /// the steady rate takes over. A window shorter than arctan_min_cycles gets no fit (the
 /// ArctanFit's note says why); check rms_relative before trusting a fit.
 struct DemClassifyOptions {
-  double sliding_threshold = 1e-3;  ///< n_s over the last cycles below this: nothing slides
-  double ratchet_threshold = 1e-3;  ///< |dγ/dN| / resilient strain over the last cycles above
-                                    ///< this: accumulation (ratcheting or collapse)
-  double decay_threshold = 0.5;     ///< rate(last third) / rate(middle third) below this: the
-                                    ///< rate is still decaying → plastic shakedown
-  double collapse_rate = 0.05;      ///< |dγ/dN| / resilient strain above this and not decaying
-  int tail_cycles = 0;              ///< cycles judged at the end (0: the last third)
-  double growth_threshold = 2.0;    ///< decay above this: accelerating → incremental collapse
-  double lambda_collapse = 1.0;     ///< tail Λ at or above this with accumulation → collapse
-  double arctan_rate_factor = 3.0;  ///< end of the arctan window (see above), > 1
-  int arctan_first_cycle = 1;       ///< first cycle of the arctan window, ≥ 1
-  int arctan_min_cycles = 6;        ///< fewer cycles in the window: no fit
+  double sliding_threshold = 1e-3;   ///< n_s over the last cycles below this: nothing slides
+  double ratchet_threshold = 1e-3;   ///< |dγ/dN| / resilient strain over the last cycles above
+                                     ///< this: accumulation (ratcheting or collapse)
+  double decay_threshold = 0.5;      ///< rate(last third) / rate(middle third) below this: the
+                                     ///< rate is still decaying → plastic shakedown
+  double collapse_rate = 0.05;       ///< |dγ/dN| / resilient strain above this and not decaying
+  int tail_cycles = 0;               ///< cycles judged at the end (0: the last third)
+  double growth_threshold = 2.0;     ///< decay above this: accelerating → incremental collapse
+  double lambda_collapse = 1.0;      ///< tail Λ at or above this with accumulation → collapse
+  double arctan_rate_factor = 3.0;   ///< end of the arctan window (see above), > 1
+  int arctan_first_cycle = 1;        ///< first cycle of the arctan window, ≥ 1
+  int arctan_min_cycles = 6;         ///< fewer cycles in the window: no fit
+  double burst_factor = 5.0;         ///< an increment this many robust std devs off: a burst
+  int burst_settle_cycles = 3;       ///< ordinary cycles needed before and after a burst, ≥ 1
+  double burst_fraction_max = 0.25;  ///< bursts in more of the cycles: none counted (a rate)
 };
 
 /// The verdict for one DEM run, with its evidence.
@@ -94,9 +115,14 @@ struct DemClassification {
   std::string reason;             ///< one sentence with the figures
   double sliding_fraction = 0.0;  ///< mean n_s over the tail
   double lambda = 0.0;            ///< mean Λ over the tail (NaN if no finite Λ_N)
-  double rate = 0.0;              ///< least-squares slope of γ_N over the tail [1 per cycle]
-  double rate_ratio = 0.0;        ///< |rate| / resilient strain
-  double decay = 0.0;             ///< rate(last third) / rate(middle third)
+  double rate = 0.0;              ///< least-squares slope of γ_N over the tail, bursts
+                                  ///< included [1 per cycle]
+  double steady_rate = 0.0;       ///< the same with the bursts taken out: the sustained rate
+                                  ///< the regime is judged on [1 per cycle]
+  double rate_ratio = 0.0;        ///< |steady_rate| / resilient strain
+  int burst_cycles = 0;           ///< burst cycles in the tail (see DemClassifyOptions)
+  double burst_strain = 0.0;      ///< their summed excess over the median increment [1]
+  double decay = 0.0;             ///< steady rate(last third) / steady rate(middle third)
   ArctanFit arctan;
   int cycles = 0;
   double resilient_strain = 0.0;  ///< mean over the tail [1]

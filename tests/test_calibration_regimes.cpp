@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <random>
 
 #include "calibration/regimes.hpp"
@@ -168,6 +169,102 @@ TEST(DemRegimes, RatchetingAfterAnArctanPostCompaction) {
   EXPECT_NEAR(c.arctan.c, kC, 1e-6 * kC);
   EXPECT_NEAR(c.arctan.d, kD, 1e-6 * std::abs(kD));
   EXPECT_LT(c.arctan.rms, 1e-12 * kA);
+}
+
+// Bursts against sustained rates. Every series carries a Gaussian scatter of 2e-9 on γ_N
+// (the increments scatter by 2.8e-9, 3 % of the rules' resolution 1e-3 ε_r = 1e-7, so the
+// burst threshold is 5 × 1e-7 from the median increment); the tail is cycles 67–100.
+
+namespace {
+
+/// γ_N(N) plus the scatter, fixed by `seed`.
+std::function<double(int)> with_scatter(std::function<double(int)> gamma, unsigned seed) {
+  auto scatter = std::make_shared<std::vector<double>>();
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal(0.0, 2e-9);
+  for (int N = 0; N <= 1000; ++N) scatter->push_back(normal(rng));
+  return [gamma, scatter](int N) { return gamma(N) + (*scatter)[N]; };
+}
+
+/// The settled series of plastic() with bursts: `per_cycle` extra strain in each cycle listed.
+std::function<double(int)> settled_with_bursts(std::vector<int> cycles, double per_cycle) {
+  return [cycles, per_cycle](int N) {
+    double extra = 0.0;
+    for (const int b : cycles)
+      if (b <= N) extra += per_cycle;
+    return 1e-3 * (1 - std::exp(-N / 8.0)) + extra;
+  };
+}
+
+}  // namespace
+
+TEST(DemRegimes, ASteadyRatchetHasNoBurst) {
+  Synthetic s = plastic(0.1);
+  s.gamma = with_scatter([](int N) { return 1e-6 * N; }, 11);
+  const sc::DemClassification c = sc::classify_dem_run(make_run(s));
+  EXPECT_EQ(c.regime, sc::DemRegime::ratcheting) << c.reason;
+  EXPECT_EQ(c.burst_cycles, 0);
+  EXPECT_EQ(c.steady_rate, c.rate);       // no burst: the plain least-squares slope, bit for bit
+  EXPECT_NEAR(c.rate_ratio, 1e-2, 1e-4);  // 1e-6 / 1e-4, to the scatter's 3e-10 on the slope
+}
+
+TEST(DemRegimes, OneBurstInASettledSeriesIsNotARate) {
+  // 3e-6 per cycle (0.03 ε_r) in cycles 80–82 of a series that settled by cycle 60: the
+  // least-squares tail rate, 9e-6 spread over the 34 tail cycles, is ~4e-3 ε_r and read as a
+  // rate (the rules before bursts were told apart called it ratcheting); the steady rate is
+  // the settled series' ~6e-9 per cycle.
+  Synthetic s = plastic(0.1);
+  s.gamma = with_scatter(settled_with_bursts({80, 81, 82}, 3e-6), 12);
+  const sc::DemClassification c = sc::classify_dem_run(make_run(s));
+  EXPECT_EQ(c.regime, sc::DemRegime::plastic_shakedown) << c.reason;
+  EXPECT_EQ(c.burst_cycles, 3);
+  EXPECT_NEAR(c.burst_strain, 9e-6, 5e-8);  // less the median increment and the scatter
+  EXPECT_GT(std::abs(c.rate) / c.resilient_strain, 1e-3);
+  EXPECT_LT(c.rate_ratio, 1e-4);
+  EXPECT_NE(c.reason.find("3 burst cycles"), std::string::npos) << c.reason;
+}
+
+TEST(DemRegimes, SeveralSettledBurstsAreNotARate) {
+  // Three 2-cycle bursts 10 cycles apart (6 of the tail's 33 increments, under a quarter).
+  Synthetic s = plastic(0.1);
+  s.gamma = with_scatter(settled_with_bursts({72, 73, 82, 83, 92, 93}, 2e-6), 13);
+  const sc::DemClassification c = sc::classify_dem_run(make_run(s));
+  EXPECT_EQ(c.regime, sc::DemRegime::plastic_shakedown) << c.reason;
+  EXPECT_EQ(c.burst_cycles, 6);
+  EXPECT_NEAR(c.burst_strain, 1.2e-5, 5e-8);
+  EXPECT_LT(c.rate_ratio, 1e-4);
+}
+
+TEST(DemRegimes, PureScatterHasNoBurst) {
+  Synthetic s = plastic(0.1);
+  s.gamma = with_scatter([](int) { return 1e-3; }, 14);
+  const sc::DemClassification c = sc::classify_dem_run(make_run(s));
+  EXPECT_EQ(c.regime, sc::DemRegime::plastic_shakedown) << c.reason;
+  EXPECT_EQ(c.burst_cycles, 0);
+  EXPECT_EQ(c.steady_rate, c.rate);
+}
+
+TEST(DemRegimes, ABurstThatHasNotSettledOrBurstsEveryFewCyclesAreARate) {
+  {  // a burst of 1e-5 per cycle (0.1 ε_r) in the last three cycles: it may be the start
+     // of a collapse, so it counts in the rate (3e-7 per cycle over the tail, 3e-3 ε_r)
+    Synthetic s = plastic(0.1);
+    s.gamma = with_scatter(settled_with_bursts({98, 99, 100}, 1e-5), 15);
+    const sc::DemClassification c = sc::classify_dem_run(make_run(s));
+    EXPECT_EQ(c.burst_cycles, 0);
+    EXPECT_EQ(c.steady_rate, c.rate);
+    EXPECT_GE(c.regime, sc::DemRegime::ratcheting) << c.reason;
+  }
+  {  // a stick-slip ratchet: 3e-6 in two cycles of every five, each slip settling for three
+     // cycles, but 12 of the tail's 33 increments: over a quarter, so a rate
+    Synthetic s = plastic(0.1);
+    std::vector<int> slips;
+    for (int N = 5; N <= 100; N += 5) slips.insert(slips.end(), {N, N + 1});
+    s.gamma = with_scatter(settled_with_bursts(slips, 3e-6), 16);
+    const sc::DemClassification c = sc::classify_dem_run(make_run(s));
+    EXPECT_EQ(c.burst_cycles, 0);
+    EXPECT_EQ(c.regime, sc::DemRegime::ratcheting) << c.reason;
+    EXPECT_NEAR(c.rate_ratio, 1.2e-2, 1e-3);  // 1.2e-6 per cycle on average
+  }
 }
 
 TEST(DemRegimes, ArctanFitWithARisingThenFallingRate) {
