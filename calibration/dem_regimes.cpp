@@ -416,6 +416,10 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
     } else {
       limit.confidence_high = kNaN;
     }
+    std::vector<OnsetObservation> observed;  // on a log scale: runs at Δσ > 0 only
+    for (const DemClassification& c : out.runs)
+      if (c.amplitude > 0.0) observed.push_back({c.amplitude, static_cast<int>(c.regime) >= k});
+    if (!observed.empty()) limit.estimate = estimate_onset(observed);
     out.limits.push_back(limit);
   }
 

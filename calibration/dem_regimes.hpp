@@ -11,6 +11,7 @@
 
 #include "calibration/arctan_law.hpp"
 #include "calibration/dem_run.hpp"
+#include "calibration/onset_estimate.hpp"
 
 namespace shakedown::calibration {
 
@@ -178,13 +179,18 @@ struct AmplitudeInterval {
   /// one classified run at every amplitude (empty if fewer than two). Their spread is how
   /// well the ensemble brackets the onset.
   std::vector<SampleInterval> per_sample{};
+  /// Δσ₅₀ of the onset from every classified run (every sample, every amplitude): a probit
+  /// in ln Δσ of the runs at or beyond it (onset_estimate.hpp), or a bound where the runs
+  /// cannot place it.
+  OnsetEstimate estimate{};
 };
 
 /// The DEM side of the limits. Runs at the same amplitude (an ensemble of samples) are
 /// one amplitude's verdict (AmplitudeVerdict, majority regime). For each onset k (plastic
 /// shakedown, ratcheting, incremental collapse, in severity order): high = the smallest
 /// amplitude whose verdict is at least k, low = the largest amplitude below it (whose
-/// verdict is then below k).
+/// verdict is then below k). Each onset's estimate is fitted to every run on its own,
+/// not to the verdicts.
 struct DemLimits {
   std::vector<DemClassification> runs;       ///< every run, sorted by amplitude (stable)
   std::vector<AmplitudeVerdict> amplitudes;  ///< one per amplitude, ascending

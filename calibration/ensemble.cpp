@@ -1,5 +1,7 @@
 #include "calibration/ensemble.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -71,6 +73,30 @@ Table ensemble_summary(const std::vector<DemRun>& runs) {
                   static_cast<double>(g.regimes[0]), static_cast<double>(g.regimes[1]),
                   static_cast<double>(g.regimes[2]), static_cast<double>(g.regimes[3])});
   return t;
+}
+
+std::string limits_csv(const DemLimits& limits) {
+  // As io::write_csv writes numbers: 17 digits, the locale ignored, "nan" without a sign.
+  const auto number = [](double x) {
+    return std::isnan(x) ? std::string("nan") : fmt::format("{:.17g}", x);
+  };
+  const auto count = [](double share, int samples) {
+    return samples > 0 && std::isfinite(share) ? std::lround(share * samples) : 0L;
+  };
+  std::string csv =
+      "onset [-],bracket_low [1],bracket_high [1],samples_low [1],agreeing_low [1],"
+      "samples_high [1],agreeing_high [1],runs [1],beyond [1],placement [-],median [1],"
+      "low [1],high [1],spread_ln [1],level [1],chi2_quantile [1],estimate [-]\n";
+  for (const AmplitudeInterval& iv : limits.limits) {
+    const OnsetEstimate& e = iv.estimate;
+    csv += fmt::format(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", iv.name, number(iv.low),
+        number(iv.high), iv.samples_low, count(iv.confidence_low, iv.samples_low), iv.samples_high,
+        count(iv.confidence_high, iv.samples_high), e.runs, e.beyond, to_string(e.placement),
+        number(e.median), number(e.low), number(e.high), number(e.spread), number(e.level),
+        number(e.chi2_quantile), e.runs > 0 ? onset_text(e) : std::string("—"));
+  }
+  return csv;
 }
 
 }  // namespace shakedown::calibration

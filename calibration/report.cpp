@@ -35,9 +35,10 @@ std::string terminal_summary(const ReportInput& in) {
   };
   for (const OnsetView& o : d.onsets)
     s += fmt::format(
-        "  onset of {:<21} DEM {:<16} model by the DEM's rules {:<18} {:<26} model's "
-        "own limit {} {}\n",
+        "  onset of {:<21} DEM {:<16} Δσ₅₀ {:<30} model by the DEM's rules {:<18} {:<26} "
+        "model's own limit {} {}\n",
         o.name, o.dem ? interval_text(o.dem->low, o.dem->high) : "—",
+        o.dem && o.dem->estimate.runs > 0 ? onset_text(o.dem->estimate) : "—",
         o.rule_offset == INT_MAX ? "—" : interval_text(o.rule.low, o.rule.high),
         judged(o.rule_offset, o.rule_agrees, o.rule_agreement),
         o.model ? (o.model->found() ? num(o.model->estimate) : to_string(o.model->location)) : "—",

@@ -40,6 +40,22 @@ json progress_json(const std::vector<ProgressPoint>& progress) {
   return a;
 }
 
+json estimate_json(const OnsetEstimate& e) {
+  return json{{"placement", to_string(e.placement)},
+              {"text", onset_text(e)},
+              {"median", jnum(e.median)},
+              {"low", jnum(e.low)},
+              {"high", jnum(e.high)},
+              {"spread_ln", jnum(e.spread)},
+              {"runs", e.runs},
+              {"beyond", e.beyond},
+              {"amplitude_min", jnum(e.amplitude_min)},
+              {"amplitude_max", jnum(e.amplitude_max)},
+              {"level", jnum(e.level)},
+              {"chi2_quantile", jnum(e.chi2_quantile)},
+              {"note", e.note}};
+}
+
 json interval_json(const AmplitudeInterval& iv) {
   json per_sample = json::array();
   for (const SampleInterval& s : iv.per_sample)
@@ -53,7 +69,8 @@ json interval_json(const AmplitudeInterval& iv) {
               {"confidence_low", jnum(iv.confidence_low)},
               {"confidence_high", jnum(iv.confidence_high)},
               {"samples_low", iv.samples_low},
-              {"samples_high", iv.samples_high}};
+              {"samples_high", iv.samples_high},
+              {"estimate", estimate_json(iv.estimate)}};
 }
 
 /// The answer: the same as the report's first section.
@@ -223,7 +240,10 @@ std::string render_report_json(const ReportData& d, const ReportFigures* figures
                      {"sliding_fraction", jnum(c.sliding_fraction)},
                      {"lambda", jnum(c.lambda)},
                      {"rate", jnum(c.rate)},
+                     {"steady_rate", jnum(c.steady_rate)},
                      {"rate_ratio", jnum(c.rate_ratio)},
+                     {"burst_cycles", c.burst_cycles},
+                     {"burst_strain", jnum(c.burst_strain)},
                      {"decay", jnum(c.decay)},
                      {"cycles", c.cycles},
                      {"arctan",

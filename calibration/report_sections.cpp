@@ -35,6 +35,26 @@ void answer_section(const ReportData& d, const ReportFigures& figures, Document&
   doc.paragraph(d.verdict, /*emphasis=*/true);
   if (!d.onsets.empty()) doc.table(answer_header(), answer_rows(d));
   if (figures.regime_map) doc.figure(figures.regime_map->image, figures.regime_map->caption);
+  if (in.dem_limits) {
+    const OnsetEstimate* any = nullptr;
+    std::vector<std::string> bounds;
+    for (const AmplitudeInterval& iv : in.dem_limits->limits) {
+      if (iv.estimate.runs == 0) continue;
+      any = &iv.estimate;
+      if (iv.estimate.placement != OnsetPlacement::estimated)
+        bounds.push_back(
+            fmt::format("{}: {} ({})", iv.name, onset_text(iv.estimate), iv.estimate.note));
+    }
+    if (any)
+      doc.paragraph(fmt::format(
+          "DEM Δσ₅₀: the amplitude at which half the runs are at or beyond the onset, from a "
+          "probit in ln Δσ fitted to every run (every sample, every amplitude) by binomial "
+          "maximum likelihood; the {:g} % interval by profile likelihood (χ²₁ quantile {:.4f}), "
+          "within the sampled range. Where the runs cannot place an onset it is a bound "
+          "(docs/calibration.md §5){}{}",
+          100.0 * any->level, any->chi2_quantile, bounds.empty() ? "." : ": ",
+          bounds.empty() ? std::string() : fmt::format("{}.", fmt::join(bounds, "; "))));
+  }
   doc.paragraph(
       std::string(d.ensemble ? "Samples agreeing: of the samples run at each end of the DEM's "
                                "interval, how many are on that side of the onset (below it at "
@@ -230,17 +250,25 @@ void regimes_section(const ReportData& d, Document& doc) {
   doc.heading(2, "DEM regimes per run");
   doc.paragraph(
       "The evidence of each run's regime over the tail of its cycles (the rules are in "
-      "docs/calibration.md §5).");
+      "docs/calibration.md §5): dγ/dN is the least-squares rate, bursts included; the steady "
+      "rate, on which the regime is judged, leaves out the bursts (cycles of fast strain that "
+      "settle again; their count and added strain in resilient strains).");
   std::vector<std::vector<std::string>> rows;
   for (const DemClassification& c : in.dem_limits->runs)
     rows.push_back(
         {base_name(c.file), num(c.amplitude), to_string(c.regime), num(c.sliding_fraction, 3),
-         num(c.lambda, 3), num(c.rate, 3), num(c.rate_ratio, 3), num(c.decay, 3),
+         num(c.lambda, 3), num(c.rate, 3), num(c.steady_rate, 3), num(c.rate_ratio, 3),
+         c.burst_cycles == 0
+             ? std::string("0")
+             : fmt::format(
+                   "{} ({} ε_r)", c.burst_cycles,
+                   num(c.resilient_strain > 0 ? c.burst_strain / c.resilient_strain : NAN, 2)),
+         num(c.decay, 3),
          c.arctan.fitted ? fmt::format("a = {}, b = {}", num(c.arctan.a, 3), num(c.arctan.b, 3))
                          : "—",
          std::to_string(c.cycles), c.reason});
-  doc.table({"run", "Δσ", "regime", "sliding n_s", "Λ", "dγ/dN", "rate / resilient", "decay",
-             "arctan fit", "cycles", "why"},
+  doc.table({"run", "Δσ", "regime", "sliding n_s", "Λ", "dγ/dN", "steady dγ/dN",
+             "steady / resilient", "bursts", "decay", "arctan fit", "cycles", "why"},
             rows);
   if (!in.dem_limits->monotone)
     doc.paragraph(fmt::format(
@@ -284,6 +312,7 @@ std::vector<std::string> answer_header() {
   return {"onset",
           "DEM: Δσ in",
           "samples agreeing (low/high end)",
+          "DEM: Δσ₅₀ (runs beyond)",
           "model, DEM's rules: Δσ in",
           "agreement",
           "model's own limit (16–84 %)",
@@ -303,8 +332,12 @@ std::vector<std::vector<std::string>> answer_rows(const ReportData& d) {
                   (o.dem->monotone ? "" : " (non-monotone)"));
       r.push_back(confidence_text(o.dem->confidence_low, o.dem->samples_low) + " / " +
                   confidence_text(o.dem->confidence_high, o.dem->samples_high));
+      r.push_back(o.dem->estimate.runs == 0
+                      ? "—"
+                      : fmt::format("{} ({}/{})", onset_text(o.dem->estimate),
+                                    o.dem->estimate.beyond, o.dem->estimate.runs));
     } else {
-      r.insert(r.end(), {"—", "—"});
+      r.insert(r.end(), {"—", "—", "—"});
     }
     r.push_back(std::isnan(o.rule.estimate) || o.rule.name.empty()
                     ? "—"

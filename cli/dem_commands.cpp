@@ -584,10 +584,21 @@ void write_sweep_outputs(const SweepSetup& setup, const Table& summary,
       (std::filesystem::path(setup.folder) / "sweep_summary.csv").string();
   io::write_csv(summary_path, summary);
   std::fprintf(stderr, "shakedown dem: wrote %s\n", summary_path.c_str());
-  if (!setup.ensemble) return;
-  // The ensemble: mean and spread per amplitude over the seeds, and the regime counts.
   std::vector<calibration::DemRun> runs;
   for (const std::string& file : finished) runs.push_back(calibration::load_dem_run(file));
+  if (!runs.empty()) {
+    // The onsets over every run: the bracket and the estimate (calibration/onset_estimate).
+    const calibration::DemLimits limits = calibration::dem_limits(runs);
+    const std::string limits_path =
+        (std::filesystem::path(setup.folder) / "sweep_limits.csv").string();
+    io::write_text_file(limits_path, calibration::limits_csv(limits));
+    for (const calibration::AmplitudeInterval& iv : limits.limits)
+      std::printf("onset of %-21s bracket (%.4g, %.4g]  Δσ₅₀ %s\n", iv.name.c_str(), iv.low,
+                  iv.high, calibration::onset_text(iv.estimate).c_str());
+    std::fprintf(stderr, "shakedown dem: wrote %s\n", limits_path.c_str());
+  }
+  if (!setup.ensemble) return;
+  // The ensemble: mean and spread per amplitude over the seeds, and the regime counts.
   const Table table = calibration::ensemble_summary(runs);
   const std::string ensemble_path =
       (std::filesystem::path(setup.folder) / "sweep_ensemble.csv").string();

@@ -38,9 +38,10 @@ struct SweepSetup {
   }
 };
 
-/// Writes `<folder>/sweep_summary.csv` (`summary`, a dem::sweep_summary table) and, for an
-/// ensemble, `<folder>/sweep_ensemble.csv` from the run files in `finished` (complete or
-/// collapsed runs), printing the ensemble's table.
+/// Writes `<folder>/sweep_summary.csv` (`summary`, a dem::sweep_summary table),
+/// `<folder>/sweep_limits.csv` (the onsets: calibration::limits_csv) and, for an ensemble,
+/// `<folder>/sweep_ensemble.csv` from the run files in `finished` (complete or collapsed
+/// runs), printing the onsets and the ensemble's table.
 void write_sweep_outputs(const SweepSetup& setup, const Table& summary,
                          const std::vector<std::string>& finished);
 

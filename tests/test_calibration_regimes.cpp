@@ -411,6 +411,22 @@ TEST(DemLimits, AnEnsembleGivesEachAmplitudeTheMajorityVerdictAndItsConfidence) 
   EXPECT_EQ(l.limits[2].high, 0.1);
   EXPECT_DOUBLE_EQ(l.limits[2].confidence_low, 1.0);
   EXPECT_DOUBLE_EQ(l.limits[2].confidence_high, 2.0 / 3.0);
+  // The estimates over all 11 runs (calibration/onset_estimate.hpp). Every run is at least
+  // plastic: an upper bound at the smallest amplitude. Ratcheting is mixed only at 1e-3, the
+  // smallest amplitude: below its neighbour 1e-2. Collapse has a short run (0.3) above a
+  // run beyond (0.1): a fit; with half the runs at the largest amplitude short of it, the
+  // interval runs off the top of the sweep: a lower bound between 1e-2 and 0.1.
+  for (const auto& limit : l.limits) EXPECT_EQ(limit.estimate.runs, 11);
+  EXPECT_EQ(l.limits[0].estimate.placement, sc::OnsetPlacement::below);
+  EXPECT_EQ(l.limits[0].estimate.high, 1e-3);
+  EXPECT_EQ(l.limits[1].estimate.placement, sc::OnsetPlacement::below);
+  EXPECT_EQ(l.limits[1].estimate.high, 1e-2);
+  EXPECT_EQ(l.limits[1].estimate.beyond, 9);
+  const sc::OnsetEstimate& collapse = l.limits[2].estimate;
+  EXPECT_EQ(collapse.beyond, 3);
+  EXPECT_EQ(collapse.placement, sc::OnsetPlacement::above) << collapse.note;
+  EXPECT_GT(collapse.low, 1e-2);
+  EXPECT_LT(collapse.low, 0.1);
   // Plastic-shakedown onset below the sweep: no run at its low end.
   EXPECT_EQ(l.limits[0].low, 0.0);
   EXPECT_TRUE(std::isnan(l.limits[0].confidence_low));

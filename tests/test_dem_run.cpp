@@ -733,6 +733,21 @@ TEST(DemCli, SweepWithSeedsWritesOneSamplePerSeedAndTheEnsemble) {
        {"viscous_shakedown", "plastic_shakedown", "ratcheting", "incremental_collapse"})
     regimes += ensemble.values(r)[1];
   EXPECT_EQ(regimes, 2.0);
+  // The onsets over all four runs: one row per onset, each fitted to the 4 runs.
+  std::ifstream limits(out / "sweep_limits.csv");
+  std::vector<std::string> rows;
+  for (std::string line; std::getline(limits, line);) rows.push_back(line);
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_EQ(rows[0].rfind("onset [-],bracket_low [1],bracket_high [1],", 0), 0u) << rows[0];
+  const char* onsets[] = {"plastic shakedown,", "ratcheting,", "incremental collapse,"};
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(rows[k + 1].rfind(onsets[k], 0), 0u) << rows[k + 1];
+    std::vector<std::string> fields;
+    std::stringstream split(rows[k + 1]);
+    for (std::string f; std::getline(split, f, ',');) fields.push_back(f);
+    ASSERT_EQ(fields.size(), 17u) << rows[k + 1];
+    EXPECT_EQ(fields[7], "4") << rows[k + 1];  // runs
+  }
   for (const char* bad :
        {"5-4", "x", "1,1", "-3", "+2", "99999999999999999999", "9223372036854775808", "1-20000"}) {
     const fs::path none = scratch() / "seeds_bad";

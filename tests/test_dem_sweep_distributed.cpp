@@ -1,8 +1,8 @@
 // A sweep made in slices — shards of a job array run one after the other, then merged
 // (`dem sweep --shard i/n`, `--merge`), and MPI ranks handing out runs (`mpirun -n 2 … dem
 // sweep`) — gives the same run files (/cycles and /history bit for bit) and the same
-// sweep_summary.csv and sweep_ensemble.csv, byte for byte, as the sweep in one process: a
-// run depends only on its scene and its sample, never on who made it. Small samples (40
+// sweep_summary.csv, sweep_ensemble.csv and sweep_limits.csv, byte for byte, as the sweep in one
+// process: a run depends only on its scene and its sample, never on who made it. Small samples (40
 // disks), 4 cycles, two seeds × two amplitudes.
 #include <gtest/gtest.h>
 
@@ -94,7 +94,7 @@ void expect_same_sweep(const fs::path& made, const fs::path& whole) {
     expect_same_table(a.read_table("/history"), b.read_table("/history"));
     EXPECT_FALSE(fs::exists(dem::checkpoint_path((made / run).string())));
   }
-  for (const char* table : {"sweep_summary.csv", "sweep_ensemble.csv"}) {
+  for (const char* table : {"sweep_summary.csv", "sweep_ensemble.csv", "sweep_limits.csv"}) {
     SCOPED_TRACE(table);
     ASSERT_TRUE(fs::exists(made / table));
     EXPECT_EQ(bytes_of(made / table), bytes_of(whole / table));

@@ -149,6 +149,8 @@ ReportInput hand_made_input() {
   dl.limits = {{"plastic shakedown", 0.0, 0.01, false},
                {"ratcheting", 0.01, 0.1, true},
                {"incremental collapse", 0.1, std::numeric_limits<double>::infinity(), false}};
+  // The ratcheting onset from the two runs: separated, so a bound, not a number.
+  dl.limits[1].estimate = estimate_onset({{0.01, false}, {0.1, true}});
   in.dem_limits = dl;
 
   ModelLimits ml;
@@ -226,6 +228,10 @@ TEST(Report, WritesEveryFileWithTheNumbersPutIn) {
   EXPECT_EQ(j["dem_limits"]["classifications"][1]["regime"], to_string(DemRegime::ratcheting));
   EXPECT_DOUBLE_EQ(j["dem_limits"]["limits"][1]["high"].get<double>(), 0.1);
   EXPECT_TRUE(j["dem_limits"]["limits"][2]["high"].is_null());  // +inf: no run at or above
+  EXPECT_EQ(j["dem_limits"]["limits"][1]["estimate"]["placement"], "between");
+  EXPECT_EQ(j["answer"]["onsets"][1]["dem"]["estimate"]["text"], "between 0.01 and 0.1");
+  EXPECT_TRUE(j["answer"]["onsets"][1]["dem"]["estimate"]["median"].is_null());
+  EXPECT_EQ(j["dem_limits"]["classifications"][1]["burst_cycles"], 0);
   EXPECT_DOUBLE_EQ(j["model_limits"]["best"]["ratcheting"]["estimate"].get<double>(), 0.0315);
   EXPECT_DOUBLE_EQ(j["model_limits"]["percentiles"]["ratcheting"]["p84"].get<double>(), 0.035);
   EXPECT_DOUBLE_EQ(j["model_limits"]["best"]["melan_shakedown"]["estimate"].get<double>(), 0.0067);
@@ -241,7 +247,8 @@ TEST(Report, WritesEveryFileWithTheNumbersPutIn) {
   ASSERT_NE(answer, std::string::npos);
   EXPECT_EQ(md.find("## "), answer);
   EXPECT_LT(answer, runs_at);
-  const std::size_t row = md.find("| ratcheting | (0.01, 0.1] |");
+  const std::size_t row =
+      md.find("| ratcheting | (0.01, 0.1] | — / — | between 0.01 and 0.1 (1/2) |");
   EXPECT_GT(row, answer);
   EXPECT_LT(row, runs_at);
   // Model 0.0315 lies in the DEM's (0.01, 0.1]; its 16–84 % range 0.028 … 0.035 too.
