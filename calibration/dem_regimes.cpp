@@ -134,6 +134,35 @@ double finite_mean(const std::vector<double>& v, std::size_t i0, std::size_t i1)
 
 }  // namespace
 
+std::string to_string(Onset onset) {
+  return to_string(first_regime(onset));
+}
+
+const plasticity::LimitBracket& model_limit(const plasticity::ShakedownLimits& limits,
+                                            Onset onset) {
+  switch (onset) {
+    case Onset::plastic_shakedown:
+      return limits.shakedown;  // sup{Δσ: at most elastic shakedown}
+    case Onset::ratcheting:
+      return limits.ratcheting;
+    case Onset::incremental_collapse:
+      break;
+  }
+  return limits.collapse;
+}
+
+std::string model_limit_name(Onset onset) {
+  switch (onset) {
+    case Onset::plastic_shakedown:
+      return "shakedown";
+    case Onset::ratcheting:
+      return "ratcheting";
+    case Onset::incremental_collapse:
+      break;
+  }
+  return "collapse";
+}
+
 std::string to_string(DemRegime regime) {
   switch (regime) {
     case DemRegime::viscous_shakedown:
@@ -388,10 +417,11 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
       if ((r >= k) == above) n += amps[i].counts[r];
     return static_cast<double>(n) / amps[i].samples;
   };
-  const char* names[] = {"plastic shakedown", "ratcheting", "incremental collapse"};
-  for (int k = 1; k <= 3; ++k) {
+  for (const Onset onset : kOnsets) {
+    const int k = static_cast<int>(onset);
     AmplitudeInterval limit;
-    limit.name = names[k - 1];
+    limit.onset = onset;
+    limit.name = to_string(onset);
     std::size_t h = 0;
     while (h < amps.size() && level(h) < k) ++h;
     if (h == amps.size()) {

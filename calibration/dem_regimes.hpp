@@ -12,6 +12,7 @@
 #include "calibration/arctan_law.hpp"
 #include "calibration/dem_run.hpp"
 #include "calibration/onset_estimate.hpp"
+#include "plasticity/limits.hpp"
 
 namespace shakedown::calibration {
 
@@ -25,6 +26,30 @@ enum class DemRegime {
 };
 /// "viscous shakedown", "plastic shakedown", "ratcheting", "incremental collapse".
 std::string to_string(DemRegime regime);
+
+/// The three onsets the two sides are compared on: the smallest Δσ from which a run's regime
+/// is at least the DemRegime of the same value. The model's vocabulary (plasticity::Regime,
+/// ShakedownLimits) maps onto it so: its elastic and elastic shakedown are the DEM's viscous
+/// shakedown (nothing slides in the settled cycle), the other regimes have the same names,
+/// and its limits `shakedown`, `ratcheting`, `collapse` are these three onsets
+/// (model_limit()).
+enum class Onset {
+  plastic_shakedown = static_cast<int>(DemRegime::plastic_shakedown),
+  ratcheting = static_cast<int>(DemRegime::ratcheting),
+  incremental_collapse = static_cast<int>(DemRegime::incremental_collapse),
+};
+inline constexpr std::array<Onset, 3> kOnsets = {Onset::plastic_shakedown, Onset::ratcheting,
+                                                 Onset::incremental_collapse};
+/// "plastic shakedown", "ratcheting", "incremental collapse": the regime the onset begins.
+std::string to_string(Onset onset);
+/// The regime the onset begins.
+constexpr DemRegime first_regime(Onset onset) {
+  return static_cast<DemRegime>(onset);
+}
+/// The model's limit of the onset, and its name among ModelLimits::names ("shakedown",
+/// "ratcheting", "collapse").
+const plasticity::LimitBracket& model_limit(const plasticity::ShakedownLimits& limits, Onset onset);
+std::string model_limit_name(Onset onset);
 
 /// How a DEM run is classified (docs/calibration.md §5).
 ///
@@ -162,7 +187,8 @@ struct SampleInterval {
 
 /// A limit between two regimes as an interval of Δσ.
 struct AmplitudeInterval {
-  std::string name;    ///< "plastic shakedown", "ratcheting", "incremental collapse": the onset
+  Onset onset = Onset::plastic_shakedown;
+  std::string name;    ///< to_string(onset)
   double low = 0.0;    ///< largest amplitude below the onset (0 if none)
   double high = 0.0;   ///< smallest amplitude at or above it (inf if none)
   bool found = false;  ///< both ends are runs of the sweep

@@ -48,8 +48,7 @@ std::vector<RatePoint> model_ratcheting_rates(const plasticity::ModelParameters&
         // those roundings is no rate, and is reported (and drawn) as none.
         double scale = 0.0;
         for (double g : r.cycles.values("gamma")) scale = std::max(scale, std::abs(g));
-        if (std::abs(p.rate) <= 16.0 * std::numeric_limits<double>::epsilon() * scale)
-          p.rate = 0.0;
+        if (std::abs(p.rate) <= 16.0 * std::numeric_limits<double>::epsilon() * scale) p.rate = 0.0;
       }
       // The DEM's rules on the model's cycles: the share of surfaces sliding stands for the
       // share of sliding contacts (0: elastic, the model's "nothing slides").
@@ -86,10 +85,11 @@ std::vector<RuleOnset> onsets_by_dem_rules(const std::vector<RatePoint>& curve) 
   std::sort(points.begin(), points.end(),
             [](const RatePoint* a, const RatePoint* b) { return a->amplitude < b->amplitude; });
   std::vector<RuleOnset> out;
-  const char* names[] = {"plastic shakedown", "ratcheting", "incremental collapse"};
-  for (int k = 1; k <= 3; ++k) {
+  for (const Onset onset : kOnsets) {
+    const int k = static_cast<int>(onset);
     RuleOnset o;
-    o.name = names[k - 1];
+    o.onset = onset;
+    o.name = to_string(onset);
     std::size_t h = 0;
     while (h < points.size() && static_cast<int>(points[h]->regime) < k) ++h;
     if (points.empty()) {

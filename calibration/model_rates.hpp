@@ -33,7 +33,8 @@ struct RatePoint {
 /// at least k and the one before it (found = false when no grid point reaches k, or the
 /// first does); estimate √(low · high). Points not classified are skipped.
 struct RuleOnset {
-  std::string name;
+  Onset onset = Onset::plastic_shakedown;
+  std::string name;  ///< to_string(onset)
   double low = 0.0, high = 0.0, estimate = 0.0;
   bool found = false;
 };

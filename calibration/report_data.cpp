@@ -36,24 +36,11 @@ const DemClassification* classification_for(const ReportInput& in, const DemRun&
   return nullptr;
 }
 
-const plasticity::LimitBracket* model_bracket(const plasticity::ShakedownLimits& l,
-                                              const std::string& key) {
-  if (key == "shakedown") return &l.shakedown;
-  if (key == "ratcheting") return &l.ratcheting;
-  if (key == "collapse") return &l.collapse;
-  return nullptr;
-}
-
-const std::array<double, 3>* percentiles_of(const ModelLimits& m, const std::string& key) {
+const std::array<double, 3>* percentiles_of(const ModelLimits& m, Onset onset) {
+  const std::string key = model_limit_name(onset);
   for (std::size_t i = 0; i < m.names.size() && i < m.percentiles.size(); ++i)
     if (m.names[i] == key) return &m.percentiles[i];
   return nullptr;
-}
-
-std::string key_of(const std::string& onset) {
-  return onset == "plastic shakedown" ? "shakedown"
-         : onset == "ratcheting"      ? "ratcheting"
-                                      : "collapse";
 }
 
 /// The interval index of x among the sorted amplitudes: #{a < x} (a ≥ x lies above it).
@@ -163,9 +150,9 @@ ReportData report_data(const ReportInput& in) {
     amplitudes.erase(std::unique(amplitudes.begin(), amplitudes.end()), amplitudes.end());
   }
   const std::vector<RuleOnset> rules = onsets_by_dem_rules(in.model_rates);
-  const auto rule_for = [&](const std::string& name) {
+  const auto rule_for = [&](Onset onset) {
     for (const RuleOnset& r : rules)
-      if (r.name == name) return r;
+      if (r.onset == onset) return r;
     RuleOnset none;
     none.estimate = kNaN;
     return none;
@@ -174,23 +161,23 @@ ReportData report_data(const ReportInput& in) {
     for (const AmplitudeInterval& iv : in.dem_limits->limits) {
       OnsetView o;
       o.name = iv.name;
-      o.key = key_of(iv.name);
+      o.onset = iv.onset;
       o.dem = &iv;
-      o.rule = rule_for(iv.name);
+      o.rule = rule_for(iv.onset);
       if (in.model_limits) {
-        o.model = model_bracket(in.model_limits->best, o.key);
-        o.percentiles = percentiles_of(*in.model_limits, o.key);
+        o.model = &model_limit(in.model_limits->best, o.onset);
+        o.percentiles = percentiles_of(*in.model_limits, o.onset);
       }
       compare_onset(o, amplitudes);
       d.onsets.push_back(o);
     }
   } else if (in.model_limits) {
-    for (const char* name : {"plastic shakedown", "ratcheting", "incremental collapse"}) {
+    for (const Onset onset : kOnsets) {
       OnsetView o;
-      o.name = name;
-      o.key = key_of(name);
-      o.model = model_bracket(in.model_limits->best, o.key);
-      o.percentiles = percentiles_of(*in.model_limits, o.key);
+      o.name = to_string(onset);
+      o.onset = onset;
+      o.model = &model_limit(in.model_limits->best, onset);
+      o.percentiles = percentiles_of(*in.model_limits, onset);
       o.agreement = "—";
       d.onsets.push_back(o);
     }

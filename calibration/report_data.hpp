@@ -39,7 +39,7 @@ struct RunView {
 /// with like, so it uses the second when there is a rate curve; both are shown.
 struct OnsetView {
   std::string name;  ///< "plastic shakedown", "ratcheting", "incremental collapse"
-  std::string key;   ///< the model's bracket key: "shakedown", "ratcheting", "collapse"
+  Onset onset = Onset::plastic_shakedown;
   const AmplitudeInterval* dem = nullptr;              ///< null without DEM limits
   const plasticity::LimitBracket* model = nullptr;     ///< null without model limits
   const std::array<double, 3>* percentiles = nullptr;  ///< 16/50/84 % (null if not sampled)

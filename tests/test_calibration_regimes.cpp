@@ -353,6 +353,7 @@ TEST(DemLimits, SweepGivesTheOnsetsAsIntervals) {
   const char* names[] = {"plastic shakedown", "ratcheting", "incremental collapse"};
   for (int k = 0; k < 3; ++k) {
     EXPECT_EQ(l.limits[k].name, names[k]);
+    EXPECT_EQ(l.limits[k].onset, sc::kOnsets[k]);
     EXPECT_EQ(l.limits[k].low, expected[k][0]) << names[k];
     EXPECT_EQ(l.limits[k].high, expected[k][1]) << names[k];
     EXPECT_TRUE(l.limits[k].found);
@@ -607,4 +608,23 @@ TEST(ModelLimits, NoSamplesOrBadCovariance) {
   EXPECT_THROW(sc::model_limits(spec, bad, kP0, kPeriod, 5, fast_limits()), shakedown::Error);
   // No P0 / period anywhere.
   EXPECT_THROW(sc::model_limits(spec, mroz_fit(spec, 0.01), 5, fast_limits()), shakedown::Error);
+}
+
+// One vocabulary of onsets on both sides: each names the DEM regime it begins, and the
+// model's limit search's bracket of the same transition (the model's "shakedown" is the
+// supremum of elastic shakedown, i.e. the onset of plastic shakedown).
+TEST(DemRegimes, TheOnsetsNameTheDemRegimeAndTheModelsLimit) {
+  shakedown::plasticity::ShakedownLimits limits;
+  const std::pair<sc::Onset, const shakedown::plasticity::LimitBracket*> expected[] = {
+      {sc::Onset::plastic_shakedown, &limits.shakedown},
+      {sc::Onset::ratcheting, &limits.ratcheting},
+      {sc::Onset::incremental_collapse, &limits.collapse}};
+  const char* names[] = {"shakedown", "ratcheting", "collapse"};
+  for (int k = 0; k < 3; ++k) {
+    const auto [onset, bracket] = expected[k];
+    EXPECT_EQ(&sc::model_limit(limits, onset), bracket);
+    EXPECT_EQ(sc::model_limit_name(onset), names[k]);
+    EXPECT_EQ(sc::to_string(onset), sc::to_string(sc::first_regime(onset)));
+    EXPECT_EQ(static_cast<int>(sc::first_regime(onset)), k + 1);
+  }
 }

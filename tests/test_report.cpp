@@ -146,9 +146,10 @@ ReportInput hand_made_input() {
   b.regime = DemRegime::ratcheting;
   b.rate = 1e-4;
   dl.runs = {a, b};
-  dl.limits = {{"plastic shakedown", 0.0, 0.01, false},
-               {"ratcheting", 0.01, 0.1, true},
-               {"incremental collapse", 0.1, std::numeric_limits<double>::infinity(), false}};
+  dl.limits = {{Onset::plastic_shakedown, "plastic shakedown", 0.0, 0.01, false},
+               {Onset::ratcheting, "ratcheting", 0.01, 0.1, true},
+               {Onset::incremental_collapse, "incremental collapse", 0.1,
+                std::numeric_limits<double>::infinity(), false}};
   // The ratcheting onset from the two runs: separated, so a bound, not a number.
   dl.limits[1].estimate = estimate_onset({{0.01, false}, {0.1, true}});
   in.dem_limits = dl;
