@@ -100,10 +100,16 @@ SteadyRate steady_rate(const std::vector<double>& cycle, const std::vector<doubl
       for (std::size_t k = j; k < end; ++k) burst[k] = false;
     j = end;
   }
-  for (const bool b : burst) out.burst_cycles += b ? 1 : 0;
-  if (out.burst_cycles == 0 ||
+  std::size_t last = 0;
+  for (std::size_t j = 0; j < burst.size(); ++j)
+    if (burst[j]) ++out.burst_cycles, last = j;
+  // Intermittent means "then settling": bursts that keep coming into the second half of the
+  // segment are how the strain accumulates (a stick-slip ratchet), however far apart.
+  const bool recurring = out.burst_cycles > 0 && 2 * (last + 1) > increments.size();
+  if (out.burst_cycles == 0 || recurring ||
       out.burst_cycles > options.burst_fraction_max * static_cast<double>(increments.size())) {
-    // None, or so frequent that they are the way the strain accumulates: the plain rate.
+    // None, recurring, or so frequent that they are the way the strain accumulates: the
+    // plain rate.
     out.burst_cycles = 0;
     out.rate = slope(cycle, gamma, i0, i1);
     return out;

@@ -68,15 +68,17 @@ std::string model_limit_name(Onset onset);
 ///             ratchet_threshold · ε_r), in runs of consecutive cycles with at least
 ///             burst_settle_cycles ordinary cycles before and after each (an excursion that
 ///             settled: a run at the start of the tail is the end of the transient, one at
-///             its end has not settled — both stay in the rate), and together at most
-///             burst_fraction_max of the tail (more often, they are how the strain
-///             accumulates, and none is counted); burst_strain is their summed excess over
-///             the median increment;
+///             its end has not settled — both stay in the rate), the last of them within the
+///             first half of the tail (bursts that recur into its second half are how the
+///             strain accumulates, a stick-slip ratchet: none is counted), and together at
+///             most burst_fraction_max of the tail (more often, likewise); burst_strain is
+///             their summed excess over the median increment;
 ///   steady    the least-squares slope of γ_N with the bursts' excess taken out (= rate
 ///             when there is no burst): the sustained rate; rate_ratio = |steady| / ε_r;
 ///   decay     steady rate over the last third / over the middle third of the run, each
-///             with its own bursts taken out (signed; NaN below 6 cycles, and then the trend
-///             tests 4, 5b are skipped): ≈ 1 for a steady rate, → 0 for a decaying one (< 0
+///             with its own bursts taken out (so a settled burst in the middle third changes
+///             the decay even when the tail has none) (signed; NaN below 6 cycles, and then the
+///             trend tests 4, 5b are skipped): ≈ 1 for a steady rate, → 0 for a decaying one (< 0
 ///             if it reverses), > 1 for an accelerating one.
 /// Decision, in this order (the first that applies):
 ///   1. /meta collapsed                                               → incremental collapse

@@ -225,14 +225,38 @@ TEST(DemRegimes, OneBurstInASettledSeriesIsNotARate) {
 }
 
 TEST(DemRegimes, SeveralSettledBurstsAreNotARate) {
-  // Three 2-cycle bursts 10 cycles apart (6 of the tail's 33 increments, under a quarter).
+  // Two 2-cycle bursts 6 cycles apart in the first half of the tail (67–100), settled for
+  // the rest of it: 4 of the tail's 33 increments.
   Synthetic s = plastic(0.1);
-  s.gamma = with_scatter(settled_with_bursts({72, 73, 82, 83, 92, 93}, 2e-6), 13);
+  s.gamma = with_scatter(settled_with_bursts({72, 73, 78, 79}, 2e-6), 13);
   const sc::DemClassification c = sc::classify_dem_run(make_run(s));
   EXPECT_EQ(c.regime, sc::DemRegime::plastic_shakedown) << c.reason;
-  EXPECT_EQ(c.burst_cycles, 6);
-  EXPECT_NEAR(c.burst_strain, 1.2e-5, 5e-8);
+  EXPECT_EQ(c.burst_cycles, 4);
+  EXPECT_NEAR(c.burst_strain, 8e-6, 5e-8);
   EXPECT_LT(c.rate_ratio, 1e-4);
+}
+
+TEST(DemRegimes, BurstsThatKeepComingAreARate) {
+  {  // three 2-cycle bursts 10 cycles apart, the last in the tail's second half: 2e-6 × 6
+     // over 33 cycles is 3.6e-7 per cycle, 3.6e-3 ε_r, a stick-slip ratchet
+    Synthetic s = plastic(0.1);
+    s.gamma = with_scatter(settled_with_bursts({72, 73, 82, 83, 92, 93}, 2e-6), 13);
+    const sc::DemClassification c = sc::classify_dem_run(make_run(s));
+    EXPECT_EQ(c.burst_cycles, 0);
+    EXPECT_EQ(c.steady_rate, c.rate);
+    EXPECT_EQ(c.regime, sc::DemRegime::ratcheting) << c.reason;
+  }
+  {  // a one-cycle slip every 4 cycles: three ordinary cycles between slips and 8 of 33
+     // increments (under a quarter), but recurring to the end
+    Synthetic s = plastic(0.1);
+    std::vector<int> slips;
+    for (int N = 4; N <= 100; N += 4) slips.push_back(N);
+    s.gamma = with_scatter(settled_with_bursts(slips, 2e-6), 17);
+    const sc::DemClassification c = sc::classify_dem_run(make_run(s));
+    EXPECT_EQ(c.burst_cycles, 0);
+    EXPECT_EQ(c.regime, sc::DemRegime::ratcheting) << c.reason;
+    EXPECT_NEAR(c.rate_ratio, 5e-3, 1e-3);  // 2e-6 every 4 cycles = 5e-7 per cycle
+  }
 }
 
 TEST(DemRegimes, PureScatterHasNoBurst) {
