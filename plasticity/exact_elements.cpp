@@ -147,6 +147,18 @@ void ExactRun::reverse_if_needed(Point& pt, int s) const {
   pt.move = s;
 }
 
+MovePart ExactRun::part_in_move(const Point& pt, int j, double x_b, int s) const {
+  if (kind_[j] == ElementKind::rigid) return MovePart::none;
+  const double radius = material_.radius[j];
+  const double x_s = pt.state.backstress[j] + s * radius;  // where it starts (started) to slide
+  if (!pt.engaged[j] && !(s * (x_b - x_s) > 0.0)) return MovePart::none;
+  if (kind_[j] != ElementKind::failure) return MovePart::slides;
+  // The failure surface cannot be crossed under stress control. Reaching it exactly (to
+  // rounding) is allowed: the element then sits on it without sliding.
+  if (s * (x_b - x_s) > 8.0 * kEps * radius) return MovePart::crosses;
+  return pt.engaged[j] ? MovePart::sits : MovePart::none;
+}
+
 bool ExactRun::slide_elements(Point& pt, double x_b, int s, Cause* cause, ElementSums* sums) {
   if (fading_) return slide_fading(pt, x_b, s, cause, sums);
   State& st = pt.state;
@@ -154,22 +166,17 @@ bool ExactRun::slide_elements(Point& pt, double x_b, int s, Cause* cause, Elemen
   double dgamma_p = 0.0, plastic = 0.0, dissipated = 0.0, stored = 0.0;
   int active = 0;
   for (int j = 0; j < n; ++j) {
-    if (kind_[j] == ElementKind::rigid) continue;
+    const MovePart part = part_in_move(pt, j, x_b, s);
+    if (part == MovePart::crosses) {
+      cause->kind = Cause::failure_surface;
+      cause->element = j;
+      return false;
+    }
+    if (part == MovePart::sits) ++active;
+    if (part != MovePart::slides) continue;
     const double radius = material_.radius[j];
     const double a = st.backstress[j];
     const double x_s = a + s * radius;  // where the element starts (or started) to slide
-    if (!pt.engaged[j] && !(s * (x_b - x_s) > 0.0)) continue;
-    if (kind_[j] == ElementKind::failure) {
-      // The failure surface cannot be crossed under stress control. Reaching it exactly
-      // (to rounding) is allowed: the element then sits on it without sliding.
-      if (s * (x_b - x_s) > 8.0 * kEps * radius) {
-        cause->kind = Cause::failure_surface;
-        cause->element = j;
-        return false;
-      }
-      if (pt.engaged[j]) ++active;
-      continue;
-    }
     const double c = material_.compliance[j];
     const double kappa = kappa_[j];
     const double b = x_b - s * radius;

@@ -198,19 +198,15 @@ bool ExactRun::slide_fading(Point& pt, double x_b, int s, Cause* cause, ElementS
     if (y > 0.0 && y < span) fading_breaks_.push_back(y);
   };
   for (int j = 0; j < n; ++j) {
-    if (kind_[j] == ElementKind::rigid) continue;
-    const double radius = material_.radius[j];
-    const double x_s = st.backstress[j] + s * radius;
-    if (!pt.engaged[j] && !(s * (x_b - x_s) > 0.0)) continue;
-    if (kind_[j] == ElementKind::failure) {
-      if (s * (x_b - x_s) > 8.0 * kEps * radius) {
-        cause->kind = Cause::failure_surface;
-        cause->element = j;
-        return false;
-      }
-      if (pt.engaged[j]) ++active;
-      continue;
+    const MovePart part = part_in_move(pt, j, x_b, s);
+    if (part == MovePart::crosses) {
+      cause->kind = Cause::failure_surface;
+      cause->element = j;
+      return false;
     }
+    if (part == MovePart::sits) ++active;
+    if (part != MovePart::slides) continue;
+    const double x_s = st.backstress[j] + s * material_.radius[j];
     FadingElement e;
     e.j = j;
     e.c = material_.compliance[j];

@@ -101,6 +101,14 @@ struct Point {
   double gamma_e = 0.0;                ///< elastic shear strain (quadrature mode)
 };
 
+/// An element's part in a monotone move of x (ExactRun::part_in_move).
+enum class MovePart {
+  none,     ///< it neither slides nor sits on its surface
+  sits,     ///< the failure surface, reached and held (to rounding) without sliding
+  slides,   ///< engaged, or engaging before the move ends
+  crosses,  ///< the failure surface would be crossed: collapse under stress control
+};
+
 /// The closed-form part of one monotone move of x: what the sliding elements add.
 struct ElementSums {
   double dgamma_p = 0.0, plastic = 0.0, dissipated = 0.0, stored = 0.0;
@@ -150,6 +158,8 @@ class ExactRun {
   bool move_strain(Point& pt, double gamma_b, Cause* cause);
   bool commit(Point& pt, double x_b, int s, Cause* cause);
   bool slide_elements(Point& pt, double x_b, int s, Cause* cause, ElementSums* sums);
+  /// Element j's part in the move of x from pt.x to x_b in direction s.
+  [[nodiscard]] MovePart part_in_move(const Point& pt, int j, double x_b, int s) const;
   /// slide_elements with recall fading: the recall depends on κ = ∫ |dγ^p|, which the move
   /// itself accumulates, so the strains are integrated along the move (exact_fading.cpp).
   bool slide_fading(Point& pt, double x_b, int s, Cause* cause, ElementSums* sums);
