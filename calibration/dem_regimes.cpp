@@ -452,9 +452,14 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
     } else {
       limit.confidence_high = kNaN;
     }
-    std::vector<OnsetObservation> observed;  // on a log scale: runs at Δσ > 0 only
-    for (const DemClassification& c : out.runs)
-      if (c.amplitude > 0.0) observed.push_back({c.amplitude, static_cast<int>(c.regime) >= k});
+    // On a log scale: runs at Δσ > 0 only. Each carries its sample's seed (< 0: unknown), so
+    // that a sample's runs are read as one onset, not as independent trials.
+    std::vector<OnsetObservation> observed;
+    for (std::size_t i = 0; i < out.runs.size(); ++i) {
+      const DemClassification& c = out.runs[i];
+      if (c.amplitude > 0.0)
+        observed.push_back({c.amplitude, static_cast<int>(c.regime) >= k, seeds[i]});
+    }
     if (!observed.empty()) limit.estimate = estimate_onset(observed);
     out.limits.push_back(limit);
   }

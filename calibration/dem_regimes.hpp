@@ -207,9 +207,10 @@ struct AmplitudeInterval {
   /// one classified run at every amplitude (empty if fewer than two). Their spread is how
   /// well the ensemble brackets the onset.
   std::vector<SampleInterval> per_sample{};
-  /// Δσ₅₀ of the onset from every classified run (every sample, every amplitude): a probit
-  /// in ln Δσ of the runs at or beyond it (onset_estimate.hpp), or a bound where the runs
-  /// cannot place it.
+  /// Δσ₅₀ of the onset from every classified run (every sample, every amplitude): each
+  /// sample's runs (by seed) bracket its own onset, and ln(onset) over the samples is fitted
+  /// as a normal to these intervals (onset_estimate.hpp), or a bound where the runs cannot
+  /// place it. A run without a seed is a sample of its own.
   OnsetEstimate estimate{};
 };
 

@@ -85,16 +85,18 @@ std::string limits_csv(const DemLimits& limits) {
   };
   std::string csv =
       "onset [-],bracket_low [1],bracket_high [1],samples_low [1],agreeing_low [1],"
-      "samples_high [1],agreeing_high [1],runs [1],beyond [1],placement [-],median [1],"
-      "low [1],high [1],spread_ln [1],level [1],chi2_quantile [1],estimate [-]\n";
+      "samples_high [1],agreeing_high [1],runs [1],beyond [1],samples [1],placement [-],"
+      "median [1],low [1],high [1],spread_ln [1],level [1],chi2_quantile [1],threshold [1],"
+      "estimate [-]\n";
   for (const AmplitudeInterval& iv : limits.limits) {
     const OnsetEstimate& e = iv.estimate;
-    csv += fmt::format(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", iv.name, number(iv.low),
-        number(iv.high), iv.samples_low, count(iv.confidence_low, iv.samples_low), iv.samples_high,
-        count(iv.confidence_high, iv.samples_high), e.runs, e.beyond, to_string(e.placement),
-        number(e.median), number(e.low), number(e.high), number(e.spread), number(e.level),
-        number(e.chi2_quantile), e.runs > 0 ? onset_text(e) : std::string("—"));
+    csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", iv.name,
+                       number(iv.low), number(iv.high), iv.samples_low,
+                       count(iv.confidence_low, iv.samples_low), iv.samples_high,
+                       count(iv.confidence_high, iv.samples_high), e.runs, e.beyond, e.samples,
+                       to_string(e.placement), number(e.median), number(e.low), number(e.high),
+                       number(e.spread), number(e.level), number(e.chi2_quantile),
+                       number(e.threshold), e.runs > 0 ? onset_text(e) : std::string("—"));
   }
   return csv;
 }

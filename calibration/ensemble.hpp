@@ -23,10 +23,11 @@ Table ensemble_summary(const std::vector<DemRun>& runs);
 /// ratcheting, incremental collapse), header `name [unit]` like io::write_csv: the bracket
 /// between amplitudes of the verdicts (bracket_low, bracket_high; inf: none at or above) with
 /// the samples at its ends and how many of them agree (samples_low, agreeing_low, …), and the
-/// estimate over every run (onset_estimate.hpp): runs, beyond, placement ("estimated",
+/// estimate over every run (onset_estimate.hpp): runs, beyond, samples, placement ("estimated",
 /// "above", "below", "between", "not placed"), median (Δσ₅₀, nan unless estimated), low
 /// and high (the interval or bound; 0 and inf for an open end), spread_ln (1/β), level,
-/// chi2_quantile and the estimate as the report writes it. Numbers with 17 significant
+/// chi2_quantile, threshold (the deviance threshold used) and the estimate as the report
+/// writes it. Numbers with 17 significant
 /// digits.
 std::string limits_csv(const DemLimits& limits);
 

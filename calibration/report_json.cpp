@@ -49,10 +49,12 @@ json estimate_json(const OnsetEstimate& e) {
               {"spread_ln", jnum(e.spread)},
               {"runs", e.runs},
               {"beyond", e.beyond},
+              {"samples", e.samples},
               {"amplitude_min", jnum(e.amplitude_min)},
               {"amplitude_max", jnum(e.amplitude_max)},
               {"level", jnum(e.level)},
               {"chi2_quantile", jnum(e.chi2_quantile)},
+              {"threshold", jnum(e.threshold)},
               {"note", e.note}};
 }
 

@@ -47,11 +47,12 @@ void answer_section(const ReportData& d, const ReportFigures& figures, Document&
     }
     if (any)
       doc.paragraph(fmt::format(
-          "DEM Δσ₅₀: the amplitude at which half the runs are at or beyond the onset, from a "
-          "probit in ln Δσ fitted to every run (every sample, every amplitude) by binomial "
-          "maximum likelihood; the {:g} % interval by profile likelihood (χ²₁ quantile {:.4f}), "
-          "within the sampled range. Where the runs cannot place an onset it is a bound "
-          "(docs/calibration.md §5){}{}",
+          "DEM Δσ₅₀: the median over samples of the amplitude at which a sample's runs reach "
+          "the onset. Each sample's runs bracket its own onset, and ln(onset) is fitted as a "
+          "normal to these intervals by maximum likelihood (a run without a seed is a sample "
+          "of its own); the {:g} % interval by profile likelihood (the χ²₁ quantile {:.4f} "
+          "calibrated to the number of samples), within the sampled range. Where the runs "
+          "cannot place an onset it is a bound (docs/calibration.md §5){}{}",
           100.0 * any->level, any->chi2_quantile, bounds.empty() ? "." : ": ",
           bounds.empty() ? std::string() : fmt::format("{}.", fmt::join(bounds, "; "))));
   }

@@ -436,11 +436,12 @@ TEST(DemLimits, AnEnsembleGivesEachAmplitudeTheMajorityVerdictAndItsConfidence) 
   EXPECT_EQ(l.limits[2].high, 0.1);
   EXPECT_DOUBLE_EQ(l.limits[2].confidence_low, 1.0);
   EXPECT_DOUBLE_EQ(l.limits[2].confidence_high, 2.0 / 3.0);
-  // The estimates over all 11 runs (calibration/onset_estimate.hpp). Every run is at least
-  // plastic: an upper bound at the smallest amplitude. Ratcheting is mixed only at 1e-3, the
-  // smallest amplitude: below its neighbour 1e-2. Collapse has a short run (0.3) above a
-  // run beyond (0.1): a fit; with half the runs at the largest amplitude short of it, the
-  // interval runs off the top of the sweep: a lower bound between 1e-2 and 0.1.
+  // The estimates over all 11 runs of the 3 samples (calibration/onset_estimate.hpp). Every
+  // run is at least plastic: an upper bound at the smallest amplitude. Ratcheting: samples 0
+  // and 1 have their onset in (1e-3, 1e-2], sample 2 in (0, 1e-3]; the intervals meet at
+  // 1e-3, the smallest amplitude: below its neighbour 1e-2. Collapse: samples 1 and 2 in
+  // (1e-2, 0.1], sample 0 in (0.3, ∞): a fit, whose interval runs off the top of the sweep;
+  // with 3 samples (threshold 3 ln(1 + t₂²/2) = 4.98) its lower end is below 1e-2.
   for (const auto& limit : l.limits) EXPECT_EQ(limit.estimate.runs, 11);
   EXPECT_EQ(l.limits[0].estimate.placement, sc::OnsetPlacement::below);
   EXPECT_EQ(l.limits[0].estimate.high, 1e-3);
@@ -449,9 +450,10 @@ TEST(DemLimits, AnEnsembleGivesEachAmplitudeTheMajorityVerdictAndItsConfidence) 
   EXPECT_EQ(l.limits[1].estimate.beyond, 9);
   const sc::OnsetEstimate& collapse = l.limits[2].estimate;
   EXPECT_EQ(collapse.beyond, 3);
+  EXPECT_EQ(collapse.samples, 3);
   EXPECT_EQ(collapse.placement, sc::OnsetPlacement::above) << collapse.note;
-  EXPECT_GT(collapse.low, 1e-2);
-  EXPECT_LT(collapse.low, 0.1);
+  EXPECT_GT(collapse.low, 1e-3);
+  EXPECT_LT(collapse.low, 1e-2);
   // Plastic-shakedown onset below the sweep: no run at its low end.
   EXPECT_EQ(l.limits[0].low, 0.0);
   EXPECT_TRUE(std::isnan(l.limits[0].confidence_low));

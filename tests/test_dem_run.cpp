@@ -745,8 +745,9 @@ TEST(DemCli, SweepWithSeedsWritesOneSamplePerSeedAndTheEnsemble) {
     std::vector<std::string> fields;
     std::stringstream split(rows[k + 1]);
     for (std::string f; std::getline(split, f, ',');) fields.push_back(f);
-    ASSERT_EQ(fields.size(), 17u) << rows[k + 1];
+    ASSERT_EQ(fields.size(), 19u) << rows[k + 1];
     EXPECT_EQ(fields[7], "4") << rows[k + 1];  // runs
+    EXPECT_EQ(fields[9], "2") << rows[k + 1];  // samples: the runs carry their seeds
   }
   for (const char* bad :
        {"5-4", "x", "1,1", "-3", "+2", "99999999999999999999", "9223372036854775808", "1-20000"}) {
