@@ -16,7 +16,7 @@ namespace {
 namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-/// The acceptance of issue 11: the validation misfit on amplitudes not fitted.
+/// The acceptance goal of the validation misfit on amplitudes not fitted (docs/calibration.md §1).
 constexpr double kValidationMisfitGoal = 0.05;
 /// Relative standard error above which a parameter is called poorly determined.
 constexpr double kRelativeErrorGoal = 0.5;

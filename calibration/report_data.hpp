@@ -8,9 +8,9 @@
 /// Agreement of an onset: the DEM brackets it between neighbouring amplitudes of the sweep,
 /// a_{h−1} < onset ≤ a_h (a_0 = 0, a_{m+1} = ∞). The model's estimate e falls in interval
 /// i = #{amplitudes < e}; the offset i − h counts intervals from the DEM's (0: inside, +1:
-/// the next one up, −1: the next one down). The onset agrees when |offset| ≤ 1 (issue 11:
-/// "inside the DEM's interval or the next one": a sweep resolves an onset only to one
-/// interval on either side). The 16–84 % range of the model's estimate is also checked for
+/// the next one up, −1: the next one down). The onset agrees when |offset| ≤ 1 ("inside the
+/// DEM's interval or the next one": a sweep resolves an onset only to one interval on either
+/// side; docs/calibration.md §1). The 16–84 % range of the model's estimate is also checked for
 /// overlap with the DEM's interval.
 
 #include <array>
