@@ -24,6 +24,26 @@ if(SHAKEDOWN_WITH_MPI)
   find_package(MPI REQUIRED COMPONENTS CXX)
 endif()
 
+# The Python module (python/, `import shakedown`): on when pybind11 is found (Debian:
+# pybind11-dev, python3-pybind11). Its extension links the static libraries, so they are
+# compiled as position-independent code then (shakedown_add_library). The interpreter is
+# Debian's /usr/bin/python3 (where python3-pybind11, numpy and pytest are), not a python3
+# that comes first on PATH.
+if(EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python the module is built for")
+endif()
+if(NOT DEFINED SHAKEDOWN_BUILD_PYTHON OR SHAKEDOWN_BUILD_PYTHON)  # not looked for when OFF
+  find_package(Python 3 QUIET COMPONENTS Interpreter Development.Module)
+  if(Python_FOUND)
+    find_package(pybind11 2.10 CONFIG QUIET)
+  endif()
+endif()
+option(SHAKEDOWN_BUILD_PYTHON "Build the Python module (python/, needs pybind11)" ${pybind11_FOUND})
+if(SHAKEDOWN_BUILD_PYTHON)
+  find_package(Python 3 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 2.10 CONFIG REQUIRED)
+endif()
+
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
@@ -66,7 +86,10 @@ function(shakedown_add_library name)
   add_library(shakedown::${name} ALIAS ${target})
   target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/shakedown>)
-  set_target_properties(${target} PROPERTIES EXPORT_NAME ${name})
+  # Position-independent with the Python module, whose extension links it. Only the
+  # libraries: the programs' precompiled headers must keep the executables' flags.
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${name}
+                        POSITION_INDEPENDENT_CODE ${SHAKEDOWN_BUILD_PYTHON})
   target_link_libraries(${target} PUBLIC ${arg_PUBLIC} PRIVATE ${arg_PRIVATE})
   if(arg_PRECOMPILE)
     shakedown_precompile(${target} ${arg_PRECOMPILE})
@@ -98,6 +121,9 @@ add_subdirectory(plasticity)
 add_subdirectory(calibration)
 add_subdirectory(pipeline)
 add_subdirectory(cli)
+if(SHAKEDOWN_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 include(cmake/install.cmake)  # libraries, headers, shakedownConfig.cmake
 
 if(SHAKEDOWN_BUILD_TESTS)
@@ -106,6 +132,9 @@ if(SHAKEDOWN_BUILD_TESTS)
   include(GoogleTest)
   add_subdirectory(tests)
   add_subdirectory(examples)
+  if(SHAKEDOWN_BUILD_PYTHON)
+    add_subdirectory(python/tests)
+  endif()
 endif()
 if(SHAKEDOWN_FUZZ)
   add_subdirectory(fuzz)

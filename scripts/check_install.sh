@@ -3,12 +3,13 @@
 # another working directory the installed `shakedown --version` (it must find its bundled
 # examples under the prefix) and the consumer project examples/consumer, as installed,
 # configured with find_package(shakedown) against the prefix, built and run (ten cycles of
-# the quick scene, γ_N printed for N = 1 … 10).
+# the quick scene, γ_N printed for N = 1 … 10), and, when the build has the Python module,
+# `import shakedown` from PREFIX/lib/python3/dist-packages under Debian's python3.
 #   scripts/check_install.sh [BUILD_DIR]     default build/release (already built)
 # JOBS=N limits the consumer's build to N jobs (default: all cores).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-build=${1:-build/release}
+build=$(realpath "${1:-build/release}")
 jobs=${JOBS:-$(nproc)}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -40,4 +41,17 @@ cat "$work/run.log"
 rows=$(awk '!/^#/ && $1 ~ /^[0-9]+$/ && $2 ~ /^-?[0-9.]+e[-+][0-9]+$/ { n++; if ($1 != n) bad = 1 }
             END { print bad ? -1 : n }' "$work/run.log")
 [[ "$rows" == 10 ]] || { echo "check_install: expected gamma_N for N = 1 … 10, got: $rows"; exit 1; }
-echo "check_install: the install tree works (program, examples, find_package(shakedown))"
+python_dir=$prefix/lib/python3/dist-packages
+if [[ -e "$build/python/shakedown/__init__.py" ]]; then
+  [[ -e "$python_dir/shakedown/__init__.py" ]] || {
+    echo "check_install: the Python module was built but not installed in $python_dir"; exit 1; }
+  PYTHONPATH=$python_dir /usr/bin/python3 -c "
+import shakedown, sys
+assert shakedown.__file__.startswith('$python_dir'), shakedown.__file__
+model = shakedown.read_model('$prefix/share/shakedown/examples/iwan_3_surfaces.toml')
+r = shakedown.run_model(model, shakedown.dem_path(1.0, 2.0, 1.0, 3))
+assert r['complete'] and r['cycles']['gamma'].size == 3, r['message']
+print('check_install: import shakedown', shakedown.__version__, 'from', shakedown.__file__)
+" || { echo "check_install: the installed Python module does not work"; exit 1; }
+fi
+echo "check_install: the install tree works (program, examples, find_package(shakedown), Python)"

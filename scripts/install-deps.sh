@@ -17,6 +17,8 @@ packages=(
   gnuplot-nox
   python3 python3-h5py python3-numpy python3-pil
   python3-vtk9 python3-matplotlib  # tests/check_paraview.py (VTK reads the VTU), examples/plot_run.py
+  pybind11-dev python3-pybind11 python3-dev python3-pytest  # the Python module (python/) and its tests
+  dpkg-dev  # cpack -G DEB: dpkg-shlibdeps computes the package's dependencies
   chromium  # scripts/check_report.py --screenshot
   clang-14 libfuzzer-14-dev libomp-14-dev llvm-14  # scripts/fuzz.sh (libFuzzer; OpenMP under Clang; llvm-symbolizer)
 )

@@ -1,0 +1,85 @@
+"""DEM runs and sweeps from Python: the run's tables, the file it writes, progress, Ctrl-C."""
+
+import os
+import signal
+
+import numpy as np
+import pytest
+
+import shakedown
+
+
+@pytest.fixture
+def quick(examples):
+    # 100 disks, 2 cycles: the DEM at its smallest useful size.
+    return shakedown.read_scene(examples / "quick_biaxial.toml",
+                                {"loading.cycles": 2, "output.snapshot_every_cycles": 0})
+
+
+def test_run_follows_the_applied_loading_and_reads_back(quick, tmp_path):
+    seen = []
+    out = tmp_path / "run.h5"
+    r = shakedown.run_dem(quick, output=str(out), progress=seen.append)
+    assert r["complete"] and not r["interrupted"] and r["cycles_done"] == 2
+    assert [p["cycle"] for p in seen] == [1, 2]
+    h = r["history"]
+    # σ_2 = P0 [1 + (Δσ/2)(1 − cos 2πτ/t0)] on the top wall, σ_1 = P0 (docs/physics.md §2.4).
+    tau = h["t"] - h["t"][0]
+    p0, amplitude, period = quick.p0, quick.amplitude, quick.period
+    expected = p0 * (1 + amplitude / 2 * (1 - np.cos(2 * np.pi * tau / period)))
+    np.testing.assert_allclose(h["sigma2"], expected, rtol=1e-12)
+    np.testing.assert_allclose(h["sigma1"], p0, rtol=1e-12)
+    assert len(r["cycles"]["gamma"]) == 2
+    back = shakedown.read_run(out)
+    assert back["status"] == r["status"] and back["complete"]
+    for table in ("history", "cycles"):
+        for name, values in r[table].items():
+            np.testing.assert_array_equal(back[table][name], values, err_msg=name)
+    # The file is the one the model's DEM path is rebuilt from.
+    path = shakedown.path_from_run(out)
+    assert path.cycles == 2 and path.amplitude == amplitude
+
+
+def test_ctrl_c_marks_the_run_incomplete(quick):
+    scene = quick.with_overrides({"loading.cycles": 50})
+
+    def press_ctrl_c(progress):
+        if progress["cycle"] == 1:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    r = shakedown.run_dem(scene, progress=press_ctrl_c)
+    assert r["interrupted"] and not r["complete"]
+    assert r["status"].startswith("interrupted at cycle")
+    assert 1 <= r["cycles_done"] < 50
+    # Python's own handler is back: the next Ctrl-C raises KeyboardInterrupt.
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_failing_callback_stops_the_run_and_raises(quick):
+    class Stop(Exception):
+        pass
+
+    def fail(progress):
+        raise Stop(progress["cycle"])
+
+    with pytest.raises(Stop):
+        shakedown.run_dem(quick.with_overrides({"loading.cycles": 50}), progress=fail)
+
+
+def test_sweep_of_two_samples(quick, tmp_path):
+    folder = tmp_path / "sweep"
+    runs_seen = set()
+    s = shakedown.sweep(quick, [0.05, 0.2], str(folder), seeds=[1, 2], jobs=2,
+                        progress=lambda p: runs_seen.add(p["run"]))
+    assert not s["interrupted"] and runs_seen == {0, 1, 2, 3}
+    assert [(r["seed"], r["amplitude"]) for r in s["runs"]] == [
+        (1, 0.05), (1, 0.2), (2, 0.05), (2, 0.2)]
+    for r in s["runs"]:
+        assert r["complete"] and os.path.exists(r["output"])
+        assert f"seed_{r['seed']}" in r["output"]
+    assert s["summary"]["amplitude"].tolist() == [0.05, 0.2, 0.05, 0.2]
+    assert s["ensemble"]["samples"].tolist() == [2.0, 2.0]
+    regimes = shakedown.dem_regimes(s["finished"])
+    assert regimes["amplitudes"]["amplitude"].tolist() == [0.05, 0.2]
+    assert regimes["amplitudes"]["samples"].tolist() == [2.0, 2.0]
+    assert len(regimes["runs"]) == 4

@@ -1,0 +1,80 @@
+"""A fit from a fit file, and the report it writes read back into the same structure."""
+
+import math
+import os
+import signal
+
+import pytest
+
+import shakedown
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory, examples):
+    scene = shakedown.read_scene(examples / "quick_biaxial.toml",
+                                 {"loading.cycles": 4, "output.snapshot_every_cycles": 0})
+    folder = tmp_path_factory.mktemp("fit") / "sweep"
+    return shakedown.sweep(scene, [0.05, 0.1, 0.2], str(folder), jobs=2)["finished"]
+
+
+def fit_file(folder, runs):
+    text = f"""
+[fit]
+runs = ["{runs[0]}", "{runs[2]}"]
+validation = ["{runs[1]}"]
+surfaces = 4
+[parameters.shear_modulus]
+bounds = [0.005, 0.5]
+[parameters.bulk_modulus]
+value = 0.08
+[parameters.radius_min]
+bounds = [1e-9, 1e-5]
+[parameters.radius_max]
+bounds = [3e-5, 1e-3]
+[parameters.modulus_max]
+bounds = [5e-3, 1.0]
+[parameters.modulus_min]
+bounds = [1e-5, 4e-3]
+[parameters.recall]
+value = 0.0
+[optimizer]
+max_evaluations = 60
+max_seconds = 30.0
+"""
+    path = folder / "fit.toml"
+    path.write_text(text)
+    return path
+
+
+def test_fit_returns_parameters_misfits_and_limits(tmp_path, runs):
+    spec = shakedown.read_fit(fit_file(tmp_path, runs))
+    assert spec.fit_runs == [runs[0], runs[2]] and spec.parameters["shear_modulus"]["fitted"]
+    points = []
+    result = shakedown.fit(spec, output=tmp_path / "report", limit_samples=0,
+                           progress=points.append)
+    assert result["fit_status"] in ("converged", "max evaluations")
+    assert 0 < len(points) <= 60 and points[-1]["best"] == pytest.approx(result["misfit"])
+    g = result["parameters"]["shear_modulus"]
+    assert 0.005 <= g <= 0.5 and result["parameters"]["bulk_modulus"] == 0.08
+    assert math.isfinite(result["misfit"]) and math.isfinite(result["validation_misfit"])
+    assert [r["role"] for r in result["runs"]] == ["fitting", "validation", "fitting"]
+    assert "ratcheting" in result["model_limits"]["best"]
+    assert result["dem_limits"]["amplitudes"]
+    # The report folder holds the same answer, read back into the same structure.
+    back = shakedown.read_report(tmp_path / "report")
+    assert back["parameters"] == result["parameters"]
+    assert back["misfit"] == result["misfit"]
+    assert back["model_limits"]["best"] == result["model_limits"]["best"]
+    model = shakedown.parse_model(back["model_toml"], "report")
+    assert model.shear_modulus == g
+
+
+def test_ctrl_c_returns_the_best_point_so_far(tmp_path, runs):
+    def press_ctrl_c(point):
+        if point["evaluation"] == 5:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    result = shakedown.fit(fit_file(tmp_path, runs), limit_samples=0, progress=press_ctrl_c)
+    assert result["interrupted"] and result["fit_status"] == "interrupted"
+    assert result["report"]["fit"]["evaluations"] < 60
+    assert math.isfinite(result["misfit"]) and "shear_modulus" in result["parameters"]

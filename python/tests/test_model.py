@@ -1,0 +1,90 @@
+"""The model from Python, checked against the closed forms of the Iwan / Mróz model
+(docs/physics.md §3): stress form, no recall, constant moduli."""
+
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import shakedown
+
+
+@pytest.fixture
+def iwan(examples):
+    # G = 175, R = 1.75, 2.5, 3.0 (R_3 the failure surface), in units "1".
+    return shakedown.read_model(examples / "iwan_3_surfaces.toml")
+
+
+def test_elastic_run_follows_the_shear_modulus(iwan):
+    # Δσ = 2 at P0 = 1: q_max = P0 Δσ / 2 = 1 < R_1, so γ = q / G throughout, exactly.
+    path = shakedown.dem_path(1.0, 2.0, 1.0, 4)
+    r = shakedown.run_model(iwan, path, samples_per_cycle=50)
+    assert r["complete"] and r["integrator"] == "exact" and r["cycles_done"] == 4
+    h = r["history"]
+    assert isinstance(h["gamma"], np.ndarray) and h["gamma"].dtype == np.float64
+    np.testing.assert_allclose(h["gamma"], h["q"] / 175.0, rtol=1e-12, atol=1e-15)
+    assert h["q"].max() == pytest.approx(1.0, rel=1e-12)
+    assert len(r["cycles"]["gamma"]) == 4
+    assert r["units"]["history"]["gamma"] == "1"
+
+
+def test_limits_are_the_closed_forms(iwan):
+    # Mróz, stress form on the DEM path: elastic up to 2 R_1 / P0 = 3.5, collapse at
+    # 2 R_n / P0 = 6 (q_max reaches the failure surface); bracket width 1e-3 relative.
+    limits = shakedown.model_limits(iwan, p0=1.0, period=1.0, amplitude_min=0.1,
+                                    amplitude_max=100.0, max_cycles=40)
+    assert limits["elastic"]["found"]
+    assert limits["elastic"]["estimate"] == pytest.approx(3.5, rel=2e-3)
+    assert limits["collapse"]["estimate"] == pytest.approx(6.0, rel=2e-3)
+    assert limits["samples"]["amplitude"].size == limits["evaluations"]
+
+
+def test_melan_and_classification(iwan):
+    below = shakedown.dem_path(1.0, 3.0, 1.0, 1)   # q range 1.5 < 2 R_1
+    above = shakedown.dem_path(1.0, 6.5, 1.0, 1)   # q_max 3.25 > R_n
+    assert shakedown.melan_check(iwan, below)["verdict"] == "elastic shakedown guaranteed"
+    assert shakedown.melan_check(iwan, above)["verdict"] == "failure surface reached"
+    assert shakedown.classify_model(iwan, below)["regime"] == "elastic"
+
+
+def test_rate_curve_by_the_dem_rules(iwan):
+    curve = shakedown.model_rates(iwan, 1.0, 1.0, 6, [1.0, 2.0, 6.5])
+    # Elastic below 2 R_1 / P0: no ratchet at all; beyond the failure surface: collapse.
+    assert curve["rate"][0] == 0.0 and curve["rate"][1] == 0.0
+    assert curve["collapsed"][2] == 1.0
+
+
+def test_a_model_run_releases_the_gil(examples):
+    model = shakedown.read_model(examples / "model_10_surfaces.toml")
+    path = shakedown.dem_path(6e-4, 0.1, 1000.0, 300)
+    result = {}
+
+    def run():
+        result.update(shakedown.run_model(model, path, integrator="cvode-bdf",
+                                          samples_per_cycle=0))
+
+    worker = threading.Thread(target=run)
+    last, gap = time.perf_counter(), 0.0
+    worker.start()
+    while worker.is_alive():
+        now = time.perf_counter()
+        gap, last = max(gap, now - last), now
+    worker.join()
+    assert result["complete"] and result["wall_seconds"] > 0.2
+    # The main thread ran Python while the run held no GIL: with the GIL held it would stop
+    # for the whole run.
+    assert gap < 0.5 * result["wall_seconds"]
+
+
+def test_ctrl_c_stops_a_limit_search_with_keyboard_interrupt(iwan):
+    def press_ctrl_c(amplitude, regime, evaluations):
+        if evaluations == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(KeyboardInterrupt, match="interrupted during the limit search"):
+        shakedown.model_limits(iwan, 1.0, 1.0, amplitude_min=0.1, amplitude_max=100.0,
+                               max_cycles=40, progress=press_ctrl_c)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
