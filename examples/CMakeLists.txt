@@ -71,3 +71,14 @@ add_test(NAME example_sweep_array
          COMMAND bash -c "rm -rf \"$OUT\" && bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_array.sbatch")
 set_tests_properties(example_sweep_array PROPERTIES TIMEOUT 300 ENVIRONMENT
   "SHAKEDOWN=$<TARGET_FILE:shakedown>;SCENE=${CMAKE_CURRENT_SOURCE_DIR}/quick_biaxial.toml;SWEEP_ARGS=--seeds 1-2 --amplitudes 0.1,0.3 --set loading.cycles=2;OUT=${PROJECT_BINARY_DIR}/example_sweep_array;SHARDS=3")
+
+# The regime map of a small ensemble and of a model from Python (examples/python/): two
+# samples of the quick scene × three amplitudes × 6 cycles, and the ten-surface model.
+if(SHAKEDOWN_BUILD_PYTHON)
+  add_test(NAME example_python_regime_map
+           COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/regime_map.py
+                   -o ${PROJECT_BINARY_DIR}/example_python_regime_map.png)
+  set_tests_properties(example_python_regime_map PROPERTIES TIMEOUT 300 LABELS python
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;OMP_NUM_THREADS=1"
+    PASS_REGULAR_EXPRESSION "regime_map: wrote [^ ]+example_python_regime_map.png \\(3 amplitudes × 2 samples; DEM regimes: [a-z ,]+; model at 30 amplitudes\\)")
+endif()
