@@ -125,6 +125,7 @@ if(SHAKEDOWN_BUILD_PYTHON)
   add_subdirectory(python)
 endif()
 include(cmake/install.cmake)  # libraries, headers, shakedownConfig.cmake
+include(cmake/package.cmake)  # the manual installed; cpack -G DEB
 
 if(SHAKEDOWN_BUILD_TESTS)
   enable_testing()
