@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(shakedown VERSION 0.2.0 LANGUAGES C CXX
+project(shakedown VERSION 0.3.0 LANGUAGES C CXX
         DESCRIPTION "DEM and nested-surface plasticity for shakedown of granular layers")
 
 set(CMAKE_CXX_STANDARD 20)

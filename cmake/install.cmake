@@ -1,6 +1,6 @@
 # `cmake --install` of the libraries: the static libraries, their headers under
 # include/shakedown/<module>/, and a CMake package, so that another project's
-#   find_package(shakedown 0.2 REQUIRED)
+#   find_package(shakedown 0.3 REQUIRED)
 #   target_link_libraries(app PRIVATE shakedown::dem)   # or ::plasticity, ::calibration
 # builds against them (examples/consumer, checked by scripts/check_install.sh). The
 # package finds the Debian packages the libraries need itself (shakedownConfig.cmake.in).

@@ -1,12 +1,12 @@
 # The Debian package: `cpack -G DEB` in a build folder makes shakedown_<version>_<arch>.deb
 # from the install tree under /usr: the program, the examples, the static libraries with
 # their headers and CMake package, the Python module, and the manual (docs/, README, the
-# licence) in share/doc/shakedown. Its Depends are the shared libraries the program and the
+# changelog, the licence) in share/doc/shakedown. Its Depends are the shared libraries the program and the
 # Python module link, as dpkg-shlibdeps finds them (dpkg-dev). scripts/check_package.sh
 # builds and checks it without installing it.
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})
-install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/LICENSE
-              ${PROJECT_SOURCE_DIR}/CITATION.cff
+install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/CHANGELOG.md
+              ${PROJECT_SOURCE_DIR}/LICENSE ${PROJECT_SOURCE_DIR}/CITATION.cff
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 set(CPACK_GENERATOR DEB)

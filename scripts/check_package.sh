@@ -35,7 +35,8 @@ for f in /usr/bin/shakedown /usr/share/shakedown/examples/demo.toml \
          /usr/lib/libshakedown_calibration.a /usr/include/shakedown/dem/scene.hpp \
          /usr/lib/cmake/shakedown/shakedownConfig.cmake "$python_dir/__init__.py" \
          /usr/share/doc/shakedown/guide.md /usr/share/doc/shakedown/reference.md \
-         /usr/share/doc/shakedown/README.md /usr/share/doc/shakedown/LICENSE; do
+         /usr/share/doc/shakedown/README.md /usr/share/doc/shakedown/CHANGELOG.md \
+         /usr/share/doc/shakedown/LICENSE; do
   grep -qx "$f" "$work/files" || fail "the package lacks $f"
 done
 grep -q "^$python_dir/_shakedown\..*\.so$" "$work/files" || fail "the package lacks the extension"

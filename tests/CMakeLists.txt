@@ -80,6 +80,10 @@ add_test(NAME docs_reference_matches_key_tables
 # CITATION.cff names the version CMakeLists.txt builds.
 add_test(NAME citation_names_the_project_version
          COMMAND grep -qx "version: \"${PROJECT_VERSION}\"" ${PROJECT_SOURCE_DIR}/CITATION.cff)
+# CHANGELOG.md's newest entry is the version CMakeLists.txt builds: a release raises both.
+add_test(NAME changelog_names_the_project_version
+         COMMAND sh -c "grep -m1 '^## ' \"$1\" | grep -qx '## ${PROJECT_VERSION}'" sh
+                 ${PROJECT_SOURCE_DIR}/CHANGELOG.md)
 # ParaView output (output.paraview): a short run writes VTU/PVD, read back by VTK's Python
 # reader (python3-vtk9, scripts/install-deps.sh) and checked against /snapshots (h5py).
 add_test(NAME paraview_run

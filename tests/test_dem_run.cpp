@@ -17,6 +17,7 @@
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "common/output.hpp"
+#include "common/version.hpp"
 #include "dem/biaxial.hpp"
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
@@ -423,7 +424,8 @@ TEST(DemCli, ArgumentErrorsExitTwoHelpAndVersionZero) {
   EXPECT_EQ(run_command(shakedown_binary() + " dem check x.toml --no-such-option", &out), 2) << out;
   EXPECT_EQ(run_command(shakedown_binary() + " --help", &out), 0) << out;
   EXPECT_EQ(run_command(shakedown_binary() + " --version", &out), 0) << out;
-  EXPECT_NE(out.find("shakedown 0.2"), std::string::npos) << out;
+  EXPECT_NE(out.find(std::string("shakedown ") + shakedown::kVersion + " ("), std::string::npos)
+      << out;
   // A range is printed compactly (1e-06, not CLI11's 0.000001).
   EXPECT_EQ(run_command(shakedown_binary() + " dem converge " + std::string(SHAKEDOWN_SOURCE_DIR) +
                             "/examples/quick_biaxial.toml --amplitude 1 --tolerance 2",

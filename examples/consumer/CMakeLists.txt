@@ -7,7 +7,7 @@ cmake_minimum_required(VERSION 3.25)
 # C as well as C++: shakedown's package finds HDF5 with CMake's FindHDF5, which needs C.
 project(shakedown_consumer LANGUAGES C CXX)
 
-find_package(shakedown 0.2 REQUIRED)
+find_package(shakedown 0.3 REQUIRED)
 # The libraries the package gives (this example needs only the DEM).
 foreach(library dem plasticity calibration)
   if(NOT TARGET shakedown::${library})
