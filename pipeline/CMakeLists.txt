@@ -3,10 +3,11 @@ shakedown_add_library(pipeline
   PUBLIC shakedown::calibration shakedown::dem shakedown::common
   PRIVATE tomlplusplus::tomlplusplus fmt::fmt
   PRECOMPILE <string> <vector> <fmt/format.h> <toml++/toml.h>)
-# An installed program finds its examples relative to itself (demo_settings.cpp):
-# <prefix>/<bindir>/shakedown → <prefix>/<datadir>/shakedown/examples.
+# A program finds its examples from where it is (demo_settings.cpp): in the folder it was
+# built in, the source tree's examples/ it was built from (wherever the build folder is);
+# installed, <prefix>/<bindir>/shakedown → <prefix>/<datadir>/shakedown/examples.
 include(GNUInstallDirs)
 file(RELATIVE_PATH shakedown_examples_from_bin "/prefix/${CMAKE_INSTALL_BINDIR}"
      "/prefix/${CMAKE_INSTALL_DATADIR}/shakedown/examples")
 set_source_files_properties(demo_settings.cpp PROPERTIES COMPILE_DEFINITIONS
-                            SHAKEDOWN_EXAMPLES_FROM_BIN="${shakedown_examples_from_bin}")
+  "SHAKEDOWN_EXAMPLES_FROM_BIN=\"${shakedown_examples_from_bin}\";SHAKEDOWN_BUILD_BIN=\"${CMAKE_RUNTIME_OUTPUT_DIRECTORY}\";SHAKEDOWN_BUILD_EXAMPLES=\"${PROJECT_SOURCE_DIR}/examples\"")

@@ -128,6 +128,12 @@ std::string bundled_examples_folder() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (ec) return {};
+  // The program in the folder it was built in, wherever that folder is (also outside the
+  // source tree): the examples it was built from. A copy elsewhere, an installed one above
+  // all, does not look there.
+  if (fs::equivalent(exe.parent_path(), SHAKEDOWN_BUILD_BIN, ec) &&
+      fs::is_regular_file(fs::path(SHAKEDOWN_BUILD_EXAMPLES) / "demo.toml", ec))
+    return fs::weakly_canonical(SHAKEDOWN_BUILD_EXAMPLES).string();
   // The build tree (build/<preset>/shakedown, or a build folder at the root) and the install
   // tree (<prefix>/bin/shakedown beside <prefix>/share/shakedown/examples).
   for (const char* rel : {"../../examples", "../examples", SHAKEDOWN_EXAMPLES_FROM_BIN}) {

@@ -40,10 +40,11 @@ std::vector<input::KeyDoc> demo_settings_keys();
 /// Reads and checks the settings (and with `quick` applies [quick]).
 DemoSettings read_demo_settings(const std::string& path, bool quick);
 
-/// The examples (and settings) that come with the running program: the repository's
-/// examples/ beside its build tree, or `<prefix>/share/shakedown/examples` of an installed
-/// one (found from /proc/self/exe, so from any working directory); empty if neither holds
-/// demo.toml.
+/// The examples (and settings) that come with the running program: in the build folder it
+/// was built in, the examples/ of the source tree it was built from (also for a build
+/// outside the source tree); else the repository's examples/ beside its build tree, or
+/// `<prefix>/share/shakedown/examples` of an installed one (found from /proc/self/exe, so
+/// from any working directory); empty if none holds demo.toml.
 std::string bundled_examples_folder();
 
 /// Where examples/demo.toml is by default: the working directory's examples/, then
