@@ -2,6 +2,7 @@
 // DEM run and a sweep, and DEM run files read back into the same structures. Every run
 // releases the GIL and stops on Ctrl-C as the command line does (InterruptGuard).
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <thread>
 
@@ -132,22 +133,39 @@ void bind_model_runs(py::module_& m) {
       "run_model",
       [](const ModelParameters& model, const LoadPath& path, std::optional<std::string> integrator,
          std::optional<double> rtol, std::optional<double> atol, int samples_per_cycle,
-         double collapse_strain) {
+         double collapse_strain, const std::optional<std::string>& output, bool csv) {
         IntegrationOptions o = integration_options(rtol, atol);
         o.integrator = integrator_for(integrator, model, path);
         o.samples_per_cycle = samples_per_cycle;
         o.collapse_strain = collapse_strain;
+        std::unique_ptr<io::OutputLock> lock;
+        if (output) {
+          io::check_output_file(*output, "output");
+          lock = std::make_unique<io::OutputLock>(*output);
+        }
         const InterruptGuard guard;
         o.interrupt = guard.flag();
-        return response_dict(run_released(guard, {}, [&] { return simulate(model, path, o); }));
+        const Response r = run_released(guard, {}, [&] {
+          Response response = simulate(model, path, o);
+          if (output) {
+            write_response(*output, model, path, response);
+            if (csv) write_response_csv(*output, response);
+          }
+          return response;
+        });
+        py::dict d = response_dict(r);
+        d["output"] = output ? py::cast(*output) : py::none();
+        return d;
       },
       py::arg("model"), py::arg("path"), py::arg("integrator") = py::none(),
       py::arg("rtol") = py::none(), py::arg("atol") = py::none(),
       py::arg("samples_per_cycle") = 100, py::arg("collapse_strain") = 0.5,
-      "Runs the model along the path from the virgin state (`shakedown model run`). Returns "
-      "{history, cycles: {column: array}, units, status, message, complete, interrupted, "
-      "cycles_done, integrator, …}. integrator: \"exact\", \"cvode-bdf\", \"cvode-adams\" or "
-      "None (exact where it applies). Ctrl-C ends the run with status \"interrupted\".");
+      py::arg("output") = py::none(), py::arg("csv") = false,
+      "Runs the model along the path from the virgin state (`shakedown model run`), writing "
+      "the run file to output if given (and its CSV tables with csv). Returns {history, "
+      "cycles: {column: array}, units, status, message, complete, interrupted, cycles_done, "
+      "integrator, output, …}. integrator: \"exact\", \"cvode-bdf\", \"cvode-adams\" or None "
+      "(exact where it applies). Ctrl-C ends the run with status \"interrupted\".");
   m.def(
       "classify_model",
       [](const ModelParameters& model, const LoadPath& path, std::optional<std::string> integrator,

@@ -15,7 +15,7 @@ Inputs
     keys(kind) -> {"table.key": {type, default, allowed, meaning}}
 
 The model
-    run_model(model, path, integrator=None, ...) -> {history, cycles, units, status, ...}
+    run_model(model, path, integrator=None, output=None, ...) -> {history, cycles, units, ...}
     classify_model(model, path) -> {regime, clear, reason, response, ...}
     model_limits(model, p0, period, ...) -> {elastic, shakedown, ratcheting, collapse,
                                              melan_*, samples, ...}
@@ -61,7 +61,6 @@ from ._shakedown import (  # noqa: F401  (the public names)
     parse_model,
     parse_path,
     parse_scene,
-    run_model,
 )
 
 
@@ -88,6 +87,7 @@ read_fit = _with_paths(_shakedown.read_fit, (0,), ("path",))
 read_run = _with_paths(_shakedown.read_run, (0,), ("path",))
 path_from_run = _with_paths(_shakedown.path_from_run, (0,), ("run_file",))
 run_dem = _with_paths(_shakedown.run_dem, (1,), ("output",))
+run_model = _with_paths(_shakedown.run_model, (), ("output",))
 sweep = _with_paths(_shakedown.sweep, (2,), ("folder",))
 
 

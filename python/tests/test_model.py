@@ -31,6 +31,17 @@ def test_elastic_run_follows_the_shear_modulus(iwan):
     assert r["units"]["history"]["gamma"] == "1"
 
 
+def test_a_model_run_file_holds_the_returned_tables(iwan, tmp_path):
+    h5py = pytest.importorskip("h5py")
+    out = tmp_path / "model_run.h5"
+    r = shakedown.run_model(iwan, shakedown.dem_path(1.0, 5.0, 1.0, 3), output=out)
+    assert r["output"] == str(out)
+    with h5py.File(out, "r") as f:
+        for name, values in r["cycles"].items():
+            np.testing.assert_array_equal(f["cycles"][name][()].ravel(), values, err_msg=name)
+        assert f["meta"].attrs["status"] == r["message"]
+
+
 def test_limits_are_the_closed_forms(iwan):
     # Mróz, stress form on the DEM path: elastic up to 2 R_1 / P0 = 3.5, collapse at
     # 2 R_n / P0 = 6 (q_max reaches the failure surface); bracket width 1e-3 relative.
