@@ -1,6 +1,6 @@
 find_package(Threads REQUIRED)
 shakedown_add_library(common
-  SOURCES error.cpp table.cpp cycle_measures.cpp plot.cpp hdf5_io.cpp output.cpp
+  SOURCES error.cpp digest.cpp table.cpp cycle_measures.cpp plot.cpp hdf5_io.cpp output.cpp
           dem_run_file.cpp parallel.cpp toml_input.cpp key_reference.cpp
   PUBLIC HDF5::HDF5 Threads::Threads tomlplusplus::tomlplusplus
   PRIVATE fmt::fmt

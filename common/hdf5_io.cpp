@@ -5,20 +5,68 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <string_view>
 #include <system_error>
 #include <utility>
+#include <vector>
 
+#include "common/digest.hpp"
 #include "common/error.hpp"
 
 namespace shakedown::io {
 
 namespace {
+
+/// The digest trailer after an HDF5 image: this magic, then 16 hex digits.
+constexpr std::string_view kTrailerMagic = "SHKD-FNV";
+constexpr std::size_t kTrailerSize = 8 + 16;
+
+std::string trailer_of(const char* image, std::size_t size) {
+  Fnv1a64 digest;
+  digest.update(image, size);
+  return std::string(kTrailerMagic) + digest_text(digest.value());
+}
+
+/// Throws Error if `path` ends in a digest trailer that its content does not match; returns
+/// whether it has one.
+bool check_digest(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(fmt::format("{}: cannot read the file", path));
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  if (size < static_cast<std::streamoff>(kTrailerSize)) return false;
+  std::string trailer(kTrailerSize, '\0');
+  in.seekg(size - static_cast<std::streamoff>(kTrailerSize));
+  in.read(trailer.data(), static_cast<std::streamsize>(kTrailerSize));
+  if (!in || !trailer.starts_with(kTrailerMagic)) return false;  // no digest: read unchecked
+  std::uint64_t stored = 0;
+  if (!parse_digest(std::string_view(trailer).substr(kTrailerMagic.size()), &stored))
+    throw Error(fmt::format("{}: the file is damaged: its digest trailer is not readable", path));
+  in.seekg(0);
+  Fnv1a64 digest;
+  std::vector<char> block(1 << 16);
+  auto left = static_cast<std::size_t>(size) - kTrailerSize;
+  while (left > 0) {
+    const std::size_t n = std::min(left, block.size());
+    in.read(block.data(), static_cast<std::streamsize>(n));
+    if (!in) throw Error(fmt::format("{}: read error while checking its digest", path));
+    digest.update(block.data(), n);
+    left -= n;
+  }
+  if (digest.value() != stored)
+    throw Error(fmt::format(
+        "{}: the file is damaged: its content digest is {}, the digest written with it {} "
+        "(bytes changed after shakedown wrote it)",
+        path, digest_text(digest.value()), digest_text(stored)));
+  return true;
+}
 
 // "/a/b/" or "a/b" → "/a/b"; "" → "/".
 std::string normalized(const std::string& group) {
@@ -341,7 +389,7 @@ void H5Writer::write_indices(const std::string& group, const std::string& name,
   });
 }
 
-void H5Writer::commit() {
+void H5Writer::commit(PendingFiles* pending) {
   require(!committed_, fmt::format("{}: already committed", path_));
   std::vector<char> image;
   guarded(impl_->partial, "flush file", "/", [&] {
@@ -354,6 +402,8 @@ void H5Writer::commit() {
     impl_->file.close();
   });
   committed_ = true;  // the HDF5 file is closed; what remains is plain file I/O
+  const std::string trailer = trailer_of(image.data(), image.size());
+  image.insert(image.end(), trailer.begin(), trailer.end());
   const char* data = image.data();
   std::size_t left = image.size();
   while (left > 0) {
@@ -371,6 +421,10 @@ void H5Writer::commit() {
     ::unlink(impl_->partial.c_str());
     throw Error(fmt::format("{}: cannot close the file: {}; nothing was written to {}",
                             impl_->partial, std::strerror(error), path_));
+  }
+  if (pending != nullptr) {
+    pending->add(path_);
+    return;
   }
   try {
     rename_partial(impl_->partial, path_);
@@ -486,6 +540,7 @@ H5Reader::H5Reader(std::string path) : impl_(nullptr), path_(std::move(path)) {
   std::error_code error;
   if (!std::filesystem::is_regular_file(path_, error))
     throw Error(fmt::format("{}: no such file", path_));
+  has_digest_ = check_digest(path_);
   auto impl = std::make_unique<Impl>();
   impl->path = path_;
   try {
@@ -638,7 +693,7 @@ std::int64_t H5Reader::read_int_attribute(const std::string& object,
 // ----------------------------------------------------------------------------------------
 // CSV
 
-void write_csv(const std::string& path, const Table& table) {
+void write_csv(const std::string& path, const Table& table, PendingFiles* pending) {
   const std::string partial = path + ".partial";
   for (const auto& column : table.columns())
     require(column.values.size() == table.rows(),
@@ -677,10 +732,13 @@ void write_csv(const std::string& path, const Table& table) {
                               partial, error != 0 ? std::strerror(error) : "write error", path));
     }
   }
-  rename_partial(partial, path);
+  if (pending != nullptr)
+    pending->add(path);
+  else
+    rename_partial(partial, path);
 }
 
-void write_text_file(const std::string& path, const std::string& text) {
+void write_text_file(const std::string& path, const std::string& text, PendingFiles* pending) {
   const std::string partial = path + ".partial";
   {
     std::ofstream out(partial, std::ios::binary | std::ios::trunc);
@@ -699,7 +757,41 @@ void write_text_file(const std::string& path, const std::string& text) {
                               partial, error != 0 ? std::strerror(error) : "write error", path));
     }
   }
-  rename_partial(partial, path);
+  if (pending != nullptr)
+    pending->add(path);
+  else
+    rename_partial(partial, path);
+}
+
+// ----------------------------------------------------------------------------------------
+// PendingFiles
+
+PendingFiles::~PendingFiles() {
+  for (std::size_t k = published_; k < paths_.size(); ++k)
+    ::unlink((paths_[k] + ".partial").c_str());
+}
+
+void PendingFiles::add(const std::string& path) {
+  paths_.push_back(path);
+}
+
+void PendingFiles::publish() {
+  for (; published_ < paths_.size(); ++published_)
+    rename_partial(paths_[published_] + ".partial", paths_[published_]);
+}
+
+bool holds_finished_result(const std::string& path) {
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(path, error)) return false;
+  try {
+    const H5Reader in(path);
+    const auto flag = [&](const char* name) {
+      return in.has_attribute("/meta", name) && in.read_int_attribute("/meta", name) != 0;
+    };
+    return in.has("/meta") && (flag("complete") || flag("collapsed"));
+  } catch (const Error&) {
+    return false;
+  }
 }
 
 }  // namespace shakedown::io

@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "common/digest.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "common/version.hpp"
@@ -121,10 +122,12 @@ std::string resume_scene_text(const Scene& scene) {
 
 void write_checkpoint(const std::string& path, const Scene& scene, const RunCheckpoint& c) {
   io::H5Writer out(path);
+  const std::string scene_text = to_toml(scene);
   out.write_attributes(kMeta, {{"kind", std::string(kKind)},
                                {"program", std::string("shakedown ") + kVersion},
-                               {"cycles_done", static_cast<std::int64_t>(c.cycles_done)}});
-  out.write_text(kMeta, "scene", to_toml(scene), "resolved scene of the run");
+                               {"cycles_done", static_cast<std::int64_t>(c.cycles_done)},
+                               {"scene_digest", digest_text(fnv1a64(scene_text))}});
+  out.write_text(kMeta, "scene", scene_text, "resolved scene of the run");
 
   std::vector<std::int64_t> snapshot_cycles;
   for (const Snapshot& s : c.snapshots) snapshot_cycles.push_back(s.cycle);
@@ -232,7 +235,18 @@ RunCheckpoint read_checkpoint(const std::string& path, const Scene& scene) {
           fmt::format("{}: written by {}, this is shakedown {}: a run resumes only with the "
                       "program that started it (delete the checkpoint to start afresh)",
                       path, program, kVersion));
+  // The file's digest (io::H5Reader) covers every byte; a checkpoint without one cannot be
+  // told from a damaged one, and resuming from a damaged state gives a wrong history.
+  require(in.has_digest() && in.has_attribute(kMeta, "scene_digest"),
+          fmt::format("{}: the checkpoint carries no digest of its content and scene, so a "
+                      "damaged one cannot be told apart; delete it to start afresh",
+                      path));
   const std::string stored_text = in.read_text(kMeta, "scene");
+  const std::string scene_digest = in.read_string_attribute(kMeta, "scene_digest");
+  require(scene_digest == digest_text(fnv1a64(stored_text)),
+          fmt::format("{}: /meta/scene does not match its digest (scene_digest = {}, the text's "
+                      "digest {}): the checkpoint is damaged; delete it to start afresh",
+                      path, scene_digest, digest_text(fnv1a64(stored_text))));
   const std::string stored = resume_scene_text(parse_scene(stored_text, path + ":/meta/scene"));
   const std::string wanted = resume_scene_text(scene);
   if (stored != wanted) {

@@ -19,6 +19,9 @@
 ///                    list in pair order with ξ, the last tangential velocity, damping,
 ///                    contact and sliding flags), /state/build (centres at the list build)
 /// Every floating-point number is stored as float64, so the state is restored exactly.
+/// Integrity: the file carries the digest of all its bytes (io::H5Writer's trailer) and
+/// /meta scene_digest, the digest of /meta/scene; read_checkpoint refuses a checkpoint whose
+/// digests do not match (or that has none), so a damaged one is never resumed from.
 
 #include <string>
 
@@ -33,10 +36,11 @@ std::string checkpoint_path(const std::string& output);
 /// Writes `checkpoint` of a run of `scene` to `path` atomically (see the file comment).
 void write_checkpoint(const std::string& path, const Scene& scene, const RunCheckpoint& checkpoint);
 
-/// Reads a checkpoint and checks that it continues a run of `scene`: the resolved scenes
-/// must agree in every key except output.checkpoint_every_cycles and
-/// output.progress_seconds, and the program version must be this one. Throws Error (bad
-/// input) naming the file and the first key that differs, or the damaged object.
+/// Reads a checkpoint and checks that it continues a run of `scene`: its digests must match
+/// (see the file comment), the resolved scenes must agree in every key except
+/// output.checkpoint_every_cycles and output.progress_seconds, and the program version must
+/// be this one. Throws Error (bad input) naming the file and the reason: the digest that
+/// does not match, the first key that differs, or the damaged object.
 RunCheckpoint read_checkpoint(const std::string& path, const Scene& scene);
 
 /// Where `--resume` finds a run that writes `output`.

@@ -190,6 +190,44 @@ TEST(Checkpoint, RefusesAnotherScene) {
   EXPECT_EQ(checkpoint_path("dir/run.h5"), "dir/run.checkpoint.h5");
 }
 
+// A checkpoint whose bytes changed after it was written is refused with the reason, wherever
+// the change is: without a digest a flipped byte in a state array resumed silently to another
+// history. One without digests is refused too (it cannot be told from a damaged one).
+TEST(Checkpoint, ChangedBytesAreRefusedNamingTheDigest) {
+  const Scene s = moving_scene(IntegratorKind::velocity_verlet, 1);
+  (void)stop_after_first_checkpoint(s, "flipped");
+  const std::string path = (scratch() / "flipped.checkpoint.h5").string();
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream text;
+    text << in.rdbuf();
+    bytes = text.str();
+  }
+  const std::size_t image = bytes.size() - 24;  // the digest trailer (io::H5Writer)
+  const std::string copy = (scratch() / "flipped_copy.checkpoint.h5").string();
+  for (std::size_t k = 0; k < 8; ++k) {
+    std::string damaged = bytes;
+    const std::size_t at = (k * 104729 + 977) % image;
+    damaged[at] = static_cast<char>(damaged[at] ^ 0x10);
+    std::ofstream(copy, std::ios::binary | std::ios::trunc) << damaged;
+    try {
+      (void)read_checkpoint(copy, s);
+      ADD_FAILURE() << "a checkpoint with byte " << at << " flipped was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("the file is damaged"), std::string::npos) << e.what();
+    }
+  }
+  std::ofstream(copy, std::ios::binary | std::ios::trunc) << bytes.substr(0, image);
+  try {
+    (void)read_checkpoint(copy, s);
+    ADD_FAILURE() << "a checkpoint without its digest was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("carries no digest"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW((void)read_checkpoint(path, s));
+}
+
 // ---- Through the program, killed with SIGKILL --------------------------------------------
 
 namespace {

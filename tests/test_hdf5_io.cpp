@@ -458,6 +458,85 @@ TEST_F(Hdf5IoTest, SecondWriterOfAnOutputIsRefused) {
             std::string::npos);
 }
 
+namespace {
+
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+void write_bytes(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+}
+
+}  // namespace
+
+// Every file H5Writer writes carries the digest of its bytes, and H5Reader refuses a file
+// whose bytes changed afterwards, wherever the change is: before the digest, a flipped byte
+// in a dataset was read as a wrong number and one in HDF5's own structures could crash the
+// library. A file without the trailer (another program's, or one cut short) is read as is.
+TEST_F(Hdf5IoTest, FileWithChangedBytesIsRefusedAsDamaged) {
+  const std::string path = file("digest.h5");
+  {
+    H5Writer out(path);
+    out.write_table("/history", history_table());
+    out.write_attributes("/meta", {{"kind", std::string("test")}});
+    out.commit();
+  }
+  const std::string bytes = file_bytes(path);
+  ASSERT_GT(bytes.size(), 24u);
+  EXPECT_EQ(bytes.substr(bytes.size() - 24, 8), "SHKD-FNV");
+  EXPECT_TRUE(H5Reader(path).has_digest());
+  const std::size_t image = bytes.size() - 24;
+  // Positions spread over the image: the superblock, object headers, the data.
+  for (std::size_t k = 0; k < 16; ++k) {
+    const std::size_t at = (k * 7919 + 13) % image;
+    std::string damaged = bytes;
+    damaged[at] = static_cast<char>(damaged[at] ^ (1 << (k % 8)));
+    const std::string copy = file("damaged.h5");
+    write_bytes(copy, damaged);
+    const std::string message = error_message([&] { H5Reader in(copy); });
+    EXPECT_NE(message.find("the file is damaged"), std::string::npos)
+        << "byte " << at << ": " << message;
+  }
+  const std::string bare = file("bare.h5");
+  write_bytes(bare, bytes.substr(0, image));
+  const H5Reader unchecked(bare);
+  EXPECT_FALSE(unchecked.has_digest());
+  expect_bitwise_equal(unchecked.read_table("/history").values("gamma"),
+                       history_table().values("gamma"));
+}
+
+// The files of one result appear together: until publish() none is under its final name,
+// and a group never published leaves no .partial and the earlier files as they were.
+TEST_F(Hdf5IoTest, PendingFilesAppearTogetherOrNotAtAll) {
+  const std::string a = file("a.csv"), b = file("b.h5");
+  std::ofstream(a) << "earlier";
+  {
+    shakedown::io::PendingFiles pending;
+    shakedown::io::write_csv(a, history_table(), &pending);
+    H5Writer out(b);
+    out.write_table("/history", history_table());
+    out.commit(&pending);
+    EXPECT_EQ(file_bytes(a), "earlier");
+    EXPECT_FALSE(fs::exists(b));
+  }
+  EXPECT_EQ(file_bytes(a), "earlier");
+  EXPECT_FALSE(fs::exists(a + ".partial"));
+  EXPECT_FALSE(fs::exists(b + ".partial"));
+  shakedown::io::PendingFiles pending;
+  shakedown::io::write_csv(a, history_table(), &pending);
+  H5Writer out(b);
+  out.write_table("/history", history_table());
+  out.commit(&pending);
+  pending.publish();
+  EXPECT_NE(file_bytes(a), "earlier");
+  EXPECT_TRUE(fs::exists(b));
+  EXPECT_FALSE(fs::exists(a + ".partial"));
+}
+
 // A run file whose /history dataspace is damaged to claim ~10^12 values (a fuzz_run_file
 // input) would make read_table allocate 10 TB (std::bad_alloc, or an ASan abort): the
 // reader compares the claimed size with what the file stores and refuses it.
