@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -108,14 +109,22 @@ pipeline::Console console_for(ProgressPrinter& printer, const char* who) {
   return c;
 }
 
-/// Prints what a finished report says and where it is, and sets the exit status.
-void announce_report(const ReportInput& report, const ReportFiles& files, const char* who) {
+/// Prints what a finished report says and where it is, and sets the exit status. `folder`
+/// is the -o folder: a report that is not complete went elsewhere if it held a complete one.
+void announce_report(const ReportInput& report, const ReportFiles& files, const char* who,
+                     const std::string& folder) {
   for (const std::string& w : files.warnings)
     std::fprintf(stderr, "shakedown %s: warning: %s\n", who, w.c_str());
   std::fputs(terminal_summary(report).c_str(), stdout);
   std::fprintf(stderr, "shakedown %s: %swrote %s (also report.md, report.json, %zu plots)\n", who,
                report.interrupted ? "INTERRUPTED, best result so far: " : "", files.html.c_str(),
                files.plots.size());
+  const std::string written = fs::path(files.html).parent_path().string();
+  if (written != io::without_trailing_slash(folder))
+    std::fprintf(stderr,
+                 "shakedown %s: the complete earlier report in %s is kept: a report that is not "
+                 "complete never replaces a complete one; this one is in %s\n",
+                 who, folder.c_str(), written.c_str());
   if (report.interrupted) set_exit_status(130);
   if (report.fit && report.fit->status == FitStatus::failed) set_exit_status(1);
 }
@@ -123,7 +132,7 @@ void announce_report(const ReportInput& report, const ReportFiles& files, const 
 /// Writes the report into its staging folder, moves it into place, tells the user.
 void finish_report(io::StagedFolder& out, ReportInput& report, const char* who) {
   report.interrupted = report.interrupted || g_interrupted;
-  announce_report(report, pipeline::commit_report(out, report), who);
+  announce_report(report, pipeline::commit_report(out, report), who, out.folder());
 }
 
 // ---------------------------------------------------------------------------------------
@@ -142,7 +151,13 @@ void fit_command(const CalibrationOptions& o) {
   split_runs(runs, spec.fit_runs, fitting, validation);
   const std::string dir =
       o.output.empty() ? fs::path(o.fit_file).stem().string() + "_report" : o.output;
-  const auto out = pipeline::stage_report_folder(dir);
+  io::OutputPlan plan;
+  plan.input(o.fit_file);
+  for (const std::string& f : files) plan.input(f);
+  plan.input(o.start_from);
+  plan.report_folder(dir, pipeline::kFitReport);
+  plan.claim();
+  const auto out = pipeline::stage_report_folder(dir, pipeline::kFitReport);
   for (const DemRun& r : runs)
     if (!r.complete && !r.collapsed)
       std::fprintf(stderr,
@@ -193,8 +208,19 @@ void compare_command(const CalibrationOptions& o) {
   pipeline::Stopwatch clock;
   const std::string dir = o.output.empty() ? "compare_report" : o.output;
   const DemRun run = load_dem_run(o.dem_file);
-  const auto out = pipeline::stage_report_folder(dir);
   const plasticity::ModelParameters model = plasticity::load_model(o.model_file);
+  std::optional<FitSpec> fit_spec;
+  if (!o.compare_fit.empty()) fit_spec = load_fit_spec(o.compare_fit);
+  io::OutputPlan plan;
+  plan.input(o.dem_file);
+  plan.input(o.model_file);
+  plan.input(o.compare_fit);
+  if (fit_spec)
+    for (const auto* files : {&fit_spec->fit_runs, &fit_spec->validation_runs})
+      for (const std::string& f : *files) plan.input(f);
+  plan.report_folder(dir, pipeline::kCompareReport);
+  plan.claim();
+  const auto out = pipeline::stage_report_folder(dir, pipeline::kCompareReport);
   if (model.stress_unit != run.stress_unit || model.time_unit != run.time_unit)
     throw Error(fmt::format(
         "{} is in stress unit \"{}\" and time unit \"{}\", the model {} in \"{}\" and \"{}\": "
@@ -212,7 +238,7 @@ void compare_command(const CalibrationOptions& o) {
   if (!o.compare_fit.empty()) {
     // The fit's misfit of this run: its weights, first_cycle, loops and integration, and
     // the scales of the set the run belongs to (its ensemble, the floor over the set).
-    FitSpec spec = load_fit_spec(o.compare_fit);
+    FitSpec spec = *fit_spec;
     spec.integration.interrupt = &g_interrupted;
     std::vector<std::string> set;
     bool fitted = false;
@@ -280,21 +306,12 @@ void demo_command(const CalibrationOptions& o) {
   options.limit_samples = o.limit_samples;
   options.command = command_line();
   ProgressPrinter printer(5.0, o.quiet);
-  try {
-    const pipeline::DemoOutcome done = pipeline::run_demo(
-        pipeline::read_demo_settings(settings, o.quick), options, console_for(printer, "demo"));
-    announce_report(done.report, done.files, "demo");
-  } catch (const Error& e) {
-    std::error_code ec;
-    const std::string partial = options.output + ".partial";
-    if (std::filesystem::exists(partial, ec))
-      throw Error(std::string(e.what()) + " (the work done so far is kept in " + partial +
-                  "; the next demo into " + options.output + " starts afresh)");
-    throw;
-  }
+  const pipeline::DemoOutcome done = pipeline::run_demo(
+      pipeline::read_demo_settings(settings, o.quick), options, console_for(printer, "demo"));
+  announce_report(done.report, done.files, "demo", options.output);
   std::fprintf(stderr, "shakedown demo: done in %s; open %s\n",
                format_duration(total.lap()).c_str(),
-               (fs::path(options.output) / "report.html").string().c_str());
+               (fs::path(done.folder) / "report.html").string().c_str());
 }
 
 }  // namespace

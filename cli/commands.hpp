@@ -25,13 +25,10 @@ void add_calibration_commands(CLI::App& app);
 /// `shakedown keys KIND [--markdown]`.
 void add_keys_command(CLI::App& app);
 
-/// Throws Error (exit 2) if `output` is the same file as one of `inputs`, however spelt:
-/// called before any work, so that a run never destroys what it reads.
-void refuse_output_over_input(const std::string& output, const std::vector<std::string>& inputs);
-
-/// Locks the output folder `folder` (io::OutputLock on `<folder>.lock`), creating its
-/// parent folders first; called once the inputs are read, before any work.
-std::unique_ptr<io::OutputLock> lock_output_folder(const std::string& folder);
+/// Makes the parent folders of output folder `folder` and refuses (Error, exit 2) an `-o`
+/// that is an existing file; before any work. The folder's names are then claimed with an
+/// io::OutputPlan.
+void prepare_output_folder(const std::string& folder);
 
 /// A check for a floating-point option: a finite number in [lo, hi]; the message prints
 /// the range compactly ("--amplitude: 200 is not a number in 0 … 100").

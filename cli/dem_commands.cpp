@@ -30,6 +30,7 @@
 #include "dem/biaxial.hpp"
 #include "dem/checkpoint.hpp"
 #include "dem/converge.hpp"
+#include "dem/run_files.hpp"
 #include "dem/sample.hpp"
 #include "dem/sweep.hpp"
 
@@ -108,6 +109,10 @@ std::string progress_line(const dem::CycleProgress& p) {
 void report_result(const dem::RunResult& r, const std::string& path) {
   std::fprintf(stderr, "shakedown dem: %s after %d cycles in %s; wrote %s\n", r.status.c_str(),
                r.cycles_done, format_duration(r.wall_seconds).c_str(), path.c_str());
+  if (!dem::finished(r) && path.find(".incomplete") != std::string::npos)
+    std::fprintf(stderr,
+                 "shakedown dem: the finished run beside it is kept: a stopped run never "
+                 "replaces a finished one\n");
   // A collapse ends in flow: dynamic anyway.
   if (r.quasi_static.judged && !r.quasi_static.quasi_static && !r.collapsed)
     std::fprintf(stderr,
@@ -127,26 +132,17 @@ int kill_after_cycle() {
   return value ? std::atoi(value) : 0;
 }
 
-/// What a finished run leaves: its checkpoint is of no more use. An interrupted run keeps
-/// it for --resume.
-void settle_checkpoint(const dem::RunResult& result, const std::string& checkpoint) {
-  if (result.status.starts_with("interrupted")) {
-    if (std::filesystem::exists(checkpoint))
-      std::fprintf(stderr, "shakedown dem: continue with --resume (from %s)\n", checkpoint.c_str());
-    return;
-  }
-  std::error_code ignored;
-  std::filesystem::remove(checkpoint, ignored);
-}
-
 void run_command(const DemOptions& o) {
   dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
   if (o.checkpoint_every >= 0) scene.output.checkpoint_every_cycles = o.checkpoint_every;
   const std::string out =
       o.output.empty() ? std::filesystem::path(o.scene_path).stem().string() + ".h5" : o.output;
-  refuse_output_over_input(out, {o.scene_path, scene.preparation.from_file});
   io::check_output_file(out);
-  const io::OutputLock lock(out);  // held until the file is written
+  io::OutputPlan plan;  // every name checked and locked until the files are written
+  plan.input(o.scene_path);
+  plan.input(scene.preparation.from_file);
+  dem::declare_run_outputs(plan, out, scene, o.csv, /*lock=*/true);
+  plan.claim();
   const std::string checkpoint_file = dem::checkpoint_path(out);
   std::optional<dem::RunCheckpoint> checkpoint;
   if (o.resume) {
@@ -193,18 +189,22 @@ void run_command(const DemOptions& o) {
   };
   dem::RunResult result = dem::run_cyclic_test(*system, scene, options);
   printer.finish();
-  dem::write_run(out, scene, result);
-  if (o.csv) dem::write_run_csv(out, result);
-  settle_checkpoint(result, checkpoint_file);
-  report_result(result, out);
+  const std::string written = dem::publish_run(out, scene, result, o.csv);
+  report_result(result, written);
+  if (dem::interrupted(result) && std::filesystem::exists(checkpoint_file))
+    std::fprintf(stderr, "shakedown dem: continue with --resume (from %s)\n",
+                 checkpoint_file.c_str());
 }
 
 void prepare_command(const DemOptions& o) {
   const dem::Scene scene = dem::read_scene(o.scene_path, o.overrides);
   const std::string out = o.output.empty() ? "packing.h5" : o.output;
-  refuse_output_over_input(out, {o.scene_path, scene.preparation.from_file});
   io::check_output_file(out);
-  const io::OutputLock lock(out);
+  io::OutputPlan plan;
+  plan.input(o.scene_path);
+  plan.input(scene.preparation.from_file);
+  plan.file(out);
+  plan.claim();
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
   const dem::Packing packing = prepare_with_progress(scene, printer, "dem");
   dem::save_packing(out, packing, scene);
@@ -273,7 +273,7 @@ SweepSetup read_sweep_setup(const DemOptions& o) {
 /// shards (or any mix of shards, MPI and single runs): every run must be a finished run of
 /// this scene, else nothing is written and the missing runs are named.
 void merge_sweep(const SweepSetup& setup) {
-  const auto lock = lock_output_folder(setup.folder);
+  const auto plan = claim_sweep_outputs(setup, /*merge=*/true, /*lock_folder=*/true);
   std::vector<dem::SweepRun> runs(setup.run_count());
   std::vector<std::string> missing;
   for (std::size_t k = 0; k < runs.size(); ++k) {
@@ -342,13 +342,9 @@ void sweep_command(const DemOptions& o) {
   const int jobs = setup.jobs;
   // A shard locks only its own slice (<folder>/shard_<i>_of_<n>.lock): the shards of an
   // array run side by side in one folder.
+  const auto plan = claim_sweep_outputs(setup, /*merge=*/false, shard.count == 1);
   std::unique_ptr<io::OutputLock> lock;
-  if (shard.count == 1) {
-    lock = lock_output_folder(folder);
-  } else {
-    std::error_code ec;
-    if (std::filesystem::exists(folder, ec) && !std::filesystem::is_directory(folder, ec))
-      throw Error(fmt::format("-o {} is an existing file, not a folder; give another -o", folder));
+  if (shard.count > 1) {
     std::filesystem::create_directories(folder);
     lock = std::make_unique<io::OutputLock>(
         (std::filesystem::path(folder) / fmt::format("shard_{}_of_{}", shard.index, shard.count))
@@ -489,7 +485,11 @@ void converge_command(const DemOptions& o) {
                       "loop to converge)",
                       o.amplitude));
   const std::string folder = o.output.empty() ? "converge" : o.output;
-  const auto lock = lock_output_folder(folder);
+  prepare_output_folder(folder);
+  io::OutputPlan plan;
+  plan.input(o.scene_path);
+  plan.input(scene.preparation.from_file);
+  plan.folder(folder);
   dem::ConvergenceOptions options;
   options.amplitude = o.amplitude;
   options.cycles = o.cycles;
@@ -502,6 +502,20 @@ void converge_command(const DemOptions& o) {
                    dem::stable_time_step_factor(scene.integration.integrator), "0.05,0.025");
   options.jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
   options.interrupt = &g_interrupted;
+  const auto in_folder = [&](const std::string& name) {
+    return (std::filesystem::path(folder) / name).string();
+  };
+  plan.file(in_folder("packing.h5"), false);
+  std::vector<double> factors = options.time_step_factors;
+  factors.push_back(scene.integration.time_step_factor);
+  for (int k = 0; k <= o.max_doublings; ++k)
+    for (double f : factors)
+      plan.file(
+          in_folder(fmt::format("run_t0_{:g}_f_{:g}.h5", std::ldexp(scene.loading.period, k), f)),
+          false);
+  for (const char* name : {"converge.csv", "converge.svg", "converge.svg.gp", "converge.svg.log"})
+    plan.file(in_folder(name), false);
+  plan.claim();
   ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
   const dem::Packing packing = prepare_with_progress(scene, printer, "dem");
   std::filesystem::create_directories(folder);  // only once the input is known to be good

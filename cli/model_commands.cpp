@@ -29,6 +29,9 @@ namespace {
 namespace fs = std::filesystem;
 using namespace shakedown::plasticity;
 
+/// The kind of a `model accuracy` folder (io::StagedFolder's marker).
+constexpr const char* kAccuracyReport = "model accuracy";
+
 struct ModelOptions {
   std::string model_path;
   std::string path_file;
@@ -97,12 +100,16 @@ IntegrationOptions integration_of(const ModelOptions& o, const ModelParameters& 
 void run_command(const ModelOptions& o) {
   const std::string out =
       o.output.empty() ? fs::path(o.model_path).stem().string() + "_run.h5" : o.output;
-  refuse_output_over_input(out, {o.model_path, o.path_file});
   io::check_output_file(out);
-  const io::OutputLock lock(out);
   const ModelParameters model = load_model(o.model_path);
   const LoadPath path = path_of(o, model);
   const IntegrationOptions io = integration_of(o, model, path);
+  io::OutputPlan plan;  // every name checked and locked until the files are written
+  plan.input(o.model_path);
+  plan.input(o.path_file);
+  plan.input(path.source_file);
+  declare_response_outputs(plan, out, o.csv);
+  plan.claim();
   if (!o.quiet)
     std::fprintf(
         stderr, "shakedown model: %s, %d surfaces (%s form%s), %s, %s\n", model.name.c_str(),
@@ -111,8 +118,7 @@ void run_command(const ModelOptions& o) {
                                  : fmt::format(", viscosity {:g}", model.viscosity).c_str(),
         path.description.c_str(), to_string(io.integrator).c_str());
   const Response r = simulate(model, path, io);
-  write_response(out, model, path, r);
-  if (o.csv) write_response_csv(out, r);
+  const std::string written = publish_response(out, model, path, r, o.csv);
   if (r.cycles_done > 0) {
     const auto& c = r.cycles;
     std::fprintf(stderr,
@@ -125,7 +131,12 @@ void run_command(const ModelOptions& o) {
   std::fprintf(stderr,
                "shakedown model: %s after %d cycles in %s (%ld steps, %ld events); wrote %s\n",
                r.message.c_str(), r.cycles_done, format_duration(r.wall_seconds).c_str(), r.steps,
-               r.events, out.c_str());
+               r.events, written.c_str());
+  if (written != out)
+    std::fprintf(stderr,
+                 "shakedown model: %s holds a finished run, which is kept: a stopped run never "
+                 "replaces a finished one\n",
+                 out.c_str());
   if (r.status == RunStatus::numerical_failure) set_exit_status(3);
   if (r.status == RunStatus::interrupted) set_exit_status(130);
 }
@@ -142,9 +153,15 @@ void accuracy_command(const ModelOptions& o) {
     ao.min_timing_seconds = 0.0;
   }
   const fs::path final_dir = o.output.empty() ? fs::path("model_accuracy") : fs::path(o.output);
+  io::OutputPlan plan;
+  plan.input(o.model_path);
+  plan.input(o.path_file);
+  plan.input(path.source_file);
+  plan.report_folder(final_dir.string(), kAccuracyReport);
+  plan.claim();
   // Locked and staged before the study; written under <folder>.partial and moved into
   // place: never half of a new study over an old one.
-  io::StagedFolder out(final_dir.string());
+  io::StagedFolder out(final_dir.string(), kAccuracyReport);
   const fs::path dir = out.staging();
   std::fprintf(stderr, "shakedown model accuracy: %s, %d surfaces, %s\n", model.name.c_str(),
                model.size(), path.description.c_str());
@@ -204,6 +221,13 @@ void limits_command(const ModelOptions& o) {
   if (given(o.rtol)) lo.run.integration.relative_tolerance = o.rtol;
   if (given(o.atol)) lo.run.integration.absolute_tolerance = o.atol;
   lo.run.integration.interrupt = &g_interrupted;
+  io::OutputPlan plan;
+  if (!o.output.empty()) {
+    io::check_output_file(o.output);
+    plan.input(o.model_path);
+    plan.file(o.output);
+    plan.claim();
+  }
   ProgressPrinter printer(5.0, o.quiet);
   lo.progress = [&](const LimitSample& s, int evaluations) {
     printer.update(fmt::format("evaluation {}: amplitude {:.6g}: {}{}", evaluations, s.amplitude,
@@ -215,11 +239,6 @@ void limits_command(const ModelOptions& o) {
                "tolerance %g\n",
                model.name.c_str(), o.p0, o.period, o.amplitude_min, o.amplitude_max,
                o.limit_tolerance);
-  std::unique_ptr<io::OutputLock> lock;
-  if (!o.output.empty()) {
-    io::check_output_file(o.output);
-    lock = std::make_unique<io::OutputLock>(o.output);
-  }
   const ShakedownLimits l = find_limits(model, o.p0, o.period, lo);
   printer.finish();
   std::printf("%-22s %-12s %14s %14s %14s  %s\n", "transition", "where", "low", "high", "estimate",

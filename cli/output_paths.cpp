@@ -1,40 +1,56 @@
-// Output paths checked before any work.
+// Output folders and the names a sweep writes, checked before any work.
 #include <filesystem>
 #include <system_error>
 
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include "cli/sweep_command.hpp"
 #include "common/error.hpp"
+#include "dem/run_files.hpp"
 
 namespace shakedown::cli {
 
-void refuse_output_over_input(const std::string& output, const std::vector<std::string>& inputs) {
-  namespace fs = std::filesystem;
-  for (const std::string& input : inputs) {
-    if (input.empty()) continue;
-    std::error_code ec;
-    // Only an existing output can be an existing input; fs::equivalent sees through
-    // different spellings, links and relative paths.
-    if (fs::exists(output, ec) && fs::equivalent(output, input, ec) && !ec)
-      throw Error(
-          fmt::format("the output {} is the input {}: writing it would destroy the "
-                      "input; give another -o",
-                      output, input));
-  }
-}
+namespace fs = std::filesystem;
 
-std::unique_ptr<io::OutputLock> lock_output_folder(const std::string& folder) {
-  namespace fs = std::filesystem;
+void prepare_output_folder(const std::string& folder) {
   std::error_code ec;
-  const fs::path parent = fs::path(folder).parent_path();
+  const fs::path parent = fs::path(io::without_trailing_slash(folder)).parent_path();
   if (!parent.empty()) fs::create_directories(parent, ec);
   if (ec)
     throw Error(fmt::format("cannot create the folder {} (for {}): {}", parent.string(), folder,
                             ec.message()));
   if (fs::exists(folder, ec) && !fs::is_directory(folder, ec))
     throw Error(fmt::format("-o {} is an existing file, not a folder; give another -o", folder));
-  return std::make_unique<io::OutputLock>(folder);
+}
+
+std::unique_ptr<io::OutputPlan> claim_sweep_outputs(const SweepSetup& setup, bool merge,
+                                                    bool lock_folder) {
+  prepare_output_folder(setup.folder);
+  auto plan = std::make_unique<io::OutputPlan>();
+  plan->input(setup.scene.source);
+  plan->input(setup.scene.preparation.from_file);
+  if (lock_folder)
+    plan->folder(setup.folder);
+  else
+    plan->file(setup.folder, /*lock=*/false);  // named: checked, locked by the shard
+  const std::size_t na = setup.amplitudes.size();
+  for (std::size_t k = 0; k < setup.run_count(); ++k) {
+    if (merge) {
+      plan->input(setup.run_path(k));
+      continue;
+    }
+    const dem::Scene s =
+        dem::sweep_run_scene(setup.scene, setup.seeds[k / na], setup.amplitudes[k % na]);
+    dem::declare_run_outputs(*plan, setup.run_path(k), s, setup.csv, /*lock=*/false);
+  }
+  if (!merge)
+    for (std::size_t i = 0; i < setup.seeds.size(); ++i)
+      plan->file((fs::path(setup.sample_folder(i)) / "packing.h5").string(), false);
+  for (const char* table : {"sweep_summary.csv", "sweep_limits.csv", "sweep_ensemble.csv"})
+    plan->file((fs::path(setup.folder) / table).string(), false);
+  plan->claim();
+  return plan;
 }
 
 }  // namespace shakedown::cli

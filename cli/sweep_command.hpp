@@ -5,8 +5,11 @@
 /// MPI ranks (cli/sweep_mpi_command.cpp, built only with SHAKEDOWN_WITH_MPI).
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "common/output.hpp"
 
 #include "common/table.hpp"
 #include "dem/scene.hpp"
@@ -37,6 +40,14 @@ struct SweepSetup {
                                amplitudes[k % amplitudes.size()]);
   }
 };
+
+/// Claims every name the sweep writes (io::OutputPlan): its runs' files (dem/run_files.hpp),
+/// the samples' packing.h5, sweep_summary.csv, sweep_limits.csv and sweep_ensemble.csv,
+/// checked against the scene and the packing it loads (`merge`: the runs are read, not
+/// written), with the folder locked as a whole when `lock_folder` (a shard locks its own
+/// slice). Before any work.
+std::unique_ptr<io::OutputPlan> claim_sweep_outputs(const SweepSetup& setup, bool merge,
+                                                    bool lock_folder);
 
 /// Writes `<folder>/sweep_summary.csv` (`summary`, a dem::sweep_summary table),
 /// `<folder>/sweep_limits.csv` (the onsets: calibration::limits_csv) and, for an ensemble,

@@ -29,11 +29,11 @@ void mpi_sweep_on_rank(const SweepSetup& setup, const dem::mpi::Session& session
   const dem::Scene& scene = setup.scene;
   const std::size_t na = setup.amplitudes.size();
   // Rank 0 holds the folder's lock for the whole job; the others start once it has it.
-  std::unique_ptr<io::OutputLock> lock;
+  std::unique_ptr<io::OutputPlan> plan;
   int locked = 1;
   if (session.rank() == 0) {
     try {
-      lock = lock_output_folder(setup.folder);
+      plan = claim_sweep_outputs(setup, /*merge=*/false, /*lock_folder=*/true);
       std::filesystem::create_directories(setup.folder);
     } catch (const Error& e) {
       std::fprintf(stderr, "shakedown: error: %s\n", e.what());

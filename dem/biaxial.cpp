@@ -407,7 +407,8 @@ std::vector<Snapshot> read_snapshots(const io::H5Reader& in, const std::string& 
   return snapshots;
 }
 
-void write_run(const std::string& path, const Scene& scene, const RunResult& result) {
+void write_run(const std::string& path, const Scene& scene, const RunResult& result,
+               io::PendingFiles* pending) {
   // The ParaView folder first: a run file under its final name (what --resume takes for a
   // finished run) then always has its folder beside it.
   if (scene.output.paraview && !result.snapshots.empty())
@@ -460,7 +461,7 @@ void write_run(const std::string& path, const Scene& scene, const RunResult& res
   out.write_table(run_file::kHistory, result.history);
   out.write_table(run_file::kCycles, result.cycles);
   write_snapshots(out, scene, result.snapshots, run_file::kSnapshots);
-  out.commit();
+  out.commit(pending);
 }
 
 RunResult read_run(const std::string& path) {
@@ -489,11 +490,16 @@ RunResult read_run(const std::string& path) {
   return r;
 }
 
-void write_run_csv(const std::string& h5_path, const RunResult& result) {
+std::vector<std::string> run_csv_paths(const std::string& h5_path) {
   std::filesystem::path stem(h5_path);
   stem.replace_extension();
-  io::write_csv(stem.string() + "_history.csv", result.history);
-  io::write_csv(stem.string() + "_cycles.csv", result.cycles);
+  return {stem.string() + "_history.csv", stem.string() + "_cycles.csv"};
+}
+
+void write_run_csv(const std::string& h5_path, const RunResult& result, io::PendingFiles* pending) {
+  const std::vector<std::string> paths = run_csv_paths(h5_path);
+  io::write_csv(paths[0], result.history, pending);
+  io::write_csv(paths[1], result.cycles, pending);
 }
 
 }  // namespace shakedown::dem

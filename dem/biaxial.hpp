@@ -33,6 +33,7 @@
 
 namespace shakedown::io {
 class H5Writer;
+class PendingFiles;
 class H5Reader;
 }  // namespace shakedown::io
 
@@ -123,7 +124,9 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
 /// time_step, steps_per_cycle, unit labels, the quasi-static verdict (quasi_static = 0/1,
 /// quasi_static_summary, the medians and limits); `/meta/scene` is the resolved scene. With
 /// output.paraview, first the snapshots as VTU/PVD in paraview_folder(path) (dem/paraview.hpp).
-void write_run(const std::string& path, const Scene& scene, const RunResult& result);
+/// With `pending`, the file is renamed into place by its publish() (io::PendingFiles).
+void write_run(const std::string& path, const Scene& scene, const RunResult& result,
+               io::PendingFiles* pending = nullptr);
 
 /// Writes `snapshots` as groups `<root>/cycle_NNNNNN` (the /snapshots layout of write_run).
 void write_snapshots(io::H5Writer& out, const Scene& scene, const std::vector<Snapshot>& snapshots,
@@ -137,7 +140,11 @@ std::vector<Snapshot> read_snapshots(const io::H5Reader& in, const std::string& 
 /// verdict judged again from /cycles. Throws Error naming the file if it is not a DEM run.
 RunResult read_run(const std::string& path);
 
-/// Writes `<stem>_history.csv` and `<stem>_cycles.csv` beside an output path `x.h5`.
-void write_run_csv(const std::string& h5_path, const RunResult& result);
+/// The CSV tables of a run file `x.h5`: `x_history.csv` and `x_cycles.csv` beside it.
+std::vector<std::string> run_csv_paths(const std::string& h5_path);
+
+/// Writes the run_csv_paths(h5_path) tables (renamed by `pending` if given).
+void write_run_csv(const std::string& h5_path, const RunResult& result,
+                   io::PendingFiles* pending = nullptr);
 
 }  // namespace shakedown::dem

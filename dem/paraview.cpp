@@ -159,7 +159,7 @@ std::string contacts_vtu(const Snapshot& s) {
 }
 
 void write_paraview(const std::string& folder, const std::vector<Snapshot>& snapshots) {
-  io::StagedFolder out(folder);
+  io::StagedFolder out(folder, kParaviewKind);
   const std::filesystem::path staging = out.staging();
   for (const Snapshot& s : snapshots) {
     io::write_text_file((staging / fmt::format("disks_{:06d}.vtu", s.cycle)).string(),

@@ -30,6 +30,10 @@
 
 namespace shakedown::dem {
 
+/// The kind of a ParaView folder (io::StagedFolder's marker): it replaces only a ParaView
+/// folder of a run, or an empty folder.
+inline constexpr const char* kParaviewKind = "paraview";
+
 /// The folder write_run writes the snapshots of `run_path` to: `<run_path without .h5>_paraview`.
 std::string paraview_folder(const std::string& run_path);
 

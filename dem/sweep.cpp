@@ -13,6 +13,7 @@
 #include "common/error.hpp"
 #include "common/parallel.hpp"
 #include "dem/checkpoint.hpp"
+#include "dem/run_files.hpp"
 
 namespace shakedown::dem {
 
@@ -140,14 +141,8 @@ SweepRun run_sweep_run(const Scene& scene, const SweepSample& sample, double amp
   if (progress) options.progress = progress;
   RunResult result = run_cyclic_test(*system, s, options);
   std::lock_guard lock(hdf5_mutex);
-  write_run(output, s, result);
-  if (csv) write_run_csv(output, result);
-  if (!result.status.starts_with("interrupted")) {
-    std::error_code ignored;
-    std::filesystem::remove(checkpoint_file, ignored);
-  }
+  run.output = publish_run(output, s, result, csv);
   run.result = std::move(result);
-  run.output = output;
   return run;
 }
 

@@ -1,5 +1,15 @@
 # Every example scene runs in ctest as a smoke test, shortened with --set where the
 # example itself is long (the paper scene runs 2 cycles here instead of 1000).
+
+# A report folder replaces only a report of its kind (its .shakedown-report marker): the
+# tests' own report folders, left in a build tree by a version that wrote no marker, are
+# removed when the tree is configured, so those tests write them afresh.
+foreach(folder example_model_accuracy example_demo_quick paraview_run_paraview)
+  if(IS_DIRECTORY "${PROJECT_BINARY_DIR}/${folder}"
+     AND NOT EXISTS "${PROJECT_BINARY_DIR}/${folder}/.shakedown-report")
+    file(REMOVE_RECURSE "${PROJECT_BINARY_DIR}/${folder}")
+  endif()
+endforeach()
 add_test(NAME example_quick_biaxial
          COMMAND shakedown dem run ${CMAKE_CURRENT_SOURCE_DIR}/quick_biaxial.toml
                  -o ${PROJECT_BINARY_DIR}/example_quick_biaxial.h5 --csv -q)

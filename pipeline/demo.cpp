@@ -12,6 +12,7 @@
 #include "calibration/regimes.hpp"
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
+#include "common/output.hpp"
 #include "common/parallel.hpp"
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
@@ -60,12 +61,16 @@ std::vector<dem::Packing> prepare_samples(const dem::Scene& scene, const DemoSet
   return packings;
 }
 
+/// The demo's work after its report folder is staged (run_demo).
+DemoOutcome run_demo_into(io::StagedFolder& out, const DemoSettings& s, const dem::Scene& scene,
+                          const DemoOptions& o, const Console& console, Stopwatch& clock);
+
 }  // namespace
 
 DemoOutcome run_demo(const DemoSettings& s, const DemoOptions& o, const Console& console) {
   require(!o.output.empty(), "demo: no output folder given");
   Stopwatch clock;
-  const fs::path dir = o.output;
+  const fs::path dir = io::without_trailing_slash(o.output);
   const dem::Scene scene = dem::read_scene(s.scene, {fmt::format("loading.cycles={}", s.cycles)});
   require(s.seeds.empty() || scene.preparation.from_file.empty(),
           fmt::format("{}: demo.seeds prepares one sample per seed, but the scene {} loads one "
@@ -81,9 +86,34 @@ DemoOutcome run_demo(const DemoSettings& s, const DemoOptions& o, const Console&
   // run files to exist, so the scene file stands in for them here.
   (void)parse_fit_spec(demo_fit_file(s, {fs::absolute(s.scene).string()}, {}), s.source,
                        dir.string());
-  const auto out = stage_report_folder(dir.string());
+  io::OutputPlan plan;
+  plan.input(s.source);
+  plan.input(s.scene);
+  plan.input(scene.preparation.from_file);
+  plan.report_folder(dir.string(), kDemoReport);
+  plan.claim();
+  const auto out = stage_report_folder(dir.string(), kDemoReport);
   out->keep_on_failure();
-  const fs::path staging = out->staging();
+  const auto kept = [&](const Error& e) {
+    return fmt::format(
+        "{} (the work done so far is kept in {}; the next demo into {} starts "
+        "afresh)",
+        e.what(), out->staging(), out->folder());
+  };
+  try {
+    return run_demo_into(*out, s, scene, o, console, clock);
+  } catch (const NumericalFailure& e) {
+    throw NumericalFailure(kept(e), e.time());
+  } catch (const Error& e) {
+    throw Error(kept(e));
+  }
+}
+
+namespace {
+
+DemoOutcome run_demo_into(io::StagedFolder& out, const DemoSettings& s, const dem::Scene& scene,
+                          const DemoOptions& o, const Console& console, Stopwatch& clock) {
+  const fs::path staging = out.staging();
   const fs::path dem_dir = staging / "dem";
   fs::create_directories(dem_dir);
   DemoOutcome outcome;
@@ -159,17 +189,13 @@ DemoOutcome run_demo(const DemoSettings& s, const DemoOptions& o, const Console&
   std::vector<std::string> files = spec.fit_runs;
   files.insert(files.end(), spec.validation_runs.begin(), spec.validation_runs.end());
   std::vector<DemRun> runs = load_dem_runs(files);
-  // The report names each run by where it will be: under <dir>/dem, not the staging folder.
-  const fs::path final_dir = fs::absolute(dir);
-  std::vector<std::string> final_fit_files;
-  for (const std::string& f : fit_files) final_fit_files.push_back((final_dir / f).string());
-  for (DemRun& r : runs)
-    r.file = (final_dir / fs::relative(r.file, fs::absolute(staging))).lexically_normal().string();
+  // The report names each run relative to the report folder (dem/…), where it is whether
+  // the folder ends up under its name or, not complete, beside a complete one.
+  for (DemRun& r : runs) r.file = fs::relative(r.file, staging).lexically_normal().string();
   std::vector<DemRun> fitting, validation;
   for (const DemRun& r : runs)
-    (std::find(final_fit_files.begin(), final_fit_files.end(), r.file) != final_fit_files.end()
-         ? fitting
-         : validation)
+    (std::find(fit_files.begin(), fit_files.end(), r.file) != fit_files.end() ? fitting
+                                                                              : validation)
         .push_back(r);
   std::stable_sort(runs.begin(), runs.end(),
                    [](const DemRun& a, const DemRun& b) { return a.amplitude < b.amplitude; });
@@ -198,15 +224,17 @@ DemoOutcome run_demo(const DemoSettings& s, const DemoOptions& o, const Console&
                  report, console, clock);
   report.notes.push_back(fmt::format(
       "Demo settings: {}{}; the fit file it used is fit.toml beside this report; the DEM runs "
-      "and the samples are in dem/.",
+      "and the samples are in dem/ (runs are named relative to this folder).",
       s.source, s.quick ? " with its [quick] table" : ""));
 
   // 5. The report.
   outcome.interrupted = console.interrupted();
   report.interrupted = outcome.interrupted;
-  outcome.files = commit_report(*out, report);
-  outcome.folder = out->folder();
+  outcome.files = commit_report(out, report);
+  outcome.folder = fs::path(outcome.files.html).parent_path().string();
   return outcome;
 }
+
+}  // namespace
 
 }  // namespace shakedown::pipeline

@@ -2,28 +2,28 @@
 
 #include <filesystem>
 
-#include <fmt/format.h>
-
-#include "common/error.hpp"
+#include "calibration/fit.hpp"
 
 namespace shakedown::pipeline {
 
 namespace fs = std::filesystem;
 
-std::unique_ptr<io::StagedFolder> stage_report_folder(const std::string& dir) {
-  std::error_code ec;
-  if (fs::exists(fs::symlink_status(dir, ec)) && !fs::is_directory(dir, ec))
-    throw Error(
-        fmt::format("-o {} is an existing file, not a report folder; give another -o", dir));
-  return std::make_unique<io::StagedFolder>(dir);
+std::unique_ptr<io::StagedFolder> stage_report_folder(const std::string& dir,
+                                                      const std::string& kind) {
+  return std::make_unique<io::StagedFolder>(dir, kind);
+}
+
+bool report_complete(const calibration::ReportInput& report) {
+  return !report.interrupted &&
+         !(report.fit && report.fit->status == calibration::FitStatus::failed);
 }
 
 calibration::ReportFiles commit_report(io::StagedFolder& out,
                                        const calibration::ReportInput& report) {
   calibration::ReportFiles files = calibration::write_report(out.staging(), report);
-  out.commit();
+  const std::string folder = out.commit(report_complete(report));
   const auto final_name = [&](std::string& path) {
-    if (!path.empty()) path = (fs::path(out.folder()) / fs::path(path).filename()).string();
+    if (!path.empty()) path = (fs::path(folder) / fs::path(path).filename()).string();
   };
   final_name(files.markdown);
   final_name(files.html);

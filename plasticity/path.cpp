@@ -236,6 +236,7 @@ LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles) {
   path.stress_unit = meta.stress_unit;
   path.time_unit = meta.time_unit;
   path.description += fmt::format(" (from {})", h5_path);
+  path.source_file = h5_path;
 
   // The history holds the applied stresses: a damaged one is named here, not fitted. They
   // are the path by construction (both sides use CyclicLoad).
@@ -335,6 +336,7 @@ LoadPath parse_path(const std::string& text, const std::string& source,
   path.stress_unit = table.text("stress_unit", path.stress_unit);
   path.time_unit = table.text("time_unit", path.time_unit);
   const std::string file = resolve(table.required_text("file"));
+  path.source_file = file;
   const auto columns = read_csv(file);
   auto column = [&](const std::string& name) -> const std::vector<double>& {
     for (const auto& [n, v] : columns)

@@ -49,6 +49,8 @@ struct LoadPath {
   std::string stress_unit = "k_n", time_unit = "t_s";
   /// For the DEM path: the values it was built from (0 otherwise).
   double p0 = 0.0, amplitude = 0.0;
+  /// The file the path's values were read from (a table's CSV, a DEM run), "" if none.
+  std::string source_file;
 
   [[nodiscard]] double end_time() const { return period * cycles; }
   /// Times in (0, end) where a component's rate is discontinuous or changes sign (table

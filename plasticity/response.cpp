@@ -9,6 +9,7 @@
 #include "common/cycle_measures.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
+#include "common/output.hpp"
 #include "common/version.hpp"
 
 namespace shakedown::plasticity {
@@ -194,7 +195,7 @@ std::string to_string(RunStatus status) {
 }
 
 void write_response(const std::string& h5_path, const ModelParameters& model, const LoadPath& path,
-                    const Response& r) {
+                    const Response& r, io::PendingFiles* pending) {
   io::H5Writer out(h5_path);
   out.write_attributes(
       "/meta", {{"program", std::string("shakedown ") + kVersion},
@@ -224,14 +225,37 @@ void write_response(const std::string& h5_path, const ModelParameters& model, co
   out.write_text("/meta", "path", path.description, "the loading path");
   out.write_table("/history", r.history);
   out.write_table("/cycles", r.cycles);
-  out.commit();
+  out.commit(pending);
 }
 
-void write_response_csv(const std::string& h5_path, const Response& r) {
+std::vector<std::string> response_csv_paths(const std::string& h5_path) {
   std::filesystem::path stem(h5_path);
   stem.replace_extension();
-  io::write_csv(stem.string() + "_history.csv", r.history);
-  io::write_csv(stem.string() + "_cycles.csv", r.cycles);
+  return {stem.string() + "_history.csv", stem.string() + "_cycles.csv"};
+}
+
+void write_response_csv(const std::string& h5_path, const Response& r, io::PendingFiles* pending) {
+  const std::vector<std::string> paths = response_csv_paths(h5_path);
+  io::write_csv(paths[0], r.history, pending);
+  io::write_csv(paths[1], r.cycles, pending);
+}
+
+void declare_response_outputs(io::OutputPlan& plan, const std::string& output, bool csv) {
+  for (const std::string& file : {output, io::incomplete_path(output)}) {
+    plan.file(file);
+    if (csv)
+      for (const std::string& table : response_csv_paths(file)) plan.file(table);
+  }
+}
+
+std::string publish_response(const std::string& output, const ModelParameters& model,
+                             const LoadPath& path, const Response& response, bool csv) {
+  std::string file = io::result_path(output, finished(response));
+  io::PendingFiles pending;
+  write_response(file, model, path, response, &pending);
+  if (csv) write_response_csv(file, response, &pending);
+  pending.publish();
+  return file;
 }
 
 }  // namespace shakedown::plasticity

@@ -15,6 +15,11 @@
 #include "plasticity/model.hpp"
 #include "plasticity/path.hpp"
 
+namespace shakedown::io {
+class OutputPlan;
+class PendingFiles;
+}  // namespace shakedown::io
+
 namespace shakedown::plasticity {
 
 /// The material state at one time. Strains and stresses compression positive.
@@ -118,9 +123,28 @@ class Recorder {
 
 /// Writes `/meta` (units, sign convention, status, model TOML, path description,
 /// integrator), `/history` and `/cycles` to HDF5 via a `.partial` file renamed on success.
+/// With `pending`, the file is renamed into place by its publish() (io::PendingFiles).
 void write_response(const std::string& h5_path, const ModelParameters& model, const LoadPath& path,
-                    const Response& response);
-/// Writes `<stem>_history.csv` and `<stem>_cycles.csv` beside `x.h5`.
-void write_response_csv(const std::string& h5_path, const Response& response);
+                    const Response& response, io::PendingFiles* pending = nullptr);
+/// The CSV tables of `x.h5`: `x_history.csv` and `x_cycles.csv` beside it.
+std::vector<std::string> response_csv_paths(const std::string& h5_path);
+/// Writes the response_csv_paths(h5_path) tables (renamed by `pending` if given).
+void write_response_csv(const std::string& h5_path, const Response& response,
+                        io::PendingFiles* pending = nullptr);
+
+/// A run that finished: complete, or ended by incremental collapse (a result too).
+inline bool finished(const Response& response) {
+  return response.status == RunStatus::complete || response.status == RunStatus::collapse;
+}
+
+/// Declares in `plan` every name a model run writing `output` may write: the file and with
+/// `csv` its tables, under `output` and its incomplete name (io::incomplete_path), locked.
+void declare_response_outputs(io::OutputPlan& plan, const std::string& output, bool csv);
+
+/// Writes the response and, with `csv`, its tables together (io::PendingFiles), under
+/// io::result_path(output, finished(response)): a run that did not finish never replaces a
+/// finished one. Returns the file written.
+std::string publish_response(const std::string& output, const ModelParameters& model,
+                             const LoadPath& path, const Response& response, bool csv);
 
 }  // namespace shakedown::plasticity

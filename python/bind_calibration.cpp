@@ -12,6 +12,7 @@
 #include "calibration/model_rates.hpp"
 #include "calibration/regimes.hpp"
 #include "calibration/report.hpp"
+#include "common/output.hpp"
 #include "pipeline/console.hpp"
 #include "pipeline/model_side.hpp"
 #include "pipeline/report_folder.hpp"
@@ -132,8 +133,17 @@ std::string fit(FitSpec spec, const std::optional<std::string>& output, int limi
          ? fitting
          : validation)
         .push_back(r);
+  // As `shakedown fit`: the report folder's names checked against the inputs, and only an
+  // empty folder or a fit report replaced.
   std::unique_ptr<io::StagedFolder> out;
-  if (output) out = pipeline::stage_report_folder(*output);
+  if (output) {
+    io::OutputPlan plan;
+    plan.input(spec.source);
+    for (const std::string& f : files) plan.input(f);
+    plan.report_folder(*output, pipeline::kFitReport);
+    plan.claim("output");
+    out = pipeline::stage_report_folder(*output, pipeline::kFitReport);
+  }
   ReportInput report;
   report.title = "Calibration: " + spec.source;
   report.command = "shakedown.fit(" + spec.source + ")";

@@ -14,9 +14,11 @@
 #include "common/error.hpp"
 #include "common/output.hpp"
 #include "dem/biaxial.hpp"
+#include "dem/run_files.hpp"
 #include "dem/sample.hpp"
 #include "dem/sweep.hpp"
 #include "plasticity/integrate.hpp"
+#include "plasticity/response.hpp"
 #include "plasticity/shakedown.hpp"
 #include "python/convert.hpp"
 
@@ -138,23 +140,25 @@ void bind_model_runs(py::module_& m) {
         o.integrator = integrator_for(integrator, model, path);
         o.samples_per_cycle = samples_per_cycle;
         o.collapse_strain = collapse_strain;
-        std::unique_ptr<io::OutputLock> lock;
+        // As `shakedown model run`: every name checked and locked, a run that did not
+        // finish never over a finished one, the tables with the file or not at all.
+        io::OutputPlan plan;
         if (output) {
           io::check_output_file(*output, "output");
-          lock = std::make_unique<io::OutputLock>(*output);
+          plan.input(path.source_file);
+          declare_response_outputs(plan, *output, csv);
+          plan.claim("output");
         }
         const InterruptGuard guard;
         o.interrupt = guard.flag();
+        std::string written;
         const Response r = run_released(guard, {}, [&] {
           Response response = simulate(model, path, o);
-          if (output) {
-            write_response(*output, model, path, response);
-            if (csv) write_response_csv(*output, response);
-          }
+          if (output) written = publish_response(*output, model, path, response, csv);
           return response;
         });
         py::dict d = response_dict(r);
-        d["output"] = output ? py::cast(*output) : py::none();
+        d["output"] = output ? py::cast(written) : py::none();
         return d;
       },
       py::arg("model"), py::arg("path"), py::arg("integrator") = py::none(),
@@ -278,11 +282,16 @@ py::dict progress_dict(const dem::CycleProgress& p) {
 
 py::dict run_dem(const dem::Scene& scene, const std::optional<std::string>& output, bool csv,
                  py::object progress, py::object preparation_progress) {
-  std::unique_ptr<io::OutputLock> lock;
+  // As `shakedown dem run`: every name checked and locked (the checkpoint's too).
+  io::OutputPlan plan;
   if (output) {
     io::check_output_file(*output, "output");
-    lock = std::make_unique<io::OutputLock>(*output);
+    plan.input(scene.source);
+    plan.input(scene.preparation.from_file);
+    dem::declare_run_outputs(plan, *output, scene, csv, /*lock=*/true);
+    plan.claim("output");
   }
+  std::string written;
   const InterruptGuard guard;
   const Callback on_cycle(std::move(progress), guard);
   const Callback on_preparation(std::move(preparation_progress), guard);
@@ -303,14 +312,11 @@ py::dict run_dem(const dem::Scene& scene, const std::optional<std::string>& outp
             on_cycle.call_with([&] { return py::make_tuple(progress_dict(p)); });
           };
         dem::RunResult r = dem::run_cyclic_test(system, scene, options);
-        if (output) {
-          dem::write_run(*output, scene, r);
-          if (csv) dem::write_run_csv(*output, r);
-        }
+        if (output) written = dem::publish_run(*output, scene, r, csv);
         return r;
       });
   py::dict d = run_dict(result);
-  d["output"] = output ? py::cast(*output) : py::none();
+  d["output"] = output ? py::cast(written) : py::none();
   return d;
 }
 

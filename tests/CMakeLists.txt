@@ -59,6 +59,9 @@ shakedown_add_test(test_onset_estimate SOURCES test_onset_estimate.cpp LIBS shak
 shakedown_add_test(test_report SOURCES test_report.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_pipeline_demo SOURCES test_pipeline_demo.cpp LIBS shakedown::pipeline)
 shakedown_add_test(test_toml_input SOURCES test_toml_input.cpp LIBS shakedown::common)
+# Nothing of the user's is ever deleted: runs the shakedown program against its own inputs.
+shakedown_add_test(test_user_data SOURCES test_user_data.cpp LIBS shakedown::common)
+add_dependencies(test_user_data shakedown)
 # Shards of a sweep merged, and the sweep over MPI ranks (mpirun -n 2), against the sweep
 # in one process; runs the shakedown program (and mpirun when built with MPI).
 shakedown_add_test(test_dem_sweep_distributed SOURCES test_dem_sweep_distributed.cpp

@@ -10,7 +10,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -402,21 +404,25 @@ TEST_F(Hdf5IoTest, CsvInMissingFolderThrowsNamingFile) {
 
 }  // namespace
 
-// A staged folder replaces an earlier folder only when committed, as a whole; without
+// A staged folder replaces an earlier report only when committed, as a whole; without
 // commit it leaves nothing.
 TEST_F(Hdf5IoTest, StagedFolderReplacesTheFolderOnlyOnCommit) {
   const std::string folder = file("report");
-  fs::create_directories(folder);
-  std::ofstream(folder + "/old.txt") << "old";
   {
-    shakedown::io::StagedFolder staged(folder);
+    shakedown::io::StagedFolder staged(folder, "fit");
+    std::ofstream(staged.staging() + "/old.txt") << "old";
+    EXPECT_EQ(staged.commit(), folder);
+  }
+  {
+    shakedown::io::StagedFolder staged(folder, "fit");
     std::ofstream(staged.staging() + "/new.txt") << "new";
   }
   EXPECT_TRUE(fs::exists(folder + "/old.txt"));
   EXPECT_FALSE(fs::exists(folder + "/new.txt"));
   EXPECT_FALSE(fs::exists(folder + ".partial"));
   {
-    shakedown::io::StagedFolder staged(folder);
+    shakedown::io::StagedFolder staged(folder + "/", "fit");  // a trailing slash is the folder
+    EXPECT_EQ(staged.staging(), folder + ".partial");
     std::ofstream(staged.staging() + "/new.txt") << "new";
     staged.commit();
   }
@@ -424,9 +430,189 @@ TEST_F(Hdf5IoTest, StagedFolderReplacesTheFolderOnlyOnCommit) {
   EXPECT_TRUE(fs::exists(folder + "/new.txt"));
   EXPECT_FALSE(fs::exists(folder + ".partial"));
   const std::string fresh = file("fresh_report");
-  shakedown::io::StagedFolder staged(fresh);
+  shakedown::io::StagedFolder staged(fresh, "fit");
   staged.commit();
   EXPECT_TRUE(fs::is_directory(fresh));
+  EXPECT_TRUE(fs::exists(fresh + "/" + shakedown::io::kReportMarker));
+}
+
+namespace {
+
+/// Every file under `dir`, by relative path, with its contents.
+std::map<std::string, std::string> tree_of(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    if (!entry.is_regular_file()) continue;
+    std::ifstream in(entry.path(), std::ios::binary);
+    std::stringstream text;
+    text << in.rdbuf();
+    files[fs::relative(entry.path(), dir).string()] = text.str();
+  }
+  return files;
+}
+
+}  // namespace
+
+// A report folder replaces only an empty folder or a report of its own kind (its marker):
+// `fit -o RUNS_DIR` deleted the DEM runs it fitted, `compare -o "$PWD"` the working folder's
+// files. Anything else, and a user's folder under one of the staging names, is refused
+// before any work and left exactly as it was.
+TEST_F(Hdf5IoTest, StagedFolderReplacesOnlyAReportOfItsKind) {
+  const std::string users = file("runs");
+  fs::create_directories(users + "/sub");
+  std::ofstream(users + "/run.h5") << "a DEM run";
+  std::ofstream(users + "/sub/notes.txt") << "notes";
+  const auto before = tree_of(folder_);
+  for (const std::string kind : {"fit", "compare", "demo", "model accuracy"}) {
+    const std::string message =
+        error_message([&] { shakedown::io::StagedFolder staged(users, kind); });
+    EXPECT_NE(message.find("is a folder that is not a shakedown " + kind + " report"),
+              std::string::npos)
+        << message;
+    EXPECT_NE(message.find("left alone"), std::string::npos) << message;
+  }
+  EXPECT_EQ(tree_of(folder_), before);
+  EXPECT_FALSE(fs::exists(users + ".partial"));
+
+  const std::string empty = file("empty");
+  fs::create_directories(empty);
+  shakedown::io::StagedFolder(empty, "compare").commit();
+  EXPECT_TRUE(fs::exists(empty + "/" + shakedown::io::kReportMarker));
+  // A compare report is not a fit report.
+  EXPECT_NE(error_message([&] {
+              shakedown::io::StagedFolder staged(empty, "fit");
+            }).find("not a shakedown fit report"),
+            std::string::npos);
+  // A user's folder under the staging, incomplete or old name is not removed either.
+  for (const char* suffix : {".partial", ".incomplete", ".old"}) {
+    const std::string mine = empty + suffix;
+    fs::create_directories(mine);
+    std::ofstream(mine + "/keep.txt") << "mine";
+    EXPECT_NE(error_message([&] {
+                shakedown::io::StagedFolder staged(empty, "compare");
+              }).find("left alone"),
+              std::string::npos)
+        << suffix;
+    EXPECT_TRUE(fs::exists(mine + "/keep.txt")) << suffix;
+    fs::remove_all(mine);
+  }
+  // A file, and a link to a folder, are not report folders.
+  const std::string plain = file("plain.txt");
+  std::ofstream(plain) << "text";
+  EXPECT_NE(error_message([&] {
+              shakedown::io::StagedFolder staged(plain, "fit");
+            }).find("is an existing file"),
+            std::string::npos);
+  fs::create_directory_symlink(users, file("link"));
+  EXPECT_NE(error_message([&] {
+              shakedown::io::StagedFolder staged(file("link"), "fit");
+            }).find("symbolic link"),
+            std::string::npos);
+  EXPECT_EQ(tree_of(users), (std::map<std::string, std::string>{{"run.h5", "a DEM run"},
+                                                                {"sub/notes.txt", "notes"}}));
+  for (const char* name : {".", ".."})
+    EXPECT_NE(error_message([&] {
+                shakedown::io::StagedFolder staged(name, "fit");
+              }).find("give it a name"),
+              std::string::npos);
+}
+
+// A report that is not complete (interrupted, or its fit failed) never replaces a complete
+// one: it goes to <folder>.incomplete and the complete report stays; over nothing, or over
+// an incomplete report, it takes the folder's name.
+TEST_F(Hdf5IoTest, IncompleteReportNeverReplacesACompleteOne) {
+  const std::string folder = file("fit_report");
+  {
+    shakedown::io::StagedFolder staged(folder, "fit");
+    std::ofstream(staged.staging() + "/report.md") << "first, interrupted";
+    EXPECT_EQ(staged.commit(false), folder);
+  }
+  {
+    shakedown::io::StagedFolder staged(folder, "fit");
+    std::ofstream(staged.staging() + "/report.md") << "complete";
+    EXPECT_EQ(staged.destination(true), folder);
+    EXPECT_EQ(staged.commit(true), folder);
+  }
+  for (const char* again : {"failed", "interrupted again"}) {
+    shakedown::io::StagedFolder staged(folder, "fit");
+    std::ofstream(staged.staging() + "/report.md") << again;
+    EXPECT_EQ(staged.commit(false), folder + ".incomplete");
+  }
+  EXPECT_EQ(tree_of(folder)["report.md"], "complete");
+  EXPECT_EQ(tree_of(folder + ".incomplete")["report.md"], "interrupted again");
+}
+
+// Every name a command writes is checked against every input by identity, before any work:
+// the main file, its .partial and .lock, a checkpoint, a CSV table, a replaced folder that
+// holds an input or the working folder; the program's temporary names are refused as -o.
+TEST_F(Hdf5IoTest, OutputPlanRefusesEveryOutputNameThatIsAnInput) {
+  const std::string scene = file("q.checkpoint.h5");  // a scene named like a checkpoint
+  std::ofstream(scene) << "[grains]\n";
+  const auto refused = [&](const std::function<void(shakedown::io::OutputPlan&)>& declare) {
+    shakedown::io::OutputPlan plan;
+    plan.input(scene);
+    declare(plan);
+    return error_message([&] { plan.claim(); });
+  };
+  EXPECT_NE(refused([&](auto& plan) {
+              plan.file(file("q.checkpoint.h5"));
+            }).find("would destroy the input"),
+            std::string::npos);
+  EXPECT_NE(refused([&](auto& plan) {
+              plan.file(file("./q.checkpoint.h5"));
+            }).find("would destroy the input"),
+            std::string::npos);
+  fs::create_symlink(scene, file("alias.h5"));
+  EXPECT_NE(refused([&](auto& plan) { plan.file(file("alias.h5")); }).find("is the input"),
+            std::string::npos);
+  // The lock file of an output is created and removed too.
+  std::ofstream(file("x.h5.lock")) << "scene";
+  {
+    shakedown::io::OutputPlan plan;
+    plan.input(file("x.h5.lock"));
+    plan.file(file("x.h5"));
+    EXPECT_NE(error_message([&] { plan.claim(); }).find("x.h5.lock is the input"),
+              std::string::npos);
+  }
+  // A replaced folder that holds an input, or the working folder.
+  shakedown::io::StagedFolder(file("report"), "compare").commit();
+  std::ofstream(file("report/run.h5")) << "run";
+  {
+    shakedown::io::OutputPlan plan;
+    plan.input(file("report/run.h5"));
+    plan.report_folder(file("report"), "compare");
+    EXPECT_NE(error_message([&] { plan.claim(); }).find("holds the input"), std::string::npos);
+  }
+  {
+    const fs::path here = fs::current_path();
+    fs::current_path(file("report"));
+    shakedown::io::OutputPlan plan;
+    plan.report_folder(file("report"), "compare");
+    const std::string message = error_message([&] { plan.claim(); });
+    fs::current_path(here);
+    EXPECT_NE(message.find("holds the working folder"), std::string::npos) << message;
+  }
+  for (const char* name : {"run.h5.partial", "run.h5.lock"}) {
+    shakedown::io::OutputPlan plan;
+    plan.file(file(name));
+    EXPECT_NE(error_message([&] { plan.claim(); }).find("temporary files"), std::string::npos)
+        << name;
+  }
+  EXPECT_TRUE(fs::exists(scene));
+  EXPECT_TRUE(fs::exists(file("x.h5.lock")));
+}
+
+// Every file of a plan is locked, so two commands that share any name (a checkpoint, a CSV
+// table) cannot write it at once; the locks go when the plan does.
+TEST_F(Hdf5IoTest, OutputPlanLocksEveryFile) {
+  shakedown::io::OutputPlan running;
+  running.file(file("pw.h5"));
+  running.file(file("pw.checkpoint.h5"));
+  running.claim();
+  shakedown::io::OutputPlan second;
+  second.file(file("pw.checkpoint.h5"));
+  EXPECT_NE(error_message([&] { second.claim(); }).find("being written by another shakedown"),
+            std::string::npos);
 }
 
 // One writer per output: a second lock on the same output is refused with a message naming
@@ -443,9 +629,9 @@ TEST_F(Hdf5IoTest, SecondWriterOfAnOutputIsRefused) {
               std::string::npos)
         << message;
     // A staged folder locks its folder too.
-    const shakedown::io::StagedFolder folder(file("locked_report"));
+    const shakedown::io::StagedFolder folder(file("locked_report"), "fit");
     EXPECT_NE(error_message([&] {
-                shakedown::io::StagedFolder again(file("locked_report"));
+                shakedown::io::StagedFolder again(file("locked_report"), "fit");
               }).find("another shakedown"),
               std::string::npos);
   }

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "common/error.hpp"
+#include "common/output.hpp"
 #include "pipeline/demo.hpp"
 #include "pipeline/demo_settings.hpp"
 #include "tests/test_support.hpp"
@@ -54,6 +55,13 @@ max_evaluations = 30
   return path.string();
 }
 
+/// An earlier complete demo report in `out`, holding earlier.txt.
+void earlier_demo_report(const fs::path& out) {
+  shakedown::io::StagedFolder earlier(out.string(), "demo");
+  std::ofstream(fs::path(earlier.staging()) / "earlier.txt") << "earlier";
+  earlier.commit();
+}
+
 }  // namespace
 
 TEST(DemoSettings, BadSettingsNameTheFileAndTheKey) {
@@ -94,9 +102,8 @@ TEST(Demo, ATinyEnsembleRunsEndToEndIntoAReportFolder) {
                     "seeds = [1, 2]\namplitudes = [0.01, 0.1]\nfit_amplitudes = [0.1]\ncycles = 4\n"
                     "limit_samples = 0\njobs = 2\n");
   const fs::path out = fs::path(path).parent_path() / "report";
-  // An earlier result under the final name is replaced only once the new one is complete.
-  fs::create_directories(out);
-  std::ofstream(out / "earlier.txt") << "earlier";
+  // An earlier report under the final name is replaced only once the new one is complete.
+  earlier_demo_report(out);
   std::vector<std::string> said;
   pl::Console console;
   console.say = [&](const std::string& line) { said.push_back(line); };
@@ -119,10 +126,12 @@ TEST(Demo, ATinyEnsembleRunsEndToEndIntoAReportFolder) {
   ASSERT_TRUE(done.report.dem_limits.has_value());
   ASSERT_EQ(done.report.dem_limits->amplitudes.size(), 2u);
   for (const auto& v : done.report.dem_limits->amplitudes) EXPECT_EQ(v.samples, 2);
-  // The report names the runs where they are now, not in the staging folder.
+  // The report names the runs relative to its folder, where they are now (not in the
+  // staging folder).
+  EXPECT_EQ(done.folder, out.string());
   for (const auto& r : done.report.runs) {
-    EXPECT_EQ(r.file.find(".partial"), std::string::npos) << r.file;
-    EXPECT_TRUE(fs::is_regular_file(r.file)) << r.file;
+    EXPECT_TRUE(fs::path(r.file).is_relative()) << r.file;
+    EXPECT_TRUE(fs::is_regular_file(out / r.file)) << r.file;
   }
   EXPECT_FALSE(said.empty());
 }
@@ -131,8 +140,7 @@ TEST(Demo, AnInterruptBeforeTheSweepKeepsTheEarlierFolderAndThePartial) {
   const std::string path = settings_file(
       "interrupted", "seeds = [1]\namplitudes = [0.1]\nfit_amplitudes = [0.1]\ncycles = 3\n");
   const fs::path out = fs::path(path).parent_path() / "report";
-  fs::create_directories(out);
-  std::ofstream(out / "earlier.txt") << "earlier";
+  earlier_demo_report(out);
   std::atomic<bool> stop{true};
   pl::Console console;
   console.interrupt = &stop;
@@ -143,4 +151,59 @@ TEST(Demo, AnInterruptBeforeTheSweepKeepsTheEarlierFolderAndThePartial) {
   EXPECT_NE(message.find("interrupted"), std::string::npos) << message;
   EXPECT_TRUE(fs::is_regular_file(out / "earlier.txt"));
   EXPECT_TRUE(fs::is_directory(out.string() + ".partial"));
+}
+
+// Ctrl-C during the fit ends the demo with a report marked interrupted: it never replaces a
+// complete earlier report (it did, with its DEM runs), but goes beside it to
+// <folder>.incomplete, which the outcome names.
+TEST(Demo, AnInterruptedDemoNeverReplacesACompleteReport) {
+  const std::string path =
+      settings_file("interrupted_fit",
+                    "seeds = [1]\namplitudes = [0.1]\nfit_amplitudes = [0.1]\ncycles = 3\n"
+                    "limit_samples = 0\n");
+  const fs::path out = fs::path(path).parent_path() / "report";
+  earlier_demo_report(out);
+  std::atomic<bool> stop{false};
+  pl::Console console;
+  console.interrupt = &stop;
+  console.progress = [&](const std::string& line) {
+    if (line.starts_with("fit:")) stop = true;
+  };
+  pl::DemoOptions options;
+  options.output = out.string();
+  const pl::DemoOutcome done = pl::run_demo(pl::read_demo_settings(path, false), options, console);
+  EXPECT_TRUE(done.interrupted);
+  EXPECT_EQ(done.folder, out.string() + ".incomplete");
+  EXPECT_TRUE(fs::is_regular_file(out / "earlier.txt"));
+  EXPECT_FALSE(fs::exists(out / "report.html"));
+  EXPECT_TRUE(fs::is_regular_file(fs::path(done.folder) / "report.html"));
+  EXPECT_TRUE(fs::is_regular_file(fs::path(done.folder) / "dem/seed_1/dem_amp_0.1.h5"));
+}
+
+// -o naming a folder that is not a demo report (here one that holds the user's files) is
+// refused before any work, and the folder is left as it was.
+TEST(Demo, AFolderThatIsNotADemoReportIsRefusedBeforeAnyWork) {
+  const std::string path = settings_file(
+      "not_a_report", "seeds = [1]\namplitudes = [0.1]\nfit_amplitudes = [0.1]\ncycles = 3\n");
+  const fs::path out = fs::path(path).parent_path();  // holds the settings file itself
+  std::vector<std::string> said;
+  pl::Console console;
+  console.say = [&](const std::string& line) { said.push_back(line); };
+  pl::DemoOptions options;
+  options.output = out.string();
+  const std::string message =
+      error_of([&] { (void)pl::run_demo(pl::read_demo_settings(path, false), options, console); });
+  EXPECT_NE(message.find("holds the input"), std::string::npos) << message;
+  EXPECT_TRUE(fs::is_regular_file(path));
+  EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  const fs::path users = out / "mine";
+  fs::create_directories(users);
+  std::ofstream(users / "notes.txt") << "mine";
+  options.output = users.string();
+  EXPECT_NE(error_of([&] {
+              (void)pl::run_demo(pl::read_demo_settings(path, false), options, console);
+            }).find("not a shakedown demo report"),
+            std::string::npos);
+  EXPECT_TRUE(fs::is_regular_file(users / "notes.txt"));
+  EXPECT_FALSE(fs::exists(users.string() + ".partial"));
 }

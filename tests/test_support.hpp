@@ -2,6 +2,7 @@
 /// @file
 /// Helpers the test suites share.
 
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -11,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -56,6 +58,47 @@ inline int run_command(const std::string& command, const std::filesystem::path& 
   // The shell reports a killed child as 128 + signal, or is itself replaced by it.
   if (WIFEXITED(status)) return WEXITSTATUS(status);
   return WIFSIGNALED(status) ? 128 + WTERMSIG(status) : -1;
+}
+
+/// Starts a shell command in the background with its output sent to `log`; returns its
+/// process id (for wait_for and kill).
+inline pid_t spawn_command(const std::string& command, const std::filesystem::path& log) {
+  const std::string line = "exec " + command + " > " + log.string() + " 2>&1";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::execl("/bin/sh", "sh", "-c", line.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  return pid;
+}
+
+/// Waits for a spawned command; its exit status, or 128 + signal if it was killed.
+inline int wait_for(pid_t pid) {
+  int status = 0;
+  if (::waitpid(pid, &status, 0) != pid) return -1;
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  return WIFSIGNALED(status) ? 128 + WTERMSIG(status) : -1;
+}
+
+/// Every file and folder under `dir` by relative path, with a file's contents (a folder's
+/// entry is "<folder>"): two equal trees hold the same names and bytes.
+inline std::map<std::string, std::string> tree_of(const std::filesystem::path& dir) {
+  namespace fs = std::filesystem;
+  std::map<std::string, std::string> tree;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    const std::string name = fs::relative(entry.path(), dir).string();
+    if (entry.is_symlink()) {
+      tree[name] = "<link " + fs::read_symlink(entry.path()).string() + ">";
+    } else if (entry.is_directory()) {
+      tree[name] = "<folder>";
+    } else {
+      std::ifstream in(entry.path(), std::ios::binary);
+      std::stringstream text;
+      text << in.rdbuf();
+      tree[name] = text.str();
+    }
+  }
+  return tree;
 }
 
 /// Bit-for-bit equality of two arrays (NaN equal to the same NaN).
