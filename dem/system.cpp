@@ -211,20 +211,38 @@ void System::build_neighbour_list(const std::vector<double>& x, const std::vecto
   const double h = 2.0 * max_radius_ + skin_;
   double xmin = std::numeric_limits<double>::max(), ymin = xmin, xmax = -xmin, ymax = -xmin;
   for (std::size_t i = 0; i < n; ++i) {
+    if (!(std::isfinite(x[i]) && std::isfinite(y[i]))) continue;
     xmin = std::min(xmin, x[i]);
     xmax = std::max(xmax, x[i]);
     ymin = std::min(ymin, y[i]);
     ymax = std::max(ymax, y[i]);
   }
-  const auto nx = static_cast<std::int64_t>(std::max(1.0, std::floor((xmax - xmin) / h)));
-  const auto ny = static_cast<std::int64_t>(std::max(1.0, std::floor((ymax - ymin) / h)));
-  const double hx = (xmax - xmin) / nx + 1e-300, hy = (ymax - ymin) / ny + 1e-300;
+  if (!(xmin <= xmax && ymin <= ymax)) xmin = xmax = ymin = ymax = 0.0;
+  // A disk flung far off (a blow-up that this step's checks then report as an escape) must
+  // not size the grid: at most a few cells per disk, so the grid's size can neither
+  // overflow nor exhaust memory. Larger cells find the same pairs, only more slowly.
+  const double max_cells = 4.0 * static_cast<double>(n) + 16.0;
+  const double span_x = std::min(xmax - xmin, 1e300), span_y = std::min(ymax - ymin, 1e300);
+  double cells_x = std::clamp(std::floor(span_x / h), 1.0, max_cells);
+  double cells_y = std::clamp(std::floor(span_y / h), 1.0, max_cells);
+  if (cells_x * cells_y > max_cells) {
+    const double shrink = std::sqrt(cells_x * cells_y / max_cells);
+    cells_x = std::max(1.0, std::floor(cells_x / shrink));
+    cells_y =
+        std::max(1.0, std::min(std::floor(cells_y / shrink), std::floor(max_cells / cells_x)));
+  }
+  const auto nx = static_cast<std::int64_t>(cells_x);
+  const auto ny = static_cast<std::int64_t>(cells_y);
+  const double hx = span_x / static_cast<double>(nx) + 1e-300;
+  const double hy = span_y / static_cast<double>(ny) + 1e-300;
+  // Clamped as doubles before the conversion: a position that is not finite (or far off)
+  // goes to an edge cell instead of an undefined integer.
+  const auto index = [](double offset, double cell, std::int64_t count) {
+    const double q = offset / cell;
+    return static_cast<std::int64_t>(q >= 0.0 ? std::min(q, static_cast<double>(count - 1)) : 0.0);
+  };
   auto cell_of = [&](std::size_t i) {
-    const auto cx =
-        std::clamp<std::int64_t>(static_cast<std::int64_t>((x[i] - xmin) / hx), 0, nx - 1);
-    const auto cy =
-        std::clamp<std::int64_t>(static_cast<std::int64_t>((y[i] - ymin) / hy), 0, ny - 1);
-    return cy * nx + cx;
+    return index(y[i] - ymin, hy, ny) * nx + index(x[i] - xmin, hx, nx);
   };
   // Counting sort of particles into cells (the buffers keep their capacity across builds).
   cell_start_.assign(nx * ny + 1, 0);

@@ -247,6 +247,9 @@ class System {
   [[nodiscard]] double strain2() const noexcept { return -top_.displacement / top_.origin; }
   [[nodiscard]] const MovingWall& right_wall() const noexcept { return right_; }
   [[nodiscard]] const MovingWall& top_wall() const noexcept { return top_; }
+  /// Cells of the neighbour search's grid at its last build: at most 4 per disk + 16,
+  /// however far a disk has flown.
+  [[nodiscard]] std::size_t list_cells() const noexcept { return cell_start_.size() - 1; }
 
   [[nodiscard]] const Particles& particles() const noexcept { return p_; }
   /// The disks, to change before the next advance(): that step then predicts from them (the

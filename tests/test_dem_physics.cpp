@@ -1135,6 +1135,29 @@ TEST(LongRows, ALargeDiskRingedBySmallOnesRunsOnAnyThreadCount) {
         << t + 1 << " threads";
 }
 
+// A disk flung out of the box at a speed of 1e30 (a damaged packing; a central field of
+// 1e30) made the neighbour list's cell grid span its flight: 1e29 cells overflowed the grid's
+// index (a segfault) and 1e10 exhausted memory (bad_alloc). The grid now has at most a few
+// cells per disk, and the step reports the escape, as it does for any disk outside the box.
+TEST(FlungDisk, ASpeedOf1e30IsReportedAsAnEscapeForEitherIntegrator) {
+  for (const IntegratorKind integrator : {IntegratorKind::velocity_verlet, IntegratorKind::gear5}) {
+    for (const double speed : {1e10, 1e30, std::numeric_limits<double>::max()}) {
+      const Scene scene = small_scene(NormalLaw::linear, integrator);
+      System system = make_system(
+          scene, {{30.0, 50.0, 1.0, speed}, {60.0, 50.0, 1.0}, {45.0, 20.0, 1.0}}, 0.01);
+      std::string message;
+      try {
+        system.advance(5);
+      } catch (const NumericalFailure& e) {
+        message = e.what();
+      }
+      EXPECT_NE(message.find("escaped through a wall"), std::string::npos)
+          << speed << ": " << message;
+      EXPECT_LE(system.list_cells(), 4 * 3 + 16);
+    }
+  }
+}
+
 // Velocity Verlet predicts the next step in the corrector pass on up to 40 000 disks per
 // thread (System::fuse_prediction_), and in a pass of its own otherwise: a lattice of
 // 201 × 201 overlapping, moving disks takes the second path on one thread and the first on
