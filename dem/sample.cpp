@@ -169,19 +169,65 @@ void check_damping_limit(const Scene& scene, const TimeStepInfo& info) {
                       gear ? "gear5" : "velocity_verlet"));
 }
 
+/// The time step in words, with the keys it comes from (for the messages below).
+std::string time_step_text(const Scene& scene, const TimeStepInfo& info) {
+  return fmt::format(
+      "the time step {:.4g} = integration.time_step_factor {:g} × the shortest contact period "
+      "{:.4g} (from contact.k_n = {:g}, grains.density = {:g}, grains.mean_radius = {:g})",
+      info.dt, scene.integration.time_step_factor, info.shortest_period, scene.contact.k_n,
+      scene.grains.density, scene.grains.mean_radius);
+}
+
+/// Throws Error unless the contact time step is a finite number > 0 (extreme stiffness,
+/// density or radius can make it 0 or infinite).
+void check_time_step(const Scene& scene, const TimeStepInfo& info) {
+  require(std::isfinite(info.dt) && info.dt > 0.0,
+          fmt::format("{}: {}: it must be a finite number > 0; bring these keys nearer to 1",
+                      scene.source, time_step_text(scene, info)));
+}
+
+/// Throws Error if a number of steps the run needs is past what it can take: the
+/// preparation's central-field phase lasts 2 preparation.field_period at least, a cycle
+/// loading.period. Such a run could not end in any time anyone would wait (and a cycle's
+/// per-step strains are kept for its diagnostics, 8 bytes a step); said up front, with the
+/// keys, instead of after the run's hopeless wait or as an allocation failure.
+void check_step_count(const Scene& scene, const TimeStepInfo& contact, double steps,
+                      const char* what, const char* key, double value, double periods) {
+  if (steps <= kMaxStepsPerPeriod) return;
+  throw Error(fmt::format(
+      "{}: {} = {:g} needs {:.3g} steps for {} with {}, more than the {:.0e} a run can take: "
+      "{} must be at most {:.4g} with this time step, or integration.time_step_factor at least "
+      "{:.3g}",
+      scene.source, key, value, steps, what, time_step_text(scene, contact), kMaxStepsPerPeriod,
+      key, kMaxStepsPerPeriod * contact.dt / periods,
+      scene.integration.time_step_factor * steps / kMaxStepsPerPeriod));
+}
+
 }  // namespace
 
 TimeStepInfo preparation_time_step(const Scene& scene, const Particles& particles) {
   const TimeStepInfo info = contact_time_step(scene, particles);
+  check_time_step(scene, info);
+  if (scene.preparation.from_file.empty())
+    check_step_count(scene, info, 2.0 * scene.preparation.field_period / info.dt,
+                     "the preparation's central field", "preparation.field_period",
+                     scene.preparation.field_period, 2.0);
+  // The loading cycle too (the run's step is at most this one): refused before the
+  // preparation's work rather than after it.
+  check_step_count(scene, info, scene.loading.period / info.dt, "a loading cycle", "loading.period",
+                   scene.loading.period, 1.0);
   check_damping_limit(scene, info);
   return info;
 }
 
 TimeStepInfo derive_time_step(const Scene& scene, const Particles& particles) {
   TimeStepInfo info = contact_time_step(scene, particles);
+  check_time_step(scene, info);
   const double dt_max = info.dt;
   const auto samples = static_cast<double>(scene.output.samples_per_cycle);
   const double steps_per_cycle = samples * std::ceil(scene.loading.period / (samples * dt_max));
+  check_step_count(scene, info, steps_per_cycle, "a loading cycle", "loading.period",
+                   scene.loading.period, 1.0);
   info.dt = scene.loading.period / steps_per_cycle;
   info.factor = info.dt / info.shortest_period;
   check_damping_limit(scene, info);

@@ -34,6 +34,12 @@ std::vector<std::size_t> spatial_order(const std::vector<double>& x, const std::
 /// Radii and non-overlapping random positions in a square box of side `box_side`.
 Particles generate_disks(const Scene& scene, double* box_side);
 
+/// The most steps a loading cycle, or the preparation's central-field phase, may take: 1e8
+/// steps are 5e3 … 5e4 cycles of the examples (2e3 … 2e4 steps each), and
+/// a cycle's diagnostics keep 8 bytes a step. derive_time_step() and
+/// preparation_time_step() refuse more, naming the keys.
+inline constexpr double kMaxStepsPerPeriod = 1e8;
+
 /// Time step of the preparation: factor × shortest contact period (independent of the
 /// loading, so a seed's sample is the same whatever period or sampling the runs use).
 TimeStepInfo preparation_time_step(const Scene& scene, const Particles& particles);

@@ -895,6 +895,30 @@ void validate(const Scene& scene) {
         "output.snapshot_every_cycles = 0 takes none: set output.snapshot_every_cycles to 1 … "
         "10000000 (cycles between snapshots), or output.paraview = false",
         scene.source.empty() ? "scene" : scene.source));
+  // Sizes derived from several keys, each within its own range: the tables a run holds in
+  // memory until it writes them.
+  const std::string source = scene.source.empty() ? "scene" : scene.source;
+  const double rows = static_cast<double>(scene.output.samples_per_cycle) * scene.loading.cycles;
+  if (rows > kMaxTableRows)
+    throw Error(fmt::format(
+        "{}: output.samples_per_cycle = {} × loading.cycles = {} is {:.3g} /history rows, more "
+        "than the {:.0e} a run holds in memory: lower output.samples_per_cycle (≥ 4) or "
+        "loading.cycles (at most {} with this sampling)",
+        source, scene.output.samples_per_cycle, scene.loading.cycles, rows, kMaxTableRows,
+        static_cast<long long>(kMaxTableRows / scene.output.samples_per_cycle)));
+  if (scene.output.snapshot_every_cycles > 0) {
+    const double disks = (std::floor(static_cast<double>(scene.loading.cycles) /
+                                     scene.output.snapshot_every_cycles) +
+                          1.0) *
+                         static_cast<double>(scene.grains.count);
+    if (disks > kMaxTableRows)
+      throw Error(fmt::format(
+          "{}: snapshots every output.snapshot_every_cycles = {} of loading.cycles = {} cycles "
+          "of grains.count = {} disks are {:.3g} disk states, more than the {:.0e} a run holds "
+          "in memory: raise output.snapshot_every_cycles or set it to 0 (no snapshots)",
+          source, scene.output.snapshot_every_cycles, scene.loading.cycles, scene.grains.count,
+          disks, kMaxTableRows));
+  }
 }
 
 std::vector<input::KeyDoc> scene_keys() {

@@ -143,6 +143,10 @@ Scene parse_scene(const std::string& toml_text, const std::string& source_name,
 /// Checks every value of a scene built in code; throws Error as read_scene does.
 void validate(const Scene& scene);
 
+/// The most rows of a table a run holds in memory (its /history, its snapshots' disks):
+/// validate() refuses a scene whose sampling, cycles and disks need more, naming the keys.
+inline constexpr double kMaxTableRows = 5e7;
+
 /// Every key of a scene file with its type, default (reduced units), allowed range and
 /// meaning, from the schema the reader, validator and writer share (`shakedown keys scene`).
 std::vector<input::KeyDoc> scene_keys();

@@ -788,3 +788,37 @@ TEST(DemRunCli, FailedDemoNamesTheFolderItKeeps) {
   EXPECT_TRUE(fs::is_directory(dir.string() + ".partial"));
   EXPECT_FALSE(fs::exists(dir));
 }
+
+// Derived sizes that overflow, each key within its own range: loading.period = 1e20 printed
+// a negative number of steps per cycle with exit 0 (llround overflowed), and a cycle of
+// 1e10 steps ended in bad_alloc (its per-step diagnostics). Refused up front, with the key
+// and the range it has here.
+TEST(DemDerivedSizes, StepCountsAndTableSizesPastTheLimitsNameTheirKeys) {
+  Scene s = small_scene();
+  double side = 0.0;
+  const Particles disks = generate_disks(s, &side);
+  const TimeStepInfo normal = derive_time_step(s, disks);
+  EXPECT_LT(s.loading.period / normal.dt, kMaxStepsPerPeriod);
+  s.loading.period = 1e20;
+  std::string message = testing_support::error_of([&] { (void)derive_time_step(s, disks); });
+  EXPECT_NE(message.find("loading.period = 1e+20 needs"), std::string::npos) << message;
+  EXPECT_NE(message.find("loading.period must be at most"), std::string::npos) << message;
+  EXPECT_NE(testing_support::error_of([&] { (void)preparation_time_step(s, disks); }), "");
+  s = small_scene();
+  s.integration.time_step_factor = 1e-9;
+  message = testing_support::error_of([&] { (void)preparation_time_step(s, disks); });
+  EXPECT_NE(message.find("preparation.field_period"), std::string::npos) << message;
+  EXPECT_NE(message.find("integration.time_step_factor at least"), std::string::npos) << message;
+  s = small_scene();
+  s.loading.cycles = 10'000'000;
+  message = testing_support::error_of([&] { validate(s); });
+  EXPECT_NE(message.find("output.samples_per_cycle = 20 × loading.cycles = 10000000"),
+            std::string::npos)
+      << message;
+  s = small_scene();
+  s.output.snapshot_every_cycles = 1;
+  s.grains.count = 10'000'000;
+  s.loading.cycles = 100;
+  message = testing_support::error_of([&] { validate(s); });
+  EXPECT_NE(message.find("output.snapshot_every_cycles"), std::string::npos) << message;
+}
