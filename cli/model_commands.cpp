@@ -75,6 +75,31 @@ LoadPath path_of(const ModelOptions& o, const ModelParameters& model) {
   return path;
 }
 
+/// The shortest relaxation time over the period below which a viscoplastic run is
+/// hopeless: CVODE's steps per cycle grow as the period over the relaxation time once the
+/// overstress switches on and off within a step. Measured on examples/model_10_surfaces.toml
+/// with cvode-bdf, one cycle: τ/T = 1.25e-10 takes 6e3 steps, 1.25e-11 7.7e5 steps,
+/// 1.25e-12 2.7e6 steps; at 1.25e-14, 1.4e6 steps did not finish a third of a cycle.
+constexpr double kMinRelaxationFraction = 1e-11;
+
+/// Throws Error (before any work) if a viscoplastic model's relaxation time η_v c₁ is so far
+/// below the period that the run cannot end, naming model.viscosity and its useful range.
+void check_relaxation_time(const ModelParameters& model, const LoadPath& path,
+                           const IntegrationOptions& io) {
+  if (!(model.viscosity > 0.0) || io.integrator == Integrator::exact) return;
+  const double c1 = element_compliances(model).front();
+  if (!(std::isfinite(c1) && c1 > 0.0)) return;
+  const double fraction = model.viscosity * c1 / path.period;
+  if (fraction >= kMinRelaxationFraction) return;
+  throw Error(fmt::format(
+      "model.viscosity = {:g} gives a relaxation time η_v c₁ = {:.3g} [time], {:.3g} of the "
+      "period {:g}: below {:g} of it the viscoplastic run takes millions of steps per cycle "
+      "(hours); use model.viscosity = 0 (the rate-independent limit it approaches) or at least "
+      "{:.3g}",
+      model.viscosity, model.viscosity * c1, fraction, path.period, kMinRelaxationFraction,
+      kMinRelaxationFraction * path.period / c1));
+}
+
 IntegrationOptions integration_of(const ModelOptions& o, const ModelParameters& model,
                                   const LoadPath& path) {
   IntegrationOptions io;
@@ -94,6 +119,7 @@ IntegrationOptions integration_of(const ModelOptions& o, const ModelParameters& 
                       o.samples, path.cycles, static_cast<double>(o.samples) * path.cycles));
   io.samples_per_cycle = o.samples;
   io.interrupt = &g_interrupted;
+  check_relaxation_time(model, path, io);
   return io;
 }
 

@@ -1,5 +1,6 @@
 #include "cli/progress.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <csignal>
@@ -20,6 +21,12 @@ extern "C" void on_signal(int) {
 void install_interrupt_handler() {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  // A closed terminal (SIGHUP) stops a run as Ctrl-C does, its work written and resumable,
+  // instead of killing it with the work since its last checkpoint; under nohup, which
+  // ignores SIGHUP, it stays ignored.
+  struct sigaction hangup {};
+  if (::sigaction(SIGHUP, nullptr, &hangup) == 0 && hangup.sa_handler != SIG_IGN)
+    std::signal(SIGHUP, on_signal);
 }
 
 ProgressPrinter::ProgressPrinter(double log_interval_seconds, bool quiet)

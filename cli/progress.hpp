@@ -10,9 +10,10 @@
 
 namespace shakedown::cli {
 
-/// Set by SIGINT/SIGTERM; long runs poll it and stop cleanly, writing what they have.
+/// Set by SIGINT/SIGTERM/SIGHUP; long runs poll it and stop cleanly, writing what they have.
 extern std::atomic<bool> g_interrupted;
-/// Installs the SIGINT/SIGTERM handler that sets g_interrupted.
+/// Installs the SIGINT/SIGTERM/SIGHUP handler that sets g_interrupted (SIGHUP only where it
+/// is not ignored, as under nohup).
 void install_interrupt_handler();
 
 /// Prints progress lines to stderr, rate-limited. Thread-safe.

@@ -1,6 +1,7 @@
 #include "dem/sample.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <random>
@@ -262,21 +263,39 @@ Packing prepare_sample(const Scene& scene, const PreparationProgress& progress) 
         "raise preparation.max_time or preparation.rest_kinetic_energy",
         scene.source, phase, prep.max_time, kinetic_energy_per_disk(system), rest));
   };
+  // The progress callback is also how a caller stops the preparation (it throws on an
+  // interrupt): between the checks, which come by simulated time, it is called by wall clock
+  // too, so that a tiny time step cannot hide Ctrl-C. It changes no state.
+  using Clock = std::chrono::steady_clock;
+  Clock::time_point last_report = Clock::now();
+  std::int64_t steps_since = 0;
+  const char* phase = "central field";
+  const auto report_now = [&](double ke) {
+    last_report = Clock::now();
+    if (progress) progress(phase, system.time(), ke);
+  };
+  const auto heartbeat = [&] {
+    if (progress && ++steps_since % 256 == 0 &&
+        Clock::now() - last_report > std::chrono::milliseconds(250))
+      report_now(kinetic_energy_per_disk(system));
+    return true;
+  };
   // Phase 1–3: central field, modulated between t0 and 2 t0, then g0 until at rest.
   while (true) {
-    system.advance(check_every);
+    system.advance(check_every, heartbeat);
     const double ke = kinetic_energy_per_disk(system);
-    if (progress) progress("central field", system.time(), ke);
+    report_now(ke);
     if (system.time() >= 2.0 * t0 && ke < rest) break;
     if (system.time() > prep.max_time) fail_timeout("rest under the central field");
   }
   // Phase 4: field off, relax at P0 to equilibrium.
   system.field_of_t = nullptr;
+  phase = "relaxation at P0";
   while (true) {
-    system.advance(check_every);
+    system.advance(check_every, heartbeat);
     const double ke = kinetic_energy_per_disk(system);
     const auto s = system.internal_stress();
-    if (progress) progress("relaxation at P0", system.time(), ke);
+    report_now(ke);
     if (ke < rest && std::abs(s[0] - p0) < prep.stress_tolerance * p0 &&
         std::abs(s[1] - p0) < prep.stress_tolerance * p0)
       break;
@@ -289,10 +308,11 @@ Packing prepare_sample(const Scene& scene, const PreparationProgress& progress) 
   if (prep.max_drift > 0.0) {
     const auto steps_per_period = std::llround(scene.loading.period / step.dt);
     const double factor = std::exp(-prep.settle_damping_rate * step.dt);
+    phase = "settling";
     while (true) {
       system.advance(steps_per_period, [&] {
         system.damp_motion(factor);
-        return true;
+        return heartbeat();
       });
       // The largest excursion of γ and ε_v from their values at the start of the period,
       // over every step of it: a wall that rings cannot pass by being back in place at
@@ -303,10 +323,10 @@ Packing prepare_sample(const Scene& scene, const PreparationProgress& progress) 
         const double d1 = -(system.right_wall().displacement - ux) / system.width();
         const double d2 = -(system.top_wall().displacement - uy) / system.height();
         excursion = std::max({excursion, std::abs(d2 - d1), std::abs(d1 + d2)});
-        return true;
+        return heartbeat();
       });
       report.drift_per_period = excursion;
-      if (progress) progress("settling", system.time(), kinetic_energy_per_disk(system));
+      report_now(kinetic_energy_per_disk(system));
       if (report.drift_per_period < prep.max_drift) break;
       if (system.time() > prep.max_time)
         throw Error(fmt::format(

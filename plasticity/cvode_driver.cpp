@@ -38,17 +38,24 @@ Driver::Driver(Formulation& formulation, const ModelParameters& model, const Loa
                                                                      : "cvode-bdf") {}
 
 int Driver::rhs_fn(sunrealtype t, N_Vector y, N_Vector ydot, void* data) {
-  return static_cast<Formulation*>(data)->rhs(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
+  auto* driver = static_cast<Driver*>(data);
+  // Checked at every rate evaluation, not only at the output times: a stiff model can take
+  // millions of steps between two samples. A refused evaluation ends CVode at once.
+  if (driver->options_.interrupt && driver->options_.interrupt->load(std::memory_order_relaxed)) {
+    driver->interrupted_ = true;
+    return -1;
+  }
+  return driver->formulation_.rhs(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
 }
 
 int Driver::root_fn(sunrealtype t, N_Vector y, sunrealtype* g, void* data) {
-  static_cast<Formulation*>(data)->roots(t, N_VGetArrayPointer(y), g);
+  static_cast<Driver*>(data)->formulation_.roots(t, N_VGetArrayPointer(y), g);
   return 0;
 }
 
 int Driver::jac_fn(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void* data, N_Vector t1,
                    N_Vector t2, N_Vector /*t3*/) {
-  return static_cast<Formulation*>(data)->jacobian(t, y, fy, J, t1, t2);
+  return static_cast<Driver*>(data)->formulation_.jacobian(t, y, fy, J, t1, t2);
 }
 
 void Driver::error_fn(int code, const char* /*module*/, const char* function, char* msg,
@@ -109,7 +116,7 @@ void Driver::setup(double t0) {
   void* mem = mem_.get();
   check(CVodeSetErrHandlerFn(mem, error_fn, this), "CVodeSetErrHandlerFn", t0);
   check(CVodeInit(mem, rhs_fn, t0, y_.get()), "CVodeInit", t0);
-  check(CVodeSetUserData(mem, &formulation_), "CVodeSetUserData", t0);
+  check(CVodeSetUserData(mem, this), "CVodeSetUserData", t0);
   check(CVodeSVtolerances(mem, options_.relative_tolerance, abstol_.get()), "CVodeSVtolerances",
         t0);
   check(CVodeSetMaxNumSteps(mem, options_.max_steps), "CVodeSetMaxNumSteps", t0);
@@ -177,6 +184,11 @@ Response Driver::run() {
       if (tout - t > 1e-13 * std::max(1.0, std::abs(t))) {
         flag = CVode(mem_.get(), tout, y_.get(), &tret, CV_NORMAL);
         t = tret;
+        if (flag < 0 && interrupted_) {
+          status = RunStatus::interrupted;
+          message = "interrupted at t = " + number_text(t);
+          break;
+        }
         if (flag < 0) check(flag, "CVode", tret);
         check_finite(tret);
       }

@@ -79,6 +79,7 @@ class Driver {
   std::unique_ptr<void, FreeCvode> mem_;
 
   std::string solver_message_;  ///< the last message CVODE's error handler gave
+  bool interrupted_ = false;    ///< a rate evaluation was refused because of an interrupt
   long steps_ = 0, rhs_evals_ = 0, events_ = 0;
 };
 

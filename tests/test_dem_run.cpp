@@ -6,13 +6,16 @@
 #include <sys/wait.h>
 #include <unistd.h>
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <thread>
 
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
@@ -821,4 +824,27 @@ TEST(DemDerivedSizes, StepCountsAndTableSizesPastTheLimitsNameTheirKeys) {
   s.loading.cycles = 100;
   message = testing_support::error_of([&] { validate(s); });
   EXPECT_NE(message.find("output.snapshot_every_cycles"), std::string::npos) << message;
+}
+
+// The preparation checked interrupts only at its checks, which come by simulated time
+// (every 1 % of the field period): with a small time step, Ctrl-C waited for millions of
+// steps. Its progress, through which the program stops it, now also comes by wall clock.
+TEST(DemCli, CtrlCStopsAPreparationBetweenItsChecks) {
+  const fs::path dir = scratch() / "slow_preparation";
+  fs::create_directories(dir);
+  // 400 disks at 5e-6 of the contact period: 4e5 steps between checks.
+  std::ofstream(dir / "scene.toml")
+      << "[grains]\ncount = 400\n[integration]\ntime_step_factor = 5e-6\n";
+  const pid_t pid = testing_support::spawn_command(shakedown_binary() + " dem prepare " +
+                                                       (dir / "scene.toml").string() + " -q -o " +
+                                                       (dir / "packing.h5").string(),
+                                                   dir / "log");
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const auto sent = std::chrono::steady_clock::now();
+  ::kill(pid, SIGINT);
+  EXPECT_EQ(testing_support::wait_for(pid), 130);
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count();
+  EXPECT_LT(waited, 1.5);
+  EXPECT_FALSE(fs::exists(dir / "packing.h5"));
 }

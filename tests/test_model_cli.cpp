@@ -4,12 +4,15 @@
 
 #include <sys/wait.h>
 #include <unistd.h>
+#include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <sstream>
+#include <thread>
 #include <vector>
 
 #include "common/hdf5_io.hpp"
@@ -351,4 +354,41 @@ TEST(ModelCli, CollapseIsAResultNotAnError) {
   EXPECT_EQ(in.read_int_attribute("/meta", "cycles_done"), 0);
   EXPECT_NE(in.read_string_attribute("/meta", "status").find("failure surface"), std::string::npos)
       << in.read_string_attribute("/meta", "status");
+}
+
+// A viscosity whose relaxation time is far below the period (1e-12: 16.6 M steps without
+// finishing a cycle) is refused up front with the key and its useful range; a stiff run
+// that is allowed stops at Ctrl-C within a rate evaluation, not at the next output time.
+TEST(ModelCli, HopelessViscosityIsRefusedAndAStiffRunStopsAtOnce) {
+  const auto viscous = [&](const char* viscosity) {
+    const fs::path p = scratch() / (std::string("viscous_") + viscosity + ".toml");
+    std::ifstream in(kExamples + "/model_10_surfaces.toml");
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string model = text.str();
+    model.insert(model.find("[model]\n") + 8, std::string("viscosity = ") + viscosity + "\n");
+    std::ofstream(p) << model;
+    return p.string();
+  };
+  std::string log;
+  const fs::path out = scratch() / "viscous.h5";
+  EXPECT_EQ(
+      run("model run " + viscous("1e-12") + " --integrator cvode-bdf -q -o " + out.string(), &log),
+      2);
+  EXPECT_NE(log.find("model.viscosity = 1e-12"), std::string::npos) << log;
+  EXPECT_NE(log.find("or at least 8e-10"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out));
+  // 1e-9: 7.7e5 steps for one cycle, whose end is the only output time.
+  const pid_t pid = shakedown::testing_support::spawn_command(
+      kBinary + " model run " + viscous("1e-9") +
+          " --integrator cvode-bdf --cycles 1 --samples 0 " + "-q -o " + out.string(),
+      scratch() / "viscous.log");
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  const auto sent = std::chrono::steady_clock::now();
+  ::kill(pid, SIGINT);
+  EXPECT_EQ(shakedown::testing_support::wait_for(pid), 130);
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count();
+  EXPECT_LT(waited, 1.5);
+  EXPECT_EQ(io::H5Reader(out.string()).read_int_attribute("/meta", "complete"), 0);
 }
