@@ -59,7 +59,10 @@ bool given(double option) {
 LoadPath path_of(const ModelOptions& o, const ModelParameters& model) {
   if (!o.path_file.empty()) {
     LoadPath path = load_path(o.path_file);
-    if (o.cycles > 0) path.cycles = o.cycles;
+    if (o.cycles > 0) {
+      path.cycles = o.cycles;
+      check_path_length(path, fmt::format("--cycles {} with --path {}", o.cycles, o.path_file));
+    }
     if (path.stress_unit != model.stress_unit || path.time_unit != model.time_unit)
       throw Error(
           fmt::format("{} is in stress unit \"{}\" and time unit \"{}\", the model {} in "
@@ -308,18 +311,28 @@ void add_model_commands(CLI::App& app) {
     sub->add_option("model", options->model_path, "TOML model file")
         ->required()
         ->check(CLI::ExistingFile);
+    CLI::Option* path = nullptr;
+    CLI::Option* amplitude = nullptr;
     if (with_path) {
-      sub->add_option("--path", options->path_file,
-                      "path file: TOML with a [path] table, or a DEM run (.h5) whose applied "
-                      "path is rebuilt; default: the DEM loading from --p0/--amplitude/--period");
-      sub->add_option("--amplitude", options->amplitude, "relative amplitude Delta sigma")
-          ->check(number_in(0.0, 100.0));
+      path = sub->add_option("--path", options->path_file,
+                             "path file: TOML with a [path] table, or a DEM run (.h5) whose "
+                             "applied path is rebuilt; default: the DEM loading from "
+                             "--p0/--amplitude/--period");
+      amplitude =
+          sub->add_option("--amplitude", options->amplitude, "relative amplitude Delta sigma")
+              ->check(number_in(0.0, 100.0));
       sub->add_option("--cycles", options->cycles, "number of cycles (1 … 10000000)")
           ->check(CLI::Range(1, 10'000'000));
     }
-    sub->add_option("--p0", options->p0, "confining pressure P0 of the DEM path [stress]")
-        ->check(positive_number());
-    sub->add_option("--period", options->period, "load period [time]")->check(positive_number());
+    CLI::Option* p0 =
+        sub->add_option("--p0", options->p0, "confining pressure P0 of the DEM path [stress]")
+            ->check(positive_number());
+    CLI::Option* period = sub->add_option("--period", options->period, "load period [time]")
+                              ->check(positive_number());
+    // A path file gives its own amplitude, pressure and period: these options would be
+    // silently ignored beside it.
+    if (path)
+      for (CLI::Option* o : {amplitude, p0, period}) path->excludes(o);
     sub->add_option("--integrator", options->integrator,
                     "exact, cvode-bdf or cvode-adams (default: exact where it applies)");
     sub->add_option("--rtol", options->rtol, "CVODE relative tolerance (default 1e-8)");

@@ -56,11 +56,34 @@ void check_channel(const Channel& c, const std::string& name, const std::string&
   }
 }
 
+}  // namespace
+
+void check_path_length(const LoadPath& path, const std::string& source) {
+  // A table is not extended: a path that asks for more cycles than its table holds would
+  // hold the last row's values and report the missing cycles as done.
+  for (const Channel* c : {&path.p, &path.q}) {
+    if (c->kind != Channel::Kind::table || c->times.empty()) continue;
+    const double end = path.end_time();
+    if (c->times.back() < end * (1.0 - 1e-12))
+      throw Error(fmt::format(
+          "{}: the path table ends at t = {:.10g}, before the {} cycles × period {:.10g} = "
+          "{:.10g} asked for; extend the table or ask for at most {} cycles",
+          source, c->times.back(), path.cycles, path.period, end,
+          std::max(0.0, std::floor(c->times.back() / path.period * (1.0 + 1e-12)))));
+  }
+}
+
+namespace {
+
 void check_path(const LoadPath& path, const std::string& source) {
   check_channel(path.p, path.p.control == Control::stress ? "p" : "eps_v", source);
   check_channel(path.q, path.q.control == Control::stress ? "q" : "gamma", source);
-  if (!(path.period > 0.0 && std::isfinite(path.period)))
-    throw Error(fmt::format("{}: path.period = {} must be > 0", source, path.period));
+  if (!(std::isnormal(path.period) && path.period > 0.0 &&
+        std::isfinite(path.period * path.cycles)))
+    throw Error(
+        fmt::format("{}: path.period = {} must be a normal number > 0 with path.period × "
+                    "path.cycles finite",
+                    source, path.period));
   if (path.cycles < 1 || path.cycles > 100'000'000)
     throw Error(fmt::format("{}: path.cycles = {} must be in 1 … 100000000", source, path.cycles));
   if (path.p.control == Control::stress) {
@@ -74,6 +97,7 @@ void check_path(const LoadPath& path, const std::string& source) {
                       "path reaches p = {}",
                       source, p_min));
   }
+  check_path_length(path, source);
 }
 
 std::string read_file(const std::string& path) {
@@ -203,9 +227,13 @@ LoadPath cyclic_biaxial_path(double p0, double amplitude, double period, int cyc
     throw Error(fmt::format("cyclic path: p0 = {} must be finite and > 0", p0));
   if (!(amplitude >= 0.0 && std::isfinite(amplitude)))
     throw Error(fmt::format("cyclic path: amplitude = {} must be finite and >= 0", amplitude));
-  if (!(period > 0.0 && std::isfinite(period)))
-    throw Error(fmt::format("cyclic path: period = {} must be finite and > 0", period));
   if (cycles < 1) throw Error(fmt::format("cyclic path: cycles = {} must be >= 1", cycles));
+  // A subnormal period has no half period (0.5 T rounds to 0: the breakpoints never end),
+  // and cycles × T must be a time.
+  if (!(std::isnormal(period) && period > 0.0 && std::isfinite(period * cycles)))
+    throw Error(fmt::format(
+        "cyclic path: period = {} must be a normal number > 0 with period × cycles ({}) finite",
+        period, cycles));
   LoadPath path;
   // The Channel cosine base + range (1 − cos 2πt/T)/2 with range = q_range() is CyclicLoad's
   // q(t) and p(t) to the last bit (the halving is exact): the DEM's load, one definition.
@@ -261,8 +289,8 @@ std::vector<input::KeyDoc> path_file_keys() {
       {"path", "amplitude", "number", "required", "≥ 0",
        "(cyclic) Δσ: q = (P0 Δσ/4)(1 − cos 2πt/t0), p = P0 + q"},
       {"path", "period", "number", "required", "> 0",
-       "(cyclic, table) the cycle length t0 [time]; a table is not repeated: it holds its last "
-       "value after its end"},
+       "(cyclic, table) the cycle length t0 [time]; a table is not repeated: it must reach "
+       "cycles × period"},
       {"path", "cycles", "number", "required", "a whole number, 1 … 1e8",
        "(cyclic, table) the path ends at cycles × period"},
       {"path", "stress_unit", "string", "\"k_n\"", "", "(cyclic, table) label of the stresses"},

@@ -69,6 +69,11 @@ LoadPath cyclic_biaxial_path(double p0, double amplitude, double period, int cyc
 /// the path's shape with cycles = 1.
 LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles = true);
 
+/// Throws Error (naming `source`) if a table channel of `path` ends before the path does
+/// (cycles × period): a table is never extended by holding its last row. Called by the
+/// parsers, and again by whoever changes `path.cycles` afterwards.
+void check_path_length(const LoadPath& path, const std::string& source);
+
 /// Every key of a path file (`shakedown keys path`); parse_path() allows these keys only.
 std::vector<input::KeyDoc> path_file_keys();
 

@@ -356,6 +356,63 @@ TEST(ModelCli, CollapseIsAResultNotAnError) {
       << in.read_string_attribute("/meta", "status");
 }
 
+// A path file gives its own amplitude, pressure and period: --amplitude, --p0 and --period
+// beside --path were silently ignored, and are refused now (exit 2, nothing written).
+TEST(ModelCli, OptionsThatAPathFileOverridesAreRefusedBesideIt) {
+  const fs::path model = scratch() / "conflict_mroz.toml", path = scratch() / "conflict_path.toml";
+  std::ofstream(model) << kMroz;
+  std::ofstream(path) << "[path]\nkind = \"cyclic\"\np0 = 6e-4\namplitude = 0.1\nperiod = 1000\n"
+                         "cycles = 2\n";
+  const fs::path out = scratch() / "conflict.h5";
+  for (const char* option : {"--amplitude 0.5", "--p0 1e-3", "--period 10"}) {
+    std::string log;
+    EXPECT_EQ(run("model run " + model.string() + " --path " + path.string() + " " + option +
+                      " -q -o " + out.string(),
+                  &log),
+              2)
+        << option;
+    EXPECT_NE(log.find("excludes"), std::string::npos) << option << ": " << log;
+    EXPECT_FALSE(fs::exists(out)) << option;
+  }
+}
+
+// A table path that ends before cycles × period held its last row and reported the missing
+// cycles as done ("complete"): it is an error naming the table's end and the cycles it
+// holds, from the path file and from --cycles alike.
+TEST(ModelCli, ATablePathShorterThanTheCyclesAskedForIsRefused) {
+  const fs::path model = scratch() / "short_mroz.toml";
+  std::ofstream(model) << kMroz;
+  std::ofstream(scratch() / "short.csv") << "t,p,q\n0,6e-4,0\n500,6e-4,3e-5\n1000,6e-4,0\n"
+                                            "1500,6e-4,3e-5\n2000,6e-4,0\n";
+  const auto path_file = [&](int cycles) {
+    const fs::path p = scratch() / ("short_" + std::to_string(cycles) + ".toml");
+    std::ofstream(p) << "[path]\nkind = \"table\"\nfile = \"short.csv\"\np_control = \"stress\"\n"
+                        "q_control = \"stress\"\nperiod = 1000\ncycles = "
+                     << cycles << "\n";
+    return p.string();
+  };
+  const fs::path out = scratch() / "short.h5";
+  std::string log;
+  EXPECT_EQ(
+      run("model run " + model.string() + " --path " + path_file(2) + " -q -o " + out.string(),
+          &log),
+      0)
+      << log;
+  fs::remove(out);
+  EXPECT_EQ(
+      run("model run " + model.string() + " --path " + path_file(3) + " -q -o " + out.string(),
+          &log),
+      2);
+  EXPECT_NE(log.find("ends at t = 2000, before the 3 cycles"), std::string::npos) << log;
+  EXPECT_NE(log.find("at most 2 cycles"), std::string::npos) << log;
+  EXPECT_EQ(run("model run " + model.string() + " --path " + path_file(2) + " --cycles 5 -q -o " +
+                    out.string(),
+                &log),
+            2);
+  EXPECT_NE(log.find("--cycles 5"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out));
+}
+
 // A viscosity whose relaxation time is far below the period (1e-12: 16.6 M steps without
 // finishing a cycle) is refused up front with the key and its useful range; a stiff run
 // that is allowed stops at Ctrl-C within a rate evaluation, not at the next output time.
