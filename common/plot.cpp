@@ -17,6 +17,9 @@
 #include <string>
 #include <string_view>
 
+#include "common/error.hpp"
+#include "common/hdf5_io.hpp"
+
 extern char** environ;
 
 namespace shakedown::plot {
@@ -75,6 +78,25 @@ int run_gnuplot(const std::string& script, const std::string& log) {
   while (::waitpid(pid, &status, 0) < 0)
     if (errno != EINTR) return -1;
   return status;
+}
+
+/// Whether `path` holds a whole image: an SVG that ends with its closing tag, a PNG that
+/// ends with its IEND chunk.
+bool image_is_complete(const std::string& path, bool svg) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) return false;
+  const std::streamoff size = in.tellg();
+  const std::streamoff tail = std::min<std::streamoff>(size, 64);
+  if (tail <= 0) return false;
+  std::string end(static_cast<std::size_t>(tail), '\0');
+  in.seekg(size - tail);
+  if (!in.read(end.data(), tail)) return false;
+  if (svg) {
+    const std::size_t close = end.rfind("</svg>");
+    return close != std::string::npos &&
+           end.find_first_not_of(" \t\r\n", close + 6) == std::string::npos;
+  }
+  return end.size() >= 12 && end.compare(end.size() - 8, 4, "IEND") == 0;
 }
 
 }  // namespace
@@ -174,13 +196,13 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
   }
   script += plots + "\nunset output\n";
   {
-    std::ofstream gp(image_path + ".gp");
     const std::string name = fs::path(image_path).filename().string();
-    gp << "# " << f.title << " -- run in this folder with: gnuplot " << name << ".gp (writes "
-       << name << ")\n"
-       << std::string_view(script).substr(0, output_line)
-       << fmt::format("set output {}\n", quoted(name))
-       << std::string_view(script).substr(output_line);
+    std::string gp = "# " + f.title + " -- run in this folder with: gnuplot " + name +
+                     ".gp (writes " + name + ")\n";
+    gp += std::string_view(script).substr(0, output_line);
+    gp += fmt::format("set output {}\n", quoted(name));
+    gp += std::string_view(script).substr(output_line);
+    io::write_text_file(image_path + ".gp", gp);  // checked: a full disk is an error
   }
   script.insert(output_line, fmt::format("set output {}\n", quoted(partial)));
   // gnuplot's messages go to a log beside the image, not to the program's output; the
@@ -192,7 +214,16 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
     return false;
   }
   std::error_code ec;
-  if (status != 0 || !fs::exists(partial, ec) || fs::file_size(partial, ec) == 0) {
+  if (status == 127 * 256) {
+    fs::remove(partial, ec);
+    fs::remove(log, ec);
+    if (why) *why = "gnuplot is not installed (scripts/install-deps.sh installs gnuplot-nox)";
+    return false;
+  }
+  // gnuplot exits 0 when it could not write all of the image (a full disk, `ulimit -f`):
+  // the image must also end as its format ends.
+  const bool complete = status == 0 && image_is_complete(partial, svg);
+  if (!complete) {
     fs::remove(partial, ec);
     std::string last;
     {
@@ -200,19 +231,16 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
       for (std::string line; std::getline(in, line);)
         if (!line.empty()) last = line;
     }
-    if (why)
-      *why = status == 127 * 256
-                 ? "gnuplot is not installed (scripts/install-deps.sh installs gnuplot-nox)"
-                 : fmt::format("gnuplot failed (status {}) on {}.gp: {} (log: {})", status,
-                               image_path, last, log);
-    return false;
+    throw Error(fmt::format("{}: gnuplot {} ({}.gp){}; nothing was written to {}", image_path,
+                            status == 0 ? "wrote an incomplete image (is the disk full?)"
+                                        : fmt::format("failed (wait status {})", status),
+                            image_path, last.empty() ? "" : ": " + last + " (log: " + log + ")",
+                            image_path));
   }
   fs::remove(log, ec);
   fs::rename(partial, image_path, ec);
-  if (ec) {
-    if (why) *why = "cannot rename " + partial + ": " + ec.message();
-    return false;
-  }
+  if (ec)
+    throw Error(fmt::format("{}: cannot rename {} to it: {}", image_path, partial, ec.message()));
   return true;
 }
 

@@ -43,9 +43,12 @@ struct Figure {
 };
 
 /// Writes the figure to `image_path` (".svg" or ".png") and its script to
-/// `image_path + ".gp"`. Returns false with `why` set if gnuplot is missing or fails
-/// (callers warn and carry on: a plot is never the only copy of a result). The image is
-/// written to `<image>.partial` first and renamed when gnuplot succeeded.
+/// `image_path + ".gp"`. Returns false with `why` set if there is nothing to draw (no
+/// finite point, another extension) or gnuplot is not installed: callers warn and carry on,
+/// a plot is never the only copy of a result. A failure to write is an Error naming the
+/// file: the script's write, gnuplot's exit status, an image that does not end as its
+/// format ends (gnuplot exits 0 on a full disk), the rename. The image is written to
+/// `<image>.partial` first and renamed when it is complete.
 bool render(const Figure& figure, const std::string& image_path, std::string* why);
 
 }  // namespace shakedown::plot
