@@ -73,6 +73,7 @@ DemRun load_dem_run(const std::string& file) {
         throw Error(fmt::format("{}: /history/{} row {} is not finite: the file is damaged", file,
                                 column, i));
   }
+  run_file::check_run_tables(run.cycle_table, run.history, file);
   int per_cycle = 0;
   for (double t : run.history.values("t"))
     if (t > 0.0 && t <= run.period * (1.0 + 1e-12)) ++per_cycle;

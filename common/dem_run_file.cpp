@@ -3,7 +3,10 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <initializer_list>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "common/error.hpp"
 
@@ -117,6 +120,115 @@ DemRunMeta read_dem_run_meta(const io::H5Reader& in) {
   m.quasi_static_max_phase_lag = number("quasi_static_max_phase_lag");
   m.quasi_static_max_inertial_number = number("quasi_static_max_inertial_number");
   return m;
+}
+
+namespace {
+
+enum class Bound { finite, positive, non_negative, fraction, nan_or_finite };
+
+const char* bound_text(Bound b) {
+  switch (b) {
+    case Bound::positive:
+      return "a finite number > 0";
+    case Bound::non_negative:
+      return "a finite number ≥ 0";
+    case Bound::fraction:
+      return "a fraction in [0, 1]";
+    case Bound::nan_or_finite:
+      return "a finite number or NaN (undefined)";
+    default:
+      return "a finite number";
+  }
+}
+
+bool within(Bound b, double v) {
+  switch (b) {
+    case Bound::positive:
+      return std::isfinite(v) && v > 0.0;
+    case Bound::non_negative:
+      return std::isfinite(v) && v >= 0.0;
+    case Bound::fraction:
+      return v >= 0.0 && v <= 1.0;
+    case Bound::nan_or_finite:
+      return !std::isinf(v);
+    default:
+      return std::isfinite(v);
+  }
+}
+
+void check_columns(const Table& table, const char* group,
+                   std::initializer_list<std::pair<const char*, Bound>> columns,
+                   const std::string& file) {
+  for (const auto& [name, bound] : columns) {
+    if (!table.has_column(name)) continue;
+    const std::vector<double>& values = table.values(name);
+    for (std::size_t i = 0; i < values.size(); ++i)
+      if (!within(bound, values[i]))
+        throw Error(fmt::format(
+            "{}: {}/{} row {} {} (wanted {}): the file is damaged", file, group, name, i,
+            std::isfinite(values[i]) ? fmt::format("= {}", values[i])
+                                     : fmt::format("is not finite ({})", values[i]),
+            bound_text(bound)));
+  }
+}
+
+void check_increasing(const Table& table, const char* group, const char* name,
+                      const std::string& file) {
+  if (!table.has_column(name)) return;
+  const std::vector<double>& values = table.values(name);
+  for (std::size_t i = 1; i < values.size(); ++i)
+    if (!(values[i] > values[i - 1]))
+      throw Error(
+          fmt::format("{}: {}/{} row {} = {} does not increase (row {} = {}): the file is "
+                      "damaged",
+                      file, group, name, i, values[i], i - 1, values[i - 1]));
+}
+
+}  // namespace
+
+void check_run_tables(const Table& cycles, const Table& history, const std::string& file) {
+  check_columns(cycles, kCycles,
+                {{"t_end", Bound::positive},
+                 {"gamma", Bound::finite},
+                 {"dgamma_dN", Bound::finite},
+                 {"eps_v", Bound::finite},
+                 {"deps_v_dN", Bound::finite},
+                 {"resilient_strain", Bound::non_negative},
+                 {"resilient_modulus", Bound::nan_or_finite},
+                 {"loop_dissipation", Bound::finite},
+                 {"loop_dissipation_total", Bound::finite},
+                 {"loading_work", Bound::finite},
+                 {"Lambda", Bound::nan_or_finite},
+                 {"sliding_fraction_max", Bound::fraction}},
+                file);
+  check_increasing(cycles, kCycles, "t_end", file);
+  if (cycles.has_column("cycle")) {
+    const std::vector<double>& n = cycles.values("cycle");
+    for (std::size_t i = 0; i < n.size(); ++i)
+      if (n[i] != static_cast<double>(i + 1))
+        throw Error(fmt::format("{}: {}/cycle row {} = {}, wanted {}: the file is damaged", file,
+                                kCycles, i, n[i], i + 1));
+  }
+  if (cycles.has_column("resilient_modulus") && cycles.has_column("resilient_strain")) {
+    const std::vector<double>& modulus = cycles.values("resilient_modulus");
+    const std::vector<double>& strain = cycles.values("resilient_strain");
+    for (std::size_t i = 0; i < modulus.size(); ++i)
+      if (std::isnan(modulus[i]) ? strain[i] != 0.0 : modulus[i] < 0.0)
+        throw Error(
+            fmt::format("{}: {}/resilient_modulus row {} = {} with resilient_strain {}: "
+                        "wanted ≥ 0, NaN only where the resilient strain is 0: the file "
+                        "is damaged",
+                        file, kCycles, i, modulus[i], strain[i]));
+  }
+  check_columns(history, kHistory,
+                {{"t", Bound::non_negative},
+                 {"sigma1", Bound::positive},
+                 {"sigma2", Bound::positive},
+                 {"q", Bound::finite},
+                 {"gamma", Bound::finite},
+                 {"eps_v", Bound::finite}},
+                file);
+  check_increasing(history, kHistory, "t", file);
 }
 
 }  // namespace shakedown::run_file

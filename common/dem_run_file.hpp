@@ -102,4 +102,15 @@ void write_dem_run_meta(io::H5Writer& out, const DemRunMeta& meta);
 /// before the loading was stored in /meta (shakedown < 0.2) is named as such.
 DemRunMeta read_dem_run_meta(const io::H5Reader& in);
 
+/// Checks the /cycles and /history tables of DEM run `file` column by column against what
+/// each quantity can be, so that a damaged or edited file is refused instead of read as a
+/// different result (a NaN rate dropped from a misfit, a negative sliding fraction flipping
+/// a regime). /cycles: `cycle` counts 1, 2, …; `t_end` > 0 and increasing; γ, ε_v, their
+/// rates, the loop dissipations and the loading work finite; the resilient strain ≥ 0;
+/// sliding_fraction_max in [0, 1]; the resilient modulus ≥ 0 or NaN where the resilient
+/// strain is 0; Λ finite or NaN (undefined); /history: `t` ≥ 0 and increasing, σ1, σ2 > 0
+/// (compression positive), q, γ, ε_v finite. Only columns present are checked (the
+/// readers require theirs). Throws Error naming the file, the column, the row and the bound.
+void check_run_tables(const Table& cycles, const Table& history, const std::string& file);
+
 }  // namespace shakedown::run_file

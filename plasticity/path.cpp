@@ -267,15 +267,14 @@ LoadPath path_from_dem_file(const std::string& h5_path, bool require_cycles) {
   path.source_file = h5_path;
 
   // The history holds the applied stresses: a damaged one is named here, not fitted. They
-  // are the path by construction (both sides use CyclicLoad).
+  // are the path by construction (both sides use CyclicLoad). Its columns are checked as
+  // compare and fit check them (common/dem_run_file.hpp), so that a damaged file is refused
+  // wherever it is read.
   const Table history = in.read_table(run_file::kHistory);
-  for (const char* name : {"t", "sigma1", "sigma2"}) {
-    const auto& values = history.values(name);
-    for (std::size_t i = 0; i < values.size(); ++i)
-      if (!std::isfinite(values[i]))
-        throw Error(fmt::format("{}: /history/{} row {} is not finite: the file is damaged",
-                                h5_path, name, i));
-  }
+  for (const char* name : {"t", "sigma1", "sigma2"})
+    if (!history.has_column(name))
+      throw Error(fmt::format("{}: /history/{} is missing: the file is damaged", h5_path, name));
+  run_file::check_run_tables(Table{}, history, h5_path);
   return path;
 }
 
