@@ -11,7 +11,10 @@ if(SHAKEDOWN_PCH)
                             <Eigen/Dense> <fmt/format.h> <toml++/toml.h> <H5Cpp.h>)
 endif()
 function(shakedown_add_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "TIMEOUT;PREFIX" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 600)
+  endif()
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} shakedown::pipeline GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
@@ -20,7 +23,12 @@ function(shakedown_add_test name)
   if(SHAKEDOWN_PCH)
     target_precompile_headers(${name} REUSE_FROM shakedown_test_pch)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  if(T_LABELS)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${T_PREFIX}"
+                         PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${T_TIMEOUT})
+  endif()
 endfunction()
 
 shakedown_add_test(test_common SOURCES test_table.cpp test_hdf5_io.cpp test_plot.cpp LIBS shakedown::common)
@@ -62,6 +70,15 @@ shakedown_add_test(test_toml_input SOURCES test_toml_input.cpp LIBS shakedown::c
 # Nothing of the user's is ever deleted: runs the shakedown program against its own inputs.
 shakedown_add_test(test_user_data SOURCES test_user_data.cpp LIBS shakedown::common)
 add_dependencies(test_user_data shakedown)
+# The hostile-input suite, twice: a few values and trials of every class in the default
+# suite (label hostile), every class at full strength under label hostile_long, which the
+# release test preset leaves out and `ctest --preset hostile_long` (.ci/run) runs.
+shakedown_add_test(test_hostile SOURCES test_hostile.cpp LABELS hostile)
+add_dependencies(test_hostile shakedown)
+shakedown_add_test(test_hostile_long SOURCES test_hostile.cpp LABELS hostile_long TIMEOUT 1800
+                   PREFIX "Long.")
+target_compile_definitions(test_hostile_long PRIVATE SHAKEDOWN_HOSTILE_LONG=1)
+add_dependencies(test_hostile_long shakedown)
 # Shards of a sweep merged, and the sweep over MPI ranks (mpirun -n 2), against the sweep
 # in one process; runs the shakedown program (and mpirun when built with MPI).
 shakedown_add_test(test_dem_sweep_distributed SOURCES test_dem_sweep_distributed.cpp
