@@ -25,12 +25,12 @@ set(CPACK_DEBIAN_PACKAGE_MAINTAINER "the shakedown authors")
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 # Used at run time, not linked: gnuplot draws the reports' plots (without it they are
-# warnings); the Python module is built for this python3 and hands out numpy arrays.
+# warnings). The Python module is built for this python3 only (another one cannot import
+# its extension), so that python3 is a dependency; numpy is what it hands out.
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS gnuplot-nox)
 if(SHAKEDOWN_BUILD_PYTHON)
   math(EXPR next_minor "${Python_VERSION_MINOR} + 1")
-  string(APPEND CPACK_DEBIAN_PACKAGE_RECOMMENDS
-         ", python3 (>= ${Python_VERSION_MAJOR}.${Python_VERSION_MINOR})"
-         ", python3 (<< ${Python_VERSION_MAJOR}.${next_minor}), python3-numpy")
+  set(CPACK_DEBIAN_PACKAGE_DEPENDS
+      "python3 (>= ${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}), python3 (<< ${Python_VERSION_MAJOR}.${next_minor}), python3-numpy")
 endif()
 include(CPack)

@@ -134,12 +134,11 @@ std::string bundled_examples_folder() {
   if (fs::equivalent(exe.parent_path(), SHAKEDOWN_BUILD_BIN, ec) &&
       fs::is_regular_file(fs::path(SHAKEDOWN_BUILD_EXAMPLES) / "demo.toml", ec))
     return fs::weakly_canonical(SHAKEDOWN_BUILD_EXAMPLES).string();
-  // The build tree (build/<preset>/shakedown, or a build folder at the root) and the install
-  // tree (<prefix>/bin/shakedown beside <prefix>/share/shakedown/examples).
-  for (const char* rel : {"../../examples", "../examples", SHAKEDOWN_EXAMPLES_FROM_BIN}) {
-    const fs::path folder = exe.parent_path() / rel;
-    if (fs::is_regular_file(folder / "demo.toml", ec)) return fs::weakly_canonical(folder).string();
-  }
+  // The install tree: <prefix>/bin/shakedown beside <prefix>/share/shakedown/examples. No
+  // other guess: a folder called examples near an installed program (~/examples under the
+  // prefix ~/.local, a source tree of another version) is not its examples.
+  const fs::path folder = exe.parent_path() / SHAKEDOWN_EXAMPLES_FROM_BIN;
+  if (fs::is_regular_file(folder / "demo.toml", ec)) return fs::weakly_canonical(folder).string();
   return {};
 }
 

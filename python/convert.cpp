@@ -1,5 +1,6 @@
 #include "python/convert.hpp"
 
+#include <array>
 #include <thread>
 
 #include <fmt/format.h>
@@ -8,13 +9,17 @@ namespace shakedown::python {
 
 namespace {
 
-std::atomic<bool> g_interrupted{false};
-int g_guards = 0;  // guards alive; touched with the GIL held
+// The flags of the live guards, which the signal handler sets: a fixed table of atomic
+// pointers, because a handler may only touch lock-free atomics. Slots are taken and given
+// back with the GIL held.
+constexpr int kSlots = 256;
+std::array<std::atomic<std::atomic<bool>*>, kSlots> g_live{};
 // The thread that imported the module: Python's main thread, the one signals reach.
 const std::thread::id g_main_thread = std::this_thread::get_id();
 
 extern "C" void on_interrupt(int) {
-  g_interrupted.store(true);
+  for (auto& slot : g_live)
+    if (std::atomic<bool>* flag = slot.load()) flag->store(true);
 }
 
 }  // namespace
@@ -68,7 +73,11 @@ std::vector<std::string> override_strings(const py::object& overrides) {
 }
 
 InterruptGuard::InterruptGuard() {
-  if (g_guards++ == 0) g_interrupted.store(false);
+  for (int i = 0; i < kSlots && slot_ < 0; ++i)
+    if (g_live[i].load() == nullptr) {
+      g_live[i].store(&flag_);
+      slot_ = i;
+    }
   if (std::this_thread::get_id() != g_main_thread) return;
   struct sigaction action {};
   action.sa_handler = on_interrupt;
@@ -78,19 +87,19 @@ InterruptGuard::InterruptGuard() {
 
 InterruptGuard::~InterruptGuard() {
   if (installed_) sigaction(SIGINT, &previous_, nullptr);
-  --g_guards;
+  if (slot_ >= 0) g_live[slot_].store(nullptr);
 }
 
 const std::atomic<bool>* InterruptGuard::flag() const {
-  return &g_interrupted;
+  return &flag_;
 }
 
 bool InterruptGuard::interrupted() const {
-  return g_interrupted.load();
+  return flag_.load();
 }
 
 void InterruptGuard::stop() const {
-  g_interrupted.store(true);
+  flag_.store(true);
 }
 
 Callback::Callback(py::object function, const InterruptGuard& guard)

@@ -40,7 +40,8 @@ std::vector<std::string> override_strings(const py::object& overrides);
 /// sets, and the libraries stop at their next check (a DEM run after the current step
 /// batch, a fit with its best point so far, the model at its next stop time). Installed only
 /// on the interpreter's main thread, where Python delivers signals; the previous handler is
-/// put back on destruction. Nested guards share one flag.
+/// put back on destruction. Each guard has its own flag: Ctrl-C sets every live guard's, a
+/// callback that raised (stop()) only its own call's, so calls in other threads go on.
 class InterruptGuard {
  public:
   InterruptGuard();
@@ -55,6 +56,8 @@ class InterruptGuard {
   void stop() const;
 
  private:
+  mutable std::atomic<bool> flag_{false};  // set by stop() on a const guard too
+  int slot_ = -1;  ///< its place among the flags the signal handler sets (−1: none free)
   struct sigaction previous_ {};
   bool installed_ = false;
 };

@@ -2,6 +2,7 @@
 
 import os
 import signal
+import time
 
 import numpy as np
 import pytest
@@ -51,8 +52,12 @@ def test_ctrl_c_marks_the_run_incomplete(quick):
     assert r["interrupted"] and not r["complete"]
     assert r["status"].startswith("interrupted at cycle")
     assert 1 <= r["cycles_done"] < 50
-    # Python's own handler is back: the next Ctrl-C raises KeyboardInterrupt.
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    # Python's own handler is back at the C level: the next Ctrl-C raises KeyboardInterrupt
+    # (with the module's handler still installed it would only set a flag, and the sleep
+    # would end).
+    with pytest.raises(KeyboardInterrupt):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(2.0)
 
 
 def test_a_failing_callback_stops_the_run_and_raises(quick):

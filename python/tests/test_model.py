@@ -3,6 +3,8 @@
 
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -70,7 +72,7 @@ def test_rate_curve_by_the_dem_rules(iwan):
 
 def test_a_model_run_releases_the_gil(examples):
     model = shakedown.read_model(examples / "model_10_surfaces.toml")
-    path = shakedown.dem_path(6e-4, 0.1, 1000.0, 300)
+    path = shakedown.dem_path(6e-4, 0.1, 1000.0, 1000)
     result = {}
 
     def run():
@@ -98,4 +100,50 @@ def test_ctrl_c_stops_a_limit_search_with_keyboard_interrupt(iwan):
     with pytest.raises(KeyboardInterrupt, match="interrupted during the limit search"):
         shakedown.model_limits(iwan, 1.0, 1.0, amplitude_min=0.1, amplitude_max=100.0,
                                max_cycles=40, progress=press_ctrl_c)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    # Python's own handler is back at the C level: the next Ctrl-C raises KeyboardInterrupt
+    # (with the module's handler still installed it would only set a flag, and the sleep
+    # would end).
+    with pytest.raises(KeyboardInterrupt):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(2.0)
+
+
+def test_a_callback_that_raises_stops_only_its_own_call(examples, iwan):
+    # Each call has its own stop flag: a limit search whose callback raises stops, a model
+    # run in another thread goes on to the end.
+    model = shakedown.read_model(examples / "model_10_surfaces.toml")
+    path = shakedown.dem_path(6e-4, 0.1, 1000.0, 1000)
+    result = {}
+
+    def run():
+        result.update(shakedown.run_model(model, path, integrator="cvode-bdf",
+                                          samples_per_cycle=0))
+
+    def fail(amplitude, regime, evaluations):
+        raise ValueError("stop here")
+
+    worker = threading.Thread(target=run)
+    worker.start()
+    with pytest.raises(ValueError, match="stop here"):
+        shakedown.model_limits(iwan, 1.0, 1.0, amplitude_min=0.1, amplitude_max=100.0,
+                               max_cycles=40, progress=fail)
+    worker.join()
+    assert result["complete"] and not result["interrupted"]
+
+
+def test_first_arrays_in_two_threads_at_once_do_not_deadlock(examples):
+    # In a fresh interpreter: two threads make their first numpy arrays at the same time
+    # (pybind11's one-time numpy set-up deadlocked there before the module made one at import).
+    script = f"""
+import threading, shakedown
+model = shakedown.read_model({str(examples / "model_10_surfaces.toml")!r})
+path = shakedown.dem_path(6e-4, 0.1, 1000.0, 5)
+threads = [threading.Thread(target=lambda: shakedown.run_model(model, path)) for _ in range(2)]
+for t in threads: t.start()
+for t in threads: t.join()
+print("done")
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "done"
