@@ -115,7 +115,10 @@ void announce_report(const ReportInput& report, const ReportFiles& files, const 
                      const std::string& folder) {
   for (const std::string& w : files.warnings)
     std::fprintf(stderr, "shakedown %s: warning: %s\n", who, w.c_str());
+  // The summary goes out before the lines on stderr: where both streams go to one file or
+  // pipe, stdout is buffered and would otherwise land after them, mid-line.
   std::fputs(terminal_summary(report).c_str(), stdout);
+  std::fflush(stdout);
   std::fprintf(stderr, "shakedown %s: %swrote %s (also report.md, report.json, %zu plots)\n", who,
                report.interrupted ? "INTERRUPTED, best result so far: " : "", files.html.c_str(),
                files.plots.size());

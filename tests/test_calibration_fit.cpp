@@ -1422,6 +1422,11 @@ integrator = "exact"
               0)
         << log;
     EXPECT_GT(std::abs(report_misfit(out.string() + "_plain", run) / fit_misfit - 1.0), 1e-3);
+    // The summary (stdout) is out before the line saying where the report is (stderr), also
+    // when both go to one file, where stdout is buffered until the program exits.
+    std::string tail = log.substr(0, log.find_last_not_of('\n') + 1);
+    tail = tail.substr(tail.find_last_of('\n') + 1);
+    EXPECT_NE(tail.find("wrote "), std::string::npos) << log;
   }
   // A run the fit does not compare: bad input (2), named.
   const std::string c = write_run("compare_cli/c.h5", kTruth, 0.2, 12);
