@@ -49,6 +49,7 @@
 #endif
 
 namespace fs = std::filesystem;
+using shakedown::testing_support::kTinyFitParameters;
 using shakedown::testing_support::spawn_command;
 using shakedown::testing_support::tree_of;
 using shakedown::testing_support::wait_for;
@@ -144,19 +145,8 @@ const Inputs& inputs() {
 runs = ["run_a.h5"]
 validation = ["run_b.h5"]
 surfaces = 2
-[parameters.shear_modulus]
-bounds = [0.005, 0.5]
-[parameters.bulk_modulus]
-value = 0.08
-[parameters.radius_min]
-value = 1e-7
-[parameters.radius_max]
-bounds = [3e-5, 1e-3]
-[parameters.modulus_max]
-value = 0.1
-[parameters.modulus_min]
-value = 1e-3
-[optimizer]
+)" + std::string(kTinyFitParameters) +
+                           R"([optimizer]
 global = "none"
 max_evaluations = 3
 )");

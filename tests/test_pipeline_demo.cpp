@@ -34,19 +34,8 @@ std::string settings_file(const std::string& name, const std::string& demo) {
                       << demo << R"(
 [fit]
 surfaces = 3
-[parameters.shear_modulus]
-bounds = [0.005, 0.5]
-[parameters.bulk_modulus]
-value = 0.08
-[parameters.radius_min]
-value = 1e-7
-[parameters.radius_max]
-bounds = [3e-5, 1e-3]
-[parameters.modulus_max]
-value = 0.1
-[parameters.modulus_min]
-value = 1e-3
-[misfit]
+)" << shakedown::testing_support::kTinyFitParameters
+                      << R"([misfit]
 first_cycle = 2
 [optimizer]
 global = "none"

@@ -131,4 +131,20 @@ inline bool same_state(const dem::SystemState& a, const dem::SystemState& b) {
          same(a.ledger.viscous_dissipation, b.ledger.viscous_dissipation);
 }
 
+/// The [parameters.*] tables of the tiny fits the command-line tests run: G fitted in a
+/// range that holds the quick scene's, R_n fitted, the rest fixed at values of its scale.
+inline constexpr const char* kTinyFitParameters = R"([parameters.shear_modulus]
+bounds = [0.005, 0.5]
+[parameters.bulk_modulus]
+value = 0.08
+[parameters.radius_min]
+value = 1e-7
+[parameters.radius_max]
+bounds = [3e-5, 1e-3]
+[parameters.modulus_max]
+value = 0.1
+[parameters.modulus_min]
+value = 1e-3
+)";
+
 }  // namespace shakedown::testing_support

@@ -21,6 +21,7 @@
 #include "tests/test_support.hpp"
 
 namespace fs = std::filesystem;
+using shakedown::testing_support::kTinyFitParameters;
 using shakedown::testing_support::run_command;
 using shakedown::testing_support::spawn_command;
 using shakedown::testing_support::tree_of;
@@ -83,19 +84,8 @@ const Runs& runs() {
 runs = ["run_a.h5"]
 validation = ["run_b.h5"]
 surfaces = 2
-[parameters.shear_modulus]
-bounds = [0.005, 0.5]
-[parameters.bulk_modulus]
-value = 0.08
-[parameters.radius_min]
-value = 1e-7
-[parameters.radius_max]
-bounds = [3e-5, 1e-3]
-[parameters.modulus_max]
-value = 0.1
-[parameters.modulus_min]
-value = 1e-3
-[optimizer]
+)" + std::string(kTinyFitParameters) +
+                               R"([optimizer]
 global = "none"
 max_evaluations = 4
 )");
