@@ -115,6 +115,28 @@ bool all_finite(const shakedown::Table& t) {
 
 class BothIntegrators : public ::testing::TestWithParam<Integrator> {};
 
+// The Jacobian of f's right side at (t, y) by central differences, step h = 1e-6 max(|y_k|,
+// 0.1): truncation O(h²) and rounding O(ε/h), both far below the 1e-6 of a row's scale the
+// tests compare at. False if the right side fails at a perturbed state.
+template <typename Formulation>
+bool central_differences(Formulation& f, double t, double* y, int n,
+                         std::vector<std::vector<double>>* numeric) {
+  std::vector<double> plus(n), minus(n);
+  numeric->assign(n, std::vector<double>(n, 0.0));
+  for (int k = 0; k < n; ++k) {
+    const double h = 1e-6 * std::max(std::abs(y[k]), 0.1);
+    const double keep = y[k];
+    y[k] = keep + h;
+    const bool ok = f.rhs(t, y, plus.data()) == 0;
+    y[k] = keep - h;
+    const bool ok_minus = f.rhs(t, y, minus.data()) == 0;
+    y[k] = keep;
+    if (!ok || !ok_minus) return false;
+    for (int i = 0; i < n; ++i) (*numeric)[i][k] = (plus[i] - minus[i]) / (2.0 * h);
+  }
+  return true;
+}
+
 }  // namespace
 
 // Prager (linear kinematic), σ ∈ [−300, 300], R = 200, H = 1e4: loop energy
@@ -352,18 +374,8 @@ TEST(CvodeViscoplastic, AnalyticJacobianMatchesDifferences) {
     for (int j = 0; j < 4; ++j) y[f.backstress_slot(j)] = alpha[j];
     SUNMatrix J = SUNDenseMatrix(n, n, ctx);
     f.analytic_jacobian(t, y, J);
-    std::vector<double> plus(n), minus(n);
-    std::vector<std::vector<double>> numeric(n, std::vector<double>(n, 0.0));
-    for (int k = 0; k < n; ++k) {
-      const double h = 1e-6 * std::max(std::abs(y[k]), 0.1);
-      const double keep = y[k];
-      y[k] = keep + h;
-      ASSERT_EQ(f.rhs(t, y, plus.data()), 0);
-      y[k] = keep - h;
-      ASSERT_EQ(f.rhs(t, y, minus.data()), 0);
-      y[k] = keep;
-      for (int i = 0; i < n; ++i) numeric[i][k] = (plus[i] - minus[i]) / (2.0 * h);
-    }
+    std::vector<std::vector<double>> numeric;
+    ASSERT_TRUE(central_differences(f, t, y, n, &numeric));
     int compared = 0;
     for (int i = 0; i < n; ++i) {
       if (i >= sp::cvode::kWorkDev && i <= sp::cvode::kStored) continue;
@@ -437,18 +449,8 @@ TEST(CvodeViscoplastic, AnalyticJacobianMatchesDifferencesWithAThresholdAndMemor
     }
     SUNMatrix J = SUNDenseMatrix(n, n, ctx);
     f.analytic_jacobian(t, y, J);
-    std::vector<double> plus(n), minus(n);
-    std::vector<std::vector<double>> numeric(n, std::vector<double>(n, 0.0));
-    for (int k = 0; k < n; ++k) {
-      const double h = 1e-6 * std::max(std::abs(y[k]), 0.1);
-      const double keep = y[k];
-      y[k] = keep + h;
-      ASSERT_EQ(f.rhs(t, y, plus.data()), 0);
-      y[k] = keep - h;
-      ASSERT_EQ(f.rhs(t, y, minus.data()), 0);
-      y[k] = keep;
-      for (int i = 0; i < n; ++i) numeric[i][k] = (plus[i] - minus[i]) / (2.0 * h);
-    }
+    std::vector<std::vector<double>> numeric;
+    ASSERT_TRUE(central_differences(f, t, y, n, &numeric));
     int threshold_entries = 0;
     for (int i = 0; i < n; ++i) {
       if (i >= sp::cvode::kWorkDev && i <= sp::cvode::kStored) continue;
