@@ -188,6 +188,7 @@ DemClassification classify_dem_run(const DemRun& run, const DemClassifyOptions& 
   DemClassification out;
   out.file = run.file;
   out.amplitude = run.amplitude;
+  out.sample_seed = run.sample_seed;
   out.collapsed = run.collapsed;
   const std::size_t n = run.cycle_table.rows();
   out.cycles = static_cast<int>(n);
@@ -360,21 +361,35 @@ DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& 
   for (const DemRun& r : runs) sorted.push_back(&r);
   std::stable_sort(sorted.begin(), sorted.end(),
                    [](const DemRun* a, const DemRun* b) { return a->amplitude < b->amplitude; });
-  DemLimits out;
-  std::vector<std::int64_t> seeds;  // of out.runs, in their order
+  std::vector<DemClassification> classified;
+  std::vector<std::string> excluded;
   for (const DemRun* r : sorted) {
     if (!r->complete && !r->collapsed) {
-      out.excluded.push_back(fmt::format(
+      excluded.push_back(fmt::format(
           "{} (Δσ = {:.4g}) is left out of the DEM limits: it stopped after {} cycles without "
           "collapsing ({})",
           r->file, r->amplitude, r->cycles, r->status));
       continue;
     }
-    out.runs.push_back(classify_dem_run(*r, options));
-    seeds.push_back(r->sample_seed);
+    classified.push_back(classify_dem_run(*r, options));
   }
-  if (out.runs.empty())
+  if (classified.empty())
     throw Error("DEM limits: every run stopped early without collapsing; nothing to classify");
+  DemLimits out = dem_limits(std::move(classified));
+  out.excluded = std::move(excluded);
+  return out;
+}
+
+DemLimits dem_limits(std::vector<DemClassification> classified) {
+  require(!classified.empty(), "DEM limits: no classified run given");
+  std::stable_sort(classified.begin(), classified.end(),
+                   [](const DemClassification& a, const DemClassification& b) {
+                     return a.amplitude < b.amplitude;
+                   });
+  DemLimits out;
+  out.runs = std::move(classified);
+  std::vector<std::int64_t> seeds;  // of out.runs, in their order
+  for (const DemClassification& c : out.runs) seeds.push_back(c.sample_seed);
 
   // One verdict per amplitude: the majority regime, ties to the more severe.
   const auto same = run_file::same_loading_value;

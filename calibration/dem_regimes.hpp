@@ -139,6 +139,7 @@ struct DemClassifyOptions {
 struct DemClassification {
   std::string file;
   double amplitude = 0.0;
+  std::int64_t sample_seed = -1;  ///< the run's DemRun::sample_seed (−1: unknown)
   DemRegime regime = DemRegime::viscous_shakedown;
   std::string reason;             ///< one sentence with the figures
   double sliding_fraction = 0.0;  ///< mean n_s over the tail
@@ -238,5 +239,10 @@ struct DemLimits {
 /// are the same when they differ by at most 1e-9 relative. Throws Error for an empty list
 /// or no run left.
 DemLimits dem_limits(const std::vector<DemRun>& runs, const DemClassifyOptions& options = {});
+
+/// The same from runs already classified (any order; each with its sample_seed): the
+/// verdicts, onsets and estimates of dem_limits, with nothing excluded. Throws Error for an
+/// empty list.
+DemLimits dem_limits(std::vector<DemClassification> classified);
 
 }  // namespace shakedown::calibration

@@ -64,6 +64,7 @@ shakedown_add_test(test_calibration_fit SOURCES test_calibration_fit.cpp LIBS sh
 add_dependencies(test_calibration_fit shakedown)
 shakedown_add_test(test_calibration_regimes SOURCES test_calibration_regimes.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_onset_estimate SOURCES test_onset_estimate.cpp LIBS shakedown::calibration)
+shakedown_add_test(test_refinement SOURCES test_refinement.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_report SOURCES test_report.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_pipeline_demo SOURCES test_pipeline_demo.cpp LIBS shakedown::pipeline)
 shakedown_add_test(test_toml_input SOURCES test_toml_input.cpp LIBS shakedown::common)

@@ -1,0 +1,268 @@
+// Refining a DEM sweep (calibration/refinement.hpp) on synthetic ensembles whose samples
+// each have one latent onset, ln(onset) ~ N(ln Δσ₅₀, spread²): a run is past the boundary
+// when its amplitude is at or above its sample's onset. The refinement is run to its end as
+// a sweep would run it, each round's runs "made" by evaluating that rule.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <random>
+
+#include "calibration/refinement.hpp"
+#include "common/error.hpp"
+
+namespace sc = shakedown::calibration;
+
+namespace {
+
+/// An ensemble of latent onsets, one per seed, drawn on first use from the seed alone (a new
+/// sample's onset does not depend on when it is added).
+struct LatentEnsemble {
+  double median = 0.25, spread = 0.3;
+  std::uint64_t draw = 0;  ///< which ensemble of many
+  std::map<std::uint64_t, double> onsets;
+  double onset(std::uint64_t seed) {
+    auto it = onsets.find(seed);
+    if (it != onsets.end()) return it->second;
+    std::mt19937_64 rng(draw * 1'000'003 + seed);
+    std::normal_distribution<double> ln_onset(std::log(median), spread);
+    return onsets[seed] = std::exp(ln_onset(rng));
+  }
+  sc::DemClassification run(std::uint64_t seed, double amplitude) {
+    sc::DemClassification c;
+    c.amplitude = amplitude;
+    c.sample_seed = static_cast<std::int64_t>(seed);
+    c.regime =
+        amplitude >= onset(seed) ? sc::DemRegime::ratcheting : sc::DemRegime::plastic_shakedown;
+    return c;
+  }
+};
+
+struct Refined {
+  std::vector<sc::DemClassification> runs;
+  std::vector<sc::RefinePlan> plans;  ///< one per round planned, the last one the stop
+  sc::RefineState state;
+};
+
+/// The sweep seeds × amplitudes, then rounds until the plan stops.
+Refined refine(LatentEnsemble& ensemble, const std::vector<std::uint64_t>& seeds,
+               const std::vector<double>& amplitudes, const sc::RefineOptions& options) {
+  Refined out;
+  out.state.seeds = seeds;
+  const auto make = [&](std::uint64_t seed, double a) {
+    out.runs.push_back(ensemble.run(seed, a));
+    out.state.design.push_back({seed, a, ""});
+    ++out.state.runs;
+    out.state.core_seconds += 10.0;  // every run costs 10 core-seconds
+  };
+  for (std::uint64_t s : seeds)
+    for (double a : amplitudes) make(s, a);
+  for (;;) {
+    sc::RefinePlan plan = sc::plan_refinement(sc::dem_limits(out.runs), out.state, options);
+    out.plans.push_back(plan);
+    if (plan.stop != sc::RefineStop::none) break;
+    for (std::uint64_t s : plan.seeds) out.state.seeds.push_back(s);
+    for (const sc::PlannedRun& r : plan.runs) make(r.seed, r.amplitude);
+    ++out.state.round;
+  }
+  return out;
+}
+
+sc::RefineOptions ratcheting_only(double ratio) {
+  sc::RefineOptions o;
+  o.ratio = ratio;
+  o.onsets = {sc::Onset::ratcheting};
+  return o;
+}
+
+const std::vector<double> kGrid = {1e-4, 0.01, 0.1, 0.3, 0.5, 0.7};
+
+}  // namespace
+
+TEST(Refinement, NewAmplitudesGoBetweenNeighboursWhoseRunsDisagree) {
+  LatentEnsemble ensemble;
+  ensemble.draw = 3;
+  sc::RefineOptions options = ratcheting_only(1.5);
+  options.max_rounds = 1;
+  const Refined r = refine(ensemble, {1, 2, 3}, kGrid, options);
+  ASSERT_EQ(r.plans.size(), 2u);
+  const sc::RefinePlan& first = r.plans.front();
+  ASSERT_EQ(first.stop, sc::RefineStop::none);
+  ASSERT_FALSE(first.runs.empty());
+  const sc::DemLimits before = sc::dem_limits(
+      std::vector<sc::DemClassification>(r.runs.begin(), r.runs.begin() + 3 * kGrid.size()));
+  for (const sc::PlannedRun& p : first.runs) {
+    if (p.reason.rfind("between", 0) != 0) continue;
+    SCOPED_TRACE(p.reason);
+    // Its neighbours on the grid: the runs there disagree (not all on one side at both).
+    const auto hi = std::upper_bound(kGrid.begin(), kGrid.end(), p.amplitude);
+    ASSERT_TRUE(hi != kGrid.begin() && hi != kGrid.end());
+    const double a = *(hi - 1), b = *hi;
+    EXPECT_NEAR(p.amplitude, std::sqrt(a * b), 0.005 * std::sqrt(a * b)) << "3 digits";
+    int beyond_a = 0, beyond_b = 0;
+    for (const auto& c : before.runs) {
+      if (c.amplitude == a) beyond_a += c.regime >= sc::DemRegime::ratcheting;
+      if (c.amplitude == b) beyond_b += c.regime >= sc::DemRegime::ratcheting;
+    }
+    EXPECT_FALSE((beyond_a == 0 && beyond_b == 0) || (beyond_a == 3 && beyond_b == 3));
+  }
+  // Every new amplitude runs on every sample of the sweep.
+  std::map<double, int> per_amplitude;
+  for (const sc::PlannedRun& p : first.runs)
+    if (std::find(first.seeds.begin(), first.seeds.end(), p.seed) == first.seeds.end())
+      ++per_amplitude[p.amplitude];
+  for (const auto& [a, n] : per_amplitude) EXPECT_EQ(n, 3) << a;
+  EXPECT_EQ(r.plans.back().stop, sc::RefineStop::rounds);
+}
+
+TEST(Refinement, StopsOnceTheIntervalIsWithinTheRatio) {
+  // Enough budget: the refinement ends narrow, with the interval it reports within the
+  // ratio, in each of 20 ensembles.
+  for (std::uint64_t draw = 0; draw < 20; ++draw) {
+    SCOPED_TRACE(draw);
+    LatentEnsemble ensemble;
+    ensemble.draw = draw;
+    sc::RefineOptions options = ratcheting_only(1.5);
+    options.max_rounds = 40;
+    const Refined r = refine(ensemble, {1, 2, 3}, kGrid, options);
+    const sc::RefinePlan& last = r.plans.back();
+    ASSERT_EQ(last.stop, sc::RefineStop::narrow) << last.reason;
+    ASSERT_EQ(last.onsets.size(), 1u);
+    EXPECT_LE(last.onsets[0].width, 1.5);
+    EXPECT_LE(last.onsets[0].estimate.high / last.onsets[0].estimate.low, 1.5);
+  }
+}
+
+TEST(Refinement, StopsAtTheRunBudgetWithoutExceedingIt) {
+  LatentEnsemble ensemble;
+  sc::RefineOptions options = ratcheting_only(1.05);  // not reachable in 30 runs
+  options.max_runs = 30;
+  const Refined r = refine(ensemble, {1, 2, 3}, kGrid, options);
+  EXPECT_EQ(r.plans.back().stop, sc::RefineStop::runs) << r.plans.back().reason;
+  EXPECT_LE(r.state.runs, 30);
+  EXPECT_GT(r.state.runs, 18) << "the budget left room for a round";
+}
+
+TEST(Refinement, StopsAtTheCoreSecondBudgetFromTheCostPerRunSoFar) {
+  LatentEnsemble ensemble;
+  sc::RefineOptions options = ratcheting_only(1.05);
+  options.max_core_seconds = 305.0;  // 10 s per run: at most 30 runs
+  const Refined r = refine(ensemble, {1, 2, 3}, kGrid, options);
+  EXPECT_EQ(r.plans.back().stop, sc::RefineStop::time) << r.plans.back().reason;
+  EXPECT_LE(r.state.core_seconds, 305.0);
+}
+
+TEST(Refinement, AnOnsetNoRunReachesWidensTheRangeUpwards) {
+  LatentEnsemble ensemble;
+  ensemble.median = 5.0;  // far above the grid
+  ensemble.spread = 0.01;
+  sc::RefineOptions options = ratcheting_only(1.5);
+  options.max_rounds = 1;
+  const Refined r = refine(ensemble, {1, 2}, {0.1, 0.3}, options);
+  const sc::RefinePlan& first = r.plans.front();
+  ASSERT_EQ(first.stop, sc::RefineStop::none);
+  ASSERT_EQ(first.runs.size(), 2u);
+  for (const sc::PlannedRun& p : first.runs) EXPECT_DOUBLE_EQ(p.amplitude, 0.6);
+  EXPECT_TRUE(first.seeds.empty());
+}
+
+TEST(Refinement, ASplitEnsembleGetsNewSamplesThatBracketTheirOwnOnsets) {
+  // Every sample between 0.3 and 0.5 but one: an ensemble split at 0.3 on a fine grid.
+  std::vector<sc::DemClassification> runs;
+  sc::RefineState state;
+  state.seeds = {4, 7, 9};
+  for (std::uint64_t s : state.seeds)
+    for (double a : {0.2, 0.25, 0.3, 0.35}) {
+      sc::DemClassification c;
+      c.amplitude = a;
+      c.sample_seed = static_cast<std::int64_t>(s);
+      const double onset = s == 4 ? 0.22 : 0.32;
+      c.regime = a >= onset ? sc::DemRegime::ratcheting : sc::DemRegime::plastic_shakedown;
+      runs.push_back(c);
+      state.design.push_back({s, a, ""});
+      ++state.runs;
+    }
+  sc::RefineOptions options = ratcheting_only(1.1);
+  options.samples_per_round = 2;
+  const sc::RefinePlan plan = sc::plan_refinement(sc::dem_limits(runs), state, options);
+  ASSERT_EQ(plan.stop, sc::RefineStop::none) << plan.reason;
+  EXPECT_EQ(plan.seeds, (std::vector<std::uint64_t>{10, 11})) << "after the largest seed";
+  for (std::uint64_t seed : plan.seeds) {
+    std::vector<double> at;
+    for (const sc::PlannedRun& p : plan.runs)
+      if (p.seed == seed) at.push_back(p.amplitude);
+    ASSERT_FALSE(at.empty());
+    // From the last amplitude with every run short (0.2) to the first with every run past
+    // (0.35): each new sample's own onset is bracketed.
+    EXPECT_DOUBLE_EQ(*std::min_element(at.begin(), at.end()), 0.2) << seed;
+    EXPECT_DOUBLE_EQ(*std::max_element(at.begin(), at.end()), 0.35) << seed;
+  }
+}
+
+TEST(Refinement, ThePlanDoesNotDependOnTheOrderOfTheRuns) {
+  LatentEnsemble ensemble;
+  ensemble.draw = 5;
+  std::vector<sc::DemClassification> runs;
+  sc::RefineState state;
+  state.seeds = {1, 2, 3};
+  for (std::uint64_t s : state.seeds)
+    for (double a : kGrid) {
+      runs.push_back(ensemble.run(s, a));
+      state.design.push_back({s, a, ""});
+    }
+  state.runs = static_cast<int>(runs.size());
+  const sc::RefinePlan a = sc::plan_refinement(sc::dem_limits(runs), state);
+  std::reverse(runs.begin(), runs.end());
+  std::mt19937_64 rng(1);
+  std::shuffle(runs.begin() + 3, runs.end(), rng);
+  const sc::RefinePlan b = sc::plan_refinement(sc::dem_limits(runs), state);
+  ASSERT_EQ(a.runs.size(), b.runs.size());
+  for (std::size_t i = 0; i < a.runs.size(); ++i) {
+    EXPECT_EQ(a.runs[i].seed, b.runs[i].seed);
+    EXPECT_EQ(a.runs[i].amplitude, b.runs[i].amplitude);
+  }
+  EXPECT_EQ(a.seeds, b.seeds);
+}
+
+TEST(Refinement, BadOptionsNameTheirRange) {
+  sc::RefineOptions o;
+  o.ratio = 1.0;
+  try {
+    sc::validate(o, "dem sweep --refine");
+    FAIL() << "ratio 1 accepted";
+  } catch (const shakedown::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("allowed > 1 … 100"), std::string::npos) << e.what();
+  }
+  o = {};
+  o.max_rounds = 0;
+  EXPECT_THROW(sc::validate(o, "x"), shakedown::Error);
+}
+
+TEST(Refinement, TheRefinedIntervalCoversTheTrueOnsetAtItsLevel) {
+  // A design that puts runs where the answer is may bias the estimate it then reports; over
+  // 400 ensembles refined to a factor 1.5, the 90 % interval still holds the true Δσ₅₀ = 0.25
+  // at its level. The binomial standard error of the coverage is √(0.9·0.1/400) = 0.015:
+  // ±3 of them.
+  int covered = 0;
+  double samples = 0.0;
+  constexpr int kDraws = 400;
+  for (std::uint64_t draw = 0; draw < kDraws; ++draw) {
+    LatentEnsemble ensemble;
+    ensemble.draw = draw;
+    sc::RefineOptions options = ratcheting_only(1.5);
+    options.max_rounds = 40;
+    const Refined r = refine(ensemble, {1, 2, 3}, kGrid, options);
+    ASSERT_EQ(r.plans.back().stop, sc::RefineStop::narrow) << draw;
+    const sc::OnsetEstimate& e = r.plans.back().onsets[0].estimate;
+    covered += e.low <= ensemble.median && ensemble.median <= e.high;
+    samples += static_cast<double>(r.state.seeds.size());
+  }
+  const double coverage = static_cast<double>(covered) / kDraws;
+  EXPECT_NEAR(coverage, 0.90, 3 * 0.015) << covered << " of " << kDraws;
+  // A factor 1.5 at a spread of 0.3 in ln(onset) takes about (2 · 1.645 · 0.3 / ln 1.5)² ≈ 6
+  // samples for a normal mean; the censoring by the amplitudes costs a few more.
+  EXPECT_GT(samples / kDraws, 5.0);
+  EXPECT_LT(samples / kDraws, 14.0);
+}
