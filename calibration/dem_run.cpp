@@ -37,6 +37,7 @@ DemRun load_dem_run(const std::string& file) {
   run.complete = meta.complete;
   run.collapsed = meta.collapsed;
   run.status = meta.status;
+  run.wall_seconds = meta.wall_seconds;
   run.quasi_static_judged = meta.quasi_static_judged;
   run.quasi_static = meta.quasi_static;
   run.quasi_static_summary = meta.quasi_static_summary;

@@ -25,6 +25,7 @@ struct DemRun {
   bool complete = false;          ///< /meta complete
   bool collapsed = false;         ///< /meta collapsed (incremental collapse ended the run)
   std::string status;             ///< /meta status
+  double wall_seconds = 0.0;      ///< /meta wall_seconds: the run's wall-clock time on one core [s]
   int samples_per_cycle = 0;      ///< history rows per cycle (0 if no history)
   /// /meta quasi_static: the run's loops passed the quasi-static criterion
   /// (dem/quasi_static.hpp), and the one-line summary of the verdict.

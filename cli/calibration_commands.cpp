@@ -97,18 +97,6 @@ void split_runs(const std::vector<DemRun>& runs, const std::vector<std::string>&
         .push_back(r);
 }
 
-/// The console of the pipeline's jobs: lines on stderr, progress through `printer`, Ctrl-C.
-pipeline::Console console_for(ProgressPrinter& printer, const char* who) {
-  pipeline::Console c;
-  c.say = [who](const std::string& line) {
-    std::fprintf(stderr, "shakedown %s: %s\n", who, line.c_str());
-  };
-  c.progress = [&printer](const std::string& line) { printer.update(line); };
-  c.progress_done = [&printer] { printer.finish(); };
-  c.interrupt = &g_interrupted;
-  return c;
-}
-
 /// Prints what a finished report says and where it is, and sets the exit status. `folder`
 /// is the -o folder: a report that is not complete went elsewhere if it held a complete one.
 void announce_report(const ReportInput& report, const ReportFiles& files, const char* who,

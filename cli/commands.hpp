@@ -25,10 +25,7 @@ void add_calibration_commands(CLI::App& app);
 /// `shakedown keys KIND [--markdown]`.
 void add_keys_command(CLI::App& app);
 
-/// Makes the parent folders of output folder `folder` and refuses (Error, exit 2) an `-o`
-/// that is an existing file; before any work. The folder's names are then claimed with an
-/// io::OutputPlan.
-void prepare_output_folder(const std::string& folder);
+using io::prepare_output_folder;
 
 /// A check for a floating-point option: a finite number in [lo, hi]; the message prints
 /// the range compactly ("--amplitude: 200 is not a number in 0 … 100").

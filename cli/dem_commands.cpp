@@ -17,11 +17,14 @@
 
 #include <fmt/format.h>
 
-#include "calibration/ensemble.hpp"
+#include "calibration/refinement.hpp"
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
 #include "cli/sample_progress.hpp"
-#include "cli/sweep_command.hpp"
+#include "pipeline/sweep_job.hpp"
+#ifdef SHAKEDOWN_WITH_MPI
+#include "pipeline/sweep_job_mpi.hpp"
+#endif
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "common/output.hpp"
@@ -35,6 +38,11 @@
 #include "dem/sweep.hpp"
 
 namespace shakedown::cli {
+
+/// After each cycle: kills the program with SIGKILL when a test asked for it at this cycle
+/// (environment variable SHAKEDOWN_KILL_AFTER_CYCLE, docs/dem.md "Checkpoints and --resume";
+/// its checkpoint, if one was due, is written by then).
+void maybe_kill(int cycle);
 
 namespace {
 
@@ -53,6 +61,13 @@ struct DemOptions {
   std::string shard;          ///< dem sweep --shard i/n
   bool merge = false;         ///< dem sweep --merge
   int checkpoint_every = -1;  ///< -1: the scene's output.checkpoint_every_cycles
+  // dem sweep --refine
+  double refine = 0.0;  ///< 0: no refinement
+  int refine_runs = 0;
+  double refine_core_hours = 0.0;
+  int refine_rounds = -1;   ///< -1: the default
+  int refine_samples = -1;  ///< -1: the default
+  std::string refine_onsets;
   // dem converge
   double amplitude = 0.1;
   int cycles = 15;
@@ -249,83 +264,89 @@ std::vector<std::uint64_t> parse_seeds(const std::string& text) {
   return seeds;
 }
 
-SweepSetup read_sweep_setup(const DemOptions& o) {
-  SweepSetup setup;
-  setup.scene = dem::read_scene(o.scene_path, o.overrides);
-  if (o.checkpoint_every >= 0) setup.scene.output.checkpoint_every_cycles = o.checkpoint_every;
-  setup.amplitudes = parse_amplitudes(o.amplitudes);
-  setup.ensemble = !o.seeds.empty();
-  setup.seeds =
-      setup.ensemble ? parse_seeds(o.seeds) : std::vector<std::uint64_t>{setup.scene.grains.seed};
-  require(!setup.ensemble || setup.scene.preparation.from_file.empty(),
-          setup.scene.source +
-              ": --seeds prepares one sample per seed, but preparation.from_file = \"" +
-              setup.scene.preparation.from_file + "\" loads one; remove one of the two");
-  setup.folder = o.output.empty() ? "sweep" : o.output;
-  setup.jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
-  setup.csv = o.csv;
-  setup.resume = o.resume;
-  setup.quiet = o.quiet;
-  return setup;
+/// "narrow", "ratcheting,incremental_collapse": the onsets --refine-onsets names.
+std::vector<calibration::Onset> parse_onsets(const std::string& text) {
+  std::vector<calibration::Onset> onsets;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    const std::size_t comma = text.find(',', pos);
+    std::string item =
+        text.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+    std::replace(item.begin(), item.end(), '_', ' ');
+    const auto it = std::find_if(calibration::kOnsets.begin(), calibration::kOnsets.end(),
+                                 [&](calibration::Onset o) { return to_string(o) == item; });
+    require(it != calibration::kOnsets.end(),
+            "--refine-onsets: '" + item +
+                "' is not an onset: give some of plastic_shakedown, ratcheting, "
+                "incremental_collapse, comma-separated");
+    if (std::find(onsets.begin(), onsets.end(), *it) == onsets.end()) onsets.push_back(*it);
+    if (comma == std::string::npos) break;
+    pos = comma + 1;
+  }
+  return onsets;
 }
 
-/// `dem sweep --merge`: the summary (and ensemble table) of a sweep whose runs were made by
-/// shards (or any mix of shards, MPI and single runs): every run must be a finished run of
-/// this scene, else nothing is written and the missing runs are named.
-void merge_sweep(const SweepSetup& setup) {
-  const auto plan = claim_sweep_outputs(setup, /*merge=*/true, /*lock_folder=*/true);
-  std::vector<dem::SweepRun> runs(setup.run_count());
-  std::vector<std::string> missing;
-  for (std::size_t k = 0; k < runs.size(); ++k) {
-    const std::string path = setup.run_path(k);
-    const dem::Scene s = dem::sweep_run_scene(setup.scene, setup.seeds[k / setup.amplitudes.size()],
-                                              setup.amplitudes[k % setup.amplitudes.size()]);
-    if (dem::resume_state(path, s) != dem::ResumeState::finished) {
-      missing.push_back(fmt::format("{} (run {})", path, k));
-      continue;
-    }
-    runs[k].seed = s.grains.seed;
-    runs[k].amplitude = s.loading.amplitude;
-    runs[k].output = path;
-    runs[k].result = dem::read_run(path);
+pipeline::SweepSettings read_sweep_settings(const DemOptions& o) {
+  pipeline::SweepSettings s;
+  s.scene = dem::read_scene(o.scene_path, o.overrides);
+  if (o.checkpoint_every >= 0) s.scene.output.checkpoint_every_cycles = o.checkpoint_every;
+  s.amplitudes = parse_amplitudes(o.amplitudes);
+  s.ensemble = !o.seeds.empty();
+  s.seeds = s.ensemble ? parse_seeds(o.seeds) : std::vector<std::uint64_t>{s.scene.grains.seed};
+  require(!s.ensemble || s.scene.preparation.from_file.empty(),
+          s.scene.source +
+              ": --seeds prepares one sample per seed, but preparation.from_file = \"" +
+              s.scene.preparation.from_file + "\" loads one; remove one of the two");
+  s.folder = o.output.empty() ? "sweep" : o.output;
+  s.jobs = o.jobs > 0 ? o.jobs : std::max(1u, std::thread::hardware_concurrency());
+  s.csv = o.csv;
+  s.resume = o.resume;
+  const bool refining = o.refine > 0.0;
+  require(refining || (o.refine_runs == 0 && o.refine_core_hours == 0.0 && o.refine_rounds < 0 &&
+                       o.refine_samples < 0 && o.refine_onsets.empty()),
+          "dem sweep: the --refine-… options need --refine RATIO (e.g. --refine 1.5)");
+  if (refining) {
+    calibration::RefineOptions r;
+    r.ratio = o.refine;
+    r.max_runs = o.refine_runs;
+    r.max_core_seconds = o.refine_core_hours * 3600.0;
+    if (o.refine_rounds >= 0) r.max_rounds = o.refine_rounds;
+    if (o.refine_samples >= 0) r.samples_per_round = o.refine_samples;
+    if (!o.refine_onsets.empty()) r.onsets = parse_onsets(o.refine_onsets);
+    s.refine = r;
   }
-  const std::size_t missing_count = missing.size();
-  if (missing_count > 8) {  // the first ones say enough
-    missing.resize(8);
-    missing.push_back(fmt::format("and {} more", missing_count - 8));
-  }
-  if (missing_count > 0)
-    throw Error(fmt::format(
-        "dem sweep --merge: {} of {} runs are not finished: {}; nothing was written. Run k is "
-        "made by the shard k mod n (--shard (k mod n)/n): run the shards that hold them, or "
-        "finish the sweep with --resume",
-        missing_count, runs.size(), fmt::join(missing, ", ")));
-  std::vector<std::string> finished;
-  for (const auto& r : runs)
-    if (r.result.complete || r.result.collapsed) finished.push_back(r.output);
-  std::fprintf(stderr, "shakedown dem: merging the %zu runs of %s\n", runs.size(),
-               setup.folder.c_str());
-  write_sweep_outputs(setup, dem::sweep_summary(runs), finished);
+  s.after_cycle = maybe_kill;
+  return s;
+}
+
+/// Exit status of a sweep: 130 interrupted, 2 refused, 1 a run stopped early.
+void set_sweep_exit_status(const pipeline::SweepOutcome& outcome) {
+  if (outcome.interrupted) set_exit_status(130);
+  if (outcome.refused) set_exit_status(2);
+  if (outcome.stopped_early) set_exit_status(1);
 }
 
 void sweep_command(const DemOptions& o) {
-  const SweepSetup setup = read_sweep_setup(o);
+  pipeline::SweepSettings settings = read_sweep_settings(o);
   require(!(o.merge && !o.shard.empty()),
           "dem sweep: --merge reads the shards' runs and --shard makes them; give one of the two");
+  ProgressPrinter printer(settings.scene.output.progress_seconds, o.quiet);
+  const pipeline::Console console = console_for(printer, "dem");
   if (o.merge) {
     require(!o.resume, "dem sweep: --merge runs nothing, so --resume does not apply to it");
-    require(!started_by_mpi_launcher(),
+    require(!pipeline::started_by_mpi_launcher(),
             "dem sweep --merge reads files and runs nothing: start it once, without mpirun");
-    merge_sweep(setup);
+    pipeline::SweepJob job(std::move(settings), console, {}, pipeline::SweepRole::merge);
+    job.merge();
     return;
   }
   const dem::Shard shard = o.shard.empty() ? dem::Shard{} : dem::parse_shard(o.shard);
-  if (started_by_mpi_launcher()) {
+  if (pipeline::started_by_mpi_launcher()) {
     require(o.shard.empty(),
             "dem sweep: --shard is for job arrays without MPI; under mpirun the ranks share the "
             "runs by themselves, so leave --shard out");
 #ifdef SHAKEDOWN_WITH_MPI
-    mpi_sweep(setup);
+    set_sweep_exit_status(pipeline::run_sweep_mpi(settings, console));
     return;
 #else
     throw Error(
@@ -334,117 +355,8 @@ void sweep_command(const DemOptions& o) {
         "Rebuild with libopenmpi-dev installed, or run the slices with --shard i/n");
 #endif
   }
-  const dem::Scene& scene = setup.scene;
-  const std::vector<double>& amplitudes = setup.amplitudes;
-  const std::vector<std::uint64_t>& seeds = setup.seeds;
-  const bool ensemble = setup.ensemble;
-  const std::string& folder = setup.folder;
-  const int jobs = setup.jobs;
-  // A shard locks only its own slice (<folder>/shard_<i>_of_<n>.lock): the shards of an
-  // array run side by side in one folder.
-  const auto plan = claim_sweep_outputs(setup, /*merge=*/false, shard.count == 1);
-  std::unique_ptr<io::OutputLock> lock;
-  if (shard.count > 1) {
-    std::filesystem::create_directories(folder);
-    lock = std::make_unique<io::OutputLock>(
-        (std::filesystem::path(folder) / fmt::format("shard_{}_of_{}", shard.index, shard.count))
-            .string());
-  }
-  ProgressPrinter printer(scene.output.progress_seconds, o.quiet);
-
-  // A sample is prepared only if one of this shard's runs starts from it afresh (with
-  // --resume: a run without a finished file or a checkpoint); it is saved as packing.h5 by
-  // the shard that holds its first amplitude, so one process writes each packing file.
-  const std::size_t na = amplitudes.size();
-  std::vector<dem::SweepSample> samples(seeds.size());
-  std::vector<char> needed(seeds.size(), 0), saved(seeds.size(), 0);
-  for (std::size_t k = 0; k < seeds.size(); ++k) {
-    samples[k] = {seeds[k], nullptr, setup.sample_folder(k)};
-    for (std::size_t a = 0; a < na; ++a) {
-      if (!shard.holds(k * na + a)) continue;
-      if (!o.resume || dem::resume_state(dem::sweep_run_path(samples[k].folder, amplitudes[a]),
-                                         dem::sweep_run_scene(scene, seeds[k], amplitudes[a])) ==
-                           dem::ResumeState::fresh)
-        needed[k] = 1;
-    }
-    saved[k] = needed[k] && shard.holds(k * na);
-  }
-  const auto needed_count = std::count(needed.begin(), needed.end(), 1);
-  if (needed_count > 0 && scene.preparation.from_file.empty())
-    std::fprintf(stderr,
-                 "shakedown dem: preparing %lld sample(s) of %d disks (central field, then P0 = "
-                 "%g %s)\n",
-                 static_cast<long long>(needed_count), scene.grains.count, scene.loading.p0,
-                 scene.stress_unit().c_str());
-  const std::vector<dem::Packing> packings = dem::prepare_sweep_samples(
-      scene, samples, needed, saved, jobs,
-      [&](std::size_t k, const std::string& phase, double t, double ke) {
-        if (g_interrupted)
-          throw Error("interrupted while preparing the sample; nothing was written");
-        printer.update(fmt::format("prepare{}: {} t = {:.4g} {}  kinetic energy/disk = {:.3g}",
-                                   ensemble ? fmt::format(" seed {}", seeds[k]) : std::string(),
-                                   phase, t, scene.time_unit(), ke));
-      });
-  printer.finish();
-  for (std::size_t k = 0; k < seeds.size(); ++k) {
-    if (!needed[k]) continue;
-    const dem::PreparationReport& r = packings[k].report;
-    std::fprintf(stderr,
-                 "shakedown dem: sample (seed %llu) %s: packing fraction %.4f, coordination %.3f\n",
-                 static_cast<unsigned long long>(seeds[k]), r.source.c_str(), r.packing_fraction,
-                 r.coordination_number);
-  }
-  if (shard.count == 1)
-    std::fprintf(stderr,
-                 "shakedown dem: sweeping %zu amplitudes on %zu sample(s), %d runs at a time\n",
-                 amplitudes.size(), seeds.size(), jobs);
-  else
-    std::fprintf(stderr,
-                 "shakedown dem: shard %d/%d: the runs k = %d, %d + %d, … of %zu (k mod %d = %d), "
-                 "%d at a time\n",
-                 shard.index, shard.count, shard.index, shard.index, shard.count, setup.run_count(),
-                 shard.count, shard.index, jobs);
-  const auto runs = dem::run_sweep(
-      scene, samples, amplitudes, jobs, o.csv,
-      [&](std::size_t k, const dem::CycleProgress& p) {
-        printer.update(fmt::format(
-            "{}amplitude {:.4g}: {}",
-            ensemble ? fmt::format("seed {} ", seeds[k / amplitudes.size()]) : std::string(),
-            amplitudes[k % amplitudes.size()], progress_line(p)));
-        maybe_kill(p.cycle);
-      },
-      &g_interrupted, o.resume, shard);
-  printer.finish();
-  for (const auto& r : runs) {
-    if (r.skipped)
-      std::fprintf(stderr, "shakedown dem: %s is a finished run; skipped\n", r.output.c_str());
-    else if (r.resumed_after > 0)
-      std::fprintf(stderr, "shakedown dem: %s resumed after cycle %d\n", r.output.c_str(),
-                   r.resumed_after);
-  }
-  for (std::size_t k = 0; k < runs.size(); ++k) {
-    const auto& r = runs[k];
-    if (!r.output.empty()) {
-      report_result(r.result, r.output);
-      continue;
-    }
-    if (!shard.holds(k)) continue;
-    std::fprintf(stderr, "shakedown dem: seed %llu, Δσ = %g: not started (interrupted)\n",
-                 static_cast<unsigned long long>(r.seed), r.amplitude);
-    set_exit_status(130);
-  }
-  if (shard.count > 1) {
-    std::fprintf(stderr,
-                 "shakedown dem: shard %d/%d done; once every shard is, the same command with "
-                 "--merge instead of --shard writes %s/sweep_summary.csv\n",
-                 shard.index, shard.count, folder.c_str());
-    return;
-  }
-  std::vector<std::string> finished;
-  for (const auto& r : runs)
-    if (!r.output.empty() && (r.result.complete || r.result.collapsed))
-      finished.push_back(r.output);
-  write_sweep_outputs(setup, dem::sweep_summary(runs), finished);
+  pipeline::SweepJob job(std::move(settings), console, shard);
+  set_sweep_exit_status(job.run());
 }
 
 /// The measures of a convergence study against the period, each over its value at the
@@ -592,63 +504,9 @@ void check_command(const DemOptions& o) {
 
 }  // namespace
 
-void write_sweep_outputs(const SweepSetup& setup, const Table& summary,
-                         const std::vector<std::string>& finished) {
-  const std::string summary_path =
-      (std::filesystem::path(setup.folder) / "sweep_summary.csv").string();
-  io::write_csv(summary_path, summary);
-  std::fprintf(stderr, "shakedown dem: wrote %s\n", summary_path.c_str());
-  std::vector<calibration::DemRun> runs;
-  for (const std::string& file : finished) runs.push_back(calibration::load_dem_run(file));
-  if (!runs.empty()) {
-    // The onsets over every run: the bracket and the estimate (calibration/onset_estimate).
-    const calibration::DemLimits limits = calibration::dem_limits(runs);
-    const std::string limits_path =
-        (std::filesystem::path(setup.folder) / "sweep_limits.csv").string();
-    io::write_text_file(limits_path, calibration::limits_csv(limits));
-    for (const calibration::AmplitudeInterval& iv : limits.limits)
-      std::printf("onset of %-21s bracket (%.4g, %.4g]  Δσ₅₀ %s\n", iv.name.c_str(), iv.low,
-                  iv.high, calibration::onset_text(iv.estimate).c_str());
-    std::fprintf(stderr, "shakedown dem: wrote %s\n", limits_path.c_str());
-  }
-  if (!setup.ensemble) return;
-  // The ensemble: mean and spread per amplitude over the seeds, and the regime counts.
-  const Table table = calibration::ensemble_summary(runs);
-  const std::string ensemble_path =
-      (std::filesystem::path(setup.folder) / "sweep_ensemble.csv").string();
-  io::write_csv(ensemble_path, table);
-  std::printf("%10s %7s %22s %22s %20s %6s %s\n", "amplitude", "samples", "gamma_final mean±std",
-              "rate_late mean±std", "Lambda_late mean±std", "q-s",
-              "regimes (visc/plast/ratch/coll)");
-  for (std::size_t k = 0; k < table.rows(); ++k) {
-    auto v = [&](const char* name) { return table.values(name)[k]; };
-    std::printf(
-        "%10.4g %7.0f %11.4g ± %-8.2g %11.4g ± %-8.2g %9.4g ± %-8.2g %6.0f %.0f/%.0f/%.0f/%.0f\n",
-        v("amplitude"), v("samples"), v("gamma_final_mean"), v("gamma_final_std"),
-        v("rate_late_mean"), v("rate_late_std"), v("Lambda_late_mean"), v("Lambda_late_std"),
-        v("quasi_static_runs"), v("viscous_shakedown"), v("plastic_shakedown"), v("ratcheting"),
-        v("incremental_collapse"));
-  }
-  std::fprintf(stderr, "shakedown dem: wrote %s\n", ensemble_path.c_str());
-}
-
 void maybe_kill(int cycle) {
   static const int kill_after = kill_after_cycle();
   if (kill_after > 0 && cycle == kill_after) ::kill(::getpid(), SIGKILL);
-}
-
-void report_sweep_run(const dem::RunResult& result, const std::string& path) {
-  report_result(result, path);
-}
-
-bool started_by_mpi_launcher() {
-  // The world size as Open MPI's mpirun (OMPI_COMM_WORLD_SIZE) and PMI launchers (MPICH's
-  // Hydra, Slurm's srun --mpi=pmi2: PMI_SIZE) give it to each rank.
-  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"}) {
-    const char* value = std::getenv(name);
-    if (value && std::atoi(value) > 1) return true;
-  }
-  return false;
 }
 
 dem::Packing prepare_with_progress(const dem::Scene& scene, ProgressPrinter& printer,
@@ -731,6 +589,32 @@ void add_dem_commands(CLI::App& app) {
   sweep->add_flag("--merge", options->merge,
                   "run nothing: write sweep_summary.csv (and sweep_ensemble.csv) from the runs "
                   "the shards made in -o DIR (all must be finished)");
+  sweep
+      ->add_option("--refine", options->refine,
+                   "after the first pass, add amplitudes and samples where the onsets are until "
+                   "each onset's 90 % interval spans at most this factor (e.g. 1.5; needs "
+                   "--seeds)")
+      ->check(number_in(1.000001, 100.0));
+  sweep
+      ->add_option("--refine-runs", options->refine_runs,
+                   "refine: runs of the whole sweep at most (default: no limit)")
+      ->check(CLI::Range(1, 1'000'000));
+  sweep
+      ->add_option("--refine-core-hours", options->refine_core_hours,
+                   "refine: core-hours of the whole sweep's runs at most (default: no limit; "
+                   "the stopping point then depends on the machine's speed)")
+      ->check(number_in(1e-6, 1e6));
+  sweep
+      ->add_option("--refine-rounds", options->refine_rounds,
+                   "refine: rounds after the first pass at most (default 8)")
+      ->check(CLI::Range(1, 100));
+  sweep
+      ->add_option("--refine-samples", options->refine_samples,
+                   "refine: samples added per round where an ensemble splits (default 2)")
+      ->check(CLI::Range(1, 1000));
+  sweep->add_option("--refine-onsets", options->refine_onsets,
+                    "refine: the onsets to narrow, e.g. ratcheting,incremental_collapse "
+                    "(default: all three)");
   sweep
       ->add_option("--checkpoint-every", options->checkpoint_every,
                    "cycles between checkpoints of each run (default: "

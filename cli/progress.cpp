@@ -58,12 +58,16 @@ void ProgressPrinter::finish() {
   printed_ = false;
 }
 
-std::string format_duration(double seconds) {
-  if (!(seconds >= 0.0)) return "?";
-  if (seconds < 60.0) return fmt::format("{:.1f} s", seconds);
-  const auto s = static_cast<long>(seconds);
-  if (s < 3600) return fmt::format("{} min {:02d} s", s / 60, s % 60);
-  return fmt::format("{} h {:02d} min", s / 3600, (s % 3600) / 60);
+pipeline::Console console_for(ProgressPrinter& printer, const char* who) {
+  pipeline::Console c;
+  c.say = [who](const std::string& line) {
+    std::fprintf(stderr, "shakedown %s: %s\n", who, line.c_str());
+  };
+  c.answer = [](const std::string& line) { std::printf("%s\n", line.c_str()); };
+  c.progress = [&printer](const std::string& line) { printer.update(line); };
+  c.progress_done = [&printer] { printer.finish(); };
+  c.interrupt = &g_interrupted;
+  return c;
 }
 
 }  // namespace shakedown::cli

@@ -8,6 +8,8 @@
 #include <mutex>
 #include <string>
 
+#include "pipeline/console.hpp"
+
 namespace shakedown::cli {
 
 /// Set by SIGINT/SIGTERM/SIGHUP; long runs poll it and stop cleanly, writing what they have.
@@ -35,7 +37,10 @@ class ProgressPrinter {
   std::mutex mutex_;
 };
 
-/// "1 h 02 min", "3 min 05 s", "12.3 s".
-std::string format_duration(double seconds);
+using pipeline::format_duration;
+
+/// The console of the pipeline's jobs: lines on stderr prefixed "shakedown <who>:", the
+/// answer on stdout, progress through `printer`, Ctrl-C through g_interrupted.
+pipeline::Console console_for(ProgressPrinter& printer, const char* who);
 
 }  // namespace shakedown::cli

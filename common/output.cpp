@@ -154,6 +154,17 @@ void move_into_place(const std::string& staging, const std::string& target,
 
 }  // namespace
 
+void prepare_output_folder(const std::string& folder) {
+  std::error_code ec;
+  const fs::path parent = fs::path(without_trailing_slash(folder)).parent_path();
+  if (!parent.empty()) fs::create_directories(parent, ec);
+  if (ec)
+    throw Error(fmt::format("cannot create the folder {} (for {}): {}", parent.string(), folder,
+                            ec.message()));
+  if (fs::exists(folder, ec) && !fs::is_directory(folder, ec))
+    throw Error(fmt::format("-o {} is an existing file, not a folder; give another -o", folder));
+}
+
 std::string without_trailing_slash(std::string path) {
   while (path.size() > 1 && path.back() == '/') path.pop_back();
   return path;

@@ -40,6 +40,11 @@ void check_output_file(const std::string& path, const std::string& option = "-o"
 /// `path` without trailing slashes ("dir/" → "dir"; "/" stays "/").
 std::string without_trailing_slash(std::string path);
 
+/// Makes the parent folders of output folder `folder` and refuses (Error, exit 2) an `-o`
+/// that is an existing file; before any work. The folder's names are then claimed with an
+/// OutputPlan.
+void prepare_output_folder(const std::string& folder);
+
 /// Where a result of `path` that is not complete goes when `path` holds a finished result:
 /// "run.h5" → "run.incomplete.h5", "table.csv" → "table.incomplete.csv".
 std::string incomplete_path(const std::string& path);

@@ -146,6 +146,42 @@ SweepRun run_sweep_run(const Scene& scene, const SweepSample& sample, double amp
   return run;
 }
 
+void require_distinct_amplitudes(const std::vector<double>& amplitudes) {
+  for (std::size_t a = 0; a < amplitudes.size(); ++a)
+    for (std::size_t b = a + 1; b < amplitudes.size(); ++b)
+      require(fmt::format("{:.6g}", amplitudes[a]) != fmt::format("{:.6g}", amplitudes[b]),
+              fmt::format("dem sweep: amplitudes {} and {} are the same to 6 digits (they "
+                          "would write the same file); give distinct values",
+                          amplitudes[a], amplitudes[b]));
+}
+
+std::vector<SweepRun> run_sweep_points(
+    const Scene& scene, const std::vector<SweepSample>& samples,
+    const std::vector<SweepPoint>& points, int jobs, bool csv,
+    const std::function<void(std::size_t, const CycleProgress&)>& progress,
+    const std::atomic<bool>* interrupt, bool resume) {
+  for (const SweepPoint& p : points)
+    require(p.sample < samples.size(), "dem sweep: a run names a sample that is not given");
+  for (const SweepSample& sample : samples) std::filesystem::create_directories(sample.folder);
+  std::vector<SweepRun> runs(points.size());
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    runs[k].seed = samples[points[k].sample].seed;
+    runs[k].amplitude = points[k].amplitude;
+  }
+  // The HDF5 C++ wrappers are not thread-safe: one file is written at a time.
+  std::mutex write_mutex;
+  parallel_for(
+      points.size(), jobs,
+      [&](std::size_t k) {
+        std::function<void(const CycleProgress&)> report;
+        if (progress) report = [&, k](const CycleProgress& p) { progress(k, p); };
+        runs[k] = run_sweep_run(scene, samples[points[k].sample], points[k].amplitude, csv, report,
+                                interrupt, resume, write_mutex);
+      },
+      interrupt);  // no new run starts after Ctrl-C
+  return runs;
+}
+
 std::vector<SweepRun> run_sweep(
     const Scene& scene, const std::vector<SweepSample>& samples,
     const std::vector<double>& amplitudes, int jobs, bool csv,
@@ -153,32 +189,23 @@ std::vector<SweepRun> run_sweep(
     const std::atomic<bool>* interrupt, bool resume, const Shard& shard) {
   require(!amplitudes.empty(), "dem sweep: no amplitudes given");
   require(!samples.empty(), "dem sweep: no sample given");
-  for (std::size_t a = 0; a < amplitudes.size(); ++a)
-    for (std::size_t b = a + 1; b < amplitudes.size(); ++b)
-      require(fmt::format("{:.6g}", amplitudes[a]) != fmt::format("{:.6g}", amplitudes[b]),
-              fmt::format("dem sweep: amplitudes {} and {} are the same to 6 digits (they "
-                          "would write the same file); give distinct values",
-                          amplitudes[a], amplitudes[b]));
-  for (const SweepSample& sample : samples) std::filesystem::create_directories(sample.folder);
-  std::vector<SweepRun> runs(samples.size() * amplitudes.size());
+  require_distinct_amplitudes(amplitudes);
+  const std::size_t na = amplitudes.size();
+  std::vector<SweepRun> runs(samples.size() * na);
   std::vector<std::size_t> held;  // the run indices of this shard
+  std::vector<SweepPoint> points;
   for (std::size_t k = 0; k < runs.size(); ++k) {
-    runs[k].seed = samples[k / amplitudes.size()].seed;
-    runs[k].amplitude = amplitudes[k % amplitudes.size()];
-    if (shard.holds(k)) held.push_back(k);
+    runs[k].seed = samples[k / na].seed;
+    runs[k].amplitude = amplitudes[k % na];
+    if (!shard.holds(k)) continue;
+    held.push_back(k);
+    points.push_back({k / na, amplitudes[k % na]});
   }
-  // The HDF5 C++ wrappers are not thread-safe: one file is written at a time.
-  std::mutex write_mutex;
-  parallel_for(
-      held.size(), jobs,
-      [&](std::size_t h) {
-        const std::size_t k = held[h];
-        std::function<void(const CycleProgress&)> report;
-        if (progress) report = [&, k](const CycleProgress& p) { progress(k, p); };
-        runs[k] = run_sweep_run(scene, samples[k / amplitudes.size()], runs[k].amplitude, csv,
-                                report, interrupt, resume, write_mutex);
-      },
-      interrupt);  // no new run starts after Ctrl-C
+  std::function<void(std::size_t, const CycleProgress&)> report;
+  if (progress) report = [&](std::size_t h, const CycleProgress& p) { progress(held[h], p); };
+  std::vector<SweepRun> made =
+      run_sweep_points(scene, samples, points, jobs, csv, report, interrupt, resume);
+  for (std::size_t h = 0; h < held.size(); ++h) runs[held[h]] = std::move(made[h]);
   return runs;
 }
 

@@ -91,6 +91,25 @@ std::vector<SweepRun> run_sweep(
     const std::function<void(std::size_t, const CycleProgress&)>& progress = {},
     const std::atomic<bool>* interrupt = nullptr, bool resume = false, const Shard& shard = {});
 
+/// One run of a sweep given as a list: the sample (an index into the samples) and Δσ.
+struct SweepPoint {
+  std::size_t sample = 0;
+  double amplitude = 0.0;
+};
+
+/// The runs `points`, `jobs` at a time from one shared queue (each with one thread), as
+/// run_sweep makes its runs (resume, checkpoints, files); `progress` gets the index into
+/// `points`. Runs an interrupt kept from starting keep their seed and amplitude and an empty
+/// `output`. A sample may have a null packing if no run of it starts afresh.
+std::vector<SweepRun> run_sweep_points(
+    const Scene& scene, const std::vector<SweepSample>& samples,
+    const std::vector<SweepPoint>& points, int jobs, bool csv,
+    const std::function<void(std::size_t, const CycleProgress&)>& progress = {},
+    const std::atomic<bool>* interrupt = nullptr, bool resume = false);
+
+/// Throws Error if two amplitudes are the same to 6 digits (they would write one file).
+void require_distinct_amplitudes(const std::vector<double>& amplitudes);
+
 /// One run of a sweep: `scene` at the sample's seed and `amplitude` from the sample's
 /// packing (or its checkpoint with `resume`), written to sweep_run_path(sample.folder,
 /// amplitude) (and CSV if `csv`). `hdf5_mutex` serialises the HDF5 reads and writes of the

@@ -52,6 +52,13 @@ int broadcast_from_root(int value) {
   return value;
 }
 
+std::vector<double> broadcast_from_root(std::vector<double> values) {
+  int n = broadcast_from_root(static_cast<int>(values.size()));
+  values.resize(static_cast<std::size_t>(n));
+  if (n > 0) check(MPI_Bcast(values.data(), n, MPI_DOUBLE, 0, MPI_COMM_WORLD), "MPI_Bcast");
+  return values;
+}
+
 std::vector<RunRow> distribute_runs(const Session& session, std::size_t n,
                                     const std::function<RunRow(std::size_t)>& run,
                                     const std::atomic<bool>* interrupt) {

@@ -44,6 +44,10 @@ class Session {
 /// Makes the value rank 0 holds the value of every rank (MPI_Bcast); collective.
 int broadcast_from_root(int value);
 
+/// Makes the values rank 0 holds the values of every rank (their count, then the values);
+/// collective.
+std::vector<double> broadcast_from_root(std::vector<double> values);
+
 /// What one run reports back to rank 0: a row of numbers (empty: the run was not made, e.g.
 /// interrupted before it started).
 using RunRow = std::vector<double>;

@@ -14,6 +14,8 @@ namespace shakedown::pipeline {
 struct Console {
   /// A line worth keeping ("sweeping Δσ = …"), without the program's prefix.
   std::function<void(const std::string&)> say;
+  /// A line of the job's answer (a table row, an onset): stdout on the command line.
+  std::function<void(const std::string&)> answer;
   /// A transient progress line (the receiver rate-limits it), and its end.
   std::function<void(const std::string&)> progress;
   std::function<void()> progress_done;
@@ -23,6 +25,9 @@ struct Console {
   void tell(const std::string& line) const {
     if (say) say(line);
   }
+  void print(const std::string& line) const {
+    if (answer) answer(line);
+  }
   void update(const std::string& line) const {
     if (progress) progress(line);
   }
@@ -31,6 +36,9 @@ struct Console {
   }
   [[nodiscard]] bool interrupted() const { return interrupt != nullptr && interrupt->load(); }
 };
+
+/// "1 h 02 min", "3 min 05 s", "12.3 s"; "?" for a negative or NaN time.
+std::string format_duration(double seconds);
 
 /// Seconds since the last lap (or construction).
 class Stopwatch {

@@ -3,7 +3,8 @@
 // sweep`) — gives the same run files (/cycles and /history bit for bit) and the same
 // sweep_summary.csv, sweep_ensemble.csv and sweep_limits.csv, byte for byte, as the sweep in one
 // process: a run depends only on its scene and its sample, never on who made it. Small samples (40
-// disks), 4 cycles, two seeds × two amplitudes.
+// disks), 4 cycles, two seeds × two amplitudes. The same for a refined sweep, whose rounds are
+// planned from the files of the rounds before them: the same design, every file the same.
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -103,6 +104,52 @@ void expect_same_sweep(const fs::path& made, const fs::path& whole) {
     EXPECT_TRUE(fs::exists(made / seed / "packing.h5")) << seed;
 }
 
+/// Every run file of a refined sweep (those sweep_design.csv names) and every table: the same
+/// as in `whole`.
+void expect_same_refined_sweep(const fs::path& made, const fs::path& whole) {
+  std::ifstream design(whole / "sweep_design.csv");
+  std::string line;
+  std::getline(design, line);  // the header
+  int runs = 0;
+  while (std::getline(design, line)) {
+    // run,round,seed,amplitude,file,reason
+    std::stringstream fields(line);
+    std::string field, file;
+    for (int i = 0; i < 5 && std::getline(fields, field, ','); ++i) file = field;
+    SCOPED_TRACE(file);
+    ASSERT_TRUE(fs::exists(made / file));
+    io::H5Reader a((made / file).string()), b((whole / file).string());
+    expect_same_table(a.read_table("/cycles"), b.read_table("/cycles"));
+    expect_same_table(a.read_table("/history"), b.read_table("/history"));
+    ++runs;
+  }
+  EXPECT_GT(runs, 4) << "the refinement added runs to the 4 of the first pass";
+  for (const char* table : {"sweep_summary.csv", "sweep_ensemble.csv", "sweep_limits.csv",
+                            "sweep_design.csv", "sweep_refinement.json"}) {
+    SCOPED_TRACE(table);
+    ASSERT_TRUE(fs::exists(made / table));
+    EXPECT_EQ(bytes_of(made / table), bytes_of(whole / table));
+  }
+}
+
+/// The refinement after the first pass: to a factor 1.5, at most 10 runs in all.
+const std::string kRefine = " --refine 1.5 --refine-runs 10 ";
+
+/// The refined sweep in one process at -j 1, made once for every test here.
+const fs::path& whole_refined_sweep() {
+  static const fs::path whole = [] {
+    const fs::path dir = scratch() / "whole_refined";
+    std::string log;
+    const int status = run_command(shakedown_binary() + " dem sweep " + scene_file().string() +
+                                       kSweep + kRefine + "-j 1 -o " + dir.string(),
+                                   &log);
+    EXPECT_EQ(status, 0) << log;
+    EXPECT_NE(log.find("refinement round 1"), std::string::npos) << log;
+    return dir;
+  }();
+  return whole;
+}
+
 /// The sweep in one process, made once for every test here.
 const fs::path& whole_sweep() {
   static const fs::path whole = [] {
@@ -145,6 +192,69 @@ TEST(SweepShards, MergedShardsEqualTheWholeSweep) {
   ASSERT_EQ(run_command(sweep + " --shard 1/3", &log), 0) << log;
   ASSERT_EQ(run_command(sweep + " --merge", &log), 0) << log;
   expect_same_sweep(sharded, whole);
+}
+
+TEST(SweepRefined, TwoJobsEqualOne) {
+  const fs::path made = scratch() / "refined_j2";
+  std::string log;
+  ASSERT_EQ(run_command(shakedown_binary() + " dem sweep " + scene_file().string() + kSweep +
+                            kRefine + "-j 2 -o " + made.string(),
+                        &log),
+            0)
+      << log;
+  expect_same_refined_sweep(made, whole_refined_sweep());
+}
+
+TEST(SweepRefined, ShardsRunAgainWithResumeThenMergedEqualTheWholeSweep) {
+  const fs::path sharded = scratch() / "refined_sharded";
+  const std::string sweep = shakedown_binary() + " dem sweep " + scene_file().string() + kSweep +
+                            kRefine + "-j 1 -o " + sharded.string();
+  std::string log;
+  // A shard makes its slice of a round and goes on only once the round is finished: the
+  // array is run again with --resume until the merge finds every round finished.
+  int passes = 0;
+  for (; passes < 6; ++passes) {
+    for (const char* shard : {"0/2", "1/2"})
+      ASSERT_EQ(run_command(sweep + " --shard " + shard + (passes > 0 ? " --resume" : ""), &log), 0)
+          << log;
+    if (run_command(sweep + " --merge", &log) == 0) break;
+    EXPECT_NE(log.find("are not finished"), std::string::npos) << log;
+    EXPECT_FALSE(fs::exists(sharded / "sweep_summary.csv")) << "a failed merge writes nothing";
+  }
+  EXPECT_GE(passes, 1) << "the refinement's rounds needed the shards again: " << log;
+  EXPECT_LT(passes, 6) << log;
+  expect_same_refined_sweep(sharded, whole_refined_sweep());
+}
+
+TEST(SweepRefined, AKilledRefinedSweepResumesToTheSameDesign) {
+  const fs::path made = scratch() / "refined_killed";
+  const std::string sweep = shakedown_binary() + " dem sweep " + scene_file().string() + kSweep +
+                            kRefine + "-j 1 -o " + made.string();
+  std::string log;
+  EXPECT_NE(run_command("SHAKEDOWN_KILL_AFTER_CYCLE=3 " + sweep, &log), 0) << log;
+  EXPECT_FALSE(fs::exists(made / "sweep_design.csv"));
+  ASSERT_EQ(run_command(sweep + " --resume", &log), 0) << log;
+  EXPECT_NE(log.find("resumed after cycle 2"), std::string::npos) << log;
+  expect_same_refined_sweep(made, whole_refined_sweep());
+}
+
+TEST(SweepRefined, RefinementNeedsAnEnsembleAndItsOptionsNeedRefine) {
+  const std::string sweep =
+      shakedown_binary() + " dem sweep " + scene_file().string() + " --amplitudes 0.5,0.2 -q ";
+  const fs::path out = scratch() / "bad_refine";
+  std::string log;
+  EXPECT_EQ(run_command(sweep + "--refine 1.5 -o " + out.string(), &log), 2) << log;
+  EXPECT_NE(log.find("needs one: give --seeds"), std::string::npos) << log;
+  EXPECT_EQ(run_command(sweep + "--seeds 1-2 --refine-runs 9 -o " + out.string(), &log), 2) << log;
+  EXPECT_NE(log.find("need --refine RATIO"), std::string::npos) << log;
+  EXPECT_EQ(run_command(sweep + "--seeds 1-2 --refine 1 -o " + out.string(), &log), 2) << log;
+  EXPECT_NE(log.find("--refine"), std::string::npos) << log;
+  EXPECT_EQ(run_command(sweep + "--seeds 1-2 --refine 2 --refine-onsets ratchet -o " + out.string(),
+                        &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("'ratchet' is not an onset"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out)) << "nothing is written";
 }
 
 TEST(SweepShards, BadShardValuesAreRefused) {
@@ -190,6 +300,18 @@ TEST(SweepMpi, TwoRanksEqualTheWholeSweep) {
       << log;
   EXPECT_NE(log.find("over 2 MPI ranks"), std::string::npos) << log;
   expect_same_sweep(made, whole);
+}
+
+TEST(SweepMpi, TwoRanksEqualTheWholeRefinedSweep) {
+  const fs::path made = scratch() / "mpi_refined";
+  std::string log;
+  ASSERT_EQ(run_command(mpirun() + shakedown_binary() + " dem sweep " + scene_file().string() +
+                            kSweep + kRefine + "-o " + made.string(),
+                        &log),
+            0)
+      << log;
+  EXPECT_NE(log.find("refinement round 1"), std::string::npos) << log;
+  expect_same_refined_sweep(made, whole_refined_sweep());
 }
 
 TEST(SweepMpi, KilledRanksLeaveFinishedRunsAndResumeFinishesTheSweep) {

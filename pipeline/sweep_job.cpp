@@ -1,0 +1,544 @@
+#include "pipeline/sweep_job.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <mutex>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "calibration/dem_run.hpp"
+#include "calibration/ensemble.hpp"
+#include "common/error.hpp"
+#include "common/hdf5_io.hpp"
+#include "dem/biaxial.hpp"
+#include "dem/checkpoint.hpp"
+#include "dem/run_files.hpp"
+#include "dem/sample.hpp"
+
+namespace shakedown::pipeline {
+
+namespace fs = std::filesystem;
+namespace cal = shakedown::calibration;
+
+namespace {
+
+constexpr const char* kTables[] = {"sweep_summary.csv", "sweep_limits.csv", "sweep_ensemble.csv",
+                                   "sweep_design.csv", "sweep_refinement.json"};
+
+std::string progress_line(const dem::CycleProgress& p) {
+  const double eta = p.cycle > 0 ? p.elapsed_seconds / p.cycle * (p.cycles - p.cycle) : NAN;
+  return fmt::format("cycle {}/{}  gamma = {:.6g}  Lambda = {:.4g}  elapsed {}  left ~{}", p.cycle,
+                     p.cycles, p.gamma, p.lambda, format_duration(p.elapsed_seconds),
+                     format_duration(eta));
+}
+
+/// A CSV field: quoted when it holds a comma or a quote.
+std::string csv_field(const std::string& text) {
+  if (text.find_first_of(",\"\n") == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + "\"";
+}
+
+}  // namespace
+
+/// The packings prepared in this process, by seed (node-based: pointers stay valid).
+struct SweepJob::Samples {
+  std::map<std::uint64_t, dem::Packing> packings;
+  std::map<std::string, cal::DemRun> runs;  ///< finished run files read so far, by path
+};
+
+SweepJob::SweepJob(SweepSettings settings, const Console& console, const dem::Shard& shard,
+                   SweepRole role)
+    : settings_(std::move(settings)),
+      console_(console),
+      shard_(shard),
+      samples_(std::make_unique<Samples>()) {
+  const SweepSettings& s = settings_;
+  require(!s.amplitudes.empty(), "dem sweep: no amplitudes given");
+  require(!s.seeds.empty(), "dem sweep: no sample given");
+  dem::require_distinct_amplitudes(s.amplitudes);
+  if (s.refine) {
+    require(s.ensemble,
+            "dem sweep --refine adds samples where an ensemble splits, so it needs one: give "
+            "--seeds (e.g. --seeds 1-3)");
+    cal::validate(*s.refine, "dem sweep --refine");
+  }
+  seeds_ = s.seeds;
+  for (std::uint64_t seed : s.seeds)
+    for (double a : s.amplitudes) design_.push_back({seed, a, 0, "grid"});
+  round_starts_ = {0};
+  if (role == SweepRole::mpi_worker) return;
+
+  const bool merge = role == SweepRole::merge;
+  io::prepare_output_folder(s.folder);
+  claim_ = std::make_unique<io::OutputPlan>();
+  io::OutputPlan& plan = *claim_;
+  plan.input(s.scene.source);
+  plan.input(s.scene.preparation.from_file);
+  const bool whole = shard_.count == 1;
+  if (whole)
+    plan.folder(s.folder);
+  else
+    plan.file(s.folder, /*lock=*/false);  // named: checked, locked by the shard below
+  for (std::size_t k = 0; k < design_.size(); ++k) {
+    if (merge)
+      plan.input(run_path(k));
+    else
+      dem::declare_run_outputs(plan, run_path(k), run_scene(k), s.csv, /*lock=*/false);
+  }
+  if (!merge)
+    for (std::uint64_t seed : seeds_)
+      plan.file((fs::path(sample_folder(seed)) / "packing.h5").string(), false);
+  for (const char* table : kTables) plan.file((fs::path(s.folder) / table).string(), false);
+  plan.claim();
+  if (!whole) {
+    // The shards of an array run side by side in one folder: each locks its own slice.
+    fs::create_directories(s.folder);
+    shard_lock_ = std::make_unique<io::OutputLock>(
+        (fs::path(s.folder) / fmt::format("shard_{}_of_{}", shard_.index, shard_.count)).string());
+  }
+}
+
+SweepJob::~SweepJob() = default;
+
+std::size_t SweepJob::round_begin(int round) const {
+  return round < static_cast<int>(round_starts_.size())
+             ? round_starts_[static_cast<std::size_t>(round)]
+             : design_.size();
+}
+
+std::string SweepJob::sample_folder(std::uint64_t seed) const {
+  return dem::sweep_sample_folder(settings_.folder, seed, settings_.ensemble);
+}
+
+std::string SweepJob::run_path(std::size_t k) const {
+  return dem::sweep_run_path(sample_folder(design_[k].seed), design_[k].amplitude);
+}
+
+dem::Scene SweepJob::run_scene(std::size_t k) const {
+  return dem::sweep_run_scene(settings_.scene, design_[k].seed, design_[k].amplitude);
+}
+
+std::vector<std::size_t> SweepJob::unfinished(std::size_t begin, std::size_t end) const {
+  std::vector<std::size_t> out;
+  for (std::size_t k = begin; k < end; ++k)
+    if (dem::resume_state(run_path(k), run_scene(k)) != dem::ResumeState::finished)
+      out.push_back(k);
+  return out;
+}
+
+void SweepJob::claim_runs(std::size_t begin, std::size_t end) {
+  auto plan = std::make_unique<io::OutputPlan>();
+  plan->input(settings_.scene.source);
+  plan->input(settings_.scene.preparation.from_file);
+  for (std::size_t k = begin; k < end; ++k)
+    dem::declare_run_outputs(*plan, run_path(k), run_scene(k), settings_.csv, /*lock=*/false);
+  plan->claim();
+  round_claims_.push_back(std::move(plan));
+}
+
+void SweepJob::add_round(const std::vector<cal::PlannedRun>& runs,
+                         const std::vector<std::uint64_t>& new_seeds) {
+  const int round = static_cast<int>(round_starts_.size());
+  round_starts_.push_back(design_.size());
+  for (std::uint64_t seed : new_seeds) seeds_.push_back(seed);
+  for (const cal::PlannedRun& r : runs) design_.push_back({r.seed, r.amplitude, round, r.reason});
+}
+
+bool SweepJob::plan_next_round() {
+  if (!settings_.refine) return false;
+  std::vector<cal::DemRun> runs;
+  cal::RefineState state;
+  state.seeds = seeds_;
+  state.round = static_cast<int>(round_starts_.size()) - 1;
+  for (std::size_t k = 0; k < design_.size(); ++k) {
+    const std::string path = run_path(k);
+    auto it = samples_->runs.find(path);
+    if (it == samples_->runs.end())
+      it = samples_->runs.emplace(path, cal::load_dem_run(path)).first;
+    runs.push_back(it->second);
+    state.design.push_back({design_[k].seed, design_[k].amplitude, ""});
+    state.core_seconds += it->second.wall_seconds;
+  }
+  state.runs = static_cast<int>(design_.size());
+  plan_ = cal::plan_refinement(cal::dem_limits(runs), state, *settings_.refine);
+  for (const cal::OnsetStatus& o : plan_->onsets)
+    console_.tell(fmt::format(
+        "refinement: onset of {}: {}{}", cal::to_string(o.onset), cal::onset_text(o.estimate),
+        std::isfinite(o.width) ? fmt::format(" (width ×{:.3g})", o.width) : std::string()));
+  if (plan_->stop != cal::RefineStop::none) {
+    console_.tell(
+        fmt::format("refinement stops ({}): {}", cal::to_string(plan_->stop), plan_->reason));
+    return false;
+  }
+  console_.tell("refinement " + plan_->reason);
+  add_round(plan_->runs, plan_->seeds);
+  return true;
+}
+
+bool SweepJob::make_runs(std::size_t begin, std::size_t end) {
+  const SweepSettings& s = settings_;
+  std::vector<std::size_t> held;
+  for (std::size_t k = begin; k < end; ++k)
+    if (shard_.holds(k)) held.push_back(k);
+  // A sample is prepared only if one of the runs here starts from it afresh; it is saved as
+  // packing.h5 by whoever holds its first run of the design (one writer per file).
+  std::vector<dem::SweepSample> samples;
+  std::vector<char> needed, saved;
+  std::map<std::uint64_t, std::size_t> index_of;
+  for (std::uint64_t seed : seeds_) {
+    index_of[seed] = samples.size();
+    const auto prepared = samples_->packings.find(seed);
+    samples.push_back({seed, prepared == samples_->packings.end() ? nullptr : &prepared->second,
+                       sample_folder(seed)});
+    needed.push_back(0);
+    saved.push_back(0);
+  }
+  for (std::size_t k : held) {
+    const std::size_t i = index_of[design_[k].seed];
+    if (samples[i].packing) continue;
+    if (!s.resume || dem::resume_state(run_path(k), run_scene(k)) == dem::ResumeState::fresh)
+      needed[i] = 1;
+  }
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const std::size_t first = first_run_of(samples[i].seed);
+    saved[i] = needed[i] && first >= begin && first < end && shard_.holds(first);
+  }
+  const auto count = std::count(needed.begin(), needed.end(), 1);
+  if (count > 0 && s.scene.preparation.from_file.empty())
+    console_.tell(
+        fmt::format("preparing {} sample(s) of {} disks (central field, then P0 = {:g} {})", count,
+                    s.scene.grains.count, s.scene.loading.p0, s.scene.stress_unit()));
+  std::vector<dem::Packing> made = dem::prepare_sweep_samples(
+      s.scene, samples, needed, saved, s.jobs,
+      [&](std::size_t i, const std::string& phase, double t, double ke) {
+        if (console_.interrupted())
+          throw Error("interrupted while preparing the sample; nothing was written");
+        console_.update(fmt::format("prepare{}: {} t = {:.4g} {}  kinetic energy/disk = {:.3g}",
+                                    s.ensemble ? fmt::format(" seed {}", samples[i].seed) : "",
+                                    phase, t, s.scene.time_unit(), ke));
+      });
+  console_.done();
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (!needed[i]) {  // prepare_sweep_samples left it null: the one prepared earlier, if any
+      const auto prepared = samples_->packings.find(samples[i].seed);
+      samples[i].packing = prepared == samples_->packings.end() ? nullptr : &prepared->second;
+      continue;
+    }
+    const dem::PreparationReport& r = made[i].report;
+    console_.tell(fmt::format("sample (seed {}) {}: packing fraction {:.4f}, coordination {:.3f}",
+                              samples[i].seed, r.source, r.packing_fraction,
+                              r.coordination_number));
+    samples[i].packing =
+        &samples_->packings.emplace(samples[i].seed, std::move(made[i])).first->second;
+  }
+
+  std::vector<dem::SweepPoint> points;
+  for (std::size_t k : held) points.push_back({index_of[design_[k].seed], design_[k].amplitude});
+  const auto runs = dem::run_sweep_points(
+      s.scene, samples, points, s.jobs, s.csv,
+      [&](std::size_t h, const dem::CycleProgress& p) {
+        const DesignRun& r = design_[held[h]];
+        console_.update(fmt::format("{}amplitude {:.4g}: {}",
+                                    s.ensemble ? fmt::format("seed {} ", r.seed) : std::string(),
+                                    r.amplitude, progress_line(p)));
+        if (s.after_cycle) s.after_cycle(p.cycle);
+      },
+      console_.interrupt, s.resume);
+  console_.done();
+  bool interrupted = false;
+  for (std::size_t h = 0; h < runs.size(); ++h) {
+    const dem::SweepRun& r = runs[h];
+    if (r.output.empty()) {
+      console_.tell(
+          fmt::format("seed {}, Δσ = {:g}: not started (interrupted)", r.seed, r.amplitude));
+      interrupted = true;
+      continue;
+    }
+    if (r.skipped) {
+      console_.tell(fmt::format("{} is a finished run; skipped", r.output));
+      continue;
+    }
+    if (r.resumed_after > 0)
+      console_.tell(fmt::format("{} resumed after cycle {}", r.output, r.resumed_after));
+    describe_run(r);
+    if (dem::interrupted(r.result)) interrupted = true;
+  }
+  return !interrupted && !console_.interrupted();
+}
+
+std::size_t SweepJob::first_run_of(std::uint64_t seed) const {
+  const auto first = std::find_if(design_.begin(), design_.end(),
+                                  [&](const DesignRun& r) { return r.seed == seed; });
+  return static_cast<std::size_t>(first - design_.begin());
+}
+
+dem::Scene SweepJob::sample_scene(std::uint64_t seed) const {
+  return dem::sweep_sample_scene(settings_.scene, seed, seeds_.size());
+}
+
+dem::SweepRun SweepJob::make_run(std::size_t k, std::mutex& hdf5_mutex) {
+  const SweepSettings& s = settings_;
+  const DesignRun& d = design_[k];
+  dem::SweepSample sample{d.seed, nullptr, sample_folder(d.seed)};
+  fs::create_directories(sample.folder);
+  const bool fresh =
+      !s.resume || dem::resume_state(run_path(k), run_scene(k)) == dem::ResumeState::fresh;
+  if (fresh) {
+    auto it = samples_->packings.find(d.seed);
+    if (it == samples_->packings.end()) {
+      // One sample at a time here, prepared with the scene every form prepares it with.
+      dem::Packing packing = dem::make_sample(
+          sample_scene(d.seed), [&](const std::string& phase, double t, double ke) {
+            if (console_.interrupted()) throw Error("interrupted while preparing a sample");
+            console_.update(
+                fmt::format("prepare seed {}: {} t = {:.4g}  kinetic energy/disk = "
+                            "{:.3g}",
+                            d.seed, phase, t, ke));
+          });
+      it = samples_->packings.emplace(d.seed, std::move(packing)).first;
+    }
+    if (first_run_of(d.seed) == k && it->second.report.source == "prepared") {
+      std::lock_guard lock(hdf5_mutex);
+      dem::save_packing((fs::path(sample.folder) / "packing.h5").string(), it->second,
+                        sample_scene(d.seed));
+    }
+    sample.packing = &it->second;
+  }
+  dem::SweepRun r = dem::run_sweep_run(
+      s.scene, sample, d.amplitude, s.csv,
+      [&](const dem::CycleProgress& p) {
+        console_.update(fmt::format("seed {} amplitude {:.4g}: cycle {}/{}  gamma = {:.6g}", d.seed,
+                                    d.amplitude, p.cycle, p.cycles, p.gamma));
+        if (s.after_cycle) s.after_cycle(p.cycle);
+      },
+      console_.interrupt, s.resume, hdf5_mutex);
+  console_.done();
+  if (r.skipped) {
+    console_.tell(fmt::format("{} is a finished run; skipped", r.output));
+  } else {
+    if (r.resumed_after > 0)
+      console_.tell(fmt::format("{} resumed after cycle {}", r.output, r.resumed_after));
+    describe_run(r);
+  }
+  return r;
+}
+
+void SweepJob::describe_run(const dem::SweepRun& run) {
+  const dem::RunResult& r = run.result;
+  const std::string& path = run.output;
+  if (!dem::finished(r) && !dem::interrupted(r)) stopped_early_ = true;
+
+  console_.tell(fmt::format("{} after {} cycles in {}; wrote {}", r.status, r.cycles_done,
+                            format_duration(r.wall_seconds), path));
+  if (!dem::finished(r) && path.find(".incomplete") != std::string::npos)
+    console_.tell(
+        "the finished run beside it is kept: a stopped run never replaces a finished one");
+  // A collapse ends in flow: dynamic anyway.
+  if (r.quasi_static.judged && !r.quasi_static.quasi_static && !r.collapsed)
+    console_.tell(fmt::format(
+        "warning: the loops of {} are rate-dependent ({}); a longer loading.period makes them "
+        "quasi-static (`shakedown dem converge` finds one)",
+        path, r.quasi_static.summary));
+  if (!r.complete && !r.collapsed)
+    console_.tell("the output is marked incomplete (/meta complete = 0)");
+}
+
+SweepOutcome SweepJob::run() {
+  SweepOutcome out;
+  const SweepSettings& s = settings_;
+  if (shard_.count == 1)
+    console_.tell(fmt::format("sweeping {} amplitudes on {} sample(s), {} runs at a time{}",
+                              s.amplitudes.size(), s.seeds.size(), s.jobs,
+                              s.refine
+                                  ? fmt::format(", then refining to a factor {:g}", s.refine->ratio)
+                                  : std::string()));
+  else
+    console_.tell(
+        fmt::format("shard {}/{}: the runs k = {}, {} + {}, … of {} (k mod {} = {}), {} at a time",
+                    shard_.index, shard_.count, shard_.index, shard_.index, shard_.count,
+                    design_.size(), shard_.count, shard_.index, s.jobs));
+  for (int round = 0;; ++round) {
+    const std::size_t begin = round_begin(round), end = design_.size();
+    if (round > 0) claim_runs(begin, end);
+    if (!make_runs(begin, end)) {
+      out.interrupted = true;
+      break;
+    }
+    if (!s.refine) break;
+    const std::vector<std::size_t> left = unfinished(begin, end);
+    if (!left.empty() && shard_.count > 1) {
+      console_.tell(fmt::format(
+          "shard {}/{}: round {} made; {} of its {} runs are not finished (other shards'), so "
+          "the next round cannot be planned yet: once every shard has made round {}, run the "
+          "shards again with --resume to go on",
+          shard_.index, shard_.count, round, left.size(), end - begin, round));
+      out.waiting = true;
+      break;
+    }
+    if (!left.empty()) {
+      console_.tell(fmt::format(
+          "the refinement stops: {} run(s) of round {} stopped early ({} first); --resume "
+          "makes them again",
+          left.size(), round, run_path(left.front())));
+      stopped_early_ = true;
+      break;
+    }
+    if (!plan_next_round()) break;
+  }
+  out.rounds = rounds();
+  out.stop = plan_;
+  out.stopped_early = stopped_early_;
+  if (shard_.count > 1) {
+    if (!out.waiting && !out.interrupted)
+      console_.tell(fmt::format(
+          "shard {}/{} done; once every shard is, the same command with --merge instead of "
+          "--shard writes {}/sweep_summary.csv",
+          shard_.index, shard_.count, s.folder));
+    return out;
+  }
+  write_tables();
+  out.written = true;
+  return out;
+}
+
+SweepOutcome SweepJob::merge() {
+  SweepOutcome out;
+  for (int round = 0;; ++round) {
+    const std::size_t begin = round_begin(round), end = design_.size();
+    std::vector<std::string> missing;
+    for (std::size_t k : unfinished(begin, end))
+      missing.push_back(fmt::format("{} (run {})", run_path(k), k));
+    const std::size_t missing_count = missing.size();
+    if (missing_count > 8) {  // the first ones say enough
+      missing.resize(8);
+      missing.push_back(fmt::format("and {} more", missing_count - 8));
+    }
+    if (missing_count > 0)
+      throw Error(fmt::format(
+          "dem sweep --merge: {} of {} runs{} are not finished: {}; nothing was written. Run k "
+          "is made by the shard k mod n (--shard (k mod n)/n): run the shards that hold them, "
+          "or finish the sweep with --resume",
+          missing_count, end - begin,
+          round > 0 ? fmt::format(" of refinement round {}", round) : std::string(),
+          fmt::join(missing, ", ")));
+    if (!plan_next_round()) break;
+  }
+  console_.tell(fmt::format("merging the {} runs of {}", design_.size(), settings_.folder));
+  write_tables();
+  out.written = true;
+  out.rounds = rounds();
+  out.stop = plan_;
+  return out;
+}
+
+void SweepJob::write_tables() {
+  const SweepSettings& s = settings_;
+  const auto in_folder = [&](const char* name) { return (fs::path(s.folder) / name).string(); };
+  // Every run that started, in design order: its finished file, else what it left under
+  // .incomplete.
+  std::vector<std::vector<double>> rows;
+  std::vector<std::string> finished;
+  std::string design_csv = "run [1],round [1],seed [1],amplitude [1],file [-],reason [-]\n";
+  for (std::size_t k = 0; k < design_.size(); ++k) {
+    const std::string path = run_path(k);
+    const std::string file = fs::exists(path)                        ? path
+                             : fs::exists(io::incomplete_path(path)) ? io::incomplete_path(path)
+                                                                     : std::string();
+    design_csv += fmt::format(
+        "{},{},{},{:.17g},{},{}\n", k, design_[k].round, design_[k].seed, design_[k].amplitude,
+        csv_field(fs::relative(path, s.folder).string()), csv_field(design_[k].reason));
+    if (file.empty()) continue;
+    dem::SweepRun r;
+    r.seed = design_[k].seed;
+    r.amplitude = design_[k].amplitude;
+    r.output = file;
+    r.result = dem::read_run(file);
+    rows.push_back(dem::sweep_summary_row(r));
+    if (file == path && dem::finished(r.result)) finished.push_back(path);
+  }
+  io::write_csv(in_folder("sweep_summary.csv"), dem::sweep_summary_table(rows));
+  console_.tell("wrote " + in_folder("sweep_summary.csv"));
+  io::write_text_file(in_folder("sweep_design.csv"), design_csv);
+  console_.tell("wrote " + in_folder("sweep_design.csv"));
+  std::vector<cal::DemRun> runs;
+  for (const std::string& file : finished) runs.push_back(cal::load_dem_run(file));
+  if (!runs.empty()) {
+    // The onsets over every run: the bracket and the estimate (calibration/onset_estimate).
+    const cal::DemLimits limits = cal::dem_limits(runs);
+    io::write_text_file(in_folder("sweep_limits.csv"), cal::limits_csv(limits));
+    for (const cal::AmplitudeInterval& iv : limits.limits)
+      console_.print(fmt::format("onset of {:<21} bracket ({:.4g}, {:.4g}]  Δσ₅₀ {}", iv.name,
+                                 iv.low, iv.high, cal::onset_text(iv.estimate)));
+    console_.tell("wrote " + in_folder("sweep_limits.csv"));
+  }
+  if (plan_) write_refinement_json();
+  if (!s.ensemble) return;
+  // The ensemble: mean and spread per amplitude over the seeds, and the regime counts.
+  const Table table = cal::ensemble_summary(runs);
+  io::write_csv(in_folder("sweep_ensemble.csv"), table);
+  console_.print(fmt::format("{:>10} {:>7} {:>22} {:>22} {:>20} {:>6} {}", "amplitude", "samples",
+                             "gamma_final mean±std", "rate_late mean±std", "Lambda_late mean±std",
+                             "q-s", "regimes (visc/plast/ratch/coll)"));
+  for (std::size_t k = 0; k < table.rows(); ++k) {
+    auto v = [&](const char* name) { return table.values(name)[k]; };
+    console_.print(fmt::format(
+        "{:10.4g} {:7.0f} {:11.4g} ± {:<8.2g} {:11.4g} ± {:<8.2g} {:9.4g} ± {:<8.2g} {:6.0f} "
+        "{:.0f}/{:.0f}/{:.0f}/{:.0f}",
+        v("amplitude"), v("samples"), v("gamma_final_mean"), v("gamma_final_std"),
+        v("rate_late_mean"), v("rate_late_std"), v("Lambda_late_mean"), v("Lambda_late_std"),
+        v("quasi_static_runs"), v("viscous_shakedown"), v("plastic_shakedown"), v("ratcheting"),
+        v("incremental_collapse")));
+  }
+  console_.tell("wrote " + in_folder("sweep_ensemble.csv"));
+}
+
+void SweepJob::write_refinement_json() const {
+  const cal::RefineOptions& o = *settings_.refine;
+  nlohmann::ordered_json j;
+  j["ratio"] = o.ratio;
+  j["max_runs"] = o.max_runs;
+  j["max_core_seconds"] = o.max_core_seconds;
+  j["max_rounds"] = o.max_rounds;
+  j["samples_per_round"] = o.samples_per_round;
+  j["stop"] = cal::to_string(plan_->stop);
+  j["reason"] = plan_->reason;
+  j["rounds"] = rounds();
+  j["runs"] = design_.size();
+  j["samples"] = seeds_.size();
+  nlohmann::ordered_json onsets = nlohmann::ordered_json::array();
+  for (const cal::OnsetStatus& s : plan_->onsets) {
+    const auto number = [](double x) {
+      return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
+    };
+    onsets.push_back({{"onset", cal::to_string(s.onset)},
+                      {"placement", cal::to_string(s.estimate.placement)},
+                      {"median", number(s.estimate.median)},
+                      {"low", number(s.estimate.low)},
+                      {"high", number(s.estimate.high)},
+                      {"width", number(s.width)},
+                      {"narrow", s.narrow},
+                      {"text", cal::onset_text(s.estimate)}});
+  }
+  j["onsets"] = onsets;
+  const std::string path = (fs::path(settings_.folder) / "sweep_refinement.json").string();
+  io::write_text_file(path, j.dump(2) + "\n");
+  console_.tell("wrote " + path);
+}
+
+bool started_by_mpi_launcher() {
+  // The world size as Open MPI's mpirun (OMPI_COMM_WORLD_SIZE) and PMI launchers (MPICH's
+  // Hydra, Slurm's srun --mpi=pmi2: PMI_SIZE) give it to each rank.
+  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"}) {
+    const char* value = std::getenv(name);
+    if (value && std::atoi(value) > 1) return true;
+  }
+  return false;
+}
+
+}  // namespace shakedown::pipeline
