@@ -14,11 +14,13 @@
 #include "common/error.hpp"
 #include "common/output.hpp"
 #include "common/parallel.hpp"
+#include "dem/biaxial.hpp"
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
 #include "dem/sweep.hpp"
 #include "pipeline/model_side.hpp"
 #include "pipeline/report_folder.hpp"
+#include "pipeline/sweep_job.hpp"
 
 namespace shakedown::pipeline {
 
@@ -26,40 +28,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace shakedown::calibration;
-
-/// One sample per seed, `jobs` preparations at a time (dem::prepare_sweep_samples), saved
-/// under dem/ (dem/seed_<s>/ for an ensemble).
-std::vector<dem::Packing> prepare_samples(const dem::Scene& scene, const DemoSettings& s,
-                                          const fs::path& dem_dir, int jobs, const Console& console,
-                                          std::vector<dem::SweepSample>& samples) {
-  const bool ensemble = !s.seeds.empty();
-  const std::vector<std::uint64_t> seeds =
-      ensemble ? s.seeds : std::vector<std::uint64_t>{scene.grains.seed};
-  if (scene.preparation.from_file.empty())
-    console.tell(
-        fmt::format("preparing {} sample(s) of {} disks (central field, then P0 = {:g} {})",
-                    seeds.size(), scene.grains.count, scene.loading.p0, scene.stress_unit()));
-  samples.clear();
-  for (std::uint64_t seed : seeds)
-    samples.push_back({seed, nullptr, dem::sweep_sample_folder(dem_dir.string(), seed, ensemble)});
-  const std::vector<char> all(seeds.size(), 1);
-  std::vector<dem::Packing> packings = dem::prepare_sweep_samples(
-      scene, samples, all, all, jobs,
-      [&](std::size_t k, const std::string& phase, double t, double ke) {
-        if (console.interrupted())
-          throw Error("interrupted while preparing the samples; the DEM runs were not started");
-        console.update(
-            fmt::format("prepare seed {}: {} t = {:.4g} {}  kinetic energy/disk = {:.3g}", seeds[k],
-                        phase, t, scene.time_unit(), ke));
-      });
-  console.done();
-  for (std::size_t k = 0; k < seeds.size(); ++k) {
-    const dem::PreparationReport& r = packings[k].report;
-    console.tell(fmt::format("sample (seed {}) {}: packing fraction {:.4f}, coordination {:.3f}",
-                             seeds[k], r.source, r.packing_fraction, r.coordination_number));
-  }
-  return packings;
-}
 
 /// The demo's work after its report folder is staged (run_demo).
 DemoOutcome run_demo_into(io::StagedFolder& out, const DemoSettings& s, const dem::Scene& scene,
@@ -125,49 +93,52 @@ DemoOutcome run_demo_into(io::StagedFolder& out, const DemoSettings& s, const de
                        ? s.jobs
                        : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 
-  // 1. The samples.
-  std::vector<dem::SweepSample> samples;
-  const std::vector<dem::Packing> packings =
-      prepare_samples(scene, s, dem_dir, jobs, console, samples);
-  report.timings.emplace_back("preparation", clock.lap());
-
-  // 2. The sweep: every amplitude on every sample, one run per core.
-  console.tell(fmt::format("sweeping Δσ = {} on {} sample(s), {} runs at a time",
-                           fmt::join(s.amplitudes, ", "), samples.size(), jobs));
-  const std::size_t na = s.amplitudes.size();
-  const auto sweep = dem::run_sweep(
-      scene, samples, s.amplitudes, jobs, false,
-      [&](std::size_t k, const dem::CycleProgress& p) {
-        console.update(fmt::format("seed {} amplitude {:.4g}: cycle {}/{}  gamma = {:.6g}",
-                                   samples[k / na].seed, s.amplitudes[k % na], p.cycle, p.cycles,
-                                   p.gamma));
-      },
-      console.interrupt);
-  console.done();
+  // 1. The DEM sweep: one sample per seed, every amplitude on every sample, one run per
+  // core, refined where the settings ask for it (pipeline/sweep_job.hpp).
+  SweepSettings sweep;
+  sweep.scene = scene;
+  sweep.ensemble = !s.seeds.empty();
+  sweep.seeds = sweep.ensemble ? s.seeds : std::vector<std::uint64_t>{scene.grains.seed};
+  sweep.amplitudes = s.amplitudes;
+  sweep.folder = dem_dir.string();
+  sweep.jobs = jobs;
+  sweep.refine = s.refine;
+  SweepJob job(std::move(sweep), console);
+  const SweepOutcome swept = job.run();
   report.timings.emplace_back("DEM sweep", clock.lap());
+  if (swept.stop)
+    report.notes.push_back(
+        fmt::format("The DEM sweep was refined in {} round(s) to {} runs on {} samples; it stopped "
+                    "({}): {}.",
+                    swept.rounds, job.design().size(), job.seeds().size(),
+                    calibration::to_string(swept.stop->stop), swept.stop->reason));
   // The fit file names the runs relative to itself (dem/…), so the folder stays valid when
-  // it is moved into place (or elsewhere).
+  // it is moved into place (or elsewhere). The amplitudes a refinement adds validate.
   std::vector<std::string> fit_files, validation_files;
-  for (std::size_t k = 0; k < sweep.size(); ++k) {
-    const dem::SweepRun& r = sweep[k];
-    const double amplitude = s.amplitudes[k % na];
-    // An interrupted sweep returns runs that never started (no file) or stopped before a
-    // cycle was done: there is nothing of them to fit or show.
+  for (std::size_t k = 0; k < job.design().size(); ++k) {
+    const DesignRun& d = job.design()[k];
+    const std::string path = job.run_path(k);
+    // An interrupted sweep leaves runs that never started (no file) or that stopped before a
+    // cycle was done (under .incomplete): there is nothing of them to fit or show.
     std::error_code ec;
-    if (r.output.empty() || !fs::exists(r.output, ec) ||
-        (!r.result.complete && !r.result.collapsed && r.result.cycles_done < 2)) {
-      console.tell(fmt::format("seed {}, Δσ = {:g}: not run far enough to use", r.seed, amplitude));
-      report.notes.push_back(fmt::format("Seed {}, Δσ = {:g} was left out: {} cycles done.", r.seed,
-                                         amplitude, r.result.cycles_done));
+    const std::string file = fs::exists(path, ec)                        ? path
+                             : fs::exists(io::incomplete_path(path), ec) ? io::incomplete_path(path)
+                                                                         : std::string();
+    const dem::RunResult result = file.empty() ? dem::RunResult{} : dem::read_run(file);
+    if (file.empty() || (!result.complete && !result.collapsed && result.cycles_done < 2)) {
+      console.tell(
+          fmt::format("seed {}, Δσ = {:g}: not run far enough to use", d.seed, d.amplitude));
+      report.notes.push_back(fmt::format("Seed {}, Δσ = {:g} was left out: {} cycles done.", d.seed,
+                                         d.amplitude, result.cycles_done));
       continue;
     }
-    console.tell(fmt::format("seed {}, Δσ = {:g}: {} after {} cycles", r.seed, r.amplitude,
-                             r.result.status, r.result.cycles_done));
+    console.tell(fmt::format("seed {}, Δσ = {:g}: {} after {} cycles", d.seed, d.amplitude,
+                             result.status, result.cycles_done));
     const bool fitted =
         std::any_of(s.fit_amplitudes.begin(), s.fit_amplitudes.end(),
-                    [&](double a) { return run_file::same_loading_value(a, r.amplitude); });
+                    [&](double a) { return run_file::same_loading_value(a, d.amplitude); });
     (fitted ? fit_files : validation_files)
-        .push_back(fs::relative(r.output, staging).lexically_normal().string());
+        .push_back(fs::relative(file, staging).lexically_normal().string());
   }
   if (console.interrupted())
     report.notes.push_back("Interrupted during the DEM sweep: the runs hold the cycles done.");

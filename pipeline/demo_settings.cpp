@@ -29,10 +29,61 @@ void merge(toml::table& base, const toml::table& over) {
   }
 }
 
+/// demo.refine and its options; none when refine is absent or 0.
+template <typename From>
+std::optional<calibration::RefineOptions> read_refinement(const From& from, const DemoSettings& s) {
+  const double ratio = from("refine").has("refine")
+                           ? from("refine").number("refine", 0.0, input::closed(0.0, 100.0))
+                           : 0.0;
+  const std::vector<std::string> options = {"refine_runs", "refine_core_hours", "refine_rounds",
+                                            "refine_samples", "refine_onsets"};
+  if (ratio == 0.0) {
+    for (const std::string& key : options)
+      require(!from(key).has(key),
+              fmt::format("{} needs demo.refine > 1 (e.g. refine = 1.5)", from(key).where(key)));
+    return std::nullopt;
+  }
+  require(ratio > 1.0, fmt::format("{} = {:g} is out of range: allowed 0 (none) or > 1 … 100",
+                                   from("refine").where("refine"), ratio));
+  require(!s.seeds.empty(),
+          fmt::format("{}: the refinement adds samples where an ensemble splits, so it needs "
+                      "demo.seeds",
+                      from("refine").where("refine")));
+  calibration::RefineOptions r;
+  r.ratio = ratio;
+  r.max_runs = static_cast<int>(from("refine_runs").integer("refine_runs", 0, 0, 1'000'000));
+  r.max_core_seconds =
+      3600.0 * from("refine_core_hours").number("refine_core_hours", 0.0, input::at_least(0.0));
+  r.max_rounds =
+      static_cast<int>(from("refine_rounds").integer("refine_rounds", r.max_rounds, 1, 100));
+  r.samples_per_round = static_cast<int>(
+      from("refine_samples").integer("refine_samples", r.samples_per_round, 1, 1000));
+  if (from("refine_onsets").has("refine_onsets")) {
+    r.onsets.clear();
+    for (const std::string& name : from("refine_onsets").texts("refine_onsets")) {
+      const auto it = std::find_if(calibration::kOnsets.begin(), calibration::kOnsets.end(),
+                                   [&](calibration::Onset o) {
+                                     std::string spaced = name;
+                                     std::replace(spaced.begin(), spaced.end(), '_', ' ');
+                                     return calibration::to_string(o) == spaced;
+                                   });
+      require(it != calibration::kOnsets.end(),
+              fmt::format("{} holds \"{}\": allowed plastic_shakedown, ratcheting, "
+                          "incremental_collapse",
+                          from("refine_onsets").where("refine_onsets"), name));
+      r.onsets.push_back(*it);
+    }
+    require(!r.onsets.empty(), fmt::format("{} is empty: name at least one onset",
+                                           from("refine_onsets").where("refine_onsets")));
+  }
+  return r;
+}
+
 }  // namespace
 
 std::vector<input::KeyDoc> demo_settings_keys() {
   const DemoSettings d;
+  const calibration::RefineOptions r;
   return {
       {"demo", "scene", "string", "required", "an existing file, relative to the settings file",
        "the DEM scene of every sample and run"},
@@ -48,6 +99,19 @@ std::vector<input::KeyDoc> demo_settings_keys() {
        "parameter vectors drawn from the fit's covariance for the spread of the model's limits"},
       {"demo", "jobs", "integer", std::to_string(d.jobs), "0 … 1024",
        "DEM runs at a time; 0: one per core"},
+      {"demo", "refine", "number", "0 (no refinement)", "0, or > 1 … 100",
+       "refine the DEM sweep until each onset's 90 % interval spans at most this factor (needs "
+       "seeds; docs/calibration.md \"Refining a sweep\")"},
+      {"demo", "refine_runs", "integer", "0 (no limit)", "0 … 1000000",
+       "refine: DEM runs of the whole sweep at most"},
+      {"demo", "refine_core_hours", "number", "0 (no limit)", "≥ 0",
+       "refine: core-hours of the sweep's runs at most"},
+      {"demo", "refine_rounds", "integer", std::to_string(r.max_rounds), "1 … 100",
+       "refine: rounds after the first pass at most"},
+      {"demo", "refine_samples", "integer", std::to_string(r.samples_per_round), "1 … 1000",
+       "refine: samples added per round where an ensemble splits"},
+      {"demo", "refine_onsets", "array of strings", "all three",
+       "plastic_shakedown, ratcheting, incremental_collapse", "refine: the onsets to narrow"},
   };
 }
 
@@ -120,6 +184,7 @@ DemoSettings read_demo_settings(const std::string& path, bool quick) {
   s.cycles = static_cast<int>(from("cycles").integer("cycles", 100, 3, 1'000'000));
   s.limit_samples = static_cast<int>(from("limit_samples").integer("limit_samples", 20, 0, 10000));
   s.jobs = static_cast<int>(from("jobs").integer("jobs", 0, 0, 1024));
+  s.refine = read_refinement(from, s);
   s.fit = fit;
   return s;
 }

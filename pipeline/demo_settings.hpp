@@ -12,11 +12,13 @@
 /// in from the runs it makes. Errors name the file, the key and the allowed range.
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <toml++/toml.h>
 
+#include "calibration/refinement.hpp"
 #include "common/key_reference.hpp"
 
 namespace shakedown::pipeline {
@@ -30,6 +32,9 @@ struct DemoSettings {
   int cycles = 100;
   int limit_samples = 20;
   int jobs = 0;
+  /// Refine the DEM sweep after its first pass (demo.refine > 0; needs demo.seeds): the
+  /// amplitudes it adds validate the fit.
+  std::optional<calibration::RefineOptions> refine;
   toml::table fit;  ///< the fit file, without the run lists
 };
 

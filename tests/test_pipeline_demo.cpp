@@ -71,6 +71,14 @@ TEST(DemoSettings, BadSettingsNameTheFileAndTheKey) {
        "demo.toml:5:10: demo.cycles = 2 is out of range: allowed 3 … 1000000"},
       {"amplitudes = [-1]\nfit_amplitudes = [0.1]\n",
        "demo.toml:3:15: demo.amplitudes[0] = -1 is out of range: allowed 0 … 100"},
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\nseeds = [1]\nrefine = 1\n",
+       "demo.refine = 1 is out of range: allowed 0 (none) or > 1 … 100"},
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\nrefine = 1.5\n", "so it needs demo.seeds"},
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\nrefine_runs = 9\n",
+       "demo.refine_runs needs demo.refine > 1"},
+      {"amplitudes = [0.1]\nfit_amplitudes = [0.1]\nseeds = [1]\nrefine = 2\n"
+       "refine_onsets = [\"ratchet\"]\n",
+       "holds \"ratchet\": allowed plastic_shakedown, ratcheting, incremental_collapse"},
   };
   for (const Case& c : cases) {
     const std::string path = settings_file("bad", c.demo);
@@ -123,6 +131,30 @@ TEST(Demo, ATinyEnsembleRunsEndToEndIntoAReportFolder) {
     EXPECT_TRUE(fs::is_regular_file(out / r.file)) << r.file;
   }
   EXPECT_FALSE(said.empty());
+}
+
+TEST(Demo, ARefinedSweepValidatesTheFitOnTheAmplitudesItAdds) {
+  const std::string path =
+      settings_file("refined",
+                    "seeds = [1, 2]\namplitudes = [0.01, 0.1]\nfit_amplitudes = [0.1]\ncycles = 4\n"
+                    "limit_samples = 0\njobs = 2\nrefine = 1.5\nrefine_runs = 6\n");
+  const fs::path out = fs::path(path).parent_path() / "refined_report";
+  pl::Console console;
+  pl::DemoOptions options;
+  options.output = out.string();
+  const pl::DemoOutcome done = pl::run_demo(pl::read_demo_settings(path, false), options, console);
+  // The first pass's 4 runs and one round of 2 (one new amplitude on both samples): the
+  // budget of 6 then stops it. Only Δσ = 0.1 is fitted.
+  ASSERT_EQ(done.report.runs.size(), 6u);
+  EXPECT_EQ(done.report.spec->fit_runs.size(), 2u);
+  EXPECT_EQ(done.report.spec->validation_runs.size(), 4u);
+  for (const char* f :
+       {"dem/sweep_design.csv", "dem/sweep_refinement.json", "dem/sweep_limits.csv"})
+    EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
+  EXPECT_TRUE(
+      std::any_of(done.report.notes.begin(), done.report.notes.end(), [](const std::string& n) {
+        return n.find("refined in 1 round(s) to 6 runs") != std::string::npos;
+      }));
 }
 
 TEST(Demo, AnInterruptBeforeTheSweepKeepsTheEarlierFolderAndThePartial) {
