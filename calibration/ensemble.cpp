@@ -33,6 +33,17 @@ struct Moments {
 }  // namespace
 
 Table ensemble_summary(const std::vector<DemRun>& runs) {
+  std::vector<DemClassification> classified;
+  for (const DemRun& run : runs)
+    if (run.cycles > 0) classified.push_back(classify_dem_run(run));
+  DemLimits limits;
+  limits.runs = std::move(classified);
+  return ensemble_summary(runs, limits);
+}
+
+Table ensemble_summary(const std::vector<DemRun>& runs, const DemLimits& limits) {
+  std::map<std::string, DemRegime> regime_of;
+  for (const DemClassification& c : limits.runs) regime_of.emplace(c.file, c.regime);
   struct Group {
     Moments gamma, rate, lambda, sliding;
     int samples = 0, quasi_static = 0;
@@ -48,7 +59,8 @@ Table ensemble_summary(const std::vector<DemRun>& runs) {
     g.sliding.add(m.sliding_max);
     ++g.samples;
     g.quasi_static += run.quasi_static ? 1 : 0;
-    if (run.cycles > 0) ++g.regimes[static_cast<int>(classify_dem_run(run).regime)];
+    const auto regime = regime_of.find(run.file);
+    if (regime != regime_of.end()) ++g.regimes[static_cast<int>(regime->second)];
   }
   Table t("ensemble", "DEM runs of several samples (seeds) per amplitude: mean and spread");
   t.add_column("amplitude", "1", "relative load amplitude Delta sigma");
@@ -89,7 +101,8 @@ std::string limits_csv(const DemLimits& limits) {
       "median [1],low [1],high [1],spread_ln [1],level [1],chi2_quantile [1],threshold [1],"
       "estimate [-]\n";
   for (const AmplitudeInterval& iv : limits.limits) {
-    const OnsetEstimate& e = iv.estimate;
+    OnsetEstimate e = iv.estimate;
+    if (e.runs == 0) e.median = e.low = e.high = e.spread = e.level = NAN;  // not computed
     csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", iv.name,
                        number(iv.low), number(iv.high), iv.samples_low,
                        count(iv.confidence_low, iv.samples_low), iv.samples_high,

@@ -18,6 +18,9 @@ namespace shakedown::calibration {
 /// rate_late, Lambda_late and sliding_max (common/cycle_measures.hpp late_measures), how many runs
 /// are quasi-static, and the count of each regime.
 Table ensemble_summary(const std::vector<DemRun>& runs);
+/// The same with the regimes of `limits` (dem_limits of these runs, matched by file), so that
+/// the runs are classified once.
+Table ensemble_summary(const std::vector<DemRun>& runs, const DemLimits& limits);
 
 /// The onsets of a sweep (dem_limits) as CSV text, one row per onset (plastic shakedown,
 /// ratcheting, incremental collapse), header `name [unit]` like io::write_csv: the bracket

@@ -468,11 +468,21 @@ void SweepJob::write_tables() {
   console_.tell("wrote " + in_folder("sweep_design.csv"));
   std::vector<cal::DemRun> runs;
   for (const std::string& file : finished) runs.push_back(cal::load_dem_run(file));
+  std::optional<cal::DemLimits> limits;
   if (!runs.empty()) {
     // The onsets over every run: the bracket and the estimate (calibration/onset_estimate).
-    const cal::DemLimits limits = cal::dem_limits(runs);
-    io::write_text_file(in_folder("sweep_limits.csv"), cal::limits_csv(limits));
-    for (const cal::AmplitudeInterval& iv : limits.limits)
+    // A run the rules cannot judge leaves the tables without onsets, not the sweep
+    // without its summary.
+    try {
+      limits = cal::dem_limits(runs);
+    } catch (const Error& e) {
+      console_.tell(fmt::format("warning: no onsets ({}): {} is not written", e.what(),
+                                in_folder("sweep_limits.csv")));
+    }
+  }
+  if (limits) {
+    io::write_text_file(in_folder("sweep_limits.csv"), cal::limits_csv(*limits));
+    for (const cal::AmplitudeInterval& iv : limits->limits)
       console_.print(fmt::format("onset of {:<21} bracket ({:.4g}, {:.4g}]  Δσ₅₀ {}", iv.name,
                                  iv.low, iv.high, cal::onset_text(iv.estimate)));
     console_.tell("wrote " + in_folder("sweep_limits.csv"));
@@ -480,7 +490,7 @@ void SweepJob::write_tables() {
   if (plan_) write_refinement_json();
   if (!s.ensemble) return;
   // The ensemble: mean and spread per amplitude over the seeds, and the regime counts.
-  const Table table = cal::ensemble_summary(runs);
+  const Table table = cal::ensemble_summary(runs, limits.value_or(cal::DemLimits{}));
   io::write_csv(in_folder("sweep_ensemble.csv"), table);
   console_.print(fmt::format("{:>10} {:>7} {:>22} {:>22} {:>20} {:>6} {}", "amplitude", "samples",
                              "gamma_final mean±std", "rate_late mean±std", "Lambda_late mean±std",

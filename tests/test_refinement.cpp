@@ -10,6 +10,7 @@
 #include <map>
 #include <random>
 
+#include "calibration/ensemble.hpp"
 #include "calibration/refinement.hpp"
 #include "common/error.hpp"
 
@@ -265,4 +266,16 @@ TEST(Refinement, TheRefinedIntervalCoversTheTrueOnsetAtItsLevel) {
   // samples for a normal mean; the censoring by the amplitudes costs a few more.
   EXPECT_GT(samples / kDraws, 5.0);
   EXPECT_LT(samples / kDraws, 14.0);
+}
+
+TEST(LimitsCsv, AnOnsetWithNoRunToEstimateItFromIsNanNotZero) {
+  // Runs at Δσ = 0 only: no estimate on a log scale, so its numbers are not numbers.
+  sc::DemClassification c;
+  c.amplitude = 0.0;
+  c.sample_seed = 1;
+  c.regime = sc::DemRegime::viscous_shakedown;
+  const std::string csv = sc::limits_csv(sc::dem_limits(std::vector<sc::DemClassification>{c}));
+  const std::string row = csv.substr(csv.find("\nratcheting,") + 1);
+  // … runs, beyond, samples, placement, median, low, high, spread_ln, level, …
+  EXPECT_NE(row.find(",0,0,0,not placed,nan,nan,nan,nan,nan,"), std::string::npos) << row;
 }
