@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -20,6 +21,29 @@ bool same(double a, double b) {
 }
 
 }  // namespace
+
+DemRun first_cycles(const DemRun& run, int cycles) {
+  require(cycles >= 1, fmt::format("first_cycles: {} cycles asked for, at least 1", cycles));
+  if (run.cycles <= cycles) return run;
+  DemRun out = run;
+  const auto keep = [](Table& t, std::size_t rows) {
+    for (auto& c : t.columns()) c.values.resize(std::min(rows, c.values.size()));
+  };
+  keep(out.cycle_table, static_cast<std::size_t>(cycles));
+  if (out.history.rows() > 0) {
+    // History rows up to the end of the last cycle kept (t = cycles × t0).
+    const std::vector<double>& t = out.history.values("t");
+    const double end = cycles * run.period * (1.0 + 1e-12);
+    keep(out.history,
+         static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), end) - t.begin()));
+  }
+  out.cycles = cycles;
+  out.path.cycles = cycles;
+  out.complete = true;
+  out.collapsed = false;
+  out.status = fmt::format("complete (the first {} of its {} cycles)", cycles, run.cycles);
+  return out;
+}
 
 DemRun load_dem_run(const std::string& file) {
   DemRun run;

@@ -45,6 +45,12 @@ struct DemRun {
 /// dataset or attribute.
 DemRun load_dem_run(const std::string& file);
 
+/// The run as it stood after its first `cycles` cycles (≥ 1): /cycles and /history cut
+/// there, and a run that went on past them (complete, or collapsed later) complete and not
+/// collapsed, as a run of `cycles` cycles would have ended. A run with no more cycles than
+/// that is returned as it is. For judging how an onset depends on the length of the runs.
+DemRun first_cycles(const DemRun& run, int cycles);
+
 /// Reads several runs and checks they are comparable: same stress and time units, same
 /// P0 and period (to 1e-12 relative); no file twice, and runs at one amplitude are of
 /// different samples (an ensemble: their sample_seed differ, or one is unknown). Errors name

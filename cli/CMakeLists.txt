@@ -3,6 +3,7 @@ add_executable(shakedown
   progress.cpp
   validators.cpp
   dem_commands.cpp
+  dem_limits_command.cpp
   model_commands.cpp
   calibration_commands.cpp
   keys_command.cpp

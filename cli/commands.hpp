@@ -16,6 +16,9 @@ namespace shakedown::cli {
 /// `shakedown dem run|prepare|sweep|check`.
 void add_dem_commands(CLI::App& app);
 
+/// `shakedown dem limits` (cli/dem_limits_command.cpp), under `dem`.
+void add_dem_limits_command(CLI::App& dem_app);
+
 /// `shakedown model run|limits|accuracy`.
 void add_model_commands(CLI::App& app);
 

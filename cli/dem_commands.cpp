@@ -646,6 +646,8 @@ void add_dem_commands(CLI::App& app) {
   converge->add_option("-j,--jobs", options->jobs, "runs at a time (default: all cores)");
   converge->callback([options] { converge_command(*options); });
 
+  add_dem_limits_command(*dem_app);
+
   auto* check =
       dem_app->add_subcommand("check", "validate a scene, print it resolved and the time step");
   common(check);
