@@ -5,6 +5,7 @@
 #include <limits>
 #include <map>
 #include <numeric>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -154,7 +155,7 @@ RefinePlan plan_refinement(const DemLimits& limits, const RefineState& state,
     }
     if (beyond == runs) {  // everything is past it: look further down
       const double a = three_digits(a_min / options.extend_factor);
-      if (!same_amplitude(a, a_min))
+      if (a < a_min && !same_amplitude(a, a_min))
         new_amplitudes.emplace(
             a,
             fmt::format("below the sampled range: every run is past {} down to {:g}", name, a_min));
@@ -189,15 +190,25 @@ RefinePlan plan_refinement(const DemLimits& limits, const RefineState& state,
     if (split == sides.end() && added) continue;
     // New samples bracket their own onsets: from the last amplitude at or below the region
     // with every run short of the boundary to the first at or above it with every run past.
-    std::size_t first = 0, last = sides.size() - 1;
+    std::optional<std::size_t> first, last;
     for (std::size_t i = 0; i < sides.size(); ++i)
       if (sides[i].amplitude <= low && sides[i].all_short()) first = i;
     for (std::size_t i = sides.size(); i-- > 0;)
       if (sides[i].amplitude >= high && sides[i].all_beyond()) last = i;
-    if (last < first) std::swap(first, last);
-    for (std::size_t i = first; i <= last; ++i) sample_amplitudes.push_back(sides[i].amplitude);
+    // No such amplitude: one step beyond the sampled range on that side.
+    if (!first) {
+      const double a = three_digits(a_min / options.extend_factor);
+      if (a < a_min && !same_amplitude(a, a_min)) sample_amplitudes.push_back(a);
+    }
+    if (!last) {
+      const double a = three_digits(std::min(kLargestAmplitude, a_max * options.extend_factor));
+      if (a > a_max && !same_amplitude(a, a_max)) sample_amplitudes.push_back(a);
+    }
+    std::size_t from = first.value_or(0), to = last.value_or(sides.size() - 1);
+    if (to < from) std::swap(from, to);
+    for (std::size_t i = from; i <= to; ++i) sample_amplitudes.push_back(sides[i].amplitude);
     for (const auto& [a, why] : new_amplitudes)
-      if (a > sides[first].amplitude && a < sides[last].amplitude) sample_amplitudes.push_back(a);
+      if (a > sides[from].amplitude && a < sides[to].amplitude) sample_amplitudes.push_back(a);
     if (sample_reason.empty())
       sample_reason =
           split != sides.end()
@@ -225,7 +236,9 @@ RefinePlan plan_refinement(const DemLimits& limits, const RefineState& state,
                           sample_amplitudes.end());
   if (!sample_amplitudes.empty()) {
     std::uint64_t next = *std::max_element(state.seeds.begin(), state.seeds.end());
-    for (int k = 0; k < options.samples_per_round; ++k) {
+    // grains.seed's largest value: a sweep that started there gets no new samples.
+    constexpr std::uint64_t kLargestSeed = 9223372036854775807ULL;
+    for (int k = 0; k < options.samples_per_round && next < kLargestSeed; ++k) {
       Unit u;
       u.is_sample = true;
       u.new_seed = ++next;
@@ -242,7 +255,9 @@ RefinePlan plan_refinement(const DemLimits& limits, const RefineState& state,
   }
 
   // The budget, in whole units.
-  const double per_run = state.runs > 0 ? state.core_seconds / state.runs : 0.0;
+  const double per_run = state.longest_run_seconds > 0.0 ? state.longest_run_seconds
+                         : state.runs > 0                ? state.core_seconds / state.runs
+                                                         : 0.0;
   int runs = state.runs;
   double seconds = state.core_seconds;
   RefineStop cut = RefineStop::none;

@@ -21,7 +21,10 @@
 ///   - a **bound** with no run beyond (or none short of) the boundary widens the range: one
 ///     amplitude at extend_factor × the largest (≤ 100) or the smallest / extend_factor.
 /// The round is cut to the budget in whole units (one new amplitude on every sample, one new
-/// sample at its amplitudes; amplitudes first, in ascending order, then samples).
+/// sample at its amplitudes; amplitudes first, in ascending order, then samples). Where the
+/// region has no amplitude with every run short of the boundary below it (or past it above
+/// it), a new sample also runs one step beyond the range there, so that its own onset is
+/// bracketed too.
 
 #include <cstdint>
 #include <string>
@@ -80,6 +83,9 @@ struct RefineState {
   int round = 0;                     ///< rounds made after the first pass
   int runs = 0;                      ///< runs made so far (every round)
   double core_seconds = 0.0;         ///< their summed wall-clock time (one core each) [s]
+  /// The longest of them [s]: what a new run is costed at against max_core_seconds (runs
+  /// near the onsets run their full length; a collapse ends early).
+  double longest_run_seconds = 0.0;
 };
 
 struct RefinePlan {

@@ -52,11 +52,33 @@ int broadcast_from_root(int value) {
   return value;
 }
 
+namespace {
+/// MPI_Ibcast waited for with a short sleep: the ranks wait here while rank 0 finishes its
+/// last runs of a round and plans the next, and a blocking MPI_Bcast would spin a core
+/// that rank 0's runs share.
+void broadcast_politely(void* data, int count, MPI_Datatype type) {
+  MPI_Request request;
+  check(MPI_Ibcast(data, count, type, 0, MPI_COMM_WORLD, &request), "MPI_Ibcast");
+  for (int done = 0;;) {
+    check(MPI_Test(&request, &done, MPI_STATUS_IGNORE), "MPI_Test");
+    if (done) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+}  // namespace
+
 std::vector<double> broadcast_from_root(std::vector<double> values) {
-  int n = broadcast_from_root(static_cast<int>(values.size()));
+  int n = static_cast<int>(values.size());
+  broadcast_politely(&n, 1, MPI_INT);
   values.resize(static_cast<std::size_t>(n));
-  if (n > 0) check(MPI_Bcast(values.data(), n, MPI_DOUBLE, 0, MPI_COMM_WORLD), "MPI_Bcast");
+  if (n > 0) broadcast_politely(values.data(), n, MPI_DOUBLE);
   return values;
+}
+
+int count_over_ranks(int value) {
+  int sum = 0;
+  check(MPI_Allreduce(&value, &sum, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD), "MPI_Allreduce");
+  return sum;
 }
 
 std::vector<RunRow> distribute_runs(const Session& session, std::size_t n,

@@ -45,8 +45,11 @@ class Session {
 int broadcast_from_root(int value);
 
 /// Makes the values rank 0 holds the values of every rank (their count, then the values);
-/// collective.
+/// collective. The other ranks wait with a short sleep, not spinning.
 std::vector<double> broadcast_from_root(std::vector<double> values);
+
+/// The sum of `value` over the ranks, on every rank (MPI_Allreduce); collective.
+int count_over_ranks(int value);
 
 /// What one run reports back to rank 0: a row of numbers (empty: the run was not made, e.g.
 /// interrupted before it started).

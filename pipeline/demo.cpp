@@ -103,21 +103,34 @@ DemoOutcome run_demo_into(io::StagedFolder& out, const DemoSettings& s, const de
   sweep.folder = dem_dir.string();
   sweep.jobs = jobs;
   sweep.refine = s.refine;
-  SweepJob job(std::move(sweep), console);
-  const SweepOutcome swept = job.run();
+  // The sweep's tables go to dem/; the report answers for it, so nothing on stdout here.
+  Console quiet = console;
+  quiet.answer = nullptr;
+  std::vector<DesignRun> design;
+  std::vector<std::string> paths;
+  std::size_t samples_count = 0;
+  SweepOutcome swept;
+  {  // the job's claims (dem.lock) end before the folder is committed
+    SweepJob job(std::move(sweep), quiet);
+    swept = job.run();
+    design = job.design();
+    for (std::size_t k = 0; k < design.size(); ++k) paths.push_back(job.run_path(k));
+    samples_count = job.seeds().size();
+  }
   report.timings.emplace_back("DEM sweep", clock.lap());
   if (swept.stop)
-    report.notes.push_back(
-        fmt::format("The DEM sweep was refined in {} round(s) to {} runs on {} samples; it stopped "
-                    "({}): {}.",
-                    swept.rounds, job.design().size(), job.seeds().size(),
-                    calibration::to_string(swept.stop->stop), swept.stop->reason));
+    report.notes.push_back(fmt::format(
+        "The DEM sweep was refined in {} round(s) to {} runs on {} samples; it stopped "
+        "({}): {}.",
+        swept.rounds, design.size(), samples_count,
+        swept.interrupted ? std::string("interrupted") : calibration::to_string(swept.stop->stop),
+        swept.stop->reason));
   // The fit file names the runs relative to itself (dem/…), so the folder stays valid when
   // it is moved into place (or elsewhere). The amplitudes a refinement adds validate.
   std::vector<std::string> fit_files, validation_files;
-  for (std::size_t k = 0; k < job.design().size(); ++k) {
-    const DesignRun& d = job.design()[k];
-    const std::string path = job.run_path(k);
+  for (std::size_t k = 0; k < design.size(); ++k) {
+    const DesignRun& d = design[k];
+    const std::string& path = paths[k];
     // An interrupted sweep leaves runs that never started (no file) or that stopped before a
     // cycle was done (under .incomplete): there is nothing of them to fit or show.
     std::error_code ec;

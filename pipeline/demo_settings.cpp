@@ -53,7 +53,7 @@ std::optional<calibration::RefineOptions> read_refinement(const From& from, cons
   r.ratio = ratio;
   r.max_runs = static_cast<int>(from("refine_runs").integer("refine_runs", 0, 0, 1'000'000));
   r.max_core_seconds =
-      3600.0 * from("refine_core_hours").number("refine_core_hours", 0.0, input::at_least(0.0));
+      3600.0 * from("refine_core_hours").number("refine_core_hours", 0.0, input::closed(0.0, 1e6));
   r.max_rounds =
       static_cast<int>(from("refine_rounds").integer("refine_rounds", r.max_rounds, 1, 100));
   r.samples_per_round = static_cast<int>(
@@ -76,6 +76,13 @@ std::optional<calibration::RefineOptions> read_refinement(const From& from, cons
     require(!r.onsets.empty(), fmt::format("{} is empty: name at least one onset",
                                            from("refine_onsets").where("refine_onsets")));
   }
+  const std::size_t first_pass = s.seeds.size() * s.amplitudes.size();
+  require(
+      r.max_runs == 0 || static_cast<std::size_t>(r.max_runs) >= first_pass,
+      fmt::format("{} = {} is fewer than the first pass's {} runs (seeds × amplitudes): "
+                  "allowed 0 (no limit) or {} … 1000000",
+                  from("refine_runs").where("refine_runs"), r.max_runs, first_pass, first_pass));
+  calibration::validate(r, s.source + ": demo.refine");
   return r;
 }
 
@@ -104,7 +111,7 @@ std::vector<input::KeyDoc> demo_settings_keys() {
        "seeds; docs/calibration.md \"Refining a sweep\")"},
       {"demo", "refine_runs", "integer", "0 (no limit)", "0 … 1000000",
        "refine: DEM runs of the whole sweep at most"},
-      {"demo", "refine_core_hours", "number", "0 (no limit)", "≥ 0",
+      {"demo", "refine_core_hours", "number", "0 (no limit)", "0 … 1000000",
        "refine: core-hours of the sweep's runs at most"},
       {"demo", "refine_rounds", "integer", std::to_string(r.max_rounds), "1 … 100",
        "refine: rounds after the first pass at most"},

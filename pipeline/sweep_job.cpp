@@ -4,8 +4,10 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -26,8 +28,28 @@ namespace cal = shakedown::calibration;
 
 namespace {
 
-constexpr const char* kTables[] = {"sweep_summary.csv", "sweep_limits.csv", "sweep_ensemble.csv",
-                                   "sweep_design.csv", "sweep_refinement.json"};
+constexpr const char* kTables[] = {"sweep_summary.csv",     "sweep_limits.csv",
+                                   "sweep_ensemble.csv",    "sweep_design.csv",
+                                   "sweep_refinement.json", "sweep_refine_options.txt"};
+
+/// The refinement's options as sweep_refine_options.txt holds them: a replay (--resume, a
+/// shard, --merge) must plan with the options the sweep was refined with.
+std::string options_text(const cal::RefineOptions& o) {
+  std::vector<std::string> onsets;
+  for (cal::Onset onset : o.onsets) onsets.push_back(cal::to_string(onset));
+  return fmt::format(
+      "ratio = {:.17g}\nmax_runs = {}\nmax_core_seconds = {:.17g}\nmax_rounds = {}\n"
+      "samples_per_round = {}\nextend_factor = {:.17g}\nonsets = {}\n",
+      o.ratio, o.max_runs, o.max_core_seconds, o.max_rounds, o.samples_per_round, o.extend_factor,
+      fmt::join(onsets, ", "));
+}
+
+std::string file_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
 
 std::string progress_line(const dem::CycleProgress& p) {
   const double eta = p.cycle > 0 ? p.elapsed_seconds / p.cycle * (p.cycles - p.cycle) : NAN;
@@ -46,10 +68,19 @@ std::string csv_field(const std::string& text) {
 
 }  // namespace
 
-/// The packings prepared in this process, by seed (node-based: pointers stay valid).
+/// A finished run file as the refinement reads it: its time and, if it can be judged
+/// (complete or collapsed), its regime.
+struct ReadRun {
+  double wall_seconds = 0.0;
+  std::optional<cal::DemClassification> classified;
+  std::string why_not;  ///< why it is not judged
+};
+
+/// The packings prepared in this process, by seed (node-based: pointers stay valid), and
+/// the finished runs read so far, by file.
 struct SweepJob::Samples {
   std::map<std::uint64_t, dem::Packing> packings;
-  std::map<std::string, cal::DemRun> runs;  ///< finished run files read so far, by path
+  std::map<std::string, ReadRun> runs;
 };
 
 SweepJob::SweepJob(SweepSettings settings, const Console& console, const dem::Shard& shard,
@@ -72,6 +103,14 @@ SweepJob::SweepJob(SweepSettings settings, const Console& console, const dem::Sh
   for (std::uint64_t seed : s.seeds)
     for (double a : s.amplitudes) design_.push_back({seed, a, 0, "grid"});
   round_starts_ = {0};
+  made_.resize(design_.size());
+  made_finished_.resize(design_.size(), 0);
+  attempted_.resize(design_.size(), 0);
+  if (s.refine && s.refine->max_runs > 0)
+    require(static_cast<std::size_t>(s.refine->max_runs) >= design_.size(),
+            fmt::format("dem sweep --refine-runs {} is fewer than the first pass's {} runs "
+                        "(seeds × amplitudes): allowed {} … 1000000, or leave it out",
+                        s.refine->max_runs, design_.size(), design_.size()));
   if (role == SweepRole::mpi_worker) return;
 
   const bool merge = role == SweepRole::merge;
@@ -102,6 +141,34 @@ SweepJob::SweepJob(SweepSettings settings, const Console& console, const dem::Sh
     shard_lock_ = std::make_unique<io::OutputLock>(
         (fs::path(s.folder) / fmt::format("shard_{}_of_{}", shard_.index, shard_.count)).string());
   }
+  check_refine_options(merge);
+}
+
+void SweepJob::check_refine_options(bool merge) {
+  const SweepSettings& s = settings_;
+  const std::string path = (fs::path(s.folder) / "sweep_refine_options.txt").string();
+  const bool replay = merge || s.resume;
+  std::error_code ec;
+  if (replay && fs::exists(path, ec)) {
+    const std::string recorded = file_text(path);
+    require(s.refine.has_value(),
+            fmt::format("{}: this sweep was refined; give its --refine options again to {} it "
+                        "(they were:\n{})",
+                        path, merge ? "merge" : "resume", recorded));
+    require(recorded == options_text(*s.refine),
+            fmt::format("{}: this sweep was refined with other options; the rounds made so far "
+                        "follow those, so give them again:\n{}(given:\n{})",
+                        path, recorded, options_text(*s.refine)));
+    return;
+  }
+  require(!(merge && s.refine),
+          fmt::format("dem sweep --merge --refine: {} is missing, so no shard refined this "
+                      "sweep with these options; make the sweep with them first",
+                      path));
+  if (s.refine && !merge) {
+    fs::create_directories(s.folder);
+    io::write_text_file(path, options_text(*s.refine));
+  }
 }
 
 SweepJob::~SweepJob() = default;
@@ -127,9 +194,21 @@ dem::Scene SweepJob::run_scene(std::size_t k) const {
 std::vector<std::size_t> SweepJob::unfinished(std::size_t begin, std::size_t end) const {
   std::vector<std::size_t> out;
   for (std::size_t k = begin; k < end; ++k)
-    if (dem::resume_state(run_path(k), run_scene(k)) != dem::ResumeState::finished)
-      out.push_back(k);
+    if (finished_file(k).empty()) out.push_back(k);
   return out;
+}
+
+std::string SweepJob::finished_file(std::size_t k) const {
+  // A run made here is what it left (a failed run beside an older finished one went under
+  // .incomplete); one made elsewhere counts only as a finished run of its own scene.
+  if (attempted_[k]) return made_finished_[k] ? made_[k] : std::string();
+  const std::string path = run_path(k);
+  return dem::resume_state(path, run_scene(k)) == dem::ResumeState::finished ? path : std::string();
+}
+
+void SweepJob::note_made(std::size_t k, const dem::SweepRun& r) {
+  made_[k] = r.output;
+  made_finished_[k] = !dem::interrupted(r.result) && r.output == run_path(k);
 }
 
 void SweepJob::claim_runs(std::size_t begin, std::size_t end) {
@@ -138,6 +217,9 @@ void SweepJob::claim_runs(std::size_t begin, std::size_t end) {
   plan->input(settings_.scene.preparation.from_file);
   for (std::size_t k = begin; k < end; ++k)
     dem::declare_run_outputs(*plan, run_path(k), run_scene(k), settings_.csv, /*lock=*/false);
+  for (std::uint64_t seed : seeds_)
+    if (first_run_of(seed) >= begin)  // a sample new in this round
+      plan->file((fs::path(sample_folder(seed)) / "packing.h5").string(), false);
   plan->claim();
   round_claims_.push_back(std::move(plan));
 }
@@ -148,25 +230,56 @@ void SweepJob::add_round(const std::vector<cal::PlannedRun>& runs,
   round_starts_.push_back(design_.size());
   for (std::uint64_t seed : new_seeds) seeds_.push_back(seed);
   for (const cal::PlannedRun& r : runs) design_.push_back({r.seed, r.amplitude, round, r.reason});
+  made_.resize(design_.size());
+  made_finished_.resize(design_.size(), 0);
+  attempted_.resize(design_.size(), 0);
 }
 
 bool SweepJob::plan_next_round() {
   if (!settings_.refine) return false;
-  std::vector<cal::DemRun> runs;
+  std::vector<cal::DemClassification> classified;
+  std::vector<std::string> not_judged;
   cal::RefineState state;
   state.seeds = seeds_;
-  state.round = static_cast<int>(round_starts_.size()) - 1;
+  state.round = rounds();
   for (std::size_t k = 0; k < design_.size(); ++k) {
-    const std::string path = run_path(k);
-    auto it = samples_->runs.find(path);
-    if (it == samples_->runs.end())
-      it = samples_->runs.emplace(path, cal::load_dem_run(path)).first;
-    runs.push_back(it->second);
+    const std::string file = finished_file(k);
+    require(!file.empty(), fmt::format("refinement: run {} ({}) is not finished", k, run_path(k)));
+    auto it = samples_->runs.find(file);
+    if (it == samples_->runs.end()) {
+      ReadRun read;
+      try {
+        const cal::DemRun run = cal::load_dem_run(file);
+        read.wall_seconds = run.wall_seconds;
+        if (run.complete || run.collapsed)
+          read.classified = cal::classify_dem_run(run);
+        else
+          read.why_not = fmt::format("{} stopped early ({})", file, run.status);
+      } catch (const Error& e) {
+        read.why_not = e.what();
+      }
+      it = samples_->runs.emplace(file, std::move(read)).first;
+    }
+    const ReadRun& read = it->second;
+    if (read.classified)
+      classified.push_back(*read.classified);
+    else
+      not_judged.push_back(read.why_not);
     state.design.push_back({design_[k].seed, design_[k].amplitude, ""});
-    state.core_seconds += it->second.wall_seconds;
+    state.core_seconds += read.wall_seconds;
+    state.longest_run_seconds = std::max(state.longest_run_seconds, read.wall_seconds);
   }
   state.runs = static_cast<int>(design_.size());
-  plan_ = cal::plan_refinement(cal::dem_limits(runs), state, *settings_.refine);
+  for (const std::string& why : not_judged) console_.tell("refinement: left out: " + why);
+  if (classified.empty()) {
+    plan_ = cal::RefinePlan{};
+    plan_->stop = cal::RefineStop::nothing;
+    plan_->reason = "no run of the sweep can be judged (each stopped early or is unreadable)";
+    console_.tell("refinement stops: " + plan_->reason);
+    stopped_early_ = true;
+    return false;
+  }
+  plan_ = cal::plan_refinement(cal::dem_limits(std::move(classified)), state, *settings_.refine);
   for (const cal::OnsetStatus& o : plan_->onsets)
     console_.tell(fmt::format(
         "refinement: onset of {}: {}{}", cal::to_string(o.onset), cal::onset_text(o.estimate),
@@ -239,7 +352,10 @@ bool SweepJob::make_runs(std::size_t begin, std::size_t end) {
   }
 
   std::vector<dem::SweepPoint> points;
-  for (std::size_t k : held) points.push_back({index_of[design_[k].seed], design_[k].amplitude});
+  for (std::size_t k : held) {
+    points.push_back({index_of[design_[k].seed], design_[k].amplitude});
+    attempted_[k] = 1;  // an interrupt may keep it from starting: then nothing of it counts
+  }
   const auto runs = dem::run_sweep_points(
       s.scene, samples, points, s.jobs, s.csv,
       [&](std::size_t h, const dem::CycleProgress& p) {
@@ -260,8 +376,13 @@ bool SweepJob::make_runs(std::size_t begin, std::size_t end) {
       interrupted = true;
       continue;
     }
+    note_made(held[h], r);
     if (r.skipped) {
       console_.tell(fmt::format("{} is a finished run; skipped", r.output));
+      if (!dem::finished(r.result)) {
+        console_.tell(fmt::format("{} stopped early ({})", r.output, r.result.status));
+        stopped_early_ = true;
+      }
       continue;
     }
     if (r.resumed_after > 0)
@@ -285,6 +406,7 @@ dem::Scene SweepJob::sample_scene(std::uint64_t seed) const {
 dem::SweepRun SweepJob::make_run(std::size_t k, std::mutex& hdf5_mutex) {
   const SweepSettings& s = settings_;
   const DesignRun& d = design_[k];
+  attempted_[k] = 1;
   dem::SweepSample sample{d.seed, nullptr, sample_folder(d.seed)};
   fs::create_directories(sample.folder);
   const bool fresh =
@@ -319,8 +441,10 @@ dem::SweepRun SweepJob::make_run(std::size_t k, std::mutex& hdf5_mutex) {
       },
       console_.interrupt, s.resume, hdf5_mutex);
   console_.done();
+  note_made(k, r);
   if (r.skipped) {
     console_.tell(fmt::format("{} is a finished run; skipped", r.output));
+    if (!dem::finished(r.result)) stopped_early_ = true;
   } else {
     if (r.resumed_after > 0)
       console_.tell(fmt::format("{} resumed after cycle {}", r.output, r.resumed_after));
@@ -383,8 +507,8 @@ SweepOutcome SweepJob::run() {
     }
     if (!left.empty()) {
       console_.tell(fmt::format(
-          "the refinement stops: {} run(s) of round {} stopped early ({} first); --resume "
-          "makes them again",
+          "the refinement stops: {} run(s) of round {} did not finish under their names ({} "
+          "first; see its status)",
           left.size(), round, run_path(left.front())));
       stopped_early_ = true;
       break;
@@ -402,7 +526,7 @@ SweepOutcome SweepJob::run() {
           shard_.index, shard_.count, s.folder));
     return out;
   }
-  write_tables();
+  write_tables(out.interrupted);
   out.written = true;
   return out;
 }
@@ -437,19 +561,17 @@ SweepOutcome SweepJob::merge() {
   return out;
 }
 
-void SweepJob::write_tables() {
+void SweepJob::write_tables(bool interrupted) {
   const SweepSettings& s = settings_;
   const auto in_folder = [&](const char* name) { return (fs::path(s.folder) / name).string(); };
-  // Every run that started, in design order: its finished file, else what it left under
-  // .incomplete.
+  // Every run that started, in design order: what it left here (an interrupted run its
+  // partial file), or a finished run of its scene made elsewhere (a shard, a rank).
   std::vector<std::vector<double>> rows;
   std::vector<std::string> finished;
   std::string design_csv = "run [1],round [1],seed [1],amplitude [1],file [-],reason [-]\n";
   for (std::size_t k = 0; k < design_.size(); ++k) {
     const std::string path = run_path(k);
-    const std::string file = fs::exists(path)                        ? path
-                             : fs::exists(io::incomplete_path(path)) ? io::incomplete_path(path)
-                                                                     : std::string();
+    const std::string file = !made_[k].empty() ? made_[k] : finished_file(k);
     design_csv += fmt::format(
         "{},{},{},{:.17g},{},{}\n", k, design_[k].round, design_[k].seed, design_[k].amplitude,
         csv_field(fs::relative(path, s.folder).string()), csv_field(design_[k].reason));
@@ -480,6 +602,10 @@ void SweepJob::write_tables() {
                                 in_folder("sweep_limits.csv")));
     }
   }
+  if (!limits) {  // an earlier sweep's onsets would read as this one's
+    std::error_code ignored;
+    fs::remove(in_folder("sweep_limits.csv"), ignored);
+  }
   if (limits) {
     io::write_text_file(in_folder("sweep_limits.csv"), cal::limits_csv(*limits));
     for (const cal::AmplitudeInterval& iv : limits->limits)
@@ -487,7 +613,7 @@ void SweepJob::write_tables() {
                                  iv.low, iv.high, cal::onset_text(iv.estimate)));
     console_.tell("wrote " + in_folder("sweep_limits.csv"));
   }
-  if (plan_) write_refinement_json();
+  if (plan_) write_refinement_json(interrupted);
   if (!s.ensemble) return;
   // The ensemble: mean and spread per amplitude over the seeds, and the regime counts.
   const Table table = cal::ensemble_summary(runs, limits.value_or(cal::DemLimits{}));
@@ -508,7 +634,7 @@ void SweepJob::write_tables() {
   console_.tell("wrote " + in_folder("sweep_ensemble.csv"));
 }
 
-void SweepJob::write_refinement_json() const {
+void SweepJob::write_refinement_json(bool interrupted) const {
   const cal::RefineOptions& o = *settings_.refine;
   nlohmann::ordered_json j;
   j["ratio"] = o.ratio;
@@ -516,8 +642,11 @@ void SweepJob::write_refinement_json() const {
   j["max_core_seconds"] = o.max_core_seconds;
   j["max_rounds"] = o.max_rounds;
   j["samples_per_round"] = o.samples_per_round;
-  j["stop"] = cal::to_string(plan_->stop);
-  j["reason"] = plan_->reason;
+  const bool going_on = plan_->stop == cal::RefineStop::none;
+  j["stop"] = interrupted && going_on ? std::string("interrupted") : cal::to_string(plan_->stop);
+  j["reason"] = interrupted && going_on
+                    ? fmt::format("interrupted in round {}; --resume goes on", rounds())
+                    : plan_->reason;
   j["rounds"] = rounds();
   j["runs"] = design_.size();
   j["samples"] = seeds_.size();

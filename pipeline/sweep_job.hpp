@@ -16,7 +16,7 @@
 /// sweep_summary.csv (one row per run in design order), sweep_limits.csv (the onsets),
 /// sweep_ensemble.csv (an ensemble: one row per amplitude), sweep_design.csv (one row per run:
 /// its round and why it was added) and, when refining, sweep_refinement.json (why it stopped,
-/// each onset's width).
+/// each onset's width) and sweep_refine_options.txt (the options a replay must repeat).
 
 #include <cstdint>
 #include <functional>
@@ -127,7 +127,7 @@ class SweepJob {
   void claim_runs(std::size_t begin, std::size_t end);
   /// Writes the tables from every finished run of the design (see the file comment) and
   /// prints the onsets and the ensemble through the console.
-  void write_tables();
+  void write_tables(bool interrupted = false);
   /// Makes run k alone (one at a time: the MPI form), preparing its sample the first time one
   /// of its runs starts afresh here; `hdf5_mutex` serialises the HDF5 reads and writes.
   dem::SweepRun make_run(std::size_t k, std::mutex& hdf5_mutex);
@@ -145,7 +145,14 @@ class SweepJob {
   [[nodiscard]] std::size_t first_run_of(std::uint64_t seed) const;
   /// The scene a sample is prepared with: sweep_sample_scene at the design's sample count.
   [[nodiscard]] dem::Scene sample_scene(std::uint64_t seed) const;
-  void write_refinement_json() const;
+  void write_refinement_json(bool interrupted) const;
+  /// Records the refinement's options (sweep_refine_options.txt) for a sweep made afresh, and
+  /// checks a replay (--resume, --merge) gives the same ones.
+  void check_refine_options(bool merge);
+  /// The file run k's results are read from: what it left here if it finished, else a
+  /// finished run of its scene under its name; empty if neither.
+  [[nodiscard]] std::string finished_file(std::size_t k) const;
+  void note_made(std::size_t k, const dem::SweepRun& run);
 
   SweepSettings settings_;
   Console console_;
@@ -160,6 +167,9 @@ class SweepJob {
   struct Samples;  ///< the packings prepared in this process, by seed
   std::unique_ptr<Samples> samples_;
   bool stopped_early_ = false;
+  std::vector<std::string> made_;    ///< by design index: the file a run made here left
+  std::vector<char> made_finished_;  ///< … and whether it is a finished run under its name
+  std::vector<char> attempted_;      ///< … and whether this process was to make it
 };
 
 /// True when this process was started by an MPI launcher with more than one rank (Open MPI's

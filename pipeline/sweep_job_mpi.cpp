@@ -1,5 +1,6 @@
 #include "pipeline/sweep_job_mpi.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -66,21 +67,23 @@ SweepOutcome sweep_on_rank(const SweepSettings& settings, const Console& console
   const bool root = session.rank() == 0;
   // Rank 0 claims and holds the folder's lock for the whole job; the others start once it
   // has it.
+  // Rank 0 checks the settings and claims; the others start once it has (one message for
+  // bad settings, not one per rank).
   std::unique_ptr<SweepJob> job;
   int claimed = 1;
-  try {
-    job = std::make_unique<SweepJob>(settings, console, dem::Shard{},
-                                     root ? SweepRole::make : SweepRole::mpi_worker);
-  } catch (const Error& e) {
-    std::fprintf(stderr, "shakedown: error: %s\n", e.what());
-    claimed = 0;
-  }
+  if (root) try {
+      job = std::make_unique<SweepJob>(settings, console, dem::Shard{}, SweepRole::make);
+    } catch (const Error& e) {
+      std::fprintf(stderr, "shakedown: error: %s\n", e.what());
+      claimed = 0;
+    }
   SweepOutcome out;
   if (!dem::mpi::broadcast_from_root(claimed)) {
     out.refused = true;  // rank 0 said why
     return out;
   }
-  if (!job) throw Error("the sweep's settings were refused on this rank");
+  if (!root)
+    job = std::make_unique<SweepJob>(settings, console, dem::Shard{}, SweepRole::mpi_worker);
   if (root)
     console.tell(fmt::format(
         "sweeping {} amplitudes on {} sample(s) over {} MPI ranks (one run per rank at a time, "
@@ -98,6 +101,10 @@ SweepOutcome sweep_on_rank(const SweepSettings& settings, const Console& console
           return dem::sweep_summary_row(job->make_run(begin + i, hdf5_mutex));
         },
         console.interrupt);
+    // Every rank learns whether any was interrupted (Ctrl-C reaches all of them, but a run
+    // may have stopped on one only) or made a run that stopped early.
+    out.interrupted = dem::mpi::count_over_ranks(console.interrupted() ? 1 : 0) > 0;
+    out.stopped_early = dem::mpi::count_over_ranks(job->stopped_early() ? 1 : 0) > 0;
     std::vector<double> next;  // rank 0's plan of the next round (empty: none)
     if (root) {
       for (std::size_t i = 0; i < rows.size(); ++i)
@@ -107,13 +114,15 @@ SweepOutcome sweep_on_rank(const SweepSettings& settings, const Console& console
         }
       if (!out.interrupted && settings.refine) {
         const std::vector<std::size_t> left = job->unfinished(begin, end);
-        if (!left.empty())
+        if (!left.empty()) {
           console.tell(fmt::format(
-              "the refinement stops: {} run(s) of round {} stopped early ({} first); --resume "
-              "makes them again",
+              "the refinement stops: {} run(s) of round {} did not finish under their names "
+              "({} first; see its status)",
               left.size(), round, job->run_path(left.front())));
-        else if (job->plan_next_round())
+          out.stopped_early = true;
+        } else if (job->plan_next_round()) {
           next = encode_round(*job, end);
+        }
       }
     }
     next = dem::mpi::broadcast_from_root(std::move(next));
@@ -123,8 +132,8 @@ SweepOutcome sweep_on_rank(const SweepSettings& settings, const Console& console
   if (!root) return out;
   out.rounds = job->rounds();
   out.stop = job->last_plan();
-  out.stopped_early = job->stopped_early();
-  job->write_tables();
+  out.stopped_early = out.stopped_early || job->stopped_early();
+  job->write_tables(out.interrupted);
   out.written = true;
   return out;
 }

@@ -254,7 +254,29 @@ TEST(SweepRefined, RefinementNeedsAnEnsembleAndItsOptionsNeedRefine) {
             2)
       << log;
   EXPECT_NE(log.find("'ratchet' is not an onset"), std::string::npos) << log;
+  EXPECT_EQ(run_command(sweep + "--seeds 1-2 --refine 2 --refine-runs 3 -o " + out.string(), &log),
+            2)
+      << log;
+  EXPECT_NE(log.find("fewer than the first pass's 4 runs"), std::string::npos) << log;
   EXPECT_FALSE(fs::exists(out)) << "nothing is written";
+}
+
+TEST(SweepRefined, AReplayWithOtherOptionsIsRefusedNamingThem) {
+  const fs::path& whole = whole_refined_sweep();
+  const std::string sweep = shakedown_binary() + " dem sweep " + scene_file().string() + kSweep +
+                            "-j 1 -o " + whole.string();
+  const std::string summary = bytes_of(whole / "sweep_summary.csv");
+  std::string log;
+  EXPECT_EQ(run_command(sweep + " --merge", &log), 2) << log;
+  EXPECT_NE(log.find("this sweep was refined; give its --refine options again"), std::string::npos)
+      << log;
+  EXPECT_EQ(run_command(sweep + " --refine 1.5 --refine-runs 12 --resume", &log), 2) << log;
+  EXPECT_NE(log.find("max_runs = 10"), std::string::npos) << log;
+  EXPECT_NE(log.find("max_runs = 12"), std::string::npos) << log;
+  EXPECT_EQ(bytes_of(whole / "sweep_summary.csv"), summary) << "nothing is rewritten";
+  // With the same options the merge replays the rounds and writes the same tables.
+  ASSERT_EQ(run_command(sweep + kRefine + " --merge", &log), 0) << log;
+  EXPECT_EQ(bytes_of(whole / "sweep_summary.csv"), summary);
 }
 
 TEST(SweepShards, BadShardValuesAreRefused) {

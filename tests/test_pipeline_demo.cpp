@@ -151,6 +151,9 @@ TEST(Demo, ARefinedSweepValidatesTheFitOnTheAmplitudesItAdds) {
   for (const char* f :
        {"dem/sweep_design.csv", "dem/sweep_refinement.json", "dem/sweep_limits.csv"})
     EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
+  // No lock of the sweep is left in the report folder.
+  for (const auto& entry : fs::recursive_directory_iterator(out))
+    EXPECT_NE(entry.path().extension(), ".lock") << entry.path();
   EXPECT_TRUE(
       std::any_of(done.report.notes.begin(), done.report.notes.end(), [](const std::string& n) {
         return n.find("refined in 1 round(s) to 6 runs") != std::string::npos;

@@ -57,6 +57,7 @@ Refined refine(LatentEnsemble& ensemble, const std::vector<std::uint64_t>& seeds
     out.state.design.push_back({seed, a, ""});
     ++out.state.runs;
     out.state.core_seconds += 10.0;  // every run costs 10 core-seconds
+    out.state.longest_run_seconds = 10.0;
   };
   for (std::uint64_t s : seeds)
     for (double a : amplitudes) make(s, a);
