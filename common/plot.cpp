@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <string_view>
 
@@ -126,22 +127,60 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
                         quoted(f.y_label));
   if (f.log_x) script += "set logscale x\nset format x '10^{%L}'\n";
   if (f.log_y) script += "set logscale y\nset format y '10^{%L}'\n";
+  const auto range = [](double lo, double hi) {
+    const auto end = [](double v) { return std::isfinite(v) ? fmt::format("{:.10g}", v) : "*"; };
+    return fmt::format("[{}:{}]", end(lo), end(hi));
+  };
+  if (std::isfinite(f.x_min) || std::isfinite(f.x_max))
+    script += "set xrange " + range(f.x_min, f.x_max) + "\n";
+  if (std::isfinite(f.y_min) || std::isfinite(f.y_max))
+    script += "set yrange " + range(f.y_min, f.y_max) + "\n";
+  if (!f.y_tics.empty()) {
+    std::string tics;
+    for (const Tic& t : f.y_tics)
+      tics += fmt::format("{}{} {:.10g}", tics.empty() ? "" : ", ", quoted(t.text), t.at);
+    script += "set ytics noenhanced (" + tics + ")\n";
+  }
+  // An x coordinate: the axis' value, or an edge of the plot for ±∞ (and ≤ 0 on a log axis).
+  const auto x_at = [&](double x) {
+    if (x == std::numeric_limits<double>::infinity()) return std::string("graph 1");
+    if (x == -std::numeric_limits<double>::infinity() || (f.log_x && x <= 0))
+      return std::string("graph 0");
+    return fmt::format("first {:.10g}", x);
+  };
+  const auto fraction = [](double y) { return std::clamp(std::isfinite(y) ? y : 0.0, 0.0, 1.0); };
   int block = 0;
+  std::size_t labelled = 0;  // key entries
   std::string plots, keys;
   for (std::size_t b = 0; b < f.bands.size(); ++b) {
     const Band& band = f.bands[b];
-    if (!std::isfinite(band.x_low) || (f.log_x && band.x_low <= 0) || !(band.x_high > band.x_low))
+    const bool open_left =
+        band.x_low == -std::numeric_limits<double>::infinity() || (f.log_x && band.x_low <= 0);
+    if (!(std::isfinite(band.x_low) || open_left) || std::isnan(band.x_high) ||
+        !(band.x_high > band.x_low) || !(band.top > band.bottom))
       continue;
-    const std::string to = std::isfinite(band.x_high) ? fmt::format("first {:.10g}", band.x_high)
-                                                      : std::string("graph 1");
+    const double opacity = std::clamp(std::isfinite(band.opacity) ? band.opacity : 0.18, 0.02, 1.0);
     script += fmt::format(
-        "set object {} rect from first {:.10g}, graph 0 to {}, graph 1 behind fc rgb {} "
-        "fs transparent solid 0.18 noborder\n",
-        b + 1, band.x_low, to, quoted(band.color));
+        "set object {} rect from {}, graph {:.6g} to {}, graph {:.6g} behind fc rgb {} "
+        "fs transparent solid {:.3g} noborder\n",
+        b + 1, x_at(band.x_low), fraction(band.bottom), x_at(band.x_high), fraction(band.top),
+        quoted(band.color), opacity);
+    if (band.label.empty()) continue;
     keys += fmt::format(
-        ", \\\n     keyentry with boxes fc rgb {} fs transparent solid 0.35 "
+        ", \\\n     keyentry with boxes fc rgb {} fs transparent solid {:.3g} "
         "noborder title {} noenhanced",
-        quoted(band.color), quoted(band.label));
+        quoted(band.color), std::max(0.35, opacity), quoted(band.label));
+    ++labelled;
+  }
+  for (std::size_t a = 0; a < f.arrows.size(); ++a) {
+    const Arrow& arrow = f.arrows[a];
+    if (std::isnan(arrow.x_from) || std::isnan(arrow.x_to)) continue;
+    script += fmt::format(
+        "set arrow {} from {}, graph {:.6g} to {}, graph {:.6g} {} lc rgb {} lw "
+        "{:.3g}{} front\n",
+        a + 1, x_at(arrow.x_from), fraction(arrow.y_from), x_at(arrow.x_to), fraction(arrow.y_to),
+        arrow.head ? "head filled size graph 0.025,25" : "nohead", quoted(arrow.color),
+        arrow.line_width, arrow.dashed ? " dt 2" : "");
   }
   const auto next = [&] { return plots.empty() ? "plot " : ", \\\n     "; };
   for (const Series& s : f.series) {
@@ -157,8 +196,11 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
     data += "EOD\n";
     if (points == 0) continue;
     script += data;
-    plots += fmt::format("{}$d{} using 1:2 with {} lw 2{} title {} noenhanced", next(), block,
-                         s.style, s.dashed ? " dt 2" : "", quoted(s.label));
+    plots += fmt::format(
+        "{}$d{} using 1:2 with {} lw {:.3g}{}{} {}", next(), block, s.style, s.line_width,
+        s.dashed ? " dt 2" : "", s.color.empty() ? std::string() : " lc rgb " + quoted(s.color),
+        s.label.empty() ? std::string("notitle") : "title " + quoted(s.label) + " noenhanced");
+    labelled += s.label.empty() ? 0 : 1;
     ++block;
   }
   for (const ErrorBars& s : f.error_bars) {
@@ -180,16 +222,17 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
     plots +=
         fmt::format("{}$d{} using 1:2:3:4 with yerrorbars pt 7 ps 1.3 lw 2 title {} noenhanced",
                     next(), block, quoted(s.label));
+    ++labelled;
     ++block;
   }
   if (!plots.empty()) plots += keys;
   // The key goes in one column at the bottom, in a margin sized to hold it below the tick
   // labels and the x label ("set key below" lets a tall key cover the x label).
-  const std::size_t entries = static_cast<std::size_t>(block) +
-                              static_cast<std::size_t>(std::count(keys.begin(), keys.end(), '\n'));
-  script += fmt::format(
-      "set key at screen 0.5, screen 0.01 center bottom box maxcols 1\nset bmargin {}\n",
-      entries + 4);
+  script += labelled == 0 ? std::string("unset key\n")
+                          : fmt::format(
+                                "set key at screen 0.5, screen 0.01 center bottom box maxcols "
+                                "1\nset bmargin {}\n",
+                                labelled + 4);
   if (plots.empty()) {
     if (why) *why = "no finite points to plot in " + image_path;
     return false;

@@ -101,3 +101,53 @@ TEST(Plot, AnOutputPathWithQuotesAndSpacesWorks) {
   EXPECT_FALSE(fs::exists(dir / "a'b.svg.log"));
   fs::remove_all(dir);
 }
+
+// Lanes (bands over part of the height), arrows, fixed ranges, category tics and series
+// without a key entry reach the script as gnuplot draws them: a lane's fraction of the
+// height, an open end at the frame's edge, an arrow's head or none, one key entry per label.
+TEST(Plot, LanesArrowsRangesAndCategoryTics) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("shakedown_plot_lanes_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  plot::Figure f;
+  f.title = "regimes";
+  f.x_label = "amplitude [1]";
+  f.y_label = "regime";
+  f.log_x = true;
+  f.x_min = 1e-3;
+  f.x_max = 1.0;
+  f.y_min = -0.5;
+  f.y_max = 1.5;
+  f.y_tics = {{0.0, "below_onset"}, {1.0, "beyond"}};
+  f.series.push_back({"runs", {0.01, 0.1}, {0.0, 1.0}, "points", false, "#3366cc", 1.0});
+  f.series.push_back({"", {0.02, 0.2}, {0.0, 1.0}, "points", false, "#3366cc", 1.0});
+  const double inf = std::numeric_limits<double>::infinity();
+  f.bands = {{0.03, 0.06, "interval", "#ddaa33", 0.4, 0.6, 0.5},
+             {0.0, 0.01, "upper bound", "#66bb66", 0.1, 0.2, 0.2},
+             {0.5, inf, "", "#dd5555", 0.8, 0.9, 0.2}};
+  f.arrows = {{0.045, 0.045, 0.4, 0.6, "black", false, 3.0},
+              {0.5, inf, 0.85, 0.85, "#c62828", true, 2.0}};
+  std::string why;
+  const fs::path image = dir / "lanes.svg";
+  ASSERT_TRUE(plot::render(f, image.string(), &why)) << why;
+  std::stringstream svg, gp;
+  svg << std::ifstream(image).rdbuf();
+  gp << std::ifstream(image.string() + ".gp").rdbuf();
+  const std::string script = gp.str();
+  for (const char* text :
+       {"set xrange [0.001:1]", "set yrange [-0.5:1.5]",
+        "set ytics noenhanced (\"below_onset\" 0, \"beyond\" 1)",
+        "rect from first 0.03, graph 0.4 to first 0.06, graph 0.6",
+        "rect from graph 0, graph 0.1 to first 0.01, graph 0.2",  // ≤ 0 on a log axis: the edge
+        "rect from first 0.5, graph 0.8 to graph 1, graph 0.9",
+        "from first 0.045, graph 0.4 to first 0.045, graph 0.6 nohead",
+        "from first 0.5, graph 0.85 to graph 1, graph 0.85 head", "lc rgb \"#3366cc\"", "notitle"})
+    EXPECT_NE(script.find(text), std::string::npos) << text << "\n" << script;
+  // Keyed: the labelled series and the two labelled bands; the band without a label is not.
+  EXPECT_NE(script.find("keyentry with boxes fc rgb \"#ddaa33\""), std::string::npos);
+  EXPECT_EQ(script.find("keyentry with boxes fc rgb \"#dd5555\""), std::string::npos);
+  EXPECT_NE(script.find("set bmargin 7"), std::string::npos);  // 3 entries + 4 lines
+  // The category names are drawn as text, not interpreted (no subscript from '_').
+  EXPECT_NE(svg.str().find("below_onset"), std::string::npos);
+  fs::remove_all(dir);
+}
