@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -90,7 +91,10 @@ std::string html_escape(const std::string& s) {
 }
 
 /// The SVG element of a gnuplot SVG file, without the XML prolog and DOCTYPE (which are not
-/// allowed inside HTML); empty if the file is missing.
+/// allowed inside HTML); empty if the file is missing. gnuplot's "dynamic" SVG has a viewBox
+/// but no size, so a browser would fit it to whatever holds it (a figure as wide as its
+/// caption, the text shrunk to a size nobody reads): it gets its drawn size as width and
+/// height, which the style sheet lets shrink to the page.
 std::string inline_svg(const fs::path& file) {
   std::ifstream in(file);
   if (!in) return {};
@@ -98,7 +102,16 @@ std::string inline_svg(const fs::path& file) {
   ss << in.rdbuf();
   const std::string text = ss.str();
   const std::size_t start = text.find("<svg");
-  return start == std::string::npos ? std::string() : text.substr(start);
+  if (start == std::string::npos) return {};
+  std::string svg = text.substr(start);
+  const std::size_t tag_end = svg.find('>');
+  const std::size_t box = svg.find("viewBox=\"");
+  double x = 0, y = 0, width = 0, height = 0;
+  if (box != std::string::npos && box < tag_end && svg.find(" width=", 0) > tag_end &&
+      std::sscanf(svg.c_str() + box + 9, "%lf %lf %lf %lf", &x, &y, &width, &height) == 4 &&
+      width > 0 && height > 0)
+    svg.insert(4, fmt::format(" width=\"{:g}\" height=\"{:g}\"", width, height));
+  return svg;
 }
 
 }  // namespace
@@ -110,12 +123,15 @@ std::string to_html(const Document& doc, const std::string& title, const fs::pat
       "</title>\n<style>\n"
       "body{font-family:Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;"
       "color:#222}\n"
-      "table{border-collapse:collapse;margin:0.5em 0 1.5em}\n"
+      // A table wider than the page scrolls on its own, not the page with it.
+      "table{border-collapse:collapse;margin:0.5em 0 1.5em;display:block;overflow-x:auto;"
+      "max-width:100%}\n"
       "th,td{border:1px solid #bbb;padding:0.25em 0.6em;text-align:right;font-size:0.9em}\n"
       "th{background:#eee}\ntd:first-child,th:first-child{text-align:left}\n"
+      "table.text td,table.text th{text-align:left}\n"
       "pre{background:#f6f6f6;padding:0.8em;overflow-x:auto}\n"
       "figure{display:inline-block;margin:0.5em;vertical-align:top}\n"
-      "figure svg{max-width:100%;height:auto}\nfigcaption{font-size:0.85em;max-width:640px}\n"
+      "figure svg{max-width:100%;height:auto}\nfigcaption{font-size:0.85em;max-width:860px}\n"
       "p.answer{font-size:1.15em;background:#f3f7ff;border-left:4px solid #36c;padding:0.5em}\n"
       "</style>\n</head>\n<body>\n";
   for (const Block& b : doc.blocks) {
@@ -138,7 +154,7 @@ std::string to_html(const Document& doc, const std::string& title, const fs::pat
         break;
       }
       case Block::Kind::table: {
-        h += "<table>\n<tr>";
+        h += b.sentences ? "<table class=\"text\">\n<tr>" : "<table>\n<tr>";
         for (const auto& c : b.header) h += "<th>" + html_escape(c) + "</th>";
         h += "</tr>\n";
         for (const auto& row : b.rows) {

@@ -16,8 +16,9 @@ struct Block {
   std::string text;  ///< heading / paragraph / code / figure caption
   std::vector<std::string> header;
   std::vector<std::vector<std::string>> rows;
-  std::string image;      ///< figure: file name inside the report folder
-  bool emphasis = false;  ///< paragraph: shown in bold (the answer)
+  std::string image;       ///< figure: file name inside the report folder
+  bool emphasis = false;   ///< paragraph: shown in bold (the answer)
+  bool sentences = false;  ///< table: of sentences, left-aligned in HTML (else of numbers)
 };
 
 struct Document {
@@ -30,6 +31,11 @@ struct Document {
   }
   void table(std::vector<std::string> header, std::vector<std::vector<std::string>> rows) {
     blocks.push_back({Block::Kind::table, 0, {}, std::move(header), std::move(rows), {}, false});
+  }
+  /// A table whose cells are sentences (reasons, notes), left-aligned.
+  void text_table(std::vector<std::string> header, std::vector<std::vector<std::string>> rows) {
+    blocks.push_back(
+        {Block::Kind::table, 0, {}, std::move(header), std::move(rows), {}, false, true});
   }
   void figure(std::string image, std::string caption) {
     blocks.push_back({Block::Kind::figure, 0, std::move(caption), {}, {}, std::move(image), false});
