@@ -9,3 +9,6 @@ shakedown_add_library(calibration
   PRIVATE NLopt::nlopt tomlplusplus::tomlplusplus fmt::fmt nlohmann_json::nlohmann_json
   PRECOMPILE <string> <vector> <Eigen/Dense> <fmt/format.h> <nlohmann/json.hpp> <toml++/toml.h>
              <H5Cpp.h>)
+# The DEM sweep's own report (sweep_report.hpp) and the power law of its Λ.
+target_sources(shakedown_calibration PRIVATE power_law.cpp sweep_report.cpp sweep_report_plots.cpp
+                                             sweep_report_json.cpp)
