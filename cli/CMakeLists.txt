@@ -26,3 +26,5 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/examples/
         DESTINATION ${CMAKE_INSTALL_DATADIR}/shakedown/examples
         USE_SOURCE_PERMISSIONS
         REGEX "examples/CMakeLists\\.txt$" EXCLUDE)
+# `dem report` and `dem sweep --report`.
+target_sources(shakedown PRIVATE dem_report_command.cpp)

@@ -38,6 +38,16 @@
 
 namespace shakedown::cli {
 
+std::string command_line() {
+  std::ifstream in("/proc/self/cmdline", std::ios::binary);
+  std::string s, arg;
+  while (std::getline(in, arg, '\0')) {
+    if (!s.empty()) s += ' ';
+    s += s.empty() ? std::filesystem::path(arg).filename().string() : arg;
+  }
+  return s;
+}
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -51,17 +61,6 @@ struct CalibrationOptions {
   int limit_samples = -1;  // -1: the command's default
   int jobs = 0;
 };
-
-/// The command line as typed (from /proc/self/cmdline), for the report.
-std::string command_line() {
-  std::ifstream in("/proc/self/cmdline", std::ios::binary);
-  std::string s, arg;
-  while (std::getline(in, arg, '\0')) {
-    if (!s.empty()) s += ' ';
-    s += s.empty() ? fs::path(arg).filename().string() : arg;
-  }
-  return s;
-}
 
 /// The (global, local) optimiser pairs --compare-algorithms runs.
 const std::vector<std::pair<std::string, std::string>> kAlgorithms = {{"GN_CRS2_LM", "LN_BOBYQA"},

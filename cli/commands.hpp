@@ -37,6 +37,10 @@ CLI::Validator number_in(double lo, double hi);
 /// number > 0").
 CLI::Validator positive_number();
 
+/// The command line as typed (from /proc/self/cmdline, the program by its file name), shown
+/// in reports.
+std::string command_line();
+
 /// Exit status set by the last command (0 ok, 1 run stopped early, 130 interrupted).
 int exit_status();
 void set_exit_status(int status);

@@ -19,6 +19,7 @@
 
 #include "calibration/ensemble.hpp"
 #include "cli/commands.hpp"
+#include "cli/dem_report_command.hpp"
 #include "cli/progress.hpp"
 #include "cli/sample_progress.hpp"
 #include "cli/sweep_command.hpp"
@@ -52,6 +53,7 @@ struct DemOptions {
   bool resume = false;
   std::string shard;          ///< dem sweep --shard i/n
   bool merge = false;         ///< dem sweep --merge
+  bool report = false;        ///< dem sweep --report
   int checkpoint_every = -1;  ///< -1: the scene's output.checkpoint_every_cycles
   // dem converge
   double amplitude = 0.1;
@@ -736,7 +738,12 @@ void add_dem_commands(CLI::App& app) {
                    "cycles between checkpoints of each run (default: "
                    "output.checkpoint_every_cycles, 5; 0: none)")
       ->check(CLI::Range(0, 10'000'000));
-  sweep->callback([options] { sweep_command(*options); });
+  sweep->add_flag("--report", options->report,
+                  "then write the sweep's report into <-o>/report/ (as `dem report` does)");
+  sweep->callback([options] {
+    sweep_with_report(options->report, options->output.empty() ? "sweep" : options->output,
+                      !options->shard.empty(), [&] { sweep_command(*options); });
+  });
 
   auto* converge = dem_app->add_subcommand(
       "converge", "run one amplitude at doubling periods until the loops stop changing");
@@ -766,6 +773,8 @@ void add_dem_commands(CLI::App& app) {
       dem_app->add_subcommand("check", "validate a scene, print it resolved and the time step");
   common(check);
   check->callback([options] { check_command(*options); });
+
+  add_dem_report_command(*dem_app);
 }
 
 }  // namespace shakedown::cli

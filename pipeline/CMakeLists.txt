@@ -11,3 +11,5 @@ file(RELATIVE_PATH shakedown_examples_from_bin "/prefix/${CMAKE_INSTALL_BINDIR}"
      "/prefix/${CMAKE_INSTALL_DATADIR}/shakedown/examples")
 set_source_files_properties(demo_settings.cpp PROPERTIES COMPILE_DEFINITIONS
   "SHAKEDOWN_EXAMPLES_FROM_BIN=\"${shakedown_examples_from_bin}\";SHAKEDOWN_BUILD_BIN=\"${CMAKE_RUNTIME_OUTPUT_DIRECTORY}\";SHAKEDOWN_BUILD_EXAMPLES=\"${PROJECT_SOURCE_DIR}/examples\"")
+# The report of a finished DEM sweep folder (`dem report`, `dem sweep --report`).
+target_sources(shakedown_pipeline PRIVATE sweep_report.cpp)

@@ -18,6 +18,7 @@ namespace shakedown::pipeline {
 inline constexpr const char* kFitReport = "fit";
 inline constexpr const char* kCompareReport = "compare";
 inline constexpr const char* kDemoReport = "demo";
+inline constexpr const char* kSweepReport = "dem sweep";
 
 /// The staging folder of report folder `dir` of `kind`; refused (Error) if `dir` holds
 /// anything but an empty folder or a report of that kind, or another program writes it.

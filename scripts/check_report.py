@@ -1,13 +1,18 @@
 #!/usr/bin/env python3
-"""Checks the contents of a report folder written by `shakedown demo` / `shakedown fit`.
+"""Checks the contents of a report folder written by `shakedown demo` / `shakedown fit`, or
+by `shakedown dem report` / `dem sweep --report` (a DEM sweep's report: see sweep_main).
 
 Usage: scripts/check_report.py [--screenshot PNG] REPORT_DIR
-Fails (exit 1, a line per problem) unless report.md, report.html and report.json exist,
-report.json holds a finite fit misfit, a value for every fitted parameter, a DEM regime
-for every run and the limits from both sides, every plot it names exists as a non-empty
-SVG with axis labels, report.html inlines SVG figures, and the report answers first: its
-first section is "The answer" with the onsets from both sides and the regime map, and
-report.json's "answer" (verdict, onsets) comes before the tables.
+For a calibration report, fails (exit 1, a line per problem) unless report.md, report.html,
+report.json and model.toml exist, report.json holds a finite fit misfit, a value for every
+fitted parameter, a DEM regime for every run and the limits from both sides, every plot it
+names exists as a non-empty SVG with axis labels, report.html inlines SVG figures, and the
+report answers first: its first section is "The answer" with the onsets from both sides and
+the regime map, and report.json's "answer" (verdict, onsets) comes before the tables.
+For a sweep report (report.json's kind "dem sweep report"): the answer first with the three
+onsets (each with its estimate or bound, in report.md's first table) and the onsets figure,
+and every figure report.json lists — the onsets, γ_N, the rate against γ, Λ against Δσ and
+n_s at least — an SVG with unit-labelled axes, inlined in report.html.
 
 With --screenshot, report.html is also opened in headless Chromium (Debian's `chromium`)
 at 1280 × 1000 (a first screen) and the screenshot is saved as PNG and checked not to
@@ -21,8 +26,84 @@ import os
 import sys
 
 
+def svg_problems(folder, names, categorical=()):
+    """Each SVG named is non-empty with two unit-labelled axes (one for those `categorical`,
+    whose y axis names categories), and report.html inlines them."""
+    problems = []
+    for f in names:
+        path = os.path.join(folder, f)
+        if not os.path.isfile(path):
+            problems.append(f"{f} is missing")
+            continue
+        body = open(path, encoding="utf-8", errors="replace").read()
+        # gnuplot writes each label as a <text> element; the axis labels carry "[unit]".
+        texts = re.findall(r"<text[^>]*>(.*?)</text>", body, flags=re.S)
+        labelled = [t for t in texts if re.search(r"\[[^\]]+\]", t)]
+        axes = 1 if f in categorical else 2
+        if "<svg" not in body or len(labelled) < axes:
+            problems.append(f"{f} is not an SVG with {axes} unit-labelled axes")
+    html = open(os.path.join(folder, "report.html"), encoding="utf-8").read()
+    if html.count("<svg") < len(names):
+        problems.append(f"report.html inlines {html.count('<svg')} SVGs, the report has {len(names)}")
+    return problems
+
+
+def sweep_main(folder, report):
+    """A DEM sweep's report: the answer first (the three onsets, each an estimate or a bound,
+    and the onsets figure), every figure report.json lists drawn and inlined, and the views
+    a granular-physics reader expects among them."""
+    problems = []
+    keys = list(report.keys())
+    if "answer" not in keys or keys.index("answer") > keys.index("runs"):
+        problems.append("report.json has no 'answer' before its runs")
+        return problems
+    onsets = report["answer"].get("onsets") or []
+    if [o.get("name") for o in onsets] != ["plastic shakedown", "ratcheting", "incremental collapse"]:
+        problems.append("report.json's answer lacks the three onsets")
+    for o in onsets:
+        e = o.get("estimate") or {}
+        if e.get("placement") not in ("estimated", "above", "below", "between", "not placed"):
+            problems.append(f"the onset of {o.get('name')} has no placement")
+        if e.get("placement") == "estimated" and not (e["low"] <= e["median"] <= e["high"]):
+            problems.append(f"the onset of {o.get('name')}: Δσ₅₀ outside its interval")
+    if not report.get("runs") or any(r.get("regime") is None and r.get("complete") for r in report["runs"]):
+        problems.append("report.json has runs without a regime")
+    figures = [f["image"] for f in report.get("figures") or []]
+    for wanted in ("onsets.svg", "gamma_N.svg", "rate_vs_gamma.svg", "Lambda.svg",
+                   "sliding_fraction.svg"):
+        if wanted not in figures:
+            problems.append(f"report.json lists no {wanted}")
+    # The onsets figure's y axis is the regime, a category.
+    problems += svg_problems(folder, figures, categorical=("onsets.svg",))
+    md = open(os.path.join(folder, "report.md"), encoding="utf-8").read()
+    sections = re.split(r"^## ", md, flags=re.M)
+    if len(sections) < 2 or not sections[1].startswith("The answer"):
+        problems.append("report.md's first section is not 'The answer'")
+    else:
+        answer = sections[1]
+        for o in onsets:
+            if not re.search(r"^\| " + re.escape(o["name"]) + r" \| " +
+                             re.escape(o["estimate"]["text"]) + r" \|", answer, flags=re.M):
+                problems.append(f"the answer has no row for the onset of {o['name']} with its estimate")
+        if "](onsets.svg)" not in answer:
+            problems.append("the answer does not show the onsets figure")
+    return problems
+
+
 def main(folder):
     problems = []
+    for name in ("report.md", "report.html", "report.json"):
+        path = os.path.join(folder, name)
+        if not os.path.isfile(path) or os.path.getsize(path) == 0:
+            problems.append(f"{path} is missing or empty")
+    if problems:
+        return problems
+    report = json.load(open(os.path.join(folder, "report.json")))
+    if report.get("kind") == "dem sweep report":
+        return sweep_main(folder, report)
+    path = os.path.join(folder, "model.toml")
+    if not os.path.isfile(path) or os.path.getsize(path) == 0:
+        return [f"{path} is missing or empty"]
     for name in ("report.md", "report.html", "report.json", "model.toml"):
         path = os.path.join(folder, name)
         if not os.path.isfile(path) or os.path.getsize(path) == 0:
@@ -64,16 +145,7 @@ def main(folder):
     svgs = [f for f in os.listdir(folder) if f.endswith(".svg")]
     if len(svgs) < 4:
         problems.append(f"only {len(svgs)} SVG plots in {folder}")
-    for f in svgs:
-        body = open(os.path.join(folder, f), encoding="utf-8", errors="replace").read()
-        # gnuplot writes each label as a <text> element; the axis labels carry "[unit]".
-        texts = re.findall(r"<text[^>]*>(.*?)</text>", body, flags=re.S)
-        labelled = [t for t in texts if re.search(r"\[[^\]]+\]", t)]
-        if "<svg" not in body or len(labelled) < 2:
-            problems.append(f"{f} is not an SVG with two unit-labelled axes")
-    html = open(os.path.join(folder, "report.html"), encoding="utf-8").read()
-    if html.count("<svg") < len(svgs):
-        problems.append(f"report.html inlines {html.count('<svg')} SVGs, the folder has {len(svgs)}")
+    problems += svg_problems(folder, svgs)
     md = open(os.path.join(folder, "report.md"), encoding="utf-8").read()
     for heading in ("## DEM runs", "## Fit", "Parameters"):
         if heading not in md:

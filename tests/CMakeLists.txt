@@ -66,6 +66,9 @@ shakedown_add_test(test_calibration_regimes SOURCES test_calibration_regimes.cpp
 shakedown_add_test(test_onset_estimate SOURCES test_onset_estimate.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_report SOURCES test_report.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_pipeline_demo SOURCES test_pipeline_demo.cpp LIBS shakedown::pipeline)
+# The DEM sweep's own report: runs `shakedown dem sweep --report` and `dem report`.
+shakedown_add_test(test_sweep_report SOURCES test_sweep_report.cpp LIBS shakedown::pipeline)
+add_dependencies(test_sweep_report shakedown)
 shakedown_add_test(test_toml_input SOURCES test_toml_input.cpp LIBS shakedown::common)
 # Nothing of the user's is ever deleted: runs the shakedown program against its own inputs.
 shakedown_add_test(test_user_data SOURCES test_user_data.cpp LIBS shakedown::common)
