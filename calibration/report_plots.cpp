@@ -68,6 +68,78 @@ std::vector<int> loop_cycles(int cycles, int wanted) {
 }
 
 const char* const kBandColours[] = {"#66bb66", "#ddaa33", "#dd5555"};
+/// The lines of the onsets' estimates: darker shades of kBandColours.
+const char* const kLineColours[] = {"#2e8b3e", "#d08a00", "#c62828"};
+
+/// The DEM's onset estimates (Δσ₅₀ and its 90 % interval, or a bound) in lanes at the top of
+/// the regime map, one per onset in severity order from the bottom, above the data: the y
+/// range is widened so that the data [ymin, ymax] keep the lower three quarters of the plot.
+void add_onset_lanes(const DemLimits& limits, double ymin, double ymax, plot::Figure& f) {
+  constexpr double kData = 0.74, kLane = 0.055, kGap = 0.015, kFirst = 0.78;
+  const double decades = std::max(std::log10(ymax / ymin), 1.0);
+  f.y_min = ymin / std::pow(10.0, 0.04 * decades);
+  f.y_max = f.y_min * std::pow(10.0, 1.04 * decades / kData);
+  // The x range is fixed from what the figure holds (and the bounds' ends), so that a bound's
+  // arrow ends inside the frame.
+  double amin = std::numeric_limits<double>::infinity(), amax = 0.0;
+  const auto extend = [&](double x) {
+    if (std::isfinite(x) && x > 0) amin = std::min(amin, x), amax = std::max(amax, x);
+  };
+  for (const plot::Series& s : f.series)
+    for (double x : s.x) extend(x);
+  for (const plot::ErrorBars& s : f.error_bars)
+    for (double x : s.x) extend(x);
+  for (const AmplitudeInterval& iv : limits.limits) {
+    extend(iv.estimate.low);
+    extend(iv.estimate.high);
+  }
+  if (!(amax > 0)) return;
+  const double pad = std::max(std::pow(amax / amin, 0.06), 1.6);
+  f.x_min = amin / pad;
+  f.x_max = amax * pad;
+  // An arrow a quarter of the axis long (in decades), inside the frame.
+  const double reach = std::pow(f.x_max / f.x_min, 0.25);
+  for (std::size_t k = 0; k < limits.limits.size() && k < 3; ++k) {
+    const AmplitudeInterval& iv = limits.limits[k];
+    const OnsetEstimate& e = iv.estimate;
+    if (e.runs == 0) continue;
+    const double bottom = kFirst + k * (kLane + kGap), top = bottom + kLane,
+                 middle = bottom + kLane / 2;
+    const std::string label = fmt::format("DEM Δσ₅₀ of {}: {}", iv.name, onset_text(e, 3));
+    switch (e.placement) {
+      case OnsetPlacement::estimated:
+        f.bands.push_back(
+            {e.low, e.high, label + " (line: Δσ₅₀)", kBandColours[k], bottom, top, 0.55});
+        f.arrows.push_back({e.median, e.median, bottom, top, kLineColours[k], false, 3.0});
+        break;
+      case OnsetPlacement::between:
+        f.bands.push_back(
+            {e.low, e.high, label + " (no slope to fit)", kBandColours[k], bottom, top, 0.3});
+        break;
+      case OnsetPlacement::above:
+        f.bands.push_back({e.low, std::numeric_limits<double>::infinity(),
+                           label + " (a lower bound)", kBandColours[k], bottom, top, 0.25});
+        f.arrows.push_back({e.low, e.low, bottom, top, kLineColours[k], false, 2.5});
+        f.arrows.push_back(
+            {e.low, std::min(e.low * reach, f.x_max), middle, middle, kLineColours[k], true, 2.5});
+        break;
+      case OnsetPlacement::below:
+        f.bands.push_back(
+            {0.0, e.high, label + " (an upper bound)", kBandColours[k], bottom, top, 0.25});
+        f.arrows.push_back({e.high, e.high, bottom, top, kLineColours[k], false, 2.5});
+        f.arrows.push_back({e.high, std::max(e.high / reach, f.x_min), middle, middle,
+                            kLineColours[k], true, 2.5});
+        break;
+      case OnsetPlacement::unplaced:
+        break;
+    }
+  }
+}
+
+constexpr const char* kLanesCaption =
+    "In the lanes at the top, the DEM's onset estimates over every run: Δσ₅₀ a line in its 90 % "
+    "interval (shaded), a bound a half-band with an arrow pointing away from it, \"between\" "
+    "(the runs separate) a lighter band. Rates of 0 are not drawn on the log axis.";
 
 std::optional<ReportFigure> regime_map(const ReportData& d, Plotter& plotter) {
   const ReportInput& in = *d.input;
@@ -148,16 +220,19 @@ std::optional<ReportFigure> regime_map(const ReportData& d, Plotter& plotter) {
       s.y = {ymin, ymax};
       f.series.push_back(s);
     }
+  if (ymax > 0 && in.dem_limits) add_onset_lanes(*in.dem_limits, ymin, ymax, f);
   return plotter.draw(
       f, "regime_map.svg",
       d.ensemble
           ? "The answer in one figure: the DEM ensemble's ratcheting rate per amplitude (point: "
             "mean over the samples, bar: smallest to largest sample; colour: the majority "
             "regime), the fitted model along the same path (line) with its onsets (dashed), and "
-            "the DEM's onset intervals (shaded). Rates of 0 are not drawn on the log axis."
+            "the DEM's onset intervals (shaded). " +
+                std::string(kLanesCaption)
           : "The answer in one figure: the DEM's ratcheting rate per amplitude (colour: regime), "
             "the fitted model along the same path (line) with its onsets (dashed), and the DEM's "
-            "onset intervals (shaded). Rates of 0 are not drawn on the log axis.");
+            "onset intervals (shaded). " +
+                std::string(kLanesCaption));
 }
 
 AmplitudeFigures amplitude_figures(const ReportData& d, double amplitude, Plotter& plotter) {

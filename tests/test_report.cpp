@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -527,4 +528,60 @@ TEST(Report, OpensInABrowserWithTheAnswerFirst) {
                           dir.string();
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   EXPECT_TRUE(fs::is_regular_file(png));
+}
+
+// The regime map shows the DEM's onset estimates beside the brackets: in a lane per onset at
+// the top, an estimate as its 90 % interval shaded with Δσ₅₀ a line, a bound as a half-band
+// from the bound to the frame's edge with an arrow pointing away from it, "between" as a
+// band; the data keep the plot's lower part.
+TEST(Report, TheRegimeMapShowsTheDemOnsetEstimatesAsBands) {
+  if (!gnuplot_available()) GTEST_SKIP() << "gnuplot missing: no plots";
+  ReportInput in = hand_made_input();
+  OnsetEstimate estimated;
+  estimated.placement = OnsetPlacement::estimated;
+  estimated.median = 0.005;
+  estimated.low = 0.003;
+  estimated.high = 0.008;
+  estimated.runs = 12;
+  estimated.beyond = 6;
+  estimated.samples = 3;
+  estimated.level = 0.9;
+  in.dem_limits->limits[0].estimate = estimated;
+  OnsetEstimate above = estimated;
+  above.placement = OnsetPlacement::above;
+  above.median = NAN;
+  above.low = 0.1;
+  above.high = std::numeric_limits<double>::infinity();
+  in.dem_limits->limits[2].estimate = above;
+  const fs::path dir = fs::path(SHAKEDOWN_BINARY_DIR) / "test_report_onset_bands";
+  fs::remove_all(dir);
+  const ReportFiles files = write_report(dir.string(), in);
+  ASSERT_TRUE(files.warnings.empty()) << files.warnings.front();
+  const std::string gp = slurp(dir / "regime_map.svg.gp");
+  const std::string svg = slurp(dir / "regime_map.svg");
+  // Plastic shakedown, in the lowest lane (graph 0.78 … 0.835): the interval and Δσ₅₀.
+  EXPECT_NE(gp.find("rect from first 0.003, graph 0.78 to first 0.008, graph 0.835"),
+            std::string::npos)
+      << gp;
+  EXPECT_NE(gp.find("from first 0.005, graph 0.78 to first 0.005, graph 0.835 nohead"),
+            std::string::npos);
+  // Ratcheting, "between 0.01 and 0.1" (the hand-made runs separate), in the next lane.
+  EXPECT_NE(gp.find("rect from first 0.01, graph 0.85 to first 0.1, graph 0.905"),
+            std::string::npos);
+  // Incremental collapse, "> 0.1": a half-band to the right edge and an arrow with a head.
+  EXPECT_NE(gp.find("rect from first 0.1, graph 0.92 to graph 1, graph 0.975"), std::string::npos);
+  EXPECT_NE(gp.find("from first 0.1, graph 0.9475 to first"), std::string::npos);
+  EXPECT_NE(gp.find("graph 0.9475 head filled"), std::string::npos);
+  // The y range leaves the top quarter to the lanes: the model's rates (1e-7 … 3e-4) end
+  // below 3/4 of the log height.
+  const std::size_t range = gp.find("set yrange [");
+  ASSERT_NE(range, std::string::npos);
+  double lo = 0, hi = 0;
+  ASSERT_EQ(std::sscanf(gp.c_str() + range, "set yrange [%lf:%lf]", &lo, &hi), 2);
+  EXPECT_LT(std::log(3e-4 / lo) / std::log(hi / lo), 0.77);
+  EXPECT_GT(std::log(1e-7 / lo) / std::log(hi / lo), 0.0);
+  for (const char* key : {"DEM Δσ₅₀ of plastic shakedown: 0.005 (90 %: 0.003 … 0.008)",
+                          "DEM Δσ₅₀ of ratcheting: between 0.01 and 0.1",
+                          "DEM Δσ₅₀ of incremental collapse: > 0.1 (a lower bound)"})
+    EXPECT_NE(svg.find(key), std::string::npos) << key;
 }
