@@ -11,7 +11,7 @@ if(SHAKEDOWN_PCH)
                             <Eigen/Dense> <fmt/format.h> <toml++/toml.h> <H5Cpp.h>)
 endif()
 function(shakedown_add_test name)
-  cmake_parse_arguments(T "" "TIMEOUT;PREFIX" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "TIMEOUT;PREFIX;FIXTURES" "SOURCES;LIBS;LABELS" ${ARGN})
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
@@ -26,6 +26,10 @@ function(shakedown_add_test name)
   if(T_LABELS)
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${T_PREFIX}"
                          PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
+  elseif(T_FIXTURES)
+    # Every test of the executable needs the fixture (a test that makes their input once).
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                         PROPERTIES TIMEOUT ${T_TIMEOUT} FIXTURES_REQUIRED ${T_FIXTURES})
   else()
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${T_TIMEOUT})
   endif()
@@ -66,9 +70,21 @@ shakedown_add_test(test_calibration_regimes SOURCES test_calibration_regimes.cpp
 shakedown_add_test(test_onset_estimate SOURCES test_onset_estimate.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_report SOURCES test_report.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_pipeline_demo SOURCES test_pipeline_demo.cpp LIBS shakedown::pipeline)
-# The DEM sweep's own report: runs `shakedown dem sweep --report` and `dem report`.
-shakedown_add_test(test_sweep_report SOURCES test_sweep_report.cpp LIBS shakedown::pipeline)
+# The DEM sweep's own report: runs `shakedown dem sweep --report` and `dem report`. The sweep
+# every test reads is made once, by the fixture sweep_report_sweep (afresh: its folder is
+# the build's own); the tests make it themselves when run without ctest.
+set(shakedown_sweep_report_args --seeds 1-2 --amplitudes 0.01,0.1,0.3,0.6 -j 2 -q)
+shakedown_add_test(test_sweep_report SOURCES test_sweep_report.cpp LIBS shakedown::pipeline
+                   FIXTURES sweep_report_sweep)
 add_dependencies(test_sweep_report shakedown)
+list(JOIN shakedown_sweep_report_args " " shakedown_sweep_report_text)
+target_compile_definitions(test_sweep_report PRIVATE
+                           SHAKEDOWN_SWEEP_REPORT_ARGS="${shakedown_sweep_report_text}")
+add_test(NAME sweep_report_sweep
+         COMMAND sh -c "dir=$1 program=$2 scene=$3; shift 3; rm -rf \"$dir\" && \"$program\" dem sweep \"$scene\" \"$@\" -o \"$dir\" --report" sh
+                 ${PROJECT_BINARY_DIR}/sweep_report_sweep $<TARGET_FILE:shakedown>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/data/sweep_report.toml ${shakedown_sweep_report_args})
+set_tests_properties(sweep_report_sweep PROPERTIES FIXTURES_SETUP sweep_report_sweep)
 shakedown_add_test(test_toml_input SOURCES test_toml_input.cpp LIBS shakedown::common)
 # Nothing of the user's is ever deleted: runs the shakedown program against its own inputs.
 shakedown_add_test(test_user_data SOURCES test_user_data.cpp LIBS shakedown::common)

@@ -45,36 +45,24 @@ std::string slurp(const fs::path& path) {
   return ss.str();
 }
 
-/// 40 disks at a short period: runs of a fraction of a second whose regimes still differ
-/// with the amplitude and the sample.
-const std::string kSceneText = R"(
-[grains]
-count = 40
-[loading]
-amplitude = 0.1
-period = 400
-cycles = 30
-[integration]
-skin = 0.01
-[output]
-samples_per_cycle = 10
-)";
-
+/// 40 disks at a short period (tests/data/sweep_report.toml): runs of a fraction of a second
+/// whose regimes still differ with the amplitude and the sample.
 fs::path scene_file() {
-  const fs::path path = scratch() / "sweep.toml";
-  if (!fs::exists(path)) std::ofstream(path) << kSceneText;
-  return path;
+  return fs::path(SHAKEDOWN_SOURCE_DIR) / "tests" / "data" / "sweep_report.toml";
 }
 
-const std::string kSweep = " --seeds 1-2 --amplitudes 0.01,0.1,0.3,0.6 -j 2 -q ";
+/// The sweep's options after the scene, as tests/CMakeLists.txt gives them to the fixture.
+const std::string kSweep = std::string(" ") + SHAKEDOWN_SWEEP_REPORT_ARGS + " ";
 
-/// The ensemble sweep with --report, made once for every test here.
+/// The ensemble sweep with --report: made by the ctest fixture sweep_report_sweep, or here
+/// when the tests run without ctest.
 const fs::path& reported_sweep() {
   static const fs::path dir = [] {
-    const fs::path out = scratch() / "whole";
+    const fs::path out = fs::path(SHAKEDOWN_BINARY_DIR) / "sweep_report_sweep";
+    if (fs::exists(out / "report" / "report.json")) return out;
     std::string log;
     EXPECT_EQ(run_command(shakedown_binary() + " dem sweep " + scene_file().string() + kSweep +
-                              "-o " + out.string() + " --report",
+                              "-o " + out.string() + " --resume --report",
                           &log),
               0)
         << log;
@@ -209,15 +197,20 @@ TEST(SweepReport, ASweepWithReportHasEveryFigureAndTheOnsetsOfSweepLimits) {
     EXPECT_EQ(fit.exponent, law["exponent"].get<double>());
     EXPECT_EQ(fit.points, law["points"].get<int>());
   }
-  // The layout check CI runs on report folders, and the first screen in a browser.
+}
+
+// The layout check CI runs on report folders (the answer first, every figure an SVG with
+// unit-labelled axes, inlined), and the first screen in headless Chromium is not blank.
+TEST(SweepReport, OpensInABrowserWithTheAnswerFirst) {
   const fs::path png = scratch() / "sweep_report.png";
   std::string log;
   EXPECT_EQ(run_command("/usr/bin/python3 " + std::string(SHAKEDOWN_SOURCE_DIR) +
                             "/scripts/check_report.py --screenshot " + png.string() + " " +
-                            report.string(),
+                            (reported_sweep() / "report").string(),
                         &log),
             0)
       << log;
+  EXPECT_TRUE(fs::is_regular_file(png));
 }
 
 TEST(SweepReport, ReportingAgainReplacesOnlyTheEarlierReport) {
@@ -266,16 +259,14 @@ TEST(SweepReport, BadInputExitsTwoAndWritesNothing) {
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.arguments);
-    const auto before = testing_support::tree_of(scratch());
+    auto before = testing_support::tree_of(base);
+    const auto sweep_before = testing_support::tree_of(sweep);
     std::string log;
     EXPECT_EQ(run_command(shakedown_binary() + " dem report " + c.arguments, &log), 2) << log;
     EXPECT_NE(log.find(c.named), std::string::npos) << log;
     EXPECT_NE(log.find(c.says), std::string::npos) << log;
-    auto after = testing_support::tree_of(scratch());
-    after.erase("command.log");
-    auto expected = before;
-    expected.erase("command.log");
-    EXPECT_TRUE(after == expected) << "something was written or removed";
+    EXPECT_TRUE(testing_support::tree_of(base) == before) << "something was written or removed";
+    EXPECT_TRUE(testing_support::tree_of(sweep) == sweep_before) << "the sweep was touched";
   }
 }
 
