@@ -85,6 +85,9 @@ add_test(NAME sweep_report_sweep
                  ${PROJECT_BINARY_DIR}/sweep_report_sweep $<TARGET_FILE:shakedown>
                  ${CMAKE_CURRENT_SOURCE_DIR}/data/sweep_report.toml ${shakedown_sweep_report_args})
 set_tests_properties(sweep_report_sweep PROPERTIES FIXTURES_SETUP sweep_report_sweep)
+if(SHAKEDOWN_WITH_MPI)
+  target_compile_definitions(test_sweep_report PRIVATE SHAKEDOWN_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
 shakedown_add_test(test_toml_input SOURCES test_toml_input.cpp LIBS shakedown::common)
 # Nothing of the user's is ever deleted: runs the shakedown program against its own inputs.
 shakedown_add_test(test_user_data SOURCES test_user_data.cpp LIBS shakedown::common)

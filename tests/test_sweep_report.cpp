@@ -309,6 +309,30 @@ TEST(SweepReport, MergedShardsGetTheReportOfTheWholeSweep) {
   EXPECT_EQ(merged["runs"].size(), whole["runs"].size());
 }
 
+#ifdef SHAKEDOWN_MPIEXEC
+// Under mpirun every rank checks the report folder before the sweep and rank 0 alone writes
+// the report, after the summaries: the whole sweep's answer, once.
+TEST(SweepReport, UnderMpiRankZeroWritesTheReport) {
+  const fs::path out = scratch() / "mpi";
+  std::string log;
+  ASSERT_EQ(
+      run_command("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+                  "ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0 " SHAKEDOWN_MPIEXEC
+                  " -n 2 --oversubscribe --bind-to none " +
+                      shakedown_binary() + " dem sweep " + scene_file().string() + kSweep + "-o " +
+                      out.string() + " --report",
+                  &log),
+      0)
+      << log;
+  const std::string wrote = "wrote the sweep report";
+  const std::size_t first = log.find(wrote);
+  ASSERT_NE(first, std::string::npos) << log;
+  EXPECT_EQ(log.find(wrote, first + 1), std::string::npos) << log;
+  EXPECT_EQ(read_json(out / "report" / "report.json")["answer"],
+            read_json(reported_sweep() / "report" / "report.json")["answer"]);
+}
+#endif
+
 TEST(SweepReport, ASingleSampleSweepIsReported) {
   const fs::path out = scratch() / "single";
   std::string log;
