@@ -52,7 +52,8 @@ std::string sequential_color(std::size_t i, std::size_t n) {
   return fmt::format("#{:02x}{:02x}{:02x}", rgb[0], rgb[1], rgb[2]);
 }
 
-std::string quoted_list(const std::vector<std::string>& items) {
+/// Sentences run together: "a; b; c".
+std::string joined(const std::vector<std::string>& items) {
   return fmt::format("{}", fmt::join(items, "; "));
 }
 
@@ -152,8 +153,6 @@ SweepReportData sweep_report_data(const SweepReportInput& in) {
     v.sample = static_cast<std::size_t>(std::find(d.seeds.begin(), d.seeds.end(), r.sample_seed) -
                                         d.seeds.begin());
     v.name = run_name(r.file);
-    v.label = fmt::format("Δσ = {}", num(r.amplitude));
-    if (d.ensemble && r.sample_seed >= 0) v.label += fmt::format(", seed {}", r.sample_seed);
     d.cycles_min = std::min(d.cycles_min, r.cycles);
     d.cycles_max = std::max(d.cycles_max, r.cycles);
     d.runs.push_back(v);
@@ -169,10 +168,15 @@ SweepReportData sweep_report_data(const SweepReportInput& in) {
   const std::string cycles = d.cycles_min == d.cycles_max
                                  ? fmt::format("{} cycles each", d.cycles_max)
                                  : fmt::format("{} to {} cycles", d.cycles_min, d.cycles_max);
+  // Runs that do not name their sample (files written before /meta sample_seed) are told
+  // apart only by count.
+  const bool named = std::none_of(d.seeds.begin(), d.seeds.end(), [](auto s) { return s < 0; });
   const std::string sample_text =
-      d.ensemble ? fmt::format("{} samples (seeds {}) × {} amplitudes", samples,
-                               fmt::join(d.seeds, ", "), d.amplitudes.size())
-                 : fmt::format("one sample at {} amplitudes", d.amplitudes.size());
+      !d.ensemble ? fmt::format("one sample at {} amplitudes", d.amplitudes.size())
+      : named     ? fmt::format("{} samples (seeds {}) × {} amplitudes", samples,
+                                fmt::join(d.seeds, ", "), d.amplitudes.size())
+                  : fmt::format("up to {} samples × {} amplitudes", d.limits.samples_max,
+                                d.amplitudes.size());
   d.question = fmt::format(
       "Under repeated loading — σ_1 = P0 = {} {} held, σ_2 = P0 [1 + Δσ (1 − cos 2πt/t0)/2] with "
       "period t0 = {} {} — at which load amplitude Δσ does the sample stop shaking down? "
@@ -198,7 +202,7 @@ SweepReportData sweep_report_data(const SweepReportInput& in) {
     d.notes.push_back(fmt::format(
         "The verdicts do not rise with Δσ: {}. The brackets are the first crossings; the "
         "estimates read each sample at its own first crossing.",
-        quoted_list(d.limits.inversions)));
+        joined(d.limits.inversions)));
   return d;
 }
 

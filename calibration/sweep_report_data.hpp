@@ -24,7 +24,6 @@ struct SweepRunView {
   std::size_t amplitude = 0;                          ///< index into SweepReportData::amplitudes
   std::size_t sample = 0;  ///< index into SweepReportData::seeds (0 without seeds)
   std::string name;        ///< "seed_2/dem_amp_0.1.h5" or "dem_amp_0.1.h5"
-  std::string label;       ///< "Δσ = 0.1" or, in an ensemble, "Δσ = 0.1, seed 2"
 };
 
 struct SweepReportData {

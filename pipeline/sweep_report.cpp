@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <string_view>
 #include <system_error>
 
 #include "calibration/dem_run.hpp"
@@ -20,13 +21,17 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr const char* kPrefix = "dem_amp_";
+/// A run file's name: dem::sweep_run_path's "dem_amp_<Δσ>.h5".
+constexpr std::string_view kPrefix = "dem_amp_", kSuffix = ".h5";
 
 /// The amplitude part of a run file's name ("dem_amp_0.1.h5" → "0.1"), or "" when the name
 /// is not one (a checkpoint, an .incomplete result, another file).
 std::string amplitude_part(const std::string& name) {
-  if (!name.starts_with(kPrefix) || !name.ends_with(".h5")) return {};
-  const std::string middle = name.substr(8, name.size() - 8 - 3);
+  if (!name.starts_with(kPrefix) || !name.ends_with(kSuffix) ||
+      name.size() <= kPrefix.size() + kSuffix.size())
+    return {};
+  const std::string middle =
+      name.substr(kPrefix.size(), name.size() - kPrefix.size() - kSuffix.size());
   char* end = nullptr;
   const double value = std::strtod(middle.c_str(), &end);
   return !middle.empty() && end != nullptr && *end == '\0' && value >= 0.0 ? middle : std::string();
