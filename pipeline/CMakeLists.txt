@@ -20,3 +20,5 @@ if(SHAKEDOWN_WITH_MPI)
   target_link_libraries(shakedown_pipeline_mpi PUBLIC shakedown::pipeline
                         PRIVATE shakedown::dem_mpi fmt::fmt)
 endif()
+# The report of a finished DEM sweep folder (`dem report`, `dem sweep --report`).
+target_sources(shakedown_pipeline PRIVATE sweep_report.cpp)
