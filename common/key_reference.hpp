@@ -1,10 +1,10 @@
 #pragma once
 /// @file
 /// The key reference of the input files (docs/reference.md, `shakedown keys`). Each file's
-/// reader declares its keys as a list of KeyDoc in the layer that reads the file — the scene's
-/// from its schema visitor (dem/scene.cpp), the others beside their readers — and takes the
-/// keys a strict `input::Table` allows from that list, so every key a reader accepts is in
-/// the reference. This header renders such lists.
+/// reader declares its keys as a list of KeyDoc in the layer that reads the file — the
+/// scene's from its schema visitor (dem/detail/scene_keys.hpp), the others beside their
+/// readers — and takes the keys a strict `input::Table` allows from that list, so every key a
+/// reader accepts is in the reference. This header renders such lists.
 
 #include <string>
 #include <string_view>

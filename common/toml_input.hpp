@@ -6,9 +6,9 @@
 /// table (`Table`) that refuses keys it does not know, checks each value's type and range,
 /// and names the file, line, column, key and allowed range when it refuses one.
 ///
-/// The scene file (dem/scene.cpp) declares its keys in one schema visitor and uses the
-/// phrases and bounds here; the model, path, fit and demo readers use `Table`. One message
-/// form for every file:
+/// The scene file declares its keys in one schema visitor (dem/detail/scene_keys.hpp) and
+/// uses the phrases and bounds here; the model, path, fit and demo readers use `Table`. One
+/// message form for every file:
 ///   file:line:column: table.key = value is out of range: allowed 0 … 1
 ///   file:line:column: table.key must be a number (integer or floating-point), found a string ("x")
 ///   file:line:column: unknown key table.kee; allowed keys of [table]: a, b (did you mean key?)

@@ -1,5 +1,6 @@
 shakedown_add_library(dem
-  SOURCES scene.cpp contact_law.cpp system.cpp system_step.cpp sample.cpp biaxial.cpp
+  SOURCES scene.cpp scene_read.cpp scene_validate.cpp scene_toml.cpp scene_reference.cpp
+          contact_law.cpp system.cpp system_step.cpp sample.cpp biaxial.cpp
           checkpoint.cpp run_files.cpp quasi_static.cpp converge.cpp sweep.cpp paraview.cpp
   PUBLIC shakedown::common tomlplusplus::tomlplusplus fmt::fmt
   PRIVATE OpenMP::OpenMP_CXX
