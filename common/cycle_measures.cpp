@@ -1,25 +1,63 @@
 #include "common/cycle_measures.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace shakedown {
 
+namespace {
+
+/// What a shared column's unit is.
+enum class Unit { one, stress, time };
+
+/// A shared column: its enumerator (the position), name, unit and description.
+struct SharedColumn {
+  CycleColumn column;
+  const char* name;
+  Unit unit;
+  const char* description;
+};
+
+constexpr std::array<SharedColumn, kSharedCycleColumnCount> kSharedColumns{{
+    {CycleColumn::cycle, "cycle", Unit::one, "cycle number N"},
+    {CycleColumn::t_end, "t_end", Unit::time, "time at the end of the cycle"},
+    {CycleColumn::gamma, "gamma", Unit::one,
+     "permanent deviatoric strain gamma_N at the end of the cycle"},
+    {CycleColumn::dgamma_dN, "dgamma_dN", Unit::one, "ratcheting rate gamma_N - gamma_{N-1}"},
+    {CycleColumn::eps_v, "eps_v", Unit::one, "permanent volumetric strain at the end of the cycle"},
+    {CycleColumn::deps_v_dN, "deps_v_dN", Unit::one, "eps_v,N - eps_v,N-1"},
+    {CycleColumn::resilient_strain, "resilient_strain", Unit::one,
+     "max gamma within the cycle minus gamma_N"},
+    {CycleColumn::resilient_modulus, "resilient_modulus", Unit::stress,
+     "(q_max - q_min) / resilient_strain; NaN when resilient_strain is 0 (the cycle "
+     "recovered nothing: gamma was largest at its end, as in a collapsing run)"},
+    {CycleColumn::loop_dissipation, "loop_dissipation", Unit::stress,
+     "loop area: closed integral of q dgamma over the cycle"},
+    {CycleColumn::loop_dissipation_total, "loop_dissipation_total", Unit::stress,
+     "closed integral of (p deps_v + q dgamma)"},
+    {CycleColumn::loading_work, "loading_work", Unit::stress,
+     "integral of q dgamma over the rising half of the cycle"},
+    {CycleColumn::Lambda, "Lambda", Unit::one,
+     "scaled dissipation loop_dissipation / loading_work"},
+}};
+
+constexpr bool columns_in_enum_order() {
+  for (std::size_t i = 0; i < kSharedColumns.size(); ++i)
+    if (static_cast<std::size_t>(kSharedColumns[i].column) != i) return false;
+  return true;
+}
+static_assert(columns_in_enum_order(), "kSharedColumns must list CycleColumn in its order");
+
+}  // namespace
+
 void add_cycle_columns(Table& c, const std::string& S, const std::string& T) {
-  c.add_column("cycle", "1", "cycle number N");
-  c.add_column("t_end", T, "time at the end of the cycle");
-  c.add_column("gamma", "1", "permanent deviatoric strain gamma_N at the end of the cycle");
-  c.add_column("dgamma_dN", "1", "ratcheting rate gamma_N - gamma_{N-1}");
-  c.add_column("eps_v", "1", "permanent volumetric strain at the end of the cycle");
-  c.add_column("deps_v_dN", "1", "eps_v,N - eps_v,N-1");
-  c.add_column("resilient_strain", "1", "max gamma within the cycle minus gamma_N");
-  c.add_column("resilient_modulus", S,
-               "(q_max - q_min) / resilient_strain; NaN when resilient_strain is 0 (the cycle "
-               "recovered nothing: gamma was largest at its end, as in a collapsing run)");
-  c.add_column("loop_dissipation", S, "loop area: closed integral of q dgamma over the cycle");
-  c.add_column("loop_dissipation_total", S, "closed integral of (p deps_v + q dgamma)");
-  c.add_column("loading_work", S, "integral of q dgamma over the rising half of the cycle");
-  c.add_column("Lambda", "1", "scaled dissipation loop_dissipation / loading_work");
+  for (const SharedColumn& column : kSharedColumns)
+    c.add_column(column.name,
+                 column.unit == Unit::stress ? S
+                 : column.unit == Unit::time ? T
+                                             : std::string("1"),
+                 column.description);
 }
 
 std::vector<double> cycle_row(const CycleMeasures& m, double gamma_prev, double eps_v_prev) {
@@ -31,18 +69,23 @@ std::vector<double> cycle_row(const CycleMeasures& m, double gamma_prev, double 
   const double work_scale = std::abs(m.q_range) * excursion;
   const bool work_defined =
       m.loading_work != 0.0 && std::abs(m.loading_work) > kLoadingWorkNoise * work_scale;
-  return {static_cast<double>(m.cycle),
-          m.t_end,
-          m.gamma,
-          m.gamma - gamma_prev,
-          m.eps_v,
-          m.eps_v - eps_v_prev,
-          resilient,
-          resilient > 0.0 ? m.q_range / resilient : NAN,
-          m.loop_dissipation,
-          m.loop_dissipation_total,
-          m.loading_work,
-          work_defined ? m.loop_dissipation / m.loading_work : NAN};
+  std::vector<double> row(kSharedCycleColumnCount);
+  const auto at = [&row](CycleColumn column) -> double& {
+    return row[static_cast<std::size_t>(column)];
+  };
+  at(CycleColumn::cycle) = static_cast<double>(m.cycle);
+  at(CycleColumn::t_end) = m.t_end;
+  at(CycleColumn::gamma) = m.gamma;
+  at(CycleColumn::dgamma_dN) = m.gamma - gamma_prev;
+  at(CycleColumn::eps_v) = m.eps_v;
+  at(CycleColumn::deps_v_dN) = m.eps_v - eps_v_prev;
+  at(CycleColumn::resilient_strain) = resilient;
+  at(CycleColumn::resilient_modulus) = resilient > 0.0 ? m.q_range / resilient : NAN;
+  at(CycleColumn::loop_dissipation) = m.loop_dissipation;
+  at(CycleColumn::loop_dissipation_total) = m.loop_dissipation_total;
+  at(CycleColumn::loading_work) = m.loading_work;
+  at(CycleColumn::Lambda) = work_defined ? m.loop_dissipation / m.loading_work : NAN;
+  return row;
 }
 
 double median_of_finite(std::vector<double> v) {

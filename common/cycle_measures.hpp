@@ -5,11 +5,12 @@
 /// (docs/physics.md §2.5). Cycle N spans τ ∈ [(N−1) t0, N t0]; compression is positive,
 /// γ = ε_2 − ε_1, ε_v = ε_1 + ε_2, q = (σ_2 − σ_1)/2, p = (σ_1 + σ_2)/2.
 ///
-/// Columns written by add_cycle_columns(), in this order:
+/// Columns written by add_cycle_columns(), in the order of CycleColumn:
 ///   cycle, t_end, gamma, dgamma_dN, eps_v, deps_v_dN, resilient_strain,
 ///   resilient_modulus, loop_dissipation, loop_dissipation_total, loading_work, Lambda
 
 #include <cmath>
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -31,8 +32,31 @@ struct CycleMeasures {
   double loading_work = 0.0;            ///< ∫ q dγ over the first (rising) half [stress]
 };
 
+/// The shared per-cycle columns in their order in a table (add_cycle_columns) and in a row
+/// (cycle_row): each enumerator is named as its column.
+enum class CycleColumn : std::size_t {
+  cycle,
+  t_end,
+  gamma,
+  dgamma_dN,
+  eps_v,
+  deps_v_dN,
+  resilient_strain,
+  resilient_modulus,
+  loop_dissipation,
+  loop_dissipation_total,
+  loading_work,
+  Lambda,
+  count  ///< not a column: how many there are
+};
+
 /// Number of columns add_cycle_columns() adds.
-inline constexpr int kSharedCycleColumnCount = 12;
+inline constexpr int kSharedCycleColumnCount = static_cast<int>(CycleColumn::count);
+
+/// The value of `column` in a row that starts with the shared columns (cycle_row()).
+inline double cycle_value(const std::vector<double>& row, CycleColumn column) {
+  return row.at(static_cast<std::size_t>(column));
+}
 
 /// Relative size below which a cycle's loading work counts as rounding noise: |W| ≤
 /// kLoadingWorkNoise × q_range × (largest strain excursion of the cycle from its start or

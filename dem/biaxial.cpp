@@ -1,8 +1,11 @@
 #include "dem/biaxial.hpp"
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -19,61 +22,156 @@ namespace shakedown::dem {
 
 namespace {
 
+// ---- the columns of /history and /cycles ----------------------------------------------------
+// Each table's columns are one list of (name, unit, description, value): the list sets both
+// the table's column order and the order in which a row's values are written.
+
+/// What a column's unit is, in the scene's unit system.
+enum class Unit { one, stress, length, time, energy };
+
+std::string unit_label(const Scene& s, Unit unit) {
+  switch (unit) {
+    case Unit::stress:
+      return s.stress_unit();
+    case Unit::length:
+      return s.length_unit();
+    case Unit::time:
+      return s.time_unit();
+    case Unit::energy:
+      return s.energy_unit();
+    case Unit::one:
+      break;
+  }
+  return "1";
+}
+
+/// A column of a table whose rows are the values of a `Row` struct.
+template <class Row>
+struct ColumnOf {
+  const char* name;
+  Unit unit;
+  const char* description;
+  double Row::*value;
+};
+
+template <class Row, std::size_t N>
+void add_columns(Table& table, const Scene& s, const std::array<ColumnOf<Row>, N>& columns) {
+  for (const ColumnOf<Row>& c : columns)
+    table.add_column(c.name, unit_label(s, c.unit), c.description);
+}
+
+template <class Row, std::size_t N>
+void append_values(std::vector<double>& row, const Row& values,
+                   const std::array<ColumnOf<Row>, N>& columns) {
+  for (const ColumnOf<Row>& c : columns) row.push_back(values.*c.value);
+}
+
+/// One /history row: the state at a sample time (compression positive).
+struct HistorySample {
+  double t, sigma1, sigma2, sigma1_internal, sigma2_internal, sigma12_internal, Lx, Ly, eps1, eps2,
+      eps_v, gamma, p, q, kinetic_energy, contacts, sliding_contacts;
+  // The energy ledger's columns (output.energy_ledger).
+  double elastic_energy, wall_work, frictional_dissipation, viscous_dissipation;
+};
+
+using HistoryColumn = ColumnOf<HistorySample>;
+constexpr std::array<HistoryColumn, 17> kHistoryColumns{{
+    {"t", Unit::time, "time since the start of cyclic loading", &HistorySample::t},
+    {"sigma1", Unit::stress, "applied stress on the walls normal to x (compression positive)",
+     &HistorySample::sigma1},
+    {"sigma2", Unit::stress, "applied stress on the walls normal to y (compression positive)",
+     &HistorySample::sigma2},
+    {"sigma1_internal", Unit::stress,
+     "Love-Weber stress xx from all contacts (compression positive)",
+     &HistorySample::sigma1_internal},
+    {"sigma2_internal", Unit::stress,
+     "Love-Weber stress yy from all contacts (compression positive)",
+     &HistorySample::sigma2_internal},
+    {"sigma12_internal", Unit::stress, "Love-Weber shear stress xy (symmetric part)",
+     &HistorySample::sigma12_internal},
+    {"Lx", Unit::length, "wall box width", &HistorySample::Lx},
+    {"Ly", Unit::length, "wall box height", &HistorySample::Ly},
+    {"eps1", Unit::one, "strain (Lx0 - Lx)/Lx0, compression positive", &HistorySample::eps1},
+    {"eps2", Unit::one, "strain (Ly0 - Ly)/Ly0, compression positive", &HistorySample::eps2},
+    {"eps_v", Unit::one, "volumetric strain eps1 + eps2, compaction positive",
+     &HistorySample::eps_v},
+    {"gamma", Unit::one, "deviatoric strain eps2 - eps1", &HistorySample::gamma},
+    {"p", Unit::stress, "mean applied stress (sigma1 + sigma2)/2", &HistorySample::p},
+    {"q", Unit::stress, "applied deviatoric stress (sigma2 - sigma1)/2", &HistorySample::q},
+    {"kinetic_energy", Unit::energy, "kinetic energy of disks and walls",
+     &HistorySample::kinetic_energy},
+    {"contacts", Unit::one, "disk-disk contacts", &HistorySample::contacts},
+    {"sliding_contacts", Unit::one, "disk-disk contacts at the Coulomb limit",
+     &HistorySample::sliding_contacts},
+}};
+constexpr std::array<HistoryColumn, 4> kHistoryLedgerColumns{{
+    {"elastic_energy", Unit::energy, "energy stored in contact springs (normal, tangential, walls)",
+     &HistorySample::elastic_energy},
+    {"wall_work", Unit::energy, "cumulative work of the applied stresses on the walls",
+     &HistorySample::wall_work},
+    {"frictional_dissipation", Unit::energy, "cumulative Coulomb sliding dissipation",
+     &HistorySample::frictional_dissipation},
+    {"viscous_dissipation", Unit::energy, "cumulative viscous (damping) dissipation",
+     &HistorySample::viscous_dissipation},
+}};
+
+/// The DEM's own per-cycle columns after the shared ones (common/cycle_measures.hpp): the
+/// contact network over the cycle and at its end.
+struct CycleContacts {
+  double sliding_fraction_max, contacts, contacts_made, contacts_broken, packing_fraction,
+      coordination_number;
+};
+constexpr std::array<ColumnOf<CycleContacts>, 6> kCycleContactColumns{{
+    {"sliding_fraction_max", Unit::one, "n_s: max over the cycle of sliding/contacts",
+     &CycleContacts::sliding_fraction_max},
+    {"contacts", Unit::one, "disk-disk contacts at the end of the cycle", &CycleContacts::contacts},
+    {"contacts_made", Unit::one, "contacts created during the cycle",
+     &CycleContacts::contacts_made},
+    {"contacts_broken", Unit::one, "contacts opened during the cycle",
+     &CycleContacts::contacts_broken},
+    {"packing_fraction", Unit::one, "disk area / wall box area at the end",
+     &CycleContacts::packing_fraction},
+    {"coordination_number", Unit::one, "(2 disk-disk + disk-wall contacts) / disks",
+     &CycleContacts::coordination_number},
+}};
+
+/// The energy ledger over one cycle (output.energy_ledger), per unit thickness.
+struct CycleEnergy {
+  double wall_work, kinetic_energy_change, elastic_energy_change, frictional_dissipation,
+      viscous_dissipation, ledger_residual, micro_dissipation;
+};
+constexpr std::array<ColumnOf<CycleEnergy>, 7> kCycleEnergyColumns{{
+    {"wall_work", Unit::energy, "work of the applied stresses during the cycle",
+     &CycleEnergy::wall_work},
+    {"kinetic_energy_change", Unit::energy, "change of kinetic energy over the cycle",
+     &CycleEnergy::kinetic_energy_change},
+    {"elastic_energy_change", Unit::energy, "change of stored elastic energy over the cycle",
+     &CycleEnergy::elastic_energy_change},
+    {"frictional_dissipation", Unit::energy, "Coulomb sliding dissipation during the cycle",
+     &CycleEnergy::frictional_dissipation},
+    {"viscous_dissipation", Unit::energy, "viscous dissipation during the cycle",
+     &CycleEnergy::viscous_dissipation},
+    {"ledger_residual", Unit::energy,
+     "wall_work - kinetic_change - elastic_change - frictional - viscous",
+     &CycleEnergy::ledger_residual},
+    {"micro_dissipation", Unit::stress, "(frictional + viscous) / (Lx0 Ly0)",
+     &CycleEnergy::micro_dissipation},
+}};
+
 Table make_history_table(const Scene& s) {
-  const std::string S = s.stress_unit(), L = s.length_unit(), T = s.time_unit(),
-                    E = s.energy_unit();
   Table h("history", "time history of the cyclic biaxial test, sampled " +
                          std::to_string(s.output.samples_per_cycle) + " times per cycle");
-  h.add_column("t", T, "time since the start of cyclic loading");
-  h.add_column("sigma1", S, "applied stress on the walls normal to x (compression positive)");
-  h.add_column("sigma2", S, "applied stress on the walls normal to y (compression positive)");
-  h.add_column("sigma1_internal", S,
-               "Love-Weber stress xx from all contacts (compression positive)");
-  h.add_column("sigma2_internal", S,
-               "Love-Weber stress yy from all contacts (compression positive)");
-  h.add_column("sigma12_internal", S, "Love-Weber shear stress xy (symmetric part)");
-  h.add_column("Lx", L, "wall box width");
-  h.add_column("Ly", L, "wall box height");
-  h.add_column("eps1", "1", "strain (Lx0 - Lx)/Lx0, compression positive");
-  h.add_column("eps2", "1", "strain (Ly0 - Ly)/Ly0, compression positive");
-  h.add_column("eps_v", "1", "volumetric strain eps1 + eps2, compaction positive");
-  h.add_column("gamma", "1", "deviatoric strain eps2 - eps1");
-  h.add_column("p", S, "mean applied stress (sigma1 + sigma2)/2");
-  h.add_column("q", S, "applied deviatoric stress (sigma2 - sigma1)/2");
-  h.add_column("kinetic_energy", E, "kinetic energy of disks and walls");
-  h.add_column("contacts", "1", "disk-disk contacts");
-  h.add_column("sliding_contacts", "1", "disk-disk contacts at the Coulomb limit");
-  if (s.output.energy_ledger) {
-    h.add_column("elastic_energy", E,
-                 "energy stored in contact springs (normal, tangential, walls)");
-    h.add_column("wall_work", E, "cumulative work of the applied stresses on the walls");
-    h.add_column("frictional_dissipation", E, "cumulative Coulomb sliding dissipation");
-    h.add_column("viscous_dissipation", E, "cumulative viscous (damping) dissipation");
-  }
+  add_columns(h, s, kHistoryColumns);
+  if (s.output.energy_ledger) add_columns(h, s, kHistoryLedgerColumns);
   return h;
 }
 
 Table make_cycle_table(const Scene& s) {
-  const std::string S = s.stress_unit(), E = s.energy_unit();
   Table c("cycles", "per-cycle measures of the cyclic biaxial test (cycle N: (N-1) t0 .. N t0)");
-  add_cycle_columns(c, S, s.time_unit());
-  c.add_column("sliding_fraction_max", "1", "n_s: max over the cycle of sliding/contacts");
-  c.add_column("contacts", "1", "disk-disk contacts at the end of the cycle");
-  c.add_column("contacts_made", "1", "contacts created during the cycle");
-  c.add_column("contacts_broken", "1", "contacts opened during the cycle");
-  c.add_column("packing_fraction", "1", "disk area / wall box area at the end");
-  c.add_column("coordination_number", "1", "(2 disk-disk + disk-wall contacts) / disks");
+  add_cycle_columns(c, s.stress_unit(), s.time_unit());
+  add_columns(c, s, kCycleContactColumns);
   CycleDiagnostics::add_columns(c);
-  if (s.output.energy_ledger) {
-    c.add_column("wall_work", E, "work of the applied stresses during the cycle");
-    c.add_column("kinetic_energy_change", E, "change of kinetic energy over the cycle");
-    c.add_column("elastic_energy_change", E, "change of stored elastic energy over the cycle");
-    c.add_column("frictional_dissipation", E, "Coulomb sliding dissipation during the cycle");
-    c.add_column("viscous_dissipation", E, "viscous dissipation during the cycle");
-    c.add_column("ledger_residual", E,
-                 "wall_work - kinetic_change - elastic_change - frictional - viscous");
-    c.add_column("micro_dissipation", S, "(frictional + viscous) / (Lx0 Ly0)");
-  }
+  if (s.output.energy_ledger) add_columns(c, s, kCycleEnergyColumns);
   return c;
 }
 
@@ -104,235 +202,339 @@ Snapshot take_snapshot(const System& sys, int cycle, double time) {
   return snap;
 }
 
+// ---- the cyclic test, step by step ----------------------------------------------------------
+
+/// What the steps of one cycle accumulated and how they ended. The loop integrals are
+/// trapezoidal sums over every time step [stress].
+struct CycleSteps {
+  double loop_dissipation = 0.0;        ///< ∮ q dγ
+  double loop_dissipation_total = 0.0;  ///< ∮ (p dε_v + q dγ)
+  double loading_work = 0.0;            ///< ∫ q dγ over the rising half
+  double gamma = 0.0, eps_v = 0.0;      ///< at the last step taken
+  double gamma_max = 0.0;               ///< largest γ within the cycle
+  std::int64_t steps = 0;               ///< steps taken in the cycle
+  bool interrupted = false;             ///< options.interrupt was set at a sample
+  bool collapsing = false;              ///< |γ| or |ε_v| passed loading.collapse_strain
+};
+
+/// What a cycle's measures are taken against, carried from the end of the previous closed
+/// cycle (and kept by a checkpoint).
+struct CycleCarry {
+  double gamma_prev = 0.0, eps_v_prev = 0.0;
+  double kinetic_start = 0.0, elastic_start = 0.0;
+  EnergyLedger ledger_start;
+};
+
+/// One run of run_cyclic_test: the set-up (or the resumed state), then cycle after cycle of
+/// steps, each closed into a /cycles row, with snapshots, checkpoints and progress between.
+class CyclicTest {
+ public:
+  CyclicTest(System& system, const Scene& scene, const RunOptions& options)
+      : system_(system),
+        scene_(scene),
+        options_(options),
+        resume_(options.resume),
+        wall_start_(std::chrono::steady_clock::now() -
+                    std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                        std::chrono::duration<double>(resume_ ? resume_->wall_seconds : 0.0))),
+        dt_(system.dt()),
+        steps_per_cycle_(std::llround(scene.loading.period / dt_)),
+        steps_per_sample_(
+            std::max<std::int64_t>(1, steps_per_cycle_ / scene.output.samples_per_cycle)),
+        ledger_(scene.output.energy_ledger),
+        cyclic_{scene.loading.p0, scene.loading.amplitude, scene.loading.period,
+                resume_ ? resume_->t_start : system.time()} {
+    result_.history = make_history_table(scene);
+    result_.cycles = make_cycle_table(scene);
+    set_up_time_step();
+    apply_cyclic_load();
+    start_or_resume();
+    diagnostics_.emplace(steps_per_cycle_, 2.0 * mean_radius(), scene.grains.density);
+  }
+
+  /// Runs the remaining cycles; the result says how the run ended.
+  RunResult run() {
+    if (!resume_) sample(0.0);
+    result_.status = "complete";
+    try {
+      for (int cycle = first_cycle_; cycle <= scene_.loading.cycles; ++cycle) {
+        const CycleSteps steps = run_steps(cycle);
+        if (steps.interrupted) {
+          result_.status = "interrupted at cycle " + std::to_string(cycle);
+          result_.complete = false;
+          return finish();
+        }
+        if (steps.collapsing) {
+          end_in_collapse(cycle, steps);
+          break;
+        }
+        const double lambda = close_cycle(cycle, steps);
+        if (scene_.output.snapshot_every_cycles > 0 &&
+            cycle % scene_.output.snapshot_every_cycles == 0)
+          result_.snapshots.push_back(take_snapshot(system_, cycle, system_.time() - t_start()));
+        if (options_.checkpoint && options_.checkpoint_every > 0 &&
+            cycle % options_.checkpoint_every == 0 && cycle < scene_.loading.cycles)
+          options_.checkpoint(checkpoint(cycle));
+        if (options_.progress) report_progress(cycle, steps.gamma, lambda);
+      }
+      result_.complete = !result_.collapsed;
+    } catch (const NumericalFailure& failure) {
+      result_.complete = false;
+      result_.status = std::string("numerical failure: ") + failure.what();
+    }
+    return finish();
+  }
+
+ private:
+  [[nodiscard]] double t_start() const { return cyclic_.t_start; }
+  [[nodiscard]] double elapsed_seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start_).count();
+  }
+
+  void set_up_time_step() {
+    const auto& radius = system_.particles().radius;
+    result_.time_step.dt = dt_;
+    result_.time_step.shortest_period = shortest_contact_period(
+        scene_, *std::min_element(radius.begin(), radius.end()), system_.right_wall().mass);
+    result_.time_step.factor = dt_ / result_.time_step.shortest_period;
+    result_.steps_per_cycle = steps_per_cycle_;
+  }
+
+  /// The walls follow the cyclic load; the preparation's central field is off.
+  void apply_cyclic_load() {
+    const CyclicLoad cyclic = cyclic_;
+    system_.sigma1_of_t = [cyclic](double t) { return cyclic.sigma1(t); };
+    system_.sigma2_of_t = [cyclic](double t) { return cyclic.sigma2(t); };
+    system_.field_of_t = nullptr;
+  }
+
+  /// The carried state at the start of loading, or the checkpoint's.
+  void start_or_resume() {
+    area0_ = system_.width0() * system_.height0();
+    carry_.kinetic_start = system_.kinetic_energy();
+    carry_.elastic_start = ledger_ ? system_.elastic_energy() : 0.0;
+    carry_.ledger_start = system_.ledger();
+    result_.preparation = options_.preparation;
+    if (!resume_) return;
+    require(resume_->cycles_done >= 0 && resume_->cycles_done <= scene_.loading.cycles &&
+                resume_->history.columns().size() == result_.history.columns().size() &&
+                resume_->cycles.columns().size() == result_.cycles.columns().size() &&
+                static_cast<int>(resume_->cycles.rows()) == resume_->cycles_done,
+            "a checkpoint does not fit the scene's run (cycles or table columns differ)");
+    carry_.gamma_prev = resume_->gamma_prev;
+    carry_.eps_v_prev = resume_->eps_v_prev;
+    carry_.kinetic_start = resume_->kinetic_start;
+    carry_.elastic_start = resume_->elastic_start;
+    carry_.ledger_start = resume_->ledger_start;
+    result_.history = resume_->history;
+    result_.cycles = resume_->cycles;
+    result_.snapshots = resume_->snapshots;
+    result_.cycles_done = resume_->cycles_done;
+    result_.preparation = resume_->preparation;
+    first_cycle_ = resume_->cycles_done + 1;
+  }
+
+  [[nodiscard]] double mean_radius() const {
+    double sum = 0.0;
+    for (double r : system_.particles().radius) sum += r;
+    return sum / static_cast<double>(system_.particles().size());
+  }
+
+  /// Appends a /history row for the current state, `t_rel` after the start of loading.
+  void sample(double t_rel) {
+    const double p0 = scene_.loading.p0;
+    const double e1 = system_.strain1(), e2 = system_.strain2();
+    const double q = cyclic_.q(system_.time());
+    const auto s = system_.internal_stress();
+    const double kinetic = system_.kinetic_energy(), elastic = system_.elastic_energy();
+    diagnostics_->add_sample(system_.time(), e2 - e1, p0 + q, kinetic, elastic);
+    HistorySample h{};
+    h.t = t_rel;
+    h.sigma1 = p0;
+    h.sigma2 = p0 + 2.0 * q;
+    h.sigma1_internal = s[0];
+    h.sigma2_internal = s[1];
+    h.sigma12_internal = s[2];
+    h.Lx = system_.width();
+    h.Ly = system_.height();
+    h.eps1 = e1;
+    h.eps2 = e2;
+    h.eps_v = e1 + e2;
+    h.gamma = e2 - e1;
+    h.p = p0 + q;
+    h.q = q;
+    h.kinetic_energy = kinetic;
+    h.contacts = static_cast<double>(system_.counters().contacts);
+    h.sliding_contacts = static_cast<double>(system_.counters().sliding);
+    std::vector<double> row;
+    append_values(row, h, kHistoryColumns);
+    if (ledger_) {
+      h.elastic_energy = elastic;
+      h.wall_work = system_.ledger().wall_work;
+      h.frictional_dissipation = system_.ledger().frictional_dissipation;
+      h.viscous_dissipation = system_.ledger().viscous_dissipation;
+      append_values(row, h, kHistoryLedgerColumns);
+    }
+    result_.history.append_row(row);
+  }
+
+  /// The time steps of cycle `cycle`: the loop integrals at every step, a /history row every
+  /// steps_per_sample_ steps. Stops early at the collapse strain or an interrupt.
+  CycleSteps run_steps(int cycle) {
+    const double p0 = scene_.loading.p0, t0 = scene_.loading.period;
+    const double cap = scene_.loading.collapse_strain;
+    system_.reset_counters();
+    CycleSteps c;
+    c.gamma = system_.strain2() - system_.strain1();
+    c.eps_v = system_.strain1() + system_.strain2();
+    double q_old = cyclic_.q(system_.time());
+    c.gamma_max = c.gamma;
+    diagnostics_->start_cycle(system_.time(), c.gamma);
+    system_.advance(steps_per_cycle_, [&]() {
+      ++c.steps;
+      const double gamma = system_.strain2() - system_.strain1();
+      const double epsv = system_.strain1() + system_.strain2();
+      const double q = cyclic_.q(system_.time());
+      const double dw = 0.5 * (q + q_old) * (gamma - c.gamma);
+      c.loop_dissipation += dw;
+      c.loop_dissipation_total += dw + (p0 + 0.5 * (q + q_old)) * (epsv - c.eps_v);
+      if (2 * c.steps <= steps_per_cycle_) c.loading_work += dw;
+      c.gamma_max = std::max(c.gamma_max, gamma);
+      diagnostics_->add_step(gamma);
+      c.gamma = gamma;
+      c.eps_v = epsv;
+      q_old = q;
+      // The cap is checked at every step, not at the end of the cycle: a flowing sample
+      // covers many times the cap within one cycle (γ = 2.64 with a cap of 0.2).
+      if (std::abs(gamma) > cap || std::abs(epsv) > cap) {
+        c.collapsing = true;
+        return false;
+      }
+      if (c.steps % steps_per_sample_ != 0) return true;
+      sample(static_cast<double>(cycle - 1) * t0 + static_cast<double>(c.steps) * dt_);
+      c.interrupted = options_.interrupt && options_.interrupt->load(std::memory_order_relaxed);
+      return !c.interrupted;
+    });
+    return c;
+  }
+
+  /// The history ends where the cap was passed; the cycle is not closed, so it has no row
+  /// in /cycles (cycles_done counts the closed ones).
+  void end_in_collapse(int cycle, const CycleSteps& steps) {
+    const double t_in_cycle = static_cast<double>(steps.steps) * dt_;
+    sample(static_cast<double>(cycle - 1) * scene_.loading.period + t_in_cycle);
+    result_.collapsed = true;
+    result_.status = fmt::format(
+        "incremental collapse during cycle {} (t = {:.6g} {} into it): |gamma| = {:.4g}, "
+        "|eps_v| = {:.4g} beyond loading.collapse_strain = {:g}",
+        cycle, t_in_cycle, scene_.time_unit(), std::abs(steps.gamma), std::abs(steps.eps_v),
+        scene_.loading.collapse_strain);
+  }
+
+  /// Appends cycle `cycle`'s /cycles row and carries its end state to the next; returns
+  /// its Λ_N.
+  double close_cycle(int cycle, const CycleSteps& steps) {
+    CycleMeasures measures;
+    measures.cycle = cycle;
+    measures.t_end = system_.time() - t_start();
+    measures.gamma = steps.gamma;
+    measures.eps_v = steps.eps_v;
+    measures.gamma_max = steps.gamma_max;
+    measures.q_range = 0.5 * scene_.loading.p0 * scene_.loading.amplitude;
+    measures.loop_dissipation = steps.loop_dissipation;
+    measures.loop_dissipation_total = steps.loop_dissipation_total;
+    measures.loading_work = steps.loading_work;
+    std::vector<double> row = cycle_row(measures, carry_.gamma_prev, carry_.eps_v_prev);
+    const double lambda = cycle_value(row, CycleColumn::Lambda);
+    const StepCounters& counters = system_.counters();
+    const CycleContacts contacts{
+        counters.max_sliding_fraction,      static_cast<double>(counters.contacts),
+        static_cast<double>(counters.made), static_cast<double>(counters.broken),
+        system_.packing_fraction(),         system_.coordination_number()};
+    append_values(row, contacts, kCycleContactColumns);
+    const std::vector<double> diagnosed = diagnostics_->finish();
+    row.insert(row.end(), diagnosed.begin(), diagnosed.end());
+    if (ledger_) append_values(row, close_energy_ledger(), kCycleEnergyColumns);
+    result_.cycles.append_row(row);
+    result_.cycles_done = cycle;
+    carry_.gamma_prev = steps.gamma;
+    carry_.eps_v_prev = steps.eps_v;
+    return lambda;
+  }
+
+  /// The ledger's changes over the cycle just ended; its end becomes the next one's start.
+  CycleEnergy close_energy_ledger() {
+    const double kinetic = system_.kinetic_energy(), elastic = system_.elastic_energy();
+    const EnergyLedger& now = system_.ledger();
+    const EnergyLedger& start = carry_.ledger_start;
+    const double work = now.wall_work - start.wall_work;
+    const double fric = now.frictional_dissipation - start.frictional_dissipation;
+    const double visc = now.viscous_dissipation - start.viscous_dissipation;
+    const double dk = kinetic - carry_.kinetic_start, de = elastic - carry_.elastic_start;
+    const CycleEnergy energy{
+        work, dk, de, fric, visc, work - dk - de - fric - visc, (fric + visc) / area0_};
+    carry_.kinetic_start = kinetic;
+    carry_.elastic_start = elastic;
+    carry_.ledger_start = now;
+    return energy;
+  }
+
+  /// All the run needs to continue after cycle `cycle` exactly.
+  [[nodiscard]] RunCheckpoint checkpoint(int cycle) const {
+    RunCheckpoint checkpoint;
+    checkpoint.cycles_done = cycle;
+    checkpoint.t_start = t_start();
+    checkpoint.gamma_prev = carry_.gamma_prev;
+    checkpoint.eps_v_prev = carry_.eps_v_prev;
+    checkpoint.kinetic_start = carry_.kinetic_start;
+    checkpoint.elastic_start = carry_.elastic_start;
+    checkpoint.ledger_start = carry_.ledger_start;
+    checkpoint.history = result_.history;
+    checkpoint.cycles = result_.cycles;
+    checkpoint.snapshots = result_.snapshots;
+    checkpoint.wall_seconds = elapsed_seconds();
+    checkpoint.preparation = result_.preparation;
+    checkpoint.system = system_.state();
+    return checkpoint;
+  }
+
+  void report_progress(int cycle, double gamma, double lambda) const {
+    CycleProgress progress;
+    progress.cycle = cycle;
+    progress.cycles = scene_.loading.cycles;
+    progress.gamma = gamma;
+    progress.lambda = lambda;
+    progress.elapsed_seconds = elapsed_seconds();
+    options_.progress(progress);
+  }
+
+  RunResult finish() {
+    result_.quasi_static = judge_quasi_static(result_.cycles);
+    result_.wall_seconds = elapsed_seconds();
+    return std::move(result_);
+  }
+
+  System& system_;
+  const Scene& scene_;
+  const RunOptions& options_;
+  const RunCheckpoint* resume_;
+  std::chrono::steady_clock::time_point wall_start_;  ///< a resumed run's starts earlier
+  double dt_;
+  std::int64_t steps_per_cycle_;
+  std::int64_t steps_per_sample_;
+  bool ledger_;
+  CyclicLoad cyclic_;
+  double area0_ = 0.0;  ///< the wall box's area at the start of loading
+  CycleCarry carry_;
+  int first_cycle_ = 1;
+  std::optional<CycleDiagnostics> diagnostics_;
+  RunResult result_;
+};
+
 }  // namespace
 
 RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& options) {
-  const RunCheckpoint* resume = options.resume;
-  // A resumed run's clock starts at the time already spent.
-  const auto wall_start = std::chrono::steady_clock::now() -
-                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                              std::chrono::duration<double>(resume ? resume->wall_seconds : 0.0));
-  RunResult result;
-  result.history = make_history_table(scene);
-  result.cycles = make_cycle_table(scene);
-  const auto& load = scene.loading;
-  const double p0 = load.p0, amp = load.amplitude, t0 = load.period;
-  const double dt = system.dt();
-  result.time_step.dt = dt;
-  result.time_step.shortest_period = shortest_contact_period(
-      scene, *std::min_element(system.particles().radius.begin(), system.particles().radius.end()),
-      system.right_wall().mass);
-  result.time_step.factor = dt / result.time_step.shortest_period;
-  const auto steps_per_cycle = static_cast<std::int64_t>(std::llround(t0 / dt));
-  result.steps_per_cycle = steps_per_cycle;
-  const std::int64_t steps_per_sample =
-      std::max<std::int64_t>(1, steps_per_cycle / scene.output.samples_per_cycle);
-  const bool ledger = scene.output.energy_ledger;
-
-  const CyclicLoad cyclic{p0, amp, t0, resume ? resume->t_start : system.time()};
-  const double t_start = cyclic.t_start;
-  system.sigma1_of_t = [cyclic](double t) { return cyclic.sigma1(t); };
-  system.sigma2_of_t = [cyclic](double t) { return cyclic.sigma2(t); };
-  system.field_of_t = nullptr;
-
-  const double area0 = system.width0() * system.height0();
-  double gamma_prev_cycle = 0.0, epsv_prev_cycle = 0.0;
-  double kinetic_start = system.kinetic_energy();
-  double elastic_start = ledger ? system.elastic_energy() : 0.0;
-  EnergyLedger ledger_start = system.ledger();
-  int first_cycle = 1;
-  result.preparation = options.preparation;
-  if (resume) {
-    require(resume->cycles_done >= 0 && resume->cycles_done <= load.cycles &&
-                resume->history.columns().size() == result.history.columns().size() &&
-                resume->cycles.columns().size() == result.cycles.columns().size() &&
-                static_cast<int>(resume->cycles.rows()) == resume->cycles_done,
-            "a checkpoint does not fit the scene's run (cycles or table columns differ)");
-    gamma_prev_cycle = resume->gamma_prev;
-    epsv_prev_cycle = resume->eps_v_prev;
-    kinetic_start = resume->kinetic_start;
-    elastic_start = resume->elastic_start;
-    ledger_start = resume->ledger_start;
-    result.history = resume->history;
-    result.cycles = resume->cycles;
-    result.snapshots = resume->snapshots;
-    result.cycles_done = resume->cycles_done;
-    result.preparation = resume->preparation;
-    first_cycle = resume->cycles_done + 1;
-  }
-
-  double mean_radius = 0.0;
-  for (double r : system.particles().radius) mean_radius += r;
-  mean_radius /= static_cast<double>(system.particles().size());
-  CycleDiagnostics diagnostics(steps_per_cycle, 2.0 * mean_radius, scene.grains.density);
-
-  auto sample = [&](double t_rel) {
-    const double e1 = system.strain1(), e2 = system.strain2();
-    const double q = cyclic.q(system.time());
-    const auto s = system.internal_stress();
-    const double kinetic = system.kinetic_energy(), elastic = system.elastic_energy();
-    diagnostics.add_sample(system.time(), e2 - e1, p0 + q, kinetic, elastic);
-    std::vector<double> row = {t_rel,
-                               p0,
-                               p0 + 2.0 * q,
-                               s[0],
-                               s[1],
-                               s[2],
-                               system.width(),
-                               system.height(),
-                               e1,
-                               e2,
-                               e1 + e2,
-                               e2 - e1,
-                               p0 + q,
-                               q,
-                               kinetic,
-                               static_cast<double>(system.counters().contacts),
-                               static_cast<double>(system.counters().sliding)};
-    if (ledger) {
-      row.push_back(elastic);
-      row.push_back(system.ledger().wall_work);
-      row.push_back(system.ledger().frictional_dissipation);
-      row.push_back(system.ledger().viscous_dissipation);
-    }
-    result.history.append_row(row);
-  };
-
-  if (!resume) sample(0.0);
-  result.status = "complete";
-  try {
-    for (int cycle = first_cycle; cycle <= load.cycles; ++cycle) {
-      system.reset_counters();
-      double w_dev = 0.0, w_total = 0.0, w_load = 0.0;
-      double gamma_old = system.strain2() - system.strain1();
-      double epsv_old = system.strain1() + system.strain2();
-      double q_old = cyclic.q(system.time());
-      double gamma_max = gamma_old;
-      diagnostics.start_cycle(system.time(), gamma_old);
-      std::int64_t step = 0;
-      bool interrupted = false, collapsing = false;
-      system.advance(steps_per_cycle, [&]() {
-        ++step;
-        const double gamma = system.strain2() - system.strain1();
-        const double epsv = system.strain1() + system.strain2();
-        const double q = cyclic.q(system.time());
-        const double dw = 0.5 * (q + q_old) * (gamma - gamma_old);
-        w_dev += dw;
-        w_total += dw + (p0 + 0.5 * (q + q_old)) * (epsv - epsv_old);
-        if (2 * step <= steps_per_cycle) w_load += dw;
-        gamma_max = std::max(gamma_max, gamma);
-        diagnostics.add_step(gamma);
-        gamma_old = gamma;
-        epsv_old = epsv;
-        q_old = q;
-        // The cap is checked at every step, not at the end of the cycle: a flowing sample
-        // covers many times the cap within one cycle (γ = 2.64 with a cap of 0.2).
-        if (std::abs(gamma) > load.collapse_strain || std::abs(epsv) > load.collapse_strain) {
-          collapsing = true;
-          return false;
-        }
-        if (step % steps_per_sample != 0) return true;
-        sample(static_cast<double>(cycle - 1) * t0 + static_cast<double>(step) * dt);
-        interrupted = options.interrupt && options.interrupt->load(std::memory_order_relaxed);
-        return !interrupted;
-      });
-      if (interrupted) {
-        result.status = "interrupted at cycle " + std::to_string(cycle);
-        result.complete = false;
-        result.quasi_static = judge_quasi_static(result.cycles);
-        result.wall_seconds =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-        return result;
-      }
-      const double gamma = gamma_old, epsv = epsv_old;
-      if (collapsing) {
-        // The history ends where the cap was passed; the cycle is not closed, so it has
-        // no row in /cycles (cycles_done counts the closed ones).
-        sample(static_cast<double>(cycle - 1) * t0 + static_cast<double>(step) * dt);
-        result.collapsed = true;
-        result.status = fmt::format(
-            "incremental collapse during cycle {} (t = {:.6g} {} into it): |gamma| = {:.4g}, "
-            "|eps_v| = {:.4g} beyond loading.collapse_strain = {:g}",
-            cycle, static_cast<double>(step) * dt, scene.time_unit(), std::abs(gamma),
-            std::abs(epsv), load.collapse_strain);
-        break;
-      }
-      CycleMeasures measures;
-      measures.cycle = cycle;
-      measures.t_end = system.time() - t_start;
-      measures.gamma = gamma;
-      measures.eps_v = epsv;
-      measures.gamma_max = gamma_max;
-      measures.q_range = 0.5 * p0 * amp;
-      measures.loop_dissipation = w_dev;
-      measures.loop_dissipation_total = w_total;
-      measures.loading_work = w_load;
-      std::vector<double> row = cycle_row(measures, gamma_prev_cycle, epsv_prev_cycle);
-      row.insert(row.end(), {system.counters().max_sliding_fraction,
-                             static_cast<double>(system.counters().contacts),
-                             static_cast<double>(system.counters().made),
-                             static_cast<double>(system.counters().broken),
-                             system.packing_fraction(), system.coordination_number()});
-      const std::vector<double> diagnosed = diagnostics.finish();
-      row.insert(row.end(), diagnosed.begin(), diagnosed.end());
-      if (ledger) {
-        const double kinetic = system.kinetic_energy(), elastic = system.elastic_energy();
-        const EnergyLedger& now = system.ledger();
-        const double work = now.wall_work - ledger_start.wall_work;
-        const double fric = now.frictional_dissipation - ledger_start.frictional_dissipation;
-        const double visc = now.viscous_dissipation - ledger_start.viscous_dissipation;
-        const double dk = kinetic - kinetic_start, de = elastic - elastic_start;
-        row.insert(row.end(),
-                   {work, dk, de, fric, visc, work - dk - de - fric - visc, (fric + visc) / area0});
-        kinetic_start = kinetic;
-        elastic_start = elastic;
-        ledger_start = now;
-      }
-      result.cycles.append_row(row);
-      result.cycles_done = cycle;
-      gamma_prev_cycle = gamma;
-      epsv_prev_cycle = epsv;
-      if (scene.output.snapshot_every_cycles > 0 && cycle % scene.output.snapshot_every_cycles == 0)
-        result.snapshots.push_back(take_snapshot(system, cycle, system.time() - t_start));
-      if (options.checkpoint && options.checkpoint_every > 0 &&
-          cycle % options.checkpoint_every == 0 && cycle < load.cycles) {
-        RunCheckpoint checkpoint;
-        checkpoint.cycles_done = cycle;
-        checkpoint.t_start = t_start;
-        checkpoint.gamma_prev = gamma_prev_cycle;
-        checkpoint.eps_v_prev = epsv_prev_cycle;
-        checkpoint.kinetic_start = kinetic_start;
-        checkpoint.elastic_start = elastic_start;
-        checkpoint.ledger_start = ledger_start;
-        checkpoint.history = result.history;
-        checkpoint.cycles = result.cycles;
-        checkpoint.snapshots = result.snapshots;
-        checkpoint.wall_seconds =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-        checkpoint.preparation = result.preparation;
-        checkpoint.system = system.state();
-        options.checkpoint(checkpoint);
-      }
-      if (options.progress) {
-        CycleProgress pr;
-        pr.cycle = cycle;
-        pr.cycles = load.cycles;
-        pr.gamma = gamma;
-        pr.lambda = row[11];
-        pr.elapsed_seconds =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-        options.progress(pr);
-      }
-    }
-    result.complete = !result.collapsed;
-  } catch (const NumericalFailure& failure) {
-    result.complete = false;
-    result.status = std::string("numerical failure: ") + failure.what();
-  }
-  result.quasi_static = judge_quasi_static(result.cycles);
-  result.wall_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  return result;
+  return CyclicTest(system, scene, options).run();
 }
 
 void write_snapshots(io::H5Writer& out, const Scene& scene, const std::vector<Snapshot>& snapshots,

@@ -122,10 +122,10 @@ TEST(QuasiStatic, LambdaIsUndefinedWhenTheLoadingWorkIsRoundingNoise) {
   m.q_range = 1.0;
   m.loop_dissipation = 1e-17;
   m.loading_work = 3e-17;  // 3e-13 of the work scale q_range × 1e-4
-  EXPECT_TRUE(std::isnan(cycle_row(m, 1e-3, 0.0)[11]));
+  EXPECT_TRUE(std::isnan(cycle_value(cycle_row(m, 1e-3, 0.0), CycleColumn::Lambda)));
   m.loading_work = 5e-5;  // an elastic half cycle's work: defined
   m.loop_dissipation = 1e-5;
-  EXPECT_DOUBLE_EQ(cycle_row(m, 1e-3, 0.0)[11], 0.2);
+  EXPECT_DOUBLE_EQ(cycle_value(cycle_row(m, 1e-3, 0.0), CycleColumn::Lambda), 0.2);
 }
 
 // The paper's period is too short for the 100-disk sample (the loops lag by a tenth of a
