@@ -46,6 +46,245 @@ std::string omitted_text(const ParameterDescriptor& d) {
   return "required";
 }
 
+// ---- parse_fit_spec, table by table (in the order of the file's reference) ----------------
+
+/// [fit] runs and validation: each file resolved against the fit file's folder and checked to
+/// exist.
+void read_run_lists(const Reader& fit, const std::string& directory, FitSpec& spec) {
+  for (const char* key : {"runs", "validation"}) {
+    std::vector<std::string>& out =
+        std::string(key) == "runs" ? spec.fit_runs : spec.validation_runs;
+    for (const std::string& f : fit.texts(key)) {
+      const std::string resolved = resolve(f, directory);
+      // The error_code form: a name too long for the file system is bad input, not a
+      // filesystem_error escaping the parser (found by fuzz/fuzz_fit_file).
+      std::error_code error;
+      if (!fs::exists(resolved, error))
+        throw Error(fmt::format("{} names \"{}\": no such file ({}{}{})", fit.where(key), f,
+                                resolved, error ? ": " : "", error ? error.message() : ""));
+      out.push_back(resolved);
+    }
+  }
+  if (spec.fit_runs.empty())
+    throw Error(fmt::format("{} must name at least one DEM run file", fit.where("runs")));
+}
+
+/// [fit] surfaces, failure_surface, form and backbone: the shape of the model fitted.
+void read_model_shape(const Reader& fit, FitSpec& spec) {
+  spec.surfaces = static_cast<int>(fit.integer("surfaces", spec.surfaces, 1, 50));
+  spec.failure_surface = fit.boolean("failure_surface", spec.failure_surface);
+  spec.form = fit.choice("form", "stress", {"stress", "stress_ratio"}) == "stress"
+                  ? plasticity::SurfaceForm::stress
+                  : plasticity::SurfaceForm::stress_ratio;
+  const std::string backbone =
+      fit.choice("backbone", "geometric", {"geometric", "hyperbolic", "ramberg_osgood"});
+  spec.backbone = backbone == "geometric"    ? Backbone::geometric
+                  : backbone == "hyperbolic" ? Backbone::hyperbolic
+                                             : Backbone::ramberg_osgood;
+  if (spec.backbone != Backbone::geometric) {
+    // The analytic backbones are curves q(γ) at the elastic G; in the ratio form the
+    // surfaces live on η = q/p while G stays on q.
+    if (spec.form != plasticity::SurfaceForm::stress)
+      throw Error(
+          fmt::format("{} = \"{}\" needs form = \"stress\"", fit.where("backbone"), backbone));
+    if (spec.surfaces < 2)
+      throw Error(fmt::format("{} = \"{}\" needs surfaces ≥ 2 (fit.surfaces = {})",
+                              fit.where("backbone"), backbone, spec.surfaces));
+  }
+}
+
+/// A parameter whose [parameters.<name>] the file omits: unused by the backbone, its
+/// descriptor's value when omitted, else an error.
+ParameterSpec omitted_parameter(const ParameterDescriptor& d, const FitSpec& spec,
+                                const std::string& source) {
+  ParameterSpec p;
+  p.name = d.name;
+  p.log_scale = d.log_by_default;
+  if (d.backbone && *d.backbone != spec.backbone) {
+    p.value = 0.0;  // unused by this backbone
+  } else if (d.omitted) {
+    p.value = *d.omitted;  // a term that is off, or its neutral value
+  } else {
+    throw Error(fmt::format(
+        "{}: [parameters.{}] is missing{}: give value = … (fixed) or "
+        "bounds = [lo, hi] (fitted)",
+        source, d.name,
+        d.backbone ? fmt::format(" (fit.backbone = \"{}\" needs it)", to_string(spec.backbone))
+                   : ""));
+  }
+  return p;
+}
+
+/// bounds = [lower, upper] of a fitted parameter: finite, ordered, inside the parameter's
+/// physical `range`, and positive on the log scale.
+void read_bounds(const Reader& r, const toml::node& bounds, const input::Bounds& range,
+                 ParameterSpec& p) {
+  const toml::array* a = bounds.as_array();
+  std::optional<double> lo, hi;
+  if (a && a->size() == 2) {
+    lo = (*a)[0].value<double>();
+    hi = (*a)[1].value<double>();
+  }
+  if (!lo || !hi)
+    throw Error(
+        fmt::format("{} must be an array of two numbers [lower, upper]", r.where("bounds")));
+  p.lower = *lo;
+  p.upper = *hi;
+  if (!(std::isfinite(p.lower) && std::isfinite(p.upper) && p.lower < p.upper))
+    throw Error(fmt::format("{} = [{}, {}] must be finite with lower < upper", r.where("bounds"),
+                            p.lower, p.upper));
+  if (!inside(p.lower, range) || !inside(p.upper, range))
+    throw Error(fmt::format("{} = [{}, {}] is out of range: allowed {} (the physical range of {})",
+                            r.where("bounds"), p.lower, p.upper, input::range_text(range), p.name));
+  if (p.log_scale && !(p.lower > 0.0))
+    throw Error(
+        fmt::format("{} = [{}, {}] needs lower > 0 on the log scale (scale = "
+                    "\"linear\" allows 0)",
+                    r.where("bounds"), p.lower, p.upper));
+}
+
+/// A [parameters.<name>] table the file gives: fitted within bounds (from a start, or the
+/// bounds' centre in the chosen scale), or fixed at its value.
+ParameterSpec given_parameter(const ParameterDescriptor& d, const toml::table& t,
+                              const FitSpec& spec, const std::vector<input::KeyDoc>& keys) {
+  const std::string& source = spec.source;
+  ParameterSpec p;
+  p.name = d.name;
+  p.log_scale = d.log_by_default;
+  const std::string table_name = "parameters." + p.name;
+  const Reader r(&t, table_name, source, input::key_names(keys, "parameters.<name>"));
+  const input::Bounds range = d.bounds(spec.form);
+  const std::optional<double> value = r.number("value");
+  const toml::node* bounds = r.node("bounds");
+  const std::string scale = r.choice("scale", p.log_scale ? "log" : "linear", {"log", "linear"});
+  p.log_scale = scale == "log";
+  p.fitted = r.boolean("fit", bounds != nullptr);
+  if (bounds) read_bounds(r, *bounds, range, p);
+  if (p.fitted) {
+    if (!bounds)
+      throw Error(fmt::format("{} = true needs bounds = [lower, upper]", r.where("fit")));
+    if (value) {
+      if (!(*value >= p.lower && *value <= p.upper))
+        throw Error(fmt::format("{} = {} (the start) must be inside bounds [{}, {}]",
+                                r.where("value"), *value, p.lower, p.upper));
+      p.value = *value;
+      p.has_start = true;
+    } else {
+      p.value = p.log_scale ? std::sqrt(p.lower * p.upper) : 0.5 * (p.lower + p.upper);
+    }
+  } else {
+    if (!value)
+      throw Error(
+          fmt::format("{}: {} is fixed and needs value = … (or bounds = [lo, hi] "
+                      "to fit it)",
+                      input::position(t, source), table_name));
+    if (!inside(*value, range))
+      input::throw_out_of_range(input::position(*r.node("value"), source), r.full_name("value"),
+                                number_text(*value), range);
+    p.value = *value;
+  }
+  return p;
+}
+
+/// [parameters.<name>]: what each may be, and what its absence means, from the descriptor
+/// table; at least one must be fitted.
+void read_parameters(const Reader& top, const std::vector<input::KeyDoc>& keys, FitSpec& spec) {
+  const std::string& source = spec.source;
+  const Reader parameters(top.table("parameters"), "parameters", source, parameter_names());
+  for (const ParameterDescriptor& d : parameter_table()) {
+    const toml::table* t = parameters.table(d.name);
+    if (t && d.backbone && *d.backbone != spec.backbone)
+      throw Error(fmt::format(
+          "{}: [parameters.{}] is not used by fit.backbone = \"{}\" (its radii and moduli come "
+          "from the backbone's own parameters): remove it",
+          input::position(*t, source), d.name, to_string(spec.backbone)));
+    spec.parameters.push_back(t ? given_parameter(d, *t, spec, keys)
+                                : omitted_parameter(d, spec, source));
+  }
+  bool any_fitted = false;
+  for (const ParameterSpec& p : spec.parameters) any_fitted = any_fitted || p.fitted;
+  if (!any_fitted)
+    throw Error(
+        fmt::format("{}: no parameter is fitted: give at least one [parameters.<name>] "
+                    "bounds = [lo, hi]",
+                    source));
+}
+
+/// [misfit] and [misfit.weights]: what is compared, and how much each measure weighs.
+void read_misfit(const Reader& top, const std::vector<input::KeyDoc>& keys, FitSpec& spec) {
+  const std::string& source = spec.source;
+  const Reader misfit(top.table("misfit"), "misfit", source, input::key_names(keys, "misfit"));
+  {
+    const Reader w(misfit.table("weights"), "misfit.weights", source,
+                   input::key_names(keys, "misfit.weights"));
+    spec.weight_gamma = w.number("gamma", spec.weight_gamma, input::at_least(0.0));
+    spec.weight_dgamma_dN = w.number("dgamma_dN", spec.weight_dgamma_dN, input::at_least(0.0));
+    spec.weight_resilient_strain =
+        w.number("resilient_strain", spec.weight_resilient_strain, input::at_least(0.0));
+    spec.weight_loop_dissipation =
+        w.number("loop_dissipation", spec.weight_loop_dissipation, input::at_least(0.0));
+    spec.weight_eps_v = w.number("eps_v", spec.weight_eps_v, input::at_least(0.0));
+    spec.weight_loops = w.number("loops", spec.weight_loops, input::at_least(0.0));
+    if (spec.weight_gamma + spec.weight_dgamma_dN + spec.weight_resilient_strain +
+            spec.weight_loop_dissipation + spec.weight_eps_v + spec.weight_loops <=
+        0.0)
+      throw Error(
+          fmt::format("{}: misfit.weights are all 0: at least one measure must be "
+                      "compared",
+                      source));
+  }
+  spec.loop_every = static_cast<int>(misfit.integer("loop_every", spec.loop_every, 1, 1000000));
+  spec.first_cycle = static_cast<int>(misfit.integer("first_cycle", spec.first_cycle, 1, 1000000));
+  spec.floor_fraction =
+      misfit.number("floor_fraction", spec.floor_fraction, input::closed(0.0, 1.0));
+  spec.infeasible_misfit =
+      misfit.number("infeasible_misfit", spec.infeasible_misfit, input::above(0.0));
+  spec.centre = misfit.choice("centre", "mean", {"mean", "median"}) == "median"
+                    ? EnsembleCentre::median
+                    : EnsembleCentre::mean;
+}
+
+/// [optimizer]: the NLopt stages and their budget.
+void read_optimizer(const Reader& top, const std::vector<input::KeyDoc>& keys, FitSpec& spec) {
+  const Reader opt(top.table("optimizer"), "optimizer", spec.source,
+                   input::key_names(keys, "optimizer"));
+  spec.global_algorithm = opt.text("global", spec.global_algorithm);
+  check_algorithm_name(spec.global_algorithm, opt.where("global"));
+  spec.local_algorithm = opt.text("local", spec.local_algorithm);
+  check_algorithm_name(spec.local_algorithm, opt.where("local"));
+  if (spec.global_algorithm == "none" && spec.local_algorithm == "none")
+    throw Error(
+        fmt::format("{}: optimizer.global and optimizer.local are both \"none\"", spec.source));
+  spec.seed = static_cast<unsigned>(opt.integer("seed", spec.seed, 0, 4294967295LL));
+  spec.max_evaluations =
+      static_cast<int>(opt.integer("max_evaluations", spec.max_evaluations, 1, 100000000));
+  spec.max_seconds = opt.number("max_seconds", spec.max_seconds, input::above(0.0).in("[s]"));
+  spec.relative_tolerance = opt.number("relative_tolerance", spec.relative_tolerance,
+                                       input::Bounds{0.0, 1.0, true, true, {}, {}});
+  spec.global_fraction =
+      opt.number("global_fraction", spec.global_fraction, input::closed(0.0, 1.0));
+  spec.threads = static_cast<int>(opt.integer("threads", spec.threads, 0, 1024));
+}
+
+/// [integration]: the model's integrator and its tolerances.
+void read_integration(const Reader& top, const std::vector<input::KeyDoc>& keys, FitSpec& spec) {
+  const Reader integration(top.table("integration"), "integration", spec.source,
+                           input::key_names(keys, "integration"));
+  const std::string integrator = integration.text("integrator", "auto");
+  spec.auto_integrator = integrator == "auto";
+  if (!spec.auto_integrator) {
+    try {
+      spec.integration.integrator = plasticity::parse_integrator(integrator);
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {} (or \"auto\")", integration.where("integrator"), e.what()));
+    }
+  }
+  spec.integration.relative_tolerance =
+      integration.number("rtol", spec.integration.relative_tolerance, input::closed(1e-12, 1e-2));
+  spec.integration.collapse_strain = integration.number(
+      "collapse_strain", spec.integration.collapse_strain, input::above_up_to(0.0, 1e6));
+}
+
 }  // namespace
 
 std::vector<input::KeyDoc> fit_file_keys() {
@@ -160,210 +399,15 @@ FitSpec parse_fit_spec(const std::string& text, const std::string& source,
   const Reader top(&root, "fit file", source, input::top_level_tables(keys));
   FitSpec spec;
   spec.source = source;
-
-  // [fit]
   const toml::table* fit_table = top.table("fit");
   if (!fit_table) throw Error(fmt::format("{}: the [fit] table (runs = [...]) is missing", source));
   const Reader fit(fit_table, "fit", source, input::key_names(keys, "fit"));
-  for (const char* key : {"runs", "validation"}) {
-    std::vector<std::string>& out =
-        std::string(key) == "runs" ? spec.fit_runs : spec.validation_runs;
-    for (const std::string& f : fit.texts(key)) {
-      const std::string resolved = resolve(f, directory);
-      // The error_code form: a name too long for the file system is bad input, not a
-      // filesystem_error escaping the parser (found by fuzz/fuzz_fit_file).
-      std::error_code error;
-      if (!fs::exists(resolved, error))
-        throw Error(fmt::format("{} names \"{}\": no such file ({}{}{})", fit.where(key), f,
-                                resolved, error ? ": " : "", error ? error.message() : ""));
-      out.push_back(resolved);
-    }
-  }
-  if (spec.fit_runs.empty())
-    throw Error(fmt::format("{} must name at least one DEM run file", fit.where("runs")));
-  spec.surfaces = static_cast<int>(fit.integer("surfaces", spec.surfaces, 1, 50));
-  spec.failure_surface = fit.boolean("failure_surface", spec.failure_surface);
-  spec.form = fit.choice("form", "stress", {"stress", "stress_ratio"}) == "stress"
-                  ? plasticity::SurfaceForm::stress
-                  : plasticity::SurfaceForm::stress_ratio;
-  const std::string backbone =
-      fit.choice("backbone", "geometric", {"geometric", "hyperbolic", "ramberg_osgood"});
-  spec.backbone = backbone == "geometric"    ? Backbone::geometric
-                  : backbone == "hyperbolic" ? Backbone::hyperbolic
-                                             : Backbone::ramberg_osgood;
-  if (spec.backbone != Backbone::geometric) {
-    // The analytic backbones are curves q(γ) at the elastic G; in the ratio form the
-    // surfaces live on η = q/p while G stays on q.
-    if (spec.form != plasticity::SurfaceForm::stress)
-      throw Error(
-          fmt::format("{} = \"{}\" needs form = \"stress\"", fit.where("backbone"), backbone));
-    if (spec.surfaces < 2)
-      throw Error(fmt::format("{} = \"{}\" needs surfaces ≥ 2 (fit.surfaces = {})",
-                              fit.where("backbone"), backbone, spec.surfaces));
-  }
-
-  // [parameters.<name>]: what each may be, and what its absence means, from the table.
-  const Reader parameters(top.table("parameters"), "parameters", source, parameter_names());
-  for (const ParameterDescriptor& d : parameter_table()) {
-    const std::string name = d.name;
-    ParameterSpec p;
-    p.name = name;
-    p.log_scale = d.log_by_default;
-    const std::string table_name = "parameters." + name;
-    const toml::table* t = parameters.table(name);
-    const bool other_backbone = d.backbone && *d.backbone != spec.backbone;
-    if (t && other_backbone)
-      throw Error(fmt::format(
-          "{}: [parameters.{}] is not used by fit.backbone = \"{}\" (its radii and moduli come "
-          "from the backbone's own parameters): remove it",
-          input::position(*t, source), name, to_string(spec.backbone)));
-    if (!t) {
-      if (other_backbone) {
-        p.value = 0.0;  // unused by this backbone
-      } else if (d.omitted) {
-        p.value = *d.omitted;  // a term that is off, or its neutral value
-      } else {
-        throw Error(fmt::format(
-            "{}: [parameters.{}] is missing{}: give value = … (fixed) or "
-            "bounds = [lo, hi] (fitted)",
-            source, name,
-            d.backbone ? fmt::format(" (fit.backbone = \"{}\" needs it)", to_string(spec.backbone))
-                       : ""));
-      }
-      spec.parameters.push_back(p);
-      continue;
-    }
-    const Reader r(t, table_name, source, input::key_names(keys, "parameters.<name>"));
-    const input::Bounds range = d.bounds(spec.form);
-    const std::optional<double> value = r.number("value");
-    const toml::node* bounds = r.node("bounds");
-    const std::string scale = r.choice("scale", p.log_scale ? "log" : "linear", {"log", "linear"});
-    p.log_scale = scale == "log";
-    p.fitted = r.boolean("fit", bounds != nullptr);
-    if (bounds) {
-      const toml::array* a = bounds->as_array();
-      std::optional<double> lo, hi;
-      if (a && a->size() == 2) {
-        lo = (*a)[0].value<double>();
-        hi = (*a)[1].value<double>();
-      }
-      if (!lo || !hi)
-        throw Error(
-            fmt::format("{} must be an array of two numbers [lower, upper]", r.where("bounds")));
-      p.lower = *lo;
-      p.upper = *hi;
-      if (!(std::isfinite(p.lower) && std::isfinite(p.upper) && p.lower < p.upper))
-        throw Error(fmt::format("{} = [{}, {}] must be finite with lower < upper",
-                                r.where("bounds"), p.lower, p.upper));
-      if (!inside(p.lower, range) || !inside(p.upper, range))
-        throw Error(
-            fmt::format("{} = [{}, {}] is out of range: allowed {} (the physical range of {})",
-                        r.where("bounds"), p.lower, p.upper, input::range_text(range), name));
-      if (p.log_scale && !(p.lower > 0.0))
-        throw Error(
-            fmt::format("{} = [{}, {}] needs lower > 0 on the log scale (scale = "
-                        "\"linear\" allows 0)",
-                        r.where("bounds"), p.lower, p.upper));
-    }
-    if (p.fitted) {
-      if (!bounds)
-        throw Error(fmt::format("{} = true needs bounds = [lower, upper]", r.where("fit")));
-      if (value) {
-        if (!(*value >= p.lower && *value <= p.upper))
-          throw Error(fmt::format("{} = {} (the start) must be inside bounds [{}, {}]",
-                                  r.where("value"), *value, p.lower, p.upper));
-        p.value = *value;
-        p.has_start = true;
-      } else {
-        p.value = p.log_scale ? std::sqrt(p.lower * p.upper) : 0.5 * (p.lower + p.upper);
-      }
-    } else {
-      if (!value)
-        throw Error(
-            fmt::format("{}: {} is fixed and needs value = … (or bounds = [lo, hi] "
-                        "to fit it)",
-                        input::position(*t, source), table_name));
-      if (!inside(*value, range))
-        input::throw_out_of_range(input::position(*r.node("value"), source), r.full_name("value"),
-                                  number_text(*value), range);
-      p.value = *value;
-    }
-    spec.parameters.push_back(p);
-  }
-  bool any_fitted = false;
-  for (const ParameterSpec& p : spec.parameters) any_fitted = any_fitted || p.fitted;
-  if (!any_fitted)
-    throw Error(
-        fmt::format("{}: no parameter is fitted: give at least one [parameters.<name>] "
-                    "bounds = [lo, hi]",
-                    source));
-
-  // [misfit]
-  const Reader misfit(top.table("misfit"), "misfit", source, input::key_names(keys, "misfit"));
-  {
-    const Reader w(misfit.table("weights"), "misfit.weights", source,
-                   input::key_names(keys, "misfit.weights"));
-    spec.weight_gamma = w.number("gamma", spec.weight_gamma, input::at_least(0.0));
-    spec.weight_dgamma_dN = w.number("dgamma_dN", spec.weight_dgamma_dN, input::at_least(0.0));
-    spec.weight_resilient_strain =
-        w.number("resilient_strain", spec.weight_resilient_strain, input::at_least(0.0));
-    spec.weight_loop_dissipation =
-        w.number("loop_dissipation", spec.weight_loop_dissipation, input::at_least(0.0));
-    spec.weight_eps_v = w.number("eps_v", spec.weight_eps_v, input::at_least(0.0));
-    spec.weight_loops = w.number("loops", spec.weight_loops, input::at_least(0.0));
-    if (spec.weight_gamma + spec.weight_dgamma_dN + spec.weight_resilient_strain +
-            spec.weight_loop_dissipation + spec.weight_eps_v + spec.weight_loops <=
-        0.0)
-      throw Error(
-          fmt::format("{}: misfit.weights are all 0: at least one measure must be "
-                      "compared",
-                      source));
-  }
-  spec.loop_every = static_cast<int>(misfit.integer("loop_every", spec.loop_every, 1, 1000000));
-  spec.first_cycle = static_cast<int>(misfit.integer("first_cycle", spec.first_cycle, 1, 1000000));
-  spec.floor_fraction =
-      misfit.number("floor_fraction", spec.floor_fraction, input::closed(0.0, 1.0));
-  spec.infeasible_misfit =
-      misfit.number("infeasible_misfit", spec.infeasible_misfit, input::above(0.0));
-  spec.centre = misfit.choice("centre", "mean", {"mean", "median"}) == "median"
-                    ? EnsembleCentre::median
-                    : EnsembleCentre::mean;
-
-  // [optimizer]
-  const Reader opt(top.table("optimizer"), "optimizer", source,
-                   input::key_names(keys, "optimizer"));
-  spec.global_algorithm = opt.text("global", spec.global_algorithm);
-  check_algorithm_name(spec.global_algorithm, opt.where("global"));
-  spec.local_algorithm = opt.text("local", spec.local_algorithm);
-  check_algorithm_name(spec.local_algorithm, opt.where("local"));
-  if (spec.global_algorithm == "none" && spec.local_algorithm == "none")
-    throw Error(fmt::format("{}: optimizer.global and optimizer.local are both \"none\"", source));
-  spec.seed = static_cast<unsigned>(opt.integer("seed", spec.seed, 0, 4294967295LL));
-  spec.max_evaluations =
-      static_cast<int>(opt.integer("max_evaluations", spec.max_evaluations, 1, 100000000));
-  spec.max_seconds = opt.number("max_seconds", spec.max_seconds, input::above(0.0).in("[s]"));
-  spec.relative_tolerance = opt.number("relative_tolerance", spec.relative_tolerance,
-                                       input::Bounds{0.0, 1.0, true, true, {}, {}});
-  spec.global_fraction =
-      opt.number("global_fraction", spec.global_fraction, input::closed(0.0, 1.0));
-  spec.threads = static_cast<int>(opt.integer("threads", spec.threads, 0, 1024));
-
-  // [integration]
-  const Reader integration(top.table("integration"), "integration", source,
-                           input::key_names(keys, "integration"));
-  const std::string integrator = integration.text("integrator", "auto");
-  spec.auto_integrator = integrator == "auto";
-  if (!spec.auto_integrator) {
-    try {
-      spec.integration.integrator = plasticity::parse_integrator(integrator);
-    } catch (const Error& e) {
-      throw Error(fmt::format("{}: {} (or \"auto\")", integration.where("integrator"), e.what()));
-    }
-  }
-  spec.integration.relative_tolerance =
-      integration.number("rtol", spec.integration.relative_tolerance, input::closed(1e-12, 1e-2));
-  spec.integration.collapse_strain = integration.number(
-      "collapse_strain", spec.integration.collapse_strain, input::above_up_to(0.0, 1e6));
+  read_run_lists(fit, directory, spec);
+  read_model_shape(fit, spec);
+  read_parameters(top, keys, spec);
+  read_misfit(top, keys, spec);
+  read_optimizer(top, keys, spec);
+  read_integration(top, keys, spec);
   return spec;
 }
 

@@ -4,6 +4,9 @@
 
 #include <climits>
 #include <cmath>
+#include <optional>
+#include <string>
+#include <vector>
 
 namespace shakedown::calibration {
 
@@ -125,6 +128,247 @@ json answer_json(const ReportData& d) {
   return a;
 }
 
+/// One DEM run, with its comparison with the model if it has one.
+json run_json(const RunView& v) {
+  const DemRun& run = *v.run;
+  const RunComparison* c = v.comparison;
+  json r{{"file", run.file},
+         {"label", v.label},
+         {"sample_seed", run.sample_seed},
+         {"amplitude", jnum(run.amplitude)},
+         {"p0", jnum(run.p0)},
+         {"period", jnum(run.period)},
+         {"cycles", run.cycles},
+         {"complete", run.complete},
+         {"collapsed", run.collapsed},
+         {"status", run.status},
+         {"quasi_static", run.quasi_static},
+         {"quasi_static_summary", run.quasi_static_summary},
+         {"role", v.role}};
+  if (c) {
+    json by = json::object();
+    for (std::size_t m = 0; m < measure_names().size() && m < c->misfit_by_measure.size(); ++m)
+      by[measure_names()[m]] = jnum(c->misfit_by_measure[m]);
+    r["misfit"] = jnum(c->misfit);
+    r["relative_misfit"] = jnum(c->relative_misfit);
+    r["ensemble_size"] = c->ensemble_size;
+    r["compared_cycles"] = c->compared_cycles;
+    r["feasible"] = c->feasible;
+    r["misfit_by_measure"] = by;
+    r["model_status"] = c->model.message;
+    r["model_cycles"] = c->model.cycles_done;
+  }
+  return r;
+}
+
+/// The fit's parameters: value, unit, bounds and scale when fitted, standard errors.
+json parameters_json(const std::vector<ParameterView>& parameters) {
+  json params = json::array();
+  for (const ParameterView& p : parameters) {
+    json e{{"name", p.name}, {"value", jnum(p.value)}, {"fitted", p.fitted}};
+    if (const std::optional<Parameter> id = find_parameter(p.name))
+      e["unit"] = descriptor(*id).unit;
+    if (p.spec && p.spec->fitted) {
+      e["lower"] = jnum(p.spec->lower);
+      e["upper"] = jnum(p.spec->upper);
+      e["scale"] = p.spec->log_scale ? "log" : "linear";
+    }
+    if (p.fitted) {
+      e["std_error"] = jnum(p.std_error);
+      e["relative_std_error"] = jnum(p.relative);
+      e["undetermined"] = p.undetermined;
+      e["at_bound"] = p.at_bound.empty() ? json(nullptr) : json(p.at_bound);
+    }
+    params.push_back(e);
+  }
+  return params;
+}
+
+json correlation_json(const Identifiability& id) {
+  json corr = json::array();
+  for (Eigen::Index r = 0; r < id.correlation.rows(); ++r) {
+    json row = json::array();
+    for (Eigen::Index c = 0; c < id.correlation.cols(); ++c)
+      row.push_back(jnum(id.correlation(r, c)));
+    corr.push_back(row);
+  }
+  return corr;
+}
+
+/// The fit: status, misfits, optimiser, parameters and their identifiability, progress.
+json fit_json(const FitResult& f, const std::optional<FitSpec>& spec,
+              const std::vector<ParameterView>& params) {
+  const Identifiability& id = f.identifiability;
+  json sv = json::array();
+  for (double s : id.singular_values) sv.push_back(jnum(s));
+  json confounded = json::array();
+  for (const auto& [a, b] : id.confounded) confounded.push_back({a, b});
+  return {{"status", to_string(f.status)},
+          {"message", f.message},
+          {"misfit", jnum(f.misfit)},
+          {"validation_misfit", jnum(f.validation_misfit)},
+          {"relative_misfit", jnum(f.relative_misfit)},
+          {"validation_relative_misfit", jnum(f.validation_relative_misfit)},
+          {"relative_noise_floor", jnum(f.relative_noise_floor)},
+          {"validation_relative_noise_floor", jnum(f.validation_relative_noise_floor)},
+          {"ensemble_centre", spec ? json(to_string(spec->centre)) : json(nullptr)},
+          {"evaluations", f.evaluations},
+          {"infeasible", f.infeasible},
+          {"seconds", jnum(f.seconds)},
+          {"global_algorithm", f.global_algorithm},
+          {"local_algorithm", f.local_algorithm},
+          {"parameters", parameters_json(params)},
+          {"fitted_parameters", id.names},
+          {"correlation", correlation_json(id)},
+          {"singular_values", sv},
+          {"undetermined", id.undetermined},
+          {"confounded", confounded},
+          {"residuals", id.residuals},
+          {"progress", progress_json(f.progress)}};
+}
+
+/// One DEM run's regime and the measures it was judged by.
+json classification_json(const DemClassification& c) {
+  return {{"file", c.file},
+          {"amplitude", jnum(c.amplitude)},
+          {"regime", to_string(c.regime)},
+          {"reason", c.reason},
+          {"sliding_fraction", jnum(c.sliding_fraction)},
+          {"lambda", jnum(c.lambda)},
+          {"rate", jnum(c.rate)},
+          {"steady_rate", jnum(c.steady_rate)},
+          {"rate_ratio", jnum(c.rate_ratio)},
+          {"burst_cycles", c.burst_cycles},
+          {"burst_strain", jnum(c.burst_strain)},
+          {"decay", jnum(c.decay)},
+          {"cycles", c.cycles},
+          {"arctan",
+           {{"fitted", c.arctan.fitted},
+            {"a", jnum(c.arctan.a)},
+            {"b", jnum(c.arctan.b)},
+            {"c", jnum(c.arctan.c)},
+            {"d", jnum(c.arctan.d)},
+            {"rms", jnum(c.arctan.rms)},
+            {"first", c.arctan.first},
+            {"last", c.arctan.last}}}};
+}
+
+/// One amplitude's verdict over its samples.
+json amplitude_verdict_json(const AmplitudeVerdict& v) {
+  return {{"amplitude", jnum(v.amplitude)},
+          {"regime", to_string(v.regime)},
+          {"samples", v.samples},
+          {"agreeing", v.agreeing},
+          {"counts",
+           {{"viscous_shakedown", v.counts[0]},
+            {"plastic_shakedown", v.counts[1]},
+            {"ratcheting", v.counts[2]},
+            {"incremental_collapse", v.counts[3]}}},
+          {"rate_mean", jnum(v.rate_mean)},
+          {"rate_std", jnum(v.rate_std)},
+          {"rate_min", jnum(v.rate_min)},
+          {"rate_max", jnum(v.rate_max)}};
+}
+
+/// The DEM's side: regimes per amplitude and per run, and the onsets they bracket.
+json dem_limits_json(const DemLimits& limits) {
+  json cls = json::array();
+  for (const DemClassification& c : limits.runs) cls.push_back(classification_json(c));
+  json lim = json::array();
+  for (const AmplitudeInterval& iv : limits.limits) lim.push_back(interval_json(iv));
+  json amps = json::array();
+  for (const AmplitudeVerdict& v : limits.amplitudes) amps.push_back(amplitude_verdict_json(v));
+  return {{"amplitudes", amps},
+          {"classifications", cls},
+          {"limits", lim},
+          {"monotone", limits.monotone},
+          {"inversions", limits.inversions}};
+}
+
+/// The model's side: the best fit's limits, their spread over the parameter samples, the
+/// amplitudes classified.
+json model_limits_json(const ModelLimits& m) {
+  json best = json::object();
+  const plasticity::LimitBracket* bs[] = {&m.best.elastic,         &m.best.shakedown,
+                                          &m.best.ratcheting,      &m.best.collapse,
+                                          &m.best.melan_shakedown, &m.best.melan_failure};
+  for (std::size_t i = 0; i < 6; ++i) best[kBracketKeys[i]] = bracket_json(*bs[i]);
+  json pct = json::object();
+  for (std::size_t i = 0; i < m.names.size() && i < m.percentiles.size(); ++i)
+    pct[m.names[i]] = {
+        {"p16", jnum(m.percentiles[i][0])},
+        {"p50", jnum(m.percentiles[i][1])},
+        {"p84", jnum(m.percentiles[i][2])},
+        {"found_fraction", i < m.found_fraction.size() ? jnum(m.found_fraction[i]) : json()}};
+  json samples = json::array();
+  for (const plasticity::LimitSample& s : m.best.samples)
+    samples.push_back({{"amplitude", jnum(s.amplitude)},
+                       {"regime", plasticity::to_string(s.regime)},
+                       {"clear", s.clear},
+                       {"confidence", jnum(s.confidence)}});
+  return {{"best", best},
+          {"percentiles", pct},
+          {"parameter_samples", m.samples},
+          {"failed_samples", m.failed},
+          {"p0", jnum(m.p0)},
+          {"period", jnum(m.period)},
+          {"evaluations", m.best.evaluations},
+          {"runs", m.best.runs},
+          {"unclear", m.best.unclear},
+          {"monotone", m.best.monotone},
+          {"integrator", plasticity::to_string(m.best.integrator)},
+          {"amplitudes_classified", samples},
+          {"seconds", jnum(m.seconds)}};
+}
+
+/// The model's ratcheting rate against the amplitude, with its regime by the DEM's rules.
+json rates_json(const std::vector<RatePoint>& rates) {
+  json a = json::array();
+  for (const RatePoint& p : rates)
+    a.push_back({{"amplitude", jnum(p.amplitude)},
+                 {"rate", jnum(p.rate)},
+                 {"collapsed", p.collapsed},
+                 {"regime_by_dem_rules", p.classified ? json(to_string(p.regime)) : json()}});
+  return a;
+}
+
+json algorithms_json(const std::vector<AlgorithmComparison>& algorithms) {
+  json a = json::array();
+  for (const AlgorithmComparison& c : algorithms)
+    a.push_back({{"global_algorithm", c.global_algorithm},
+                 {"local_algorithm", c.local_algorithm},
+                 {"misfit", jnum(c.misfit)},
+                 {"seconds", jnum(c.seconds)},
+                 {"evaluations", c.evaluations},
+                 {"status", to_string(c.status)},
+                 {"progress", progress_json(c.progress)}});
+  return a;
+}
+
+/// The seconds of each phase, and of the plots when they were drawn.
+json timings_json(const ReportInput& in, const ReportFigures* figures) {
+  json t = json::object();
+  for (const auto& [phase, seconds] : in.timings) t[phase] = jnum(seconds);
+  if (figures != nullptr) t["report plots"] = jnum(figures->seconds);
+  return t;
+}
+
+/// Every figure: its image, caption and what it shows (or the amplitude it belongs to).
+json figures_json(const ReportFigures& figures) {
+  json f = json::array();
+  const auto add = [&](const std::optional<ReportFigure>& fig, const std::string& what) {
+    if (fig) f.push_back({{"image", fig->image}, {"caption", fig->caption}, {"what", what}});
+  };
+  add(figures.regime_map, "regime map");
+  add(figures.progress, "fit progress");
+  add(figures.algorithms, "algorithms");
+  for (const AmplitudeFigures& a : figures.amplitudes)
+    for (const ReportFigure& fig : a.figures)
+      f.push_back(
+          {{"image", fig.image}, {"caption", fig.caption}, {"amplitude", jnum(a.amplitude)}});
+  return f;
+}
+
 }  // namespace
 
 std::string render_report_json(const ReportData& d, const ReportFigures* figures) {
@@ -141,218 +385,16 @@ std::string render_report_json(const ReportData& d, const ReportFigures* figures
       {"stress", d.stress_unit}, {"time", d.time_unit}, {"strain", "1, compression positive"}};
   j["measures"] = measure_names();
   json runs = json::array();
-  for (const RunView& v : d.runs) {
-    const DemRun& run = *v.run;
-    const RunComparison* c = v.comparison;
-    json r{{"file", run.file},
-           {"label", v.label},
-           {"sample_seed", run.sample_seed},
-           {"amplitude", jnum(run.amplitude)},
-           {"p0", jnum(run.p0)},
-           {"period", jnum(run.period)},
-           {"cycles", run.cycles},
-           {"complete", run.complete},
-           {"collapsed", run.collapsed},
-           {"status", run.status},
-           {"quasi_static", run.quasi_static},
-           {"quasi_static_summary", run.quasi_static_summary},
-           {"role", v.role}};
-    if (c) {
-      json by = json::object();
-      for (std::size_t m = 0; m < measure_names().size() && m < c->misfit_by_measure.size(); ++m)
-        by[measure_names()[m]] = jnum(c->misfit_by_measure[m]);
-      r["misfit"] = jnum(c->misfit);
-      r["relative_misfit"] = jnum(c->relative_misfit);
-      r["ensemble_size"] = c->ensemble_size;
-      r["compared_cycles"] = c->compared_cycles;
-      r["feasible"] = c->feasible;
-      r["misfit_by_measure"] = by;
-      r["model_status"] = c->model.message;
-      r["model_cycles"] = c->model.cycles_done;
-    }
-    runs.push_back(r);
-  }
+  for (const RunView& v : d.runs) runs.push_back(run_json(v));
   j["runs"] = runs;
-  if (in.fit) {
-    const FitResult& f = *in.fit;
-    json params = json::array();
-    for (const ParameterView& p : d.parameters) {
-      json e{{"name", p.name}, {"value", jnum(p.value)}, {"fitted", p.fitted}};
-      if (const std::optional<Parameter> id = find_parameter(p.name))
-        e["unit"] = descriptor(*id).unit;
-      if (p.spec && p.spec->fitted) {
-        e["lower"] = jnum(p.spec->lower);
-        e["upper"] = jnum(p.spec->upper);
-        e["scale"] = p.spec->log_scale ? "log" : "linear";
-      }
-      if (p.fitted) {
-        e["std_error"] = jnum(p.std_error);
-        e["relative_std_error"] = jnum(p.relative);
-        e["undetermined"] = p.undetermined;
-        e["at_bound"] = p.at_bound.empty() ? json(nullptr) : json(p.at_bound);
-      }
-      params.push_back(e);
-    }
-    const Identifiability& id = f.identifiability;
-    json corr = json::array();
-    for (Eigen::Index r = 0; r < id.correlation.rows(); ++r) {
-      json row = json::array();
-      for (Eigen::Index c = 0; c < id.correlation.cols(); ++c)
-        row.push_back(jnum(id.correlation(r, c)));
-      corr.push_back(row);
-    }
-    json sv = json::array();
-    for (double s : id.singular_values) sv.push_back(jnum(s));
-    j["fit"] = {{"status", to_string(f.status)},
-                {"message", f.message},
-                {"misfit", jnum(f.misfit)},
-                {"validation_misfit", jnum(f.validation_misfit)},
-                {"relative_misfit", jnum(f.relative_misfit)},
-                {"validation_relative_misfit", jnum(f.validation_relative_misfit)},
-                {"relative_noise_floor", jnum(f.relative_noise_floor)},
-                {"validation_relative_noise_floor", jnum(f.validation_relative_noise_floor)},
-                {"ensemble_centre", in.spec ? json(to_string(in.spec->centre)) : json(nullptr)},
-                {"evaluations", f.evaluations},
-                {"infeasible", f.infeasible},
-                {"seconds", jnum(f.seconds)},
-                {"global_algorithm", f.global_algorithm},
-                {"local_algorithm", f.local_algorithm},
-                {"parameters", params},
-                {"fitted_parameters", id.names},
-                {"correlation", corr},
-                {"singular_values", sv},
-                {"undetermined", id.undetermined},
-                {"confounded",
-                 [&] {
-                   json pairs = json::array();
-                   for (const auto& [a, b] : id.confounded) pairs.push_back({a, b});
-                   return pairs;
-                 }()},
-                {"residuals", id.residuals},
-                {"progress", progress_json(f.progress)}};
-  }
+  if (in.fit) j["fit"] = fit_json(*in.fit, in.spec, d.parameters);
   j["model_toml"] = plasticity::to_toml(in.model);
-  if (in.dem_limits) {
-    json cls = json::array();
-    for (const DemClassification& c : in.dem_limits->runs)
-      cls.push_back({{"file", c.file},
-                     {"amplitude", jnum(c.amplitude)},
-                     {"regime", to_string(c.regime)},
-                     {"reason", c.reason},
-                     {"sliding_fraction", jnum(c.sliding_fraction)},
-                     {"lambda", jnum(c.lambda)},
-                     {"rate", jnum(c.rate)},
-                     {"steady_rate", jnum(c.steady_rate)},
-                     {"rate_ratio", jnum(c.rate_ratio)},
-                     {"burst_cycles", c.burst_cycles},
-                     {"burst_strain", jnum(c.burst_strain)},
-                     {"decay", jnum(c.decay)},
-                     {"cycles", c.cycles},
-                     {"arctan",
-                      {{"fitted", c.arctan.fitted},
-                       {"a", jnum(c.arctan.a)},
-                       {"b", jnum(c.arctan.b)},
-                       {"c", jnum(c.arctan.c)},
-                       {"d", jnum(c.arctan.d)},
-                       {"rms", jnum(c.arctan.rms)},
-                       {"first", c.arctan.first},
-                       {"last", c.arctan.last}}}});
-    json lim = json::array();
-    for (const AmplitudeInterval& iv : in.dem_limits->limits) lim.push_back(interval_json(iv));
-    json amps = json::array();
-    for (const AmplitudeVerdict& v : in.dem_limits->amplitudes)
-      amps.push_back({{"amplitude", jnum(v.amplitude)},
-                      {"regime", to_string(v.regime)},
-                      {"samples", v.samples},
-                      {"agreeing", v.agreeing},
-                      {"counts",
-                       {{"viscous_shakedown", v.counts[0]},
-                        {"plastic_shakedown", v.counts[1]},
-                        {"ratcheting", v.counts[2]},
-                        {"incremental_collapse", v.counts[3]}}},
-                      {"rate_mean", jnum(v.rate_mean)},
-                      {"rate_std", jnum(v.rate_std)},
-                      {"rate_min", jnum(v.rate_min)},
-                      {"rate_max", jnum(v.rate_max)}});
-    j["dem_limits"] = {{"amplitudes", amps},
-                       {"classifications", cls},
-                       {"limits", lim},
-                       {"monotone", in.dem_limits->monotone},
-                       {"inversions", in.dem_limits->inversions}};
-  }
-  if (in.model_limits) {
-    const ModelLimits& m = *in.model_limits;
-    json best = json::object();
-    const plasticity::LimitBracket* bs[] = {&m.best.elastic,         &m.best.shakedown,
-                                            &m.best.ratcheting,      &m.best.collapse,
-                                            &m.best.melan_shakedown, &m.best.melan_failure};
-    for (std::size_t i = 0; i < 6; ++i) best[kBracketKeys[i]] = bracket_json(*bs[i]);
-    json pct = json::object();
-    for (std::size_t i = 0; i < m.names.size() && i < m.percentiles.size(); ++i)
-      pct[m.names[i]] = {
-          {"p16", jnum(m.percentiles[i][0])},
-          {"p50", jnum(m.percentiles[i][1])},
-          {"p84", jnum(m.percentiles[i][2])},
-          {"found_fraction", i < m.found_fraction.size() ? jnum(m.found_fraction[i]) : json()}};
-    json samples = json::array();
-    for (const plasticity::LimitSample& s : m.best.samples)
-      samples.push_back({{"amplitude", jnum(s.amplitude)},
-                         {"regime", plasticity::to_string(s.regime)},
-                         {"clear", s.clear},
-                         {"confidence", jnum(s.confidence)}});
-    j["model_limits"] = {{"best", best},
-                         {"percentiles", pct},
-                         {"parameter_samples", m.samples},
-                         {"failed_samples", m.failed},
-                         {"p0", jnum(m.p0)},
-                         {"period", jnum(m.period)},
-                         {"evaluations", m.best.evaluations},
-                         {"runs", m.best.runs},
-                         {"unclear", m.best.unclear},
-                         {"monotone", m.best.monotone},
-                         {"integrator", plasticity::to_string(m.best.integrator)},
-                         {"amplitudes_classified", samples},
-                         {"seconds", jnum(m.seconds)}};
-  }
-  if (!in.model_rates.empty()) {
-    json rates = json::array();
-    for (const RatePoint& p : in.model_rates)
-      rates.push_back({{"amplitude", jnum(p.amplitude)},
-                       {"rate", jnum(p.rate)},
-                       {"collapsed", p.collapsed},
-                       {"regime_by_dem_rules", p.classified ? json(to_string(p.regime)) : json()}});
-    j["model_ratcheting_rates"] = rates;
-  }
-  if (!in.algorithms.empty()) {
-    json a = json::array();
-    for (const AlgorithmComparison& c : in.algorithms)
-      a.push_back({{"global_algorithm", c.global_algorithm},
-                   {"local_algorithm", c.local_algorithm},
-                   {"misfit", jnum(c.misfit)},
-                   {"seconds", jnum(c.seconds)},
-                   {"evaluations", c.evaluations},
-                   {"status", to_string(c.status)},
-                   {"progress", progress_json(c.progress)}});
-    j["algorithms"] = a;
-  }
-  json t = json::object();
-  for (const auto& [phase, seconds] : in.timings) t[phase] = jnum(seconds);
-  if (figures != nullptr) t["report plots"] = jnum(figures->seconds);
-  j["timings"] = t;
-  if (figures != nullptr) {
-    json f = json::array();
-    const auto add = [&](const std::optional<ReportFigure>& fig, const std::string& what) {
-      if (fig) f.push_back({{"image", fig->image}, {"caption", fig->caption}, {"what", what}});
-    };
-    add(figures->regime_map, "regime map");
-    add(figures->progress, "fit progress");
-    add(figures->algorithms, "algorithms");
-    for (const AmplitudeFigures& a : figures->amplitudes)
-      for (const ReportFigure& fig : a.figures)
-        f.push_back(
-            {{"image", fig.image}, {"caption", fig.caption}, {"amplitude", jnum(a.amplitude)}});
-    j["figures"] = f;
-  }
+  if (in.dem_limits) j["dem_limits"] = dem_limits_json(*in.dem_limits);
+  if (in.model_limits) j["model_limits"] = model_limits_json(*in.model_limits);
+  if (!in.model_rates.empty()) j["model_ratcheting_rates"] = rates_json(in.model_rates);
+  if (!in.algorithms.empty()) j["algorithms"] = algorithms_json(in.algorithms);
+  j["timings"] = timings_json(in, figures);
+  if (figures != nullptr) j["figures"] = figures_json(*figures);
   return j.dump(2) + "\n";
 }
 
