@@ -431,7 +431,7 @@ void start_from_report(FitSpec& spec, const std::string& report) {
       !(*fit)["parameters"].is_array())
     throw Error(
         fmt::format("{}: holds no fit (no fit.parameters): start from the report of a "
-                    "`shakedown fit` or `demo`",
+                    "`shakedown fit` or `calibrate`",
                     file));
   for (ParameterSpec& p : spec.parameters) {
     if (!p.fitted) continue;

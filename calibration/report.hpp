@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// The calibration report: what `shakedown fit`, `compare` and `demo` write into a folder.
+/// The calibration report: what `shakedown fit`, `compare` and `calibrate` write into a folder.
 /// It answers first: the question, the shakedown limits from both sides with their
 /// uncertainty and whether they agree, how far the fit can be trusted, and the regime map;
 /// tables and per-amplitude plots follow (report_sections.hpp).

@@ -20,7 +20,7 @@ set_source_files_properties(main.cpp PROPERTIES COMPILE_DEFINITIONS
 include(GNUInstallDirs)
 install(TARGETS shakedown)
 shakedown_precompile(shakedown <string> <vector> <CLI/CLI.hpp> <fmt/format.h> <toml++/toml.h>)
-# The examples (settings of `demo`, scenes, models, the Slurm and Python examples), where an
+# The examples (settings of `calibrate`, scenes, models, the Slurm and Python examples), where an
 # installed shakedown looks for them (pipeline::bundled_examples_folder).
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/examples/
         DESTINATION ${CMAKE_INSTALL_DATADIR}/shakedown/examples

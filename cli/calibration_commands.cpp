@@ -1,6 +1,6 @@
-// `shakedown fit | compare | demo`: fit the nested-surface model to DEM runs, overlay a
-// given model on one DEM run, and the whole chain (sample, sweep, fit, limits, report) from
-// examples/demo.toml.
+// `shakedown fit | compare | calibrate` (alias `demo`): fit the nested-surface model to DEM
+// runs, overlay a given model on one DEM run, and the whole chain (sample, sweep, fit,
+// limits, report) from examples/demo.toml.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -297,7 +297,7 @@ void compare_command(const CalibrationOptions& o) {
 }
 
 // ---------------------------------------------------------------------------------------
-// shakedown demo (pipeline/demo.hpp)
+// shakedown calibrate, alias demo (pipeline/demo.hpp)
 // ---------------------------------------------------------------------------------------
 
 void demo_command(const CalibrationOptions& o) {
@@ -310,9 +310,9 @@ void demo_command(const CalibrationOptions& o) {
   options.command = command_line();
   ProgressPrinter printer(5.0, o.quiet);
   const pipeline::DemoOutcome done = pipeline::run_demo(
-      pipeline::read_demo_settings(settings, o.quick), options, console_for(printer, "demo"));
-  announce_report(done.report, done.files, "demo", options.output);
-  std::fprintf(stderr, "shakedown demo: done in %s; open %s\n",
+      pipeline::read_demo_settings(settings, o.quick), options, console_for(printer, "calibrate"));
+  announce_report(done.report, done.files, "calibrate", options.output);
+  std::fprintf(stderr, "shakedown calibrate: done in %s; open %s\n",
                format_duration(total.lap()).c_str(),
                (fs::path(done.folder) / "report.html").string().c_str());
 }
@@ -360,15 +360,16 @@ void add_calibration_commands(CLI::App& app) {
   compare->add_flag("-q,--quiet", options->quiet, "no progress output");
   compare->callback([options] { compare_command(*options); });
 
+  // The main job, named for what it answers; `demo` is an alias that scripts may still call.
   auto* demo = app.add_subcommand(
-      "demo",
+      "calibrate",
       "the whole chain: prepare a sample, sweep amplitudes, fit, limits from both sides, report");
+  demo->alias("demo");
   demo->add_option("-o,--output", options->output,
                    "output folder (default: demo, or demo_quick with --quick)");
   demo->add_flag("--quick", options->quick,
                  "the small [quick] settings (CI smoke test, under 2 minutes)");
-  demo->add_option("--settings", options->settings,
-                   "demo settings file (default: examples/demo.toml)")
+  demo->add_option("--settings", options->settings, "settings file (default: examples/demo.toml)")
       ->check(CLI::ExistingFile);
   demo->add_option("-j,--jobs", options->jobs, "DEM runs at a time (default: all cores)")
       ->check(CLI::Range(1, 1024));

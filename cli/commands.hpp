@@ -19,7 +19,7 @@ void add_dem_commands(CLI::App& app);
 /// `shakedown model run|limits|accuracy`.
 void add_model_commands(CLI::App& app);
 
-/// `shakedown fit`, `shakedown compare`, `shakedown demo`.
+/// `shakedown fit`, `shakedown compare`, `shakedown calibrate` (alias `demo`).
 void add_calibration_commands(CLI::App& app);
 
 /// `shakedown keys KIND [--markdown]`.

@@ -46,7 +46,7 @@ add_test(NAME example_model_strain_path
 # main_job: the sanitizer preset leaves it out (75 s under ASan; test_pipeline_demo runs
 # the same chain in-process on a tiny ensemble there).
 add_test(NAME example_demo_quick
-         COMMAND shakedown demo --quick --settings ${CMAKE_CURRENT_SOURCE_DIR}/demo.toml
+         COMMAND shakedown calibrate --quick --settings ${CMAKE_CURRENT_SOURCE_DIR}/demo.toml
                  -o ${PROJECT_BINARY_DIR}/example_demo_quick -q)
 set_tests_properties(example_demo_quick PROPERTIES TIMEOUT 600 LABELS main_job
                      FIXTURES_SETUP demo_quick)

@@ -49,8 +49,8 @@ def regime_in_report(report, run_path):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("run", help="a DEM run file (dem run, dem sweep, demo)")
-    parser.add_argument("report", nargs="?", help="a report.json (fit, demo)")
+    parser.add_argument("run", help="a DEM run file (dem run, dem sweep, calibrate)")
+    parser.add_argument("report", nargs="?", help="a report.json (fit, calibrate)")
     parser.add_argument("-o", "--output", default="run.png", help="PNG to write (default run.png)")
     a = parser.parse_args()
 

@@ -4,7 +4,7 @@
 # libraries it links, from dpkg-shlibdeps), its file list (program, examples, libraries,
 # headers, CMake package, Python module, manual), and the tree `dpkg-deb -x` unpacks into a
 # temporary root: from an empty folder its `shakedown --version` finds its own examples,
-# `shakedown demo --quick` writes a complete report, and its Python module imports.
+# `shakedown calibrate --quick` writes a complete report, and its Python module imports.
 #   scripts/check_package.sh [BUILD_DIR]     default build/release (already built)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -52,9 +52,9 @@ version_text=$("$root/usr/bin/shakedown" --version)
 echo "$version_text"
 grep -q "^examples: $root/usr/share/shakedown/examples$" <<< "$version_text" ||
   fail "the unpacked shakedown does not find its examples in $root/usr/share/shakedown/examples"
-"$root/usr/bin/shakedown" demo --quick -j 2 -q > "$work/demo.log" 2>&1 || {
-  tail -20 "$work/demo.log"; fail "shakedown demo --quick failed"; }
-[[ -f demo_quick/report.json && -f demo_quick/report.html ]] || fail "demo --quick wrote no report"
+"$root/usr/bin/shakedown" calibrate --quick -j 2 -q > "$work/demo.log" 2>&1 || {
+  tail -20 "$work/demo.log"; fail "shakedown calibrate --quick failed"; }
+[[ -f demo_quick/report.json && -f demo_quick/report.html ]] || fail "calibrate --quick wrote no report"
 /usr/bin/python3 - "$root/usr/share/shakedown/examples/iwan_3_surfaces.toml" <<PYTHON ||
 import sys
 sys.path.insert(0, "$root$python_dir/..")
@@ -63,7 +63,7 @@ assert shakedown.__file__.startswith("$root"), shakedown.__file__
 report = shakedown.read_report("demo_quick")
 assert report["parameters"] and report["status"] == "complete", report["status"]
 model = shakedown.read_model(sys.argv[1])
-print("check_package: import shakedown", shakedown.__version__, "; demo --quick fitted",
+print("check_package: import shakedown", shakedown.__version__, "; calibrate --quick fitted",
       len(report["parameters"]), "parameters")
 PYTHON
   fail "the unpacked Python module does not work"

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Checks the contents of a report folder written by `shakedown demo` / `shakedown fit`.
+"""Checks the contents of a report folder written by `shakedown calibrate` / `shakedown fit`.
 
 Usage: scripts/check_report.py [--screenshot PNG] REPORT_DIR
 Fails (exit 1, a line per problem) unless report.md, report.html and report.json exist,

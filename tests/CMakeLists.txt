@@ -124,8 +124,8 @@ add_test(NAME paraview_force_chains_picture
 set_tests_properties(paraview_force_chains_picture PROPERTIES FIXTURES_REQUIRED paraview_run
                      PASS_REGULAR_EXPRESSION "force_chains: wrote [^ ]+ \\(60 disks, [0-9]+ contacts\\)")
 # The Debian package (cpack -G DEB), checked unpacked and never installed: its file list and
-# Depends, and the unpacked program's --version and demo --quick from an empty folder (about
-# 40 s on two cores, most of it the demo). Label package: left out of the release preset's
-# suite; `ctest --preset package` runs it.
+# Depends, and the unpacked program's --version and calibrate --quick from an empty folder
+# (about 40 s on two cores, most of it the calibration). Label package: left out of the
+# release preset's suite; `ctest --preset package` runs it.
 add_test(NAME package_deb COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_package.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(package_deb PROPERTIES TIMEOUT 900 LABELS package RUN_SERIAL TRUE)

@@ -767,8 +767,9 @@ TEST(DemCli, SweepWithSeedsWritesOneSamplePerSeedAndTheEnsemble) {
   }
 }
 
-// A demo that fails after it started writing keeps FOLDER.partial and says so (the error
-// itself names only the cause): here the preparation times out.
+// A calibration that fails after it started writing keeps FOLDER.partial and says so (the
+// error itself names only the cause): here the preparation times out. `demo`, the alias,
+// does the same.
 TEST(DemRunCli, FailedDemoNamesTheFolderItKeeps) {
   const fs::path scene = scratch() / "demo_fail_scene.toml";
   write_file(scene, "[grains]\ncount = 20\n[preparation]\nmax_time = 1\n");
@@ -779,17 +780,19 @@ TEST(DemRunCli, FailedDemoNamesTheFolderItKeeps) {
              << '\n';
   const fs::path settings_file = scratch() / "demo_fail.toml";
   write_file(settings_file, settings.str());
-  const fs::path dir = scratch() / "demo_fail";
-  std::string log;
-  EXPECT_EQ(run_command(shakedown_binary() + " demo -q --settings " + settings_file.string() +
-                            " -o " + dir.string(),
-                        &log),
-            2)
-      << log;
-  EXPECT_NE(log.find("preparation.max_time"), std::string::npos) << log;
-  EXPECT_NE(log.find("kept in " + dir.string() + ".partial"), std::string::npos) << log;
-  EXPECT_TRUE(fs::is_directory(dir.string() + ".partial"));
-  EXPECT_FALSE(fs::exists(dir));
+  for (const std::string command : {"calibrate", "demo"}) {
+    const fs::path dir = scratch() / ("demo_fail_" + command);
+    std::string log;
+    EXPECT_EQ(run_command(shakedown_binary() + " " + command + " -q --settings " +
+                              settings_file.string() + " -o " + dir.string(),
+                          &log),
+              2)
+        << command << ": " << log;
+    EXPECT_NE(log.find("preparation.max_time"), std::string::npos) << log;
+    EXPECT_NE(log.find("kept in " + dir.string() + ".partial"), std::string::npos) << log;
+    EXPECT_TRUE(fs::is_directory(dir.string() + ".partial")) << command;
+    EXPECT_FALSE(fs::exists(dir)) << command;
+  }
 }
 
 // Derived sizes that overflow, each key within its own range: loading.period = 1e20 printed

@@ -483,8 +483,8 @@ TEST(HostileOutputs, EveryCommandThatWritesRefusesToDestroyAnything) {
       "compare " + a + " " + m + " -q -o \"$PWD\"",
       "compare " + a + " " + m + " -q -o " + u,
       "compare " + a + " " + m + " -q -o " + a,
-      "demo --quick -q --settings '" + (kExamples / "demo.toml").string() + "' -o " + u,
-      "demo --quick -q --settings '" + (kExamples / "demo.toml").string() + "' -o .",
+      "calibrate --quick -q --settings '" + (kExamples / "demo.toml").string() + "' -o " + u,
+      "calibrate --quick -q --settings '" + (kExamples / "demo.toml").string() + "' -o .",
   };
   // A scene named like the run's CSV table (dem run -o X.h5 --csv writes X_cycles.csv).
   write_file(in.dir / "scene_cycles_cycles.csv", kScene);

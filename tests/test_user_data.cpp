@@ -127,7 +127,7 @@ TEST(UserData, ReportFoldersReplaceOnlyAReportOfTheirKind) {
        {compare + mine.string(), compare + mine.string() + "/",
         "fit " + r.fit_file.string() + " --no-limits -q -o " + mine.string(),
         "model accuracy " + kModel + " --quick -o " + mine.string(),
-        "demo --quick -q -o " + mine.string()}) {
+        "calibrate --quick -q -o " + mine.string()}) {
     EXPECT_EQ(run(command, &log), 2) << command << ": " << log;
     EXPECT_NE(log.find("not a shakedown"), std::string::npos) << command << ": " << log;
   }
