@@ -1,5 +1,5 @@
-// Analytic backbones and the surfaces that interpolate them (calibration/backbone.hpp).
-#include "calibration/backbone.hpp"
+// Analytic backbones and the surfaces that interpolate them (calibration/detail/backbone.hpp).
+#include "calibration/detail/backbone.hpp"
 
 #include <fmt/format.h>
 

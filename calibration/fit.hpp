@@ -13,7 +13,7 @@
 ///     G γ_ref must exceed the failure stress R_n
 ///   - "ramberg_osgood": γ = τ/G (1 + α |τ/R_n|^(ρ−1)), ro_alpha α > 0 (plastic over
 ///     elastic strain at the failure stress) [1], ro_exponent ρ > 1 [1]
-///     For both analytic backbones (calibration/backbone.hpp) R_1 is the first yield, R_n
+///     For both analytic backbones (docs/calibration.md §4) R_1 is the first yield, R_n
 ///     the failure stress, and the n radii are the stresses at strains geometric from
 ///     γ(R_1) to γ(R_n); the moduli make the nested model's monotonic curve interpolate
 ///     the analytic one's plastic strain (stress form only; n ≥ 2).

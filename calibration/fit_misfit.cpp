@@ -1,6 +1,6 @@
 // The misfit (calibration/fit.hpp, "Misfit"): the runs grouped into ensembles, their scales,
 // the model run once per group along its path and the residuals of the compared measures.
-#include "calibration/fit_misfit.hpp"
+#include "calibration/detail/fit_misfit.hpp"
 
 #include <fmt/format.h>
 

@@ -12,7 +12,7 @@
 #include <cmath>
 #include <limits>
 
-#include "calibration/fit_misfit.hpp"
+#include "calibration/detail/fit_misfit.hpp"
 #include "common/error.hpp"
 
 namespace shakedown::calibration {

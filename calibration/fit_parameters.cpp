@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "calibration/backbone.hpp"
-#include "calibration/fit_misfit.hpp"
+#include "calibration/detail/backbone.hpp"
+#include "calibration/detail/fit_misfit.hpp"
 #include "common/error.hpp"
 
 namespace shakedown::calibration {

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <limits>
 
-#include "calibration/fit_misfit.hpp"
+#include "calibration/detail/fit_misfit.hpp"
 #include "common/error.hpp"
 
 namespace shakedown::calibration {

@@ -1,5 +1,5 @@
-// The profile interval of a derived scalar (calibration/profile.hpp).
-#include "calibration/profile.hpp"
+// The profile interval of a derived scalar (calibration/detail/profile.hpp).
+#include "calibration/detail/profile.hpp"
 
 #include <fmt/format.h>
 
@@ -9,7 +9,7 @@
 #include <cmath>
 #include <limits>
 
-#include "calibration/fit_misfit.hpp"
+#include "calibration/detail/fit_misfit.hpp"
 #include "common/error.hpp"
 
 namespace shakedown::calibration {

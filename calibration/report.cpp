@@ -8,9 +8,9 @@
 #include <filesystem>
 #include <fstream>
 
+#include "calibration/detail/report_json.hpp"
 #include "calibration/report_data.hpp"
 #include "calibration/report_document.hpp"
-#include "calibration/report_json.hpp"
 #include "calibration/report_plots.hpp"
 #include "calibration/report_sections.hpp"
 #include "common/error.hpp"

@@ -1,4 +1,4 @@
-#include "calibration/report_json.hpp"
+#include "calibration/detail/report_json.hpp"
 
 #include <nlohmann/json.hpp>
 

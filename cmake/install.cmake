@@ -12,11 +12,13 @@ install(TARGETS ${shakedown_libraries} EXPORT shakedownTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/shakedown)
-# The MPI sweep's header belongs to the program's target shakedown::dem_mpi, not installed.
+# Only the public headers: those a module keeps in <module>/detail/ are its internals
+# (included by its sources and tests only, never by a public header; scripts/check_install.sh
+# checks both). The MPI sweep's header belongs to the program's target shakedown::dem_mpi.
 foreach(module common dem plasticity calibration pipeline)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${module}/
           DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/shakedown/${module}
-          FILES_MATCHING PATTERN "*.hpp" PATTERN "sweep_mpi.hpp" EXCLUDE)
+          FILES_MATCHING PATTERN "*.hpp" PATTERN "sweep_mpi.hpp" EXCLUDE PATTERN "detail" EXCLUDE)
 endforeach()
 
 set(shakedown_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/shakedown)

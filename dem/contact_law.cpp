@@ -1,4 +1,4 @@
-#include "dem/contact_law.hpp"
+#include "dem/detail/contact_law.hpp"
 
 #include <array>
 

@@ -11,8 +11,8 @@
 #include <numeric>
 
 #include "common/error.hpp"
-#include "dem/contact_model.hpp"
-#include "dem/system_step.hpp"
+#include "dem/detail/contact_model.hpp"
+#include "dem/detail/system_step.hpp"
 
 namespace shakedown::dem {
 

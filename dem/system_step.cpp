@@ -2,7 +2,7 @@
 /// One DEM time step, in stages (docs/dem.md, "The time step"):
 ///   1. predict the disks and the walls to t + dt (and check the neighbour list);
 ///   2. pair forces, added straight into the two disks' force sums;
-///   3. per disk, once its sum is complete (dem/disk_update.hpp): wall contacts, field,
+///   3. per disk, once its sum is complete (dem/detail/disk_update.hpp): wall contacts, field,
 ///      correction (and, in a fused velocity Verlet step, the disk's prediction for the next
 ///      step, which then needs only the walls predicted in stage 1); in the AVX2 pass,
 ///      velocity Verlet corrects four disks at a time (correct_disks);
@@ -23,7 +23,7 @@
 /// place in the row. Every disk therefore sums the same numbers in the same order for any T,
 /// and one thread is the case with no cross pairs.
 
-#include "dem/system_step.hpp"
+#include "dem/detail/system_step.hpp"
 
 #include <omp.h>
 
@@ -36,9 +36,9 @@
 #include <vector>
 
 #include "common/error.hpp"
-#include "dem/contact_model.hpp"
-#include "dem/disk_update.hpp"
-#include "dem/pair_kernel.hpp"
+#include "dem/detail/contact_model.hpp"
+#include "dem/detail/disk_update.hpp"
+#include "dem/detail/pair_kernel.hpp"
 #include "dem/system.hpp"
 
 namespace shakedown::dem {

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# Checks the install tree: `cmake --install` of a build into a temporary prefix, then from
-# another working directory the installed `shakedown --version` (it must find its bundled
-# examples under the prefix) and the consumer project examples/consumer, as installed,
-# configured with find_package(shakedown) against the prefix, built and run (ten cycles of
-# the quick scene, γ_N printed for N = 1 … 10), and, when the build has the Python module,
-# `import shakedown` from PREFIX/lib/python3/dist-packages under Debian's python3.
+# Checks the install tree: `cmake --install` of a build into a temporary prefix; that it
+# holds only the public headers (no <module>/detail/ header, and every project header an
+# installed one includes is installed); then from another working directory the installed
+# `shakedown --version` (it must find its bundled examples under the prefix) and the
+# consumer project examples/consumer, as installed, configured with find_package(shakedown)
+# against the prefix, built and run (ten cycles of the quick scene, γ_N printed for
+# N = 1 … 10), and, when the build has the Python module, `import shakedown` from
+# PREFIX/lib/python3/dist-packages under Debian's python3.
 #   scripts/check_install.sh [BUILD_DIR]     default build/release (already built)
 # JOBS=N limits the consumer's build to N jobs (default: all cores).
 set -euo pipefail
@@ -20,6 +22,20 @@ for f in bin/shakedown include/shakedown/dem/scene.hpp lib/cmake/shakedown/shake
          lib/cmake/shakedown/shakedownConfigVersion.cmake share/shakedown/examples/demo.toml; do
   [[ -e "$prefix/$f" ]] || { echo "check_install: $prefix/$f was not installed"; exit 1; }
 done
+
+# Only the public headers: none of a module's detail/ headers (there are some, so the check
+# is not empty), and every project header an installed header includes is installed.
+internal=$(find common dem plasticity calibration pipeline -path '*/detail/*.hpp' -print -quit)
+[[ -n $internal ]] || { echo "check_install: no <module>/detail/*.hpp in the repository"; exit 1; }
+[[ ! -e $prefix/include/shakedown/$internal ]] || {
+  echo "check_install: the internal header $internal was installed"; exit 1; }
+installed=$(find "$prefix/include/shakedown" -path '*/detail*' -print -quit)
+[[ -z $installed ]] || { echo "check_install: an internal header was installed: $installed"; exit 1; }
+missing=$(grep -rhoE '^#include "[a-z_]+/[a-z_/]+\.hpp"' "$prefix/include/shakedown" |
+  sed -E 's/^#include "(.*)"$/\1/' | sort -u |
+  while read -r h; do [[ -e $prefix/include/shakedown/$h ]] || echo "$h"; done)
+[[ -z $missing ]] || {
+  echo "check_install: installed headers include headers that are not installed:" $missing; exit 1; }
 
 cd "$work"  # not the repository: the program must find its examples by itself
 version=$("$prefix/bin/shakedown" --version)

@@ -22,9 +22,9 @@
 #include <sstream>
 #include <tuple>
 
-#include "calibration/backbone.hpp"
+#include "calibration/detail/backbone.hpp"
+#include "calibration/detail/profile.hpp"
 #include "calibration/fit.hpp"
-#include "calibration/profile.hpp"
 #include "calibration/regimes.hpp"
 #include "calibration/report.hpp"
 #include "common/dem_run_file.hpp"
@@ -1542,7 +1542,7 @@ TEST(RoundTrip, AnEnsembleFitRecoversTheLimitsAndTheReportLeadsWithThem) {
     // mean of three). NOT asserted: the truth lies 4.3 (ratcheting)
     // and 2.2 (collapse) 16–84 % half-widths from the fit's estimate, so the covariance-based
     // spread understates the limits' error here; the profile interval of the limit
-    // (calibration/profile.hpp) is narrower still, COBYLA on a limit that bisection makes a
+    // (calibration/detail/profile.hpp) is narrower still, COBYLA on a limit that bisection makes a
     // step function of the parameters.
     const double half_width = 0.5 * ((*p)[2] - (*p)[0]);
     std::printf("round trip %s: truth %.6g, fit %.6g, 16–84 %% %.6g … %.6g: %.2f half-widths\n",

@@ -1,4 +1,4 @@
-// Contact geometry and normal laws of two disks (dem/contact_law.hpp, docs/physics.md §2.1),
+// Contact geometry and normal laws of two disks (dem/detail/contact_law.hpp, docs/physics.md §2.1),
 // checked against an independent long-double quadrature of the lens and against closed-form limits.
 //
 // The reference lens area. With disk a centred at the origin and disk b at (s, 0), the two
@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "dem/contact_law.hpp"
+#include "dem/detail/contact_law.hpp"
 
 namespace shakedown::dem {
 namespace {

@@ -20,7 +20,7 @@
 
 #include "common/table.hpp"
 #include "dem/biaxial.hpp"
-#include "dem/contact_law.hpp"
+#include "dem/detail/contact_law.hpp"
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
 #include "dem/system.hpp"

@@ -11,7 +11,7 @@
 #include <atomic>
 #include <cmath>
 
-#include "dem/simd.hpp"
+#include "dem/detail/simd.hpp"
 
 namespace shakedown::dem {
 

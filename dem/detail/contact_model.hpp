@@ -9,9 +9,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "dem/contact_law.hpp"
+#include "dem/detail/contact_law.hpp"
+#include "dem/detail/simd.hpp"
 #include "dem/scene.hpp"
-#include "dem/simd.hpp"
 #include "dem/system.hpp"
 
 namespace shakedown::dem::contact {

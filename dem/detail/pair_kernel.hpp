@@ -19,10 +19,10 @@
 #include <cstdint>
 #include <cstring>
 
-#include "dem/contact_model.hpp"
-#include "dem/simd.hpp"
+#include "dem/detail/contact_model.hpp"
+#include "dem/detail/simd.hpp"
+#include "dem/detail/system_step.hpp"
 #include "dem/system.hpp"
-#include "dem/system_step.hpp"
 
 namespace shakedown::dem::detail {
 

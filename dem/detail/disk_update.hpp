@@ -14,11 +14,11 @@
 #include <limits>
 #include <vector>
 
-#include "dem/contact_model.hpp"
-#include "dem/pair_kernel.hpp"
-#include "dem/simd.hpp"
+#include "dem/detail/contact_model.hpp"
+#include "dem/detail/pair_kernel.hpp"
+#include "dem/detail/simd.hpp"
+#include "dem/detail/system_step.hpp"
 #include "dem/system.hpp"
-#include "dem/system_step.hpp"
 
 namespace shakedown::dem::detail {
 
