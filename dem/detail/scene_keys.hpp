@@ -138,18 +138,9 @@ inline double stable_factor_or_nan(IntegratorKind integrator) {
 
 // ---- the list of keys: one place for reading, scaling, validating and writing ---------------
 
-/// Calls `visit(key, field, bounds)` for every key of the scene, in the order they are
-/// written. `S` is Scene or const Scene. Bounds that depend on other keys (k_t, time step)
-/// are computed from the scene's current values, so the visit order matters: k_n before
-/// k_t, integrator before time_step_factor.
-template <class S, class Visitor>
-void for_each_key(S& s, Visitor&& visit) {
-  visit(Key{"", "units",
-            "unit system: \"reduced\" (λ = ρ = k_n = 1, times in t_s = λ √(ρ/k_n)) or \"SI\" (m, "
-            "kg, s, Pa; forces per unit thickness)"},
-        s.units, Bounds{});
-
-  auto& g = s.grains;
+/// The keys of [grains], for for_each_key.
+template <class Spec, class Visitor>
+void for_each_grains_key(Spec& g, Visitor& visit) {
   visit(Key{"grains", "count", "number of disks"}, g.count, closed(2, 10'000'000));
   visit(Key{"grains", "mean_radius", "mean disk radius λ (a scale: 1 in reduced units)"},
         g.mean_radius, above(0, Dim::length_scale));
@@ -164,8 +155,11 @@ void for_each_key(S& s, Visitor&& visit) {
             "grain density ρ (a scale: 1 in reduced units; 2D mass per unit thickness ρ π r²)"},
         g.density, above(0, Dim::density_scale));
   visit(Key{"grains", "seed", "random seed of the radii and the placement"}, g.seed, Bounds{});
+}
 
-  auto& c = s.contact;
+/// The keys of [contact] (k_n before k_t, whose bound it sets), for for_each_key.
+template <class Spec, class Visitor>
+void for_each_contact_key(Spec& c, Visitor& visit) {
   visit(Key{"contact", "normal_law",
             "\"overlap_area\": f_n = k_n A/(d_i + d_j), A the lens area; \"linear\": f_n = k_n δ"},
         c.normal_law, Bounds{});
@@ -184,14 +178,20 @@ void for_each_key(S& s, Visitor&& visit) {
             "false: the total normal force (elastic + viscous) is clipped at 0, so an opening "
             "contact never pulls"},
         c.allow_attraction, Bounds{});
+}
 
-  auto& w = s.walls;
+/// The keys of [walls], for for_each_key.
+template <class Spec, class Visitor>
+void for_each_walls_key(Spec& w, Visitor& visit) {
   visit(Key{"walls", "mass", "mass of each moving wall; 0: √N × the mean disk mass"}, w.mass,
         at_least(0, Dim::mass));
   visit(Key{"walls", "damping_rate", "extra viscous damping of the wall velocity"}, w.damping_rate,
         at_least(0, Dim::rate));
+}
 
-  auto& p = s.preparation;
+/// The keys of [preparation], for for_each_key.
+template <class Spec, class Visitor>
+void for_each_preparation_key(Spec& p, Visitor& visit) {
   visit(Key{"preparation", "from_file",
             "start from a packing saved by `dem prepare` (HDF5); \"\": prepare one"},
         p.from_file, Bounds{});
@@ -220,8 +220,11 @@ void for_each_key(S& s, Visitor&& visit) {
   visit(Key{"preparation", "settle_damping_rate",
             "background damping ν_s while settling (never in a run)"},
         p.settle_damping_rate, above(0, Dim::rate));
+}
 
-  auto& l = s.loading;
+/// The keys of [loading], for for_each_key.
+template <class Spec, class Visitor>
+void for_each_loading_key(Spec& l, Visitor& visit) {
   visit(Key{"loading", "p0", "confining pressure P0"}, l.p0, above(0, Dim::stress));
   visit(Key{"loading", "amplitude", "Δσ: σ_1 = P0, σ_2 = P0 [1 + (Δσ/2)(1 − cos 2πt/t0)]"},
         l.amplitude, closed(0, 100));
@@ -230,8 +233,12 @@ void for_each_key(S& s, Visitor&& visit) {
   visit(Key{"loading", "collapse_strain",
             "a run stops as incremental collapse when |γ| or |ε_v| exceeds this"},
         l.collapse_strain, above_up_to(0, 1));
+}
 
-  auto& i = s.integration;
+/// The keys of [integration] (the integrator before time_step_factor, whose bound it sets), for
+/// for_each_key.
+template <class Spec, class Visitor>
+void for_each_integration_key(Spec& i, Visitor& visit) {
   visit(
       Key{"integration", "integrator",
           "\"velocity_verlet\", or \"gear5\" (Gear's 5th-order predictor–corrector, the paper's)"},
@@ -246,8 +253,11 @@ void for_each_key(S& s, Visitor&& visit) {
   visit(Key{"integration", "threads",
             "OpenMP threads of one run (results are bit-identical for any count)"},
         i.threads, closed(1, 256));
+}
 
-  auto& o = s.output;
+/// The keys of [output], for for_each_key.
+template <class Spec, class Visitor>
+void for_each_output_key(Spec& o, Visitor& visit) {
   visit(Key{"output", "samples_per_cycle", "/history rows per load cycle"}, o.samples_per_cycle,
         closed(4, 100'000));
   visit(Key{"output", "snapshot_every_cycles", "write /snapshots every that many cycles; 0: none"},
@@ -266,6 +276,25 @@ void for_each_key(S& s, Visitor&& visit) {
             "also write the snapshots as VTU + PVD in `<run>_paraview/` (needs "
             "snapshot_every_cycles ≥ 1; not compared on `--resume`)"},
         o.paraview, Bounds{});
+}
+
+/// Calls `visit(key, field, bounds)` for every key of the scene, in the order they are
+/// written. `S` is Scene or const Scene. Bounds that depend on other keys (k_t, time step)
+/// are computed from the scene's current values, so the visit order matters: k_n before
+/// k_t, integrator before time_step_factor.
+template <class S, class Visitor>
+void for_each_key(S& s, Visitor&& visit) {
+  visit(Key{"", "units",
+            "unit system: \"reduced\" (λ = ρ = k_n = 1, times in t_s = λ √(ρ/k_n)) or \"SI\" (m, "
+            "kg, s, Pa; forces per unit thickness)"},
+        s.units, Bounds{});
+  for_each_grains_key(s.grains, visit);
+  for_each_contact_key(s.contact, visit);
+  for_each_walls_key(s.walls, visit);
+  for_each_preparation_key(s.preparation, visit);
+  for_each_loading_key(s.loading, visit);
+  for_each_integration_key(s.integration, visit);
+  for_each_output_key(s.output, visit);
 }
 
 /// `text` as a TOML basic string: quoted, with quotes, backslashes and control characters
