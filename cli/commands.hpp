@@ -22,7 +22,7 @@ void add_dem_limits_command(CLI::App& dem_app);
 /// `shakedown model run|limits|accuracy`.
 void add_model_commands(CLI::App& app);
 
-/// `shakedown fit`, `shakedown compare`, `shakedown demo`.
+/// `shakedown fit`, `shakedown compare`, `shakedown calibrate` (alias `demo`).
 void add_calibration_commands(CLI::App& app);
 
 /// `shakedown keys KIND [--markdown]`.

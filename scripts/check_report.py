@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Checks the contents of a report folder written by `shakedown demo` / `shakedown fit`, or
+"""Checks the contents of a report folder written by `shakedown calibrate` / `shakedown fit`, or
 by `shakedown dem report` / `dem sweep --report` (a DEM sweep's report: see sweep_main).
 
 Usage: scripts/check_report.py [--screenshot PNG] REPORT_DIR
