@@ -20,43 +20,44 @@
 
 namespace shakedown::plasticity::exact_detail {
 
-namespace {
-
-constexpr int kMaxNodes = 8;
-
-/// The m-stage Gauss–Legendre collocation method on [0, 1]: nodes c_i, weights b_i, and
-/// A_ik = ∫_0^{c_i} ℓ_k(t) dt for the Lagrange polynomials ℓ_k of the nodes (evaluated by the
-/// m-node rule itself, exact for their degree m − 1).
-struct Collocation {
-  int m = 0;
-  std::array<double, kMaxNodes> c{}, b{};
-  std::array<std::array<double, kMaxNodes>, kMaxNodes> a{};
-  explicit Collocation(int nodes) : m(nodes) {
-    std::array<double, kMaxNodes> node{}, weight{};
-    gauss_legendre_rule(m, node.data(), weight.data());
-    for (int i = 0; i < m; ++i) {
-      c[i] = 0.5 * (1.0 + node[i]);
-      b[i] = 0.5 * weight[i];
-    }
-    auto lagrange = [&](int k, double t) {
-      double v = 1.0;
-      for (int l = 0; l < m; ++l)
-        if (l != k) v *= (t - c[l]) / (c[k] - c[l]);
-      return v;
-    };
-    for (int i = 0; i < m; ++i)
-      for (int k = 0; k < m; ++k) {
-        double sum = 0.0;
-        for (int q = 0; q < m; ++q) sum += b[q] * lagrange(k, c[i] * c[q]);
-        a[i][k] = c[i] * sum;
-      }
+Collocation::Collocation(int nodes) : m(nodes) {
+  std::array<double, kMaxNodes> node{}, weight{};
+  gauss_legendre_rule(m, node.data(), weight.data());
+  for (int i = 0; i < m; ++i) {
+    c[i] = 0.5 * (1.0 + node[i]);
+    b[i] = 0.5 * weight[i];
   }
-};
+  auto lagrange = [&](int k, double t) {
+    double v = 1.0;
+    for (int l = 0; l < m; ++l)
+      if (l != k) v *= (t - c[l]) / (c[k] - c[l]);
+    return v;
+  };
+  for (int i = 0; i < m; ++i)
+    for (int k = 0; k < m; ++k) {
+      double sum = 0.0;
+      for (int q = 0; q < m; ++q) sum += b[q] * lagrange(k, c[i] * c[q]);
+      a[i][k] = c[i] * sum;
+    }
+}
 
 const Collocation& collocation(int m) {
-  static const Collocation four(4), eight(8);
-  return m == 4 ? four : eight;
+  static const Collocation two(2), three(3), four(4), six(6), eight(8);
+  switch (m) {
+    case 2:
+      return two;
+    case 3:
+      return three;
+    case 4:
+      return four;
+    case 6:
+      return six;
+    default:
+      return eight;
+  }
 }
+
+namespace {
 
 /// φ of a fading element at u (its threshold along the slide, with memory).
 double recalled_part(const FadingElement& e, double u) {

@@ -6,6 +6,7 @@
 /// the mean stress matters) and exact.cpp (the run over the path, its messages, the entry
 /// points). Internal to the plasticity library.
 
+#include <array>
 #include <limits>
 #include <string>
 #include <utility>
@@ -52,6 +53,21 @@ double threshold_along(const ElementThreshold& threshold, double u_ref, double u
 
 /// The m-node Gauss–Legendre rule on [−1, 1] (nodes ascending) into node[0..m), weight[0..m).
 void gauss_legendre_rule(int m, double* node, double* weight);
+
+/// Most stages of a collocation rule (collocation()).
+inline constexpr int kMaxNodes = 8;
+
+/// The m-stage Gauss–Legendre collocation method on [0, 1] (exact_fading.cpp): nodes c_i,
+/// weights b_i, and A_ik = ∫_0^{c_i} ℓ_k(t) dt for the Lagrange polynomials ℓ_k of the nodes.
+/// Superconvergent at the end of a step: error O(h^{2m}) for an analytic right side.
+struct Collocation {
+  int m = 0;
+  std::array<double, kMaxNodes> c{}, b{};
+  std::array<std::array<double, kMaxNodes>, kMaxNodes> a{};
+  explicit Collocation(int nodes);
+};
+/// The rule with m = 2, 3, 4, 6 or 8 stages (any other m: 8).
+const Collocation& collocation(int m);
 
 /// One sliding element of a move with recall fading (exact_fading.cpp): it slides from
 /// y = y_on on, where u = s α_j starts at u_on and then grows as u_on + (y − y_on).

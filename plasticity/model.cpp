@@ -412,11 +412,4 @@ double Material::shear(double p) const {
   return e.shear_modulus * std::pow(std::max(p, 0.0) / e.reference_pressure, e.exponent);
 }
 
-double Material::dilatancy(double p, double q) const {
-  const auto& d = model->dilatancy;
-  if (d.rate == 0.0) return 0.0;
-  const double eta = p > 0.0 ? q / p : 0.0;
-  return d.rate * (1.0 - std::abs(eta) / d.stress_ratio);
-}
-
 }  // namespace shakedown::plasticity

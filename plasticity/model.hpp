@@ -62,6 +62,7 @@
 /// (≥ 0 in the stress form without dilation), so the balance holds pointwise and a periodic
 /// cycle dissipates exactly its plastic work.
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -213,7 +214,12 @@ struct Material {
     return model->form == SurfaceForm::stress ? q : q / p;
   }
   /// dε_v^p / |dγ^p| at the stress (p, q).
-  [[nodiscard]] double dilatancy(double p, double q) const;
+  [[nodiscard]] double dilatancy(double p, double q) const {
+    const Dilatancy& d = model->dilatancy;
+    if (d.rate == 0.0) return 0.0;
+    const double eta = p > 0.0 ? q / p : 0.0;
+    return d.rate * (1.0 - std::abs(eta) / d.stress_ratio);
+  }
   /// The factor s_x that turns x-space work into stress work: 1 or p.
   [[nodiscard]] double work_scale(double p) const {
     return model->form == SurfaceForm::stress ? 1.0 : p;
