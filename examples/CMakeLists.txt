@@ -70,7 +70,7 @@ set_tests_properties(example_plot_run PROPERTIES TIMEOUT 120 LABELS main_job
                      FIXTURES_REQUIRED demo_quick
                      PASS_REGULAR_EXPRESSION "plot_run: wrote [^ ]+example_plot_run.png \\([0-9]+ cycles, [0-9]+ points")
 
-# The optional terms of the model (recall fading, densification; CVODE): 20 cycles.
+# The optional terms of the model (recall fading, densification; exact): 20 cycles.
 add_test(NAME example_model_post_compaction
          COMMAND shakedown model run ${CMAKE_CURRENT_SOURCE_DIR}/model_post_compaction.toml
                  --amplitude 0.1 --cycles 20 -o ${PROJECT_BINARY_DIR}/example_model_post_compaction.h5 -q)

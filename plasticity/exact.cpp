@@ -17,7 +17,10 @@
 // The piece is cut there (and where η changes sign, the kink of D) and each sub-piece
 // integrated by Gauss–Legendre quadrature with kNodes nodes: the integrands are analytic on
 // it, so the error falls like (length)^(2 kNodes); it is at rounding level (measured against
-// CVODE at rtol 1e-12, tests/test_plasticity_exact.cpp).
+// CVODE at rtol 1e-12, tests/test_plasticity_exact.cpp). Where the flow feeds back into the
+// surfaces (densification grows the radii with ε_c, fading weakens the recall with κ), the
+// quadrature becomes collocation of an ODE in (ε_c, κ) along the piece, and the engagements
+// move with ε_c (exact_densification.cpp).
 
 #include <fmt/format.h>
 
@@ -49,11 +52,28 @@ std::string ExactRun::describe(const Cause& cause, const Point& at, double t_hit
     case Cause::saturation: {
       const int j = cause.element;
       if (j < 0) return fmt::format("incremental collapse at {}: a recall saturates", when);
+      // With fading the reach is 1/(zeta(kappa) c), with densification the radius R_j(eps_c).
+      const double reach = (threshold_ ? material_.threshold[j] : 0.0) +
+                           1.0 / (kappa_[j] * material_.recall_factor(at.state.kappa));
+      const double radius = material_.radius[j] * material_.radius_scale(at.state.eps_c);
       return fmt::format(
           "incremental collapse at {}: the recall of surface {} saturates (|alpha| -> "
           "{}1/(zeta c) = {:.6g}, |{}| -> {:.6g}) and its plastic strain grows without bound",
-          when, j + 1, threshold_ ? "a + " : "", saturation_reach(j), x_name,
-          material_.radius[j] + saturation_reach(j));
+          when, j + 1, threshold_ ? "a + " : "", reach, x_name, radius + reach);
+    }
+    case Cause::stalled:
+      return fmt::format(
+          "numerical failure at {}: the exact integrator's steps along the path shrank without "
+          "end (eps_c = {:.6g}, kappa = {:.6g}, {} = {:.6g}); run with the cvode-bdf integrator",
+          when, at.state.eps_c, at.state.kappa, x_name, at.x);
+    case Cause::outgrown: {
+      const int j = cause.element;
+      return fmt::format(
+          "numerical failure at {}: densification has grown surface {} to the failure surface's "
+          "radius (eps_c = {:.6g}, R_{} = {:.6g} * (1 + {} eps_c) = {:.6g}): the nested surfaces "
+          "would cross; lower densification.hardening (now {})",
+          when, j + 1, at.state.eps_c, j + 1, material_.radius[j], hardening_,
+          material_.radius[failure_], hardening_);
     }
     case Cause::strain_limit:
       return fmt::format(
@@ -123,7 +143,10 @@ Response ExactRun::run() {
   auto collapse = [&]() {
     std::string message = describe(cause, pt, t_hit);
     recorder.observe_extremum(pt.state);
-    Response r = finish(RunStatus::collapse, std::move(message), pt.state);
+    Response r = finish(cause.kind == Cause::outgrown || cause.kind == Cause::stalled
+                            ? RunStatus::numerical_failure
+                            : RunStatus::collapse,
+                        std::move(message), pt.state);
     r.strain_limit = cause.kind == Cause::strain_limit || cause.kind == Cause::volume_limit;
     return r;
   };
@@ -176,9 +199,6 @@ bool exact_supports(const ModelParameters& model, const LoadPath& path, std::str
   };
   if (!model.rate_independent())
     return no(fmt::format("viscoplastic regularisation (viscosity = {} > 0)", model.viscosity));
-  if (model.densification.on())
-    return no(fmt::format("densification hardening (densification.hardening = {} > 0)",
-                          model.densification.hardening));
   if (path.p.control == Control::strain)
     return no("a strain-controlled volumetric channel (eps_v prescribed instead of p)");
   // The quadrature mode (docs/plasticity.md §5): p(t) enters through K(p), G(p), D(q/p) or
@@ -193,15 +213,15 @@ bool exact_supports(const ModelParameters& model, const LoadPath& path, std::str
     term = fmt::format("dilatancy (dilatancy.rate = {})", model.dilatancy.rate);
   else if (ratio_varying)
     term = "the stress_ratio form with a varying mean stress p";
-  // Recall fading is integrated along each move of x under stress control (exact_fading.cpp);
-  // the strain-controlled inversion and the quadrature pieces assume closed-form strains.
-  if (model.recall_fading.on()) {
-    const std::string fading =
-        fmt::format("recall fading (recall_fading.strain = {} > 0)", model.recall_fading.strain);
-    if (path.q.control == Control::strain)
-      return no(fading + " on a strain-controlled shear channel (gamma prescribed)");
-    if (!term.empty()) return no(fading + " with " + term);
-  }
+  // Recall fading is integrated along each move of x under stress control (exact_fading.cpp,
+  // and with the quadrature mode's terms exact_densification.cpp); the strain-controlled
+  // inversion assumes closed-form strains. Densification always comes with dilatancy, a term
+  // of the quadrature mode, and is integrated there (exact_densification.cpp).
+  if (model.recall_fading.on() && path.q.control == Control::strain)
+    return no(fmt::format(
+        "recall fading (recall_fading.strain = {} > 0) on a strain-controlled shear channel "
+        "(gamma prescribed)",
+        model.recall_fading.strain));
   if (!term.empty()) {
     if (path.q.control == Control::strain)
       return no(term + " on a strain-controlled shear channel (gamma prescribed)");

@@ -383,7 +383,7 @@ bool ExactRun::step(Point& pt, double t, Cause* cause) {
   const double p_b = path_.p.value(t);
   const double v = path_.q.value(t);
   if (quadrature_) {
-    if (!move_quadrature(pt, t, cause)) return false;
+    if (!(coupled_mode_ ? move_coupled(pt, t, cause) : move_quadrature(pt, t, cause))) return false;
   } else if (path_.q.control == Control::stress) {
     if (!move_stress(pt, ratio_form_ ? v / p_start_ : v, v, cause)) return false;
   } else if (!move_strain(pt, v, cause)) {

@@ -1,10 +1,12 @@
 #pragma once
 /// @file
 /// The event-driven exact integrator's run (plasticity/exact.cpp: the method), shared by its
-/// three files: exact_elements.cpp (the play operators: sliding, engagement, reversal, the
+/// files: exact_elements.cpp (the play operators: sliding, engagement, reversal, the
 /// closed-form update of a monotone move), exact_quadrature.cpp (the path integrals where
-/// the mean stress matters) and exact.cpp (the run over the path, its messages, the entry
-/// points). Internal to the plasticity library.
+/// the mean stress matters), exact_fading.cpp (recall fading: collocation in κ along a move),
+/// exact_densification.cpp (densification, and fading with the path integrals: an ODE in ε_c
+/// and κ along a piece, with moving events) and exact.cpp (the run over the path, its
+/// messages, the entry points). Internal to the plasticity library.
 
 #include <array>
 #include <limits>
@@ -80,6 +82,52 @@ struct FadingElement {
   double phi_0 = 0.0, phi_slope = 0.0;  ///< φ at the interval's start, dφ/dy along it
 };
 
+/// One finite element in a move whose flow feeds back into the surfaces (a coupled move,
+/// exact_densification.cpp): densification grows its radius R_j⁰ (1 + h ε_c), fading scales
+/// its recall by f(κ), and both ε_c and κ are what the move itself accumulates.
+struct CoupledElement {
+  int j = 0;
+  double c = 0.0, kappa = 0.0, radius = 0.0;  ///< c_j, ζ_j c_j (before fading), R_j⁰
+  bool engaged = false;                       ///< slides, tied to the stress point
+  double alpha = 0.0;                         ///< the centre while it does not slide [x]
+  /// u = s α_j where the current stretch of its slide began, and the threshold there (all 0
+  /// without one): φ(u) = recalled(u, threshold_along(threshold, u_ref, u)) until the next kink.
+  double u_ref = 0.0;
+  ElementThreshold threshold;
+};
+
+/// What a coupled move accumulates along its piece, as slots of one array: the states ε_c and
+/// κ, then the quadratures ε_v^p, ∫ p dε_v^p, ∫ q dγ^p and the dissipation of the elements
+/// (with the ratio form's −ṗ Σ c α²/2; without p dε_v^p).
+enum CoupledSlot : int { kEpsC = 0, kKappa, kEpsVP, kWorkVP, kWorkQP, kDissipated, kCoupledSlots };
+using CoupledValues = std::array<double, kCoupledSlots>;
+
+/// The flow of a coupled move at one λ of its piece.
+struct CoupledRates {
+  CoupledValues rate{};  ///< d/dλ of every slot
+  double x = 0.0;        ///< the driving variable
+  double speed = 0.0;    ///< s dx/dλ ≥ 0
+  /// C = Σ w_j and B = Σ w_j R_j⁰ over the engaged elements (w_j = c_j / (1 − ζ_j c_j f φ_j)),
+  /// and D⁺ (0 without densification): s du_j/dλ = speed (1 + h D⁺ (B − R_j⁰ C)) / (1 + h D⁺ B).
+  double C = 0.0, B = 0.0, d_plus = 0.0;
+  double pole = kInf;    ///< λ to the nearest singularity of the flow (coupled_rates' scales)
+  double closest = 1.0;  ///< the smallest 1 − ζ_j c_j f φ_j of an engaged element (scales)
+  /// The element whose recall saturates here (coupled_rates false), else the engaged one
+  /// nearest to saturation (-1: none has recall).
+  int saturated = -1;
+};
+
+/// An event of a coupled move: element `element` (an index of its CoupledElement) engages
+/// (s x − R_j(ε_c) reaches `level` = s α_j), reaches a kink of φ (u_j reaches `level`), or
+/// detaches (its growth outruns the stress point: 1 + h D⁺ (B − R_j⁰ C) falls to 0). The
+/// value rises through the window [low, high] where the event is taken.
+struct CoupledEvent {
+  enum Kind : unsigned char { engage, kink, detach } kind = engage;
+  int element = 0;
+  double level = 0.0, low = 0.0, high = 0.0;
+  double start = 0.0, end = 0.0;  ///< the value at the step's start and end
+};
+
 /// What the quadrature of one piece adds (see the file comment).
 struct PieceIntegrals {
   double gamma_e = 0.0;     ///< ∫ dq/G(p)
@@ -103,7 +151,18 @@ enum class ElementKind : unsigned char {
 
 /// What ended an increment early.
 struct Cause {
-  enum Kind { none, failure_surface, saturation, strain_limit, volume_limit } kind = none;
+  /// outgrown: densification grows a hardening surface to the failure surface's radius (a
+  /// numerical failure, not a collapse: the nested surfaces would cross); stalled: a coupled
+  /// move's steps shrank without end away from any saturation (a numerical failure).
+  enum Kind {
+    none,
+    failure_surface,
+    saturation,
+    strain_limit,
+    volume_limit,
+    outgrown,
+    stalled
+  } kind = none;
   int element = -1;
 };
 
@@ -115,6 +174,7 @@ struct Point {
   int move = 0;                        ///< direction x last moved in (0 before any motion)
   long events = 0;                     ///< engagements + reversals
   double gamma_e = 0.0;                ///< elastic shear strain (quadrature mode)
+  double walked = 0.0;  ///< κ = ∫ Σ_j |dγ_j| (coupled moves; State::kappa with fading)
 };
 
 /// An element's part in a monotone move of x (ExactRun::part_in_move).
@@ -159,6 +219,9 @@ class ExactRun {
     pressure_elastic_ = model.elasticity.exponent != 0.0;
     plastic_quadrature_ = model.dilatancy.rate != 0.0 || (ratio_form_ && p_varies);
     quadrature_ = pressure_elastic_ || plastic_quadrature_;
+    densify_ = model.densification.on();
+    hardening_ = densify_ ? model.densification.hardening : 0.0;
+    coupled_mode_ = quadrature_ && (densify_ || (fading_ && plastic_quadrature_));
     shear_ = material_.shear(p_start_);
     bulk_ = material_.bulk(p_start_);
     // Stress form: x = q, so dγ^e/dx = 1/G. Ratio form (p constant): q = p x.
@@ -184,6 +247,32 @@ class ExactRun {
   bool integrate_fading(double y0, double y1, double* kappa, int* saturated);
   /// Quadrature mode: the move from pt.state.t to t_b (both components stress-controlled).
   bool move_quadrature(Point& pt, double t_b, Cause* cause);
+  /// The quadrature mode with densification, or with fading and a p-dependent plastic term:
+  /// ε_c and κ feed back into the radii and the recall, so they are an ODE along the piece,
+  /// with the engagements, kinks and detachments as events (exact_densification.cpp).
+  bool move_coupled(Point& pt, double t_b, Cause* cause);
+  /// The rates of a coupled move at λ of `seg` with ε_c = z[0], κ = z[1] (the elements of
+  /// engaged_ sliding), with `scales` also the pole. False where an engaged element's recall
+  /// saturates.
+  bool coupled_rates(const Segment& seg, int s, double lambda, const double* z, CoupledRates* r,
+                     bool scales) const;
+  /// One collocation step of `nodes` stages and length *step from λ with states z and rates
+  /// `start` there: the increments of every slot into *dz. With a `target` (an engagement or
+  /// a kink) the length is adjusted, up to `longest`, so that the step ends on it, and
+  /// returned in *step. False if the stages do not converge or an element saturates within
+  /// the step (*saturated: which).
+  bool coupled_step(const Segment& seg, int s, double lambda, const double* z,
+                    const CoupledRates& start, double* step, int nodes, const CoupledEvent* target,
+                    double longest, CoupledValues* dz, int* saturated);
+  /// The events that may happen after λ (rates r, ε_c) before the segment ends, into events_.
+  void coupled_events(const Segment& seg, int s, const CoupledRates& r, double eps_c);
+  /// The value of `event` at a point with rates r and ε_c.
+  [[nodiscard]] double coupled_event_value(const CoupledEvent& event, int s, const CoupledRates& r,
+                                           double eps_c) const;
+  /// 1 + h D⁺ (B − R_j⁰ C) of element e: > 0 while its surface keeps up with the stress point.
+  [[nodiscard]] double keeps_up(const CoupledElement& e, const CoupledRates& r) const {
+    return 1.0 + hardening_ * r.d_plus * (r.B - e.radius * r.C);
+  }
   /// Adds the integrals over λ ∈ [l0, l1] of `seg`, on which the engaged set is fixed.
   /// False if an engaged element saturates there.
   bool integrate_piece(const Point& pt, const Segment& seg, double l0, double l1, int s,
@@ -230,7 +319,16 @@ class ExactRun {
   /// pieces are cut at engagements; pressure-dependent moduli alone need one pass a piece.
   bool plastic_quadrature_ = false;
   std::vector<std::pair<double, int>> splits_;  ///< scratch of move_quadrature
-  Point probe_;                                 ///< scratch of move_quadrature
+  bool densify_ = false;                        ///< hardening radii grow with ε_c (model.hpp)
+  bool coupled_mode_ = false;   ///< the quadrature mode's moves are coupled (move_coupled)
+  double hardening_ = 0.0;      ///< h of R_j = R_j⁰ (1 + h ε_c); 0 without densification
+  double frozen_energy_ = 0.0;  ///< scratch of move_coupled: Σ c α²/2 not sliding
+  std::vector<CoupledElement> coupled_;  ///< scratch of move_coupled: the finite elements
+  std::vector<int> engaged_;             ///< scratch of move_coupled: the sliding ones
+  std::array<CoupledRates, kMaxNodes> stage_rates_;  ///< scratch of coupled_step
+  std::vector<CoupledEvent> events_;                 ///< scratch of move_coupled
+  std::vector<double> cuts_;  ///< scratch of move_coupled: the kinks of D, D⁺
+  Point probe_;               ///< scratch of move_quadrature
   double p_start_ = 0.0, shear_ = 0.0, bulk_ = 0.0, scale_ = 1.0, elastic_compliance_ = 0.0;
   long increments_ = 0, evaluations_ = 0;
 };

@@ -1,9 +1,11 @@
 #pragma once
 /// @file
 /// Running the model along a path. Three integrators:
-///   exact        event-driven, closed form between events: stress form (or ratio form at
-///                constant p), constant elastic moduli, no dilatancy, rate independent;
-///                the reference for the others. Throws Error naming the unsupported
+///   exact        event-driven, rate independent: closed form between events; where p
+///                matters (pressure-dependent moduli, dilatancy, the ratio form with p
+///                varying) quadrature along straight (p, q) pieces, and with densification
+///                or recall fading collocation in ε_c and κ along them (exact_supports says
+///                where); the reference for the others. Throws Error naming the unsupported
 ///                feature otherwise.
 ///   cvode_bdf    SUNDIALS CVODE, BDF + Newton + dense direct solver; root-finding locates
 ///                surface engagement and unloading and the solver is re-initialised at each

@@ -54,7 +54,7 @@ shakedown_add_test(test_plasticity_exact SOURCES test_plasticity_exact.cpp LIBS 
 shakedown_add_test(test_plasticity_cvode SOURCES test_plasticity_cvode.cpp
                    LIBS shakedown::plasticity SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense)
 shakedown_add_test(test_plasticity_terms SOURCES test_plasticity_terms.cpp test_plasticity_threshold.cpp
-                   test_plasticity_fading_exact.cpp
+                   test_plasticity_fading_exact.cpp test_plasticity_densification_exact.cpp
                    LIBS shakedown::plasticity)
 shakedown_add_test(test_shakedown SOURCES test_shakedown.cpp LIBS shakedown::plasticity)
 shakedown_add_test(test_model_cli SOURCES test_model_cli.cpp LIBS shakedown::plasticity)

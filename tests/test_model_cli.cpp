@@ -243,7 +243,8 @@ TEST(ModelCli, OptionalTermsAreCheckedAndWritten) {
             0)
       << log;
   io::H5Reader in(out.string());
-  EXPECT_EQ(in.read_string_attribute("/meta", "integrator"), "cvode-bdf");
+  // Fading and densification with dilatancy: the exact integrator, chosen by itself.
+  EXPECT_EQ(in.read_string_attribute("/meta", "integrator"), "exact");
   // t = 0 and 10 samples a cycle: 21 rows of κ and ε_c, both growing from 0.
   const std::vector<double> kappa = in.read_array("/history", "kappa");
   const std::vector<double> eps_c = in.read_array("/history", "eps_c");

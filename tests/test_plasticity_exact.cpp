@@ -639,6 +639,11 @@ TEST(ExactScope, UnsupportedFeaturesAreNamed) {
     EXPECT_TRUE(exact_supports(m, dem, &why)) << why;
     m.form = SurfaceForm::stress_ratio;
     EXPECT_TRUE(exact_supports(m, dem, &why)) << why;
+    // And with them densification and recall fading (exact_densification.cpp).
+    m.densification.hardening = 1.0;
+    m.surfaces[0].recall = 1.0;
+    m.recall_fading.strain = 0.1;
+    EXPECT_TRUE(exact_supports(m, dem, &why)) << why;
   }
   struct Case {
     ModelParameters model;
@@ -671,17 +676,11 @@ TEST(ExactScope, UnsupportedFeaturesAreNamed) {
     cases.push_back({m, path, "straight segment"});
   }
   {
-    ModelParameters m = base;
-    m.surfaces[0].recall = 1.0;
-    m.recall_fading.strain = 0.1;
-    m.dilatancy.rate = 0.1;  // fading is integrated along moves, not in the quadrature pieces
-    cases.push_back({m, dem, "recall fading"});
-  }
-  {
+    // Densification (with the dilatancy it needs) follows stress-controlled paths only.
     ModelParameters m = base;
     m.dilatancy.rate = 0.1;
     m.densification.hardening = 1.0;
-    cases.push_back({m, dem, "densification"});
+    cases.push_back({m, strain_cycles(0.01, 1), "strain-controlled shear"});
   }
   {
     LoadPath path = dem;

@@ -442,16 +442,13 @@ modulus = [10.0, 0.0]
             std::string::npos);
   EXPECT_NE(error_of(no_recall + "[densification]\nhardening = 1.0\n").find("dilatancy.rate"),
             std::string::npos);
-  // The exact integrator refuses densification with the reason, and fading with dilatancy
-  // (its quadrature pieces); fading alone it follows under stress control.
-  const auto path = sp::cyclic_biaxial_path(10.0, 0.1, 1.0, 1);
+  // The exact integrator follows densification and fading, with dilatancy, under stress
+  // control (tests/test_plasticity_densification_exact.cpp); a strain-controlled shear channel
+  // it refuses with the reason.
+  sp::LoadPath path = sp::cyclic_biaxial_path(10.0, 0.1, 1.0, 1);
   std::string why;
+  EXPECT_TRUE(sp::exact_supports(m, path, &why)) << why;
+  path.q.control = Control::strain;
   EXPECT_FALSE(sp::exact_supports(m, path, &why));
-  EXPECT_NE(why.find("densification"), std::string::npos) << why;
-  auto fading_only = m;
-  fading_only.densification.hardening = 0.0;
-  EXPECT_FALSE(sp::exact_supports(fading_only, path, &why));
-  EXPECT_NE(why.find("recall fading"), std::string::npos) << why;
-  fading_only.dilatancy.rate = 0.0;
-  EXPECT_TRUE(sp::exact_supports(fading_only, path, &why)) << why;
+  EXPECT_NE(why.find("strain-controlled shear channel"), std::string::npos) << why;
 }

@@ -345,9 +345,8 @@ TEST(RunUntilClassified, ArmstrongFrederickRatchetsAtTheClosedFormRate) {
 //  docs/physics.md §3);
 //  - densification (h = 40 on a compacting dilatancy): the surface grows until the range fits
 //    (2R → 450): elastic shakedown, where the same model without it compacts for ever.
-// Fading runs on the exact integrator (collocation in κ, to rounding), densification on CVODE
-// BDF at the default rtol 1e-8: rates to 1e-6 relative (100 rtol, the noise floor the
-// classifier uses).
+// Both run on the exact integrator (collocation in κ, and in ε_c and κ, to rounding); the
+// rates are asserted to 1e-6 relative.
 TEST(RunUntilClassified, FadingRecallAndDensificationShakeDown) {
   sp::ModelParameters fading = armstrong_frederick();
   fading.recall_fading = {5e-3, 0.0};
@@ -376,6 +375,7 @@ TEST(RunUntilClassified, FadingRecallAndDensificationShakeDown) {
   dense.surfaces = {{200.0, 2e4, 0.0}, {1e4, 0.0, 0.0}};
   dense.dilatancy = {0.5, 1e9};
   dense.densification.hardening = 40.0;
+  EXPECT_EQ(sp::choose_integrator(dense, path, {}), sp::Integrator::exact);
   const sp::ClassifiedRun elastic = sp::run_until_classified(dense, path);
   EXPECT_EQ(elastic.classification.regime, Regime::elastic_shakedown)
       << elastic.classification.reason;
