@@ -14,12 +14,14 @@
 ///   memory       the threshold with memory 0.3 from 0            (exact: closed form)
 ///   fading       recall_fading.strain = 1e-3, floor = 0.1       (exact: collocation in κ)
 ///   fading_memory  fading and the threshold with memory          (exact: collocation in κ)
-///   densify      dilatancy.rate = 0.5, stress_ratio = 1 + densification.hardening = 2 (CVODE)
+///   densify      dilatancy.rate = 0.5, stress_ratio = 1 + densification.hardening = 2
+///                (exact: collocation in ε_c)
 /// Counters: `cycles_per_second`, `steps`, `evaluations` (CVODE's right sides; the exact
 /// integrator's collocation sweeps and Newton steps), and for the terms `err_gamma` and `err_loop`:
 /// the relative error of γ_200 and of the last loop dissipation against the reference (the exact
 /// integrator where it is closed form or quadrature, else CVODE BDF at rtol 1e-12, which is
-/// also the reference of the collocation in κ): the error-against-run-time table of the terms.
+/// also the reference of the collocation in κ and in ε_c): the error-against-run-time table of
+/// the terms.
 ///
 /// Sample runs:
 ///   bench_model_cycles
@@ -126,13 +128,14 @@ ModelParameters with_term(const std::string& term) {
 }
 
 /// The reference run of a term: exact where it applies in closed form or by quadrature, else
-/// CVODE BDF at rtol 1e-12.
+/// (and for the exact integrator's collocation) CVODE BDF at rtol 1e-12.
 const Response& reference(const std::string& term) {
   static std::map<std::string, Response> cache;
   auto it = cache.find(term);
   if (it != cache.end()) return it->second;
   const ModelParameters m = with_term(term);
-  const bool exact = exact_supports(m, dem_path(), nullptr) && !m.recall_fading.on();
+  const bool exact =
+      exact_supports(m, dem_path(), nullptr) && !m.recall_fading.on() && !m.densification.on();
   Response r =
       simulate(m, dem_path(),
                exact ? options(Integrator::exact, 0.0) : options(Integrator::cvode_bdf, 1e-12));
@@ -214,6 +217,7 @@ SHAKEDOWN_TERM_EXACT(fading)
 SHAKEDOWN_TERM_CVODE(fading)
 SHAKEDOWN_TERM_EXACT(fading_memory)
 SHAKEDOWN_TERM_CVODE(fading_memory)
+SHAKEDOWN_TERM_EXACT(densify)
 SHAKEDOWN_TERM_CVODE(densify)
 
 BENCHMARK_MAIN();
