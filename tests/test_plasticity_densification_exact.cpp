@@ -219,21 +219,23 @@ TEST(ExactDensification, VirginLoadingWithRecallIsTheClosedFormInU) {
     ASSERT_TRUE(r.complete()) << r.message;
     ASSERT_EQ(r.integrator, "exact");
 
-    const long double k = zeta * c;
-    auto kappa_of = [&](long double u) { return -(c / k) * std::log1p(-k * u); };
-    long double lo = 0.0L, hi = std::min<long double>(Q - R0, 1.0L / k);
+    // Solved for d = 1 − k u (on ln d): near saturation d is tiny, and u = (1 − d)/k would
+    // have to be known far beyond double precision for ln d; d itself is well conditioned.
+    const double k = zeta * c;
+    auto q_of = [&](double d) {
+      return (1.0 - d) / k + R0 * (1.0 - h * D * (c / k) * std::log(d));
+    };
+    double lo = -700.0, hi = 0.0;  // ln d; q_of falls as d grows
     for (int i = 0; i < 200; ++i) {
-      const long double mid = 0.5L * (lo + hi);
-      (mid + R0 * (1.0L + h * D * kappa_of(mid)) < Q ? lo : hi) = mid;
+      const double mid = 0.5 * (lo + hi);
+      (q_of(std::exp(mid)) > Q ? lo : hi) = mid;
     }
-    const long double u = 0.5L * (lo + hi), kappa = kappa_of(u);
-    const long double recall = -(c / (k * k)) * (std::log1p(-k * u) + k * u + 0.5L * k * k * u * u);
-    const long double dissipation =
-        R0 * (kappa + 0.5L * h * D * kappa * kappa) + recall + p * D * kappa;
-    auto near = [&](double value, long double expected, const char* what) {
-      EXPECT_NEAR(value, static_cast<double>(expected),
-                  1e-12 * std::abs(static_cast<double>(expected)))
-          << what << ", Q = " << Q;
+    const double d = std::exp(0.5 * (lo + hi)), u = (1.0 - d) / k;
+    const double kappa = -(c / k) * std::log(d);
+    const double recall = -(c / (k * k)) * (std::log(d) + (1.0 - d) + 0.5 * (1.0 - d) * (1.0 - d));
+    const double dissipation = R0 * (kappa + 0.5 * h * D * kappa * kappa) + recall + p * D * kappa;
+    auto near = [&](double value, double expected, const char* what) {
+      EXPECT_NEAR(value, expected, 1e-12 * std::abs(expected)) << what << ", Q = " << Q;
     };
     near(r.final_state.gamma_p, kappa, "gamma_p");
     near(r.final_state.eps_c, D * kappa, "eps_c");
