@@ -134,10 +134,14 @@ struct FitSpec {
 /// parse_fit_spec() allows these keys only.
 std::vector<input::KeyDoc> fit_file_keys();
 
-/// Reads a fit file; errors name the file, the key and the allowed range.
-FitSpec load_fit_spec(const std::string& path);
+/// Reads a fit file; errors name the file, the key and the allowed range. `overrides` are
+/// "table.key=value" strings (`--set`, input::apply_overrides; "parameters.recall.value=0.1")
+/// applied to the text before it is read.
+FitSpec load_fit_spec(const std::string& path, const std::vector<std::string>& overrides = {});
+/// The same from TOML text; `source` names it in errors, `directory` resolves the run files.
 FitSpec parse_fit_spec(const std::string& toml_text, const std::string& source,
-                       const std::string& directory);
+                       const std::string& directory,
+                       const std::vector<std::string>& overrides = {});
 
 /// Continues from an earlier fit: reads its best point from `report` (its report folder or
 /// that folder's report.json, `fit.parameters`; an interrupted fit's report holds the best

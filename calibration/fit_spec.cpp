@@ -145,18 +145,21 @@ std::vector<input::KeyDoc> fit_file_keys() {
   return keys;
 }
 
-FitSpec load_fit_spec(const std::string& path) {
+FitSpec load_fit_spec(const std::string& path, const std::vector<std::string>& overrides) {
   std::ifstream in(path);
   if (!in) throw Error(fmt::format("{}: cannot open the fit file", path));
   std::stringstream ss;
   ss << in.rdbuf();
-  return parse_fit_spec(ss.str(), path, fs::path(path).parent_path().string());
+  return parse_fit_spec(ss.str(), path, fs::path(path).parent_path().string(), overrides);
 }
 
 FitSpec parse_fit_spec(const std::string& text, const std::string& source,
-                       const std::string& directory) {
-  const toml::table root = input::parse_toml(text, source);
+                       const std::string& directory, const std::vector<std::string>& overrides) {
+  toml::table root = input::parse_toml(text, source);
   const std::vector<input::KeyDoc> keys = fit_file_keys();
+  input::apply_overrides(
+      root, overrides, source,
+      input::override_schema(keys, "fit", "optimizer.max_evaluations=200 or fit.form=stress"));
   const Reader top(&root, "fit file", source, input::top_level_tables(keys));
   FitSpec spec;
   spec.source = source;

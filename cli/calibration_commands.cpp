@@ -45,8 +45,9 @@ using namespace shakedown::calibration;
 
 struct CalibrationOptions {
   std::string fit_file, dem_file, model_file, settings, output, start_from;
-  std::string compare_fit;  // compare --fit: the fit file whose misfit is reported
-  int threads = -1;         // fit --threads (-1: the fit file's [optimizer] threads)
+  std::vector<std::string> overrides;  // fit --set: keys of the fit file
+  std::string compare_fit;             // compare --fit: the fit file whose misfit is reported
+  int threads = -1;                    // fit --threads (-1: the fit file's [optimizer] threads)
   bool compare_algorithms = false, quick = false, quiet = false, no_limits = false;
   int limit_samples = -1;  // -1: the command's default
   int jobs = 0;
@@ -144,7 +145,7 @@ void finish_report(io::StagedFolder& out, ReportInput& report, const char* who) 
 
 void fit_command(const CalibrationOptions& o) {
   pipeline::Stopwatch clock;
-  FitSpec spec = load_fit_spec(o.fit_file);
+  FitSpec spec = load_fit_spec(o.fit_file, o.overrides);
   if (o.threads >= 0) spec.threads = o.threads;
   if (!o.start_from.empty()) start_from_report(spec, o.start_from);
   std::vector<std::string> files = spec.fit_runs;
@@ -327,6 +328,9 @@ void add_calibration_commands(CLI::App& app) {
       ->required()
       ->check(CLI::ExistingFile);
   fit->add_option("-o,--output", options->output, "report folder (default: <fit file>_report)");
+  fit->add_option("--set", options->overrides,
+                  "override a fit file key, e.g. --set optimizer.max_evaluations=50 or --set "
+                  "parameters.recall.value=0.1 (repeatable)");
   fit->add_flag("--compare-algorithms", options->compare_algorithms,
                 "also run the fit with several NLopt optimiser pairs and compare them");
   fit->add_option("--limit-samples", options->limit_samples,

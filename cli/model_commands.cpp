@@ -34,6 +34,7 @@ constexpr const char* kAccuracyReport = "model accuracy";
 
 struct ModelOptions {
   std::string model_path;
+  std::vector<std::string> overrides;  ///< --set: keys of the model file
   std::string path_file;
   double p0 = 6e-4, amplitude = 0.01, period = 1000.0;
   int cycles = 0;
@@ -130,7 +131,7 @@ void run_command(const ModelOptions& o) {
   const std::string out =
       o.output.empty() ? fs::path(o.model_path).stem().string() + "_run.h5" : o.output;
   io::check_output_file(out);
-  const ModelParameters model = load_model(o.model_path);
+  const ModelParameters model = load_model(o.model_path, o.overrides);
   const LoadPath path = path_of(o, model);
   const IntegrationOptions io = integration_of(o, model, path);
   io::OutputPlan plan;  // every name checked and locked until the files are written
@@ -171,7 +172,7 @@ void run_command(const ModelOptions& o) {
 }
 
 void accuracy_command(const ModelOptions& o) {
-  const ModelParameters model = load_model(o.model_path);
+  const ModelParameters model = load_model(o.model_path, o.overrides);
   ModelOptions oo = o;
   if (oo.cycles == 0) oo.cycles = o.quick ? 5 : 20;
   const LoadPath path = path_of(oo, model);
@@ -239,7 +240,7 @@ void accuracy_command(const ModelOptions& o) {
 }
 
 void limits_command(const ModelOptions& o) {
-  const ModelParameters model = load_model(o.model_path);
+  const ModelParameters model = load_model(o.model_path, o.overrides);
   LimitOptions lo;
   lo.amplitude_min = o.amplitude_min;
   lo.amplitude_max = o.amplitude_max;
@@ -311,6 +312,8 @@ void add_model_commands(CLI::App& app) {
     sub->add_option("model", options->model_path, "TOML model file")
         ->required()
         ->check(CLI::ExistingFile);
+    sub->add_option("--set", options->overrides,
+                    "override a model key, e.g. --set elasticity.shear_modulus=200 (repeatable)");
     CLI::Option* path = nullptr;
     CLI::Option* amplitude = nullptr;
     if (with_path) {

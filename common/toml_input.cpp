@@ -58,6 +58,27 @@ std::size_t edit_distance(std::string_view a, std::string_view b) {
   return row[b.size()];
 }
 
+/// The source path of a value an override set: `override "k=v"` (position() prints it).
+constexpr std::string_view kOverrideSource = "override \"";
+
+std::string_view trim(std::string_view text) {
+  const auto first = text.find_first_not_of(" \t\r\n");
+  if (first == std::string_view::npos) return {};
+  const auto last = text.find_last_not_of(" \t\r\n");
+  return text.substr(first, last - first + 1);
+}
+
+std::vector<std::string> split_dotted(std::string_view path) {
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = path.find('.', start);
+    parts.emplace_back(path.substr(start, dot == std::string_view::npos ? dot : dot - start));
+    if (dot == std::string_view::npos) return parts;
+    start = dot + 1;
+  }
+}
+
 /// An integer outside [lo, hi] (the range printed as integers).
 [[noreturn]] void integer_out_of_range(std::string_view where, std::string_view name,
                                        std::int64_t v, std::int64_t lo, std::int64_t hi) {
@@ -85,6 +106,9 @@ toml::table parse_toml_file(const std::string& path) {
 }
 
 std::string position(std::string_view source, const toml::source_region& region) {
+  // apply_overrides parses each value under the override's text as its source path.
+  if (region.path && region.path->starts_with(kOverrideSource))
+    return fmt::format("{}, {}", source, *region.path);
   if (region.begin.line == 0) return std::string(source);
   return fmt::format("{}:{}:{}", source, region.begin.line, region.begin.column);
 }
@@ -177,6 +201,166 @@ void check_tables(const toml::table& root, std::string_view source,
       throw Error(fmt::format("{}: {} must be a table ([{}]), found {}",
                               position(source, key.source()), k, k, found_phrase(node)));
   }
+}
+
+// ---- overrides ------------------------------------------------------------------------------
+
+OverrideSchema override_schema(const std::vector<KeyDoc>& keys, std::string file_kind,
+                               std::string example) {
+  OverrideSchema schema;
+  schema.file_kind = std::move(file_kind);
+  schema.example = std::move(example);
+  for (const KeyDoc& k : keys) {
+    if (!k.table.empty() &&
+        std::find(schema.tables.begin(), schema.tables.end(), k.table) == schema.tables.end())
+      schema.tables.push_back(k.table);
+    schema.keys.push_back({k.table, k.key, k.type == "string", k.type == "table"});
+  }
+  return schema;
+}
+
+namespace {
+
+/// The schema's spelling of a table the override names ("parameters.<name>" for
+/// "parameters.recall"), or "" if the schema has no such table.
+std::string schema_table(const OverrideSchema& schema, const std::string& table) {
+  if (std::find(schema.tables.begin(), schema.tables.end(), table) != schema.tables.end())
+    return table;
+  const std::size_t dot = table.rfind('.');
+  if (dot == std::string::npos) return {};
+  const std::string parent = table.substr(0, dot), name = table.substr(dot + 1);
+  const std::string generic = parent + ".<name>";
+  if (std::find(schema.tables.begin(), schema.tables.end(), generic) == schema.tables.end())
+    return {};
+  for (const OverrideSchema::Key& k : schema.keys)
+    if (k.table == parent && k.name == name && k.is_table) return generic;
+  return {};
+}
+
+/// Every table an override may name, "T.<name>" spelt out (the candidates of a did-you-mean).
+std::vector<std::string> spelt_tables(const OverrideSchema& schema) {
+  std::vector<std::string> out;
+  for (const std::string& t : schema.tables) {
+    if (!t.ends_with(".<name>")) {
+      out.push_back(t);
+      continue;
+    }
+    const std::string parent = t.substr(0, t.size() - 7);
+    for (const OverrideSchema::Key& k : schema.keys)
+      if (k.table == parent && k.is_table) out.push_back(parent + "." + k.name);
+  }
+  return out;
+}
+
+/// One override applied; returns the key it set ("table.key").
+std::string apply_override(toml::table& root, const std::string& text, std::string_view source,
+                           const OverrideSchema& schema) {
+  std::size_t depth = 1;
+  for (const std::string& t : schema.tables)
+    depth = std::max<std::size_t>(depth, split_dotted(t).size());
+  const auto malformed = [&](std::string_view why) {
+    return Error(
+        fmt::format("{}: override \"{}\" is malformed: {}; write section.key=value, "
+                    "e.g. {}",
+                    source, text, why, schema.example));
+  };
+  const auto equals = text.find('=');
+  if (equals == std::string::npos) throw malformed("no '='");
+  const std::string path(trim(std::string_view(text).substr(0, equals)));
+  const std::string_view value_text = trim(std::string_view(text).substr(equals + 1));
+  if (path.empty()) throw malformed("no key before '='");
+  if (value_text.empty()) throw malformed("no value after '='");
+
+  const std::vector<std::string> parts = split_dotted(path);
+  if (parts.size() > depth + 1 ||
+      std::any_of(parts.begin(), parts.end(), [](const std::string& p) { return p.empty(); }))
+    throw malformed(fmt::format("key \"{}\" is not of the form {}", path,
+                                depth == 1 ? "section.key" : "section.key or section.table.key"));
+  const std::string key_name = parts.back();
+  const std::string table_name = path.size() > key_name.size()
+                                     ? path.substr(0, path.size() - key_name.size() - 1)
+                                     : std::string();
+  std::string generic;
+  if (!table_name.empty()) {
+    generic = schema_table(schema, table_name);
+    if (generic.empty()) {
+      std::string list;
+      for (const std::string& t : schema.tables)
+        list += fmt::format("{}[{}]", list.empty() ? "" : ", ", t);
+      throw Error(fmt::format("{}: override \"{}\": unknown table [{}]; allowed tables: {}{}",
+                              source, text, table_name, list,
+                              suggestion(table_name, spelt_tables(schema))));
+    }
+  }
+  const OverrideSchema::Key* entry = nullptr;
+  std::vector<std::string> names;
+  for (const OverrideSchema::Key& k : schema.keys) {
+    if (k.table != generic) continue;
+    names.push_back(k.name);
+    if (k.name == key_name) entry = &k;
+  }
+  if (table_name.empty() && names.empty())
+    throw malformed(fmt::format("key \"{}\" is not of the form {}", path,
+                                depth == 1 ? "section.key" : "section.key or section.table.key"));
+  if (entry == nullptr)
+    throw Error(fmt::format(
+        "{}: override \"{}\": unknown key {}; allowed keys{}: {}{}", source, text, path,
+        table_name.empty() ? std::string(" at the top level") : fmt::format(" of [{}]", table_name),
+        fmt::join(names, ", "), suggestion(key_name, names)));
+
+  toml::table* table = &root;
+  std::string walked;
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    walked += (walked.empty() ? "" : ".") + parts[i];
+    if (toml::node* section = table->get(parts[i])) {
+      table = section->as_table();
+      if (table == nullptr)
+        throw Error(fmt::format("{}: override \"{}\": {} is not a table in the {} file", source,
+                                text, walked, schema.file_kind));
+    } else {
+      table = table->insert(parts[i], toml::table{}).first->second.as_table();
+    }
+  }
+
+  // The value is parsed under the override's text as its source path, which position()
+  // prints instead of a line and column that would point into the one-line document.
+  // String keys (choices, file names) may be given unquoted, as on a command line: then
+  // the text is the string, written as a TOML literal first.
+  const bool quoted = value_text.front() == '"' || value_text.front() == '\'';
+  std::string document;
+  if (entry->is_string && !quoted) {
+    std::ostringstream literal;
+    literal << toml::table{{"value", std::string(value_text)}};
+    document = literal.str();
+  } else {
+    document = fmt::format("value = {}", value_text);
+  }
+  toml::table parsed;
+  try {
+    parsed = toml::parse(std::string_view(document), fmt::format("{}{}\"", kOverrideSource, text));
+  } catch (const toml::parse_error& e) {
+    throw Error(
+        fmt::format("{}: override \"{}\": {} is not a TOML value ({}); quote strings "
+                    "as in the file, e.g. key=\"text\"",
+                    source, text, value_text, e.description()));
+  }
+  if (parsed.size() != 1 || !parsed.contains("value"))
+    throw malformed(fmt::format("\"{}\" is more than one value", value_text));
+  // Moved, not copied: a copied node drops its source region.
+  table->insert_or_assign(key_name, std::move(*parsed.get("value")));
+  return path;
+}
+
+}  // namespace
+
+std::map<std::string, std::string> apply_overrides(toml::table& root,
+                                                   const std::vector<std::string>& overrides,
+                                                   std::string_view source,
+                                                   const OverrideSchema& schema) {
+  std::map<std::string, std::string> applied;
+  for (const std::string& text : overrides)
+    applied[apply_override(root, text, source, schema)] = text;
+  return applied;
 }
 
 // ---- Table ---------------------------------------------------------------------------------

@@ -15,6 +15,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -22,6 +23,7 @@
 
 #include <toml++/toml.h>
 
+#include "common/key_reference.hpp"
 #include "common/number_format.hpp"
 
 namespace shakedown::input {
@@ -31,8 +33,8 @@ toml::table parse_toml(const std::string& text, const std::string& source);
 /// Reads and parses the file `path` (a missing or unreadable file is an Error naming it).
 toml::table parse_toml_file(const std::string& path);
 
-/// "source:line:column" of a region, or `source` when the region has no position (a value
-/// made by the program, e.g. from a command-line override).
+/// "source:line:column" of a region; "source, override \"k=v\"" for a value an override set
+/// (apply_overrides); `source` when the region has no position (a value made by the program).
 std::string position(std::string_view source, const toml::source_region& region);
 /// "source:line:column" of a node.
 std::string position(const toml::node& node, std::string_view source);
@@ -79,6 +81,40 @@ std::string range_text(const Bounds& b);
 /// table [x]; allowed tables: …", with a suggestion) and a non-table under one of their names.
 void check_tables(const toml::table& root, std::string_view source,
                   const std::vector<std::string>& tables);
+
+/// What `--set`-style overrides of one kind of input file may set (apply_overrides).
+struct OverrideSchema {
+  struct Key {
+    std::string table;  ///< dotted table name, as in `tables` ("" = top level)
+    std::string name;
+    bool is_string = false;  ///< a string or a choice: may be given unquoted, as on a command line
+    bool is_table = false;   ///< a sub-table (the X of a table "T.<name>")
+  };
+  std::string file_kind;  ///< "scene", "model", …: "x is not a table in the <kind> file"
+  std::string example;    ///< overrides shown by the malformed message ("loading.cycles=5")
+  /// Every table, dotted, in file order. "T.<name>" stands for T.X for every key X of [T]
+  /// that is a table (the fit file's [parameters.shear_modulus], …).
+  std::vector<std::string> tables;
+  std::vector<Key> keys;
+};
+
+/// The schema of a file's key reference (its KeyDoc list): a key is a string when its type
+/// is "string", a sub-table when it is "table".
+OverrideSchema override_schema(const std::vector<KeyDoc>& keys, std::string file_kind,
+                               std::string example);
+
+/// Applies "table.key=value" overrides (the command line's `--set`) to a parsed file, in
+/// order (a later one wins), before its reader sees it. A value is TOML ("5", "[1, 2]",
+/// "\"text\""); a string key takes it unquoted too. Each value carries the override as its
+/// position, so a reader's message about it reads "source, override \"k=v\": …". Throws
+/// Error "source: override \"k=v\": …" for a malformed override, an unknown table or key
+/// (with the allowed ones and a did-you-mean), a value that is not TOML, or a table name that
+/// the file holds as something else. Returns each key set ("table.key") → the override that
+/// set it.
+std::map<std::string, std::string> apply_overrides(toml::table& root,
+                                                   const std::vector<std::string>& overrides,
+                                                   std::string_view source,
+                                                   const OverrideSchema& schema);
 
 /// Strict reader of one table of a TOML file. Keys not in `keys` are refused when it is
 /// made; every getter checks the value's type (and range where one is given) and throws an

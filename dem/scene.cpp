@@ -507,85 +507,19 @@ void scale_defaults_to_si(Scene& s) {
   });
 }
 
-std::string_view trim(std::string_view text) {
-  const auto first = text.find_first_not_of(" \t\r\n");
-  if (first == std::string_view::npos) return {};
-  const auto last = text.find_last_not_of(" \t\r\n");
-  return text.substr(first, last - first + 1);
-}
-
-/// Applies one "section.key=value" override to the parsed file; returns the full key name.
-std::string apply_override(toml::table& root, const std::string& text, std::string_view source) {
-  const Schema& schema = Schema::get();
-  const auto malformed = [&](std::string_view why) {
-    return Error(
-        fmt::format("{}: override \"{}\" is malformed: {}; write section.key=value, "
-                    "e.g. loading.cycles=5 or contact.normal_law=linear",
-                    source, text, why));
-  };
-  const auto equals = text.find('=');
-  if (equals == std::string::npos) throw malformed("no '='");
-  const std::string_view path = trim(std::string_view(text).substr(0, equals));
-  const std::string_view value_text = trim(std::string_view(text).substr(equals + 1));
-  if (path.empty()) throw malformed("no key before '='");
-  if (value_text.empty()) throw malformed("no value after '='");
-
-  std::string_view table_name;
-  std::string_view key_name = path;
-  if (const auto dot = path.find('.'); dot != std::string_view::npos) {
-    table_name = path.substr(0, dot);
-    key_name = path.substr(dot + 1);
-    if (key_name.find('.') != std::string_view::npos || table_name.empty() || key_name.empty())
-      throw malformed(fmt::format("key \"{}\" is not of the form section.key", path));
-  }
-  if (!table_name.empty() && !schema.has_table(table_name)) {
-    throw Error(fmt::format("{}: override \"{}\": unknown table [{}]; allowed tables: {}{}", source,
-                            text, table_name, schema.table_list(),
-                            suggestion(table_name, schema.tables)));
-  }
-  const Schema::Entry* entry = schema.find(table_name, key_name);
-  if (entry == nullptr) {
-    const auto& entries = schema.keys.find(table_name)->second;
-    throw Error(fmt::format(
-        "{}: override \"{}\": unknown key {}; allowed keys{}: {}{}", source, text, path,
-        table_name.empty() ? std::string(" at the top level") : fmt::format(" of [{}]", table_name),
-        schema.key_list(table_name), suggestion(key_name, names_in(entries))));
-  }
-
-  toml::table* table = &root;
-  if (!table_name.empty()) {
-    if (toml::node* section = root.get(table_name)) {
-      table = section->as_table();
-      if (table == nullptr) {
-        throw Error(fmt::format("{}: override \"{}\": {} is not a table in the scene file", source,
-                                text, table_name));
-      }
-    } else {
-      root.insert(table_name, toml::table{});
-      table = root.get_as<toml::table>(table_name);
-    }
-  }
-
-  // String keys (enums, paths) may be given unquoted, as on a command line.
-  const bool quoted = value_text.front() == '"' || value_text.front() == '\'';
-  if (entry->is_string && !quoted) {
-    table->insert_or_assign(key_name, std::string(value_text));
-  } else {
-    toml::table parsed;
-    try {
-      const std::string document = fmt::format("value = {}", value_text);
-      parsed = toml::parse(std::string_view(document), std::string_view("override"));
-    } catch (const toml::parse_error& e) {
-      throw Error(
-          fmt::format("{}: override \"{}\": {} is not a TOML value ({}); quote strings "
-                      "as in the file, e.g. key=\"text\"",
-                      source, text, value_text, e.description()));
-    }
-    if (parsed.size() != 1 || !parsed.contains("value"))
-      throw malformed(fmt::format("\"{}\" is more than one value", value_text));
-    table->insert_or_assign(key_name, *parsed.get("value"));
-  }
-  return std::string(path);
+/// The overrides' view of the schema (input::apply_overrides).
+const input::OverrideSchema& override_schema() {
+  static const input::OverrideSchema schema = [] {
+    const Schema& s = Schema::get();
+    input::OverrideSchema o;
+    o.file_kind = "scene";
+    o.example = "loading.cycles=5 or contact.normal_law=linear";
+    o.tables = s.tables;
+    for (const auto& [table, entries] : s.keys)
+      for (const Schema::Entry& e : entries) o.keys.push_back({table, e.name, e.is_string, false});
+    return o;
+  }();
+  return schema;
 }
 
 Scene convert(const toml::table& root, const std::string& source_name, std::string_view source,
@@ -882,8 +816,8 @@ Scene parse_scene(const std::string& toml_text, const std::string& source_name,
     throw Error(fmt::format("{}:{}:{}: TOML syntax error: {}", source, e.source().begin.line,
                             e.source().begin.column, e.description()));
   }
-  std::map<std::string, std::string> applied;  // full key → the override that set it
-  for (const std::string& text : overrides) applied[apply_override(root, text, source)] = text;
+  const std::map<std::string, std::string> applied =  // full key → the override that set it
+      input::apply_overrides(root, overrides, source, override_schema());
   return convert(root, source_name, source, applied);
 }
 

@@ -187,9 +187,13 @@ std::vector<input::KeyDoc> model_file_keys() {
   };
 }
 
-ModelParameters parse_model(const std::string& text, const std::string& source) {
-  const toml::table root = input::parse_toml(text, source);
+ModelParameters parse_model(const std::string& text, const std::string& source,
+                            const std::vector<std::string>& overrides) {
+  toml::table root = input::parse_toml(text, source);
   const std::vector<input::KeyDoc> keys = model_file_keys();
+  input::apply_overrides(
+      root, overrides, source,
+      input::override_schema(keys, "model", "elasticity.shear_modulus=200 or model.form=stress"));
   input::check_tables(root, source, input::top_level_tables(keys));
   // The values are read as written (NaN included) and checked by validate(), which the
   // fitted models go through too.
@@ -251,12 +255,12 @@ ModelParameters parse_model(const std::string& text, const std::string& source) 
   return m;
 }
 
-ModelParameters load_model(const std::string& path) {
+ModelParameters load_model(const std::string& path, const std::vector<std::string>& overrides) {
   std::ifstream in(path);
   if (!in) throw Error(fmt::format("cannot read model file {}", path));
   std::stringstream buffer;
   buffer << in.rdbuf();
-  return parse_model(buffer.str(), path);
+  return parse_model(buffer.str(), path, overrides);
 }
 
 namespace {

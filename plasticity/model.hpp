@@ -157,10 +157,13 @@ void validate(const ModelParameters& model, const std::string& where = "model");
 std::vector<input::KeyDoc> model_file_keys();
 
 /// Reads a model from TOML text (keys: model_file_keys(), docs/reference.md); `source` names
-/// the file in errors. Unknown keys are errors. The result is validated.
-ModelParameters parse_model(const std::string& toml_text, const std::string& source);
-/// Reads and parses a model file.
-ModelParameters load_model(const std::string& path);
+/// the file in errors. Unknown keys are errors. `overrides` are "table.key=value" strings
+/// (`--set`, input::apply_overrides) applied to the text before it is read. The result is
+/// validated.
+ModelParameters parse_model(const std::string& toml_text, const std::string& source,
+                            const std::vector<std::string>& overrides = {});
+/// Reads and parses a model file (with `overrides`, as parse_model).
+ModelParameters load_model(const std::string& path, const std::vector<std::string>& overrides = {});
 /// The model as TOML that parse_model() reads back to the same values (17 digits).
 std::string to_toml(const ModelParameters& model);
 

@@ -305,9 +305,12 @@ std::vector<input::KeyDoc> path_file_keys() {
 }
 
 LoadPath parse_path(const std::string& text, const std::string& source,
-                    const std::string& directory) {
-  const toml::table root = input::parse_toml(text, source);
+                    const std::string& directory, const std::vector<std::string>& overrides) {
+  toml::table root = input::parse_toml(text, source);
   const std::vector<input::KeyDoc> all_keys = path_file_keys();
+  input::apply_overrides(
+      root, overrides, source,
+      input::override_schema(all_keys, "path", "path.cycles=20 or path.kind=cyclic"));
   input::check_tables(root, source, input::top_level_tables(all_keys));
   const toml::table* raw = root["path"].as_table();
   if (!raw) throw Error(fmt::format("{}: the [path] table is missing", source));
@@ -393,16 +396,22 @@ LoadPath parse_path(const std::string& text, const std::string& source,
   return path;
 }
 
-LoadPath load_path(const std::string& toml_path) {
+LoadPath load_path(const std::string& toml_path, const std::vector<std::string>& overrides) {
   // An HDF5 file (whatever its name) is a DEM run: detect it by its signature.
   {
     std::ifstream in(toml_path, std::ios::binary);
     char signature[8] = {};
-    if (in.read(signature, 8) && std::string(signature, 8) == std::string("\x89HDF\r\n\x1a\n", 8))
+    if (in.read(signature, 8) && std::string(signature, 8) == std::string("\x89HDF\r\n\x1a\n", 8)) {
+      if (!overrides.empty())
+        throw Error(
+            fmt::format("{}: override \"{}\": the file is a DEM run (HDF5), not a TOML "
+                        "path file; overrides change the keys of a path file",
+                        toml_path, overrides.front()));
       return path_from_dem_file(toml_path);
+    }
   }
   return parse_path(read_file(toml_path), toml_path,
-                    std::filesystem::path(toml_path).parent_path().string());
+                    std::filesystem::path(toml_path).parent_path().string(), overrides);
 }
 
 }  // namespace shakedown::plasticity

@@ -82,12 +82,14 @@ std::vector<input::KeyDoc> path_file_keys();
 ///   kind = "table"    file = "x.csv" (columns t and two of p, q, eps_v, gamma),
 ///                     p_control / q_control = "stress" | "strain", period, cycles
 ///   kind = "dem"      file = "run.h5"                          (path_from_dem_file)
-/// Relative file names are resolved beside the TOML file.
-LoadPath load_path(const std::string& toml_path);
+/// Relative file names are resolved beside the TOML file. `overrides` are "path.key=value"
+/// strings (`--set`, input::apply_overrides) applied to the text before it is read; a DEM
+/// run has no keys to override (an Error).
+LoadPath load_path(const std::string& toml_path, const std::vector<std::string>& overrides = {});
 
 /// Parses a path from TOML text; `source` names it in errors and `directory` resolves
 /// relative file names.
 LoadPath parse_path(const std::string& toml_text, const std::string& source,
-                    const std::string& directory);
+                    const std::string& directory, const std::vector<std::string>& overrides = {});
 
 }  // namespace shakedown::plasticity

@@ -129,10 +129,22 @@ void bind_model(py::module_& m) {
       .def("__repr__", [](const ModelParameters& p) {
         return fmt::format("<shakedown.Model {}: {} surfaces>", p.name, p.size());
       });
-  m.def("read_model", &plasticity::load_model, py::arg("path"),
-        "Reads and validates a model file; raises shakedown.Error as `shakedown model` does.");
-  m.def("parse_model", &plasticity::parse_model, py::arg("text"), py::arg("source") = "<string>",
-        "A model from TOML text.");
+  m.def(
+      "read_model",
+      [](const std::string& path, const py::object& overrides) {
+        return plasticity::load_model(path, override_strings(overrides));
+      },
+      py::arg("path"), py::arg("overrides") = py::none(),
+      "Reads and validates a model file; overrides is a dict {\"table.key\": value} applied as "
+      "`shakedown model … --set table.key=value` is. Raises shakedown.Error as `shakedown "
+      "model` does.");
+  m.def(
+      "parse_model",
+      [](const std::string& text, const std::string& source, const py::object& overrides) {
+        return plasticity::parse_model(text, source, override_strings(overrides));
+      },
+      py::arg("text"), py::arg("source") = "<string>", py::arg("overrides") = py::none(),
+      "A model from TOML text (source names it in messages).");
 }
 
 void bind_path(py::module_& m) {
@@ -173,10 +185,22 @@ void bind_path(py::module_& m) {
           py::arg("t"), "the prescribed (p or ε_v, q or γ) at the times t, as two arrays")
       .def("__repr__",
            [](const LoadPath& p) { return fmt::format("<shakedown.Path {}>", p.description); });
-  m.def("read_path", &plasticity::load_path, py::arg("path"),
-        "A path file (TOML with a [path] table; relative files beside it).");
-  m.def("parse_path", &plasticity::parse_path, py::arg("text"), py::arg("source") = "<string>",
-        py::arg("directory") = ".", "A path from TOML text.");
+  m.def(
+      "read_path",
+      [](const std::string& path, const py::object& overrides) {
+        return plasticity::load_path(path, override_strings(overrides));
+      },
+      py::arg("path"), py::arg("overrides") = py::none(),
+      "A path file (TOML with a [path] table; relative files beside it; or a DEM run file); "
+      "overrides is a dict {\"path.key\": value}, as for read_scene.");
+  m.def(
+      "parse_path",
+      [](const std::string& text, const std::string& source, const std::string& directory,
+         const py::object& overrides) {
+        return plasticity::parse_path(text, source, directory, override_strings(overrides));
+      },
+      py::arg("text"), py::arg("source") = "<string>", py::arg("directory") = ".",
+      py::arg("overrides") = py::none(), "A path from TOML text.");
   m.def("dem_path", &plasticity::cyclic_biaxial_path, py::arg("p0"), py::arg("amplitude"),
         py::arg("period"), py::arg("cycles"),
         "The DEM biaxial path: σ_1 = P0, σ_2 = P0 [1 + (Δσ/2)(1 − cos 2πt/t0)].");
@@ -228,10 +252,23 @@ void bind_fit_spec(py::module_& m) {
         return fmt::format("<shakedown.FitSpec {}: {} fitting, {} validation runs>", s.source,
                            s.fit_runs.size(), s.validation_runs.size());
       });
-  m.def("read_fit", &calibration::load_fit_spec, py::arg("path"),
-        "Reads and validates a fit file (relative run files beside it).");
-  m.def("parse_fit", &calibration::parse_fit_spec, py::arg("text"), py::arg("source") = "<string>",
-        py::arg("directory") = ".", "A fit file from TOML text.");
+  m.def(
+      "read_fit",
+      [](const std::string& path, const py::object& overrides) {
+        return calibration::load_fit_spec(path, override_strings(overrides));
+      },
+      py::arg("path"), py::arg("overrides") = py::none(),
+      "Reads and validates a fit file (relative run files beside it); overrides is a dict "
+      "{\"table.key\": value} ({\"parameters.recall.value\": 0.1}) applied as `shakedown fit "
+      "--set` does.");
+  m.def(
+      "parse_fit",
+      [](const std::string& text, const std::string& source, const std::string& directory,
+         const py::object& overrides) {
+        return calibration::parse_fit_spec(text, source, directory, override_strings(overrides));
+      },
+      py::arg("text"), py::arg("source") = "<string>", py::arg("directory") = ".",
+      py::arg("overrides") = py::none(), "A fit file from TOML text.");
 }
 
 }  // namespace

@@ -49,25 +49,59 @@ py::dict units_of(const Table& history, const Table& cycles) {
   return d;
 }
 
+namespace {
+
+/// A TOML basic string: the escapes TOML and JSON share.
+std::string toml_string(const std::string& text) {
+  std::string out = "\"";
+  for (const char c : text) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+      out += fmt::format("\\u{:04x}", static_cast<unsigned char>(c));
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+/// The override text of one value; `nested`: an array's element, where a string is quoted.
+std::string override_value(const py::handle& value, const std::string& key, bool nested) {
+  if (py::isinstance<py::bool_>(value)) return value.cast<bool>() ? "true" : "false";
+  if (py::isinstance<py::str>(value))
+    return nested ? toml_string(value.cast<std::string>()) : value.cast<std::string>();
+  if (py::isinstance<py::int_>(value)) return py::str(value).cast<std::string>();
+  if (py::isinstance<py::float_>(value)) return fmt::format("{:.17g}", value.cast<double>());
+  if (py::isinstance<py::sequence>(value)) {
+    std::string out = "[";
+    for (const py::handle item : value.cast<py::sequence>())
+      out += (out.size() > 1 ? ", " : "") + override_value(item, key, true);
+    return out + "]";
+  }
+  // numpy's scalars: its integers have __index__, its floats __float__.
+  if (py::hasattr(value, "__index__"))
+    return py::str(py::reinterpret_steal<py::object>(PyNumber_Index(value.ptr())))
+        .cast<std::string>();
+  if (py::hasattr(value, "__float__"))
+    return fmt::format("{:.17g}",
+                       py::float_(py::reinterpret_borrow<py::object>(value)).cast<double>());
+  throw py::type_error(fmt::format(
+      "override {}: the value must be a bool, int, float, str or a list of them, not {}", key,
+      py::str(py::type::handle_of(value).attr("__name__")).cast<std::string>()));
+}
+
+}  // namespace
+
 std::vector<std::string> override_strings(const py::object& overrides) {
   std::vector<std::string> out;
   if (overrides.is_none()) return out;
   if (!py::isinstance<py::dict>(overrides))
     throw py::type_error("overrides must be a dict {\"section.key\": value}");
   for (const auto& [key, value] : overrides.cast<py::dict>()) {
-    std::string text;
-    if (py::isinstance<py::bool_>(value))
-      text = value.cast<bool>() ? "true" : "false";
-    else if (py::isinstance<py::int_>(value))
-      text = py::str(value).cast<std::string>();
-    else if (py::isinstance<py::float_>(value))
-      text = fmt::format("{:.17g}", value.cast<double>());
-    else if (py::isinstance<py::str>(value))
-      text = value.cast<std::string>();
-    else
-      throw py::type_error(fmt::format("override {}: the value must be a bool, int, float or str",
-                                       py::str(key).cast<std::string>()));
-    out.push_back(py::str(key).cast<std::string>() + "=" + text);
+    const std::string name = py::str(key).cast<std::string>();
+    out.push_back(name + "=" + override_value(value, name, false));
   }
   return out;
 }

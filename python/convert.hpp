@@ -32,7 +32,8 @@ py::array_t<double> to_array(const std::vector<double>& values);
 
 /// The `--set` strings of a dict {"loading.cycles": 5, "contact.normal_law": "linear"}:
 /// "key=value", the value written as the command line would be (booleans true/false,
-/// numbers with 17 digits, strings as given). None gives no overrides.
+/// numbers with 17 digits, strings as given, so "[1, 2]" is TOML text too; a list, tuple or
+/// numpy array as a TOML array, its strings quoted). None gives no overrides.
 std::vector<std::string> override_strings(const py::object& overrides);
 
 /// While alive, SIGINT (Ctrl-C) sets interrupted() instead of reaching Python's handler,

@@ -425,6 +425,40 @@ TEST(FitFile, ErrorsNameTheFileTheKeyAndTheRange) {
   EXPECT_NE(e.find("[parameters.shear_modulus] is missing"), std::string::npos) << e;
 }
 
+// A fit file takes the command line's `--set` overrides (`shakedown fit --set`) through the
+// TOML layer the scene's use: a parameter's table, a nested table and an array, each checked
+// by the fit file's own reader, which names the override when it refuses one.
+TEST(FitFile, OverridesReachParameterTablesAndNameThemselves) {
+  const fs::path dir = scratch() / "fitfile_overrides";
+  fs::create_directories(dir);
+  write_run("fitfile_overrides/a.h5", kTruth, 0.1, 2);
+  const std::string text =
+      "[fit]\nruns = [\"a.h5\"]\n"
+      "[parameters.shear_modulus]\nbounds = [0.01, 1.0]\n"
+      "[parameters.bulk_modulus]\nvalue = 0.1\n[parameters.radius_min]\nvalue = 1e-6\n"
+      "[parameters.radius_max]\nvalue = 1e-4\n[parameters.modulus_max]\nvalue = 0.3\n"
+      "[parameters.modulus_min]\nvalue = 0.01\n";
+  const FitSpec s = parse_fit_spec(
+      text, "f.toml", dir.string(),
+      {"parameters.recall.bounds=[0, 0.5]", "misfit.weights.eps_v=2", "optimizer.threads=3"});
+  const auto recall = std::find_if(s.parameters.begin(), s.parameters.end(),
+                                   [](const ParameterSpec& p) { return p.name == "recall"; });
+  ASSERT_NE(recall, s.parameters.end());
+  EXPECT_TRUE(recall->fitted);
+  EXPECT_EQ(recall->upper, 0.5);
+  EXPECT_EQ(s.weight_eps_v, 2.0);
+  EXPECT_EQ(s.threads, 3);
+  EXPECT_NE(
+      error_of([&] {
+        parse_fit_spec(text, "f.toml", dir.string(), {"optimizer.max_evaluations=0"});
+      }).find("f.toml, override \"optimizer.max_evaluations=0\": optimizer.max_evaluations = 0"),
+      std::string::npos);
+  EXPECT_NE(error_of([&] {
+              parse_fit_spec(text, "f.toml", dir.string(), {"parameters.recal.value=1"});
+            }).find("unknown table [parameters.recal]"),
+            std::string::npos);
+}
+
 TEST(Misfit, ZeroAtTheTruthAndDefinedByTheDocumentedScales) {
   FitSpec s = base_spec();
   s.weight_loops = 1.0;

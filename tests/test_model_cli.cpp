@@ -449,3 +449,44 @@ TEST(ModelCli, HopelessViscosityIsRefusedAndAStiffRunStopsAtOnce) {
   EXPECT_LT(waited, 1.5);
   EXPECT_EQ(io::H5Reader(out.string()).read_int_attribute("/meta", "complete"), 0);
 }
+
+// `--set` overrides a key of the model file, as it does a scene's: the run uses and stores
+// the changed model; a bad override is bad input (exit 2) naming the file and the override,
+// and nothing is written.
+TEST(ModelCli, SetOverridesAModelKey) {
+  const fs::path out = scratch() / "set.h5";
+  std::string log;
+  ASSERT_EQ(run("model run " + kExamples +
+                    "/iwan_3_surfaces.toml --set elasticity.shear_modulus=350"
+                    " --set model.name=stiffer --amplitude 2 --cycles 2 -o " +
+                    out.string() + " -q",
+                &log),
+            0)
+      << log;
+  io::H5Reader in(out.string());
+  const auto model = plasticity::parse_model(in.read_text("/meta", "model"), "stored");
+  EXPECT_EQ(model.elasticity.shear_modulus, 350.0);
+  EXPECT_EQ(model.name, "stiffer");
+  // Elastic (q_max = 1 < R_1 = 1.75): γ = q / G with the overridden G.
+  const Table history = in.read_table("/history");
+  for (std::size_t i = 0; i < history.rows(); ++i)
+    EXPECT_NEAR(history.values("gamma")[i], history.values("q")[i] / 350.0, 1e-15);
+  const fs::path bad = scratch() / "set_bad.h5";
+  EXPECT_EQ(run("model run " + kExamples +
+                    "/iwan_3_surfaces.toml --set elasticity.shear_moduls=1"
+                    " -o " +
+                    bad.string(),
+                &log),
+            2);
+  EXPECT_NE(log.find("iwan_3_surfaces.toml: override \"elasticity.shear_moduls=1\": unknown key "
+                     "elasticity.shear_moduls"),
+            std::string::npos)
+      << log;
+  EXPECT_NE(log.find("(did you mean shear_modulus?)"), std::string::npos) << log;
+  EXPECT_EQ(
+      run("model limits " + kExamples + "/iwan_3_surfaces.toml --set model.form=strain", &log), 2);
+  EXPECT_NE(log.find("override \"model.form=strain\": model.form = \"strain\" is not allowed"),
+            std::string::npos)
+      << log;
+  EXPECT_FALSE(fs::exists(bad));
+}

@@ -326,3 +326,28 @@ TEST(ModelToml, FuzzedModelsRoundTrip) {
     EXPECT_EQ(to_toml(back), text);
   }
 }
+
+// The model, path and fit readers take the command line's `--set` overrides through the one
+// TOML layer: the value lands where the file's would, and a bad one is named with the override.
+TEST(Overrides, ModelAndPathFilesTakeThemAndNameThemInMessages) {
+  const ModelParameters m =
+      parse_model(kThreeSurfaces, "three.toml",
+                  {"elasticity.shear_modulus=200", "model.name=renamed", "surfaces.recall=0"});
+  EXPECT_EQ(m.elasticity.shear_modulus, 200.0);
+  EXPECT_EQ(m.elasticity.bulk_modulus, 300.0);  // the file's, untouched
+  EXPECT_EQ(m.name, "renamed");
+  EXPECT_EQ(error_of([] { parse_model(kThreeSurfaces, "three.toml", {"model.form=strain"}); }),
+            "three.toml, override \"model.form=strain\": model.form = \"strain\" is not allowed: "
+            "allowed values are \"stress\", \"stress_ratio\"");
+  EXPECT_NE(error_of([] { parse_model(kThreeSurfaces, "three.toml", {"elasticity.G=1"}); })
+                .find("three.toml: override \"elasticity.G=1\": unknown key elasticity.G; "
+                      "allowed keys of [elasticity]: shear_modulus"),
+            std::string::npos);
+  const std::string cyclic =
+      "[path]\nkind = \"cyclic\"\np0 = 1\namplitude = 0.1\nperiod = 1\ncycles = 2\n";
+  EXPECT_EQ(parse_path(cyclic, "c.toml", ".", {"path.cycles=7", "path.amplitude=0.5"}).cycles, 7);
+  EXPECT_EQ(parse_path(cyclic, "c.toml", ".", {"path.amplitude=0.5"}).amplitude, 0.5);
+  EXPECT_EQ(error_of([&] { parse_path(cyclic, "c.toml", ".", {"path.cycles=0"}); }),
+            "c.toml, override \"path.cycles=0\": path.cycles = 0 is out of range: allowed 1 … "
+            "100000000");
+}

@@ -115,3 +115,65 @@ TEST(KeyReference, ListsKeysByTableAndRendersMarkdown) {
   EXPECT_EQ(in::key_reference({keys[1]}, false),
             "misfit.first_cycle = 1  (integer; ≥ 1)\n    first compared cycle\n");
 }
+
+// `--set`-style overrides of any file with a key reference: values land where the reader
+// looks, a later override wins, string keys take unquoted text, a "T.<name>" table takes
+// any table-valued key of [T], and a reader's message about an overridden value names the
+// override instead of a line of the one-line document it was parsed from.
+TEST(Overrides, ApplyToAnyKeyReferenceAndNameThemselvesInMessages) {
+  const std::vector<in::KeyDoc> keys = {
+      {"run", "period", "number", "1", "> 0", "period"},
+      {"run", "law", "string", "\"linear\"", "\"linear\", \"hertz\"", "law"},
+      {"run", "list", "array of numbers", "[]", "", "list"},
+      {"parameters", "stiffness", "table", "required", "", "a parameter"},
+      {"parameters", "recall", "table", "required", "", "a parameter"},
+      {"parameters.<name>", "value", "number", "required", "", "its value"},
+      {"parameters.<name>", "bounds", "array of 2 numbers", "none", "", "its bounds"},
+  };
+  const in::OverrideSchema schema = in::override_schema(keys, "test", "run.period=2");
+  toml::table root = in::parse_toml(kText, "x.toml");
+  const auto applied =
+      in::apply_overrides(root,
+                          {"run.period=4", "run.period = -3", "run.law=hertz", "run.list=[1, 2.5]",
+                           "parameters.recall.bounds=[0, 0.5]"},
+                          "x.toml", schema);
+  EXPECT_EQ(applied.at("run.period"), "run.period = -3");
+  EXPECT_EQ(applied.size(), 4u);
+  EXPECT_EQ(root["run"]["law"].value<std::string>(), "hertz");
+  EXPECT_EQ(root["run"]["list"][1].value<double>(), 2.5);
+  EXPECT_EQ(root["parameters"]["recall"]["bounds"][1].value<double>(), 0.5);
+  // A reader sees the value as the file's and says where it came from.
+  const in::Table run(root["run"].as_table(), "run", "x.toml",
+                      {"period", "cycles", "count", "law", "list", "flag"});
+  EXPECT_EQ(error_of([&] { (void)run.number("period", 1.0, in::above(0.0)); }),
+            "x.toml, override \"run.period = -3\": run.period = -3 is out of range: allowed > 0");
+  EXPECT_EQ(run.where("law"), "x.toml, override \"run.law=hertz\": run.law");
+  // Values from the file keep their line and column.
+  EXPECT_EQ(run.where("count"), "x.toml:4:9: run.count");
+
+  const auto refused = [&](const std::string& text) {
+    toml::table r = in::parse_toml(kText, "x.toml");
+    return error_of([&] { (void)in::apply_overrides(r, {text}, "x.toml", schema); });
+  };
+  EXPECT_EQ(refused("run.period"),
+            "x.toml: override \"run.period\" is malformed: no '='; write section.key=value, e.g. "
+            "run.period=2");
+  EXPECT_NE(refused("a.b.c.d=1").find("is not of the form section.key or section.table.key"),
+            std::string::npos);
+  EXPECT_NE(refused("period=1").find("is not of the form"), std::string::npos);
+  EXPECT_EQ(refused("run.perod=1"),
+            "x.toml: override \"run.perod=1\": unknown key run.perod; allowed keys of [run]: "
+            "period, law, list (did you mean period?)");
+  EXPECT_EQ(refused("rn.period=1"),
+            "x.toml: override \"rn.period=1\": unknown table [rn]; allowed tables: [run], "
+            "[parameters], [parameters.<name>] (did you mean run?)");
+  EXPECT_NE(refused("parameters.recal.value=1").find("(did you mean parameters.recall?)"),
+            std::string::npos);
+  EXPECT_NE(refused("run.period=abc").find("abc is not a TOML value"), std::string::npos);
+  toml::table scalar = in::parse_toml("parameters = 3\n", "y.toml");
+  EXPECT_EQ(error_of([&] {
+              (void)in::apply_overrides(scalar, {"parameters.recall.value=1"}, "y.toml", schema);
+            }),
+            "y.toml: override \"parameters.recall.value=1\": parameters is not a table in the "
+            "test file");
+}

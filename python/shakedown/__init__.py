@@ -5,13 +5,17 @@ input files are read and validated by the same readers as the command line, so a
 raises :class:`Error` with the message ``shakedown`` prints; tables come back as dicts of
 numpy arrays, one per column, with their units beside them.
 
-Inputs
-    read_scene(path, overrides=None) -> Scene     overrides: {"loading.cycles": 5}, as --set
+Inputs (overrides: a dict {"table.key": value}, applied as --set table.key=value is)
+    read_scene(path, overrides=None) -> Scene     {"loading.cycles": 5}
     parse_scene(text, source, overrides) -> Scene
     Scene.with_overrides(dict) -> Scene, Scene.to_toml() -> str
-    read_model(path) -> Model, parse_model(text, source)
-    read_path(path) -> Path, dem_path(p0, amplitude, period, cycles), path_from_run(h5)
-    read_fit(path) -> FitSpec, parse_fit(text, source, directory)
+    read_model(path, overrides=None) -> Model     {"elasticity.shear_modulus": 200}
+    parse_model(text, source, overrides)
+    read_path(path, overrides=None) -> Path       {"path.cycles": 20}
+    parse_path(text, source, directory, overrides)
+    dem_path(p0, amplitude, period, cycles), path_from_run(h5)
+    read_fit(path, overrides=None) -> FitSpec     {"parameters.recall.bounds": [0, 1]}
+    parse_fit(text, source, directory, overrides)
     keys(kind) -> {"table.key": {type, default, allowed, meaning}}
 
 The model

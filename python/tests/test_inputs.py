@@ -48,6 +48,10 @@ def test_bad_model_raises_the_command_lines_message(tmp_path, examples, program)
                                           tmp_path / "out.h5")
 
 
+CYCLIC = ('[path]\nkind = "cyclic"\np0 = 1.0\namplitude = 0.5\nperiod = 1.0\n'
+          'cycles = 2\n')
+
+
 def test_bad_path_and_fit_file_raise_errors(tmp_path):
     with pytest.raises(shakedown.Error, match="amplitude = -1"):
         shakedown.parse_path('[path]\nkind = "cyclic"\np0 = 1.0\namplitude = -1.0\n'
@@ -56,6 +60,87 @@ def test_bad_path_and_fit_file_raise_errors(tmp_path):
         shakedown.read_path(tmp_path / "p.toml")  # missing: named
     with pytest.raises(shakedown.Error, match="fit.toml"):
         shakedown.parse_fit("[fit]\nsurfaces = 0\n", "fit.toml", str(tmp_path))
+
+
+def test_model_overrides_are_the_command_lines(tmp_path, examples, program):
+    model_file = examples / "iwan_3_surfaces.toml"
+    model = shakedown.read_model(model_file, {"elasticity.shear_modulus": 350,
+                                              "model.name": "stiffer"})
+    assert model.shear_modulus == 350.0 and model.name == "stiffer"
+    assert model.bulk_modulus == shakedown.read_model(model_file).bulk_modulus
+    assert shakedown.parse_model(model_file.read_text(), "m.toml",
+                                 {"surfaces.recall": [0, 0, 0]}).recall.tolist() == [0, 0, 0]
+    out = tmp_path / "out.h5"
+    for overrides, flag in [({"elasticity.shear_moduls": 1}, "elasticity.shear_moduls=1"),
+                            ({"model.form": "strain"}, "model.form=strain"),
+                            ({"elasticity": 1}, "elasticity=1")]:
+        with pytest.raises(shakedown.Error) as raised:
+            shakedown.read_model(model_file, overrides)
+        assert f'override "{flag}"' in str(raised.value)
+        assert str(raised.value) in cli_error(program, "model", "run", model_file, "--set", flag,
+                                              "-o", out)
+    assert not out.exists()
+
+
+def test_path_overrides(tmp_path, examples):
+    path = shakedown.parse_path(CYCLIC, "p.toml", ".", {"path.cycles": 7, "path.amplitude": 0.25})
+    assert path.cycles == 7 and path.amplitude == 0.25
+    with pytest.raises(shakedown.Error) as raised:
+        shakedown.parse_path(CYCLIC, "p.toml", ".", {"path.cycles": 0})
+    assert str(raised.value) == ('p.toml, override "path.cycles=0": path.cycles = 0 is out of '
+                                 'range: allowed 1 … 100000000')
+    with pytest.raises(shakedown.Error, match=r"unknown key path.cycels.*did you mean cycles"):
+        shakedown.parse_path(CYCLIC, "p.toml", ".", {"path.cycels": 3})
+    # A table path's file is resolved beside the path file, overridden or not; one that asks
+    # for more cycles than the table holds is refused by name.
+    table = shakedown.read_path(examples / "strain_cycles.toml", {"path.cycles": 2})
+    assert table.cycles == 2
+    with pytest.raises(shakedown.Error, match="strain_cycles.csv: the path table ends"):
+        shakedown.read_path(examples / "strain_cycles.toml", {"path.cycles": 5})
+
+
+def test_fit_file_overrides_reach_arrays_and_parameter_tables(tmp_path, examples, program):
+    # The parser only needs the run files to exist: the scene file stands in for one.
+    fit_file = tmp_path / "fit.toml"
+    fit_file.write_text(f"""[fit]
+runs = ["{examples / 'quick_biaxial.toml'}"]
+surfaces = 4
+[parameters.shear_modulus]
+bounds = [0.005, 0.5]
+[parameters.bulk_modulus]
+value = 0.08
+[parameters.radius_min]
+value = 1e-6
+[parameters.radius_max]
+value = 1e-4
+[parameters.modulus_max]
+value = 0.1
+[parameters.modulus_min]
+value = 1e-3
+""")
+    spec = shakedown.read_fit(fit_file, {"optimizer.max_evaluations": 17,
+                                         "parameters.recall.bounds": (0.0, 0.5),
+                                         "parameters.shear_modulus.bounds": np.array([0.01, 0.2]),
+                                         "fit.validation": [str(examples / "demo.toml")]})
+    assert spec.max_evaluations == 17
+    assert spec.validation_runs == [str(examples / "demo.toml")]
+    recall = spec.parameters["recall"]
+    assert recall["fitted"] and (recall["lower"], recall["upper"]) == (0.0, 0.5)
+    g = spec.parameters["shear_modulus"]
+    assert (g["lower"], g["upper"]) == (0.01, 0.2)
+    for overrides, flag in [({"optimizer.max_evaluations": 0}, "optimizer.max_evaluations=0"),
+                            ({"parameters.shear_modulas.value": 1},
+                             "parameters.shear_modulas.value=1")]:
+        with pytest.raises(shakedown.Error) as raised:
+            shakedown.read_fit(fit_file, overrides)
+        assert f'override "{flag}"' in str(raised.value)
+        assert str(raised.value) in cli_error(program, "fit", fit_file, "--set", flag, "-o",
+                                              tmp_path / "report")
+    with pytest.raises(shakedown.Error, match="did you mean parameters.shear_modulus"):
+        shakedown.read_fit(fit_file, {"parameters.shear_modulas.value": 1})
+    with pytest.raises(TypeError, match="override fit.surfaces"):
+        shakedown.read_fit(fit_file, {"fit.surfaces": object()})
+    assert not (tmp_path / "report").exists()
 
 
 def test_model_and_path_values(examples):
