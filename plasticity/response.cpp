@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "common/cycle_measures.hpp"
+#include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "common/output.hpp"
@@ -199,7 +200,7 @@ void write_response(const std::string& h5_path, const ModelParameters& model, co
   io::H5Writer out(h5_path);
   out.write_attributes(
       "/meta", {{"program", std::string("shakedown ") + kVersion},
-                {"kind", std::string("nested-surface model run")},
+                {"kind", std::string(kModelRunKind)},
                 {"stress_unit", path.stress_unit},
                 {"time_unit", path.time_unit},
                 {"energy_unit", path.stress_unit + " (energy per unit volume)"},
@@ -218,6 +219,8 @@ void write_response(const std::string& h5_path, const ModelParameters& model, co
                 {"steps", static_cast<std::int64_t>(r.steps)},
                 {"rhs_evaluations", static_cast<std::int64_t>(r.rhs_evaluations)},
                 {"events", static_cast<std::int64_t>(r.events)},
+                {"strain_limit", static_cast<std::int64_t>(r.strain_limit)},
+                {"cycles_requested", static_cast<std::int64_t>(path.cycles)},
                 {"period", path.period},
                 {"p0", path.p0},
                 {"amplitude", path.amplitude}});
@@ -226,6 +229,58 @@ void write_response(const std::string& h5_path, const ModelParameters& model, co
   out.write_table("/history", r.history);
   out.write_table("/cycles", r.cycles);
   out.commit(pending);
+}
+
+ResponseFile read_response(const std::string& h5_path) {
+  const io::H5Reader in(h5_path);
+  const std::string kind =
+      in.has_attribute("/meta", "kind") ? in.read_string_attribute("/meta", "kind") : "";
+  if (kind != kModelRunKind)
+    throw Error(fmt::format(
+        "{} is not a model run file (/meta kind = \"{}\", not \"{}\"){}", h5_path, kind,
+        kModelRunKind, kind == run_file::kDemKind ? "; it is a DEM run file: read it as one" : ""));
+  ResponseFile f;
+  Response& r = f.response;
+  r.history = in.read_table("/history");
+  r.cycles = in.read_table("/cycles");
+  const std::string status = in.read_string_attribute("/meta", "run_status");
+  bool known = false;
+  for (const RunStatus s : {RunStatus::complete, RunStatus::collapse, RunStatus::numerical_failure,
+                            RunStatus::interrupted})
+    if (to_string(s) == status) {
+      r.status = s;
+      known = true;
+    }
+  if (!known)
+    throw Error(
+        fmt::format("{}: /meta run_status = \"{}\" is not one of complete, collapse, "
+                    "numerical failure, interrupted: the file is damaged",
+                    h5_path, status));
+  r.message = in.read_string_attribute("/meta", "status");
+  r.cycles_done = static_cast<int>(in.read_int_attribute("/meta", "cycles_done"));
+  r.integrator = in.read_string_attribute("/meta", "integrator");
+  r.wall_seconds = in.read_double_attribute("/meta", "wall_seconds");
+  r.relative_tolerance = in.read_double_attribute("/meta", "relative_tolerance");
+  r.absolute_tolerance = in.read_double_attribute("/meta", "absolute_tolerance");
+  r.steps = in.read_int_attribute("/meta", "steps");
+  r.rhs_evaluations = in.read_int_attribute("/meta", "rhs_evaluations");
+  r.events = in.read_int_attribute("/meta", "events");
+  // Optional: a file without them reads as no strain cap and cycles_requested 0.
+  if (in.has_attribute("/meta", "strain_limit"))
+    r.strain_limit = in.read_int_attribute("/meta", "strain_limit") != 0;
+  if (in.has_attribute("/meta", "cycles_requested"))
+    f.cycles_requested = static_cast<int>(in.read_int_attribute("/meta", "cycles_requested"));
+  f.model_toml = in.read_text("/meta", "model");
+  f.path_description = in.read_text("/meta", "path");
+  f.stress_unit = in.read_string_attribute("/meta", "stress_unit");
+  f.time_unit = in.read_string_attribute("/meta", "time_unit");
+  f.period = in.read_double_attribute("/meta", "period");
+  f.p0 = in.read_double_attribute("/meta", "p0");
+  f.amplitude = in.read_double_attribute("/meta", "amplitude");
+  require(static_cast<int>(r.cycles.rows()) == r.cycles_done,
+          fmt::format("{}: /cycles has {} rows but /meta cycles_done = {}", h5_path,
+                      r.cycles.rows(), r.cycles_done));
+  return f;
 }
 
 std::vector<std::string> response_csv_paths(const std::string& h5_path) {

@@ -121,11 +121,34 @@ class Recorder {
   int max_active_ = 0;
 };
 
-/// Writes `/meta` (units, sign convention, status, model TOML, path description,
-/// integrator), `/history` and `/cycles` to HDF5 via a `.partial` file renamed on success.
-/// With `pending`, the file is renamed into place by its publish() (io::PendingFiles).
+/// /meta kind of a model run file.
+inline constexpr const char* kModelRunKind = "nested-surface model run";
+
+/// Writes `/meta` (units, sign convention, status, model TOML, path description and cycles,
+/// integrator and its statistics), `/history` and `/cycles` to HDF5 via a `.partial` file
+/// renamed on success. With `pending`, the file is renamed into place by its publish()
+/// (io::PendingFiles).
 void write_response(const std::string& h5_path, const ModelParameters& model, const LoadPath& path,
                     const Response& response, io::PendingFiles* pending = nullptr);
+
+/// A model run file read back (read_response).
+struct ResponseFile {
+  /// The tables, status, message, cycles_done, integrator, tolerances, statistics and
+  /// strain_limit as the run returned them; final_state is not stored (left default).
+  Response response;
+  std::string model_toml;        ///< /meta/model: parse_model() reads it back to the model
+  std::string path_description;  ///< /meta/path
+  std::string stress_unit, time_unit;
+  double period = 0.0;               ///< the path's cycle length T [time]
+  double p0 = 0.0, amplitude = 0.0;  ///< the DEM path's P0 and Δσ (0 for other paths)
+  /// The cycles the path asked for; 0 for a file that does not store them.
+  int cycles_requested = 0;
+};
+
+/// Reads what write_response wrote. Throws Error naming the file if it is not a model run
+/// file (its /meta kind; a DEM run file is named as one), is damaged, or its /cycles rows
+/// disagree with /meta cycles_done.
+ResponseFile read_response(const std::string& h5_path);
 /// The CSV tables of `x.h5`: `x_history.csv` and `x_cycles.csv` beside it.
 std::vector<std::string> response_csv_paths(const std::string& h5_path);
 /// Writes the response_csv_paths(h5_path) tables (renamed by `pending` if given).

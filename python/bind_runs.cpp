@@ -407,6 +407,28 @@ void bind_dem_runs(py::module_& m) {
         "table), ensemble: the per-amplitude table over the seeds, finished: [files], "
         "interrupted}. progress(dict) gets run_dem's fields plus seed, amplitude, run.");
   m.def(
+      "read_model_run",
+      [](const std::string& path) {
+        const ResponseFile f = read_response(path);
+        py::dict d = response_dict(f.response);
+        d["output"] = path;
+        d["model"] = parse_model(f.model_toml, path + ":/meta/model");
+        d["model_toml"] = f.model_toml;
+        d["path"] = f.path_description;
+        d["p0"] = f.p0;
+        d["amplitude"] = f.amplitude;
+        d["period"] = f.period;
+        d["cycles_requested"] = f.cycles_requested;
+        d["stress_unit"] = f.stress_unit;
+        d["time_unit"] = f.time_unit;
+        return d;
+      },
+      py::arg("path"),
+      "A model run file (`shakedown model run`, run_model(output=…)) read back into run_model's "
+      "structure (history, cycles, units, status, message, complete, interrupted, cycles_done, "
+      "integrator, strain_limit, …), with the model it ran (model: a Model, model_toml), the "
+      "path's description (path), p0, amplitude, period, cycles_requested and the units.");
+  m.def(
       "read_run", [](const std::string& path) { return run_dict(dem::read_run(path)); },
       py::arg("path"),
       "A DEM run file read back (dem::read_run) into run_dem's structure: history, cycles, "

@@ -11,6 +11,7 @@
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
+#include "plasticity/integrate.hpp"
 #include "plasticity/model.hpp"
 #include "plasticity/path.hpp"
 #include "plasticity/response.hpp"
@@ -350,4 +351,47 @@ TEST(Overrides, ModelAndPathFilesTakeThemAndNameThemInMessages) {
   EXPECT_EQ(error_of([&] { parse_path(cyclic, "c.toml", ".", {"path.cycles=0"}); }),
             "c.toml, override \"path.cycles=0\": path.cycles = 0 is out of range: allowed 1 … "
             "100000000");
+}
+
+// A model run file reads back to what the run returned (tables, status, statistics) and to
+// the model and path it ran; another program's file or a DEM run is refused by name.
+TEST(ModelRunFile, ReadsBackWhatTheRunReturned) {
+  const ModelParameters m = parse_model(kThreeSurfaces, "three.toml");
+  LoadPath path = cyclic_biaxial_path(1.0, 5.0, 1.0, 3);
+  IntegrationOptions o;
+  o.samples_per_cycle = 20;
+  o.collapse_strain = 1e-3;  // γ passes it in cycle 1: a collapse by the strain cap
+  const Response r = simulate(m, path, o);
+  ASSERT_EQ(r.status, RunStatus::collapse);
+  ASSERT_TRUE(r.strain_limit);
+  const std::string file = (scratch() / "model_run.h5").string();
+  write_response(file, m, path, r);
+  const ResponseFile back = read_response(file);
+  EXPECT_EQ(back.response.status, RunStatus::collapse);
+  EXPECT_TRUE(back.response.strain_limit);
+  EXPECT_EQ(back.response.message, r.message);
+  EXPECT_EQ(back.response.cycles_done, r.cycles_done);
+  EXPECT_EQ(back.response.integrator, r.integrator);
+  EXPECT_EQ(back.response.steps, r.steps);
+  EXPECT_EQ(back.response.events, r.events);
+  EXPECT_EQ(back.cycles_requested, 3);
+  EXPECT_EQ(back.period, 1.0);
+  EXPECT_EQ(back.amplitude, 5.0);
+  EXPECT_EQ(back.path_description, path.description);
+  EXPECT_EQ(to_toml(parse_model(back.model_toml, "back")), to_toml(m));
+  ASSERT_EQ(back.response.history.columns().size(), r.history.columns().size());
+  for (std::size_t c = 0; c < r.history.columns().size(); ++c) {
+    EXPECT_EQ(back.response.history.columns()[c].name, r.history.columns()[c].name);
+    EXPECT_EQ(back.response.history.columns()[c].unit, r.history.columns()[c].unit);
+    EXPECT_EQ(back.response.history.columns()[c].values, r.history.columns()[c].values);
+  }
+  EXPECT_EQ(back.response.cycles.rows(), r.cycles.rows());
+
+  io::H5Writer other((scratch() / "dem_like.h5").string());
+  other.write_attributes("/meta", {{"kind", std::string(run_file::kDemKind)}});
+  other.commit();
+  EXPECT_EQ(error_of([] { (void)read_response((scratch() / "dem_like.h5").string()); }),
+            (scratch() / "dem_like.h5").string() +
+                " is not a model run file (/meta kind = \"dem cyclic biaxial test\", not "
+                "\"nested-surface model run\"); it is a DEM run file: read it as one");
 }

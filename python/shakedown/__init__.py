@@ -20,6 +20,7 @@ Inputs (overrides: a dict {"table.key": value}, applied as --set table.key=value
 
 The model
     run_model(model, path, integrator=None, output=None, ...) -> {history, cycles, units, ...}
+    read_model_run(path) -> run_model's structure, from a model run file
     classify_model(model, path) -> {regime, clear, reason, response, ...}
     model_limits(model, p0, period, ...) -> {elastic, shakedown, ratcheting, collapse,
                                              melan_*, samples, ...}
@@ -89,6 +90,7 @@ read_model = _with_paths(_shakedown.read_model, (0,), ("path",))
 read_path = _with_paths(_shakedown.read_path, (0,), ("path",))
 read_fit = _with_paths(_shakedown.read_fit, (0,), ("path",))
 read_run = _with_paths(_shakedown.read_run, (0,), ("path",))
+read_model_run = _with_paths(_shakedown.read_model_run, (0,), ("path",))
 path_from_run = _with_paths(_shakedown.path_from_run, (0,), ("run_file",))
 run_dem = _with_paths(_shakedown.run_dem, (1,), ("output",))
 run_model = _with_paths(_shakedown.run_model, (), ("output",))

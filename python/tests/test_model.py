@@ -44,6 +44,33 @@ def test_a_model_run_file_holds_the_returned_tables(iwan, tmp_path):
         assert f["meta"].attrs["status"] == r["message"]
 
 
+def test_a_model_run_file_reads_back_into_the_same_structure(iwan, tmp_path):
+    # q_max = 2.5 > R_1: three elastic-plastic cycles, complete; then the same path with
+    # collapse_strain below the γ ≈ 0.02 of cycle 1, a collapse by the strain cap, whose flag
+    # the file must keep too.
+    path = shakedown.dem_path(1.0, 5.0, 1.0, 3)
+    for name, collapse_strain, status in [("complete", 0.5, "complete"),
+                                          ("capped", 0.01, "collapse")]:
+        out = tmp_path / f"{name}.h5"
+        r = shakedown.run_model(iwan, path, output=out, samples_per_cycle=20,
+                                collapse_strain=collapse_strain)
+        assert r["status"] == status and r["strain_limit"] == (status == "collapse")
+        back = shakedown.read_model_run(out)
+        for key in ("status", "message", "complete", "interrupted", "cycles_done", "integrator",
+                    "strain_limit", "steps", "events", "wall_seconds", "units", "output"):
+            assert back[key] == r[key], key
+        for table in ("history", "cycles"):
+            assert list(back[table]) == list(r[table])
+            for column, values in r[table].items():
+                np.testing.assert_array_equal(back[table][column], values, err_msg=column)
+        assert back["model"].to_toml() == iwan.to_toml()
+        assert (back["p0"], back["amplitude"], back["period"]) == (1.0, 5.0, 1.0)
+        assert back["cycles_requested"] == 3 and back["path"].startswith("DEM biaxial path")
+    assert len(back["history"]["t"]) > 0 and r["cycles_done"] == 0
+    with pytest.raises(shakedown.Error, match="missing.h5"):
+        shakedown.read_model_run(tmp_path / "missing.h5")
+
+
 def test_limits_are_the_closed_forms(iwan):
     # Mróz, stress form on the DEM path: elastic up to 2 R_1 / P0 = 3.5, collapse at
     # 2 R_n / P0 = 6 (q_max reaches the failure surface); bracket width 1e-3 relative.
