@@ -7,7 +7,7 @@
 #include "cli/commands.hpp"
 #include "cli/sweep_command.hpp"
 #include "common/error.hpp"
-#include "dem/run_files.hpp"
+#include "dem/sweep.hpp"
 
 namespace shakedown::cli {
 
@@ -34,19 +34,11 @@ std::unique_ptr<io::OutputPlan> claim_sweep_outputs(const SweepSetup& setup, boo
     plan->folder(setup.folder);
   else
     plan->file(setup.folder, /*lock=*/false);  // named: checked, locked by the shard
-  const std::size_t na = setup.amplitudes.size();
-  for (std::size_t k = 0; k < setup.run_count(); ++k) {
-    if (merge) {
-      plan->input(setup.run_path(k));
-      continue;
-    }
-    const dem::Scene s =
-        dem::sweep_run_scene(setup.scene, setup.seeds[k / na], setup.amplitudes[k % na]);
-    dem::declare_run_outputs(*plan, setup.run_path(k), s, setup.csv, /*lock=*/false);
-  }
-  if (!merge)
-    for (std::size_t i = 0; i < setup.seeds.size(); ++i)
-      plan->file((fs::path(setup.sample_folder(i)) / "packing.h5").string(), false);
+  if (merge)
+    for (std::size_t k = 0; k < setup.run_count(); ++k) plan->input(setup.run_path(k));
+  else
+    dem::declare_sweep_outputs(*plan, setup.scene, setup.seeds, setup.ensemble, setup.amplitudes,
+                               setup.folder, setup.csv);
   for (const char* table : {"sweep_summary.csv", "sweep_limits.csv", "sweep_ensemble.csv"})
     plan->file((fs::path(setup.folder) / table).string(), false);
   plan->claim();

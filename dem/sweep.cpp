@@ -11,6 +11,7 @@
 
 #include "common/cycle_measures.hpp"
 #include "common/error.hpp"
+#include "common/output.hpp"
 #include "common/parallel.hpp"
 #include "dem/checkpoint.hpp"
 #include "dem/run_files.hpp"
@@ -24,6 +25,21 @@ std::vector<SweepRun> run_sweep(
     const std::atomic<bool>* interrupt) {
   return run_sweep(scene, {SweepSample{scene.grains.seed, &packing, folder}}, amplitudes, jobs, csv,
                    progress, interrupt);
+}
+
+void declare_sweep_outputs(io::OutputPlan& plan, const Scene& scene,
+                           const std::vector<std::uint64_t>& seeds, bool ensemble,
+                           const std::vector<double>& amplitudes, const std::string& folder,
+                           bool csv) {
+  for (const std::uint64_t seed : seeds)
+    for (const double amplitude : amplitudes)
+      declare_run_outputs(plan,
+                          sweep_run_path(sweep_sample_folder(folder, seed, ensemble), amplitude),
+                          sweep_run_scene(scene, seed, amplitude), csv, /*lock=*/false);
+  for (const std::uint64_t seed : seeds)
+    plan.file((std::filesystem::path(sweep_sample_folder(folder, seed, ensemble)) / "packing.h5")
+                  .string(),
+              /*lock=*/false);
 }
 
 std::string sweep_run_path(const std::string& folder, double amplitude) {

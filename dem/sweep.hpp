@@ -13,6 +13,10 @@
 #include "dem/biaxial.hpp"
 #include "dem/sample.hpp"
 
+namespace shakedown::io {
+class OutputPlan;
+}  // namespace shakedown::io
+
 namespace shakedown::dem {
 
 /// One amplitude of a sweep.
@@ -105,6 +109,16 @@ std::string sweep_run_path(const std::string& folder, double amplitude);
 
 /// The scene of one sweep run: `scene` at `seed` and `amplitude`, one thread.
 Scene sweep_run_scene(const Scene& scene, std::uint64_t seed, double amplitude);
+
+/// Declares in `plan` every name the runs and samples of a sweep into `folder` write: each
+/// run's files (declare_run_outputs for its sweep_run_scene, unlocked: the caller locks the
+/// folder) under sweep_run_path(sweep_sample_folder(folder, seed, ensemble), amplitude), runs
+/// in sample-major order, then each sample's packing.h5. `dem sweep` and the Python module's
+/// sweep claim these before any work.
+void declare_sweep_outputs(io::OutputPlan& plan, const Scene& scene,
+                           const std::vector<std::uint64_t>& seeds, bool ensemble,
+                           const std::vector<double>& amplitudes, const std::string& folder,
+                           bool csv);
 
 /// Runs `scene` at each amplitude from `packing`, `jobs` runs at a time (each run with
 /// one thread), writing `<folder>/dem_amp_<Δσ>.h5` (and CSV if `csv`). `progress` is

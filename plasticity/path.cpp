@@ -343,10 +343,17 @@ LoadPath parse_path(const std::string& text, const std::string& source,
   };
   if (kind == "cyclic") {
     const int cycles = cycles_of();
-    LoadPath path =
-        cyclic_biaxial_path(table.required_number("p0", input::any_finite()),
-                            table.required_number("amplitude", input::any_finite()),
-                            table.required_number("period", input::any_finite()), cycles);
+    // The ranges of path_file_keys(), checked here so that the message names the file, line
+    // and key; cyclic_biaxial_path's own checks (a period too small for its half) remain.
+    const double p0 = table.required_number("p0", input::above(0.0));
+    const double amplitude = table.required_number("amplitude", input::at_least(0.0));
+    const double period = table.required_number("period", input::above(0.0));
+    LoadPath path;
+    try {
+      path = cyclic_biaxial_path(p0, amplitude, period, cycles);
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {}", source, e.what()));
+    }
     path.stress_unit = table.text("stress_unit", path.stress_unit);
     path.time_unit = table.text("time_unit", path.time_unit);
     return path;
@@ -361,7 +368,7 @@ LoadPath parse_path(const std::string& text, const std::string& source,
   };
   path.p.control = control("p_control");
   path.q.control = control("q_control");
-  path.period = table.required_number("period", input::any_finite());
+  path.period = table.required_number("period", input::above(0.0));
   path.cycles = cycles_of();
   path.stress_unit = table.text("stress_unit", path.stress_unit);
   path.time_unit = table.text("time_unit", path.time_unit);

@@ -155,11 +155,19 @@ void bind_path(py::module_& m) {
       .def_property(
           "cycles", [](const LoadPath& p) { return p.cycles; },
           [](LoadPath& p, int cycles) {
-            require(cycles >= 1 && cycles <= 10'000'000,
-                    fmt::format("Path.cycles = {} must be in 1 … 10000000", cycles));
+            // The path files' range; a table path must also reach the new end (as the
+            // readers and `model run --cycles` require).
+            const std::string where =
+                fmt::format("Path.cycles = {} ({})", cycles,
+                            p.source_file.empty() ? p.description : p.source_file);
+            require(cycles >= 1 && cycles <= 100'000'000,
+                    fmt::format("{}: must be in 1 … 100000000", where));
+            LoadPath changed = p;
+            changed.cycles = cycles;
+            check_path_length(changed, where);
             p.cycles = cycles;
           },
-          "cycles the path runs (settable)")
+          "cycles the path runs (settable; a run takes a copy of the path when it starts)")
       .def_readonly("p0", &LoadPath::p0, "the DEM path's P0 (0 for other paths)")
       .def_readonly("amplitude", &LoadPath::amplitude, "the DEM path's Δσ (0 for other paths)")
       .def_readonly("stress_unit", &LoadPath::stress_unit)

@@ -133,7 +133,10 @@ py::dict melan_dict(const MelanResult& r) {
 void bind_model_runs(py::module_& m) {
   m.def(
       "run_model",
-      [](const ModelParameters& model, const LoadPath& path, std::optional<std::string> integrator,
+      // The model and the path by value: copied while the GIL is held, so a script that
+      // changes the Path (its cycles) while the run goes on changes neither the run nor the
+      // file it writes.
+      [](const ModelParameters model, const LoadPath path, std::optional<std::string> integrator,
          std::optional<double> rtol, std::optional<double> atol, int samples_per_cycle,
          double collapse_strain, const std::optional<std::string>& output, bool csv) {
         IntegrationOptions o = integration_options(rtol, atol);
@@ -172,7 +175,7 @@ void bind_model_runs(py::module_& m) {
       "(exact where it applies). Ctrl-C ends the run with status \"interrupted\".");
   m.def(
       "classify_model",
-      [](const ModelParameters& model, const LoadPath& path, std::optional<std::string> integrator,
+      [](const ModelParameters model, const LoadPath path, std::optional<std::string> integrator,
          int first_cycles, int max_cycles) {
         ClassifiedRunOptions o;
         if (integrator) o.integrator = parse_integrator(*integrator);
@@ -332,9 +335,23 @@ py::dict sweep(const dem::Scene& scene, const std::vector<double>& amplitudes,
   const std::vector<std::uint64_t> sample_seeds =
       ensemble ? *seeds : std::vector<std::uint64_t>{scene.grains.seed};
   if (jobs <= 0) jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const fs::path parent = fs::path(folder).parent_path();
-  if (!parent.empty()) fs::create_directories(parent);
-  const io::OutputLock lock(folder);
+  // As `dem sweep`: every name the runs and samples write checked against the inputs (the
+  // scene, the packing it loads) and the folder locked, before any work.
+  std::error_code ec;
+  const fs::path parent = fs::path(io::without_trailing_slash(folder)).parent_path();
+  if (!parent.empty()) fs::create_directories(parent, ec);
+  if (ec)
+    throw Error(fmt::format("cannot create the folder {} (for {}): {}", parent.string(), folder,
+                            ec.message()));
+  if (fs::exists(folder, ec) && !fs::is_directory(folder, ec))
+    throw Error(
+        fmt::format("folder {} is an existing file, not a folder; give another folder", folder));
+  io::OutputPlan plan;
+  plan.input(scene.source);
+  plan.input(scene.preparation.from_file);
+  plan.folder(folder);
+  dem::declare_sweep_outputs(plan, scene, sample_seeds, ensemble, amplitudes, folder, csv);
+  plan.claim("folder");
   std::vector<dem::SweepSample> samples;
   for (std::uint64_t seed : sample_seeds)
     samples.push_back({seed, nullptr, dem::sweep_sample_folder(folder, seed, ensemble)});
@@ -405,7 +422,9 @@ void bind_dem_runs(py::module_& m) {
         "else one per seed in folder/seed_<s>/). Returns {runs: [per run: seed, amplitude, "
         "started, output and run_dem's fields], summary: {column: array} (sweep_summary.csv's "
         "table), ensemble: the per-amplitude table over the seeds, finished: [files], "
-        "interrupted}. progress(dict) gets run_dem's fields plus seed, amplitude, run.");
+        "interrupted}. progress(dict) gets run_dem's fields plus seed, amplitude, run. The "
+        "names it writes are claimed first, as `dem sweep` claims them (none may be an input: "
+        "the scene, preparation.from_file; the folder locked).");
   m.def(
       "read_model_run",
       [](const std::string& path) {

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include <fmt/format.h>
+
 #include "common/cyclic_load.hpp"
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
@@ -351,6 +353,29 @@ TEST(Overrides, ModelAndPathFilesTakeThemAndNameThemInMessages) {
   EXPECT_EQ(error_of([&] { parse_path(cyclic, "c.toml", ".", {"path.cycles=0"}); }),
             "c.toml, override \"path.cycles=0\": path.cycles = 0 is out of range: allowed 1 … "
             "100000000");
+}
+
+// A cyclic path file's values are checked where they are read: the message names the file,
+// the line and the key with its range (path_file_keys()), not only the value.
+TEST(Path, ARangeErrorNamesTheFileTheKeyAndTheRange) {
+  const auto cyclic = [](const std::string& p0, const std::string& amplitude,
+                         const std::string& period) {
+    return fmt::format(
+        "[path]\nkind = \"cyclic\"\np0 = {}\namplitude = {}\nperiod = {}\n"
+        "cycles = 2\n",
+        p0, amplitude, period);
+  };
+  EXPECT_EQ(error_of([&] { parse_path(cyclic("1", "-1", "1"), "p.toml", "."); }),
+            "p.toml:4:13: path.amplitude = -1 is out of range: allowed ≥ 0");
+  EXPECT_EQ(error_of([&] { parse_path(cyclic("0", "1", "1"), "p.toml", "."); }),
+            "p.toml:3:6: path.p0 = 0 is out of range: allowed > 0");
+  EXPECT_EQ(error_of([&] { parse_path(cyclic("1", "1", "-2"), "p.toml", "."); }),
+            "p.toml:5:10: path.period = -2 is out of range: allowed > 0");
+  // The library's own check, of a period too small to halve, is named by the file too.
+  EXPECT_EQ(error_of([&] {
+              parse_path(cyclic("1", "1", "1e-310"), "p.toml", ".");
+            }).rfind("p.toml: cyclic path: period = ", 0),
+            0u);
 }
 
 // A model run file reads back to what the run returned (tables, status, statistics) and to

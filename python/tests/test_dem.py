@@ -2,12 +2,14 @@
 
 import os
 import signal
+import subprocess
 import time
 
 import numpy as np
 import pytest
 
 import shakedown
+from conftest import cli_error
 
 
 @pytest.fixture
@@ -88,3 +90,29 @@ def test_sweep_of_two_samples(quick, tmp_path):
     assert regimes["amplitudes"]["amplitude"].tolist() == [0.05, 0.2]
     assert regimes["amplitudes"]["samples"].tolist() == [2.0, 2.0]
     assert len(regimes["runs"]) == 4
+
+
+def test_sweep_claims_its_names_as_dem_sweep_does(quick, tmp_path, program):
+    # A sample prepared into the sweep's folder, then loaded by the sweep into that folder:
+    # its packing.h5 would be written over the input. Refused before any work, with the
+    # command line's message.
+    folder = tmp_path / "sweep"
+    folder.mkdir()
+    packing = folder / "packing.h5"
+    subprocess.run([program, "dem", "prepare", str(quick.source), "-o", str(packing), "-q"],
+                   check=True)
+    before = packing.read_bytes()
+    scene = quick.with_overrides({"preparation.from_file": str(packing)})
+    with pytest.raises(shakedown.Error) as raised:
+        shakedown.sweep(scene, [0.05, 0.2], folder)
+    message = str(raised.value)
+    assert f"the output {packing} is the input {packing}" in message
+    cli = cli_error(program, "dem", "sweep", quick.source, "--set", "loading.cycles=2",
+                    "--set", f"preparation.from_file={packing}", "--amplitudes", "0.05,0.2",
+                    "-o", folder, "-q")
+    assert message.replace("give another folder", "give another -o") in cli
+    assert packing.read_bytes() == before
+    assert sorted(p.name for p in folder.iterdir()) == ["packing.h5"]
+    # An output folder that is a file is refused by name.
+    with pytest.raises(shakedown.Error, match="is an existing file, not a folder"):
+        shakedown.sweep(quick, [0.05], packing)

@@ -53,9 +53,10 @@ CYCLIC = ('[path]\nkind = "cyclic"\np0 = 1.0\namplitude = 0.5\nperiod = 1.0\n'
 
 
 def test_bad_path_and_fit_file_raise_errors(tmp_path):
-    with pytest.raises(shakedown.Error, match="amplitude = -1"):
-        shakedown.parse_path('[path]\nkind = "cyclic"\np0 = 1.0\namplitude = -1.0\n'
-                             'period = 1.0\ncycles = 2\n', "p.toml")
+    # The range error names the file, line and column, the key and the allowed range.
+    with pytest.raises(shakedown.Error) as raised:
+        shakedown.parse_path(CYCLIC.replace("amplitude = 0.5", "amplitude = -1.0"), "p.toml")
+    assert str(raised.value) == "p.toml:4:13: path.amplitude = -1 is out of range: allowed ≥ 0"
     with pytest.raises(shakedown.Error, match="p.toml"):
         shakedown.read_path(tmp_path / "p.toml")  # missing: named
     with pytest.raises(shakedown.Error, match="fit.toml"):
@@ -157,8 +158,14 @@ def test_model_and_path_values(examples):
     assert path.p_control == "stress" and path.cycles == 3
     path.cycles = 5
     assert path.end_time == 50.0
-    with pytest.raises(shakedown.Error):
+    with pytest.raises(shakedown.Error, match=r"Path.cycles = 0 \(DEM biaxial path.*1 … 100000000"):
         path.cycles = 0
+    # A table path is not extended past its table: refused, naming the table's file.
+    table = shakedown.read_path(examples / "strain_cycles.toml")
+    with pytest.raises(shakedown.Error, match=r"Path.cycles = 5 \(.*strain_cycles.csv\): the "
+                                              "path table ends at t = 4"):
+        table.cycles = 5
+    assert table.cycles == 4
 
 
 def test_keys_list_the_reference():

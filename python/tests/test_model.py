@@ -71,6 +71,31 @@ def test_a_model_run_file_reads_back_into_the_same_structure(iwan, tmp_path):
         shakedown.read_model_run(tmp_path / "missing.h5")
 
 
+def test_a_run_takes_a_copy_of_its_path(examples, tmp_path):
+    # The main thread changes the Path while a run of it goes on in another thread: the run,
+    # and the file it writes afterwards, keep the path as it was when the call began. The
+    # call holds <output>.lock from its start (after copying its arguments) to its end.
+    model = shakedown.read_model(examples / "model_10_surfaces.toml")
+    path = shakedown.dem_path(6e-4, 0.1, 1000.0, 1000)
+    out = tmp_path / "copy.h5"
+    result = {}
+
+    def run():
+        result.update(shakedown.run_model(model, path, integrator="cvode-bdf",
+                                          samples_per_cycle=0, output=out))
+
+    worker = threading.Thread(target=run)
+    worker.start()
+    lock = tmp_path / "copy.h5.lock"
+    while worker.is_alive() and not lock.exists():
+        time.sleep(0.001)
+    path.cycles = 1
+    worker.join()
+    assert result["complete"] and result["cycles_done"] == 1000
+    assert shakedown.read_model_run(out)["cycles_requested"] == 1000
+    assert path.cycles == 1
+
+
 def test_limits_are_the_closed_forms(iwan):
     # Mróz, stress form on the DEM path: elastic up to 2 R_1 / P0 = 3.5, collapse at
     # 2 R_n / P0 = 6 (q_max reaches the failure surface); bracket width 1e-3 relative.
