@@ -31,7 +31,7 @@
 #include "pipeline/console.hpp"
 #include "pipeline/demo.hpp"
 #include "pipeline/demo_settings.hpp"
-#include "pipeline/model_side.hpp"
+#include "pipeline/fit_job.hpp"
 #include "pipeline/report_folder.hpp"
 #include "plasticity/integrate.hpp"
 #include "plasticity/model.hpp"
@@ -64,13 +64,6 @@ std::string command_line() {
   return s;
 }
 
-/// The (global, local) optimiser pairs --compare-algorithms runs.
-const std::vector<std::pair<std::string, std::string>> kAlgorithms = {{"GN_CRS2_LM", "LN_BOBYQA"},
-                                                                      {"GN_DIRECT_L", "LN_BOBYQA"},
-                                                                      {"GN_ISRES", "LN_NELDERMEAD"},
-                                                                      {"none", "LN_BOBYQA"},
-                                                                      {"none", "LN_SBPLX"}};
-
 FitOptions fit_options(ProgressPrinter& printer) {
   FitOptions fo;
   fo.interrupt = &g_interrupted;
@@ -80,22 +73,6 @@ FitOptions fit_options(ProgressPrinter& printer) {
                                format_duration(p.seconds)));
   };
   return fo;
-}
-
-/// Splits `runs` into the fitting and validation sets by file.
-/// Runs in the order of their amplitude (the report's tables and plots follow it).
-std::vector<DemRun> by_amplitude(std::vector<DemRun> runs) {
-  std::sort(runs.begin(), runs.end(),
-            [](const DemRun& a, const DemRun& b) { return a.amplitude < b.amplitude; });
-  return runs;
-}
-
-void split_runs(const std::vector<DemRun>& runs, const std::vector<std::string>& fit_files,
-                std::vector<DemRun>& fitting, std::vector<DemRun>& validation) {
-  for (const DemRun& r : runs)
-    (std::find(fit_files.begin(), fit_files.end(), r.file) != fit_files.end() ? fitting
-                                                                              : validation)
-        .push_back(r);
 }
 
 /// The console of the pipeline's jobs: lines on stderr, progress through `printer`, Ctrl-C.
@@ -144,64 +121,20 @@ void finish_report(io::StagedFolder& out, ReportInput& report, const char* who) 
 // ---------------------------------------------------------------------------------------
 
 void fit_command(const CalibrationOptions& o) {
-  pipeline::Stopwatch clock;
-  FitSpec spec = load_fit_spec(o.fit_file, o.overrides);
-  if (o.threads >= 0) spec.threads = o.threads;
-  if (!o.start_from.empty()) start_from_report(spec, o.start_from);
-  std::vector<std::string> files = spec.fit_runs;
-  files.insert(files.end(), spec.validation_runs.begin(), spec.validation_runs.end());
-  const std::vector<DemRun> runs = load_dem_runs(files);
-  std::vector<DemRun> fitting, validation;
-  split_runs(runs, spec.fit_runs, fitting, validation);
-  const std::string dir =
-      o.output.empty() ? fs::path(o.fit_file).stem().string() + "_report" : o.output;
-  io::OutputPlan plan;
-  plan.input(o.fit_file);
-  for (const std::string& f : files) plan.input(f);
-  plan.input(o.start_from);
-  plan.report_folder(dir, pipeline::kFitReport);
-  plan.claim();
-  const auto out = pipeline::stage_report_folder(dir, pipeline::kFitReport);
-  for (const DemRun& r : runs)
-    if (!r.complete && !r.collapsed)
-      std::fprintf(stderr,
-                   "shakedown fit: warning: %s stopped after %d cycles without collapsing (%s); "
-                   "it is fitted over those cycles and left out of the DEM limits\n",
-                   r.file.c_str(), r.cycles, r.status.c_str());
-  ReportInput report;
-  report.title = "Calibration: " + fs::path(o.fit_file).filename().string();
-  report.command = command_line();
-  report.runs = by_amplitude(runs);
-  report.spec = spec;
-  if (!o.start_from.empty())
-    report.notes.push_back(
-        fmt::format("The fit started from the best point of {} (--start-from).", o.start_from));
-  report.timings.emplace_back("reading", clock.lap());
-
+  pipeline::FitJob job;
+  job.spec = load_fit_spec(o.fit_file, o.overrides);
+  if (o.threads >= 0) job.spec.threads = o.threads;
+  job.fit_file = o.fit_file;
+  job.start_from = o.start_from;
+  job.output = o.output.empty() ? fs::path(o.fit_file).stem().string() + "_report" : o.output;
+  job.limit_samples = o.no_limits ? -1 : (o.limit_samples >= 0 ? o.limit_samples : 20);
+  job.compare_algorithms = o.compare_algorithms;
+  job.title = "Calibration: " + fs::path(o.fit_file).filename().string();
+  job.command = command_line();
   ProgressPrinter printer(5.0, o.quiet);
-  std::fprintf(stderr, "shakedown fit: %zu fitting and %zu validation runs, %d surfaces\n",
-               fitting.size(), validation.size(), spec.surfaces);
-  FitResult fit = fit_model(spec, fitting, validation, fit_options(printer));
-  printer.finish();
-  report.timings.emplace_back("fit", clock.lap());
-  report.model = fit.model;
-
-  if (o.compare_algorithms && !g_interrupted) {
-    std::fprintf(stderr, "shakedown fit: comparing %zu optimiser pairs\n", kAlgorithms.size());
-    report.algorithms = compare_algorithms(spec, fitting, kAlgorithms, fit_options(printer));
-    printer.finish();
-    report.timings.emplace_back("algorithm comparison", clock.lap());
-  } else if (o.compare_algorithms) {
-    report.notes.push_back("Interrupted: the algorithm comparison was skipped.");
-  }
-  report.dem_limits = dem_limits(runs);
-  for (const std::string& e : report.dem_limits->excluded) report.notes.push_back(e);
-  report.timings.emplace_back("DEM limits", clock.lap());
-  report.fit = std::move(fit);
-  pipeline::add_model_side(spec, *report.fit,
-                           o.no_limits ? -1 : (o.limit_samples >= 0 ? o.limit_samples : 20), report,
-                           console_for(printer, "fit"), clock);
-  finish_report(*out, report, "fit");
+  const pipeline::FitOutcome done =
+      pipeline::run_fit(job, fit_options(printer), console_for(printer, "fit"));
+  announce_report(done.report, done.files, "fit", job.output);
 }
 
 // ---------------------------------------------------------------------------------------

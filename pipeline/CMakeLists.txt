@@ -1,5 +1,5 @@
 shakedown_add_library(pipeline
-  SOURCES console.cpp demo_settings.cpp demo.cpp model_side.cpp report_folder.cpp
+  SOURCES console.cpp demo_settings.cpp demo.cpp fit_job.cpp model_side.cpp report_folder.cpp
   PUBLIC shakedown::calibration shakedown::dem shakedown::common
   PRIVATE tomlplusplus::tomlplusplus fmt::fmt
   PRECOMPILE <string> <vector> <fmt/format.h> <toml++/toml.h>)

@@ -17,7 +17,7 @@
 #include "dem/sample.hpp"
 #include "dem/scene.hpp"
 #include "dem/sweep.hpp"
-#include "pipeline/model_side.hpp"
+#include "pipeline/fit_job.hpp"
 #include "pipeline/report_folder.hpp"
 
 namespace shakedown::pipeline {
@@ -209,19 +209,11 @@ DemoOutcome run_demo_into(io::StagedFolder& out, const DemoSettings& s, const de
     console.update(fmt::format("fit: evaluation {} ({}): misfit {:.5g}, best {:.5g}", p.evaluation,
                                p.stage, p.misfit, p.best));
   };
-  FitResult fit = fit_model(spec, fitting, validation, fo);
-  console.done();
-  report.timings.emplace_back("fit", clock.lap());
-  report.model = fit.model;
-  outcome.fit_failed = fit.status == FitStatus::failed;
-
-  // 4. Limits from both sides.
-  report.dem_limits = dem_limits(runs);
-  for (const std::string& e : report.dem_limits->excluded) report.notes.push_back(e);
-  report.timings.emplace_back("DEM limits", clock.lap());
-  report.fit = std::move(fit);
-  add_model_side(spec, *report.fit, o.limit_samples >= 0 ? o.limit_samples : s.limit_samples,
-                 report, console, clock);
+  // 4. The fit, then the limits from both sides: `shakedown fit`'s chain.
+  fit_into_report(report, spec, runs, fitting, validation,
+                  o.limit_samples >= 0 ? o.limit_samples : s.limit_samples,
+                  /*compare_algorithms=*/false, fo, console, clock);
+  outcome.fit_failed = report.fit->status == FitStatus::failed;
   report.notes.push_back(fmt::format(
       "Demo settings: {}{}; the fit file it used is fit.toml beside this report; the DEM runs "
       "and the samples are in dem/ (runs are named relative to this folder).",

@@ -14,8 +14,7 @@
 #include "calibration/report.hpp"
 #include "common/output.hpp"
 #include "pipeline/console.hpp"
-#include "pipeline/model_side.hpp"
-#include "pipeline/report_folder.hpp"
+#include "pipeline/fit_job.hpp"
 #include "python/convert.hpp"
 
 namespace shakedown::python {
@@ -119,41 +118,24 @@ py::dict model_rates(const plasticity::ModelParameters& model, double p0, double
   return d;
 }
 
-/// The fit of `shakedown fit` (cli/calibration_commands.cpp composes the same library
-/// calls): the runs read and split, the fit, the DEM limits, the model's side; the report
-/// written to `output` if given. Returns report.json's text.
-std::string fit(FitSpec spec, const std::optional<std::string>& output, int limit_samples,
-                py::object progress) {
-  std::vector<std::string> files = spec.fit_runs;
-  files.insert(files.end(), spec.validation_runs.begin(), spec.validation_runs.end());
-  const std::vector<DemRun> runs = load_dem_runs(files);
-  std::vector<DemRun> fitting, validation;
-  for (const DemRun& r : runs)
-    (std::find(spec.fit_runs.begin(), spec.fit_runs.end(), r.file) != spec.fit_runs.end()
-         ? fitting
-         : validation)
-        .push_back(r);
-  // As `shakedown fit`: the report folder's names checked against the inputs, and only an
-  // empty folder or a fit report replaced.
-  std::unique_ptr<io::StagedFolder> out;
-  if (output) {
-    io::OutputPlan plan;
-    plan.input(spec.source);
-    for (const std::string& f : files) plan.input(f);
-    plan.report_folder(*output, pipeline::kFitReport);
-    plan.claim("output");
-    out = pipeline::stage_report_folder(*output, pipeline::kFitReport);
-  }
-  ReportInput report;
-  report.title = "Calibration: " + spec.source;
-  report.command = "shakedown.fit(" + spec.source + ")";
-  report.runs = runs;
-  std::stable_sort(report.runs.begin(), report.runs.end(),
-                   [](const DemRun& a, const DemRun& b) { return a.amplitude < b.amplitude; });
-  report.spec = spec;
+/// `shakedown fit`'s chain (pipeline::run_fit) on a fit file: the report written to `output`
+/// if given. Returns report.json's text, the lines the command line prints (warnings
+/// included) and the folder written (None without output).
+py::tuple fit(FitSpec spec, const std::optional<std::string>& output, int limit_samples,
+              const std::optional<std::string>& start_from, py::object progress) {
+  pipeline::FitJob job;
+  job.fit_file = spec.source;
+  job.title = "Calibration: " + spec.source;
+  job.command = "shakedown.fit(" + spec.source + ")";
+  job.output = output.value_or("");
+  job.output_option = "output";
+  job.start_from = start_from.value_or("");
+  job.limit_samples = limit_samples;
   const InterruptGuard guard;
   const Callback on_point(std::move(progress), guard);
+  // The model runs of the rate curve stop on Ctrl-C too (the fit's stop through options).
   spec.integration.interrupt = guard.flag();
+  job.spec = std::move(spec);
   FitOptions options;
   options.interrupt = guard.flag();
   options.progress = [&](const ProgressPoint& p) {
@@ -167,22 +149,14 @@ std::string fit(FitSpec spec, const std::optional<std::string>& output, int limi
       return py::make_tuple(d);
     });
   };
-  run_released(guard, {&on_point}, [&] {
-    pipeline::Stopwatch clock;
-    FitResult result = fit_model(spec, fitting, validation, options);
-    report.timings.emplace_back("fit", clock.lap());
-    report.model = result.model;
-    report.dem_limits = dem_limits(runs);
-    for (const std::string& e : report.dem_limits->excluded) report.notes.push_back(e);
-    report.fit = std::move(result);
-    pipeline::Console console;
-    console.interrupt = guard.flag();
-    pipeline::add_model_side(spec, *report.fit, limit_samples, report, console, clock);
-    report.interrupted = guard.interrupted();
-    if (out) pipeline::commit_report(*out, report);
-    return 0;
-  });
-  return report_json(report);
+  std::vector<std::string> lines;  // told from run_fit's own thread only
+  pipeline::Console console;
+  console.interrupt = guard.flag();
+  console.say = [&lines](const std::string& line) { lines.push_back(line); };
+  const pipeline::FitOutcome done = run_released(
+      guard, {&on_point}, [&] { return pipeline::run_fit(std::move(job), options, console); });
+  return py::make_tuple(report_json(done.report), lines,
+                        done.folder.empty() ? py::object(py::none()) : py::cast(done.folder));
 }
 
 }  // namespace
@@ -200,7 +174,7 @@ void bind_calibration(py::module_& m) {
         "rate, collapsed: array, regime: [name or None], onsets: [{name, low, high, estimate, "
         "found}]}.");
   m.def("_fit", &fit, py::arg("spec"), py::arg("output"), py::arg("limit_samples"),
-        py::arg("progress"));
+        py::arg("start_from"), py::arg("progress"));
 }
 
 }  // namespace shakedown::python

@@ -34,9 +34,8 @@ The DEM
     dem_regimes(run_files) -> {runs, amplitudes, onsets, ...}
 
 Calibration
-    fit(spec_or_path, output=None, limit_samples=20) -> {parameters, misfit,
-                                                         validation_misfit, dem_limits,
-                                                         model_limits, report, ...}
+    fit(spec_or_path, output=None, limit_samples=20, progress=None, start_from=None)
+        -> {parameters, misfit, validation_misfit, dem_limits, model_limits, report, ...}
     read_report(folder_or_json) -> the same structure, from a report folder
 
 Long calls release the GIL; Ctrl-C stops them as it stops the command line (a DEM or model
@@ -130,7 +129,7 @@ def _report_view(report):
     }
 
 
-def fit(spec, output=None, limit_samples=20, progress=None):
+def fit(spec, output=None, limit_samples=20, progress=None, start_from=None):
     """Fits the model to a fit file's DEM runs and judges it on its validation runs, as
     ``shakedown fit`` does: then the DEM's limits, the fitted model's limits (with their
     spread over ``limit_samples`` parameter samples; None: no limits) and its rate curve.
@@ -138,17 +137,26 @@ def fit(spec, output=None, limit_samples=20, progress=None):
     ``spec`` is a FitSpec or the path of a fit file. With ``output`` the report folder is
     written there (report.html, report.md, report.json, the plots, model.toml).
     ``progress({evaluation, seconds, misfit, best, stage})`` follows the optimiser.
+    ``start_from`` (an earlier fit's report folder or report.json) starts every fitted
+    parameter at its best point, as ``fit --start-from`` does. The chain is the command
+    line's own (pipeline::run_fit): the same fit file gives the same report.
 
     Returns {status, interrupted, fit_status, parameters: {name: value}, std_errors,
     misfit, validation_misfit, relative_misfit, validation_relative_misfit, runs: [{file,
     amplitude, role, misfit, …}], model_toml, answer, dem_limits, model_limits, report:
-    report.json's whole structure}; read_report() gives the same from a report folder.
+    report.json's whole structure}; read_report() gives the same from a report folder. fit()
+    adds ``messages`` (the lines ``shakedown fit`` prints, warnings included) and ``folder``
+    (where the report went: output, or output.incomplete beside a complete report; None).
     """
     if not isinstance(spec, FitSpec):
         spec = read_fit(_os.fspath(spec))
     samples = -1 if limit_samples is None else int(limit_samples)
-    text = _shakedown._fit(spec, None if output is None else _os.fspath(output), samples, progress)
-    return _report_view(_json.loads(text))
+    text, messages, folder = _shakedown._fit(spec, _fspath(output), samples, _fspath(start_from),
+                                             progress)
+    result = _report_view(_json.loads(text))
+    result["messages"] = messages
+    result["folder"] = folder
+    return result
 
 
 def read_report(path):

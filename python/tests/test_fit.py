@@ -3,6 +3,7 @@
 import math
 import os
 import signal
+import subprocess
 
 import pytest
 
@@ -67,6 +68,33 @@ def test_fit_returns_parameters_misfits_and_limits(tmp_path, runs):
     assert back["model_limits"]["best"] == result["model_limits"]["best"]
     model = shakedown.parse_model(back["model_toml"], "report")
     assert model.shear_modulus == g
+    assert result["folder"] == str(tmp_path / "report")
+    assert "2 fitting and 1 validation runs, 4 surfaces" in result["messages"]
+
+
+def without_timings(value):
+    """`value` (report.json's structure) without its wall-clock times, which no two runs share."""
+    if isinstance(value, dict):
+        return {k: without_timings(v) for k, v in value.items() if "seconds" not in k}
+    if isinstance(value, list):
+        return [without_timings(v) for v in value]
+    return value
+
+
+def test_the_command_line_and_python_give_the_same_report(tmp_path, runs, program):
+    # One chain (pipeline::run_fit) behind both: the same fit file, with the same override,
+    # gives the same fit, misfits, DEM limits and runs, bit for bit.
+    path = fit_file(tmp_path, runs)
+    subprocess.run([program, "fit", str(path), "--set", "optimizer.max_evaluations=30",
+                    "--no-limits", "-q", "-o", str(tmp_path / "cli")], check=True,
+                   capture_output=True)
+    cli = shakedown.read_report(tmp_path / "cli")["report"]
+    ours = shakedown.fit(shakedown.read_fit(path, {"optimizer.max_evaluations": 30}),
+                         output=tmp_path / "python", limit_samples=None)["report"]
+    assert ours["fit"]["evaluations"] <= 30
+    for key in ("fit", "dem_limits", "runs", "model_toml", "status"):
+        assert without_timings(ours[key]) == without_timings(cli[key]), key
+    assert "model_limits" not in ours or not ours["model_limits"]
 
 
 def test_ctrl_c_returns_the_best_point_so_far(tmp_path, runs):
