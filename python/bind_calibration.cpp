@@ -115,6 +115,7 @@ py::dict model_rates(const plasticity::ModelParameters& model, double p0, double
   d["regime"] = regime;
   d["onsets"] = onsets;
   d["interrupted"] = guard.interrupted();
+  raise_if_signalled(guard, "the model's rate curve was interrupted");
   return d;
 }
 
@@ -155,6 +156,12 @@ py::tuple fit(FitSpec spec, const std::optional<std::string>& output, int limit_
   console.say = [&lines](const std::string& line) { lines.push_back(line); };
   const pipeline::FitOutcome done = run_released(
       guard, {&on_point}, [&] { return pipeline::run_fit(std::move(job), options, console); });
+  std::string kept = "the best point so far was not kept (no output given)";
+  if (!done.folder.empty())
+    kept = fmt::format("the report of the best point so far is in {}, marked interrupted",
+                       done.folder);
+  raise_if_signalled(guard, fmt::format("the fit was interrupted after {} evaluations; {}",
+                                        done.report.fit ? done.report.fit->evaluations : 0, kept));
   return py::make_tuple(report_json(done.report), lines,
                         done.folder.empty() ? py::object(py::none()) : py::cast(done.folder));
 }

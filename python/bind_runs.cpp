@@ -162,6 +162,9 @@ void bind_model_runs(py::module_& m) {
         });
         py::dict d = response_dict(r);
         d["output"] = output ? py::cast(written) : py::none();
+        raise_if_signalled(guard, output ? fmt::format("{}; {} holds the run, marked incomplete",
+                                                       r.message, written)
+                                         : r.message);
         return d;
       },
       py::arg("model"), py::arg("path"), py::arg("integrator") = py::none(),
@@ -172,7 +175,8 @@ void bind_model_runs(py::module_& m) {
       "the run file to output if given (and its CSV tables with csv). Returns {history, "
       "cycles: {column: array}, units, status, message, complete, interrupted, cycles_done, "
       "integrator, output, …}. integrator: \"exact\", \"cvode-bdf\", \"cvode-adams\" or None "
-      "(exact where it applies). Ctrl-C ends the run with status \"interrupted\".");
+      "(exact where it applies). Ctrl-C stops the run; the file, if asked for, is written "
+      "marked incomplete, then KeyboardInterrupt is raised.");
   m.def(
       "classify_model",
       [](const ModelParameters model, const LoadPath path, std::optional<std::string> integrator,
@@ -193,6 +197,8 @@ void bind_model_runs(py::module_& m) {
         d["integrator"] = to_string(run.integrator);
         d["runs"] = run.runs;
         d["response"] = response_dict(run.response);
+        raise_if_signalled(
+            guard, "the incremental shakedown check was interrupted: " + run.response.message);
         return d;
       },
       py::arg("model"), py::arg("path"), py::arg("integrator") = py::none(),
@@ -218,8 +224,10 @@ void bind_model_runs(py::module_& m) {
           callback(s.amplitude, to_string(s.regime), evaluations);
           if (guard.interrupted()) throw Error("interrupted during the limit search");
         };
-        return limits_dict(
+        py::dict d = limits_dict(
             run_released(guard, {&callback}, [&] { return find_limits(model, p0, period, o); }));
+        raise_if_signalled(guard, "interrupted during the limit search");
+        return d;
       },
       py::arg("model"), py::arg("p0"), py::arg("period"), py::arg("amplitude_min") = 1e-8,
       py::arg("amplitude_max") = 10.0, py::arg("tolerance") = 1e-3, py::arg("max_cycles") = 640,
@@ -320,6 +328,9 @@ py::dict run_dem(const dem::Scene& scene, const std::optional<std::string>& outp
       });
   py::dict d = run_dict(result);
   d["output"] = output ? py::cast(written) : py::none();
+  raise_if_signalled(guard, output ? fmt::format("{}; {} holds the cycles done, marked incomplete",
+                                                 result.status, written)
+                                   : result.status);
   return d;
 }
 
@@ -398,6 +409,13 @@ py::dict sweep(const dem::Scene& scene, const std::vector<double>& amplitudes,
   if (ensemble && !finished.empty())
     d["ensemble"] =
         table_columns(calibration::ensemble_summary(calibration::load_dem_runs(finished)));
+  const std::size_t started = static_cast<std::size_t>(std::count_if(
+      runs.begin(), runs.end(), [](const dem::SweepRun& r) { return !r.output.empty(); }));
+  raise_if_signalled(guard, fmt::format("the sweep into {} was interrupted: {} of {} runs "
+                                        "finished, {} stopped early (their files marked "
+                                        "incomplete), {} not started",
+                                        folder, finished.size(), runs.size(),
+                                        started - finished.size(), runs.size() - started));
   return d;
 }
 
@@ -410,10 +428,11 @@ void bind_dem_runs(py::module_& m) {
         "{history, cycles: {column: array}, units, status, complete, collapsed, interrupted, "
         "cycles_done, quasi_static, preparation, output, …}. progress({cycle, cycles, gamma, "
         "lambda, elapsed_seconds}) after every cycle, preparation_progress(phase, t, "
-        "kinetic_energy) during the preparation. Ctrl-C (or an exception in a callback) ends "
-        "the run after the current step batch: the result is marked incomplete (status "
-        "\"interrupted at cycle N\"), as on the command line; during the preparation it "
-        "raises KeyboardInterrupt.");
+        "kinetic_energy) during the preparation. Ctrl-C ends the run after the current step "
+        "batch, writes the file marked incomplete (status \"interrupted at cycle N\"), as on "
+        "the command line, then raises KeyboardInterrupt (Python's SIGINT handler runs: one "
+        "that raises nothing gets the result back, marked interrupted). An exception in a "
+        "callback stops the run the same way and is raised.");
   m.def("sweep", &sweep, py::arg("scene"), py::arg("amplitudes"), py::arg("folder"),
         py::arg("seeds") = py::none(), py::arg("jobs") = 0, py::arg("csv") = false,
         py::arg("progress") = py::none(),
@@ -424,7 +443,8 @@ void bind_dem_runs(py::module_& m) {
         "table), ensemble: the per-amplitude table over the seeds, finished: [files], "
         "interrupted}. progress(dict) gets run_dem's fields plus seed, amplitude, run. The "
         "names it writes are claimed first, as `dem sweep` claims them (none may be an input: "
-        "the scene, preparation.from_file; the folder locked).");
+        "the scene, preparation.from_file; the folder locked). Ctrl-C stops every run, writes "
+        "each marked incomplete, then raises KeyboardInterrupt, as run_dem does.");
   m.def(
       "read_model_run",
       [](const std::string& path) {

@@ -13,13 +13,17 @@ namespace {
 // pointers, because a handler may only touch lock-free atomics. Slots are taken and given
 // back with the GIL held.
 constexpr int kSlots = 256;
-std::array<std::atomic<std::atomic<bool>*>, kSlots> g_live{};
+std::array<std::atomic<InterruptFlags*>, kSlots> g_live{};
 // The thread that imported the module: Python's main thread, the one signals reach.
 const std::thread::id g_main_thread = std::this_thread::get_id();
 
 extern "C" void on_interrupt(int) {
+  // `signal` first: a call that sees `stop` set by Ctrl-C also sees why.
   for (auto& slot : g_live)
-    if (std::atomic<bool>* flag = slot.load()) flag->store(true);
+    if (InterruptFlags* flags = slot.load()) {
+      flags->signal.store(true);
+      flags->stop.store(true);
+    }
 }
 
 }  // namespace
@@ -109,7 +113,7 @@ std::vector<std::string> override_strings(const py::object& overrides) {
 InterruptGuard::InterruptGuard() {
   for (int i = 0; i < kSlots && slot_ < 0; ++i)
     if (g_live[i].load() == nullptr) {
-      g_live[i].store(&flag_);
+      g_live[i].store(&flags_);
       slot_ = i;
     }
   if (std::this_thread::get_id() != g_main_thread) return;
@@ -125,15 +129,37 @@ InterruptGuard::~InterruptGuard() {
 }
 
 const std::atomic<bool>* InterruptGuard::flag() const {
-  return &flag_;
+  return &flags_.stop;
 }
 
 bool InterruptGuard::interrupted() const {
-  return flag_.load();
+  return flags_.stop.load();
+}
+
+bool InterruptGuard::signalled() const {
+  return flags_.signal.load();
 }
 
 void InterruptGuard::stop() const {
-  flag_.store(true);
+  flags_.stop.store(true);
+}
+
+void raise_if_signalled(const InterruptGuard& guard, const std::string& what) {
+  if (!guard.signalled() || !guard.on_main_thread()) return;
+  // Python's handler runs as for a signal that arrives between two bytecodes: the default
+  // one raises KeyboardInterrupt, a script's own (signal.signal) does what it does. A
+  // handler set to SIG_IGN or SIG_DFL makes PyErr_SetInterrupt do nothing.
+  PyErr_SetInterrupt();
+  if (PyErr_CheckSignals() == 0) return;
+  py::error_already_set raised;
+  const py::object value = raised.value();
+  if (!what.empty()) {
+    if (raised.matches(PyExc_KeyboardInterrupt) && py::len(value.attr("args")) == 0)
+      value.attr("args") = py::make_tuple(what);
+    else if (py::hasattr(value, "add_note"))
+      value.attr("add_note")(what);
+  }
+  throw raised;
 }
 
 Callback::Callback(py::object function, const InterruptGuard& guard)

@@ -36,13 +36,21 @@ py::array_t<double> to_array(const std::vector<double>& values);
 /// numpy array as a TOML array, its strings quoted). None gives no overrides.
 std::vector<std::string> override_strings(const py::object& overrides);
 
+/// The flags of one guarded call: `stop` is what the libraries poll; `signal` says Ctrl-C set
+/// it (not only a callback that raised). Lock-free atomics: the signal handler sets them.
+struct InterruptFlags {
+  std::atomic<bool> stop{false};
+  std::atomic<bool> signal{false};
+};
+
 /// While alive, SIGINT (Ctrl-C) sets interrupted() instead of reaching Python's handler,
 /// which cannot run while a long C++ call holds no GIL: the flag is what the CLI's handler
 /// sets, and the libraries stop at their next check (a DEM run after the current step
-/// batch, a fit with its best point so far, the model at its next stop time). Installed only
-/// on the interpreter's main thread, where Python delivers signals; the previous handler is
-/// put back on destruction. Each guard has its own flag: Ctrl-C sets every live guard's, a
-/// callback that raised (stop()) only its own call's, so calls in other threads go on.
+/// batch, a fit with its best point so far, the model at its next stop time). Once the call
+/// has written what it had, raise_if_signalled() hands the signal on to Python. Installed
+/// only on the interpreter's main thread, where Python delivers signals; the previous handler
+/// is put back on destruction. Each guard has its own flags: Ctrl-C sets every live guard's,
+/// a callback that raised (stop()) only its own call's, so calls in other threads go on.
 class InterruptGuard {
  public:
   InterruptGuard();
@@ -53,15 +61,28 @@ class InterruptGuard {
   /// The flag the libraries poll (RunOptions::interrupt, FitOptions::interrupt, …).
   [[nodiscard]] const std::atomic<bool>* flag() const;
   [[nodiscard]] bool interrupted() const;
+  /// Ctrl-C stopped the call (rather than only a callback that raised).
+  [[nodiscard]] bool signalled() const;
+  /// The guard is on the interpreter's main thread (its handler is installed).
+  [[nodiscard]] bool on_main_thread() const { return installed_; }
   /// Stops the run as Ctrl-C does (a callback that raised).
   void stop() const;
 
  private:
-  mutable std::atomic<bool> flag_{false};  // set by stop() on a const guard too
+  mutable InterruptFlags flags_;  // stop() sets them on a const guard too
   int slot_ = -1;  ///< its place among the flags the signal handler sets (−1: none free)
   struct sigaction previous_ {};
   bool installed_ = false;
 };
+
+/// After a call that Ctrl-C stopped has written what it had (its files marked incomplete),
+/// hands the SIGINT on to Python as if it arrived now (call with the GIL held). On the main
+/// thread Python's SIGINT handler runs (PyErr_SetInterrupt, then PyErr_CheckSignals): by
+/// default it raises KeyboardInterrupt, which gets `what` (what the call kept) as its
+/// message; a script's own handler runs instead, and if it raises nothing this returns and
+/// the call returns its result, marked interrupted. On another thread it returns: the
+/// signal reached a call on the main thread too, and that one raises.
+void raise_if_signalled(const InterruptGuard& guard, const std::string& what);
 
 /// A Python callable called from C++ with the GIL taken (from any thread, one call at a
 /// time). An exception it raises is kept, stops the run through `guard`, and is raised by
@@ -101,9 +122,10 @@ class Callback {
   mutable std::exception_ptr error_;
 };
 
-/// Runs `work` without the GIL under `guard`, then raises what a callback raised. An Error
-/// the run throws after a Ctrl-C (a limit search, a sample preparation stop by throwing)
-/// becomes KeyboardInterrupt.
+/// Runs `work` without the GIL under `guard`, then raises what a callback raised. The caller
+/// then calls raise_if_signalled() once it has what the call returns. An Error the run
+/// throws after a Ctrl-C (a limit search, a sample preparation stop by throwing) becomes
+/// KeyboardInterrupt with its message (through Python's handler on the main thread).
 template <typename Work>
 auto run_released(const InterruptGuard& guard, std::initializer_list<const Callback*> callbacks,
                   Work&& work) {
@@ -119,6 +141,9 @@ auto run_released(const InterruptGuard& guard, std::initializer_list<const Callb
   } catch (const std::exception& e) {
     for (const Callback* c : callbacks) c->rethrow();
     if (guard.interrupted()) {
+      raise_if_signalled(guard, e.what());
+      // There is no result to return: a script's handler that raised nothing, or a call on
+      // another thread, still ends here.
       PyErr_SetString(PyExc_KeyboardInterrupt, e.what());
       throw py::error_already_set();
     }

@@ -38,8 +38,11 @@ Calibration
         -> {parameters, misfit, validation_misfit, dem_limits, model_limits, report, ...}
     read_report(folder_or_json) -> the same structure, from a report folder
 
-Long calls release the GIL; Ctrl-C stops them as it stops the command line (a DEM or model
-run returns marked incomplete, a fit returns its best point so far, marked interrupted).
+Long calls release the GIL. Ctrl-C stops them as it stops the command line (a DEM or model
+run writes its file marked incomplete, a fit its report of the best point so far, marked
+interrupted), then raises KeyboardInterrupt: a loop over runs ends there. Python's own
+SIGINT handler decides: one a script installs (signal.signal) that raises nothing gets the
+call's result back, marked interrupted.
 """
 
 import functools as _functools
@@ -147,6 +150,9 @@ def fit(spec, output=None, limit_samples=20, progress=None, start_from=None):
     report.json's whole structure}; read_report() gives the same from a report folder. fit()
     adds ``messages`` (the lines ``shakedown fit`` prints, warnings included) and ``folder``
     (where the report went: output, or output.incomplete beside a complete report; None).
+
+    Ctrl-C ends the optimiser at its best point, writes the report (with ``output``) marked
+    interrupted, then raises KeyboardInterrupt.
     """
     if not isinstance(spec, FitSpec):
         spec = read_fit(_os.fspath(spec))

@@ -3,6 +3,7 @@
 import os
 import signal
 import subprocess
+import threading
 import time
 
 import numpy as np
@@ -43,23 +44,47 @@ def test_run_follows_the_applied_loading_and_reads_back(quick, tmp_path):
     assert path.cycles == 2 and path.amplitude == amplitude
 
 
-def test_ctrl_c_marks_the_run_incomplete(quick):
+def press_ctrl_c_in_cycle_1(progress):
+    if progress["cycle"] == 1:
+        os.kill(os.getpid(), signal.SIGINT)
+
+
+def test_ctrl_c_writes_the_run_marked_incomplete_then_raises(quick, tmp_path):
+    # A loop over runs, as a study script has: Ctrl-C in the first run ends the loop there,
+    # after the run has written its file marked incomplete, as `shakedown dem run` does.
     scene = quick.with_overrides({"loading.cycles": 50})
-
-    def press_ctrl_c(progress):
-        if progress["cycle"] == 1:
-            os.kill(os.getpid(), signal.SIGINT)
-
-    r = shakedown.run_dem(scene, progress=press_ctrl_c)
-    assert r["interrupted"] and not r["complete"]
-    assert r["status"].startswith("interrupted at cycle")
-    assert 1 <= r["cycles_done"] < 50
+    out = tmp_path / "run.h5"
+    done = []
+    with pytest.raises(KeyboardInterrupt) as raised:
+        for _ in range(3):
+            done.append(shakedown.run_dem(scene, output=out, progress=press_ctrl_c_in_cycle_1))
+    assert done == []
+    assert str(raised.value).startswith("interrupted at cycle")
+    assert f"{out} holds the cycles done, marked incomplete" in str(raised.value)
+    back = shakedown.read_run(out)
+    assert back["interrupted"] and not back["complete"]
+    assert back["status"].startswith("interrupted at cycle")
+    assert 1 <= back["cycles_done"] < 50
     # Python's own handler is back at the C level: the next Ctrl-C raises KeyboardInterrupt
     # (with the module's handler still installed it would only set a flag, and the sleep
     # would end).
     with pytest.raises(KeyboardInterrupt):
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(2.0)
+
+
+def test_a_sigint_handler_of_the_script_decides(quick):
+    # A script that handles SIGINT itself (here: counts it and goes on) gets the stopped
+    # run back, marked incomplete, instead of KeyboardInterrupt: its handler ran once.
+    presses = []
+    previous = signal.signal(signal.SIGINT, lambda number, frame: presses.append(number))
+    try:
+        r = shakedown.run_dem(quick.with_overrides({"loading.cycles": 50}),
+                              progress=press_ctrl_c_in_cycle_1)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert presses == [signal.SIGINT]
+    assert r["interrupted"] and not r["complete"] and r["cycles_done"] < 50
 
 
 def test_a_failing_callback_stops_the_run_and_raises(quick):
@@ -116,3 +141,26 @@ def test_sweep_claims_its_names_as_dem_sweep_does(quick, tmp_path, program):
     # An output folder that is a file is refused by name.
     with pytest.raises(shakedown.Error, match="is an existing file, not a folder"):
         shakedown.sweep(quick, [0.05], packing)
+
+
+def test_ctrl_c_from_a_thread_stops_a_sweep_then_raises(quick, tmp_path):
+    # SIGINT sent from another thread once the runs are going: every run stops and is written
+    # marked incomplete, then the sweep raises.
+    started = threading.Event()
+
+    def press_ctrl_c():
+        started.wait()
+        os.kill(os.getpid(), signal.SIGINT)
+
+    presser = threading.Thread(target=press_ctrl_c)
+    presser.start()
+    folder = tmp_path / "sweep"
+    with pytest.raises(KeyboardInterrupt, match="the sweep into .* was interrupted"):
+        shakedown.sweep(quick.with_overrides({"loading.cycles": 50}), [0.05, 0.2], folder,
+                        jobs=2, progress=lambda p: started.set())
+    presser.join()
+    runs = sorted(folder.glob("dem_amp_*.h5"))
+    assert runs
+    for run in runs:
+        back = shakedown.read_run(run)
+        assert back["interrupted"] and not back["complete"] and back["cycles_done"] < 50

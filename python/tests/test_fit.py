@@ -97,12 +97,41 @@ def test_the_command_line_and_python_give_the_same_report(tmp_path, runs, progra
     assert "model_limits" not in ours or not ours["model_limits"]
 
 
-def test_ctrl_c_returns_the_best_point_so_far(tmp_path, runs):
+def test_ctrl_c_writes_the_report_of_the_best_point_then_raises(tmp_path, runs):
     def press_ctrl_c(point):
         if point["evaluation"] == 5:
             os.kill(os.getpid(), signal.SIGINT)
 
-    result = shakedown.fit(fit_file(tmp_path, runs), limit_samples=0, progress=press_ctrl_c)
+    report = tmp_path / "report"
+    with pytest.raises(KeyboardInterrupt) as raised:
+        shakedown.fit(fit_file(tmp_path, runs), output=report, limit_samples=0,
+                      progress=press_ctrl_c)
+    assert f"the report of the best point so far is in {report}" in str(raised.value)
+    stopped = shakedown.read_report(report)
+    assert stopped["interrupted"] and stopped["fit_status"] == "interrupted"
+    assert stopped["report"]["fit"]["evaluations"] < 60
+    assert math.isfinite(stopped["misfit"]) and "shear_modulus" in stopped["parameters"]
+    # The fit continues from there (fit --start-from): its first evaluation is that point.
+    points = []
+    again = shakedown.fit(shakedown.read_fit(fit_file(tmp_path, runs),
+                                             {"optimizer.max_evaluations": 5}),
+                          limit_samples=None, start_from=report, progress=points.append)
+    assert points[0]["misfit"] == pytest.approx(stopped["misfit"], rel=1e-12)
+    assert again["misfit"] <= stopped["misfit"]
+    assert any("started from the best point" in n for n in again["report"]["notes"])
+
+
+def test_a_script_that_handles_sigint_gets_the_best_point_back(tmp_path, runs):
+    def press_ctrl_c(point):
+        if point["evaluation"] == 5:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    previous = signal.signal(signal.SIGINT, lambda number, frame: None)
+    try:
+        result = shakedown.fit(fit_file(tmp_path, runs), limit_samples=0, progress=press_ctrl_c)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert result["interrupted"] and result["fit_status"] == "interrupted"
     assert result["report"]["fit"]["evaluations"] < 60
     assert math.isfinite(result["misfit"]) and "shear_modulus" in result["parameters"]
+    assert result["folder"] is None

@@ -96,6 +96,30 @@ def test_a_run_takes_a_copy_of_its_path(examples, tmp_path):
     assert path.cycles == 1
 
 
+def test_ctrl_c_writes_the_model_run_marked_incomplete_then_raises(examples, tmp_path):
+    # SIGINT from another thread once the run holds its output's lock: the run stops at its
+    # next stop time, its file is written as interrupted, and the call raises.
+    model = shakedown.read_model(examples / "model_10_surfaces.toml")
+    path = shakedown.dem_path(6e-4, 0.1, 1000.0, 100000)
+    out = tmp_path / "stopped.h5"
+    lock = tmp_path / "stopped.h5.lock"
+
+    def press_ctrl_c():
+        while not lock.exists():
+            time.sleep(0.001)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    presser = threading.Thread(target=press_ctrl_c)
+    presser.start()
+    with pytest.raises(KeyboardInterrupt) as raised:
+        shakedown.run_model(model, path, integrator="cvode-bdf", samples_per_cycle=0, output=out)
+    presser.join()
+    assert f"{out} holds the run, marked incomplete" in str(raised.value)
+    back = shakedown.read_model_run(out)
+    assert back["status"] == "interrupted" and back["interrupted"] and not back["complete"]
+    assert back["cycles_done"] < 100000 and back["cycles_requested"] == 100000
+
+
 def test_limits_are_the_closed_forms(iwan):
     # Mróz, stress form on the DEM path: elastic up to 2 R_1 / P0 = 3.5, collapse at
     # 2 R_n / P0 = 6 (q_max reaches the failure surface); bracket width 1e-3 relative.
@@ -158,6 +182,35 @@ def test_ctrl_c_stops_a_limit_search_with_keyboard_interrupt(iwan):
     with pytest.raises(KeyboardInterrupt):
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(2.0)
+
+
+def test_ctrl_c_stops_the_calls_on_other_threads_too(examples, iwan, tmp_path):
+    # A model run in a worker thread, a limit search on the main thread whose callback
+    # presses Ctrl-C: the search raises, the worker's run returns stopped and marked.
+    model = shakedown.read_model(examples / "model_10_surfaces.toml")
+    path = shakedown.dem_path(6e-4, 0.1, 1000.0, 100000)
+    out = tmp_path / "worker.h5"
+    result = {}
+
+    def run():
+        result.update(shakedown.run_model(model, path, integrator="cvode-bdf",
+                                          samples_per_cycle=0, output=out))
+
+    def press_ctrl_c(amplitude, regime, evaluations):
+        if evaluations == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    worker = threading.Thread(target=run)
+    worker.start()
+    while worker.is_alive() and not (tmp_path / "worker.h5.lock").exists():
+        time.sleep(0.001)
+    with pytest.raises(KeyboardInterrupt, match="interrupted during the limit search"):
+        shakedown.model_limits(iwan, 1.0, 1.0, amplitude_min=0.1, amplitude_max=100.0,
+                               max_cycles=40, progress=press_ctrl_c)
+    worker.join()
+    assert result["interrupted"] and result["status"] == "interrupted"
+    assert result["cycles_done"] < 100000
+    assert shakedown.read_model_run(out)["interrupted"]
 
 
 def test_a_callback_that_raises_stops_only_its_own_call(examples, iwan):
