@@ -124,15 +124,10 @@ SweepJob::SweepJob(SweepSettings settings, const Console& console, const dem::Sh
     plan.folder(s.folder);
   else
     plan.file(s.folder, /*lock=*/false);  // named: checked, locked by the shard below
-  for (std::size_t k = 0; k < design_.size(); ++k) {
-    if (merge)
-      plan.input(run_path(k));
-    else
-      dem::declare_run_outputs(plan, run_path(k), run_scene(k), s.csv, /*lock=*/false);
-  }
-  if (!merge)
-    for (std::uint64_t seed : seeds_)
-      plan.file((fs::path(sample_folder(seed)) / "packing.h5").string(), false);
+  if (merge)
+    for (std::size_t k = 0; k < design_.size(); ++k) plan.input(run_path(k));
+  else  // the first pass is the grid
+    dem::declare_sweep_outputs(plan, s.scene, seeds_, s.ensemble, s.amplitudes, s.folder, s.csv);
   for (const char* table : kTables) plan.file((fs::path(s.folder) / table).string(), false);
   plan.claim();
   if (!whole) {

@@ -133,7 +133,10 @@ py::dict melan_dict(const MelanResult& r) {
 void bind_model_runs(py::module_& m) {
   m.def(
       "run_model",
-      [](const ModelParameters& model, const LoadPath& path, std::optional<std::string> integrator,
+      // The model and the path by value: copied while the GIL is held, so a script that
+      // changes the Path (its cycles) while the run goes on changes neither the run nor the
+      // file it writes.
+      [](const ModelParameters model, const LoadPath path, std::optional<std::string> integrator,
          std::optional<double> rtol, std::optional<double> atol, int samples_per_cycle,
          double collapse_strain, const std::optional<std::string>& output, bool csv) {
         IntegrationOptions o = integration_options(rtol, atol);
@@ -159,6 +162,9 @@ void bind_model_runs(py::module_& m) {
         });
         py::dict d = response_dict(r);
         d["output"] = output ? py::cast(written) : py::none();
+        raise_if_signalled(guard, output ? fmt::format("{}; {} holds the run, marked incomplete",
+                                                       r.message, written)
+                                         : r.message);
         return d;
       },
       py::arg("model"), py::arg("path"), py::arg("integrator") = py::none(),
@@ -169,10 +175,11 @@ void bind_model_runs(py::module_& m) {
       "the run file to output if given (and its CSV tables with csv). Returns {history, "
       "cycles: {column: array}, units, status, message, complete, interrupted, cycles_done, "
       "integrator, output, …}. integrator: \"exact\", \"cvode-bdf\", \"cvode-adams\" or None "
-      "(exact where it applies). Ctrl-C ends the run with status \"interrupted\".");
+      "(exact where it applies). Ctrl-C stops the run; the file, if asked for, is written "
+      "marked incomplete, then KeyboardInterrupt is raised.");
   m.def(
       "classify_model",
-      [](const ModelParameters& model, const LoadPath& path, std::optional<std::string> integrator,
+      [](const ModelParameters model, const LoadPath path, std::optional<std::string> integrator,
          int first_cycles, int max_cycles) {
         ClassifiedRunOptions o;
         if (integrator) o.integrator = parse_integrator(*integrator);
@@ -190,6 +197,8 @@ void bind_model_runs(py::module_& m) {
         d["integrator"] = to_string(run.integrator);
         d["runs"] = run.runs;
         d["response"] = response_dict(run.response);
+        raise_if_signalled(
+            guard, "the incremental shakedown check was interrupted: " + run.response.message);
         return d;
       },
       py::arg("model"), py::arg("path"), py::arg("integrator") = py::none(),
@@ -215,8 +224,10 @@ void bind_model_runs(py::module_& m) {
           callback(s.amplitude, to_string(s.regime), evaluations);
           if (guard.interrupted()) throw Error("interrupted during the limit search");
         };
-        return limits_dict(
+        py::dict d = limits_dict(
             run_released(guard, {&callback}, [&] { return find_limits(model, p0, period, o); }));
+        raise_if_signalled(guard, "interrupted during the limit search");
+        return d;
       },
       py::arg("model"), py::arg("p0"), py::arg("period"), py::arg("amplitude_min") = 1e-8,
       py::arg("amplitude_max") = 10.0, py::arg("tolerance") = 1e-3, py::arg("max_cycles") = 640,
@@ -317,6 +328,9 @@ py::dict run_dem(const dem::Scene& scene, const std::optional<std::string>& outp
       });
   py::dict d = run_dict(result);
   d["output"] = output ? py::cast(written) : py::none();
+  raise_if_signalled(guard, output ? fmt::format("{}; {} holds the cycles done, marked incomplete",
+                                                 result.status, written)
+                                   : result.status);
   return d;
 }
 
@@ -332,9 +346,23 @@ py::dict sweep(const dem::Scene& scene, const std::vector<double>& amplitudes,
   const std::vector<std::uint64_t> sample_seeds =
       ensemble ? *seeds : std::vector<std::uint64_t>{scene.grains.seed};
   if (jobs <= 0) jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const fs::path parent = fs::path(folder).parent_path();
-  if (!parent.empty()) fs::create_directories(parent);
-  const io::OutputLock lock(folder);
+  // As `dem sweep`: every name the runs and samples write checked against the inputs (the
+  // scene, the packing it loads) and the folder locked, before any work.
+  std::error_code ec;
+  const fs::path parent = fs::path(io::without_trailing_slash(folder)).parent_path();
+  if (!parent.empty()) fs::create_directories(parent, ec);
+  if (ec)
+    throw Error(fmt::format("cannot create the folder {} (for {}): {}", parent.string(), folder,
+                            ec.message()));
+  if (fs::exists(folder, ec) && !fs::is_directory(folder, ec))
+    throw Error(
+        fmt::format("folder {} is an existing file, not a folder; give another folder", folder));
+  io::OutputPlan plan;
+  plan.input(scene.source);
+  plan.input(scene.preparation.from_file);
+  plan.folder(folder);
+  dem::declare_sweep_outputs(plan, scene, sample_seeds, ensemble, amplitudes, folder, csv);
+  plan.claim("folder");
   std::vector<dem::SweepSample> samples;
   for (std::uint64_t seed : sample_seeds)
     samples.push_back({seed, nullptr, dem::sweep_sample_folder(folder, seed, ensemble)});
@@ -381,6 +409,13 @@ py::dict sweep(const dem::Scene& scene, const std::vector<double>& amplitudes,
   if (ensemble && !finished.empty())
     d["ensemble"] =
         table_columns(calibration::ensemble_summary(calibration::load_dem_runs(finished)));
+  const std::size_t started = static_cast<std::size_t>(std::count_if(
+      runs.begin(), runs.end(), [](const dem::SweepRun& r) { return !r.output.empty(); }));
+  raise_if_signalled(guard, fmt::format("the sweep into {} was interrupted: {} of {} runs "
+                                        "finished, {} stopped early (their files marked "
+                                        "incomplete), {} not started",
+                                        folder, finished.size(), runs.size(),
+                                        started - finished.size(), runs.size() - started));
   return d;
 }
 
@@ -393,10 +428,11 @@ void bind_dem_runs(py::module_& m) {
         "{history, cycles: {column: array}, units, status, complete, collapsed, interrupted, "
         "cycles_done, quasi_static, preparation, output, …}. progress({cycle, cycles, gamma, "
         "lambda, elapsed_seconds}) after every cycle, preparation_progress(phase, t, "
-        "kinetic_energy) during the preparation. Ctrl-C (or an exception in a callback) ends "
-        "the run after the current step batch: the result is marked incomplete (status "
-        "\"interrupted at cycle N\"), as on the command line; during the preparation it "
-        "raises KeyboardInterrupt.");
+        "kinetic_energy) during the preparation. Ctrl-C ends the run after the current step "
+        "batch, writes the file marked incomplete (status \"interrupted at cycle N\"), as on "
+        "the command line, then raises KeyboardInterrupt (Python's SIGINT handler runs: one "
+        "that raises nothing gets the result back, marked interrupted). An exception in a "
+        "callback stops the run the same way and is raised.");
   m.def("sweep", &sweep, py::arg("scene"), py::arg("amplitudes"), py::arg("folder"),
         py::arg("seeds") = py::none(), py::arg("jobs") = 0, py::arg("csv") = false,
         py::arg("progress") = py::none(),
@@ -405,7 +441,32 @@ void bind_dem_runs(py::module_& m) {
         "else one per seed in folder/seed_<s>/). Returns {runs: [per run: seed, amplitude, "
         "started, output and run_dem's fields], summary: {column: array} (sweep_summary.csv's "
         "table), ensemble: the per-amplitude table over the seeds, finished: [files], "
-        "interrupted}. progress(dict) gets run_dem's fields plus seed, amplitude, run.");
+        "interrupted}. progress(dict) gets run_dem's fields plus seed, amplitude, run. The "
+        "names it writes are claimed first, as `dem sweep` claims them (none may be an input: "
+        "the scene, preparation.from_file; the folder locked). Ctrl-C stops every run, writes "
+        "each marked incomplete, then raises KeyboardInterrupt, as run_dem does.");
+  m.def(
+      "read_model_run",
+      [](const std::string& path) {
+        const ResponseFile f = read_response(path);
+        py::dict d = response_dict(f.response);
+        d["output"] = path;
+        d["model"] = parse_model(f.model_toml, path + ":/meta/model");
+        d["model_toml"] = f.model_toml;
+        d["path"] = f.path_description;
+        d["p0"] = f.p0;
+        d["amplitude"] = f.amplitude;
+        d["period"] = f.period;
+        d["cycles_requested"] = f.cycles_requested;
+        d["stress_unit"] = f.stress_unit;
+        d["time_unit"] = f.time_unit;
+        return d;
+      },
+      py::arg("path"),
+      "A model run file (`shakedown model run`, run_model(output=…)) read back into run_model's "
+      "structure (history, cycles, units, status, message, complete, interrupted, cycles_done, "
+      "integrator, strain_limit, …), with the model it ran (model: a Model, model_toml), the "
+      "path's description (path), p0, amplitude, period, cycles_requested and the units.");
   m.def(
       "read_run", [](const std::string& path) { return run_dict(dem::read_run(path)); },
       py::arg("path"),

@@ -7,10 +7,13 @@
 #include <filesystem>
 #include <fstream>
 
+#include <fmt/format.h>
+
 #include "common/cyclic_load.hpp"
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
+#include "plasticity/integrate.hpp"
 #include "plasticity/model.hpp"
 #include "plasticity/path.hpp"
 #include "plasticity/response.hpp"
@@ -325,4 +328,95 @@ TEST(ModelToml, FuzzedModelsRoundTrip) {
     ASSERT_NO_THROW(back = parse_model(text, "written.toml")) << text;
     EXPECT_EQ(to_toml(back), text);
   }
+}
+
+// The model, path and fit readers take the command line's `--set` overrides through the one
+// TOML layer: the value lands where the file's would, and a bad one is named with the override.
+TEST(Overrides, ModelAndPathFilesTakeThemAndNameThemInMessages) {
+  const ModelParameters m =
+      parse_model(kThreeSurfaces, "three.toml",
+                  {"elasticity.shear_modulus=200", "model.name=renamed", "surfaces.recall=0"});
+  EXPECT_EQ(m.elasticity.shear_modulus, 200.0);
+  EXPECT_EQ(m.elasticity.bulk_modulus, 300.0);  // the file's, untouched
+  EXPECT_EQ(m.name, "renamed");
+  EXPECT_EQ(error_of([] { parse_model(kThreeSurfaces, "three.toml", {"model.form=strain"}); }),
+            "three.toml, override \"model.form=strain\": model.form = \"strain\" is not allowed: "
+            "allowed values are \"stress\", \"stress_ratio\"");
+  EXPECT_NE(error_of([] { parse_model(kThreeSurfaces, "three.toml", {"elasticity.G=1"}); })
+                .find("three.toml: override \"elasticity.G=1\": unknown key elasticity.G; "
+                      "allowed keys of [elasticity]: shear_modulus"),
+            std::string::npos);
+  const std::string cyclic =
+      "[path]\nkind = \"cyclic\"\np0 = 1\namplitude = 0.1\nperiod = 1\ncycles = 2\n";
+  EXPECT_EQ(parse_path(cyclic, "c.toml", ".", {"path.cycles=7", "path.amplitude=0.5"}).cycles, 7);
+  EXPECT_EQ(parse_path(cyclic, "c.toml", ".", {"path.amplitude=0.5"}).amplitude, 0.5);
+  EXPECT_EQ(error_of([&] { parse_path(cyclic, "c.toml", ".", {"path.cycles=0"}); }),
+            "c.toml, override \"path.cycles=0\": path.cycles = 0 is out of range: allowed 1 … "
+            "100000000");
+}
+
+// A cyclic path file's values are checked where they are read: the message names the file,
+// the line and the key with its range (path_file_keys()), not only the value.
+TEST(Path, ARangeErrorNamesTheFileTheKeyAndTheRange) {
+  const auto cyclic = [](const std::string& p0, const std::string& amplitude,
+                         const std::string& period) {
+    return fmt::format(
+        "[path]\nkind = \"cyclic\"\np0 = {}\namplitude = {}\nperiod = {}\n"
+        "cycles = 2\n",
+        p0, amplitude, period);
+  };
+  EXPECT_EQ(error_of([&] { parse_path(cyclic("1", "-1", "1"), "p.toml", "."); }),
+            "p.toml:4:13: path.amplitude = -1 is out of range: allowed ≥ 0");
+  EXPECT_EQ(error_of([&] { parse_path(cyclic("0", "1", "1"), "p.toml", "."); }),
+            "p.toml:3:6: path.p0 = 0 is out of range: allowed > 0");
+  EXPECT_EQ(error_of([&] { parse_path(cyclic("1", "1", "-2"), "p.toml", "."); }),
+            "p.toml:5:10: path.period = -2 is out of range: allowed > 0");
+  // The library's own check, of a period too small to halve, is named by the file too.
+  EXPECT_EQ(error_of([&] {
+              parse_path(cyclic("1", "1", "1e-310"), "p.toml", ".");
+            }).rfind("p.toml: cyclic path: period = ", 0),
+            0u);
+}
+
+// A model run file reads back to what the run returned (tables, status, statistics) and to
+// the model and path it ran; another program's file or a DEM run is refused by name.
+TEST(ModelRunFile, ReadsBackWhatTheRunReturned) {
+  const ModelParameters m = parse_model(kThreeSurfaces, "three.toml");
+  LoadPath path = cyclic_biaxial_path(1.0, 5.0, 1.0, 3);
+  IntegrationOptions o;
+  o.samples_per_cycle = 20;
+  o.collapse_strain = 1e-3;  // γ passes it in cycle 1: a collapse by the strain cap
+  const Response r = simulate(m, path, o);
+  ASSERT_EQ(r.status, RunStatus::collapse);
+  ASSERT_TRUE(r.strain_limit);
+  const std::string file = (scratch() / "model_run.h5").string();
+  write_response(file, m, path, r);
+  const ResponseFile back = read_response(file);
+  EXPECT_EQ(back.response.status, RunStatus::collapse);
+  EXPECT_TRUE(back.response.strain_limit);
+  EXPECT_EQ(back.response.message, r.message);
+  EXPECT_EQ(back.response.cycles_done, r.cycles_done);
+  EXPECT_EQ(back.response.integrator, r.integrator);
+  EXPECT_EQ(back.response.steps, r.steps);
+  EXPECT_EQ(back.response.events, r.events);
+  EXPECT_EQ(back.cycles_requested, 3);
+  EXPECT_EQ(back.period, 1.0);
+  EXPECT_EQ(back.amplitude, 5.0);
+  EXPECT_EQ(back.path_description, path.description);
+  EXPECT_EQ(to_toml(parse_model(back.model_toml, "back")), to_toml(m));
+  ASSERT_EQ(back.response.history.columns().size(), r.history.columns().size());
+  for (std::size_t c = 0; c < r.history.columns().size(); ++c) {
+    EXPECT_EQ(back.response.history.columns()[c].name, r.history.columns()[c].name);
+    EXPECT_EQ(back.response.history.columns()[c].unit, r.history.columns()[c].unit);
+    EXPECT_EQ(back.response.history.columns()[c].values, r.history.columns()[c].values);
+  }
+  EXPECT_EQ(back.response.cycles.rows(), r.cycles.rows());
+
+  io::H5Writer other((scratch() / "dem_like.h5").string());
+  other.write_attributes("/meta", {{"kind", std::string(run_file::kDemKind)}});
+  other.commit();
+  EXPECT_EQ(error_of([] { (void)read_response((scratch() / "dem_like.h5").string()); }),
+            (scratch() / "dem_like.h5").string() +
+                " is not a model run file (/meta kind = \"dem cyclic biaxial test\", not "
+                "\"nested-surface model run\"); it is a DEM run file: read it as one");
 }

@@ -5,17 +5,22 @@ input files are read and validated by the same readers as the command line, so a
 raises :class:`Error` with the message ``shakedown`` prints; tables come back as dicts of
 numpy arrays, one per column, with their units beside them.
 
-Inputs
-    read_scene(path, overrides=None) -> Scene     overrides: {"loading.cycles": 5}, as --set
+Inputs (overrides: a dict {"table.key": value}, applied as --set table.key=value is)
+    read_scene(path, overrides=None) -> Scene     {"loading.cycles": 5}
     parse_scene(text, source, overrides) -> Scene
     Scene.with_overrides(dict) -> Scene, Scene.to_toml() -> str
-    read_model(path) -> Model, parse_model(text, source)
-    read_path(path) -> Path, dem_path(p0, amplitude, period, cycles), path_from_run(h5)
-    read_fit(path) -> FitSpec, parse_fit(text, source, directory)
+    read_model(path, overrides=None) -> Model     {"elasticity.shear_modulus": 200}
+    parse_model(text, source, overrides)
+    read_path(path, overrides=None) -> Path       {"path.cycles": 20}
+    parse_path(text, source, directory, overrides)
+    dem_path(p0, amplitude, period, cycles), path_from_run(h5)
+    read_fit(path, overrides=None) -> FitSpec     {"parameters.recall.bounds": [0, 1]}
+    parse_fit(text, source, directory, overrides)
     keys(kind) -> {"table.key": {type, default, allowed, meaning}}
 
 The model
     run_model(model, path, integrator=None, output=None, ...) -> {history, cycles, units, ...}
+    read_model_run(path) -> run_model's structure, from a model run file
     classify_model(model, path) -> {regime, clear, reason, response, ...}
     model_limits(model, p0, period, ...) -> {elastic, shakedown, ratcheting, collapse,
                                              melan_*, samples, ...}
@@ -29,13 +34,15 @@ The DEM
     dem_regimes(run_files) -> {runs, amplitudes, onsets, ...}
 
 Calibration
-    fit(spec_or_path, output=None, limit_samples=20) -> {parameters, misfit,
-                                                         validation_misfit, dem_limits,
-                                                         model_limits, report, ...}
+    fit(spec_or_path, output=None, limit_samples=20, progress=None, start_from=None)
+        -> {parameters, misfit, validation_misfit, dem_limits, model_limits, report, ...}
     read_report(folder_or_json) -> the same structure, from a report folder
 
-Long calls release the GIL; Ctrl-C stops them as it stops the command line (a DEM or model
-run returns marked incomplete, a fit returns its best point so far, marked interrupted).
+Long calls release the GIL. Ctrl-C stops them as it stops the command line (a DEM or model
+run writes its file marked incomplete, a fit its report of the best point so far, marked
+interrupted), then raises KeyboardInterrupt: a loop over runs ends there. Python's own
+SIGINT handler decides: one a script installs (signal.signal) that raises nothing gets the
+call's result back, marked interrupted.
 """
 
 import functools as _functools
@@ -85,6 +92,7 @@ read_model = _with_paths(_shakedown.read_model, (0,), ("path",))
 read_path = _with_paths(_shakedown.read_path, (0,), ("path",))
 read_fit = _with_paths(_shakedown.read_fit, (0,), ("path",))
 read_run = _with_paths(_shakedown.read_run, (0,), ("path",))
+read_model_run = _with_paths(_shakedown.read_model_run, (0,), ("path",))
 path_from_run = _with_paths(_shakedown.path_from_run, (0,), ("run_file",))
 run_dem = _with_paths(_shakedown.run_dem, (1,), ("output",))
 run_model = _with_paths(_shakedown.run_model, (), ("output",))
@@ -124,7 +132,7 @@ def _report_view(report):
     }
 
 
-def fit(spec, output=None, limit_samples=20, progress=None):
+def fit(spec, output=None, limit_samples=20, progress=None, start_from=None):
     """Fits the model to a fit file's DEM runs and judges it on its validation runs, as
     ``shakedown fit`` does: then the DEM's limits, the fitted model's limits (with their
     spread over ``limit_samples`` parameter samples; None: no limits) and its rate curve.
@@ -132,17 +140,29 @@ def fit(spec, output=None, limit_samples=20, progress=None):
     ``spec`` is a FitSpec or the path of a fit file. With ``output`` the report folder is
     written there (report.html, report.md, report.json, the plots, model.toml).
     ``progress({evaluation, seconds, misfit, best, stage})`` follows the optimiser.
+    ``start_from`` (an earlier fit's report folder or report.json) starts every fitted
+    parameter at its best point, as ``fit --start-from`` does. The chain is the command
+    line's own (pipeline::run_fit): the same fit file gives the same report.
 
     Returns {status, interrupted, fit_status, parameters: {name: value}, std_errors,
     misfit, validation_misfit, relative_misfit, validation_relative_misfit, runs: [{file,
     amplitude, role, misfit, …}], model_toml, answer, dem_limits, model_limits, report:
-    report.json's whole structure}; read_report() gives the same from a report folder.
+    report.json's whole structure}; read_report() gives the same from a report folder. fit()
+    adds ``messages`` (the lines ``shakedown fit`` prints, warnings included) and ``folder``
+    (where the report went: output, or output.incomplete beside a complete report; None).
+
+    Ctrl-C ends the optimiser at its best point, writes the report (with ``output``) marked
+    interrupted, then raises KeyboardInterrupt.
     """
     if not isinstance(spec, FitSpec):
         spec = read_fit(_os.fspath(spec))
     samples = -1 if limit_samples is None else int(limit_samples)
-    text = _shakedown._fit(spec, None if output is None else _os.fspath(output), samples, progress)
-    return _report_view(_json.loads(text))
+    text, messages, folder = _shakedown._fit(spec, _fspath(output), samples, _fspath(start_from),
+                                             progress)
+    result = _report_view(_json.loads(text))
+    result["messages"] = messages
+    result["folder"] = folder
+    return result
 
 
 def read_report(path):

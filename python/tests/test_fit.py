@@ -3,6 +3,7 @@
 import math
 import os
 import signal
+import subprocess
 
 import pytest
 
@@ -67,14 +68,70 @@ def test_fit_returns_parameters_misfits_and_limits(tmp_path, runs):
     assert back["model_limits"]["best"] == result["model_limits"]["best"]
     model = shakedown.parse_model(back["model_toml"], "report")
     assert model.shear_modulus == g
+    assert result["folder"] == str(tmp_path / "report")
+    assert "2 fitting and 1 validation runs, 4 surfaces" in result["messages"]
 
 
-def test_ctrl_c_returns_the_best_point_so_far(tmp_path, runs):
+def without_timings(value):
+    """`value` (report.json's structure) without its wall-clock times, which no two runs share."""
+    if isinstance(value, dict):
+        return {k: without_timings(v) for k, v in value.items() if "seconds" not in k}
+    if isinstance(value, list):
+        return [without_timings(v) for v in value]
+    return value
+
+
+def test_the_command_line_and_python_give_the_same_report(tmp_path, runs, program):
+    # One chain (pipeline::run_fit) behind both: the same fit file, with the same override,
+    # gives the same fit, misfits, DEM limits and runs, bit for bit.
+    path = fit_file(tmp_path, runs)
+    subprocess.run([program, "fit", str(path), "--set", "optimizer.max_evaluations=30",
+                    "--no-limits", "-q", "-o", str(tmp_path / "cli")], check=True,
+                   capture_output=True)
+    cli = shakedown.read_report(tmp_path / "cli")["report"]
+    ours = shakedown.fit(shakedown.read_fit(path, {"optimizer.max_evaluations": 30}),
+                         output=tmp_path / "python", limit_samples=None)["report"]
+    assert ours["fit"]["evaluations"] <= 30
+    for key in ("fit", "dem_limits", "runs", "model_toml", "status"):
+        assert without_timings(ours[key]) == without_timings(cli[key]), key
+    assert "model_limits" not in ours or not ours["model_limits"]
+
+
+def test_ctrl_c_writes_the_report_of_the_best_point_then_raises(tmp_path, runs):
     def press_ctrl_c(point):
         if point["evaluation"] == 5:
             os.kill(os.getpid(), signal.SIGINT)
 
-    result = shakedown.fit(fit_file(tmp_path, runs), limit_samples=0, progress=press_ctrl_c)
+    report = tmp_path / "report"
+    with pytest.raises(KeyboardInterrupt) as raised:
+        shakedown.fit(fit_file(tmp_path, runs), output=report, limit_samples=0,
+                      progress=press_ctrl_c)
+    assert f"the report of the best point so far is in {report}" in str(raised.value)
+    stopped = shakedown.read_report(report)
+    assert stopped["interrupted"] and stopped["fit_status"] == "interrupted"
+    assert stopped["report"]["fit"]["evaluations"] < 60
+    assert math.isfinite(stopped["misfit"]) and "shear_modulus" in stopped["parameters"]
+    # The fit continues from there (fit --start-from): its first evaluation is that point.
+    points = []
+    again = shakedown.fit(shakedown.read_fit(fit_file(tmp_path, runs),
+                                             {"optimizer.max_evaluations": 5}),
+                          limit_samples=None, start_from=report, progress=points.append)
+    assert points[0]["misfit"] == pytest.approx(stopped["misfit"], rel=1e-12)
+    assert again["misfit"] <= stopped["misfit"]
+    assert any("started from the best point" in n for n in again["report"]["notes"])
+
+
+def test_a_script_that_handles_sigint_gets_the_best_point_back(tmp_path, runs):
+    def press_ctrl_c(point):
+        if point["evaluation"] == 5:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    previous = signal.signal(signal.SIGINT, lambda number, frame: None)
+    try:
+        result = shakedown.fit(fit_file(tmp_path, runs), limit_samples=0, progress=press_ctrl_c)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert result["interrupted"] and result["fit_status"] == "interrupted"
     assert result["report"]["fit"]["evaluations"] < 60
     assert math.isfinite(result["misfit"]) and "shear_modulus" in result["parameters"]
+    assert result["folder"] is None
