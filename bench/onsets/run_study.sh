@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# What the DEM's onsets do not depend on: the ratcheting and collapse onsets of the main job's
+# scene (examples/quasistatic_biaxial.toml, 400 disks, t0 = 8000) judged
+#   length   from the first 100 and from all 300 cycles of the same runs (`dem limits --cycles`),
+#   period   at twice the period (t0 = 16000, 100 cycles),
+#   size     from 1600 disks (the same scene scaled, t0 = 16000, 100 cycles),
+# each an ensemble of SEEDS at AMPLITUDES around the onsets. Results (the onset tables and the
+# sweeps' summaries; the run files are large and are not kept): bench/onsets/results/.
+#   bench/onsets/run_study.sh                    every stage
+#   STAGES="length" bench/onsets/run_study.sh    some of them
+#   bench/onsets/run_study.sh --quick            CI: 40 disks, 9 cycles, every stage (~30 s)
+# Environment: SHAKEDOWN (the program), SEEDS (1-3), AMPLITUDES (0.2,0.3,0.4,0.5), JOBS (2).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+S=${SHAKEDOWN:-build/release/shakedown}
+seeds=${SEEDS:-1-3}
+amplitudes=${AMPLITUDES:-0.2,0.3,0.4,0.5}
+jobs=${JOBS:-2}
+stages=${STAGES:-length period size}
+scene=examples/quasistatic_biaxial.toml
+long=300 short=100 period=8000 count=1600
+results=bench/onsets/results
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+if [[ "${1:-}" == "--quick" ]]; then
+  scene=tests/data/sweep_report.toml long=9 short=3 count=80 results=$work/results
+  period=$(sed -n 's/^period *= *\([0-9.e+]*\).*/\1/p' "$scene" | head -n 1)
+  amplitudes=0.1,0.5
+  seeds=1-2
+fi
+mkdir -p "$results"
+# sweep NAME CYCLES [--set …]: the ensemble, its tables kept as NAME_*.csv.
+sweep() {
+  local name=$1 cycles=$2
+  shift 2
+  /usr/bin/time -f "$name: wall %e s" "$S" dem sweep "$scene" --seeds "$seeds" \
+    --amplitudes "$amplitudes" --set loading.cycles="$cycles" "$@" -j "$jobs" -q \
+    -o "$work/$name" > "$results/${name}_sweep.log" 2>&1 || {
+    tail -n 20 "$results/${name}_sweep.log"; echo "$name: the sweep failed"; exit 1; }
+  tail -n 1 "$results/${name}_sweep.log"
+  for table in summary ensemble limits; do
+    cp "$work/$name/sweep_$table.csv" "$results/${name}_$table.csv"
+  done
+}
+for stage in $stages; do
+  case $stage in
+    length)
+      sweep length "$long"
+      "$S" dem limits "$work/length" --cycles "$short" -o "$results/length_first_${short}_limits.csv" \
+        | tee "$results/length_first_${short}.txt"
+      "$S" dem limits "$work/length" | tee "$results/length_all_${long}.txt" ;;
+    period)
+      sweep period "$short" --set loading.period="$(echo "2 * $period" | bc)" ;;
+    size)
+      sweep size "$short" --set grains.count="$count" --set loading.period="$(echo "2 * $period" | bc)" ;;
+    *) echo "unknown stage $stage (length, period, size)"; exit 2 ;;
+  esac
+done
