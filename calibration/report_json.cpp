@@ -1,5 +1,7 @@
 #include "calibration/detail/report_json.hpp"
 
+#include "calibration/detail/limits_json.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <climits>
@@ -12,11 +14,11 @@ namespace shakedown::calibration {
 
 namespace {
 
-using json = nlohmann::ordered_json;
+const auto jnum = limits_json::number;
+const auto estimate_json = limits_json::estimate;
+const auto amplitude_verdict_json = limits_json::amplitude_verdict;
 
-json jnum(double x) {
-  return std::isfinite(x) ? json(x) : json(nullptr);
-}
+using json = nlohmann::ordered_json;
 
 const char* const kBracketKeys[] = {"elastic",  "shakedown",       "ratcheting",
                                     "collapse", "melan_shakedown", "melan_failure"};
@@ -41,24 +43,6 @@ json progress_json(const std::vector<ProgressPoint>& progress) {
                  {"best", jnum(p.best)},
                  {"stage", p.stage}});
   return a;
-}
-
-json estimate_json(const OnsetEstimate& e) {
-  return json{{"placement", to_string(e.placement)},
-              {"text", onset_text(e)},
-              {"median", jnum(e.median)},
-              {"low", jnum(e.low)},
-              {"high", jnum(e.high)},
-              {"spread_ln", jnum(e.spread)},
-              {"runs", e.runs},
-              {"beyond", e.beyond},
-              {"samples", e.samples},
-              {"amplitude_min", jnum(e.amplitude_min)},
-              {"amplitude_max", jnum(e.amplitude_max)},
-              {"level", jnum(e.level)},
-              {"chi2_quantile", jnum(e.chi2_quantile)},
-              {"threshold", jnum(e.threshold)},
-              {"note", e.note}};
 }
 
 json interval_json(const AmplitudeInterval& iv) {
@@ -251,23 +235,6 @@ json classification_json(const DemClassification& c) {
             {"rms", jnum(c.arctan.rms)},
             {"first", c.arctan.first},
             {"last", c.arctan.last}}}};
-}
-
-/// One amplitude's verdict over its samples.
-json amplitude_verdict_json(const AmplitudeVerdict& v) {
-  return {{"amplitude", jnum(v.amplitude)},
-          {"regime", to_string(v.regime)},
-          {"samples", v.samples},
-          {"agreeing", v.agreeing},
-          {"counts",
-           {{"viscous_shakedown", v.counts[0]},
-            {"plastic_shakedown", v.counts[1]},
-            {"ratcheting", v.counts[2]},
-            {"incremental_collapse", v.counts[3]}}},
-          {"rate_mean", jnum(v.rate_mean)},
-          {"rate_std", jnum(v.rate_std)},
-          {"rate_min", jnum(v.rate_min)},
-          {"rate_max", jnum(v.rate_max)}};
 }
 
 /// The DEM's side: regimes per amplitude and per run, and the onsets they bracket.

@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "calibration/detail/limits_json.hpp"
 #include "calibration/sweep_report_data.hpp"
 
 namespace shakedown::calibration {
@@ -12,28 +13,8 @@ namespace shakedown::calibration {
 namespace {
 
 using json = nlohmann::ordered_json;
-
-json jnum(double x) {
-  return std::isfinite(x) ? json(x) : json(nullptr);
-}
-
-json estimate_json(const OnsetEstimate& e) {
-  return json{{"placement", to_string(e.placement)},
-              {"text", onset_text(e)},
-              {"median", jnum(e.median)},
-              {"low", jnum(e.low)},
-              {"high", jnum(e.high)},
-              {"spread_ln", jnum(e.spread)},
-              {"runs", e.runs},
-              {"beyond", e.beyond},
-              {"samples", e.samples},
-              {"amplitude_min", jnum(e.amplitude_min)},
-              {"amplitude_max", jnum(e.amplitude_max)},
-              {"level", jnum(e.level)},
-              {"chi2_quantile", jnum(e.chi2_quantile)},
-              {"threshold", jnum(e.threshold)},
-              {"note", e.note}};
-}
+const auto jnum = limits_json::number;
+const auto estimate_json = limits_json::estimate;
 
 json onset_json(const AmplitudeInterval& iv) {
   json per_sample = json::array();
@@ -123,19 +104,7 @@ std::string render_sweep_json(const SweepReportData& d, const SweepFigures* figu
   j["seeds"] = d.seeds;
   json amplitudes = json::array();
   for (const AmplitudeVerdict& v : d.limits.amplitudes)
-    amplitudes.push_back({{"amplitude", jnum(v.amplitude)},
-                          {"regime", to_string(v.regime)},
-                          {"samples", v.samples},
-                          {"agreeing", v.agreeing},
-                          {"counts",
-                           {{"viscous_shakedown", v.counts[0]},
-                            {"plastic_shakedown", v.counts[1]},
-                            {"ratcheting", v.counts[2]},
-                            {"incremental_collapse", v.counts[3]}}},
-                          {"rate_mean", jnum(v.rate_mean)},
-                          {"rate_std", jnum(v.rate_std)},
-                          {"rate_min", jnum(v.rate_min)},
-                          {"rate_max", jnum(v.rate_max)}});
+    amplitudes.push_back(limits_json::amplitude_verdict(v));
   j["amplitudes"] = amplitudes;
   json runs = json::array();
   for (const SweepRunView& v : d.runs) {

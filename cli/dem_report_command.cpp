@@ -10,8 +10,8 @@
 
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
-#include "pipeline/sweep_job.hpp"
 #include "common/error.hpp"
+#include "pipeline/sweep_job.hpp"
 #include "pipeline/sweep_report.hpp"
 
 namespace shakedown::cli {
