@@ -123,23 +123,9 @@ std::string progress_line(const dem::CycleProgress& p) {
                      format_duration(eta));
 }
 
-void report_result(const dem::RunResult& r, const std::string& path) {
-  std::fprintf(stderr, "shakedown dem: %s after %d cycles in %s; wrote %s\n", r.status.c_str(),
-               r.cycles_done, format_duration(r.wall_seconds).c_str(), path.c_str());
-  if (!dem::finished(r) && path.find(".incomplete") != std::string::npos)
-    std::fprintf(stderr,
-                 "shakedown dem: the finished run beside it is kept: a stopped run never "
-                 "replaces a finished one\n");
-  // A collapse ends in flow: dynamic anyway.
-  if (r.quasi_static.judged && !r.quasi_static.quasi_static && !r.collapsed)
-    std::fprintf(stderr,
-                 "shakedown dem: warning: the loops of %s are rate-dependent (%s); a longer "
-                 "loading.period makes them quasi-static (`shakedown dem converge` finds one)\n",
-                 path.c_str(), r.quasi_static.summary.c_str());
-  if (!r.complete && !r.collapsed) {
-    std::fprintf(stderr, "shakedown dem: the output is marked incomplete (/meta complete = 0)\n");
-    set_exit_status(g_interrupted ? 130 : 1);
-  }
+void report_result(const dem::RunResult& r, const std::string& path, ProgressPrinter& printer) {
+  pipeline::tell_run_result(console_for(printer, "dem"), r, path);
+  if (!r.complete && !r.collapsed) set_exit_status(g_interrupted ? 130 : 1);
 }
 
 /// The cycle after which a test kills the program with SIGKILL (environment variable
@@ -207,7 +193,7 @@ void run_command(const DemOptions& o) {
   dem::RunResult result = dem::run_cyclic_test(*system, scene, options);
   printer.finish();
   const std::string written = dem::publish_run(out, scene, result, o.csv);
-  report_result(result, written);
+  report_result(result, written, printer);
   if (dem::interrupted(result) && std::filesystem::exists(checkpoint_file))
     std::fprintf(stderr, "shakedown dem: continue with --resume (from %s)\n",
                  checkpoint_file.c_str());

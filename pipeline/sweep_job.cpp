@@ -449,23 +449,23 @@ dem::SweepRun SweepJob::make_run(std::size_t k, std::mutex& hdf5_mutex) {
 }
 
 void SweepJob::describe_run(const dem::SweepRun& run) {
-  const dem::RunResult& r = run.result;
-  const std::string& path = run.output;
-  if (!dem::finished(r) && !dem::interrupted(r)) stopped_early_ = true;
+  if (!dem::finished(run.result) && !dem::interrupted(run.result)) stopped_early_ = true;
+  tell_run_result(console_, run.result, run.output);
+}
 
-  console_.tell(fmt::format("{} after {} cycles in {}; wrote {}", r.status, r.cycles_done,
-                            format_duration(r.wall_seconds), path));
+void tell_run_result(const Console& console, const dem::RunResult& r, const std::string& path) {
+  console.tell(fmt::format("{} after {} cycles in {}; wrote {}", r.status, r.cycles_done,
+                           format_duration(r.wall_seconds), path));
   if (!dem::finished(r) && path.find(".incomplete") != std::string::npos)
-    console_.tell(
-        "the finished run beside it is kept: a stopped run never replaces a finished one");
+    console.tell("the finished run beside it is kept: a stopped run never replaces a finished one");
   // A collapse ends in flow: dynamic anyway.
   if (r.quasi_static.judged && !r.quasi_static.quasi_static && !r.collapsed)
-    console_.tell(fmt::format(
+    console.tell(fmt::format(
         "warning: the loops of {} are rate-dependent ({}); a longer loading.period makes them "
         "quasi-static (`shakedown dem converge` finds one)",
         path, r.quasi_static.summary));
   if (!r.complete && !r.collapsed)
-    console_.tell("the output is marked incomplete (/meta complete = 0)");
+    console.tell("the output is marked incomplete (/meta complete = 0)");
 }
 
 SweepOutcome SweepJob::run() {

@@ -172,6 +172,10 @@ class SweepJob {
   std::vector<char> attempted_;      ///< … and whether this process was to make it
 };
 
+/// Tells how a DEM run ended: its status, cycles, time and file; that a finished run beside a
+/// stopped one is kept; a rate-dependence warning; an output marked incomplete.
+void tell_run_result(const Console& console, const dem::RunResult& result, const std::string& path);
+
 /// True when this process was started by an MPI launcher with more than one rank (Open MPI's
 /// OMPI_COMM_WORLD_SIZE, PMI launchers' PMI_SIZE): the sweep is then run_sweep_mpi's
 /// (pipeline/sweep_job_mpi.hpp), or refused by a build without MPI.
