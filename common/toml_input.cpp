@@ -229,7 +229,7 @@ std::string schema_table(const OverrideSchema& schema, const std::string& table)
   const std::size_t dot = table.rfind('.');
   if (dot == std::string::npos) return {};
   const std::string parent = table.substr(0, dot), name = table.substr(dot + 1);
-  const std::string generic = parent + ".<name>";
+  std::string generic = parent + ".<name>";
   if (std::find(schema.tables.begin(), schema.tables.end(), generic) == schema.tables.end())
     return {};
   for (const OverrideSchema::Key& k : schema.keys)
@@ -266,7 +266,7 @@ std::string apply_override(toml::table& root, const std::string& text, std::stri
   };
   const auto equals = text.find('=');
   if (equals == std::string::npos) throw malformed("no '='");
-  const std::string path(trim(std::string_view(text).substr(0, equals)));
+  std::string path(trim(std::string_view(text).substr(0, equals)));  // returned: moved
   const std::string_view value_text = trim(std::string_view(text).substr(equals + 1));
   if (path.empty()) throw malformed("no key before '='");
   if (value_text.empty()) throw malformed("no value after '='");
@@ -276,7 +276,7 @@ std::string apply_override(toml::table& root, const std::string& text, std::stri
       std::any_of(parts.begin(), parts.end(), [](const std::string& p) { return p.empty(); }))
     throw malformed(fmt::format("key \"{}\" is not of the form {}", path,
                                 depth == 1 ? "section.key" : "section.key or section.table.key"));
-  const std::string key_name = parts.back();
+  const std::string& key_name = parts.back();
   const std::string table_name = path.size() > key_name.size()
                                      ? path.substr(0, path.size() - key_name.size() - 1)
                                      : std::string();
