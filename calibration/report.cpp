@@ -92,14 +92,8 @@ ReportFiles write_report(const std::string& directory, const ReportInput& in) {
   const ReportData data = report_data(in);
   const ReportFigures figures = draw_report_figures(data, dir, files);
   const Document doc = report_document(data, figures);
-  auto write = [&](const std::string& name, const std::string& text) {
-    const fs::path path = dir / name;
-    std::ofstream out(path);
-    out << text;
-    out.close();
-    require(static_cast<bool>(out), fmt::format("cannot write {}: {}", path.string(),
-                                                errno != 0 ? std::strerror(errno) : "write error"));
-    return path.string();
+  const auto write = [&](const std::string& name, const std::string& text) {
+    return write_report_file(dir, name, text);
   };
   files.markdown = write("report.md", to_markdown(doc));
   files.html = write("report.html", to_html(doc, in.title, dir));

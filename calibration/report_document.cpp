@@ -2,9 +2,13 @@
 
 #include <fmt/format.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
+
+#include "common/error.hpp"
 
 namespace shakedown::calibration {
 
@@ -115,6 +119,17 @@ std::string inline_svg(const fs::path& file) {
 }
 
 }  // namespace
+
+std::string write_report_file(const fs::path& dir, const std::string& name,
+                              const std::string& text) {
+  const fs::path path = dir / name;
+  std::ofstream out(path);
+  out << text;
+  out.close();
+  require(static_cast<bool>(out), fmt::format("cannot write {}: {}", path.string(),
+                                              errno != 0 ? std::strerror(errno) : "write error"));
+  return path.string();
+}
 
 std::string to_html(const Document& doc, const std::string& title, const fs::path& dir) {
   std::string h =

@@ -51,4 +51,9 @@ std::string to_markdown(const Document& doc);
 std::string to_html(const Document& doc, const std::string& title,
                     const std::filesystem::path& dir);
 
+/// Writes `text` as `<dir>/<name>` (a file of a report folder being staged) and returns its
+/// path; an Error names the file and why it could not be written.
+std::string write_report_file(const std::filesystem::path& dir, const std::string& name,
+                              const std::string& text);
+
 }  // namespace shakedown::calibration

@@ -454,13 +454,7 @@ SweepReportFiles write_sweep_report(const std::string& directory, const SweepRep
   const SweepFigures figures = draw_sweep_figures(data, dir, files);
   const Document doc = sweep_document(data, figures);
   const auto write = [&](const std::string& name, const std::string& text) {
-    const fs::path path = dir / name;
-    std::ofstream out(path);
-    out << text;
-    out.close();
-    require(static_cast<bool>(out), fmt::format("cannot write {}: {}", path.string(),
-                                                errno != 0 ? std::strerror(errno) : "write error"));
-    return path.string();
+    return write_report_file(dir, name, text);
   };
   files.markdown = write("report.md", to_markdown(doc));
   files.html = write("report.html", to_html(doc, in.title, dir));
