@@ -4,12 +4,18 @@
 #   length   from the first 100 and from all 300 cycles of the same runs (`dem limits --cycles`),
 #   period   at twice the period (t0 = 16000, 100 cycles),
 #   size     from 1600 disks (the same scene scaled, t0 = 16000, 100 cycles),
-# each an ensemble of SEEDS at AMPLITUDES around the onsets. Results (the onset tables and the
+# each an ensemble of SEEDS at AMPLITUDES around the onsets, and
+#   ensemble the main job's scene at 300 cycles over every regime (ENSEMBLE_AMPLITUDES),
+#            refined (`dem sweep --refine`) until the ratcheting and collapse onsets' 90 %
+#            intervals span at most REFINE or REFINE_RUNS runs are made; its runs are kept
+#            in KEEP (default: not kept) for the calibration study to fit. Results (the onset tables and the
 # sweeps' summaries; the run files are large and are not kept): bench/onsets/results/.
 #   bench/onsets/run_study.sh                    every stage
 #   STAGES="length" bench/onsets/run_study.sh    some of them
 #   bench/onsets/run_study.sh --quick            CI: 40 disks, 9 cycles, every stage (~30 s)
-# Environment: SHAKEDOWN (the program), SEEDS (1-3), AMPLITUDES (0.2,0.3,0.4,0.5), JOBS (2).
+# Environment: SHAKEDOWN (the program), SEEDS (1-3), AMPLITUDES (0.2,0.3,0.4,0.5), JOBS (2),
+# STAGES (length period size; ensemble only when named), ENSEMBLE_AMPLITUDES
+# (1e-4,1e-3,0.01,0.1,0.2,0.3,0.4,0.5,0.7), REFINE (1.5), REFINE_RUNS (45), KEEP.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 S=${SHAKEDOWN:-build/release/shakedown}
@@ -19,14 +25,16 @@ jobs=${JOBS:-2}
 stages=${STAGES:-length period size}
 scene=examples/quasistatic_biaxial.toml
 long=300 short=100 period=8000 count=1600
+ensemble_amplitudes=${ENSEMBLE_AMPLITUDES:-1e-4,1e-3,0.01,0.1,0.2,0.3,0.4,0.5,0.7}
+refine=${REFINE:-1.5} refine_runs=${REFINE_RUNS:-45}
 results=bench/onsets/results
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 if [[ "${1:-}" == "--quick" ]]; then
   scene=tests/data/sweep_report.toml long=9 short=3 count=80 results=$work/results
   period=$(sed -n 's/^period *= *\([0-9.e+]*\).*/\1/p' "$scene" | head -n 1)
-  amplitudes=0.1,0.5
-  seeds=1-2
+  amplitudes=0.1,0.5 ensemble_amplitudes=0.01,0.1,0.5
+  seeds=1-2 refine_runs=8 stages=${STAGES:-length period size ensemble}
 fi
 mkdir -p "$results"
 # sweep NAME CYCLES [--set …]: the ensemble, its tables kept as NAME_*.csv.
@@ -35,11 +43,11 @@ sweep() {
   shift 2
   /usr/bin/time -f "$name: wall %e s" "$S" dem sweep "$scene" --seeds "$seeds" \
     --amplitudes "$amplitudes" --set loading.cycles="$cycles" "$@" -j "$jobs" -q \
-    -o "$work/$name" > "$results/${name}_sweep.log" 2>&1 || {
+    -o "${out:-$work/$name}" > "$results/${name}_sweep.log" 2>&1 || {
     tail -n 20 "$results/${name}_sweep.log"; echo "$name: the sweep failed"; exit 1; }
   tail -n 1 "$results/${name}_sweep.log"
   for table in summary ensemble limits; do
-    cp "$work/$name/sweep_$table.csv" "$results/${name}_$table.csv"
+    cp "${out:-$work/$name}/sweep_$table.csv" "$results/${name}_$table.csv"
   done
 }
 for stage in $stages; do
@@ -53,6 +61,12 @@ for stage in $stages; do
       sweep period "$short" --set loading.period="$(echo "2 * $period" | bc)" ;;
     size)
       sweep size "$short" --set grains.count="$count" --set loading.period="$(echo "2 * $period" | bc)" ;;
-    *) echo "unknown stage $stage (length, period, size)"; exit 2 ;;
+    ensemble)
+      out=${KEEP:-$work/ensemble} amplitudes=$ensemble_amplitudes sweep ensemble "$long" \
+        --refine "$refine" --refine-runs "$refine_runs" \
+        --refine-onsets ratcheting,incremental_collapse
+      cp "${KEEP:-$work/ensemble}/sweep_refinement.json" "$results/ensemble_refinement.json"
+      "$S" dem limits "${KEEP:-$work/ensemble}" | tee "$results/ensemble_limits.txt" ;;
+    *) echo "unknown stage $stage (length, period, size, ensemble)"; exit 2 ;;
   esac
 done

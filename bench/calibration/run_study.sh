@@ -1,0 +1,132 @@
+#!/usr/bin/env bash
+# Do the DEM and the calibrated model agree? The calibration study: the main job's scene
+# (examples/quasistatic_biaxial.toml: 400 disks, t0 = 8000 t_s, P0 = 6e-4) judged on 300
+# cycles, with an ensemble refined where the onsets are, the model fitted on amplitudes on
+# both sides of every onset and validated on the others and at a confining pressure not
+# fitted.
+#   stage dem       the refined ensemble (bench/onsets/run_study.sh's ensemble stage)
+#   stage pressure  3 samples prepared and run at P0 × PRESSURE_FACTOR (not fitted)
+#   stage fit       the fit file (fit and validation runs from both sweeps) and `shakedown fit`
+# Results (the fit file, the report, the sweeps' tables): bench/calibration/results/.
+#   bench/calibration/run_study.sh            every stage (about 2 hours on 2 cores)
+#   STAGES=fit bench/calibration/run_study.sh the fit again on the kept runs
+#   bench/calibration/run_study.sh --quick    CI: 40-disk samples, a few cycles (~1 min)
+# Environment: SHAKEDOWN (the program), RUNS (where the DEM runs are kept: bench/calibration/
+# runs, not committed), JOBS (2), STAGES (dem pressure fit), PRESSURE_FACTOR (2),
+# FIT_AMPLITUDES, PRESSURE_AMPLITUDES (0.1,0.3,0.5,0.7).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+root=$PWD
+S=${SHAKEDOWN:-$root/build/release/shakedown}
+S=$(realpath "$S")
+jobs=${JOBS:-2}
+stages=${STAGES:-dem pressure fit}
+runs=${RUNS:-$root/bench/calibration/runs}
+results=$root/bench/calibration/results
+scene=examples/quasistatic_biaxial.toml
+settings=examples/demo.toml
+cycles=300 seeds=1-3 factor=${PRESSURE_FACTOR:-2}
+pressure_amplitudes=${PRESSURE_AMPLITUDES:-0.1,0.3,0.5,0.7}
+# Two amplitudes on each side of every onset of the 300-cycle ensemble (bench/onsets/README.md):
+# below plastic shakedown 1e-4 and 1e-3, between it and ratcheting 0.01 and 0.1, ratcheting
+# 0.4 and 0.5, collapse 0.7; the others validate.
+fit_amplitudes=${FIT_AMPLITUDES:-1e-4,1e-3,0.01,0.1,0.4,0.5,0.7}
+quick=()
+if [[ "${1:-}" == "--quick" ]]; then
+  work=$(mktemp -d)
+  trap 'rm -rf "$work"' EXIT
+  runs=$work/runs results=$work/results scene=tests/data/sweep_report.toml cycles=9
+  pressure_amplitudes=0.1,0.5 fit_amplitudes=0.01,0.5 seeds=1-2 quick=(--quick)
+fi
+mkdir -p "$runs" "$results"
+p0=$(sed -n 's/^p0 *= *\([0-9.e+-]*\).*/\1/p' "$scene" | head -n 1)
+p0=${p0:-6e-4}  # loading.p0 unset: its default (docs/reference.md)
+for stage in $stages; do
+  case $stage in
+    dem)
+      if [[ ${#quick[@]} -gt 0 ]]; then
+        STAGES=ensemble KEEP="$runs/ensemble" SHAKEDOWN="$S" bench/onsets/run_study.sh --quick
+      else
+        STAGES=ensemble KEEP="$runs/ensemble" SHAKEDOWN="$S" JOBS="$jobs" bench/onsets/run_study.sh
+      fi ;;
+    pressure)
+      /usr/bin/time -f "pressure: wall %e s" "$S" dem sweep "$scene" --seeds "$seeds" \
+        --amplitudes "$pressure_amplitudes" --set loading.cycles="$cycles" \
+        --set loading.p0="$(python3 -c "print($p0 * $factor)")" -j "$jobs" -q \
+        -o "$runs/pressure" > "$results/pressure_sweep.log" 2>&1 || {
+        tail -n 20 "$results/pressure_sweep.log"; echo "pressure: the sweep failed"; exit 1; }
+      tail -n 1 "$results/pressure_sweep.log"
+      for table in summary ensemble limits; do
+        cp "$runs/pressure/sweep_$table.csv" "$results/pressure_$table.csv"
+      done
+      "$S" dem limits "$runs/pressure" | tee "$results/pressure_limits.txt" ;;
+    fit)
+      # The fit file: the main job's fit part (examples/demo.toml without [demo] and
+      # [quick]) with the study's runs, named relative to it.
+      python3 - "$settings" "$runs" "$results/fit.toml" "$fit_amplitudes" <<'PY'
+import glob, os, re, sys
+settings, runs, out, fitted = sys.argv[1:]
+fitted = [float(a) for a in fitted.split(",")]
+keep, text = True, []
+for line in open(settings):
+    if line.startswith("["):
+        keep = not re.match(r"\[(demo|quick)[.\]]", line)
+    if keep:
+        text.append(line)
+def amplitude(path):
+    return float(re.search(r"dem_amp_([^/]*)\.h5$", path).group(1))
+fit, validation = [], []
+for path in sorted(glob.glob(f"{runs}/ensemble/seed_*/dem_amp_*.h5"), key=amplitude):
+    if path.endswith(".checkpoint.h5"):
+        continue
+    near = any(abs(amplitude(path) - a) <= 1e-9 * a for a in fitted)
+    (fit if near else validation).append(path)
+rel = lambda ps: ", ".join(f'"{os.path.relpath(p, os.path.dirname(out))}"' for p in ps)
+def write(out, fit, validation, why):
+    body = "".join(text).replace(
+        "[fit]\n", f"[fit]\nruns = [{rel(fit)}]\nvalidation = [{rel(validation)}]\n", 1)
+    open(out, "w").write(f"# written by bench/calibration/run_study.sh from {settings}: {why}\n"
+                         + body)
+    print(f"{out}: {len(fit)} fitting runs, {len(validation)} validation runs")
+write(out, fit, validation, "the fit at P0")
+# At P0 x factor nothing is fitted: the fit starts from the P0 fit and stops at its start
+# point (one evaluation), so its "fitting" runs, the lowest amplitude's, are compared only.
+pressure = sorted((p for p in glob.glob(f"{runs}/pressure/seed_*/dem_amp_*.h5")
+                   if not p.endswith(".checkpoint.h5")), key=amplitude)
+lowest = [p for p in pressure if amplitude(p) == amplitude(pressure[0])]
+write(out.replace("fit.toml", "predict.toml"), lowest, [p for p in pressure if p not in lowest],
+      "the prediction at another P0")
+PY
+      budget=()
+      [[ ${#quick[@]} -gt 0 ]] && budget=(--set optimizer.max_evaluations=200 --set optimizer.max_seconds=20 --limit-samples 2)
+      # The stress form (the main job's), and the stress-ratio form, whose surfaces scale
+      # with p and so predict another confining pressure (bounds: the stress form's / P0).
+      /usr/bin/time -f "fit stress: wall %e s" "$S" fit "$results/fit.toml" "${budget[@]}" \
+        -o "$runs/fit_stress" > "$results/fit_stress.log" 2>&1 || {
+        tail -n 20 "$results/fit_stress.log"; echo "fit: the stress form failed"; exit 1; }
+      ratio=(--set fit.form=stress_ratio --set "parameters.radius_min.bounds=[1.7e-6, 0.017]"
+             --set "parameters.radius_max.bounds=[0.05, 0.99]"
+             --set "parameters.modulus_max.bounds=[8.3, 1667]"
+             --set "parameters.modulus_min.bounds=[0.017, 6.7]")
+      /usr/bin/time -f "fit stress_ratio: wall %e s" "$S" fit "$results/fit.toml" "${ratio[@]}" \
+        "${budget[@]}" -o "$runs/fit_ratio" > "$results/fit_ratio.log" 2>&1 || {
+        tail -n 20 "$results/fit_ratio.log"; echo "fit: the stress-ratio form failed"; exit 1; }
+      # Each fitted model at P0 x factor: the prediction (one evaluation from its fit).
+      for form in stress ratio; do
+        form_set=()
+        [[ $form == ratio ]] && form_set=("${ratio[@]}")
+        /usr/bin/time -f "predict $form: wall %e s" "$S" fit "$results/predict.toml" \
+          "${form_set[@]}" "${budget[@]}" --start-from "$runs/fit_$form" \
+          --set optimizer.max_evaluations=1 -o "$runs/predict_$form" \
+          > "$results/predict_$form.log" 2>&1 || {
+          tail -n 20 "$results/predict_$form.log"; echo "predict: the $form form failed"; exit 1; }
+      done
+      for report in fit_stress fit_ratio predict_stress predict_ratio; do
+        rm -rf "${results:?}/$report"
+        mkdir -p "$results/$report"
+        cp "$runs/$report"/*.{md,json,html,svg,toml} "$results/$report/"
+        tail -n 2 "$results/$report.log"
+      done ;;
+    *) echo "unknown stage $stage (dem, pressure, fit)"; exit 2 ;;
+  esac
+done
