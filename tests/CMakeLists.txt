@@ -71,6 +71,8 @@ shakedown_add_test(test_onset_estimate SOURCES test_onset_estimate.cpp LIBS shak
 shakedown_add_test(test_refinement SOURCES test_refinement.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_report SOURCES test_report.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_pipeline_demo SOURCES test_pipeline_demo.cpp LIBS shakedown::pipeline)
+# The command line's jobs as library calls: option values, the program's console, input checks.
+shakedown_add_test(test_pipeline_jobs SOURCES test_pipeline_jobs.cpp LIBS shakedown::pipeline)
 # The DEM sweep's own report: runs `shakedown dem sweep --report` and `dem report`. The sweep
 # every test reads is made once, by the fixture sweep_report_sweep (afresh: its folder is
 # the build's own); the tests make it themselves when run without ctest.
