@@ -77,6 +77,10 @@ struct SweepOutcome {
   bool refused = false;  ///< the MPI form: rank 0 refused the settings and said why (exit 2)
   int rounds = 0;        ///< refinement rounds in the design
   std::optional<calibration::RefinePlan> stop;  ///< how the refinement stopped (refining only)
+  /// The exit status a program gives it: 130 interrupted, 2 refused, 1 a run stopped early.
+  [[nodiscard]] int exit_status() const {
+    return interrupted ? 130 : refused ? 2 : stopped_early ? 1 : 0;
+  }
 };
 
 class SweepJob {

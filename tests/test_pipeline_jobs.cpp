@@ -1,18 +1,23 @@
 // The command line's jobs as library calls: the values of list options parsed once, with
 // messages that name the option, the item and what is allowed (pipeline/option_values.hpp);
 // the program's console, whose progress is rate-limited except for a run's last line
-// (pipeline/console.hpp).
+// (pipeline/console.hpp); and the jobs' checks of their input before any work.
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
 #include "pipeline/console.hpp"
+#include "pipeline/converge_job.hpp"
+#include "pipeline/dem_limits_job.hpp"
 #include "pipeline/option_values.hpp"
 #include "tests/test_support.hpp"
 
+namespace fs = std::filesystem;
 namespace pl = shakedown::pipeline;
 using shakedown::calibration::Onset;
 using shakedown::testing_support::error_of;
@@ -113,4 +118,34 @@ TEST(StderrConsole, SaysWithItsPrefixAndShowsOnlyProgressThatIsDueOrNow) {
   quiet.tell("wrote it");
   EXPECT_EQ(::testing::internal::GetCapturedStderr(), "shakedown fit: wrote it\n");
   EXPECT_FALSE(quiet.interrupted());
+}
+
+TEST(DemLimitsJob, RunFilesOfAFolderAreItsRunsInNameOrderWithoutCheckpoints) {
+  const fs::path dir = shakedown::testing_support::make_scratch_folder("pipeline_jobs_runs");
+  fs::create_directories(dir / "seed_2");
+  fs::create_directories(dir / "seed_1");
+  for (const char* name :
+       {"seed_2/dem_amp_0.1.h5", "seed_1/dem_amp_0.2.h5", "seed_1/dem_amp_0.1.h5",
+        "seed_1/dem_amp_0.3.checkpoint.h5", "seed_1/packing.h5", "notes.txt"})
+    std::ofstream(dir / name) << "x";
+  EXPECT_EQ(
+      pl::dem_run_files({(dir / "seed_1/packing.h5").string(), dir.string()}),
+      (std::vector<std::string>{
+          (dir / "seed_1/packing.h5").string(), (dir / "seed_1/dem_amp_0.1.h5").string(),
+          (dir / "seed_1/dem_amp_0.2.h5").string(), (dir / "seed_2/dem_amp_0.1.h5").string()}));
+  fs::create_directories(dir / "empty");
+  EXPECT_EQ(error_of([&] { pl::dem_run_files({(dir / "empty").string()}); }),
+            "dem limits: " + (dir / "empty").string() + " holds no run file (dem_amp_*.h5)");
+}
+
+TEST(ConvergeJob, AZeroAmplitudeIsRefusedBeforeAnyFolderIsMade) {
+  const fs::path dir = shakedown::testing_support::make_scratch_folder("pipeline_jobs_converge");
+  shakedown::dem::Scene scene;
+  pl::ConvergeJob job;
+  job.amplitude = 0.0;
+  job.folder = (dir / "converge").string();
+  EXPECT_EQ(error_of([&] { pl::run_converge(scene, job, {}); }),
+            "--amplitude 0 is out of range: allowed > 0 … 100 (a zero load has no loop to "
+            "converge)");
+  EXPECT_FALSE(fs::exists(job.folder));
 }

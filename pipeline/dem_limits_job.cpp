@@ -1,0 +1,65 @@
+#include "pipeline/dem_limits_job.hpp"
+
+#include <algorithm>
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <fmt/printf.h>
+
+#include "calibration/dem_run.hpp"
+#include "calibration/ensemble.hpp"
+#include "common/error.hpp"
+#include "common/hdf5_io.hpp"
+#include "common/output.hpp"
+
+namespace shakedown::pipeline {
+
+namespace fs = std::filesystem;
+
+std::vector<std::string> dem_run_files(const std::vector<std::string>& inputs) {
+  std::vector<std::string> files;
+  for (const std::string& input : inputs) {
+    if (!fs::is_directory(input)) {
+      files.push_back(input);
+      continue;
+    }
+    std::vector<std::string> found;
+    for (const auto& entry : fs::recursive_directory_iterator(input)) {
+      const std::string name = entry.path().filename().string();
+      if (entry.is_regular_file() && name.starts_with("dem_amp_") &&
+          entry.path().extension() == ".h5" && name.find(".checkpoint") == std::string::npos)
+        found.push_back(entry.path().string());
+    }
+    require(!found.empty(), fmt::format("dem limits: {} holds no run file (dem_amp_*.h5)", input));
+    std::sort(found.begin(), found.end());
+    files.insert(files.end(), found.begin(), found.end());
+  }
+  return files;
+}
+
+calibration::DemLimits run_dem_limits(const DemLimitsJob& job, const Console& console) {
+  const std::vector<std::string> files = dem_run_files(job.inputs);
+  io::OutputPlan plan;
+  for (const std::string& f : files) plan.input(f);
+  if (!job.output.empty()) {
+    io::check_output_file(job.output);
+    plan.file(job.output);
+  }
+  plan.claim();
+  std::vector<calibration::DemRun> runs = calibration::load_dem_runs(files);
+  if (job.cycles > 0)
+    for (calibration::DemRun& r : runs) r = calibration::first_cycles(r, job.cycles);
+  calibration::DemLimits limits = calibration::dem_limits(runs);
+  for (const std::string& e : limits.excluded) console.tell(e);
+  for (const calibration::AmplitudeInterval& iv : limits.limits)
+    console.print(fmt::sprintf("onset of %-21s bracket (%.4g, %.4g]  Δσ₅₀ %s", iv.name, iv.low,
+                               iv.high, calibration::onset_text(iv.estimate)));
+  if (job.output.empty()) return limits;
+  io::write_text_file(job.output, calibration::limits_csv(limits));
+  console.tell(fmt::format(
+      "wrote {} ({} runs{})", job.output, runs.size(),
+      job.cycles > 0 ? fmt::format(", judged on their first {} cycles", job.cycles) : ""));
+  return limits;
+}
+
+}  // namespace shakedown::pipeline
