@@ -1,8 +1,8 @@
 find_package(nlohmann_json 3 REQUIRED)
 shakedown_add_library(pipeline
-  SOURCES console.cpp converge_job.cpp dem_limits_job.cpp dem_run_job.cpp demo_settings.cpp
-          demo.cpp fit_job.cpp model_side.cpp option_values.cpp report_folder.cpp sweep_job.cpp
-          sweep_request.cpp
+  SOURCES compare_job.cpp console.cpp converge_job.cpp dem_limits_job.cpp dem_run_job.cpp
+          demo_settings.cpp demo.cpp fit_job.cpp model_jobs.cpp model_side.cpp option_values.cpp
+          report_folder.cpp sweep_job.cpp sweep_request.cpp
   PUBLIC shakedown::calibration shakedown::dem shakedown::common
   PRIVATE tomlplusplus::tomlplusplus fmt::fmt nlohmann_json::nlohmann_json
   PRECOMPILE <string> <vector> <fmt/format.h> <toml++/toml.h>)

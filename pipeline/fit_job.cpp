@@ -110,4 +110,34 @@ FitOutcome run_fit(FitJob job, const FitOptions& options, const Console& console
   return outcome;
 }
 
+FitOptions console_fit_options(const Console& console) {
+  FitOptions fo;
+  fo.interrupt = console.interrupt;
+  fo.progress = [console](const ProgressPoint& p) {
+    console.update(fmt::format("fit: evaluation {} ({}): misfit {:.5g}, best {:.5g}, elapsed {}",
+                               p.evaluation, p.stage, p.misfit, p.best,
+                               format_duration(p.seconds)));
+  };
+  return fo;
+}
+
+int tell_report(const Console& console, const ReportInput& report, const ReportFiles& files,
+                const std::string& folder) {
+  for (const std::string& w : files.warnings) console.tell("warning: " + w);
+  std::string summary = terminal_summary(report);
+  if (summary.ends_with('\n')) summary.pop_back();
+  if (!summary.empty()) console.print(summary);
+  console.tell(fmt::format("{}wrote {} (also report.md, report.json, {} plots)",
+                           report.interrupted ? "INTERRUPTED, best result so far: " : "",
+                           files.html, files.plots.size()));
+  const std::string written = fs::path(files.html).parent_path().string();
+  if (written != io::without_trailing_slash(folder))
+    console.tell(fmt::format(
+        "the complete earlier report in {} is kept: a report that is not complete never "
+        "replaces a complete one; this one is in {}",
+        folder, written));
+  if (report.interrupted) return 130;
+  return report.fit && report.fit->status == FitStatus::failed ? 1 : 0;
+}
+
 }  // namespace shakedown::pipeline

@@ -71,4 +71,16 @@ void fit_into_report(calibration::ReportInput& report, const calibration::FitSpe
 /// be written; an interrupt is not an error: the outcome holds the best point so far.
 FitOutcome run_fit(FitJob job, const calibration::FitOptions& options, const Console& console);
 
+/// The optimiser's progress as the console's progress lines ("fit: evaluation 12 (global):
+/// misfit …, best …, elapsed …") and the console's interrupt: the options `shakedown fit`
+/// gives run_fit().
+calibration::FitOptions console_fit_options(const Console& console);
+
+/// Tells what a finished report says and where it is: its warnings, its summary
+/// (calibration::terminal_summary) as the console's answer, the files written, and, when they
+/// went elsewhere, that the complete earlier report in `folder` (the -o given) was kept.
+/// Returns the exit status a program gives it: 130 interrupted, 1 the fit failed, else 0.
+int tell_report(const Console& console, const calibration::ReportInput& report,
+                const calibration::ReportFiles& files, const std::string& folder);
+
 }  // namespace shakedown::pipeline

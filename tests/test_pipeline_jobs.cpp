@@ -14,6 +14,7 @@
 #include "pipeline/console.hpp"
 #include "pipeline/converge_job.hpp"
 #include "pipeline/dem_limits_job.hpp"
+#include "pipeline/model_jobs.hpp"
 #include "pipeline/option_values.hpp"
 #include "tests/test_support.hpp"
 
@@ -148,4 +149,22 @@ TEST(ConvergeJob, AZeroAmplitudeIsRefusedBeforeAnyFolderIsMade) {
             "--amplitude 0 is out of range: allowed > 0 … 100 (a zero load has no loop to "
             "converge)");
   EXPECT_FALSE(fs::exists(job.folder));
+}
+
+TEST(ModelJob, TheDefaultPathIsTheDemLoadingInTheModelsUnits) {
+  const auto model = shakedown::plasticity::load_model(std::string(SHAKEDOWN_SOURCE_DIR) +
+                                                       "/examples/model_10_surfaces.toml");
+  pl::ModelJob job;
+  job.p0 = 2e-3;
+  job.amplitude = 0.3;
+  job.period = 50.0;
+  const auto path = pl::model_job_path(job, model);
+  EXPECT_EQ(path.cycles, 100);  // the default without --cycles
+  EXPECT_DOUBLE_EQ(path.p0, 2e-3);
+  EXPECT_DOUBLE_EQ(path.amplitude, 0.3);
+  EXPECT_DOUBLE_EQ(path.period, 50.0);
+  EXPECT_EQ(path.stress_unit, model.stress_unit);
+  EXPECT_EQ(path.time_unit, model.time_unit);
+  job.cycles = 7;
+  EXPECT_EQ(pl::model_job_path(job, model).cycles, 7);
 }
