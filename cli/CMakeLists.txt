@@ -1,6 +1,6 @@
 add_executable(shakedown
   main.cpp
-  progress.cpp
+  console.cpp
   validators.cpp
   dem_commands.cpp
   dem_limits_command.cpp

@@ -9,7 +9,6 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
-#include "cli/progress.hpp"
 #include "common/error.hpp"
 #include "pipeline/sweep_job.hpp"
 #include "pipeline/sweep_report.hpp"

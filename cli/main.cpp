@@ -8,7 +8,6 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/commands.hpp"
-#include "cli/progress.hpp"
 #include "common/error.hpp"
 #include "common/version.hpp"
 #include "pipeline/demo_settings.hpp"
