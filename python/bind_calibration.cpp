@@ -14,6 +14,7 @@
 #include "calibration/report.hpp"
 #include "common/output.hpp"
 #include "pipeline/console.hpp"
+#include "pipeline/dem_limits_job.hpp"
 #include "pipeline/fit_job.hpp"
 #include "python/convert.hpp"
 
@@ -24,7 +25,7 @@ namespace {
 using namespace shakedown::calibration;
 
 py::dict dem_regimes(const std::vector<std::string>& files) {
-  const DemLimits limits = dem_limits(load_dem_runs(files));
+  const DemLimits limits = dem_limits(load_dem_runs(pipeline::dem_run_files(files)));
   py::list runs;
   for (const DemClassification& c : limits.runs) {
     py::dict d;
@@ -170,8 +171,9 @@ py::tuple fit(FitSpec spec, const std::optional<std::string>& output, int limit_
 
 void bind_calibration(py::module_& m) {
   m.def("dem_regimes", &dem_regimes, py::arg("run_files"),
-        "The DEM side of the limits over a set of run files (an ensemble when several seeds "
-        "share an amplitude): {runs: [{file, amplitude, regime, reason, rate, …}], amplitudes: "
+        "The DEM side of the limits over a set of run files, or folders of them (a sweep, as "
+        "`shakedown dem limits` takes them; an ensemble when several seeds share an "
+        "amplitude): {runs: [{file, amplitude, regime, reason, rate, …}], amplitudes: "
         "{amplitude, regime, samples, agreeing, rate_mean, rate_std, rate_min, rate_max}, "
         "onsets: [{name, low, high, found, …}], monotone, inversions, excluded}.");
   m.def("model_rates", &model_rates, py::arg("model"), py::arg("p0"), py::arg("period"),

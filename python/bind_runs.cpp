@@ -17,6 +17,7 @@
 #include "dem/run_files.hpp"
 #include "dem/sample.hpp"
 #include "dem/sweep.hpp"
+#include "pipeline/option_values.hpp"
 #include "plasticity/integrate.hpp"
 #include "plasticity/response.hpp"
 #include "plasticity/shakedown.hpp"
@@ -338,8 +339,10 @@ py::dict sweep(const dem::Scene& scene, const std::vector<double>& amplitudes,
                const std::string& folder, const std::optional<std::vector<std::uint64_t>>& seeds,
                int jobs, bool csv, py::object progress) {
   require(!amplitudes.empty(), "sweep: give at least one amplitude");
+  pipeline::check_amplitudes(amplitudes, "amplitudes");
   const bool ensemble = seeds.has_value();
   require(!ensemble || !seeds->empty(), "sweep: seeds is empty; give at least one, or None");
+  if (ensemble) pipeline::check_seeds(*seeds, "seeds");
   require(!ensemble || scene.preparation.from_file.empty(),
           scene.source + ": seeds prepares one sample per seed, but preparation.from_file = \"" +
               scene.preparation.from_file + "\" loads one; remove one of the two");

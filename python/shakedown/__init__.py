@@ -31,7 +31,7 @@ The DEM
     run_dem(scene, output=None, progress=None) -> {history, cycles, units, status, ...}
     sweep(scene, amplitudes, folder, seeds=None, jobs=0, progress=None) -> {runs, summary, ...}
     read_run(path) -> run_dem's structure, from a run file
-    dem_regimes(run_files) -> {runs, amplitudes, onsets, ...}
+    dem_regimes(run_files_or_folders) -> {runs, amplitudes, onsets, ...}
 
 Calibration
     fit(spec_or_path, output=None, limit_samples=20, progress=None, start_from=None)

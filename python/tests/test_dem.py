@@ -115,6 +115,19 @@ def test_sweep_of_two_samples(quick, tmp_path):
     assert regimes["amplitudes"]["amplitude"].tolist() == [0.05, 0.2]
     assert regimes["amplitudes"]["samples"].tolist() == [2.0, 2.0]
     assert len(regimes["runs"]) == 4
+    # The sweep's folder stands for its runs, as in `shakedown dem limits`.
+    from_folder = shakedown.dem_regimes([folder])
+    assert [r["file"] for r in from_folder["runs"]] == [r["file"] for r in regimes["runs"]]
+
+
+def test_sweep_checks_its_seeds_and_amplitudes_as_dem_sweep_does(quick, tmp_path):
+    # Refused before any work, with the messages of --seeds and --amplitudes.
+    folder = tmp_path / "sweep"
+    with pytest.raises(shakedown.Error, match="seeds: seed 2 is given twice"):
+        shakedown.sweep(quick, [0.05], folder, seeds=[1, 2, 2])
+    with pytest.raises(shakedown.Error, match="amplitudes: 200 is not a number in 0 … 100"):
+        shakedown.sweep(quick, [0.05, 200], folder)
+    assert not folder.exists()
 
 
 def test_sweep_claims_its_names_as_dem_sweep_does(quick, tmp_path, program):
