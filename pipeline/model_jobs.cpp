@@ -243,7 +243,7 @@ ShakedownLimits run_model_limits(const ModelJob& job, const Console& console) {
   console.tell(fmt::sprintf("%s, DEM path P0 = %g, period %g, amplitudes %g … %g, tolerance %g",
                             model.name, job.p0, job.period, job.amplitude_min, job.amplitude_max,
                             job.limit_tolerance));
-  const ShakedownLimits l = find_limits(model, job.p0, job.period, lo);
+  ShakedownLimits l = find_limits(model, job.p0, job.period, lo);
   console.done();
   console.print(fmt::sprintf("%-22s %-12s %14s %14s %14s  %s", "transition", "where", "low", "high",
                              "estimate", "regimes below / above"));
