@@ -5,7 +5,6 @@
 /// they run inside CLI11's parse() and may throw shakedown::Error.
 
 #include <atomic>
-#include <functional>
 #include <string>
 
 #include <CLI/CLI.hpp>

@@ -1,6 +1,5 @@
 // The program's console, its Ctrl-C, its exit status and its command line as typed.
 #include <signal.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <csignal>

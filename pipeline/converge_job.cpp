@@ -78,12 +78,6 @@ ConvergeOutcome run_converge(const dem::Scene& scene, const ConvergeJob& job,
           fmt::format("--amplitude {} is out of range: allowed > 0 … 100 (a zero load has no "
                       "loop to converge)",
                       job.amplitude));
-  const std::string folder = job.folder.empty() ? "converge" : job.folder;
-  io::prepare_output_folder(folder);
-  io::OutputPlan plan;
-  plan.input(scene.source);
-  plan.input(scene.preparation.from_file);
-  plan.folder(folder);
   dem::ConvergenceOptions options;
   options.amplitude = job.amplitude;
   options.cycles = job.cycles;
@@ -94,6 +88,13 @@ ConvergeOutcome run_converge(const dem::Scene& scene, const ConvergeJob& job,
     options.time_step_factors =
         parse_numbers(job.time_step_factors, "--time-step-factors", 1e-6,
                       dem::stable_time_step_factor(scene.integration.integrator), "0.05,0.025");
+  // The folder's parents are made only once every option is known to be good.
+  const std::string folder = job.folder.empty() ? "converge" : job.folder;
+  io::prepare_output_folder(folder);
+  io::OutputPlan plan;
+  plan.input(scene.source);
+  plan.input(scene.preparation.from_file);
+  plan.folder(folder);
   options.jobs =
       job.jobs > 0 ? job.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   options.interrupt = console.interrupt;

@@ -16,7 +16,8 @@ namespace shakedown::pipeline {
 
 namespace fs = std::filesystem;
 
-std::vector<std::string> dem_run_files(const std::vector<std::string>& inputs) {
+std::vector<std::string> dem_run_files(const std::vector<std::string>& inputs,
+                                       const std::string& who) {
   std::vector<std::string> files;
   for (const std::string& input : inputs) {
     if (!fs::is_directory(input)) {
@@ -26,11 +27,18 @@ std::vector<std::string> dem_run_files(const std::vector<std::string>& inputs) {
     std::vector<std::string> found;
     for (const auto& entry : fs::recursive_directory_iterator(input)) {
       const std::string name = entry.path().filename().string();
-      if (entry.is_regular_file() && name.starts_with("dem_amp_") &&
-          entry.path().extension() == ".h5" && name.find(".checkpoint") == std::string::npos)
-        found.push_back(entry.path().string());
+      if (!entry.is_regular_file() || !name.starts_with("dem_amp_") ||
+          entry.path().extension() != ".h5" || name.find(".checkpoint") != std::string::npos)
+        continue;
+      // An interrupted run's cycles stand for it only while it has no finished file: a
+      // finished run beside the part an earlier attempt left is that run, not two.
+      const std::string path = entry.path().string();
+      const std::string tag = ".incomplete.h5";
+      if (path.ends_with(tag) && fs::exists(path.substr(0, path.size() - tag.size()) + ".h5"))
+        continue;
+      found.push_back(path);
     }
-    require(!found.empty(), fmt::format("dem limits: {} holds no run file (dem_amp_*.h5)", input));
+    require(!found.empty(), fmt::format("{}: {} holds no run file (dem_amp_*.h5)", who, input));
     std::sort(found.begin(), found.end());
     files.insert(files.end(), found.begin(), found.end());
   }
@@ -38,7 +46,7 @@ std::vector<std::string> dem_run_files(const std::vector<std::string>& inputs) {
 }
 
 calibration::DemLimits run_dem_limits(const DemLimitsJob& job, const Console& console) {
-  const std::vector<std::string> files = dem_run_files(job.inputs);
+  const std::vector<std::string> files = dem_run_files(job.inputs, "dem limits");
   io::OutputPlan plan;
   for (const std::string& f : files) plan.input(f);
   if (!job.output.empty()) {

@@ -14,8 +14,11 @@ namespace shakedown::pipeline {
 
 /// The run files named: a file as it is, a folder as every dem_amp_*.h5 under it (a sweep,
 /// an ensemble's seed_<s>/ folders; no checkpoint), in name order, so that a table does not
-/// depend on the file system's order. Throws Error naming a folder that holds no run file.
-std::vector<std::string> dem_run_files(const std::vector<std::string>& inputs);
+/// depend on the file system's order; an interrupted run's part (dem_amp_*.incomplete.h5)
+/// only where its finished file is missing. Throws Error naming `who` (the caller, e.g. "dem
+/// limits") and a folder that holds no run file.
+std::vector<std::string> dem_run_files(const std::vector<std::string>& inputs,
+                                       const std::string& who);
 
 /// The runs `shakedown dem limits` judges and where its table goes.
 struct DemLimitsJob {

@@ -1,5 +1,7 @@
 #include "pipeline/sweep_job.hpp"
 
+#include "pipeline/dem_run_job.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -49,13 +51,6 @@ std::string file_text(const std::string& path) {
   std::ostringstream text;
   text << in.rdbuf();
   return text.str();
-}
-
-std::string progress_line(const dem::CycleProgress& p) {
-  const double eta = p.cycle > 0 ? p.elapsed_seconds / p.cycle * (p.cycles - p.cycle) : NAN;
-  return fmt::format("cycle {}/{}  gamma = {:.6g}  Lambda = {:.4g}  elapsed {}  left ~{}", p.cycle,
-                     p.cycles, p.gamma, p.lambda, format_duration(p.elapsed_seconds),
-                     format_duration(eta));
 }
 
 /// A CSV field: quoted when it holds a comma or a quote.
@@ -357,7 +352,7 @@ bool SweepJob::make_runs(std::size_t begin, std::size_t end) {
         const DesignRun& r = design_[held[h]];
         console_.update(fmt::format("{}amplitude {:.4g}: {}",
                                     s.ensemble ? fmt::format("seed {} ", r.seed) : std::string(),
-                                    r.amplitude, progress_line(p)));
+                                    r.amplitude, cycle_progress_line(p)));
         if (s.after_cycle) s.after_cycle(p.cycle);
       },
       console_.interrupt, s.resume);

@@ -25,7 +25,7 @@ namespace {
 using namespace shakedown::calibration;
 
 py::dict dem_regimes(const std::vector<std::string>& files) {
-  const DemLimits limits = dem_limits(load_dem_runs(pipeline::dem_run_files(files)));
+  const DemLimits limits = dem_limits(load_dem_runs(pipeline::dem_run_files(files, "dem_regimes")));
   py::list runs;
   for (const DemClassification& c : limits.runs) {
     py::dict d;
