@@ -9,6 +9,7 @@
 
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
+#include "common/number_format.hpp"
 
 namespace shakedown::calibration {
 
@@ -345,10 +346,9 @@ DemClassification classify_dem_run(const DemRun& run, const DemClassifyOptions& 
     }
     if (out.arctan.fitted)
       out.reason += fmt::format(
-          "; post-compaction γ_N = {:.4g} arctan({:.4g} N + {:.4g}) + "
-          "{:.4g} over cycles {}–{} (RMS {:.2g})",
-          out.arctan.a, out.arctan.b, out.arctan.c, out.arctan.d, out.arctan.first, out.arctan.last,
-          out.arctan.rms);
+          "; post-compaction γ_N = {:.4g} arctan({:.4g} N{}){} over cycles {}–{} (RMS {:.2g})",
+          out.arctan.a, out.arctan.b, signed_term(out.arctan.c), signed_term(out.arctan.d),
+          out.arctan.first, out.arctan.last, out.arctan.rms);
   } else {
     out.arctan.note = "no post-compaction transient in this regime";
   }

@@ -23,4 +23,11 @@ inline std::string toml_number(double v) {
   return text;
 }
 
+/// A term of a sum after the first, its sign as the operator, with `digits` significant
+/// digits: signed_term(-5040) is " − 5040" (U+2212), signed_term(2.5) " + 2.5", so that a
+/// sum reads "arctan(102.9 N − 5040)" and not "arctan(102.9 N + -5040)".
+inline std::string signed_term(double v, int digits = 4) {
+  return fmt::format("{} {:.{}g}", std::signbit(v) ? " −" : " +", std::abs(v), digits);
+}
+
 }  // namespace shakedown

@@ -169,6 +169,12 @@ TEST(DemRegimes, RatchetingAfterAnArctanPostCompaction) {
   EXPECT_NEAR(c.arctan.c, kC, 1e-6 * kC);
   EXPECT_NEAR(c.arctan.d, kD, 1e-6 * std::abs(kD));
   EXPECT_LT(c.arctan.rms, 1e-12 * kA);
+  // The law in the reason with its signs as operators: d = −a arctan(0.5) < 0 reads
+  // "− 0.0004636", not "+ -0.0004636".
+  EXPECT_NE(c.reason.find("γ_N = 0.001 arctan(0.1 N + 0.5) − 0.0004636 over cycles 1–"),
+            std::string::npos)
+      << c.reason;
+  EXPECT_EQ(c.reason.find("+ -"), std::string::npos) << c.reason;
 }
 
 // Bursts against sustained rates. Every series carries a Gaussian scatter of 2e-9 on γ_N
