@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include <cerrno>
-#include <climits>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -29,20 +28,15 @@ std::string terminal_summary(const ReportInput& in) {
   std::string s;
   if (in.interrupted) s += "INTERRUPTED: best result so far\n";
   // The answer first, as in the report.
-  const auto judged = [](int offset, bool agrees, const std::string& text) {
-    return offset == INT_MAX ? std::string()
-                             : (agrees ? "agrees" : "DISAGREES") + std::string(" (") + text + ")";
+  const auto judged = [](const OnsetComparison& c) {
+    return c.compared() ? c.text : std::string();
   };
   for (const OnsetView& o : d.onsets)
     s += fmt::format(
-        "  onset of {:<21} DEM {:<16} Δσ₅₀ {:<30} model by the DEM's rules {:<18} {:<26} "
-        "model's own limit {} {}\n",
-        o.name, o.dem ? interval_text(o.dem->low, o.dem->high) : "—",
-        o.dem && o.dem->estimate.runs > 0 ? onset_text(o.dem->estimate) : "—",
-        o.rule_offset == INT_MAX ? "—" : interval_text(o.rule.low, o.rule.high),
-        judged(o.rule_offset, o.rule_agrees, o.rule_agreement),
-        o.model ? (o.model->found() ? num(o.model->estimate) : to_string(o.model->location)) : "—",
-        judged(o.offset, o.agrees, o.agreement));
+        "  onset of {:<21} DEM Δσ₅₀ {:<30} model by the DEM's rules {:<10} {:<40} "
+        "model's own limit {:<10} {}\n",
+        o.name, o.dem && o.dem->estimate.runs > 0 ? onset_text(o.dem->estimate) : "—",
+        model_onset_text(o.by_rules), judged(o.by_rules), model_onset_text(o.own), judged(o.own));
   s += d.verdict + "\n";
   if (in.model_limits) {
     const plasticity::ShakedownLimits& best = in.model_limits->best;

@@ -57,32 +57,76 @@ int offset_of(const std::vector<double>& amplitudes, double high, double estimat
   return interval_index(amplitudes, estimate) - interval_index(amplitudes, high);
 }
 
-std::string agreement_text(int offset) {
+std::string grid_text(int offset) {
   return offset == 0 ? "inside"
          : std::abs(offset) == 1
              ? (offset > 0 ? "next interval up" : "next interval down")
              : fmt::format("{} intervals {}", std::abs(offset), offset > 0 ? "up" : "down");
 }
 
-void compare_onset(OnsetView& o, const std::vector<double>& amplitudes) {
-  if (o.dem == nullptr || amplitudes.empty()) {
-    o.agreement = "—";
+/// The model's onset (low = high: a number; else a bound) against the DEM's estimate: its
+/// outcome and text (see report_data.hpp).
+void judge_against_estimate(const OnsetEstimate& e, OnsetComparison& c) {
+  const bool interval = e.placement == OnsetPlacement::estimated;
+  if (e.runs == 0 || e.placement == OnsetPlacement::unplaced) {
+    c.outcome = OnsetAgreement::undecided;
+    c.text = "not decided: the DEM's runs do not place this onset";
     return;
   }
+  // The DEM's range: the interval, a bound's half-line (low 0 or high ∞), or "between".
+  const double low = e.low, high = e.high;
+  const std::string range = interval ? fmt::format("the {:g} % interval", 100.0 * e.level)
+                            : e.placement == OnsetPlacement::between ? std::string("the range")
+                                                                     : std::string("the bound");
+  if (low <= c.low && c.high <= high) {
+    c.outcome = interval ? OnsetAgreement::inside : OnsetAgreement::within_bound;
+    c.text = interval ? "agrees: inside " + range : "consistent with " + range;
+  } else if (c.high < low || c.low > high) {
+    c.outcome = interval ? OnsetAgreement::outside : OnsetAgreement::beyond_bound;
+    c.text = fmt::format("DISAGREES: {} {}", c.high < low ? "below" : "above", range);
+  } else {  // only a model's bound can straddle an end of the DEM's range
+    c.outcome = OnsetAgreement::undecided;  // first: model_onset_text reads it
+    c.text = fmt::format("not decided: the model's onset, {}, reaches into {}", model_onset_text(c),
+                         range);
+  }
+}
+
+/// Compares the model's onset, low = high = a number or a bound, with the DEM's `dem`.
+OnsetComparison compare_with_dem(const AmplitudeInterval& dem,
+                                 const std::vector<double>& amplitudes, double low, double high) {
+  OnsetComparison c;
+  c.low = low;
+  c.high = high;
+  judge_against_estimate(dem.estimate, c);
+  if (!amplitudes.empty()) {
+    // On the grid a bound counts as its open end (∞ above the model's range).
+    c.grid_offset = offset_of(amplitudes, dem.high, high);
+    c.grid_text = grid_text(c.grid_offset);
+  }
+  return c;
+}
+
+void compare_onset(OnsetView& o, const std::vector<double>& amplitudes) {
+  if (o.dem == nullptr) return;
+  const double inf = std::numeric_limits<double>::infinity();
   if (o.model != nullptr) {
-    o.offset = offset_of(amplitudes, o.dem->high, o.model->estimate);
-    o.agrees = std::abs(o.offset) <= 1;
-    o.agreement = agreement_text(o.offset);
-    if (o.percentiles != nullptr)
-      o.range_overlaps = (*o.percentiles)[0] <= o.dem->high && (*o.percentiles)[2] > o.dem->low;
-  } else {
-    o.agreement = "—";
+    const plasticity::LimitBracket& m = *o.model;
+    const double low = m.location == plasticity::LimitLocation::below_range   ? 0.0
+                       : m.location == plasticity::LimitLocation::above_range ? m.low
+                                                                              : m.estimate;
+    const double high = m.location == plasticity::LimitLocation::below_range   ? m.high
+                        : m.location == plasticity::LimitLocation::above_range ? inf
+                                                                               : m.estimate;
+    o.own = compare_with_dem(*o.dem, amplitudes, low, high);
+    const OnsetEstimate& e = o.dem->estimate;
+    if (o.percentiles != nullptr && e.runs > 0 && e.placement != OnsetPlacement::unplaced)
+      o.range_overlaps = (*o.percentiles)[0] <= e.high && (*o.percentiles)[2] >= e.low;
   }
   if (std::isfinite(o.rule.estimate) && !o.rule.name.empty()) {
-    o.rule_offset =
-        offset_of(amplitudes, o.dem->high, std::isinf(o.rule.high) ? o.rule.high : o.rule.estimate);
-    o.rule_agrees = std::abs(o.rule_offset) <= 1;
-    o.rule_agreement = agreement_text(o.rule_offset);
+    // Not found: beyond the curve's grid, a bound (above: high = ∞; below: low = 0).
+    const double low = o.rule.found ? o.rule.estimate : o.rule.low;
+    const double high = o.rule.found ? o.rule.estimate : o.rule.high;
+    o.by_rules = compare_with_dem(*o.dem, amplitudes, low, high);
   }
 }
 
@@ -181,34 +225,32 @@ std::vector<OnsetView> onset_views(const ReportInput& in) {
       o.onset = onset;
       o.model = &model_limit(in.model_limits->best, onset);
       o.percentiles = percentiles_of(*in.model_limits, onset);
-      o.agreement = "—";
       onsets.push_back(o);
     }
   }
   return onsets;
 }
 
-/// How many onsets the model's own limit search compared, and of those agreed.
-struct StrictCount {
-  int compared = 0, agreeing = 0;
-};
+void count(const OnsetComparison& c, AgreementCount& n) {
+  if (!c.compared()) return;
+  ++n.compared;
+  n.inside += c.outcome == OnsetAgreement::inside;
+  n.within_bound += c.outcome == OnsetAgreement::within_bound;
+  n.disagreeing += c.disagrees();
+  n.undecided += c.outcome == OnsetAgreement::undecided;
+}
 
-/// Counts the onsets compared and agreeing, by the verdict's comparison (into `d`) and by the
-/// model's own limit search (returned).
-StrictCount count_agreement(ReportData& d) {
-  StrictCount strict;
+/// Counts the onsets by outcome: by the verdict's comparison and by the model's own search.
+void count_agreement(ReportData& d) {
   for (const OnsetView& o : d.onsets) {
-    if (o.offset != INT_MAX) {
-      ++strict.compared;
-      if (o.agrees) ++strict.agreeing;
-    }
-    const int offset = d.verdict_by_rules ? o.rule_offset : o.offset;
-    if (offset != INT_MAX) {
-      ++d.onsets_compared;
-      if (std::abs(offset) <= 1) ++d.onsets_agreeing;
-    }
+    count(o.own, d.own_counts);
+    count(d.verdict_by_rules ? o.by_rules : o.own, d.counts);
   }
-  return strict;
+  const AgreementCount& n = d.counts;
+  d.agreement = n.compared == 0     ? ""
+                : n.disagreeing > 0 ? "DO NOT AGREE"
+                : n.undecided > 0   ? "UNDECIDED"
+                                    : "AGREE";
 }
 
 /// The fit's parameters with their status; empty without a fit.
@@ -253,34 +295,76 @@ std::string question_text(const ReportInput& in, const ReportData& d) {
          "limits), side by side.";
 }
 
-/// The answer in one sentence: whether the two sides agree on every onset compared.
-std::string verdict_text(const ReportInput& in, const ReportData& d, StrictCount strict) {
-  if (d.onsets_compared == 0 && strict.compared == 0)
-    return in.dem_limits ? "The model's limits were not computed, so the two sides "
-                           "cannot be "
+/// "a", "a and b", "a, b and c".
+std::string and_join(const std::vector<std::string>& names) {
+  if (names.size() < 2) return names.empty() ? std::string() : names.front();
+  return fmt::format("{} and {}", fmt::join(names.begin(), names.end() - 1, ", "), names.back());
+}
+
+/// The outcomes of `n` in words, those with none left out: "1 inside the DEM's 90 %
+/// interval, 1 consistent with its bound, 1 outside".
+std::string counts_text(const AgreementCount& n) {
+  std::vector<std::string> parts;
+  if (n.inside > 0) parts.push_back(fmt::format("{} inside the DEM's 90 % interval", n.inside));
+  if (n.within_bound > 0)
+    parts.push_back(fmt::format("{} consistent with its bound", n.within_bound));
+  if (n.disagreeing > 0) parts.push_back(fmt::format("{} outside", n.disagreeing));
+  if (n.undecided > 0) parts.push_back(fmt::format("{} not decided", n.undecided));
+  return fmt::format("{}", fmt::join(parts, ", "));
+}
+
+/// The answer in one sentence: the headline (AGREE, DO NOT AGREE, UNDECIDED) with the onsets
+/// of each outcome, and the model's own limit search beside it.
+std::string verdict_text(const ReportInput& in, const ReportData& d) {
+  if (d.counts.compared == 0 && d.own_counts.compared == 0)
+    return in.dem_limits ? "The model's limits were not computed, so the two sides cannot be "
                            "compared."
                          : "No DEM sweep is given, so only the model's limits are shown.";
-  std::vector<std::string> off;
+  std::vector<std::string> inside, bound, off, undecided;
   for (const OnsetView& o : d.onsets) {
-    const int offset = d.verdict_by_rules ? o.rule_offset : o.offset;
-    if (offset != INT_MAX && std::abs(offset) > 1)
-      off.push_back(fmt::format("{} ({})", o.name, agreement_text(offset)));
+    const OnsetComparison& c = d.verdict_by_rules ? o.by_rules : o.own;
+    // "DISAGREES: below the bound" → "below the bound"
+    const auto why = [&c] { return c.text.substr(c.text.find(": ") + 2); };
+    if (c.outcome == OnsetAgreement::inside) inside.push_back(o.name);
+    if (c.outcome == OnsetAgreement::within_bound) bound.push_back(o.name);
+    if (c.disagrees())
+      off.push_back(fmt::format("{} (model {}, {}: DEM {})", o.name, model_onset_text(c), why(),
+                                onset_text(o.dem->estimate)));
+    if (c.outcome == OnsetAgreement::undecided)
+      undecided.push_back(fmt::format("{} ({})", o.name, why()));
   }
-  const std::string how = d.verdict_by_rules
-                              ? "the model's regimes judged by the DEM's rules lie inside the "
-                                "DEM's interval or the next one"
-                              : "the model's limits lie inside the DEM's interval or the next one";
-  std::string verdict =
-      d.onsets_agreeing == d.onsets_compared
-          ? fmt::format("AGREE: for all {} onsets, {}.", d.onsets_compared, how)
-          : fmt::format("DO NOT AGREE: {} of {} onsets agree ({}); off: {}.", d.onsets_agreeing,
-                        d.onsets_compared, how, fmt::join(off, "; "));
-  if (d.verdict_by_rules && strict.compared > 0)
+  // What the onsets that neither disagree nor are undecided say.
+  std::vector<std::string> parts;
+  if (!inside.empty())
+    parts.push_back("lie inside the DEM's 90 % interval for " + and_join(inside));
+  if (!bound.empty())
+    parts.push_back(fmt::format("are consistent with the DEM's bound{} for {}",
+                                bound.size() == 1 ? "" : "s", and_join(bound)));
+  const std::string model = d.verdict_by_rules ? "the model's onsets judged by the DEM's rules"
+                                               : "the model's own limits";
+  const std::string agreeing =
+      parts.empty() ? std::string() : fmt::format("{} {}", model, and_join(parts));
+  const AgreementCount& n = d.counts;
+  std::string verdict;
+  if (n.compared == 0)
+    verdict = "The model's onsets by the DEM's rules could not be compared.";
+  else if (n.disagreeing > 0)
+    verdict = fmt::format("DO NOT AGREE: {} of {} onsets {} outside the DEM's range: {}.{}{}",
+                          n.disagreeing, n.compared, n.disagreeing == 1 ? "lies" : "lie",
+                          fmt::join(off, "; "),
+                          undecided.empty() ? "" : " Not decided: " + and_join(undecided) + ".",
+                          agreeing.empty() ? "" : " For the others, " + agreeing + ".");
+  else if (n.undecided > 0)
+    verdict = fmt::format("UNDECIDED: {} of {} onsets not decided: {}.{} None lies outside.",
+                          n.undecided, n.compared, and_join(undecided),
+                          agreeing.empty() ? "" : " For the others, " + agreeing + ".");
+  else
+    verdict = fmt::format("AGREE on all {} onsets: {}.", n.compared, agreeing);
+  if (d.verdict_by_rules && d.own_counts.compared > 0)
     verdict += fmt::format(
-        " The model's own limit search, which calls any "
-        "ratchet however small ratcheting, "
-        "agrees on {} of {}.",
-        strict.agreeing, strict.compared);
+        " The model's own limit search (any ratchet, however small, is ratcheting): of {} "
+        "onsets, {}.",
+        d.own_counts.compared, counts_text(d.own_counts));
   return verdict;
 }
 
@@ -308,7 +392,7 @@ std::optional<std::string> ensemble_caveat(const OnsetView& o, bool verdict_by_r
     parts.push_back(fmt::format("{} (seed{} {})", interval_text(interval.first, interval.second),
                                 seeds.size() > 1 ? "s" : "", fmt::join(seeds, ", ")));
   std::string model;
-  const bool by_rules = verdict_by_rules && o.rule_offset != INT_MAX;
+  const bool by_rules = verdict_by_rules && o.by_rules.compared();
   const double m_low = by_rules ? o.rule.low : (o.model ? o.model->low : kNaN);
   const double m_high = by_rules ? o.rule.high : (o.model ? o.model->high : kNaN);
   if (std::isfinite(m_low) && !std::isnan(m_high)) {
@@ -433,6 +517,30 @@ std::optional<std::string> rate_dependence_caveat(const std::vector<DemRun>& run
 
 }  // namespace
 
+std::string to_string(OnsetAgreement agreement) {
+  switch (agreement) {
+    case OnsetAgreement::not_compared:
+      return "not compared";
+    case OnsetAgreement::inside:
+      return "inside";
+    case OnsetAgreement::outside:
+      return "outside";
+    case OnsetAgreement::within_bound:
+      return "within bound";
+    case OnsetAgreement::beyond_bound:
+      return "beyond bound";
+    case OnsetAgreement::undecided:
+      return "undecided";
+  }
+  return "not compared";
+}
+
+std::string model_onset_text(const OnsetComparison& c) {
+  if (!c.compared()) return "—";
+  if (c.low == c.high) return report_number(c.low);
+  return std::isinf(c.high) ? "> " + report_number(c.low) : "< " + report_number(c.high);
+}
+
 std::string report_number(double x, int digits) {
   if (std::isnan(x)) return "—";
   if (std::isinf(x)) return x > 0 ? "∞" : "−∞";
@@ -459,11 +567,11 @@ ReportData report_data(const ReportInput& in) {
   d.onsets = onset_views(in);
   // The verdict compares the DEM's rules on both sides wherever the model has a rate curve.
   d.verdict_by_rules = std::any_of(d.onsets.begin(), d.onsets.end(),
-                                   [](const OnsetView& o) { return o.rule_offset != INT_MAX; });
-  const StrictCount strict = count_agreement(d);
+                                   [](const OnsetView& o) { return o.by_rules.compared(); });
+  count_agreement(d);
   d.parameters = parameter_views(in);
   d.question = question_text(in, d);
-  d.verdict = verdict_text(in, d, strict);
+  d.verdict = verdict_text(in, d);
 
   const auto add = [&d](std::optional<std::string> caveat) {
     if (caveat) d.caveats.push_back(std::move(*caveat));

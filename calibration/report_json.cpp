@@ -62,6 +62,21 @@ json interval_json(const AmplitudeInterval& iv) {
               {"estimate", estimate_json(iv.estimate)}};
 }
 
+/// The model's onset against the DEM's (report_data.hpp): `agreement` the outcome,
+/// `agrees` true inside the interval or consistent with a bound, false outside, null when
+/// not decided or not compared; the grid's offset from the verdicts' bracket beside.
+json comparison_json(const OnsetComparison& c) {
+  return json{{"agreement", to_string(c.outcome)},
+              {"agrees", c.agrees()      ? json(true)
+                         : c.disagrees() ? json(false)
+                                         : json(nullptr)},
+              {"text", c.text},
+              {"model_low", c.compared() ? jnum(c.low) : json(nullptr)},
+              {"model_high", c.compared() ? jnum(c.high) : json(nullptr)},
+              {"grid_offset", c.grid_offset == INT_MAX ? json(nullptr) : json(c.grid_offset)},
+              {"grid", c.grid_text}};
+}
+
 /// The answer: the same as the report's first section.
 json answer_json(const ReportData& d) {
   json onsets = json::array();
@@ -79,26 +94,25 @@ json answer_json(const ReportData& d) {
     } else {
       e["model"] = nullptr;
     }
-    e["by_dem_rules"] =
-        o.rule.name.empty() || std::isnan(o.rule.estimate)
-            ? json(nullptr)
-            : json{{"low", jnum(o.rule.low)},
-                   {"high", jnum(o.rule.high)},
-                   {"estimate", jnum(o.rule.estimate)},
-                   {"found", o.rule.found},
-                   {"offset", o.rule_offset == INT_MAX ? json(nullptr) : json(o.rule_offset)},
-                   {"agrees", o.rule_offset == INT_MAX ? json(nullptr) : json(o.rule_agrees)},
-                   {"agreement", o.rule_agreement}};
-    e["offset"] = o.offset == INT_MAX ? json(nullptr) : json(o.offset);
-    e["agrees"] = o.offset == INT_MAX ? json(nullptr) : json(o.agrees);
-    e["agreement"] = o.agreement;
+    e["by_dem_rules"] = o.rule.name.empty() || std::isnan(o.rule.estimate)
+                            ? json(nullptr)
+                            : json{{"low", jnum(o.rule.low)},
+                                   {"high", jnum(o.rule.high)},
+                                   {"estimate", jnum(o.rule.estimate)},
+                                   {"found", o.rule.found},
+                                   {"comparison", comparison_json(o.by_rules)}};
+    e["comparison"] = comparison_json(o.own);
     e["range_overlaps"] = o.range_overlaps;
     onsets.push_back(e);
   }
   json a{{"verdict", d.verdict},
          {"verdict_by_dem_rules", d.verdict_by_rules},
-         {"onsets_compared", d.onsets_compared},
-         {"onsets_agreeing", d.onsets_agreeing},
+         {"agreement", d.agreement.empty() ? json(nullptr) : json(d.agreement)},
+         {"onsets_compared", d.counts.compared},
+         {"onsets_inside", d.counts.inside},
+         {"onsets_within_bound", d.counts.within_bound},
+         {"onsets_disagreeing", d.counts.disagreeing},
+         {"onsets_undecided", d.counts.undecided},
          {"onsets", onsets},
          {"caveats", d.caveats},
          {"ensemble", d.ensemble}};

@@ -64,7 +64,11 @@ void answer_section(const ReportData& d, const ReportFigures& figures, Document&
       "The model's onsets are given twice: its rate curve along the DEM path classified by the "
       "DEM's rules (the same thresholds on the same measures: the like-for-like comparison the "
       "verdict uses), and its own limit search, which calls any ratchet, however small, "
-      "ratcheting. Agreement: inside the DEM's interval or the next one up or down.");
+      "ratcheting. Agreement: the model's onset agrees inside the DEM's 90 % interval and "
+      "disagrees outside it; against a bound or \"between\" it can only be consistent with it "
+      "(or outside it); where the DEM's runs do not place the onset it is not decided. After "
+      "each, in brackets, where the model's onset falls on the sweep's grid from the bracket "
+      "of the DEM's verdicts (the majority regime per amplitude).");
   for (const std::string& c : d.caveats) doc.paragraph(c);
   if (in.model_limits) {
     const plasticity::ShakedownLimits& best = in.model_limits->best;
@@ -311,40 +315,34 @@ void model_limits_section(const ReportData& d, Document& doc) {
 
 std::vector<std::string> answer_header() {
   return {"onset",
-          "DEM: Δσ in",
-          "samples agreeing (low/high end)",
-          "DEM: Δσ₅₀ (runs beyond)",
-          "model, DEM's rules: Δσ in",
+          "DEM: Δσ₅₀, 90 % interval (runs beyond)",
+          "model, DEM's rules: Δσ",
           "agreement",
           "model's own limit (16–84 %)",
-          "agreement"};
+          "agreement",
+          "DEM: verdicts' bracket",
+          "samples agreeing (low/high end)"};
 }
 
 std::vector<std::vector<std::string>> answer_rows(const ReportData& d) {
-  const auto verdict = [](int offset, bool agrees, const std::string& text) {
-    return offset == INT_MAX ? std::string("—") : (agrees ? "agrees: " : "DISAGREES: ") + text;
+  // The verdict's outcome, then where the model's onset falls on the sweep's grid.
+  const auto agreement = [](const OnsetComparison& c) {
+    if (!c.compared()) return std::string("—");
+    return c.grid_text == "—" ? c.text : fmt::format("{} (bracket: {})", c.text, c.grid_text);
   };
   std::vector<std::vector<std::string>> rows;
   for (const OnsetView& o : d.onsets) {
     std::vector<std::string> r = {o.name};
-    if (o.dem) {
-      r.push_back(interval_text(o.dem->low, o.dem->high) +
-                  (o.dem->found ? "" : " (open: the sweep does not bracket it)") +
-                  (o.dem->monotone ? "" : " (non-monotone)"));
-      r.push_back(confidence_text(o.dem->confidence_low, o.dem->samples_low) + " / " +
-                  confidence_text(o.dem->confidence_high, o.dem->samples_high));
-      r.push_back(o.dem->estimate.runs == 0
-                      ? "—"
-                      : fmt::format("{} ({}/{})", onset_text(o.dem->estimate),
-                                    o.dem->estimate.beyond, o.dem->estimate.runs));
-    } else {
-      r.insert(r.end(), {"—", "—", "—"});
-    }
-    r.push_back(std::isnan(o.rule.estimate) || o.rule.name.empty()
+    r.push_back(!o.dem || o.dem->estimate.runs == 0
                     ? "—"
-                    : interval_text(o.rule.low, o.rule.high) +
-                          (o.rule.found ? "" : " (beyond the curve's range)"));
-    r.push_back(verdict(o.rule_offset, o.rule_agrees, o.rule_agreement));
+                    : fmt::format("{} ({}/{})", onset_text(o.dem->estimate), o.dem->estimate.beyond,
+                                  o.dem->estimate.runs));
+    r.push_back(
+        std::isnan(o.rule.estimate) || o.rule.name.empty() ? "—"
+        : o.rule.found
+            ? fmt::format("{}, in {}", num(o.rule.estimate), interval_text(o.rule.low, o.rule.high))
+            : interval_text(o.rule.low, o.rule.high) + " (beyond the curve's range)");
+    r.push_back(agreement(o.by_rules));
     if (o.model) {
       std::string m = o.model->found() ? num(o.model->estimate)
                                        : fmt::format("{} ({})", to_string(o.model->location),
@@ -355,8 +353,17 @@ std::vector<std::vector<std::string>> answer_rows(const ReportData& d) {
     } else {
       r.push_back("—");
     }
-    r.push_back(verdict(o.offset, o.agrees, o.agreement) +
+    r.push_back(agreement(o.own) +
                 (o.percentiles && o.range_overlaps ? "; 16–84 % range overlaps" : ""));
+    if (o.dem) {
+      r.push_back(interval_text(o.dem->low, o.dem->high) +
+                  (o.dem->found ? "" : " (open: the sweep does not bracket it)") +
+                  (o.dem->monotone ? "" : " (non-monotone)"));
+      r.push_back(confidence_text(o.dem->confidence_low, o.dem->samples_low) + " / " +
+                  confidence_text(o.dem->confidence_high, o.dem->samples_high));
+    } else {
+      r.insert(r.end(), {"—", "—"});
+    }
     rows.push_back(r);
   }
   return rows;

@@ -7,8 +7,9 @@ For a calibration report, fails (exit 1, a line per problem) unless report.md, r
 report.json and model.toml exist, report.json holds a finite fit misfit, a value for every
 fitted parameter, a DEM regime for every run and the limits from both sides, every plot it
 names exists as a non-empty SVG with axis labels, report.html inlines SVG figures, and the
-report answers first: its first section is "The answer" with the onsets from both sides and
-the regime map, and report.json's "answer" (verdict, onsets) comes before the tables.
+report answers first: its first section is "The answer" with the verdict (AGREE, DO NOT AGREE
+or UNDECIDED), the onsets from both sides and the regime map, and report.json's "answer"
+(verdict, onsets, each compared) comes before the tables.
 For a sweep report (report.json's kind "dem sweep report"): the answer first with the three
 onsets (each with its estimate or bound, in report.md's first table) and the onsets figure,
 and every figure report.json lists — the onsets, γ_N, the rate against γ, Λ against Δσ and
@@ -167,7 +168,7 @@ def answer_first(md, report):
             problems.append(f"the answer has no row for the onset of {onset}")
     if "](regime_map.svg)" not in answer:
         problems.append("the answer does not show the regime map")
-    if not re.search(r"\*\*(AGREE|DO NOT AGREE)", answer):
+    if not re.search(r"\*\*(AGREE|DO NOT AGREE|UNDECIDED)\b", answer):
         problems.append("the answer does not say whether the two sides agree")
     keys = list(report.keys())
     if "answer" not in keys or keys.index("answer") > keys.index("runs"):
@@ -181,6 +182,9 @@ def answer_first(md, report):
                 problems.append(f"report.json's answer has no DEM interval for {o.get('name')}")
             if not o.get("model"):
                 problems.append(f"report.json's answer has no model limit for {o.get('name')}")
+            if (o.get("comparison") or {}).get("agreement") not in (
+                    "inside", "outside", "within bound", "beyond bound", "undecided"):
+                problems.append(f"report.json's answer does not compare the onset of {o.get('name')}")
     return problems
 
 

@@ -12,6 +12,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <tuple>
 
 #include "calibration/report.hpp"
 #include "calibration/report_data.hpp"
@@ -151,8 +152,10 @@ ReportInput hand_made_input() {
                {Onset::ratcheting, "ratcheting", 0.01, 0.1, true},
                {Onset::incremental_collapse, "incremental collapse", 0.1,
                 std::numeric_limits<double>::infinity(), false}};
-  // The ratcheting onset from the two runs: separated, so a bound, not a number.
-  dl.limits[1].estimate = estimate_onset({{0.01, false}, {0.1, true}});
+  // The onsets from the two runs, each a sample of its own: too few to fit, so bounds.
+  dl.limits[0].estimate = estimate_onset({{0.01, true}, {0.1, true}});    // < 0.01
+  dl.limits[1].estimate = estimate_onset({{0.01, false}, {0.1, true}});   // between 0.01, 0.1
+  dl.limits[2].estimate = estimate_onset({{0.01, false}, {0.1, false}});  // > 0.1
   in.dem_limits = dl;
 
   ModelLimits ml;
@@ -249,24 +252,38 @@ TEST(Report, WritesEveryFileWithTheNumbersPutIn) {
   ASSERT_NE(answer, std::string::npos);
   EXPECT_EQ(md.find("## "), answer);
   EXPECT_LT(answer, runs_at);
-  const std::size_t row =
-      md.find("| ratcheting | (0.01, 0.1] | — / — | between 0.01 and 0.1 (1/2) |");
+  // The DEM's estimate first, the verdicts' bracket and its samples last.
+  const std::size_t row = md.find("| ratcheting | between 0.01 and 0.1 (1/2) | — | — |");
   EXPECT_GT(row, answer);
   EXPECT_LT(row, runs_at);
-  // Model 0.0315 lies in the DEM's (0.01, 0.1]; its 16–84 % range 0.028 … 0.035 too.
-  EXPECT_NE(md.find("| 0.0315 (0.028 … 0.035) | agrees: inside; 16–84 % range overlaps |"),
+  // Model 0.0315 lies between the DEM's 0.01 and 0.1: consistent with that range, not an
+  // agreement with an interval; on the grid it is inside the bracket (0.01, 0.1].
+  EXPECT_NE(md.find("| 0.0315 (0.028 … 0.035) | consistent with the range (bracket: inside); "
+                    "16–84 % range overlaps | (0.01, 0.1] | — / — |"),
             std::string::npos);
   EXPECT_EQ(j["question"].get<std::string>().find("Under repeated loading"), 0u);
-  EXPECT_EQ(j["answer"]["onsets"][1]["name"], "ratcheting");
-  EXPECT_EQ(j["answer"]["onsets"][1]["offset"], 0);
-  EXPECT_EQ(j["answer"]["onsets"][1]["agrees"], true);
-  EXPECT_DOUBLE_EQ(j["answer"]["onsets"][1]["model"]["p84"].get<double>(), 0.035);
-  // Shakedown 0.004 in (0, 0.01]; collapse above the searched range, as the DEM's (0.1, ∞].
-  EXPECT_EQ(j["answer"]["onsets"][0]["agreement"], "inside");
-  EXPECT_EQ(j["answer"]["onsets"][2]["agreement"], "inside");
+  const nlohmann::json& ratcheting = j["answer"]["onsets"][1];
+  EXPECT_EQ(ratcheting["name"], "ratcheting");
+  EXPECT_EQ(ratcheting["comparison"]["agreement"], "within bound");
+  EXPECT_EQ(ratcheting["comparison"]["agrees"], true);
+  EXPECT_EQ(ratcheting["comparison"]["grid_offset"], 0);
+  EXPECT_DOUBLE_EQ(ratcheting["comparison"]["model_low"].get<double>(), 0.0315);
+  EXPECT_DOUBLE_EQ(ratcheting["model"]["p84"].get<double>(), 0.035);
+  // Shakedown 0.004 under the DEM's < 0.01; collapse above the model's searched range,
+  // (10, ∞), inside the DEM's > 0.1.
+  EXPECT_EQ(j["answer"]["onsets"][0]["comparison"]["agreement"], "within bound");
+  EXPECT_EQ(j["answer"]["onsets"][2]["comparison"]["agreement"], "within bound");
+  EXPECT_TRUE(j["answer"]["onsets"][2]["comparison"]["model_high"].is_null());  // ∞
+  EXPECT_EQ(j["answer"]["agreement"], "AGREE");
   EXPECT_EQ(j["answer"]["onsets_compared"], 3);
-  EXPECT_EQ(j["answer"]["onsets_agreeing"], 3);
-  EXPECT_EQ(j["answer"]["verdict"].get<std::string>().rfind("AGREE", 0), 0u);
+  EXPECT_EQ(j["answer"]["onsets_within_bound"], 3);
+  EXPECT_EQ(j["answer"]["onsets_inside"], 0);
+  EXPECT_EQ(j["answer"]["verdict"].get<std::string>().rfind(
+                "AGREE on all 3 onsets: the model's own limits are consistent with the DEM's "
+                "bounds for plastic shakedown, ratcheting and incremental collapse",
+                0),
+            0u)
+      << j["answer"]["verdict"];
   EXPECT_NE(md.find("fitted, undetermined"), std::string::npos);
 
   const std::string html = slurp(dir / "report.html");
@@ -370,34 +387,50 @@ TEST(ReportData, TheVerdictComparesTheModelByTheDemsRules) {
   EXPECT_EQ(onsets[1].high, 0.05);
   EXPECT_EQ(onsets[2].low, 0.2);
   EXPECT_EQ(onsets[2].high, 0.5);
-  // The hand-made DEM: plastic (0, 0.01], ratcheting (0.01, 0.1], collapse (0.1, ∞]. By the
-  // rules the model's ratcheting onset √(0.02·0.05) ≈ 0.032 is inside (0.01, 0.1] and its
-  // collapse onset 0.32 inside (0.1, ∞]; its plastic onset 0.002 inside (0, 0.01].
+  // The hand-made DEM: plastic < 0.01, ratcheting between 0.01 and 0.1, collapse > 0.1 (its
+  // verdicts' brackets (0, 0.01], (0.01, 0.1], (0.1, ∞]). By the rules the model's plastic
+  // onset √(0.001·0.004) = 0.002 is under 0.01, its ratcheting onset √(0.02·0.05) ≈ 0.032
+  // between 0.01 and 0.1 and its collapse onset 0.32 above 0.1: each consistent with its
+  // bound, and inside its bracket.
   ReportInput in = hand_made_input();
   in.model_rates = curve;
   const ReportData d = report_data(in);
   EXPECT_TRUE(d.verdict_by_rules);
   for (const OnsetView& o : d.onsets) {
-    EXPECT_EQ(o.rule_offset, 0) << o.name;
-    EXPECT_TRUE(o.rule_agrees) << o.name;
+    EXPECT_EQ(o.by_rules.outcome, OnsetAgreement::within_bound) << o.name;
+    EXPECT_EQ(o.by_rules.grid_offset, 0) << o.name;
   }
-  EXPECT_EQ(d.verdict.rfind("AGREE: for all 3 onsets, the model's regimes judged by the DEM's", 0),
+  EXPECT_DOUBLE_EQ(d.onsets[1].by_rules.low, std::sqrt(0.02 * 0.05));
+  EXPECT_EQ(d.verdict.rfind("AGREE on all 3 onsets: the model's onsets judged by the DEM's rules "
+                            "are consistent with the DEM's bounds",
+                            0),
             0u)
       << d.verdict;
-  // A model that ratchets from 0.004 on (onset ≈ 0.002, interval (0, 0.01]) against a DEM
-  // that only ratchets above the sweep, (0.1, ∞]: two intervals down, disagrees.
+  // A model that ratchets from 0.004 on (onset ≈ 0.002) against a DEM whose runs never
+  // ratchet, > 0.1 (the verdicts' bracket (0.1, ∞]): below the bound, and two intervals
+  // down on the grid.
   in.model_rates[1].regime = DemRegime::ratcheting;
   in.dem_limits->limits[1].low = 0.1;
   in.dem_limits->limits[1].high = std::numeric_limits<double>::infinity();
+  in.dem_limits->limits[1].estimate = estimate_onset({{0.01, false}, {0.1, false}});
   const ReportData e = report_data(in);
-  EXPECT_EQ(e.onsets[1].rule_offset, -2);
-  EXPECT_FALSE(e.onsets[1].rule_agrees);
-  EXPECT_EQ(e.verdict.rfind("DO NOT AGREE", 0), 0u) << e.verdict;
+  EXPECT_EQ(e.onsets[1].by_rules.outcome, OnsetAgreement::beyond_bound);
+  EXPECT_EQ(e.onsets[1].by_rules.text, "DISAGREES: below the bound");
+  EXPECT_EQ(e.onsets[1].by_rules.grid_offset, -2);
+  EXPECT_EQ(e.agreement, "DO NOT AGREE");
+  EXPECT_EQ(e.verdict.rfind("DO NOT AGREE: 1 of 3 onsets lies outside the DEM's range: ratcheting "
+                            "(model 0.002, below the bound: DEM > 0.1).",
+                            0),
+            0u)
+      << e.verdict;
 }
 
-// The answer's agreement rule (calibration/report_data.hpp): the model's estimate counted in
-// intervals of the sweep from the DEM's interval; |offset| ≤ 1 agrees.
-TEST(ReportData, AgreementCountsIntervalsOfTheSweep) {
+namespace {
+
+/// The hand-made input with the DEM's ratcheting onset estimated, Δσ₅₀ = 0.05 with the 90 %
+/// interval 0.03 … 0.08, and the verdicts on the grid 0.001, 0.01, 0.1, 1 (ratcheting's
+/// bracket (0.01, 0.1]).
+ReportInput with_ratcheting_interval() {
   ReportInput in = hand_made_input();
   DemLimits& dl = *in.dem_limits;
   for (double a : {0.001, 0.01, 0.1, 1.0}) {
@@ -406,22 +439,158 @@ TEST(ReportData, AgreementCountsIntervalsOfTheSweep) {
     v.samples = v.agreeing = 1;
     dl.amplitudes.push_back(v);
   }
-  // DEM: ratcheting in (0.01, 0.1]. The model's estimate moved through the intervals.
-  const std::pair<double, int> cases[] = {{0.05, 0},   {0.1, 0},     {0.5, 1},
-                                          {0.005, -1}, {0.0005, -2}, {5.0, 2}};
-  for (const auto& [estimate, offset] : cases) {
-    in.model_limits->best.ratcheting.estimate = estimate;
-    const ReportData d = report_data(in);
+  OnsetEstimate& e = dl.limits[1].estimate;
+  e.placement = OnsetPlacement::estimated;
+  e.median = 0.05;
+  e.low = 0.03;
+  e.high = 0.08;
+  e.runs = 24;
+  e.beyond = 12;
+  e.samples = 6;
+  e.level = 0.9;
+  return in;
+}
+
+/// The model's own ratcheting onset at `estimate` (a number: its search found it).
+ReportData with_model_ratcheting_at(ReportInput in, double estimate) {
+  in.model_limits->best.ratcheting.estimate = estimate;
+  return report_data(in);
+}
+
+}  // namespace
+
+// The agreement rule (calibration/report_data.hpp): a model's onset inside the DEM's 90 %
+// interval agrees, whatever the grid says; the interval's ends count as inside.
+TEST(ReportData, AnOnsetInsideTheDemsIntervalAgrees) {
+  const ReportInput in = with_ratcheting_interval();
+  for (double estimate : {0.05, 0.03, 0.08}) {
+    const ReportData d = with_model_ratcheting_at(in, estimate);
     const OnsetView& o = d.onsets[1];
     ASSERT_EQ(o.name, "ratcheting");
-    EXPECT_EQ(o.offset, offset) << estimate;
-    EXPECT_EQ(o.agrees, std::abs(offset) <= 1) << estimate;
+    EXPECT_EQ(o.own.outcome, OnsetAgreement::inside) << estimate;
+    EXPECT_EQ(o.own.text, "agrees: inside the 90 % interval") << estimate;
+    EXPECT_EQ(o.own.grid_offset, 0) << estimate;  // all in the bracket (0.01, 0.1]
   }
-  const ReportData d = report_data(in);  // estimate 5: two intervals up
-  EXPECT_EQ(d.onsets[1].agreement, "2 intervals up");
-  EXPECT_EQ(d.verdict.rfind("DO NOT AGREE", 0), 0u) << d.verdict;
-  // The 16–84 % range (0.028 … 0.035) still meets (0.01, 0.1].
+  const ReportData d = with_model_ratcheting_at(in, 0.05);
+  EXPECT_EQ(d.counts.inside, 1);
+  EXPECT_EQ(d.counts.within_bound, 2);  // the other two onsets are the DEM's bounds
+  EXPECT_EQ(d.agreement, "AGREE");
+  EXPECT_EQ(d.verdict,
+            "AGREE on all 3 onsets: the model's own limits lie inside the DEM's 90 % interval "
+            "for ratcheting and are consistent with the DEM's bounds for plastic shakedown and "
+            "incremental collapse.");
+  // The 16–84 % range (0.028 … 0.035) meets 0.03 … 0.08.
   EXPECT_TRUE(d.onsets[1].range_overlaps);
+}
+
+// Outside the 90 % interval the onset disagrees, even where the old grid rule (inside the
+// bracket or the next interval) would have called it agreement; the grid stays beside it.
+TEST(ReportData, AnOnsetOutsideTheDemsIntervalDisagrees) {
+  const ReportInput in = with_ratcheting_interval();
+  const std::tuple<double, const char*, int> cases[] = {
+      {0.09, "DISAGREES: above the 90 % interval", 0},
+      {0.02, "DISAGREES: below the 90 % interval", 0},
+      {0.005, "DISAGREES: below the 90 % interval", -1},
+      {5.0, "DISAGREES: above the 90 % interval", 2}};
+  for (const auto& [estimate, text, grid] : cases) {
+    const ReportData d = with_model_ratcheting_at(in, estimate);
+    const OnsetView& o = d.onsets[1];
+    EXPECT_EQ(o.own.outcome, OnsetAgreement::outside) << estimate;
+    EXPECT_EQ(o.own.text, text) << estimate;
+    EXPECT_EQ(o.own.grid_offset, grid) << estimate;
+    EXPECT_FALSE(o.own.agrees());
+    EXPECT_EQ(d.agreement, "DO NOT AGREE") << estimate;
+  }
+  const ReportData d = with_model_ratcheting_at(in, 0.09);
+  EXPECT_EQ(d.onsets[1].own.grid_text, "inside");
+  EXPECT_EQ(d.verdict.rfind("DO NOT AGREE: 1 of 3 onsets lies outside the DEM's range: ratcheting "
+                            "(model 0.09, above the 90 % interval: DEM 0.05 (90 %: 0.03 … 0.08)). "
+                            "For the others, the model's own limits are consistent with the "
+                            "DEM's bounds for plastic shakedown and incremental collapse",
+                            0),
+            0u)
+      << d.verdict;
+  EXPECT_EQ(d.counts.disagreeing, 1);
+  const nlohmann::json j = nlohmann::json::parse(report_json(in));
+  EXPECT_EQ(j["answer"]["agreement"], "AGREE");  // the input's own model: 0.0315, inside
+  EXPECT_EQ(j["answer"]["onsets"][1]["comparison"]["agreement"], "inside");
+}
+
+// Against a bound or "between" the DEM has no interval to agree with: the model's onset is
+// consistent with it or lies outside it, and a model's own bound (its search found no change
+// in its range) is compared as the half-line it is.
+TEST(ReportData, AgainstABoundTheModelIsConsistentWithItOrOutside) {
+  ReportInput in = hand_made_input();  // DEM: < 0.01, between 0.01 and 0.1, > 0.1
+  plasticity::ShakedownLimits& best = in.model_limits->best;
+  ReportData d = report_data(in);
+  EXPECT_EQ(d.onsets[0].own.text, "consistent with the bound");  // 0.004 < 0.01
+  EXPECT_EQ(d.onsets[1].own.text, "consistent with the range");  // 0.01 < 0.0315 < 0.1
+  EXPECT_EQ(d.onsets[2].own.text, "consistent with the bound");  // (10, ∞) in (0.1, ∞)
+  EXPECT_EQ(model_onset_text(d.onsets[2].own), "> 10");
+  // Outside each: shakedown 0.02 > 0.01, ratcheting 0.2 > 0.1, collapse 0.05 < 0.1.
+  best.shakedown.estimate = 0.02;
+  best.ratcheting.estimate = 0.2;
+  best.collapse.location = plasticity::LimitLocation::inside;
+  best.collapse.estimate = 0.05;
+  d = report_data(in);
+  EXPECT_EQ(d.onsets[0].own.text, "DISAGREES: above the bound");
+  EXPECT_EQ(d.onsets[1].own.text, "DISAGREES: above the range");
+  EXPECT_EQ(d.onsets[2].own.text, "DISAGREES: below the bound");
+  for (const OnsetView& o : d.onsets) EXPECT_EQ(o.own.outcome, OnsetAgreement::beyond_bound);
+  EXPECT_EQ(d.counts.disagreeing, 3);
+  EXPECT_EQ(d.verdict.rfind("DO NOT AGREE: 3 of 3 onsets", 0), 0u) << d.verdict;
+  // The model's shakedown already past at its smallest amplitude, < 1e-8: under the DEM's
+  // < 0.01. Its collapse above its range, > 10, against the DEM's interval 0.03 … 0.08 of
+  // another onset would be outside; a bound that reaches into the interval is not decided.
+  best.shakedown.location = plasticity::LimitLocation::below_range;
+  best.shakedown.low = 0.0;
+  best.shakedown.high = 1e-8;
+  d = report_data(in);
+  EXPECT_EQ(d.onsets[0].own.outcome, OnsetAgreement::within_bound);
+  EXPECT_EQ(model_onset_text(d.onsets[0].own), "< 1e-08");
+  ReportInput interval = with_ratcheting_interval();
+  plasticity::LimitBracket& ratcheting = interval.model_limits->best.ratcheting;
+  ratcheting.location = plasticity::LimitLocation::above_range;
+  ratcheting.low = 10.0;
+  EXPECT_EQ(report_data(interval).onsets[1].own.text, "DISAGREES: above the 90 % interval");
+  ratcheting.low = 0.05;
+  const ReportData straddling = report_data(interval);
+  EXPECT_EQ(straddling.onsets[1].own.outcome, OnsetAgreement::undecided);
+  EXPECT_EQ(straddling.onsets[1].own.text,
+            "not decided: the model's onset, > 0.05, reaches into the 90 % interval");
+}
+
+// Where the DEM's runs do not place an onset (a flat or reversed fit) nothing can agree or
+// disagree with it: not decided, and the headline UNDECIDED unless another onset disagrees.
+TEST(ReportData, AnOnsetTheDemCannotPlaceIsNotDecided) {
+  ReportInput in = hand_made_input();
+  OnsetEstimate& e = in.dem_limits->limits[1].estimate;
+  e.placement = OnsetPlacement::unplaced;
+  e.low = 0.01;
+  e.high = 0.1;
+  ReportData d = report_data(in);
+  EXPECT_EQ(d.onsets[1].own.outcome, OnsetAgreement::undecided);
+  EXPECT_EQ(d.onsets[1].own.text, "not decided: the DEM's runs do not place this onset");
+  EXPECT_FALSE(d.onsets[1].own.agrees());
+  EXPECT_FALSE(d.onsets[1].own.disagrees());
+  EXPECT_FALSE(d.onsets[1].range_overlaps);
+  EXPECT_EQ(d.counts.undecided, 1);
+  EXPECT_EQ(d.agreement, "UNDECIDED");
+  EXPECT_EQ(d.verdict,
+            "UNDECIDED: 1 of 3 onsets not decided: ratcheting (the DEM's runs do not place this "
+            "onset). For the others, the model's own limits are consistent with the DEM's bounds "
+            "for plastic shakedown and incremental collapse. None lies outside.");
+  const nlohmann::json j = nlohmann::json::parse(report_json(in));
+  EXPECT_EQ(j["answer"]["agreement"], "UNDECIDED");
+  EXPECT_EQ(j["answer"]["onsets_undecided"], 1);
+  EXPECT_TRUE(j["answer"]["onsets"][1]["comparison"]["agrees"].is_null());
+  // A disagreement elsewhere decides the headline; the undecided onset is still named.
+  in.model_limits->best.shakedown.estimate = 0.02;
+  d = report_data(in);
+  EXPECT_EQ(d.agreement, "DO NOT AGREE");
+  EXPECT_NE(d.verdict.find("Not decided: ratcheting (the DEM's runs do not place this onset)."),
+            std::string::npos)
+      << d.verdict;
 }
 
 TEST(ReportData, AnEnsembleTellsItsRunsApartAndFlagsParametersOnABound) {
