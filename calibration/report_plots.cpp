@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -74,7 +75,11 @@ const char* const kLineColours[] = {"#2e8b3e", "#d08a00", "#c62828"};
 /// The DEM's onset estimates (Δσ₅₀ and its 90 % interval, or a bound) in lanes at the top of
 /// the regime map, one per onset in severity order from the bottom, above the data: the y
 /// range is widened so that the data [ymin, ymax] keep the lower three quarters of the plot.
-void add_onset_lanes(const DemLimits& limits, double ymin, double ymax, plot::Figure& f) {
+/// The model's onset the verdict compares (`model`, by onset in severity order; NaN: none)
+/// crosses its lane as a dashed line, so that whether it lies inside the DEM's interval or
+/// bound shows where the two meet.
+void add_onset_lanes(const DemLimits& limits, const std::array<double, 3>& model, double ymin,
+                     double ymax, plot::Figure& f) {
   constexpr double kData = 0.74, kLane = 0.055, kGap = 0.015, kFirst = 0.78;
   const double decades = std::max(std::log10(ymax / ymin), 1.0);
   f.y_min = ymin / std::pow(10.0, 0.04 * decades);
@@ -93,6 +98,7 @@ void add_onset_lanes(const DemLimits& limits, double ymin, double ymax, plot::Fi
     extend(iv.estimate.low);
     extend(iv.estimate.high);
   }
+  for (double x : model) extend(x);
   if (!(amax > 0)) return;
   const double pad = std::max(std::pow(amax / amin, 0.06), 1.6);
   f.x_min = amin / pad;
@@ -133,13 +139,18 @@ void add_onset_lanes(const DemLimits& limits, double ymin, double ymax, plot::Fi
       case OnsetPlacement::unplaced:
         break;
     }
+    // Over the lane's edges a little, so that it shows on the DEM's Δσ₅₀ line too.
+    if (std::isfinite(model[k]))
+      f.arrows.push_back(
+          {model[k], model[k], bottom - 0.008, top + 0.008, kLineColours[k], false, 2.0, true});
   }
 }
 
 constexpr const char* kLanesCaption =
     "In the lanes at the top, the DEM's onset estimates over every run: Δσ₅₀ a line in its 90 % "
     "interval (shaded), a bound a half-band with an arrow pointing away from it, \"between\" "
-    "(the runs separate) a lighter band. Rates of 0 are not drawn on the log axis.";
+    "(the runs separate) a lighter band; the model's onset crosses its lane dashed, so it agrees "
+    "where the dashed line falls inside the interval. Rates of 0 are not drawn on the log axis.";
 
 std::optional<ReportFigure> regime_map(const ReportData& d, Plotter& plotter) {
   const ReportInput& in = *d.input;
@@ -188,10 +199,10 @@ std::optional<ReportFigure> regime_map(const ReportData& d, Plotter& plotter) {
     for (std::size_t k = 0; k < l.limits.size() && k < 3; ++k) {
       const AmplitudeInterval& iv = l.limits[k];
       if (!(iv.low > 0.0)) continue;  // an onset below the sweep has no finite interval
-      f.bands.push_back(
-          {iv.low, iv.high,
-           fmt::format("DEM onset of {}: Δσ in {}", iv.name, interval_text(iv.low, iv.high)),
-           kBandColours[k]});
+      f.bands.push_back({iv.low, iv.high,
+                         fmt::format("DEM verdicts' bracket of {}: Δσ in {}", iv.name,
+                                     interval_text(iv.low, iv.high)),
+                         kBandColours[k]});
     }
   }
   if (!in.model_rates.empty()) {
@@ -205,33 +216,38 @@ std::optional<ReportFigure> regime_map(const ReportData& d, Plotter& plotter) {
     }
     f.series.push_back(s);
   }
+  // The onsets the verdict compares: by the DEM's rules, else the model's own search; a
+  // model's bound (beyond its range) is not drawn.
+  std::array<double, 3> model_onsets;
+  model_onsets.fill(std::numeric_limits<double>::quiet_NaN());
   if (ymax > 0)
     for (const OnsetView& o : d.onsets) {
-      // The onsets the verdict compares: by the DEM's rules, else the model's own search.
-      const bool by_rules = d.verdict_by_rules;
-      if (by_rules ? !o.rule.found : (o.model == nullptr || !o.model->found())) continue;
-      const double at = by_rules ? o.rule.estimate : o.model->estimate;
+      const OnsetComparison& c = d.verdict_by_rules ? o.by_rules : o.own;
+      const auto k = static_cast<std::size_t>(o.onset) - 1;  // its lane and colour
+      if (!c.compared() || c.low != c.high || k >= 3) continue;
+      model_onsets[k] = c.low;
       plot::Series s;
       s.label = fmt::format("model onset of {}{}: Δσ = {}", o.name,
-                            by_rules ? " (DEM's rules)" : "", num(at, 3));
+                            d.verdict_by_rules ? " (DEM's rules)" : "", num(c.low, 3));
       s.style = "lines";
       s.dashed = true;
-      s.x = {at, at};
+      s.color = kLineColours[k];
+      s.x = {c.low, c.low};
       s.y = {ymin, ymax};
       f.series.push_back(s);
     }
-  if (ymax > 0 && in.dem_limits) add_onset_lanes(*in.dem_limits, ymin, ymax, f);
+  if (ymax > 0 && in.dem_limits) add_onset_lanes(*in.dem_limits, model_onsets, ymin, ymax, f);
   return plotter.draw(
       f, "regime_map.svg",
       d.ensemble
           ? "The answer in one figure: the DEM ensemble's ratcheting rate per amplitude (point: "
             "mean over the samples, bar: smallest to largest sample; colour: the majority "
             "regime), the fitted model along the same path (line) with its onsets (dashed), and "
-            "the DEM's onset intervals (shaded). " +
+            "the brackets of the DEM's verdicts (shaded over the whole height). " +
                 std::string(kLanesCaption)
           : "The answer in one figure: the DEM's ratcheting rate per amplitude (colour: regime), "
-            "the fitted model along the same path (line) with its onsets (dashed), and the DEM's "
-            "onset intervals (shaded). " +
+            "the fitted model along the same path (line) with its onsets (dashed), and the "
+            "brackets of the DEM's verdicts (shaded over the whole height). " +
                 std::string(kLanesCaption));
 }
 

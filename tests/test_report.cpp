@@ -702,7 +702,8 @@ TEST(Report, OpensInABrowserWithTheAnswerFirst) {
 // The regime map shows the DEM's onset estimates beside the brackets: in a lane per onset at
 // the top, an estimate as its 90 % interval shaded with Δσ₅₀ a line, a bound as a half-band
 // from the bound to the frame's edge with an arrow pointing away from it, "between" as a
-// band; the data keep the plot's lower part.
+// band; the data keep the plot's lower part. The model's onsets cross the lanes, so that
+// whether each lies inside the DEM's interval shows.
 TEST(Report, TheRegimeMapShowsTheDemOnsetEstimatesAsBands) {
   if (!gnuplot_available()) GTEST_SKIP() << "gnuplot missing: no plots";
   ReportInput in = hand_made_input();
@@ -749,6 +750,17 @@ TEST(Report, TheRegimeMapShowsTheDemOnsetEstimatesAsBands) {
   ASSERT_EQ(std::sscanf(gp.c_str() + range, "set yrange [%lf:%lf]", &lo, &hi), 2);
   EXPECT_LT(std::log(3e-4 / lo) / std::log(hi / lo), 0.77);
   EXPECT_GT(std::log(1e-7 / lo) / std::log(hi / lo), 0.0);
+  // The model's onsets (its own search here: no rate curve) cross their lanes dashed in the
+  // onset's colour: plastic shakedown 0.004 inside 0.003 … 0.008, ratcheting 0.0315 between
+  // 0.01 and 0.1; collapse, above the model's range, is a bound and not drawn.
+  EXPECT_NE(gp.find("from first 0.004, graph 0.772 to first 0.004, graph 0.843 nohead lc rgb "
+                    "\"#2e8b3e\" lw 2 dt 2"),
+            std::string::npos)
+      << gp;
+  EXPECT_NE(gp.find("from first 0.0315, graph 0.842 to first 0.0315, graph 0.913 nohead lc rgb "
+                    "\"#d08a00\" lw 2 dt 2"),
+            std::string::npos);
+  EXPECT_EQ(gp.find("graph 0.912 to first"), std::string::npos);  // no collapse marker
   for (const char* key : {"DEM Δσ₅₀ of plastic shakedown: 0.005 (90 %: 0.003 … 0.008)",
                           "DEM Δσ₅₀ of ratcheting: between 0.01 and 0.1",
                           "DEM Δσ₅₀ of incremental collapse: > 0.1 (a lower bound)"})
