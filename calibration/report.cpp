@@ -50,20 +50,27 @@ std::string terminal_summary(const ReportInput& in) {
   for (const std::string& c : d.caveats) s += "  " + c + "\n";
   if (in.fit) {
     const FitResult& f = *in.fit;
-    s += fmt::format("fit: {}, misfit {} (fitting), {} (validation), {} evaluations in {:.3g} s\n",
-                     to_string(f.status), num(f.misfit), num(f.validation_misfit), f.evaluations,
-                     f.seconds);
+    s += fmt::format("fit: {}, {} {} (fitting), {} (validation), {} evaluations in {:.3g} s\n",
+                     to_string(f.status), d.ensemble ? "χ²" : "misfit", num(f.misfit),
+                     num(f.validation_misfit), f.evaluations, f.seconds);
     for (const ParameterView& p : d.parameters)
       s += fmt::format("  {:<23} {:>12}{}{}{}\n", p.name, num(p.value, 6),
                        p.fitted ? " ± " + num(p.std_error, 2) : "  (fixed)",
                        p.undetermined ? "  undetermined" : "",
                        p.at_bound.empty() ? "" : "  on the " + p.at_bound + " bound");
   }
-  for (const RunView& v : d.runs)
-    s += fmt::format(
-        "  {:<22} {:<10} misfit {:<10} DEM: {}\n", v.label, v.role,
-        v.comparison ? (v.comparison->feasible ? num(v.comparison->misfit) : "infeasible") : "—",
-        v.classification ? to_string(v.classification->regime) : "—");
+  // An ensemble's misfit is its noise-scaled χ² (reduced: 1 = off by the noise); a run that
+  // closes no cycle to compare has none.
+  for (const RunView& v : d.runs) {
+    const RunComparison* c = v.comparison;
+    const std::string misfit = c == nullptr              ? "misfit —"
+                               : !c->feasible            ? "misfit infeasible"
+                               : c->compared_cycles == 0 ? "misfit — (no cycle compared)"
+                               : c->ensemble_size > 1    ? "χ² " + num(c->misfit)
+                                                         : "misfit " + num(c->misfit);
+    s += fmt::format("  {:<22} {:<10} {:<29} DEM: {}\n", v.label, v.role, misfit,
+                     v.classification ? to_string(v.classification->regime) : "—");
+  }
   if (!in.timings.empty()) {
     double total = 0.0;
     std::string parts;

@@ -318,6 +318,22 @@ TEST(Report, MarksAnInterruptedRunAndSummarises) {
   EXPECT_NE(s.find("(fixed)"), std::string::npos);
 }
 
+// The summary names what each run's misfit is: a single run's scaled misfit, an ensemble's
+// noise-scaled χ², or none for a run that closes no cycle to compare (it collapsed first).
+TEST(Report, TheSummarySaysChiSquaredForAnEnsembleAndNothingWhereNothingIsCompared) {
+  ReportInput in = hand_made_input();
+  std::string s = terminal_summary(in);
+  EXPECT_NE(s.find("fitting    misfit 0.0123 "), std::string::npos) << s;
+  EXPECT_NE(s.find("validation misfit 0.0456 "), std::string::npos) << s;
+  in.fit->validation[0].ensemble_size = 3;
+  s = terminal_summary(in);
+  EXPECT_NE(s.find("validation χ² 0.0456 "), std::string::npos) << s;
+  in.fit->validation[0].compared_cycles = 0;
+  s = terminal_summary(in);
+  EXPECT_NE(s.find("validation misfit — (no cycle compared) "), std::string::npos) << s;
+  EXPECT_EQ(s.find("validation misfit 0"), std::string::npos) << s;
+}
+
 TEST(Report, CompareWithoutFitHasNoFitSection) {
   ReportInput in = hand_made_input();
   in.comparisons = in.fit->fitting;
