@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -208,6 +209,42 @@ void fit_section(const ReportData& d, Document& doc) {
   }
 }
 
+/// The runs of the misfit table's rows: an ensemble's samples (one comparison group) share
+/// one row, in the order of its first sample; every other run has its own.
+std::vector<std::vector<const RunView*>> misfit_rows(const ReportData& d) {
+  std::vector<std::vector<const RunView*>> rows;
+  for (const RunView& v : d.runs) {
+    const RunComparison* c = v.comparison;
+    auto same = rows.end();
+    if (c != nullptr && c->ensemble_size > 1)
+      same = std::find_if(rows.begin(), rows.end(), [&](const auto& row) {
+        const RunComparison* first = row.front()->comparison;
+        return first != nullptr && first->ensemble_size > 1 && first->fitted == c->fitted &&
+               first->ensemble == c->ensemble;
+      });
+    if (same == rows.end())
+      rows.push_back({&v});
+    else
+      same->push_back(&v);
+  }
+  return rows;
+}
+
+/// The runs of one row: the file, or an ensemble's file and seeds ("dem_amp_0.1.h5, seeds 1,
+/// 2, 3") when its samples' files differ only in their seed's folder, else every file.
+std::string runs_text(const std::vector<const RunView*>& runs) {
+  if (runs.size() == 1) return base_name(runs.front()->run->file);
+  const std::string file = fs::path(runs.front()->run->file).filename().string();
+  std::vector<std::string> seeds, files;
+  for (const RunView* v : runs) {
+    files.push_back(base_name(v->run->file));
+    if (v->run->sample_seed >= 0 && fs::path(v->run->file).filename().string() == file)
+      seeds.push_back(std::to_string(v->run->sample_seed));
+  }
+  return seeds.size() == runs.size() ? fmt::format("{}, seeds {}", file, fmt::join(seeds, ", "))
+                                     : fmt::format("{}", fmt::join(files, ", "));
+}
+
 void misfit_section(const ReportData& d, Document& doc) {
   if (d.comparisons.empty()) return;
   doc.heading(2, "Misfit per run and measure");
@@ -218,30 +255,35 @@ void misfit_section(const ReportData& d, Document& doc) {
                 "Mean squared scaled residual per run and measure. Runs of one amplitude are an "
                 "ensemble: the model is compared with the samples' {}, each residual scaled by "
                 "the ensemble's noise (the standard error of the {}), so the misfit is a reduced "
-                "χ² (1: off by the noise) and every sample shows its ensemble's; \"relative\" "
-                "scales by the RMS of the data instead (1: off by the typical size of the data). "
-                "A measure with weight 0 shows —.",
+                "χ² (1: off by the noise), one per ensemble: its row lists its samples. "
+                "\"relative\" scales by the RMS of the data instead (1: off by the typical size "
+                "of the data). A measure with weight 0 shows —, and so does a run that closes "
+                "no cycle to compare (it collapsed first).",
                 median ? "median cycle by cycle (the middle sample, which follows the majority "
                          "when the samples split into regimes)"
                        : "mean",
                 to_string(median ? EnsembleCentre::median : EnsembleCentre::mean))
           : std::string("Mean squared scaled residual (model − DEM) / RMS of the DEM measure, per "
-                        "run and per measure; a measure with weight 0 shows —."));
-  std::vector<std::string> header = {"run", "Δσ", "role", "cycles", "misfit", "relative"};
+                        "run and per measure; a measure with weight 0 shows —, and so does a "
+                        "run that closes no cycle to compare (it collapsed first)."));
+  std::vector<std::string> header = {"run",      "Δσ",     "role",    "cycles",
+                                     "compared", "misfit", "relative"};
   for (const auto& m : measure_names()) header.push_back(m);
   std::vector<std::vector<std::string>> rows;
-  for (const RunView& v : d.runs) {
-    std::vector<std::string> r = {base_name(v.run->file), num(v.run->amplitude), v.role,
+  for (const std::vector<const RunView*>& runs : misfit_rows(d)) {
+    const RunView& v = *runs.front();
+    const RunComparison* c = v.comparison;
+    std::vector<std::string> r = {runs_text(runs), num(v.run->amplitude), v.role,
                                   std::to_string(v.run->cycles)};
-    if (v.comparison == nullptr) {
+    if (c == nullptr) {
       r.push_back("—");
     } else {
-      r.push_back(v.comparison->feasible ? num(v.comparison->misfit) : "infeasible");
-      r.push_back(v.comparison->feasible ? num(v.comparison->relative_misfit) : "—");
+      r.push_back(std::to_string(c->compared_cycles));
+      const bool none = c->compared_cycles == 0;
+      r.push_back(!c->feasible ? "infeasible" : none ? "—" : num(c->misfit));
+      r.push_back(c->feasible && !none ? num(c->relative_misfit) : "—");
       for (std::size_t m = 0; m < measure_names().size(); ++m)
-        r.push_back(m < v.comparison->misfit_by_measure.size()
-                        ? num(v.comparison->misfit_by_measure[m])
-                        : "—");
+        r.push_back(m < c->misfit_by_measure.size() && !none ? num(c->misfit_by_measure[m]) : "—");
     }
     r.resize(header.size(), "—");
     rows.push_back(r);

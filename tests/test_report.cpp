@@ -246,7 +246,7 @@ TEST(Report, WritesEveryFileWithTheNumbersPutIn) {
   const std::string md = slurp(dir / "report.md");
   EXPECT_NE(md.find("| parameter | unit | value | std error |"), std::string::npos);
   EXPECT_NE(md.find("| shear_modulus | stress | 0.0412 | 0.0021 |"), std::string::npos);
-  EXPECT_NE(md.find("| run | Δσ | role | cycles | misfit |"), std::string::npos);
+  EXPECT_NE(md.find("| run | Δσ | role | cycles | compared | misfit |"), std::string::npos);
   // The answer first: the onsets from both sides, whether they agree, the regime map.
   const std::size_t answer = md.find("## The answer"), runs_at = md.find("## DEM runs");
   ASSERT_NE(answer, std::string::npos);
@@ -332,6 +332,43 @@ TEST(Report, TheSummarySaysChiSquaredForAnEnsembleAndNothingWhereNothingIsCompar
   s = terminal_summary(in);
   EXPECT_NE(s.find("validation misfit — (no cycle compared) "), std::string::npos) << s;
   EXPECT_EQ(s.find("validation misfit 0"), std::string::npos) << s;
+}
+
+// An ensemble's misfit is one number: the misfit table gives it once, on a row that lists
+// the ensemble's samples; a run that compares nothing shows — and 0 cycles compared.
+TEST(Report, TheMisfitTableShowsEachEnsembleOnce) {
+  ReportInput in = hand_made_input();
+  DemRun second = in.runs[0];
+  second.file = "/runs/seed_2/dem_amp_0.01.h5";
+  in.runs[0].file = "/runs/seed_1/dem_amp_0.01.h5";
+  in.runs[0].sample_seed = 1;
+  second.sample_seed = 2;
+  in.runs.insert(in.runs.begin() + 1, second);
+  RunComparison& first = in.fit->fitting[0];
+  first.file = in.runs[0].file;
+  first.ensemble_size = 2;
+  RunComparison other = first;
+  other.file = second.file;
+  in.fit->fitting.push_back(other);
+  in.fit->validation[0].compared_cycles = 0;
+  in.dem_limits->runs[0].file = in.runs[0].file;
+  const fs::path dir = fs::path(SHAKEDOWN_BINARY_DIR) / "test_report_misfit_rows";
+  fs::remove_all(dir);
+  (void)write_report(dir.string(), in);
+  const std::string md = slurp(dir / "report.md");
+  const std::size_t table = md.find("## Misfit per run and measure");
+  ASSERT_NE(table, std::string::npos);
+  const std::string section = md.substr(table, md.find("\n## ", table + 1) - table);
+  EXPECT_NE(section.find("| dem_amp_0.01.h5, seeds 1, 2 | 0.01 | fitting | 6 | 5 | 0.0123 |"),
+            std::string::npos)
+      << section;
+  EXPECT_EQ(section.find("seed_1/dem_amp_0.01.h5"), std::string::npos) << section;
+  EXPECT_EQ(section.find("seed_2/dem_amp_0.01.h5"), std::string::npos) << section;
+  EXPECT_NE(section.find("| dem_amp_0.1.h5 | 0.1 | validation | 6 | 0 | — | — | — |"),
+            std::string::npos)
+      << section;
+  // The DEM runs table still lists every sample.
+  EXPECT_NE(md.find("| seed_2/dem_amp_0.01.h5 | 0.01 | fitting |"), std::string::npos);
 }
 
 TEST(Report, CompareWithoutFitHasNoFitSection) {
