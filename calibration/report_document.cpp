@@ -62,6 +62,12 @@ std::string to_markdown(const Document& doc) {
           md += "\n";
         }
         md += "\n";
+        std::string notes;
+        for (std::size_t i = 0; i < b.notes.size() && i < b.rows.size(); ++i)
+          if (!b.notes[i].empty())
+            notes +=
+                fmt::format("- {} — {}\n", b.rows[i].empty() ? "" : b.rows[i].front(), b.notes[i]);
+        if (!notes.empty()) md += notes + "\n";
         break;
       }
     }
@@ -144,6 +150,11 @@ std::string to_html(const Document& doc, const std::string& title, const fs::pat
       "th,td{border:1px solid #bbb;padding:0.25em 0.6em;text-align:right;font-size:0.9em}\n"
       "th{background:#eee}\ntd:first-child,th:first-child{text-align:left}\n"
       "table.text td,table.text th{text-align:left}\n"
+      "td.word{white-space:nowrap}\n"
+      // A row's sentence under it, read as a line of text, not as a number.
+      "tr.noted td{border-bottom:none}\ntr.note div{width:0;min-width:100%}\n"
+      "tr.note td{text-align:left;border-top:none;padding:0 0.6em 0.5em 1.6em;color:#444;"
+      "font-size:0.85em}\n"
       "pre{background:#f6f6f6;padding:0.8em;overflow-x:auto}\n"
       "figure{display:inline-block;margin:0.5em;vertical-align:top}\n"
       "figure svg{max-width:100%;height:auto}\nfigcaption{font-size:0.85em;max-width:860px}\n"
@@ -172,10 +183,20 @@ std::string to_html(const Document& doc, const std::string& title, const fs::pat
         h += b.sentences ? "<table class=\"text\">\n<tr>" : "<table>\n<tr>";
         for (const auto& c : b.header) h += "<th>" + html_escape(c) + "</th>";
         h += "</tr>\n";
-        for (const auto& row : b.rows) {
-          h += "<tr>";
-          for (const auto& c : row) h += "<td>" + html_escape(c) + "</td>";
+        for (std::size_t i = 0; i < b.rows.size(); ++i) {
+          const bool note = i < b.notes.size() && !b.notes[i].empty();
+          h += note ? "<tr class=\"noted\">" : "<tr>";
+          // A cell of one word (a number) is not broken, as a browser would at the '-' of
+          // an exponent.
+          for (const auto& c : b.rows[i])
+            h += (c.find(' ') == std::string::npos ? "<td class=\"word\">" : "<td>") +
+                 html_escape(c) + "</td>";
           h += "</tr>\n";
+          // In a box of no width of its own, so the sentence takes the table's width and does
+          // not widen it.
+          if (note)
+            h += fmt::format("<tr class=\"note\"><td colspan=\"{}\"><div>{}</div></td></tr>\n",
+                             b.header.size(), html_escape(b.notes[i]));
         }
         h += "</table>\n";
         break;

@@ -19,6 +19,10 @@ struct Block {
   std::string image;       ///< figure: file name inside the report folder
   bool emphasis = false;   ///< paragraph: shown in bold (the answer)
   bool sentences = false;  ///< table: of sentences, left-aligned in HTML (else of numbers)
+  /// table: a sentence per row (empty: none) read under it, left-aligned at full width: in
+  /// HTML a row of its own spanning the table; in Markdown, whose tables cannot span, a list
+  /// after the table, each item named by its row's first cell.
+  std::vector<std::string> notes{};
 };
 
 struct Document {
@@ -31,6 +35,12 @@ struct Document {
   }
   void table(std::vector<std::string> header, std::vector<std::vector<std::string>> rows) {
     blocks.push_back({Block::Kind::table, 0, {}, std::move(header), std::move(rows), {}, false});
+  }
+  /// A table of numbers with a sentence under each row (`notes`, one per row).
+  void table(std::vector<std::string> header, std::vector<std::vector<std::string>> rows,
+             std::vector<std::string> notes) {
+    table(std::move(header), std::move(rows));
+    blocks.back().notes = std::move(notes);
   }
   /// A table whose cells are sentences (reasons, notes), left-aligned.
   void text_table(std::vector<std::string> header, std::vector<std::vector<std::string>> rows) {

@@ -299,9 +299,13 @@ void regimes_section(const ReportData& d, Document& doc) {
       "The evidence of each run's regime over the tail of its cycles (the rules are in "
       "docs/calibration.md §5): dγ/dN is the least-squares rate, bursts included; the steady "
       "rate, on which the regime is judged, leaves out the bursts (cycles of fast strain that "
-      "settle again; their count and added strain in resilient strains).");
+      "settle again; their count and added strain in resilient strains). Under each run, why "
+      "it got its regime, with the figures, and the post-compaction arctan law where one was "
+      "fitted.");
   std::vector<std::vector<std::string>> rows;
-  for (const DemClassification& c : in.dem_limits->runs)
+  std::vector<std::string> reasons;
+  for (const DemClassification& c : in.dem_limits->runs) {
+    reasons.push_back(c.reason);
     rows.push_back(
         {base_name(c.file), num(c.amplitude), to_string(c.regime), num(c.sliding_fraction, 3),
          num(c.lambda, 3), num(c.rate, 3), num(c.steady_rate, 3), num(c.rate_ratio, 3),
@@ -310,13 +314,11 @@ void regimes_section(const ReportData& d, Document& doc) {
              : fmt::format(
                    "{} ({} ε_r)", c.burst_cycles,
                    num(c.resilient_strain > 0 ? c.burst_strain / c.resilient_strain : NAN, 2)),
-         num(c.decay, 3),
-         c.arctan.fitted ? fmt::format("a = {}, b = {}", num(c.arctan.a, 3), num(c.arctan.b, 3))
-                         : "—",
-         std::to_string(c.cycles), c.reason});
+         num(c.decay, 3), std::to_string(c.cycles)});
+  }
   doc.table({"run", "Δσ", "regime", "sliding n_s", "Λ", "dγ/dN", "steady dγ/dN",
-             "steady / resilient", "bursts", "decay", "arctan fit", "cycles", "why"},
-            rows);
+             "steady / resilient", "bursts", "decay", "cycles"},
+            rows, reasons);
   if (!in.dem_limits->monotone)
     doc.paragraph(fmt::format(
         "Warning: the DEM verdicts do not increase monotonically with Δσ ({}), so the onset "

@@ -371,6 +371,25 @@ TEST(Report, TheMisfitTableShowsEachEnsembleOnce) {
   EXPECT_NE(md.find("| seed_2/dem_amp_0.01.h5 | 0.01 | fitting |"), std::string::npos);
 }
 
+// Each run's regime evidence in words gets a line of its own under its row: in HTML a row
+// spanning the table, in Markdown a list after it; the table keeps the numbers.
+TEST(Report, TheRegimeEvidenceIsALineUnderItsRow) {
+  const ReportInput in = hand_made_input();
+  const fs::path dir = fs::path(SHAKEDOWN_BINARY_DIR) / "test_report_regime_reasons";
+  fs::remove_all(dir);
+  (void)write_report(dir.string(), in);
+  const std::string md = slurp(dir / "report.md");
+  const std::size_t at = md.find("## DEM regimes per run");
+  ASSERT_NE(at, std::string::npos);
+  EXPECT_NE(md.find("| bursts | decay | cycles |\n", at), std::string::npos);  // no "why"
+  EXPECT_NE(md.find("- dem_amp_0.1.h5 — contacts slide, the rate decays\n", at), std::string::npos)
+      << md.substr(at, 2000);
+  const std::string html = slurp(dir / "report.html");
+  EXPECT_NE(html.find("<tr class=\"note\"><td colspan=\"11\"><div>contacts slide, the rate "
+                      "decays</div></td></tr>"),
+            std::string::npos);
+}
+
 TEST(Report, CompareWithoutFitHasNoFitSection) {
   ReportInput in = hand_made_input();
   in.comparisons = in.fit->fitting;
