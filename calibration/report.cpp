@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include <cerrno>
-#include <climits>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -29,20 +28,15 @@ std::string terminal_summary(const ReportInput& in) {
   std::string s;
   if (in.interrupted) s += "INTERRUPTED: best result so far\n";
   // The answer first, as in the report.
-  const auto judged = [](int offset, bool agrees, const std::string& text) {
-    return offset == INT_MAX ? std::string()
-                             : (agrees ? "agrees" : "DISAGREES") + std::string(" (") + text + ")";
+  const auto judged = [](const OnsetComparison& c) {
+    return c.compared() ? c.text : std::string();
   };
   for (const OnsetView& o : d.onsets)
     s += fmt::format(
-        "  onset of {:<21} DEM {:<16} Δσ₅₀ {:<30} model by the DEM's rules {:<18} {:<26} "
-        "model's own limit {} {}\n",
-        o.name, o.dem ? interval_text(o.dem->low, o.dem->high) : "—",
-        o.dem && o.dem->estimate.runs > 0 ? onset_text(o.dem->estimate) : "—",
-        o.rule_offset == INT_MAX ? "—" : interval_text(o.rule.low, o.rule.high),
-        judged(o.rule_offset, o.rule_agrees, o.rule_agreement),
-        o.model ? (o.model->found() ? num(o.model->estimate) : to_string(o.model->location)) : "—",
-        judged(o.offset, o.agrees, o.agreement));
+        "  onset of {:<21} DEM Δσ₅₀ {:<30} model by the DEM's rules {:<10} {:<40} "
+        "model's own limit {:<10} {}\n",
+        o.name, o.dem && o.dem->estimate.runs > 0 ? onset_text(o.dem->estimate) : "—",
+        model_onset_text(o.by_rules), judged(o.by_rules), model_onset_text(o.own), judged(o.own));
   s += d.verdict + "\n";
   if (in.model_limits) {
     const plasticity::ShakedownLimits& best = in.model_limits->best;
@@ -56,20 +50,27 @@ std::string terminal_summary(const ReportInput& in) {
   for (const std::string& c : d.caveats) s += "  " + c + "\n";
   if (in.fit) {
     const FitResult& f = *in.fit;
-    s += fmt::format("fit: {}, misfit {} (fitting), {} (validation), {} evaluations in {:.3g} s\n",
-                     to_string(f.status), num(f.misfit), num(f.validation_misfit), f.evaluations,
-                     f.seconds);
+    s += fmt::format("fit: {}, {} {} (fitting), {} (validation), {} evaluations in {:.3g} s\n",
+                     to_string(f.status), d.ensemble ? "χ²" : "misfit", num(f.misfit),
+                     num(f.validation_misfit), f.evaluations, f.seconds);
     for (const ParameterView& p : d.parameters)
       s += fmt::format("  {:<23} {:>12}{}{}{}\n", p.name, num(p.value, 6),
                        p.fitted ? " ± " + num(p.std_error, 2) : "  (fixed)",
                        p.undetermined ? "  undetermined" : "",
                        p.at_bound.empty() ? "" : "  on the " + p.at_bound + " bound");
   }
-  for (const RunView& v : d.runs)
-    s += fmt::format(
-        "  {:<22} {:<10} misfit {:<10} DEM: {}\n", v.label, v.role,
-        v.comparison ? (v.comparison->feasible ? num(v.comparison->misfit) : "infeasible") : "—",
-        v.classification ? to_string(v.classification->regime) : "—");
+  // An ensemble's misfit is its noise-scaled χ² (reduced: 1 = off by the noise); a run that
+  // closes no cycle to compare has none.
+  for (const RunView& v : d.runs) {
+    const RunComparison* c = v.comparison;
+    const std::string misfit = c == nullptr              ? "misfit —"
+                               : !c->feasible            ? "misfit infeasible"
+                               : c->compared_cycles == 0 ? "misfit — (no cycle compared)"
+                               : c->ensemble_size > 1    ? "χ² " + num(c->misfit)
+                                                         : "misfit " + num(c->misfit);
+    s += fmt::format("  {:<22} {:<10} {:<29} DEM: {}\n", v.label, v.role, misfit,
+                     v.classification ? to_string(v.classification->regime) : "—");
+  }
   if (!in.timings.empty()) {
     double total = 0.0;
     std::string parts;

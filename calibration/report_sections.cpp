@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -64,7 +65,11 @@ void answer_section(const ReportData& d, const ReportFigures& figures, Document&
       "The model's onsets are given twice: its rate curve along the DEM path classified by the "
       "DEM's rules (the same thresholds on the same measures: the like-for-like comparison the "
       "verdict uses), and its own limit search, which calls any ratchet, however small, "
-      "ratcheting. Agreement: inside the DEM's interval or the next one up or down.");
+      "ratcheting. Agreement: the model's onset agrees inside the DEM's 90 % interval and "
+      "disagrees outside it; against a bound or \"between\" it can only be consistent with it "
+      "(or outside it); where the DEM's runs do not place the onset it is not decided. After "
+      "each, in brackets, where the model's onset falls on the sweep's grid from the bracket "
+      "of the DEM's verdicts (the majority regime per amplitude).");
   for (const std::string& c : d.caveats) doc.paragraph(c);
   if (in.model_limits) {
     const plasticity::ShakedownLimits& best = in.model_limits->best;
@@ -204,6 +209,42 @@ void fit_section(const ReportData& d, Document& doc) {
   }
 }
 
+/// The runs of the misfit table's rows: an ensemble's samples (one comparison group) share
+/// one row, in the order of its first sample; every other run has its own.
+std::vector<std::vector<const RunView*>> misfit_rows(const ReportData& d) {
+  std::vector<std::vector<const RunView*>> rows;
+  for (const RunView& v : d.runs) {
+    const RunComparison* c = v.comparison;
+    auto same = rows.end();
+    if (c != nullptr && c->ensemble_size > 1)
+      same = std::find_if(rows.begin(), rows.end(), [&](const auto& row) {
+        const RunComparison* first = row.front()->comparison;
+        return first != nullptr && first->ensemble_size > 1 && first->fitted == c->fitted &&
+               first->ensemble == c->ensemble;
+      });
+    if (same == rows.end())
+      rows.push_back({&v});
+    else
+      same->push_back(&v);
+  }
+  return rows;
+}
+
+/// The runs of one row: the file, or an ensemble's file and seeds ("dem_amp_0.1.h5, seeds 1,
+/// 2, 3") when its samples' files differ only in their seed's folder, else every file.
+std::string runs_text(const std::vector<const RunView*>& runs) {
+  if (runs.size() == 1) return base_name(runs.front()->run->file);
+  const std::string file = fs::path(runs.front()->run->file).filename().string();
+  std::vector<std::string> seeds, files;
+  for (const RunView* v : runs) {
+    files.push_back(base_name(v->run->file));
+    if (v->run->sample_seed >= 0 && fs::path(v->run->file).filename().string() == file)
+      seeds.push_back(std::to_string(v->run->sample_seed));
+  }
+  return seeds.size() == runs.size() ? fmt::format("{}, seeds {}", file, fmt::join(seeds, ", "))
+                                     : fmt::format("{}", fmt::join(files, ", "));
+}
+
 void misfit_section(const ReportData& d, Document& doc) {
   if (d.comparisons.empty()) return;
   doc.heading(2, "Misfit per run and measure");
@@ -214,30 +255,35 @@ void misfit_section(const ReportData& d, Document& doc) {
                 "Mean squared scaled residual per run and measure. Runs of one amplitude are an "
                 "ensemble: the model is compared with the samples' {}, each residual scaled by "
                 "the ensemble's noise (the standard error of the {}), so the misfit is a reduced "
-                "χ² (1: off by the noise) and every sample shows its ensemble's; \"relative\" "
-                "scales by the RMS of the data instead (1: off by the typical size of the data). "
-                "A measure with weight 0 shows —.",
+                "χ² (1: off by the noise), one per ensemble: its row lists its samples. "
+                "\"relative\" scales by the RMS of the data instead (1: off by the typical size "
+                "of the data). A measure with weight 0 shows —, and so does a run that closes "
+                "no cycle to compare (it collapsed first).",
                 median ? "median cycle by cycle (the middle sample, which follows the majority "
                          "when the samples split into regimes)"
                        : "mean",
                 to_string(median ? EnsembleCentre::median : EnsembleCentre::mean))
           : std::string("Mean squared scaled residual (model − DEM) / RMS of the DEM measure, per "
-                        "run and per measure; a measure with weight 0 shows —."));
-  std::vector<std::string> header = {"run", "Δσ", "role", "cycles", "misfit", "relative"};
+                        "run and per measure; a measure with weight 0 shows —, and so does a "
+                        "run that closes no cycle to compare (it collapsed first)."));
+  std::vector<std::string> header = {"run",      "Δσ",     "role",    "cycles",
+                                     "compared", "misfit", "relative"};
   for (const auto& m : measure_names()) header.push_back(m);
   std::vector<std::vector<std::string>> rows;
-  for (const RunView& v : d.runs) {
-    std::vector<std::string> r = {base_name(v.run->file), num(v.run->amplitude), v.role,
+  for (const std::vector<const RunView*>& runs : misfit_rows(d)) {
+    const RunView& v = *runs.front();
+    const RunComparison* c = v.comparison;
+    std::vector<std::string> r = {runs_text(runs), num(v.run->amplitude), v.role,
                                   std::to_string(v.run->cycles)};
-    if (v.comparison == nullptr) {
+    if (c == nullptr) {
       r.push_back("—");
     } else {
-      r.push_back(v.comparison->feasible ? num(v.comparison->misfit) : "infeasible");
-      r.push_back(v.comparison->feasible ? num(v.comparison->relative_misfit) : "—");
+      r.push_back(std::to_string(c->compared_cycles));
+      const bool none = c->compared_cycles == 0;
+      r.push_back(!c->feasible ? "infeasible" : none ? "—" : num(c->misfit));
+      r.push_back(c->feasible && !none ? num(c->relative_misfit) : "—");
       for (std::size_t m = 0; m < measure_names().size(); ++m)
-        r.push_back(m < v.comparison->misfit_by_measure.size()
-                        ? num(v.comparison->misfit_by_measure[m])
-                        : "—");
+        r.push_back(m < c->misfit_by_measure.size() && !none ? num(c->misfit_by_measure[m]) : "—");
     }
     r.resize(header.size(), "—");
     rows.push_back(r);
@@ -253,9 +299,13 @@ void regimes_section(const ReportData& d, Document& doc) {
       "The evidence of each run's regime over the tail of its cycles (the rules are in "
       "docs/calibration.md §5): dγ/dN is the least-squares rate, bursts included; the steady "
       "rate, on which the regime is judged, leaves out the bursts (cycles of fast strain that "
-      "settle again; their count and added strain in resilient strains).");
+      "settle again; their count and added strain in resilient strains). Under each run, why "
+      "it got its regime, with the figures, and the post-compaction arctan law where one was "
+      "fitted.");
   std::vector<std::vector<std::string>> rows;
-  for (const DemClassification& c : in.dem_limits->runs)
+  std::vector<std::string> reasons;
+  for (const DemClassification& c : in.dem_limits->runs) {
+    reasons.push_back(c.reason);
     rows.push_back(
         {base_name(c.file), num(c.amplitude), to_string(c.regime), num(c.sliding_fraction, 3),
          num(c.lambda, 3), num(c.rate, 3), num(c.steady_rate, 3), num(c.rate_ratio, 3),
@@ -264,13 +314,11 @@ void regimes_section(const ReportData& d, Document& doc) {
              : fmt::format(
                    "{} ({} ε_r)", c.burst_cycles,
                    num(c.resilient_strain > 0 ? c.burst_strain / c.resilient_strain : NAN, 2)),
-         num(c.decay, 3),
-         c.arctan.fitted ? fmt::format("a = {}, b = {}", num(c.arctan.a, 3), num(c.arctan.b, 3))
-                         : "—",
-         std::to_string(c.cycles), c.reason});
+         num(c.decay, 3), std::to_string(c.cycles)});
+  }
   doc.table({"run", "Δσ", "regime", "sliding n_s", "Λ", "dγ/dN", "steady dγ/dN",
-             "steady / resilient", "bursts", "decay", "arctan fit", "cycles", "why"},
-            rows);
+             "steady / resilient", "bursts", "decay", "cycles"},
+            rows, reasons);
   if (!in.dem_limits->monotone)
     doc.paragraph(fmt::format(
         "Warning: the DEM verdicts do not increase monotonically with Δσ ({}), so the onset "
@@ -311,40 +359,34 @@ void model_limits_section(const ReportData& d, Document& doc) {
 
 std::vector<std::string> answer_header() {
   return {"onset",
-          "DEM: Δσ in",
-          "samples agreeing (low/high end)",
-          "DEM: Δσ₅₀ (runs beyond)",
-          "model, DEM's rules: Δσ in",
+          "DEM: Δσ₅₀, 90 % interval (runs beyond)",
+          "model, DEM's rules: Δσ",
           "agreement",
           "model's own limit (16–84 %)",
-          "agreement"};
+          "agreement",
+          "DEM: verdicts' bracket",
+          "samples agreeing (low/high end)"};
 }
 
 std::vector<std::vector<std::string>> answer_rows(const ReportData& d) {
-  const auto verdict = [](int offset, bool agrees, const std::string& text) {
-    return offset == INT_MAX ? std::string("—") : (agrees ? "agrees: " : "DISAGREES: ") + text;
+  // The verdict's outcome, then where the model's onset falls on the sweep's grid.
+  const auto agreement = [](const OnsetComparison& c) {
+    if (!c.compared()) return std::string("—");
+    return c.grid_text == "—" ? c.text : fmt::format("{} (bracket: {})", c.text, c.grid_text);
   };
   std::vector<std::vector<std::string>> rows;
   for (const OnsetView& o : d.onsets) {
     std::vector<std::string> r = {o.name};
-    if (o.dem) {
-      r.push_back(interval_text(o.dem->low, o.dem->high) +
-                  (o.dem->found ? "" : " (open: the sweep does not bracket it)") +
-                  (o.dem->monotone ? "" : " (non-monotone)"));
-      r.push_back(confidence_text(o.dem->confidence_low, o.dem->samples_low) + " / " +
-                  confidence_text(o.dem->confidence_high, o.dem->samples_high));
-      r.push_back(o.dem->estimate.runs == 0
-                      ? "—"
-                      : fmt::format("{} ({}/{})", onset_text(o.dem->estimate),
-                                    o.dem->estimate.beyond, o.dem->estimate.runs));
-    } else {
-      r.insert(r.end(), {"—", "—", "—"});
-    }
-    r.push_back(std::isnan(o.rule.estimate) || o.rule.name.empty()
+    r.push_back(!o.dem || o.dem->estimate.runs == 0
                     ? "—"
-                    : interval_text(o.rule.low, o.rule.high) +
-                          (o.rule.found ? "" : " (beyond the curve's range)"));
-    r.push_back(verdict(o.rule_offset, o.rule_agrees, o.rule_agreement));
+                    : fmt::format("{} ({}/{})", onset_text(o.dem->estimate), o.dem->estimate.beyond,
+                                  o.dem->estimate.runs));
+    r.push_back(
+        std::isnan(o.rule.estimate) || o.rule.name.empty() ? "—"
+        : o.rule.found
+            ? fmt::format("{}, in {}", num(o.rule.estimate), interval_text(o.rule.low, o.rule.high))
+            : interval_text(o.rule.low, o.rule.high) + " (beyond the curve's range)");
+    r.push_back(agreement(o.by_rules));
     if (o.model) {
       std::string m = o.model->found() ? num(o.model->estimate)
                                        : fmt::format("{} ({})", to_string(o.model->location),
@@ -355,8 +397,17 @@ std::vector<std::vector<std::string>> answer_rows(const ReportData& d) {
     } else {
       r.push_back("—");
     }
-    r.push_back(verdict(o.offset, o.agrees, o.agreement) +
+    r.push_back(agreement(o.own) +
                 (o.percentiles && o.range_overlaps ? "; 16–84 % range overlaps" : ""));
+    if (o.dem) {
+      r.push_back(interval_text(o.dem->low, o.dem->high) +
+                  (o.dem->found ? "" : " (open: the sweep does not bracket it)") +
+                  (o.dem->monotone ? "" : " (non-monotone)"));
+      r.push_back(confidence_text(o.dem->confidence_low, o.dem->samples_low) + " / " +
+                  confidence_text(o.dem->confidence_high, o.dem->samples_high));
+    } else {
+      r.insert(r.end(), {"—", "—"});
+    }
     rows.push_back(r);
   }
   return rows;
