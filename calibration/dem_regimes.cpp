@@ -7,6 +7,7 @@
 #include <limits>
 #include <numeric>
 
+#include "calibration/detail/tail_rate.hpp"
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 
@@ -24,22 +25,6 @@ const std::vector<double>& required_column(const DemRun& run, const std::string&
                     "gamma, resilient_strain and sliding_fraction_max",
                     run.file.empty() ? std::string("DEM run") : run.file, name));
   return run.cycle_table.values(name);
-}
-
-/// Least-squares slope of y against x over the indices [i0, i1); 0 with fewer than 2 points.
-double slope(const std::vector<double>& x, const std::vector<double>& y, std::size_t i0,
-             std::size_t i1) {
-  if (i1 < i0 + 2) return 0.0;
-  const double n = static_cast<double>(i1 - i0);
-  double mx = 0, my = 0;
-  for (std::size_t i = i0; i < i1; ++i) mx += x[i], my += y[i];
-  mx /= n, my /= n;
-  double sxx = 0, sxy = 0;
-  for (std::size_t i = i0; i < i1; ++i) {
-    sxx += (x[i] - mx) * (x[i] - mx);
-    sxy += (x[i] - mx) * (y[i] - my);
-  }
-  return sxx > 0 ? sxy / sxx : 0.0;
 }
 
 double median_of(std::vector<double> v) {
@@ -66,7 +51,7 @@ SteadyRate steady_rate(const std::vector<double>& cycle, const std::vector<doubl
                        const DemClassifyOptions& options) {
   SteadyRate out;
   if (i1 < i0 + 2) {
-    out.rate = slope(cycle, gamma, i0, i1);
+    out.rate = detail::least_squares_slope(cycle, gamma, i0, i1);
     return out;
   }
   std::vector<double> increments;  // per cycle, of rows i0 + 1 … i1 − 1
@@ -111,7 +96,7 @@ SteadyRate steady_rate(const std::vector<double>& cycle, const std::vector<doubl
     // None, recurring, or so frequent that they are the way the strain accumulates: the
     // plain rate.
     out.burst_cycles = 0;
-    out.rate = slope(cycle, gamma, i0, i1);
+    out.rate = detail::least_squares_slope(cycle, gamma, i0, i1);
     return out;
   }
   std::vector<double> steady(gamma.begin(), gamma.end());
@@ -125,7 +110,7 @@ SteadyRate steady_rate(const std::vector<double>& cycle, const std::vector<doubl
     }
     steady[i] = gamma[i] - removed;
   }
-  out.rate = slope(cycle, steady, i0, i1);
+  out.rate = detail::least_squares_slope(cycle, steady, i0, i1);
   return out;
 }
 
@@ -219,9 +204,7 @@ DemClassification classify_dem_run(const DemRun& run, const DemClassifyOptions& 
     for (std::size_t i = 0; i < n; ++i) rate_per_cycle[i] = gamma[i] - (i ? gamma[i - 1] : 0.0);
 
   // The tail: the last third (at least 3 cycles when the run has them), or tail_cycles.
-  std::size_t tail = options.tail_cycles > 0
-                         ? std::min<std::size_t>(static_cast<std::size_t>(options.tail_cycles), n)
-                         : std::max(std::min<std::size_t>(3, n), n - (2 * n) / 3);
+  const std::size_t tail = detail::tail_length(n, options.tail_cycles);
   const std::size_t t0 = n - tail;
   out.tail_first = static_cast<int>(std::lround(cycle[t0]));
   out.sliding_fraction = finite_mean(sliding, t0, n);
@@ -230,7 +213,7 @@ DemClassification classify_dem_run(const DemRun& run, const DemClassifyOptions& 
                    ? finite_mean(run.cycle_table.values("Lambda"), t0, n)
                    : kNaN;
   out.resilient_strain = finite_mean(resilient, t0, n);
-  out.rate = tail >= 2 ? slope(cycle, gamma, t0, n) : rate_per_cycle.back();
+  out.rate = tail >= 2 ? detail::least_squares_slope(cycle, gamma, t0, n) : rate_per_cycle.back();
   const double er = std::isfinite(out.resilient_strain) ? out.resilient_strain : 0.0;
   const double floor = options.ratchet_threshold * er;
   if (tail >= 2) {

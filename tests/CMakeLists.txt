@@ -63,7 +63,8 @@ shakedown_add_test(test_plasticity_terms SOURCES test_plasticity_terms.cpp test_
 shakedown_add_test(test_shakedown SOURCES test_shakedown.cpp LIBS shakedown::plasticity)
 shakedown_add_test(test_model_cli SOURCES test_model_cli.cpp LIBS shakedown::plasticity)
 add_dependencies(test_model_cli shakedown)
-shakedown_add_test(test_calibration_fit SOURCES test_calibration_fit.cpp LIBS shakedown::calibration)
+shakedown_add_test(test_calibration_fit SOURCES test_calibration_fit.cpp test_calibration_tail_rate.cpp
+                   LIBS shakedown::calibration)
 # test_calibration_fit runs `shakedown fit` and `shakedown compare --fit`.
 add_dependencies(test_calibration_fit shakedown)
 shakedown_add_test(test_calibration_regimes SOURCES test_calibration_regimes.cpp LIBS shakedown::calibration)
