@@ -49,11 +49,33 @@
 /// measures: gamma (γ_N), dgamma_dN, resilient_strain, loop_dissipation, eps_v, and
 /// optionally `loops` (γ(t) − γ at cycle start, point by point at the DEM history
 /// samples of every `loop_every`-th cycle; scaled as a single run by the group's resilient
-/// strain RMS, as an ensemble by its own noise). The misfit is Σ e² / (number of
-/// residuals), summed over the groups in order (bit-identical for any thread count).
+/// strain RMS, as an ensemble by its own noise), and `tail_rate`, one residual per group:
+/// - the tail: the cycles the DEM regime classification judges (DemClassifyOptions'
+///   default tail_cycles: the last third of the group's cycles, at least 3), from
+///   first_cycle on; at least 3 cycles, else not compared;
+/// - a run's tail rate r: the least-squares slope of γ_N against N over the tail, with its
+///   standard error s_r allowing for the cycles' autocorrelation (AR(1) residuals,
+///   calibration/detail/tail_rate.hpp); the model's: the same slope of its γ_N over the
+///   same cycles;
+/// - the group's d: a single run's r; an ensemble's mean (median) of its members' r, with
+///   the error of that centre s = √(max(σ_r², mean s_r²) / n) (× √(π/2) for the median of
+///   n ≥ 3), σ_r the sample standard deviation of the members' r: the spread between the
+///   samples, which already holds each run's own error, but not below what those errors
+///   alone imply (2–5 samples can by chance agree more closely than their errors allow);
+/// - e = w (model − d) / s for an ensemble; a single run is scaled, like its other measures,
+///   by its floored data size, so that its misfit stays scale-free; its s_r enters the noise
+///   floor. The data size is the RMS of the members' r (a single run's |r|: the data RMS of
+///   the one compared value), floored at floor_fraction × the largest over the groups of
+///   the set; not the centre's |d|, which is near 0 when samples ratchet in opposite senses.
+///   An error 0 (or below round-off) is no error estimate: that ensemble keeps the
+///   single-run scale.
+/// The model lacking a cycle of the tail (it collapsed earlier) costs e = w.
+/// The misfit is Σ e² / (number of residuals), summed over the groups in order
+/// (bit-identical for any thread count).
 /// Beside it, the *relative misfit* is the same sum with every scale replaced by the
-/// floored data RMS of the compared data (the single-run scale): scale-free, equal to the
-/// misfit for single runs, and what "validation misfit ≤ 0.05" is judged on.
+/// floored data RMS of the compared data (the single-run scale; for tail_rate the floored
+/// RMS of the members' tail rates): scale-free, equal to the misfit for single runs, and
+/// what "validation misfit ≤ 0.05" is judged on.
 /// Parameters at which a model run fails or collapses where the DEM did not are
 /// infeasible: misfit = infeasible_misfit (counted, never thrown). A model that collapses
 /// when the DEM run also collapsed is compared over the cycles both have; each cycle the
@@ -67,6 +89,7 @@
 
 #include <atomic>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -107,8 +130,16 @@ struct FitSpec {
   Backbone backbone = Backbone::geometric;  ///< [fit] backbone
   std::vector<ParameterSpec> parameters;    ///< all of parameter_table(), in its order
   // misfit
-  double weight_gamma = 1.0, weight_dgamma_dN = 1.0, weight_resilient_strain = 1.0,
+  double weight_gamma = 1.0, weight_dgamma_dN = 0.0, weight_resilient_strain = 1.0,
          weight_loop_dissipation = 1.0, weight_eps_v = 0.0, weight_loops = 0.0;
+  /// The tail rate's weight. 1: its residual is a standardised error like any compared point
+  /// (off by its error, it adds 1 to an ensemble's χ²), and for a rate off by δ throughout
+  /// it adds at least about what dgamma_dN's residuals over the tail's cycles add (for
+  /// independent increments the slope's error is one increment's over √(tail cycles); for
+  /// noise on γ_N itself it is smaller still), while the noise adds 1 instead of 1 per cycle.
+  /// dgamma_dN (cycle by cycle) is 0 by default: it compares the same rate again, with
+  /// that noise in every cycle.
+  double weight_tail_rate = 1.0;
   int loop_every = 10;  ///< cycles between loops compared point by point
   int first_cycle = 1;  ///< cycles before it are not compared
   double floor_fraction = 0.05;
@@ -194,13 +225,22 @@ struct RunComparison {
   /// from first_cycle on (e.g. it collapsed first), and then it adds nothing to the misfit.
   int compared_cycles = 0;
   /// σ_m per measure (measure_names() order): the RMS over the compared cycles (loop
-  /// samples) of the standard deviation across the ensemble's samples, in the measure's
-  /// unit; NaN for a single run.
+  /// samples) of the standard deviation across the ensemble's samples (for tail_rate the
+  /// standard deviation of the samples' tail rates), in the measure's unit; NaN for a
+  /// single run.
   std::vector<double> noise_by_measure;
+  /// tail_rate (see "Misfit"): the tail's first cycle (0: the measure is not compared), the
+  /// model's tail rate, the group's DEM tail rate d and its standard error (a single run's
+  /// own s_r, an ensemble's error of its centre) [1 per cycle]; NaN where not compared.
+  int tail_first = 0;
+  double model_tail_rate = std::numeric_limits<double>::quiet_NaN();
+  double dem_tail_rate = std::numeric_limits<double>::quiet_NaN();
+  double dem_tail_rate_error = std::numeric_limits<double>::quiet_NaN();
   plasticity::Response model;  ///< the model's response (history at the DEM samples)
   bool feasible = true;
 };
-/// "gamma", "dgamma_dN", "resilient_strain", "loop_dissipation", "eps_v", "loops".
+/// "gamma", "dgamma_dN", "resilient_strain", "loop_dissipation", "eps_v", "loops",
+/// "tail_rate" (the fit file's misfit.weights keys).
 const std::vector<std::string>& measure_names();
 
 /// The residual vector and per-run comparison of `model` against `runs` (one set: grouped
@@ -213,7 +253,8 @@ std::vector<RunComparison> compare_runs(const FitSpec& spec,
 /// model equal to the DEM's expected response would have, in expectation, because each
 /// ensemble's centre carries the noise of its samples. Each compared point of an ensemble
 /// adds (w_m s_{m,g} / s^rel_{m,g})² (its residual scale is the centre's standard error),
-/// a single run 0 (its noise is unknown), over the same count as the relative misfit. NaN
+/// a single run 0 (its noise is unknown) except its tail rate, which adds (w s_r / s^rel)²
+/// with its own standard error s_r, over the same count as the relative misfit. NaN
 /// if nothing is compared. A relative misfit near it is as good as these samples can show;
 /// it falls as 1/n with the samples per amplitude. With centre = "median" the scale is
 /// still built from the samples' standard deviation, which one odd sample inflates, so the

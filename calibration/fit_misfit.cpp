@@ -7,10 +7,13 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <numeric>
 #include <thread>
 
 #include <sched.h>
 
+#include "calibration/dem_regimes.hpp"
+#include "calibration/detail/tail_rate.hpp"
 #include "common/dem_run_file.hpp"
 #include "common/error.hpp"
 #include "common/parallel.hpp"
@@ -35,8 +38,10 @@ double weight(const FitSpec& spec, int m) {
       return spec.weight_loop_dissipation;
     case 4:
       return spec.weight_eps_v;
-    default:
+    case kLoops:
       return spec.weight_loops;
+    default:
+      return spec.weight_tail_rate;
   }
 }
 
@@ -120,6 +125,64 @@ void centre_and_noise(const std::vector<std::vector<double>>& samples, EnsembleC
   noise = points > 0 ? std::sqrt(variance_sum / static_cast<double>(points)) : 0.0;
 }
 
+/// The cycle numbers 1 … cycles: the abscissa of the tail rates.
+std::vector<double> cycle_numbers(int cycles) {
+  std::vector<double> N(static_cast<std::size_t>(std::max(0, cycles)));
+  std::iota(N.begin(), N.end(), 1.0);
+  return N;
+}
+
+/// The first cycle of a group's tail rate: the DEM classification's tail (dem_regimes.hpp)
+/// from first_cycle on, or 0 when that leaves fewer than 3 cycles (no error can be had).
+int tail_first_cycle(const FitSpec& spec, int cycles) {
+  if (cycles <= 0) return 0;
+  const auto tail = static_cast<int>(
+      tail_length(static_cast<std::size_t>(cycles), DemClassifyOptions{}.tail_cycles));
+  const int first = std::max(spec.first_cycle, cycles - tail + 1);
+  return cycles - first + 1 >= 3 ? first : 0;
+}
+
+/// The group's DEM tail rate and the error of it (PreparedGroup::dem_tail_rate), for an
+/// ensemble the spread of its members' rates (noise[kTailRate]), and the data's size before
+/// the floor (relative_scale[kTailRate]): the RMS of the members' rates, |r| for one run.
+void prepare_tail_rate(const FitSpec& spec, PreparedGroup& g) {
+  g.tail_first = tail_first_cycle(spec, g.cycles);
+  if (g.tail_first == 0) return;
+  const std::vector<double> N = cycle_numbers(g.cycles);
+  const auto i0 = static_cast<std::size_t>(g.tail_first - 1);
+  const auto i1 = static_cast<std::size_t>(g.cycles);
+  std::vector<std::vector<double>> rates;  // one "point" per member, for centre_and_noise
+  double error_squares = 0.0;              // Σ s_r² over the members
+  double rate_squares = 0.0;               // Σ r² over the members
+  for (const DemRun* r : g.members) {
+    const TailRate t = tail_rate(N, r->cycle_table.values("gamma"), i0, i1);
+    rates.push_back({t.rate});
+    rate_squares += t.rate * t.rate;
+    if (std::isfinite(t.std_error)) error_squares += t.std_error * t.std_error;
+  }
+  const std::size_t n = g.members.size();
+  // The members' RMS rather than the centre's |d|: samples that ratchet in opposite senses
+  // have a centre near 0, which as a scale would make the relative residual of any model,
+  // and the noise floor, explode; the RMS is the typical size of the rates measured.
+  g.relative_scale[kTailRate] = std::sqrt(rate_squares / static_cast<double>(n));
+  if (n == 1) {
+    g.dem_tail_rate = rates.front().front();
+    g.dem_tail_rate_error = std::sqrt(error_squares);
+    return;
+  }
+  // The spread between the samples holds their own errors (E σ_r² = mean s_r² + the
+  // samples' true spread), but 2–5 samples can agree by chance more closely than those
+  // errors allow: the variance of the centre is then taken from the errors.
+  std::vector<double> centre;
+  centre_and_noise(rates, spec.centre, centre, g.noise[kTailRate]);
+  g.dem_tail_rate = centre.front();
+  const double spread = g.noise[kTailRate];
+  const double variance = std::max(spread * spread, error_squares / static_cast<double>(n));
+  const double error_factor =
+      spec.centre == EnsembleCentre::median && n > 2 ? std::sqrt(std::numbers::pi / 2.0) : 1.0;
+  g.dem_tail_rate_error = error_factor * std::sqrt(variance / static_cast<double>(n));
+}
+
 /// The cores this process may run on (its CPU affinity: `taskset -c 1` gives 1), at least 1.
 int usable_cores() {
   cpu_set_t set;
@@ -161,7 +224,7 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
     group->members.push_back(&runs[i]);
     group->indices.push_back(static_cast<int>(i));
   }
-  double largest[kMeasures] = {0, 0, 0, 0, 0, 0};
+  double largest[kMeasures] = {0, 0, 0, 0, 0, 0, 0};
   for (PreparedGroup& g : out.groups) {
     const DemRun& first = *g.members.front();
     const std::size_t n = g.members.size();
@@ -190,6 +253,7 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
       }
       g.relative_scale[m] = rms_from(g.dem[m], spec.first_cycle, g.cycles);
     }
+    prepare_tail_rate(spec, g);
     g.relative_scale[kLoops] = g.relative_scale[2];  // loops: scaled by the resilient strain
     if (spec.weight_loops > 0.0 && spec.first_cycle <= g.cycles) {
       const auto& t = first.history.values("t");
@@ -227,6 +291,17 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
     for (int m = 0; m < kMeasures; ++m) {
       double& s = g.relative_scale[m];
       s = largest[m] > 0.0 ? std::max(s, spec.floor_fraction * largest[m]) : 0.0;
+      if (m == kTailRate) {
+        // One residual per group, scaled like the group's other measures: an ensemble by
+        // the error of its centre, a single run by its floored data size. An error at
+        // round-off of the rate is no error estimate (an exact line fitted in floating
+        // point): it would make the residual of any model explode.
+        if (g.tail_first == 0) s = 0.0;
+        double& error = g.dem_tail_rate_error;
+        if (!(error > 1e-12 * s)) error = 0.0;
+        g.scale[m] = g.members.size() > 1 && error > 0.0 ? error : s;
+        continue;
+      }
       // An ensemble is scaled by the standard error of its centre: σ/√n for the mean, and
       // for the median of n ≥ 3 samples its large-n value σ √(π/2n) (for n = 3 the exact
       // normal value is 7 % smaller); samples that agree exactly carry no noise estimate and
@@ -239,13 +314,22 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
                        : s;
     }
   // The noise floor: the points evaluate_group compares (every cycle from first_cycle, every
-  // loop point), each (w s / s_rel)² in an ensemble with a noise estimate, else 0.
+  // loop point, the tail rate), each (w s / s_rel)² in an ensemble with a noise estimate,
+  // else 0.
   for (PreparedGroup& g : out.groups) {
     if (g.cycles <= 0) continue;
     const bool noisy = g.members.size() > 1;
     for (int m = 0; m < kMeasures; ++m) {
       const double w = weight(spec, m);
       if (!(w > 0.0) || !(g.scale[m] > 0.0)) continue;
+      if (m == kTailRate) {
+        // One point, whose error is known for a single run too (its own s_r): the floor
+        // counts it there as well.
+        const double ratio = w * g.dem_tail_rate_error / g.relative_scale[m];
+        g.floor_sum += ratio * ratio;
+        g.floor_count += 1;
+        continue;
+      }
       long points = 0;
       if (m < kCycleMeasures)
         points = compared_cycle_count(spec, g.cycles);
@@ -310,6 +394,11 @@ GroupOutcome evaluate_group(const FitSpec& spec, const PreparedGroup& g,
   c.ensemble_size = static_cast<int>(g.members.size());
   c.compared_cycles = compared_cycle_count(spec, g.cycles);
   c.noise_by_measure.assign(g.noise, g.noise + kMeasures);
+  if (g.tail_first > 0) {
+    c.tail_first = g.tail_first;
+    c.dem_tail_rate = g.dem_tail_rate;
+    c.dem_tail_rate_error = g.dem_tail_rate_error;
+  }
   auto infeasible = [&](std::string why) {
     c.feasible = false;
     c.misfit = spec.infeasible_misfit;
@@ -401,6 +490,20 @@ GroupOutcome evaluate_group(const FitSpec& spec, const PreparedGroup& g,
     }
     close(kLoops, sums);
   }
+  if (spec.weight_tail_rate > 0.0 && g.tail_first > 0 && g.scale[kTailRate] > 0.0) {
+    const double w = spec.weight_tail_rate;
+    Sums sums;
+    if (compared >= g.cycles) {
+      c.model_tail_rate = least_squares_slope(cycle_numbers(g.cycles), r.cycles.values("gamma"),
+                                              static_cast<std::size_t>(g.tail_first - 1),
+                                              static_cast<std::size_t>(g.cycles));
+      const double d = c.model_tail_rate - g.dem_tail_rate;
+      add(w * d / g.scale[kTailRate], w * d / g.relative_scale[kTailRate], sums);
+    } else {
+      add(w, w, sums);  // the model lacks cycles of the tail (collapsed earlier)
+    }
+    close(kTailRate, sums);
+  }
   if (!std::isfinite(run_sum) || !std::isfinite(relative_sum)) {
     infeasible("a compared model value is not finite");
   } else {
@@ -484,7 +587,7 @@ using namespace detail;
 
 const std::vector<std::string>& measure_names() {
   static const std::vector<std::string> names = {
-      "gamma", "dgamma_dN", "resilient_strain", "loop_dissipation", "eps_v", "loops"};
+      "gamma", "dgamma_dN", "resilient_strain", "loop_dissipation", "eps_v", "loops", "tail_rate"};
   return names;
 }
 

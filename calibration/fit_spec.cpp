@@ -225,8 +225,10 @@ void read_misfit(const Reader& top, const std::vector<input::KeyDoc>& keys, FitS
         w.number("loop_dissipation", spec.weight_loop_dissipation, input::at_least(0.0));
     spec.weight_eps_v = w.number("eps_v", spec.weight_eps_v, input::at_least(0.0));
     spec.weight_loops = w.number("loops", spec.weight_loops, input::at_least(0.0));
+    spec.weight_tail_rate = w.number("tail_rate", spec.weight_tail_rate, input::at_least(0.0));
     if (spec.weight_gamma + spec.weight_dgamma_dN + spec.weight_resilient_strain +
-            spec.weight_loop_dissipation + spec.weight_eps_v + spec.weight_loops <=
+            spec.weight_loop_dissipation + spec.weight_eps_v + spec.weight_loops +
+            spec.weight_tail_rate <=
         0.0)
       throw Error(
           fmt::format("{}: misfit.weights are all 0: at least one measure must be "
@@ -342,7 +344,8 @@ std::vector<input::KeyDoc> fit_file_keys() {
        "what an ensemble's data are: the samples' mean, or their median cycle by cycle"},
       {"misfit.weights", "gamma", "number", number_text(d.weight_gamma), "≥ 0", "weight of γ_N"},
       {"misfit.weights", "dgamma_dN", "number", number_text(d.weight_dgamma_dN), "≥ 0",
-       "weight of the ratcheting rate dγ/dN"},
+       "weight of the ratcheting rate dγ/dN cycle by cycle (tail_rate compares the rate with "
+       "its error instead)"},
       {"misfit.weights", "resilient_strain", "number", number_text(d.weight_resilient_strain),
        "≥ 0", "weight of the resilient strain"},
       {"misfit.weights", "loop_dissipation", "number", number_text(d.weight_loop_dissipation),
@@ -351,6 +354,10 @@ std::vector<input::KeyDoc> fit_file_keys() {
       {"misfit.weights", "loops", "number", number_text(d.weight_loops), "≥ 0",
        "weight of the loops point by point: γ(t) − γ at the cycle's start at the DEM's history "
        "samples"},
+      {"misfit.weights", "tail_rate", "number", number_text(d.weight_tail_rate), "≥ 0",
+       "weight of the tail rate: the least-squares slope of γ_N over the last third of the "
+       "cycles, one residual per group, an ensemble's scaled by the standard error of its "
+       "centre"},
       {"optimizer", "global", "string", "\"" + d.global_algorithm + "\"",
        "any NLopt algorithm name, or \"none\"", "the global stage"},
       {"optimizer", "local", "string", "\"" + d.local_algorithm + "\"",

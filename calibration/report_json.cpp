@@ -139,6 +139,11 @@ json run_json(const RunView& v) {
     r["compared_cycles"] = c->compared_cycles;
     r["feasible"] = c->feasible;
     r["misfit_by_measure"] = by;
+    if (c->tail_first > 0)
+      r["tail_rate"] = {{"first_cycle", c->tail_first},
+                        {"model", jnum(c->model_tail_rate)},
+                        {"dem", jnum(c->dem_tail_rate)},
+                        {"dem_std_error", jnum(c->dem_tail_rate_error)}};
     r["model_status"] = c->model.message;
     r["model_cycles"] = c->model.cycles_done;
   }

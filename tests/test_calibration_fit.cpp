@@ -23,7 +23,9 @@
 #include <tuple>
 
 #include "calibration/detail/backbone.hpp"
+#include "calibration/detail/fit_misfit.hpp"
 #include "calibration/detail/profile.hpp"
+#include "calibration/detail/tail_rate.hpp"
 #include "calibration/fit.hpp"
 #include "calibration/regimes.hpp"
 #include "calibration/report.hpp"
@@ -61,10 +63,15 @@ const std::vector<double> kTruth = {0.05, 0.08, 4e-6, 1.2e-4, 0.3, 0.01, 0.3, 0.
                                     0.0,  0.0,  0.0,  0.0,    0.0, 0.0,  0.0, 0.0, 0.0};
 static_assert(shakedown::calibration::kParameterCount == 19, "kTruth: one value per parameter");
 
-/// A fit spec with every parameter fixed at kTruth (tests then free some).
+/// A fit spec with every parameter fixed at kTruth (tests then free some). It compares the
+/// rate cycle by cycle (dgamma_dN) and not the tail rate, as fit files did before tail_rate:
+/// the tests of the per-cycle misfit count and weigh its residuals so; recovery_spec() and
+/// the tail-rate tests use the defaults.
 FitSpec base_spec() {
   FitSpec s;
   s.source = "test.toml";
+  s.weight_dgamma_dN = 1.0;
+  s.weight_tail_rate = 0.0;
   s.surfaces = kSurfaces;
   for (std::size_t i = 0; i < parameter_names().size(); ++i) {
     ParameterSpec p;
@@ -181,6 +188,8 @@ FitSpec recovery_spec() {
   free_parameter(s, "modulus_min", 3e-3, 3e-2);
   free_parameter(s, "recall", 0.0, 1.0);
   s.parameters[6].log_scale = false;
+  s.weight_dgamma_dN = FitSpec{}.weight_dgamma_dN;  // the default misfit: the tail rate
+  s.weight_tail_rate = FitSpec{}.weight_tail_rate;
   s.max_evaluations = 4000;
   s.global_fraction = 0.5;
   s.relative_tolerance = 1e-12;
@@ -284,7 +293,7 @@ value = 0.01
 [parameters.recall]
 bounds = [0.0, 2.0]
 [misfit]
-weights = { gamma = 2, loops = 0.5 }
+weights = { gamma = 2, loops = 0.5, tail_rate = 3 }
 loop_every = 5
 first_cycle = 2
 floor_fraction = 0.1
@@ -320,7 +329,8 @@ rtol = 1e-6
   EXPECT_EQ(s.parameters[7].value, 0.0);  // dilatancy_rate default
   EXPECT_EQ(s.parameters[8].value, 1.0);  // dilatancy_ratio default
   EXPECT_EQ(s.weight_gamma, 2.0);
-  EXPECT_EQ(s.weight_dgamma_dN, 1.0);  // omitted weights keep their defaults
+  EXPECT_EQ(s.weight_dgamma_dN, 0.0);  // omitted weights keep their defaults
+  EXPECT_EQ(s.weight_tail_rate, 3.0);
   EXPECT_EQ(s.weight_loops, 0.5);
   EXPECT_EQ(s.loop_every, 5);
   EXPECT_EQ(s.first_cycle, 2);
@@ -601,9 +611,8 @@ TEST(Fit, RecoversTheParametersWithinMultiplicativeNoise) {
   //   optimum, not the truth, that an optimiser finds).
   // - Each parameter within 5 × the noise level: the cycle measures of 4 runs × 50 cycles
   //   average the noise down, but a parameter that only a few values see (R_1: the small
-  //   loops; the cycle-1 values dominate the RMS of dgamma_dN) is not averaged much, and
-  //   its sensitivity d ln(measure) / d ln(parameter) can be well below 1 (measured: 0.4 %
-  //   … 3.5 %).
+  //   loops) is not averaged much, and its sensitivity d ln(measure) / d ln(parameter) can
+  //   be well below 1 (measured: 0.01 % … 1.8 %).
   // - A noise-free run at an amplitude the fit has not seen is matched to a misfit well
   //   below the noise level (≤ 1e-4: RMS ≤ 1 % of the typical size).
   const std::vector<DemRun> runs = noisy_runs("noisy", 0.01, false);
@@ -633,7 +642,9 @@ TEST(Fit, StandardErrorsCoverTheTruthUnderResidualNoise) {
   // by chance with p ≈ 6e-5 per parameter), and the errors are small (< 5 %).
   const std::vector<DemRun> runs = noisy_runs("additive", 0.01, true);
   FitSpec s = recovery_spec();
-  s.floor_fraction = 0.0;  // s_{m,r} = the RMS the noise was scaled by, in every run
+  s.floor_fraction = 0.0;    // s_{m,r} = the RMS the noise was scaled by, in every run
+  s.weight_dgamma_dN = 1.0;  // the measures the noise was added to, every residual alike
+  s.weight_tail_rate = 0.0;
   s.max_evaluations = 3000;
   const FitResult f = fit_model(s, runs, {});
   const Identifiability& id = f.identifiability;
@@ -784,7 +795,8 @@ TEST(Identifiability, FlagsParametersTheDataCannotSee) {
   ASSERT_EQ(id.names.size(), 7u);
   EXPECT_EQ(id.undetermined, std::vector<std::string>{"bulk_modulus"});
   EXPECT_EQ(id.singular_values.back(), 0.0);
-  EXPECT_EQ(id.residuals, 4 * 4 * 50);
+  // Per run: γ_N, resilient strain and loop dissipation at 50 cycles, and the tail rate.
+  EXPECT_EQ(id.residuals, 4 * (3 * 50 + 1));
   // At the truth the misfit is 0, so σ² = 0: the determined parameters have zero error,
   // the undetermined one the spread of its bounds (√(1/12) of ln(100) in log).
   EXPECT_NEAR(id.std_error[1] / kTruth[1], std::sqrt(1.0 / 12.0) * std::log(100.0), 1e-9);
@@ -1052,7 +1064,10 @@ TEST(Ensemble, ASingleRunKeepsItsScaleAndDifferentPathsStaySeparate) {
 
 TEST(Ensemble, FitReachesTheNoiseLevelAndCompareInSetGivesTheFitsMisfit) {
   FitSpec s = recovery_spec();
-  s.max_evaluations = 1500;
+  // With the rate compared once per group (tail_rate) rather than cycle by cycle, the
+  // global stage needs ~1000 evaluations to find the optimum's basin (with 750 it ends in
+  // a local minimum at misfit 1.14, above the truth's 1.01; with 1000 at 0.98).
+  s.max_evaluations = 2000;
   const FitResult f = fit_model(s, ensemble_runs(), {validation_run()});
   std::vector<double> r;
   compare_runs(s, model_from_parameters(s, kTruth), ensemble_runs(), true, &r);
@@ -1061,9 +1076,9 @@ TEST(Ensemble, FitReachesTheNoiseLevelAndCompareInSetGivesTheFitsMisfit) {
   at_truth /= r.size();
   std::printf(
       "ensemble fit: %d evaluations, %.2f s, misfit %.4f (at the truth %.4f), relative %.3g, "
-      "validation relative %.3g\n",
-      f.evaluations, f.seconds, f.misfit, at_truth, f.relative_misfit,
-      f.validation_relative_misfit);
+      "validation relative %.3g, %s\n",
+      f.evaluations, f.seconds, f.misfit, at_truth, f.relative_misfit, f.validation_relative_misfit,
+      to_string(f.status).c_str());
   for (int i : fitted_indices(s))
     std::printf("  %-16s %.6g (truth %.6g, error %.2e)\n", parameter_names()[i].c_str(),
                 f.parameters[i], kTruth[i], relative_error(f.parameters[i], kTruth[i]));
@@ -1089,6 +1104,139 @@ TEST(Ensemble, FitReachesTheNoiseLevelAndCompareInSetGivesTheFitsMisfit) {
               compare_run_in_set(s, f.model, ensemble_runs(), true, "x.h5");
             }).find("x.h5 is not one of the 6 runs"),
             std::string::npos);
+}
+
+// ---------------------------------------------------------------------------------------
+// The tail rate: one residual per group, the least-squares rate of the tail with its error.
+// ---------------------------------------------------------------------------------------
+
+namespace {
+
+/// Only the tail rate compared.
+FitSpec tail_rate_spec() {
+  FitSpec s = base_spec();
+  s.weight_gamma = s.weight_dgamma_dN = s.weight_resilient_strain = s.weight_loop_dissipation = 0.0;
+  s.weight_tail_rate = 1.0;
+  return s;
+}
+
+/// `run` with `slope` × N added to its γ_N (in memory): another sample of the same loading
+/// that ratchets faster or slower by `slope` per cycle.
+DemRun with_added_rate(const DemRun& run, double slope, double offset = 0.0) {
+  DemRun out = run;
+  auto& gamma = out.cycle_table.columns()[out.cycle_table.index_of("gamma")].values;
+  for (std::size_t i = 0; i < gamma.size(); ++i) gamma[i] += offset + slope * (i + 1.0);
+  return out;
+}
+
+const DemRun& ratcheting_run() {
+  static const DemRun run = load_run(write_run("tail_rate_0.3.h5", kTruth, 0.3, kCycles));
+  return run;
+}
+
+std::vector<double> cycle_numbers(int cycles) {
+  std::vector<double> N(cycles);
+  std::iota(N.begin(), N.end(), 1.0);
+  return N;
+}
+
+}  // namespace
+
+TEST(TailRateMisfit, ZeroWhenTheModelHasTheEnsemblesRateWhoseErrorIsTheSpread) {
+  // Three samples that differ from the truth's response only in rate, by −δ, 0, +δ per
+  // cycle: their mean tail rate is the truth's, so the truth's residual is 0 (to round-off),
+  // and the spread of their rates is δ exactly, so the error of the mean is δ/√3 — the
+  // members' own errors (the truth's γ_N is nearly a line over its tail) are far below δ.
+  const FitSpec s = tail_rate_spec();
+  const auto truth = model_from_parameters(s, kTruth);
+  const std::vector<double> N = cycle_numbers(kCycles);
+  const auto& gamma = ratcheting_run().cycle_table.values("gamma");
+  const int tail_first = kCycles - static_cast<int>(detail::tail_length(kCycles, 0)) + 1;
+  const detail::TailRate own = detail::tail_rate(N, gamma, tail_first - 1, kCycles);
+  ASSERT_GT(own.rate, 0.0);  // Δσ = 0.3 ratchets
+  const double delta = 0.2 * own.rate;
+  ASSERT_LT(own.std_error, 1e-3 * delta);
+  std::vector<DemRun> runs;
+  for (int k = -1; k <= 1; ++k) runs.push_back(with_added_rate(ratcheting_run(), k * delta));
+  for (int k = 0; k < 3; ++k) runs[k].file = fmt::format("sample_{}.h5", k);
+  std::vector<double> r;
+  const auto c = compare_runs(s, truth, runs, true, &r);
+  ASSERT_EQ(c.size(), 3u);
+  EXPECT_EQ(c[0].ensemble_size, 3);
+  ASSERT_EQ(r.size(), 1u);  // one residual for the group
+  EXPECT_EQ(c[0].tail_first, tail_first);
+  EXPECT_NEAR(c[0].dem_tail_rate, own.rate, 1e-12 * own.rate);
+  EXPECT_NEAR(c[0].model_tail_rate, own.rate, 1e-12 * own.rate);  // the same cycles
+  EXPECT_NEAR(c[0].noise_by_measure[detail::kTailRate], delta, 1e-9 * delta);
+  EXPECT_NEAR(c[0].dem_tail_rate_error, delta / std::sqrt(3.0), 1e-9 * delta);
+  EXPECT_LT(std::abs(r[0]), 1e-8);
+  EXPECT_EQ(c[0].misfit, r[0] * r[0]);
+  // The same samples each ratcheting faster by Δ: the truth is off by −Δ, e = −Δ √3/δ.
+  const double shift = 0.05 * own.rate;
+  std::vector<DemRun> faster;
+  for (const DemRun& run : runs) faster.push_back(with_added_rate(run, shift));
+  compare_runs(s, truth, faster, true, &r);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_NEAR(r[0], -shift * std::sqrt(3.0) / delta, 1e-6 * shift * std::sqrt(3.0) / delta);
+  // The relative misfit scales by the RMS of the members' rates, d² + 2δ²/3 in square:
+  // Δ²/(d² + 2δ²/3); the noise floor is (δ/√3)²/(d² + 2δ²/3), the relative misfit that a
+  // model at the expected rate has in expectation.
+  const auto cf = compare_runs(s, truth, faster, true);
+  const double d = own.rate + shift, size2 = d * d + 2.0 * delta * delta / 3.0;
+  EXPECT_NEAR(cf[0].relative_misfit, shift * shift / size2, 1e-6 * shift * shift / size2);
+  EXPECT_NEAR(relative_noise_floor(s, faster), delta * delta / 3.0 / size2,
+              1e-6 * delta * delta / 3.0 / size2);
+  // The classification judges the same tail with the same slope.
+  EXPECT_EQ(classify_dem_run(ratcheting_run()).tail_first, tail_first);
+  EXPECT_DOUBLE_EQ(classify_dem_run(ratcheting_run()).rate, own.rate);
+}
+
+TEST(TailRateMisfit, SamplesAgreeingMoreThanTheirErrorsAllowKeepTheErrors) {
+  // Two samples with the same noise on γ_N and different offsets: the same tail rate, so
+  // their spread is 0, below what their own errors s_r imply. The error of the mean is
+  // then √(mean s_r² / n) = s_r/√2, not 0.
+  const FitSpec s = tail_rate_spec();
+  const DemRun noisy = load_run(write_run("tail_rate_noisy.h5", kTruth, 0.3, kCycles, kNoise, 5));
+  std::vector<DemRun> runs = {noisy, with_added_rate(noisy, 0.0, 1e-4)};
+  runs[1].file = "offset.h5";
+  const std::vector<double> N = cycle_numbers(kCycles);
+  const int tail_first = kCycles - static_cast<int>(detail::tail_length(kCycles, 0)) + 1;
+  const detail::TailRate own =
+      detail::tail_rate(N, noisy.cycle_table.values("gamma"), tail_first - 1, kCycles);
+  ASSERT_GT(own.std_error, 0.0);
+  const auto c = compare_runs(s, model_from_parameters(s, kTruth), runs, true);
+  ASSERT_EQ(c[0].ensemble_size, 2);
+  EXPECT_LT(c[0].noise_by_measure[detail::kTailRate], 1e-6 * own.std_error);
+  EXPECT_NEAR(c[0].dem_tail_rate_error, own.std_error / std::sqrt(2.0), 1e-6 * own.std_error);
+  // A single run: its misfit is scale-free like its other measures', ((model − r)/r)², and
+  // its own error enters the noise floor, (s_r / r)².
+  const auto single = compare_runs(s, model_from_parameters(s, kTruth), {noisy}, true);
+  EXPECT_EQ(single[0].ensemble_size, 1);
+  EXPECT_EQ(single[0].misfit, single[0].relative_misfit);
+  EXPECT_NEAR(single[0].dem_tail_rate_error, own.std_error, 1e-12 * own.std_error);
+  const double relative = (single[0].model_tail_rate - own.rate) / own.rate;
+  EXPECT_NEAR(single[0].misfit, relative * relative, 1e-9 * relative * relative);
+  EXPECT_NEAR(relative_noise_floor(s, {noisy}), std::pow(own.std_error / own.rate, 2),
+              1e-9 * std::pow(own.std_error / own.rate, 2));
+}
+
+TEST(TailRateMisfit, AModelThatCollapsesBeforeTheTailPaysTheWeight) {
+  // As in ACollapsedDemRunIsComparedOverTheCyclesBothHave: the DEM run collapses at about
+  // cycle 11, a softer model earlier; the model lacks the tail, so its one residual is w.
+  const DemRun collapsed = load_run(write_run("tail_collapsed.h5", kTruth, 0.3, 20, 0.0, 1, 0.012));
+  ASSERT_TRUE(collapsed.collapsed);
+  FitSpec s = tail_rate_spec();
+  s.weight_tail_rate = 2.0;
+  s.integration.collapse_strain = 0.012;
+  std::vector<double> v = kTruth;
+  v[5] = 0.003;
+  std::vector<double> r;
+  const auto c = compare_runs(s, model_from_parameters(s, v), {collapsed}, true, &r);
+  ASSERT_TRUE(c[0].feasible);
+  ASSERT_LT(c[0].model.cycles_done, collapsed.cycles);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(r[0], 2.0);
+  EXPECT_TRUE(std::isnan(c[0].model_tail_rate));
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1553,7 +1701,7 @@ TEST(Profile, IntervalOfAFittedParameterIsItsStandardErrorWhereTheModelIsNearlyL
 
 TEST(RoundTrip, AnEnsembleFitRecoversTheLimitsAndTheReportLeadsWithThem) {
   FitSpec s = recovery_spec();
-  s.max_evaluations = 1500;
+  s.max_evaluations = 2000;  // as in Ensemble.FitReachesTheNoiseLevel…
   const FitResult f = fit_model(s, ensemble_runs(), {validation_run()});
   plasticity::LimitOptions lo;
   lo.relative_tolerance = 1e-3;
@@ -1573,9 +1721,10 @@ TEST(RoundTrip, AnEnsembleFitRecoversTheLimitsAndTheReportLeadsWithThem) {
       if (fitted.names[i] == key) p = &fitted.percentiles[i];
     ASSERT_NE(p, nullptr) << key;
     // Recovered: within 2 % of the truth (the data carry 1 % noise per sample, 0.6 % on the
-    // mean of three). NOT asserted: the truth lies 4.3 (ratcheting)
-    // and 2.2 (collapse) 16–84 % half-widths from the fit's estimate, so the covariance-based
-    // spread understates the limits' error here; the profile interval of the limit
+    // mean of three). NOT asserted: the truth lies 0.8 (ratcheting) and 1.4 (collapse)
+    // 16–84 % half-widths from the fit's estimate (4.3 and 2.2 when the rate was compared
+    // cycle by cycle), a spread from the covariance that need not hold for the limits of a
+    // nonlinear model; the profile interval of the limit
     // (calibration/detail/profile.hpp) is narrower still, COBYLA on a limit that bisection makes a
     // step function of the parameters.
     const double half_width = 0.5 * ((*p)[2] - (*p)[0]);

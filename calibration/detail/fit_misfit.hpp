@@ -20,8 +20,9 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr int kCycleMeasures = 5;
 const char* const kCycleColumn[kCycleMeasures] = {"gamma", "dgamma_dN", "resilient_strain",
                                                   "loop_dissipation", "eps_v"};
-constexpr int kLoops = 5;  ///< index of "loops" in measure_names()
-constexpr int kMeasures = 6;
+constexpr int kLoops = 5;     ///< index of "loops" in measure_names()
+constexpr int kTailRate = 6;  ///< index of "tail_rate": one residual per group
+constexpr int kMeasures = 7;
 
 double weight(const FitSpec& spec, int m);
 
@@ -41,17 +42,27 @@ struct PreparedGroup {
   /// The residual scale per measure (0 = not compared): single run s_{m,r}, the data RMS
   /// after the floor; ensemble the standard error of its centre (σ_m/√n for the mean), or the
   /// floored data RMS where the samples agree exactly (σ_m = 0).
-  double scale[kMeasures] = {0, 0, 0, 0, 0, 0};
-  /// The relative misfit's scale: the data RMS of `dem` after the floor (0 = not compared).
-  double relative_scale[kMeasures] = {0, 0, 0, 0, 0, 0};
+  double scale[kMeasures] = {0, 0, 0, 0, 0, 0, 0};
+  /// The relative misfit's scale: the data RMS of `dem` after the floor (0 = not compared);
+  /// for tail_rate the RMS of the members' tail rates after the floor.
+  double relative_scale[kMeasures] = {0, 0, 0, 0, 0, 0, 0};
   /// σ_m: the RMS over the compared cycles (loop samples) of the sample standard deviation
-  /// across the members (NaN for a single run).
-  double noise[kMeasures] = {kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
+  /// across the members; for tail_rate that of the members' tail rates (NaN for a single
+  /// run).
+  double noise[kMeasures] = {kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
   int samples = 0;  ///< history samples per cycle
   /// Loop comparison points: first member's history row, cycle N; and the compared loop
   /// value there, γ(t) − γ at the cycle's start (the ensemble centre).
   std::vector<std::pair<std::size_t, int>> loop_points;
   std::vector<double> dem_loop;
+  /// tail_rate: the tail's first cycle (0: not compared; the tail ends at `cycles`), the
+  /// compared DEM tail rate d (the run's, or the centre of the members') and its standard
+  /// error (a single run's own, an ensemble's from its spread and its members' errors; 0 if
+  /// none is known). scale[kTailRate] is that error for an ensemble that has one, else the
+  /// relative scale.
+  int tail_first = 0;
+  double dem_tail_rate = kNaN;
+  double dem_tail_rate_error = 0.0;
   /// The noise floor's sum over the compared points (relative_noise_floor) and their count.
   double floor_sum = 0.0;
   long floor_count = 0;
