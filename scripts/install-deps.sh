@@ -8,6 +8,7 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config clang-format clang-tidy-14
   libeigen3-dev
+  libboost-dev  # Boost.Math (header-only): the F quantile of the validation verdict
   libnlopt-dev libnlopt-cxx-dev
   libsundials-dev
   libhdf5-dev

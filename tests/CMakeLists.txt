@@ -66,6 +66,10 @@ add_dependencies(test_model_cli shakedown)
 shakedown_add_test(test_calibration_fit SOURCES test_calibration_fit.cpp LIBS shakedown::calibration)
 # test_calibration_fit runs `shakedown fit` and `shakedown compare --fit`.
 add_dependencies(test_calibration_fit shakedown)
+# The validation misfit against its noise: the F-test's false rejections and the decision on
+# synthetic ensembles with AR(1) noise (a few seconds).
+shakedown_add_test(test_validation_verdict SOURCES test_validation_verdict.cpp
+                   LIBS shakedown::calibration)
 shakedown_add_test(test_calibration_regimes SOURCES test_calibration_regimes.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_onset_estimate SOURCES test_onset_estimate.cpp LIBS shakedown::calibration)
 shakedown_add_test(test_refinement SOURCES test_refinement.cpp LIBS shakedown::calibration)
