@@ -75,6 +75,7 @@
 
 #include "calibration/dem_run.hpp"
 #include "calibration/parameter_table.hpp"
+#include "calibration/validation_verdict.hpp"
 #include "common/key_reference.hpp"
 #include "plasticity/integrate.hpp"
 #include "plasticity/model.hpp"
@@ -220,6 +221,19 @@ std::vector<RunComparison> compare_runs(const FitSpec& spec,
 /// floor is then on the high side.
 double relative_noise_floor(const FitSpec& spec, const std::vector<DemRun>& runs);
 
+/// Every compared point of `model` against `runs` (one set, grouped and scaled as by
+/// compare_runs): its e_rel, its share of the noise floor and its samples' deviations, group
+/// by group and measure by measure in cycle order (empty when the model is infeasible on a
+/// group, with `why` then the reason). What judge_validation reads.
+std::vector<ComparedPoint> compare_points(const FitSpec& spec,
+                                          const plasticity::ModelParameters& model,
+                                          const std::vector<DemRun>& runs,
+                                          std::string* why = nullptr);
+/// The relative misfit of `model` on `runs` judged against its noise (validation_verdict.hpp):
+/// judge_validation of compare_points, not judged when the model is infeasible.
+ValidationVerdict judge_against_noise(const FitSpec& spec, const plasticity::ModelParameters& model,
+                                      const std::vector<DemRun>& runs);
+
 /// The comparison of the run `file` of the set `runs`, exactly as compare_runs gives it
 /// (the set's groups and scales), running the model only on that run's group: what
 /// `shakedown compare --fit` reports. Throws Error if no run of `runs` is `file`.
@@ -305,6 +319,8 @@ struct FitResult {
   double relative_misfit = 0.0, validation_relative_misfit = 0.0;
   /// relative_noise_floor of the fitting and of the validation runs (NaN if none).
   double relative_noise_floor = 0.0, validation_relative_noise_floor = 0.0;
+  /// The validation misfit judged against its noise (not judged without validation runs).
+  ValidationVerdict validation_verdict = validation_not_judged("no validation runs");
   std::vector<BoundHit> at_bound;  ///< fitted parameters whose optimum is on a bound
   std::vector<RunComparison> fitting, validation;
   std::vector<ProgressPoint> progress;

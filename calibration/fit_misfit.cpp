@@ -120,6 +120,20 @@ void centre_and_noise(const std::vector<std::vector<double>>& samples, EnsembleC
   noise = points > 0 ? std::sqrt(variance_sum / static_cast<double>(points)) : 0.0;
 }
 
+/// Each member's deviation from the members' mean at every point (rows of `samples` are the
+/// members), point-major: out[i n + k] for point i, member k.
+std::vector<double> deviations_from_mean(const std::vector<std::vector<double>>& samples) {
+  const std::size_t n = samples.size(), points = samples.front().size();
+  std::vector<double> out(points * n);
+  for (std::size_t i = 0; i < points; ++i) {
+    double mean = 0.0;
+    for (const auto& s : samples) mean += s[i];
+    mean /= static_cast<double>(n);
+    for (std::size_t k = 0; k < n; ++k) out[i * n + k] = samples[k][i] - mean;
+  }
+  return out;
+}
+
 /// The cores this process may run on (its CPU affinity: `taskset -c 1` gives 1), at least 1.
 int usable_cores() {
   cpu_set_t set;
@@ -184,6 +198,7 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
           g.noise[m] = 0.0;
         } else {
           centre_and_noise(samples, spec.centre, centre, g.noise[m]);
+          g.deviations[m] = deviations_from_mean(samples);
         }
         g.dem.emplace_back(g.cycles, 0.0);
         std::copy(centre.begin(), centre.end(), g.dem.back().end() - centre.size());
@@ -218,8 +233,10 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
       }
       if (n == 1)
         g.dem_loop = samples.front();
-      else if (!g.loop_points.empty())
+      else if (!g.loop_points.empty()) {
         centre_and_noise(samples, spec.centre, g.dem_loop, g.noise[kLoops]);
+        g.deviations[kLoops] = deviations_from_mean(samples);
+      }
     }
     for (int m = 0; m < kMeasures; ++m) largest[m] = std::max(largest[m], g.relative_scale[m]);
   }
@@ -254,6 +271,8 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
       const double ratio = w * g.scale[m] / g.relative_scale[m];
       if (noisy && g.noise[m] > 0.0) g.floor_sum += static_cast<double>(points) * ratio * ratio;
       g.floor_count += points;
+      g.point_floor[m] = noisy && g.noise[m] > 0.0 ? ratio * ratio : 0.0;
+      for (double& d : g.deviations[m]) d *= w / g.relative_scale[m];
     }
   }
   return out;
@@ -294,13 +313,14 @@ struct GroupOutcome {
   bool feasible = true;
   std::string why;
   std::vector<double> residuals;
+  std::vector<ComparedPoint> points;  ///< with keep_points (the group index set by evaluate)
   RunComparison comparison;
 };
 
 GroupOutcome evaluate_group(const FitSpec& spec, const PreparedGroup& g,
                             const plasticity::ModelParameters& model, bool fitted,
                             bool keep_history, const std::atomic<bool>* interrupt,
-                            bool keep_residuals) {
+                            bool keep_residuals, bool keep_points) {
   GroupOutcome out;
   const DemRun& run = *g.members.front();
   RunComparison& c = out.comparison;
@@ -352,14 +372,30 @@ GroupOutcome evaluate_group(const FitSpec& spec, const PreparedGroup& g,
   struct Sums {
     double sum = 0.0, relative = 0.0;
     long count = 0;
+    std::vector<double> relative_residuals;  ///< with keep_points
   };
   auto add = [&](double e, double e_relative, Sums& sums) {
     sums.sum += e * e;
     sums.relative += e_relative * e_relative;
     ++sums.count;
     if (keep_residuals) out.residuals.push_back(e);
+    if (keep_points) sums.relative_residuals.push_back(e_relative);
   };
   auto close = [&](int m, const Sums& sums) {
+    // The measure's points, in the order added, with the floor and deviations prepare()
+    // keeps per point.
+    const std::size_t n = g.members.size();
+    for (std::size_t i = 0; i < sums.relative_residuals.size(); ++i) {
+      ComparedPoint p;
+      p.measure = m;
+      p.relative_residual = sums.relative_residuals[i];
+      p.floor = g.point_floor[m];
+      p.samples = static_cast<int>(n);
+      for (const DemRun* r : g.members) p.sample_seeds.push_back(r->sample_seed);
+      if (g.deviations[m].size() >= (i + 1) * n)
+        p.deviations.assign(g.deviations[m].begin() + i * n, g.deviations[m].begin() + (i + 1) * n);
+      out.points.push_back(std::move(p));
+    }
     if (sums.count > 0) c.misfit_by_measure[m] = sums.sum / sums.count;
     run_sum += sums.sum;
     relative_sum += sums.relative;
@@ -418,14 +454,15 @@ GroupOutcome evaluate_group(const FitSpec& spec, const PreparedGroup& g,
 Evaluation evaluate(const FitSpec& spec, const Prepared& prepared,
                     const plasticity::ModelParameters& model, bool fitted, bool keep_history,
                     const std::atomic<bool>* interrupt, std::vector<double>* residuals,
-                    std::vector<RunComparison>* comparisons, int only_group) {
+                    std::vector<RunComparison>* comparisons, int only_group,
+                    std::vector<ComparedPoint>* points) {
   std::vector<std::size_t> groups;
   for (std::size_t k = 0; k < prepared.groups.size(); ++k)
     if (only_group < 0 || static_cast<int>(k) == only_group) groups.push_back(k);
   std::vector<GroupOutcome> outcomes(groups.size());
   auto body = [&](std::size_t k) {
     outcomes[k] = evaluate_group(spec, prepared.groups[groups[k]], model, fitted, keep_history,
-                                 interrupt, residuals != nullptr);
+                                 interrupt, residuals != nullptr, points != nullptr);
   };
   // Each group's sums are its own and are added below in the order of the groups: the
   // misfit is bit-identical for any thread count.
@@ -438,6 +475,7 @@ Evaluation evaluate(const FitSpec& spec, const Prepared& prepared,
   double total = 0.0, relative_total = 0.0;
   long total_count = 0;
   if (residuals) residuals->clear();
+  if (points) points->clear();
   for (std::size_t k = 0; k < groups.size(); ++k) {
     const GroupOutcome& o = outcomes[k];
     if (!o.feasible && result.feasible) {
@@ -448,6 +486,11 @@ Evaluation evaluate(const FitSpec& spec, const Prepared& prepared,
     relative_total += o.relative_sum;
     total_count += o.count;
     if (residuals) residuals->insert(residuals->end(), o.residuals.begin(), o.residuals.end());
+    if (points)
+      for (const ComparedPoint& p : o.points) {
+        points->push_back(p);
+        points->back().group = static_cast<int>(groups[k]);
+      }
   }
   if (comparisons) {
     std::vector<std::pair<int, RunComparison>> rows;
@@ -470,6 +513,7 @@ Evaluation evaluate(const FitSpec& spec, const Prepared& prepared,
     result.misfit = spec.infeasible_misfit;
     result.relative_misfit = kNaN;
     if (residuals) residuals->clear();
+    if (points) points->clear();
   } else {
     result.misfit = total_count > 0 ? total / static_cast<double>(total_count) : 0.0;
     result.relative_misfit =
@@ -517,6 +561,29 @@ double relative_noise_floor(const Prepared& prepared) {
   return count > 0 ? sum / static_cast<double>(count) : kNaN;
 }
 }  // namespace detail
+
+std::vector<ComparedPoint> compare_points(const FitSpec& spec,
+                                          const plasticity::ModelParameters& model,
+                                          const std::vector<DemRun>& runs, std::string* why) {
+  const Prepared prepared = prepare(spec, runs);
+  std::vector<ComparedPoint> points;
+  try {
+    const Evaluation e =
+        evaluate(spec, prepared, model, false, false, nullptr, nullptr, nullptr, -1, &points);
+    if (why) *why = e.why;
+  } catch (const Interrupted&) {
+    // no interrupt flag is passed: cannot happen
+  }
+  return points;
+}
+
+ValidationVerdict judge_against_noise(const FitSpec& spec, const plasticity::ModelParameters& model,
+                                      const std::vector<DemRun>& runs) {
+  std::string why;
+  const std::vector<ComparedPoint> points = compare_points(spec, model, runs, &why);
+  if (!why.empty()) return validation_infeasible(why);
+  return judge_validation(points);
+}
 
 RunComparison compare_run_in_set(const FitSpec& spec, const plasticity::ModelParameters& model,
                                  const std::vector<DemRun>& runs, bool fitted,

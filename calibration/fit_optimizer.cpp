@@ -356,17 +356,22 @@ FitResult fit_model(const FitSpec& spec, const std::vector<DemRun>& fit_runs,
   result.validation_relative_misfit = kNaN;
   result.relative_noise_floor = relative_noise_floor(prepared);
   result.validation_relative_noise_floor = kNaN;
+  if (!validation_runs.empty())
+    result.validation_verdict = validation_not_judged("the fit found no feasible model");
   if (!result.model.surfaces.empty()) {
     const Evaluation at_best =
         evaluate(spec, prepared, result.model, true, true, nullptr, nullptr, &result.fitting);
     result.relative_misfit = at_best.relative_misfit;
     if (!validation_runs.empty()) {
       const Prepared judged = prepare(spec, validation_runs);
-      const Evaluation v =
-          evaluate(spec, judged, result.model, false, true, nullptr, nullptr, &result.validation);
+      std::vector<ComparedPoint> points;
+      const Evaluation v = evaluate(spec, judged, result.model, false, true, nullptr, nullptr,
+                                    &result.validation, -1, &points);
       result.validation_misfit = v.misfit;
       result.validation_relative_misfit = v.relative_misfit;
       result.validation_relative_noise_floor = relative_noise_floor(judged);
+      result.validation_verdict =
+          v.feasible ? judge_validation(points) : validation_infeasible(v.why);
     }
     if (options.identifiability && status != FitStatus::interrupted && status != FitStatus::failed)
       result.identifiability = identifiability(spec, fit_runs, result.parameters);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "calibration/fit.hpp"
+#include "calibration/validation_verdict.hpp"
 
 namespace shakedown::calibration::detail {
 
@@ -55,6 +56,12 @@ struct PreparedGroup {
   /// The noise floor's sum over the compared points (relative_noise_floor) and their count.
   double floor_sum = 0.0;
   long floor_count = 0;
+  /// Per measure, what the validation verdict reads of each compared point: its share of the
+  /// floor, (w s / s_rel)² (0 without a noise estimate), and the members' deviations from
+  /// their mean in e_rel's units, w (x_k − x̄) / s_rel, point-major (deviations[m][i n + k],
+  /// point i, member k; empty for a single run).
+  double point_floor[kMeasures] = {0, 0, 0, 0, 0, 0};
+  std::vector<double> deviations[kMeasures];
 };
 
 struct Prepared {
@@ -70,6 +77,8 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs);
 /// the infeasible misfit; residuals (if given) receive every e in a fixed order. With
 /// `comparisons` the per-run results (and the model's response with its history at the
 /// DEM samples) are kept, one per member of every group, in the order of the set's runs.
+/// With `points` every compared point (ComparedPoint, for judge_validation) is kept, in the
+/// order of the residuals (none when infeasible).
 struct Evaluation {
   double misfit = 0.0;
   double relative_misfit = 0.0;  ///< Σ e_rel² / count (NaN if infeasible)
@@ -79,7 +88,8 @@ struct Evaluation {
 Evaluation evaluate(const FitSpec& spec, const Prepared& prepared,
                     const plasticity::ModelParameters& model, bool fitted, bool keep_history,
                     const std::atomic<bool>* interrupt, std::vector<double>* residuals,
-                    std::vector<RunComparison>* comparisons, int only_group = -1);
+                    std::vector<RunComparison>* comparisons, int only_group = -1,
+                    std::vector<ComparedPoint>* points = nullptr);
 
 /// relative_noise_floor (fit.hpp) of a prepared set.
 double relative_noise_floor(const Prepared& prepared);
