@@ -44,6 +44,7 @@ std::string terminal_summary(const ReportInput& in) {
         o.model ? (o.model->found() ? num(o.model->estimate) : to_string(o.model->location)) : "—",
         judged(o.offset, o.agrees, o.agreement));
   s += d.verdict + "\n";
+  if (!d.validation.empty()) s += d.validation + "\n";
   if (in.model_limits) {
     const plasticity::ShakedownLimits& best = in.model_limits->best;
     s += fmt::format("  Melan: elastic shakedown guaranteed up to {}, failure surface from {}",

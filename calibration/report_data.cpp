@@ -18,9 +18,6 @@ namespace {
 namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-/// The acceptance goal of the validation misfit on amplitudes not fitted
-/// (docs/calibration.md §1).
-constexpr double kValidationMisfitGoal = 0.05;
 /// Relative standard error above which a parameter is called poorly determined.
 constexpr double kRelativeErrorGoal = 0.5;
 
@@ -353,11 +350,19 @@ std::optional<std::string> validation_caveat(const FitResult& fit, bool ensemble
             : std::string());
   }
   if (!std::isfinite(v)) return std::nullopt;
+  // Judged against its noise, the goal applies to the systematic part (the answer's sentence).
+  const std::string goal =
+      fit.validation_verdict.decision != ValidationDecision::not_judged
+          ? fmt::format(
+                "the goal of {} applies to its systematic part, judged against its "
+                "noise above",
+                kValidationMisfitGoal)
+          : fmt::format("{} the goal of {}", v <= kValidationMisfitGoal ? "within" : "ABOVE",
+                        kValidationMisfitGoal);
   return fmt::format(
       "Validation misfit {} (relative, scale-free) on the amplitudes not "
-      "fitted ({} the "
-      "goal of {}){}{}.",
-      report_number(v), v <= kValidationMisfitGoal ? "within" : "ABOVE", kValidationMisfitGoal,
+      "fitted ({}){}{}.",
+      report_number(v), goal,
       ensemble ? fmt::format("; against the ensembles' noise it is χ² = {}",
                              report_number(fit.validation_misfit))
                : std::string(),
@@ -464,6 +469,8 @@ ReportData report_data(const ReportInput& in) {
   d.parameters = parameter_views(in);
   d.question = question_text(in, d);
   d.verdict = verdict_text(in, d, strict);
+  if (in.fit && !in.fit->validation.empty())
+    d.validation = validation_verdict_text(in.fit->validation_verdict);
 
   const auto add = [&d](std::optional<std::string> caveat) {
     if (caveat) d.caveats.push_back(std::move(*caveat));

@@ -80,6 +80,9 @@ struct ReportData {
   std::string verdict;                           ///< one sentence: agree or not, and how
   int onsets_compared = 0, onsets_agreeing = 0;  ///< by the verdict's comparison
   bool verdict_by_rules = false;  ///< the verdict compares the DEM's rules on both sides
+  /// The validation misfit judged against its noise, in one sentence
+  /// (validation_verdict_text); empty without validation runs.
+  std::string validation;
   /// Sentences on how far the fit can be trusted: validation misfit against 0.05, the
   /// parameters not determined or on a bound, rate-dependent DEM runs.
   std::vector<std::string> caveats;

@@ -62,6 +62,51 @@ json interval_json(const AmplitudeInterval& iv) {
               {"estimate", estimate_json(iv.estimate)}};
 }
 
+/// The validation misfit judged against its noise (validation_verdict.hpp); `text` is the
+/// answer's sentence.
+json validation_json(const ValidationVerdict& v, const std::string& text) {
+  const bool judged = v.decision != ValidationDecision::not_judged;
+  json blocks = json::array();
+  for (const VerdictBlock& b : v.judged)
+    blocks.push_back({{"group", b.group},
+                      {"measure", b.measure < static_cast<int>(measure_names().size())
+                                      ? json(measure_names()[b.measure])
+                                      : json(b.measure)},
+                      {"unit", b.unit},
+                      {"points", b.points},
+                      {"samples", b.samples},
+                      {"V", jnum(b.misfit)},
+                      {"F", jnum(b.floor)},
+                      {"lag1", jnum(b.lag1)},
+                      {"effective_points", jnum(static_cast<double>(b.points) * b.points /
+                                                b.squared_correlation_sum)}});
+  return json{
+      {"decision", to_string(v.decision)},
+      {"reason", judged ? json(nullptr) : json(v.reason)},
+      {"points", v.points},
+      {"points_left_out", v.points_left_out},
+      {"units", v.units},
+      {"V", jnum(v.misfit)},
+      {"F", jnum(v.noise_floor)},
+      {"T", jnum(v.ratio)},
+      {"nu1", jnum(v.nu1)},
+      {"nu2", jnum(v.nu2)},
+      {"lag1_min", jnum(v.lag1_min)},
+      {"lag1_max", jnum(v.lag1_max)},
+      {"level", kNoiseTestLevel},
+      {"critical_value", jnum(v.critical_value)},
+      {"noise_test", judged ? json(v.consistent_with_noise ? "pass" : "reject") : json(nullptr)},
+      {"D", jnum(v.systematic)},
+      {"SE", jnum(v.std_error)},
+      {"goal", v.goal},
+      {"quantile", kDecisionQuantile},
+      {"samples", v.samples},
+      {"samples_needed", v.samples_needed > 0 ? json(v.samples_needed) : json(nullptr)},
+      {"out_of_reach", v.out_of_reach},
+      {"text", text},
+      {"blocks", blocks}};
+}
+
 /// The answer: the same as the report's first section.
 json answer_json(const ReportData& d) {
   json onsets = json::array();
@@ -102,6 +147,8 @@ json answer_json(const ReportData& d) {
          {"onsets", onsets},
          {"caveats", d.caveats},
          {"ensemble", d.ensemble}};
+  if (!d.validation.empty())
+    a["validation"] = validation_json(d.input->fit->validation_verdict, d.validation);
   if (d.input->model_limits) {
     a["melan_shakedown"] = jnum(d.input->model_limits->best.melan_shakedown.estimate);
     a["melan_failure"] = jnum(d.input->model_limits->best.melan_failure.estimate);

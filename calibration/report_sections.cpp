@@ -33,6 +33,7 @@ void answer_section(const ReportData& d, const ReportFigures& figures, Document&
   doc.heading(2, "The answer");
   doc.paragraph(d.question);
   doc.paragraph(d.verdict, /*emphasis=*/true);
+  if (!d.validation.empty()) doc.paragraph(d.validation);
   if (!d.onsets.empty()) doc.table(answer_header(), answer_rows(d));
   if (figures.regime_map) doc.figure(figures.regime_map->image, figures.regime_map->caption);
   if (in.dem_limits) {

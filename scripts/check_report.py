@@ -8,7 +8,10 @@ report.json and model.toml exist, report.json holds a finite fit misfit, a value
 fitted parameter, a DEM regime for every run and the limits from both sides, every plot it
 names exists as a non-empty SVG with axis labels, report.html inlines SVG figures, and the
 report answers first: its first section is "The answer" with the onsets from both sides and
-the regime map, and report.json's "answer" (verdict, onsets) comes before the tables.
+the regime map, and report.json's "answer" (verdict, onsets) comes before the tables; with
+validation runs, the answer judges them against their noise: report.json's answer.validation
+holds the decision (and, judged, T = V/F and D = V − F), and the first section says the same
+("T = V/F = …", "D = V − F = …" to its printed digits, and the decision in capitals).
 For a sweep report (report.json's kind "dem sweep report"): the answer first with the three
 onsets (each with its estimate or bound, in report.md's first table) and the onsets figure,
 and every figure report.json lists — the onsets, γ_N, the rate against γ, Λ against Δσ and
@@ -181,6 +184,40 @@ def answer_first(md, report):
                 problems.append(f"report.json's answer has no DEM interval for {o.get('name')}")
             if not o.get("model"):
                 problems.append(f"report.json's answer has no model limit for {o.get('name')}")
+        if any(r.get("role") == "validation" for r in report.get("runs") or []):
+            problems += validation_problems(answer, report)
+    return problems
+
+
+def validation_problems(answer, report):
+    """With validation runs, the answer's sentence on the validation misfit against its noise:
+    the decision, T and D of report.json's answer.validation, in the first section too."""
+    v = report["answer"].get("validation")
+    if not isinstance(v, dict) or v.get("decision") not in ("pass", "fail", "undecided",
+                                                            "not judged"):
+        return ["report.json's answer has no validation verdict (answer.validation.decision)"]
+    problems = []
+    if "Validation against its noise" not in answer:
+        problems.append("the answer does not judge the validation misfit against its noise")
+    word = v["decision"].upper()
+    if not re.search(r": " + word + r"\b", answer):
+        problems.append(f"the answer does not give the validation decision {word}")
+    if v["decision"] == "not judged":
+        if not v.get("reason") or v["reason"] not in answer:
+            problems.append("the answer does not say why validation is not judged")
+        return problems
+    for key, label in (("T", "T = V/F = "), ("D", "D = V − F = ")):
+        value = v.get(key)
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            problems.append(f"report.json's answer.validation.{key} is {value!r}")
+            continue
+        m = re.search(re.escape(label) + r"(−?-?[0-9.]+(?:e[-+]?[0-9]+)?)", answer)
+        if not m:
+            problems.append(f"the answer does not give {label.strip()} …")
+        elif abs(float(m.group(1).replace("−", "-")) - value) > 5e-3 * abs(value) + 1e-12:
+            problems.append(f"the answer's {label}{m.group(1)} is not report.json's {value}")
+    if v["decision"] == "undecided" and not (v.get("samples_needed") or v.get("out_of_reach")):
+        problems.append("an undecided validation gives no samples that would decide it")
     return problems
 
 

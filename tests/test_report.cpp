@@ -585,3 +585,58 @@ TEST(Report, TheRegimeMapShowsTheDemOnsetEstimatesAsBands) {
                           "DEM Δσ₅₀ of incremental collapse: > 0.1 (a lower bound)"})
     EXPECT_NE(svg.find(key), std::string::npos) << key;
 }
+
+// With validation runs the answer judges their misfit against its noise, in one sentence in
+// the first section and in report.json's answer.validation, and scripts/check_report.py
+// finds T, D and the decision in both. One block of 30 independent points of 4 samples, every
+// residual 0.3 against a floor of 0.01: V = 0.09, F = 0.01, T = 9, far above F(30, 90)'s 95 %
+// point; D = 0.08 with Var D = [4 f (eᵀe − f K) + 2 f² K n/(n − 1)] / K², SE = 0.01075, so
+// D − 1.645 SE = 0.0623 > 0.05: FAIL.
+TEST(Report, TheAnswerJudgesTheValidationMisfitAgainstItsNoise) {
+  ReportInput in = hand_made_input();
+  std::vector<ComparedPoint> points;
+  for (int i = 0; i < 30; ++i) {
+    ComparedPoint p;
+    p.relative_residual = 0.3;
+    p.floor = 0.01;
+    p.samples = 4;
+    // Neighbours' deviations orthogonal: no correlation along the block.
+    p.deviations = i % 2 == 0 ? std::vector<double>{1, -1, 0, 0} : std::vector<double>{0, 0, 1, -1};
+    points.push_back(p);
+  }
+  in.fit->validation_verdict = judge_validation(points);
+  const ValidationVerdict& v = in.fit->validation_verdict;
+  ASSERT_EQ(v.decision, ValidationDecision::fail);
+  EXPECT_NEAR(v.std_error, std::sqrt(4 * 0.01 * (30 * 0.09 - 0.3) + 2e-4 * 30 * 4 / 3.0) / 30,
+              1e-15);
+  const ReportData d = report_data(in);
+  for (const std::string& part :
+       {std::string("Validation against its noise: T = V/F = 9 (V = 0.09, F = 0.01), ABOVE the "
+                    "95 % critical value "),
+        fmt::format("{:.3g} of F(ν1 = 30, ν2 = 90)", f_quantile(30, 90, 0.95)),
+        std::string("so the misfit is more than noise; its systematic part D = V − F = 0.08 ± "
+                    "0.011 against the goal 0.05: FAIL.")})
+    EXPECT_NE(d.validation.find(part), std::string::npos) << part << "\n" << d.validation;
+  EXPECT_NE(terminal_summary(in).find(d.validation), std::string::npos);
+  const nlohmann::json j = nlohmann::json::parse(report_json(in))["answer"]["validation"];
+  EXPECT_EQ(j["decision"], "fail");
+  EXPECT_EQ(j["noise_test"], "reject");
+  EXPECT_DOUBLE_EQ(j["T"].get<double>(), 9.0);
+  EXPECT_NEAR(j["D"].get<double>(), 0.08, 1e-15);
+  EXPECT_EQ(j["text"], d.validation);
+  // The caveat on the misfit no longer holds the total against the goal.
+  for (const std::string& c : d.caveats) {
+    if (c.rfind("Validation misfit", 0) == 0) {
+      EXPECT_NE(c.find("applies to its systematic part"), std::string::npos) << c;
+    }
+  }
+  if (!gnuplot_available()) GTEST_SKIP() << "gnuplot missing: no plots for check_report.py";
+  const fs::path dir = fs::path(SHAKEDOWN_BINARY_DIR) / "test_report_validation";
+  fs::remove_all(dir);
+  (void)write_report(dir.string(), in);
+  const std::string md = slurp(dir / "report.md");
+  EXPECT_LT(md.find("FAIL."), md.find("## DEM runs"));  // in the first section
+  const std::string cmd = "/usr/bin/python3 " + std::string(SHAKEDOWN_SOURCE_DIR) +
+                          "/scripts/check_report.py " + dir.string() + " > /dev/null";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+}
