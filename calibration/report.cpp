@@ -38,6 +38,7 @@ std::string terminal_summary(const ReportInput& in) {
         o.name, o.dem && o.dem->estimate.runs > 0 ? onset_text(o.dem->estimate) : "—",
         model_onset_text(o.by_rules), judged(o.by_rules), model_onset_text(o.own), judged(o.own));
   s += d.verdict + "\n";
+  if (!d.validation.empty()) s += d.validation + "\n";
   if (in.model_limits) {
     const plasticity::ShakedownLimits& best = in.model_limits->best;
     s += fmt::format("  Melan: elastic shakedown guaranteed up to {}, failure surface from {}",

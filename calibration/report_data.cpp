@@ -18,9 +18,6 @@ namespace {
 namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-/// The acceptance goal of the validation misfit on amplitudes not fitted
-/// (docs/calibration.md §1).
-constexpr double kValidationMisfitGoal = 0.05;
 /// Relative standard error above which a parameter is called poorly determined.
 constexpr double kRelativeErrorGoal = 0.5;
 
@@ -64,8 +61,8 @@ std::string grid_text(int offset) {
              : fmt::format("{} intervals {}", std::abs(offset), offset > 0 ? "up" : "down");
 }
 
-/// The model's onset (low = high: a number; else a bound) against the DEM's estimate: its
-/// outcome and text (see report_data.hpp).
+/// The model's onset (low = high: a number; else a bracket or a bound) against the DEM's
+/// estimate: its outcome and text (see report_data.hpp).
 void judge_against_estimate(const OnsetEstimate& e, OnsetComparison& c) {
   const bool interval = e.placement == OnsetPlacement::estimated;
   if (e.runs == 0 || e.placement == OnsetPlacement::unplaced) {
@@ -84,14 +81,15 @@ void judge_against_estimate(const OnsetEstimate& e, OnsetComparison& c) {
   } else if (c.high < low || c.low > high) {
     c.outcome = interval ? OnsetAgreement::outside : OnsetAgreement::beyond_bound;
     c.text = fmt::format("DISAGREES: {} {}", c.high < low ? "below" : "above", range);
-  } else {  // only a model's bound can straddle an end of the DEM's range
+  } else {  // a model's bound or bracket straddles an end of the DEM's range
     c.outcome = OnsetAgreement::undecided;  // first: model_onset_text reads it
     c.text = fmt::format("not decided: the model's onset, {}, reaches into {}", model_onset_text(c),
                          range);
   }
 }
 
-/// Compares the model's onset, low = high = a number or a bound, with the DEM's `dem`.
+/// Compares the model's onset, low = high = a number, a bracket or a bound, with the DEM's
+/// `dem`.
 OnsetComparison compare_with_dem(const AmplitudeInterval& dem,
                                  const std::vector<double>& amplitudes, double low, double high) {
   OnsetComparison c;
@@ -123,10 +121,10 @@ void compare_onset(OnsetView& o, const std::vector<double>& amplitudes) {
       o.range_overlaps = (*o.percentiles)[0] <= e.high && (*o.percentiles)[2] >= e.low;
   }
   if (std::isfinite(o.rule.estimate) && !o.rule.name.empty()) {
-    // Not found: beyond the curve's grid, a bound (above: high = ∞; below: low = 0).
-    const double low = o.rule.found ? o.rule.estimate : o.rule.low;
-    const double high = o.rule.found ? o.rule.estimate : o.rule.high;
-    o.by_rules = compare_with_dem(*o.dem, amplitudes, low, high);
+    // Found: the bracket (low, high] of the rate curve's grid, which straddles an end of the
+    // DEM's interval when the curve cannot tell; not found: beyond the grid, a bound (above:
+    // high = ∞; below: low = 0).
+    o.by_rules = compare_with_dem(*o.dem, amplitudes, o.rule.low, o.rule.high);
   }
 }
 
@@ -437,11 +435,19 @@ std::optional<std::string> validation_caveat(const FitResult& fit, bool ensemble
             : std::string());
   }
   if (!std::isfinite(v)) return std::nullopt;
+  // Judged against its noise, the goal applies to the systematic part (the answer's sentence).
+  const std::string goal =
+      fit.validation_verdict.decision != ValidationDecision::not_judged
+          ? fmt::format(
+                "the goal of {} applies to its systematic part, judged against its "
+                "noise above",
+                kValidationMisfitGoal)
+          : fmt::format("{} the goal of {}", v <= kValidationMisfitGoal ? "within" : "ABOVE",
+                        kValidationMisfitGoal);
   return fmt::format(
       "Validation misfit {} (relative, scale-free) on the amplitudes not "
-      "fitted ({} the "
-      "goal of {}){}{}.",
-      report_number(v), v <= kValidationMisfitGoal ? "within" : "ABOVE", kValidationMisfitGoal,
+      "fitted ({}){}{}.",
+      report_number(v), goal,
       ensemble ? fmt::format("; against the ensembles' noise it is χ² = {}",
                              report_number(fit.validation_misfit))
                : std::string(),
@@ -538,7 +544,8 @@ std::string to_string(OnsetAgreement agreement) {
 std::string model_onset_text(const OnsetComparison& c) {
   if (!c.compared()) return "—";
   if (c.low == c.high) return report_number(c.low);
-  return std::isinf(c.high) ? "> " + report_number(c.low) : "< " + report_number(c.high);
+  if (std::isinf(c.high)) return "> " + report_number(c.low);
+  return c.low > 0.0 ? interval_text(c.low, c.high) : "< " + report_number(c.high);
 }
 
 std::string report_number(double x, int digits) {
@@ -572,6 +579,8 @@ ReportData report_data(const ReportInput& in) {
   d.parameters = parameter_views(in);
   d.question = question_text(in, d);
   d.verdict = verdict_text(in, d);
+  if (in.fit && !in.fit->validation.empty())
+    d.validation = validation_verdict_text(in.fit->validation_verdict);
 
   const auto add = [&d](std::optional<std::string> caveat) {
     if (caveat) d.caveats.push_back(std::move(*caveat));

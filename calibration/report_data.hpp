@@ -134,6 +134,9 @@ struct ReportData {
   AgreementCount counts;          ///< by the verdict's comparison
   AgreementCount own_counts;      ///< by the model's own limit search
   bool verdict_by_rules = false;  ///< the verdict compares the DEM's rules on both sides
+  /// The validation misfit judged against its noise, in one sentence
+  /// (validation_verdict_text); empty without validation runs.
+  std::string validation;
   /// Sentences on how far the fit can be trusted: validation misfit against 0.05, the
   /// parameters not determined or on a bound, rate-dependent DEM runs.
   std::vector<std::string> caveats;

@@ -141,8 +141,14 @@ TailRate tail_rate(const std::vector<double>& x, const std::vector<double>& y, s
     const Moments m = moments(q, phi);
     return m.lag / m.residual;
   };
+  // Below 5 points the lag-1 correlation of a line's residuals carries (almost) nothing of
+  // φ: at 3 they are ∝ (1, −2, 1) whatever the noise, at 4 E[r_1] spans −0.5 … −0.44 over
+  // all φ, so the estimate would be a coin toss between 0 and 1. Such a tail keeps φ = 0,
+  // the ordinary error.
   double phi = 0.0;
-  if (r1 >= expected_r1(1.0)) {
+  if (n < 5) {
+    phi = 0.0;
+  } else if (r1 >= expected_r1(1.0)) {
     phi = 1.0;
   } else if (r1 > expected_r1(0.0)) {
     double lo = 0.0, hi = 1.0;

@@ -461,9 +461,9 @@ TEST(ReportData, TheVerdictComparesTheModelByTheDemsRules) {
   EXPECT_EQ(onsets[2].high, 0.5);
   // The hand-made DEM: plastic < 0.01, ratcheting between 0.01 and 0.1, collapse > 0.1 (its
   // verdicts' brackets (0, 0.01], (0.01, 0.1], (0.1, ∞]). By the rules the model's plastic
-  // onset √(0.001·0.004) = 0.002 is under 0.01, its ratcheting onset √(0.02·0.05) ≈ 0.032
-  // between 0.01 and 0.1 and its collapse onset 0.32 above 0.1: each consistent with its
-  // bound, and inside its bracket.
+  // onset lies in (0.001, 0.004], under 0.01, its ratcheting onset in (0.02, 0.05], between
+  // 0.01 and 0.1, and its collapse onset above 0.1: each bracket of the rate curve's grid is
+  // compared whole (not its midpoint), each consistent with its bound, and inside its bracket.
   ReportInput in = hand_made_input();
   in.model_rates = curve;
   const ReportData d = report_data(in);
@@ -472,13 +472,14 @@ TEST(ReportData, TheVerdictComparesTheModelByTheDemsRules) {
     EXPECT_EQ(o.by_rules.outcome, OnsetAgreement::within_bound) << o.name;
     EXPECT_EQ(o.by_rules.grid_offset, 0) << o.name;
   }
-  EXPECT_DOUBLE_EQ(d.onsets[1].by_rules.low, std::sqrt(0.02 * 0.05));
+  EXPECT_DOUBLE_EQ(d.onsets[1].by_rules.low, 0.02);
+  EXPECT_DOUBLE_EQ(d.onsets[1].by_rules.high, 0.05);
   EXPECT_EQ(d.verdict.rfind("AGREE on all 3 onsets: the model's onsets judged by the DEM's rules "
                             "are consistent with the DEM's bounds",
                             0),
             0u)
       << d.verdict;
-  // A model that ratchets from 0.004 on (onset ≈ 0.002) against a DEM whose runs never
+  // A model that ratchets from 0.004 on (onset in (0.001, 0.004]) against a DEM whose runs never
   // ratchet, > 0.1 (the verdicts' bracket (0.1, ∞]): below the bound, and two intervals
   // down on the grid.
   in.model_rates[1].regime = DemRegime::ratcheting;
@@ -491,7 +492,7 @@ TEST(ReportData, TheVerdictComparesTheModelByTheDemsRules) {
   EXPECT_EQ(e.onsets[1].by_rules.grid_offset, -2);
   EXPECT_EQ(e.agreement, "DO NOT AGREE");
   EXPECT_EQ(e.verdict.rfind("DO NOT AGREE: 1 of 3 onsets lies outside the DEM's range: ratcheting "
-                            "(model 0.002, below the bound: DEM > 0.1).",
+                            "(model (0.001, 0.004], below the bound: DEM > 0.1).",
                             0),
             0u)
       << e.verdict;
@@ -586,6 +587,34 @@ TEST(ReportData, AnOnsetOutsideTheDemsIntervalDisagrees) {
   const nlohmann::json j = nlohmann::json::parse(report_json(in));
   EXPECT_EQ(j["answer"]["agreement"], "AGREE");  // the input's own model: 0.0315, inside
   EXPECT_EQ(j["answer"]["onsets"][1]["comparison"]["agreement"], "inside");
+}
+
+// The model's onset by the DEM's rules is a bracket of its rate curve's grid, compared whole.
+TEST(ReportData, ARateCurveBracketAcrossAnEndOfTheDemsIntervalIsNotDecided) {
+  std::vector<RatePoint> curve;
+  const std::pair<double, DemRegime> points[] = {
+      {0.001, DemRegime::viscous_shakedown}, {0.004, DemRegime::plastic_shakedown},
+      {0.02, DemRegime::plastic_shakedown},  {0.05, DemRegime::ratcheting},
+      {0.2, DemRegime::ratcheting},          {0.5, DemRegime::incremental_collapse}};
+  for (const auto& [a, regime] : points) {
+    RatePoint p;
+    p.amplitude = a;
+    p.rate = 1e-6;
+    p.classified = true;
+    p.regime = regime;
+    curve.push_back(p);
+  }
+  // Against the DEM's 90 % interval 0.03 … 0.08 the curve's bracket (0.02, 0.05] straddles
+  // its lower end: the grid cannot tell inside from outside, so it is not decided (its
+  // midpoint 0.032 alone would have been called inside); (0.05, 0.2] straddles the upper.
+  ReportInput interval = with_ratcheting_interval();
+  interval.model_rates = curve;
+  const ReportData straddling = report_data(interval);
+  EXPECT_EQ(straddling.onsets[1].by_rules.outcome, OnsetAgreement::undecided);
+  EXPECT_EQ(straddling.onsets[1].by_rules.text,
+            "not decided: the model's onset, (0.02, 0.05], reaches into the 90 % interval");
+  interval.model_rates[3].regime = DemRegime::plastic_shakedown;  // ratcheting from 0.2 on
+  EXPECT_EQ(report_data(interval).onsets[1].by_rules.outcome, OnsetAgreement::undecided);
 }
 
 // Against a bound or "between" the DEM has no interval to agree with: the model's onset is
@@ -837,4 +866,59 @@ TEST(Report, TheRegimeMapShowsTheDemOnsetEstimatesAsBands) {
                           "DEM Δσ₅₀ of ratcheting: between 0.01 and 0.1",
                           "DEM Δσ₅₀ of incremental collapse: > 0.1 (a lower bound)"})
     EXPECT_NE(svg.find(key), std::string::npos) << key;
+}
+
+// With validation runs the answer judges their misfit against its noise, in one sentence in
+// the first section and in report.json's answer.validation, and scripts/check_report.py
+// finds T, D and the decision in both. One block of 30 independent points of 4 samples, every
+// residual 0.3 against a floor of 0.01: V = 0.09, F = 0.01, T = 9, far above F(30, 90)'s 95 %
+// point; D = 0.08 with Var D = [4 f (eᵀe − f K) + 2 f² K n/(n − 1)] / K², SE = 0.01075, so
+// D − 1.645 SE = 0.0623 > 0.05: FAIL.
+TEST(Report, TheAnswerJudgesTheValidationMisfitAgainstItsNoise) {
+  ReportInput in = hand_made_input();
+  std::vector<ComparedPoint> points;
+  for (int i = 0; i < 30; ++i) {
+    ComparedPoint p;
+    p.relative_residual = 0.3;
+    p.floor = 0.01;
+    p.samples = 4;
+    // Neighbours' deviations orthogonal: no correlation along the block.
+    p.deviations = i % 2 == 0 ? std::vector<double>{1, -1, 0, 0} : std::vector<double>{0, 0, 1, -1};
+    points.push_back(p);
+  }
+  in.fit->validation_verdict = judge_validation(points);
+  const ValidationVerdict& v = in.fit->validation_verdict;
+  ASSERT_EQ(v.decision, ValidationDecision::fail);
+  EXPECT_NEAR(v.std_error, std::sqrt(4 * 0.01 * (30 * 0.09 - 0.3) + 2e-4 * 30 * 4 / 3.0) / 30,
+              1e-15);
+  const ReportData d = report_data(in);
+  for (const std::string& part :
+       {std::string("Validation against its noise: T = V/F = 9 (V = 0.09, F = 0.01), ABOVE the "
+                    "95 % critical value "),
+        fmt::format("{:.3g} of F(ν1 = 30, ν2 = 90)", f_quantile(30, 90, 0.95)),
+        std::string("so the misfit is more than noise; its systematic part D = V − F = 0.08 ± "
+                    "0.011 against the goal 0.05: FAIL.")})
+    EXPECT_NE(d.validation.find(part), std::string::npos) << part << "\n" << d.validation;
+  EXPECT_NE(terminal_summary(in).find(d.validation), std::string::npos);
+  const nlohmann::json j = nlohmann::json::parse(report_json(in))["answer"]["validation"];
+  EXPECT_EQ(j["decision"], "fail");
+  EXPECT_EQ(j["noise_test"], "reject");
+  EXPECT_DOUBLE_EQ(j["T"].get<double>(), 9.0);
+  EXPECT_NEAR(j["D"].get<double>(), 0.08, 1e-15);
+  EXPECT_EQ(j["text"], d.validation);
+  // The caveat on the misfit no longer holds the total against the goal.
+  for (const std::string& c : d.caveats) {
+    if (c.rfind("Validation misfit", 0) == 0) {
+      EXPECT_NE(c.find("applies to its systematic part"), std::string::npos) << c;
+    }
+  }
+  if (!gnuplot_available()) GTEST_SKIP() << "gnuplot missing: no plots for check_report.py";
+  const fs::path dir = fs::path(SHAKEDOWN_BINARY_DIR) / "test_report_validation";
+  fs::remove_all(dir);
+  (void)write_report(dir.string(), in);
+  const std::string md = slurp(dir / "report.md");
+  EXPECT_LT(md.find("FAIL."), md.find("## DEM runs"));  // in the first section
+  const std::string cmd = "/usr/bin/python3 " + std::string(SHAKEDOWN_SOURCE_DIR) +
+                          "/scripts/check_report.py " + dir.string() + " > /dev/null";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
 }
