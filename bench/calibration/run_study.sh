@@ -27,10 +27,12 @@ scene=examples/quasistatic_biaxial.toml
 settings=examples/demo.toml
 cycles=300 seeds=1-3 factor=${PRESSURE_FACTOR:-2}
 pressure_amplitudes=${PRESSURE_AMPLITUDES:-0.1,0.3,0.5,0.7}
-# Two amplitudes on each side of every onset of the 300-cycle ensemble (bench/onsets/README.md):
-# below plastic shakedown 1e-4 and 1e-3, between it and ratcheting 0.01 and 0.1, ratcheting
-# 0.4 and 0.5, collapse 0.7; the others validate.
-fit_amplitudes=${FIT_AMPLITUDES:-1e-4,1e-3,0.01,0.1,0.4,0.5,0.7}
+# Two amplitudes on each side of every onset of the refined 300-cycle ensemble
+# (bench/onsets/README.md: plastic shakedown (1e-4, 1e-3], ratcheting 0.26 (0.15 … 0.48),
+# collapse between 0.447 and 0.592): 1e-4 and 1e-3 at the first, 0.01 and 0.1 below
+# ratcheting, 0.447 and 0.5 below collapse, 0.592 and 0.7 beyond it; the amplitudes around
+# the ratcheting onset (0.141 … 0.4) validate.
+fit_amplitudes=${FIT_AMPLITUDES:-1e-4,1e-3,0.01,0.1,0.447,0.5,0.592,0.7}
 quick=()
 if [[ "${1:-}" == "--quick" ]]; then
   work=$(mktemp -d)
@@ -124,7 +126,9 @@ PY
       for report in fit_stress fit_ratio predict_stress predict_ratio; do
         rm -rf "${results:?}/$report"
         mkdir -p "$results/$report"
-        cp "$runs/$report"/*.{md,json,html,svg,toml} "$results/$report/"
+        # The answer, every number and the fitted model; the HTML (4 MB, its plots inlined) and
+        # the per-amplitude plots stay with the runs.
+        cp "$runs/$report"/{report.md,report.json,regime_map.svg,model.toml} "$results/$report/"
         tail -n 2 "$results/$report.log"
       done ;;
     *) echo "unknown stage $stage (dem, pressure, fit)"; exit 2 ;;
