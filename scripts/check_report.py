@@ -171,7 +171,8 @@ def answer_first(md, report):
             problems.append(f"the answer has no row for the onset of {onset}")
     if "](regime_map.svg)" not in answer:
         problems.append("the answer does not show the regime map")
-    if not re.search(r"\*\*(AGREE|DO NOT AGREE|UNDECIDED)\b", answer):
+    headline = re.search(r"\*\*(AGREE|DO NOT AGREE|UNDECIDED)\b", answer)
+    if not headline:
         problems.append("the answer does not say whether the two sides agree")
     keys = list(report.keys())
     if "answer" not in keys or keys.index("answer") > keys.index("runs"):
@@ -188,6 +189,17 @@ def answer_first(md, report):
             if (o.get("comparison") or {}).get("agreement") not in (
                     "inside", "outside", "within bound", "beyond bound", "undecided"):
                 problems.append(f"report.json's answer does not compare the onset of {o.get('name')}")
+        # The headline is report.json's, and its counts add up to the onsets compared.
+        if a.get("agreement") is not None:
+            if headline and headline.group(1) != a["agreement"]:
+                problems.append(f"the answer says {headline.group(1)}, report.json's answer "
+                                f"{a['agreement']}")
+            counts = [a.get("onsets_" + k) for k in ("inside", "within_bound", "disagreeing",
+                                                     "undecided")]
+            if any(not isinstance(c, int) for c in counts) or sum(counts) != a.get(
+                    "onsets_compared"):
+                problems.append(f"report.json's answer counts {counts} do not add up to "
+                                f"onsets_compared = {a.get('onsets_compared')}")
         if any(r.get("role") == "validation" for r in report.get("runs") or []):
             problems += validation_problems(answer, report)
     return problems
