@@ -8,7 +8,7 @@
 #   stage pressure  3 samples prepared and run at P0 × PRESSURE_FACTOR (not fitted)
 #   stage fit       the fit file (fit and validation runs from both sweeps) and `shakedown fit`
 # Results (the fit file, the report, the sweeps' tables): bench/calibration/results/.
-#   bench/calibration/run_study.sh            every stage (about 2 hours on 2 cores)
+#   bench/calibration/run_study.sh            every stage (about 75 minutes on 2 idle cores)
 #   STAGES=fit bench/calibration/run_study.sh the fit again on the kept runs
 #   bench/calibration/run_study.sh --quick    CI: 40-disk samples, a few cycles (~1 min)
 # Environment: SHAKEDOWN (the program), RUNS (where the DEM runs are kept: bench/calibration/
@@ -66,23 +66,33 @@ for stage in $stages; do
       # The fit file: the main job's fit part (examples/demo.toml without [demo] and
       # [quick]) with the study's runs, named relative to it.
       python3 - "$settings" "$runs" "$results/fit.toml" "$fit_amplitudes" <<'PY'
-import glob, os, re, sys
+import csv, os, re, sys
 settings, runs, out, fitted = sys.argv[1:]
 fitted = [float(a) for a in fitted.split(",")]
 keep, text = True, []
 for line in open(settings):
     if line.startswith("["):
         keep = not re.match(r"\[(demo|quick)[.\]]", line)
-    if keep:
+    if keep and not line.startswith("#"):  # the settings' own comments describe the main job
         text.append(line)
-def amplitude(path):
-    return float(re.search(r"dem_amp_([^/]*)\.h5$", path).group(1))
-fit, validation = [], []
-for path in sorted(glob.glob(f"{runs}/ensemble/seed_*/dem_amp_*.h5"), key=amplitude):
-    if path.endswith(".checkpoint.h5"):
-        continue
-    near = any(abs(amplitude(path) - a) <= 1e-9 * a for a in fitted)
-    (fit if near else validation).append(path)
+def design(sweep):
+    """The sweep's runs as its design names them (not whatever else lies in the folder),
+    each (amplitude, path), sorted; a run not finished there is an error."""
+    rows = []
+    with open(f"{runs}/{sweep}/sweep_design.csv") as f:
+        for row in csv.DictReader(f):
+            path = f"{runs}/{sweep}/{row['file [-]']}"
+            if not os.path.exists(path):
+                sys.exit(f"{path}: the sweep's design names it, but it is not there (finished)")
+            rows.append((float(row["amplitude [1]"]), path))
+    return sorted(rows)
+near = lambda a, b: abs(a - b) <= 1e-9 * b
+ensemble = design("ensemble")
+for a in fitted:
+    if not any(near(x, a) for x, _ in ensemble):
+        sys.exit(f"FIT_AMPLITUDES: {a:g} is no amplitude of the ensemble's design")
+fit = [p for x, p in ensemble if any(near(x, a) for a in fitted)]
+validation = [p for x, p in ensemble if not any(near(x, a) for a in fitted)]
 rel = lambda ps: ", ".join(f'"{os.path.relpath(p, os.path.dirname(out))}"' for p in ps)
 def write(out, fit, validation, why):
     body = "".join(text).replace(
@@ -93,14 +103,18 @@ def write(out, fit, validation, why):
 write(out, fit, validation, "the fit at P0")
 # At P0 x factor nothing is fitted: the fit starts from the P0 fit and stops at its start
 # point (one evaluation), so its "fitting" runs, the lowest amplitude's, are compared only.
-pressure = sorted((p for p in glob.glob(f"{runs}/pressure/seed_*/dem_amp_*.h5")
-                   if not p.endswith(".checkpoint.h5")), key=amplitude)
-lowest = [p for p in pressure if amplitude(p) == amplitude(pressure[0])]
-write(out.replace("fit.toml", "predict.toml"), lowest, [p for p in pressure if p not in lowest],
+if not os.path.exists(f"{runs}/pressure/sweep_design.csv"):
+    print("no runs at the other pressure (stage pressure): no prediction")
+    sys.exit(0)
+pressure = design("pressure")
+lowest = [p for x, p in pressure if near(x, pressure[0][0])]
+write(out.replace("fit.toml", "predict.toml"), lowest, [p for _, p in pressure if p not in lowest],
       "the prediction at another P0")
 PY
-      budget=()
-      [[ ${#quick[@]} -gt 0 ]] && budget=(--set optimizer.max_evaluations=200 --set optimizer.max_seconds=20 --limit-samples 2)
+      # The budget in evaluations only: a time limit would make the fit depend on the machine's
+      # speed and load.
+      budget=(--set optimizer.max_seconds=86400)
+      [[ ${#quick[@]} -gt 0 ]] && budget=(--set optimizer.max_evaluations=200 --limit-samples 2)
       # The stress form (the main job's), and the stress-ratio form, whose surfaces scale
       # with p and so predict another confining pressure (bounds: the stress form's / P0).
       /usr/bin/time -f "fit stress: wall %e s" "$S" fit "$results/fit.toml" "${budget[@]}" \
@@ -113,18 +127,22 @@ PY
       /usr/bin/time -f "fit stress_ratio: wall %e s" "$S" fit "$results/fit.toml" "${ratio[@]}" \
         "${budget[@]}" -o "$runs/fit_ratio" > "$results/fit_ratio.log" 2>&1 || {
         tail -n 20 "$results/fit_ratio.log"; echo "fit: the stress-ratio form failed"; exit 1; }
-      # Each fitted model at P0 x factor: the prediction (one evaluation from its fit).
+      # Each fitted model at P0 x factor: the prediction (one evaluation from its fit; its
+      # parameter spread is not computed: a Jacobian on the lowest amplitude's runs alone
+      # says nothing of it).
       for form in stress ratio; do
+        [[ -f "$runs/pressure/sweep_design.csv" ]] || break
         form_set=()
         [[ $form == ratio ]] && form_set=("${ratio[@]}")
         /usr/bin/time -f "predict $form: wall %e s" "$S" fit "$results/predict.toml" \
-          "${form_set[@]}" "${budget[@]}" --start-from "$runs/fit_$form" \
-          --set optimizer.max_evaluations=1 -o "$runs/predict_$form" \
+          "${form_set[@]}" --start-from "$runs/fit_$form" \
+          --set optimizer.max_evaluations=1 --limit-samples 0 -o "$runs/predict_$form" \
           > "$results/predict_$form.log" 2>&1 || {
           tail -n 20 "$results/predict_$form.log"; echo "predict: the $form form failed"; exit 1; }
       done
       for report in fit_stress fit_ratio predict_stress predict_ratio; do
         rm -rf "${results:?}/$report"
+        [[ -d "$runs/$report" ]] || continue
         mkdir -p "$results/$report"
         # The answer, every number and the fitted model; the HTML (4 MB, its plots inlined) and
         # the per-amplitude plots stay with the runs.

@@ -28,6 +28,7 @@ long=300 short=100 period=8000 count=1600
 ensemble_amplitudes=${ENSEMBLE_AMPLITUDES:-1e-4,1e-3,0.01,0.1,0.2,0.3,0.4,0.5,0.7}
 refine=${REFINE:-1.5} refine_runs=${REFINE_RUNS:-45}
 results=bench/onsets/results
+out=  # a stage's sweep folder when it is kept (ensemble), else under $work
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 if [[ "${1:-}" == "--quick" ]]; then
@@ -65,8 +66,12 @@ for stage in $stages; do
       out=${KEEP:-$work/ensemble} amplitudes=$ensemble_amplitudes sweep ensemble "$long" \
         --refine "$refine" --refine-runs "$refine_runs" \
         --refine-onsets ratcheting,incremental_collapse
-      cp "${KEEP:-$work/ensemble}/sweep_refinement.json" "$results/ensemble_refinement.json"
-      "$S" dem limits "${KEEP:-$work/ensemble}" | tee "$results/ensemble_limits.txt" ;;
+      kept=${KEEP:-$work/ensemble}
+      cp "$kept/sweep_refinement.json" "$results/ensemble_refinement.json"
+      cp "$kept/sweep_design.csv" "$results/ensemble_design.csv"
+      "$S" dem limits "$kept" | tee "$results/ensemble_limits.txt"
+      "$S" dem limits "$kept" --cycles "$short" -o "$results/ensemble_first_${short}_limits.csv" \
+        | tee "$results/ensemble_first_${short}.txt" ;;
     *) echo "unknown stage $stage (length, period, size, ensemble)"; exit 2 ;;
   esac
 done
