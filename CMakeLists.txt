@@ -16,8 +16,8 @@ option(SHAKEDOWN_NATIVE "Compile for the build machine's CPU (-march=native)" OF
 option(SHAKEDOWN_FUZZ "Build the libFuzzer harnesses in fuzz/ (Clang only; preset fuzz)" OFF)
 option(SHAKEDOWN_PCH "Precompile the heavy third-party headers of each target (faster builds)" ON)
 option(SHAKEDOWN_WERROR "Treat warnings in the project's code as errors (the presets; CI)" OFF)
-# MPI sweeps (`mpirun -n K shakedown dem sweep …`, dem/sweep_mpi.hpp): on when an MPI is found
-# (Debian: libopenmpi-dev). Off, nothing in the build includes MPI.
+# MPI sweeps (`mpirun -n K shakedown dem sweep …`, dem/protocols/sweep_mpi.hpp): on when an
+# MPI is found (Debian: libopenmpi-dev). Off, nothing in the build includes MPI.
 find_package(MPI QUIET COMPONENTS CXX)
 option(SHAKEDOWN_WITH_MPI "Build the MPI sweep (target shakedown::dem_mpi)" ${MPI_CXX_FOUND})
 if(SHAKEDOWN_WITH_MPI)

@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// A DEM run as calibration sees it: the stress path it applied and its measured
-/// response, read from a file written by `shakedown dem run|sweep` (dem/biaxial.hpp) and
+/// response, read from a file written by `shakedown dem run|sweep` (dem/protocols/biaxial.hpp) and
 /// checked. calibration/ reads the file format, not the dem library.
 
 #include <cstdint>
@@ -28,7 +28,7 @@ struct DemRun {
   double wall_seconds = 0.0;      ///< /meta wall_seconds: the run's wall-clock time on one core [s]
   int samples_per_cycle = 0;      ///< history rows per cycle (0 if no history)
   /// /meta quasi_static: the run's loops passed the quasi-static criterion
-  /// (dem/quasi_static.hpp), and the one-line summary of the verdict.
+  /// (dem/protocols/quasi_static.hpp), and the one-line summary of the verdict.
   bool quasi_static_judged = false;
   bool quasi_static = true;
   std::string quasi_static_summary;

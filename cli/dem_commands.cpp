@@ -11,7 +11,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/dem_report_command.hpp"
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 #include "pipeline/converge_job.hpp"
 #include "pipeline/dem_run_job.hpp"
 #include "pipeline/sweep_request.hpp"

@@ -10,7 +10,7 @@
 #include "cli/commands.hpp"
 #include "common/error.hpp"
 #include "common/key_reference.hpp"
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 #include "pipeline/demo_settings.hpp"
 #include "plasticity/model.hpp"
 #include "plasticity/path.hpp"

@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// The cyclic biaxial load of the DEM test (García-Rojo & Herrmann 2005), the one definition
-/// both sides use: the DEM's walls apply it (dem/biaxial.cpp), a run file keeps its
+/// both sides use: the DEM's walls apply it (dem/protocols/biaxial.cpp), a run file keeps its
 /// parameters in /meta, and the model's DEM path is built from it (plasticity/path.cpp), so
 /// the two sides load with the same q(t) to the last bit.
 ///

@@ -63,7 +63,7 @@ struct DemRunMeta {
   std::string units_description;  ///< what the unit system means
   std::string stress_unit, length_unit, time_unit, energy_unit;
   std::string sign_convention = kDemSignConvention;
-  // The loading (dem/biaxial.hpp): σ_1 = P0, σ_2 = P0 [1 + (Δσ/2)(1 − cos 2πτ/t0)].
+  // The loading (dem/protocols/biaxial.hpp): σ_1 = P0, σ_2 = P0 [1 + (Δσ/2)(1 − cos 2πτ/t0)].
   double p0 = 0.0;                     ///< P0 [stress]
   double amplitude = 0.0;              ///< Δσ [1]
   double period = 0.0;                 ///< t0 [time]
@@ -85,7 +85,7 @@ struct DemRunMeta {
   std::int64_t sample_seed = -1;
   double initial_packing_fraction = 0.0, initial_coordination_number = 0.0;
   double preparation_drift_per_period = 0.0;  ///< NaN if the sample was not settled
-  // The quasi-static verdict (dem/quasi_static.hpp).
+  // The quasi-static verdict (dem/protocols/quasi_static.hpp).
   bool quasi_static_judged = false;  ///< the run had a cycle to judge
   bool quasi_static = true;          ///< meaningful only if judged
   std::string quasi_static_summary;

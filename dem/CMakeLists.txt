@@ -1,7 +1,10 @@
 shakedown_add_library(dem
-  SOURCES scene.cpp scene_read.cpp scene_validate.cpp scene_toml.cpp scene_reference.cpp
-          contact_law.cpp system.cpp system_step.cpp sample.cpp biaxial.cpp
-          checkpoint.cpp run_files.cpp quasi_static.cpp converge.cpp sweep.cpp paraview.cpp
+  SOURCES scene/scene.cpp scene/scene_read.cpp scene/scene_validate.cpp scene/scene_toml.cpp
+          scene/scene_reference.cpp
+          kernel/contact_law.cpp kernel/system.cpp kernel/system_step.cpp
+          protocols/sample.cpp protocols/biaxial.cpp protocols/quasi_static.cpp
+          protocols/converge.cpp protocols/sweep.cpp
+          io/checkpoint.cpp io/run_files.cpp io/paraview.cpp
   PUBLIC shakedown::common tomlplusplus::tomlplusplus fmt::fmt
   PRIVATE OpenMP::OpenMP_CXX
   PRECOMPILE <string> <vector> <fmt/format.h> <toml++/toml.h> <H5Cpp.h>)
@@ -11,7 +14,7 @@ shakedown_add_library(dem
 # so GCC's note that such arguments changed ABI in GCC 4.6 (-Wpsabi) concerns no call that
 # exists (the test dem_no_vector_calls checks the library for one).
 # (Their flags differ from the library's precompiled header, which it therefore skips.)
-set_source_files_properties(system_step.cpp contact_law.cpp
+set_source_files_properties(kernel/system_step.cpp kernel/contact_law.cpp
                             PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-Wno-psabi"
                             SKIP_PRECOMPILE_HEADERS ON)
 # Both compile their vector code twice, for the baseline and for AVX2 with FMA. Outside a
@@ -29,7 +32,7 @@ endif()
 
 # The sweep over MPI ranks: its own target, so that nothing else links MPI.
 if(SHAKEDOWN_WITH_MPI)
-  add_library(shakedown_dem_mpi sweep_mpi.cpp)
+  add_library(shakedown_dem_mpi protocols/sweep_mpi.cpp)
   add_library(shakedown::dem_mpi ALIAS shakedown_dem_mpi)
   target_include_directories(shakedown_dem_mpi PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
   target_link_libraries(shakedown_dem_mpi PUBLIC shakedown::common PRIVATE MPI::MPI_CXX)

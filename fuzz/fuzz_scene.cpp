@@ -1,6 +1,6 @@
-// The scene parser (dem/scene.hpp): any bytes are a valid scene or an Error; an accepted
+// The scene parser (dem/scene/scene.hpp): any bytes are a valid scene or an Error; an accepted
 // scene's resolved text reads back to the same scene (to_toml's promise).
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 #include "fuzz/fuzz_input.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

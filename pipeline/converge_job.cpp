@@ -13,7 +13,7 @@
 #include "common/hdf5_io.hpp"
 #include "common/output.hpp"
 #include "common/plot.hpp"
-#include "dem/run_files.hpp"
+#include "dem/io/run_files.hpp"
 #include "pipeline/dem_run_job.hpp"
 #include "pipeline/option_values.hpp"
 

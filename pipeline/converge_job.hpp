@@ -2,8 +2,8 @@
 /// @file
 /// `shakedown dem converge` as a library call: from one prepared (or loaded) sample, one
 /// amplitude at doubling loading periods until the measures after K cycles stop changing
-/// (dem/converge.hpp), then the converged period at other time-step factors if asked; every
-/// run written, the study's table (converge.csv) and plot (converge.svg), the table and the
+/// (dem/protocols/converge.hpp), then the converged period at other time-step factors if asked;
+/// every run written, the study's table (converge.csv) and plot (converge.svg), the table and the
 /// smallest converged and quasi-static periods as the console's answer.
 ///
 /// Folder: packing.h5 (a prepared sample), run_t0_<period>_f_<factor>.h5 per run,
@@ -11,8 +11,8 @@
 
 #include <string>
 
-#include "dem/converge.hpp"
-#include "dem/scene.hpp"
+#include "dem/protocols/converge.hpp"
+#include "dem/scene/scene.hpp"
 #include "pipeline/console.hpp"
 
 namespace shakedown::pipeline {

@@ -9,8 +9,8 @@
 
 #include "common/error.hpp"
 #include "common/output.hpp"
-#include "dem/checkpoint.hpp"
-#include "dem/run_files.hpp"
+#include "dem/io/checkpoint.hpp"
+#include "dem/io/run_files.hpp"
 #include "pipeline/sweep_job.hpp"
 
 namespace shakedown::pipeline {

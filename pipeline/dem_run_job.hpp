@@ -8,9 +8,9 @@
 #include <functional>
 #include <string>
 
-#include "dem/biaxial.hpp"
-#include "dem/sample.hpp"
-#include "dem/scene.hpp"
+#include "dem/protocols/biaxial.hpp"
+#include "dem/protocols/sample.hpp"
+#include "dem/scene/scene.hpp"
 #include "pipeline/console.hpp"
 
 namespace shakedown::pipeline {

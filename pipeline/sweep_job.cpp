@@ -18,10 +18,10 @@
 #include "calibration/ensemble.hpp"
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
-#include "dem/biaxial.hpp"
-#include "dem/checkpoint.hpp"
-#include "dem/run_files.hpp"
-#include "dem/sample.hpp"
+#include "dem/io/checkpoint.hpp"
+#include "dem/io/run_files.hpp"
+#include "dem/protocols/biaxial.hpp"
+#include "dem/protocols/sample.hpp"
 
 namespace shakedown::pipeline {
 

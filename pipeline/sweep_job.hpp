@@ -28,8 +28,8 @@
 
 #include "calibration/refinement.hpp"
 #include "common/output.hpp"
-#include "dem/scene.hpp"
-#include "dem/sweep.hpp"
+#include "dem/protocols/sweep.hpp"
+#include "dem/scene/scene.hpp"
 #include "pipeline/console.hpp"
 
 namespace shakedown::pipeline {

@@ -9,7 +9,7 @@
 #include <fmt/format.h>
 
 #include "common/error.hpp"
-#include "dem/sweep_mpi.hpp"
+#include "dem/protocols/sweep_mpi.hpp"
 
 namespace shakedown::pipeline {
 

@@ -1,9 +1,9 @@
 #pragma once
 /// @file
 /// `mpirun -n K shakedown dem sweep …`: a SweepJob whose runs are spread over the ranks,
-/// handed out by rank 0 (dem/sweep_mpi.hpp), round after round. Rank 0 claims the outputs,
-/// plans each refinement round from the files and sends it to the others; each rank prepares
-/// the samples of the runs it is given. Target `shakedown::pipeline_mpi`, built only with
+/// handed out by rank 0 (dem/protocols/sweep_mpi.hpp), round after round. Rank 0 claims the
+/// outputs, plans each refinement round from the files and sends it to the others; each rank
+/// prepares the samples of the runs it is given. Target `shakedown::pipeline_mpi`, built only with
 /// SHAKEDOWN_WITH_MPI (nothing else in the pipeline links MPI).
 
 #include "pipeline/sweep_job.hpp"

@@ -8,7 +8,7 @@
 #include <functional>
 #include <string>
 
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 #include "pipeline/console.hpp"
 #include "pipeline/sweep_job.hpp"
 

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// What a model run produces, in the same shape as a DEM run (dem/biaxial.hpp): a
+/// What a model run produces, in the same shape as a DEM run (dem/protocols/biaxial.hpp): a
 /// sampled /history and a per-cycle /cycles table whose shared columns have the same
 /// names, units and definitions (common/cycle_measures.hpp), plus the model's own
 /// columns. Written to HDF5 (atomically) and CSV.

@@ -6,7 +6,7 @@
 
 #include "calibration/fit.hpp"
 #include "common/error.hpp"
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 #include "plasticity/model.hpp"
 #include "plasticity/path.hpp"
 #include "python/convert.hpp"

@@ -18,7 +18,8 @@ trap 'rm -rf "$work"' EXIT
 prefix=$work/prefix
 
 cmake --install "$build" --prefix "$prefix" > "$work/install.log"
-for f in bin/shakedown include/shakedown/dem/scene.hpp lib/cmake/shakedown/shakedownConfig.cmake \
+for f in bin/shakedown include/shakedown/dem/scene/scene.hpp \
+         lib/cmake/shakedown/shakedownConfig.cmake \
          lib/cmake/shakedown/shakedownConfigVersion.cmake share/shakedown/examples/demo.toml; do
   [[ -e "$prefix/$f" ]] || { echo "check_install: $prefix/$f was not installed"; exit 1; }
 done

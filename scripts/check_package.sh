@@ -32,7 +32,7 @@ python_dir=/usr/lib/python3/dist-packages/shakedown
 for f in /usr/bin/shakedown /usr/share/shakedown/examples/demo.toml \
          /usr/share/shakedown/examples/python/regime_map.py \
          /usr/lib/libshakedown_dem.a /usr/lib/libshakedown_plasticity.a \
-         /usr/lib/libshakedown_calibration.a /usr/include/shakedown/dem/scene.hpp \
+         /usr/lib/libshakedown_calibration.a /usr/include/shakedown/dem/scene/scene.hpp \
          /usr/lib/cmake/shakedown/shakedownConfig.cmake "$python_dir/__init__.py" \
          /usr/share/doc/shakedown/guide.md /usr/share/doc/shakedown/reference.md \
          /usr/share/doc/shakedown/README.md /usr/share/doc/shakedown/CHANGELOG.md \

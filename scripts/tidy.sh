@@ -2,7 +2,7 @@
 # clang-tidy (Clang 14, package clang-tidy-14) with the project's checks (.clang-tidy: bugs
 # and performance, not style) on the libraries and the program; exits 1 on any finding.
 #   scripts/tidy.sh                 every source of common/ dem/ plasticity/ calibration/ pipeline/ cli/
-#   scripts/tidy.sh dem/sweep.cpp   some files
+#   scripts/tidy.sh dem/io/*.cpp    some files
 #   scripts/tidy.sh --changed N     the sources among those the last N commits changed (CI: 5;
 #                                   the whole tree costs ~10 s per file on this machine)
 #   JOBS=1 scripts/tidy.sh          one job (default: all cores)

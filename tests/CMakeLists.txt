@@ -39,7 +39,7 @@ shakedown_add_test(test_common SOURCES test_table.cpp test_hdf5_io.cpp test_plot
 shakedown_add_test(test_scene SOURCES test_scene.cpp LIBS shakedown::dem)
 shakedown_add_test(test_contact_law SOURCES test_contact_law.cpp LIBS shakedown::dem)
 shakedown_add_test(test_dem_physics SOURCES test_dem_physics.cpp LIBS shakedown::dem)
-# The pair kernel's vectors never cross a call (dem/system_step.cpp): a function with a
+# The pair kernel's vectors never cross a call (dem/kernel/system_step.cpp): a function with a
 # simd::Vd in its signature, called between the AVX2 and the SSE2 code, would receive its
 # arguments where the other did not put them. None may exist in the DEM library, in any
 # build type (nm prints "__vector(" in such a signature).

@@ -1,4 +1,4 @@
-// Checkpoints and --resume (dem/checkpoint.hpp): a run stopped after a checkpoint and
+// Checkpoints and --resume (dem/io/checkpoint.hpp): a run stopped after a checkpoint and
 // resumed gives the same /history, /cycles and final state, bit for bit, as a run that
 // never stopped; in process (both integrators, two threads) and through the program
 // killed with SIGKILL (dem run and dem sweep). Small samples (40 disks), a few cycles, a
@@ -22,10 +22,10 @@
 
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
-#include "dem/biaxial.hpp"
-#include "dem/checkpoint.hpp"
-#include "dem/sample.hpp"
-#include "dem/scene.hpp"
+#include "dem/io/checkpoint.hpp"
+#include "dem/protocols/biaxial.hpp"
+#include "dem/protocols/sample.hpp"
+#include "dem/scene/scene.hpp"
 #include "tests/test_support.hpp"
 
 namespace fs = std::filesystem;

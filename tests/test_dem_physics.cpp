@@ -1,7 +1,7 @@
-// Physics of the DEM step (dem/system.hpp, docs/physics.md §2): binary collisions against the
-// damped oscillator, friction against impulse–momentum, energy conservation and the integrators'
-// order, rolling without slip, stick–slip at the Coulomb limit, momentum conservation, a
-// prepared packing's stress, the energy ledger over load cycles, and reproducibility.
+// Physics of the DEM step (dem/kernel/system.hpp, docs/physics.md §2): binary collisions against
+// the damped oscillator, friction against impulse–momentum, energy conservation and the
+// integrators' order, rolling without slip, stick–slip at the Coulomb limit, momentum conservation,
+// a prepared packing's stress, the energy ledger over load cycles, and reproducibility.
 //
 // Small systems are built directly in code: disks in a 100 × 100 box far from the walls, with
 // σ_1 = σ_2 = 0 so that the walls never act, reduced units (k_n = ρ = 1) and an explicit dt
@@ -19,11 +19,11 @@
 #include <vector>
 
 #include "common/table.hpp"
-#include "dem/biaxial.hpp"
 #include "dem/detail/contact_law.hpp"
-#include "dem/sample.hpp"
-#include "dem/scene.hpp"
-#include "dem/system.hpp"
+#include "dem/kernel/system.hpp"
+#include "dem/protocols/biaxial.hpp"
+#include "dem/protocols/sample.hpp"
+#include "dem/scene/scene.hpp"
 #include "tests/test_support.hpp"
 
 namespace shakedown::dem {
@@ -96,7 +96,7 @@ Geometry geometry(const System& system) {
 
 /// Normal and tangential components of the relative contact velocity of disks 0 and 1,
 /// v_c = v_0 − v_1 − (r_0 ω_0 + r_1 ω_1) λ t with t = z × n (docs/physics.md §2.1) and the lever
-/// factor λ = s/(r_0 + r_1) of dem/system.cpp (contact point on the branch vector).
+/// factor λ = s/(r_0 + r_1) of dem/kernel/system.cpp (contact point on the branch vector).
 struct ContactVelocity {
   double vn, vt;
 };

@@ -7,11 +7,11 @@
 #include <cmath>
 
 #include "common/cycle_measures.hpp"
-#include "dem/biaxial.hpp"
-#include "dem/converge.hpp"
-#include "dem/quasi_static.hpp"
-#include "dem/sample.hpp"
-#include "dem/scene.hpp"
+#include "dem/protocols/biaxial.hpp"
+#include "dem/protocols/converge.hpp"
+#include "dem/protocols/quasi_static.hpp"
+#include "dem/protocols/sample.hpp"
+#include "dem/scene/scene.hpp"
 
 using namespace shakedown;
 using namespace shakedown::dem;

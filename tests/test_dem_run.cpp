@@ -21,10 +21,10 @@
 #include "common/hdf5_io.hpp"
 #include "common/output.hpp"
 #include "common/version.hpp"
-#include "dem/biaxial.hpp"
-#include "dem/sample.hpp"
-#include "dem/scene.hpp"
-#include "dem/sweep.hpp"
+#include "dem/protocols/biaxial.hpp"
+#include "dem/protocols/sample.hpp"
+#include "dem/protocols/sweep.hpp"
+#include "dem/scene/scene.hpp"
 #include "tests/test_support.hpp"
 
 namespace fs = std::filesystem;

@@ -19,7 +19,7 @@
 
 #include "common/hdf5_io.hpp"
 #include "common/table.hpp"
-#include "dem/checkpoint.hpp"
+#include "dem/io/checkpoint.hpp"
 #include "tests/test_support.hpp"
 
 namespace fs = std::filesystem;

@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "common/error.hpp"
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::dem {
 namespace {

@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "common/error.hpp"
-#include "dem/system.hpp"
+#include "dem/kernel/system.hpp"
 
 namespace shakedown::testing_support {
 

@@ -61,7 +61,8 @@
 //
 // Time steps: a factor is validated against the integrator's stability limit, and the step used
 // is the largest dt ≤ factor × shortest contact period that divides the load period into whole
-// steps (derive_time_step in dem/sample.cpp); the table gives the factor asked for and dt used.
+// steps (derive_time_step in dem/protocols/sample.cpp); the table gives the factor asked for and
+// dt used.
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -79,10 +80,10 @@
 
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
-#include "dem/biaxial.hpp"
-#include "dem/sample.hpp"
-#include "dem/scene.hpp"
-#include "dem/system.hpp"
+#include "dem/kernel/system.hpp"
+#include "dem/protocols/biaxial.hpp"
+#include "dem/protocols/sample.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace {
 

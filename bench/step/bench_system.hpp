@@ -30,9 +30,9 @@
 #include <cstdint>
 #include <string>
 
-#include "dem/sample.hpp"
-#include "dem/scene.hpp"
-#include "dem/system.hpp"
+#include "dem/kernel/system.hpp"
+#include "dem/protocols/sample.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::bench {
 

@@ -11,8 +11,8 @@
 
 #include "dem/detail/contact_law.hpp"
 #include "dem/detail/simd.hpp"
-#include "dem/scene.hpp"
-#include "dem/system.hpp"
+#include "dem/kernel/system.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::dem::contact {
 

@@ -18,7 +18,7 @@
 #include "dem/detail/pair_kernel.hpp"
 #include "dem/detail/simd.hpp"
 #include "dem/detail/system_step.hpp"
-#include "dem/system.hpp"
+#include "dem/kernel/system.hpp"
 
 namespace shakedown::dem::detail {
 

@@ -22,7 +22,7 @@
 #include "dem/detail/contact_model.hpp"
 #include "dem/detail/simd.hpp"
 #include "dem/detail/system_step.hpp"
-#include "dem/system.hpp"
+#include "dem/kernel/system.hpp"
 
 namespace shakedown::dem::detail {
 

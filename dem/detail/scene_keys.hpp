@@ -1,10 +1,10 @@
 #pragma once
 /// @file
 /// The key table of a scene file: one list of keys (table, name, meaning, allowed range,
-/// dimension) that the reader (dem/scene_read.cpp), the validator (dem/scene_validate.cpp),
-/// the TOML writer (dem/scene_toml.cpp) and the key reference (dem/scene_reference.cpp)
-/// all visit, so that each key is declared once. Internal to dem/: the public surface is
-/// dem/scene.hpp.
+/// dimension) that the reader (dem/scene/scene_read.cpp), the validator
+/// (dem/scene/scene_validate.cpp), the TOML writer (dem/scene/scene_toml.cpp) and the key reference
+/// (dem/scene/scene_reference.cpp) all visit, so that each key is declared once. Internal to dem/:
+/// the public surface is dem/scene/scene.hpp.
 
 #include <fmt/format.h>
 
@@ -18,7 +18,7 @@
 
 #include "common/number_format.hpp"
 #include "common/toml_input.hpp"
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::dem::detail {
 

@@ -6,7 +6,7 @@
 
 #include <cstdint>
 
-#include "dem/system.hpp"
+#include "dem/kernel/system.hpp"
 
 namespace shakedown::dem::detail {
 

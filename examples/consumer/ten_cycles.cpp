@@ -14,9 +14,9 @@
 #include <string>
 #include <vector>
 
-#include "dem/biaxial.hpp"
-#include "dem/sample.hpp"
-#include "dem/scene.hpp"
+#include "dem/protocols/biaxial.hpp"
+#include "dem/protocols/sample.hpp"
+#include "dem/scene/scene.hpp"
 
 int main(int argc, char** argv) {
   if (argc < 2) {

@@ -1,4 +1,4 @@
-#include "dem/converge.hpp"
+#include "dem/protocols/converge.hpp"
 
 #include <algorithm>
 #include <cmath>

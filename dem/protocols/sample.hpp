@@ -20,8 +20,8 @@
 #include <optional>
 #include <string>
 
-#include "dem/scene.hpp"
-#include "dem/system.hpp"
+#include "dem/kernel/system.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::dem {
 

@@ -9,7 +9,7 @@
 
 #include "common/number_format.hpp"
 #include "dem/detail/scene_keys.hpp"
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::dem {
 

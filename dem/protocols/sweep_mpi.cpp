@@ -1,4 +1,4 @@
-#include "dem/sweep_mpi.hpp"
+#include "dem/protocols/sweep_mpi.hpp"
 
 #include <chrono>
 #include <cstdlib>

@@ -1,7 +1,7 @@
 // A scene's unit labels and the integrators' stable time-step factors. The key table is
 // dem/detail/scene_keys.hpp; reading, validating and writing a scene are the other
 // dem/scene_*.cpp files.
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 
 #include <fmt/format.h>
 

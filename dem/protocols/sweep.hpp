@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "common/table.hpp"
-#include "dem/biaxial.hpp"
-#include "dem/sample.hpp"
+#include "dem/protocols/biaxial.hpp"
+#include "dem/protocols/sample.hpp"
 
 namespace shakedown::io {
 class OutputPlan;
@@ -86,7 +86,7 @@ std::vector<Packing> prepare_sweep_samples(const Scene& scene, std::vector<Sweep
 /// Each run writes `<output>.checkpoint.h5` every output.checkpoint_every_cycles cycles
 /// (removed when the run finishes). With `resume`, a run whose file is finished is skipped
 /// (its result read back), one with a checkpoint continues from it, the others start
-/// (dem/checkpoint.hpp resume_state); a run of another scene under the same name is an Error.
+/// (dem/io/checkpoint.hpp resume_state); a run of another scene under the same name is an Error.
 /// Only the runs `shard` holds are made; the others are returned as never started (empty
 /// `output`), and their samples may have a null packing.
 std::vector<SweepRun> run_sweep(

@@ -11,7 +11,7 @@
 #include "common/error.hpp"
 #include "common/number_format.hpp"
 #include "dem/detail/scene_keys.hpp"
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::dem {
 

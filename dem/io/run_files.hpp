@@ -2,15 +2,15 @@
 /// @file
 /// The files one DEM run writes, named and published in one place for `dem run`, `dem sweep`
 /// and every other caller: the run file `x.h5`, with `--csv` its tables `x_history.csv` and
-/// `x_cycles.csv`, its checkpoint `x.checkpoint.h5` (dem/checkpoint.hpp), with
+/// `x_cycles.csv`, its checkpoint `x.checkpoint.h5` (dem/io/checkpoint.hpp), with
 /// output.paraview its folder `x_paraview`, and, for a run that did not finish while `x.h5`
 /// holds one that did, the same set under `x.incomplete.h5` (io::incomplete_path): a stopped
 /// run never replaces a finished one.
 
 #include <string>
 
-#include "dem/biaxial.hpp"
-#include "dem/scene.hpp"
+#include "dem/protocols/biaxial.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::io {
 class OutputPlan;

@@ -1,4 +1,4 @@
-#include "dem/paraview.hpp"
+#include "dem/io/paraview.hpp"
 
 #include <filesystem>
 #include <unordered_map>

@@ -26,10 +26,10 @@
 #include <vector>
 
 #include "common/table.hpp"
-#include "dem/quasi_static.hpp"
-#include "dem/sample.hpp"
-#include "dem/scene.hpp"
-#include "dem/system.hpp"
+#include "dem/kernel/system.hpp"
+#include "dem/protocols/quasi_static.hpp"
+#include "dem/protocols/sample.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::io {
 class H5Writer;
@@ -69,7 +69,7 @@ struct RunResult {
                        ///< "numerical failure: …", "interrupted at cycle N"
   double wall_seconds = 0.0;
   PreparationReport preparation;
-  QuasiStaticVerdict quasi_static;  ///< judged from `cycles` (dem/quasi_static.hpp)
+  QuasiStaticVerdict quasi_static;  ///< judged from `cycles` (dem/protocols/quasi_static.hpp)
 };
 
 /// Progress of a running test: called after every cycle.
@@ -82,7 +82,7 @@ using ProgressFn = std::function<void(const CycleProgress&)>;
 
 /// What run_cyclic_test keeps between two cycles: with the system's complete state, all a
 /// run needs to continue after cycle `cycles_done` exactly (bit for bit) as it would have
-/// gone on without stopping. Written to disk by dem/checkpoint.hpp.
+/// gone on without stopping. Written to disk by dem/io/checkpoint.hpp.
 struct RunCheckpoint {
   int cycles_done = 0;      ///< closed cycles; the run continues with cycle cycles_done + 1
   double t_start = 0.0;     ///< system time at the start of the cyclic loading [time]
@@ -123,7 +123,7 @@ RunResult run_cyclic_test(System& system, const Scene& scene, const RunOptions& 
 /// `/meta` attributes: program, units, sign_convention, complete, collapsed, status,
 /// time_step, steps_per_cycle, unit labels, the quasi-static verdict (quasi_static = 0/1,
 /// quasi_static_summary, the medians and limits); `/meta/scene` is the resolved scene. With
-/// output.paraview, first the snapshots as VTU/PVD in paraview_folder(path) (dem/paraview.hpp).
+/// output.paraview, first the snapshots as VTU/PVD in paraview_folder(path) (dem/io/paraview.hpp).
 /// With `pending`, the file is renamed into place by its publish() (io::PendingFiles).
 void write_run(const std::string& path, const Scene& scene, const RunResult& result,
                io::PendingFiles* pending = nullptr);

@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::dem {
 

@@ -1,4 +1,4 @@
-#include "dem/checkpoint.hpp"
+#include "dem/io/checkpoint.hpp"
 
 #include <array>
 #include <filesystem>

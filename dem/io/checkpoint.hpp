@@ -25,8 +25,8 @@
 
 #include <string>
 
-#include "dem/biaxial.hpp"
-#include "dem/scene.hpp"
+#include "dem/protocols/biaxial.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::dem {
 

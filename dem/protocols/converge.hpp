@@ -13,8 +13,9 @@
 /// (the floors keep a drift of γ_K far below the loop, or a Λ near zero, from being
 /// judged as a relative change of noise). The smallest converged period is the first P/2
 /// whose three changes to P are all within the tolerance; the smallest quasi-static period
-/// the first that is converged and passes the quasi-static criterion (dem/quasi_static.hpp).
-/// A run that failed numerically at a short period is a row that is not converged.
+/// the first that is converged and passes the quasi-static criterion
+/// (dem/protocols/quasi_static.hpp). A run that failed numerically at a short period is a row that
+/// is not converged.
 
 #include <atomic>
 #include <functional>
@@ -22,9 +23,9 @@
 #include <vector>
 
 #include "common/table.hpp"
-#include "dem/biaxial.hpp"
-#include "dem/sample.hpp"
-#include "dem/scene.hpp"
+#include "dem/protocols/biaxial.hpp"
+#include "dem/protocols/sample.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::dem {
 

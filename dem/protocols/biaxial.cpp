@@ -1,4 +1,4 @@
-#include "dem/biaxial.hpp"
+#include "dem/protocols/biaxial.hpp"
 
 #include <algorithm>
 #include <array>
@@ -15,8 +15,8 @@
 #include "common/error.hpp"
 #include "common/hdf5_io.hpp"
 #include "common/version.hpp"
-#include "dem/paraview.hpp"
-#include "dem/quasi_static.hpp"
+#include "dem/io/paraview.hpp"
+#include "dem/protocols/quasi_static.hpp"
 
 namespace shakedown::dem {
 

@@ -1,12 +1,12 @@
-#include "dem/run_files.hpp"
+#include "dem/io/run_files.hpp"
 
 #include <filesystem>
 #include <system_error>
 
 #include "common/hdf5_io.hpp"
 #include "common/output.hpp"
-#include "dem/checkpoint.hpp"
-#include "dem/paraview.hpp"
+#include "dem/io/checkpoint.hpp"
+#include "dem/io/paraview.hpp"
 
 namespace shakedown::dem {
 

@@ -1,4 +1,4 @@
-#include "dem/quasi_static.hpp"
+#include "dem/protocols/quasi_static.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "dem/system.hpp"
+#include "dem/kernel/system.hpp"
 
 #include <omp.h>
 #if defined(__SSE__)

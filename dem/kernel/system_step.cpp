@@ -39,7 +39,7 @@
 #include "dem/detail/contact_model.hpp"
 #include "dem/detail/disk_update.hpp"
 #include "dem/detail/pair_kernel.hpp"
-#include "dem/system.hpp"
+#include "dem/kernel/system.hpp"
 
 namespace shakedown::dem {
 

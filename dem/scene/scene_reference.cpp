@@ -12,7 +12,7 @@
 #include "common/key_reference.hpp"
 #include "common/number_format.hpp"
 #include "dem/detail/scene_keys.hpp"
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::dem {
 

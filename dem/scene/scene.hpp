@@ -96,11 +96,11 @@ struct OutputSpec {
   int snapshot_every_cycles = 0;   ///< 0 = no /snapshots; else every that many cycles
   bool energy_ledger = true;       ///< track the grain-scale energy ledger
   double progress_seconds = 10.0;  ///< interval of plain log lines when not on a terminal
-  /// `dem run` and `dem sweep` write a checkpoint (dem/checkpoint.hpp) every that many
+  /// `dem run` and `dem sweep` write a checkpoint (dem/io/checkpoint.hpp) every that many
   /// cycles, from which `--resume` continues a killed run exactly; 0 = none. Not part of
   /// the physics: a run resumes under any value.
   int checkpoint_every_cycles = 5;
-  /// Also write the snapshots for ParaView (dem/paraview.hpp): VTU files and two PVD time
+  /// Also write the snapshots for ParaView (dem/io/paraview.hpp): VTU files and two PVD time
   /// series (disks, contact network) in `<run file without .h5>_paraview/`. Needs
   /// snapshot_every_cycles ≥ 1. Not part of the physics: a run resumes under either value.
   bool paraview = false;

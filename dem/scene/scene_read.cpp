@@ -19,7 +19,7 @@
 #include "common/error.hpp"
 #include "common/toml_input.hpp"
 #include "dem/detail/scene_keys.hpp"
-#include "dem/scene.hpp"
+#include "dem/scene/scene.hpp"
 
 namespace shakedown::dem {
 

@@ -1,4 +1,4 @@
-#include "dem/sample.hpp"
+#include "dem/protocols/sample.hpp"
 
 #include <algorithm>
 #include <chrono>

@@ -1,4 +1,4 @@
-#include "dem/sweep.hpp"
+#include "dem/protocols/sweep.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -13,8 +13,8 @@
 #include "common/error.hpp"
 #include "common/output.hpp"
 #include "common/parallel.hpp"
-#include "dem/checkpoint.hpp"
-#include "dem/run_files.hpp"
+#include "dem/io/checkpoint.hpp"
+#include "dem/io/run_files.hpp"
 
 namespace shakedown::dem {
 
