@@ -9,8 +9,8 @@
 #include <memory>
 
 #include "common/error.hpp"
-#include "plasticity/cvode_driver.hpp"
-#include "plasticity/cvode_formulation.hpp"
+#include "plasticity/detail/cvode_driver.hpp"
+#include "plasticity/detail/cvode_formulation.hpp"
 #include "plasticity/integrate.hpp"
 
 namespace shakedown::plasticity {

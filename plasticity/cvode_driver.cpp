@@ -1,6 +1,6 @@
 // The CVODE driver (cvode_driver.hpp): SUNDIALS objects, the run loop, error handling.
 
-#include "plasticity/cvode_driver.hpp"
+#include "plasticity/detail/cvode_driver.hpp"
 
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>

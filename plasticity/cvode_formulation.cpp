@@ -1,7 +1,7 @@
 // What both CVODE formulations share (cvode_formulation.hpp): layout, tolerances, energy
 // bookkeeping, states and messages.
 
-#include "plasticity/cvode_formulation.hpp"
+#include "plasticity/detail/cvode_formulation.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -8,7 +8,7 @@
 #include <cmath>
 #include <string>
 
-#include "plasticity/cvode_formulation.hpp"
+#include "plasticity/detail/cvode_formulation.hpp"
 
 namespace shakedown::plasticity::cvode {
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "plasticity/cvode_formulation.hpp"
+#include "plasticity/detail/cvode_formulation.hpp"
 
 namespace shakedown::plasticity::cvode {
 

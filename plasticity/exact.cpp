@@ -31,7 +31,7 @@
 #include <vector>
 
 #include "common/error.hpp"
-#include "plasticity/exact_run.hpp"
+#include "plasticity/detail/exact_run.hpp"
 #include "plasticity/integrate.hpp"
 
 namespace shakedown::plasticity {

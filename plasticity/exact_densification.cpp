@@ -30,7 +30,7 @@
 #include <cmath>
 #include <vector>
 
-#include "plasticity/exact_run.hpp"
+#include "plasticity/detail/exact_run.hpp"
 
 namespace shakedown::plasticity::exact_detail {
 

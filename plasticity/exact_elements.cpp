@@ -8,7 +8,7 @@
 #include <fmt/format.h>
 
 #include "common/error.hpp"
-#include "plasticity/exact_run.hpp"
+#include "plasticity/detail/exact_run.hpp"
 
 namespace shakedown::plasticity::exact_detail {
 

@@ -9,7 +9,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "common/error.hpp"
-#include "plasticity/exact_run.hpp"
+#include "plasticity/detail/exact_run.hpp"
 
 namespace shakedown::plasticity::exact_detail {
 

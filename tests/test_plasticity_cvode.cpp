@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "common/error.hpp"
-#include "plasticity/cvode_formulation.hpp"
+#include "plasticity/detail/cvode_formulation.hpp"
 #include "plasticity/integrate.hpp"
 #include "plasticity/model.hpp"
 #include "plasticity/path.hpp"

@@ -17,7 +17,7 @@
 #include <memory>
 #include <string>
 
-#include "plasticity/cvode_formulation.hpp"
+#include "plasticity/detail/cvode_formulation.hpp"
 
 namespace shakedown::plasticity::cvode {
 
