@@ -56,10 +56,10 @@ std::string cycle_progress_line(const dem::CycleProgress& p) {
 }
 
 DemRunOutcome run_dem(const dem::Scene& scene, const DemRunJob& job, const Console& console) {
-  const std::string out =
-      !job.output.empty()    ? job.output
-      : scene.source.empty() ? std::string("run.h5")  // a scene built in code
-                             : std::filesystem::path(scene.source).stem().string() + ".h5";
+  const std::string out = !job.output.empty() ? job.output
+                          : scene.source.empty()
+                              ? std::string("run.h5")  // a scene built in code
+                              : std::filesystem::path(scene.source).stem().string() + ".h5";
   io::check_output_file(out);
   io::OutputPlan plan;  // every name checked and locked until the files are written
   plan.input(scene.source);

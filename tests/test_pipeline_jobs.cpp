@@ -132,12 +132,11 @@ TEST(DemLimitsJob, RunFilesOfAFolderAreItsRunsInNameOrderWithoutCheckpoints) {
         "seed_1/dem_amp_0.3.checkpoint.h5", "seed_1/packing.h5", "notes.txt",
         "seed_1/dem_amp_0.2.incomplete.h5", "seed_2/dem_amp_0.4.incomplete.h5"})
     std::ofstream(dir / name) << "x";
-  EXPECT_EQ(
-      pl::dem_run_files({(dir / "seed_1/packing.h5").string(), dir.string()}, "dem limits"),
-      (std::vector<std::string>{
-          (dir / "seed_1/packing.h5").string(), (dir / "seed_1/dem_amp_0.1.h5").string(),
-          (dir / "seed_1/dem_amp_0.2.h5").string(), (dir / "seed_2/dem_amp_0.1.h5").string(),
-          (dir / "seed_2/dem_amp_0.4.incomplete.h5").string()}));
+  EXPECT_EQ(pl::dem_run_files({(dir / "seed_1/packing.h5").string(), dir.string()}, "dem limits"),
+            (std::vector<std::string>{
+                (dir / "seed_1/packing.h5").string(), (dir / "seed_1/dem_amp_0.1.h5").string(),
+                (dir / "seed_1/dem_amp_0.2.h5").string(), (dir / "seed_2/dem_amp_0.1.h5").string(),
+                (dir / "seed_2/dem_amp_0.4.incomplete.h5").string()}));
   fs::create_directories(dir / "empty");
   EXPECT_EQ(error_of([&] { pl::dem_run_files({(dir / "empty").string()}, "dem limits"); }),
             "dem limits: " + (dir / "empty").string() + " holds no run file (dem_amp_*.h5)");
