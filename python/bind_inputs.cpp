@@ -34,7 +34,7 @@ std::string control_name(plasticity::Control c) {
 
 void bind_scene(py::module_& m) {
   py::class_<dem::Scene>(m, "Scene",
-                         "A validated DEM scene (dem/scene.hpp). Read one with read_scene(); "
+                         "A validated DEM scene (dem/scene/scene.hpp). Read one with read_scene(); "
                          "change it with with_overrides().")
       .def_readonly("source", &dem::Scene::source, "the file it was read from")
       .def_property_readonly(

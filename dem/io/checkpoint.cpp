@@ -177,7 +177,7 @@ void write_checkpoint(const std::string& path, const Scene& scene, const RunChec
   out.write_attributes(kState, state);
   const std::size_t n = s.particles.size();
   for (const auto& [name, values] : disk_arrays(s.particles))
-    out.write_array(kParticles, name, *values, n, 1, "", "per disk (see dem/system.hpp)");
+    out.write_array(kParticles, name, *values, n, 1, "", "per disk (see dem/kernel/system.hpp)");
   out.write_indices(kParticles, "id", s.particles.id, "disk id (generation order)");
   out.write_array(kBuild, "x", s.x_at_build, n, 1, "", "disk centre x at the last list build");
   out.write_array(kBuild, "y", s.y_at_build, n, 1, "", "disk centre y at the last list build");
