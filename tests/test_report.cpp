@@ -434,8 +434,11 @@ TEST(Report, ModelRatchetingRates) {
   EXPECT_EQ(elastic[0].regime, DemRegime::viscous_shakedown);
 }
 
-// The onsets of a rate curve by the DEM's rules, and the verdict that compares them.
-TEST(ReportData, TheVerdictComparesTheModelByTheDemsRules) {
+namespace {
+
+/// A model's rate curve classified by the DEM's rules: plastic shakedown in (0.001, 0.004],
+/// ratcheting in (0.02, 0.05], collapse in (0.2, 0.5].
+std::vector<RatePoint> stepped_rate_curve() {
   std::vector<RatePoint> curve;
   const std::pair<double, DemRegime> points[] = {
       {0.001, DemRegime::viscous_shakedown}, {0.004, DemRegime::plastic_shakedown},
@@ -449,6 +452,14 @@ TEST(ReportData, TheVerdictComparesTheModelByTheDemsRules) {
     p.regime = regime;
     curve.push_back(p);
   }
+  return curve;
+}
+
+}  // namespace
+
+// The onsets of a rate curve by the DEM's rules, and the verdict that compares them.
+TEST(ReportData, TheVerdictComparesTheModelByTheDemsRules) {
+  std::vector<RatePoint> curve = stepped_rate_curve();
   const std::vector<RuleOnset> onsets = onsets_by_dem_rules(curve);
   ASSERT_EQ(onsets.size(), 3u);
   EXPECT_TRUE(onsets[0].found);
@@ -591,19 +602,7 @@ TEST(ReportData, AnOnsetOutsideTheDemsIntervalDisagrees) {
 
 // The model's onset by the DEM's rules is a bracket of its rate curve's grid, compared whole.
 TEST(ReportData, ARateCurveBracketAcrossAnEndOfTheDemsIntervalIsNotDecided) {
-  std::vector<RatePoint> curve;
-  const std::pair<double, DemRegime> points[] = {
-      {0.001, DemRegime::viscous_shakedown}, {0.004, DemRegime::plastic_shakedown},
-      {0.02, DemRegime::plastic_shakedown},  {0.05, DemRegime::ratcheting},
-      {0.2, DemRegime::ratcheting},          {0.5, DemRegime::incremental_collapse}};
-  for (const auto& [a, regime] : points) {
-    RatePoint p;
-    p.amplitude = a;
-    p.rate = 1e-6;
-    p.classified = true;
-    p.regime = regime;
-    curve.push_back(p);
-  }
+  std::vector<RatePoint> curve = stepped_rate_curve();
   // Against the DEM's 90 % interval 0.03 … 0.08 the curve's bracket (0.02, 0.05] straddles
   // its lower end: the grid cannot tell inside from outside, so it is not decided (its
   // midpoint 0.032 alone would have been called inside); (0.05, 0.2] straddles the upper.
