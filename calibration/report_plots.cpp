@@ -216,23 +216,28 @@ std::optional<ReportFigure> regime_map(const ReportData& d, Plotter& plotter) {
     }
     f.series.push_back(s);
   }
-  // The onsets the verdict compares: by the DEM's rules, else the model's own search; a
-  // model's bound (beyond its range) is not drawn.
+  // The onsets the verdict compares: by the DEM's rules (the rate curve's bracket, drawn at
+  // its geometric middle), else the model's own search; a model's bound (beyond its range)
+  // is not drawn.
   std::array<double, 3> model_onsets;
   model_onsets.fill(std::numeric_limits<double>::quiet_NaN());
   if (ymax > 0)
     for (const OnsetView& o : d.onsets) {
       const OnsetComparison& c = d.verdict_by_rules ? o.by_rules : o.own;
       const auto k = static_cast<std::size_t>(o.onset) - 1;  // its lane and colour
-      if (!c.compared() || c.low != c.high || k >= 3) continue;
-      model_onsets[k] = c.low;
+      if (!c.compared() || k >= 3) continue;
+      const bool bracket = d.verdict_by_rules && o.rule.found;
+      if (!bracket && c.low != c.high) continue;
+      const double at = bracket ? o.rule.estimate : c.low;
+      model_onsets[k] = at;
       plot::Series s;
-      s.label = fmt::format("model onset of {}{}: Δσ = {}", o.name,
-                            d.verdict_by_rules ? " (DEM's rules)" : "", num(c.low, 3));
+      s.label = bracket ? fmt::format("model onset of {} (DEM's rules): Δσ in {}", o.name,
+                                      interval_text(c.low, c.high))
+                        : fmt::format("model onset of {}: Δσ = {}", o.name, num(c.low, 3));
       s.style = "lines";
       s.dashed = true;
       s.color = kLineColours[k];
-      s.x = {c.low, c.low};
+      s.x = {at, at};
       s.y = {ymin, ymax};
       f.series.push_back(s);
     }

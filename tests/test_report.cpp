@@ -867,6 +867,27 @@ TEST(Report, TheRegimeMapShowsTheDemOnsetEstimatesAsBands) {
     EXPECT_NE(svg.find(key), std::string::npos) << key;
 }
 
+// By the DEM's rules the model's onset is its rate curve's bracket: it crosses its lane at
+// the bracket's geometric middle, labelled with the bracket.
+TEST(Report, TheRegimeMapMarksTheModelsOnsetsByTheDemsRules) {
+  if (!gnuplot_available()) GTEST_SKIP() << "gnuplot missing: no plots";
+  ReportInput in = hand_made_input();
+  in.model_rates = stepped_rate_curve();
+  const fs::path dir = fs::path(SHAKEDOWN_BINARY_DIR) / "test_report_rule_markers";
+  fs::remove_all(dir);
+  const ReportFiles files = write_report(dir.string(), in);
+  ASSERT_TRUE(files.warnings.empty()) << files.warnings.front();
+  const std::string gp = slurp(dir / "regime_map.svg.gp");
+  const std::string svg = slurp(dir / "regime_map.svg");
+  // Ratcheting in (0.02, 0.05]: at √(0.02 · 0.05) = 0.03162, in the ratcheting lane's colour.
+  EXPECT_NE(gp.find("from first 0.0316227766, graph 0.842 to first 0.0316227766, graph 0.913 "
+                    "nohead lc rgb \"#d08a00\" lw 2 dt 2"),
+            std::string::npos)
+      << gp;
+  EXPECT_NE(svg.find("model onset of ratcheting (DEM's rules): Δσ in (0.02, 0.05]"),
+            std::string::npos);
+}
+
 // With validation runs the answer judges their misfit against its noise, in one sentence in
 // the first section and in report.json's answer.validation, and scripts/check_report.py
 // finds T, D and the decision in both. One block of 30 independent points of 4 samples, every
