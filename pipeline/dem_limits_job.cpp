@@ -30,14 +30,16 @@ std::vector<std::string> dem_run_files(const std::vector<std::string>& inputs,
       if (!entry.is_regular_file() || !name.starts_with("dem_amp_") ||
           entry.path().extension() != ".h5" || name.find(".checkpoint") != std::string::npos)
         continue;
-      // An interrupted run's cycles stand for it only while it has no finished file: a
-      // finished run beside the part an earlier attempt left is that run, not two.
-      const std::string path = entry.path().string();
-      const std::string tag = ".incomplete.h5";
-      if (path.ends_with(tag) && fs::exists(path.substr(0, path.size() - tag.size()) + ".h5"))
-        continue;
-      found.push_back(path);
+      found.push_back(entry.path().string());
     }
+    // An interrupted run's cycles stand for it only while it has no finished file: a
+    // finished run beside the part an earlier attempt left (io::incomplete_path) is that run,
+    // not two.
+    std::vector<std::string> parts;
+    for (const std::string& f : found) parts.push_back(io::incomplete_path(f));
+    std::erase_if(found, [&](const std::string& f) {
+      return std::find(parts.begin(), parts.end(), f) != parts.end();
+    });
     require(!found.empty(), fmt::format("{}: {} holds no run file (dem_amp_*.h5)", who, input));
     std::sort(found.begin(), found.end());
     files.insert(files.end(), found.begin(), found.end());

@@ -511,6 +511,21 @@ TEST(ReportData, TheVerdictComparesTheModelByTheDemsRules) {
 
 namespace {
 
+/// A DEM onset placed at `median` with its 90 % interval, from `samples` samples whose runs
+/// (4 per sample) are half beyond it.
+OnsetEstimate estimated_onset(double median, double low, double high, int samples) {
+  OnsetEstimate e;
+  e.placement = OnsetPlacement::estimated;
+  e.median = median;
+  e.low = low;
+  e.high = high;
+  e.runs = 4 * samples;
+  e.beyond = 2 * samples;
+  e.samples = samples;
+  e.level = 0.9;
+  return e;
+}
+
 /// The hand-made input with the DEM's ratcheting onset estimated, Δσ₅₀ = 0.05 with the 90 %
 /// interval 0.03 … 0.08, and the verdicts on the grid 0.001, 0.01, 0.1, 1 (ratcheting's
 /// bracket (0.01, 0.1]).
@@ -523,15 +538,7 @@ ReportInput with_ratcheting_interval() {
     v.samples = v.agreeing = 1;
     dl.amplitudes.push_back(v);
   }
-  OnsetEstimate& e = dl.limits[1].estimate;
-  e.placement = OnsetPlacement::estimated;
-  e.median = 0.05;
-  e.low = 0.03;
-  e.high = 0.08;
-  e.runs = 24;
-  e.beyond = 12;
-  e.samples = 6;
-  e.level = 0.9;
+  dl.limits[1].estimate = estimated_onset(0.05, 0.03, 0.08, 6);
   return in;
 }
 
@@ -807,15 +814,7 @@ TEST(Report, OpensInABrowserWithTheAnswerFirst) {
 TEST(Report, TheRegimeMapShowsTheDemOnsetEstimatesAsBands) {
   if (!gnuplot_available()) GTEST_SKIP() << "gnuplot missing: no plots";
   ReportInput in = hand_made_input();
-  OnsetEstimate estimated;
-  estimated.placement = OnsetPlacement::estimated;
-  estimated.median = 0.005;
-  estimated.low = 0.003;
-  estimated.high = 0.008;
-  estimated.runs = 12;
-  estimated.beyond = 6;
-  estimated.samples = 3;
-  estimated.level = 0.9;
+  const OnsetEstimate estimated = estimated_onset(0.005, 0.003, 0.008, 3);
   in.dem_limits->limits[0].estimate = estimated;
   OnsetEstimate above = estimated;
   above.placement = OnsetPlacement::above;
