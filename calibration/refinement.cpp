@@ -170,12 +170,19 @@ RefinePlan plan_refinement(const DemLimits& limits, const RefineState& state,
     } else if (e.placement == OnsetPlacement::below) {
       high = e.high;
     }
+    // A pair is split only when it is wider (in ln Δσ) than both √ratio and the samples'
+    // spread: a sample's onset bracketed by a pair h wide is known to about h/√12, which
+    // adds h²/12 to the spread's σ² in each sample's share of the interval, so below h = σ a
+    // finer pair narrows the estimate by a few per cent where another sample narrows it by
+    // √(m/(m+1)).
+    const double finest =
+        std::max(0.5 * std::log(options.ratio), std::isfinite(e.spread) ? e.spread : 0.0);
     bool added = false;
     for (std::size_t i = 0; i + 1 < sides.size(); ++i) {
       const AmplitudeSides &a = sides[i], &b = sides[i + 1];
       if (b.amplitude < low || a.amplitude > high) continue;  // outside
       if ((a.all_short() && b.all_short()) || (a.all_beyond() && b.all_beyond())) continue;
-      if (b.amplitude / a.amplitude <= std::sqrt(options.ratio)) continue;  // fine enough
+      if (std::log(b.amplitude / a.amplitude) <= finest) continue;  // fine enough
       const double m = three_digits(std::sqrt(a.amplitude * b.amplitude));
       if (!(m > a.amplitude && m < b.amplitude) || same_amplitude(m, a.amplitude) ||
           same_amplitude(m, b.amplitude))

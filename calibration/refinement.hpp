@@ -11,8 +11,9 @@
 ///   - **amplitudes** go between neighbouring amplitudes of the design, inside the region,
 ///     whose runs disagree (not all on one side of the boundary at both), at the geometric
 ///     mean rounded to 3 significant digits, on every sample of the sweep; only where the two
-///     are more than √ratio apart (a finer pair narrows each sample's own onset less than a
-///     sample more narrows their spread);
+///     are more than √ratio apart and, once the estimate has a spread between samples, more
+///     than that spread apart in ln Δσ (a finer pair then narrows each sample's own onset
+///     less than a sample more narrows their spread);
 ///   - **samples** (new seeds, after the largest) are added where an ensemble splits in the
 ///     region (runs at one amplitude on both sides), run at every amplitude of the design
 ///     from the last one below the region whose runs are all short of the boundary to the

@@ -81,6 +81,12 @@ sc::RefineOptions ratcheting_only(double ratio) {
 
 const std::vector<double> kGrid = {1e-4, 0.01, 0.1, 0.3, 0.5, 0.7};
 
+/// x to 3 significant digits, as the planner names amplitudes.
+double three_digit(double x) {
+  const double scale = std::pow(10.0, 2 - std::floor(std::log10(x)));
+  return std::round(x * scale) / scale;
+}
+
 }  // namespace
 
 TEST(Refinement, NewAmplitudesGoBetweenNeighboursWhoseRunsDisagree) {
@@ -201,6 +207,50 @@ TEST(Refinement, ASplitEnsembleGetsNewSamplesThatBracketTheirOwnOnsets) {
     EXPECT_DOUBLE_EQ(*std::min_element(at.begin(), at.end()), 0.2) << seed;
     EXPECT_DOUBLE_EQ(*std::max_element(at.begin(), at.end()), 0.35) << seed;
   }
+}
+
+TEST(Refinement, AGridFinerThanTheSpreadGetsSamplesNotAmplitudes) {
+  // Six samples on amplitudes 1.25 apart (wider than √1.5) with onsets spread by 0.5 in
+  // ln Δσ: each sample's onset is bracketed more finely than the samples differ, so the
+  // round adds samples and no amplitude. With a spread of 0.02 the same grid is split.
+  std::vector<double> grid;
+  for (double a = 0.1; a < 0.65; a *= 1.25) grid.push_back(three_digit(a));
+  const std::vector<std::uint64_t> seeds = {1, 2, 3, 4, 5, 6};
+  int wide = 0;
+  for (std::uint64_t draw = 0; draw < 10; ++draw) {
+    SCOPED_TRACE(draw);
+    LatentEnsemble ensemble;
+    ensemble.draw = draw;
+    ensemble.spread = 0.5;
+    sc::RefineOptions options = ratcheting_only(1.5);
+    options.max_rounds = 1;
+    const Refined r = refine(ensemble, seeds, grid, options);
+    const sc::RefinePlan& first = r.plans.front();
+    ASSERT_EQ(first.onsets.size(), 1u);
+    const sc::OnsetEstimate& e = first.onsets[0].estimate;
+    if (e.placement != sc::OnsetPlacement::estimated || !(e.spread > std::log(1.25))) continue;
+    ++wide;
+    ASSERT_EQ(first.stop, sc::RefineStop::none) << first.reason;
+    EXPECT_FALSE(first.seeds.empty());
+    for (const sc::PlannedRun& p : first.runs)
+      EXPECT_NE(std::find(first.seeds.begin(), first.seeds.end(), p.seed), first.seeds.end())
+          << p.amplitude << " on an old sample: " << p.reason;
+  }
+  EXPECT_GE(wide, 5) << "too few draws had a fitted spread wider than the grid";
+
+  LatentEnsemble narrow;
+  narrow.spread = 0.02;
+  narrow.median = 0.27;
+  sc::RefineOptions options = ratcheting_only(1.05);
+  options.max_rounds = 1;
+  const Refined r = refine(narrow, seeds, grid, options);
+  const sc::RefinePlan& first = r.plans.front();
+  ASSERT_EQ(first.stop, sc::RefineStop::none) << first.reason;
+  const bool split_grid = std::any_of(first.runs.begin(), first.runs.end(), [&](const auto& p) {
+    return std::find(grid.begin(), grid.end(), p.amplitude) == grid.end() &&
+           p.reason.rfind("between", 0) == 0;
+  });
+  EXPECT_TRUE(split_grid) << first.reason;
 }
 
 TEST(Refinement, ThePlanDoesNotDependOnTheOrderOfTheRuns) {
