@@ -70,6 +70,24 @@
 ///   An error 0 (or below round-off) is no error estimate: that ensemble keeps the
 ///   single-run scale.
 /// The model lacking a cycle of the tail (it collapsed earlier) costs e = w.
+/// `collapse`, one residual per group of DEM runs that collapsed (their strain passed the
+/// DEM's cap during cycle N_c = cycles + 1, the first cycle they did not close; a run that
+/// collapsed in its first cycle has only this residual):
+/// - γ_c: the DEM's strain at the collapse, max(|γ|, |ε_v|) at its last history row (the
+///   step that passed the cap; without a history, at its last complete cycle), an
+///   ensemble's the mean over its members;
+/// - the model runs on through cycle N_c; γ_m, its largest strain in N_c, is
+///   max(|γ_N + resilient strain_N|, |γ_N|, |ε_v,N|) (γ_N plus the part recovered on
+///   unloading is the cycle's peak γ); a model that collapsed by then (any cause) has e = 0,
+///   one whose solver gave up in N_c has e = w (not infeasible);
+/// - otherwise e = w max(0, log10(γ_c / γ_m)): a model that ratchets, but a decade too slowly
+///   to fail where the DEM failed, costs w — as much as a point off by its scale. Its scale
+///   and relative scale are the same (one decade); it carries no noise estimate (a collapse
+///   is not repeated within a run), so the noise floor counts it with 0 and the validation
+///   verdict leaves it out. Runs that collapsed in their first cycle are grouped by loading
+///   (not otherwise: they compare nothing else).
+/// Without it a collapse in cycle 1 compares nothing and a later one compares only the
+/// cycles before it: a fit would not learn where the material fails.
 /// The misfit is Σ e² / (number of residuals), summed over the groups in order
 /// (bit-identical for any thread count).
 /// Beside it, the *relative misfit* is the same sum with every scale replaced by the
@@ -141,6 +159,11 @@ struct FitSpec {
   /// dgamma_dN (cycle by cycle) is 0 by default: it compares the same rate again, with
   /// that noise in every cycle.
   double weight_tail_rate = 1.0;
+  /// The collapse's weight: a DEM run that collapsed (its strain passed the DEM's cap during
+  /// cycle N_c) against the model's largest strain by the end of that cycle, one residual
+  /// per group, w log10(γ_c / γ_model) where the model falls short (0 where it collapsed
+  /// too or reached γ_c): a decade short costs as much as a point off by its scale.
+  double weight_collapse = 1.0;
   int loop_every = 10;  ///< cycles between loops compared point by point
   int first_cycle = 1;  ///< cycles before it are not compared
   double floor_fraction = 0.05;
@@ -237,11 +260,17 @@ struct RunComparison {
   double model_tail_rate = std::numeric_limits<double>::quiet_NaN();
   double dem_tail_rate = std::numeric_limits<double>::quiet_NaN();
   double dem_tail_rate_error = std::numeric_limits<double>::quiet_NaN();
-  plasticity::Response model;  ///< the model's response (history at the DEM samples)
+  /// collapse (see "Misfit"): for a group of DEM runs that collapsed, with the measure
+  /// compared, the DEM's strain at the collapse γ_c and the model's largest γ_m in that
+  /// cycle (NaN where not compared; γ_m = NaN too where the model collapsed first).
+  double dem_collapse_strain = std::numeric_limits<double>::quiet_NaN();
+  double model_collapse_strain = std::numeric_limits<double>::quiet_NaN();
+  bool model_collapsed = false;  ///< the model collapsed by the end of the DEM's collapse cycle
+  plasticity::Response model;    ///< the model's response (history at the DEM samples)
   bool feasible = true;
 };
 /// "gamma", "dgamma_dN", "resilient_strain", "loop_dissipation", "eps_v", "loops",
-/// "tail_rate" (the fit file's misfit.weights keys).
+/// "tail_rate", "collapse" (the fit file's misfit.weights keys).
 const std::vector<std::string>& measure_names();
 
 /// The residual vector and per-run comparison of `model` against `runs` (one set: grouped

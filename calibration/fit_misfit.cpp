@@ -40,8 +40,10 @@ double weight(const FitSpec& spec, int m) {
       return spec.weight_eps_v;
     case kLoops:
       return spec.weight_loops;
-    default:
+    case kTailRate:
       return spec.weight_tail_rate;
+    default:
+      return spec.weight_collapse;
   }
 }
 
@@ -68,13 +70,17 @@ bool same_channel(const plasticity::Channel& a, const plasticity::Channel& b) {
 /// the same applied path, the same cycles (and collapse), and, where loops are compared,
 /// history samples at the same times. The model then runs once for both.
 bool same_loading(const FitSpec& spec, const DemRun& a, const DemRun& b) {
-  if (a.cycles <= 0 || b.cycles <= 0 || a.cycles != b.cycles || a.collapsed != b.collapsed ||
-      a.stress_unit != b.stress_unit || a.time_unit != b.time_unit ||
-      !agree(a.amplitude, b.amplitude) || !agree(a.p0, b.p0) || !agree(a.period, b.period) ||
-      !agree(a.path.period, b.path.period) || !same_channel(a.path.p, b.path.p) ||
-      !same_channel(a.path.q, b.path.q))
+  // Runs that collapsed in their first cycle compare their collapse only: one loading when
+  // that is compared, else nothing to group.
+  const bool first_cycle_collapses =
+      a.cycles == 0 && a.collapsed && b.collapsed && weight(spec, kCollapse) > 0.0;
+  if (!first_cycle_collapses && (a.cycles <= 0 || b.cycles <= 0)) return false;
+  if (a.cycles != b.cycles || a.collapsed != b.collapsed || a.stress_unit != b.stress_unit ||
+      a.time_unit != b.time_unit || !agree(a.amplitude, b.amplitude) || !agree(a.p0, b.p0) ||
+      !agree(a.period, b.period) || !agree(a.path.period, b.path.period) ||
+      !same_channel(a.path.p, b.path.p) || !same_channel(a.path.q, b.path.q))
     return false;
-  if (spec.weight_loops > 0.0) {
+  if (spec.weight_loops > 0.0 && !first_cycle_collapses) {
     if (a.samples_per_cycle != b.samples_per_cycle || a.history.rows() != b.history.rows())
       return false;
     if (a.history.has_column("t") && b.history.has_column("t")) {
@@ -198,6 +204,31 @@ void prepare_tail_rate(const FitSpec& spec, PreparedGroup& g) {
   g.dem_tail_rate_error = error_factor * std::sqrt(variance / static_cast<double>(n));
 }
 
+/// The DEM's strain at a collapse (PreparedGroup::dem_collapse_strain): max(|γ|, |ε_v|) at
+/// the last history row, where the run passed its cap, or without a history at its last
+/// complete cycle (a lower bound of it); an ensemble's the mean over its members (they
+/// collapsed in the same cycle: same_loading).
+void prepare_collapse(PreparedGroup& g) {
+  g.collapsed = g.members.front()->collapsed;
+  if (!g.collapsed) return;
+  double sum = 0.0;
+  for (const DemRun* r : g.members) {
+    double strain = 0.0;
+    const Table& t =
+        r->history.rows() > 0 && r->history.has_column("gamma") && r->history.has_column("eps_v")
+            ? r->history
+            : r->cycle_table;
+    if (t.rows() > 0 && t.has_column("gamma") && t.has_column("eps_v"))
+      strain = std::max(std::abs(t.values("gamma").back()), std::abs(t.values("eps_v").back()));
+    require(std::isfinite(strain) && strain > 0.0,
+            fmt::format("{}: the run collapsed, but its last strain (|γ|, |ε_v| at the last "
+                        "history row) is {}: misfit.weights.collapse needs it finite and > 0",
+                        r->file, strain));
+    sum += strain;
+  }
+  g.dem_collapse_strain = sum / static_cast<double>(g.members.size());
+}
+
 /// The cores this process may run on (its CPU affinity: `taskset -c 1` gives 1), at least 1.
 int usable_cores() {
   cpu_set_t set;
@@ -239,10 +270,11 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
     group->members.push_back(&runs[i]);
     group->indices.push_back(static_cast<int>(i));
   }
-  double largest[kMeasures] = {0, 0, 0, 0, 0, 0, 0};
+  double largest[kMeasures] = {};
   for (PreparedGroup& g : out.groups) {
     const DemRun& first = *g.members.front();
     const std::size_t n = g.members.size();
+    if (weight(spec, kCollapse) > 0.0) prepare_collapse(g);
     if (g.cycles <= 0) continue;
     for (int m = 0; m < kCycleMeasures; ++m) {
       if (n == 1) {
@@ -308,6 +340,11 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
   for (PreparedGroup& g : out.groups)
     for (int m = 0; m < kMeasures; ++m) {
       double& s = g.relative_scale[m];
+      if (m == kCollapse) {  // a residual in decades of strain: its scale is 1
+        s = g.collapsed ? 1.0 : 0.0;
+        g.scale[m] = s;
+        continue;
+      }
       s = largest[m] > 0.0 ? std::max(s, spec.floor_fraction * largest[m]) : 0.0;
       if (m == kTailRate) {
         // One residual per group, scaled like the group's other measures: an ensemble by
@@ -339,11 +376,13 @@ Prepared prepare(const FitSpec& spec, const std::vector<DemRun>& runs) {
   // loop point, the tail rate), each (w s / s_rel)² in an ensemble with a noise estimate,
   // else 0.
   for (PreparedGroup& g : out.groups) {
+    if (weight(spec, kCollapse) > 0.0 && g.collapsed)
+      g.floor_count += 1;  // one point, no noise estimate: 0 in the floor
     if (g.cycles <= 0) continue;
     const bool noisy = g.members.size() > 1;
     for (int m = 0; m < kMeasures; ++m) {
       const double w = weight(spec, m);
-      if (!(w > 0.0) || !(g.scale[m] > 0.0)) continue;
+      if (!(w > 0.0) || !(g.scale[m] > 0.0) || m == kCollapse) continue;
       if (m == kTailRate) {
         // One point, whose error is known for a single run too (its own s_r): the floor
         // counts it there as well.
@@ -432,12 +471,14 @@ GroupOutcome evaluate_group(const FitSpec& spec, const PreparedGroup& g,
     if (out.feasible) out.why = fmt::format("{}: {}", run.file, why);
     out.feasible = false;
   };
-  if (g.cycles <= 0) {  // nothing to compare: both misfits 0, as the run's share
+  const bool collapse = spec.weight_collapse > 0.0 && g.collapsed;
+  if (g.cycles <= 0 && !collapse) {  // nothing to compare: both misfits 0, as the run's share
     c.relative_misfit = 0.0;
     return out;
   }
   plasticity::LoadPath path = run.path;
-  path.cycles = g.cycles;
+  // Through the cycle the DEM collapsed in, when that is compared.
+  path.cycles = g.cycles + (collapse ? 1 : 0);
   const bool loops = spec.weight_loops > 0.0 && !g.loop_points.empty();
   const int samples =
       keep_history ? std::max(g.samples, run.samples_per_cycle) : (loops ? g.samples : 0);
@@ -450,7 +491,10 @@ GroupOutcome evaluate_group(const FitSpec& spec, const PreparedGroup& g,
   int compared = 0;  // cycles both have
   if (c.feasible) {
     if (r.status == plasticity::RunStatus::interrupted) throw Interrupted{};
-    if (r.status == plasticity::RunStatus::numerical_failure)
+    if (r.status == plasticity::RunStatus::numerical_failure && collapse &&
+        r.cycles_done >= g.cycles)
+      compared = g.cycles;  // it failed in the cycle the DEM collapsed in: see below
+    else if (r.status == plasticity::RunStatus::numerical_failure)
       infeasible(r.message);
     else if (r.status == plasticity::RunStatus::collapse && !run.collapsed)
       infeasible(fmt::format("the model collapses ({}) where the DEM did not", r.message));
@@ -547,6 +591,35 @@ GroupOutcome evaluate_group(const FitSpec& spec, const PreparedGroup& g,
     }
     close(kTailRate, sums);
   }
+  if (collapse) {
+    const double w = spec.weight_collapse;
+    Sums sums;
+    c.dem_collapse_strain = g.dem_collapse_strain;
+    c.model_collapsed = r.status == plasticity::RunStatus::collapse;
+    double e = 0.0;
+    if (r.status == plasticity::RunStatus::numerical_failure) {
+      // The solver gave up in the cycle the DEM collapsed in: often the approach of the
+      // failure surface, but not a collapse it has shown; neither rewarded nor infeasible.
+      e = w;
+    } else if (!c.model_collapsed) {
+      // The largest strain of the cycle: γ_max = γ_N + the resilient strain (the part
+      // recovered on unloading), against the DEM's at its collapse, which comes at the
+      // peak of a load.
+      const auto& gamma = r.cycles.values("gamma");
+      const auto& resilient = r.cycles.values("resilient_strain");
+      const auto& eps_v = r.cycles.values("eps_v");
+      const double strain = gamma.empty()
+                                ? 0.0
+                                : std::max({std::abs(gamma.back() + resilient.back()),
+                                            std::abs(gamma.back()), std::abs(eps_v.back())});
+      c.model_collapse_strain = strain;
+      // A model that has not moved at all is 12 decades short, not infinitely.
+      const double reached = std::max(strain, 1e-12 * g.dem_collapse_strain);
+      e = w * std::max(0.0, std::log10(g.dem_collapse_strain / reached));
+    }
+    add(e, e, sums);
+    close(kCollapse, sums);
+  }
   if (!std::isfinite(run_sum) || !std::isfinite(relative_sum)) {
     infeasible("a compared model value is not finite");
   } else {
@@ -638,7 +711,8 @@ using namespace detail;
 
 const std::vector<std::string>& measure_names() {
   static const std::vector<std::string> names = {
-      "gamma", "dgamma_dN", "resilient_strain", "loop_dissipation", "eps_v", "loops", "tail_rate"};
+      "gamma", "dgamma_dN", "resilient_strain", "loop_dissipation",
+      "eps_v", "loops",     "tail_rate",        "collapse"};
   return names;
 }
 

@@ -268,7 +268,8 @@ FitResult fit_model(const FitSpec& spec, const std::vector<DemRun>& fit_runs,
     bool any = false;
     for (const PreparedGroup& g : prepared.groups)
       for (int m = 0; m < kMeasures; ++m)
-        any = any || (weight(spec, m) > 0.0 && g.scale[m] > 0.0 && g.cycles >= spec.first_cycle);
+        any = any || (weight(spec, m) > 0.0 && g.scale[m] > 0.0 &&
+                      (g.cycles >= spec.first_cycle || m == kCollapse));
     if (!any)
       throw Error(
           fmt::format("{}: nothing to compare: no run has a cycle at or after "

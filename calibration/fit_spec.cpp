@@ -226,9 +226,10 @@ void read_misfit(const Reader& top, const std::vector<input::KeyDoc>& keys, FitS
     spec.weight_eps_v = w.number("eps_v", spec.weight_eps_v, input::at_least(0.0));
     spec.weight_loops = w.number("loops", spec.weight_loops, input::at_least(0.0));
     spec.weight_tail_rate = w.number("tail_rate", spec.weight_tail_rate, input::at_least(0.0));
+    spec.weight_collapse = w.number("collapse", spec.weight_collapse, input::at_least(0.0));
     if (spec.weight_gamma + spec.weight_dgamma_dN + spec.weight_resilient_strain +
             spec.weight_loop_dissipation + spec.weight_eps_v + spec.weight_loops +
-            spec.weight_tail_rate <=
+            spec.weight_tail_rate + spec.weight_collapse <=
         0.0)
       throw Error(
           fmt::format("{}: misfit.weights are all 0: at least one measure must be "
@@ -358,6 +359,10 @@ std::vector<input::KeyDoc> fit_file_keys() {
        "weight of the tail rate: the least-squares slope of γ_N over the last third of the "
        "cycles, one residual per group, an ensemble's scaled by the standard error of its "
        "centre"},
+      {"misfit.weights", "collapse", "number", number_text(d.weight_collapse), "≥ 0",
+       "weight of a DEM collapse: where the DEM run collapsed in cycle N_c, log10 of how far "
+       "the model's strain at the end of N_c falls short of the DEM's at the collapse, one "
+       "residual per group"},
       {"optimizer", "global", "string", "\"" + d.global_algorithm + "\"",
        "any NLopt algorithm name, or \"none\"", "the global stage"},
       {"optimizer", "local", "string", "\"" + d.local_algorithm + "\"",

@@ -205,6 +205,10 @@ json run_json(const RunView& v) {
                         {"model", jnum(c->model_tail_rate)},
                         {"dem", jnum(c->dem_tail_rate)},
                         {"dem_std_error", jnum(c->dem_tail_rate_error)}};
+    if (std::isfinite(c->dem_collapse_strain))
+      r["collapse"] = {{"dem_strain", jnum(c->dem_collapse_strain)},
+                       {"model_strain", jnum(c->model_collapse_strain)},
+                       {"model_collapsed", c->model_collapsed}};
     r["model_status"] = c->model.message;
     r["model_cycles"] = c->model.cycles_done;
   }

@@ -64,14 +64,15 @@ const std::vector<double> kTruth = {0.05, 0.08, 4e-6, 1.2e-4, 0.3, 0.01, 0.3, 0.
 static_assert(shakedown::calibration::kParameterCount == 19, "kTruth: one value per parameter");
 
 /// A fit spec with every parameter fixed at kTruth (tests then free some). It compares the
-/// rate cycle by cycle (dgamma_dN) and not the tail rate, as fit files did before tail_rate:
-/// the tests of the per-cycle misfit count and weigh its residuals so; recovery_spec() and
-/// the tail-rate tests use the defaults.
+/// rate cycle by cycle (dgamma_dN) and neither the tail rate nor a collapse, as fit files
+/// did before those measures: the tests of the per-cycle misfit count and weigh its
+/// residuals so; recovery_spec() and the tail-rate and collapse tests use the defaults.
 FitSpec base_spec() {
   FitSpec s;
   s.source = "test.toml";
   s.weight_dgamma_dN = 1.0;
   s.weight_tail_rate = 0.0;
+  s.weight_collapse = 0.0;
   s.surfaces = kSurfaces;
   for (std::size_t i = 0; i < parameter_names().size(); ++i) {
     ParameterSpec p;
@@ -1218,6 +1219,138 @@ TEST(TailRateMisfit, SamplesAgreeingMoreThanTheirErrorsAllowKeepTheErrors) {
   EXPECT_NEAR(single[0].misfit, relative * relative, 1e-9 * relative * relative);
   EXPECT_NEAR(relative_noise_floor(s, {noisy}), std::pow(own.std_error / own.rate, 2),
               1e-9 * std::pow(own.std_error / own.rate, 2));
+}
+
+TEST(CollapseMisfit, ALaterCollapseCostsTheDecadesTheModelFallsShort) {
+  // As in ACollapsedDemRunIsComparedOverTheCyclesBothHave: with a cap of 0.012 the "DEM"
+  // run collapses at about cycle 11 (N_c). γ_c is the DEM's strain at its last history row
+  // (a DEM file's is the step past its cap; this file's, the model's, the last sample
+  // before it). The truth pays nothing, with the same cap (it collapses in N_c) or with a
+  // cap of 0.5 (it does not collapse, but its largest strain in N_c, γ_N + the resilient
+  // strain, passes γ_c). A model that ratchets 10 times more slowly (recall 0.3 → 0.03)
+  // pays w log10(γ_c / γ_m), γ_m its largest strain in N_c run on its own.
+  const DemRun collapsed = load_run(write_run("collapse_late.h5", kTruth, 0.3, 20, 0.0, 1, 0.012));
+  ASSERT_TRUE(collapsed.collapsed);
+  ASSERT_GE(collapsed.cycles, 5);
+  FitSpec s = base_spec();
+  s.weight_collapse = 2.0;
+  s.integration.collapse_strain = 0.012;
+  std::vector<double> r;
+  auto c = compare_runs(s, model_from_parameters(s, kTruth), {collapsed}, true, &r);
+  ASSERT_TRUE(c[0].feasible);
+  ASSERT_EQ(r.size(), 4u * collapsed.cycles + 1u) << "one collapse residual for the run";
+  EXPECT_EQ(r.back(), 0.0);
+  EXPECT_TRUE(c[0].model_collapsed);
+  const double gamma_c = std::max(std::abs(collapsed.history.values("gamma").back()),
+                                  std::abs(collapsed.history.values("eps_v").back()));
+  EXPECT_NEAR(c[0].dem_collapse_strain, gamma_c, 1e-15);
+
+  s.integration.collapse_strain = 0.5;
+  c = compare_runs(s, model_from_parameters(s, kTruth), {collapsed}, true, &r);
+  ASSERT_TRUE(c[0].feasible);
+  EXPECT_FALSE(c[0].model_collapsed);
+  EXPECT_GE(c[0].model_collapse_strain, gamma_c);
+  EXPECT_EQ(r.back(), 0.0) << "the truth reaches the DEM's collapse strain in N_c";
+  // The cycles before the collapse are compared as before: the same residuals as without
+  // the collapse measure (the model is causal; running it one cycle further changes none).
+  FitSpec without = s;
+  without.weight_collapse = 0.0;
+  std::vector<double> r0;
+  compare_runs(without, model_from_parameters(s, kTruth), {collapsed}, true, &r0);
+  ASSERT_EQ(r0.size() + 1, r.size());
+  for (std::size_t i = 0; i < r0.size(); ++i) EXPECT_EQ(r0[i], r[i]) << i;
+
+  std::vector<double> slow = kTruth;
+  slow[6] = 0.03;
+  c = compare_runs(s, model_from_parameters(s, slow), {collapsed}, true, &r);
+  ASSERT_TRUE(c[0].feasible);
+  plasticity::IntegrationOptions o;
+  o.integrator = plasticity::Integrator::exact;
+  const plasticity::Response through = plasticity::simulate(
+      model_from_parameters(s, slow),
+      plasticity::cyclic_biaxial_path(kP0, 0.3, kPeriod, collapsed.cycles + 1), o);
+  ASSERT_EQ(through.cycles_done, collapsed.cycles + 1);
+  const double gamma_m =
+      through.cycles.values("gamma").back() + through.cycles.values("resilient_strain").back();
+  ASSERT_LT(gamma_m, gamma_c);
+  EXPECT_NEAR(c[0].model_collapse_strain, gamma_m, 1e-12 * gamma_m);
+  EXPECT_NEAR(r.back(), 2.0 * std::log10(gamma_c / gamma_m), 1e-12);
+  EXPECT_GT(r.back(), 0.0);
+}
+
+TEST(CollapseMisfit, SamplesCollapsingInOneCycleAreOneGroupWithTheirMeanStrain) {
+  // Two samples that collapse in cycle 1 (caps of 0.002 and 0.0021, γ_1 = 3.3e-3), so at
+  // different strains and times, are one group when the collapse is compared: one residual,
+  // against the mean of their strains at the collapse. Without the measure nothing is
+  // compared.
+  const DemRun a = load_run(write_run("collapse_group_a.h5", kTruth, 0.3, 20, 0.0, 1, 0.002));
+  const DemRun b = load_run(write_run("collapse_group_b.h5", kTruth, 0.3, 20, 0.0, 2, 0.0021));
+  ASSERT_EQ(a.cycles, 0);
+  ASSERT_EQ(b.cycles, 0);
+  FitSpec s = base_spec();
+  s.weight_loops = 1.0;  // loops are not compared in a cycle not closed: no obstacle
+  s.weight_collapse = 1.0;
+  s.integration.collapse_strain = 0.5;
+  std::vector<double> stiff = kTruth;
+  stiff[0] *= 10.0;
+  stiff[2] *= 3.0;
+  stiff[3] *= 3.0;
+  std::vector<double> r;
+  const auto c = compare_runs(s, model_from_parameters(s, stiff), {a, b}, true, &r);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(c[0].ensemble_size, 2);
+  const auto strain = [](const DemRun& run) {
+    return std::max(std::abs(run.history.values("gamma").back()),
+                    std::abs(run.history.values("eps_v").back()));
+  };
+  const double mean = 0.5 * (strain(a) + strain(b));
+  EXPECT_NEAR(c[0].dem_collapse_strain, mean, 1e-15);
+  ASSERT_LT(c[0].model_collapse_strain, mean);
+  EXPECT_NEAR(r[0], std::log10(mean / c[0].model_collapse_strain), 1e-12);
+  s.weight_collapse = 0.0;
+  compare_runs(s, model_from_parameters(s, stiff), {a, b}, true, &r);
+  EXPECT_TRUE(r.empty());
+}
+
+TEST(CollapseMisfit, ACollapseInTheFirstCycleIsComparedNow) {
+  // A cap of 0.002, below γ_1 = 3.3e-3: the run closes no cycle. Without the measure it
+  // compares nothing; with it, one residual: 0 for a model that collapses in cycle 1 too or
+  // strains past γ_c by the end of it (the truth with a cap of 0.5: γ_1 = 3.3e-3), else
+  // log10(γ_c / γ_1) of the model (a model 10 times stiffer, with surfaces 3 times larger).
+  const DemRun first = load_run(write_run("collapse_first.h5", kTruth, 0.3, 20, 0.0, 1, 0.002));
+  ASSERT_TRUE(first.collapsed);
+  ASSERT_EQ(first.cycles, 0);
+  FitSpec s = base_spec();
+  std::vector<double> r;
+  compare_runs(s, model_from_parameters(s, kTruth), {first}, true, &r);
+  EXPECT_TRUE(r.empty()) << "weight 0: nothing compared";
+  s.weight_collapse = 1.0;
+  s.integration.collapse_strain = 0.002;
+  auto c = compare_runs(s, model_from_parameters(s, kTruth), {first}, true, &r);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(r[0], 0.0);
+  EXPECT_TRUE(c[0].model_collapsed);
+  s.integration.collapse_strain = 0.5;
+  c = compare_runs(s, model_from_parameters(s, kTruth), {first}, true, &r);
+  ASSERT_EQ(r.size(), 1u);
+  // This file's history (the model's samples) ends at the last sample before the cap.
+  const double gamma_c = std::max(std::abs(first.history.values("gamma").back()),
+                                  std::abs(first.history.values("eps_v").back()));
+  EXPECT_NEAR(c[0].dem_collapse_strain, gamma_c, 1e-15);
+  EXPECT_FALSE(c[0].model_collapsed);
+  EXPECT_GT(c[0].model_collapse_strain, gamma_c);
+  EXPECT_EQ(r[0], 0.0);
+  std::vector<double> stiff = kTruth;
+  stiff[0] *= 10.0;
+  stiff[2] *= 3.0;
+  stiff[3] *= 3.0;
+  c = compare_runs(s, model_from_parameters(s, stiff), {first}, true, &r);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(c[0].model.cycles_done, 1);
+  ASSERT_LT(c[0].model_collapse_strain, gamma_c);
+  EXPECT_NEAR(r[0], std::log10(gamma_c / c[0].model_collapse_strain), 1e-12);
+  // It is one point of the noise floor, with no noise: the floor of this set is 0.
+  EXPECT_EQ(relative_noise_floor(s, {first}), 0.0);
 }
 
 TEST(TailRateMisfit, AModelThatCollapsesBeforeTheTailPaysTheWeight) {

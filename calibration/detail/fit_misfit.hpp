@@ -23,7 +23,8 @@ const char* const kCycleColumn[kCycleMeasures] = {"gamma", "dgamma_dN", "resilie
                                                   "loop_dissipation", "eps_v"};
 constexpr int kLoops = 5;     ///< index of "loops" in measure_names()
 constexpr int kTailRate = 6;  ///< index of "tail_rate": one residual per group
-constexpr int kMeasures = 7;
+constexpr int kCollapse = 7;  ///< index of "collapse": one residual per collapsed group
+constexpr int kMeasures = 8;
 
 double weight(const FitSpec& spec, int m);
 
@@ -43,14 +44,14 @@ struct PreparedGroup {
   /// The residual scale per measure (0 = not compared): single run s_{m,r}, the data RMS
   /// after the floor; ensemble the standard error of its centre (σ_m/√n for the mean), or the
   /// floored data RMS where the samples agree exactly (σ_m = 0).
-  double scale[kMeasures] = {0, 0, 0, 0, 0, 0, 0};
+  double scale[kMeasures] = {};
   /// The relative misfit's scale: the data RMS of `dem` after the floor (0 = not compared);
   /// for tail_rate the RMS of the members' tail rates after the floor.
-  double relative_scale[kMeasures] = {0, 0, 0, 0, 0, 0, 0};
+  double relative_scale[kMeasures] = {};
   /// σ_m: the RMS over the compared cycles (loop samples) of the sample standard deviation
   /// across the members; for tail_rate that of the members' tail rates (NaN for a single
   /// run).
-  double noise[kMeasures] = {kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
+  double noise[kMeasures] = {kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
   int samples = 0;  ///< history samples per cycle
   /// Loop comparison points: first member's history row, cycle N; and the compared loop
   /// value there, γ(t) − γ at the cycle's start (the ensemble centre).
@@ -64,6 +65,10 @@ struct PreparedGroup {
   int tail_first = 0;
   double dem_tail_rate = kNaN;
   double dem_tail_rate_error = 0.0;
+  /// collapse: the DEM runs collapsed during cycle cycles + 1, and their strain there γ_c
+  /// (NaN when they did not collapse).
+  bool collapsed = false;
+  double dem_collapse_strain = kNaN;
   /// The noise floor's sum over the compared points (relative_noise_floor) and their count.
   double floor_sum = 0.0;
   long floor_count = 0;
@@ -71,7 +76,7 @@ struct PreparedGroup {
   /// floor, (w s / s_rel)² (0 without a noise estimate), and the members' deviations from
   /// their mean in e_rel's units, w (x_k − x̄) / s_rel, point-major (deviations[m][i n + k],
   /// point i, member k; empty for a single run).
-  double point_floor[kMeasures] = {0, 0, 0, 0, 0, 0};
+  double point_floor[kMeasures] = {};
   std::vector<double> deviations[kMeasures];
 };
 
