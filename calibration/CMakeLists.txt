@@ -6,7 +6,7 @@ shakedown_add_library(calibration
   SOURCES dem_run.cpp ensemble.cpp backbone.cpp fit_spec.cpp fit_misfit.cpp fit_optimizer.cpp
           fit_parameters.cpp parameter_table.cpp identifiability.cpp profile.cpp
           model_rates.cpp arctan_law.cpp dem_regimes.cpp model_limits.cpp onset_estimate.cpp
-          refinement.cpp tail_rate.cpp validation_verdict.cpp
+          refinement.cpp reference_limits.cpp tail_rate.cpp validation_verdict.cpp
           report.cpp report_data.cpp report_document.cpp report_json.cpp report_plots.cpp
           report_sections.cpp
   PUBLIC shakedown::plasticity shakedown::common Eigen3::Eigen

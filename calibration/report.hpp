@@ -33,6 +33,7 @@
 #include "calibration/dem_run.hpp"
 #include "calibration/fit.hpp"
 #include "calibration/model_rates.hpp"
+#include "calibration/reference_limits.hpp"
 #include "calibration/regimes.hpp"
 #include "plasticity/model.hpp"
 
@@ -55,6 +56,9 @@ struct ReportInput {
   std::optional<FitResult> fit;
   std::vector<AlgorithmComparison> algorithms;  ///< --compare-algorithms
   std::optional<DemLimits> dem_limits;
+  /// A larger sweep's onsets (the calibration study's): the answer says how the DEM's
+  /// intervals here compare with them.
+  std::optional<ReferenceLimits> reference;
   std::optional<ModelLimits> model_limits;
   std::vector<RatePoint> model_rates;  ///< the model's curve of the rate plot
 

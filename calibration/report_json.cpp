@@ -163,6 +163,26 @@ json answer_json(const ReportData& d) {
          {"ensemble", d.ensemble}};
   if (!d.validation.empty())
     a["validation"] = validation_json(d.input->fit->validation_verdict, d.validation);
+  if (d.input->dem_limits && d.input->reference) {
+    const ReferenceLimits& ref = *d.input->reference;
+    const auto estimate = [](const OnsetEstimate& e, double width) {
+      return e.runs > 0 ? json{{"placement", to_string(e.placement)},
+                               {"median", jnum(e.median)},
+                               {"low", jnum(e.low)},
+                               {"high", jnum(e.high)},
+                               {"width", jnum(width)},
+                               {"text", onset_text(e)}}
+                        : json(nullptr);
+    };
+    json rows = json::array();
+    for (const ReferenceComparison& c : compare_with_reference(*d.input->dem_limits, ref))
+      rows.push_back({{"onset", to_string(c.onset)},
+                      {"here", estimate(c.here, c.width_here)},
+                      {"reference", estimate(c.reference, c.width_reference)},
+                      {"relation", to_string(c.relation)}});
+    a["reference"] = {
+        {"file", ref.file}, {"runs", ref.runs}, {"samples", ref.samples}, {"onsets", rows}};
+  }
   if (d.input->model_limits) {
     a["melan_shakedown"] = jnum(d.input->model_limits->best.melan_shakedown.estimate);
     a["melan_failure"] = jnum(d.input->model_limits->best.melan_failure.estimate);

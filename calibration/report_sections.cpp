@@ -29,6 +29,31 @@ std::string confidence_text(double confidence, int samples) {
   return fmt::format("{}/{}", static_cast<int>(std::lround(confidence * samples)), samples);
 }
 
+/// "×1.42", or "—" for a bound or an unplaced onset.
+std::string width_text(double width) {
+  return std::isfinite(width) ? fmt::format("×{:.3g}", width) : std::string("—");
+}
+
+/// The DEM's onsets here against a larger sweep's (ReportInput::reference).
+void reference_table(const DemLimits& limits, const ReferenceLimits& reference, Document& doc) {
+  const std::vector<ReferenceComparison> rows = compare_with_reference(limits, reference);
+  if (rows.empty()) return;
+  const std::string name = fs::path(reference.file).filename().string();
+  doc.paragraph(fmt::format(
+      "Against a larger sweep ({}: {} runs of {} samples): where its onsets lie, and how much "
+      "wider this sweep's intervals are (width: high / low of the interval).",
+      name, reference.runs, reference.samples));
+  std::vector<std::vector<std::string>> table;
+  for (const ReferenceComparison& c : rows) {
+    const auto text = [](const OnsetEstimate& e) {
+      return e.runs > 0 ? onset_text(e) : std::string("—");
+    };
+    table.push_back({to_string(c.onset), text(c.here), width_text(c.width_here), text(c.reference),
+                     width_text(c.width_reference), to_string(c.relation)});
+  }
+  doc.table({"onset", "DEM here: Δσ₅₀ (90 %)", "width", name, "width", "here against it"}, table);
+}
+
 void answer_section(const ReportData& d, const ReportFigures& figures, Document& doc) {
   const ReportInput& in = *d.input;
   doc.heading(2, "The answer");
@@ -58,6 +83,7 @@ void answer_section(const ReportData& d, const ReportFigures& figures, Document&
           100.0 * any->level, any->chi2_quantile, bounds.empty() ? "." : ": ",
           bounds.empty() ? std::string() : fmt::format("{}.", fmt::join(bounds, "; "))));
   }
+  if (in.dem_limits && in.reference) reference_table(*in.dem_limits, *in.reference, doc);
   doc.paragraph(
       std::string(d.ensemble ? "Samples agreeing: of the samples run at each end of the DEM's "
                                "interval, how many are on that side of the onset (below it at "

@@ -203,6 +203,8 @@ DemoOutcome run_demo_into(io::StagedFolder& out, const DemoSettings& s, const de
       "and the samples are in dem/ (runs are named relative to this folder).",
       s.source, s.quick ? " with its [quick] table" : ""));
 
+  report.reference = s.reference;
+
   // 5. The report.
   outcome.interrupted = console.interrupted();
   report.interrupted = outcome.interrupted;

@@ -119,6 +119,10 @@ std::vector<input::KeyDoc> demo_settings_keys() {
        "refine: samples added per round where an ensemble splits"},
       {"demo", "refine_onsets", "array of strings", "all three",
        "plastic_shakedown, ratcheting, incremental_collapse", "refine: the onsets to narrow"},
+      {"demo", "reference_limits", "string", "none",
+       "an existing limits table (a sweep's sweep_limits.csv), relative to the settings file",
+       "a larger sweep's onsets (the calibration study's) that the report compares the DEM's "
+       "with"},
   };
 }
 
@@ -192,6 +196,18 @@ DemoSettings read_demo_settings(const std::string& path, bool quick) {
   s.limit_samples = static_cast<int>(from("limit_samples").integer("limit_samples", 20, 0, 10000));
   s.jobs = static_cast<int>(from("jobs").integer("jobs", 0, 0, 1024));
   s.refine = read_refinement(from, s);
+  if (from("reference_limits").has("reference_limits")) {
+    const std::string given = from("reference_limits").required_text("reference_limits");
+    const std::string file = (fs::path(path).parent_path() / given).lexically_normal().string();
+    const std::string where = from("reference_limits").where("reference_limits");
+    require(fs::is_regular_file(file),
+            fmt::format("{} = \"{}\": {} does not exist", where, given, file));
+    try {
+      s.reference = calibration::read_reference_limits(file);
+    } catch (const Error& e) {
+      throw Error(fmt::format("{} = \"{}\": {}", where, given, e.what()));
+    }
+  }
   s.fit = fit;
   return s;
 }

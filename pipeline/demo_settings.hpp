@@ -18,6 +18,7 @@
 
 #include <toml++/toml.h>
 
+#include "calibration/reference_limits.hpp"
 #include "calibration/refinement.hpp"
 #include "common/key_reference.hpp"
 
@@ -35,6 +36,10 @@ struct DemoSettings {
   /// Refine the DEM sweep after its first pass (demo.refine > 0; needs demo.seeds): the
   /// amplitudes it adds validate the fit.
   std::optional<calibration::RefineOptions> refine;
+  /// demo.reference_limits: a larger sweep's limits table, read when the settings are (a
+  /// table moved or broken is an error before any run), whose onsets the report compares
+  /// its own with.
+  std::optional<calibration::ReferenceLimits> reference;
   toml::table fit;  ///< the fit file, without the run lists
 };
 

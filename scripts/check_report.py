@@ -12,7 +12,8 @@ or UNDECIDED), the onsets from both sides and the regime map, and report.json's 
 (verdict, onsets, each compared) comes before the tables; with validation runs, the answer
 judges them against their noise: report.json's answer.validation holds the decision (and,
 judged, T = V/F and D = V − F), and the first section says the same ("T = V/F = …",
-"D = V − F = …" to its printed digits, and the decision in capitals).
+"D = V − F = …" to its printed digits, and the decision in capitals); with a reference sweep
+(answer.reference), the first section holds its table with both sides' estimates.
 For a sweep report (report.json's kind "dem sweep report"): the answer first with the three
 onsets (each with its estimate or bound, in report.md's first table) and the onsets figure,
 and every figure report.json lists — the onsets, γ_N, the rate against γ, Λ against Δσ and
@@ -202,6 +203,27 @@ def answer_first(md, report):
                                 f"onsets_compared = {a.get('onsets_compared')}")
         if any(r.get("role") == "validation" for r in report.get("runs") or []):
             problems += validation_problems(answer, report)
+        if a.get("reference") is not None:
+            problems += reference_problems(answer, a["reference"])
+    return problems
+
+
+def reference_problems(answer, reference):
+    """With a reference sweep (demo.reference_limits): its table in the first section, each
+    onset's relation one of the allowed words and each side's text in the table."""
+    problems = []
+    if "Against a larger sweep" not in answer:
+        problems.append("report.json has answer.reference, the answer no table against it")
+    for row in reference.get("onsets") or []:
+        if row.get("relation") not in ("inside the reference's", "contains the reference's",
+                                       "overlaps it", "disjoint", "—"):
+            problems.append(f"answer.reference: {row.get('onset')}: relation "
+                            f"{row.get('relation')!r}")
+        for side in ("here", "reference"):
+            text = (row.get(side) or {}).get("text")
+            if text and text not in answer:
+                problems.append(f"answer.reference: {row.get('onset')}: the {side} estimate "
+                                f"{text!r} is not in the answer")
     return problems
 
 

@@ -86,6 +86,18 @@ TEST(DemoSettings, BadSettingsNameTheFileAndTheKey) {
     EXPECT_NE(message.find(path), std::string::npos) << message;
     EXPECT_NE(message.find(c.wanted), std::string::npos) << c.demo << " → " << message;
   }
+  // The reference table's errors name the key and then why.
+  for (const auto& [given, why] :
+       {std::pair<std::string, std::string>{"none.csv", "none.csv does not exist"},
+        {"demo.toml", "demo.toml:1: no column \"onset\""}}) {
+    const std::string path =
+        settings_file("bad", "amplitudes = [0.1]\nfit_amplitudes = [0.1]\nreference_limits = \"" +
+                                 given + "\"\n");
+    const std::string message = error_of([&] { (void)pl::read_demo_settings(path, false); });
+    EXPECT_NE(message.find("demo.reference_limits = \"" + given + "\": "), std::string::npos)
+        << message;
+    EXPECT_NE(message.find(why), std::string::npos) << message;
+  }
   const pl::DemoSettings s = pl::read_demo_settings(
       settings_file("good", "amplitudes = [0.1, 0.01]\nfit_amplitudes = [0.1]\nseeds = [4, 2]\n"),
       false);
@@ -97,7 +109,12 @@ TEST(Demo, ATinyEnsembleRunsEndToEndIntoAReportFolder) {
   const std::string path =
       settings_file("tiny",
                     "seeds = [1, 2]\namplitudes = [0.01, 0.1]\nfit_amplitudes = [0.1]\ncycles = 4\n"
-                    "limit_samples = 0\njobs = 2\n");
+                    "limit_samples = 0\njobs = 2\nreference_limits = \"reference.csv\"\n");
+  // A larger sweep's limits, as `dem sweep` writes them: ratcheting 0.2 (0.15 … 0.3).
+  std::ofstream(fs::path(path).parent_path() / "reference.csv")
+      << "onset [-],placement [-],median [1],low [1],high [1],spread_ln [1],runs [1],beyond [1],"
+         "samples [1],level [1]\n"
+         "ratcheting,estimated,0.2,0.15,0.3,0.3,40,20,8,0.9\n";
   const fs::path out = fs::path(path).parent_path() / "report";
   // An earlier report under the final name is replaced only once the new one is complete.
   earlier_demo_report(out);
@@ -131,6 +148,14 @@ TEST(Demo, ATinyEnsembleRunsEndToEndIntoAReportFolder) {
     EXPECT_TRUE(fs::is_regular_file(out / r.file)) << r.file;
   }
   EXPECT_FALSE(said.empty());
+  // The answer compares the DEM's onsets with the reference's.
+  ASSERT_TRUE(done.report.reference.has_value());
+  EXPECT_EQ(done.report.reference->runs, 40);
+  std::ifstream md(out / "report.md");
+  const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("Against a larger sweep (reference.csv: 40 runs of 8 samples)"),
+            std::string::npos);
+  EXPECT_NE(text.find("0.2 (90 %: 0.15 … 0.3)"), std::string::npos);
 }
 
 TEST(Demo, ARefinedSweepValidatesTheFitOnTheAmplitudesItAdds) {

@@ -7,10 +7,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <limits>
 #include <map>
 #include <random>
 
 #include "calibration/ensemble.hpp"
+#include "calibration/reference_limits.hpp"
 #include "calibration/refinement.hpp"
 #include "common/error.hpp"
 
@@ -329,4 +333,153 @@ TEST(LimitsCsv, AnOnsetWithNoRunToEstimateItFromIsNanNotZero) {
   const std::string row = csv.substr(csv.find("\nratcheting,") + 1);
   // … runs, beyond, samples, placement, median, low, high, spread_ln, level, …
   EXPECT_NE(row.find(",0,0,0,not placed,nan,nan,nan,nan,nan,"), std::string::npos) << row;
+}
+
+// ---------------------------------------------------------------------------------------
+// A larger sweep's limits table read back (calibration/reference_limits.hpp).
+// ---------------------------------------------------------------------------------------
+
+namespace {
+
+std::string write_text(const std::string& name, const std::string& text) {
+  const std::string path = (std::filesystem::temp_directory_path() / name).string();
+  std::ofstream(path) << text;
+  return path;
+}
+
+/// Latent-onset runs of `seeds` samples on a fine grid (as LatentEnsemble), classified.
+sc::DemLimits latent_limits(double median, int seeds, std::uint64_t draw) {
+  LatentEnsemble ensemble;
+  ensemble.median = median;
+  ensemble.draw = draw;
+  std::vector<sc::DemClassification> runs;
+  for (std::uint64_t s = 1; s <= static_cast<std::uint64_t>(seeds); ++s)
+    for (double a = 0.1; a < 0.8; a *= 1.15) runs.push_back(ensemble.run(s, a));
+  return sc::dem_limits(runs);
+}
+
+}  // namespace
+
+TEST(ReferenceLimits, ReadsBackWhatLimitsCsvWrites) {
+  const sc::DemLimits limits = latent_limits(0.3, 12, 1);
+  const std::string file = write_text("reference_round_trip.csv", sc::limits_csv(limits));
+  const sc::ReferenceLimits ref = sc::read_reference_limits(file);
+  ASSERT_EQ(ref.onsets.size(), limits.limits.size());
+  for (std::size_t i = 0; i < ref.onsets.size(); ++i) {
+    const sc::OnsetEstimate &a = ref.onsets[i].estimate, &b = limits.limits[i].estimate;
+    EXPECT_EQ(ref.onsets[i].onset, limits.limits[i].onset);
+    EXPECT_EQ(a.placement, b.placement);
+    EXPECT_EQ(a.runs, b.runs);
+    EXPECT_EQ(a.samples, b.samples);
+    if (b.runs > 0 && b.placement == sc::OnsetPlacement::estimated) {
+      // 17 significant digits: the numbers come back exactly.
+      EXPECT_EQ(a.median, b.median);
+      EXPECT_EQ(a.low, b.low);
+      EXPECT_EQ(a.high, b.high);
+      EXPECT_EQ(sc::onset_text(a), sc::onset_text(b));
+    }
+  }
+  EXPECT_EQ(ref.samples, 12);
+}
+
+TEST(ReferenceLimits, TellsInsideOverlappingAndDisjointIntervals) {
+  // A latent ensemble (onsets around 0.3) against itself: inside (equal ranges); ranges
+  // made by hand against 0.25 … 0.4; an ensemble whose onsets lie around 0.65 with a narrow
+  // spread against the first: disjoint.
+  const sc::DemLimits twelve = latent_limits(0.3, 12, 1);
+  const sc::ReferenceLimits ref =
+      sc::read_reference_limits(write_text("reference_twelve.csv", sc::limits_csv(twelve)));
+  const auto ratcheting = [](const std::vector<sc::ReferenceComparison>& rows) {
+    for (const sc::ReferenceComparison& c : rows)
+      if (c.onset == sc::Onset::ratcheting) return c;
+    ADD_FAILURE() << "no ratcheting row";
+    return sc::ReferenceComparison{};
+  };
+  const sc::ReferenceComparison same = ratcheting(sc::compare_with_reference(twelve, ref));
+  ASSERT_EQ(same.here.placement, sc::OnsetPlacement::estimated);
+  EXPECT_EQ(same.relation, sc::ReferenceRelation::inside);
+  EXPECT_DOUBLE_EQ(same.width_here, same.width_reference);
+
+  // The relation of two ranges, by construction: the reference's interval 0.25 … 0.4.
+  sc::ReferenceLimits fixed;
+  fixed.onsets.push_back({sc::Onset::ratcheting, {}});
+  sc::OnsetEstimate& r = fixed.onsets[0].estimate;
+  r.placement = sc::OnsetPlacement::estimated;
+  r.low = 0.25;
+  r.high = 0.4;
+  r.runs = 30;
+  struct Case {
+    sc::OnsetPlacement placement;
+    double low, high;
+    sc::ReferenceRelation relation;
+  };
+  using P = sc::OnsetPlacement;
+  using R = sc::ReferenceRelation;
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const Case& k :
+       {Case{P::estimated, 0.3, 0.35, R::inside}, Case{P::between, 0.2, 0.5, R::contains},
+        Case{P::estimated, 0.35, 0.6, R::overlaps}, Case{P::estimated, 0.5, 0.7, R::disjoint},
+        Case{P::above, 0.45, inf, R::disjoint}, Case{P::above, 0.3, inf, R::overlaps},
+        Case{P::below, 0.0, 0.2, R::disjoint}, Case{P::unplaced, 0.1, 0.7, R::not_compared},
+        Case{P::between, 0.4, 0.5, R::disjoint}, Case{P::between, 0.2, 0.25, R::disjoint},
+        Case{P::estimated, NAN, 0.3, R::not_compared}}) {
+    sc::DemLimits here;
+    here.limits.emplace_back();
+    here.limits[0].onset = sc::Onset::ratcheting;
+    here.limits[0].estimate.placement = k.placement;
+    here.limits[0].estimate.low = k.low;
+    here.limits[0].estimate.high = k.high;
+    here.limits[0].estimate.runs = 10;
+    const sc::ReferenceComparison c = ratcheting(sc::compare_with_reference(here, fixed));
+    EXPECT_EQ(c.relation, k.relation)
+        << sc::to_string(k.placement) << " " << k.low << " … " << k.high;
+  }
+
+  LatentEnsemble far;
+  far.median = 0.65;
+  far.spread = 0.02;
+  std::vector<sc::DemClassification> runs;
+  for (std::uint64_t s = 1; s <= 6; ++s)
+    for (double a : {0.3, 0.5, 0.6, 0.7, 0.8}) runs.push_back(far.run(s, a));
+  const sc::ReferenceComparison apart =
+      ratcheting(sc::compare_with_reference(sc::dem_limits(runs), ref));
+  ASSERT_LT(ref.onsets[1].estimate.high, 0.55) << "the reference's interval ends below 0.55";
+  EXPECT_EQ(apart.relation, sc::ReferenceRelation::disjoint) << sc::onset_text(apart.here);
+}
+
+TEST(ReferenceLimits, ABadTableNamesTheFileTheLineAndTheColumn) {
+  const auto error = [](const std::string& text) {
+    try {
+      sc::read_reference_limits(write_text("reference_bad.csv", text));
+    } catch (const shakedown::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_NE(error("a [1],b [1]\n1,2\n").find(":1: no column \"onset\""), std::string::npos);
+  const std::string good = sc::limits_csv(latent_limits(0.3, 3, 2));
+  std::string bad = good;
+  bad.replace(bad.find("\nratcheting,") + 1, 10, "ratchets!!");
+  EXPECT_NE(error(bad).find(":3: unknown onset \"ratchets!!\""), std::string::npos) << error(bad);
+  bad = good;
+  // The ratcheting row's placement, the 11th field.
+  std::size_t at = bad.find("\nratcheting,") + 1;
+  for (int field = 0; field < 10; ++field) at = bad.find(',', at) + 1;
+  bad.replace(at, bad.find(',', at) - at, "somewhere");
+  EXPECT_NE(error(bad).find("unknown placement \"somewhere\""), std::string::npos) << error(bad);
+  EXPECT_NE(error("").find("empty"), std::string::npos);
+  const std::size_t second = good.find("\nratcheting,") + 1;
+  const std::string twice = good + good.substr(second, good.find('\n', second) + 1 - second);
+  EXPECT_NE(error(twice).find(":5: the onset \"ratcheting\" a second time"), std::string::npos)
+      << error(twice);
+  // CR LF lines read as LF ones.
+  std::string crlf;
+  for (char ch : good) crlf += ch == '\n' ? std::string("\r\n") : std::string(1, ch);
+  const sc::ReferenceLimits a = sc::read_reference_limits(write_text("reference_lf.csv", good));
+  const sc::ReferenceLimits b = sc::read_reference_limits(write_text("reference_crlf.csv", crlf));
+  ASSERT_EQ(a.onsets.size(), b.onsets.size());
+  for (std::size_t i = 0; i < a.onsets.size(); ++i) {
+    EXPECT_EQ(a.onsets[i].estimate.placement, b.onsets[i].estimate.placement);
+    EXPECT_EQ(a.onsets[i].estimate.runs, b.onsets[i].estimate.runs);
+  }
 }

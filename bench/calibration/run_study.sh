@@ -50,6 +50,8 @@ for stage in $stages; do
         STAGES=ensemble KEEP="$runs/ensemble" SHAKEDOWN="$S" bench/onsets/run_study.sh --quick
       else
         STAGES=ensemble KEEP="$runs/ensemble" SHAKEDOWN="$S" JOBS="$jobs" bench/onsets/run_study.sh
+        # The main job compares its onsets with these (examples/demo.toml reference_limits).
+        cp bench/onsets/results/ensemble_limits.csv examples/study_limits.csv
       fi ;;
     pressure)
       /usr/bin/time -f "pressure: wall %e s" "$S" dem sweep "$scene" --seeds "$seeds" \
