@@ -78,6 +78,34 @@ std::vector<RatePoint> model_ratcheting_rates(const plasticity::ModelParameters&
   return out;
 }
 
+std::vector<RatePoint> refine_rule_onsets(const plasticity::ModelParameters& model, double p0,
+                                          double period, int cycles, std::vector<RatePoint> curve,
+                                          const plasticity::IntegrationOptions& integration,
+                                          double ratio, int max_runs) {
+  require(ratio > 1.0 && std::isfinite(ratio),
+          fmt::format("the model's onsets: the ratio {} must be > 1", ratio));
+  const auto by_amplitude = [](const RatePoint& a, const RatePoint& b) {
+    return a.amplitude < b.amplitude;
+  };
+  for (int added = 0; added < max_runs;) {
+    std::vector<double> next;
+    for (const RuleOnset& o : onsets_by_dem_rules(curve))
+      if (o.found && o.high / o.low > ratio) {
+        const double m = std::sqrt(o.low * o.high);
+        if (m > o.low && m < o.high && std::find(next.begin(), next.end(), m) == next.end())
+          next.push_back(m);  // two onsets in one bracket share its midpoint
+      }
+    if (next.empty()) break;
+    if (static_cast<int>(next.size()) > max_runs - added)
+      next.resize(static_cast<std::size_t>(max_runs - added));
+    for (RatePoint& p : model_ratcheting_rates(model, p0, period, cycles, next, integration))
+      curve.push_back(p);
+    added += static_cast<int>(next.size());
+  }
+  std::sort(curve.begin(), curve.end(), by_amplitude);
+  return curve;
+}
+
 std::vector<RuleOnset> onsets_by_dem_rules(const std::vector<RatePoint>& curve) {
   std::vector<const RatePoint*> points;
   for (const RatePoint& p : curve)

@@ -50,4 +50,15 @@ std::vector<RatePoint> model_ratcheting_rates(const plasticity::ModelParameters&
                                               const std::vector<double>& amplitudes,
                                               const plasticity::IntegrationOptions& integration);
 
+/// The curve with points added where its onsets by the DEM's rules lie (onsets_by_dem_rules):
+/// each bracket found is bisected at its geometric mean, the model run and classified there,
+/// until every bracket spans at most `ratio` (high / low, > 1) or `max_runs` runs were added.
+/// A grid fine enough for the regime map is too coarse for the onsets: 40 points over four
+/// decades put an onset within ×1.3, wider than a well-refined DEM interval, so the two
+/// could not be told apart. Returns the curve sorted by amplitude.
+std::vector<RatePoint> refine_rule_onsets(const plasticity::ModelParameters& model, double p0,
+                                          double period, int cycles, std::vector<RatePoint> curve,
+                                          const plasticity::IntegrationOptions& integration,
+                                          double ratio = 1.01, int max_runs = 60);
+
 }  // namespace shakedown::calibration

@@ -49,9 +49,11 @@ void add_model_side(const FitSpec& spec, const FitResult& fit, int samples, Repo
   const int points = 40;
   for (int k = 0; k < points; ++k)
     grid.push_back(lo * std::pow(hi / lo, static_cast<double>(k) / (points - 1)));
-  report.model_rates =
-      model_ratcheting_rates(fit.model, report.runs.front().p0, report.runs.front().period,
-                             std::max(cycles, 3), grid, spec.integration);
+  const double p0 = report.runs.front().p0, period = report.runs.front().period;
+  report.model_rates = refine_rule_onsets(
+      fit.model, p0, period, std::max(cycles, 3),
+      model_ratcheting_rates(fit.model, p0, period, std::max(cycles, 3), grid, spec.integration),
+      spec.integration);
   report.timings.emplace_back("model rate curve", clock.lap());
 }
 

@@ -775,8 +775,13 @@ TEST(DemRunCli, FailedDemoNamesTheFolderItKeeps) {
   write_file(scene, "[grains]\ncount = 20\n[preparation]\nmax_time = 1\n");
   std::ifstream in(std::string(SHAKEDOWN_SOURCE_DIR) + "/examples/demo.toml");
   std::stringstream settings;
+  // The copy names the scene and the reference table by where they are.
+  const std::string examples = std::string(SHAKEDOWN_SOURCE_DIR) + "/examples/";
   for (std::string line; std::getline(in, line);)
-    settings << (line.starts_with("scene = ") ? "scene = \"" + scene.string() + "\"" : line)
+    settings << (line.starts_with("scene = ") ? "scene = \"" + scene.string() + "\""
+                 : line.starts_with("reference_limits = ")
+                     ? "reference_limits = \"" + examples + "study_limits.csv\""
+                     : line)
              << '\n';
   const fs::path settings_file = scratch() / "demo_fail.toml";
   write_file(settings_file, settings.str());

@@ -432,6 +432,29 @@ TEST(Report, ModelRatchetingRates) {
   const auto elastic =
       model_ratcheting_rates(model, kP0, kPeriod, 30, {1e-7}, plasticity::IntegrationOptions{});
   EXPECT_EQ(elastic[0].regime, DemRegime::viscous_shakedown);
+  // The onsets by the DEM's rules narrowed where they lie: the Mróz model collapses from
+  // Δσ = 1 exactly; a coarse curve brackets it in (0.5, 2], the refined one within ×1.01
+  // around 1, with the coarse points kept and the curve sorted.
+  const std::vector<RatePoint> refined =
+      refine_rule_onsets(model, kP0, kPeriod, 30,
+                         model_ratcheting_rates(model, kP0, kPeriod, 30, {0.1, 0.5, 2.0, 4.0},
+                                                plasticity::IntegrationOptions{}),
+                         plasticity::IntegrationOptions{}, 1.01);
+  EXPECT_TRUE(std::is_sorted(
+      refined.begin(), refined.end(),
+      [](const RatePoint& a, const RatePoint& b) { return a.amplitude < b.amplitude; }));
+  ASSERT_GT(refined.size(), 4u);
+  EXPECT_LE(refined.size(), 4u + 60u);
+  for (double a : {0.1, 0.5, 2.0, 4.0})
+    EXPECT_TRUE(std::any_of(refined.begin(), refined.end(), [&](const RatePoint& p) {
+      return p.amplitude == a;
+    })) << a;
+  const std::vector<RuleOnset> onsets = onsets_by_dem_rules(refined);
+  const RuleOnset& collapse = onsets[2];
+  ASSERT_TRUE(collapse.found);
+  EXPECT_LE(collapse.high / collapse.low, 1.01);
+  EXPECT_LT(collapse.low, 1.0 + 1e-9);
+  EXPECT_GT(collapse.high, 1.0 - 1e-9);
 }
 
 namespace {
