@@ -1,20 +1,23 @@
 shakedown_add_library(dem
   SOURCES scene/scene.cpp scene/scene_read.cpp scene/scene_validate.cpp scene/scene_toml.cpp
           scene/scene_reference.cpp
-          kernel/contact_law.cpp kernel/system.cpp kernel/system_step.cpp
+          kernel/contact_law.cpp kernel/contact_measures.cpp kernel/system.cpp
+          kernel/system_step.cpp
           protocols/sample.cpp protocols/biaxial.cpp protocols/quasi_static.cpp
           protocols/converge.cpp protocols/sweep.cpp
           io/checkpoint.cpp io/run_files.cpp io/paraview.cpp
   PUBLIC shakedown::common tomlplusplus::tomlplusplus fmt::fmt
   PRIVATE OpenMP::OpenMP_CXX
   PRECOMPILE <string> <vector> <fmt/format.h> <toml++/toml.h> <H5Cpp.h>)
-# The step's pair loop and block pass (and the lens-area energy, with the same vector lens
-# polynomial) take square roots of sums of squares: without errno, sqrt is one instruction with
-# no branch (nothing in the DEM reads errno). Their vectors pass between always-inlined functions only,
-# so GCC's note that such arguments changed ABI in GCC 4.6 (-Wpsabi) concerns no call that
-# exists (the test dem_no_vector_calls checks the library for one).
+# The step's pair loop and block pass (and the lens-area energy and the contacts' stress and
+# energy pass, with the same vector lens polynomial) take square roots of sums of squares:
+# without errno, sqrt is one instruction with no branch (nothing in the DEM reads errno).
+# Their vectors pass between always-inlined functions only, so GCC's note that such arguments
+# changed ABI in GCC 4.6 (-Wpsabi) concerns no call that exists (the test dem_no_vector_calls
+# checks the library for one).
 # (Their flags differ from the library's precompiled header, which it therefore skips.)
 set_source_files_properties(kernel/system_step.cpp kernel/contact_law.cpp
+                            kernel/contact_measures.cpp
                             PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-Wno-psabi"
                             SKIP_PRECOMPILE_HEADERS ON)
 # Both compile their vector code twice, for the baseline and for AVX2 with FMA. Outside a

@@ -427,6 +427,36 @@ TEST(OverlapAreaEnergy, AgreesWithTheQuadratureOfTheForce) {
   }
 }
 
+TEST(OverlapAreaEnergy, ManyContactsAtOnceHaveTheBitsOfOneAtATime) {
+  // overlap_area_energies takes a vector of contacts at a time, each lane with the
+  // operations of overlap_area_energy: the same bits, with and without fused multiply–adds,
+  // for every count (full and short groups) and for open contacts (energy 0).
+  struct Restore {
+    bool fused = fused_polynomial();
+    ~Restore() { use_fused_polynomial(fused); }
+  } restore;
+  std::vector<double> a, b, s;
+  for (const Pair& p : kPairs) {
+    for (double rel : {-0.1, 0.0, 1e-6, 1e-3, 0.1, 0.6, 1.0}) {
+      a.push_back(p.a);
+      b.push_back(p.b);
+      s.push_back(std::max(p.a + p.b - rel * std::min(p.a, p.b), std::max(p.a, p.b)));
+    }
+  }
+  const double k_n = 3.0;
+  for (const bool fused : {true, false}) {
+    use_fused_polynomial(fused);
+    for (std::size_t count :
+         {std::size_t{1}, std::size_t{3}, std::size_t{4}, std::size_t{9}, a.size()}) {
+      std::vector<double> energy(count, -1.0);
+      overlap_area_energies(k_n, a.data(), b.data(), s.data(), energy.data(), count);
+      for (std::size_t c = 0; c < count; ++c)
+        EXPECT_EQ(energy[c], overlap_area_energy(k_n, a[c], b[c], s[c]))
+            << "fused " << fused << ", contact " << c << " of " << count;
+    }
+  }
+}
+
 TEST(OverlapAreaEnergy, DerivativeIsMinusTheForce) {
   // dU/ds = −f_n. Fourth-order central difference with h = 1e-3 δ: truncation (h/δ)⁴ ~ 1e-12
   // relative; the 16-point rule's own error (≤ 1e-12 relative, smooth in s) differentiates to

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -20,6 +21,7 @@
 
 #include "common/table.hpp"
 #include "dem/detail/contact_law.hpp"
+#include "dem/detail/contact_model.hpp"
 #include "dem/kernel/system.hpp"
 #include "dem/protocols/biaxial.hpp"
 #include "dem/protocols/sample.hpp"
@@ -993,6 +995,68 @@ TEST_F(PreparedSample, InternalStressOfAFreshSystemFromAPacking) {
   const Table& history = run_->history;
   EXPECT_NEAR(history.values("sigma1_internal")[0], p0, tol * p0);
   EXPECT_NEAR(history.values("sigma2_internal")[0], p0, tol * p0);
+}
+
+TEST_F(PreparedSample, ContactMeasuresHaveTheBitsOfTheContactModelPairByPair) {
+  // The pass behind internal_stress, elastic_energy and contact_measures computes the
+  // contacts four at a time (contact_measures.cpp); each sum must have the bits of the contact
+  // model applied one pair after the other in pair order, then the walls, for both laws, with
+  // and without fused multiply–adds.
+  struct Restore {
+    bool fused = fused_polynomial();
+    ~Restore() { use_fused_polynomial(fused); }
+  } restore;
+  for (const NormalLaw law : {NormalLaw::overlap_area, NormalLaw::linear}) {
+    for (const bool fused : {true, false}) {
+      use_fused_polynomial(fused);
+      Scene scene = *scene_;
+      scene.contact.normal_law = law;
+      System system = system_from_packing(scene, *packing_);
+      system.advance(50);  // tangential springs loaded
+      const Particles& p = system.particles();
+      const PairList& q = system.pairs();
+      const double k_n = scene.contact.k_n, k_t = scene.contact.k_t;
+      double sxx = 0.0, syy = 0.0, sxy = 0.0, energy = 0.0;
+      std::size_t contacts = 0;
+      for (std::size_t k = 0; k < q.size(); ++k) {
+        const auto i = q.first[k], j = q.second[k];
+        const double lx = p.x[i] - p.x[j], ly = p.y[i] - p.y[j];
+        const double ri = p.radius[i], rj = p.radius[j], s = std::hypot(lx, ly);
+        if (s >= ri + rj) continue;
+        ++contacts;
+        const double fn = contact::elastic_normal(law, k_n, ri, rj, s);
+        const double ft = -k_t * q.xi[k];
+        const double nx = lx / s, ny = ly / s, tx = -ny, ty = nx;
+        const double fx = fn * nx + ft * tx, fy = fn * ny + ft * ty;
+        sxx += fx * lx;
+        syy += fy * ly;
+        sxy += 0.5 * (fx * ly + fy * lx);
+        energy += contact::normal_energy(law, k_n, ri, rj, s);
+        energy += 0.5 * k_t * q.xi[k] * q.xi[k];
+      }
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        const double r = p.radius[i];
+        contact::for_each_wall_overlap(
+            p.x[i], p.y[i], r, system.width(), system.height(),
+            [&](int, int axis, double, double gap) {
+              (axis == 0 ? sxx : syy) += contact::wall_elastic(k_n, r, gap) * gap;
+              energy += 0.5 * contact::wall_elastic(k_n, r, gap) * (r - gap);
+            });
+      }
+      // Both kinds of listed pair: touching, and within the skin only.
+      ASSERT_GT(contacts, q.size() / 4);
+      ASSERT_LT(contacts, q.size());
+      const double area = system.width() * system.height();
+      const std::array<double, 3> stress = {sxx / area, syy / area, sxy / area};
+      const ContactMeasures both = system.contact_measures();
+      const std::string what = std::string(law == NormalLaw::linear ? "linear" : "area") +
+                               (fused ? ", fused" : ", unfused");
+      EXPECT_EQ(system.internal_stress(), stress) << what;
+      EXPECT_EQ(both.stress, stress) << what;
+      EXPECT_EQ(system.elastic_energy(), energy) << what;
+      EXPECT_EQ(both.elastic_energy, energy) << what;
+    }
+  }
 }
 
 TEST_F(PreparedSample, EnergyLedgerClosesOverEachCycle) {

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstddef>
 
 #include "dem/detail/simd.hpp"
 
@@ -271,6 +272,12 @@ inline double linear_force(double k_n, double a, double b, double s) {
 /// makes the integrand (∝ u⁴ near touching) smooth; relative error below 1e-12 for
 /// overlaps up to the blow-up limit (tests/test_contact_law.cpp).
 double overlap_area_energy(double k_n, double a, double b, double s);
+
+/// overlap_area_energy of `count` contacts (radii a[c], b[c] at centre distance s[c]) into
+/// energy[c], bit for bit, a vector of contacts at a time: what a pass over all contacts
+/// calls (System::contact_measures).
+void overlap_area_energies(double k_n, const double* a, const double* b, const double* s,
+                           double* energy, std::size_t count);
 
 /// Elastic energy of a linear contact, k_n δ² / 2.
 inline double linear_energy(double k_n, double a, double b, double s) {

@@ -1,6 +1,8 @@
 #include "dem/detail/contact_law.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cstddef>
 
 namespace shakedown::dem {
 
@@ -59,6 +61,70 @@ template <bool Fused>
   return area_energy<true>(k_n, a, b, s);
 }
 #endif
+
+/// area_energy of `count` contacts, one contact per lane: each lane performs area_energy's
+/// operations in its order (the nodes one after the other, the sum in the same order), so
+/// energy[c] has the bits of area_energy(k_n, a[c], b[c], s[c]). Across contacts instead of
+/// across nodes, the setup (root, reciprocals) and the weighted sum are vector operations
+/// too, and there is no call per contact.
+template <bool Fused>
+[[gnu::always_inline]] inline void area_energies(double k_n, const double* a, const double* b,
+                                                 const double* s, double* energy,
+                                                 std::size_t count) {
+  using simd::Vd;
+  using simd::Vm;
+  constexpr int kLanes = simd::kLanes;
+  for (std::size_t c0 = 0; c0 < count; c0 += kLanes) {
+    // A short last group repeats its last contact in the remaining lanes.
+    const int valid = static_cast<int>(std::min<std::size_t>(kLanes, count - c0));
+    std::size_t lane[kLanes];
+    for (int l = 0; l < kLanes; ++l)
+      lane[l] = c0 + static_cast<std::size_t>(std::min(l, valid - 1));
+    const Vd av = simd::gather(a, lane), bv = simd::gather(b, lane), sv = simd::gather(s, lane);
+    const Vd contact = av + bv;
+    const Vm open = sv >= contact;
+    // An open lane (energy 0) takes the root of a negative number: its NaNs are selected
+    // away at the end.
+    const Vd u_max = simd::sqrt(contact - sv);
+    const Vd half = 0.5 * u_max;
+    const Vd inv_a = 1.0 / av, inv_b = 1.0 / bv;
+    // The nodes' areas first, then the rare lanes that need the general formula, then the
+    // sum: no call inside the loops, which would keep their vectors in memory.
+    constexpr std::size_t kCount = 2 * kNodes.size();
+    Vd u[kCount], at[kCount], inv_at[kCount], area[kCount];
+    Vm general{};
+    for (std::size_t n = 0; n < kCount; ++n) {
+      const double node = kNodes[n / 2];
+      u[n] = half * (n % 2 == 0 ? 1.0 - node : 1.0 + node);
+      at[n] = contact - u[n] * u[n];
+      inv_at[n] = 1.0 / at[n];
+      const LensChord<Vd> lens = lens_chord(av, bv, at[n], inv_a, inv_b, inv_at[n]);
+      area[n] = lens_area<Fused>(lens);
+      general |= ~lens.fits & ~open;
+    }
+    if (simd::any(general)) {
+      for (std::size_t n = 0; n < kCount; ++n) {
+        const LensChord<Vd> lens = lens_chord(av, bv, at[n], inv_a, inv_b, inv_at[n]);
+        const Vm lanes = ~lens.fits & ~open;
+        for (int l = 0; l < kLanes; ++l)
+          if (lanes[l] != 0)
+            area[n][l] = overlap_area(av[l], bv[l], at[n][l], inv_a[l], inv_b[l], inv_at[n][l]);
+      }
+    }
+    Vd sum{};
+    for (std::size_t n = 0; n < kCount; ++n) sum += kWeights[n / 2] * area[n] * 2.0 * u[n];
+    const Vd e = simd::select(open, Vd{}, k_n / (2.0 * contact) * sum * half);
+    for (int l = 0; l < valid; ++l) energy[c0 + static_cast<std::size_t>(l)] = e[l];
+  }
+}
+
+#if defined(__x86_64__)
+[[gnu::target("avx2,fma")]] void area_energies_fma(double k_n, const double* a, const double* b,
+                                                   const double* s, double* energy,
+                                                   std::size_t count) {
+  area_energies<true>(k_n, a, b, s, energy, count);
+}
+#endif
 }  // namespace
 
 // With fused_polynomial() (the processor has FMA), compiled for AVX2 with FMA: in baseline
@@ -69,6 +135,16 @@ double overlap_area_energy(double k_n, double a, double b, double s) {
   if (detail::processor_has_avx2_fma() && fused_polynomial()) return area_energy_fma(k_n, a, b, s);
 #endif
   return fused_polynomial() ? area_energy<true>(k_n, a, b, s) : area_energy<false>(k_n, a, b, s);
+}
+
+void overlap_area_energies(double k_n, const double* a, const double* b, const double* s,
+                           double* energy, std::size_t count) {
+#if defined(__x86_64__)
+  if (detail::processor_has_avx2_fma() && fused_polynomial())
+    return area_energies_fma(k_n, a, b, s, energy, count);
+#endif
+  if (fused_polynomial()) return area_energies<true>(k_n, a, b, s, energy, count);
+  area_energies<false>(k_n, a, b, s, energy, count);
 }
 
 }  // namespace shakedown::dem

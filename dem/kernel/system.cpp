@@ -475,25 +475,7 @@ double System::kinetic_energy() const {
 }
 
 double System::elastic_energy() const {
-  const double k_n = scene_.contact.k_n, k_t = scene_.contact.k_t;
-  const NormalLaw law = scene_.contact.normal_law;
-  double e = 0.0;
-  for (std::size_t k = 0; k < pairs_.size(); ++k) {
-    const auto i = pairs_.first[k], j = pairs_.second[k];
-    const double s = std::hypot(p_.x[i] - p_.x[j], p_.y[i] - p_.y[j]);
-    const double ri = p_.radius[i], rj = p_.radius[j];
-    if (s >= ri + rj) continue;
-    e += contact::normal_energy(law, k_n, ri, rj, s);
-    e += 0.5 * k_t * pairs_.xi[k] * pairs_.xi[k];
-  }
-  const double xr = width(), yt = height();
-  for (std::size_t i = 0; i < p_.size(); ++i) {
-    const double r = p_.radius[i];
-    contact::for_each_wall_overlap(p_.x[i], p_.y[i], r, xr, yt, [&](int, int, double, double gap) {
-      e += 0.5 * contact::wall_elastic(k_n, r, gap) * (r - gap);
-    });
-  }
-  return e;
+  return measure_contacts(false, true).elastic_energy;
 }
 
 ContactForce System::contact_force(std::size_t k) const {
@@ -519,35 +501,11 @@ ContactForce System::contact_force(std::size_t k) const {
 }
 
 std::array<double, 3> System::internal_stress() const {
-  // Elastic contact forces from the current geometry and springs (no damping), so the
-  // stress is defined for a system that has not stepped yet as well.
-  const double k_n = scene_.contact.k_n, k_t = scene_.contact.k_t;
-  const NormalLaw law = scene_.contact.normal_law;
-  double sxx = 0.0, syy = 0.0, sxy = 0.0;
-  for (std::size_t k = 0; k < pairs_.size(); ++k) {
-    const auto i = pairs_.first[k], j = pairs_.second[k];
-    const double lx = p_.x[i] - p_.x[j], ly = p_.y[i] - p_.y[j];
-    const double ri = p_.radius[i], rj = p_.radius[j], s = std::hypot(lx, ly);
-    if (s >= ri + rj) continue;
-    const double fn = contact::elastic_normal(law, k_n, ri, rj, s);
-    const double ft = -k_t * pairs_.xi[k];
-    const double nx = lx / s, ny = ly / s, tx = -ny, ty = nx;
-    const double fx = fn * nx + ft * tx, fy = fn * ny + ft * ty;
-    sxx += fx * lx;
-    syy += fy * ly;
-    sxy += 0.5 * (fx * ly + fy * lx);
-  }
-  const double xr = width(), yt = height();
-  for (std::size_t i = 0; i < p_.size(); ++i) {
-    const double r = p_.radius[i];
-    // Elastic wall forces times the lever from the wall to the centre.
-    contact::for_each_wall_overlap(
-        p_.x[i], p_.y[i], r, xr, yt, [&](int, int axis, double, double gap) {
-          (axis == 0 ? sxx : syy) += contact::wall_elastic(k_n, r, gap) * gap;
-        });
-  }
-  const double area = xr * yt;
-  return {sxx / area, syy / area, sxy / area};
+  return measure_contacts(true, false).stress;
+}
+
+ContactMeasures System::contact_measures() const {
+  return measure_contacts(true, true);
 }
 
 double System::packing_fraction() const {

@@ -91,6 +91,13 @@ struct StepCounters {
   std::int64_t list_builds = 0;       ///< neighbour-list rebuilds since creation
 };
 
+/// What a history sample reads of the contacts (System::contact_measures): the internal
+/// stress and the stored elastic energy of the current state, from one pass.
+struct ContactMeasures {
+  std::array<double, 3> stress{};  ///< as System::internal_stress(): σ_xx, σ_yy, σ_xy [stress]
+  double elastic_energy = 0.0;     ///< as System::elastic_energy() [energy/thickness]
+};
+
 /// Derived constants of a scene, printed at start-up.
 struct TimeStepInfo {
   double shortest_period = 0.0;  ///< 2π / ω_max over all contacts and walls [time]
@@ -273,6 +280,9 @@ class System {
   /// springs, disk–wall), from the current geometry, compression positive, over the wall
   /// box area: {σ_xx, σ_yy, σ_xy (symmetric part)} [stress].
   [[nodiscard]] std::array<double, 3> internal_stress() const;
+  /// internal_stress() and elastic_energy() together, bit for bit, in one pass over the
+  /// pairs and the disks (each pair's distance computed once): what a history sample needs.
+  [[nodiscard]] ContactMeasures contact_measures() const;
   /// Force of pair k of pairs() from the current positions, velocities and springs
   /// (elastic + damping, clipped as in the step); zero if the disks do not overlap.
   [[nodiscard]] ContactForce contact_force(std::size_t k) const;
@@ -320,6 +330,9 @@ class System {
   void correct_walls(const detail::StepContext& c, detail::StepTally& tally);
   /// Builds the list from the disks at (x, y): the positions the step computes forces at.
   void build_neighbour_list(const std::vector<double>& x, const std::vector<double>& y);
+  /// The pass behind internal_stress, elastic_energy and contact_measures, computing what is
+  /// asked for (contact_measures.cpp).
+  ContactMeasures measure_contacts(bool stress, bool energy) const;
   void partition_blocks();
   void check_failure();
 

@@ -345,8 +345,9 @@ class CyclicTest {
     const double p0 = scene_.loading.p0;
     const double e1 = system_.strain1(), e2 = system_.strain2();
     const double q = cyclic_.q(system_.time());
-    const auto s = system_.internal_stress();
-    const double kinetic = system_.kinetic_energy(), elastic = system_.elastic_energy();
+    const ContactMeasures contacts = system_.contact_measures();
+    const std::array<double, 3>& s = contacts.stress;
+    const double kinetic = system_.kinetic_energy(), elastic = contacts.elastic_energy;
     diagnostics_->add_sample(system_.time(), e2 - e1, p0 + q, kinetic, elastic);
     HistorySample h{};
     h.t = t_rel;
