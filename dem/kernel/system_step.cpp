@@ -284,19 +284,16 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger,
     else
 #endif
       pair_run_baseline<I, L, Friction, Ledger, true>(c, p, q, run, batch, tally);
-    if constexpr (Ledger) {
-      // The losses in pair order (the order of the scalar sums before the kernel).
-      double fric = 0.0, visc = 0.0;
-      for (std::int64_t k = k0; k < k1; ++k) {
+    // Added in pair order, in flat loops (rows are ~2.5 pairs long: a loop per row would
+    // mispredict its exit once per disk). With the ledger, the losses too, in pair order (the
+    // order of the scalar sums before the kernel): in the loop of the forces, their chains of
+    // additions wait for each other's results while the forces are added, not after them.
+    double fric = 0.0, visc = 0.0;
+    for (std::int64_t k = k0; k < k1; ++k) {
+      if constexpr (Ledger) {
         fric += batch.fric[k - k0];
         visc -= batch.visc[k - k0];
       }
-      tally.fric_loss += fric;
-      tally.visc_loss += visc;
-    }
-    // Added in pair order, in flat loops (rows are ~2.5 pairs long: a loop per row would
-    // mispredict its exit once per disk).
-    for (std::int64_t k = k0; k < k1; ++k) {
       const double fx = batch.fx[k - k0], fy = batch.fy[k - k0], torque = batch.torque[k - k0];
       detail::ForceSum& own = sums[q.first[k]];
       own.fx += fx;
@@ -306,6 +303,10 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger,
       other.fx -= fx;
       other.fy -= fy;
       other.torque += torque;
+    }
+    if constexpr (Ledger) {
+      tally.fric_loss += fric;
+      tally.visc_loss += visc;
     }
     // Only the batch's last row can have cross pairs; they come last in its row.
     detail::ForceSum& last = sums[i_end - 1];
