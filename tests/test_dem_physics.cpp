@@ -1016,7 +1016,7 @@ TEST_F(PreparedSample, ContactMeasuresHaveTheBitsOfTheContactModelPairByPair) {
       const Particles& p = system.particles();
       const PairList& q = system.pairs();
       const double k_n = scene.contact.k_n, k_t = scene.contact.k_t;
-      double sxx = 0.0, syy = 0.0, sxy = 0.0, energy = 0.0;
+      double sxx = 0.0, syy = 0.0, sxy = 0.0, energy = 0.0, scale = 0.0;
       std::size_t contacts = 0;
       for (std::size_t k = 0; k < q.size(); ++k) {
         const auto i = q.first[k], j = q.second[k];
@@ -1031,6 +1031,7 @@ TEST_F(PreparedSample, ContactMeasuresHaveTheBitsOfTheContactModelPairByPair) {
         sxx += fx * lx;
         syy += fy * ly;
         sxy += 0.5 * (fx * ly + fy * lx);
+        scale += std::abs(fx * lx) + std::abs(fy * ly) + std::abs(fx * ly) + std::abs(fy * lx);
         energy += contact::normal_energy(law, k_n, ri, rj, s);
         energy += 0.5 * k_t * q.xi[k] * q.xi[k];
       }
@@ -1040,6 +1041,7 @@ TEST_F(PreparedSample, ContactMeasuresHaveTheBitsOfTheContactModelPairByPair) {
             p.x[i], p.y[i], r, system.width(), system.height(),
             [&](int, int axis, double, double gap) {
               (axis == 0 ? sxx : syy) += contact::wall_elastic(k_n, r, gap) * gap;
+              scale += std::abs(contact::wall_elastic(k_n, r, gap) * gap);
               energy += 0.5 * contact::wall_elastic(k_n, r, gap) * (r - gap);
             });
       }
@@ -1051,10 +1053,24 @@ TEST_F(PreparedSample, ContactMeasuresHaveTheBitsOfTheContactModelPairByPair) {
       const ContactMeasures both = system.contact_measures();
       const std::string what = std::string(law == NormalLaw::linear ? "linear" : "area") +
                                (fused ? ", fused" : ", unfused");
+#if !defined(SHAKEDOWN_FP_CONTRACT)
       EXPECT_EQ(system.internal_stress(), stress) << what;
       EXPECT_EQ(both.stress, stress) << what;
       EXPECT_EQ(system.elastic_energy(), energy) << what;
       EXPECT_EQ(both.elastic_energy, energy) << what;
+#else
+      // A -march=native build lets GCC fuse multiply–adds, differently in the pass and in
+      // the scalar model: each term then differs by a few rounding errors of its size, and
+      // each of the few hundred additions by one of the partial sum, so the sums by well
+      // below 1e-12 of the sums of the terms' magnitudes.
+      const std::array<double, 3> single = system.internal_stress();
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(single[c], stress[c], 1e-12 * scale / area) << what;
+        EXPECT_NEAR(both.stress[c], stress[c], 1e-12 * scale / area) << what;
+      }
+      EXPECT_NEAR(system.elastic_energy(), energy, 1e-12 * energy) << what;
+      EXPECT_NEAR(both.elastic_energy, energy, 1e-12 * energy) << what;
+#endif
     }
   }
 }

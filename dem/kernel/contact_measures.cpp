@@ -8,7 +8,10 @@
 /// the walls in disk order: the sums have the bits of one contact after the other through
 /// contact_model.hpp. Compiled for AVX2 with FMA besides the baseline (like the step): there
 /// the lens polynomial's fused multiply–adds are instructions, in the baseline each is a call
-/// of the C library's fma.
+/// of the C library's fma. The bits are those of the contact model where the library is built
+/// with -ffp-contract=off (every build but -march=native, which lets GCC fuse this pass's
+/// multiply–adds and the scalar model's differently: SHAKEDOWN_FP_CONTRACT,
+/// dem/CMakeLists.txt), as for the step.
 
 #include <algorithm>
 #include <cmath>
