@@ -997,82 +997,152 @@ TEST_F(PreparedSample, InternalStressOfAFreshSystemFromAPacking) {
   EXPECT_NEAR(history.values("sigma2_internal")[0], p0, tol * p0);
 }
 
+/// The contacts' measures by the scalar contact model, one pair after the other in pair
+/// order, then the walls in disk order: what System::contact_measures must give bit for bit.
+/// Also the scale of the sums (the sums of the terms' magnitudes) and how many contacts take
+/// the general lens-area formula and how many have one disk inside the other.
+struct ScalarMeasures {
+  std::array<double, 3> stress{};
+  double energy = 0.0;
+  double stress_scale = 0.0;
+  std::size_t contacts = 0, general = 0, inside = 0;
+};
+
+ScalarMeasures scalar_contact_measures(const System& system, NormalLaw law) {
+  const Particles& p = system.particles();
+  const PairList& q = system.pairs();
+  const Scene& scene = system.scene();
+  const double k_n = scene.contact.k_n, k_t = scene.contact.k_t;
+  ScalarMeasures m;
+  double sxx = 0.0, syy = 0.0, sxy = 0.0, scale = 0.0;
+  for (std::size_t k = 0; k < q.size(); ++k) {
+    const auto i = q.first[k], j = q.second[k];
+    const double lx = p.x[i] - p.x[j], ly = p.y[i] - p.y[j];
+    const double ri = p.radius[i], rj = p.radius[j], s = std::hypot(lx, ly);
+    if (s >= ri + rj) continue;
+    ++m.contacts;
+    m.general += !lens_chord(ri, rj, s, 1.0 / ri, 1.0 / rj, 1.0 / s).fits;
+    m.inside += s <= std::abs(ri - rj);
+    const double fn = contact::elastic_normal(law, k_n, ri, rj, s);
+    const double ft = -k_t * q.xi[k];
+    const double nx = lx / s, ny = ly / s, tx = -ny, ty = nx;
+    const double fx = fn * nx + ft * tx, fy = fn * ny + ft * ty;
+    sxx += fx * lx;
+    syy += fy * ly;
+    sxy += 0.5 * (fx * ly + fy * lx);
+    scale += std::abs(fx * lx) + std::abs(fy * ly) + std::abs(fx * ly) + std::abs(fy * lx);
+    m.energy += contact::normal_energy(law, k_n, ri, rj, s);
+    m.energy += 0.5 * k_t * q.xi[k] * q.xi[k];
+  }
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double r = p.radius[i];
+    contact::for_each_wall_overlap(
+        p.x[i], p.y[i], r, system.width(), system.height(), [&](int, int axis, double, double gap) {
+          (axis == 0 ? sxx : syy) += contact::wall_elastic(k_n, r, gap) * gap;
+          scale += std::abs(contact::wall_elastic(k_n, r, gap) * gap);
+          m.energy += 0.5 * contact::wall_elastic(k_n, r, gap) * (r - gap);
+        });
+  }
+  const double area = system.width() * system.height();
+  m.stress = {sxx / area, syy / area, sxy / area};
+  m.stress_scale = scale / area;
+  return m;
+}
+
+/// Presses disks of unequal radii far into a neighbour, along the line of their centres
+/// (so they stay in the box), in turn to the three depths where the lens polynomial does not
+/// apply: a lens past its range (y > 1/8), a chord between the centres, one disk inside the
+/// other. Each disk is moved at most once; returns how many pairs were pressed.
+int press_disks_deep(System& system, int pairs) {
+  Particles& p = system.particles();
+  const PairList& q = system.pairs();
+  std::vector<bool> moved(p.size(), false);
+  int pressed = 0;
+  for (std::size_t k = 0; k < q.size() && pressed < pairs; ++k) {
+    const auto i = q.first[k], j = q.second[k];
+    const double a = p.radius[i], b = p.radius[j];
+    if (moved[i] || moved[j] || std::abs(a - b) < 0.1 * std::max(a, b)) continue;
+    const double lx = p.x[i] - p.x[j], ly = p.y[i] - p.y[j], s = std::hypot(lx, ly);
+    const double d = std::abs(a - b), chord_at_centre = std::sqrt(std::abs(a * a - b * b));
+    const double depth[3] = {0.8 * (a + b), 0.5 * (d + chord_at_centre), 0.5 * d};
+    const double f = depth[pressed % 3] / s;
+    p.x[i] = p.x[j] + f * lx;
+    p.y[i] = p.y[j] + f * ly;
+    moved[i] = moved[j] = true;
+    ++pressed;
+  }
+  return pressed;
+}
+
 TEST_F(PreparedSample, ContactMeasuresHaveTheBitsOfTheContactModelPairByPair) {
   // The pass behind internal_stress, elastic_energy and contact_measures computes the
-  // contacts four at a time (contact_measures.cpp); each sum must have the bits of the contact
-  // model applied one pair after the other in pair order, then the walls, for both laws, with
-  // and without fused multiply–adds.
+  // contacts four at a time (contact_measures.cpp) on the step's kernel; each sum must have
+  // the bits of the contact model applied one pair after the other in pair order, then the
+  // walls, for both laws, with and without fused multiply–adds, on both kernels, for the
+  // prepared sample and with disks pressed deep into others (the general lens-area formula,
+  // in the pass's lanes and in the energy's quadrature nodes).
   struct Restore {
     bool fused = fused_polynomial();
-    ~Restore() { use_fused_polynomial(fused); }
-  } restore;
-  for (const NormalLaw law : {NormalLaw::overlap_area, NormalLaw::linear}) {
-    for (const bool fused : {true, false}) {
+    PairKernel kernel = pair_kernel();
+    ~Restore() {
       use_fused_polynomial(fused);
-      Scene scene = *scene_;
-      scene.contact.normal_law = law;
-      System system = system_from_packing(scene, *packing_);
-      system.advance(50);  // tangential springs loaded
-      const Particles& p = system.particles();
-      const PairList& q = system.pairs();
-      const double k_n = scene.contact.k_n, k_t = scene.contact.k_t;
-      double sxx = 0.0, syy = 0.0, sxy = 0.0, energy = 0.0, scale = 0.0;
-      std::size_t contacts = 0;
-      for (std::size_t k = 0; k < q.size(); ++k) {
-        const auto i = q.first[k], j = q.second[k];
-        const double lx = p.x[i] - p.x[j], ly = p.y[i] - p.y[j];
-        const double ri = p.radius[i], rj = p.radius[j], s = std::hypot(lx, ly);
-        if (s >= ri + rj) continue;
-        ++contacts;
-        const double fn = contact::elastic_normal(law, k_n, ri, rj, s);
-        const double ft = -k_t * q.xi[k];
-        const double nx = lx / s, ny = ly / s, tx = -ny, ty = nx;
-        const double fx = fn * nx + ft * tx, fy = fn * ny + ft * ty;
-        sxx += fx * lx;
-        syy += fy * ly;
-        sxy += 0.5 * (fx * ly + fy * lx);
-        scale += std::abs(fx * lx) + std::abs(fy * ly) + std::abs(fx * ly) + std::abs(fy * lx);
-        energy += contact::normal_energy(law, k_n, ri, rj, s);
-        energy += 0.5 * k_t * q.xi[k] * q.xi[k];
+      use_pair_kernel(kernel);
+    }
+  } restore;
+  std::vector<PairKernel> kernels = {PairKernel::baseline};
+  if (pair_kernel_available(PairKernel::avx2)) kernels.push_back(PairKernel::avx2);
+  int compared = 0;
+  for (const NormalLaw law : {NormalLaw::overlap_area, NormalLaw::linear}) {
+    Scene scene = *scene_;
+    scene.contact.normal_law = law;
+    System system = system_from_packing(scene, *packing_);
+    system.advance(50);  // tangential springs loaded
+    for (const bool deep : {false, true}) {
+      if (deep) {
+        ASSERT_EQ(press_disks_deep(system, 9), 9);
       }
-      for (std::size_t i = 0; i < p.size(); ++i) {
-        const double r = p.radius[i];
-        contact::for_each_wall_overlap(
-            p.x[i], p.y[i], r, system.width(), system.height(),
-            [&](int, int axis, double, double gap) {
-              (axis == 0 ? sxx : syy) += contact::wall_elastic(k_n, r, gap) * gap;
-              scale += std::abs(contact::wall_elastic(k_n, r, gap) * gap);
-              energy += 0.5 * contact::wall_elastic(k_n, r, gap) * (r - gap);
-            });
-      }
-      // Both kinds of listed pair: touching, and within the skin only.
-      ASSERT_GT(contacts, q.size() / 4);
-      ASSERT_LT(contacts, q.size());
-      const double area = system.width() * system.height();
-      const std::array<double, 3> stress = {sxx / area, syy / area, sxy / area};
-      const ContactMeasures both = system.contact_measures();
-      const std::string what = std::string(law == NormalLaw::linear ? "linear" : "area") +
-                               (fused ? ", fused" : ", unfused");
+      for (const bool fused : {true, false}) {
+        use_fused_polynomial(fused);
+        const ScalarMeasures scalar = scalar_contact_measures(system, law);
+        // Both kinds of listed pair: touching, and within the skin only; pressed, every
+        // kind of lens the polynomial does not fit.
+        ASSERT_GT(scalar.contacts, system.pairs().size() / 4);
+        ASSERT_LT(scalar.contacts, system.pairs().size());
+        if (deep) {
+          ASSERT_GE(scalar.general, 9u);
+          ASSERT_GE(scalar.inside, 3u);
+        }
+        for (const PairKernel kernel : kernels) {
+          use_pair_kernel(kernel);
+          const std::array<double, 3> stress = system.internal_stress();
+          const double energy = system.elastic_energy();
+          const ContactMeasures both = system.contact_measures();
+          const std::string what = std::string(law == NormalLaw::linear ? "linear" : "area") +
+                                   (fused ? ", fused" : ", unfused") + ", " +
+                                   pair_kernel_name(kernel) + (deep ? ", pressed" : "");
 #if !defined(SHAKEDOWN_FP_CONTRACT)
-      EXPECT_EQ(system.internal_stress(), stress) << what;
-      EXPECT_EQ(both.stress, stress) << what;
-      EXPECT_EQ(system.elastic_energy(), energy) << what;
-      EXPECT_EQ(both.elastic_energy, energy) << what;
+          EXPECT_EQ(stress, scalar.stress) << what;
+          EXPECT_EQ(both.stress, scalar.stress) << what;
+          EXPECT_EQ(energy, scalar.energy) << what;
+          EXPECT_EQ(both.elastic_energy, scalar.energy) << what;
 #else
-      // A -march=native build lets GCC fuse multiply–adds, differently in the pass and in
-      // the scalar model: each term then differs by a few rounding errors of its size, and
-      // each of the few hundred additions by one of the partial sum, so the sums by well
-      // below 1e-12 of the sums of the terms' magnitudes.
-      const std::array<double, 3> single = system.internal_stress();
-      for (int c = 0; c < 3; ++c) {
-        EXPECT_NEAR(single[c], stress[c], 1e-12 * scale / area) << what;
-        EXPECT_NEAR(both.stress[c], stress[c], 1e-12 * scale / area) << what;
-      }
-      EXPECT_NEAR(system.elastic_energy(), energy, 1e-12 * energy) << what;
-      EXPECT_NEAR(both.elastic_energy, energy, 1e-12 * energy) << what;
+          // A -march=native build lets GCC fuse multiply–adds, differently in the pass and
+          // in the scalar model: each term then differs by a few rounding errors of its
+          // size, and each of the few hundred additions by one of the partial sum, so the
+          // sums by well below 1e-12 of the sums of the terms' magnitudes.
+          for (int c = 0; c < 3; ++c) {
+            EXPECT_NEAR(stress[c], scalar.stress[c], 1e-12 * scalar.stress_scale) << what;
+            EXPECT_NEAR(both.stress[c], scalar.stress[c], 1e-12 * scalar.stress_scale) << what;
+          }
+          EXPECT_NEAR(energy, scalar.energy, 1e-12 * scalar.energy) << what;
+          EXPECT_NEAR(both.elastic_energy, scalar.energy, 1e-12 * scalar.energy) << what;
 #endif
+          ++compared;
+        }
+      }
     }
   }
+  EXPECT_EQ(compared, 8 * static_cast<int>(kernels.size()));
 }
 
 TEST_F(PreparedSample, EnergyLedgerClosesOverEachCycle) {

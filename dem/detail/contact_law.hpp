@@ -275,7 +275,8 @@ double overlap_area_energy(double k_n, double a, double b, double s);
 
 /// overlap_area_energy of `count` contacts (radii a[c], b[c] at centre distance s[c]) into
 /// energy[c], bit for bit, a vector of contacts at a time: what a pass over all contacts
-/// calls (System::contact_measures).
+/// calls (System::contact_measures). Runs on the step's pair kernel (pair_kernel()), so
+/// that forcing the baseline kernel forces it here too.
 void overlap_area_energies(double k_n, const double* a, const double* b, const double* s,
                            double* energy, std::size_t count);
 

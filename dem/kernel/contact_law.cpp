@@ -4,6 +4,8 @@
 #include <array>
 #include <cstddef>
 
+#include "dem/kernel/system.hpp"
+
 namespace shakedown::dem {
 
 namespace {
@@ -119,10 +121,11 @@ template <bool Fused>
 }
 
 #if defined(__x86_64__)
-[[gnu::target("avx2,fma")]] void area_energies_fma(double k_n, const double* a, const double* b,
-                                                   const double* s, double* energy,
-                                                   std::size_t count) {
-  area_energies<true>(k_n, a, b, s, energy, count);
+template <bool Fused>
+[[gnu::target("avx2,fma")]] void area_energies_avx2(double k_n, const double* a, const double* b,
+                                                    const double* s, double* energy,
+                                                    std::size_t count) {
+  area_energies<Fused>(k_n, a, b, s, energy, count);
 }
 #endif
 }  // namespace
@@ -137,13 +140,18 @@ double overlap_area_energy(double k_n, double a, double b, double s) {
   return fused_polynomial() ? area_energy<true>(k_n, a, b, s) : area_energy<false>(k_n, a, b, s);
 }
 
+// On the step's kernel: unfused on AVX2 too (-ffp-contract=off keeps its multiplies and adds
+// apart there, as in the step's AVX2 kernel).
 void overlap_area_energies(double k_n, const double* a, const double* b, const double* s,
                            double* energy, std::size_t count) {
+  const bool fused = fused_polynomial();
 #if defined(__x86_64__)
-  if (detail::processor_has_avx2_fma() && fused_polynomial())
-    return area_energies_fma(k_n, a, b, s, energy, count);
+  if (pair_kernel() == PairKernel::avx2) {
+    if (fused) return area_energies_avx2<true>(k_n, a, b, s, energy, count);
+    return area_energies_avx2<false>(k_n, a, b, s, energy, count);
+  }
 #endif
-  if (fused_polynomial()) return area_energies<true>(k_n, a, b, s, energy, count);
+  if (fused) return area_energies<true>(k_n, a, b, s, energy, count);
   area_energies<false>(k_n, a, b, s, energy, count);
 }
 

@@ -6,12 +6,12 @@
 /// order, four contacts per vector where the operations are the same for each (the pair
 /// kernel's rule, dem/detail/pair_kernel.hpp), and added into each sum in pair order, then
 /// the walls in disk order: the sums have the bits of one contact after the other through
-/// contact_model.hpp. Compiled for AVX2 with FMA besides the baseline (like the step): there
-/// the lens polynomial's fused multiply–adds are instructions, in the baseline each is a call
-/// of the C library's fma. The bits are those of the contact model where the library is built
-/// with -ffp-contract=off (every build but -march=native, which lets GCC fuse this pass's
-/// multiply–adds and the scalar model's differently: SHAKEDOWN_FP_CONTRACT,
-/// dem/CMakeLists.txt), as for the step.
+/// contact_model.hpp. Compiled for AVX2 with FMA besides the baseline, and run on the step's
+/// kernel (pair_kernel()): on AVX2 the lens polynomial's fused multiply–adds are
+/// instructions, in the baseline each is a call of the C library's fma. The bits are those of
+/// the contact model where the library is built with -ffp-contract=off (every build but
+/// -march=native, which lets GCC fuse this pass's multiply–adds and the scalar model's
+/// differently: SHAKEDOWN_FP_CONTRACT, dem/CMakeLists.txt), as for the step.
 
 #include <algorithm>
 #include <cmath>
@@ -139,24 +139,29 @@ template <NormalLaw L, bool Fused>
   return sums;
 }
 
-template <NormalLaw L>
+template <NormalLaw L, bool Fused>
 PairSums pair_sums_baseline(const PassInput& in) {
-  return fused_polynomial() ? pair_sums<L, true>(in) : pair_sums<L, false>(in);
+  return pair_sums<L, Fused>(in);
 }
 
 #if defined(__x86_64__)
-template <NormalLaw L>
-[[gnu::target("avx2,fma")]] PairSums pair_sums_fma(const PassInput& in) {
-  return pair_sums<L, true>(in);
+template <NormalLaw L, bool Fused>
+[[gnu::target("avx2,fma")]] PairSums pair_sums_avx2(const PassInput& in) {
+  return pair_sums<L, Fused>(in);
 }
 #endif
 
+/// On the step's kernel, so that forcing the baseline kernel forces the baseline here too;
+/// unfused on AVX2 as well (-ffp-contract=off keeps its multiplies and adds apart there, as
+/// in the step's AVX2 kernel).
 template <NormalLaw L>
 PairSums pair_sums_of(const PassInput& in) {
+  const bool fused = fused_polynomial();
 #if defined(__x86_64__)
-  if (detail::processor_has_avx2_fma() && fused_polynomial()) return pair_sums_fma<L>(in);
+  if (pair_kernel() == PairKernel::avx2)
+    return fused ? pair_sums_avx2<L, true>(in) : pair_sums_avx2<L, false>(in);
 #endif
-  return pair_sums_baseline<L>(in);
+  return fused ? pair_sums_baseline<L, true>(in) : pair_sums_baseline<L, false>(in);
 }
 
 }  // namespace
