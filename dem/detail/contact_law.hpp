@@ -234,6 +234,27 @@ inline double overlap_area(double a, double b, double s, double inv_a, double in
   return a2 * std::acos(ca) + b2 * std::acos(cb) - 0.5 * std::sqrt(heron);
 }
 
+// The helper below takes vectors by value and is always inlined, as simd.hpp's are: no call
+// passes one, so GCC's note on their ABI concerns none that exists.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"
+/// Finishes the lens areas of four pairs (radii a, b at centre distance s, with the
+/// reciprocals) that lens_area computed: in the lanes `general`, those where lens_chord says
+/// the polynomial does not fit (one disk inside the other, a chord between the centres, or
+/// y > 1/8; the caller leaves out the lanes whose area it does not use), overlap_area one
+/// lane at a time, so each lane has the bits overlap_area gives its pair. Such lanes are
+/// rare: with none, one test.
+[[gnu::always_inline]] inline void overlap_area_in_lanes(simd::Vd& area, simd::Vm general,
+                                                         simd::Vd a, simd::Vd b, simd::Vd s,
+                                                         simd::Vd inv_a, simd::Vd inv_b,
+                                                         simd::Vd inv_s) {
+  if (!simd::any(general)) [[likely]]
+    return;
+  for (int l = 0; l < simd::kLanes; ++l)
+    if (general[l] != 0) area[l] = overlap_area(a[l], b[l], s[l], inv_a[l], inv_b[l], inv_s[l]);
+}
+#pragma GCC diagnostic pop
+
 /// Convenience form computing the reciprocals.
 inline double overlap_area(double a, double b, double s) {
   return overlap_area(a, b, s, 1.0 / a, 1.0 / b, 1.0 / s);

@@ -125,11 +125,11 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
                                               simd::Vm (&counts)[4], StepTally& tally) {
   using simd::Vd;
   using simd::Vm;
-  std::int64_t k[simd::kLanes];
+  std::int64_t lane[simd::kLanes], k[simd::kLanes];
   std::int32_t i[simd::kLanes], j[simd::kLanes];
+  simd::group_lanes(l0, Full ? simd::kLanes : valid, lane);
   for (int l = 0; l < simd::kLanes; ++l) {
-    const std::int64_t lane = Full ? l0 + l : l0 + std::min(l, valid - 1);
-    k[l] = Contiguous ? run.k0 + lane : run.list[lane];
+    k[l] = Contiguous ? run.k0 + lane[l] : run.list[lane[l]];
     i[l] = q.first[k[l]];
     j[l] = q.second[k[l]];
   }
@@ -161,14 +161,9 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
     const Vd inv_ri = simd::gather(p.inv_radius, i), inv_rj = simd::gather(p.inv_radius, j);
     const LensChord<Vd> lens = lens_chord(ri, rj, g.s, inv_ri, inv_rj, g.inv_s);
     Vd area = c.fused_polynomial ? lens_area<true>(lens) : lens_area<false>(lens);
-    if (simd::any(touch & ~lens.fits)) [[unlikely]] {
-      // The general formula (one disk inside the other, a chord between the centres or
-      // y = x² > 1/8), one lane at a time.
-      const Vm general = touch & ~lens.fits;
-      for (int l = 0; l < simd::kLanes; ++l)
-        if (general[l] != 0)
-          area[l] = overlap_area(ri[l], rj[l], g.s[l], inv_ri[l], inv_rj[l], g.inv_s[l]);
-    }
+    // The general formula where the polynomial does not fit, for the touching pairs only
+    // (the others' areas are masked off).
+    overlap_area_in_lanes(area, touch & ~lens.fits, ri, rj, g.s, inv_ri, inv_rj, g.inv_s);
     f_elastic = contact::area_normal(c.k_n, g.inv_reach, area);
   } else {
     f_elastic = contact::linear_normal(c.k_n, ri, rj, g.s);

@@ -120,6 +120,14 @@ template <class Index>
 [[gnu::always_inline]] inline Vd gather(const double* a, const Index (&index)[kLanes]) {
   return Vd{a[index[0]], a[index[1]], a[index[2]], a[index[3]]};
 }
+/// The indices of a group of lanes from `first` whose first `valid` lanes (1 … kLanes)
+/// hold the group's items: a short group repeats its last item in the remaining lanes, so
+/// that they compute on real data (their results are not stored) and read nothing beyond
+/// the end.
+template <class Index>
+[[gnu::always_inline]] inline void group_lanes(Index first, int valid, Index (&lane)[kLanes]) {
+  for (int l = 0; l < kLanes; ++l) lane[l] = first + static_cast<Index>(l < valid ? l : valid - 1);
+}
 /// Lanes where the byte flag is set.
 template <class Index>
 [[gnu::always_inline]] inline Vm flags(const std::uint8_t* a, const Index (&index)[kLanes]) {

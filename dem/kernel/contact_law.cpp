@@ -47,10 +47,8 @@ template <bool Fused>
     const LensChord<Vd> lens = lens_chord(simd::splat(a), simd::splat(b), at, simd::splat(inv_a),
                                           simd::splat(inv_b), inv_at);
     Vd lane_area = lens_area<Fused>(lens);
-    if (simd::any(~lens.fits)) {
-      for (int l = 0; l < simd::kLanes; ++l)
-        if (lens.fits[l] == 0) lane_area[l] = overlap_area(a, b, at[l], inv_a, inv_b, inv_at[l]);
-    }
+    overlap_area_in_lanes(lane_area, ~lens.fits, simd::splat(a), simd::splat(b), at,
+                          simd::splat(inv_a), simd::splat(inv_b), inv_at);
     simd::store(&area[g], lane_area);
   }
   double sum = 0.0;
@@ -77,11 +75,9 @@ template <bool Fused>
   using simd::Vm;
   constexpr int kLanes = simd::kLanes;
   for (std::size_t c0 = 0; c0 < count; c0 += kLanes) {
-    // A short last group repeats its last contact in the remaining lanes.
     const int valid = static_cast<int>(std::min<std::size_t>(kLanes, count - c0));
     std::size_t lane[kLanes];
-    for (int l = 0; l < kLanes; ++l)
-      lane[l] = c0 + static_cast<std::size_t>(std::min(l, valid - 1));
+    simd::group_lanes(c0, valid, lane);
     const Vd av = simd::gather(a, lane), bv = simd::gather(b, lane), sv = simd::gather(s, lane);
     const Vd contact = av + bv;
     const Vm open = sv >= contact;
@@ -93,8 +89,10 @@ template <bool Fused>
     // The nodes' areas first, then the rare lanes that need the general formula, then the
     // sum: no call inside the loops, which would keep their vectors in memory.
     constexpr std::size_t kCount = 2 * kNodes.size();
+    // (An open lane's areas are not used: it needs no general formula.)
     Vd u[kCount], at[kCount], inv_at[kCount], area[kCount];
-    Vm general{};
+    Vm general[kCount];
+    Vm any_general{};
     for (std::size_t n = 0; n < kCount; ++n) {
       const double node = kNodes[n / 2];
       u[n] = half * (n % 2 == 0 ? 1.0 - node : 1.0 + node);
@@ -102,16 +100,12 @@ template <bool Fused>
       inv_at[n] = 1.0 / at[n];
       const LensChord<Vd> lens = lens_chord(av, bv, at[n], inv_a, inv_b, inv_at[n]);
       area[n] = lens_area<Fused>(lens);
-      general |= ~lens.fits & ~open;
+      general[n] = ~lens.fits & ~open;
+      any_general |= general[n];
     }
-    if (simd::any(general)) {
-      for (std::size_t n = 0; n < kCount; ++n) {
-        const LensChord<Vd> lens = lens_chord(av, bv, at[n], inv_a, inv_b, inv_at[n]);
-        const Vm lanes = ~lens.fits & ~open;
-        for (int l = 0; l < kLanes; ++l)
-          if (lanes[l] != 0)
-            area[n][l] = overlap_area(av[l], bv[l], at[n][l], inv_a[l], inv_b[l], inv_at[n][l]);
-      }
+    if (simd::any(any_general)) {
+      for (std::size_t n = 0; n < kCount; ++n)
+        overlap_area_in_lanes(area[n], general[n], av, bv, at[n], inv_a, inv_b, inv_at[n]);
     }
     Vd sum{};
     for (std::size_t n = 0; n < kCount; ++n) sum += kWeights[n / 2] * area[n] * 2.0 * u[n];

@@ -52,7 +52,6 @@ constexpr double kSurelyApart = 1.0 + 1e-10;
 template <NormalLaw L, bool Fused>
 [[gnu::always_inline]] inline PairSums pair_sums(const PassInput& in) {
   using simd::Vd;
-  using simd::Vm;
   constexpr int kLanes = simd::kLanes;
   PairSums sums;
   for (std::size_t k0 = 0; k0 < in.pairs; k0 += kChunk) {
@@ -79,9 +78,9 @@ template <NormalLaw L, bool Fused>
     double term_xx[kChunk], term_yy[kChunk], term_xy[kChunk], normal_energy[kChunk];
     if (in.stress) {
       for (std::size_t c0 = 0; c0 < n; c0 += kLanes) {
+        const int valid = static_cast<int>(std::min<std::size_t>(kLanes, n - c0));
         std::size_t lane[kLanes];
-        for (int l = 0; l < kLanes; ++l)
-          lane[l] = std::min(c0 + static_cast<std::size_t>(l), n - 1);
+        simd::group_lanes(c0, valid, lane);
         const Vd vlx = simd::gather(lx, lane), vly = simd::gather(ly, lane);
         const Vd vs = simd::gather(s, lane), vri = simd::gather(ri, lane);
         const Vd vrj = simd::gather(rj, lane), vxi = simd::gather(xi, lane);
@@ -92,14 +91,9 @@ template <NormalLaw L, bool Fused>
           const Vd inv_reach = 1.0 / (vri + vrj);
           const LensChord<Vd> lens = lens_chord(vri, vrj, vs, inv_ri, inv_rj, inv_s);
           Vd area = lens_area<Fused>(lens);
-          // Where overlap_area does not take the polynomial: one disk inside the other, or
-          // a lens the polynomial does not fit.
-          const Vm general = ~lens.fits | (vs <= simd::abs(vri - vrj));
-          if (simd::any(general)) {
-            for (int l = 0; l < kLanes; ++l)
-              if (general[l] != 0)
-                area[l] = overlap_area(vri[l], vrj[l], vs[l], inv_ri[l], inv_rj[l], inv_s[l]);
-          }
+          // Every lane is a contact. (A disk inside the other is not fitted: lens_chord's
+          // s² > |a² − b²| implies s > |a − b|.)
+          overlap_area_in_lanes(area, ~lens.fits, vri, vrj, vs, inv_ri, inv_rj, inv_s);
           fn = contact::area_normal(in.k_n, inv_reach, area);
         } else {
           fn = contact::linear_normal(in.k_n, vri, vrj, vs);
@@ -108,7 +102,7 @@ template <NormalLaw L, bool Fused>
         const Vd nx = vlx / vs, ny = vly / vs, tx = -ny, ty = nx;
         const Vd fx = fn * nx + ft * tx, fy = fn * ny + ft * ty;
         const Vd xx = fx * vlx, yy = fy * vly, xy = 0.5 * (fx * vly + fy * vlx);
-        for (int l = 0; l < kLanes && c0 + static_cast<std::size_t>(l) < n; ++l) {
+        for (int l = 0; l < valid; ++l) {
           term_xx[c0 + l] = xx[l];
           term_yy[c0 + l] = yy[l];
           term_xy[c0 + l] = xy[l];
