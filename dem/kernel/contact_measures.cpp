@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 #include "dem/detail/contact_law.hpp"
@@ -46,7 +47,9 @@ constexpr std::size_t kChunk = 64;
 
 /// A pair whose squared distance exceeds its squared reach by this factor has
 /// hypot(l_x, l_y) > r_i + r_j whatever the rounding (a few ulps against 1e-10), so it is
-/// passed over without the call, as the test on hypot would pass it.
+/// passed over without the call, as the test on hypot would pass it. This holds while
+/// (r_i + r_j)² is a normal number (radii above ~1e-154): a subnormal square rounds by more
+/// than a few ulps of itself.
 constexpr double kSurelyApart = 1.0 + 1e-10;
 
 template <NormalLaw L, bool Fused>

@@ -202,7 +202,8 @@ void System::cross_forces(const detail::StepContext& c, const Block& block,
       detail::PairOut(cross_force_, block.cross_begin), counts);
   tally.add(counts);
   if constexpr (Ledger) {
-    // The losses in pair order (the order of the scalar sums before the kernel).
+    // The losses in pair order, so that the tallies do not depend on the kernel or on how
+    // the pairs fell into lanes.
     for (std::int64_t x = block.cross_begin; x < block.cross_end; ++x) {
       tally.fric_loss += cross_force_.fric[x];
       tally.visc_loss -= cross_force_.visc[x];
@@ -285,9 +286,10 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger,
 #endif
       pair_run_baseline<I, L, Friction, Ledger, true>(c, p, q, run, batch, tally);
     // Added in pair order, in flat loops (rows are ~2.5 pairs long: a loop per row would
-    // mispredict its exit once per disk). With the ledger, the losses too, in pair order (the
-    // order of the scalar sums before the kernel): in the loop of the forces, their chains of
-    // additions wait for each other's results while the forces are added, not after them.
+    // mispredict its exit once per disk). With the ledger, the losses too, in pair order (so
+    // that the tallies do not depend on the kernel or on how the pairs fell into lanes): in
+    // the loop of the forces, their chains of additions wait for each other's results while
+    // the forces are added, not after them.
     double fric = 0.0, visc = 0.0;
     for (std::int64_t k = k0; k < k1; ++k) {
       if constexpr (Ledger) {
