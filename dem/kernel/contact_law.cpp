@@ -1,6 +1,10 @@
 #include "dem/detail/contact_law.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cstddef>
+
+#include "dem/kernel/system.hpp"
 
 namespace shakedown::dem {
 
@@ -43,10 +47,8 @@ template <bool Fused>
     const LensChord<Vd> lens = lens_chord(simd::splat(a), simd::splat(b), at, simd::splat(inv_a),
                                           simd::splat(inv_b), inv_at);
     Vd lane_area = lens_area<Fused>(lens);
-    if (simd::any(~lens.fits)) {
-      for (int l = 0; l < simd::kLanes; ++l)
-        if (lens.fits[l] == 0) lane_area[l] = overlap_area(a, b, at[l], inv_a, inv_b, inv_at[l]);
-    }
+    overlap_area_in_lanes(lane_area, ~lens.fits, simd::splat(a), simd::splat(b), at,
+                          simd::splat(inv_a), simd::splat(inv_b), inv_at);
     simd::store(&area[g], lane_area);
   }
   double sum = 0.0;
@@ -59,6 +61,67 @@ template <bool Fused>
   return area_energy<true>(k_n, a, b, s);
 }
 #endif
+
+/// area_energy of `count` contacts, one contact per lane: each lane performs area_energy's
+/// operations in its order (the nodes one after the other, the sum in the same order), so
+/// energy[c] has the bits of area_energy(k_n, a[c], b[c], s[c]). Across contacts instead of
+/// across nodes, the setup (root, reciprocals) and the weighted sum are vector operations
+/// too, and there is no call per contact.
+template <bool Fused>
+[[gnu::always_inline]] inline void area_energies(double k_n, const double* a, const double* b,
+                                                 const double* s, double* energy,
+                                                 std::size_t count) {
+  using simd::Vd;
+  using simd::Vm;
+  constexpr int kLanes = simd::kLanes;
+  for (std::size_t c0 = 0; c0 < count; c0 += kLanes) {
+    const int valid = static_cast<int>(std::min<std::size_t>(kLanes, count - c0));
+    std::size_t lane[kLanes];
+    simd::group_lanes(c0, valid, lane);
+    const Vd av = simd::gather(a, lane), bv = simd::gather(b, lane), sv = simd::gather(s, lane);
+    const Vd contact = av + bv;
+    const Vm open = sv >= contact;
+    // An open lane (energy 0) takes the root of a negative number: its NaNs are selected
+    // away at the end.
+    const Vd u_max = simd::sqrt(contact - sv);
+    const Vd half = 0.5 * u_max;
+    const Vd inv_a = 1.0 / av, inv_b = 1.0 / bv;
+    // The nodes' areas first, then the rare lanes that need the general formula, then the
+    // sum: no call inside the loops, which would keep their vectors in memory.
+    constexpr std::size_t kCount = 2 * kNodes.size();
+    // (An open lane's areas are not used: it needs no general formula.)
+    Vd u[kCount], at[kCount], inv_at[kCount], area[kCount];
+    Vm general[kCount];
+    Vm any_general{};
+    for (std::size_t n = 0; n < kCount; ++n) {
+      const double node = kNodes[n / 2];
+      u[n] = half * (n % 2 == 0 ? 1.0 - node : 1.0 + node);
+      at[n] = contact - u[n] * u[n];
+      inv_at[n] = 1.0 / at[n];
+      const LensChord<Vd> lens = lens_chord(av, bv, at[n], inv_a, inv_b, inv_at[n]);
+      area[n] = lens_area<Fused>(lens);
+      general[n] = ~lens.fits & ~open;
+      any_general |= general[n];
+    }
+    if (simd::any(any_general)) {
+      for (std::size_t n = 0; n < kCount; ++n)
+        overlap_area_in_lanes(area[n], general[n], av, bv, at[n], inv_a, inv_b, inv_at[n]);
+    }
+    Vd sum{};
+    for (std::size_t n = 0; n < kCount; ++n) sum += kWeights[n / 2] * area[n] * 2.0 * u[n];
+    const Vd e = simd::select(open, Vd{}, k_n / (2.0 * contact) * sum * half);
+    for (int l = 0; l < valid; ++l) energy[c0 + static_cast<std::size_t>(l)] = e[l];
+  }
+}
+
+#if defined(__x86_64__)
+template <bool Fused>
+[[gnu::target("avx2,fma")]] void area_energies_avx2(double k_n, const double* a, const double* b,
+                                                    const double* s, double* energy,
+                                                    std::size_t count) {
+  area_energies<Fused>(k_n, a, b, s, energy, count);
+}
+#endif
 }  // namespace
 
 // With fused_polynomial() (the processor has FMA), compiled for AVX2 with FMA: in baseline
@@ -69,6 +132,21 @@ double overlap_area_energy(double k_n, double a, double b, double s) {
   if (detail::processor_has_avx2_fma() && fused_polynomial()) return area_energy_fma(k_n, a, b, s);
 #endif
   return fused_polynomial() ? area_energy<true>(k_n, a, b, s) : area_energy<false>(k_n, a, b, s);
+}
+
+// On the step's kernel: unfused on AVX2 too (-ffp-contract=off keeps its multiplies and adds
+// apart there, as in the step's AVX2 kernel).
+void overlap_area_energies(double k_n, const double* a, const double* b, const double* s,
+                           double* energy, std::size_t count) {
+  const bool fused = fused_polynomial();
+#if defined(__x86_64__)
+  if (pair_kernel() == PairKernel::avx2) {
+    if (fused) return area_energies_avx2<true>(k_n, a, b, s, energy, count);
+    return area_energies_avx2<false>(k_n, a, b, s, energy, count);
+  }
+#endif
+  if (fused) return area_energies<true>(k_n, a, b, s, energy, count);
+  area_energies<false>(k_n, a, b, s, energy, count);
 }
 
 }  // namespace shakedown::dem
