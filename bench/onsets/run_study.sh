@@ -15,7 +15,7 @@
 #   bench/onsets/run_study.sh --quick            CI: 40 disks, 9 cycles, every stage (~30 s)
 # Environment: SHAKEDOWN (the program), SEEDS (1-3), AMPLITUDES (0.2,0.3,0.4,0.5), JOBS (2),
 # STAGES (length period size; ensemble only when named), ENSEMBLE_AMPLITUDES
-# (1e-4 … 0.7: 15), REFINE (1.5), REFINE_RUNS (105), KEEP.
+# (1e-4 … 0.7: 15), REFINE (1.5), REFINE_RUNS (180), KEEP.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 S=${SHAKEDOWN:-build/release/shakedown}
@@ -28,7 +28,7 @@ long=300 short=100 period=8000 count=1600
 # The ensemble's first pass: every regime, with the amplitudes between 0.1 and 0.7 as fine as
 # the samples' spread of ln(onset) (0.29) needs, so that its refinement adds samples.
 ensemble_amplitudes=${ENSEMBLE_AMPLITUDES:-1e-4,1e-3,0.01,0.1,0.141,0.168,0.2,0.245,0.3,0.346,0.4,0.447,0.5,0.592,0.7}
-refine=${REFINE:-1.5} refine_runs=${REFINE_RUNS:-105}
+refine=${REFINE:-1.5} refine_runs=${REFINE_RUNS:-180}
 results=bench/onsets/results
 out=  # a stage's sweep folder when it is kept (ensemble), else under $work
 work=$(mktemp -d)
