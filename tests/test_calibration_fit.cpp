@@ -1353,6 +1353,65 @@ TEST(CollapseMisfit, ACollapseInTheFirstCycleIsComparedNow) {
   EXPECT_EQ(relative_noise_floor(s, {first}), 0.0);
 }
 
+TEST(CollapseMisfit, ARoundTripWithCollapsesRecoversTheRecallAndWhereItFails) {
+  // DEM-like ensembles from the truth with a strain cap of 0.012, three samples each with
+  // 1 % noise on their cycles: at Δσ = 0.2 they complete 20 cycles, at 0.3 they collapse in
+  // cycle N_c ≈ 11. Fitted back (recall free, started at 0.6) with the collapse and
+  // tail-rate terms on, the model run without that cap (0.5), so that the collapse is judged
+  // by its strain: the recall is recovered to the noise's level (1 % per sample, 0.6 % on
+  // the mean of three), the collapse residual is 0 there, and the fitted model with the
+  // DEM's cap collapses where the data do — in cycle N_c at 0.3, not within 20 cycles at
+  // 0.2. The collapse term is weighted up 100 times, so that a term charging the truth
+  // anything (its strain at the cycle's end instead of its peak, say) pulls the fit off it.
+  std::vector<DemRun> runs;
+  for (unsigned seed : {1u, 2u, 3u})
+    for (double a : {0.2, 0.3})
+      runs.push_back(load_run(write_run(fmt::format("trip_collapse_{}_{}.h5", a, seed), kTruth, a,
+                                        20, kNoise, 40 + seed, 0.012)));
+  int n_c = 0;
+  for (const DemRun& r : runs) {
+    if (r.amplitude != 0.3) {
+      ASSERT_FALSE(r.collapsed);
+      continue;
+    }
+    ASSERT_TRUE(r.collapsed);
+    ASSERT_TRUE(n_c == 0 || n_c == r.cycles + 1) << "the samples collapse in one cycle";
+    n_c = r.cycles + 1;
+  }
+  FitSpec s = base_spec();
+  s.weight_collapse = 100.0;
+  s.weight_tail_rate = 1.0;
+  s.weight_dgamma_dN = 0.0;
+  free_parameter(s, "recall", 0.05, 1.0);
+  s.parameters[6].log_scale = false;
+  s.parameters[6].value = 0.6;
+  s.parameters[6].has_start = true;
+  s.global_algorithm = "none";
+  s.max_evaluations = 300;
+  s.relative_tolerance = 1e-10;
+  FitOptions o;
+  o.identifiability = false;
+  const FitResult f = fit_model(s, runs, {}, o);
+  ASSERT_NE(f.status, FitStatus::failed) << f.message;
+  EXPECT_NEAR(f.parameters[6], kTruth[6], 0.02 * kTruth[6]);
+  for (const RunComparison& run : compare_runs(s, f.model, runs, true)) {
+    if (run.amplitude != 0.3) continue;
+    EXPECT_EQ(run.misfit_by_measure[7], 0.0) << run.file;
+    EXPECT_GE(run.model_collapse_strain, run.dem_collapse_strain) << run.file;
+  }
+  plasticity::IntegrationOptions capped;
+  capped.integrator = plasticity::Integrator::exact;
+  capped.collapse_strain = 0.012;
+  const auto at = [&](double a) {
+    return plasticity::simulate(f.model, plasticity::cyclic_biaxial_path(kP0, a, kPeriod, 20),
+                                capped);
+  };
+  const plasticity::Response fails = at(0.3), holds = at(0.2);
+  EXPECT_EQ(fails.status, plasticity::RunStatus::collapse);
+  EXPECT_EQ(fails.cycles_done + 1, n_c) << "the fitted model collapses in the DEM's cycle";
+  EXPECT_EQ(holds.status, plasticity::RunStatus::complete);
+}
+
 TEST(TailRateMisfit, AModelThatCollapsesBeforeTheTailPaysTheWeight) {
   // As in ACollapsedDemRunIsComparedOverTheCyclesBothHave: the DEM run collapses at about
   // cycle 11, a softer model earlier; the model lacks the tail, so its one residual is w.
