@@ -92,8 +92,12 @@ std::vector<RatePoint> refine_rule_onsets(const plasticity::ModelParameters& mod
     for (const RuleOnset& o : onsets_by_dem_rules(curve))
       if (o.found && o.high / o.low > ratio) {
         const double m = std::sqrt(o.low * o.high);
-        if (m > o.low && m < o.high && std::find(next.begin(), next.end(), m) == next.end())
-          next.push_back(m);  // two onsets in one bracket share its midpoint
+        // Two onsets in one bracket share its midpoint; a midpoint already run (its model
+        // run failed, so it classified nothing) is not run again.
+        const bool run = std::any_of(curve.begin(), curve.end(),
+                                     [&](const RatePoint& p) { return p.amplitude == m; });
+        if (m > o.low && m < o.high && !run && std::find(next.begin(), next.end(), m) == next.end())
+          next.push_back(m);
       }
     if (next.empty()) break;
     if (static_cast<int>(next.size()) > max_runs - added)
