@@ -11,6 +11,7 @@
 #include <set>
 #include <tuple>
 
+#include "calibration/sweep_report_data.hpp"
 #include "common/plot.hpp"
 
 namespace shakedown::calibration {
@@ -68,10 +69,6 @@ std::vector<int> loop_cycles(int cycles, int wanted) {
   return {chosen.begin(), chosen.end()};
 }
 
-const char* const kBandColours[] = {"#66bb66", "#ddaa33", "#dd5555"};
-/// The lines of the onsets' estimates: darker shades of kBandColours.
-const char* const kLineColours[] = {"#2e8b3e", "#d08a00", "#c62828"};
-
 /// The DEM's onset estimates (Δσ₅₀ and its 90 % interval, or a bound) in lanes at the top of
 /// the regime map, one per onset in severity order from the bottom, above the data: the y
 /// range is widened so that the data [ymin, ymax] keep the lower three quarters of the plot.
@@ -114,35 +111,37 @@ void add_onset_lanes(const DemLimits& limits, const std::array<double, 3>& model
     const std::string label = fmt::format("DEM Δσ₅₀ of {}: {}", iv.name, onset_text(e, 3));
     switch (e.placement) {
       case OnsetPlacement::estimated:
-        f.bands.push_back(
-            {e.low, e.high, label + " (line: Δσ₅₀)", kBandColours[k], bottom, top, 0.55});
-        f.arrows.push_back({e.median, e.median, bottom, top, kLineColours[k], false, 3.0});
+        f.bands.push_back({e.low, e.high, label + " (line: Δσ₅₀)", onset_band_color(kOnsets[k]),
+                           bottom, top, 0.55});
+        f.arrows.push_back(
+            {e.median, e.median, bottom, top, onset_line_color(kOnsets[k]), false, 3.0});
         break;
       case OnsetPlacement::between:
-        f.bands.push_back(
-            {e.low, e.high, label + " (no slope to fit)", kBandColours[k], bottom, top, 0.3});
+        f.bands.push_back({e.low, e.high, label + " (no slope to fit)",
+                           onset_band_color(kOnsets[k]), bottom, top, 0.3});
         break;
       case OnsetPlacement::above:
         f.bands.push_back({e.low, std::numeric_limits<double>::infinity(),
-                           label + " (a lower bound)", kBandColours[k], bottom, top, 0.25});
-        f.arrows.push_back({e.low, e.low, bottom, top, kLineColours[k], false, 2.5});
-        f.arrows.push_back(
-            {e.low, std::min(e.low * reach, f.x_max), middle, middle, kLineColours[k], true, 2.5});
+                           label + " (a lower bound)", onset_band_color(kOnsets[k]), bottom, top,
+                           0.25});
+        f.arrows.push_back({e.low, e.low, bottom, top, onset_line_color(kOnsets[k]), false, 2.5});
+        f.arrows.push_back({e.low, std::min(e.low * reach, f.x_max), middle, middle,
+                            onset_line_color(kOnsets[k]), true, 2.5});
         break;
       case OnsetPlacement::below:
-        f.bands.push_back(
-            {0.0, e.high, label + " (an upper bound)", kBandColours[k], bottom, top, 0.25});
-        f.arrows.push_back({e.high, e.high, bottom, top, kLineColours[k], false, 2.5});
+        f.bands.push_back({0.0, e.high, label + " (an upper bound)", onset_band_color(kOnsets[k]),
+                           bottom, top, 0.25});
+        f.arrows.push_back({e.high, e.high, bottom, top, onset_line_color(kOnsets[k]), false, 2.5});
         f.arrows.push_back({e.high, std::max(e.high / reach, f.x_min), middle, middle,
-                            kLineColours[k], true, 2.5});
+                            onset_line_color(kOnsets[k]), true, 2.5});
         break;
       case OnsetPlacement::unplaced:
         break;
     }
     // Over the lane's edges a little, so that it shows on the DEM's Δσ₅₀ line too.
     if (std::isfinite(model[k]))
-      f.arrows.push_back(
-          {model[k], model[k], bottom - 0.008, top + 0.008, kLineColours[k], false, 2.0, true});
+      f.arrows.push_back({model[k], model[k], bottom - 0.008, top + 0.008,
+                          onset_line_color(kOnsets[k]), false, 2.0, true});
   }
 }
 
@@ -174,6 +173,8 @@ std::optional<ReportFigure> regime_map(const ReportData& d, Plotter& plotter) {
                              DemRegime::ratcheting, DemRegime::incremental_collapse}) {
       plot::ErrorBars s;
       s.label = (d.ensemble ? "DEM ensemble: " : "DEM: ") + to_string(regime);
+      // A regime keeps its colour whichever others the map holds (the sweep report's too).
+      s.color = regime_color(regime);
       for (const AmplitudeVerdict& v : l.amplitudes) {
         if (v.regime != regime) continue;
         // The bar spans the samples' |rate|; the point is the mean of |rate|.
@@ -202,7 +203,7 @@ std::optional<ReportFigure> regime_map(const ReportData& d, Plotter& plotter) {
       f.bands.push_back({iv.low, iv.high,
                          fmt::format("DEM verdicts' bracket of {}: Δσ in {}", iv.name,
                                      interval_text(iv.low, iv.high)),
-                         kBandColours[k]});
+                         onset_band_color(kOnsets[k])});
     }
   }
   if (!in.model_rates.empty()) {
@@ -236,7 +237,7 @@ std::optional<ReportFigure> regime_map(const ReportData& d, Plotter& plotter) {
                         : fmt::format("model onset of {}: Δσ = {}", o.name, num(c.low, 3));
       s.style = "lines";
       s.dashed = true;
-      s.color = kLineColours[k];
+      s.color = onset_line_color(kOnsets[k]);
       s.x = {at, at};
       s.y = {ymin, ymax};
       f.series.push_back(s);

@@ -95,7 +95,7 @@ std::string regime_color(DemRegime regime) {
 }
 
 std::string onset_band_color(Onset onset) {
-  // The fit report's regime map shades its intervals in these (report_plots.cpp).
+  // The fit report's regime map shades its intervals in these too (report_plots.cpp).
   switch (onset) {
     case Onset::plastic_shakedown:
       return "#66bb66";

@@ -219,9 +219,9 @@ bool render(const Figure& f, const std::string& image_path, std::string* why) {
     data += "EOD\n";
     if (points == 0) continue;
     script += data;
-    plots +=
-        fmt::format("{}$d{} using 1:2:3:4 with yerrorbars pt 7 ps 1.3 lw 2 title {} noenhanced",
-                    next(), block, quoted(s.label));
+    plots += fmt::format(
+        "{}$d{} using 1:2:3:4 with yerrorbars pt 7 ps 1.3 lw 2{} title {} noenhanced", next(),
+        block, s.color.empty() ? std::string() : " lc rgb " + quoted(s.color), quoted(s.label));
     ++labelled;
     ++block;
   }

@@ -25,6 +25,7 @@ struct Series {
 struct ErrorBars {
   std::string label;
   std::vector<double> x, y, y_low, y_high;  ///< equal sizes
+  std::string color{};                      ///< any gnuplot colour; empty: gnuplot's next one
 };
 
 /// A shaded vertical strip x_low < x < x_high (an interval of x), with its own key entry

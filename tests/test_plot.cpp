@@ -69,6 +69,8 @@ TEST(Plot, BandsAndErrorBarsAreDrawnWithTheirKeyEntries) {
                           {1e-6, 1e-5, 1e-3},
                           {5e-7, -1.0, 5e-4},
                           {2e-6, 3e-5, 2e-3}});
+  // A second set in a colour of its own; the first takes gnuplot's next one.
+  f.error_bars.push_back({"coloured", {0.02}, {2e-6}, {1e-6}, {3e-6}, "#c62828"});
   f.bands = {{0.01, 0.1, "DEM interval A", "#88aadd"},
              {0.5, std::numeric_limits<double>::infinity(), "DEM interval B (open)", "#dd8888"}};
   std::string why;
@@ -80,6 +82,9 @@ TEST(Plot, BandsAndErrorBarsAreDrawnWithTheirKeyEntries) {
   for (const char* text : {"ensemble mean", "DEM interval A", "DEM interval B (open)"})
     EXPECT_NE(svg.str().find(text), std::string::npos) << text;
   EXPECT_NE(gp.str().find("with yerrorbars"), std::string::npos);
+  EXPECT_NE(gp.str().find("lw 2 lc rgb \"#c62828\" title \"coloured\""), std::string::npos)
+      << gp.str();
+  EXPECT_NE(gp.str().find("lw 2 title \"ensemble mean\""), std::string::npos);
   EXPECT_NE(gp.str().find("to graph 1, graph 1"), std::string::npos);  // the open band
   EXPECT_NE(gp.str().find("0.1 1e-05 1e-05 3e-05"), std::string::npos) << gp.str();
   fs::remove_all(dir);
