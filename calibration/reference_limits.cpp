@@ -137,6 +137,13 @@ ReferenceLimits read_reference_limits(const std::string& file) {
     r.estimate.high = number("high");
     r.estimate.spread = number("spread_ln");
     r.estimate.level = number("level");
+    // What the table does not hold is not known (null in report.json, not 0).
+    const auto optional = [&](const char* name) {
+      return column.count(name) > 0 ? number(name) : std::numeric_limits<double>::quiet_NaN();
+    };
+    r.estimate.chi2_quantile = optional("chi2_quantile");
+    r.estimate.threshold = optional("threshold");
+    r.estimate.amplitude_min = r.estimate.amplitude_max = std::numeric_limits<double>::quiet_NaN();
     r.estimate.runs = whole("runs");
     r.estimate.beyond = whole("beyond");
     r.estimate.samples = whole("samples");

@@ -165,14 +165,12 @@ json answer_json(const ReportData& d) {
     a["validation"] = validation_json(d.input->fit->validation_verdict, d.validation);
   if (d.input->dem_limits && d.input->reference) {
     const ReferenceLimits& ref = *d.input->reference;
+    // dem_limits' estimate, with its width (high / low) beside it.
     const auto estimate = [](const OnsetEstimate& e, double width) {
-      return e.runs > 0 ? json{{"placement", to_string(e.placement)},
-                               {"median", jnum(e.median)},
-                               {"low", jnum(e.low)},
-                               {"high", jnum(e.high)},
-                               {"width", jnum(width)},
-                               {"text", onset_text(e)}}
-                        : json(nullptr);
+      if (e.runs <= 0) return json(nullptr);
+      json j = estimate_json(e);
+      j["width"] = jnum(width);
+      return j;
     };
     json rows = json::array();
     for (const ReferenceComparison& c : compare_with_reference(*d.input->dem_limits, ref))
