@@ -2,7 +2,7 @@
 # Installs every Debian 12 package that shakedown's build, tests and benchmarks need.
 # Safe to run again: apt-get skips what is already installed.
 #   scripts/install-deps.sh          build + tests
-#   scripts/install-deps.sh --peers  also the DEM codes used by bench/peer (LAMMPS)
+#   scripts/install-deps.sh --peers  also the DEM codes used by bench/peer (LAMMPS, LIGGGHTS)
 set -euo pipefail
 
 packages=(
@@ -24,7 +24,7 @@ packages=(
   clang-14 libfuzzer-14-dev libomp-14-dev llvm-14  # scripts/fuzz.sh (libFuzzer; OpenMP under Clang; llvm-symbolizer)
 )
 if [[ "${1:-}" == "--peers" ]]; then
-  packages+=(lammps)
+  packages+=(lammps liggghts)
 fi
 
 sudo_cmd=()

@@ -7,7 +7,9 @@
 #   options_1.txt, options_2.txt   bench_options on the 400-disk quasi-static scene
 #   cpu_speed.txt      one 4000-disk run on each CPU, before and after: two threads are only as
 #                      fast as the slower CPU (on a virtual machine they can differ by 1.5×)
-# Run it on an idle machine (it times things); ~12 minutes on the development machine.
+# Run it on an idle machine (it times things); ~12 minutes on the development machine with
+# LAMMPS as the only peer (run_peer.sh also times LIGGGHTS when it is installed; PEERS=lammps
+# leaves it out).
 #   bench/peer/run_speed_study.sh
 # Environment: NATIVE_BUILD (default build/bench), DEFAULT_BUILD (default build/bench-default;
 # configured here if absent), OUT (default bench/peer/results), REPEAT (default 2).
