@@ -15,7 +15,8 @@
 #   bench/onsets/run_study.sh --quick            CI: 40 disks, 9 cycles, every stage (~30 s)
 # Environment: SHAKEDOWN (the program), SEEDS (1-3), AMPLITUDES (0.2,0.3,0.4,0.5), JOBS (2),
 # STAGES (length period size; ensemble only when named), ENSEMBLE_AMPLITUDES
-# (1e-4 … 0.7: 15), REFINE (1.5), REFINE_RUNS (180), KEEP.
+# (1e-4 … 0.7: 15), REFINE (1.5), REFINE_RUNS (180), KEEP, KEEP_STAGES (a folder in which the
+# other stages' sweeps are kept as NAME/, for `dem limits` later; default: not kept).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 S=${SHAKEDOWN:-build/release/shakedown}
@@ -33,6 +34,7 @@ results=bench/onsets/results
 out=  # a stage's sweep folder when it is kept (ensemble), else under $work
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
+stage_dir=${KEEP_STAGES:-$work}
 if [[ "${1:-}" == "--quick" ]]; then
   scene=tests/data/sweep_report.toml long=9 short=3 count=80 results=$work/results
   period=$(sed -n 's/^period *= *\([0-9.e+]*\).*/\1/p' "$scene" | head -n 1)
@@ -46,24 +48,26 @@ sweep() {
   shift 2
   /usr/bin/time -f "$name: wall %e s" "$S" dem sweep "$scene" --seeds "$seeds" \
     --amplitudes "$amplitudes" --set loading.cycles="$cycles" "$@" -j "$jobs" -q \
-    -o "${out:-$work/$name}" > "$results/${name}_sweep.log" 2>&1 || {
+    -o "${out:-$stage_dir/$name}" > "$results/${name}_sweep.log" 2>&1 || {
     tail -n 20 "$results/${name}_sweep.log"; echo "$name: the sweep failed"; exit 1; }
   tail -n 1 "$results/${name}_sweep.log"
   for table in summary ensemble limits; do
-    cp "${out:-$work/$name}/sweep_$table.csv" "$results/${name}_$table.csv"
+    cp "${out:-$stage_dir/$name}/sweep_$table.csv" "$results/${name}_$table.csv"
   done
 }
 for stage in $stages; do
   case $stage in
     length)
       sweep length "$long"
-      "$S" dem limits "$work/length" --cycles "$short" -o "$results/length_first_${short}_limits.csv" \
-        | tee "$results/length_first_${short}.txt"
-      "$S" dem limits "$work/length" | tee "$results/length_all_${long}.txt" ;;
+      "$S" dem limits "$stage_dir/length" --cycles "$short" \
+        -o "$results/length_first_${short}_limits.csv" | tee "$results/length_first_${short}.txt"
+      "$S" dem limits "$stage_dir/length" | tee "$results/length_all_${long}.txt" ;;
     period)
       sweep period "$short" --set loading.period="$(echo "2 * $period" | bc)" ;;
     size)
-      sweep size "$short" --set grains.count="$count" --set loading.period="$(echo "2 * $period" | bc)" ;;
+      # A larger sample settles more slowly, and its drift is judged per (doubled) period.
+      sweep size "$short" --set grains.count="$count" --set loading.period="$(echo "2 * $period" | bc)" \
+        --set preparation.max_time=8e6 ;;
     ensemble)
       # --resume: a kept sweep interrupted (or one whose runs are already there) goes on.
       out=${KEEP:-$work/ensemble} amplitudes=$ensemble_amplitudes sweep ensemble "$long" \
