@@ -1049,6 +1049,21 @@ ScalarMeasures scalar_contact_measures(const System& system, NormalLaw law) {
   return m;
 }
 
+/// The pair kernels wider than the baseline that this processor runs, narrowest first (each
+/// must give the baseline's bits).
+std::vector<PairKernel> wide_pair_kernels() {
+  std::vector<PairKernel> kernels;
+  for (const PairKernel kernel : {PairKernel::avx2, PairKernel::avx512})
+    if (pair_kernel_available(kernel)) kernels.push_back(kernel);
+  return kernels;
+}
+
+/// Puts back the pair kernel in use when it was made.
+struct RestorePairKernel {
+  PairKernel kernel = pair_kernel();
+  ~RestorePairKernel() { use_pair_kernel(kernel); }
+};
+
 /// Presses disks of unequal radii far into a neighbour, along the line of their centres
 /// (so they stay in the box), in turn to the three depths where the lens polynomial does not
 /// apply: a lens past its range (y > 1/8), a chord between the centres, one disk inside the
@@ -1090,7 +1105,7 @@ TEST_F(PreparedSample, ContactMeasuresHaveTheBitsOfTheContactModelPairByPair) {
     }
   } restore;
   std::vector<PairKernel> kernels = {PairKernel::baseline};
-  if (pair_kernel_available(PairKernel::avx2)) kernels.push_back(PairKernel::avx2);
+  for (const PairKernel kernel : wide_pair_kernels()) kernels.push_back(kernel);
   int compared = 0;
   for (const NormalLaw law : {NormalLaw::overlap_area, NormalLaw::linear}) {
     Scene scene = *scene_;
@@ -1392,21 +1407,25 @@ TEST_F(PreparedSample, AStepAfterAChangeOfTheDisksStartsFromTheChangedDisks) {
   }
 }
 
-TEST_F(PreparedSample, TheBaselinePairKernelGivesTheBitsOfTheAvx2One) {
-  // The pair kernel runs four lanes per AVX2 instruction, or two per SSE2 instruction, and
-  // both must perform the same IEEE operations (pair_kernel.hpp): the whole run, ledger
-  // included, is then the same bits. The fixture's run used the default, the widest.
-  if (!pair_kernel_available(PairKernel::avx2))
-    GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
-  ASSERT_EQ(pair_kernel(), PairKernel::avx2) << "the default is the widest kernel";
-  struct Restore {
-    ~Restore() { use_pair_kernel(PairKernel::avx2); }
-  } restore;
-  use_pair_kernel(PairKernel::baseline);
-  System system = system_from_packing(*scene_, *packing_);
-  const RunResult run = run_cyclic_test(system, *scene_);
-  expect_identical_tables(run.history, run_->history);
-  expect_identical_tables(run.cycles, run_->cycles);
+TEST_F(PreparedSample, EveryNarrowerPairKernelGivesTheBitsOfTheWidestOne) {
+  // The pair kernel runs four lanes per AVX2 or AVX-512 instruction, or two per SSE2
+  // instruction, and all must perform the same IEEE operations (pair_kernel.hpp): the whole
+  // run, ledger included, is then the same bits. The fixture's run used the default, which
+  // must be the widest this processor runs.
+  const std::vector<PairKernel> wide = wide_pair_kernels();
+  if (wide.empty()) GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
+  ASSERT_EQ(pair_kernel(), wide.back()) << "the default is the widest kernel";
+  RestorePairKernel restore;
+  std::vector<PairKernel> narrower = {PairKernel::baseline};
+  narrower.insert(narrower.end(), wide.begin(), wide.end() - 1);
+  for (const PairKernel kernel : narrower) {
+    use_pair_kernel(kernel);
+    System system = system_from_packing(*scene_, *packing_);
+    const RunResult run = run_cyclic_test(system, *scene_);
+    SCOPED_TRACE(pair_kernel_name(kernel));
+    expect_identical_tables(run.history, run_->history);
+    expect_identical_tables(run.cycles, run_->cycles);
+  }
 }
 
 TEST_F(PreparedSample, WithoutFusedMultiplyAddsBothKernelsStillAgree) {
@@ -1414,15 +1433,13 @@ TEST_F(PreparedSample, WithoutFusedMultiplyAddsBothKernelsStillAgree) {
   // every path (contact_law.hpp, fused_polynomial): the two kernels must still give the
   // same bits, here on 1 and 3 threads, and the choice must reach the kernel (the
   // trajectory differs from the fused one, by round-off that the packing amplifies).
-  if (!pair_kernel_available(PairKernel::avx2))
-    GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
+  const std::vector<PairKernel> wide_kernels = wide_pair_kernels();
+  if (wide_kernels.empty()) GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
   ASSERT_EQ(scene_->contact.normal_law, NormalLaw::overlap_area);
+  RestorePairKernel restore_kernel;
   struct Restore {
     bool fused = fused_polynomial();
-    ~Restore() {
-      use_pair_kernel(PairKernel::avx2);
-      use_fused_polynomial(fused);
-    }
+    ~Restore() { use_fused_polynomial(fused); }
   } restore;
   for (const int threads : {1, 3}) {
     Scene scene = *scene_;
@@ -1434,15 +1451,18 @@ TEST_F(PreparedSample, WithoutFusedMultiplyAddsBothKernelsStillAgree) {
       RunResult result = run_cyclic_test(system, scene);
       return std::pair{std::move(result), system.state()};
     };
-    const auto [wide, wide_state] = run(PairKernel::avx2, false);
     const auto [narrow, narrow_state] = run(PairKernel::baseline, false);
-    expect_identical_tables(wide.history, narrow.history);
-    expect_identical_tables(wide.cycles, narrow.cycles);
-    EXPECT_TRUE(testing_support::same_state(wide_state, narrow_state)) << threads;
+    for (const PairKernel kernel : wide_kernels) {
+      const auto [wide, wide_state] = run(kernel, false);
+      SCOPED_TRACE(pair_kernel_name(kernel));
+      expect_identical_tables(wide.history, narrow.history);
+      expect_identical_tables(wide.cycles, narrow.cycles);
+      EXPECT_TRUE(testing_support::same_state(wide_state, narrow_state)) << threads;
+    }
 #if !defined(SHAKEDOWN_FP_CONTRACT)
     // (A -march=native build contracts the unfused form into the fused one.)
-    const auto fused_state = run(PairKernel::avx2, true).second;
-    EXPECT_FALSE(testing_support::same_state(wide_state, fused_state))
+    const auto fused_state = run(wide_kernels.back(), true).second;
+    EXPECT_FALSE(testing_support::same_state(narrow_state, fused_state))
         << threads << " threads: the unfused run has the fused bits";
 #endif
   }
@@ -1454,11 +1474,9 @@ TEST_F(PreparedSample, BothKernelsGiveTheSameBitsUnderTheCentralField) {
   // correct_four): the same operations, so the same bits. The field is the preparation's
   // final one (g = 100 g0 of examples/quasistatic_biaxial.toml's 6.25e-8), strong enough to
   // move the disks measurably in 300 steps.
-  if (!pair_kernel_available(PairKernel::avx2))
-    GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
-  struct Restore {
-    ~Restore() { use_pair_kernel(PairKernel::avx2); }
-  } restore;
+  const std::vector<PairKernel> wide_kernels = wide_pair_kernels();
+  if (wide_kernels.empty()) GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
+  RestorePairKernel restore;
   for (const int threads : {1, 3}) {
     Scene scene = *scene_;
     scene.integration.threads = threads;
@@ -1470,11 +1488,12 @@ TEST_F(PreparedSample, BothKernelsGiveTheSameBitsUnderTheCentralField) {
       system.advance(300);
       return system.state();
     };
-    const SystemState wide = run(PairKernel::avx2);
     const SystemState narrow = run(PairKernel::baseline);
+    for (const PairKernel kernel : wide_kernels)
+      EXPECT_TRUE(testing_support::same_state(run(kernel), narrow))
+          << threads << " threads, " << pair_kernel_name(kernel);
     const SystemState start = system_from_packing(scene, *packing_).state();
-    EXPECT_TRUE(testing_support::same_state(wide, narrow)) << threads << " threads";
-    EXPECT_FALSE(testing_support::same_state(wide, start)) << "the run moved nothing";
+    EXPECT_FALSE(testing_support::same_state(narrow, start)) << "the run moved nothing";
   }
 }
 
@@ -1486,11 +1505,9 @@ TEST_F(PreparedSample, BothPairKernelsGiveTheSameBitsForEveryLawIntegratorAndThr
   // one at a time: hundreds per run), and without the ledger for the default
   // physics. Friction off from a sample prepared with friction also checks that springs are kept
   // and released as in the scalar step (ξ and the sliding flags are compared too).
-  if (!pair_kernel_available(PairKernel::avx2))
-    GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
-  struct Restore {
-    ~Restore() { use_pair_kernel(PairKernel::avx2); }
-  } restore;
+  const std::vector<PairKernel> wide_kernels = wide_pair_kernels();
+  if (wide_kernels.empty()) GTEST_SKIP() << "this processor has no AVX2: there is one kernel only";
+  RestorePairKernel restore;
   int compared = 0;
   for (const IntegratorKind integrator : {IntegratorKind::velocity_verlet, IntegratorKind::gear5})
     for (const NormalLaw law : {NormalLaw::overlap_area, NormalLaw::linear})
@@ -1516,15 +1533,16 @@ TEST_F(PreparedSample, BothPairKernelsGiveTheSameBitsForEveryLawIntegratorAndThr
                 system.advance(squeeze == 1.0 ? 300 : 40);
                 return system.state();
               };
-              const SystemState wide = run(PairKernel::avx2);
               const SystemState narrow = run(PairKernel::baseline);
-              EXPECT_TRUE(testing_support::same_state(wide, narrow))
-                  << "integrator " << static_cast<int>(integrator) << ", law "
-                  << static_cast<int>(law) << ", friction " << friction << ", " << threads
-                  << " threads, squeeze " << squeeze << ", ledger " << ledger;
-              ++compared;
+              for (const PairKernel kernel : wide_kernels) {
+                EXPECT_TRUE(testing_support::same_state(run(kernel), narrow))
+                    << pair_kernel_name(kernel) << ", integrator " << static_cast<int>(integrator)
+                    << ", law " << static_cast<int>(law) << ", friction " << friction << ", "
+                    << threads << " threads, squeeze " << squeeze << ", ledger " << ledger;
+                ++compared;
+              }
             }
-  EXPECT_EQ(compared, 40);
+  EXPECT_EQ(compared, 40 * static_cast<int>(wide_kernels.size()));
 }
 
 }  // namespace

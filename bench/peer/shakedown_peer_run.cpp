@@ -118,13 +118,16 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"linear", "area"}));
   app.add_flag("--ledger", ledger, "keep the energy ledger (off in the comparison)");
   app.add_option("--kernel", kernel,
-                 "instruction set of the pair kernel: widest (default), avx2 or baseline (SSE2)")
-      ->check(CLI::IsMember({"widest", "avx2", "baseline"}));
+                 "instruction set of the pair kernel: widest (default), avx512, avx2 or baseline "
+                 "(SSE2)")
+      ->check(CLI::IsMember({"widest", "avx512", "avx2", "baseline"}));
   CLI11_PARSE(app, argc, argv);
 
   try {
     if (kernel != "widest")
-      dem::use_pair_kernel(kernel == "avx2" ? dem::PairKernel::avx2 : dem::PairKernel::baseline);
+      dem::use_pair_kernel(kernel == "avx512" ? dem::PairKernel::avx512
+                           : kernel == "avx2" ? dem::PairKernel::avx2
+                                              : dem::PairKernel::baseline);
     sb::BenchSystemSpec spec;
     spec.count = disks;
     spec.normal_law = law == "area" ? dem::NormalLaw::overlap_area : dem::NormalLaw::linear;
@@ -174,6 +177,7 @@ int main(int argc, char** argv) {
     fmt::print("# list builds {} (incl. the initial one), wall displacement {:.3e} {:.3e}\n",
                system.counters().list_builds, system.right_wall().displacement,
                system.top_wall().displacement);
+    fmt::print("# pair kernel {}\n", dem::pair_kernel_name(dem::pair_kernel()));
     fmt::print("# pairs on the list per disk {:.3f}, contacts per disk {:.3f}\n",
                static_cast<double>(system.pairs().size()) / n,
                static_cast<double>(system.counters().contacts) / n);

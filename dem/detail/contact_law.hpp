@@ -140,6 +140,19 @@ inline bool processor_has_avx2_fma() {
   return false;
 #endif
 }
+/// Whether this processor also has the AVX-512 subsets the step's AVX-512 kernel is compiled
+/// for (F, VL, DQ, BW: every AVX-512 processor since Skylake-SP; not the Xeon Phi).
+inline bool processor_has_avx512() {
+#if defined(__x86_64__)
+  static const bool has = processor_has_avx2_fma() && __builtin_cpu_supports("avx512f") != 0 &&
+                          __builtin_cpu_supports("avx512vl") != 0 &&
+                          __builtin_cpu_supports("avx512dq") != 0 &&
+                          __builtin_cpu_supports("avx512bw") != 0;
+  return has;
+#else
+  return false;
+#endif
+}
 /// −1 until first asked, else 1 (fused) or 0 (use_fused_polynomial).
 inline std::atomic<int> fused_choice{-1};
 }  // namespace detail

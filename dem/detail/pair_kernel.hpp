@@ -9,8 +9,8 @@
 ///
 /// Each lane performs the IEEE operations the scalar contact model (contact_model.hpp)
 /// performs, in its order: a pair's force is the same bits whichever lane, group or kernel
-/// (SSE2, or AVX2 with FMA) computed it, so the thread count and the instruction set do not
-/// change the trajectory. The default build compiles the kernels with -ffp-contract=off, and
+/// (SSE2, AVX2 with FMA, or AVX-512) computed it, so the thread count and the instruction set do
+/// not change the trajectory. The default build compiles the kernels with -ffp-contract=off, and
 /// the only fused multiply–adds are the lens polynomial's explicit ones (simd::fma, rounded
 /// once with or without the instruction); a -march=native build lets GCC contract, the same
 /// way in every call of this one body.
@@ -241,13 +241,15 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
     }
   }
   if constexpr (Contiguous && Full) {
-    std::uint8_t touching[simd::kLanes], sliding[simd::kLanes];
-    for (int l = 0; l < simd::kLanes; ++l) {
-      touching[l] = touch[l] != 0;
-      sliding[l] = slides[l] != 0;
-    }
-    std::memcpy(q.touching + k[0], touching, sizeof touching);
-    std::memcpy(q.sliding + k[0], sliding, sizeof sliding);
+    // The flags as 0/1 bytes, narrowed from the lane masks as one vector (one vpmovqb in
+    // AVX-512). Written lane by lane, GCC 12's SLP vectoriser turns the loop into a vector
+    // select that it then fails to expand for an AVX-512VL target (an internal compiler
+    // error).
+    using Bytes = std::uint8_t __attribute__((vector_size(4)));
+    const Bytes touching = __builtin_convertvector(-touch, Bytes);
+    const Bytes sliding = __builtin_convertvector(-slides, Bytes);
+    std::memcpy(q.touching + k[0], &touching, sizeof touching);
+    std::memcpy(q.sliding + k[0], &sliding, sizeof sliding);
     simd::store(q.xi + k[0], xi_new);
     if constexpr (Friction && I == IntegratorKind::gear5) simd::store(q.vt_last + k[0], vt_new);
   } else {

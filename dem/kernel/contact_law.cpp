@@ -134,13 +134,14 @@ double overlap_area_energy(double k_n, double a, double b, double s) {
   return fused_polynomial() ? area_energy<true>(k_n, a, b, s) : area_energy<false>(k_n, a, b, s);
 }
 
-// On the step's kernel: unfused on AVX2 too (-ffp-contract=off keeps its multiplies and adds
-// apart there, as in the step's AVX2 kernel).
+// On the step's kernel (its AVX2 clone for the AVX-512 kernel too: the same bits): unfused on
+// AVX2 too (-ffp-contract=off keeps its multiplies and adds apart there, as in the step's
+// AVX2 kernel).
 void overlap_area_energies(double k_n, const double* a, const double* b, const double* s,
                            double* energy, std::size_t count) {
   const bool fused = fused_polynomial();
 #if defined(__x86_64__)
-  if (pair_kernel() == PairKernel::avx2) {
+  if (pair_kernel() != PairKernel::baseline) {
     if (fused) return area_energies_avx2<true>(k_n, a, b, s, energy, count);
     return area_energies_avx2<false>(k_n, a, b, s, energy, count);
   }

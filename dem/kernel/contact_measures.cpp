@@ -148,14 +148,14 @@ template <NormalLaw L, bool Fused>
 }
 #endif
 
-/// On the step's kernel, so that forcing the baseline kernel forces the baseline here too;
-/// unfused on AVX2 as well (-ffp-contract=off keeps its multiplies and adds apart there, as
-/// in the step's AVX2 kernel).
+/// On the step's kernel, so that forcing the baseline kernel forces the baseline here too
+/// (the AVX2 clone for the AVX-512 kernel as well: the same bits); unfused on AVX2 as well
+/// (-ffp-contract=off keeps its multiplies and adds apart there, as in the step's AVX2 kernel).
 template <NormalLaw L>
 PairSums pair_sums_of(const PassInput& in) {
   const bool fused = fused_polynomial();
 #if defined(__x86_64__)
-  if (pair_kernel() == PairKernel::avx2)
+  if (pair_kernel() != PairKernel::baseline)
     return fused ? pair_sums_avx2<L, true>(in) : pair_sums_avx2<L, false>(in);
 #endif
   return fused ? pair_sums_baseline<L, true>(in) : pair_sums_baseline<L, false>(in);

@@ -185,10 +185,12 @@ struct PairForces {
 /// The instruction set of the step's pair kernel (pair_kernel.hpp) and of the block's pass
 /// around it (pair sums and correction, system_step.cpp): the build's baseline (SSE2 in the
 /// default x86-64 build, two lanes per instruction, disks corrected one by one; a native
-/// build with AVX2 corrects as the AVX2 pass does) or AVX2 (four lanes; velocity Verlet
-/// corrects four disks at a time; x86-64 only). By default the widest the processor runs;
-/// both give the same bits. Chosen here by tests and benchmarks, for the whole process.
-enum class PairKernel { baseline, avx2 };
+/// build with AVX2 corrects as the AVX2 pass does), AVX2 (four lanes; velocity Verlet
+/// corrects four disks at a time; x86-64 only) or AVX-512 (the same four lanes, with
+/// AVX-512's mask registers, 32 vector registers and narrowing moves: F, VL, DQ and BW). By
+/// default the widest the processor runs; all give the same bits. Chosen here by tests and
+/// benchmarks, for the whole process.
+enum class PairKernel { baseline, avx2, avx512 };
 [[nodiscard]] bool pair_kernel_available(PairKernel kernel);
 /// Throws Error if this processor (or build) does not have `kernel`.
 void use_pair_kernel(PairKernel kernel);

@@ -4,8 +4,8 @@
 ///   2. pair forces, added straight into the two disks' force sums;
 ///   3. per disk, once its sum is complete (dem/detail/disk_update.hpp): wall contacts, field,
 ///      correction (and, in a fused velocity Verlet step, the disk's prediction for the next
-///      step, which then needs only the walls predicted in stage 1); in the AVX2 pass,
-///      velocity Verlet corrects four disks at a time (correct_disks);
+///      step, which then needs only the walls predicted in stage 1); in the AVX2 and AVX-512
+///      passes, velocity Verlet corrects four disks at a time (correct_disks);
 ///   4. the walls: applied load, the disks' reactions, correction;
 ///   5. the energy ledger and the counters.
 ///
@@ -14,7 +14,7 @@
 /// `first`, each row by `second`): the pairs in which it is `second` (all in rows before its
 /// own), then its own row. Once row i is done, no later row contains disk i (a row holds
 /// only larger indices), so disk i is corrected in the same pass: right there, or in the
-/// AVX2 pass once its aligned group of four disks is complete (correct_disks).
+/// AVX2 and AVX-512 passes once its aligned group of four disks is complete (correct_disks).
 /// With T threads, the disks are cut into T contiguous blocks of equal pair counts, each
 /// beginning at a multiple of four disks. A pair whose `second` lies in a later block than
 /// its `first` (a cross pair; few, along the blocks' borders) is computed first, into a
@@ -112,15 +112,16 @@ void System::predict_walls() {
 
 namespace {
 
-// Both kernels are the one body, pair_run, compiled for two instruction sets (and so is the
-// block's pass around it, block_pass): the baseline and AVX2 with FMA. They give the same
-// bits: this file is compiled with -ffp-contract=off (dem/CMakeLists.txt), so the only
-// fused multiply–adds are the explicit simd::fma of the lens polynomial, which round once
-// with or without the instruction. Every function they call with a simd::Vd (simd.hpp,
-// the generic contact model and lens polynomial, disk_update.hpp's predictor and correction) is
-// always inlined, so none is called out of line: GCC passes a 32-byte vector in a register
-// from AVX code and in memory from SSE2 code, so such a call between the two would be
-// wrong (at -O0 and -O1 GCC does not inline plain `inline` templates). The test
+// The kernels are the one body, pair_run, compiled for three instruction sets (and so is the
+// block's pass around it, block_pass): the baseline, AVX2 with FMA, and AVX-512 (F, VL, DQ,
+// BW) besides. They give the same bits: this file is compiled with -ffp-contract=off
+// (dem/CMakeLists.txt), so the only fused multiply–adds are the explicit simd::fma of the
+// lens polynomial, which round once with or without the instruction, and AVX-512 changes
+// how lanes are selected, masked and stored, not what is computed in them. Every function they call
+// with a simd::Vd (simd.hpp, the generic contact model and lens polynomial, disk_update.hpp's
+// predictor and correction) is always inlined, so none is called out of line: GCC passes a 32-byte
+// vector in a register from AVX code and in memory from SSE2 code, so such a call between the two
+// would be wrong (at -O0 and -O1 GCC does not inline plain `inline` templates). The test
 // dem_no_vector_calls (tests/CMakeLists.txt) checks that the DEM library defines no
 // function with a vector in its signature.
 #if defined(__x86_64__)
@@ -132,6 +133,12 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
                                                detail::StepTally& tally) {
   detail::pair_run<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 }
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous>
+[[gnu::target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw")]] void pair_run_avx512(
+    const detail::StepContext& c, const detail::DiskView& p, const detail::PairView& q,
+    const detail::PairRun& run, const detail::PairOut& out, detail::StepTally& tally) {
+  detail::pair_run<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
+}
 #endif
 
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous>
@@ -141,22 +148,19 @@ void pair_run_baseline(const detail::StepContext& c, const detail::DiskView& p,
   detail::pair_run<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 }
 
-/// Whether this processor has AVX2 and FMA, which the AVX2 kernel is compiled for.
-bool have_avx2() {
-  return detail::processor_has_avx2_fma();
-}
-
-/// The kernel in use: −1 until first asked (then the widest), else 1 for AVX2, 0 for the
-/// baseline (use_pair_kernel). Read once per block's pass and per run of cross pairs.
+/// The kernel in use: −1 until first asked (then the widest), else a PairKernel's value
+/// (use_pair_kernel). Read once per block's pass and per run of cross pairs.
 std::atomic<int> kernel_choice{-1};
 
-bool use_avx2() {
+PairKernel kernel_in_use() {
   int choice = kernel_choice.load(std::memory_order_relaxed);
   if (choice < 0) {
-    choice = have_avx2() ? 1 : 0;
+    choice = static_cast<int>(detail::processor_has_avx512()     ? PairKernel::avx512
+                              : detail::processor_has_avx2_fma() ? PairKernel::avx2
+                                                                 : PairKernel::baseline);
     kernel_choice.store(choice, std::memory_order_relaxed);
   }
-  return choice == 1;
+  return static_cast<PairKernel>(choice);
 }
 
 /// Forces of the pairs of `run` into `out`, by the kernel in use (by default the widest this
@@ -165,8 +169,14 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
 void pair_forces(const detail::StepContext& c, const detail::DiskView& p, const detail::PairView& q,
                  const detail::PairRun& run, const detail::PairOut& out, detail::StepTally& tally) {
 #if defined(__x86_64__)
-  if (use_avx2())
-    return pair_run_avx2<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
+  switch (kernel_in_use()) {
+    case PairKernel::avx512:
+      return pair_run_avx512<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
+    case PairKernel::avx2:
+      return pair_run_avx2<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
+    case PairKernel::baseline:
+      break;
+  }
 #endif
   pair_run_baseline<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 }
@@ -174,21 +184,37 @@ void pair_forces(const detail::StepContext& c, const detail::DiskView& p, const 
 }  // namespace
 
 bool pair_kernel_available(PairKernel kernel) {
-  return kernel == PairKernel::baseline || have_avx2();
+  switch (kernel) {
+    case PairKernel::avx512:
+      return detail::processor_has_avx512();
+    case PairKernel::avx2:
+      return detail::processor_has_avx2_fma();
+    case PairKernel::baseline:
+      break;
+  }
+  return true;
 }
 
 void use_pair_kernel(PairKernel kernel) {
   require(pair_kernel_available(kernel), std::string("the ") + pair_kernel_name(kernel) +
                                              " pair kernel does not run on this processor");
-  kernel_choice.store(kernel == PairKernel::avx2 ? 1 : 0);
+  kernel_choice.store(static_cast<int>(kernel));
 }
 
 PairKernel pair_kernel() {
-  return use_avx2() ? PairKernel::avx2 : PairKernel::baseline;
+  return kernel_in_use();
 }
 
 const char* pair_kernel_name(PairKernel kernel) {
-  return kernel == PairKernel::avx2 ? "AVX2 (with FMA)" : "baseline (the build's instruction set)";
+  switch (kernel) {
+    case PairKernel::avx512:
+      return "AVX-512 (F, VL, DQ, BW; four lanes)";
+    case PairKernel::avx2:
+      return "AVX2 (with FMA)";
+    case PairKernel::baseline:
+      break;
+  }
+  return "baseline (the build's instruction set)";
 }
 
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger>
@@ -232,22 +258,22 @@ struct BlockPass {
 };
 
 /// Whether the build's own instruction set has AVX2 (-march=native on such a machine): then
-/// its pass corrects four disks at a time as the AVX2 pass does (in SSE2 alone, GCC builds
-/// the four-lane vectors through memory, which costs more than the scalar code).
+/// its pass corrects four disks at a time as the AVX2 and AVX-512 passes do (in SSE2 alone, GCC
+/// builds the four-lane vectors through memory, which costs more than the scalar code).
 #if defined(__AVX2__)
 constexpr bool kBaselineIsWide = true;
 #else
 constexpr bool kBaselineIsWide = false;
 #endif
 
-/// The pass of one block, compiled for two instruction sets like the pair kernel (Avx2: the
-/// AVX2 kernel, and the correction four disks at a time; else the baseline). Both give the
-/// same bits (correct_four performs correct_disk's operations lane by lane).
-template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger, bool Avx2>
+/// The pass of one block, compiled for each instruction set like the pair kernel (K: its
+/// kernel, and for AVX2 and AVX-512 the correction four disks at a time). All give the same
+/// bits (correct_four performs correct_disk's operations lane by lane).
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger, PairKernel K>
 [[gnu::always_inline]] inline void block_pass(const detail::StepContext& c,
                                               const detail::DiskView& p, const detail::PairView& q,
                                               const BlockPass& b, detail::StepTally& tally_out) {
-  constexpr bool kWide = Avx2 || kBaselineIsWide;
+  constexpr bool kWide = K != PairKernel::baseline || kBaselineIsWide;
   // A local tally: the counters stay in registers (the pairs' byte stores could alias
   // the caller's).
   detail::StepTally tally = tally_out;
@@ -280,7 +306,9 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger,
     const std::int64_t k1 = row_cross[i_end - 1];
     const detail::PairRun run{k0, nullptr, k1 - k0};
 #if defined(__x86_64__)
-    if constexpr (Avx2)
+    if constexpr (K == PairKernel::avx512)
+      pair_run_avx512<I, L, Friction, Ledger, true>(c, p, q, run, batch, tally);
+    else if constexpr (K == PairKernel::avx2)
       pair_run_avx2<I, L, Friction, Ledger, true>(c, p, q, run, batch, tally);
     else
 #endif
@@ -331,14 +359,20 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
                                                  const detail::DiskView& p,
                                                  const detail::PairView& q, const BlockPass& b,
                                                  detail::StepTally& tally) {
-  block_pass<I, L, Friction, Field, Ledger, true>(c, p, q, b, tally);
+  block_pass<I, L, Friction, Field, Ledger, PairKernel::avx2>(c, p, q, b, tally);
+}
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
+[[gnu::target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw")]] void block_pass_avx512(
+    const detail::StepContext& c, const detail::DiskView& p, const detail::PairView& q,
+    const BlockPass& b, detail::StepTally& tally) {
+  block_pass<I, L, Friction, Field, Ledger, PairKernel::avx512>(c, p, q, b, tally);
 }
 #endif
 
 template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger>
 void block_pass_baseline(const detail::StepContext& c, const detail::DiskView& p,
                          const detail::PairView& q, const BlockPass& b, detail::StepTally& tally) {
-  block_pass<I, L, Friction, Field, Ledger, false>(c, p, q, b, tally);
+  block_pass<I, L, Friction, Field, Ledger, PairKernel::baseline>(c, p, q, b, tally);
 }
 
 }  // namespace
@@ -364,7 +398,14 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
   const detail::DiskView p = step_disks(c.predict_next);
   const detail::PairView q(pairs_);
 #if defined(__x86_64__)
-  if (use_avx2()) return block_pass_avx2<I, L, Friction, Field, Ledger>(c, p, q, b, tally);
+  switch (kernel_in_use()) {
+    case PairKernel::avx512:
+      return block_pass_avx512<I, L, Friction, Field, Ledger>(c, p, q, b, tally);
+    case PairKernel::avx2:
+      return block_pass_avx2<I, L, Friction, Field, Ledger>(c, p, q, b, tally);
+    case PairKernel::baseline:
+      break;
+  }
 #endif
   block_pass_baseline<I, L, Friction, Field, Ledger>(c, p, q, b, tally);
 }
