@@ -20,10 +20,10 @@ set_source_files_properties(kernel/system_step.cpp kernel/contact_law.cpp
                             kernel/contact_measures.cpp
                             PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-Wno-psabi"
                             SKIP_PRECOMPILE_HEADERS ON)
-# Both compile their vector code twice, for the baseline and for AVX2 with FMA. Outside a
-# -march=native build, -ffp-contract=off keeps GCC from fusing multiply–adds anywhere in
-# the library (the AVX2 functions, or all of it where the baseline has FMA), so both kernels
-# and the scalar contact model give the same bits; the lens polynomial's fused
+# They compile their vector code for the baseline and for AVX2 with FMA (the step also for
+# AVX-512). Outside a -march=native build, -ffp-contract=off keeps GCC from fusing
+# multiply–adds anywhere in the library (the AVX2 and AVX-512 functions, or all of it where
+# the baseline has FMA), so every kernel and the scalar contact model give the same bits; the lens polynomial's fused
 # multiply–adds are explicit (std::fma, exact either way; docs/dem.md, "The pair kernel").
 if(NOT SHAKEDOWN_NATIVE)
   target_compile_options(shakedown_dem PRIVATE -ffp-contract=off)

@@ -1093,7 +1093,7 @@ TEST_F(PreparedSample, ContactMeasuresHaveTheBitsOfTheContactModelPairByPair) {
   // The pass behind internal_stress, elastic_energy and contact_measures computes the
   // contacts four at a time (contact_measures.cpp) on the step's kernel; each sum must have
   // the bits of the contact model applied one pair after the other in pair order, then the
-  // walls, for both laws, with and without fused multiply–adds, on both kernels, for the
+  // walls, for both laws, with and without fused multiply–adds, on every kernel, for the
   // prepared sample and with disks pressed deep into others (the general lens-area formula,
   // in the pass's lanes and in the energy's quadrature nodes).
   struct Restore {
@@ -1428,9 +1428,9 @@ TEST_F(PreparedSample, EveryNarrowerPairKernelGivesTheBitsOfTheWidestOne) {
   }
 }
 
-TEST_F(PreparedSample, WithoutFusedMultiplyAddsBothKernelsStillAgree) {
+TEST_F(PreparedSample, WithoutFusedMultiplyAddsEveryPairKernelStillAgrees) {
   // A processor without FMA evaluates the lens polynomial with a multiply and an add on
-  // every path (contact_law.hpp, fused_polynomial): the two kernels must still give the
+  // every path (contact_law.hpp, fused_polynomial): every kernel must still give the
   // same bits, here on 1 and 3 threads, and the choice must reach the kernel (the
   // trajectory differs from the fused one, by round-off that the packing amplifies).
   const std::vector<PairKernel> wide_kernels = wide_pair_kernels();
@@ -1468,7 +1468,7 @@ TEST_F(PreparedSample, WithoutFusedMultiplyAddsBothKernelsStillAgree) {
   }
 }
 
-TEST_F(PreparedSample, BothKernelsGiveTheSameBitsUnderTheCentralField) {
+TEST_F(PreparedSample, EveryPairKernelGivesTheSameBitsUnderTheCentralField) {
   // The preparation's central field adds a force per disk in the correction, which the AVX2
   // pass makes four disks at a time and the baseline one by one (system_step.cpp,
   // correct_four): the same operations, so the same bits. The field is the preparation's
@@ -1497,7 +1497,7 @@ TEST_F(PreparedSample, BothKernelsGiveTheSameBitsUnderTheCentralField) {
   }
 }
 
-TEST_F(PreparedSample, BothPairKernelsGiveTheSameBitsForEveryLawIntegratorAndThreadCount) {
+TEST_F(PreparedSample, EveryPairKernelGivesTheSameBitsForEveryLawIntegratorAndThreadCount) {
   // The 16 step variants with the ledger (friction on and off, both laws and integrators,
   // 1 and 3 threads: the cross pairs take the kernel's indirect path), from the prepared
   // sample and from the sample squeezed by 1.5 % (overlaps of a few % of a radius, where

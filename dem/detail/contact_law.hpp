@@ -161,7 +161,7 @@ inline std::atomic<int> fused_choice{-1};
 /// processor has FMA. Fused, the area law's step is 5–6 % faster (docs/dem.md, "The pair
 /// kernel"); without the instruction the C library's exact fma is some 40 times slower per
 /// call, so a processor without it takes a multiply and an add, and its area-law
-/// trajectories differ from an FMA processor's at round-off. Every path (either kernel,
+/// trajectories differ from an FMA processor's at round-off. Every path (every kernel,
 /// any thread count, the scalar overlap_area, the energy) reads this one choice.
 inline bool fused_polynomial() {
   int choice = detail::fused_choice.load(std::memory_order_relaxed);

@@ -117,8 +117,10 @@ struct PairRun {
 /// One group of up to four pairs, lanes 0 … valid − 1 (a short group repeats its last pair
 /// in the remaining lanes, whose results are not stored). Advances each pair's spring and
 /// contact flags, writes its force (zero if it does not overlap) and, with the ledger, its
-/// losses, and counts into the lane counters and `tally`.
-template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous, bool Full>
+/// losses, and counts into the lane counters and `tally`. NarrowFlags: the kernel has a
+/// narrowing move (AVX-512) for the pairs' byte flags.
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous, bool Full,
+          bool NarrowFlags>
 [[gnu::always_inline]] inline void pair_group(const StepContext& c, const DiskView& p,
                                               const PairView& q, const PairRun& run,
                                               std::int64_t l0, int valid, const PairOut& out,
@@ -241,15 +243,25 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
     }
   }
   if constexpr (Contiguous && Full) {
-    // The flags as 0/1 bytes, narrowed from the lane masks as one vector (one vpmovqb in
-    // AVX-512). Written lane by lane, GCC 12's SLP vectoriser turns the loop into a vector
-    // select that it then fails to expand for an AVX-512VL target (an internal compiler
-    // error).
-    using Bytes = std::uint8_t __attribute__((vector_size(4)));
-    const Bytes touching = __builtin_convertvector(-touch, Bytes);
-    const Bytes sliding = __builtin_convertvector(-slides, Bytes);
-    std::memcpy(q.touching + k[0], &touching, sizeof touching);
-    std::memcpy(q.sliding + k[0], &sliding, sizeof sliding);
+    if constexpr (NarrowFlags) {
+      // The flags as 0/1 bytes, narrowed from the lane masks as one vector (one vpmovqb).
+      // Written lane by lane, GCC 12's SLP vectoriser turns the loop into a vector select
+      // that it then fails to expand for an AVX-512VL target (an internal compiler error).
+      // Without AVX-512 the conversion is eight scalar moves, slower than the loop.
+      using Bytes = std::uint8_t __attribute__((vector_size(4)));
+      const Bytes touching = __builtin_convertvector(-touch, Bytes);
+      const Bytes sliding = __builtin_convertvector(-slides, Bytes);
+      std::memcpy(q.touching + k[0], &touching, sizeof touching);
+      std::memcpy(q.sliding + k[0], &sliding, sizeof sliding);
+    } else {
+      std::uint8_t touching[simd::kLanes], sliding[simd::kLanes];
+      for (int l = 0; l < simd::kLanes; ++l) {
+        touching[l] = touch[l] != 0;
+        sliding[l] = slides[l] != 0;
+      }
+      std::memcpy(q.touching + k[0], touching, sizeof touching);
+      std::memcpy(q.sliding + k[0], sliding, sizeof sliding);
+    }
     simd::store(q.xi + k[0], xi_new);
     if constexpr (Friction && I == IntegratorKind::gear5) simd::store(q.vt_last + k[0], vt_new);
   } else {
@@ -272,7 +284,8 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
 }
 
 /// Forces of the pairs of `run`, lane l of the run into out[l]; counts into `tally`.
-template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous>
+template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contiguous,
+          bool NarrowFlags = false>
 [[gnu::always_inline]] inline void pair_run(const StepContext& c, const DiskView& p,
                                             const PairView& q, const PairRun& run,
                                             const PairOut& out, StepTally& tally) {
@@ -288,10 +301,10 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
   simd::Vm counts[4] = {};
   std::int64_t l0 = 0;
   for (; l0 + simd::kLanes <= rl.count; l0 += simd::kLanes)
-    pair_group<I, L, Friction, Ledger, Contiguous, true>(cl, pl, ql, rl, l0, simd::kLanes, ol,
-                                                         counts, tl);
+    pair_group<I, L, Friction, Ledger, Contiguous, true, NarrowFlags>(cl, pl, ql, rl, l0,
+                                                                      simd::kLanes, ol, counts, tl);
   if (l0 < rl.count)
-    pair_group<I, L, Friction, Ledger, Contiguous, false>(
+    pair_group<I, L, Friction, Ledger, Contiguous, false, NarrowFlags>(
         cl, pl, ql, rl, l0, static_cast<int>(rl.count - l0), ol, counts, tl);
   tally = tl;
   std::int64_t* totals[4] = {&tally.contacts, &tally.made, &tally.broken, &tally.sliding};

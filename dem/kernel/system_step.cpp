@@ -137,7 +137,7 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
 [[gnu::target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw")]] void pair_run_avx512(
     const detail::StepContext& c, const detail::DiskView& p, const detail::PairView& q,
     const detail::PairRun& run, const detail::PairOut& out, detail::StepTally& tally) {
-  detail::pair_run<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
+  detail::pair_run<I, L, Friction, Ledger, Contiguous, true>(c, p, q, run, out, tally);
 }
 #endif
 
