@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# Every speed figure of README's "Speed" section, written to bench/peer/results/:
+# The speed study (bench/peer/README.md, "The speed study"), written to bench/peer/results/
+# (README's "Speed" table is the shorter run_peer.sh run of "The AVX-512 kernel and
+# LIGGGHTS", results/peer_default_liggghts.*):
 #   peer_native.csv    run_peer.sh in the -march=native build (N = 400 … 160 000, best of 2)
 #   peer_default.csv   the same in the default build (x86-64 baseline, what users get)
 #   threads_laws.csv   our step alone: 1 and 2 threads (with the digest that shows the
