@@ -23,8 +23,9 @@ set_source_files_properties(kernel/system_step.cpp kernel/contact_law.cpp
 # They compile their vector code for the baseline and for AVX2 with FMA (the step also for
 # AVX-512). Outside a -march=native build, -ffp-contract=off keeps GCC from fusing
 # multiply–adds anywhere in the library (the AVX2 and AVX-512 functions, or all of it where
-# the baseline has FMA), so every kernel and the scalar contact model give the same bits; the lens polynomial's fused
-# multiply–adds are explicit (std::fma, exact either way; docs/dem.md, "The pair kernel").
+# the baseline has FMA), so every kernel and the scalar contact model give the same bits; the
+# lens polynomial's fused multiply–adds are explicit (std::fma, exact either way;
+# docs/dem.md, "The pair kernel").
 if(NOT SHAKEDOWN_NATIVE)
   target_compile_options(shakedown_dem PRIVATE -ffp-contract=off)
 else()

@@ -148,20 +148,10 @@ void pair_run_baseline(const detail::StepContext& c, const detail::DiskView& p,
   detail::pair_run<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
 }
 
-/// The kernel in use: −1 until first asked (then the widest), else a PairKernel's value
-/// (use_pair_kernel). Read once per block's pass and per run of cross pairs.
+/// The kernel in use (pair_kernel): −1 until first asked (then the widest), else a
+/// PairKernel's value (use_pair_kernel). Read once per block's pass and per run of cross
+/// pairs.
 std::atomic<int> kernel_choice{-1};
-
-PairKernel kernel_in_use() {
-  int choice = kernel_choice.load(std::memory_order_relaxed);
-  if (choice < 0) {
-    choice = static_cast<int>(detail::processor_has_avx512()     ? PairKernel::avx512
-                              : detail::processor_has_avx2_fma() ? PairKernel::avx2
-                                                                 : PairKernel::baseline);
-    kernel_choice.store(choice, std::memory_order_relaxed);
-  }
-  return static_cast<PairKernel>(choice);
-}
 
 /// Forces of the pairs of `run` into `out`, by the kernel in use (by default the widest this
 /// processor runs; use_pair_kernel).
@@ -169,7 +159,7 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Ledger, bool Contig
 void pair_forces(const detail::StepContext& c, const detail::DiskView& p, const detail::PairView& q,
                  const detail::PairRun& run, const detail::PairOut& out, detail::StepTally& tally) {
 #if defined(__x86_64__)
-  switch (kernel_in_use()) {
+  switch (pair_kernel()) {
     case PairKernel::avx512:
       return pair_run_avx512<I, L, Friction, Ledger, Contiguous>(c, p, q, run, out, tally);
     case PairKernel::avx2:
@@ -202,7 +192,14 @@ void use_pair_kernel(PairKernel kernel) {
 }
 
 PairKernel pair_kernel() {
-  return kernel_in_use();
+  int choice = kernel_choice.load(std::memory_order_relaxed);
+  if (choice < 0) {
+    choice = static_cast<int>(detail::processor_has_avx512()     ? PairKernel::avx512
+                              : detail::processor_has_avx2_fma() ? PairKernel::avx2
+                                                                 : PairKernel::baseline);
+    kernel_choice.store(choice, std::memory_order_relaxed);
+  }
+  return static_cast<PairKernel>(choice);
 }
 
 const char* pair_kernel_name(PairKernel kernel) {
@@ -398,7 +395,7 @@ void System::forces_and_correct(const detail::StepContext& c, Block& block,
   const detail::DiskView p = step_disks(c.predict_next);
   const detail::PairView q(pairs_);
 #if defined(__x86_64__)
-  switch (kernel_in_use()) {
+  switch (pair_kernel()) {
     case PairKernel::avx512:
       return block_pass_avx512<I, L, Friction, Field, Ledger>(c, p, q, b, tally);
     case PairKernel::avx2:
