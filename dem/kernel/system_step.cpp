@@ -294,6 +294,10 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger,
   // disks corrected, in pair order. A batch ends at a row with cross pairs (computed
   // before, by cross_forces).
   const detail::PairOut& batch = b.batch;  // partition_blocks sizes it to the longest row
+  // The losses of the pairs, one sum each in pair order over the whole block: its bits do
+  // not depend on where the batches end, nor on which pairs the list holds besides the
+  // contacts (a pair that does not touch adds an exact zero), so not on the skin either.
+  double fric_loss = tally.fric_loss, visc_loss = tally.visc_loss;
   for (std::int64_t i = b.begin; i < b.end;) {
     const std::int64_t k0 = row_start[i];
     std::int64_t i_end = i + 1;
@@ -315,11 +319,10 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger,
     // that the tallies do not depend on the kernel or on how the pairs fell into lanes): in
     // the loop of the forces, their chains of additions wait for each other's results while
     // the forces are added, not after them.
-    double fric = 0.0, visc = 0.0;
     for (std::int64_t k = k0; k < k1; ++k) {
       if constexpr (Ledger) {
-        fric += batch.fric[k - k0];
-        visc -= batch.visc[k - k0];
+        fric_loss += batch.fric[k - k0];
+        visc_loss -= batch.visc[k - k0];
       }
       const double fx = batch.fx[k - k0], fy = batch.fy[k - k0], torque = batch.torque[k - k0];
       detail::ForceSum& own = sums[q.first[k]];
@@ -330,10 +333,6 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger,
       other.fx -= fx;
       other.fy -= fy;
       other.torque += torque;
-    }
-    if constexpr (Ledger) {
-      tally.fric_loss += fric;
-      tally.visc_loss += visc;
     }
     // Only the batch's last row can have cross pairs; they come last in its row.
     detail::ForceSum& last = sums[i_end - 1];
@@ -346,6 +345,8 @@ template <IntegratorKind I, NormalLaw L, bool Friction, bool Field, bool Ledger,
     corrected = detail::correct_disks<I, Field, Ledger, kWide>(c, p, corrected, i, i == b.end, sums,
                                                                *b.reactions, tally, max_disp2);
   }
+  tally.fric_loss = fric_loss;
+  tally.visc_loss = visc_loss;
   tally.max_disp2 = max_disp2;
   tally_out = tally;
 }
