@@ -410,9 +410,46 @@ TEST(NormalStiffness, BoundHoldsOverTheAllowedOverlaps) {
   }
 }
 
+/// Σ_i w_i t_i^{3/2} t_i^k over a rule's nodes (and its Radau node t = 1), in long double.
+template <std::size_t N>
+Real rule_moment(const detail::EnergyRule<N>& rule, int k) {
+  Real sum = rule.end;
+  for (std::size_t i = 0; i < N; ++i) {
+    const Real t = rule.node[i];
+    sum += static_cast<Real>(rule.weight[i]) * std::pow(t, 1.5L) * std::pow(t, k);
+  }
+  return sum;
+}
+
+TEST(OverlapAreaEnergy, RulesIntegrateTheirMomentsExactly) {
+  // A rule for the weight t^{3/2} on [0, 1] integrates t^{3/2} t^k exactly up to its degree:
+  // ∫_0^1 t^{k + 3/2} dt = 2/(2k + 5); below 2N for N Gauss nodes, below 2N + 1 for N free
+  // nodes and the Radau node t = 1. The tables hold each node and weight rounded to double
+  // (half an ulp each); a node's error enters t^{k + 3/2} k + 3/2 times, so the moment is
+  // asserted to (k + 3) eps relative. A wrong digit in either table fails it, and the next
+  // moment, which the rule does not integrate, misses by far more (2e-4 for the Radau rule,
+  // 9e-10 for eight Gauss nodes).
+  auto check = [](const auto& rule, int degree, const char* what) {
+    for (int k = 0; k <= degree + 1; ++k) {
+      const Real exact = 2.0L / (2 * k + 5);
+      const double relative = static_cast<double>(rule_moment(rule, k) / exact) - 1.0;
+      if (k <= degree) {
+        EXPECT_NEAR(relative, 0.0, (k + 3) * kEps) << what << ", k = " << k;
+      } else {
+        EXPECT_GT(std::abs(relative), 1e3 * (k + 3) * kEps) << what << ", k = " << k;
+      }
+    }
+  };
+  check(detail::kEnergyRadau, 6, "Radau, three free nodes");
+  check(detail::kEnergyGauss, 15, "eight Gauss nodes");
+}
+
 TEST(OverlapAreaEnergy, AgreesWithTheQuadratureOfTheForce) {
   // The library claims a relative error below 1e-12 up to the blow-up limit s = max(a, b);
-  // the long-double reference is accurate to ~1e-18.
+  // the long-double reference is accurate to ~1e-18. The rules' own error is far below
+  // round-off (docs/dem.md, "Stored energy"): what is left is the rounding of δ and of the
+  // areas at the nodes, up to a few hundred eps where the general lens formula cancels
+  // (δ ~ 0.1 min(a, b) with disparate radii).
   const double k_n = 3.0;
   for (const Pair& p : kPairs) {
     for (double rel : {1e-6, 1e-3, 0.01, 0.1, 0.3, 0.6, 0.9, 1.0}) {
@@ -459,9 +496,9 @@ TEST(OverlapAreaEnergy, ManyContactsAtOnceHaveTheBitsOfOneAtATime) {
 
 TEST(OverlapAreaEnergy, DerivativeIsMinusTheForce) {
   // dU/ds = −f_n. Fourth-order central difference with h = 1e-3 δ: truncation (h/δ)⁴ ~ 1e-12
-  // relative; the 16-point rule's own error (≤ 1e-12 relative, smooth in s) differentiates to
+  // relative; the rule's own error (below 1e-15 relative, smooth in s) differentiates to
   // the same order; asserted 1e-9 f. Plus round-off that is not smooth in s: the nodes
-  // s' = (a + b) − u² are rounded by eps (a + b), a relative error (5/2) eps (a + b)/δ in
+  // s' = (a + b) − δ t are rounded by eps (a + b), a relative error (5/2) eps (a + b)/δ in
   // U ∝ δ^{5/2}, amplified by (1 + 8 + 8 + 1)/(12 h) (≈ 2e-9 f for a/b = 4 at δ = 1e-4 b).
   const double k_n = 1.0;
   for (const Pair& p : kPairs) {

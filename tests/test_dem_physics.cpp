@@ -998,7 +998,8 @@ TEST_F(PreparedSample, InternalStressOfAFreshSystemFromAPacking) {
 }
 
 /// The contacts' measures by the scalar contact model, one pair after the other in pair
-/// order, then the walls in disk order: what System::contact_measures must give bit for bit.
+/// order (a contact's normal and spring energy as one term), then the walls in disk order:
+/// what System::contact_measures must give bit for bit.
 /// Also the scale of the sums (the sums of the terms' magnitudes) and how many contacts take
 /// the general lens-area formula and how many have one disk inside the other.
 struct ScalarMeasures {
@@ -1017,22 +1018,28 @@ ScalarMeasures scalar_contact_measures(const System& system, NormalLaw law) {
   double sxx = 0.0, syy = 0.0, sxy = 0.0, scale = 0.0;
   for (std::size_t k = 0; k < q.size(); ++k) {
     const auto i = q.first[k], j = q.second[k];
+    // The step's contact test, frame and elastic force (from the disks' reciprocals).
     const double lx = p.x[i] - p.x[j], ly = p.y[i] - p.y[j];
-    const double ri = p.radius[i], rj = p.radius[j], s = std::hypot(lx, ly);
-    if (s >= ri + rj) continue;
+    const double ri = p.radius[i], rj = p.radius[j], reach = ri + rj;
+    const double s2 = lx * lx + ly * ly;
+    if (s2 >= reach * reach) continue;
+    const contact::PairFrame g = contact::pair_geometry(lx, ly, s2, reach);
+    const double s = g.s, inv_ri = p.inv_radius[i], inv_rj = p.inv_radius[j];
     ++m.contacts;
-    m.general += !lens_chord(ri, rj, s, 1.0 / ri, 1.0 / rj, 1.0 / s).fits;
+    m.general += !lens_chord(ri, rj, s, inv_ri, inv_rj, g.inv_s).fits;
     m.inside += s <= std::abs(ri - rj);
-    const double fn = contact::elastic_normal(law, k_n, ri, rj, s);
+    const double fn = law == NormalLaw::overlap_area
+                          ? contact::elastic_normal<NormalLaw::overlap_area>(
+                                k_n, ri, rj, s, inv_ri, inv_rj, g.inv_s, g.inv_reach)
+                          : contact::elastic_normal<NormalLaw::linear>(
+                                k_n, ri, rj, s, inv_ri, inv_rj, g.inv_s, g.inv_reach);
     const double ft = -k_t * q.xi[k];
-    const double nx = lx / s, ny = ly / s, tx = -ny, ty = nx;
-    const double fx = fn * nx + ft * tx, fy = fn * ny + ft * ty;
+    const double fx = fn * g.nx + ft * g.tx, fy = fn * g.ny + ft * g.ty;
     sxx += fx * lx;
     syy += fy * ly;
     sxy += 0.5 * (fx * ly + fy * lx);
     scale += std::abs(fx * lx) + std::abs(fy * ly) + std::abs(fx * ly) + std::abs(fy * lx);
-    m.energy += contact::normal_energy(law, k_n, ri, rj, s);
-    m.energy += 0.5 * k_t * q.xi[k] * q.xi[k];
+    m.energy += contact::normal_energy(law, k_n, ri, rj, s) + 0.5 * k_t * q.xi[k] * q.xi[k];
   }
   for (std::size_t i = 0; i < p.size(); ++i) {
     const double r = p.radius[i];

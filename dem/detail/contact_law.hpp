@@ -8,9 +8,11 @@
 /// is positive.
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstddef>
+#include <type_traits>
 
 #include "dem/detail/simd.hpp"
 
@@ -301,10 +303,123 @@ inline double linear_force(double k_n, double a, double b, double s) {
   return k_n * std::max(a + b - s, 0.0);
 }
 
+namespace detail {
+/// A quadrature rule for ∫_0^1 t^{3/2} f(t) dt: the weight function of the overlap-area
+/// energy (below), whose lens area grows as δ^{3/2} from touching. `node` holds the free
+/// nodes; `weight` is w_i / t_i^{3/2}, the weight of the area itself at t_i. A Gauss rule of
+/// N nodes integrates t^{3/2} p(t) exactly for every polynomial p of degree below 2N; the
+/// Gauss–Radau rule adds the fixed node t = 1 (the contact's own centre distance, whose
+/// area the contacts' pass has already computed for the stress) with weight `end` and is
+/// exact below degree 2N + 1. Nodes and weights from the orthogonal polynomials of t^{3/2}
+/// (Gauss) and t^{3/2} (1 − t) (Radau), computed in exact rationals and 50-digit roots
+/// (docs/dem.md, "Stored energy"); tests/test_contact_law.cpp checks the moments.
+template <std::size_t N>
+struct EnergyRule {
+  std::array<double, N> node, weight;
+  double end = 0.0;
+};
+inline constexpr EnergyRule<3> kEnergyRadau = {
+    {0.2107571590713304987283, 0.5354471532886804703824, 0.8420309817576360897128},
+    {0.2857341817081842043827, 0.339871405521709904397, 0.2507348187411768450795},
+    1.0 / 22.0};
+inline constexpr EnergyRule<8> kEnergyGauss = {
+    {0.05791174814815122258464, 0.1646563927194335954841, 0.3093117235119766739169,
+     0.4753702773462842263293, 0.6438645194882265758272, 0.7955468717176367106375,
+     0.9130926522684726391618, 0.9831029576569612132015},
+    {0.0833087900202993507402, 0.1281430863543823841564, 0.15838330825694608194,
+     0.1705357146364492865495, 0.1632075373300234779165, 0.1372360230987310295065,
+     0.09559416558539936777062, 0.04311879725279585474459}};
+/// The overlap δ / min(a, b) up to which the Radau rule is used (eight Gauss nodes beyond,
+/// up to the blow-up limit s = max(a, b)). A rule's own error is that of the area's Taylor
+/// series in δ beyond its degree: for radius ratios up to 4, at most 2e-16 relative for the
+/// Radau rule at this limit and 1e-18 at the overlaps of a loaded packing (δ / r ~ 0.05),
+/// and below 4e-16 for eight nodes at the blow-up limit.
+inline constexpr double kEnergyRadauOverlap = 0.1;
+
+// The helpers below take vectors by value and are always inlined, as simd.hpp's are (no call
+// passes one).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+/// The lens area at centre distance s from the reciprocals, with overlap_area's bits: the
+/// polynomial where it fits, else overlap_area's other paths (lane by lane for a simd::Vd, in
+/// the lanes `use`).
+template <bool Fused, class T, class M>
+[[gnu::always_inline]] inline T area_at(T a, T b, T s, T inv_a, T inv_b, T inv_s, M use) {
+  if constexpr (std::is_same_v<T, double>) {
+    (void)use;
+    return overlap_area(a, b, s, inv_a, inv_b, inv_s);
+  } else {
+    const LensChord<T> lens = lens_chord(a, b, s, inv_a, inv_b, inv_s);
+    T area = lens_area<Fused>(lens);
+    overlap_area_in_lanes(area, use & ~lens.fits, a, b, s, inv_a, inv_b, inv_s);
+    return area;
+  }
+}
+
+/// U = k/(2(a+b)) ∫_s^{a+b} A(s') ds' with s' = (a+b) − δ t, t ∈ [0, 1]: δ ∫_0^1 A dt, by
+/// `rule`, its free nodes in order, then (Radau) `area_end`, the area at s. Each node's area
+/// has the bits of overlap_area(a, b, s'). Generic in T: a double, or a simd::Vd of four
+/// contacts (`use`: the lanes whose areas count), each lane the double's operations.
+template <bool Fused, std::size_t N, class T, class M>
+[[gnu::always_inline]] inline T energy_by_rule(double k_n, T a, T b, T inv_a, T inv_b, T contact,
+                                               T delta, T area_end, M use,
+                                               const EnergyRule<N>& rule) {
+  T sum{};
+  for (std::size_t n = 0; n < N; ++n) {
+    const T at = contact - delta * rule.node[n];
+    sum += rule.weight[n] * area_at<Fused>(a, b, at, inv_a, inv_b, 1.0 / at, use);
+  }
+  if (rule.end != 0.0) sum += rule.end * area_end;
+  return k_n / (2.0 * contact) * sum * delta;
+}
+
+/// U(s) of the overlap-area law (overlap_area_energy) from the reciprocals 1/a, 1/b and
+/// `area`, the lens area at s (area_at, with 1/s as the pair frame gives it:
+/// contact::pair_geometry); 0 for s ≥ a + b. The Radau rule up to kEnergyRadauOverlap, eight
+/// Gauss nodes beyond. Fused as fused_polynomial().
+template <bool Fused>
+[[gnu::always_inline]] inline double area_energy(double k_n, double a, double b, double inv_a,
+                                                 double inv_b, double s, double area) {
+  const double contact = a + b;
+  if (s >= contact) return 0.0;
+  const double delta = contact - s;
+  if (delta <= kEnergyRadauOverlap * simd::min(a, b))
+    return energy_by_rule<Fused>(k_n, a, b, inv_a, inv_b, contact, delta, area, true, kEnergyRadau);
+  return energy_by_rule<Fused>(k_n, a, b, inv_a, inv_b, contact, delta, 0.0, true, kEnergyGauss);
+}
+
+/// The same for four contacts, each lane with the bits of the double's: every lane by the
+/// Radau rule, then the rare lanes beyond its overlap again one by one; open lanes give 0.
+template <bool Fused>
+[[gnu::always_inline]] inline simd::Vd area_energy(double k_n, simd::Vd a, simd::Vd b,
+                                                   simd::Vd inv_a, simd::Vd inv_b, simd::Vd s,
+                                                   simd::Vd area) {
+  const simd::Vd contact = a + b, delta = contact - s;
+  const simd::Vm open = s >= contact;
+  // An open lane's nodes lie beyond touching (zero areas; none takes the general formula),
+  // and its energy is selected away.
+  simd::Vd e = simd::select(
+      open, simd::Vd{},
+      energy_by_rule<Fused>(k_n, a, b, inv_a, inv_b, contact, delta, area, ~open, kEnergyRadau));
+  const simd::Vm beyond = ~open & (delta > kEnergyRadauOverlap * simd::min(a, b));
+  if (simd::any(beyond)) [[unlikely]] {
+    for (int l = 0; l < simd::kLanes; ++l)
+      if (beyond[l] != 0)
+        e[l] = area_energy<Fused>(k_n, a[l], b[l], inv_a[l], inv_b[l], s[l], area[l]);
+  }
+  return e;
+}
+#pragma GCC diagnostic pop
+
+}  // namespace detail
+
 /// Elastic energy stored in an overlap-area contact, ∫_s^{a+b} f_n(s') ds'
-/// [energy/thickness], by 16-point Gauss–Legendre quadrature in u = √(a + b − s'), which
-/// makes the integrand (∝ u⁴ near touching) smooth; relative error below 1e-12 for
-/// overlaps up to the blow-up limit (tests/test_contact_law.cpp).
+/// [energy/thickness], by quadrature for the weight t^{3/2} in s' = (a + b) − δ t (the area
+/// is δ^{3/2} times a smooth function): Gauss–Radau with three free nodes and s itself up to
+/// δ = detail::kEnergyRadauOverlap min(a, b), eight Gauss nodes beyond. Relative error below
+/// 1e-12 for overlaps up to the blow-up limit (tests/test_contact_law.cpp), round-off of δ
+/// and of the areas apart: the rules' own error is below 4e-16.
 double overlap_area_energy(double k_n, double a, double b, double s);
 
 /// overlap_area_energy of `count` contacts (radii a[c], b[c] at centre distance s[c]) into
@@ -314,9 +429,11 @@ double overlap_area_energy(double k_n, double a, double b, double s);
 void overlap_area_energies(double k_n, const double* a, const double* b, const double* s,
                            double* energy, std::size_t count);
 
-/// Elastic energy of a linear contact, k_n δ² / 2.
-inline double linear_energy(double k_n, double a, double b, double s) {
-  const double d = std::max(a + b - s, 0.0);
+/// Elastic energy of a linear contact, k_n δ² / 2. Generic in T (a double, or a simd::Vd of
+/// four contacts: the contacts' pass, contact_measures.cpp).
+template <class T>
+[[gnu::always_inline]] inline T linear_energy(double k_n, T a, T b, T s) {
+  const T d = simd::max(a + b - s, T{});
   return 0.5 * k_n * d * d;
 }
 

@@ -31,12 +31,12 @@ struct PairFrameOf {
 };
 using PairFrame = PairFrameOf<double>;
 
-/// The frame from the branch vector (rx, ry) = x_i − x_j, s2 = |r|², reach = r_i + r_j and
-/// the two disks' radii, spins and velocities. Generic in T (double, or simd::Vd for four
-/// pairs at once in the step's pair kernel).
+/// The frame's geometry (every member but vn, vt) from the branch vector (rx, ry) =
+/// x_i − x_j, s2 = |r|² and reach = r_i + r_j: what the step's forces and the contacts'
+/// stress (contact_measures.cpp) share, so that the stress has the step's normals and
+/// elastic forces bit for bit. Generic in T like pair_frame.
 template <class T>
-[[gnu::always_inline]] inline PairFrameOf<T> pair_frame(T rx, T ry, T s2, T reach, T ri, T rj, T wi,
-                                                        T wj, T vxi, T vxj, T vyi, T vyj) {
+[[gnu::always_inline]] inline PairFrameOf<T> pair_geometry(T rx, T ry, T s2, T reach) {
   PairFrameOf<T> f;
   f.s = simd::sqrt(s2);
   // One division for 1/s and s/(r_i + r_j): it sits on the critical path of the pair.
@@ -48,6 +48,17 @@ template <class T>
   f.ty = f.nx;
   f.inv_reach = f.s * inv;
   f.lever = s2 * inv;
+  f.vn = f.vt = T{};
+  return f;
+}
+
+/// The frame from the branch vector (rx, ry) = x_i − x_j, s2 = |r|², reach = r_i + r_j and
+/// the two disks' radii, spins and velocities. Generic in T (double, or simd::Vd for four
+/// pairs at once in the step's pair kernel).
+template <class T>
+[[gnu::always_inline]] inline PairFrameOf<T> pair_frame(T rx, T ry, T s2, T reach, T ri, T rj, T wi,
+                                                        T wj, T vxi, T vxj, T vyi, T vyj) {
+  PairFrameOf<T> f = pair_geometry(rx, ry, s2, reach);
   const T spin = (ri * wi + rj * wj) * f.lever;
   const T vcx = vxi - vxj - spin * f.tx, vcy = vyi - vyj - spin * f.ty;
   f.vn = vcx * f.nx + vcy * f.ny;

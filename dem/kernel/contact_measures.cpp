@@ -2,19 +2,18 @@
 /// The contacts' internal stress and elastic energy (System::internal_stress,
 /// System::elastic_energy, System::contact_measures), in one pass over the pairs.
 ///
-/// Every contact's terms are computed with the scalar contact model's operations in its
-/// order, four contacts per vector where the operations are the same for each (the pair
-/// kernel's rule, dem/detail/pair_kernel.hpp), and added into each sum in pair order, then
-/// the walls in disk order: the sums have the bits of one contact after the other through
-/// contact_model.hpp. Compiled for AVX2 with FMA besides the baseline, and run on the step's
-/// kernel (pair_kernel()): on AVX2 the lens polynomial's fused multiply–adds are
-/// instructions, in the baseline each is a call of the C library's fma. The bits are those of
-/// the contact model where the library is built with -ffp-contract=off (every build but
-/// -march=native, which lets GCC fuse this pass's multiply–adds and the scalar model's
-/// differently: SHAKEDOWN_FP_CONTRACT, dem/CMakeLists.txt), as for the step.
+/// Every listed pair is computed four at a time, as the step's pair kernel does (its contact
+/// test, frame and elastic normal force: the stress is that of the forces the step applied),
+/// and each contact's terms are added into each sum in pair order, then the walls in disk
+/// order: the sums have the bits of one contact after the other through contact_model.hpp.
+/// Compiled for AVX2 with FMA besides the baseline, and run on the step's kernel
+/// (pair_kernel()): on AVX2 the lens polynomial's fused multiply–adds are instructions, in
+/// the baseline each is a call of the C library's fma. The bits are those of the contact
+/// model where the library is built with -ffp-contract=off (every build but -march=native,
+/// which lets GCC fuse this pass's multiply–adds and the scalar model's differently:
+/// SHAKEDOWN_FP_CONTRACT, dem/CMakeLists.txt), as for the step.
 
 #include <algorithm>
-#include <cmath>
 #include <cstddef>
 #include <cstdint>
 
@@ -29,7 +28,7 @@ namespace {
 
 /// The arrays and constants of one pass, and what it computes.
 struct PassInput {
-  const double *x, *y, *radius, *xi;
+  const double *x, *y, *radius, *inv_radius, *xi;
   const std::int32_t *first, *second;
   std::size_t pairs;
   double k_n, k_t;
@@ -41,96 +40,70 @@ struct PairSums {
   double xx = 0.0, yy = 0.0, xy = 0.0, energy = 0.0;
 };
 
-/// Pairs per chunk: the contacts of a chunk are gathered on the stack, then computed four
-/// at a time, then summed in pair order.
-constexpr std::size_t kChunk = 64;
-
-/// A pair whose squared distance exceeds its squared reach by this factor has
-/// hypot(l_x, l_y) > r_i + r_j whatever the rounding (a few ulps against 1e-10), so it is
-/// passed over without the call, as the test on hypot would pass it. This holds while
-/// (r_i + r_j)² is a normal number (radii above ~1e-154): a subnormal square rounds by more
-/// than a few ulps of itself.
-constexpr double kSurelyApart = 1.0 + 1e-10;
-
+/// Every listed pair is computed, four at a time and without a branch, as the step's pair
+/// kernel does: the contact test and the frame are the step's (s² < (r_i + r_j)²,
+/// contact::pair_geometry), and so is the elastic normal force, from the disks' stored
+/// reciprocals, so the stress is that of the forces the step applied. Each sum adds the
+/// terms in pair order, a contact's energy (normal plus spring) as one term; a pair that does
+/// not touch adds an exact zero, so the sums have the bits of the contacts alone, whichever
+/// pairs the list holds besides them (any skin) and on every kernel.
 template <NormalLaw L, bool Fused>
 [[gnu::always_inline]] inline PairSums pair_sums(const PassInput& in) {
   using simd::Vd;
+  using simd::Vm;
   constexpr int kLanes = simd::kLanes;
   PairSums sums;
-  for (std::size_t k0 = 0; k0 < in.pairs; k0 += kChunk) {
-    const std::size_t k1 = std::min(in.pairs, k0 + kChunk);
-    // 1. The contacts of the chunk, in pair order.
-    std::size_t n = 0;
-    double lx[kChunk], ly[kChunk], s[kChunk], ri[kChunk], rj[kChunk], xi[kChunk];
-    for (std::size_t k = k0; k < k1; ++k) {
-      const std::int32_t i = in.first[k], j = in.second[k];
-      const double dx = in.x[i] - in.x[j], dy = in.y[i] - in.y[j];
-      const double a = in.radius[i], b = in.radius[j], reach = a + b;
-      if (dx * dx + dy * dy > reach * reach * kSurelyApart) continue;
-      const double distance = std::hypot(dx, dy);
-      if (distance >= reach) continue;
-      lx[n] = dx;
-      ly[n] = dy;
-      s[n] = distance;
-      ri[n] = a;
-      rj[n] = b;
-      xi[n] = in.xi[k];
-      ++n;
+  for (std::size_t k0 = 0; k0 < in.pairs; k0 += kLanes) {
+    const int valid = static_cast<int>(std::min<std::size_t>(kLanes, in.pairs - k0));
+    std::size_t lane[kLanes];
+    std::int32_t i[kLanes], j[kLanes];
+    simd::group_lanes(k0, valid, lane);
+    for (int l = 0; l < kLanes; ++l) {
+      i[l] = in.first[lane[l]];
+      j[l] = in.second[lane[l]];
     }
-    // 2. Their terms (a short last group repeats its last contact in the other lanes).
-    double term_xx[kChunk], term_yy[kChunk], term_xy[kChunk], normal_energy[kChunk];
+    const Vd ri = simd::gather(in.radius, i), rj = simd::gather(in.radius, j);
+    const Vd rx = simd::gather(in.x, i) - simd::gather(in.x, j);
+    const Vd ry = simd::gather(in.y, i) - simd::gather(in.y, j);
+    const Vd s2 = rx * rx + ry * ry, reach = ri + rj;
+    // A short group's repeated lanes are not contacts of this group.
+    const Vm touch = ~(s2 >= reach * reach) & (Vm{0, 1, 2, 3} < valid);
+    const contact::PairFrameOf<Vd> g = contact::pair_geometry(rx, ry, s2, reach);
+    const Vd xi = simd::gather(in.xi, lane);
+    // The lens area at s: the stress's normal force, and the energy's Radau node at s.
+    Vd inv_ri{}, inv_rj{}, area{};
+    if constexpr (L == NormalLaw::overlap_area) {
+      inv_ri = simd::gather(in.inv_radius, i);
+      inv_rj = simd::gather(in.inv_radius, j);
+      area = detail::area_at<Fused>(ri, rj, g.s, inv_ri, inv_rj, g.inv_s, touch);
+    }
     if (in.stress) {
-      for (std::size_t c0 = 0; c0 < n; c0 += kLanes) {
-        const int valid = static_cast<int>(std::min<std::size_t>(kLanes, n - c0));
-        std::size_t lane[kLanes];
-        simd::group_lanes(c0, valid, lane);
-        const Vd vlx = simd::gather(lx, lane), vly = simd::gather(ly, lane);
-        const Vd vs = simd::gather(s, lane), vri = simd::gather(ri, lane);
-        const Vd vrj = simd::gather(rj, lane), vxi = simd::gather(xi, lane);
-        Vd fn;
-        if constexpr (L == NormalLaw::overlap_area) {
-          // contact::elastic_normal(law, …): the reciprocals, then overlap_area.
-          const Vd inv_ri = 1.0 / vri, inv_rj = 1.0 / vrj, inv_s = 1.0 / vs;
-          const Vd inv_reach = 1.0 / (vri + vrj);
-          const LensChord<Vd> lens = lens_chord(vri, vrj, vs, inv_ri, inv_rj, inv_s);
-          Vd area = lens_area<Fused>(lens);
-          // Every lane is a contact. (A disk inside the other is not fitted: lens_chord's
-          // s² > |a² − b²| implies s > |a − b|.)
-          overlap_area_in_lanes(area, ~lens.fits, vri, vrj, vs, inv_ri, inv_rj, inv_s);
-          fn = contact::area_normal(in.k_n, inv_reach, area);
-        } else {
-          fn = contact::linear_normal(in.k_n, vri, vrj, vs);
-        }
-        const Vd ft = -in.k_t * vxi;
-        const Vd nx = vlx / vs, ny = vly / vs, tx = -ny, ty = nx;
-        const Vd fx = fn * nx + ft * tx, fy = fn * ny + ft * ty;
-        const Vd xx = fx * vlx, yy = fy * vly, xy = 0.5 * (fx * vly + fy * vlx);
-        for (int l = 0; l < valid; ++l) {
-          term_xx[c0 + l] = xx[l];
-          term_yy[c0 + l] = yy[l];
-          term_xy[c0 + l] = xy[l];
-        }
+      Vd fn;
+      if constexpr (L == NormalLaw::overlap_area) {
+        fn = contact::area_normal(in.k_n, g.inv_reach, area);
+      } else {
+        fn = contact::linear_normal(in.k_n, ri, rj, g.s);
+      }
+      const Vd ft = -in.k_t * xi;
+      const Vd fx = fn * g.nx + ft * g.tx, fy = fn * g.ny + ft * g.ty;
+      const Vd xx = simd::select(touch, fx * rx, Vd{}), yy = simd::select(touch, fy * ry, Vd{});
+      const Vd xy = simd::select(touch, 0.5 * (fx * ry + fy * rx), Vd{});
+      for (int l = 0; l < kLanes; ++l) {
+        sums.xx += xx[l];
+        sums.yy += yy[l];
+        sums.xy += xy[l];
       }
     }
     if (in.energy) {
+      Vd normal;
       if constexpr (L == NormalLaw::overlap_area) {
-        overlap_area_energies(in.k_n, ri, rj, s, normal_energy, n);
+        // The pairs that do not touch are open lanes here.
+        normal = detail::area_energy<Fused>(in.k_n, ri, rj, inv_ri, inv_rj, g.s, area);
       } else {
-        for (std::size_t c = 0; c < n; ++c)
-          normal_energy[c] = linear_energy(in.k_n, ri[c], rj[c], s[c]);
+        normal = linear_energy(in.k_n, ri, rj, g.s);
       }
-    }
-    // 3. The sums, in pair order.
-    for (std::size_t c = 0; c < n; ++c) {
-      if (in.stress) {
-        sums.xx += term_xx[c];
-        sums.yy += term_yy[c];
-        sums.xy += term_xy[c];
-      }
-      if (in.energy) {
-        sums.energy += normal_energy[c];
-        sums.energy += 0.5 * in.k_t * xi[c] * xi[c];
-      }
+      const Vd energy = simd::select(touch, normal + 0.5 * in.k_t * xi * xi, Vd{});
+      for (int l = 0; l < kLanes; ++l) sums.energy += energy[l];
     }
   }
   return sums;
@@ -170,6 +143,7 @@ ContactMeasures System::measure_contacts(bool stress, bool energy) const {
   in.x = p_.x.data();
   in.y = p_.y.data();
   in.radius = p_.radius.data();
+  in.inv_radius = p_.inv_radius.data();
   in.xi = pairs_.xi.data();
   in.first = pairs_.first.data();
   in.second = pairs_.second.data();
