@@ -8,7 +8,8 @@
 ///   + snapshots the bare run with a snapshot after every cycle;
 ///   + history   the bare run with 1000 history samples per cycle;
 ///   as scene    the scene's own output settings,
-/// each for the same number of cycles, and prints seconds per cycle, nanoseconds per
+/// each for the same number of cycles, and what one /history sample computes alone (in
+/// microseconds and in steps), and prints seconds per cycle, nanoseconds per
 /// disk-step and the cost relative to `step`. The cycle cost and the wall time of 1000
 /// cycles (extrapolated from the measured cycles) are what the speed study's table quotes
 /// (bench/peer/README.md).
@@ -114,6 +115,20 @@ int main(int argc, char** argv) {
                  ns / step_ns, 1000.0 * per_cycle);
     };
     row("step", step_s, steps_per_cycle);
+    // What a /history row computes from the state (its contacts' stress and elastic energy,
+    // and the kinetic energy), alone, on the state the step reached: its cost in steps.
+    constexpr int kSamples = 2000;
+    double sink = 0.0;
+    const double sample_s = seconds_of([&] {
+                              for (int k = 0; k < kSamples; ++k) {
+                                const dem::ContactMeasures m = step_system.contact_measures();
+                                sink +=
+                                    m.elastic_energy + m.stress[0] + step_system.kinetic_energy();
+                              }
+                            }) /
+                            kSamples;
+    fmt::print("{:<16} {:>10.2f} us {:>9.2f} steps{}\n", "one sample", sample_s * 1e6,
+               sample_s / (step_s / static_cast<double>(steps_per_cycle)), sink == 0.0 ? " " : "");
     for (const Variant& v : variants) {
       std::vector<std::string> o = base_overrides;
       o.insert(o.end(), v.overrides.begin(), v.overrides.end());

@@ -9,7 +9,9 @@
 /// e.g. "35.2ns"); `contacts_per_disk` = 2 × disk–disk contacts / N at the end;
 /// `rebuilds_per_kstep` = neighbour-list rebuilds per 1000 steps during the timing.
 /// Complexity is fitted as O(N) per family. BM_ListBuild times one neighbour-list build
-/// (System construction) per disk, to price rebuild rates other than the ones met here.
+/// (System construction) per disk, to price rebuild rates other than the ones met here;
+/// BM_Sample what a history sample computes, per disk (its cost in steps is its
+/// per_particle over BM_Step's per_particle_step of the same law).
 ///
 /// Sample runs:
 ///   bench_dem_step                                   # all cases, ≈ 1–2 minutes
@@ -66,6 +68,28 @@ void BM_Step(benchmark::State& state, dem::NormalLaw law, dem::IntegratorKind in
   state.counters["rebuilds_per_kstep"] =
       1000.0 * static_cast<double>(system.counters().list_builds - builds_before) /
       static_cast<double>(std::max<benchmark::IterationCount>(1, state.iterations()));
+}
+
+/// What a /history row computes from the state, without the step: the contacts' stress
+/// and elastic energy (System::contact_measures) and the kinetic energy, on the same
+/// packings as BM_Step, so that per_particle here over BM_Step's per_particle_step is the
+/// sample's cost in steps.
+void BM_Sample(benchmark::State& state, dem::NormalLaw law) {
+  sb::BenchSystemSpec spec;
+  spec.count = static_cast<int>(state.range(0));
+  spec.normal_law = law;
+  spec.integrator = dem::IntegratorKind::velocity_verlet;
+  const sb::BenchPacking& packing = packing_for(spec);
+  dem::System system = sb::make_bench_system(packing);
+  system.advance(1);  // contacts and springs as a run samples them
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(system.contact_measures());
+    benchmark::DoNotOptimize(system.kinetic_energy());
+  }
+  const auto n = static_cast<double>(packing.particles.size());
+  state.SetComplexityN(static_cast<std::int64_t>(n));
+  state.counters["per_particle"] = benchmark::Counter(
+      n, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 
 /// One neighbour-list build: System construction from a copy of the particles (the copy
@@ -130,6 +154,8 @@ BENCHMARK_CAPTURE(BM_Step, area_verlet_threads2, L::overlap_area, I::velocity_ve
 BENCHMARK_CAPTURE(BM_Step, linear_gear5_threads2, L::linear, I::gear5, 2, true)->Apply(two_threads);
 BENCHMARK_CAPTURE(BM_Step, linear_verlet_threads2, L::linear, I::velocity_verlet, 2, true)
     ->Apply(two_threads);
+BENCHMARK_CAPTURE(BM_Sample, area, L::overlap_area)->Apply(one_thread);
+BENCHMARK_CAPTURE(BM_Sample, linear, L::linear)->Apply(one_thread);
 BENCHMARK(BM_ListBuild)->Apply(one_thread);
 
 /// --figures: what the benchmark systems are.
