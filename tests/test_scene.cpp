@@ -188,7 +188,7 @@ TEST(Scene, SiSceneWithOnlyTheScalesGetsThePapersGroups) {
   EXPECT_EQ(s.contact.friction, 0.1);
   EXPECT_EQ(s.loading.amplitude, 0.01);
   EXPECT_EQ(s.integration.time_step_factor, Scene{}.integration.time_step_factor);
-  EXPECT_EQ(s.integration.skin, 0.3);
+  EXPECT_EQ(s.integration.skin, Scene{}.integration.skin);
   EXPECT_EQ(s.preparation.rest_kinetic_energy, Scene{}.preparation.rest_kinetic_energy);
   EXPECT_EQ(s.output.progress_seconds, 10.0);  // wall-clock seconds in both systems
 }

@@ -42,6 +42,7 @@ dem::Scene tile_scene(dem::NormalLaw law) {
   scene.grains.count = kTileDisks;
   scene.contact.normal_law = law;
   scene.loading.p0 = confining_pressure(law);
+  scene.integration.skin = kBenchSkin;
   return scene;
 }
 
@@ -83,6 +84,7 @@ dem::Scene bench_scene(const BenchSystemSpec& spec) {
   scene.integration.threads = spec.threads;
   scene.output.energy_ledger = spec.energy_ledger;
   scene.loading.p0 = confining_pressure(spec.normal_law);
+  scene.integration.skin = kBenchSkin;
   if (spec.lammps_equivalent) {
     // A wall of mass 1e30 under a load that its contact forces nearly balance moves by
     // less than 1e-20 λ in a million steps: the fixed planes of fix wall/gran.

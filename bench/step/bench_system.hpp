@@ -48,6 +48,12 @@ inline constexpr double kLinearConfiningPressure = 1e-2;
 double confining_pressure(dem::NormalLaw law);
 
 /// What to build.
+/// The skin of every benchmark system: 0.3 λ, LAMMPS's default for these units and what the
+/// peer decks (bench/peer/in.peer, in.liggghts) are given, so that the step and the peers
+/// are timed on the same list, and the benchmark figures stay comparable with the committed
+/// ones. The scenes' default (Scene::Integration::skin) is smaller: their disks barely move.
+inline constexpr double kBenchSkin = 0.3;
+
 struct BenchSystemSpec {
   int count = 4000;  ///< disks wanted; rounded to a whole number of tiles (≥ 1)
   dem::NormalLaw normal_law = dem::NormalLaw::overlap_area;

@@ -86,8 +86,11 @@ struct IntegrationSpec {
   /// dt = factor × shortest contact period; 0 < factor ≤ stable limit. The default is from
   /// the error-against-run-time study (bench/accuracy/README.md).
   double time_step_factor = 0.1;
-  double skin = 0.3;  ///< Verlet-list skin / λ, 0.01 … 2
-  int threads = 1;    ///< OpenMP threads for one run, 1 … 256
+  /// Verlet-list skin / λ, 0.01 … 2. Small, because the disks of a loaded packing move by
+  /// far less than a skin between rebuilds even when it collapses, and a pair within the
+  /// skin but not touching costs a step as much as a contact (docs/dem.md, "The skin").
+  double skin = 0.05;
+  int threads = 1;  ///< OpenMP threads for one run, 1 … 256
 };
 
 /// What is written and how often.
