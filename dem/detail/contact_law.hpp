@@ -331,9 +331,9 @@ inline constexpr EnergyRule<8> kEnergyGauss = {
      0.09559416558539936777062, 0.04311879725279585474459}};
 /// The overlap δ / min(a, b) up to which the Radau rule is used (eight Gauss nodes beyond,
 /// up to the blow-up limit s = max(a, b)). A rule's own error is that of the area's Taylor
-/// series in δ beyond its degree: for radius ratios up to 4, at most 2e-16 relative for the
-/// Radau rule at this limit and 1e-18 at the overlaps of a loaded packing (δ / r ~ 0.05),
-/// and below 4e-16 for eight nodes at the blow-up limit.
+/// series in δ beyond its degree: for radius ratios up to 4, at most 2.4e-16 relative for
+/// the Radau rule at this limit and 1e-18 at the overlaps of a loaded packing (δ / r ≈ 0.02,
+/// at most ≈ 0.07), and below 5e-16 for eight nodes at the blow-up limit.
 inline constexpr double kEnergyRadauOverlap = 0.1;
 
 // The helpers below take vectors by value and are always inlined, as simd.hpp's are (no call
@@ -397,12 +397,13 @@ template <bool Fused>
                                                    simd::Vd area) {
   const simd::Vd contact = a + b, delta = contact - s;
   const simd::Vm open = s >= contact;
-  // An open lane's nodes lie beyond touching (zero areas; none takes the general formula),
-  // and its energy is selected away.
-  simd::Vd e = simd::select(
-      open, simd::Vd{},
-      energy_by_rule<Fused>(k_n, a, b, inv_a, inv_b, contact, delta, area, ~open, kEnergyRadau));
   const simd::Vm beyond = ~open & (delta > kEnergyRadauOverlap * simd::min(a, b));
+  // An open lane's nodes lie beyond touching (zero areas), and its energy is selected away; a
+  // lane beyond the Radau rule's overlap is done again below, so neither takes the general
+  // lens formula here.
+  simd::Vd e = simd::select(open, simd::Vd{},
+                            energy_by_rule<Fused>(k_n, a, b, inv_a, inv_b, contact, delta, area,
+                                                  ~open & ~beyond, kEnergyRadau));
   if (simd::any(beyond)) [[unlikely]] {
     for (int l = 0; l < simd::kLanes; ++l)
       if (beyond[l] != 0)
@@ -419,13 +420,14 @@ template <bool Fused>
 /// is δ^{3/2} times a smooth function): Gauss–Radau with three free nodes and s itself up to
 /// δ = detail::kEnergyRadauOverlap min(a, b), eight Gauss nodes beyond. Relative error below
 /// 1e-12 for overlaps up to the blow-up limit (tests/test_contact_law.cpp), round-off of δ
-/// and of the areas apart: the rules' own error is below 4e-16.
+/// and of the areas apart: the rules' own error is below 5e-16.
 double overlap_area_energy(double k_n, double a, double b, double s);
 
 /// overlap_area_energy of `count` contacts (radii a[c], b[c] at centre distance s[c]) into
-/// energy[c], bit for bit, a vector of contacts at a time: what a pass over all contacts
-/// calls (System::contact_measures). Runs on the step's pair kernel (pair_kernel()), so
-/// that forcing the baseline kernel forces it here too.
+/// energy[c], bit for bit, four contacts at a time (the contacts' pass of
+/// System::contact_measures computes the same inline, with the areas at s it has). Runs on
+/// the step's pair kernel (pair_kernel()), so that forcing the baseline kernel forces it here
+/// too.
 void overlap_area_energies(double k_n, const double* a, const double* b, const double* s,
                            double* energy, std::size_t count);
 

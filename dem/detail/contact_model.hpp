@@ -33,8 +33,8 @@ using PairFrame = PairFrameOf<double>;
 
 /// The frame's geometry (every member but vn, vt) from the branch vector (rx, ry) =
 /// x_i − x_j, s2 = |r|² and reach = r_i + r_j: what the step's forces and the contacts'
-/// stress (contact_measures.cpp) share, so that the stress has the step's normals and
-/// elastic forces bit for bit. Generic in T like pair_frame.
+/// stress (contact_measures.cpp) share, so that the stress takes the step's normals and
+/// elastic-force formulas at the current state. Generic in T like pair_frame.
 template <class T>
 [[gnu::always_inline]] inline PairFrameOf<T> pair_geometry(T rx, T ry, T s2, T reach) {
   PairFrameOf<T> f;

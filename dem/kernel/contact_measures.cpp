@@ -3,9 +3,10 @@
 /// System::elastic_energy, System::contact_measures), in one pass over the pairs.
 ///
 /// Every listed pair is computed four at a time, as the step's pair kernel does (its contact
-/// test, frame and elastic normal force: the stress is that of the forces the step applied),
-/// and each contact's terms are added into each sum in pair order, then the walls in disk
-/// order: the sums have the bits of one contact after the other through contact_model.hpp.
+/// test, frame and elastic-force formulas at the current state: under velocity Verlet, which
+/// corrects no position, the stress is that of the elastic forces the step applied), and each
+/// contact's terms are added into each sum in pair order, then the walls in disk order: the
+/// sums have the bits of one contact after the other through contact_model.hpp.
 /// Compiled for AVX2 with FMA besides the baseline, and run on the step's kernel
 /// (pair_kernel()): on AVX2 the lens polynomial's fused multiply–adds are instructions, in
 /// the baseline each is a call of the C library's fma. The bits are those of the contact
@@ -40,13 +41,12 @@ struct PairSums {
   double xx = 0.0, yy = 0.0, xy = 0.0, energy = 0.0;
 };
 
-/// Every listed pair is computed, four at a time and without a branch, as the step's pair
-/// kernel does: the contact test and the frame are the step's (s² < (r_i + r_j)²,
-/// contact::pair_geometry), and so is the elastic normal force, from the disks' stored
-/// reciprocals, so the stress is that of the forces the step applied. Each sum adds the
-/// terms in pair order, a contact's energy (normal plus spring) as one term; a pair that does
-/// not touch adds an exact zero, so the sums have the bits of the contacts alone, whichever
-/// pairs the list holds besides them (any skin) and on every kernel.
+/// Every listed pair is computed, four at a time and with no branch per pair, as the step's
+/// pair kernel does: the step's contact test (s² < (r_i + r_j)²), frame
+/// (contact::pair_geometry) and elastic normal force from the disks' stored reciprocals. Each
+/// sum adds the terms in pair order, a contact's energy (normal plus spring) as one term; a
+/// pair that does not touch adds an exact zero, so the sums have the bits of the contacts
+/// alone, whichever pairs the list holds besides them (any skin) and on every kernel.
 template <NormalLaw L, bool Fused>
 [[gnu::always_inline]] inline PairSums pair_sums(const PassInput& in) {
   using simd::Vd;
