@@ -421,12 +421,69 @@ Real rule_moment(const detail::EnergyRule<N>& rule, int k) {
   return sum;
 }
 
+/// The Jacobi polynomial P_n^{(α,β)}(x) on [−1, 1] (weight (1 − x)^α (1 + x)^β) by its
+/// three-term recurrence, in long double.
+Real jacobi(int n, Real alpha, Real beta, Real x) {
+  Real previous = 1, current = (alpha + 1) + (alpha + beta + 2) * (x - 1) / 2;
+  if (n == 0) return previous;
+  for (int k = 2; k <= n; ++k) {
+    const Real c = 2 * k + alpha + beta;
+    const Real next = ((c - 1) * ((alpha * alpha - beta * beta) + c * (c - 2) * x) * current -
+                       2 * (k + alpha - 1) * (k + beta - 1) * c * previous) /
+                      (2 * k * (k + alpha + beta) * (c - 2));
+    previous = current;
+    current = next;
+  }
+  return current;
+}
+/// Its derivative, (n + α + β + 1)/2 P_{n−1}^{(α+1, β+1)}.
+Real jacobi_derivative(int n, Real alpha, Real beta, Real x) {
+  return n == 0 ? 0 : (n + alpha + beta + 1) / 2 * jacobi(n - 1, alpha + 1, beta + 1, x);
+}
+/// The zero of P_n^{(α,β)} next to t_guess, as t = (1 + x)/2 ∈ [0, 1], by Newton's method.
+Real jacobi_zero(int n, Real alpha, Real beta, Real t_guess) {
+  Real x = 2 * t_guess - 1;
+  for (int k = 0; k < 20; ++k)
+    x -= jacobi(n, alpha, beta, x) / jacobi_derivative(n, alpha, beta, x);
+  return (1 + x) / 2;
+}
+
+TEST(OverlapAreaEnergy, RulesAreTheGaussAndRadauRulesOfTheirWeight) {
+  // Computed independently of the tables' generator: the N Gauss nodes of the weight t^{3/2}
+  // on [0, 1] are the zeros of the Jacobi polynomial P_N^{(0, 3/2)} (x = 2t − 1), with
+  // weights 1 / ((1 − x²) P_N'(x)²) (the Gauss–Jacobi formula mapped to [0, 1]); the free
+  // nodes of the Radau rule with t = 1 fixed are the zeros of P_{N}^{(1, 3/2)}. Newton in long
+  // double from each table entry converges to the zero next to it, so a wrong digit anywhere
+  // in a node or a Gauss weight moves it by more than the one ulp of rounding allowed here.
+  const Real beta = 1.5L;
+  auto ulps = [](Real exact, double table) {
+    const double rounded = static_cast<double>(exact);
+    return std::abs(static_cast<double>((static_cast<Real>(table) - exact) /
+                                        (std::nextafter(rounded, 2 * rounded) - rounded)));
+  };
+  const auto& gauss = detail::kEnergyGauss;
+  const int n = static_cast<int>(gauss.node.size());
+  for (int i = 0; i < n; ++i) {
+    const Real t = jacobi_zero(n, 0, beta, gauss.node[i]);
+    EXPECT_LE(ulps(t, gauss.node[i]), 1.0) << "Gauss node " << i;
+    const Real x = 2 * t - 1, d = jacobi_derivative(n, 0, beta, x);
+    const Real w = 1 / ((1 - x * x) * d * d);
+    EXPECT_LE(ulps(w / std::pow(t, 1.5L), gauss.weight[i]), 2.0) << "Gauss weight " << i;
+  }
+  const auto& radau = detail::kEnergyRadau;
+  const int m = static_cast<int>(radau.node.size());
+  for (int i = 0; i < m; ++i)
+    EXPECT_LE(ulps(jacobi_zero(m, 1, beta, radau.node[i]), radau.node[i]), 1.0)
+        << "Radau node " << i;
+}
+
 TEST(OverlapAreaEnergy, RulesIntegrateTheirMomentsExactly) {
   // A rule for the weight t^{3/2} on [0, 1] integrates t^{3/2} t^k exactly up to its degree:
   // ∫_0^1 t^{k + 3/2} dt = 2/(2k + 5); below 2N for N Gauss nodes, below 2N + 1 for N free
   // nodes and the Radau node t = 1. The tables hold each node and weight rounded to double
   // (half an ulp each); a node's error enters t^{k + 3/2} k + 3/2 times, so the moment is
-  // asserted to (k + 3) eps relative. A wrong digit in either table fails it, and the next
+  // asserted to (k + 3) eps relative. That checks the Radau weights (the test above checks
+  // the nodes and the Gauss weights entry by entry) to about the 14th digit, and the next
   // moment, which the rule does not integrate, misses by far more (2e-4 for the Radau rule,
   // 9e-10 for eight Gauss nodes).
   auto check = [](const auto& rule, int degree, const char* what) {
@@ -496,10 +553,11 @@ TEST(OverlapAreaEnergy, ManyContactsAtOnceHaveTheBitsOfOneAtATime) {
 
 TEST(OverlapAreaEnergy, DerivativeIsMinusTheForce) {
   // dU/ds = −f_n. Fourth-order central difference with h = 1e-3 δ: truncation (h/δ)⁴ ~ 1e-12
-  // relative; the rule's own error (below 1e-15 relative, smooth in s) differentiates to
-  // the same order; asserted 1e-9 f. Plus round-off that is not smooth in s: the nodes
-  // s' = (a + b) − δ t are rounded by eps (a + b), a relative error (5/2) eps (a + b)/δ in
-  // U ∝ δ^{5/2}, amplified by (1 + 8 + 8 + 1)/(12 h) (≈ 2e-9 f for a/b = 4 at δ = 1e-4 b).
+  // relative; the rules' own error (below 5e-16 relative, smooth in s but for a step of that
+  // size where the rule changes at δ = 0.1 min(a, b), which the difference turns into
+  // < 1e-13 f) differentiates to the same order; asserted 1e-9 f. Plus round-off that is not smooth
+  // in s: the nodes s' = (a + b) − δ t are rounded by eps (a + b), a relative error (5/2) eps (a +
+  // b)/δ in U ∝ δ^{5/2}, amplified by (1 + 8 + 8 + 1)/(12 h) (≈ 2e-9 f for a/b = 4 at δ = 1e-4 b).
   const double k_n = 1.0;
   for (const Pair& p : kPairs) {
     for (double rel : {1e-4, 1e-3, 0.01, 0.1, 0.3, 0.6, 0.9}) {

@@ -1273,6 +1273,32 @@ TEST_F(PreparedSample, SameSceneAndSeedGiveBitIdenticalRuns) {
   expect_identical_tables(run.cycles, run_->cycles);
 }
 
+TEST_F(PreparedSample, TheSkinChangesNoResult) {
+  // A listed pair that does not touch adds exact zeros to the forces, to the ledger's losses
+  // (one sum per block in pair order) and to the sample's sums (in pair order), and a skin
+  // only makes the list longer or its rebuilds more frequent: runs at 0.3 λ and at the least
+  // skin allowed, 0.01 λ, give the fixture's run (at the default skin) bit for bit, its
+  // history (stress, elastic energy, ledger) and cycle tables alike. The small skin's list is
+  // rebuilt during the run (the large one's need not be), and the two hold different pairs.
+  ASSERT_TRUE(scene_->output.energy_ledger);
+  std::size_t listed_at_least = 0;
+  for (const double skin : {0.3, 0.01}) {
+    Scene scene = *scene_;
+    scene.integration.skin = skin;
+    System system = system_from_packing(scene, *packing_);
+    const std::int64_t builds = system.counters().list_builds;
+    const RunResult run = run_cyclic_test(system, scene);
+    if (skin == 0.3) {
+      listed_at_least = system.pairs().size();
+    } else {
+      EXPECT_GT(system.counters().list_builds, builds);
+      EXPECT_LT(system.pairs().size(), listed_at_least);
+    }
+    expect_identical_tables(run.history, run_->history);
+    expect_identical_tables(run.cycles, run_->cycles);
+  }
+}
+
 // A row longer than a force batch (64 pairs): one large disk (index 0) ringed by 100 small
 // ones that each overlap it by 0.01 and not each other. Its row of the half list holds all
 // 100 pairs. With 1, 2 and 3 threads the ring is pushed outwards (every small disk moves
