@@ -47,13 +47,14 @@ inline constexpr double kLinearConfiningPressure = 1e-2;
 /// Confining pressure of the tiles and systems of a normal law [k_n].
 double confining_pressure(dem::NormalLaw law);
 
-/// What to build.
-/// The skin of every benchmark system: 0.3 λ, LAMMPS's default for these units and what the
-/// peer decks (bench/peer/in.peer, in.liggghts) are given, so that the step and the peers
-/// are timed on the same list, and the benchmark figures stay comparable with the committed
-/// ones. The scenes' default (Scene::Integration::skin) is smaller: their disks barely move.
+/// The skin of every benchmark tile and system: 0.3 λ, LAMMPS's default for these units and
+/// what the peer decks (bench/peer/in.peer, in.liggghts) are given, so that the step and the
+/// peers are timed on the same list and the benchmark figures stay comparable with the
+/// committed ones. The scenes' default (IntegrationSpec::skin) is smaller: their disks barely
+/// move between rebuilds.
 inline constexpr double kBenchSkin = 0.3;
 
+/// What to build.
 struct BenchSystemSpec {
   int count = 4000;  ///< disks wanted; rounded to a whole number of tiles (≥ 1)
   dem::NormalLaw normal_law = dem::NormalLaw::overlap_area;
@@ -70,8 +71,8 @@ struct BenchSystemSpec {
 
 /// A built packing and the scene to run it with.
 struct BenchPacking {
-  dem::Scene scene;          ///< default scene + the spec's law, integrator, threads, walls, ledger
-  dem::Particles particles;  ///< positions, radii, velocities; spatial order
+  dem::Scene scene;  ///< default scene + the spec's law, integrator, threads, walls, ledger, skin
+  dem::Particles particles;          ///< positions, radii, velocities; spatial order
   double width = 0.0, height = 0.0;  ///< wall box [0, width] × [0, height] [λ]
   dem::TimeStepInfo time_step;       ///< dem::derive_time_step of the scene and radii
   int tiles_x = 1, tiles_y = 1;
@@ -94,7 +95,8 @@ struct BenchFigures {
 std::string default_cache_dir();
 
 /// The scene used for a spec: dem::Scene{} (the paper's parameters, reduced units) with
-/// the spec's normal law, integrator, threads, ledger, and (lammps_equivalent) walls.
+/// the spec's normal law, integrator, threads, ledger, (lammps_equivalent) walls, and the
+/// skin kBenchSkin.
 dem::Scene bench_scene(const BenchSystemSpec& spec);
 
 /// The prepared 400-disk tile of a normal law, loaded from `cache_dir` or prepared and
