@@ -22,6 +22,7 @@
 #include "common/table.hpp"
 #include "dem/detail/contact_law.hpp"
 #include "dem/detail/contact_model.hpp"
+#include "dem/detail/system_step.hpp"
 #include "dem/kernel/system.hpp"
 #include "dem/protocols/biaxial.hpp"
 #include "dem/protocols/sample.hpp"
@@ -1299,17 +1300,21 @@ TEST_F(PreparedSample, TheSkinChangesNoResult) {
   }
 }
 
-// A row longer than a force batch (64 pairs): one large disk (index 0) ringed by 100 small
-// ones that each overlap it by 0.01 and not each other. Its row of the half list holds all
-// 100 pairs. With 1, 2 and 3 threads the ring is pushed outwards (every small disk moves
-// away from the centre) and the trajectories agree bit for bit; a batch buffer sized for
-// 64 pairs would overrun here (ASan in CI).
+// A row longer than a force batch (detail::kPairBatch pairs): one large disk (index 0)
+// ringed by more small ones than a batch holds, each overlapping it by 0.01 and not each
+// other (the ring's circumference leaves them 10 % more room than their diameters). Its row
+// of the half list holds all of their pairs. With 1, 2 and 3 threads the ring is pushed
+// outwards (every small disk moves away from the centre) and the trajectories agree bit for
+// bit; a batch buffer sized for a batch alone would overrun here (ASan in CI).
 TEST(LongRows, ALargeDiskRingedBySmallOnesRunsOnAnyThreadCount) {
-  std::vector<Disk> disks = {{50.0, 50.0, 1.0}};
-  const int ring = 100;
+  const int ring = static_cast<int>(detail::kPairBatch) + 36;
+  const double small = 0.03, distance = 1.1 * ring * 2.0 * small / (2.0 * M_PI);
+  ASSERT_LT(distance + small, 0.5 * kBox);
+  std::vector<Disk> disks = {{0.5 * kBox, 0.5 * kBox, distance - small + 0.01}};
   for (int k = 0; k < ring; ++k) {
     const double a = 2.0 * M_PI * k / ring;
-    disks.push_back({50.0 + 1.02 * std::cos(a), 50.0 + 1.02 * std::sin(a), 0.03});
+    disks.push_back(
+        {0.5 * kBox + distance * std::cos(a), 0.5 * kBox + distance * std::sin(a), small});
   }
   std::vector<std::vector<double>> x_by_threads;
   for (const int threads : {1, 2, 3}) {
