@@ -14,7 +14,7 @@ namespace shakedown::dem::detail {
 /// Large, because each batch pays a call of the pair kernel and the correction's bookkeeping,
 /// while its buffer of forces (and losses) still stays within the second-level cache. The
 /// batches change no bit: forces are added and disks corrected in pair and disk order
-/// whatever their size (bench/peer/README.md, "The history sample and the skin").
+/// whatever their size (bench/peer/README.md, "Force batches of 4096 pairs").
 inline constexpr std::int64_t kPairBatch = 4096;
 
 /// Constants of the contact model and the state of the walls and the field during a step.
