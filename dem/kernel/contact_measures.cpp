@@ -41,12 +41,10 @@ struct PairSums {
   double xx = 0.0, yy = 0.0, xy = 0.0, energy = 0.0;
 };
 
-/// Every listed pair is computed, four at a time and with no branch per pair, as the step's
-/// pair kernel does: the step's contact test (s² < (r_i + r_j)²), frame
-/// (contact::pair_geometry) and elastic normal force from the disks' stored reciprocals. Each
-/// sum adds the terms in pair order, a contact's energy (normal plus spring) as one term; a
-/// pair that does not touch adds an exact zero, so the sums have the bits of the contacts
-/// alone, whichever pairs the list holds besides them (any skin) and on every kernel.
+/// The sums of the listed pairs, four at a time with no branch per pair (the file's head says
+/// whose formulas). Each sum adds the terms in pair order, a contact's energy (normal plus
+/// spring) as one term; a pair that does not touch adds an exact zero, so the sums have the
+/// bits of the contacts alone, whichever pairs the list holds besides them (any skin).
 template <NormalLaw L, bool Fused>
 [[gnu::always_inline]] inline PairSums pair_sums(const PassInput& in) {
   using simd::Vd;
