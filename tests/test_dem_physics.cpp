@@ -1029,11 +1029,8 @@ ScalarMeasures scalar_contact_measures(const System& system, NormalLaw law) {
     ++m.contacts;
     m.general += !lens_chord(ri, rj, s, inv_ri, inv_rj, g.inv_s).fits;
     m.inside += s <= std::abs(ri - rj);
-    const double fn = law == NormalLaw::overlap_area
-                          ? contact::elastic_normal<NormalLaw::overlap_area>(
-                                k_n, ri, rj, s, inv_ri, inv_rj, g.inv_s, g.inv_reach)
-                          : contact::elastic_normal<NormalLaw::linear>(
-                                k_n, ri, rj, s, inv_ri, inv_rj, g.inv_s, g.inv_reach);
+    const double fn =
+        contact::elastic_normal(law, k_n, ri, rj, s, inv_ri, inv_rj, g.inv_s, g.inv_reach);
     const double ft = -k_t * q.xi[k];
     const double fx = fn * g.nx + ft * g.tx, fy = fn * g.ny + ft * g.ty;
     sxx += fx * lx;

@@ -100,12 +100,14 @@ inline double elastic_normal(double k_n, double ri, double rj, double s, double 
   }
 }
 
-/// The same with the law chosen at run time (diagnostics).
-inline double elastic_normal(NormalLaw law, double k_n, double ri, double rj, double s) {
+/// The same with the law chosen at run time (System::contact_force), from the disks'
+/// reciprocals and the pair frame's, as the step computes it.
+inline double elastic_normal(NormalLaw law, double k_n, double ri, double rj, double s,
+                             double inv_ri, double inv_rj, double inv_s, double inv_reach) {
   return law == NormalLaw::overlap_area
-             ? elastic_normal<NormalLaw::overlap_area>(k_n, ri, rj, s, 1.0 / ri, 1.0 / rj, 1.0 / s,
-                                                       1.0 / (ri + rj))
-             : elastic_normal<NormalLaw::linear>(k_n, ri, rj, s, 0.0, 0.0, 0.0, 0.0);
+             ? elastic_normal<NormalLaw::overlap_area>(k_n, ri, rj, s, inv_ri, inv_rj, inv_s,
+                                                       inv_reach)
+             : elastic_normal<NormalLaw::linear>(k_n, ri, rj, s, inv_ri, inv_rj, inv_s, inv_reach);
 }
 
 /// Total normal force: elastic minus damping on the approach, clipped at `floor` (0, or −∞

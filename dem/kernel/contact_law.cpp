@@ -1,23 +1,35 @@
 #include "dem/detail/contact_law.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cstddef>
+#include <type_traits>
 
 #include "dem/kernel/system.hpp"
 
 namespace shakedown::dem {
 
 namespace {
-/// U(s) of the overlap-area law (overlap_area_energy); Fused as fused_polynomial().
-template <bool Fused>
-[[gnu::always_inline]] inline double area_energy(double k_n, double a, double b, double s) {
-  const double inv_a = 1.0 / a, inv_b = 1.0 / b, contact = a + b;
-  // 1/s as the pair frame computes it (contact::pair_geometry).
-  const double inv_s = contact * (1.0 / (s * contact));
-  return detail::area_energy<Fused>(k_n, a, b, inv_a, inv_b, s,
-                                    overlap_area(a, b, s, inv_a, inv_b, inv_s));
+// area_energy takes vectors by value and is always inlined, as simd.hpp's helpers are (no
+// call passes one).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"
+/// U(s) of the overlap-area law (overlap_area_energy) of one contact, or of four in a
+/// simd::Vd (each lane the double's bits): the reciprocals, 1/s as the pair frame computes it
+/// (contact::pair_geometry) and the area at s, which the Radau rule takes as its node t = 1.
+/// Fused as fused_polynomial().
+template <bool Fused, class T>
+[[gnu::always_inline]] inline T area_energy(double k_n, T a, T b, T s) {
+  const T inv_a = 1.0 / a, inv_b = 1.0 / b, contact = a + b;
+  const T inv_s = contact * (1.0 / (s * contact));
+  T area;
+  if constexpr (std::is_same_v<T, double>) {
+    area = overlap_area(a, b, s, inv_a, inv_b, inv_s);
+  } else {
+    area = detail::area_at<Fused>(a, b, s, inv_a, inv_b, inv_s, ~(s >= contact));
+  }
+  return detail::area_energy<Fused>(k_n, a, b, inv_a, inv_b, s, area);
 }
+#pragma GCC diagnostic pop
 
 #if defined(__x86_64__)
 [[gnu::target("avx2,fma")]] double area_energy_fma(double k_n, double a, double b, double s) {
@@ -37,11 +49,8 @@ template <bool Fused>
     const int valid = static_cast<int>(std::min<std::size_t>(kLanes, count - c0));
     std::size_t lane[kLanes];
     simd::group_lanes(c0, valid, lane);
-    const Vd av = simd::gather(a, lane), bv = simd::gather(b, lane), sv = simd::gather(s, lane);
-    const Vd inv_a = 1.0 / av, inv_b = 1.0 / bv, contact = av + bv;
-    const Vd inv_s = contact * (1.0 / (sv * contact));
-    const Vd area = detail::area_at<Fused>(av, bv, sv, inv_a, inv_b, inv_s, ~(sv >= contact));
-    const Vd e = detail::area_energy<Fused>(k_n, av, bv, inv_a, inv_b, sv, area);
+    const Vd e = area_energy<Fused>(k_n, simd::gather(a, lane), simd::gather(b, lane),
+                                    simd::gather(s, lane));
     for (int l = 0; l < valid; ++l) energy[c0 + static_cast<std::size_t>(l)] = e[l];
   }
 }

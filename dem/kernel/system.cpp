@@ -489,12 +489,8 @@ ContactForce System::contact_force(std::size_t k) const {
   const contact::PairFrame g = contact::pair_frame(p_, i, j, rx, ry, s2, reach);
   const double damping = pairs_.damping[k];
   // From the disks' stored reciprocals and the frame's, as the step and the sample compute it.
-  const double inv_ri = p_.inv_radius[i], inv_rj = p_.inv_radius[j];
-  const double f_elastic = c.normal_law == NormalLaw::overlap_area
-                               ? contact::elastic_normal<NormalLaw::overlap_area>(
-                                     c.k_n, ri, rj, g.s, inv_ri, inv_rj, g.inv_s, g.inv_reach)
-                               : contact::elastic_normal<NormalLaw::linear>(
-                                     c.k_n, ri, rj, g.s, inv_ri, inv_rj, g.inv_s, g.inv_reach);
+  const double f_elastic = contact::elastic_normal(
+      c.normal_law, c.k_n, ri, rj, g.s, p_.inv_radius[i], p_.inv_radius[j], g.inv_s, g.inv_reach);
   const double floor = c.allow_attraction ? -std::numeric_limits<double>::infinity() : 0.0;
   f.normal = contact::normal_force(f_elastic, damping, g.vn, floor);
   const bool friction = c.k_t > 0.0 && c.friction > 0.0;
